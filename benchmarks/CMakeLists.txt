@@ -1,0 +1,15 @@
+# One Google Benchmark binary per study. Each is built only when the parts it
+# measures are part of the build.
+if(TARGET beeloop_flow AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/flow_benchmark.cpp")
+  find_package(OpenCV REQUIRED COMPONENTS core imgproc video)
+  add_executable(flow_benchmark flow_benchmark.cpp)
+  target_compile_options(flow_benchmark PRIVATE ${BEELOOP_WARNING_FLAGS})
+  target_link_libraries(flow_benchmark PRIVATE beeloop::flow ${OpenCV_LIBS} benchmark::benchmark)
+endif()
+if(TARGET beeloop_environment AND TARGET beeloop_sensors
+   AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/render_benchmark.cpp")
+  add_executable(render_benchmark render_benchmark.cpp)
+  target_compile_options(render_benchmark PRIVATE ${BEELOOP_WARNING_FLAGS})
+  target_link_libraries(render_benchmark PRIVATE beeloop::environment beeloop::sensors
+                                                 benchmark::benchmark)
+endif()

@@ -6,10 +6,8 @@ if(TARGET beeloop_flow AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/flow_benchmark.cp
   target_compile_options(flow_benchmark PRIVATE ${BEELOOP_WARNING_FLAGS})
   target_link_libraries(flow_benchmark PRIVATE beeloop::flow ${OpenCV_LIBS} benchmark::benchmark)
 endif()
-if(TARGET beeloop_environment AND TARGET beeloop_sensors
-   AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/render_benchmark.cpp")
+if(TARGET beeloop_environment AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/render_benchmark.cpp")
   add_executable(render_benchmark render_benchmark.cpp)
   target_compile_options(render_benchmark PRIVATE ${BEELOOP_WARNING_FLAGS})
-  target_link_libraries(render_benchmark PRIVATE beeloop::environment beeloop::sensors
-                                                 benchmark::benchmark)
+  target_link_libraries(render_benchmark PRIVATE beeloop::environment benchmark::benchmark)
 endif()

@@ -1,0 +1,174 @@
+#include "beeloop/physics/body_model.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace beeloop::physics {
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::ThrowsMessage;
+
+constexpr Integrator kAllIntegrators[] = {Integrator::kEuler, Integrator::kSemiImplicitEuler,
+                                          Integrator::kRk4};
+
+PlanarState Simulate(const BodyModel& model, PlanarState state, const Input& input, double t_s,
+                     double dt_s, Integrator integrator) {
+  const auto steps = static_cast<int>(std::llround(t_s / dt_s));
+  for (int i = 0; i < steps; ++i) state = model.Step(state, input, dt_s, integrator);
+  return state;
+}
+
+TEST(BodyModelTest, FreeFallWithoutDragIsParabolic) {
+  BodyParameters p;
+  p.area_m2 = 1e-15;  // drag 1e-11 times smaller than the default: negligible
+  const BodyModel model(p);
+  const PlanarState start{0.0, 5.0, 0.0, 0.5, 1.0, 0.0};
+  // RK4 integrates a quadratic exactly; z(t) = z0 + v0 t - g t^2 / 2.
+  const double t = 0.8;
+  const PlanarState end = Simulate(model, start, Input{}, t, 1e-3, Integrator::kRk4);
+  EXPECT_NEAR(end.z_world_m, 5.0 + 1.0 * t - 0.5 * 9.81 * t * t, 1e-9);
+  EXPECT_NEAR(end.zdot_world_mps, 1.0 - 9.81 * t, 1e-9);
+  EXPECT_NEAR(end.x_world_m, 0.5 * t, 1e-9);
+}
+
+TEST(BodyModelTest, FallingBodyApproachesTerminalVelocity) {
+  const BodyParameters p;
+  const BodyModel model(p);
+  const double v_t = std::sqrt(2.0 * p.mass_kg * p.gravity_mps2 /
+                               (p.air_density_kgpm3 * p.drag_coefficient * p.area_m2));
+  // m v' = -m g + k v^2 with v(0) = 0 has v(t) = -v_t tanh(g t / v_t).
+  const PlanarState at_half =
+      Simulate(model, PlanarState{0.0, 100.0}, Input{}, 0.5, 1e-4, Integrator::kRk4);
+  EXPECT_NEAR(at_half.zdot_world_mps, -v_t * std::tanh(9.81 * 0.5 / v_t), 1e-8);
+  const PlanarState late =
+      Simulate(model, PlanarState{0.0, 100.0}, Input{}, 10.0, 1e-3, Integrator::kSemiImplicitEuler);
+  EXPECT_NEAR(late.zdot_world_mps, -v_t, 1e-3 * v_t);
+}
+
+TEST(BodyModelTest, LevelBodyInConstantWindTendsToWindSpeed) {
+  const BodyParameters p;
+  const BodyModel model(p);
+  const double w = 2.0;
+  const Input input{p.WeightN(), 0.0, WorldVector(w, 0.0)};
+  // Lateral eq. (2) at psi = 0: m v' = k (w^2 - v^2), v(0) = 0: v = w tanh(k w t / m).
+  const double k = p.DragFactorNs2pm2();
+  const PlanarState at_1s =
+      Simulate(model, PlanarState{0.0, 1.0}, input, 1.0, 1e-4, Integrator::kRk4);
+  EXPECT_NEAR(at_1s.xdot_world_mps, w * std::tanh(k * w * 1.0 / p.mass_kg), 1e-8);
+  EXPECT_NEAR(at_1s.z_world_m, 1.0, 1e-12);  // vertical forces balance exactly
+  const PlanarState late =
+      Simulate(model, PlanarState{0.0, 1.0}, input, 30.0, 1e-3, Integrator::kEuler);
+  EXPECT_NEAR(late.xdot_world_mps, w, 1e-3);
+}
+
+TEST(BodyModelTest, HoverAtWeightStaysPut) {
+  const BodyParameters p;
+  const BodyModel model(p);
+  const PlanarState hover{0.3, 1.5, 0.0, 0.0, 0.0, 0.0};
+  for (Integrator integrator : kAllIntegrators) {
+    const PlanarState end = Simulate(model, hover, Input{p.WeightN()}, 2.0, 1e-3, integrator);
+    EXPECT_EQ(end.ToVector(), hover.ToVector()) << ToString(integrator);
+  }
+}
+
+TEST(BodyModelTest, YawAccelerationIsTorqueOverInertia) {
+  const BodyParameters p;
+  const BodyModel model(p);
+  const double torque = 3e-8;
+  const StateVector d = model.Derivative(PlanarState{0.0, 1.0, 0.2}, Input{0.0, torque});
+  EXPECT_DOUBLE_EQ(d(5), torque / p.inertia_zz_kgm2);
+  const double t = 0.1;
+  const PlanarState end =
+      Simulate(model, PlanarState{0.0, 1.0}, Input{p.WeightN(), torque}, t, 1e-4, Integrator::kRk4);
+  EXPECT_NEAR(end.psidot_radps, torque / p.inertia_zz_kgm2 * t, 1e-9);
+  EXPECT_NEAR(end.psi_rad, 0.5 * torque / p.inertia_zz_kgm2 * t * t, 1e-9);
+}
+
+TEST(BodyModelTest, TiltedThrustAcceleratesTowardsPositiveX) {
+  const BodyParameters p;
+  const BodyModel model(p);
+  const double psi = 0.3;
+  const StateVector d =
+      model.Derivative(PlanarState{0.0, 1.0, psi}, Input{p.WeightN() / std::cos(psi)});
+  EXPECT_NEAR(d(4), 0.0, 1e-12);                             // vertical component balances gravity
+  EXPECT_NEAR(d(3), p.gravity_mps2 * std::tan(psi), 1e-12);  // horizontal: g tan psi
+}
+
+TEST(BodyModelTest, WindIsProjectedOnBodyAxes) {
+  BodyParameters p;
+  const BodyModel paper(p);
+  p.drag_model = DragModel::kRelativeVelocity;
+  const BodyModel relative(p);
+  const double k = p.DragFactorNs2pm2();
+  const double psi = 0.5;
+  const Input input{0.0, 0.0, WorldVector(3.0, 0.0)};
+  // At rest both models give k sgn(w)|w|^2 per body axis with w_b = (3 sin psi, 3 cos psi).
+  const PlanarState rest{0.0, 1.0, psi};
+  const BodyVector gravity = p.WeightN() * BodyVector(-std::cos(psi), std::sin(psi));
+  const BodyVector f = paper.NetForceBodyN(rest, input) - gravity;
+  EXPECT_NEAR(f.x(), k * 9.0 * std::sin(psi) * std::sin(psi), 1e-15);
+  EXPECT_NEAR(f.y(), k * 9.0 * std::cos(psi) * std::cos(psi), 1e-15);
+  EXPECT_NEAR((relative.NetForceBodyN(rest, input) - gravity - f).norm(), 0.0, 1e-15);
+  // Moving at psi = 0 with Xdot = 1 in a 3 m/s wind: paper k (9 - 1), relative k (3 - 1)^2.
+  const PlanarState moving{0.0, 1.0, 0.0, 1.0, 0.0, 0.0};
+  EXPECT_NEAR(paper.NetForceBodyN(moving, input).y(), 8.0 * k, 1e-15);
+  EXPECT_NEAR(relative.NetForceBodyN(moving, input).y(), 4.0 * k, 1e-15);
+}
+
+// Global error at t = T of a smooth trajectory (no velocity component crosses zero, so the
+// |v| v drag terms are smooth) against RK4 with a tiny step; the slope of log error vs log dt is
+// the order of the method.
+double ObservedOrder(Integrator integrator) {
+  const BodyParameters p;
+  const BodyModel model(p);
+  const PlanarState start{0.0, 1.0, 0.2, 1.5, 0.8, 0.5};
+  const Input input{1.2 * p.WeightN(), 2e-10, WorldVector(3.0, 0.5)};
+  const double t = 0.2;
+  const PlanarState reference = Simulate(model, start, input, t, 1e-5, Integrator::kRk4);
+  const double coarse_dt = integrator == Integrator::kRk4 ? 0.02 : 0.004;
+  const double e1 =
+      (Simulate(model, start, input, t, coarse_dt, integrator).ToVector() - reference.ToVector())
+          .norm();
+  const double e2 = (Simulate(model, start, input, t, coarse_dt / 2.0, integrator).ToVector() -
+                     reference.ToVector())
+                        .norm();
+  return std::log2(e1 / e2);
+}
+
+TEST(BodyModelTest, ConvergenceOrders) {
+  EXPECT_NEAR(ObservedOrder(Integrator::kEuler), 1.0, 0.15);
+  EXPECT_NEAR(ObservedOrder(Integrator::kSemiImplicitEuler), 1.0, 0.15);
+  EXPECT_NEAR(ObservedOrder(Integrator::kRk4), 4.0, 0.3);
+}
+
+TEST(BodyModelTest, BadStepThrowsNonFiniteStatePropagates) {
+  const BodyModel model{BodyParameters{}};
+  EXPECT_THAT([&] { (void)model.Step(PlanarState{}, Input{}, 0.0); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("dt_s > 0, found 0")));
+  EXPECT_THAT(
+      [&] { (void)model.Step(PlanarState{}, Input{}, std::numeric_limits<double>::quiet_NaN()); },
+      ThrowsMessage<std::invalid_argument>(HasSubstr("dt_s")));
+  PlanarState nan_state;
+  nan_state.psi_rad = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(model.Step(nan_state, Input{}, 1e-3).IsFinite());
+  BodyParameters bad;
+  bad.mass_kg = -1.0;
+  EXPECT_THAT([&] { BodyModel m(bad); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("mass_kg")));
+}
+
+TEST(BodyModelTest, IntegratorNamesRoundTrip) {
+  for (Integrator integrator : kAllIntegrators) {
+    EXPECT_EQ(IntegratorFromString(ToString(integrator)), integrator);
+  }
+  EXPECT_THAT([] { (void)IntegratorFromString("rk45"); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("found 'rk45'")));
+}
+
+}  // namespace
+}  // namespace beeloop::physics

@@ -1,0 +1,29 @@
+find_package(OpenCV REQUIRED COMPONENTS core imgproc video)
+
+beeloop_add_library(NAME flow
+  SOURCES
+    src/flow_algorithm.cpp
+    src/image_interpolation.cpp
+    src/lucas_kanade.cpp
+    src/lucas_kanade_opencv.cpp
+    src/make_flow_algorithm.cpp
+    src/synthetic.cpp
+  PRIVATE_DEPS ${OpenCV_LIBS})
+# Only image.hpp (header-only) is used from core.
+target_include_directories(beeloop_flow PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/core/include>)
+# sqrt must not set errno, or GCC will not vectorise the per-pixel solve. No
+# reassociation flags: results stay bit-identical to the written order.
+set_source_files_properties(src/lucas_kanade.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+
+beeloop_add_test(NAME flow_test
+  SOURCES
+    test/flow_algorithm_test.cpp
+    test/image_interpolation_test.cpp
+    test/lucas_kanade_test.cpp
+    test/lucas_kanade_opencv_test.cpp
+    test/make_flow_algorithm_test.cpp
+    test/synthetic_test.cpp
+  DEPS beeloop::flow)
+if(TARGET flow_test)
+  target_include_directories(flow_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/test)
+endif()

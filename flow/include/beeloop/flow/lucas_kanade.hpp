@@ -1,0 +1,80 @@
+#pragma once
+/// Fast dense Lucas-Kanade flow (Lucas & Kanade 1981), averaged to one vector.
+/// Equations and the conditioning threshold: docs/flow-algorithms.md.
+
+#include <vector>
+
+#include "beeloop/flow/flow_algorithm.hpp"
+
+namespace beeloop::flow {
+
+/// Parameters of LucasKanade.
+struct LucasKanadeOptions {
+  /// Side of the square summation window, px; odd, 3..31.
+  int window_px = 5;
+  /// Threshold on the smaller eigenvalue of the window-averaged structure
+  /// tensor (1/n) sum [Ix^2, IxIy; IxIy, Iy^2], in (levels/px)^2 where a level is
+  /// one 8-bit grey step; > 0. Pixels below it (flat or edge-only windows) are
+  /// left out of the mean.
+  double min_eigenvalue = 1.0;
+  /// Pyramid levels including full resolution, 1..6; a 2-level pyramid covers
+  /// shifts of about 2 px. Levels whose image would be smaller than
+  /// window_px + 2 are skipped.
+  int pyramid_levels = 2;
+  /// Solve-and-warp iterations at each level, 1..10. After the first, the
+  /// current frame is warped (bilinear) by the mean flow found so far and the
+  /// residual is solved, which removes the linearisation bias.
+  int iterations = 2;
+};
+
+/// Dense LK: one least-squares flow per pixel over a window, gradients from the
+/// mean of both frames, per-pixel 2x2 solve, eigenvalue test, mean of the
+/// valid pixels. Coarse-to-fine over a pyramid with global warping.
+/// Confidence = valid pixels / candidate pixels at full resolution.
+class LucasKanade final : public FlowAlgorithm {
+ public:
+  /// @throws std::invalid_argument for out-of-range options (names the field).
+  explicit LucasKanade(const LucasKanadeOptions& options = {});
+
+  [[nodiscard]] bool SupportsDense() const override { return true; }
+  /// window_px + 2: one window plus the one-pixel gradient border.
+  [[nodiscard]] int MinimumSizePx() const override { return options_.window_px + 2; }
+  [[nodiscard]] const char* Name() const override { return "lucas_kanade"; }
+  [[nodiscard]] const LucasKanadeOptions& options() const { return options_; }
+
+ private:
+  struct Level {
+    int width = 0;
+    int height = 0;
+    std::vector<float> previous;
+    std::vector<float> current;
+  };
+  struct LevelSums {
+    double sum_u_px = 0;
+    double sum_v_px = 0;
+    long long valid = 0;
+    long long candidates = 0;
+  };
+
+  FlowResult DoCompute(ImageView previous, ImageView current) override;
+  FlowResult DoComputeDense(ImageView previous, ImageView current, DenseField* field) override;
+  FlowResult Run(ImageView previous, ImageView current, DenseField* field);
+  void BuildPyramid(ImageView previous, ImageView current);
+  LevelSums SolveLevel(const Level& level, float prior_u_px, float prior_v_px, DenseField* field);
+
+  LucasKanadeOptions options_;
+  std::vector<Level> levels_;
+  // Scratch, sized to the finest level and reused at every level and frame.
+  std::vector<float> warped_;
+  std::vector<float> sum_;
+  std::vector<float> difference_;
+  std::vector<float> products_[5];
+  std::vector<float> column_sums_[5];
+  std::vector<float> window_sums_[5];
+  std::vector<float> row_u_;
+  std::vector<float> row_v_;
+  std::vector<float> row_valid_;
+  std::vector<float> downsample_rows_;
+};
+
+}  // namespace beeloop::flow

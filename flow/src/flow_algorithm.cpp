@@ -1,0 +1,87 @@
+#include "beeloop/flow/flow_algorithm.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace beeloop::flow {
+namespace {
+
+std::string SizeText(ImageView image) {
+  return std::to_string(image.width) + "x" + std::to_string(image.height);
+}
+
+// The public contract promises finite output whatever happens inside.
+FlowResult Sanitised(FlowResult result) {
+  if (!std::isfinite(result.dx_px) || !std::isfinite(result.dy_px) ||
+      !std::isfinite(result.confidence) || result.valid_pixels <= 0) {
+    return FlowResult{};
+  }
+  result.confidence = std::clamp(result.confidence, 0.0, 1.0);
+  if (result.confidence == 0.0) return FlowResult{};
+  return result;
+}
+
+}  // namespace
+
+void DenseField::Reset(int new_width, int new_height) {
+  width = new_width;
+  height = new_height;
+  const auto count = static_cast<std::size_t>(new_width) * static_cast<std::size_t>(new_height);
+  u_px.assign(count, 0.0F);
+  v_px.assign(count, 0.0F);
+  valid.assign(count, 0);
+}
+
+void FlowAlgorithm::CheckInputs(ImageView previous, ImageView current) const {
+  const std::string who = std::string(Name()) + ": ";
+  if (previous.empty() || current.empty()) {
+    throw std::invalid_argument(who + "expected two non-empty images, found previous " +
+                                SizeText(previous) + (previous.data ? "" : " (null data)") +
+                                " and current " + SizeText(current) +
+                                (current.data ? "" : " (null data)"));
+  }
+  if (previous.width != current.width || previous.height != current.height) {
+    throw std::invalid_argument(who + "expected images of the same size, found previous " +
+                                SizeText(previous) + " and current " + SizeText(current));
+  }
+  if (previous.stride_bytes < previous.width || current.stride_bytes < current.width) {
+    throw std::invalid_argument(
+        who + "expected stride_bytes >= width " + std::to_string(previous.width) + ", found " +
+        std::to_string(previous.stride_bytes) + " and " + std::to_string(current.stride_bytes));
+  }
+  const int minimum = MinimumSizePx();
+  if (previous.width < minimum || previous.height < minimum) {
+    throw std::invalid_argument(who + "expected images of at least " + std::to_string(minimum) +
+                                "x" + std::to_string(minimum) + " px, found " + SizeText(previous));
+  }
+}
+
+FlowResult FlowAlgorithm::Compute(ImageView previous, ImageView current) {
+  CheckInputs(previous, current);
+  return Sanitised(DoCompute(previous, current));
+}
+
+FlowResult FlowAlgorithm::ComputeDense(ImageView previous, ImageView current, DenseField* field) {
+  if (field == nullptr) {
+    throw std::invalid_argument(std::string(Name()) +
+                                ": ComputeDense expected a DenseField, found nullptr");
+  }
+  if (!SupportsDense()) {
+    throw std::logic_error(std::string(Name()) + ": ComputeDense is not supported");
+  }
+  CheckInputs(previous, current);
+  // assign() keeps the capacity, so this allocates only when the size grows.
+  field->Reset(previous.width, previous.height);
+  const FlowResult result = Sanitised(DoComputeDense(previous, current, field));
+  if (result.valid_pixels == 0) field->Reset(previous.width, previous.height);
+  return result;
+}
+
+FlowResult FlowAlgorithm::DoComputeDense(ImageView /*previous*/, ImageView /*current*/,
+                                         DenseField* /*field*/) {
+  throw std::logic_error(std::string(Name()) + ": ComputeDense is not supported");
+}
+
+}  // namespace beeloop::flow

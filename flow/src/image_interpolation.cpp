@@ -1,0 +1,97 @@
+#include "beeloop/flow/image_interpolation.hpp"
+
+#include <cmath>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+
+namespace beeloop::flow {
+
+ImageInterpolation::ImageInterpolation(const ImageInterpolationOptions& options)
+    : options_(options) {
+  if (options.shift_px < 1 || options.shift_px > 4) {
+    throw std::invalid_argument("ImageInterpolation: expected shift_px in 1..4, found " +
+                                std::to_string(options.shift_px));
+  }
+  if (options.border_px < 0) {
+    throw std::invalid_argument("ImageInterpolation: expected border_px >= 0, found " +
+                                std::to_string(options.border_px));
+  }
+  if (!(options.min_eigenvalue > 0.0) || !std::isfinite(options.min_eigenvalue)) {
+    throw std::invalid_argument(
+        "ImageInterpolation: expected min_eigenvalue > 0 (levels/px)^2, found " +
+        std::to_string(options.min_eigenvalue));
+  }
+}
+
+FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) {
+  const int s = options_.shift_px;
+  const int margin = s + options_.border_px;
+  const int x0 = margin;
+  const int x1 = previous.width - margin;
+  const int y0 = margin;
+  const int y1 = previous.height - margin;
+  // Integer sums of the un-halved differences A2 = f1 - f2, B2 = f3 - f4 and
+  // E = I2 - I1: exact, and |A2 E| <= 255^2 so a row fits int32 for widths
+  // below 33000; rows are added in int64.
+  std::int64_t aa = 0;
+  std::int64_t ab = 0;
+  std::int64_t bb = 0;
+  std::int64_t ae = 0;
+  std::int64_t be = 0;
+  for (int y = y0; y < y1; ++y) {
+    const std::uint8_t* p = previous.row(y);
+    const std::uint8_t* up = previous.row(y - s);
+    const std::uint8_t* down = previous.row(y + s);
+    const std::uint8_t* c = current.row(y);
+    std::int32_t raa = 0;
+    std::int32_t rab = 0;
+    std::int32_t rbb = 0;
+    std::int32_t rae = 0;
+    std::int32_t rbe = 0;
+    for (int x = x0; x < x1; ++x) {
+      // f1 = I1(x - s), f2 = I1(x + s), f3 = I1(y - s), f4 = I1(y + s).
+      const std::int32_t a2 = static_cast<std::int32_t>(p[x - s]) - p[x + s];
+      const std::int32_t b2 = static_cast<std::int32_t>(up[x]) - down[x];
+      const std::int32_t e = static_cast<std::int32_t>(c[x]) - p[x];
+      raa += a2 * a2;
+      rab += a2 * b2;
+      rbb += b2 * b2;
+      rae += a2 * e;
+      rbe += b2 * e;
+    }
+    aa += raa;
+    ab += rab;
+    bb += rbb;
+    ae += rae;
+    be += rbe;
+  }
+  FlowResult result;
+  const double count = static_cast<double>(x1 - x0) * static_cast<double>(y1 - y0);
+  if (count <= 0.0) return result;
+  // Model: I2 = I1 + (dx / 2s) A2 + (dy / 2s) B2. Normal matrix of the halved
+  // regressors A = A2 / 2s, per pixel, for the threshold and the confidence.
+  const double scale = 1.0 / (4.0 * s * s * count);
+  const double maa = static_cast<double>(aa) * scale;
+  const double mab = static_cast<double>(ab) * scale;
+  const double mbb = static_cast<double>(bb) * scale;
+  const double half_trace = 0.5 * (maa + mbb);
+  const double root = std::hypot(0.5 * (maa - mbb), mab);
+  const double lambda_min = half_trace - root;
+  const double lambda_max = half_trace + root;
+  if (!(lambda_min >= options_.min_eigenvalue)) return result;
+  // Solve [aa ab; ab bb] c = [ae; be] exactly in doubles, then dx = 2 s c_x.
+  const double daa = static_cast<double>(aa);
+  const double dab = static_cast<double>(ab);
+  const double dbb = static_cast<double>(bb);
+  const double det = daa * dbb - dab * dab;
+  const double cx = (dbb * static_cast<double>(ae) - dab * static_cast<double>(be)) / det;
+  const double cy = (daa * static_cast<double>(be) - dab * static_cast<double>(ae)) / det;
+  result.dx_px = 2.0 * s * cx;
+  result.dy_px = 2.0 * s * cy;
+  result.confidence = lambda_min / lambda_max;
+  result.valid_pixels = static_cast<int>(count);
+  return result;
+}
+
+}  // namespace beeloop::flow

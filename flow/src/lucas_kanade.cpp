@@ -1,0 +1,384 @@
+#include "beeloop/flow/lucas_kanade.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <stdexcept>
+#include <string>
+
+namespace beeloop::flow {
+namespace {
+
+constexpr int kLanes = 8;  // independent partial sums so the reductions vectorise
+
+void ResizeIfNeeded(std::vector<float>& buffer, std::size_t count) {
+  if (buffer.size() != count) buffer.assign(count, 0.0F);
+}
+
+void ConvertToFloat(ImageView image, float* out) {
+  for (int y = 0; y < image.height; ++y) {
+    const std::uint8_t* row = image.row(y);
+    float* out_row = out + static_cast<std::ptrdiff_t>(y) * image.width;
+    for (int x = 0; x < image.width; ++x) out_row[x] = static_cast<float>(row[x]);
+  }
+}
+
+// Binomial [1 4 6 4 1] / 16 low-pass, then keep every second pixel. The
+// binomial strongly attenuates the periods near 2 px that would alias at the
+// coarse level (response 1/4 at a 4 px period).
+void Downsample(const float* in, int width, int height, float* out, int out_width, int out_height,
+                float* rows) {
+  auto clamp_x = [width](int x) { return std::clamp(x, 0, width - 1); };
+  for (int y = 0; y < height; ++y) {
+    const float* src = in + static_cast<std::ptrdiff_t>(y) * width;
+    float* dst = rows + static_cast<std::ptrdiff_t>(y) * out_width;
+    for (int x = 0; x < out_width; ++x) {
+      const int c = 2 * x;
+      if (c >= 2 && c + 2 < width) {
+        dst[x] = (src[c - 2] + src[c + 2] + 4.0F * (src[c - 1] + src[c + 1]) + 6.0F * src[c]) *
+                 (1.0F / 16.0F);
+      } else {
+        dst[x] = (src[clamp_x(c - 2)] + src[clamp_x(c + 2)] +
+                  4.0F * (src[clamp_x(c - 1)] + src[clamp_x(c + 1)]) + 6.0F * src[c]) *
+                 (1.0F / 16.0F);
+      }
+    }
+  }
+  for (int y = 0; y < out_height; ++y) {
+    const int c = 2 * y;
+    const float* r[5];
+    for (int j = 0; j < 5; ++j) {
+      r[j] = rows + static_cast<std::ptrdiff_t>(std::clamp(c - 2 + j, 0, height - 1)) * out_width;
+    }
+    float* dst = out + static_cast<std::ptrdiff_t>(y) * out_width;
+    for (int x = 0; x < out_width; ++x) {
+      dst[x] = (r[0][x] + r[4][x] + 4.0F * (r[1][x] + r[3][x]) + 6.0F * r[2][x]) * (1.0F / 16.0F);
+    }
+  }
+}
+
+// The kernels below take __restrict row pointers: with five or more streams GCC
+// gives up on runtime alias checks and would leave the loops scalar.
+
+// Mean-frame gradients (levels/px) and the five structure-tensor products.
+void TensorProductsRow(const float* __restrict s, const float* __restrict s_up,
+                       const float* __restrict s_down, const float* __restrict d,
+                       float* __restrict pxx, float* __restrict pxy, float* __restrict pyy,
+                       float* __restrict pxt, float* __restrict pyt, int x0, int x1) {
+  for (int x = x0; x < x1; ++x) {
+    // S = I1 + I2, so (S(x+1) - S(x-1)) / 4 is the central difference of the mean frame.
+    const float gx = 0.25F * (s[x + 1] - s[x - 1]);
+    const float gy = 0.25F * (s_down[x] - s_up[x]);
+    const float gt = d[x];
+    pxx[x] = gx * gx;
+    pxy[x] = gx * gy;
+    pyy[x] = gy * gy;
+    pxt[x] = gx * gt;
+    pyt[x] = gy * gt;
+  }
+}
+
+// Horizontal box sum of width 2 R + 1. Summing the taps in registers (not
+// accumulating into ws tap by tap) keeps it one load per tap and one store.
+template <int R>
+void HorizontalBoxRowFixed(const float* __restrict cs, float* __restrict ws, int x0, int x1) {
+  for (int x = x0; x < x1; ++x) {
+    float total = cs[x];
+    for (int j = 1; j <= R; ++j) total += cs[x - j] + cs[x + j];
+    ws[x] = total;
+  }
+}
+
+void HorizontalBoxRow(const float* __restrict cs, float* __restrict ws, int x0, int x1, int r) {
+  switch (r) {
+    case 1:
+      HorizontalBoxRowFixed<1>(cs, ws, x0, x1);
+      return;
+    case 2:
+      HorizontalBoxRowFixed<2>(cs, ws, x0, x1);
+      return;
+    case 3:
+      HorizontalBoxRowFixed<3>(cs, ws, x0, x1);
+      return;
+    case 4:
+      HorizontalBoxRowFixed<4>(cs, ws, x0, x1);
+      return;
+    default:
+      break;
+  }
+  for (int x = x0; x < x1; ++x) {
+    float total = 0.0F;
+    for (int j = -r; j <= r; ++j) total += cs[x + j];
+    ws[x] = total;
+  }
+}
+
+// Per-pixel 2x2 solve of [a b; b c] (u, v) = -(p, q) with the eigenvalue test.
+void SolveRow(const float* __restrict a, const float* __restrict b, const float* __restrict c,
+              const float* __restrict p, const float* __restrict q, float* __restrict u,
+              float* __restrict v, float* __restrict valid, int x0, int x1, float threshold) {
+  for (int x = x0; x < x1; ++x) {
+    const float half_trace = 0.5F * (a[x] + c[x]);
+    const float half_diff = 0.5F * (a[x] - c[x]);
+    const float min_eigenvalue = half_trace - std::sqrt(half_diff * half_diff + b[x] * b[x]);
+    const bool ok = min_eigenvalue >= threshold;
+    const float det = a[x] * c[x] - b[x] * b[x];
+    // ok implies det >= threshold^2 > 0. Selecting the operands (not the
+    // division) keeps the loop branch-free, so it vectorises, and leaves
+    // rejected pixels at exactly 0.
+    const float mask = ok ? 1.0F : 0.0F;
+    const float inverse = mask / (ok ? det : 1.0F);
+    u[x] = (b[x] * q[x] - c[x] * p[x]) * inverse;
+    v[x] = (b[x] * p[x] - a[x] * q[x]) * inverse;
+    valid[x] = mask;
+  }
+}
+
+}  // namespace
+
+LucasKanade::LucasKanade(const LucasKanadeOptions& options) : options_(options) {
+  if (options.window_px < 3 || options.window_px > 31 || options.window_px % 2 == 0) {
+    throw std::invalid_argument("LucasKanade: expected window_px odd in 3..31, found " +
+                                std::to_string(options.window_px));
+  }
+  if (!(options.min_eigenvalue > 0.0) || !std::isfinite(options.min_eigenvalue)) {
+    throw std::invalid_argument("LucasKanade: expected min_eigenvalue > 0 (levels/px)^2, found " +
+                                std::to_string(options.min_eigenvalue));
+  }
+  if (options.pyramid_levels < 1 || options.pyramid_levels > 6) {
+    throw std::invalid_argument("LucasKanade: expected pyramid_levels in 1..6, found " +
+                                std::to_string(options.pyramid_levels));
+  }
+  if (options.iterations < 1 || options.iterations > 10) {
+    throw std::invalid_argument("LucasKanade: expected iterations in 1..10, found " +
+                                std::to_string(options.iterations));
+  }
+}
+
+FlowResult LucasKanade::DoCompute(ImageView previous, ImageView current) {
+  return Run(previous, current, nullptr);
+}
+
+FlowResult LucasKanade::DoComputeDense(ImageView previous, ImageView current, DenseField* field) {
+  return Run(previous, current, field);
+}
+
+void LucasKanade::BuildPyramid(ImageView previous, ImageView current) {
+  int count = 1;
+  {
+    int w = previous.width;
+    int h = previous.height;
+    while (count < options_.pyramid_levels && w / 2 >= MinimumSizePx() &&
+           h / 2 >= MinimumSizePx()) {
+      w /= 2;
+      h /= 2;
+      ++count;
+    }
+  }
+  if (static_cast<int>(levels_.size()) != count) levels_.resize(static_cast<std::size_t>(count));
+  int w = previous.width;
+  int h = previous.height;
+  for (Level& level : levels_) {
+    level.width = w;
+    level.height = h;
+    const auto pixels = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+    ResizeIfNeeded(level.previous, pixels);
+    ResizeIfNeeded(level.current, pixels);
+    w /= 2;
+    h /= 2;
+  }
+  const auto full = static_cast<std::size_t>(previous.width) * previous.height;
+  ResizeIfNeeded(warped_, full);
+  ResizeIfNeeded(sum_, full);
+  ResizeIfNeeded(difference_, full);
+  for (int k = 0; k < 5; ++k) {
+    ResizeIfNeeded(products_[k], full);
+    ResizeIfNeeded(column_sums_[k], static_cast<std::size_t>(previous.width));
+    ResizeIfNeeded(window_sums_[k], static_cast<std::size_t>(previous.width));
+  }
+  ResizeIfNeeded(row_u_, static_cast<std::size_t>(previous.width));
+  ResizeIfNeeded(row_v_, static_cast<std::size_t>(previous.width));
+  ResizeIfNeeded(row_valid_, static_cast<std::size_t>(previous.width));
+  ResizeIfNeeded(downsample_rows_, full / 2 + static_cast<std::size_t>(previous.height));
+
+  ConvertToFloat(previous, levels_[0].previous.data());
+  ConvertToFloat(current, levels_[0].current.data());
+  for (std::size_t l = 1; l < levels_.size(); ++l) {
+    const Level& fine = levels_[l - 1];
+    Level& coarse = levels_[l];
+    Downsample(fine.previous.data(), fine.width, fine.height, coarse.previous.data(), coarse.width,
+               coarse.height, downsample_rows_.data());
+    Downsample(fine.current.data(), fine.width, fine.height, coarse.current.data(), coarse.width,
+               coarse.height, downsample_rows_.data());
+  }
+}
+
+LucasKanade::LevelSums LucasKanade::SolveLevel(const Level& level, float prior_u_px,
+                                               float prior_v_px, DenseField* field) {
+  const int w = level.width;
+  const int h = level.height;
+  const int r = options_.window_px / 2;
+  const int ix = static_cast<int>(std::floor(prior_u_px));
+  const int iy = static_cast<int>(std::floor(prior_v_px));
+  const float fx = prior_u_px - static_cast<float>(ix);
+  const float fy = prior_v_px - static_cast<float>(iy);
+  // Pixels whose bilinear source (x + ix .. x + ix + 1) lies inside the frame.
+  const int wx0 = std::max(0, -ix);
+  const int wx1 = std::min(w, w - 1 - ix);
+  const int wy0 = std::max(0, -iy);
+  const int wy1 = std::min(h, h - 1 - iy);
+  // Central differences need one more pixel on each side; the window r more.
+  const int gx0 = wx0 + 1;
+  const int gx1 = wx1 - 1;
+  const int gy0 = wy0 + 1;
+  const int gy1 = wy1 - 1;
+  const int sx0 = gx0 + r;
+  const int sx1 = gx1 - r;
+  const int sy0 = gy0 + r;
+  const int sy1 = gy1 - r;
+  LevelSums sums;
+  if (sx1 <= sx0 || sy1 <= sy0) return sums;
+  sums.candidates = static_cast<long long>(sx1 - sx0) * (sy1 - sy0);
+
+  // 1. Warp the current frame by the prior (constant bilinear weights), and form
+  //    S = I1 + I2w (for the mean-of-both-frames gradient) and It = I2w - I1.
+  const float w00 = (1.0F - fx) * (1.0F - fy);
+  const float w10 = fx * (1.0F - fy);
+  const float w01 = (1.0F - fx) * fy;
+  const float w11 = fx * fy;
+  const float* prev = level.previous.data();
+  const float* cur = level.current.data();
+  float* sum = sum_.data();
+  float* diff = difference_.data();
+  for (int y = wy0; y < wy1; ++y) {
+    const float* a = cur + static_cast<std::ptrdiff_t>(y + iy) * w + ix;
+    const float* b = a + w;
+    const float* p = prev + static_cast<std::ptrdiff_t>(y) * w;
+    float* s = sum + static_cast<std::ptrdiff_t>(y) * w;
+    float* d = diff + static_cast<std::ptrdiff_t>(y) * w;
+    for (int x = wx0; x < wx1; ++x) {
+      const float warped = w00 * a[x] + w10 * a[x + 1] + w01 * b[x] + w11 * b[x + 1];
+      s[x] = p[x] + warped;
+      d[x] = warped - p[x];
+    }
+  }
+
+  // 2. Gradients and the five structure-tensor products.
+  for (int y = gy0; y < gy1; ++y) {
+    const std::ptrdiff_t o = static_cast<std::ptrdiff_t>(y) * w;
+    TensorProductsRow(sum + o, sum + o - w, sum + o + w, diff + o, products_[0].data() + o,
+                      products_[1].data() + o, products_[2].data() + o, products_[3].data() + o,
+                      products_[4].data() + o, gx0, gx1);
+  }
+
+  // 3. Box sums: running column sums down the rows, direct sums along a row;
+  //    4. per-pixel 2x2 solve with the eigenvalue test; 5. mean of valid pixels.
+  const auto n = static_cast<float>(options_.window_px * options_.window_px);
+  const float threshold = static_cast<float>(options_.min_eigenvalue) * n;
+  for (int k = 0; k < 5; ++k) {
+    float* cs = column_sums_[k].data();
+    const float* pk = products_[k].data();
+    for (int x = gx0; x < gx1; ++x) cs[x] = 0.0F;
+    for (int j = sy0 - r; j <= sy0 + r; ++j) {
+      const float* row = pk + static_cast<std::ptrdiff_t>(j) * w;
+      for (int x = gx0; x < gx1; ++x) cs[x] += row[x];
+    }
+  }
+  const bool write_field = field != nullptr;
+  double total_u = 0.0;
+  double total_v = 0.0;
+  double total_valid = 0.0;
+  for (int y = sy0; y < sy1; ++y) {
+    if (y > sy0) {
+      for (int k = 0; k < 5; ++k) {
+        float* cs = column_sums_[k].data();
+        const float* add = products_[k].data() + static_cast<std::ptrdiff_t>(y + r) * w;
+        const float* sub = products_[k].data() + static_cast<std::ptrdiff_t>(y - r - 1) * w;
+        for (int x = gx0; x < gx1; ++x) cs[x] += add[x] - sub[x];
+      }
+    }
+    for (int k = 0; k < 5; ++k) {
+      HorizontalBoxRow(column_sums_[k].data(), window_sums_[k].data(), sx0, sx1, r);
+    }
+    SolveRow(window_sums_[0].data(), window_sums_[1].data(), window_sums_[2].data(),
+             window_sums_[3].data(), window_sums_[4].data(), row_u_.data(), row_v_.data(),
+             row_valid_.data(), sx0, sx1, threshold);
+    const float* ru = row_u_.data();
+    const float* rv = row_v_.data();
+    const float* rk = row_valid_.data();
+    float acc_u[kLanes] = {};
+    float acc_v[kLanes] = {};
+    float acc_k[kLanes] = {};
+    int x = sx0;
+    for (; x + kLanes <= sx1; x += kLanes) {
+      for (int j = 0; j < kLanes; ++j) {
+        acc_u[j] += ru[x + j];
+        acc_v[j] += rv[x + j];
+        acc_k[j] += rk[x + j];
+      }
+    }
+    for (; x < sx1; ++x) {
+      acc_u[0] += ru[x];
+      acc_v[0] += rv[x];
+      acc_k[0] += rk[x];
+    }
+    for (int j = 0; j < kLanes; ++j) {
+      total_u += acc_u[j];
+      total_v += acc_v[j];
+      total_valid += acc_k[j];
+    }
+    if (write_field) {
+      const std::ptrdiff_t o = static_cast<std::ptrdiff_t>(y) * w;
+      float* fu = field->u_px.data() + o;
+      float* fv = field->v_px.data() + o;
+      std::uint8_t* fk = field->valid.data() + o;
+      for (int xx = sx0; xx < sx1; ++xx) {
+        // ru, rv are already 0 where the pixel was rejected.
+        fu[xx] = rk[xx] * prior_u_px + ru[xx];
+        fv[xx] = rk[xx] * prior_v_px + rv[xx];
+        fk[xx] = static_cast<std::uint8_t>(rk[xx]);
+      }
+    }
+  }
+  sums.sum_u_px = total_u;
+  sums.sum_v_px = total_v;
+  sums.valid = static_cast<long long>(std::llround(total_valid));
+  return sums;
+}
+
+FlowResult LucasKanade::Run(ImageView previous, ImageView current, DenseField* field) {
+  BuildPyramid(previous, current);
+  double u_px = 0.0;
+  double v_px = 0.0;
+  LevelSums last;
+  for (int l = static_cast<int>(levels_.size()) - 1; l >= 0; --l) {
+    const Level& level = levels_[static_cast<std::size_t>(l)];
+    if (l + 1 < static_cast<int>(levels_.size())) {
+      u_px *= 2.0;
+      v_px *= 2.0;
+    }
+    // A prior beyond half the frame leaves no overlap to measure; such a
+    // prior can only come from a bad coarse estimate, so restart from zero.
+    if (std::abs(u_px) > 0.5 * level.width || std::abs(v_px) > 0.5 * level.height) {
+      u_px = 0.0;
+      v_px = 0.0;
+    }
+    for (int it = 0; it < options_.iterations; ++it) {
+      const bool finest_last = l == 0 && it + 1 == options_.iterations;
+      last = SolveLevel(level, static_cast<float>(u_px), static_cast<float>(v_px),
+                        finest_last ? field : nullptr);
+      if (last.valid == 0) break;
+      u_px += last.sum_u_px / static_cast<double>(last.valid);
+      v_px += last.sum_v_px / static_cast<double>(last.valid);
+    }
+  }
+  FlowResult result;
+  if (last.valid == 0 || last.candidates == 0) return result;
+  result.dx_px = u_px;
+  result.dy_px = v_px;
+  result.valid_pixels = static_cast<int>(last.valid);
+  result.confidence = static_cast<double>(last.valid) / static_cast<double>(last.candidates);
+  return result;
+}
+
+}  // namespace beeloop::flow

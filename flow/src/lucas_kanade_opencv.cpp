@@ -1,0 +1,118 @@
+#include "beeloop/flow/lucas_kanade_opencv.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/core.hpp>
+#include <opencv2/video/tracking.hpp>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace beeloop::flow {
+
+struct LucasKanadeOpenCv::Impl {
+  int width = 0;
+  int height = 0;
+  std::vector<cv::Point2f> points;
+  std::vector<cv::Point2f> tracked;
+  std::vector<unsigned char> status;
+  std::vector<float> error;
+};
+
+namespace {
+
+cv::Mat Wrap(ImageView image) {
+  // cv::Mat has no const view; the data is only read.
+  return {image.height, image.width, CV_8UC1, const_cast<std::uint8_t*>(image.data),
+          static_cast<std::size_t>(image.stride_bytes)};
+}
+
+void Require(bool ok, const std::string& what, double found) {
+  if (!ok) {
+    throw std::invalid_argument("LucasKanadeOpenCv: expected " + what + ", found " +
+                                std::to_string(found));
+  }
+}
+
+}  // namespace
+
+LucasKanadeOpenCv::LucasKanadeOpenCv(const LucasKanadeOpenCvOptions& options)
+    : options_(options), impl_(std::make_unique<Impl>()) {
+  Require(options.window_px >= 3 && options.window_px <= 63 && options.window_px % 2 == 1,
+          "window_px odd in 3..63", options.window_px);
+  Require(options.pyramid_levels >= 0 && options.pyramid_levels <= 8, "pyramid_levels in 0..8",
+          options.pyramid_levels);
+  Require(options.grid_step_px >= 1 && options.grid_step_px <= 64, "grid_step_px in 1..64",
+          options.grid_step_px);
+  Require(options.margin_px >= 0, "margin_px >= 0", options.margin_px);
+  Require(options.max_iterations >= 1 && options.max_iterations <= 100, "max_iterations in 1..100",
+          options.max_iterations);
+  Require(options.epsilon_px > 0.0 && std::isfinite(options.epsilon_px), "epsilon_px > 0",
+          options.epsilon_px);
+  Require(options.min_eigenvalue >= 0.0 && std::isfinite(options.min_eigenvalue),
+          "min_eigenvalue >= 0", options.min_eigenvalue);
+  Require(options.max_error_level > 0.0, "max_error_level > 0", options.max_error_level);
+}
+
+LucasKanadeOpenCv::~LucasKanadeOpenCv() = default;
+
+int LucasKanadeOpenCv::MinimumSizePx() const { return std::max(3, 2 * options_.margin_px + 1); }
+
+FlowResult LucasKanadeOpenCv::DoCompute(ImageView previous, ImageView current) {
+  return Run(previous, current, nullptr);
+}
+
+FlowResult LucasKanadeOpenCv::DoComputeDense(ImageView previous, ImageView current,
+                                             DenseField* field) {
+  return Run(previous, current, field);
+}
+
+FlowResult LucasKanadeOpenCv::Run(ImageView previous, ImageView current, DenseField* field) {
+  Impl& impl = *impl_;
+  if (impl.width != previous.width || impl.height != previous.height) {
+    impl.width = previous.width;
+    impl.height = previous.height;
+    impl.points.clear();
+    const int m = options_.margin_px;
+    for (int y = m; y < previous.height - m; y += options_.grid_step_px) {
+      for (int x = m; x < previous.width - m; x += options_.grid_step_px) {
+        impl.points.emplace_back(static_cast<float>(x), static_cast<float>(y));
+      }
+    }
+  }
+  FlowResult result;
+  if (impl.points.empty()) return result;
+  const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
+                                  options_.max_iterations, options_.epsilon_px);
+  cv::calcOpticalFlowPyrLK(Wrap(previous), Wrap(current), impl.points, impl.tracked, impl.status,
+                           impl.error, cv::Size(options_.window_px, options_.window_px),
+                           options_.pyramid_levels, criteria, 0, options_.min_eigenvalue);
+  double sum_u = 0.0;
+  double sum_v = 0.0;
+  int kept = 0;
+  for (std::size_t i = 0; i < impl.points.size(); ++i) {
+    const double u = impl.tracked[i].x - impl.points[i].x;
+    const double v = impl.tracked[i].y - impl.points[i].y;
+    const bool ok = impl.status[i] != 0 && impl.error[i] <= options_.max_error_level &&
+                    std::isfinite(u) && std::isfinite(v);
+    if (!ok) continue;
+    sum_u += u;
+    sum_v += v;
+    ++kept;
+    if (field != nullptr) {
+      const auto index = static_cast<std::size_t>(impl.points[i].y) * field->width +
+                         static_cast<std::size_t>(impl.points[i].x);
+      field->u_px[index] = static_cast<float>(u);
+      field->v_px[index] = static_cast<float>(v);
+      field->valid[index] = 1;
+    }
+  }
+  if (kept == 0) return result;
+  result.dx_px = sum_u / kept;
+  result.dy_px = sum_v / kept;
+  result.valid_pixels = kept;
+  result.confidence = static_cast<double>(kept) / static_cast<double>(impl.points.size());
+  return result;
+}
+
+}  // namespace beeloop::flow

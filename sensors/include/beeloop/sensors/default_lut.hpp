@@ -1,0 +1,23 @@
+#pragma once
+/// Where the default (synthetic) LUT lives in the build and install trees.
+
+#include <filesystem>
+#include <vector>
+
+namespace beeloop::sensors {
+
+/// File name of the LUT the build makes from the synthetic model.
+inline constexpr const char* kDefaultLutFileName = "firefly_synthetic.lut";
+
+/// Folders searched for LUTs, in order: $BEELOOP_LUT_DIR if set;
+/// <dir of libbeeloop_sensors>/../share/beeloop/luts (build tree and a
+/// lib/ install); <dir>/../../share/beeloop/luts (a lib/<multiarch>/ install);
+/// the configured install prefix's share/beeloop/luts.
+[[nodiscard]] std::vector<std::filesystem::path> LutSearchPaths();
+
+/// The first `file_name` found in LutSearchPaths(). Throws std::runtime_error
+/// listing every path searched when none has it.
+[[nodiscard]] std::filesystem::path FindLut(
+    const std::filesystem::path& file_name = kDefaultLutFileName);
+
+}  // namespace beeloop::sensors

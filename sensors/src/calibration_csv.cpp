@@ -1,0 +1,148 @@
+#include "beeloop/sensors/calibration_csv.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <istream>
+#include <ostream>
+#include <string_view>
+#include <unordered_map>
+
+namespace beeloop::sensors {
+namespace {
+
+std::string Quote(std::string_view s) { return "'" + std::string(s) + "'"; }
+
+std::uint8_t ParseChannel(std::string_view field, const char* name, const std::string& source,
+                          std::size_t line) {
+  unsigned value = 0;
+  const char* end = field.data() + field.size();
+  const auto [ptr, ec] = std::from_chars(field.data(), end, value);
+  if (field.empty() || ec != std::errc() || ptr != end || value > 255) {
+    throw CalibrationCsvError(
+        source, line,
+        std::string("column '") + name + "': expected an integer 0..255, found " + Quote(field));
+  }
+  return static_cast<std::uint8_t>(value);
+}
+
+double ParseResponse(std::string_view field, const std::string& source, std::size_t line) {
+  double value = 0.0;
+  const char* end = field.data() + field.size();
+  const auto [ptr, ec] = std::from_chars(field.data(), end, value, std::chars_format::general);
+  if (field.empty() || ec != std::errc() || ptr != end || !std::isfinite(value) || value < 0.0 ||
+      value > 255.0) {
+    throw CalibrationCsvError(
+        source, line,
+        "column 'response': expected a number in [0, 255] ADC codes, found " + Quote(field));
+  }
+  return value;
+}
+
+}  // namespace
+
+std::vector<CalibrationSample> ParseCalibrationCsv(std::istream& in,
+                                                   const std::string& source_name) {
+  std::vector<CalibrationSample> samples;
+  std::unordered_map<std::uint32_t, std::size_t> first_line_of_colour;
+  std::string text;
+  std::size_t line_number = 0;
+  bool saw_blank = false;
+  std::size_t blank_line = 0;
+  while (std::getline(in, text)) {
+    ++line_number;
+    if (!text.empty() && text.back() == '\r') text.pop_back();
+    if (text.empty()) {
+      // A blank line is only fine as the very end of the file; remember it
+      // and complain if anything follows.
+      if (!saw_blank) blank_line = line_number;
+      saw_blank = true;
+      continue;
+    }
+    if (saw_blank) {
+      throw CalibrationCsvError(source_name, blank_line,
+                                "expected a row 'r,g,b,response', found an empty line");
+    }
+    if (line_number == 1) {
+      if (text != "r,g,b,response") {
+        throw CalibrationCsvError(source_name, 1,
+                                  "expected the header 'r,g,b,response', found " + Quote(text));
+      }
+      continue;
+    }
+    std::string_view fields[4];
+    std::size_t count = 0;
+    std::string_view rest(text);
+    while (true) {
+      const std::size_t comma = rest.find(',');
+      if (count < 4) fields[count] = rest.substr(0, comma);
+      ++count;
+      if (comma == std::string_view::npos) break;
+      rest.remove_prefix(comma + 1);
+    }
+    if (count != 4) {
+      throw CalibrationCsvError(source_name, line_number,
+                                "expected 4 fields 'r,g,b,response', found " +
+                                    std::to_string(count) + " in " + Quote(text));
+    }
+    CalibrationSample s;
+    s.r = ParseChannel(fields[0], "r", source_name, line_number);
+    s.g = ParseChannel(fields[1], "g", source_name, line_number);
+    s.b = ParseChannel(fields[2], "b", source_name, line_number);
+    s.response_codes = ParseResponse(fields[3], source_name, line_number);
+    const auto key = static_cast<std::uint32_t>(IntensityLut::Index(s.r, s.g, s.b));
+    const auto [it, inserted] = first_line_of_colour.emplace(key, line_number);
+    if (!inserted) {
+      throw CalibrationCsvError(source_name, line_number,
+                                "duplicate colour (" + std::to_string(s.r) + ", " +
+                                    std::to_string(s.g) + ", " + std::to_string(s.b) +
+                                    "), first given on line " + std::to_string(it->second) +
+                                    "; average repeated measurements into one row");
+    }
+    samples.push_back(s);
+  }
+  if (in.bad()) throw CalibrationCsvError(source_name, line_number + 1, "read error");
+  if (line_number == 0) {
+    throw CalibrationCsvError(source_name, 1,
+                              "expected the header 'r,g,b,response', found an empty file");
+  }
+  if (samples.empty()) {
+    throw CalibrationCsvError(source_name, 2, "expected at least one sample row, found none");
+  }
+  return samples;
+}
+
+std::vector<CalibrationSample> ReadCalibrationCsv(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) {
+    throw std::runtime_error("ReadCalibrationCsv: cannot open '" + path.string() +
+                             "': " + std::strerror(errno));
+  }
+  return ParseCalibrationCsv(in, path.string());
+}
+
+void WriteCalibrationCsv(std::ostream& out, std::span<const CalibrationSample> samples) {
+  out << "r,g,b,response\n";
+  char buf[64];
+  for (const CalibrationSample& s : samples) {
+    const auto result = std::to_chars(buf, buf + sizeof buf, s.response_codes);
+    out << int{s.r} << ',' << int{s.g} << ',' << int{s.b} << ','
+        << std::string_view(buf, static_cast<std::size_t>(result.ptr - buf)) << '\n';
+  }
+}
+
+void WriteCalibrationCsv(const std::filesystem::path& path,
+                         std::span<const CalibrationSample> samples) {
+  std::ofstream out(path);
+  if (!out) {
+    throw std::runtime_error("WriteCalibrationCsv: cannot create '" + path.string() +
+                             "': " + std::strerror(errno));
+  }
+  WriteCalibrationCsv(out, samples);
+  out.flush();
+  if (!out)
+    throw std::runtime_error("WriteCalibrationCsv: write failed for '" + path.string() + "'");
+}
+
+}  // namespace beeloop::sensors

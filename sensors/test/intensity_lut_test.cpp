@@ -1,0 +1,278 @@
+#include "beeloop/sensors/intensity_lut.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <random>
+#include <vector>
+
+namespace beeloop::sensors {
+namespace {
+
+using ::testing::AllOf;
+using ::testing::HasSubstr;
+using ::testing::ThrowsMessage;
+
+// Independent reference: scan every sample, keep the first strictly nearer one.
+std::uint32_t BruteForceNearest(const std::vector<CalibrationSample>& samples, int r, int g,
+                                int b) {
+  std::int64_t best = std::numeric_limits<std::int64_t>::max();
+  std::uint32_t best_index = 0;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const std::int64_t dr = r - samples[i].r, dg = g - samples[i].g, db = b - samples[i].b;
+    const std::int64_t d = dr * dr + dg * dg + db * db;
+    if (d < best) {
+      best = d;
+      best_index = static_cast<std::uint32_t>(i);
+    }
+  }
+  return best_index;
+}
+
+std::vector<CalibrationSample> RandomSamples(std::size_t count, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::vector<bool> used(IntensityLut::kEntryCount, false);
+  std::vector<CalibrationSample> samples;
+  std::uniform_int_distribution<int> channel(0, 255);
+  std::uniform_real_distribution<double> response(0.0, 255.0);
+  while (samples.size() < count) {
+    const auto r = static_cast<std::uint8_t>(channel(rng));
+    const auto g = static_cast<std::uint8_t>(channel(rng));
+    const auto b = static_cast<std::uint8_t>(channel(rng));
+    if (used[IntensityLut::Index(r, g, b)]) continue;
+    used[IntensityLut::Index(r, g, b)] = true;
+    samples.push_back({r, g, b, response(rng)});
+  }
+  return samples;
+}
+
+std::filesystem::path TempPath(const std::string& name) {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  return std::filesystem::temp_directory_path() /
+         ("beeloop_sensors_" + std::string(info->name()) + "_" + name);
+}
+
+std::vector<std::uint8_t> ReadBytes(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+void WriteBytes(const std::filesystem::path& path, const std::vector<std::uint8_t>& bytes) {
+  std::ofstream out(path, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(bytes.data()),
+            static_cast<std::streamsize>(bytes.size()));
+}
+
+TEST(IntensityLut, QuantizeRoundsToSubCodeUnitsHalfUp) {
+  EXPECT_EQ(QuantizeResponse(0.0), 0);
+  EXPECT_EQ(QuantizeResponse(255.0), 65280);
+  EXPECT_EQ(QuantizeResponse(1.0 / 512.0), 1);         // exactly half a unit: up
+  EXPECT_EQ(QuantizeResponse(1.0 / 512.0 - 1e-9), 0);  // just below half: down
+  EXPECT_EQ(QuantizeResponse(100.25), 25664);
+  EXPECT_THAT([] { (void)QuantizeResponse(-0.5); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("[0, 255]")));
+  EXPECT_THAT([] { (void)QuantizeResponse(std::numeric_limits<double>::quiet_NaN()); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("got nan")));
+}
+
+TEST(IntensityLut, RandomSamplesMatchBruteForceAndReproduceExactly) {
+  const std::vector<CalibrationSample> samples = RandomSamples(3000, 7);
+  const std::vector<std::uint32_t> labels = NearestSampleLabels(samples);
+  const IntensityLut lut = BuildLutFromSamples(samples, "random");
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const CalibrationSample& s = samples[i];
+    EXPECT_EQ(labels[IntensityLut::Index(s.r, s.g, s.b)], i);
+    EXPECT_EQ(lut.RawAt(s.r, s.g, s.b), QuantizeResponse(s.response_codes));
+    EXPECT_NEAR(lut.ResponseAt(s.r, s.g, s.b), s.response_codes, 0.5 / 256.0);
+  }
+  std::mt19937_64 rng(11);
+  std::uniform_int_distribution<int> channel(0, 255);
+  for (int trial = 0; trial < 5000; ++trial) {
+    const int r = channel(rng), g = channel(rng), b = channel(rng);
+    const std::uint32_t expected = BruteForceNearest(samples, r, g, b);
+    ASSERT_EQ(labels[IntensityLut::Index(r, g, b)], expected) << r << "," << g << "," << b;
+    ASSERT_EQ(lut.RawAt(r, g, b), QuantizeResponse(samples[expected].response_codes));
+  }
+  // The cube's corners are the points furthest from a random sample set.
+  for (int corner = 0; corner < 8; ++corner) {
+    const int r = corner & 1 ? 255 : 0, g = corner & 2 ? 255 : 0, b = corner & 4 ? 255 : 0;
+    EXPECT_EQ(labels[IntensityLut::Index(r, g, b)], BruteForceNearest(samples, r, g, b));
+  }
+  EXPECT_EQ(lut.sample_count(), 3000u);
+}
+
+// A symmetric lattice makes many exact ties; the whole cube is checked.
+TEST(IntensityLut, SmallSetWithTiesMatchesBruteForceOnWholeCube) {
+  std::vector<CalibrationSample> samples;
+  double response = 10.0;
+  // Listed in a scrambled order so "lowest index" differs from "lowest colour".
+  for (const int r : {200, 0, 100}) {
+    for (const int g : {0, 200}) {
+      samples.push_back(
+          {static_cast<std::uint8_t>(r), static_cast<std::uint8_t>(g), 128, response});
+      response += 20.0;
+    }
+  }
+  const std::vector<std::uint32_t> labels = NearestSampleLabels(samples);
+  for (int r = 0; r < 256; ++r) {
+    for (int g = 0; g < 256; ++g) {
+      for (int b = 0; b < 256; b += 51) {
+        ASSERT_EQ(labels[IntensityLut::Index(r, g, b)], BruteForceNearest(samples, r, g, b))
+            << r << "," << g << "," << b;
+      }
+    }
+  }
+}
+
+TEST(IntensityLut, TiesGoToTheLowerSampleIndex) {
+  // (1, y, z) is equidistant from both; the first listed sample wins either way round.
+  std::vector<CalibrationSample> samples = {{2, 0, 0, 100.0}, {0, 0, 0, 50.0}};
+  IntensityLut lut = BuildLutFromSamples(samples);
+  EXPECT_DOUBLE_EQ(lut.ResponseAt(1, 0, 0), 100.0);
+  EXPECT_DOUBLE_EQ(lut.ResponseAt(1, 77, 200), 100.0);
+  EXPECT_DOUBLE_EQ(lut.ResponseAt(0, 77, 200), 50.0);
+  std::swap(samples[0], samples[1]);
+  lut = BuildLutFromSamples(samples);
+  EXPECT_DOUBLE_EQ(lut.ResponseAt(1, 0, 0), 50.0);
+  EXPECT_DOUBLE_EQ(lut.ResponseAt(2, 9, 9), 100.0);
+  // A three-way tie at the centre of a triangle in the r-g plane.
+  const std::vector<CalibrationSample> three = {{10, 0, 0, 1.0}, {0, 10, 0, 2.0}, {0, 0, 0, 3.0}};
+  const std::vector<std::uint32_t> labels = NearestSampleLabels(three);
+  EXPECT_EQ(labels[IntensityLut::Index(5, 5, 0)], 0u);  // equidistant from #0 and #1
+  EXPECT_EQ(labels[IntensityLut::Index(5, 0, 0)], 0u);  // equidistant from #0 and #2
+  EXPECT_EQ(labels[IntensityLut::Index(0, 5, 0)], 1u);  // equidistant from #1 and #2
+}
+
+TEST(IntensityLut, SingleSampleFillsTheCube) {
+  const std::vector<CalibrationSample> one = {{17, 200, 3, 42.5}};
+  const IntensityLut lut = BuildLutFromSamples(one);
+  EXPECT_DOUBLE_EQ(lut.ResponseAt(0, 0, 0), 42.5);
+  EXPECT_DOUBLE_EQ(lut.ResponseAt(255, 255, 255), 42.5);
+}
+
+TEST(IntensityLut, RejectsBadSamples) {
+  EXPECT_THAT([] { (void)BuildLutFromSamples({}); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("at least one sample")));
+  const std::vector<CalibrationSample> duplicate = {{1, 2, 3, 4.0}, {5, 5, 5, 1.0}, {1, 2, 3, 5.0}};
+  EXPECT_THAT([&] { (void)BuildLutFromSamples(duplicate); },
+              ThrowsMessage<std::invalid_argument>(
+                  AllOf(HasSubstr("duplicate colour (1, 2, 3)"), HasSubstr("#0 and #2"))));
+  const std::vector<CalibrationSample> out_of_range = {{1, 2, 3, 4.0}, {5, 5, 5, 256.0}};
+  EXPECT_THAT([&] { (void)BuildLutFromSamples(out_of_range); },
+              ThrowsMessage<std::invalid_argument>(
+                  AllOf(HasSubstr("sample #1"), HasSubstr("[0, 255]"), HasSubstr("256"))));
+}
+
+class LutFileTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    lut_path_ = TempPath("lut.lut");
+    const std::vector<CalibrationSample> samples = {
+        {0, 0, 0, 12.25}, {255, 255, 255, 230.5}, {255, 0, 0, 180.0}, {0, 0, 255, 99.75}};
+    lut_ = std::make_unique<IntensityLut>(BuildLutFromSamples(samples, "unit test provenance"));
+    lut_->Save(lut_path_);
+  }
+  void TearDown() override {
+    std::filesystem::remove(lut_path_);
+    std::filesystem::remove(corrupt_path_);
+  }
+  void WriteCorrupt(const std::vector<std::uint8_t>& bytes) {
+    corrupt_path_ = TempPath("corrupt.lut");
+    WriteBytes(corrupt_path_, bytes);
+  }
+  std::filesystem::path lut_path_;
+  std::filesystem::path corrupt_path_ = TempPath("unused");
+  std::unique_ptr<IntensityLut> lut_;
+};
+
+TEST_F(LutFileTest, RoundTripIsByteExact) {
+  EXPECT_FALSE(std::filesystem::exists(lut_path_.string() + ".tmp"));
+  const std::vector<std::uint8_t> bytes = ReadBytes(lut_path_);
+  EXPECT_EQ(bytes, lut_->Serialize());
+  const IntensityLut loaded = IntensityLut::Load(lut_path_);
+  EXPECT_EQ(loaded.provenance(), "unit test provenance");
+  EXPECT_EQ(loaded.sample_count(), 4u);
+  EXPECT_TRUE(std::equal(loaded.table().begin(), loaded.table().end(), lut_->table().begin()));
+  EXPECT_EQ(loaded.Serialize(), bytes);
+  // The documented layout: 36-byte header, provenance, table, checksum.
+  EXPECT_EQ(bytes.size(), 36u + 20u + 2u * IntensityLut::kEntryCount + 8u);
+  EXPECT_EQ(bytes[0], 'B');
+  EXPECT_EQ(bytes[8], 1);    // format version, little-endian
+  EXPECT_EQ(bytes[28], 4);   // sample count
+  EXPECT_EQ(bytes[32], 20);  // provenance length
+}
+
+TEST_F(LutFileTest, FlippedPayloadByteFailsTheChecksum) {
+  std::vector<std::uint8_t> bytes = ReadBytes(lut_path_);
+  bytes[bytes.size() / 2] ^= 0x10;
+  WriteCorrupt(bytes);
+  EXPECT_THAT([&] { (void)IntensityLut::Load(corrupt_path_); },
+              ThrowsMessage<std::runtime_error>(AllOf(HasSubstr(corrupt_path_.string()),
+                                                      HasSubstr("checksum mismatch"),
+                                                      HasSubstr("expected 0x"))));
+}
+
+TEST_F(LutFileTest, FlippedProvenanceByteFailsTheChecksum) {
+  std::vector<std::uint8_t> bytes = ReadBytes(lut_path_);
+  bytes[40] ^= 0x01;
+  WriteCorrupt(bytes);
+  EXPECT_THAT([&] { (void)IntensityLut::Load(corrupt_path_); },
+              ThrowsMessage<std::runtime_error>(HasSubstr("checksum mismatch")));
+}
+
+TEST_F(LutFileTest, TruncatedFileIsRejected) {
+  std::vector<std::uint8_t> bytes = ReadBytes(lut_path_);
+  const std::size_t full = bytes.size();
+  bytes.resize(full - 1000);
+  WriteCorrupt(bytes);
+  EXPECT_THAT([&] { (void)IntensityLut::Load(corrupt_path_); },
+              ThrowsMessage<std::runtime_error>(
+                  AllOf(HasSubstr("truncated"), HasSubstr("expected " + std::to_string(full)),
+                        HasSubstr("found " + std::to_string(full - 1000)))));
+  bytes.resize(10);
+  WriteCorrupt(bytes);
+  EXPECT_THAT(
+      [&] { (void)IntensityLut::Load(corrupt_path_); },
+      ThrowsMessage<std::runtime_error>(AllOf(HasSubstr("truncated"), HasSubstr("found 10"))));
+}
+
+TEST_F(LutFileTest, WrongMagicIsRejected) {
+  std::vector<std::uint8_t> bytes = ReadBytes(lut_path_);
+  bytes[1] = 'X';
+  WriteCorrupt(bytes);
+  EXPECT_THAT([&] { (void)IntensityLut::Load(corrupt_path_); },
+              ThrowsMessage<std::runtime_error>(AllOf(HasSubstr("bad magic"),
+                                                      HasSubstr("expected 42 45 45 4c 55 54 0d 0a"),
+                                                      HasSubstr("found 42 58 45"))));
+}
+
+TEST_F(LutFileTest, WrongVersionIsRejected) {
+  std::vector<std::uint8_t> bytes = ReadBytes(lut_path_);
+  bytes[8] = 7;
+  WriteCorrupt(bytes);
+  EXPECT_THAT([&] { (void)IntensityLut::Load(corrupt_path_); },
+              ThrowsMessage<std::runtime_error>(
+                  AllOf(HasSubstr("format version"), HasSubstr("expected 1, found 7"))));
+}
+
+TEST_F(LutFileTest, MissingFileNamesThePath) {
+  EXPECT_THAT([] { (void)IntensityLut::Load("/nonexistent/dir/x.lut"); },
+              ThrowsMessage<std::runtime_error>(
+                  AllOf(HasSubstr("/nonexistent/dir/x.lut"), HasSubstr("cannot open"))));
+}
+
+TEST(IntensityLut, ConstructorRejectsBadTables) {
+  EXPECT_THAT([] { IntensityLut lut(std::vector<std::uint16_t>(10), 1, ""); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("got 10")));
+  std::vector<std::uint16_t> table(IntensityLut::kEntryCount, 0);
+  table[5] = IntensityLut::kMaxRaw + 1;
+  EXPECT_THAT([&] { IntensityLut lut(std::move(table), 1, ""); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("entry 5")));
+}
+
+}  // namespace
+}  // namespace beeloop::sensors

@@ -37,3 +37,4 @@ function(beeloop_add_test)
                        DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "BEELOOP_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endfunction()
+include(BeeloopPlugin)

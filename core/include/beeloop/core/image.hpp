@@ -30,8 +30,7 @@ struct ImageView {
 class Image {
  public:
   Image() = default;
-  Image(int width, int height, int channels)
-      : width_(width), height_(height), channels_(channels) {
+  Image(int width, int height, int channels) : width_(width), height_(height), channels_(channels) {
     if (width < 0 || height < 0 || (channels != 1 && channels != 3)) {
       throw std::invalid_argument("Image: expected width, height >= 0 and 1 or 3 channels, got " +
                                   std::to_string(width) + "x" + std::to_string(height) + "x" +

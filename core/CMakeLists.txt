@@ -1,0 +1,27 @@
+# Core: interfaces, plugin loader, configuration, scheduler, recording.
+# Knows nothing of any domain type.
+configure_file(version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/include/beeloop/core/version.hpp @ONLY)
+
+beeloop_add_library(NAME core
+  SOURCES src/parameters.cpp src/component.cpp src/plugin_loader.cpp src/config.cpp
+          src/atomic_file.cpp src/simulation.cpp
+  DEPS Threads::Threads ${CMAKE_DL_LIBS}
+  PRIVATE_DEPS yaml-cpp fmt::fmt)
+target_include_directories(beeloop_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/beeloop/core/version.hpp
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/beeloop/core)
+
+# Plotting script: share/beeloop/python in both build and install trees.
+configure_file(python/beeloop_plot.py ${PROJECT_BINARY_DIR}/share/beeloop/python/beeloop_plot.py COPYONLY)
+install(FILES python/beeloop_plot.py DESTINATION ${CMAKE_INSTALL_DATADIR}/beeloop/python)
+
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+add_executable(beeloop cli/main.cpp)
+target_compile_options(beeloop PRIVATE ${BEELOOP_WARNING_FLAGS})
+target_link_libraries(beeloop PRIVATE beeloop::core CLI11::CLI11 fmt::fmt ${OpenCV_LIBS})
+install(TARGETS beeloop RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+if(BEELOOP_BUILD_TESTS)
+  add_subdirectory(test)
+endif()

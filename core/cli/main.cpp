@@ -1,0 +1,369 @@
+// beeloop: command-line front end.
+//
+// Exit codes: 0 success, 1 a run or tool failed, 2 bad input (configuration,
+// arguments, plugin not found). Subcommands this binary does not know are
+// looked up as `beeloop-<name>` next to it (git-style), so domain parts ship
+// their own tools (e.g. `beeloop calibrate` is sensors' beeloop-calibrate).
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+
+#include "beeloop/core/atomic_file.hpp"
+#include "beeloop/core/config.hpp"
+#include "beeloop/core/flow.hpp"
+#include "beeloop/core/plugin_loader.hpp"
+#include "beeloop/core/sensor.hpp"
+#include "beeloop/core/simulation.hpp"
+#include "beeloop/core/version.hpp"
+
+namespace fs = std::filesystem;
+using beeloop::PluginLoader;
+
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitFailed = 1;
+constexpr int kExitBadInput = 2;
+
+fs::path SelfDirectory() {
+  std::error_code ec;
+  return fs::read_symlink("/proc/self/exe", ec).parent_path();
+}
+
+/// Redraw plot.png of a run folder with the bundled matplotlib script.
+int Plot(const fs::path& run_dir) {
+  const fs::path script = beeloop::DataDirectory() / "python" / "beeloop_plot.py";
+  if (!fs::exists(script)) {
+    std::cerr << "beeloop plot: plotting script not found at " << script << "\n";
+    return kExitFailed;
+  }
+  const char* python = std::getenv("BEELOOP_PYTHON");
+  // Debian's python3 carries matplotlib (python3-matplotlib); a pyenv shim on PATH may not.
+  std::string interpreter =
+      python ? python : (fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3");
+  const std::string cmd =
+      fmt::format("'{}' '{}' '{}'", interpreter, script.string(), run_dir.string());
+  int rc = std::system(cmd.c_str());
+  if (rc != 0) {
+    std::cerr << "beeloop plot: " << cmd << " failed (is python3-matplotlib installed?)\n";
+    return kExitFailed;
+  }
+  return kExitOk;
+}
+
+int RunCommand(const std::string& config_path, const std::vector<std::string>& overrides,
+               const std::string& output_dir, bool quiet) {
+  PluginLoader loader;
+  std::vector<std::string> all = overrides;
+  if (!output_dir.empty()) all.push_back("run.output_dir=" + output_dir);
+  beeloop::RunConfig config = beeloop::LoadRunConfig(config_path, all, loader);
+  beeloop::Simulation simulation(std::move(config), loader);
+  const std::string mode = simulation.config().run.GetString("progress");
+  const bool show = mode == "on" || (mode == "auto" && ::isatty(STDERR_FILENO));
+  const auto wall_start = std::chrono::steady_clock::now();
+  beeloop::Simulation::Progress progress;
+  if (show) {
+    progress = [wall_start](double fraction, double eta_s) {
+      const double elapsed =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+      if (elapsed < 2.0) return;  // short runs stay quiet
+      std::fprintf(stderr, "\r  %5.1f%%  elapsed %6.1f s  ETA %6.1f s ", 100 * fraction, elapsed,
+                   eta_s);
+      std::fflush(stderr);
+    };
+  }
+  if (!quiet) {
+    std::cout << fmt::format("beeloop {}: {} ({} clock)\n", beeloop::kVersionString, config_path,
+                             simulation.real_time() ? "real-time" : "virtual");
+  }
+  beeloop::RunResult result = simulation.Run(progress);
+  if (show) std::fprintf(stderr, "\r%60s\r", "");
+  const auto& m = result.metrics;
+  if (!quiet) {
+    std::cout << fmt::format(
+        "  status: {}{}\n  virtual time {:.2f} s in {:.2f} s wall: real-time factor {:.1f}\n"
+        "  max |{}'|: {:.4f} m/s true, {:.4f} m/s estimated\n"
+        "  convergence (<{} m/s for {} s): {} true, {} estimated\n  written to {}\n",
+        m.status, m.status_message.empty() ? "" : " (" + m.status_message + ")",
+        result.virtual_time_s, result.wall_time_s, result.real_time_factor,
+        simulation.config().run.GetString("metrics_axis") == "x" ? "X" : "Z",
+        m.max_abs_velocity_mps, m.max_abs_velocity_estimate_mps,
+        simulation.config().run.GetDouble("convergence_threshold_mps"),
+        simulation.config().run.GetDouble("convergence_hold_s"),
+        std::isnan(m.convergence_time_s) ? "never" : fmt::format("{:.2f} s", m.convergence_time_s),
+        std::isnan(m.convergence_time_estimate_s)
+            ? "never"
+            : fmt::format("{:.2f} s", m.convergence_time_estimate_s),
+        result.output_dir.string());
+  }
+  if (simulation.config().run.GetBool("plot")) {
+    if (Plot(result.output_dir) != kExitOk) std::cerr << "  (plot skipped)\n";
+  }
+  return m.status == "completed" ? kExitOk : kExitFailed;
+}
+
+int PluginsCommand(const std::string& describe, bool reference, const std::string& reference_out) {
+  PluginLoader loader;
+  if (!describe.empty()) {
+    std::cout << beeloop::DescribeClass(loader.FindAnySlot(describe));
+    return kExitOk;
+  }
+  if (reference) {
+    const std::string md = beeloop::ConfigurationReferenceMarkdown(loader);
+    if (reference_out.empty()) {
+      std::cout << md;
+    } else {
+      beeloop::WriteFileAtomically(reference_out, md);
+    }
+    return kExitOk;
+  }
+  for (const auto& slot : beeloop::SlotNames()) {
+    std::cout << slot << ":\n";
+    for (const auto& c : loader.Classes()) {
+      if (c.slot == slot) {
+        std::cout << fmt::format("  {:<24} {}{}\n", c.name, c.summary,
+                                 c.requires_real_time ? " [hardware]" : "");
+      }
+    }
+  }
+  std::cout << "searched:\n";
+  for (const auto& dir : loader.search_path()) std::cout << "  " << dir.string() << "\n";
+  for (const auto& e : loader.ScanErrors()) std::cout << "skipped: " << e << "\n";
+  return kExitOk;
+}
+
+beeloop::Image ReadGrey(const std::string& path) {
+  cv::Mat m = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  if (m.empty()) throw beeloop::ConfigError(fmt::format("{}: cannot read as an image", path));
+  beeloop::Image image(m.cols, m.rows, 1);
+  for (int y = 0; y < m.rows; ++y) {
+    std::copy(m.ptr<std::uint8_t>(y), m.ptr<std::uint8_t>(y) + m.cols, image.data() + y * m.cols);
+  }
+  return image;
+}
+
+void WritePng(const fs::path& path, const beeloop::Image& image) {
+  cv::Mat m(image.height(), image.width(), image.channels() == 3 ? CV_8UC3 : CV_8UC1,
+            const_cast<std::uint8_t*>(image.data()));
+  cv::Mat out;
+  if (image.channels() == 3) {
+    cv::cvtColor(m, out, cv::COLOR_RGB2BGR);
+  } else {
+    out = m;
+  }
+  std::vector<std::uint8_t> bytes;
+  if (!cv::imencode(".png", out, bytes)) throw beeloop::Error("PNG encoding failed");
+  beeloop::WriteFileAtomically(
+      path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+}
+
+/// Build a one-slot parameter set from `key=value` strings by way of a YAML
+/// config, so the same strict validation applies.
+int FlowCommand(const std::string& a, const std::string& b, const std::string& algorithm,
+                const std::vector<std::string>& params, double rate_hz) {
+  PluginLoader loader;
+  const beeloop::ClassInfo& info = loader.Find("flow", algorithm);
+  // Validate the parameters through a temporary config holding just this slot.
+  std::string yaml = "params:\n";
+  for (const auto& p : params) {
+    auto eq = p.find('=');
+    if (eq == std::string::npos)
+      throw beeloop::ConfigError(fmt::format("--param '{}': expected KEY=VALUE", p));
+    yaml += fmt::format("  {}: {}\n", p.substr(0, eq), p.substr(eq + 1));
+  }
+  beeloop::ParameterSet set = beeloop::ValidateSlotParameters(yaml, "params", info);
+  auto flow = loader.Create<beeloop::IFlow>(algorithm);
+  flow->Configure(set);
+  beeloop::RunContext ctx;
+  ctx.loop_period_s = 1.0 / rate_hz;
+  flow->Start(ctx);
+  beeloop::SensorFrame fa{0, ReadGrey(a)}, fb{ctx.loop_period_s, ReadGrey(b)};
+  if (fa.image.width() != fb.image.width() || fa.image.height() != fb.image.height()) {
+    throw beeloop::ConfigError(fmt::format("{} is {}x{} but {} is {}x{}: expected the same size", a,
+                                           fa.image.width(), fa.image.height(), b, fb.image.width(),
+                                           fb.image.height()));
+  }
+  (void)flow->Step(fa);
+  const beeloop::FlowEstimate f = flow->Step(fb);
+  std::cout << fmt::format(
+      "{}: mean flow {:+.4f}, {:+.4f} px/frame ({:+.3f}, {:+.3f} px/s at {} Hz), confidence "
+      "{:.3f}, "
+      "{} valid px\n",
+      algorithm, f.flow_x_px_per_s / rate_hz, f.flow_y_px_per_s / rate_hz, f.flow_x_px_per_s,
+      f.flow_y_px_per_s, rate_hz, f.confidence, f.valid_pixels);
+  (void)info;
+  return kExitOk;
+}
+
+std::vector<double> ParsePose(const std::string& text) {
+  std::vector<double> v;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    try {
+      v.push_back(std::stod(item));
+    } catch (...) {
+      throw beeloop::ConfigError(
+          fmt::format("--pose '{}': expected X,Z,PSI numbers (m, m, rad)", text));
+    }
+  }
+  if (v.size() != 3)
+    throw beeloop::ConfigError(fmt::format("--pose '{}': expected X,Z,PSI (3 numbers)", text));
+  return v;
+}
+
+int RenderCommand(const std::string& config_path, const std::vector<std::string>& poses,
+                  const std::string& out_dir, const std::vector<std::string>& overrides) {
+  PluginLoader loader;
+  beeloop::RunConfig config = beeloop::LoadRunConfig(config_path, overrides, loader);
+  auto env = loader.Create<beeloop::IEnvironment>(config.slots.at("environment").plugin);
+  auto sensor = loader.Create<beeloop::ISensor>(config.slots.at("sensor").plugin);
+  env->Configure(config.slots.at("environment").params);
+  sensor->Configure(config.slots.at("sensor").params);
+  beeloop::RunContext ctx;
+  env->Start(ctx);
+  sensor->Start(ctx);
+  fs::create_directories(out_dir);
+  int index = 0;
+  for (const auto& text : poses) {
+    auto v = ParsePose(text);
+    beeloop::Pose pose{v[0], 0, v[1], v[2]};
+    beeloop::Image rgb;
+    env->Render(sensor->Camera(), pose, &rgb);
+    beeloop::SensorFrame frame;
+    sensor->Capture(0, pose, *env, &frame);
+    WritePng(fs::path(out_dir) / fmt::format("rgb_{:03d}.png", index), rgb);
+    WritePng(fs::path(out_dir) / fmt::format("sensor_{:03d}.png", index), frame.image);
+    std::cout << fmt::format("pose {} -> {}/rgb_{:03d}.png, sensor_{:03d}.png\n", text, out_dir,
+                             index, index);
+    ++index;
+  }
+  return kExitOk;
+}
+
+/// `beeloop NAME args...` for a NAME this binary does not know: run beeloop-NAME.
+int Dispatch(int argc, char** argv) {
+  const std::string name = argv[1];
+  const fs::path tool = SelfDirectory() / ("beeloop-" + name);
+  if (!fs::exists(tool)) return -1;
+  std::vector<char*> args;
+  std::string tool_str = tool.string();
+  args.push_back(tool_str.data());
+  for (int i = 2; i < argc; ++i) args.push_back(argv[i]);
+  args.push_back(nullptr);
+  ::execv(tool_str.c_str(), args.data());
+  std::perror("execv");
+  return kExitFailed;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc > 1 && argv[1][0] != '-') {
+    const std::string first = argv[1];
+    if (first != "run" && first != "plugins" && first != "validate" && first != "plot" &&
+        first != "flow" && first != "render") {
+      int rc = Dispatch(argc, argv);
+      if (rc >= 0) return rc;
+    }
+  }
+  CLI::App app{"beeloop: hardware-in-the-loop simulation of optical-flow hover for a robotic bee"};
+  app.set_version_flag("--version", beeloop::kVersionString);
+  app.require_subcommand(1);
+  app.footer(
+      "More: `beeloop calibrate --help` (sensor calibration tools), docs/ in the source tree.");
+
+  std::string config_path, output_dir;
+  std::vector<std::string> overrides;
+  bool quiet = false;
+  auto* run = app.add_subcommand("run", "Run one closed loop from a YAML configuration");
+  run->add_option("config", config_path, "Configuration file")->required();
+  run->add_option("--set", overrides, "Override a setting: SECTION.KEY=VALUE (repeatable)");
+  run->add_option("-o,--output", output_dir, "Run folder (overrides run.output_dir)");
+  run->add_flag("-q,--quiet", quiet, "Print nothing on success");
+
+  auto* validate = app.add_subcommand("validate", "Check a configuration without running it");
+  validate->add_option("config", config_path, "Configuration file")->required();
+  validate->add_option("--set", overrides, "Override a setting: SECTION.KEY=VALUE (repeatable)");
+  bool print_resolved = false;
+  validate->add_flag("--print", print_resolved, "Print the resolved configuration");
+
+  std::string describe, reference_out;
+  bool reference = false;
+  auto* plugins = app.add_subcommand("plugins", "List plugins by slot, or describe one");
+  plugins->add_option("--describe", describe, "Print the parameters of the plugin NAME");
+  plugins->add_flag("--reference", reference, "Print the Markdown configuration reference");
+  plugins->add_option("--reference-out", reference_out, "Write the reference to this file");
+
+  std::string run_dir;
+  auto* plot = app.add_subcommand("plot", "Redraw plot.png of a run folder (Fig. 10 style)");
+  plot->add_option("run_dir", run_dir, "Run folder")->required()->check(CLI::ExistingDirectory);
+
+  std::string image_a, image_b, algorithm = "lucas_kanade";
+  std::vector<std::string> flow_params;
+  double rate_hz = 100;
+  auto* flow = app.add_subcommand("flow", "Mean optical flow between two images");
+  flow->add_option("first", image_a, "First image (PNG, read as grey)")->required();
+  flow->add_option("second", image_b, "Second image")->required();
+  flow->add_option("-a,--algorithm", algorithm, "Flow plugin name (see `beeloop plugins`)");
+  flow->add_option("-p,--param", flow_params, "Plugin parameter KEY=VALUE (repeatable)");
+  flow->add_option("--rate-hz", rate_hz, "Frame rate for px/s")->check(CLI::PositiveNumber);
+
+  std::vector<std::string> poses;
+  std::string render_out = "render";
+  auto* render =
+      app.add_subcommand("render", "Write what the bee sees (RGB and sensor PNG) at poses");
+  render->add_option("config", config_path, "Configuration file (its environment and sensor)")
+      ->required();
+  render->add_option("--pose", poses, "X,Z,PSI in m, m, rad (repeatable)")->required();
+  render->add_option("-o,--output", render_out, "Output folder");
+  render->add_option("--set", overrides, "Override a setting: SECTION.KEY=VALUE (repeatable)");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    int rc = app.exit(e);
+    return rc == 0 ? kExitOk : kExitBadInput;
+  }
+
+  try {
+    if (*run) return RunCommand(config_path, overrides, output_dir, quiet);
+    if (*validate) {
+      PluginLoader loader;
+      auto config = beeloop::LoadRunConfig(config_path, overrides, loader);
+      if (print_resolved)
+        std::cout << beeloop::ResolvedConfigYaml(config);
+      else
+        std::cout << config_path << ": ok\n";
+      return kExitOk;
+    }
+    if (*plugins) return PluginsCommand(describe, reference, reference_out);
+    if (*plot) return Plot(run_dir);
+    if (*flow) return FlowCommand(image_a, image_b, algorithm, flow_params, rate_hz);
+    if (*render) return RenderCommand(config_path, poses, render_out, overrides);
+  } catch (const beeloop::ConfigError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const beeloop::PluginError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return e.kind() == beeloop::PluginError::Kind::kNotFound ||
+                   e.kind() == beeloop::PluginError::Kind::kConfigureFailed
+               ? kExitBadInput
+               : kExitFailed;
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitFailed;
+  }
+  return kExitOk;
+}

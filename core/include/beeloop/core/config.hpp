@@ -1,0 +1,69 @@
+#pragma once
+/// The run configuration: one YAML file that picks a plugin per slot, gives
+/// its parameters, and sets the run's own settings.
+///
+///   run:
+///     duration_s: 120
+///     loop_rate_hz: 100
+///     ...
+///   environment: {plugin: meadow, ...parameters...}
+///   sensor:      {plugin: virtual_firefly, resolution_px: 64, fov_deg: 90}
+///   flow:        {plugin: lucas_kanade}
+///   controller:  {plugin: hover_pole_placement}
+///   plant:       {plugin: planar_body}
+///
+/// Parsing is strict: unknown keys, missing required keys, wrong types and
+/// out-of-range values raise ConfigError naming file:line:column, the key,
+/// what was expected and what was found.
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "beeloop/core/parameters.hpp"
+#include "beeloop/core/plugin_loader.hpp"
+
+namespace beeloop {
+
+/// One slot: which plugin, and its validated parameters.
+struct SlotConfig {
+  std::string plugin;
+  ParameterSet params;
+  const ClassInfo* info = nullptr;  ///< owned by the PluginLoader
+};
+
+struct RunConfig {
+  std::filesystem::path source;             ///< the YAML file it was read from
+  ParameterSet run;                         ///< validated `run:` settings (RunSettingsSchema)
+  std::map<std::string, SlotConfig> slots;  ///< keyed by slot name
+  std::vector<std::string> overrides;       ///< the --set arguments, as given
+};
+
+/// The `run:` section's declared settings (same declaration form as plugin parameters).
+[[nodiscard]] const std::vector<ParamInfo>& RunSettingsSchema();
+
+/// Load and validate a configuration. `overrides` are `section.key=value`
+/// strings (values are YAML scalars or flow sequences). Throws ConfigError.
+[[nodiscard]] RunConfig LoadRunConfig(const std::filesystem::path& path,
+                                      const std::vector<std::string>& overrides,
+                                      PluginLoader& loader);
+
+/// Validate the mapping `section` of a YAML text against one class's
+/// parameters (used by tools that load a single plugin). Throws ConfigError.
+[[nodiscard]] ParameterSet ValidateSlotParameters(const std::string& yaml_text,
+                                                  const std::string& section,
+                                                  const ClassInfo& info);
+
+/// The fully resolved configuration (every default filled in) as YAML text.
+/// Loading it again gives the same run.
+[[nodiscard]] std::string ResolvedConfigYaml(const RunConfig& config);
+
+/// Markdown reference of the run settings and every plugin's parameters.
+[[nodiscard]] std::string ConfigurationReferenceMarkdown(PluginLoader& loader);
+
+/// Human-readable description of one class's parameters (`plugins --describe`).
+[[nodiscard]] std::string DescribeClass(const ClassInfo& info);
+
+}  // namespace beeloop

@@ -1,0 +1,21 @@
+#pragma once
+#include "beeloop/core/component.hpp"
+
+namespace beeloop {
+
+/// An optical-flow estimator reduced to one flow vector per frame.
+/// Stateful: it remembers the previous frame. The first frame after Start
+/// gives zero flow with zero confidence.
+class IFlow : public Component {
+ public:
+  static constexpr const char* kSlot = "flow";
+
+  /// Flow in px/s (image axes, docs/frames.md) between the previous frame and
+  /// this one. Never NaN or infinite: the framework checks.
+  [[nodiscard]] FlowEstimate Step(const SensorFrame& frame);
+
+ private:
+  virtual FlowEstimate DoStep(const SensorFrame& frame) = 0;
+};
+
+}  // namespace beeloop

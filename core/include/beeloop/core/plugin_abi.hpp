@@ -1,0 +1,102 @@
+#pragma once
+/// The binary interface between the framework and a plugin library.
+///
+/// Only plain C data crosses this boundary. Each plugin `.so` exports one
+/// function with C linkage, `beeloop_plugin_descriptor`, that returns a
+/// PluginDescriptor. The loader checks the ABI version, the descriptor's size
+/// and alignment, the framework version and the C++ standard library before it
+/// touches anything else. Bump kAbiVersion (and the inline namespace) whenever
+/// a struct below changes.
+
+#include <cstddef>
+#include <cstdint>
+
+namespace beeloop::abi {
+inline namespace v1 {
+
+inline constexpr std::uint32_t kAbiVersion = 1;
+
+/// Parameter types a plugin can declare.
+enum class ParamType : std::uint32_t {
+  kBool = 1,
+  kInt = 2,
+  kDouble = 3,
+  kString = 4,
+  kDoubleList = 5,
+};
+
+/// One declared parameter. Declared once, in the plugin; the framework uses it
+/// to validate YAML, print `beeloop plugins --describe` and write the
+/// configuration reference.
+struct ParamSpec {
+  const char* name;  ///< YAML key, snake_case with a unit suffix
+  ParamType type;
+  const char* unit;           ///< "m", "deg", "Hz", "" for none
+  const char* default_value;  ///< YAML text of the default; nullptr = required
+  double min;                 ///< inclusive lower bound (numbers, list items); NaN = none
+  double max;                 ///< inclusive upper bound; NaN = none
+  const char* choices;        ///< "a|b|c" for a string enumeration; nullptr = any string
+  const char* doc;            ///< one line
+};
+
+/// Function that creates an instance. Returns a `beeloop::Component*` as
+/// void*, or nullptr after writing a NUL-terminated message into `error`.
+using CreateFn = void* (*)(char* error, std::size_t error_size);
+/// Function that destroys an instance made by the matching CreateFn.
+using DestroyFn = void (*)(void* instance);
+
+/// One loadable class.
+struct ClassDescriptor {
+  const char* slot;     ///< "sensor", "flow", "controller", "plant", "environment"
+  const char* name;     ///< as YAML spells it, e.g. "virtual_firefly"
+  const char* summary;  ///< one line for `beeloop plugins`
+  const ParamSpec* params;
+  std::uint32_t param_count;
+  std::uint32_t requires_real_time;  ///< nonzero for hardware: the run is paced to wall time
+  CreateFn create;
+  DestroyFn destroy;
+};
+
+struct PluginDescriptor {
+  std::uint32_t abi_version;
+  std::uint32_t descriptor_size;   ///< sizeof(PluginDescriptor) as the plugin saw it
+  std::uint32_t descriptor_align;  ///< alignof(PluginDescriptor)
+  std::uint32_t class_descriptor_size;
+  const char* framework_version;  ///< e.g. "0.1.0"
+  const char* compiler_id;        ///< e.g. "gcc 12.2.0"
+  const char* stdlib_id;          ///< e.g. "libstdc++ 12"
+  const ClassDescriptor* classes;
+  std::uint32_t class_count;
+};
+
+using DescriptorHook = const PluginDescriptor* (*)();
+
+}  // namespace v1
+
+/// Name of the hook every plugin library exports.
+inline constexpr const char* kDescriptorHookName = "beeloop_plugin_descriptor";
+
+#define BEELOOP_STRINGIFY_INNER(x) #x
+#define BEELOOP_STRINGIFY(x) BEELOOP_STRINGIFY_INNER(x)
+
+/// Compiler id compiled into both sides; they must agree on the major version.
+#if defined(__clang__)
+inline constexpr const char* kCompilerId = "clang " BEELOOP_STRINGIFY(__clang_major__);
+#elif defined(__GNUC__)
+inline constexpr const char* kCompilerId = "gcc " BEELOOP_STRINGIFY(__GNUC__);
+#else
+inline constexpr const char* kCompilerId = "unknown";
+#endif
+
+/// Standard library id: objects of std:: types cross the plugin boundary, so
+/// both sides must use the same library (and ABI generation).
+#if defined(_LIBCPP_VERSION)
+inline constexpr const char* kStdlibId = "libc++ " BEELOOP_STRINGIFY(_LIBCPP_VERSION);
+#elif defined(__GLIBCXX__)
+inline constexpr const char* kStdlibId =
+    "libstdc++ cxx11abi=" BEELOOP_STRINGIFY(_GLIBCXX_USE_CXX11_ABI);
+#else
+inline constexpr const char* kStdlibId = "unknown";
+#endif
+
+}  // namespace beeloop::abi

@@ -1,0 +1,105 @@
+#pragma once
+/// Finds plugin libraries, checks their descriptors and creates instances.
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "beeloop/core/component.hpp"
+#include "beeloop/core/plugin_abi.hpp"
+
+namespace beeloop {
+
+/// A loaded plugin library. The dlopen handle lives as long as this object,
+/// and every instance created from it holds a shared_ptr to it, so no code is
+/// unloaded while anything made from it is alive.
+class PluginLibrary;
+
+/// A parameter declaration copied out of a plugin (owning strings).
+struct ParamInfo {
+  std::string name;
+  ParamType type = ParamType::kDouble;
+  std::string unit;
+  bool required = false;
+  std::string default_value;  ///< YAML text; empty when required
+  double min = 0;             ///< NaN = unbounded
+  double max = 0;
+  std::vector<std::string> choices;
+  std::string doc;
+};
+
+/// One loadable class, as its library describes it.
+struct ClassInfo {
+  std::string slot;
+  std::string name;
+  std::string summary;
+  std::vector<ParamInfo> params;
+  bool requires_real_time = false;
+  std::filesystem::path library_path;
+
+  [[nodiscard]] const ParamInfo* FindParam(const std::string& key) const;
+};
+
+/// Owning pointer to a component made by a plugin; keeps its library loaded.
+template <typename Interface>
+using PluginPtr = std::shared_ptr<Interface>;
+
+class PluginLoader {
+ public:
+  /// Directories searched, in order: each entry of BEELOOP_PLUGIN_PATH
+  /// (colon-separated), then `extra_dirs`, then the plugin folder next to
+  /// libbeeloop_core (lib/beeloop/plugins in the build and install trees).
+  explicit PluginLoader(std::vector<std::filesystem::path> extra_dirs = {});
+  ~PluginLoader();
+  PluginLoader(const PluginLoader&) = delete;
+  PluginLoader& operator=(const PluginLoader&) = delete;
+
+  [[nodiscard]] const std::vector<std::filesystem::path>& search_path() const {
+    return search_path_;
+  }
+
+  /// Load one library file and check its descriptor. Throws PluginError.
+  /// Libraries already loaded are returned from the cache.
+  void LoadLibrary(const std::filesystem::path& path);
+
+  /// Every class of every loadable library in the search path. Libraries that
+  /// fail to load are skipped and listed by ScanErrors().
+  [[nodiscard]] const std::vector<ClassInfo>& Classes();
+  [[nodiscard]] const std::vector<std::string>& ScanErrors();
+
+  /// The class named `name` in `slot`. Throws PluginError(kNotFound) listing
+  /// the directories searched and the classes found in that slot.
+  [[nodiscard]] const ClassInfo& Find(const std::string& slot, const std::string& name);
+  /// Find a class by name in any slot (for `beeloop plugins --describe`).
+  [[nodiscard]] const ClassInfo& FindAnySlot(const std::string& name);
+
+  /// Create an instance of `name` implementing Interface (kSlot names the slot).
+  template <typename Interface>
+  [[nodiscard]] PluginPtr<Interface> Create(const std::string& name) {
+    std::shared_ptr<Component> component = CreateComponent(Interface::kSlot, name);
+    auto typed = std::dynamic_pointer_cast<Interface>(component);
+    if (!typed) ThrowWrongSlot(Interface::kSlot, name);
+    return typed;
+  }
+
+ private:
+  void Scan();
+  std::shared_ptr<Component> CreateComponent(const std::string& slot, const std::string& name);
+  [[noreturn]] void ThrowWrongSlot(const std::string& slot, const std::string& name);
+
+  std::vector<std::filesystem::path> search_path_;
+  std::vector<std::shared_ptr<PluginLibrary>> libraries_;
+  std::vector<ClassInfo> classes_;
+  std::vector<std::string> scan_errors_;
+  bool scanned_ = false;
+};
+
+/// The folder of plugins that ships with this build or installation.
+[[nodiscard]] std::filesystem::path BundledPluginDirectory();
+/// Shared data (scenes, LUTs): BEELOOP_DATA_DIR, else share/beeloop next to lib/.
+[[nodiscard]] std::filesystem::path DataDirectory();
+/// Slot names in pipeline order: environment, sensor, flow, controller, plant.
+[[nodiscard]] const std::vector<std::string>& SlotNames();
+
+}  // namespace beeloop

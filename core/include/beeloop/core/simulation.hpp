@@ -1,0 +1,116 @@
+#pragma once
+/// The scheduler: runs one closed loop from a RunConfig and records it.
+///
+/// Each loop tick k (period T = 1 / loop_rate_hz, time t_k = k T):
+///   1. the sensor captures a frame at the plant's sensor pose,
+///   2. the flow plugin turns it into one flow vector,
+///   3. the controller turns flow and attitude into a command, which is
+///      queued to take effect `latency_s` later (rounded to plant steps),
+///   4. the plant integrates n = ceil(T / plant_step) steps of T / n over the
+///      period, applying queued commands when their time comes and holding
+///      each until the next (zero-order hold), with the environment's wind.
+/// Virtual time runs as fast as possible and gives bit-identical results for
+/// the same configuration and seed. Real time paces each tick to an absolute
+/// CLOCK_MONOTONIC deadline t0 + k T and records lateness and deadline misses.
+
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "beeloop/core/config.hpp"
+#include "beeloop/core/controller.hpp"
+#include "beeloop/core/environment.hpp"
+#include "beeloop/core/flow.hpp"
+#include "beeloop/core/plant.hpp"
+#include "beeloop/core/plugin_loader.hpp"
+#include "beeloop/core/sensor.hpp"
+
+namespace beeloop {
+
+/// Wall-clock accounting of the loop (filled in both clock modes).
+struct TimingStats {
+  std::int64_t ticks = 0;
+  std::int64_t deadline_misses = 0;  ///< ticks whose work ended after the next deadline (real time)
+  double lateness_mean_s = 0;        ///< tick start minus its deadline (real time; 0 in virtual)
+  double lateness_max_s = 0;
+  double busy_mean_s = 0;  ///< work per tick (capture + flow + control + plant)
+  double busy_min_s = 0;
+  double busy_max_s = 0;
+  double sensor_mean_s = 0;  ///< per-stage means
+  double flow_mean_s = 0;
+  double controller_mean_s = 0;
+  double plant_mean_s = 0;
+};
+
+/// Section IV metrics of one run.
+struct RunMetrics {
+  std::string status;  ///< "completed", or the plant status that ended the run
+  std::string status_message;
+  double end_time_s = 0;
+  double max_abs_velocity_mps = 0;           ///< max |X'| (true world velocity along metrics_axis)
+  double convergence_time_s = 0;             ///< NaN when it never converged
+  double max_abs_velocity_estimate_mps = 0;  ///< same from the flow-based estimate
+  double convergence_time_estimate_s = 0;
+};
+
+/// Convergence time as the paper defines it: the first sample, at or after
+/// the peak of |v|, after which |v| stays below `threshold` for the following
+/// `hold_s`. (Starting the search at the peak keeps the quiet start of a run,
+/// before the gust, from counting as convergence.) NaN if never.
+[[nodiscard]] double ConvergenceTime(const std::vector<double>& t_s, const std::vector<double>& v,
+                                     double threshold, double hold_s);
+
+struct RunResult {
+  std::filesystem::path output_dir;
+  RunMetrics metrics;
+  TimingStats timing;
+  bool real_time = false;
+  double virtual_time_s = 0;
+  double wall_time_s = 0;
+  double real_time_factor = 0;  ///< virtual / wall
+};
+
+/// Column names of timeseries.csv, in order (documented in docs/recording.md).
+[[nodiscard]] const std::vector<std::string>& TimeSeriesColumns();
+
+class Simulation {
+ public:
+  /// Creates and configures every component. Throws PluginError or ConfigError.
+  Simulation(RunConfig config, PluginLoader& loader);
+
+  /// Progress callback: fraction done in [0, 1] and estimated seconds left.
+  using Progress = std::function<void(double fraction, double eta_s)>;
+
+  /// Run to completion (or until the plant leaves its flight volume) and write
+  /// the run folder. Throws Error when a component fails mid-run; what was
+  /// recorded up to then is still written, with status "failed".
+  RunResult Run(const Progress& progress = {});
+
+  [[nodiscard]] const RunConfig& config() const { return config_; }
+  [[nodiscard]] bool real_time() const { return real_time_; }
+  [[nodiscard]] std::filesystem::path OutputDirectory() const;
+
+ private:
+  FlowGain CalibrateFlowGain();
+  void WriteOutputs(const RunResult& result, const std::vector<double>& rows,
+                    const std::string& failure) const;
+
+  RunConfig config_;
+  PluginPtr<IEnvironment> environment_;
+  PluginPtr<ISensor> sensor_;
+  PluginPtr<IFlow> flow_;
+  PluginPtr<IController> controller_;
+  PluginPtr<IPlant> plant_;
+  bool real_time_ = false;
+  RunContext context_;
+  int substeps_ = 1;
+  std::int64_t latency_steps_ = 0;
+  bool calibrated_ = false;
+  FlowGain gain_;
+};
+
+/// Per-component seed derived from the run seed (SplitMix64 of seed and slot).
+[[nodiscard]] std::uint64_t DeriveSeed(std::uint64_t run_seed, const std::string& slot);
+
+}  // namespace beeloop

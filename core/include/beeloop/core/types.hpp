@@ -1,0 +1,141 @@
+#pragma once
+/// Small value types that flow between the components each tick.
+/// Frames and axes are defined in docs/frames.md.
+
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "beeloop/core/image.hpp"
+
+namespace beeloop {
+
+/// True rigid-body state of the bee in the world X-Z plane (docs/frames.md).
+struct BodyState {
+  double x_world_m = 0;       ///< X, horizontal
+  double z_world_m = 0;       ///< Z, up
+  double psi_rad = 0;         ///< rotation about z_b taking Z to x_b
+  double xdot_world_mps = 0;  ///< dX/dt
+  double zdot_world_mps = 0;  ///< dZ/dt
+  double psidot_radps = 0;    ///< dpsi/dt
+  double y_world_m = 0;       ///< depth of the plane of motion (constant)
+
+  /// Velocity along the thrust axis x_b.
+  [[nodiscard]] double xdot_body_mps() const {
+    return xdot_world_mps * std::sin(psi_rad) + zdot_world_mps * std::cos(psi_rad);
+  }
+  /// Velocity along the lateral axis y_b.
+  [[nodiscard]] double ydot_body_mps() const {
+    return xdot_world_mps * std::cos(psi_rad) - zdot_world_mps * std::sin(psi_rad);
+  }
+};
+
+/// Pose of the sensor: at the body centre, looking along z_b, image up along x_b.
+struct Pose {
+  double x_world_m = 0;
+  double y_world_m = 0;
+  double z_world_m = 0;
+  double psi_rad = 0;
+};
+
+/// Actuator command in the body frame (paper eqs. 1 and 3).
+struct Command {
+  double thrust_N = 0;   ///< lift force F along +x_b
+  double torque_Nm = 0;  ///< yaw torque tau about +z_b
+};
+
+/// Wind velocity in the world frame.
+struct Wind {
+  double x_world_mps = 0;
+  double z_world_mps = 0;
+};
+
+/// Pinhole camera of a sensor: square or rectangular image, full field of view across the width.
+struct CameraSpec {
+  int width_px = 64;
+  int height_px = 64;
+  double fov_deg = 90;
+  /// Rendered samples per output pixel along each axis (pixel integration); 1 = point sampling.
+  int supersample = 1;
+};
+
+/// One 8-bit intensity image from a sensor.
+struct SensorFrame {
+  double time_s = 0;
+  Image image;  ///< 1 channel
+};
+
+/// One flow vector for the whole sensor, in image axes (u right, v down).
+struct FlowEstimate {
+  double time_s = 0;
+  double flow_x_px_per_s = 0;
+  double flow_y_px_per_s = 0;
+  double confidence = 0;  ///< in [0, 1]; 0 when the frame carried no usable texture
+  int valid_pixels = 0;
+};
+
+/// Measured attitude handed to the controller (ideal: the true psi; see the controller's docs).
+struct Attitude {
+  double psi_rad = 0;
+  double psidot_radps = 0;
+};
+
+/// What a controller sees each tick.
+struct ControlInput {
+  double time_s = 0;
+  double period_s = 0;  ///< loop period
+  FlowEstimate flow;
+  Attitude attitude;
+};
+
+/// The controller's estimate of the paper's state vector [x, x', y, y', psi, psi'] in body axes.
+struct StateEstimate {
+  double x_body_m = 0;
+  double xdot_body_mps = 0;
+  double y_body_m = 0;
+  double ydot_body_mps = 0;
+  double psi_rad = 0;
+  double psidot_radps = 0;
+};
+
+/// Flow-to-velocity gains G (paper Section II-E), signed: the flow a 1 m/s motion produces.
+struct FlowGain {
+  double lateral_px_per_s_per_mps = 0;   ///< flow u per m/s of motion along +y_b (+X at hover)
+  double vertical_px_per_s_per_mps = 0;  ///< flow v per m/s of motion along +x_b (+Z at hover)
+};
+
+/// Mass and power a component adds to the vehicle, for weighing performance
+/// against cost in sweeps. NaN means unknown.
+struct CostEstimate {
+  double mass_mg = std::numeric_limits<double>::quiet_NaN();
+  double power_mW = std::numeric_limits<double>::quiet_NaN();
+};
+
+/// How a plant ends a run.
+enum class PlantStatus { kOk, kHitGround, kLeftVolume, kDiverged };
+
+[[nodiscard]] inline const char* ToString(PlantStatus status) {
+  switch (status) {
+    case PlantStatus::kOk:
+      return "ok";
+    case PlantStatus::kHitGround:
+      return "hit_ground";
+    case PlantStatus::kLeftVolume:
+      return "left_flight_volume";
+    case PlantStatus::kDiverged:
+      return "diverged";
+  }
+  return "unknown";
+}
+
+/// One entry of a component's run metadata: a matrix of numbers or a text.
+struct MetadataEntry {
+  std::string key;
+  std::string text;            ///< used when `values` is empty
+  std::vector<double> values;  ///< row-major
+  int rows = 0;
+  int cols = 0;
+};
+
+}  // namespace beeloop

@@ -1,0 +1,202 @@
+#include "beeloop/core/component.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+
+#include "beeloop/core/controller.hpp"
+#include "beeloop/core/environment.hpp"
+#include "beeloop/core/flow.hpp"
+#include "beeloop/core/plant.hpp"
+#include "beeloop/core/sensor.hpp"
+
+namespace beeloop {
+
+const char* ToString(LifecycleState state) {
+  switch (state) {
+    case LifecycleState::kUnconfigured:
+      return "unconfigured";
+    case LifecycleState::kConfigured:
+      return "configured";
+    case LifecycleState::kRunning:
+      return "running";
+    case LifecycleState::kStopped:
+      return "stopped";
+    case LifecycleState::kError:
+      return "error";
+  }
+  return "unknown";
+}
+
+void Component::Configure(const ParameterSet& params) {
+  if (state_ == LifecycleState::kRunning) {
+    throw LifecycleError(fmt::format("{}: Configure called while running; Stop it first", name_));
+  }
+  try {
+    DoConfigure(params);
+  } catch (...) {
+    state_ = LifecycleState::kError;
+    throw;
+  }
+  state_ = LifecycleState::kConfigured;
+}
+
+void Component::Start(const RunContext& context) {
+  if (state_ != LifecycleState::kConfigured && state_ != LifecycleState::kStopped) {
+    throw LifecycleError(fmt::format(
+        "{}: Start called in state '{}'; expected configured or stopped", name_, ToString(state_)));
+  }
+  if (!(context.loop_period_s > 0) || !(context.plant_step_s > 0)) {
+    throw LifecycleError(fmt::format("{}: Start needs positive periods, got loop {} s, plant {} s",
+                                     name_, context.loop_period_s, context.plant_step_s));
+  }
+  context_ = context;
+  ResetInterfaceState();
+  try {
+    DoStart();
+  } catch (...) {
+    state_ = LifecycleState::kError;
+    throw;
+  }
+  state_ = LifecycleState::kRunning;
+}
+
+void Component::Stop() {
+  if (state_ != LifecycleState::kRunning) return;
+  try {
+    DoStop();
+  } catch (...) {
+    state_ = LifecycleState::kError;
+    throw;
+  }
+  state_ = LifecycleState::kStopped;
+}
+
+void Component::RequireRunning(const char* method) const {
+  if (state_ != LifecycleState::kRunning) {
+    throw LifecycleError(fmt::format("{}: {} called in state '{}'; expected running", name_, method,
+                                     ToString(state_)));
+  }
+}
+
+void Component::Fail() {
+  state_ = LifecycleState::kError;
+  throw;
+}
+
+// ---- interface wrappers: argument checks live here, once ----
+
+Wind IEnvironment::WindAt(double time_s, const BodyState& body) {
+  RequireRunning("WindAt");
+  try {
+    Wind wind = DoWindAt(time_s, body);
+    if (!std::isfinite(wind.x_world_mps) || !std::isfinite(wind.z_world_mps)) {
+      throw Error(fmt::format("{}: wind at t = {} s is not finite", name(), time_s));
+    }
+    return wind;
+  } catch (...) {
+    Fail();
+  }
+}
+
+void IEnvironment::Render(const CameraSpec& camera, const Pose& pose, Image* rgb_out) {
+  RequireRunning("Render");
+  if (rgb_out == nullptr) throw std::invalid_argument("IEnvironment::Render: rgb_out is null");
+  if (camera.width_px <= 0 || camera.height_px <= 0 || camera.supersample < 1 ||
+      !(camera.fov_deg > 0 && camera.fov_deg < 180)) {
+    throw std::invalid_argument(fmt::format(
+        "IEnvironment::Render: expected positive size, supersample >= 1 and 0 < fov < 180 deg, "
+        "got {}x{} px, supersample {}, fov {} deg",
+        camera.width_px, camera.height_px, camera.supersample, camera.fov_deg));
+  }
+  try {
+    DoRender(camera, pose, rgb_out);
+  } catch (...) {
+    Fail();
+  }
+  if (rgb_out->width() != camera.width_px || rgb_out->height() != camera.height_px ||
+      rgb_out->channels() != 3) {
+    throw Error(fmt::format("{}: Render returned a {}x{}x{} image, expected {}x{}x3", name(),
+                            rgb_out->width(), rgb_out->height(), rgb_out->channels(),
+                            camera.width_px, camera.height_px));
+  }
+}
+
+void ISensor::Capture(double time_s, const Pose& pose, IEnvironment& environment,
+                      SensorFrame* frame) {
+  RequireRunning("Capture");
+  if (frame == nullptr) throw std::invalid_argument("ISensor::Capture: frame is null");
+  try {
+    DoCapture(time_s, pose, environment, frame);
+  } catch (...) {
+    Fail();
+  }
+  if (frame->image.channels() != 1 || frame->image.empty()) {
+    throw Error(fmt::format("{}: Capture returned no 1-channel image", name()));
+  }
+  frame->time_s = time_s;
+}
+
+FlowEstimate IFlow::Step(const SensorFrame& frame) {
+  RequireRunning("Step");
+  if (frame.image.empty() || frame.image.channels() != 1) {
+    throw std::invalid_argument(
+        fmt::format("{}: Step expects a non-empty 1-channel frame", name()));
+  }
+  FlowEstimate estimate;
+  try {
+    estimate = DoStep(frame);
+  } catch (...) {
+    Fail();
+  }
+  if (!std::isfinite(estimate.flow_x_px_per_s) || !std::isfinite(estimate.flow_y_px_per_s) ||
+      !std::isfinite(estimate.confidence)) {
+    // The contract is "never NaN": a plugin that breaks it gets zero confidence, not a crash.
+    estimate.flow_x_px_per_s = 0;
+    estimate.flow_y_px_per_s = 0;
+    estimate.confidence = 0;
+    estimate.valid_pixels = 0;
+  }
+  estimate.time_s = frame.time_s;
+  return estimate;
+}
+
+Command IController::Step(const ControlInput& input) {
+  RequireRunning("Step");
+  try {
+    Command command = DoStep(input);
+    if (!std::isfinite(command.thrust_N) || !std::isfinite(command.torque_Nm)) {
+      throw Error(fmt::format("{}: command at t = {} s is not finite", name(), input.time_s));
+    }
+    return command;
+  } catch (...) {
+    Fail();
+  }
+}
+
+void IController::SetFlowGain(const FlowGain& gain) {
+  if (!std::isfinite(gain.lateral_px_per_s_per_mps) ||
+      !std::isfinite(gain.vertical_px_per_s_per_mps) || gain.lateral_px_per_s_per_mps == 0 ||
+      gain.vertical_px_per_s_per_mps == 0) {
+    throw Error(fmt::format(
+        "{}: flow gain must be finite and non-zero, got lateral {} and vertical {} px/s per m/s "
+        "(a calibration pan that saw no texture?)",
+        name(), gain.lateral_px_per_s_per_mps, gain.vertical_px_per_s_per_mps));
+  }
+  DoSetFlowGain(gain);
+}
+
+PlantStatus IPlant::Step(double dt_s, const Command& command, const Wind& wind) {
+  RequireRunning("Step");
+  if (!(dt_s > 0))
+    throw std::invalid_argument(fmt::format("IPlant::Step: dt must be > 0, got {}", dt_s));
+  if (status_ != PlantStatus::kOk) return status_;
+  try {
+    DoStep(dt_s, command, wind);
+  } catch (...) {
+    Fail();
+  }
+  return status_;
+}
+
+}  // namespace beeloop

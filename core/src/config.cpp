@@ -1,0 +1,515 @@
+#include "beeloop/core/config.hpp"
+
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <set>
+#include <sstream>
+
+namespace beeloop {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr std::uintmax_t kMaxConfigBytes = 1 << 20;
+
+ParamInfo Setting(const char* name, ParamType type, const char* unit, const char* def, double lo,
+                  double hi, std::vector<std::string> choices, const char* doc) {
+  ParamInfo p;
+  p.name = name;
+  p.type = type;
+  p.unit = unit;
+  p.required = def == nullptr;
+  p.default_value = def == nullptr ? "" : def;
+  p.min = lo;
+  p.max = hi;
+  p.choices = std::move(choices);
+  p.doc = doc;
+  return p;
+}
+
+std::string Location(const std::string& file, const YAML::Mark& mark) {
+  if (mark.is_null() || mark.line < 0) return fmt::format("{}: (from --set)", file);
+  // yaml-cpp marks are 0-based; editors count from 1.
+  return fmt::format("{}:{}:{}", file, mark.line + 1, mark.column + 1);
+}
+
+[[noreturn]] void Fail(const std::string& file, const YAML::Mark& mark, const std::string& what) {
+  throw ConfigError(fmt::format("{}: {}", Location(file, mark), what));
+}
+
+std::string Found(const YAML::Node& node) {
+  switch (node.Type()) {
+    case YAML::NodeType::Null:
+      return "nothing (null)";
+    case YAML::NodeType::Scalar:
+      return fmt::format("'{}'", node.Scalar());
+    case YAML::NodeType::Sequence:
+      return "a sequence";
+    case YAML::NodeType::Map:
+      return "a mapping";
+    default:
+      return "an undefined node";
+  }
+}
+
+std::string Expected(const ParamInfo& p) {
+  std::string s = ToString(p.type);
+  if (!p.choices.empty()) s = fmt::format("one of {}", fmt::join(p.choices, ", "));
+  bool lo = !std::isnan(p.min), hi = !std::isnan(p.max);
+  if (lo && hi)
+    s += fmt::format(" in [{}, {}]", p.min, p.max);
+  else if (lo)
+    s += fmt::format(" >= {}", p.min);
+  else if (hi)
+    s += fmt::format(" <= {}", p.max);
+  if (!p.unit.empty()) s += fmt::format(" ({})", p.unit);
+  return s;
+}
+
+/// Levenshtein distance, for "did you mean" hints on misspelt keys and plugins.
+std::size_t EditDistance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] != b[j - 1])});
+    }
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+std::string Suggest(const std::string& key, const std::vector<std::string>& known) {
+  std::string best;
+  std::size_t best_d = 3;  // only suggest close matches
+  for (const auto& k : known) {
+    std::size_t d = EditDistance(key, k);
+    if (d < best_d) {
+      best_d = d;
+      best = k;
+    }
+  }
+  return best.empty() ? std::string() : fmt::format(" (did you mean '{}'?)", best);
+}
+
+bool ParseDouble(const std::string& text, double* out) {
+  if (text.empty()) return false;
+  std::istringstream in(text);
+  in.imbue(std::locale::classic());
+  double v = 0;
+  in >> v;
+  if (in.fail() || !in.eof()) return false;
+  *out = v;
+  return std::isfinite(v);
+}
+
+bool ParseInt(const std::string& text, std::int64_t* out) {
+  if (text.empty()) return false;
+  std::size_t used = 0;
+  try {
+    long long v = std::stoll(text, &used, 10);
+    if (used != text.size()) return false;
+    *out = v;
+    return true;
+  } catch (...) {
+    return false;
+  }
+}
+
+void CheckRange(const ParamInfo& p, double v, const std::string& file, const YAML::Mark& mark,
+                const std::string& key, const YAML::Node& node) {
+  if ((!std::isnan(p.min) && v < p.min) || (!std::isnan(p.max) && v > p.max)) {
+    Fail(file, mark,
+         fmt::format("{}: expected {}, found {} (out of range)", key, Expected(p), Found(node)));
+  }
+}
+
+ParamValue ConvertValue(const YAML::Node& node, const ParamInfo& p, const std::string& file,
+                        const std::string& key) {
+  const YAML::Mark mark = node.Mark();
+  auto wrong = [&]() -> ParamValue {
+    Fail(file, mark, fmt::format("{}: expected {}, found {}", key, Expected(p), Found(node)));
+  };
+  if (p.type == ParamType::kDoubleList) {
+    if (!node.IsSequence()) return wrong();
+    std::vector<double> values;
+    for (const auto& item : node) {
+      double v = 0;
+      if (!item.IsScalar() || !ParseDouble(item.Scalar(), &v)) {
+        Fail(file, item.Mark(),
+             fmt::format("{}: expected a number in the list, found {}", key, Found(item)));
+      }
+      CheckRange(p, v, file, item.Mark(), key, item);
+      values.push_back(v);
+    }
+    return values;
+  }
+  if (!node.IsScalar()) return wrong();
+  const std::string& text = node.Scalar();
+  switch (p.type) {
+    case ParamType::kBool:
+      if (text == "true" || text == "True" || text == "yes" || text == "on") return true;
+      if (text == "false" || text == "False" || text == "no" || text == "off") return false;
+      return wrong();
+    case ParamType::kInt: {
+      std::int64_t v = 0;
+      if (!ParseInt(text, &v)) return wrong();
+      CheckRange(p, static_cast<double>(v), file, mark, key, node);
+      return v;
+    }
+    case ParamType::kDouble: {
+      double v = 0;
+      if (!ParseDouble(text, &v)) return wrong();
+      CheckRange(p, v, file, mark, key, node);
+      return v;
+    }
+    case ParamType::kString:
+      if (!p.choices.empty() &&
+          std::find(p.choices.begin(), p.choices.end(), text) == p.choices.end()) {
+        Fail(file, mark,
+             fmt::format("{}: expected {}, found '{}'{}", key, Expected(p), text,
+                         Suggest(text, p.choices)));
+      }
+      return text;
+    case ParamType::kDoubleList:
+      break;
+  }
+  return wrong();
+}
+
+ParameterSet Validate(const YAML::Node& map, const std::vector<ParamInfo>& schema,
+                      const std::string& file, const std::string& section,
+                      const std::set<std::string>& skip) {
+  ParameterSet out;
+  std::vector<std::string> names;
+  for (const auto& p : schema) names.push_back(p.name);
+  for (const auto& kv : map) {
+    const std::string key = kv.first.Scalar();
+    if (skip.count(key)) continue;
+    if (std::find(names.begin(), names.end(), key) == names.end()) {
+      Fail(file, kv.first.Mark(),
+           fmt::format("{}: unknown key '{}'{}; expected one of: {}", section, key,
+                       Suggest(key, names),
+                       names.empty() ? "(none)" : fmt::format("{}", fmt::join(names, ", "))));
+    }
+  }
+  for (const auto& p : schema) {
+    const std::string dotted = section + "." + p.name;
+    YAML::Node node = map[p.name];
+    if (node.IsDefined() && !node.IsNull()) {
+      out.Set(p.name, ConvertValue(node, p, file, dotted));
+      out.SetOrigin(p.name, Location(file, node.Mark()));
+    } else if (p.required) {
+      Fail(file, map.Mark(),
+           fmt::format("{}: missing required key '{}' (expected {}: {})", section, p.name,
+                       Expected(p), p.doc));
+    } else {
+      YAML::Node def;
+      try {
+        def = YAML::Load(p.default_value);
+      } catch (const YAML::Exception& e) {
+        throw ConfigError(
+            fmt::format("plugin bug: default of {} is not YAML: {}", dotted, e.what()));
+      }
+      out.Set(p.name, ConvertValue(def, p, "default of", dotted));
+      out.SetOrigin(p.name, "default");
+    }
+  }
+  return out;
+}
+
+YAML::Node ParseFile(const fs::path& path) {
+  const std::string file = path.string();
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) {
+    throw ConfigError(fmt::format("{}: cannot read: no such file", file));
+  }
+  auto size = fs::file_size(path, ec);
+  if (ec) throw ConfigError(fmt::format("{}: cannot read: {}", file, ec.message()));
+  if (size == 0)
+    throw ConfigError(fmt::format(
+        "{}:1:1: the file is empty; expected a YAML mapping with a 'run' section", file));
+  if (size > kMaxConfigBytes) {
+    throw ConfigError(fmt::format("{}: {} bytes is too large for a configuration (limit {} bytes)",
+                                  file, size, kMaxConfigBytes));
+  }
+  std::ifstream in(path, std::ios::binary);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // Find binary garbage before yaml-cpp does: it reports it poorly.
+  int line = 1, column = 1;
+  for (unsigned char c : text) {
+    if (c == 0 || (c < 0x20 && c != '\n' && c != '\r' && c != '\t')) {
+      throw ConfigError(fmt::format("{}:{}:{}: expected YAML text, found binary byte 0x{:02x}",
+                                    file, line, column, c));
+    }
+    if (c == '\n') {
+      ++line;
+      column = 1;
+    } else {
+      ++column;
+    }
+  }
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::ParserException& e) {
+    throw ConfigError(fmt::format("{}: YAML syntax error: {}", Location(file, e.mark), e.msg));
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(fmt::format("{}: YAML error: {}", Location(file, e.mark), e.msg));
+  }
+  if (root.IsNull())
+    throw ConfigError(fmt::format(
+        "{}:1:1: the file holds no YAML document; expected a mapping with a 'run' section", file));
+  if (!root.IsMap()) {
+    Fail(file, root.Mark(),
+         fmt::format("expected a mapping of sections (run, environment, sensor, flow, controller, "
+                     "plant), found {}",
+                     Found(root)));
+  }
+  return root;
+}
+
+/// A copy with no source marks, so errors about it say "from --set".
+YAML::Node WithoutMarks(const YAML::Node& node) {
+  if (node.IsScalar()) return YAML::Node(node.Scalar());
+  if (node.IsSequence()) {
+    YAML::Node seq(YAML::NodeType::Sequence);
+    for (const auto& item : node) seq.push_back(WithoutMarks(item));
+    return seq;
+  }
+  if (node.IsMap()) {
+    YAML::Node map(YAML::NodeType::Map);
+    for (const auto& kv : node) map[kv.first.Scalar()] = WithoutMarks(kv.second);
+    return map;
+  }
+  return YAML::Node();
+}
+
+void ApplyOverride(YAML::Node& root, const std::string& text, const std::string& file) {
+  const auto eq = text.find('=');
+  const auto dot = text.find('.');
+  if (eq == std::string::npos || dot == std::string::npos || dot > eq || dot == 0 ||
+      dot + 1 == eq) {
+    throw ConfigError(
+        fmt::format("--set '{}': expected SECTION.KEY=VALUE, e.g. sensor.resolution_px=64", text));
+  }
+  const std::string section = text.substr(0, dot);
+  const std::string key = text.substr(dot + 1, eq - dot - 1);
+  const std::string value = text.substr(eq + 1);
+  if (!root[section].IsDefined() || !root[section].IsMap()) {
+    throw ConfigError(fmt::format("--set '{}': {} has no section '{}'", text, file, section));
+  }
+  YAML::Node parsed;
+  try {
+    parsed = YAML::Load(value);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(fmt::format("--set '{}': the value is not YAML: {}", text, e.msg));
+  }
+  root[section][key] = WithoutMarks(parsed);
+}
+
+}  // namespace
+
+const std::vector<ParamInfo>& RunSettingsSchema() {
+  using T = ParamType;
+  static const std::vector<ParamInfo> kSchema = {
+      Setting("duration_s", T::kDouble, "s", "120", 1e-3, 1e7, {}, "Virtual time to simulate"),
+      Setting("loop_rate_hz", T::kDouble, "Hz", "100", 1, 1e4, {},
+              "Sensing, flow and control rate"),
+      Setting(
+          "plant_rate_hz", T::kDouble, "Hz", "10000", 1, 1e7, {},
+          "Physics integration rate; rounded up so a loop period holds a whole number of steps"),
+      Setting("latency_s", T::kDouble, "s", "0", 0, 10, {},
+              "Sensing-to-actuation latency; rounded to plant steps. Commands are held (ZOH)"),
+      Setting("seed", T::kInt, "", "1", 0, 9007199254740992.0, {},
+              "Run seed; each component gets its own seed derived from it"),
+      Setting("clock", T::kString, "", "\"auto\"", kNaN, kNaN, {"auto", "virtual", "real_time"},
+              "virtual: as fast as possible; real_time: paced to CLOCK_MONOTONIC; auto: real_time "
+              "when a hardware plugin is loaded"),
+      Setting("output_dir", T::kString, "", "\"\"", kNaN, kNaN, {},
+              "Run folder; empty = runs/<config file name>. Relative to the working directory"),
+      Setting("record_every", T::kInt, "ticks", "1", 1, 1e6, {},
+              "Record one row every N loop ticks"),
+      Setting("progress", T::kString, "", "\"auto\"", kNaN, kNaN, {"auto", "on", "off"},
+              "Progress line on stderr; auto = only when stderr is a terminal"),
+      Setting("plot", T::kBool, "", "true", kNaN, kNaN, {}, "Draw plot.png into the run folder"),
+      Setting("metrics_axis", T::kString, "", "\"x\"", kNaN, kNaN, {"x", "z"},
+              "World axis of the wind disturbance for the max-velocity and convergence metrics"),
+      Setting("convergence_threshold_mps", T::kDouble, "m/s", "0.1", 0, 100, {},
+              "Convergence: |velocity| stays under this (paper Section IV: 0.1 m/s)"),
+      Setting("convergence_hold_s", T::kDouble, "s", "0.5", 0, 1e4, {},
+              "Convergence: ...for this long (paper Section IV: 0.5 s)"),
+      Setting(
+          "calibrate_flow_gain", T::kString, "", "\"auto\"", kNaN, kNaN, {"auto", "off"},
+          "auto: pan the body before the run to measure the flow gain G when the controller asks "
+          "for it (paper Section II-E)"),
+      Setting("calibration_speed_mps", T::kDouble, "m/s", "1", 1e-3, 100, {},
+              "Speed of the calibration pan (paper: 1 m/s)"),
+      Setting("calibration_duration_s", T::kDouble, "s", "0.5", 1e-3, 100, {},
+              "Duration of each calibration pan (horizontal, then vertical)"),
+  };
+  return kSchema;
+}
+
+RunConfig LoadRunConfig(const fs::path& path, const std::vector<std::string>& overrides,
+                        PluginLoader& loader) {
+  const std::string file = path.string();
+  YAML::Node root = ParseFile(path);
+  for (const auto& o : overrides) ApplyOverride(root, o, file);
+
+  std::vector<std::string> sections = {"run"};
+  for (const auto& s : SlotNames()) sections.push_back(s);
+  for (const auto& kv : root) {
+    const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string("?");
+    if (std::find(sections.begin(), sections.end(), key) == sections.end()) {
+      Fail(file, kv.first.Mark(),
+           fmt::format("unknown section '{}'{}; expected: {}", key, Suggest(key, sections),
+                       fmt::join(sections, ", ")));
+    }
+  }
+  RunConfig config;
+  config.source = path;
+  config.overrides = overrides;
+  YAML::Node run = root["run"];
+  if (!run.IsDefined() || run.IsNull()) {
+    run = YAML::Node(YAML::NodeType::Map);
+  } else if (!run.IsMap()) {
+    Fail(file, run.Mark(),
+         fmt::format("run: expected a mapping of settings, found {}", Found(run)));
+  }
+  config.run = Validate(run, RunSettingsSchema(), file, "run", {});
+
+  for (const auto& slot : SlotNames()) {
+    YAML::Node node = root[slot];
+    if (!node.IsDefined() || node.IsNull()) {
+      Fail(file, root.Mark(),
+           fmt::format("missing required section '{}': expected a mapping with "
+                       "'plugin: NAME' (see `beeloop plugins`)",
+                       slot));
+    }
+    if (!node.IsMap()) {
+      Fail(file, node.Mark(),
+           fmt::format("{}: expected a mapping with 'plugin: NAME', found {}", slot, Found(node)));
+    }
+    YAML::Node plugin = node["plugin"];
+    if (!plugin.IsDefined() || !plugin.IsScalar()) {
+      Fail(file, node.Mark(),
+           fmt::format("{}: missing 'plugin: NAME' (see `beeloop plugins`)", slot));
+    }
+    SlotConfig sc;
+    sc.plugin = plugin.Scalar();
+    try {
+      sc.info = &loader.Find(slot, sc.plugin);
+    } catch (const PluginError& e) {
+      std::vector<std::string> names;
+      for (const auto& c : loader.Classes()) {
+        if (c.slot == slot) names.push_back(c.name);
+      }
+      Fail(file, plugin.Mark(),
+           fmt::format("{}.plugin: {}{}", slot, e.what(), Suggest(sc.plugin, names)));
+    }
+    sc.params = Validate(node, sc.info->params, file, slot, {"plugin"});
+    config.slots.emplace(slot, std::move(sc));
+  }
+  return config;
+}
+
+ParameterSet ValidateSlotParameters(const std::string& yaml_text, const std::string& section,
+                                    const ClassInfo& info) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(fmt::format("{}: parameters are not YAML: {}", section, e.msg));
+  }
+  YAML::Node node = root[section];
+  if (!node.IsDefined() || node.IsNull()) node = YAML::Node(YAML::NodeType::Map);
+  return Validate(node, info.params, "command line", section, {});
+}
+
+std::string ResolvedConfigYaml(const RunConfig& config) {
+  std::string out = fmt::format("# Resolved configuration: {} with every default filled in.\n",
+                                config.source.string());
+  for (const auto& o : config.overrides) out += fmt::format("# --set {}\n", o);
+  auto emit = [&](const std::string& section, const ParameterSet& params,
+                  const std::string& plugin) {
+    out += section + ":\n";
+    if (!plugin.empty()) out += fmt::format("  plugin: {}\n", plugin);
+    for (const auto& [key, value] : params.values()) {
+      out += fmt::format("  {}: {}\n", key, FormatParamValue(value));
+    }
+  };
+  emit("run", config.run, "");
+  for (const auto& slot : SlotNames()) {
+    const auto& sc = config.slots.at(slot);
+    emit(slot, sc.params, sc.plugin);
+  }
+  return out;
+}
+
+namespace {
+std::string Bound(double v) { return std::isnan(v) ? std::string() : fmt::format("{}", v); }
+
+void ParamTable(std::string& out, const std::vector<ParamInfo>& params) {
+  if (params.empty()) {
+    out += "No parameters.\n\n";
+    return;
+  }
+  out += "| key | type | unit | default | range | description |\n|---|---|---|---|---|---|\n";
+  for (const auto& p : params) {
+    std::string range;
+    if (!p.choices.empty())
+      range = fmt::format("{}", fmt::join(p.choices, " \\| "));
+    else if (!std::isnan(p.min) || !std::isnan(p.max))
+      range = fmt::format("[{}, {}]", Bound(p.min), Bound(p.max));
+    out += fmt::format("| `{}` | {} | {} | {} | {} | {} |\n", p.name, ToString(p.type), p.unit,
+                       p.required ? "**required**" : fmt::format("`{}`", p.default_value), range,
+                       p.doc);
+  }
+  out += "\n";
+}
+}  // namespace
+
+std::string ConfigurationReferenceMarkdown(PluginLoader& loader) {
+  std::string out =
+      "# Configuration reference\n\n"
+      "Generated by `beeloop plugins --reference` from the parameter declarations compiled into\n"
+      "the framework and each plugin; do not edit by hand. A configuration file has a `run`\n"
+      "section and one section per slot naming its `plugin`; any key below can be overridden\n"
+      "on the command line with `--set SECTION.KEY=VALUE`.\n\n## run\n\n";
+  ParamTable(out, RunSettingsSchema());
+  for (const auto& slot : SlotNames()) {
+    out += fmt::format("## {} plugins\n\n", slot);
+    for (const auto& c : loader.Classes()) {
+      if (c.slot != slot) continue;
+      out += fmt::format("### `{}`{}\n\n{}\n\n", c.name,
+                         c.requires_real_time ? " (hardware, real time)" : "", c.summary);
+      ParamTable(out, c.params);
+    }
+  }
+  return out;
+}
+
+std::string DescribeClass(const ClassInfo& info) {
+  std::string out = fmt::format("{} ({} plugin{})\n  {}\n  library: {}\n", info.name, info.slot,
+                                info.requires_real_time ? ", hardware: runs in real time" : "",
+                                info.summary, info.library_path.string());
+  if (info.params.empty()) return out + "  no parameters\n";
+  out += "  parameters:\n";
+  for (const auto& p : info.params) {
+    out += fmt::format("    {:<28} {}{}\n", p.name, Expected(p),
+                       p.required ? ", required" : fmt::format(", default {}", p.default_value));
+    out += fmt::format("    {:<28} {}\n", "", p.doc);
+  }
+  return out;
+}
+
+}  // namespace beeloop

@@ -1,0 +1,572 @@
+#include "beeloop/core/simulation.hpp"
+
+#include <fmt/format.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <limits>
+
+#include "beeloop/core/atomic_file.hpp"
+#include "beeloop/core/version.hpp"
+
+namespace beeloop {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+double MonotonicNow() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+void SleepUntil(double deadline_s) {
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(std::floor(deadline_s));
+  ts.tv_nsec = static_cast<long>((deadline_s - std::floor(deadline_s)) * 1e9);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+}
+
+/// Shortest text that reads back to the same double: exact and deterministic.
+std::string Num(double v) {
+  if (std::isnan(v)) return "nan";
+  return fmt::format("{}", v);
+}
+
+std::string JsonNum(double v) { return std::isfinite(v) ? fmt::format("{}", v) : "null"; }
+
+std::string JsonString(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    switch (c) {
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20)
+          out += fmt::format("\\u{:04x}", c);
+        else
+          out += c;
+    }
+  }
+  return out + "\"";
+}
+
+std::string JsonMetadata(const std::vector<MetadataEntry>& entries, const std::string& indent) {
+  std::string out = "{";
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    const auto& e = entries[i];
+    out += fmt::format("{}\n{}  {}: ", i ? "," : "", indent, JsonString(e.key));
+    if (e.values.empty()) {
+      out += JsonString(e.text);
+    } else if (e.rows <= 1) {
+      std::vector<std::string> items;
+      for (double v : e.values) items.push_back(JsonNum(v));
+      out += fmt::format("[{}]", fmt::join(items, ", "));
+    } else {
+      out += "[";
+      for (int r = 0; r < e.rows; ++r) {
+        std::vector<std::string> items;
+        for (int c = 0; c < e.cols; ++c) items.push_back(JsonNum(e.values[r * e.cols + c]));
+        out += fmt::format("{}[{}]", r ? ", " : "", fmt::join(items, ", "));
+      }
+      out += "]";
+    }
+  }
+  return out + (entries.empty() ? "}" : "\n" + indent + "}");
+}
+
+enum Column : int {
+  kT,
+  kX,
+  kZ,
+  kPsi,
+  kXdot,
+  kZdot,
+  kPsidot,
+  kXdotB,
+  kYdotB,
+  kEstXB,
+  kEstXdotB,
+  kEstYB,
+  kEstYdotB,
+  kEstPsi,
+  kEstPsidot,
+  kEstX,
+  kEstZ,
+  kEstXdot,
+  kEstZdot,
+  kFlowX,
+  kFlowY,
+  kFlowConf,
+  kFlowValid,
+  kCmdF,
+  kCmdTau,
+  kAppliedF,
+  kAppliedTau,
+  kWindX,
+  kWindZ,
+  kColumnCount
+};
+
+}  // namespace
+
+const std::vector<std::string>& TimeSeriesColumns() {
+  static const std::vector<std::string> kColumns = {"t_s",
+                                                    "X_m",
+                                                    "Z_m",
+                                                    "psi_rad",
+                                                    "Xdot_mps",
+                                                    "Zdot_mps",
+                                                    "psidot_radps",
+                                                    "xdot_b_mps",
+                                                    "ydot_b_mps",
+                                                    "est_x_b_m",
+                                                    "est_xdot_b_mps",
+                                                    "est_y_b_m",
+                                                    "est_ydot_b_mps",
+                                                    "est_psi_rad",
+                                                    "est_psidot_radps",
+                                                    "est_X_m",
+                                                    "est_Z_m",
+                                                    "est_Xdot_mps",
+                                                    "est_Zdot_mps",
+                                                    "flow_x_px_per_s",
+                                                    "flow_y_px_per_s",
+                                                    "flow_confidence",
+                                                    "flow_valid_px",
+                                                    "cmd_thrust_N",
+                                                    "cmd_torque_Nm",
+                                                    "applied_thrust_N",
+                                                    "applied_torque_Nm",
+                                                    "wind_X_mps",
+                                                    "wind_Z_mps"};
+  return kColumns;
+}
+
+std::uint64_t DeriveSeed(std::uint64_t run_seed, const std::string& slot) {
+  std::uint64_t h = 1469598103934665603ULL;  // FNV-1a of the slot name
+  for (unsigned char c : slot) h = (h ^ c) * 1099511628211ULL;
+  std::uint64_t z = run_seed + 0x9e3779b97f4a7c15ULL * (h | 1);  // SplitMix64 finaliser
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
+double ConvergenceTime(const std::vector<double>& t_s, const std::vector<double>& v,
+                       double threshold, double hold_s) {
+  const std::size_t n = std::min(t_s.size(), v.size());
+  if (n == 0) return kNaN;
+  std::size_t peak = 0;
+  for (std::size_t i = 1; i < n; ++i) {
+    if (std::abs(v[i]) > std::abs(v[peak])) peak = i;
+  }
+  // Walk backwards keeping the time the current run of sub-threshold samples ends.
+  double quiet_until = kNaN;  // time of the last sample of the current quiet run
+  double answer = kNaN;
+  for (std::size_t i = n; i-- > peak;) {
+    if (std::abs(v[i]) < threshold) {
+      if (std::isnan(quiet_until)) quiet_until = t_s[i];
+      if (quiet_until - t_s[i] >= hold_s - 1e-12) answer = t_s[i];
+    } else {
+      quiet_until = kNaN;
+    }
+  }
+  return answer;
+}
+
+Simulation::Simulation(RunConfig config, PluginLoader& loader) : config_(std::move(config)) {
+  environment_ = loader.Create<IEnvironment>(config_.slots.at("environment").plugin);
+  sensor_ = loader.Create<ISensor>(config_.slots.at("sensor").plugin);
+  flow_ = loader.Create<IFlow>(config_.slots.at("flow").plugin);
+  controller_ = loader.Create<IController>(config_.slots.at("controller").plugin);
+  plant_ = loader.Create<IPlant>(config_.slots.at("plant").plugin);
+
+  auto configure = [&](Component& component, const std::string& slot) {
+    const SlotConfig& sc = config_.slots.at(slot);
+    try {
+      component.Configure(sc.params);
+    } catch (const ParameterError& e) {
+      throw PluginError(PluginError::Kind::kConfigureFailed,
+                        fmt::format("{}: {} plugin '{}' rejected parameter '{}' ({}): {}",
+                                    config_.source.string(), slot, sc.plugin, e.key(),
+                                    sc.params.Origin(e.key()), e.what()));
+    } catch (const std::exception& e) {
+      throw PluginError(PluginError::Kind::kConfigureFailed,
+                        fmt::format("{}: {} plugin '{}' failed to configure: {}",
+                                    config_.source.string(), slot, sc.plugin, e.what()));
+    }
+  };
+  configure(*environment_, "environment");
+  configure(*sensor_, "sensor");
+  configure(*flow_, "flow");
+  configure(*controller_, "controller");
+  configure(*plant_, "plant");
+
+  const auto& run = config_.run;
+  const std::string clock = run.GetString("clock");
+  bool hardware = false;
+  for (const auto& [slot, sc] : config_.slots) hardware = hardware || sc.info->requires_real_time;
+  real_time_ = clock == "real_time" || (clock == "auto" && hardware);
+
+  context_.loop_period_s = 1.0 / run.GetDouble("loop_rate_hz");
+  substeps_ =
+      static_cast<int>(std::ceil(run.GetDouble("plant_rate_hz") * context_.loop_period_s - 1e-9));
+  substeps_ = std::max(substeps_, 1);
+  context_.plant_step_s = context_.loop_period_s / substeps_;
+  latency_steps_ = std::llround(run.GetDouble("latency_s") / context_.plant_step_s);
+  context_.real_time = real_time_;
+}
+
+fs::path Simulation::OutputDirectory() const {
+  const std::string& dir = config_.run.GetString("output_dir");
+  if (!dir.empty()) return fs::path(dir);
+  return fs::path("runs") / config_.source.stem();
+}
+
+FlowGain Simulation::CalibrateFlowGain() {
+  // Paper Section II-E: before each trial, pan the body at 1 m/s horizontally
+  // and vertically through the same environment and sensor, and average the flow.
+  const double speed = config_.run.GetDouble("calibration_speed_mps");
+  const double T = context_.loop_period_s;
+  const int frames = std::max(
+      3, static_cast<int>(std::lround(config_.run.GetDouble("calibration_duration_s") / T)));
+  const Pose start = plant_->SensorPose();
+  SensorFrame frame;
+  auto pan = [&](double dir_x, double dir_z, bool vertical) {
+    RunContext ctx = context_;
+    ctx.seed = DeriveSeed(config_.run.GetInt("seed"), vertical ? "calibration_v" : "calibration_h");
+    flow_->Start(ctx);
+    double sum = 0;
+    int count = 0;
+    for (int k = 0; k <= frames; ++k) {
+      Pose pose = start;
+      pose.x_world_m += dir_x * speed * k * T;
+      pose.z_world_m += dir_z * speed * k * T;
+      sensor_->Capture(k * T, pose, *environment_, &frame);
+      FlowEstimate f = flow_->Step(frame);
+      if (k == 0) continue;  // the first frame has no predecessor
+      sum += vertical ? f.flow_y_px_per_s : f.flow_x_px_per_s;
+      ++count;
+    }
+    flow_->Stop();
+    return sum / count / speed;
+  };
+  const double c = std::cos(start.psi_rad), s = std::sin(start.psi_rad);
+  FlowGain gain;
+  gain.lateral_px_per_s_per_mps = pan(c, -s, false);  // along y_b
+  gain.vertical_px_per_s_per_mps = pan(s, c, true);   // along x_b
+  return gain;
+}
+
+RunResult Simulation::Run(const Progress& progress) {
+  const auto& run = config_.run;
+  const std::uint64_t seed = static_cast<std::uint64_t>(run.GetInt("seed"));
+  const double T = context_.loop_period_s;
+  const double dt = context_.plant_step_s;
+  const auto ticks = static_cast<std::int64_t>(std::llround(run.GetDouble("duration_s") / T));
+  const int record_every = static_cast<int>(run.GetInt("record_every"));
+  const char axis = run.GetString("metrics_axis")[0];
+
+  auto start = [&](Component& c, const std::string& slot) {
+    RunContext ctx = context_;
+    ctx.seed = DeriveSeed(seed, slot);
+    c.Start(ctx);
+  };
+  start(*environment_, "environment");
+  start(*sensor_, "sensor");
+  start(*plant_, "plant");
+  calibrated_ = false;
+  if (controller_->WantsFlowGainCalibration() && run.GetString("calibrate_flow_gain") == "auto") {
+    gain_ = CalibrateFlowGain();
+    controller_->SetFlowGain(gain_);
+    calibrated_ = true;
+  }
+  start(*flow_, "flow");
+  start(*controller_, "controller");
+
+  const BodyState initial = plant_->State();
+  std::vector<double> rows;
+  rows.reserve(static_cast<std::size_t>(ticks / record_every + 2) * kColumnCount);
+  std::deque<std::pair<std::int64_t, Command>> pending;  // (apply at plant step, command)
+  Command applied{};
+  bool have_command = false;
+  SensorFrame frame;
+  TimingStats timing;
+  timing.busy_min_s = std::numeric_limits<double>::infinity();
+  double lateness_sum = 0, busy_sum = 0, sensor_sum = 0, flow_sum = 0, ctrl_sum = 0, plant_sum = 0;
+  std::string failure;
+  const double wall_start = MonotonicNow();
+  double last_progress = wall_start;
+  std::int64_t k = 0;
+  PlantStatus status = PlantStatus::kOk;
+
+  try {
+    for (; k < ticks && status == PlantStatus::kOk; ++k) {
+      const double t = static_cast<double>(k) * T;
+      if (real_time_) {
+        const double deadline = wall_start + t;
+        double now = MonotonicNow();
+        if (now < deadline) {
+          SleepUntil(deadline);
+          now = MonotonicNow();
+        }
+        const double late = std::max(0.0, now - deadline);
+        lateness_sum += late;
+        timing.lateness_max_s = std::max(timing.lateness_max_s, late);
+      }
+      const double t0 = MonotonicNow();
+      const BodyState state = plant_->State();
+      sensor_->Capture(t, plant_->SensorPose(), *environment_, &frame);
+      const double t1 = MonotonicNow();
+      const FlowEstimate flow = flow_->Step(frame);
+      const double t2 = MonotonicNow();
+      ControlInput input;
+      input.time_s = t;
+      input.period_s = T;
+      input.flow = flow;
+      input.attitude = Attitude{state.psi_rad, state.psidot_radps};
+      const Command command = controller_->Step(input);
+      const StateEstimate estimate = controller_->Estimate();
+      const double t3 = MonotonicNow();
+      pending.emplace_back(k * substeps_ + latency_steps_, command);
+      if (!have_command) {
+        // Until the first command arrives (latency > 0) the body holds the
+        // first command: a run starts from the configured state, not from a fall.
+        applied = command;
+        have_command = true;
+      }
+      const Wind wind_now = environment_->WindAt(t, state);
+
+      if (k % record_every == 0) {
+        const double c = std::cos(estimate.psi_rad), s = std::sin(estimate.psi_rad);
+        double r[kColumnCount];
+        r[kT] = t;
+        r[kX] = state.x_world_m;
+        r[kZ] = state.z_world_m;
+        r[kPsi] = state.psi_rad;
+        r[kXdot] = state.xdot_world_mps;
+        r[kZdot] = state.zdot_world_mps;
+        r[kPsidot] = state.psidot_radps;
+        r[kXdotB] = state.xdot_body_mps();
+        r[kYdotB] = state.ydot_body_mps();
+        r[kEstXB] = estimate.x_body_m;
+        r[kEstXdotB] = estimate.xdot_body_mps;
+        r[kEstYB] = estimate.y_body_m;
+        r[kEstYdotB] = estimate.ydot_body_mps;
+        r[kEstPsi] = estimate.psi_rad;
+        r[kEstPsidot] = estimate.psidot_radps;
+        // World position estimate: integrated body displacements added to the
+        // start point (small-angle: body axes ~ world axes about hover).
+        r[kEstX] = initial.x_world_m + estimate.y_body_m;
+        r[kEstZ] = initial.z_world_m + estimate.x_body_m;
+        r[kEstXdot] = estimate.xdot_body_mps * s + estimate.ydot_body_mps * c;
+        r[kEstZdot] = estimate.xdot_body_mps * c - estimate.ydot_body_mps * s;
+        r[kFlowX] = flow.flow_x_px_per_s;
+        r[kFlowY] = flow.flow_y_px_per_s;
+        r[kFlowConf] = flow.confidence;
+        r[kFlowValid] = flow.valid_pixels;
+        r[kCmdF] = command.thrust_N;
+        r[kCmdTau] = command.torque_Nm;
+        r[kAppliedF] = applied.thrust_N;
+        r[kAppliedTau] = applied.torque_Nm;
+        r[kWindX] = wind_now.x_world_mps;
+        r[kWindZ] = wind_now.z_world_mps;
+        rows.insert(rows.end(), r, r + kColumnCount);
+      }
+
+      for (int j = 0; j < substeps_ && status == PlantStatus::kOk; ++j) {
+        const std::int64_t step = k * substeps_ + j;
+        while (!pending.empty() && pending.front().first <= step) {
+          applied = pending.front().second;
+          pending.pop_front();
+        }
+        const double ts = t + j * dt;
+        const Wind wind = environment_->WindAt(ts, plant_->State());
+        status = plant_->Step(dt, applied, wind);
+      }
+      const double t4 = MonotonicNow();
+      const double busy = t4 - t0;
+      busy_sum += busy;
+      timing.busy_min_s = std::min(timing.busy_min_s, busy);
+      timing.busy_max_s = std::max(timing.busy_max_s, busy);
+      sensor_sum += t1 - t0;
+      flow_sum += t2 - t1;
+      ctrl_sum += t3 - t2;
+      plant_sum += t4 - t3;
+      if (real_time_ && t4 > wall_start + t + T) ++timing.deadline_misses;
+      ++timing.ticks;
+      if (progress && t4 - last_progress > 0.5) {
+        last_progress = t4;
+        const double fraction = static_cast<double>(k + 1) / static_cast<double>(ticks);
+        progress(fraction, (t4 - wall_start) * (1 - fraction) / fraction);
+      }
+    }
+  } catch (const std::exception& e) {
+    failure = e.what();
+  }
+  const double wall = MonotonicNow() - wall_start;
+  for (Component* c : std::initializer_list<Component*>{
+           controller_.get(), flow_.get(), plant_.get(), sensor_.get(), environment_.get()}) {
+    try {
+      c->Stop();
+    } catch (const std::exception& e) {
+      if (failure.empty()) failure = e.what();
+    }
+  }
+
+  RunResult result;
+  result.output_dir = OutputDirectory();
+  result.real_time = real_time_;
+  result.virtual_time_s = static_cast<double>(timing.ticks) * T;
+  result.wall_time_s = wall;
+  result.real_time_factor = wall > 0 ? result.virtual_time_s / wall : 0;
+  const double n = std::max<double>(1.0, static_cast<double>(timing.ticks));
+  timing.lateness_mean_s = lateness_sum / n;
+  timing.busy_mean_s = busy_sum / n;
+  if (timing.ticks == 0) timing.busy_min_s = 0;
+  timing.sensor_mean_s = sensor_sum / n;
+  timing.flow_mean_s = flow_sum / n;
+  timing.controller_mean_s = ctrl_sum / n;
+  timing.plant_mean_s = plant_sum / n;
+  result.timing = timing;
+
+  // Section IV metrics from the recorded series.
+  std::vector<double> t_s, v, v_est;
+  for (std::size_t i = 0; i + kColumnCount <= rows.size(); i += kColumnCount) {
+    t_s.push_back(rows[i + kT]);
+    v.push_back(rows[i + (axis == 'x' ? kXdot : kZdot)]);
+    v_est.push_back(rows[i + (axis == 'x' ? kEstXdot : kEstZdot)]);
+  }
+  auto max_abs = [](const std::vector<double>& x) {
+    double m = 0;
+    for (double e : x) m = std::max(m, std::abs(e));
+    return m;
+  };
+  RunMetrics& m = result.metrics;
+  m.status = !failure.empty()             ? "failed"
+             : status == PlantStatus::kOk ? "completed"
+                                          : ToString(status);
+  m.status_message = !failure.empty() ? failure : plant_->StatusMessage();
+  m.end_time_s = result.virtual_time_s;
+  m.max_abs_velocity_mps = max_abs(v);
+  m.max_abs_velocity_estimate_mps = max_abs(v_est);
+  const double thr = run.GetDouble("convergence_threshold_mps");
+  const double hold = run.GetDouble("convergence_hold_s");
+  m.convergence_time_s = ConvergenceTime(t_s, v, thr, hold);
+  m.convergence_time_estimate_s = ConvergenceTime(t_s, v_est, thr, hold);
+
+  WriteOutputs(result, rows, failure);
+  if (!failure.empty()) {
+    throw Error(fmt::format("run failed at t = {} s: {} (recorded up to then in {})",
+                            result.virtual_time_s, failure, result.output_dir.string()));
+  }
+  return result;
+}
+
+void Simulation::WriteOutputs(const RunResult& result, const std::vector<double>& rows,
+                              const std::string& failure) const {
+  const fs::path dir = result.output_dir;
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw Error(fmt::format("cannot create run folder {}: {}", dir.string(), ec.message()));
+
+  WriteFileAtomically(dir / "config.yaml", ResolvedConfigYaml(config_));
+
+  std::string csv = fmt::format("{}\n", fmt::join(TimeSeriesColumns(), ","));
+  csv.reserve(rows.size() * 12);
+  for (std::size_t i = 0; i + kColumnCount <= rows.size(); i += kColumnCount) {
+    for (int c = 0; c < kColumnCount; ++c) {
+      if (c) csv += ',';
+      csv += Num(rows[i + c]);
+    }
+    csv += '\n';
+  }
+  WriteFileAtomically(dir / "timeseries.csv", csv);
+
+  const RunMetrics& m = result.metrics;
+  const TimingStats& t = result.timing;
+  std::string metrics = fmt::format(
+      "{{\n  \"status\": {},\n  \"status_message\": {},\n  \"end_time_s\": {},\n"
+      "  \"metrics_axis\": {},\n  \"max_abs_velocity_mps\": {},\n  \"convergence_time_s\": {},\n"
+      "  \"max_abs_velocity_estimate_mps\": {},\n  \"convergence_time_estimate_s\": {},\n"
+      "  \"convergence_threshold_mps\": {},\n  \"convergence_hold_s\": {}\n}}\n",
+      JsonString(m.status), JsonString(m.status_message), JsonNum(m.end_time_s),
+      JsonString(config_.run.GetString("metrics_axis")), JsonNum(m.max_abs_velocity_mps),
+      JsonNum(m.convergence_time_s), JsonNum(m.max_abs_velocity_estimate_mps),
+      JsonNum(m.convergence_time_estimate_s),
+      JsonNum(config_.run.GetDouble("convergence_threshold_mps")),
+      JsonNum(config_.run.GetDouble("convergence_hold_s")));
+  WriteFileAtomically(dir / "metrics.json", metrics);
+
+  std::string components;
+  const std::vector<std::pair<std::string, Component*>> parts = {
+      {"environment", environment_.get()},
+      {"sensor", sensor_.get()},
+      {"flow", flow_.get()},
+      {"controller", controller_.get()},
+      {"plant", plant_.get()}};
+  for (std::size_t i = 0; i < parts.size(); ++i) {
+    const auto& [slot, c] = parts[i];
+    const SlotConfig& sc = config_.slots.at(slot);
+    const CostEstimate cost = c->Cost();
+    components += fmt::format(
+        "{}\n    {}: {{\n      \"plugin\": {},\n      \"library\": {},\n      \"mass_mg\": {},\n"
+        "      \"power_mW\": {},\n      \"details\": {}\n    }}",
+        i ? "," : "", JsonString(slot), JsonString(sc.plugin),
+        JsonString(sc.info->library_path.string()), JsonNum(cost.mass_mg), JsonNum(cost.power_mW),
+        JsonMetadata(c->Metadata(), "      "));
+  }
+  char host[256] = {0};
+  ::gethostname(host, sizeof host - 1);
+  std::string gain = "null";
+  if (auto g = controller_->Gain()) {
+    gain = fmt::format(
+        "{{\"lateral_px_per_s_per_mps\": {}, \"vertical_px_per_s_per_mps\": {}, "
+        "\"source\": {}}}",
+        JsonNum(g->lateral_px_per_s_per_mps), JsonNum(g->vertical_px_per_s_per_mps),
+        JsonString(calibrated_ ? "calibration pan" : "configuration"));
+  }
+  // Wall-clock figures live here, never in the time series, so that the same
+  // configuration and seed give byte-identical timeseries.csv and metrics.json.
+  std::string meta = fmt::format(
+      "{{\n  \"beeloop_version\": {},\n  \"compiler\": {},\n  \"stdlib\": {},\n  \"host\": {},\n"
+      "  \"config_source\": {},\n  \"seed\": {},\n  \"clock\": {},\n  \"loop_period_s\": {},\n"
+      "  \"plant_step_s\": {},\n  \"plant_steps_per_tick\": {},\n  \"latency_steps\": {},\n"
+      "  \"flow_gain\": {},\n  \"virtual_time_s\": {},\n  \"wall_time_s\": {},\n"
+      "  \"real_time_factor\": {},\n  \"timing\": {{\n    \"ticks\": {},\n    \"deadline_misses\": "
+      "{},\n"
+      "    \"lateness_mean_s\": {},\n    \"lateness_max_s\": {},\n    \"busy_mean_s\": {},\n"
+      "    \"busy_min_s\": {},\n    \"busy_max_s\": {},\n    \"sensor_mean_s\": {},\n"
+      "    \"flow_mean_s\": {},\n    \"controller_mean_s\": {},\n    \"plant_mean_s\": {}\n  }},\n"
+      "  \"failure\": {},\n  \"components\": {{{}\n  }}\n}}\n",
+      JsonString(kVersionString), JsonString(abi::kCompilerId), JsonString(abi::kStdlibId),
+      JsonString(host), JsonString(config_.source.string()), config_.run.GetInt("seed"),
+      JsonString(real_time_ ? "real_time" : "virtual"), JsonNum(context_.loop_period_s),
+      JsonNum(context_.plant_step_s), substeps_, latency_steps_, gain,
+      JsonNum(result.virtual_time_s), JsonNum(result.wall_time_s), JsonNum(result.real_time_factor),
+      t.ticks, t.deadline_misses, JsonNum(t.lateness_mean_s), JsonNum(t.lateness_max_s),
+      JsonNum(t.busy_mean_s), JsonNum(t.busy_min_s), JsonNum(t.busy_max_s),
+      JsonNum(t.sensor_mean_s), JsonNum(t.flow_mean_s), JsonNum(t.controller_mean_s),
+      JsonNum(t.plant_mean_s), JsonString(failure), components);
+  WriteFileAtomically(dir / "metadata.json", meta);
+}
+
+}  // namespace beeloop

@@ -1,0 +1,22 @@
+# Fixture plugins live outside the bundled plugin folder; tests point
+# BEELOOP_PLUGIN_PATH at them.
+set(BEELOOP_FIXTURE_DIR "${PROJECT_BINARY_DIR}/tests/fixture_plugins")
+set(BEELOOP_BAD_FIXTURE_DIR "${PROJECT_BINARY_DIR}/tests/bad_plugins")
+beeloop_add_plugin(NAME beeloop_fixtures SOURCES fixtures/fixture_plugins.cpp
+                   OUTPUT_DIRECTORY ${BEELOOP_FIXTURE_DIR} NO_INSTALL)
+foreach(bad IN ITEMS ABI_VERSION DESCRIPTOR_SIZE MISSING_HOOK THROWING_CONSTRUCTOR WRONG_SLOT)
+  string(TOLOWER ${bad} lower)
+  beeloop_add_plugin(NAME bad_${lower} SOURCES fixtures/bad_plugins.cpp
+                     OUTPUT_DIRECTORY ${BEELOOP_BAD_FIXTURE_DIR} NO_INSTALL)
+  target_compile_definitions(bad_${lower} PRIVATE BEELOOP_BAD_${bad})
+endforeach()
+
+beeloop_add_test(NAME core_test
+  SOURCES plugin_loader_test.cpp config_test.cpp simulation_test.cpp atomic_file_test.cpp
+  DEPS beeloop::core fmt::fmt)
+target_compile_definitions(core_test PRIVATE
+  BEELOOP_FIXTURE_DIR="${BEELOOP_FIXTURE_DIR}"
+  BEELOOP_BAD_FIXTURE_DIR="${BEELOOP_BAD_FIXTURE_DIR}"
+  BEELOOP_CLI="$<TARGET_FILE:beeloop>")
+add_dependencies(core_test beeloop_fixtures bad_abi_version bad_descriptor_size bad_missing_hook
+                 bad_throwing_constructor bad_wrong_slot beeloop)

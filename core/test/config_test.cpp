@@ -1,0 +1,180 @@
+#include "beeloop/core/config.hpp"
+
+#include <fmt/format.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+namespace beeloop {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+using ::testing::MatchesRegex;
+
+const char* kValid = R"(run:
+  duration_s: 1.0
+  loop_rate_hz: 50
+environment:
+  plugin: fixture_world
+sensor:
+  plugin: fixture_camera
+  resolution_px: 16
+flow:
+  plugin: fixture_flow
+controller:
+  plugin: fixture_controller
+plant:
+  plugin: fixture_plant
+)";
+
+class ConfigTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ::setenv("BEELOOP_PLUGIN_PATH", BEELOOP_FIXTURE_DIR, 1);
+    dir_ = fs::temp_directory_path() / fmt::format("beeloop_config_{}", ::getpid());
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  fs::path Write(const std::string& name, const std::string& text) {
+    fs::path p = dir_ / name;
+    std::ofstream(p, std::ios::binary) << text;
+    return p;
+  }
+  std::string ErrorOf(const fs::path& p, const std::vector<std::string>& overrides = {}) {
+    PluginLoader loader;
+    try {
+      (void)LoadRunConfig(p, overrides, loader);
+    } catch (const ConfigError& e) {
+      return e.what();
+    }
+    return "no error";
+  }
+  /// Exit code and stderr of `beeloop validate FILE`.
+  std::pair<int, std::string> Cli(const fs::path& p) {
+    const fs::path err = dir_ / "stderr.txt";
+    const std::string cmd = fmt::format("'{}' validate '{}' > /dev/null 2> '{}'", BEELOOP_CLI,
+                                        p.string(), err.string());
+    int status = std::system(cmd.c_str());
+    std::ifstream in(err);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, text};
+  }
+  std::string Replace(std::string text, const std::string& from, const std::string& to) {
+    auto pos = text.find(from);
+    EXPECT_NE(pos, std::string::npos) << from;
+    return text.replace(pos, from.size(), to);
+  }
+  fs::path dir_;
+};
+
+TEST_F(ConfigTest, ValidConfigLoadsWithDefaultsFilledIn) {
+  PluginLoader loader;
+  RunConfig c = LoadRunConfig(Write("ok.yaml", kValid), {}, loader);
+  EXPECT_DOUBLE_EQ(c.run.GetDouble("loop_rate_hz"), 50);
+  EXPECT_DOUBLE_EQ(c.run.GetDouble("plant_rate_hz"), 10000);  // default
+  EXPECT_EQ(c.slots.at("sensor").params.GetInt("resolution_px"), 16);
+  EXPECT_DOUBLE_EQ(c.slots.at("sensor").params.GetDouble("fov_deg"), 90);  // default
+  EXPECT_EQ(c.slots.at("sensor").params.Origin("resolution_px"),
+            Write("ok.yaml", kValid).string() + ":8:18");
+}
+
+TEST_F(ConfigTest, OverridesReplaceValuesAndAreChecked) {
+  PluginLoader loader;
+  const fs::path p = Write("ok.yaml", kValid);
+  RunConfig c = LoadRunConfig(p, {"sensor.resolution_px=64", "run.seed=7"}, loader);
+  EXPECT_EQ(c.slots.at("sensor").params.GetInt("resolution_px"), 64);
+  EXPECT_EQ(c.run.GetInt("seed"), 7);
+  EXPECT_THAT(ErrorOf(p, {"sensor.resolution_px=-3"}), HasSubstr("from --set"));
+  EXPECT_THAT(ErrorOf(p, {"sensor.resolution=64"}), HasSubstr("did you mean 'resolution_px'"));
+  EXPECT_THAT(ErrorOf(p, {"nonsense"}), HasSubstr("SECTION.KEY=VALUE"));
+}
+
+TEST_F(ConfigTest, ResolvedConfigLoadsBackToTheSameValues) {
+  PluginLoader loader;
+  RunConfig c = LoadRunConfig(Write("ok.yaml", kValid), {"run.latency_s=0.003"}, loader);
+  const std::string resolved = ResolvedConfigYaml(c);
+  RunConfig again = LoadRunConfig(Write("resolved.yaml", resolved), {}, loader);
+  EXPECT_EQ(ResolvedConfigYaml(again).substr(resolved.find('\n')),
+            resolved.substr(resolved.find('\n')));
+  EXPECT_DOUBLE_EQ(again.run.GetDouble("latency_s"), 0.003);
+}
+
+struct BadCase {
+  const char* name;
+  std::string text;
+  const char* location;  // regex the message must contain
+  const char* what;      // substring the message must contain
+};
+
+TEST_F(ConfigTest, MalformedConfigsGiveLocatedErrorsAndExitCodeTwo) {
+  const std::string v = kValid;
+  std::string deep = "run:\n  duration_s: ";
+  for (int i = 0; i < 5000; ++i) deep += "[";
+  std::string garbage =
+      "\x7f"
+      "ELF\x02\x01\x01\x00\x00\x00garbage";
+  garbage.push_back('\0');
+  const std::vector<BadCase> cases = {
+      {"unknown_key", Replace(v, "  loop_rate_hz: 50\n", "  loop_rate_hz: 50\n  lopo_rate: 3\n"),
+       ":4:3", "unknown key 'lopo_rate'"},
+      {"misspelt_plugin", Replace(v, "plugin: fixture_flow", "plugin: fixture_flwo"), ":10:11",
+       "did you mean 'fixture_flow'"},
+      {"wrong_type", Replace(v, "resolution_px: 16", "resolution_px: sixteen"), ":8:18",
+       "expected int"},
+      {"negative_rate", Replace(v, "loop_rate_hz: 50", "loop_rate_hz: -50"), ":3:17",
+       "out of range"},
+      {"missing_slot", Replace(v, "flow:\n  plugin: fixture_flow\n", ""), ":1:1",
+       "missing required section 'flow'"},
+      {"missing_plugin_key", Replace(v, "flow:\n  plugin: fixture_flow\n", "flow:\n  name: x\n"),
+       ":10:3", "missing 'plugin: NAME'"},
+      {"bad_yaml_syntax", Replace(v, "  duration_s: 1.0\n", "  duration_s: [1.0\n"),
+       ":[0-9]+:[0-9]+", "YAML syntax error"},
+      {"deep_nesting", deep, ":[0-9]+:[0-9]+", "YAML"},
+      {"empty_file", "", ":1:1", "empty"},
+      {"only_comment", "# nothing here\n", ":1:1", "no YAML document"},
+      {"binary_garbage", garbage, ":1:1", "binary byte"},
+      {"top_level_list", "- run\n- sensor\n", ":1:1", "expected a mapping of sections"},
+      {"unknown_section", v + "sensors:\n  plugin: x\n", ":16:1", "unknown section 'sensors'"},
+      {"bad_choice", Replace(v, "  loop_rate_hz: 50\n", "  loop_rate_hz: 50\n  clock: wall\n"),
+       ":4:10", "one of auto, virtual, real_time"},
+      {"slot_not_mapping",
+       Replace(v, "plant:\n  plugin: fixture_plant\n", "plant: fixture_plant\n"), ":15:8",
+       "expected a mapping"},
+      {"plugin_in_wrong_slot", Replace(v, "plugin: fixture_flow", "plugin: fixture_plant"),
+       ":10:11", "is a plant plugin"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    const fs::path p = Write(std::string(c.name) + ".yaml", c.text);
+    const std::string message = ErrorOf(p);
+    EXPECT_THAT(message, HasSubstr(p.string())) << message;
+    EXPECT_THAT(message, ::testing::ContainsRegex(c.location)) << message;
+    EXPECT_THAT(message, HasSubstr(c.what)) << message;
+    auto [code, err] = Cli(p);
+    EXPECT_EQ(code, 2) << err;
+    EXPECT_THAT(err, HasSubstr(c.what));
+  }
+}
+
+TEST_F(ConfigTest, MissingFileIsAClearError) {
+  EXPECT_THAT(ErrorOf(dir_ / "nope.yaml"), HasSubstr("no such file"));
+}
+
+TEST_F(ConfigTest, ReferenceListsRunSettingsAndPluginParameters) {
+  PluginLoader loader;
+  const std::string md = ConfigurationReferenceMarkdown(loader);
+  EXPECT_THAT(md, HasSubstr("`loop_rate_hz`"));
+  EXPECT_THAT(md, HasSubstr("### `fixture_camera`"));
+  EXPECT_THAT(md, HasSubstr("`resolution_px` | int | px | `32`"));
+}
+
+}  // namespace
+}  // namespace beeloop

@@ -1,0 +1,189 @@
+#include "beeloop/core/simulation.hpp"
+
+#include <fmt/format.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+
+namespace beeloop {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+std::string ReadAll(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+/// Value of a numeric JSON field (flat search; enough for our own files).
+double JsonField(const std::string& json, const std::string& key) {
+  std::smatch m;
+  std::regex re("\"" + key + "\": (-?[0-9.eE+-]+|null)");
+  if (!std::regex_search(json, m, re)) return std::nan("missing");
+  return m[1] == "null" ? std::nan("") : std::stod(m[1]);
+}
+
+class SimulationTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ::setenv("BEELOOP_PLUGIN_PATH", BEELOOP_FIXTURE_DIR, 1);
+    dir_ = fs::temp_directory_path() / fmt::format("beeloop_sim_{}", ::getpid());
+    fs::create_directories(dir_);
+    config_ = dir_ / "run.yaml";
+    std::ofstream(config_) << R"(run:
+  duration_s: 2.0
+  loop_rate_hz: 50
+  plant_rate_hz: 1000
+  plot: false
+environment:
+  plugin: fixture_world
+  wind_mps: 1.0
+  wind_start_s: 0.5
+sensor:
+  plugin: fixture_camera
+  resolution_px: 32
+flow:
+  plugin: fixture_flow
+controller:
+  plugin: fixture_controller
+plant:
+  plugin: fixture_plant
+)";
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  RunResult RunWith(std::vector<std::string> overrides, const std::string& out) {
+    overrides.push_back("run.output_dir=" + (dir_ / out).string());
+    PluginLoader loader;
+    Simulation sim(LoadRunConfig(config_, overrides, loader), loader);
+    return sim.Run();
+  }
+  fs::path dir_, config_;
+};
+
+TEST_F(SimulationTest, SameConfigAndSeedGiveByteIdenticalOutputs) {
+  RunWith({}, "a");
+  RunWith({}, "b");
+  const std::string a = ReadAll(dir_ / "a" / "timeseries.csv");
+  ASSERT_GT(a.size(), 1000u);
+  EXPECT_EQ(a, ReadAll(dir_ / "b" / "timeseries.csv"));
+  EXPECT_EQ(ReadAll(dir_ / "a" / "metrics.json"), ReadAll(dir_ / "b" / "metrics.json"));
+  // The resolved configs differ only in output_dir.
+  EXPECT_THAT(ReadAll(dir_ / "a" / "config.yaml"), HasSubstr("plugin: fixture_camera"));
+}
+
+TEST_F(SimulationTest, WritesDocumentedColumnsAtTheLoopRate) {
+  RunResult r = RunWith({}, "cols");
+  const std::string csv = ReadAll(dir_ / "cols" / "timeseries.csv");
+  const std::string header = csv.substr(0, csv.find('\n'));
+  EXPECT_EQ(header, fmt::format("{}", fmt::join(TimeSeriesColumns(), ",")));
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 100);  // 2 s at 50 Hz
+  EXPECT_EQ(r.timing.ticks, 100);
+  EXPECT_FALSE(r.real_time);
+  EXPECT_EQ(r.metrics.status, "completed");
+}
+
+TEST_F(SimulationTest, CalibrationPanMeasuresThePinholeGain) {
+  RunWith({}, "cal");
+  const std::string meta = ReadAll(dir_ / "cal" / "metadata.json");
+  // 32 px across 90 deg: focal length 16 px; a wall 1 m away moving at 1 m/s
+  // flows at 16 px/s, leftwards for +X motion and downwards for +Z motion.
+  EXPECT_NEAR(JsonField(meta, "lateral_px_per_s_per_mps"), -16.0, 1.0);
+  EXPECT_NEAR(JsonField(meta, "vertical_px_per_s_per_mps"), 16.0, 1.0);
+  EXPECT_THAT(meta, HasSubstr("calibration pan"));
+}
+
+TEST_F(SimulationTest, LatencyDelaysTheAppliedCommandByWholeTicks) {
+  // 40 ms latency at 50 Hz is two ticks: the command applied at tick k is the
+  // one computed at tick k - 2 (recorded in the same file).
+  RunWith({"run.latency_s=0.04"}, "lat");
+  std::ifstream in(dir_ / "lat" / "timeseries.csv");
+  std::string line;
+  std::getline(in, line);
+  const auto& cols = TimeSeriesColumns();
+  const auto cmd = std::find(cols.begin(), cols.end(), "cmd_thrust_N") - cols.begin();
+  const auto applied = std::find(cols.begin(), cols.end(), "applied_thrust_N") - cols.begin();
+  std::vector<double> c, a;
+  while (std::getline(in, line)) {
+    std::vector<double> v;
+    std::stringstream ss(line);
+    std::string item;
+    while (std::getline(ss, item, ',')) v.push_back(std::stod(item));
+    c.push_back(v[cmd]);
+    a.push_back(v[applied]);
+  }
+  ASSERT_GT(c.size(), 10u);
+  int compared = 0;
+  for (std::size_t k = 3; k < c.size(); ++k) {
+    // applied at tick k (before this tick's plant steps) = command of tick k-2... k-1 window:
+    // the record shows the command in force at the start of tick k, computed at tick k - 2.
+    EXPECT_DOUBLE_EQ(a[k], c[k - 2]) << k;
+    ++compared;
+  }
+  EXPECT_GT(compared, 0);
+}
+
+TEST_F(SimulationTest, RealTimeAccountingReflectsABlockingSensor) {
+  // A sensor that blocks 30 ms per capture at 50 Hz (20 ms period) misses
+  // every deadline; one that blocks 2 ms misses none and is busy >= 2 ms.
+  RunResult slow = RunWith(
+      {"sensor.plugin=fixture_camera_hw", "sensor.capture_delay_s=0.03", "run.duration_s=0.2"},
+      "slow");
+  EXPECT_TRUE(slow.real_time);  // chosen automatically: a hardware plugin is loaded
+  EXPECT_EQ(slow.timing.ticks, 10);
+  EXPECT_EQ(slow.timing.deadline_misses, 10);
+  EXPECT_GE(slow.timing.busy_min_s, 0.03);
+  EXPECT_GE(slow.timing.lateness_max_s, 0.01 * 8);  // 10 ms later each tick
+  const std::string meta = ReadAll(dir_ / "slow" / "metadata.json");
+  EXPECT_EQ(JsonField(meta, "deadline_misses"), 10);
+  EXPECT_THAT(meta, HasSubstr("\"clock\": \"real_time\""));
+
+  RunResult ok =
+      RunWith({"sensor.capture_delay_s=0.002", "run.clock=real_time", "run.duration_s=0.2"}, "ok");
+  EXPECT_TRUE(ok.real_time);
+  EXPECT_GE(ok.timing.busy_min_s, 0.002);
+  EXPECT_GE(ok.timing.sensor_mean_s, 0.002);
+  // Paced: the run cannot finish before its virtual duration has elapsed.
+  EXPECT_GE(ok.wall_time_s, 0.2 - 0.02);
+}
+
+TEST_F(SimulationTest, LeavingTheFlightVolumeEndsTheRunWithAStatus) {
+  // No thrust authority (mass mismatch): the fixture plant falls to the ground.
+  RunResult r = RunWith({"controller.mass_kg=1e-6"}, "fall");
+  EXPECT_EQ(r.metrics.status, "hit_ground");
+  EXPECT_LT(r.virtual_time_s, 2.0);
+  EXPECT_THAT(ReadAll(dir_ / "fall" / "metrics.json"), HasSubstr("\"status\": \"hit_ground\""));
+}
+
+TEST(ConvergenceTimeTest, MatchesHandComputedExample) {
+  // 10 Hz samples: quiet, a peak at 1.0 s, decays under 0.1 at 1.6 s and stays.
+  std::vector<double> t, v;
+  for (int i = 0; i <= 40; ++i) {
+    t.push_back(0.1 * i);
+    const double ti = 0.1 * i;
+    v.push_back(ti < 0.5 ? 0.0 : ti <= 1.0 ? ti : std::max(0.0, 1.0 - 1.5 * (ti - 1.0)));
+  }
+  // After the peak, v(1.5) = 0.25, v(1.6) = 0.1 (not < 0.1), v(1.7) = -0.05 -> 0.
+  EXPECT_NEAR(ConvergenceTime(t, v, 0.1, 0.5), 1.7, 1e-9);
+  // A re-excursion resets convergence.
+  v[30] = 0.5;
+  EXPECT_NEAR(ConvergenceTime(t, v, 0.1, 0.5), 3.1, 1e-9);
+  // Not enough quiet time before the end: never.
+  EXPECT_TRUE(std::isnan(ConvergenceTime(t, v, 0.1, 1.5)));
+}
+
+TEST(DeriveSeedTest, DiffersPerSlotAndIsStable) {
+  EXPECT_NE(DeriveSeed(1, "sensor"), DeriveSeed(1, "flow"));
+  EXPECT_NE(DeriveSeed(1, "sensor"), DeriveSeed(2, "sensor"));
+  EXPECT_EQ(DeriveSeed(1, "sensor"), DeriveSeed(1, "sensor"));
+}
+
+}  // namespace
+}  // namespace beeloop

@@ -23,7 +23,7 @@ beeloop_add_test(NAME flow_test
     test/lucas_kanade_opencv_test.cpp
     test/make_flow_algorithm_test.cpp
     test/synthetic_test.cpp
-  DEPS beeloop::flow)
+  DEPS beeloop::flow Eigen3::Eigen)
 if(TARGET flow_test)
   target_include_directories(flow_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/test)
 endif()

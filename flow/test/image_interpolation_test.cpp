@@ -1,0 +1,147 @@
+#include "beeloop/flow/image_interpolation.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <map>
+
+#include "test_utilities/flow_cases.hpp"
+
+namespace beeloop::flow {
+namespace {
+
+using testing::FlowErrorPx;
+using ::testing::HasSubstr;
+using testing::ShiftAt;
+using testing::ShiftedPair;
+using testing::ShiftMagnitudesPx;
+using ::testing::ThrowsMessage;
+
+// Bounds per shift magnitude (px), documented in docs/flow-algorithms.md. II
+// linearises over +-1 px, so its error grows with the shift.
+double ImageInterpolationBoundPx(double magnitude_px) {
+  static const std::map<double, double> bounds = {{0.0, 1e-9}, {0.25, 0.06}, {0.5, 0.1},
+                                                  {1.0, 0.1},  {1.5, 0.4},   {2.0, 1.0}};
+  return bounds.at(magnitude_px);
+}
+
+class ImageInterpolationSizeTest : public ::testing::TestWithParam<int> {};
+
+TEST_P(ImageInterpolationSizeTest, RecoversSmallShiftsAndDegradesAsDocumented) {
+  const int size = GetParam();
+  ImageInterpolation ii;
+  double mean_error_at_half = 0.0;
+  double mean_error_at_two = 0.0;
+  for (const double magnitude : ShiftMagnitudesPx()) {
+    for (int direction = 0; direction < 8; ++direction) {
+      const auto shift = ShiftAt(magnitude, direction);
+      const auto pair = ShiftedPair(size, shift, 100 + direction);
+      const FlowResult r = ii.Compute(pair.previous.view(), pair.current.view());
+      const double error = FlowErrorPx(r, shift);
+      EXPECT_LE(error, ImageInterpolationBoundPx(magnitude))
+          << "size " << size << " shift (" << shift.dx_px << ", " << shift.dy_px << ")";
+      if (magnitude > 0.0) {
+        // Even where it is inaccurate the direction is right.
+        EXPECT_GT(r.dx_px * shift.dx_px + r.dy_px * shift.dy_px, 0.0);
+      }
+      if (magnitude == 0.5) mean_error_at_half += error / 8;
+      if (magnitude == 2.0) mean_error_at_two += error / 8;
+    }
+  }
+  EXPECT_GT(mean_error_at_two, 4.0 * mean_error_at_half);
+}
+
+INSTANTIATE_TEST_SUITE_P(Sizes, ImageInterpolationSizeTest, ::testing::Values(32, 64, 128, 256));
+
+TEST(ImageInterpolationTest, MatchesAStraightforwardImplementationOfSrinivasan1994) {
+  // Second implementation: build f1..f4 as images, form the least-squares
+  // problem I2 - I1 = (dx/2)(f1 - f2) + (dy/2)(f3 - f4) over the interior,
+  // and solve it with Eigen's QR.
+  const auto pair = ShiftedPair(33, {0.4, -0.3}, 55);
+  const int w = 33;
+  const int n = (w - 2) * (w - 2);
+  Eigen::MatrixXd regressors(n, 2);
+  Eigen::VectorXd target(n);
+  int row = 0;
+  for (int y = 1; y < w - 1; ++y) {
+    for (int x = 1; x < w - 1; ++x) {
+      const double f1 = pair.previous.at(x - 1, y);
+      const double f2 = pair.previous.at(x + 1, y);
+      const double f3 = pair.previous.at(x, y - 1);
+      const double f4 = pair.previous.at(x, y + 1);
+      regressors(row, 0) = 0.5 * (f1 - f2);
+      regressors(row, 1) = 0.5 * (f3 - f4);
+      target(row) = static_cast<double>(pair.current.at(x, y)) - pair.previous.at(x, y);
+      ++row;
+    }
+  }
+  const Eigen::Vector2d solution = regressors.colPivHouseholderQr().solve(target);
+  ImageInterpolation ii;
+  const FlowResult r = ii.Compute(pair.previous.view(), pair.current.view());
+  EXPECT_NEAR(r.dx_px, solution(0), 1e-9);
+  EXPECT_NEAR(r.dy_px, solution(1), 1e-9);
+  EXPECT_EQ(r.valid_pixels, n);
+  // And the sign convention: content moved right/up reads +dx/-dy.
+  EXPECT_GT(r.dx_px, 0.3);
+  EXPECT_LT(r.dy_px, -0.2);
+}
+
+TEST(ImageInterpolationTest, RotationAboutCentreAveragesToZero) {
+  const SyntheticTexture texture(41);
+  const Image a = texture.Render(64, 64);
+  const Image b = texture.Render(64, 64, 0.0, 0.0, 0.02);
+  ImageInterpolation ii;
+  const FlowResult r = ii.Compute(a.view(), b.view());
+  EXPECT_NEAR(r.dx_px, 0.0, 0.03);
+  EXPECT_NEAR(r.dy_px, 0.0, 0.03);
+}
+
+TEST(ImageInterpolationTest, LargerReferenceShiftExtendsTheRange) {
+  ImageInterpolationOptions wide;
+  wide.shift_px = 2;
+  ImageInterpolation classic;
+  ImageInterpolation extended(wide);
+  double classic_error = 0.0;
+  double extended_error = 0.0;
+  for (int direction = 0; direction < 8; ++direction) {
+    const auto shift = ShiftAt(2.0, direction);
+    const auto pair = ShiftedPair(64, shift, 300 + direction);
+    classic_error += FlowErrorPx(classic.Compute(pair.previous.view(), pair.current.view()), shift);
+    extended_error +=
+        FlowErrorPx(extended.Compute(pair.previous.view(), pair.current.view()), shift);
+  }
+  EXPECT_LT(extended_error, classic_error);
+}
+
+TEST(ImageInterpolationTest, EdgeOnlyImageHasZeroConfidence) {
+  Image stripes(48, 48, 1);
+  for (int y = 0; y < 48; ++y) {
+    for (int x = 0; x < 48; ++x) {
+      stripes.at(x, y) = static_cast<std::uint8_t>(128 + 100 * std::sin(0.9 * x));
+    }
+  }
+  ImageInterpolation ii;
+  const FlowResult r = ii.Compute(stripes.view(), stripes.view());
+  EXPECT_EQ(r.confidence, 0.0);
+  EXPECT_EQ(r.valid_pixels, 0);
+}
+
+TEST(ImageInterpolationTest, RejectsBadOptionsNamingTheField) {
+  ImageInterpolationOptions o;
+  o.shift_px = 0;
+  EXPECT_THAT([&] { ImageInterpolation{o}; },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("shift_px in 1..4, found 0")));
+  o = {};
+  o.border_px = -1;
+  EXPECT_THAT([&] { ImageInterpolation{o}; },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("border_px >= 0, found -1")));
+  o = {};
+  o.min_eigenvalue = -1.0;
+  EXPECT_THAT([&] { ImageInterpolation{o}; },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("min_eigenvalue > 0")));
+}
+
+}  // namespace
+}  // namespace beeloop::flow

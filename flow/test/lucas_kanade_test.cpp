@@ -1,0 +1,178 @@
+#include "beeloop/flow/lucas_kanade.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "beeloop/flow/lucas_kanade_opencv.hpp"
+#include "test_utilities/flow_cases.hpp"
+
+namespace beeloop::flow {
+namespace {
+
+using testing::FlowErrorPx;
+using ::testing::HasSubstr;
+using testing::ShiftAt;
+using testing::ShiftedPair;
+using testing::ShiftMagnitudesPx;
+using ::testing::ThrowsMessage;
+
+// Bounds documented in docs/flow-algorithms.md ("Accuracy bounds").
+double LucasKanadeBoundPx(int size_px) { return size_px <= 32 ? 0.06 : 0.05; }
+
+class LucasKanadeSizeTest : public ::testing::TestWithParam<int> {};
+
+TEST_P(LucasKanadeSizeTest, RecoversExactSubpixelTranslationsUpToTwoPixels) {
+  const int size = GetParam();
+  LucasKanade lk;
+  for (const double magnitude : ShiftMagnitudesPx()) {
+    for (int direction = 0; direction < 8; ++direction) {
+      const auto shift = ShiftAt(magnitude, direction);
+      const auto pair = ShiftedPair(size, shift, 100 + direction);
+      const FlowResult r = lk.Compute(pair.previous.view(), pair.current.view());
+      EXPECT_LE(FlowErrorPx(r, shift), LucasKanadeBoundPx(size))
+          << "size " << size << " shift (" << shift.dx_px << ", " << shift.dy_px << ") got ("
+          << r.dx_px << ", " << r.dy_px << ")";
+      EXPECT_GT(r.confidence, 0.9);
+    }
+  }
+}
+
+TEST_P(LucasKanadeSizeTest, AgreesWithOpenCvPyramidalLk) {
+  const int size = GetParam();
+  LucasKanade ours;
+  LucasKanadeOpenCvOptions options;
+  options.grid_step_px = size >= 256 ? 2 : 1;  // keeps the test quick; same estimator
+  LucasKanadeOpenCv reference(options);
+  // Each is within about 0.05 px of the truth (bounds above), in either
+  // direction, so they agree within the sum.
+  const double tolerance = 0.1;
+  for (const double magnitude : {0.3, 1.0, 2.0}) {
+    for (int direction = 0; direction < 8; direction += 3) {
+      const auto shift = ShiftAt(magnitude, direction);
+      const auto pair = ShiftedPair(size, shift, 200 + direction);
+      const FlowResult a = ours.Compute(pair.previous.view(), pair.current.view());
+      const FlowResult b = reference.Compute(pair.previous.view(), pair.current.view());
+      EXPECT_NEAR(a.dx_px, b.dx_px, tolerance) << "size " << size << " |d| " << magnitude;
+      EXPECT_NEAR(a.dy_px, b.dy_px, tolerance) << "size " << size << " |d| " << magnitude;
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Sizes, LucasKanadeSizeTest, ::testing::Values(32, 64, 128, 256));
+
+TEST(LucasKanadeTest, SignConventionContentMovingRightAndDownIsPositive) {
+  LucasKanade lk;
+  const auto right = ShiftedPair(64, {0.8, 0.0}, 5);
+  const FlowResult r = lk.Compute(right.previous.view(), right.current.view());
+  EXPECT_NEAR(r.dx_px, 0.8, 0.05);
+  EXPECT_NEAR(r.dy_px, 0.0, 0.05);
+  const auto up = ShiftedPair(64, {0.0, -1.2}, 5);
+  const FlowResult u = lk.Compute(up.previous.view(), up.current.view());
+  EXPECT_NEAR(u.dx_px, 0.0, 0.05);
+  EXPECT_NEAR(u.dy_px, -1.2, 0.05);
+}
+
+TEST(LucasKanadeTest, RotationAboutCentreAveragesToZeroAndDenseFieldShowsTheRotation) {
+  // Rendered exactly: flow at p is (R(angle) - I)(p - c).
+  const double angle_rad = 0.02;
+  const SyntheticTexture texture(41);
+  for (const int size : {64, 128}) {
+    const Image a = texture.Render(size, size);
+    const Image b = texture.Render(size, size, 0.0, 0.0, angle_rad);
+    LucasKanade lk;
+    LucasKanadeOpenCv reference;
+    DenseField field;
+    const FlowResult r = lk.ComputeDense(a.view(), b.view(), &field);
+    EXPECT_NEAR(r.dx_px, 0.0, 0.03) << size;
+    EXPECT_NEAR(r.dy_px, 0.0, 0.03) << size;
+    const FlowResult ref = reference.Compute(a.view(), b.view());
+    EXPECT_NEAR(ref.dx_px, 0.0, 0.03) << size;
+    EXPECT_NEAR(ref.dy_px, 0.0, 0.03) << size;
+    // Least-squares rotation rate from the dense field: omega = sum(r x f) / sum |r|^2.
+    const double c = 0.5 * (size - 1);
+    double cross = 0.0;
+    double radius2 = 0.0;
+    for (int y = 0; y < size; ++y) {
+      for (int x = 0; x < size; ++x) {
+        const auto i = static_cast<std::size_t>(y * size + x);
+        if (field.valid[i] == 0) continue;
+        cross += (x - c) * field.v_px[i] - (y - c) * field.u_px[i];
+        radius2 += (x - c) * (x - c) + (y - c) * (y - c);
+      }
+    }
+    // The warp is global, so where the local flow differs from the mean the
+    // per-pixel estimate keeps the one-step gradient bias (over-estimate of
+    // 10-25 % here; docs/flow-algorithms.md).
+    EXPECT_NEAR(cross / radius2, std::sin(angle_rad), 0.3 * angle_rad) << size;
+    EXPECT_GT(cross / radius2, std::sin(angle_rad) * 0.9) << size;
+  }
+}
+
+TEST(LucasKanadeTest, DenseFieldMatchesTranslationPerPixel) {
+  LucasKanade lk;
+  const testing::Shift shift{0.7, -0.4};
+  const auto pair = ShiftedPair(64, shift, 9);
+  DenseField field;
+  (void)lk.ComputeDense(pair.previous.view(), pair.current.view(), &field);
+  int valid = 0;
+  int close = 0;
+  for (std::size_t i = 0; i < field.valid.size(); ++i) {
+    if (field.valid[i] == 0) continue;
+    ++valid;
+    close += std::hypot(field.u_px[i] - shift.dx_px, field.v_px[i] - shift.dy_px) < 0.2 ? 1 : 0;
+  }
+  EXPECT_GT(valid, 2500);  // most of the 58 x 58 candidates
+  EXPECT_GT(close, 0.95 * valid);
+}
+
+TEST(LucasKanadeTest, EdgeOnlyImageIsRejectedByTheEigenvalueTest) {
+  // Vertical stripes: gradient only along u, so every window fails the
+  // smaller-eigenvalue test (aperture problem) and nothing is averaged.
+  Image stripes(48, 48, 1);
+  for (int y = 0; y < 48; ++y) {
+    for (int x = 0; x < 48; ++x) {
+      stripes.at(x, y) = static_cast<std::uint8_t>(128 + 100 * std::sin(0.9 * x));
+    }
+  }
+  LucasKanade lk;
+  const FlowResult r = lk.Compute(stripes.view(), stripes.view());
+  EXPECT_EQ(r.valid_pixels, 0);
+  EXPECT_EQ(r.confidence, 0.0);
+}
+
+TEST(LucasKanadeTest, SingleLevelSingleStepUnderestimatesLargeShiftsWhichThePyramidFixes) {
+  // Documents why the default is a 2-level pyramid with 2 iterations.
+  LucasKanadeOptions plain;
+  plain.pyramid_levels = 1;
+  plain.iterations = 1;
+  LucasKanade single(plain);
+  LucasKanade pyramid;
+  const testing::Shift shift{1.8, 0.6};
+  const auto pair = ShiftedPair(64, shift, 77);
+  EXPECT_GT(FlowErrorPx(single.Compute(pair.previous.view(), pair.current.view()), shift), 0.2);
+  EXPECT_LT(FlowErrorPx(pyramid.Compute(pair.previous.view(), pair.current.view()), shift), 0.05);
+}
+
+TEST(LucasKanadeTest, RejectsBadOptionsNamingTheField) {
+  LucasKanadeOptions o;
+  o.window_px = 4;
+  EXPECT_THAT([&] { LucasKanade{o}; },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("window_px odd in 3..31, found 4")));
+  o = {};
+  o.min_eigenvalue = 0.0;
+  EXPECT_THAT([&] { LucasKanade{o}; },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("min_eigenvalue > 0")));
+  o = {};
+  o.pyramid_levels = 0;
+  EXPECT_THAT([&] { LucasKanade{o}; },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("pyramid_levels in 1..6, found 0")));
+  o = {};
+  o.iterations = 11;
+  EXPECT_THAT([&] { LucasKanade{o}; },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("iterations in 1..10, found 11")));
+}
+
+}  // namespace
+}  // namespace beeloop::flow

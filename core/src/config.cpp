@@ -91,7 +91,8 @@ std::string Suggest(const std::string& key, const std::vector<std::string>& know
   std::string best;
   std::size_t best_d = 3;  // only suggest close matches
   for (const auto& k : known) {
-    std::size_t d = EditDistance(key, k);
+    // A missing unit suffix ("resolution" for "resolution_px") is the commonest slip.
+    std::size_t d = k.rfind(key + "_", 0) == 0 ? 1 : EditDistance(key, k);
     if (d < best_d) {
       best_d = d;
       best = k;

@@ -353,6 +353,12 @@ RunResult Simulation::Run(const Progress& progress) {
         applied = command;
         have_command = true;
       }
+      // Commands due at this tick's first plant step take effect now, so the
+      // record shows the command in force over the first step of the tick.
+      while (!pending.empty() && pending.front().first <= k * substeps_) {
+        applied = pending.front().second;
+        pending.pop_front();
+      }
       const Wind wind_now = environment_->WindAt(t, state);
 
       if (k % record_every == 0) {

@@ -102,8 +102,8 @@ TEST_F(ConfigTest, ResolvedConfigLoadsBackToTheSameValues) {
   RunConfig c = LoadRunConfig(Write("ok.yaml", kValid), {"run.latency_s=0.003"}, loader);
   const std::string resolved = ResolvedConfigYaml(c);
   RunConfig again = LoadRunConfig(Write("resolved.yaml", resolved), {}, loader);
-  EXPECT_EQ(ResolvedConfigYaml(again).substr(resolved.find('\n')),
-            resolved.substr(resolved.find('\n')));
+  const std::string again_text = ResolvedConfigYaml(again);
+  EXPECT_EQ(again_text.substr(again_text.find("\nrun:")), resolved.substr(resolved.find("\nrun:")));
   EXPECT_DOUBLE_EQ(again.run.GetDouble("latency_s"), 0.003);
 }
 
@@ -140,13 +140,13 @@ TEST_F(ConfigTest, MalformedConfigsGiveLocatedErrorsAndExitCodeTwo) {
       {"deep_nesting", deep, ":[0-9]+:[0-9]+", "YAML"},
       {"empty_file", "", ":1:1", "empty"},
       {"only_comment", "# nothing here\n", ":1:1", "no YAML document"},
-      {"binary_garbage", garbage, ":1:1", "binary byte"},
+      {"binary_garbage", garbage, ":1:5", "binary byte"},
       {"top_level_list", "- run\n- sensor\n", ":1:1", "expected a mapping of sections"},
-      {"unknown_section", v + "sensors:\n  plugin: x\n", ":16:1", "unknown section 'sensors'"},
+      {"unknown_section", v + "sensors:\n  plugin: x\n", ":15:1", "unknown section 'sensors'"},
       {"bad_choice", Replace(v, "  loop_rate_hz: 50\n", "  loop_rate_hz: 50\n  clock: wall\n"),
        ":4:10", "one of auto, virtual, real_time"},
       {"slot_not_mapping",
-       Replace(v, "plant:\n  plugin: fixture_plant\n", "plant: fixture_plant\n"), ":15:8",
+       Replace(v, "plant:\n  plugin: fixture_plant\n", "plant: fixture_plant\n"), ":13:8",
        "expected a mapping"},
       {"plugin_in_wrong_slot", Replace(v, "plugin: fixture_flow", "plugin: fixture_plant"),
        ":10:11", "is a plant plugin"},

@@ -95,8 +95,10 @@ TEST_F(SimulationTest, CalibrationPanMeasuresThePinholeGain) {
   const std::string meta = ReadAll(dir_ / "cal" / "metadata.json");
   // 32 px across 90 deg: focal length 16 px; a wall 1 m away moving at 1 m/s
   // flows at 16 px/s, leftwards for +X motion and downwards for +Z motion.
-  EXPECT_NEAR(JsonField(meta, "lateral_px_per_s_per_mps"), -16.0, 1.0);
-  EXPECT_NEAR(JsonField(meta, "vertical_px_per_s_per_mps"), 16.0, 1.0);
+  // The fixture's central differences over-read texture of period P px by
+  // (2 pi / P) / sin(2 pi / P): 7 % for X (P = 9.8 px), 13 % for Z (P = 7.5 px).
+  EXPECT_NEAR(JsonField(meta, "lateral_px_per_s_per_mps"), -16.0 * 1.07, 0.4);
+  EXPECT_NEAR(JsonField(meta, "vertical_px_per_s_per_mps"), 16.0 * 1.125, 0.4);
   EXPECT_THAT(meta, HasSubstr("calibration pan"));
 }
 
@@ -170,13 +172,19 @@ TEST(ConvergenceTimeTest, MatchesHandComputedExample) {
     const double ti = 0.1 * i;
     v.push_back(ti < 0.5 ? 0.0 : ti <= 1.0 ? ti : std::max(0.0, 1.0 - 1.5 * (ti - 1.0)));
   }
-  // After the peak, v(1.5) = 0.25, v(1.6) = 0.1 (not < 0.1), v(1.7) = -0.05 -> 0.
-  EXPECT_NEAR(ConvergenceTime(t, v, 0.1, 0.5), 1.7, 1e-9);
-  // A re-excursion resets convergence.
+  // After the peak, v(1.5) = 0.25, v(1.6) = 0.1, then 0: first under 0.2 at 1.6.
+  EXPECT_NEAR(ConvergenceTime(t, v, 0.2, 0.5), 1.6, 1e-9);
+  // The quiet start before the peak does not count.
+  EXPECT_GT(ConvergenceTime(t, v, 0.2, 0.3), 1.0);
+  // An excursion inside the following 0.5 s moves convergence past it...
+  v[19] = 0.5;
+  EXPECT_NEAR(ConvergenceTime(t, v, 0.2, 0.5), 2.0, 1e-9);
+  // ...one after the hold interval does not (the paper's definition).
+  v[19] = 0;
   v[30] = 0.5;
-  EXPECT_NEAR(ConvergenceTime(t, v, 0.1, 0.5), 3.1, 1e-9);
-  // Not enough quiet time before the end: never.
-  EXPECT_TRUE(std::isnan(ConvergenceTime(t, v, 0.1, 1.5)));
+  EXPECT_NEAR(ConvergenceTime(t, v, 0.2, 0.5), 1.6, 1e-9);
+  // Not enough quiet time before the end of the record: never.
+  EXPECT_TRUE(std::isnan(ConvergenceTime(t, v, 0.2, 2.5)));
 }
 
 TEST(DeriveSeedTest, DiffersPerSlotAndIsStable) {

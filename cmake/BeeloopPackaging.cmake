@@ -1,0 +1,14 @@
+# Install an exported CMake package so researchers can build plugins against
+# an installed beeloop: find_package(beeloop) gives beeloop::core etc. and
+# beeloop_add_plugin().
+include(CMakePackageConfigHelpers)
+set(BEELOOP_CMAKE_INSTALL_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/beeloop")
+install(EXPORT beeloopTargets NAMESPACE beeloop:: DESTINATION "${BEELOOP_CMAKE_INSTALL_DIR}")
+configure_package_config_file("${PROJECT_SOURCE_DIR}/cmake/beeloopConfig.cmake.in"
+  "${PROJECT_BINARY_DIR}/beeloopConfig.cmake" INSTALL_DESTINATION "${BEELOOP_CMAKE_INSTALL_DIR}")
+write_basic_package_version_file("${PROJECT_BINARY_DIR}/beeloopConfigVersion.cmake"
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+install(FILES "${PROJECT_BINARY_DIR}/beeloopConfig.cmake"
+              "${PROJECT_BINARY_DIR}/beeloopConfigVersion.cmake"
+              "${PROJECT_SOURCE_DIR}/cmake/BeeloopPlugin.cmake"
+        DESTINATION "${BEELOOP_CMAKE_INSTALL_DIR}")

@@ -1,0 +1,17 @@
+# Whole-system tests that cross parts: the SDK install test and the configs/
+# runs. Unit tests live beside their part (core/test, flow/test, ...).
+
+# Build a plugin out of tree against the *installed* package and run it.
+add_test(NAME sdk.out_of_tree_plugin
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sdk_install_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(sdk.out_of_tree_plugin PROPERTIES TIMEOUT 900)
+
+# Every file in configs/ is run (shortened) by a test: configs/ holds runnable YAML only.
+file(GLOB BEELOOP_CONFIGS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/configs/*.yaml)
+foreach(config IN LISTS BEELOOP_CONFIGS)
+  get_filename_component(stem ${config} NAME_WE)
+  add_test(NAME configs.${stem}
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_config_test.sh $<TARGET_FILE:beeloop> ${config}
+                   ${PROJECT_BINARY_DIR}/test_runs/${stem})
+  set_tests_properties(configs.${stem} PROPERTIES TIMEOUT 600)
+endforeach()

@@ -139,6 +139,15 @@ void FireflyModel::ProcessExact(const Image& rgb, Image* out) const {
   // Integer mean with rounding half up: (sum + count*128) / (count*256).
   const std::uint32_t divisor = static_cast<std::uint32_t>(m * n * IntensityLut::kUnitsPerCode);
   const std::uint32_t half = divisor / 2;
+  if (m == 1 && n == 1) {
+    // No binning (the sweep's usual case): one lookup and a rounding shift per pixel.
+    const std::size_t count = static_cast<std::size_t>(out_w) * static_cast<std::size_t>(out_h);
+    for (std::size_t i = 0; i < count; ++i, in += 3) {
+      const std::uint32_t raw = table[IntensityLut::Index(in[0], in[1], in[2])];
+      dst[i] = static_cast<std::uint8_t>((raw + 128) >> 8);
+    }
+    return;
+  }
   for (int oy = 0; oy < out_h; ++oy) {
     for (int ox = 0; ox < out_w; ++ox) {
       std::uint32_t sum = 0;

@@ -1,7 +1,6 @@
 #include "beeloop/sensors/gaussian_sampler.hpp"
 
 #include <cmath>
-#include <numbers>
 
 namespace beeloop::sensors {
 
@@ -23,15 +22,20 @@ double GaussianSampler::Next() {
     has_spare_ = false;
     return spare_;
   }
-  // 53 random bits -> (0, 1): the +0.5 keeps u1 away from 0 so log(u1) is finite.
+  // Marsaglia's polar form of Box-Muller: a uniform point in the unit disc
+  // replaces the sin/cos of the basic form (about 3x faster); 21.5 % of the
+  // points are rejected, deterministically for a given engine state.
   constexpr double kScale = 1.0 / 9007199254740992.0;  // 2^-53
-  const double u1 = (static_cast<double>(engine_() >> 11) + 0.5) * kScale;
-  const double u2 = (static_cast<double>(engine_() >> 11) + 0.5) * kScale;
-  const double radius = std::sqrt(-2.0 * std::log(u1));
-  const double angle = 2.0 * std::numbers::pi * u2;
-  spare_ = radius * std::sin(angle);
+  double x = 0.0, y = 0.0, s = 0.0;
+  do {
+    x = 2.0 * (static_cast<double>(engine_() >> 11) * kScale) - 1.0;
+    y = 2.0 * (static_cast<double>(engine_() >> 11) * kScale) - 1.0;
+    s = x * x + y * y;
+  } while (s >= 1.0 || s == 0.0);
+  const double factor = std::sqrt(-2.0 * std::log(s) / s);
+  spare_ = y * factor;
   has_spare_ = true;
-  return radius * std::cos(angle);
+  return x * factor;
 }
 
 }  // namespace beeloop::sensors

@@ -105,6 +105,19 @@ TEST(IntensityLut, RandomSamplesMatchBruteForceAndReproduceExactly) {
   EXPECT_EQ(lut.sample_count(), 3000u);
 }
 
+// Dense enough that every line of the transform holds many parabolas.
+TEST(IntensityLut, DenseRandomSamplesMatchBruteForce) {
+  const std::vector<CalibrationSample> samples = RandomSamples(200000, 21);
+  const std::vector<std::uint32_t> labels = NearestSampleLabels(samples);
+  std::mt19937_64 rng(5);
+  std::uniform_int_distribution<int> channel(0, 255);
+  for (int trial = 0; trial < 400; ++trial) {
+    const int r = channel(rng), g = channel(rng), b = channel(rng);
+    ASSERT_EQ(labels[IntensityLut::Index(r, g, b)], BruteForceNearest(samples, r, g, b))
+        << r << "," << g << "," << b;
+  }
+}
+
 // A symmetric lattice makes many exact ties; the whole cube is checked.
 TEST(IntensityLut, SmallSetWithTiesMatchesBruteForceOnWholeCube) {
   std::vector<CalibrationSample> samples;

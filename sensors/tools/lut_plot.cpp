@@ -89,8 +89,11 @@ cv::Mat PlotLutRamps(const IntensityLut& lut, int width_px, int height_px) {
 
   PutCentred(img, "Sensor response to gray, red, green and blue ramps", {width_px / 2, 24}, 0.65,
              1);
-  std::string subtitle = lut.provenance();
-  if (subtitle.size() > 110) subtitle = subtitle.substr(0, 107) + "...";
+  // First clause of the provenance (e.g. "SYNTHETIC ...") and the sample count.
+  std::string subtitle = lut.provenance().substr(0, lut.provenance().find(';'));
+  if (subtitle.size() > 90) subtitle = subtitle.substr(0, 87) + "...";
+  subtitle += (subtitle.empty() ? "" : ", ") + std::to_string(lut.sample_count()) +
+              " calibration samples, nearest-neighbour LUT";
   PutCentred(img, subtitle, {width_px / 2, 44}, 0.38);
   PutCentred(img, "Displayed 8-bit value", {plot.x + plot.width / 2, height_px - 22}, 0.55);
   // Vertical label: draw horizontally on a strip, then rotate it into place.

@@ -4,6 +4,7 @@
 /// std::normal_distribution's algorithm is implementation-defined, so its
 /// sequence differs between libstdc++ and libc++. This sampler uses
 /// std::mt19937_64 (fully specified by the standard) and its own Box-Muller
+/// (polar form)
 /// transform, so a seed gives the same sequence on every standard library;
 /// results can differ only where the platform's libm rounds log/cos/sin
 /// differently in the last bit.
@@ -17,7 +18,7 @@ namespace beeloop::sensors {
 /// for separate noise streams from one user seed.
 [[nodiscard]] std::uint64_t DeriveSeed(std::uint64_t seed, std::uint64_t stream);
 
-/// Box-Muller sampler; caches the second value of each pair.
+/// Box-Muller sampler (Marsaglia polar form); caches the second value of each pair.
 class GaussianSampler final {
  public:
   explicit GaussianSampler(std::uint64_t seed) { Reseed(seed); }

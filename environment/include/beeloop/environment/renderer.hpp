@@ -1,0 +1,105 @@
+#pragma once
+/// Headless OpenGL 3.3 core renderer of a SceneDescription through EGL, into an
+/// off-screen framebuffer (no window, no X). On a workstation it uses a GPU
+/// through EGL_EXT_platform_device; without one, Mesa's surfaceless platform
+/// (llvmpipe). Frames per docs/frames.md: the camera sits at the body centre,
+/// looks along z_b, image up is x_b.
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+
+#include "beeloop/core/image.hpp"
+#include "beeloop/environment/scene.hpp"
+
+namespace beeloop::environment {
+
+/// Which EGL platform to create the context on.
+enum class Backend {
+  kAuto,         ///< a non-software EGL device first, then Mesa surfaceless
+  kDevice,       ///< EGL_EXT_platform_device only (any device, software included)
+  kSurfaceless,  ///< EGL_PLATFORM_SURFACELESS_MESA only
+};
+
+/// How the supersampled frame is averaged down to the output resolution.
+/// Both give identical bytes (exact integer box average, rounding half up).
+enum class Downsample {
+  kAuto,  ///< kCpu on a software renderer (llvmpipe), kGpu on real hardware
+  kGpu,   ///< a second shader pass, then read back the small frame
+  kCpu,   ///< read back the supersampled frame and average on the CPU (faster on llvmpipe)
+};
+
+struct RendererOptions {
+  Backend backend = Backend::kAuto;
+  Downsample downsample = Downsample::kAuto;
+  /// With llvmpipe, set LP_NUM_THREADS=0 (single-threaded, reproducible and at
+  /// these sizes faster) unless the user already set it.
+  bool single_threaded_llvmpipe = true;
+};
+
+/// Pinhole camera: full field of view across the square image.
+struct CameraSpec {
+  int resolution_px = 64;  ///< width = height, 1..4096
+  double fov_deg = 90.0;   ///< full angle across the image, (0, 170)
+  /// Pixel integration: each output pixel is the exact box average of
+  /// supersample x supersample point samples (1 = point sampling), 1..8.
+  int supersample = 4;
+  double near_m = 0.01;
+  double far_m = 100.0;
+};
+
+/// Where the camera is and how the body is oriented.
+struct CameraPose {
+  Eigen::Vector3d position_world_m = Eigen::Vector3d::Zero();
+  /// Body axes in world coordinates as columns (x_b, y_b, z_b); must be a rotation.
+  Eigen::Matrix3d rotation_world_body = HoverRotation();
+
+  /// The planar pose of docs/frames.md: x_b = (sin psi, 0, cos psi),
+  /// y_b = (cos psi, 0, -sin psi), z_b = +Y.
+  [[nodiscard]] static CameraPose Planar(const Eigen::Vector3d& position_world_m, double psi_rad);
+  /// Columns x_b = +Z, y_b = +X, z_b = +Y.
+  [[nodiscard]] static Eigen::Matrix3d HoverRotation();
+};
+
+/// Renders a loaded scene. A Renderer owns an EGL context; it may be used from
+/// any one thread at a time (Render makes its context current on the caller).
+class Renderer final {
+ public:
+  /// Creates the context; throws std::runtime_error listing what was tried when
+  /// no EGL platform gives an OpenGL 3.3 core context.
+  [[nodiscard]] static std::unique_ptr<Renderer> Create(const RendererOptions& options = {});
+  ~Renderer();
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+  Renderer(Renderer&&) = delete;
+  Renderer& operator=(Renderer&&) = delete;
+
+  /// e.g. "EGL surfaceless (Mesa) | GL_RENDERER llvmpipe (LLVM 15.0.6, 256 bits) | GL_VENDOR Mesa".
+  [[nodiscard]] std::string Description() const;
+  /// "device" or "surfaceless".
+  [[nodiscard]] std::string BackendName() const;
+  [[nodiscard]] std::string GlRenderer() const;
+  [[nodiscard]] std::string GlVendor() const;
+  /// Whether frames are averaged down on the GPU (see Downsample).
+  [[nodiscard]] bool DownsamplesOnGpu() const;
+
+  /// Uploads the scene (replacing any previous one). Throws SceneError when an
+  /// image or model cannot be read or is malformed.
+  void LoadScene(const SceneDescription& scene);
+  /// Number of triangles the loaded scene submits per frame before culling
+  /// (sky excluded).
+  [[nodiscard]] std::size_t SceneTriangleCount() const;
+
+  /// RGB image, 3 channels, resolution_px x resolution_px, row 0 at the top.
+  /// Throws std::invalid_argument for a bad spec or a pose that is not a rotation.
+  [[nodiscard]] beeloop::Image Render(const CameraSpec& spec, const CameraPose& pose);
+  /// Same, into `out` (reused without allocation when it already has the size).
+  void RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloop::Image& out);
+
+ private:
+  struct Impl;
+  explicit Renderer(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace beeloop::environment

@@ -1,0 +1,327 @@
+#include "beeloop/environment/meadow_assets.hpp"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <numbers>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace beeloop::environment {
+namespace {
+
+// Ground placement, shared by the height map and meadow.yaml.
+constexpr double kGroundSizeX = 60.0;
+constexpr double kGroundSizeY = 36.0;
+constexpr double kGroundCenterY = 15.0;
+constexpr double kHeightBase = -0.5;
+constexpr double kHeightScale = 32.0;
+constexpr int kHeightMapSize = 129;
+constexpr int kTextureSize = 512;
+constexpr int kSkySize = 128;
+
+/// Integer hash to [0, 1): deterministic on every platform (no std random engines).
+double Hash(std::uint32_t x, std::uint32_t y, std::uint32_t z, std::uint32_t seed) {
+  std::uint32_t h = seed * 0x9E3779B9u ^ x * 0x85EBCA6Bu ^ y * 0xC2B2AE35u ^ z * 0x27D4EB2Fu;
+  h ^= h >> 16;
+  h *= 0x7FEB352Du;
+  h ^= h >> 15;
+  h *= 0x846CA68Bu;
+  h ^= h >> 16;
+  return static_cast<double>(h) / 4294967296.0;
+}
+
+double Fade(double t) { return t * t * t * (t * (t * 6.0 - 15.0) + 10.0); }
+
+/// Value noise with a lattice that wraps every `period` cells (tileable), 0..1.
+double TileNoise(double x, double y, int period, std::uint32_t seed) {
+  const double fx = std::floor(x), fy = std::floor(y);
+  const double tx = Fade(x - fx), ty = Fade(y - fy);
+  auto at = [&](double ix, double iy) {
+    const auto wx =
+        static_cast<std::uint32_t>(((static_cast<long>(ix) % period) + period) % period);
+    const auto wy =
+        static_cast<std::uint32_t>(((static_cast<long>(iy) % period) + period) % period);
+    return Hash(wx, wy, 0, seed);
+  };
+  const double a = at(fx, fy), b = at(fx + 1, fy), c = at(fx, fy + 1), d = at(fx + 1, fy + 1);
+  return (a + (b - a) * tx) * (1 - ty) + (c + (d - c) * tx) * ty;
+}
+
+/// 3D value noise (not tiled), 0..1.
+double Noise3(double x, double y, double z, std::uint32_t seed) {
+  const double fx = std::floor(x), fy = std::floor(y), fz = std::floor(z);
+  const double tx = Fade(x - fx), ty = Fade(y - fy), tz = Fade(z - fz);
+  auto at = [&](double dx, double dy, double dz) {
+    return Hash(static_cast<std::uint32_t>(static_cast<std::int32_t>(fx + dx)),
+                static_cast<std::uint32_t>(static_cast<std::int32_t>(fy + dy)),
+                static_cast<std::uint32_t>(static_cast<std::int32_t>(fz + dz)), seed);
+  };
+  auto lerp = [](double a, double b, double t) { return a + (b - a) * t; };
+  const double x00 = lerp(at(0, 0, 0), at(1, 0, 0), tx), x10 = lerp(at(0, 1, 0), at(1, 1, 0), tx);
+  const double x01 = lerp(at(0, 0, 1), at(1, 0, 1), tx), x11 = lerp(at(0, 1, 1), at(1, 1, 1), tx);
+  return lerp(lerp(x00, x10, ty), lerp(x01, x11, ty), tz);
+}
+
+double SmoothStep(double e0, double e1, double x) {
+  const double t = std::clamp((x - e0) / (e1 - e0), 0.0, 1.0);
+  return t * t * (3.0 - 2.0 * t);
+}
+
+cv::Vec3b Mix(const cv::Vec3d& a, const cv::Vec3d& b, double t) {
+  const cv::Vec3d c = a * (1.0 - t) + b * t;
+  // Stored as BGR for OpenCV.
+  return {cv::saturate_cast<std::uint8_t>(c[2]), cv::saturate_cast<std::uint8_t>(c[1]),
+          cv::saturate_cast<std::uint8_t>(c[0])};
+}
+
+void WritePng(const std::filesystem::path& file, const cv::Mat& image) {
+  if (!cv::imwrite(file.string(), image)) {
+    throw std::runtime_error("cannot write image '" + file.string() + "'");
+  }
+}
+
+/// Grass with mid-frequency structure: periods from 1/4 of the tile down to about
+/// 8 texels (6 cm at 4 m per tile); nothing finer, so mip-mapping has little to remove.
+cv::Mat MakeGroundTexture() {
+  cv::Mat img(kTextureSize, kTextureSize, CV_8UC3);
+  const cv::Vec3d dark(35, 80, 25), light(120, 170, 55), straw(190, 180, 90), soil(115, 85, 55);
+  for (int r = 0; r < kTextureSize; ++r) {
+    for (int c = 0; c < kTextureSize; ++c) {
+      double n = 0.0, amp_sum = 0.0, amp = 1.0;
+      for (int period = 4; period <= 64; period *= 2) {
+        const double s = static_cast<double>(period) / kTextureSize;
+        n += amp * TileNoise(c * s, r * s, period, 1u + static_cast<std::uint32_t>(period));
+        amp_sum += amp;
+        amp *= 0.75;
+      }
+      n /= amp_sum;
+      const double patches = TileNoise(c * 8.0 / kTextureSize, r * 8.0 / kTextureSize, 8, 99u);
+      const double specks = TileNoise(c * 48.0 / kTextureSize, r * 48.0 / kTextureSize, 48, 7u);
+      cv::Vec3b px = Mix(dark, light, SmoothStep(0.3, 0.7, n));
+      if (patches > 0.72) px = Mix(soil, dark, SmoothStep(0.3, 0.6, n));
+      if (specks > 0.8) px = Mix(straw, light, 0.3 * n);
+      img.at<cv::Vec3b>(r, c) = px;
+    }
+  }
+  return img;
+}
+
+cv::Mat MakeHeightMap() {
+  cv::Mat img(kHeightMapSize, kHeightMapSize, CV_16UC1);
+  for (int r = 0; r < kHeightMapSize; ++r) {
+    for (int c = 0; c < kHeightMapSize; ++c) {
+      const double x = -kGroundSizeX / 2 + kGroundSizeX * c / (kHeightMapSize - 1);
+      const double y = kGroundCenterY + kGroundSizeY / 2 - kGroundSizeY * r / (kHeightMapSize - 1);
+      const double p = (MeadowHeightM(x, y) - kHeightBase) / kHeightScale;
+      img.at<std::uint16_t>(r, c) = cv::saturate_cast<std::uint16_t>(std::lround(p * 65535.0));
+    }
+  }
+  return img;
+}
+
+/// Sky colour for a world direction: gradient with soft clouds (at infinity it
+/// only carries rotational flow, so it need not be detailed).
+cv::Vec3b SkyColour(const Eigen::Vector3d& d) {
+  const double elev = std::asin(std::clamp(d.z(), -1.0, 1.0));
+  const cv::Vec3d horizon(205, 225, 245), zenith(90, 140, 225), below(110, 120, 95);
+  if (elev < 0.0) return Mix(horizon, below, SmoothStep(0.0, 0.15, -elev));
+  cv::Vec3b sky = Mix(horizon, zenith, SmoothStep(0.0, 1.2, elev));
+  const double n = 0.6 * Noise3(d.x() * 3, d.y() * 3, d.z() * 3, 5u) +
+                   0.4 * Noise3(d.x() * 7, d.y() * 7, d.z() * 7, 6u);
+  const double cloud = SmoothStep(0.55, 0.75, n) * SmoothStep(0.02, 0.2, elev);
+  const cv::Vec3d s(sky[2], sky[1], sky[0]);
+  return Mix(s, cv::Vec3d(250, 250, 250), 0.8 * cloud);
+}
+
+void WriteSky(const std::filesystem::path& dir) {
+  // Face axis f and image-up w; image right is f x w (see SkySpec).
+  const std::array<std::pair<Eigen::Vector3d, Eigen::Vector3d>, 6> faces{{
+      {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitZ()},
+      {-Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitZ()},
+      {Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()},
+      {-Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()},
+      {Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitY()},
+      {-Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitY()},
+  }};
+  const std::array<const char*, 6> names{"pos_x", "neg_x", "pos_y", "neg_y", "pos_z", "neg_z"};
+  for (std::size_t i = 0; i < faces.size(); ++i) {
+    const Eigen::Vector3d f = faces[i].first, w = faces[i].second, right = f.cross(w);
+    cv::Mat img(kSkySize, kSkySize, CV_8UC3);
+    for (int r = 0; r < kSkySize; ++r) {
+      for (int c = 0; c < kSkySize; ++c) {
+        const double a = 2.0 * (c + 0.5) / kSkySize - 1.0;
+        const double b = 1.0 - 2.0 * (r + 0.5) / kSkySize;
+        img.at<cv::Vec3b>(r, c) = SkyColour((f + a * right + b * w).normalized());
+      }
+    }
+    WritePng(dir / (std::string("sky_") + names[i] + ".png"), img);
+  }
+}
+
+struct Placement {
+  double x, y, scale, yaw_deg;
+  const char* file;
+};
+
+std::vector<Placement> FlowerPlacements() {
+  // Spread 0.6 .. 3.2 m in front and +-3.5 m to the sides; a fixed hash keeps it
+  // reproducible without a random engine.
+  std::vector<Placement> out;
+  for (std::uint32_t i = 0; i < 12; ++i) {
+    const double x = -3.5 + 7.0 * Hash(i, 1, 0, 42u);
+    const double y = 0.6 + 2.6 * Hash(i, 2, 0, 42u);
+    const double scale = 0.35 + 0.45 * Hash(i, 3, 0, 42u);
+    const double yaw = -30.0 + 60.0 * Hash(i, 4, 0, 42u);
+    out.push_back({x, y, scale, yaw, (i % 2 == 0) ? "flower_yellow.3ds" : "flower_violet.3ds"});
+  }
+  return out;
+}
+
+void WriteSceneYaml(const std::filesystem::path& file) {
+  std::ofstream out(file, std::ios::trunc);
+  char buf[256];
+  out << "# Default beeloop scene, written by beeloop_make_meadow (environment/tools).\n"
+         "# World frame: X right, Y away from the camera at hover, Z up; metres.\n"
+         "ambient: 0.5\n"
+         "sun_direction: [0.3, -0.5, 0.8]\n"
+         "sky:\n"
+         "  faces:\n";
+  for (const char* n : {"pos_x", "neg_x", "pos_y", "neg_y", "pos_z", "neg_z"}) {
+    out << "    " << n << ": sky_" << n << ".png\n";
+  }
+  std::snprintf(buf, sizeof buf,
+                "ground:\n"
+                "  height_map: ground_height.png\n"
+                "  texture: ground_texture.png\n"
+                "  size_m: [%.1f, %.1f]\n"
+                "  center_m: [0.0, %.1f]\n"
+                "  height_scale_m: %.1f\n"
+                "  base_m: %.1f\n"
+                "  grid: [25, 19]\n"
+                "  texture_tile_m: 4.0\n"
+                "models:\n",
+                kGroundSizeX, kGroundSizeY, kGroundCenterY, kHeightScale, kHeightBase);
+  out << buf;
+  for (const Placement& p : FlowerPlacements()) {
+    std::snprintf(buf, sizeof buf,
+                  "  - file: %s\n"
+                  "    position_m: [%.3f, %.3f, %.3f]\n"
+                  "    rpy_deg: [0, 0, %.1f]\n"
+                  "    scale: %.3f\n",
+                  p.file, p.x, p.y, MeadowHeightM(p.x, p.y) - 0.02, p.yaw_deg, p.scale);
+    out << buf;
+  }
+  if (!out) throw std::runtime_error("cannot write scene file '" + file.string() + "'");
+}
+
+}  // namespace
+
+double MeadowHeightM(double x_m, double y_m) {
+  // Hillside in +Y: flat near the camera, 22 m higher from Y = 16 m on.
+  const double hill = 22.0 * SmoothStep(4.0, 16.0, y_m);
+  // Side slopes so that a bee drifting several metres in X still sees terrain.
+  const double sides = 8.0 * SmoothStep(10.0, 24.0, std::abs(x_m));
+  // Gentle bumps, faded out near the hover point so the ground there is at Z ~ 0.
+  const double r = std::hypot(x_m, y_m);
+  const double bumps =
+      0.8 * (Noise3(x_m / 3.0, y_m / 3.0, 0.5, 11u) - 0.5) * SmoothStep(1.5, 6.0, r);
+  return hill + sides + bumps;
+}
+
+ThreeDsModel MakeFlowerModel(const FlowerStyle& style) {
+  if (style.petal_count < 3 || style.petal_count > 12) {
+    throw std::invalid_argument("MakeFlowerModel: expected petal_count in [3, 12], found " +
+                                std::to_string(style.petal_count));
+  }
+  ThreeDsModel m;
+  m.materials = {{"stem", {60, 120, 40}},
+                 {"leaf", {80, 150, 50}},
+                 {"petal_a", style.petal_a_rgb},
+                 {"petal_b", style.petal_b_rgb},
+                 {"centre", style.centre_rgb}};
+  const float head_z = 1.0f;
+  using V = Eigen::Vector3f;
+
+  ThreeDsObject stem{"stem", {}, {}, "stem"};
+  for (int k = 0; k < 3; ++k) {
+    const float a = 2.0f * std::numbers::pi_v<float> * static_cast<float>(k) / 3.0f;
+    stem.vertices.emplace_back(0.015f * std::cos(a), 0.015f * std::sin(a), 0.0f);
+    stem.vertices.emplace_back(0.015f * std::cos(a), 0.015f * std::sin(a), head_z - 0.03f);
+  }
+  for (std::uint16_t k = 0; k < 3; ++k) {
+    const auto b0 = static_cast<std::uint16_t>(2 * k), t0 = static_cast<std::uint16_t>(2 * k + 1);
+    const auto b1 = static_cast<std::uint16_t>(2 * ((k + 1) % 3));
+    const auto t1 = static_cast<std::uint16_t>(b1 + 1);
+    stem.faces.push_back({b0, b1, t1});
+    stem.faces.push_back({b0, t1, t0});
+  }
+
+  // Two leaves: flat diamonds leaning out to -X and +X.
+  ThreeDsObject leaves{"leaves", {}, {}, "leaf"};
+  for (int side : {-1, 1}) {
+    const float s = static_cast<float>(side), z = side < 0 ? 0.35f : 0.5f;
+    const auto b = static_cast<std::uint16_t>(leaves.vertices.size());
+    leaves.vertices.push_back(V(0.0f, 0.0f, z));
+    leaves.vertices.push_back(V(s * 0.12f, -0.04f, z + 0.10f));
+    leaves.vertices.push_back(V(s * 0.25f, 0.0f, z + 0.22f));
+    leaves.vertices.push_back(V(s * 0.10f, 0.04f, z + 0.02f));
+    leaves.faces.push_back(
+        {b, static_cast<std::uint16_t>(b + 1), static_cast<std::uint16_t>(b + 2)});
+    leaves.faces.push_back(
+        {b, static_cast<std::uint16_t>(b + 2), static_cast<std::uint16_t>(b + 3)});
+  }
+
+  // Petals: diamonds in the X-Z plane around the head, alternating colours.
+  ThreeDsObject petals[2] = {{"petals_a", {}, {}, "petal_a"}, {"petals_b", {}, {}, "petal_b"}};
+  for (int k = 0; k < style.petal_count; ++k) {
+    const float a = 2.0f * std::numbers::pi_v<float> * static_cast<float>(k) /
+                    static_cast<float>(style.petal_count);
+    const V dir(std::cos(a), 0.0f, std::sin(a)), perp(-std::sin(a), 0.0f, std::cos(a));
+    const V c(0.0f, -0.01f, head_z);
+    ThreeDsObject& o = petals[k % 2];
+    const auto b = static_cast<std::uint16_t>(o.vertices.size());
+    o.vertices.push_back(c + 0.04f * dir);
+    o.vertices.push_back(c + 0.14f * dir - 0.07f * perp);
+    o.vertices.push_back(c + 0.26f * dir + V(0.0f, -0.02f, 0.0f));
+    o.vertices.push_back(c + 0.14f * dir + 0.07f * perp);
+    o.faces.push_back({b, static_cast<std::uint16_t>(b + 1), static_cast<std::uint16_t>(b + 2)});
+    o.faces.push_back({b, static_cast<std::uint16_t>(b + 2), static_cast<std::uint16_t>(b + 3)});
+  }
+
+  ThreeDsObject centre{"centre", {}, {}, "centre"};
+  centre.vertices.push_back(V(0.0f, -0.03f, head_z));
+  constexpr int kRim = 8;
+  for (int k = 0; k < kRim; ++k) {
+    const float a = 2.0f * std::numbers::pi_v<float> * static_cast<float>(k) / kRim;
+    centre.vertices.push_back(V(0.06f * std::cos(a), -0.02f, head_z + 0.06f * std::sin(a)));
+  }
+  for (int k = 0; k < kRim; ++k) {
+    centre.faces.push_back(
+        {0, static_cast<std::uint16_t>(1 + (k + 1) % kRim), static_cast<std::uint16_t>(1 + k)});
+  }
+
+  m.objects = {stem, leaves, petals[0], petals[1], centre};
+  return m;
+}
+
+void WriteMeadowAssets(const std::filesystem::path& out_dir) {
+  std::filesystem::create_directories(out_dir);
+  WritePng(out_dir / "ground_texture.png", MakeGroundTexture());
+  WritePng(out_dir / "ground_height.png", MakeHeightMap());
+  WriteSky(out_dir);
+  WriteThreeDsFile(MakeFlowerModel(FlowerStyle{}), out_dir / "flower_yellow.3ds");
+  FlowerStyle violet;
+  violet.petal_a_rgb = {150, 60, 200};
+  violet.petal_b_rgb = {200, 130, 235};
+  violet.centre_rgb = {240, 210, 60};
+  violet.petal_count = 5;
+  WriteThreeDsFile(MakeFlowerModel(violet), out_dir / "flower_violet.3ds");
+  WriteSceneYaml(out_dir / "meadow.yaml");
+}
+
+}  // namespace beeloop::environment

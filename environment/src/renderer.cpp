@@ -1,0 +1,877 @@
+#include "beeloop/environment/renderer.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdlib>
+#include <map>
+#include <numbers>
+#include <stdexcept>
+#include <vector>
+
+#define GL_GLEXT_PROTOTYPES 1
+#include <GL/glcorearb.h>
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "beeloop/environment/model_loader.hpp"
+#include "egl_context.hpp"
+
+namespace beeloop::environment {
+namespace {
+
+// Lighting is per vertex and fixed in the world (no specular term), so brightness
+// does not change as the camera moves: optical flow assumes brightness constancy.
+// Per-vertex (not per-fragment) lighting and a single texture lookup keep the
+// fragment shader to one bilinear fetch, which is what llvmpipe pays for.
+constexpr const char* kMeshVs = R"(#version 330 core
+layout(location = 0) in vec3 a_pos;
+layout(location = 1) in vec3 a_normal;
+layout(location = 2) in vec2 a_uv;
+layout(location = 3) in vec4 a_colour;
+uniform mat4 u_mvp;
+uniform mat3 u_normal_to_world;
+uniform vec3 u_sun;
+uniform float u_ambient;
+out vec2 v_uv;
+out vec4 v_colour;
+void main() {
+  gl_Position = u_mvp * vec4(a_pos, 1.0);
+  // Two-sided: petals and leaves are single sheets.
+  float d = abs(dot(normalize(u_normal_to_world * a_normal), u_sun));
+  v_colour = vec4(a_colour.rgb * (u_ambient + (1.0 - u_ambient) * d), a_colour.a);
+  v_uv = a_uv;
+}
+)";
+
+constexpr const char* kMeshFs = R"(#version 330 core
+in vec2 v_uv;
+in vec4 v_colour;
+uniform sampler2D u_texture;
+out vec4 o_colour;
+void main() {
+  vec3 t = texture(u_texture, v_uv).rgb;
+  o_colour = vec4(clamp(v_colour.rgb * mix(vec3(1.0), t, v_colour.a), 0.0, 1.0), 1.0);
+}
+)";
+
+// One triangle covering the viewport; gl_VertexID gives its corners.
+constexpr const char* kFullscreenVs = R"(#version 330 core
+out vec2 v_ndc;
+void main() {
+  vec2 p = vec2((gl_VertexID == 1) ? 3.0 : -1.0, (gl_VertexID == 2) ? 3.0 : -1.0);
+  v_ndc = p;
+  gl_Position = vec4(p, 1.0, 1.0);
+}
+)";
+
+// The sky is a cube around the camera (rotation only, so it stays at infinity)
+// drawn at depth 1. Interpolated face coordinates are cheap for llvmpipe; a
+// per-fragment direction-to-face lookup measured about ten times slower.
+constexpr const char* kSkyVs = R"(#version 330 core
+layout(location = 0) in vec3 a_pos;
+layout(location = 1) in vec3 a_uv_layer;
+uniform mat4 u_rot_proj;
+out vec3 v_uv_layer;
+void main() {
+  vec4 p = u_rot_proj * vec4(a_pos, 1.0);
+  gl_Position = p.xyww;
+  v_uv_layer = a_uv_layer;
+}
+)";
+
+constexpr const char* kSkyFs = R"(#version 330 core
+in vec3 v_uv_layer;
+uniform sampler2DArray u_sky;
+out vec4 o_colour;
+void main() { o_colour = vec4(texture(u_sky, v_uv_layer).rgb, 1.0); }
+)";
+
+// Exact integer box filter: sum the 8-bit values, divide with rounding half up.
+constexpr const char* kDownsampleFs = R"(#version 330 core
+uniform sampler2D u_source;
+uniform int u_factor;
+out vec4 o_colour;
+void main() {
+  ivec2 base = ivec2(gl_FragCoord.xy) * u_factor;
+  uvec3 sum = uvec3(0u);
+  for (int j = 0; j < u_factor; ++j) {
+    for (int i = 0; i < u_factor; ++i) {
+      sum += uvec3(texelFetch(u_source, base + ivec2(i, j), 0).rgb * 255.0 + 0.5);
+    }
+  }
+  uint n = uint(u_factor * u_factor);
+  o_colour = vec4(vec3((sum + n / 2u) / n) / 255.0, 1.0);
+}
+)";
+
+std::string GlString(GLenum name) {
+  const auto* s = reinterpret_cast<const char*>(glGetString(name));
+  return s == nullptr ? std::string("unknown") : std::string(s);
+}
+
+void CheckGl(const char* what) {
+  const GLenum e = glGetError();
+  if (e != GL_NO_ERROR) {
+    throw std::runtime_error(std::string("Renderer: OpenGL error 0x") + [](GLenum v) {
+      char b[16];
+      std::snprintf(b, sizeof b, "%04X", v);
+      return std::string(b);
+    }(e) + " in " + what);
+  }
+}
+
+GLuint CompileShader(GLenum type, const char* source, const char* name) {
+  const GLuint s = glCreateShader(type);
+  glShaderSource(s, 1, &source, nullptr);
+  glCompileShader(s);
+  GLint ok = 0;
+  glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
+  if (ok != GL_TRUE) {
+    char log[2048] = {};
+    glGetShaderInfoLog(s, sizeof log, nullptr, log);
+    glDeleteShader(s);
+    throw std::runtime_error(std::string("Renderer: shader '") + name +
+                             "' does not compile: " + log);
+  }
+  return s;
+}
+
+GLuint LinkProgram(const char* vs, const char* fs, const char* name) {
+  const GLuint v = CompileShader(GL_VERTEX_SHADER, vs, name);
+  const GLuint f = CompileShader(GL_FRAGMENT_SHADER, fs, name);
+  const GLuint p = glCreateProgram();
+  glAttachShader(p, v);
+  glAttachShader(p, f);
+  glLinkProgram(p);
+  glDeleteShader(v);
+  glDeleteShader(f);
+  GLint ok = 0;
+  glGetProgramiv(p, GL_LINK_STATUS, &ok);
+  if (ok != GL_TRUE) {
+    char log[2048] = {};
+    glGetProgramInfoLog(p, sizeof log, nullptr, log);
+    glDeleteProgram(p);
+    throw std::runtime_error(std::string("Renderer: program '") + name + "' does not link: " + log);
+  }
+  return p;
+}
+
+/// Reads an image file as 8-bit RGB, rows top-down.
+cv::Mat ReadRgb(const std::filesystem::path& file, const std::string& what) {
+  cv::Mat bgr = cv::imread(file.string(), cv::IMREAD_COLOR);
+  if (bgr.empty()) {
+    throw SceneError(what + ": cannot read image '" + file.string() + "'");
+  }
+  cv::Mat rgb;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  return rgb;
+}
+
+struct GpuMesh {
+  GLuint vao = 0, vbo = 0, ebo = 0;
+  GLsizei index_count = 0;
+  GLuint texture = 0;  // 0: the white texture
+  Eigen::Vector3f bound_centre = Eigen::Vector3f::Zero();
+  float bound_radius = 0.0f;
+};
+
+struct Instance {
+  std::size_t mesh = 0;
+  Eigen::Matrix4f model = Eigen::Matrix4f::Identity();
+  Eigen::Matrix3f normal_to_world = Eigen::Matrix3f::Identity();
+  Eigen::Vector3f world_centre = Eigen::Vector3f::Zero();
+  float world_radius = 0.0f;
+};
+
+/// Interleaved vertex: position, normal, uv, colour (12 floats).
+GpuMesh UploadMesh(const MeshData& m) {
+  std::vector<float> v;
+  v.reserve(m.positions.size() * 12);
+  Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = -lo;
+  for (std::size_t i = 0; i < m.positions.size(); ++i) {
+    const auto& p = m.positions[i];
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+    v.insert(v.end(), {p.x(), p.y(), p.z(), m.normals[i].x(), m.normals[i].y(), m.normals[i].z(),
+                       m.uvs[i].x(), m.uvs[i].y(), m.colours[i].x(), m.colours[i].y(),
+                       m.colours[i].z(), m.colours[i].w()});
+  }
+  GpuMesh g;
+  g.bound_centre = 0.5f * (lo + hi);
+  for (const auto& p : m.positions) {
+    g.bound_radius = std::max(g.bound_radius, (p - g.bound_centre).norm());
+  }
+  glGenVertexArrays(1, &g.vao);
+  glBindVertexArray(g.vao);
+  glGenBuffers(1, &g.vbo);
+  glBindBuffer(GL_ARRAY_BUFFER, g.vbo);
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(v.size() * sizeof(float)), v.data(),
+               GL_STATIC_DRAW);
+  glGenBuffers(1, &g.ebo);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.ebo);
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER,
+               static_cast<GLsizeiptr>(m.indices.size() * sizeof(std::uint32_t)), m.indices.data(),
+               GL_STATIC_DRAW);
+  const GLsizei stride = 12 * sizeof(float);
+  const std::array<std::pair<GLint, std::size_t>, 4> attrs{{{3, 0}, {3, 3}, {2, 6}, {4, 8}}};
+  for (GLuint i = 0; i < attrs.size(); ++i) {
+    glEnableVertexAttribArray(i);
+    glVertexAttribPointer(i, attrs[i].first, GL_FLOAT, GL_FALSE, stride,
+                          reinterpret_cast<const void*>(attrs[i].second * sizeof(float)));
+  }
+  glBindVertexArray(0);
+  g.index_count = static_cast<GLsizei>(m.indices.size());
+  return g;
+}
+
+GLuint UploadTexture(const cv::Mat& rgb, bool mipmaps, bool repeat) {
+  GLuint t = 0;
+  glGenTextures(1, &t);
+  glBindTexture(GL_TEXTURE_2D, t);
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  cv::Mat c = rgb.isContinuous() ? rgb : rgb.clone();
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, c.cols, c.rows, 0, GL_RGB, GL_UNSIGNED_BYTE, c.data);
+  if (mipmaps) glGenerateMipmap(GL_TEXTURE_2D);
+  // Bilinear within the nearest mip level: trilinear measured 20-30 % slower on
+  // llvmpipe, and the supersampling box filter already blends across mip steps.
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER,
+                  mipmaps ? GL_LINEAR_MIPMAP_NEAREST : GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  const GLint wrap = repeat ? GL_REPEAT : GL_CLAMP_TO_EDGE;
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, wrap);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, wrap);
+  return t;
+}
+
+/// Bilinear sample of a single-channel height image normalised to 0..1.
+double SampleHeight(const cv::Mat& h, double col, double row) {
+  col = std::clamp(col, 0.0, static_cast<double>(h.cols - 1));
+  row = std::clamp(row, 0.0, static_cast<double>(h.rows - 1));
+  const int c0 = std::min(static_cast<int>(col), h.cols - 2 < 0 ? 0 : h.cols - 2);
+  const int r0 = std::min(static_cast<int>(row), h.rows - 2 < 0 ? 0 : h.rows - 2);
+  const int c1 = std::min(c0 + 1, h.cols - 1), r1 = std::min(r0 + 1, h.rows - 1);
+  const double tc = col - c0, tr = row - r0;
+  const auto at = [&](int r, int c) { return static_cast<double>(h.at<float>(r, c)); };
+  return (at(r0, c0) * (1 - tc) + at(r0, c1) * tc) * (1 - tr) +
+         (at(r1, c0) * (1 - tc) + at(r1, c1) * tc) * tr;
+}
+
+/// Smooth value noise in [0, 1] with unit cells. It tints ground vertices so the
+/// tiled texture does not repeat visibly and distant terrain keeps contrast once
+/// the texture's fine octaves are mip-mapped away (per vertex: no fragment cost).
+double MacroNoise(double x, double y) {
+  auto hash = [](std::int64_t i, std::int64_t j) {
+    auto h = static_cast<std::uint32_t>(i * 73856093LL ^ j * 19349663LL);
+    h ^= h >> 13;
+    h *= 0x5bd1e995u;
+    h ^= h >> 15;
+    return static_cast<double>(h) / 4294967296.0;
+  };
+  const double fx = std::floor(x), fy = std::floor(y);
+  const auto ix = static_cast<std::int64_t>(fx), iy = static_cast<std::int64_t>(fy);
+  const double tx = (x - fx) * (x - fx) * (3 - 2 * (x - fx));
+  const double ty = (y - fy) * (y - fy) * (3 - 2 * (y - fy));
+  const double a = hash(ix, iy), b = hash(ix + 1, iy), c = hash(ix, iy + 1),
+               d = hash(ix + 1, iy + 1);
+  return (a + (b - a) * tx) * (1 - ty) + (c + (d - c) * tx) * ty;
+}
+
+MeshData BuildGround(const GroundSpec& g) {
+  cv::Mat raw = cv::imread(g.height_map_file.string(), cv::IMREAD_ANYDEPTH | cv::IMREAD_GRAYSCALE);
+  if (raw.empty()) {
+    throw SceneError("ground: cannot read height map '" + g.height_map_file.string() + "'");
+  }
+  if (raw.depth() != CV_8U && raw.depth() != CV_16U) {
+    throw SceneError("ground: height map '" + g.height_map_file.string() +
+                     "': expected an 8- or 16-bit grey image");
+  }
+  cv::Mat h;
+  raw.convertTo(h, CV_32F, raw.depth() == CV_16U ? 1.0 / 65535.0 : 1.0 / 255.0);
+  const int nx = g.grid[0], ny = g.grid[1];
+  const double x0 = g.center_m.x() - g.size_m.x() / 2, y0 = g.center_m.y() - g.size_m.y() / 2;
+  const double dx = g.size_m.x() / (nx - 1), dy = g.size_m.y() / (ny - 1);
+  auto height = [&](double x, double y) {
+    // Column grows with X; row 0 is the +Y edge.
+    const double col = (x - x0) / g.size_m.x() * (h.cols - 1);
+    const double row = (y0 + g.size_m.y() - y) / g.size_m.y() * (h.rows - 1);
+    return g.base_m + g.height_scale_m * SampleHeight(h, col, row);
+  };
+  MeshData m;
+  std::vector<double> arc(static_cast<std::size_t>(nx), 0.0);  // surface length along Y per column
+  for (int j = 0; j < ny; ++j) {
+    for (int i = 0; i < nx; ++i) {
+      const double x = x0 + i * dx, y = y0 + j * dy, z = height(x, y);
+      if (j > 0) {
+        const double dz = z - height(x, y - dy);
+        arc[static_cast<std::size_t>(i)] += std::sqrt(dy * dy + dz * dz);
+      }
+      const double gx = (height(x + dx, y) - height(x - dx, y)) / (2 * dx);
+      const double gy = (height(x, y + dy) - height(x, y - dy)) / (2 * dy);
+      m.positions.emplace_back(static_cast<float>(x), static_cast<float>(y), static_cast<float>(z));
+      m.normals.push_back(
+          Eigen::Vector3f(static_cast<float>(-gx), static_cast<float>(-gy), 1.0f).normalized());
+      // Texture follows the surface (arc length in Y) so the steep hillside is not stretched.
+      m.uvs.emplace_back(static_cast<float>((x - x0) / g.texture_tile_m),
+                         static_cast<float>(-arc[static_cast<std::size_t>(i)] / g.texture_tile_m));
+      const auto tint = static_cast<float>(0.75 + 0.5 * MacroNoise(x / 5.0, y / 5.0));
+      m.colours.emplace_back(tint, tint, tint, 1.0f);
+    }
+  }
+  for (int j = 0; j + 1 < ny; ++j) {
+    for (int i = 0; i + 1 < nx; ++i) {
+      const auto a = static_cast<std::uint32_t>(j * nx + i), b = a + 1;
+      const auto c = static_cast<std::uint32_t>(a + static_cast<std::uint32_t>(nx)), d = c + 1;
+      m.indices.insert(m.indices.end(), {a, b, d, a, d, c});
+    }
+  }
+  m.texture_file = g.texture_file;
+  return m;
+}
+
+Eigen::Vector3f SkyFaceAxis(std::size_t k) {
+  Eigen::Vector3f f = Eigen::Vector3f::Zero();
+  f[static_cast<int>(k / 2)] = (k % 2 == 0) ? 1.0f : -1.0f;
+  return f;
+}
+Eigen::Vector3f SkyFaceUp(std::size_t k) {
+  return k < 4 ? Eigen::Vector3f::UnitZ() : Eigen::Vector3f::UnitY();
+}
+
+std::array<cv::Mat, 6> GeneratedSkyFaces(const GeneratedSkySpec& s) {
+  constexpr int kSize = 32;
+  const std::array<std::pair<Eigen::Vector3d, Eigen::Vector3d>, 6> faces{{
+      {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitZ()},
+      {-Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitZ()},
+      {Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()},
+      {-Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()},
+      {Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitY()},
+      {-Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitY()},
+  }};
+  std::array<cv::Mat, 6> out;
+  for (std::size_t k = 0; k < 6; ++k) {
+    const Eigen::Vector3d f = faces[k].first, w = faces[k].second, right = f.cross(w);
+    out[k] = cv::Mat(kSize, kSize, CV_8UC3);
+    for (int r = 0; r < kSize; ++r) {
+      for (int c = 0; c < kSize; ++c) {
+        const Eigen::Vector3d d =
+            (f + (2.0 * (c + 0.5) / kSize - 1.0) * right + (1.0 - 2.0 * (r + 0.5) / kSize) * w)
+                .normalized();
+        const double t = std::clamp(d.z(), 0.0, 1.0);
+        const Eigen::Vector3d col = (1.0 - t) * s.horizon_rgb + t * s.zenith_rgb;
+        for (int ch = 0; ch < 3; ++ch) {
+          out[k].at<cv::Vec3b>(r, c)[ch] = cv::saturate_cast<std::uint8_t>(255.0 * col[ch]);
+        }
+      }
+    }
+  }
+  return out;
+}
+
+Eigen::Matrix4f Perspective(double fov_deg, double near_m, double far_m) {
+  const double f = 1.0 / std::tan(fov_deg * std::numbers::pi / 360.0);
+  Eigen::Matrix4d p = Eigen::Matrix4d::Zero();
+  p(0, 0) = f;
+  p(1, 1) = f;
+  p(2, 2) = (far_m + near_m) / (near_m - far_m);
+  p(2, 3) = 2.0 * far_m * near_m / (near_m - far_m);
+  p(3, 2) = -1.0;
+  return p.cast<float>();
+}
+
+}  // namespace
+
+CameraPose CameraPose::Planar(const Eigen::Vector3d& position_world_m, double psi_rad) {
+  CameraPose p;
+  p.position_world_m = position_world_m;
+  const double s = std::sin(psi_rad), c = std::cos(psi_rad);
+  p.rotation_world_body.col(0) = Eigen::Vector3d(s, 0.0, c);
+  p.rotation_world_body.col(1) = Eigen::Vector3d(c, 0.0, -s);
+  p.rotation_world_body.col(2) = Eigen::Vector3d(0.0, 1.0, 0.0);
+  return p;
+}
+
+Eigen::Matrix3d CameraPose::HoverRotation() {
+  Eigen::Matrix3d r;
+  r.col(0) = Eigen::Vector3d::UnitZ();
+  r.col(1) = Eigen::Vector3d::UnitX();
+  r.col(2) = Eigen::Vector3d::UnitY();
+  return r;
+}
+
+struct Renderer::Impl {
+  RendererOptions options;
+  std::unique_ptr<detail::EglContext> egl;
+  std::string gl_renderer, gl_vendor, gl_version;
+  bool gpu_downsample = false;
+
+  GLuint mesh_program = 0, sky_program = 0, downsample_program = 0;
+  GLint u_mvp = -1, u_normal = -1, u_texture = -1, u_sun = -1, u_ambient = -1;
+  GLint u_rot_proj = -1, u_sky = -1, u_source = -1, u_factor = -1;
+  GLuint empty_vao = 0, white_texture = 0, sky_vao = 0, sky_vbo = 0, sky_ebo = 0;
+
+  std::vector<GpuMesh> meshes;
+  std::vector<Instance> instances;
+  std::vector<GLuint> scene_textures;
+  GLuint sky_texture = 0;
+  Eigen::Vector3f background = Eigen::Vector3f::Zero();
+  std::size_t triangle_count = 0;
+
+  // Framebuffers, kept across frames and rebuilt only when the size changes.
+  int fb_resolution = 0, fb_supersample = 0;
+  GLuint big_fbo = 0, big_colour = 0, big_depth = 0, small_fbo = 0, small_colour = 0;
+  std::vector<std::uint8_t> readback;
+
+  void DeleteScene() {
+    for (auto& m : meshes) {
+      glDeleteVertexArrays(1, &m.vao);
+      glDeleteBuffers(1, &m.vbo);
+      glDeleteBuffers(1, &m.ebo);
+    }
+    meshes.clear();
+    instances.clear();
+    if (!scene_textures.empty()) {
+      glDeleteTextures(static_cast<GLsizei>(scene_textures.size()), scene_textures.data());
+    }
+    scene_textures.clear();
+    if (sky_texture != 0) glDeleteTextures(1, &sky_texture);
+    sky_texture = 0;
+    triangle_count = 0;
+  }
+
+  void DeleteFramebuffers() {
+    if (big_fbo != 0) {
+      glDeleteFramebuffers(1, &big_fbo);
+      glDeleteTextures(1, &big_colour);
+      glDeleteRenderbuffers(1, &big_depth);
+      glDeleteFramebuffers(1, &small_fbo);
+      glDeleteRenderbuffers(1, &small_colour);
+    }
+    big_fbo = big_colour = big_depth = small_fbo = small_colour = 0;
+    fb_resolution = fb_supersample = 0;
+  }
+
+  void EnsureFramebuffers(int resolution, int supersample) {
+    if (resolution == fb_resolution && supersample == fb_supersample) return;
+    DeleteFramebuffers();
+    const int big = resolution * supersample;
+    glGenTextures(1, &big_colour);
+    glBindTexture(GL_TEXTURE_2D, big_colour);
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, big, big, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    glGenRenderbuffers(1, &big_depth);
+    glBindRenderbuffer(GL_RENDERBUFFER, big_depth);
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, big, big);
+    glGenFramebuffers(1, &big_fbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, big_fbo);
+    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, big_colour, 0);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, big_depth);
+    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+      throw std::runtime_error("Renderer: supersampled framebuffer of " + std::to_string(big) +
+                               " px is incomplete");
+    }
+    glGenRenderbuffers(1, &small_colour);
+    glBindRenderbuffer(GL_RENDERBUFFER, small_colour);
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, resolution, resolution);
+    glGenFramebuffers(1, &small_fbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, small_fbo);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, small_colour);
+    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+      throw std::runtime_error("Renderer: output framebuffer is incomplete");
+    }
+    CheckGl("framebuffer creation");
+    fb_resolution = resolution;
+    fb_supersample = supersample;
+    readback.assign(static_cast<std::size_t>(big) * big * 4, 0);
+  }
+};
+
+Renderer::Renderer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+
+Renderer::~Renderer() {
+  if (!impl_ || !impl_->egl) return;
+  try {
+    impl_->egl->MakeCurrent();
+    impl_->DeleteScene();
+    impl_->DeleteFramebuffers();
+    glDeleteProgram(impl_->mesh_program);
+    glDeleteProgram(impl_->sky_program);
+    glDeleteProgram(impl_->downsample_program);
+    glDeleteVertexArrays(1, &impl_->empty_vao);
+    glDeleteVertexArrays(1, &impl_->sky_vao);
+    glDeleteBuffers(1, &impl_->sky_vbo);
+    glDeleteBuffers(1, &impl_->sky_ebo);
+    glDeleteTextures(1, &impl_->white_texture);
+  } catch (const std::exception&) {
+    // The context is going away with its objects anyway.
+  }
+}
+
+std::unique_ptr<Renderer> Renderer::Create(const RendererOptions& options) {
+  if (options.single_threaded_llvmpipe) {
+    // Must happen before the driver loads; overwrite = 0 keeps a user's choice.
+    setenv("LP_NUM_THREADS", "0", 0);
+  }
+  auto impl = std::make_unique<Impl>();
+  impl->options = options;
+  const bool device = options.backend != Backend::kSurfaceless;
+  const bool software_device = options.backend == Backend::kDevice;
+  const bool surfaceless = options.backend != Backend::kDevice;
+  impl->egl = std::make_unique<detail::EglContext>(device, software_device, surfaceless);
+
+  GLint major = 0, minor = 0;
+  glGetIntegerv(GL_MAJOR_VERSION, &major);
+  glGetIntegerv(GL_MINOR_VERSION, &minor);
+  if (major * 10 + minor < 33) {
+    throw std::runtime_error("Renderer: expected OpenGL >= 3.3, found " + std::to_string(major) +
+                             "." + std::to_string(minor));
+  }
+  impl->gl_renderer = GlString(GL_RENDERER);
+  impl->gl_vendor = GlString(GL_VENDOR);
+  impl->gl_version = GlString(GL_VERSION);
+  // llvmpipe pays per fragment for the shader pass but reads memory for free;
+  // a real GPU is the other way round (docs/environment.md has the figures).
+  const bool software = impl->gl_renderer.find("llvmpipe") != std::string::npos ||
+                        impl->gl_renderer.find("softpipe") != std::string::npos ||
+                        impl->gl_renderer.find("SwiftShader") != std::string::npos;
+  impl->gpu_downsample = options.downsample == Downsample::kGpu ||
+                         (options.downsample == Downsample::kAuto && !software);
+
+  Impl& r = *impl;
+  r.mesh_program = LinkProgram(kMeshVs, kMeshFs, "mesh");
+  r.u_mvp = glGetUniformLocation(r.mesh_program, "u_mvp");
+  r.u_normal = glGetUniformLocation(r.mesh_program, "u_normal_to_world");
+  r.u_texture = glGetUniformLocation(r.mesh_program, "u_texture");
+  r.u_sun = glGetUniformLocation(r.mesh_program, "u_sun");
+  r.u_ambient = glGetUniformLocation(r.mesh_program, "u_ambient");
+  r.sky_program = LinkProgram(kSkyVs, kSkyFs, "sky");
+  r.u_rot_proj = glGetUniformLocation(r.sky_program, "u_rot_proj");
+  r.u_sky = glGetUniformLocation(r.sky_program, "u_sky");
+  r.downsample_program = LinkProgram(kFullscreenVs, kDownsampleFs, "downsample");
+  r.u_source = glGetUniformLocation(r.downsample_program, "u_source");
+  r.u_factor = glGetUniformLocation(r.downsample_program, "u_factor");
+  glUseProgram(r.mesh_program);
+  glUniform1i(r.u_texture, 0);
+  glUseProgram(r.sky_program);
+  glUniform1i(r.u_sky, 1);
+  glUseProgram(r.downsample_program);
+  glUniform1i(r.u_source, 2);
+  glGenVertexArrays(1, &r.empty_vao);
+  {
+    // Faces +X -X +Y -Y +Z -Z: axis f, image up w, image right f x w (SkySpec).
+    std::vector<float> v;
+    std::vector<std::uint16_t> idx;
+    for (std::size_t k = 0; k < 6; ++k) {
+      const Eigen::Vector3f f = SkyFaceAxis(k), w = SkyFaceUp(k), right = f.cross(w);
+      const auto base = static_cast<std::uint16_t>(k * 4);
+      for (int corner = 0; corner < 4; ++corner) {
+        const float a = (corner == 1 || corner == 2) ? 1.0f : -1.0f;
+        const float b = (corner >= 2) ? 1.0f : -1.0f;
+        const Eigen::Vector3f p = f + a * right + b * w;
+        v.insert(v.end(), {p.x(), p.y(), p.z(), 0.5f * (a + 1.0f), 0.5f * (1.0f - b),
+                           static_cast<float>(k)});
+      }
+      idx.insert(
+          idx.end(),
+          {base, static_cast<std::uint16_t>(base + 1), static_cast<std::uint16_t>(base + 2), base,
+           static_cast<std::uint16_t>(base + 2), static_cast<std::uint16_t>(base + 3)});
+    }
+    glGenVertexArrays(1, &r.sky_vao);
+    glBindVertexArray(r.sky_vao);
+    glGenBuffers(1, &r.sky_vbo);
+    glBindBuffer(GL_ARRAY_BUFFER, r.sky_vbo);
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(v.size() * sizeof(float)), v.data(),
+                 GL_STATIC_DRAW);
+    glGenBuffers(1, &r.sky_ebo);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, r.sky_ebo);
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER,
+                 static_cast<GLsizeiptr>(idx.size() * sizeof(std::uint16_t)), idx.data(),
+                 GL_STATIC_DRAW);
+    glEnableVertexAttribArray(0);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
+    glEnableVertexAttribArray(1);
+    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float),
+                          reinterpret_cast<const void*>(3 * sizeof(float)));
+    glBindVertexArray(0);
+  }
+  const cv::Mat white(1, 1, CV_8UC3, cv::Scalar(255, 255, 255));
+  r.white_texture = UploadTexture(white, false, true);
+  glEnable(GL_DEPTH_TEST);
+  glDisable(GL_CULL_FACE);  // petals and leaves are single sheets seen from both sides
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  CheckGl("renderer set-up");
+  return std::unique_ptr<Renderer>(new Renderer(std::move(impl)));
+}
+
+std::string Renderer::BackendName() const {
+  return impl_->egl->platform() == detail::EglPlatform::kDevice ? "device" : "surfaceless";
+}
+std::string Renderer::GlRenderer() const { return impl_->gl_renderer; }
+std::string Renderer::GlVendor() const { return impl_->gl_vendor; }
+bool Renderer::DownsamplesOnGpu() const { return impl_->gpu_downsample; }
+std::string Renderer::Description() const {
+  return impl_->egl->description() + " | GL_RENDERER " + impl_->gl_renderer + " | GL_VENDOR " +
+         impl_->gl_vendor + " | GL_VERSION " + impl_->gl_version;
+}
+std::size_t Renderer::SceneTriangleCount() const { return impl_->triangle_count; }
+
+void Renderer::LoadScene(const SceneDescription& scene) {
+  Impl& r = *impl_;
+  r.egl->MakeCurrent();
+  r.DeleteScene();
+  r.background = scene.background_rgb.cast<float>();
+  std::map<std::filesystem::path, GLuint> textures;
+  auto texture_for = [&](const std::filesystem::path& file, const std::string& what) -> GLuint {
+    if (file.empty()) return 0;
+    if (auto it = textures.find(file); it != textures.end()) return it->second;
+    const GLuint t = UploadTexture(ReadRgb(file, what), true, true);
+    r.scene_textures.push_back(t);
+    textures[file] = t;
+    return t;
+  };
+  auto add_instance = [&](std::size_t mesh, const Eigen::Matrix4d& model) {
+    Instance inst;
+    inst.mesh = mesh;
+    inst.model = model.cast<float>();
+    const Eigen::Matrix3d lin = model.topLeftCorner<3, 3>();
+    inst.normal_to_world = lin.inverse().transpose().cast<float>();
+    const GpuMesh& g = r.meshes[mesh];
+    inst.world_centre =
+        (model * g.bound_centre.cast<double>().homogeneous()).head<3>().cast<float>();
+    const double max_scale = lin.colwise().norm().maxCoeff();
+    inst.world_radius = static_cast<float>(g.bound_radius * max_scale);
+    r.instances.push_back(inst);
+    r.triangle_count += static_cast<std::size_t>(g.index_count / 3);
+  };
+
+  if (scene.ground) {
+    const MeshData ground = BuildGround(*scene.ground);
+    GpuMesh g = UploadMesh(ground);
+    g.texture = texture_for(ground.texture_file, "ground texture");
+    r.meshes.push_back(g);
+    add_instance(r.meshes.size() - 1, Eigen::Matrix4d::Identity());
+  }
+  std::map<std::filesystem::path, std::size_t> mesh_of_file;
+  for (const ModelInstance& m : scene.models) {
+    auto it = mesh_of_file.find(m.file);
+    if (it == mesh_of_file.end()) {
+      MeshData data;
+      try {
+        data = LoadModelMesh(m.file);
+      } catch (const SceneError&) {
+        throw;
+      } catch (const std::exception& e) {
+        throw SceneError(e.what());
+      }
+      GpuMesh g = UploadMesh(data);
+      g.texture = texture_for(data.texture_file, "model texture");
+      r.meshes.push_back(g);
+      it = mesh_of_file.emplace(m.file, r.meshes.size() - 1).first;
+    }
+    Eigen::Matrix4d model = Eigen::Matrix4d::Identity();
+    model.topLeftCorner<3, 3>() = m.rotation * m.scale.asDiagonal();
+    model.topRightCorner<3, 1>() = m.position_m;
+    add_instance(it->second, model);
+  }
+
+  // Draw the (near, small) models before the ground so early depth testing skips
+  // the ground fragments they hide.
+  if (scene.ground && r.instances.size() > 1) {
+    std::rotate(r.instances.begin(), r.instances.begin() + 1, r.instances.end());
+  }
+
+  if (scene.sky_faces || scene.generated_sky) {
+    std::array<cv::Mat, 6> faces;
+    if (scene.sky_faces) {
+      for (std::size_t k = 0; k < 6; ++k) faces[k] = ReadRgb(scene.sky_faces->face_files[k], "sky");
+    } else {
+      faces = GeneratedSkyFaces(*scene.generated_sky);
+    }
+    for (std::size_t k = 0; k < 6; ++k) {
+      if (faces[k].cols != faces[0].cols || faces[k].rows != faces[0].rows ||
+          faces[k].cols != faces[k].rows) {
+        throw SceneError("sky: expected six square faces of equal size; face " + std::to_string(k) +
+                         " is " + std::to_string(faces[k].cols) + "x" +
+                         std::to_string(faces[k].rows) + ", face 0 is " +
+                         std::to_string(faces[0].cols) + "x" + std::to_string(faces[0].rows));
+      }
+    }
+    glGenTextures(1, &r.sky_texture);
+    glBindTexture(GL_TEXTURE_2D_ARRAY, r.sky_texture);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    const int n = faces[0].cols;
+    glTexImage3D(GL_TEXTURE_2D_ARRAY, 0, GL_RGB8, n, n, 6, 0, GL_RGB, GL_UNSIGNED_BYTE, nullptr);
+    for (std::size_t k = 0; k < 6; ++k) {
+      const cv::Mat c = faces[k].isContinuous() ? faces[k] : faces[k].clone();
+      glTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, static_cast<GLint>(k), n, n, 1, GL_RGB,
+                      GL_UNSIGNED_BYTE, c.data);
+    }
+    glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  }
+
+  const Eigen::Vector3f sun = scene.sun_direction.normalized().cast<float>();
+  glUseProgram(r.mesh_program);
+  glUniform3f(r.u_sun, sun.x(), sun.y(), sun.z());
+  glUniform1f(r.u_ambient, static_cast<float>(scene.ambient));
+  CheckGl("LoadScene");
+}
+
+beeloop::Image Renderer::Render(const CameraSpec& spec, const CameraPose& pose) {
+  beeloop::Image out;
+  RenderInto(spec, pose, out);
+  return out;
+}
+
+void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloop::Image& out) {
+  if (spec.resolution_px < 1 || spec.resolution_px > 4096) {
+    throw std::invalid_argument("Render: expected resolution_px in [1, 4096], found " +
+                                std::to_string(spec.resolution_px));
+  }
+  if (!(spec.fov_deg > 0.0 && spec.fov_deg < 170.0)) {
+    throw std::invalid_argument("Render: expected fov_deg in (0, 170), found " +
+                                std::to_string(spec.fov_deg));
+  }
+  if (spec.supersample < 1 || spec.supersample > 8 ||
+      spec.resolution_px * spec.supersample > 8192) {
+    throw std::invalid_argument(
+        "Render: expected supersample in [1, 8] with resolution_px * "
+        "supersample <= 8192, found " +
+        std::to_string(spec.supersample));
+  }
+  if (!(spec.near_m > 0.0 && spec.far_m > spec.near_m)) {
+    throw std::invalid_argument("Render: expected 0 < near_m < far_m, found near_m " +
+                                std::to_string(spec.near_m) + ", far_m " +
+                                std::to_string(spec.far_m));
+  }
+  const Eigen::Matrix3d& rot = pose.rotation_world_body;
+  if (!pose.position_world_m.allFinite() || !rot.allFinite() ||
+      !(rot.transpose() * rot).isApprox(Eigen::Matrix3d::Identity(), 1e-6) ||
+      rot.determinant() <= 0.0) {
+    throw std::invalid_argument(
+        "Render: expected a finite position and a rotation matrix (orthonormal, det +1) as "
+        "rotation_world_body");
+  }
+
+  Impl& r = *impl_;
+  r.egl->MakeCurrent();
+  const int res = spec.resolution_px, ss = spec.supersample, big = res * ss;
+  r.EnsureFramebuffers(res, ss);
+
+  // GL camera axes: x = image right = y_b, y = image up = x_b, -z = view = z_b.
+  Eigen::Matrix3d view_rot;
+  view_rot.row(0) = rot.col(1).transpose();
+  view_rot.row(1) = rot.col(0).transpose();
+  view_rot.row(2) = -rot.col(2).transpose();
+  Eigen::Matrix4d view = Eigen::Matrix4d::Identity();
+  view.topLeftCorner<3, 3>() = view_rot;
+  view.topRightCorner<3, 1>() = -view_rot * pose.position_world_m;
+  const Eigen::Matrix4f proj = Perspective(spec.fov_deg, spec.near_m, spec.far_m);
+  const Eigen::Matrix4f vp = proj * view.cast<float>();
+
+  // Frustum planes (Gribb-Hartmann) for culling whole objects by bounding sphere.
+  std::array<Eigen::Vector4f, 6> planes;
+  for (int i = 0; i < 3; ++i) {
+    planes[2 * i] = vp.row(3).transpose() + vp.row(i).transpose();
+    planes[2 * i + 1] = vp.row(3).transpose() - vp.row(i).transpose();
+  }
+  for (auto& p : planes) p /= p.head<3>().norm();
+
+  glBindFramebuffer(GL_FRAMEBUFFER, r.big_fbo);
+  glViewport(0, 0, big, big);
+  glClearColor(r.background.x(), r.background.y(), r.background.z(), 1.0f);
+  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  glEnable(GL_DEPTH_TEST);
+  glDepthMask(GL_TRUE);
+  glDepthFunc(GL_LESS);
+  glUseProgram(r.mesh_program);
+  glActiveTexture(GL_TEXTURE0);
+  for (const Instance& inst : r.instances) {
+    bool visible = true;
+    for (const auto& p : planes) {
+      visible = visible && p.head<3>().dot(inst.world_centre) + p.w() >= -inst.world_radius;
+    }
+    if (!visible) continue;
+    const GpuMesh& g = r.meshes[inst.mesh];
+    const Eigen::Matrix4f mvp = vp * inst.model;
+    glUniformMatrix4fv(r.u_mvp, 1, GL_FALSE, mvp.data());  // Eigen is column-major like GL
+    glUniformMatrix3fv(r.u_normal, 1, GL_FALSE, inst.normal_to_world.data());
+    glBindTexture(GL_TEXTURE_2D, g.texture != 0 ? g.texture : r.white_texture);
+    glBindVertexArray(g.vao);
+    glDrawElements(GL_TRIANGLES, g.index_count, GL_UNSIGNED_INT, nullptr);
+  }
+  glBindVertexArray(r.empty_vao);
+  if (r.sky_texture != 0) {
+    // Drawn last at depth 1: only pixels no geometry covered run the sky shader.
+    glDepthFunc(GL_LEQUAL);
+    glDepthMask(GL_FALSE);
+    glUseProgram(r.sky_program);
+    Eigen::Matrix4f sky_rot = Eigen::Matrix4f::Identity();
+    sky_rot.topLeftCorner<3, 3>() = view_rot.cast<float>();
+    const Eigen::Matrix4f rot_proj = proj * sky_rot;
+    glUniformMatrix4fv(r.u_rot_proj, 1, GL_FALSE, rot_proj.data());
+    glActiveTexture(GL_TEXTURE1);
+    glBindTexture(GL_TEXTURE_2D_ARRAY, r.sky_texture);
+    glBindVertexArray(r.sky_vao);
+    glDrawElements(GL_TRIANGLES, 36, GL_UNSIGNED_SHORT, nullptr);
+    glDepthMask(GL_TRUE);
+  }
+
+  if (out.width() != res || out.height() != res || out.channels() != 3) {
+    out = beeloop::Image(res, res, 3);
+  }
+  std::uint8_t* dst = out.data();
+  if (ss == 1 || !r.gpu_downsample) {
+    glReadPixels(0, 0, big, big, GL_RGBA, GL_UNSIGNED_BYTE, r.readback.data());
+    CheckGl("Render read-back");
+    const std::uint32_t n = static_cast<std::uint32_t>(ss * ss);
+    for (int y = 0; y < res; ++y) {
+      // GL rows run bottom-up; output row 0 is the top.
+      std::uint8_t* row = dst + static_cast<std::size_t>(res - 1 - y) * res * 3;
+      for (int x = 0; x < res; ++x) {
+        std::uint32_t s0 = 0, s1 = 0, s2 = 0;
+        for (int j = 0; j < ss; ++j) {
+          const std::uint8_t* src =
+              r.readback.data() + (static_cast<std::size_t>(y * ss + j) * big + x * ss) * 4;
+          for (int i = 0; i < ss; ++i, src += 4) {
+            s0 += src[0];
+            s1 += src[1];
+            s2 += src[2];
+          }
+        }
+        row[3 * x] = static_cast<std::uint8_t>((s0 + n / 2) / n);
+        row[3 * x + 1] = static_cast<std::uint8_t>((s1 + n / 2) / n);
+        row[3 * x + 2] = static_cast<std::uint8_t>((s2 + n / 2) / n);
+      }
+    }
+    return;
+  }
+  glBindFramebuffer(GL_FRAMEBUFFER, r.small_fbo);
+  glViewport(0, 0, res, res);
+  glDisable(GL_DEPTH_TEST);
+  glUseProgram(r.downsample_program);
+  glUniform1i(r.u_factor, ss);
+  glActiveTexture(GL_TEXTURE2);
+  glBindTexture(GL_TEXTURE_2D, r.big_colour);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  glEnable(GL_DEPTH_TEST);
+  glReadPixels(0, 0, res, res, GL_RGBA, GL_UNSIGNED_BYTE, r.readback.data());
+  CheckGl("Render read-back");
+  for (int y = 0; y < res; ++y) {
+    const std::uint8_t* src = r.readback.data() + static_cast<std::size_t>(y) * res * 4;
+    std::uint8_t* row = dst + static_cast<std::size_t>(res - 1 - y) * res * 3;
+    for (int x = 0; x < res; ++x) {
+      row[3 * x] = src[4 * x];
+      row[3 * x + 1] = src[4 * x + 1];
+      row[3 * x + 2] = src[4 * x + 2];
+    }
+  }
+}
+
+}  // namespace beeloop::environment

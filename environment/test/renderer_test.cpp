@@ -1,1 +1,366 @@
+#include "beeloop/environment/renderer.hpp"
+
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <Eigen/LU>
+#include <cmath>
+#include <fstream>
+#include <numbers>
+
+namespace beeloop::environment {
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::ThrowsMessage;
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+Renderer& SharedRenderer() {
+  static std::unique_ptr<Renderer> r = Renderer::Create();
+  return *r;
+}
+
+std::filesystem::path TempDir() {
+  const auto d = std::filesystem::temp_directory_path() /
+                 ("beeloop_renderer_test_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(d);
+  return d;
+}
+
+struct Rect {
+  double x0, x1, z0, z1;  // world X and Z extents in the plane Y = y
+  double y;
+};
+
+/// A scene of white rectangles facing the camera (in planes Y = const) on black,
+/// lit by ambient light only so white is exactly 255.
+SceneDescription RectScene(const std::string& name, const std::vector<Rect>& rects) {
+  const auto dir = TempDir();
+  {
+    std::ofstream mtl(dir / (name + ".mtl"));
+    mtl << "newmtl white\nKd 1 1 1\nKa 0 0 0\n";
+    std::ofstream obj(dir / (name + ".obj"));
+    obj << "mtllib " << name << ".mtl\nusemtl white\n";
+    obj.precision(10);
+    for (const Rect& r : rects) {
+      obj << "v " << r.x0 << " " << r.y << " " << r.z0 << "\n"
+          << "v " << r.x1 << " " << r.y << " " << r.z0 << "\n"
+          << "v " << r.x1 << " " << r.y << " " << r.z1 << "\n"
+          << "v " << r.x0 << " " << r.y << " " << r.z1 << "\n";
+    }
+    for (std::size_t i = 0; i < rects.size(); ++i) {
+      const std::size_t b = 4 * i + 1;
+      obj << "f " << b << " " << b + 1 << " " << b + 2 << "\nf " << b << " " << b + 2 << " "
+          << b + 3 << "\n";
+    }
+  }
+  std::ofstream yaml(dir / (name + ".yaml"));
+  yaml << "ambient: 1.0\nbackground_rgb: [0, 0, 0]\nmodels:\n  - file: " << name << ".obj\n";
+  yaml.close();
+  return LoadSceneFile(dir / (name + ".yaml"));
+}
+
+struct Centroid {
+  double u = 0, v = 0, mass = 0;
+};
+
+/// Intensity-weighted centroid of channel 0 in continuous pixel coordinates
+/// (pixel (0, 0) spans [0, 1) x [0, 1)).
+Centroid CentroidOf(const Image& img) {
+  Centroid c;
+  for (int y = 0; y < img.height(); ++y) {
+    for (int x = 0; x < img.width(); ++x) {
+      const double w = img.at(x, y, 0);
+      c.u += w * (x + 0.5);
+      c.v += w * (y + 0.5);
+      c.mass += w;
+    }
+  }
+  c.u /= c.mass;
+  c.v /= c.mass;
+  return c;
+}
+
+/// Pinhole projection written from docs/frames.md, independent of the renderer.
+Eigen::Vector2d Project(const CameraSpec& spec, const CameraPose& pose, const Eigen::Vector3d& p) {
+  const double f = spec.resolution_px / (2.0 * std::tan(spec.fov_deg * kDeg / 2.0));
+  const Eigen::Vector3d rel = p - pose.position_world_m;
+  const Eigen::Vector3d xb = pose.rotation_world_body.col(0), yb = pose.rotation_world_body.col(1),
+                        zb = pose.rotation_world_body.col(2);
+  const double depth = rel.dot(zb);
+  return {spec.resolution_px / 2.0 + f * rel.dot(yb) / depth,
+          spec.resolution_px / 2.0 - f * rel.dot(xb) / depth};
+}
+
+TEST(RendererTest, ReportsWhichRendererIsUsed) {
+  Renderer& r = SharedRenderer();
+  EXPECT_THAT(r.Description(), HasSubstr("GL_RENDERER " + r.GlRenderer()));
+  EXPECT_FALSE(r.GlVendor().empty());
+  EXPECT_TRUE(r.BackendName() == "device" || r.BackendName() == "surfaceless");
+  // The renderer sets single-threaded llvmpipe unless the user chose otherwise.
+  EXPECT_NE(std::getenv("LP_NUM_THREADS"), nullptr);
+}
+
+TEST(RendererTest, SquareCoversTheExpectedPixels) {
+  Renderer& r = SharedRenderer();
+  const double side = 0.4, dist = 1.5;
+  r.LoadScene(RectScene("square", {{-side / 2, side / 2, -side / 2, side / 2, dist}}));
+  for (const auto& [fov, res] :
+       std::vector<std::pair<double, int>>{{60, 64}, {90, 64}, {90, 50}, {110, 128}, {70, 33}}) {
+    CameraSpec spec;
+    spec.fov_deg = fov;
+    spec.resolution_px = res;
+    const Image img = r.Render(spec, CameraPose::Planar(Eigen::Vector3d::Zero(), 0.0));
+    ASSERT_EQ(img.width(), res);
+    ASSERT_EQ(img.channels(), 3);
+    int min_x = res, max_x = -1, min_y = res, max_y = -1;
+    for (int y = 0; y < res; ++y) {
+      for (int x = 0; x < res; ++x) {
+        if (img.at(x, y, 0) > 127) {
+          min_x = std::min(min_x, x);
+          max_x = std::max(max_x, x);
+          min_y = std::min(min_y, y);
+          max_y = std::max(max_y, y);
+        }
+      }
+    }
+    const double expected = side / (2.0 * dist * std::tan(fov * kDeg / 2.0)) * res;
+    const double lo = res / 2.0 - expected / 2.0, hi = res / 2.0 + expected / 2.0;
+    // Each side within one pixel of the analytic edge.
+    EXPECT_NEAR(min_x, lo, 1.0) << "fov " << fov << " res " << res;
+    EXPECT_NEAR(max_x + 1, hi, 1.0) << "fov " << fov << " res " << res;
+    EXPECT_NEAR(min_y, lo, 1.0) << "fov " << fov << " res " << res;
+    EXPECT_NEAR(max_y + 1, hi, 1.0) << "fov " << fov << " res " << res;
+    // Pixel integration measures the width to a fraction of a pixel: the summed
+    // intensity of the centre row is the covered length (4x4 sub-samples quantise
+    // each edge to 1/4 px).
+    double row_sum = 0.0, col_sum = 0.0;
+    for (int i = 0; i < res; ++i) {
+      row_sum += img.at(i, res / 2, 0) / 255.0;
+      col_sum += img.at(res / 2, i, 0) / 255.0;
+    }
+    EXPECT_NEAR(row_sum, expected, 0.3) << "fov " << fov << " res " << res;
+    EXPECT_NEAR(col_sum, expected, 0.3) << "fov " << fov << " res " << res;
+    const Centroid c = CentroidOf(img);
+    EXPECT_NEAR(c.u, res / 2.0, 0.05);
+    EXPECT_NEAR(c.v, res / 2.0, 0.05);
+  }
+}
+
+TEST(RendererTest, MotionMovesTheImageTheDocumentedWay) {
+  Renderer& r = SharedRenderer();
+  const double dist = 2.0;
+  r.LoadScene(RectScene("feature", {{-0.1, 0.1, -0.1, 0.1, dist}}));
+  CameraSpec spec;
+  spec.resolution_px = 64;
+  spec.fov_deg = 90.0;
+  const double f = 64 / 2.0;  // px, tan(45 deg) = 1
+  const Centroid c0 = CentroidOf(r.Render(spec, CameraPose::Planar({0, 0, 0}, 0)));
+  // Bee up (+Z): the scene moves down (v grows) by f dz / d.
+  const Centroid up = CentroidOf(r.Render(spec, CameraPose::Planar({0, 0, 0.2}, 0)));
+  EXPECT_NEAR(up.v - c0.v, f * 0.2 / dist, 0.1);
+  EXPECT_NEAR(up.u - c0.u, 0.0, 0.05);
+  // Bee along +X: the scene moves left (u shrinks).
+  const Centroid right = CentroidOf(r.Render(spec, CameraPose::Planar({0.3, 0, 0}, 0)));
+  EXPECT_NEAR(right.u - c0.u, -f * 0.3 / dist, 0.1);
+  EXPECT_NEAR(right.v - c0.v, 0.0, 0.05);
+}
+
+TEST(RendererTest, PsiRotatesAboutTheOpticalAxis) {
+  Renderer& r = SharedRenderer();
+  const Eigen::Vector3d feature(0.0, 2.0, 0.6);  // above the optical axis
+  r.LoadScene(RectScene("offaxis", {{-0.08, 0.08, 0.52, 0.68, 2.0}}));
+  CameraSpec spec;
+  spec.resolution_px = 96;
+  spec.fov_deg = 90.0;
+  for (double psi_deg : {0.0, 15.0, 30.0, -20.0}) {
+    const CameraPose pose = CameraPose::Planar(Eigen::Vector3d::Zero(), psi_deg * kDeg);
+    const Centroid c = CentroidOf(r.Render(spec, pose));
+    const Eigen::Vector2d expected = Project(spec, pose, feature);
+    EXPECT_NEAR(c.u, expected.x(), 0.2) << "psi " << psi_deg;
+    EXPECT_NEAR(c.v, expected.y(), 0.2) << "psi " << psi_deg;
+    // Image angle of the feature from "up", counter-clockwise as seen on screen.
+    const double angle = std::atan2(-(c.u - 48.0), -(c.v - 48.0)) / kDeg;
+    if (psi_deg == 0.0) {
+      EXPECT_LT(c.v, 48.0);  // row 0 is the top: above the axis is the upper half
+    }
+    // x_b tilts towards +X, so world "up" appears turned by +psi (counter-clockwise).
+    EXPECT_NEAR(angle, psi_deg, 0.5) << "psi " << psi_deg;
+  }
+}
+
+TEST(RendererTest, SupersamplingIntegratesWhatPointSamplingAliases) {
+  Renderer& r = SharedRenderer();
+  // Vertical white stripes half a pixel wide, one per pixel, at distance 1 m with
+  // fov 90 deg and 16 px: a pixel is 0.125 m. Stripe k covers
+  // [k + 1/16, k + 9/16) of pixel k, so 2 of 4 sub-sample columns are white
+  // (exactly 128 after rounding) but the pixel centre always is (255).
+  const int res = 16;
+  const double px = 2.0 / res;
+  std::vector<Rect> stripes;
+  for (int k = 0; k < res; ++k) {
+    const double x0 = -1.0 + (k + 1.0 / 16.0) * px;
+    stripes.push_back({x0, x0 + px / 2.0, -1.5, 1.5, 1.0});
+  }
+  r.LoadScene(RectScene("stripes", stripes));
+  CameraSpec spec;
+  spec.resolution_px = res;
+  spec.fov_deg = 90.0;
+  spec.supersample = 4;
+  const Image integrated = r.Render(spec, CameraPose::Planar(Eigen::Vector3d::Zero(), 0.0));
+  spec.supersample = 1;
+  const Image point = r.Render(spec, CameraPose::Planar(Eigen::Vector3d::Zero(), 0.0));
+  for (int y = 0; y < res; ++y) {
+    for (int x = 0; x < res; ++x) {
+      ASSERT_EQ(integrated.at(x, y, 0), 128) << x << "," << y;
+      ASSERT_EQ(point.at(x, y, 0), 255) << x << "," << y;
+    }
+  }
+}
+
+class DefaultSceneTest : public ::testing::Test {
+ protected:
+  static SceneDescription Meadow() {
+    return LoadSceneFile(DefaultScenePath(BEELOOP_TEST_DATA_ROOT));
+  }
+};
+
+TEST_F(DefaultSceneTest, RendersAreDeterministic) {
+  Renderer& r = SharedRenderer();
+  r.LoadScene(Meadow());
+  CameraSpec spec;
+  const CameraPose pose = CameraPose::Planar({0.1, 0.0, 0.5}, 3.0 * kDeg);
+  const Image a = r.Render(spec, pose);
+  (void)r.Render(spec, CameraPose::Planar({1.0, 0.0, 2.0}, 0.0));
+  const Image b = r.Render(spec, pose);
+  ASSERT_EQ(a.size_bytes(), b.size_bytes());
+  EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size_bytes()));
+  // A different pose gives a different image (the comparison can fail).
+  const Image c = r.Render(spec, CameraPose::Planar({0.12, 0.0, 0.5}, 3.0 * kDeg));
+  EXPECT_NE(0, std::memcmp(a.data(), c.data(), a.size_bytes()));
+}
+
+TEST_F(DefaultSceneTest, GpuAndCpuAveragingAgreeWithAnIndependentBoxFilter) {
+  const SceneDescription meadow = Meadow();
+  const CameraPose pose = CameraPose::Planar({0.0, 0.0, 0.5}, 0.0);
+  RendererOptions gpu_options;
+  gpu_options.downsample = Downsample::kGpu;
+  RendererOptions cpu_options;
+  cpu_options.downsample = Downsample::kCpu;
+  auto gpu = Renderer::Create(gpu_options);
+  auto cpu = Renderer::Create(cpu_options);
+  gpu->LoadScene(meadow);
+  cpu->LoadScene(meadow);
+  CameraSpec spec;
+  spec.resolution_px = 32;
+  spec.supersample = 4;
+  const Image a = gpu->Render(spec, pose);
+  const Image b = cpu->Render(spec, pose);
+  EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size_bytes()));
+  // Point-sample the same frustum at 4x the resolution and average here.
+  CameraSpec fine = spec;
+  fine.resolution_px = 128;
+  fine.supersample = 1;
+  const Image big = cpu->Render(fine, pose);
+  int mismatches = 0;
+  for (int y = 0; y < 32; ++y) {
+    for (int x = 0; x < 32; ++x) {
+      for (int ch = 0; ch < 3; ++ch) {
+        int sum = 0;
+        for (int j = 0; j < 4; ++j) {
+          for (int i = 0; i < 4; ++i) sum += big.at(4 * x + i, 4 * y + j, ch);
+        }
+        mismatches += (sum + 8) / 16 != a.at(x, y, ch);
+      }
+    }
+  }
+  EXPECT_EQ(mismatches, 0);
+}
+
+TEST_F(DefaultSceneTest, TerrainFillsTheViewAcrossTheFlightEnvelope) {
+  // The sky is at infinity and carries no translational flow: the default scene
+  // must show geometry at finite distance over most of the image.
+  SceneDescription meadow = Meadow();
+  meadow.sky_faces.reset();
+  meadow.background_rgb = {1.0, 0.0, 1.0};
+  Renderer& r = SharedRenderer();
+  r.LoadScene(meadow);
+  CameraSpec spec;
+  spec.resolution_px = 32;
+  spec.supersample = 1;
+  for (double fov : {70.0, 90.0, 110.0}) {
+    spec.fov_deg = fov;
+    for (const Eigen::Vector3d& p : {Eigen::Vector3d(0, 0, 0.5), Eigen::Vector3d(-4, 0, 0.1),
+                                     Eigen::Vector3d(4, 0, 3.0), Eigen::Vector3d(0, 0, 3.0)}) {
+      const Image img = r.Render(spec, CameraPose::Planar(p, 0.0));
+      int background = 0;
+      for (int y = 0; y < 32; ++y) {
+        for (int x = 0; x < 32; ++x) {
+          background += img.at(x, y, 0) == 255 && img.at(x, y, 1) == 0 && img.at(x, y, 2) == 255;
+        }
+      }
+      EXPECT_LT(background, 32 * 32 / 10) << "fov " << fov << " at " << p.transpose();
+    }
+  }
+}
+
+TEST(RendererTest, BackendsCanBeForced) {
+  RendererOptions o;
+  o.backend = Backend::kSurfaceless;
+  auto surfaceless = Renderer::Create(o);
+  EXPECT_EQ(surfaceless->BackendName(), "surfaceless");
+  o.backend = Backend::kDevice;
+  std::unique_ptr<Renderer> device;
+  try {
+    device = Renderer::Create(o);
+  } catch (const std::runtime_error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("device"));
+    GTEST_SKIP() << "no EGL device here: " << e.what();
+  }
+  EXPECT_EQ(device->BackendName(), "device");
+  if (device->GlRenderer() == surfaceless->GlRenderer()) {
+    // Same driver through two platforms: same bytes.
+    const SceneDescription meadow = LoadSceneFile(DefaultScenePath(BEELOOP_TEST_DATA_ROOT));
+    surfaceless->LoadScene(meadow);
+    device->LoadScene(meadow);
+    CameraSpec spec;
+    spec.resolution_px = 32;
+    const Image a = surfaceless->Render(spec, CameraPose::Planar({0, 0, 0.5}, 0));
+    const Image b = device->Render(spec, CameraPose::Planar({0, 0, 0.5}, 0));
+    EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size_bytes()));
+  }
+}
+
+TEST(RendererTest, BadArgumentsAreRejected) {
+  Renderer& r = SharedRenderer();
+  CameraSpec spec;
+  spec.resolution_px = 0;
+  EXPECT_THAT([&] { (void)r.Render(spec, CameraPose{}); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("resolution_px")));
+  spec = CameraSpec{};
+  spec.fov_deg = 180.0;
+  EXPECT_THAT([&] { (void)r.Render(spec, CameraPose{}); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("fov_deg")));
+  CameraPose bad;
+  bad.rotation_world_body = 2.0 * Eigen::Matrix3d::Identity();
+  EXPECT_THAT([&] { (void)r.Render(CameraSpec{}, bad); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("rotation")));
+  SceneDescription missing;
+  missing.models.push_back(
+      {"/nonexistent/model.3ds", {}, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Ones()});
+  EXPECT_THAT([&] { r.LoadScene(missing); },
+              ThrowsMessage<SceneError>(HasSubstr("/nonexistent/model.3ds")));
+}
+
+TEST(RendererTest, HoverRotationMatchesFrames) {
+  const CameraPose p = CameraPose::Planar(Eigen::Vector3d::Zero(), 0.0);
+  EXPECT_TRUE(p.rotation_world_body.isApprox(CameraPose::HoverRotation()));
+  const CameraPose tilted = CameraPose::Planar(Eigen::Vector3d::Zero(), 0.3);
+  EXPECT_NEAR(tilted.rotation_world_body.determinant(), 1.0, 1e-12);
+  EXPECT_NEAR(tilted.rotation_world_body(0, 0), std::sin(0.3), 1e-12);  // x_b.X = sin psi
+}
+
+}  // namespace
+}  // namespace beeloop::environment

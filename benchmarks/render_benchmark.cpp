@@ -1,0 +1,89 @@
+// Render() of the default meadow scene at the hover pose, pixel integration and
+// read-back included. Run: build/bin/render_benchmark
+// The scene is found under $BEELOOP_DATA_ROOT, else <exe>/../share/beeloop (the
+// build tree and install tree layouts).
+#include <benchmark/benchmark.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+
+#include "beeloop/environment/renderer.hpp"
+
+namespace {
+
+using beeloop::environment::CameraPose;
+using beeloop::environment::CameraSpec;
+using beeloop::environment::Downsample;
+using beeloop::environment::Renderer;
+using beeloop::environment::RendererOptions;
+
+std::filesystem::path DataRoot() {
+  if (const char* env = std::getenv("BEELOOP_DATA_ROOT")) return env;
+  return std::filesystem::canonical("/proc/self/exe").parent_path().parent_path() / "share" /
+         "beeloop";
+}
+
+Renderer& SharedRenderer(Downsample downsample) {
+  auto make = [](Downsample d) {
+    RendererOptions o;
+    o.downsample = d;
+    auto r = Renderer::Create(o);
+    r->LoadScene(
+        beeloop::environment::LoadSceneFile(beeloop::environment::DefaultScenePath(DataRoot())));
+    return r;
+  };
+  static std::unique_ptr<Renderer> automatic = make(Downsample::kAuto);
+  static std::unique_ptr<Renderer> gpu = make(Downsample::kGpu);
+  static std::unique_ptr<Renderer> cpu = make(Downsample::kCpu);
+  return downsample == Downsample::kGpu ? *gpu : downsample == Downsample::kCpu ? *cpu : *automatic;
+}
+
+void Run(benchmark::State& state, Downsample downsample, int supersample) {
+  Renderer& r = SharedRenderer(downsample);
+  CameraSpec spec;
+  spec.resolution_px = static_cast<int>(state.range(0));
+  spec.fov_deg = 90.0;
+  if (supersample > 0) spec.supersample = supersample;
+  beeloop::Image out;
+  int i = 0;
+  for (auto _ : state) {
+    // A small drift each frame so nothing can be cached between frames.
+    r.RenderInto(spec, CameraPose::Planar({0.001 * (i++ % 100), 0.0, 0.5}, 0.0), out);
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.SetLabel(r.GlRenderer() + (r.DownsamplesOnGpu() ? ", GPU average" : ", CPU average") +
+                 ", supersample " + std::to_string(spec.supersample) + ", " +
+                 std::to_string(r.SceneTriangleCount()) + " triangles");
+}
+
+// Default settings: what a sensor gets.
+void BM_Render(benchmark::State& state) { Run(state, Downsample::kAuto, 0); }
+BENCHMARK(BM_Render)->Arg(32)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMicrosecond);
+
+// Supersample factor at 64 px: the cost of pixel integration.
+void BM_Render64Supersample(benchmark::State& state) {
+  state.counters["supersample"] = static_cast<double>(state.range(1));
+  Run(state, Downsample::kAuto, static_cast<int>(state.range(1)));
+}
+BENCHMARK(BM_Render64Supersample)
+    ->Args({64, 1})
+    ->Args({64, 2})
+    ->Args({64, 4})
+    ->Unit(benchmark::kMicrosecond);
+
+// Where the averaging runs.
+void BM_RenderGpuAverage(benchmark::State& state) { Run(state, Downsample::kGpu, 0); }
+void BM_RenderCpuAverage(benchmark::State& state) { Run(state, Downsample::kCpu, 0); }
+BENCHMARK(BM_RenderGpuAverage)->Arg(64)->Arg(128)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_RenderCpuAverage)->Arg(64)->Arg(128)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  std::cout << "renderer: " << SharedRenderer(Downsample::kAuto).Description() << "\n";
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -60,6 +60,67 @@ void Downsample(const float* in, int width, int height, float* out, int out_widt
 // The kernels below take __restrict row pointers: with five or more streams GCC
 // gives up on runtime alias checks and would leave the loops scalar.
 
+// Interpolation taps -2 .. 3 around the source pixel.
+constexpr int kFirstTap = -2;
+constexpr int kTaps = 6;
+
+// Normalised Lanczos-3 weights for a shift by fraction t in [0, 1). Not
+// bilinear or Keys cubic: both shift the phase of 4-6 px periods by 0.02-0.05
+// px at quarter-pixel fractions, and the warp iterations converge onto that
+// error; Lanczos-3 keeps it below 0.01 px for periods >= 4 px.
+void InterpolationWeights(float t, float* weights) {
+  constexpr double kPi = 3.14159265358979323846;
+  auto sinc = [](double x) { return x == 0.0 ? 1.0 : std::sin(kPi * x) / (kPi * x); };
+  double total = 0.0;
+  double w[kTaps];
+  for (int j = 0; j < kTaps; ++j) {
+    const double x = static_cast<double>(t) - (j + kFirstTap);
+    w[j] = sinc(x) * sinc(x / 3.0);
+    total += w[j];
+  }
+  for (int j = 0; j < kTaps; ++j) weights[j] = static_cast<float>(w[j] / total);
+}
+
+// out[x] = sum_j weights[j] * in[x + j - 2], j = 0..5.
+void SixTapRow(const float* __restrict in, float* __restrict out, const float* weights, int x0,
+               int x1) {
+  const float w0 = weights[0];
+  const float w1 = weights[1];
+  const float w2 = weights[2];
+  const float w3 = weights[3];
+  const float w4 = weights[4];
+  const float w5 = weights[5];
+  for (int x = x0; x < x1; ++x) {
+    out[x] = w0 * in[x - 2] + w1 * in[x - 1] + w2 * in[x] + w3 * in[x + 1] + w4 * in[x + 2] +
+             w5 * in[x + 3];
+  }
+}
+
+// Vertical 6-tap of the horizontally warped rows r[0..5], then S = I1 + I2w
+// and D = I2w - I1.
+void WarpColumnSumDifferenceRow(const float* const* r, const float* weights,
+                                const float* __restrict previous, float* __restrict sum,
+                                float* __restrict difference, int x0, int x1) {
+  const float* __restrict r0 = r[0];
+  const float* __restrict r1 = r[1];
+  const float* __restrict r2 = r[2];
+  const float* __restrict r3 = r[3];
+  const float* __restrict r4 = r[4];
+  const float* __restrict r5 = r[5];
+  const float w0 = weights[0];
+  const float w1 = weights[1];
+  const float w2 = weights[2];
+  const float w3 = weights[3];
+  const float w4 = weights[4];
+  const float w5 = weights[5];
+  for (int x = x0; x < x1; ++x) {
+    const float warped =
+        w0 * r0[x] + w1 * r1[x] + w2 * r2[x] + w3 * r3[x] + w4 * r4[x] + w5 * r5[x];
+    sum[x] = previous[x] + warped;
+    difference[x] = warped - previous[x];
+  }
+}
+
 // Mean-frame gradients (levels/px) and the five structure-tensor products.
 void TensorProductsRow(const float* __restrict s, const float* __restrict s_up,
                        const float* __restrict s_down, const float* __restrict d,
@@ -222,11 +283,16 @@ LucasKanade::LevelSums LucasKanade::SolveLevel(const Level& level, float prior_u
   const int iy = static_cast<int>(std::floor(prior_v_px));
   const float fx = prior_u_px - static_cast<float>(ix);
   const float fy = prior_v_px - static_cast<float>(iy);
-  // Pixels whose bilinear source (x + ix .. x + ix + 1) lies inside the frame.
-  const int wx0 = std::max(0, -ix);
-  const int wx1 = std::min(w, w - 1 - ix);
-  const int wy0 = std::max(0, -iy);
-  const int wy1 = std::min(h, h - 1 - iy);
+  // Pixels whose interpolation taps (x + ix - 2 .. x + ix + 3) lie inside the
+  // frame; with a zero fraction only the centre tap is used.
+  const int lo_x = fx == 0.0F ? 0 : kFirstTap;
+  const int hi_x = fx == 0.0F ? 0 : kFirstTap + kTaps - 1;
+  const int lo_y = fy == 0.0F ? 0 : kFirstTap;
+  const int hi_y = fy == 0.0F ? 0 : kFirstTap + kTaps - 1;
+  const int wx0 = std::max(0, -ix - lo_x);
+  const int wx1 = std::min(w, w - ix - hi_x);
+  const int wy0 = std::max(0, -iy - lo_y);
+  const int wy1 = std::min(h, h - iy - hi_y);
   // Central differences need one more pixel on each side; the window r more.
   const int gx0 = wx0 + 1;
   const int gx1 = wx1 - 1;
@@ -240,27 +306,34 @@ LucasKanade::LevelSums LucasKanade::SolveLevel(const Level& level, float prior_u
   if (sx1 <= sx0 || sy1 <= sy0) return sums;
   sums.candidates = static_cast<long long>(sx1 - sx0) * (sy1 - sy0);
 
-  // 1. Warp the current frame by the prior (constant bilinear weights), and form
-  //    S = I1 + I2w (for the mean-of-both-frames gradient) and It = I2w - I1.
-  const float w00 = (1.0F - fx) * (1.0F - fy);
-  const float w10 = fx * (1.0F - fy);
-  const float w01 = (1.0F - fx) * fy;
-  const float w11 = fx * fy;
+  // 1. Warp the current frame by the prior (separable Lanczos-3, constant weights)
+  //    and form S = I1 + I2w (for the mean-of-both-frames gradient), It = I2w - I1.
+  float weights_x[kTaps];
+  float weights_y[kTaps];
+  InterpolationWeights(fx, weights_x);
+  InterpolationWeights(fy, weights_y);
   const float* prev = level.previous.data();
   const float* cur = level.current.data();
   float* sum = sum_.data();
   float* diff = difference_.data();
-  for (int y = wy0; y < wy1; ++y) {
-    const float* a = cur + static_cast<std::ptrdiff_t>(y + iy) * w + ix;
-    const float* b = a + w;
-    const float* p = prev + static_cast<std::ptrdiff_t>(y) * w;
-    float* s = sum + static_cast<std::ptrdiff_t>(y) * w;
-    float* d = diff + static_cast<std::ptrdiff_t>(y) * w;
-    for (int x = wx0; x < wx1; ++x) {
-      const float warped = w00 * a[x] + w10 * a[x + 1] + w01 * b[x] + w11 * b[x + 1];
-      s[x] = p[x] + warped;
-      d[x] = warped - p[x];
+  float* rows = warped_.data();  // horizontally warped rows, indexed by source row
+  for (int row = wy0 + iy + lo_y; row < wy1 + iy + hi_y; ++row) {
+    const std::ptrdiff_t o = static_cast<std::ptrdiff_t>(row) * w;
+    if (fx == 0.0F) {
+      // Integer shift: a copy, and no reads outside the source taps.
+      std::copy(cur + o + ix + wx0, cur + o + ix + wx1, rows + o + wx0);
+    } else {
+      SixTapRow(cur + o + ix, rows + o, weights_x, wx0, wx1);
     }
+  }
+  for (int y = wy0; y < wy1; ++y) {
+    const std::ptrdiff_t o = static_cast<std::ptrdiff_t>(y) * w;
+    const float* centre = rows + static_cast<std::ptrdiff_t>(y + iy) * w;
+    // With a zero fraction the weights are (0, 0, 1, 0, 0, 0): pass the centre
+    // row six times rather than rows that may lie outside the frame.
+    const float* taps[kTaps];
+    for (int j = 0; j < kTaps; ++j) taps[j] = fy == 0.0F ? centre : centre + (j + kFirstTap) * w;
+    WarpColumnSumDifferenceRow(taps, weights_y, prev + o, sum + o, diff + o, wx0, wx1);
   }
 
   // 2. Gradients and the five structure-tensor products.

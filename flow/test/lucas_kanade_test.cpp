@@ -19,7 +19,7 @@ using testing::ShiftMagnitudesPx;
 using ::testing::ThrowsMessage;
 
 // Bounds documented in docs/flow-algorithms.md ("Accuracy bounds").
-double LucasKanadeBoundPx(int size_px) { return size_px <= 32 ? 0.06 : 0.05; }
+double LucasKanadeBoundPx(int size_px) { return size_px <= 32 ? 0.03 : 0.02; }
 
 class LucasKanadeSizeTest : public ::testing::TestWithParam<int> {};
 
@@ -45,9 +45,11 @@ TEST_P(LucasKanadeSizeTest, AgreesWithOpenCvPyramidalLk) {
   LucasKanadeOpenCvOptions options;
   options.grid_step_px = size >= 256 ? 2 : 1;  // keeps the test quick; same estimator
   LucasKanadeOpenCv reference(options);
-  // Each is within about 0.05 px of the truth (bounds above), in either
-  // direction, so they agree within the sum.
+  // Ours is within 0.03 px of the truth; OpenCV's error reaches 0.08 px on
+  // these pairs (its bilinear patch interpolation), so the two agree within 0.1.
   const double tolerance = 0.1;
+  double our_total_error = 0.0;
+  double reference_total_error = 0.0;
   for (const double magnitude : {0.3, 1.0, 2.0}) {
     for (int direction = 0; direction < 8; direction += 3) {
       const auto shift = ShiftAt(magnitude, direction);
@@ -56,8 +58,12 @@ TEST_P(LucasKanadeSizeTest, AgreesWithOpenCvPyramidalLk) {
       const FlowResult b = reference.Compute(pair.previous.view(), pair.current.view());
       EXPECT_NEAR(a.dx_px, b.dx_px, tolerance) << "size " << size << " |d| " << magnitude;
       EXPECT_NEAR(a.dy_px, b.dy_px, tolerance) << "size " << size << " |d| " << magnitude;
+      our_total_error += FlowErrorPx(a, shift);
+      reference_total_error += FlowErrorPx(b, shift);
     }
   }
+  // The aim: mean-flow error no worse than OpenCV's pyramidal LK.
+  EXPECT_LE(our_total_error, reference_total_error);
 }
 
 INSTANTIATE_TEST_SUITE_P(Sizes, LucasKanadeSizeTest, ::testing::Values(32, 64, 128, 256));
@@ -143,7 +149,7 @@ TEST(LucasKanadeTest, EdgeOnlyImageIsRejectedByTheEigenvalueTest) {
 }
 
 TEST(LucasKanadeTest, SingleLevelSingleStepUnderestimatesLargeShiftsWhichThePyramidFixes) {
-  // Documents why the default is a 2-level pyramid with 2 iterations.
+  // Documents why the default is a pyramid with 2 iterations per level.
   LucasKanadeOptions plain;
   plain.pyramid_levels = 1;
   plain.iterations = 1;

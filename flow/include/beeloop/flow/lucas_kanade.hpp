@@ -17,10 +17,11 @@ struct LucasKanadeOptions {
   /// one 8-bit grey step; > 0. Pixels below it (flat or edge-only windows) are
   /// left out of the mean.
   double min_eigenvalue = 1.0;
-  /// Pyramid levels including full resolution, 1..6; a 2-level pyramid covers
-  /// shifts of about 2 px. Levels whose image would be smaller than
+  /// Pyramid levels including full resolution, 1..6. With 2 iterations, 3
+  /// levels converge to < 0.03 px at 2 px shifts (2 levels leave up to 0.1 px)
+  /// for 5 % more work than 2 levels. Levels whose image would be smaller than
   /// window_px + 2 are skipped.
-  int pyramid_levels = 2;
+  int pyramid_levels = 3;
   /// Solve-and-warp iterations at each level, 1..10. After the first, the
   /// current frame is warped (bilinear) by the mean flow found so far and the
   /// residual is solved, which removes the linearisation bias.

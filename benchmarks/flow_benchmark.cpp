@@ -1,0 +1,160 @@
+// Time per frame and mean-flow error of every flow algorithm, with OpenCV's
+// dense methods as baselines, on one core (cv::setNumThreads(1)).
+//
+//   build-flow/benchmarks/flow_benchmark --benchmark_min_time=0.2
+//
+// Every benchmark measures the same exactly-rendered pair per size: the
+// analytic texture (seed 2024) moved by kShift. Counters: px (pixels per
+// frame), ns_per_px (time per frame / px), err_px (|mean flow - true shift|).
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "beeloop/flow/image_interpolation.hpp"
+#include "beeloop/flow/lucas_kanade.hpp"
+#include "beeloop/flow/lucas_kanade_opencv.hpp"
+#include "beeloop/flow/synthetic.hpp"
+
+namespace {
+
+using beeloop::Image;
+using beeloop::flow::FlowAlgorithm;
+using beeloop::flow::FlowResult;
+
+constexpr double kShiftXPx = 0.8;
+constexpr double kShiftYPx = -0.5;
+
+struct Pair {
+  Image previous;
+  Image current;
+};
+
+const Pair& PairOfSize(int size) {
+  static std::map<int, Pair> pairs;
+  auto it = pairs.find(size);
+  if (it == pairs.end()) {
+    const beeloop::flow::SyntheticTexture texture(2024);
+    it = pairs
+             .emplace(size, Pair{texture.Render(size, size),
+                                 texture.Render(size, size, kShiftXPx, kShiftYPx)})
+             .first;
+  }
+  return it->second;
+}
+
+cv::Mat AsMat(const Image& image) {
+  return {image.height(), image.width(), CV_8UC1, const_cast<std::uint8_t*>(image.data())};
+}
+
+void SetCounters(benchmark::State& state, int size, double dx_px, double dy_px) {
+  const double px = static_cast<double>(size) * size;
+  state.counters["px"] = px;
+  // Rate counter inverted: seconds per (px * 1e-9) = ns per px.
+  state.counters["ns_per_px"] = benchmark::Counter(
+      px * 1e-9, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  state.counters["err_px"] = std::hypot(dx_px - kShiftXPx, dy_px - kShiftYPx);
+}
+
+void RunFlowAlgorithm(benchmark::State& state, FlowAlgorithm& algorithm) {
+  cv::setNumThreads(1);
+  const int size = static_cast<int>(state.range(0));
+  const Pair& pair = PairOfSize(size);
+  FlowResult result = algorithm.Compute(pair.previous.view(), pair.current.view());  // warm-up
+  for (auto _ : state) {
+    result = algorithm.Compute(pair.previous.view(), pair.current.view());
+    benchmark::DoNotOptimize(result);
+  }
+  SetCounters(state, size, result.dx_px, result.dy_px);
+}
+
+void BM_LucasKanade(benchmark::State& state) {
+  beeloop::flow::LucasKanade algorithm;
+  RunFlowAlgorithm(state, algorithm);
+}
+
+void BM_LucasKanadeSingleLevel(benchmark::State& state) {
+  beeloop::flow::LucasKanadeOptions options;
+  options.pyramid_levels = 1;
+  options.iterations = 1;
+  beeloop::flow::LucasKanade algorithm(options);
+  RunFlowAlgorithm(state, algorithm);
+}
+
+void BM_ImageInterpolation(benchmark::State& state) {
+  beeloop::flow::ImageInterpolation algorithm;
+  RunFlowAlgorithm(state, algorithm);
+}
+
+// The paper's reference: OpenCV pyramidal LK tracking every pixel.
+void BM_LucasKanadeOpenCvEveryPixel(benchmark::State& state) {
+  beeloop::flow::LucasKanadeOpenCv algorithm;
+  RunFlowAlgorithm(state, algorithm);
+}
+
+// Baseline: the same on a sparse 4 px grid.
+void BM_LucasKanadeOpenCvGrid4(benchmark::State& state) {
+  beeloop::flow::LucasKanadeOpenCvOptions options;
+  options.grid_step_px = 4;
+  beeloop::flow::LucasKanadeOpenCv algorithm(options);
+  RunFlowAlgorithm(state, algorithm);
+}
+
+void RunDenseOpenCv(benchmark::State& state, cv::DenseOpticalFlow* dis, bool farneback) {
+  cv::setNumThreads(1);
+  const int size = static_cast<int>(state.range(0));
+  const Pair& pair = PairOfSize(size);
+  const cv::Mat previous = AsMat(pair.previous);
+  const cv::Mat current = AsMat(pair.current);
+  cv::Mat flow;
+  auto run = [&] {
+    if (farneback) {
+      // OpenCV's documented example parameters.
+      cv::calcOpticalFlowFarneback(previous, current, flow, 0.5, 3, 15, 3, 5, 1.2, 0);
+    } else {
+      dis->calc(previous, current, flow);
+    }
+  };
+  run();
+  for (auto _ : state) {
+    run();
+    benchmark::DoNotOptimize(flow.data);
+  }
+  const cv::Scalar mean = cv::mean(flow);  // averaged like the paper's LK
+  SetCounters(state, size, mean[0], mean[1]);
+}
+
+void BM_OpenCvDisUltrafast(benchmark::State& state) {
+  const int size = static_cast<int>(state.range(0));
+  auto dis = cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_ULTRAFAST);
+  // The presets assume large frames (finest scale 2 leaves a 16x16 field at
+  // 64 px); compute at full resolution with an 8 px patch. OpenCV 4.6 derives
+  // the coarsest scale as round(log2(size / (4 patch))), which is >= the
+  // finest scale 0 for every size here (reported as "coarsest_scale").
+  constexpr int kPatchPx = 8;
+  dis->setFinestScale(0);
+  dis->setPatchSize(kPatchPx);
+  dis->setPatchStride(4);
+  RunDenseOpenCv(state, dis.get(), false);
+  state.counters["coarsest_scale"] =
+      std::max(0, static_cast<int>(std::log2(size / (4.0 * kPatchPx)) + 0.5));
+}
+
+void BM_OpenCvFarneback(benchmark::State& state) { RunDenseOpenCv(state, nullptr, true); }
+
+#define BEELOOP_FLOW_SIZES Arg(32)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMicrosecond)
+BENCHMARK(BM_LucasKanade)->BEELOOP_FLOW_SIZES;
+BENCHMARK(BM_LucasKanadeSingleLevel)->BEELOOP_FLOW_SIZES;
+BENCHMARK(BM_ImageInterpolation)->BEELOOP_FLOW_SIZES;
+BENCHMARK(BM_LucasKanadeOpenCvEveryPixel)->BEELOOP_FLOW_SIZES;
+BENCHMARK(BM_LucasKanadeOpenCvGrid4)->BEELOOP_FLOW_SIZES;
+BENCHMARK(BM_OpenCvDisUltrafast)->BEELOOP_FLOW_SIZES;
+BENCHMARK(BM_OpenCvFarneback)->BEELOOP_FLOW_SIZES;
+
+}  // namespace
+
+BENCHMARK_MAIN();

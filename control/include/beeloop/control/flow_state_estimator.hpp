@@ -1,0 +1,59 @@
+#pragma once
+
+#include <cstdint>
+#include <random>
+
+#include "beeloop/control/linearization.hpp"
+
+namespace beeloop::control {
+
+/// Configuration of FlowStateEstimator (paper Fig. 8).
+struct FlowStateEstimatorConfig {
+  /// Signed flow gain along image v (rows, down) [px/s per m/s along x_b]: the flow_v measured
+  /// while panning at +1 m/s along x_b (up at hover). Positive for the frames of docs/frames.md.
+  double gain_v_px_per_m = 1.0;
+  /// Signed flow gain along image u (columns, right) [px/s per m/s along y_b]: the flow_u
+  /// measured while panning at +1 m/s along y_b. Negative for the frames of docs/frames.md.
+  double gain_u_px_per_m = -1.0;
+  /// Standard deviation of zero-mean Gaussian noise added to psi [rad] (0: ideal sensor).
+  double attitude_noise_std_rad = 0.0;
+  /// Standard deviation of zero-mean Gaussian noise added to psidot [rad/s].
+  double attitude_rate_noise_std_radps = 0.0;
+  /// Constant bias added to psi [rad].
+  double attitude_bias_rad = 0.0;
+  /// Constant bias added to psidot [rad/s].
+  double attitude_rate_bias_radps = 0.0;
+  /// Seed of the std::mt19937_64 that draws the attitude noise.
+  std::uint64_t seed = 0;
+
+  /// Throws std::invalid_argument if a gain is zero or not finite, or a noise std is negative.
+  void Validate() const;
+};
+
+/// Builds the hover-state estimate x_hat = [x, xdot, y, ydot, psi, psidot] from optical flow
+/// and an attitude source: xdot_b = flow_v / G_v, ydot_b = flow_u / G_u; x, y integrate them
+/// over the loop period (forward Euler: the position is advanced with the newest velocity);
+/// psi and psidot come from the attitude source, optionally with seeded noise and bias.
+class FlowStateEstimator final {
+ public:
+  explicit FlowStateEstimator(const FlowStateEstimatorConfig& config = {});
+
+  /// One loop update. flow_u/flow_v along image u (right) and v (down) [px/s]; period_s the
+  /// time since the previous update [s] (> 0); psi_rad / psidot_radps the true attitude handed
+  /// to the attitude model. Throws std::invalid_argument for a non-positive or non-finite period.
+  HoverState Update(double flow_u_px_per_s, double flow_v_px_per_s, double period_s, double psi_rad,
+                    double psidot_radps);
+
+  /// Latest estimate (zero before the first Update).
+  [[nodiscard]] const HoverState& estimate() const { return estimate_; }
+  /// Zeroes the integrated positions and restarts the noise sequence from the seed.
+  void Reset();
+  [[nodiscard]] const FlowStateEstimatorConfig& config() const { return config_; }
+
+ private:
+  FlowStateEstimatorConfig config_;
+  std::mt19937_64 rng_;
+  HoverState estimate_ = HoverState::Zero();
+};
+
+}  // namespace beeloop::control

@@ -1,0 +1,142 @@
+// IFlow plugins for the flow library: lucas_kanade (ours, fast, dense),
+// lucas_kanade_opencv (the paper's OpenCV reference) and image_interpolation
+// (Srinivasan). Each remembers the previous frame and reports px/s.
+
+#include <cmath>
+#include <memory>
+
+#include "beeloop/core/plugin.hpp"
+#include "beeloop/flow/image_interpolation.hpp"
+#include "beeloop/flow/lucas_kanade.hpp"
+#include "beeloop/flow/lucas_kanade_opencv.hpp"
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+/// Shared adapter: frame pairs in, px/s out.
+class FlowPlugin : public beeloop::IFlow {
+ protected:
+  std::unique_ptr<beeloop::flow::FlowAlgorithm> algorithm_;
+
+ private:
+  void DoStart() override { have_previous_ = false; }
+  beeloop::FlowEstimate DoStep(const beeloop::SensorFrame& frame) override {
+    beeloop::FlowEstimate out;
+    if (have_previous_ && previous_.width() == frame.image.width() &&
+        previous_.height() == frame.image.height()) {
+      const beeloop::flow::FlowResult r = algorithm_->Compute(previous_.view(), frame.image.view());
+      const double rate_hz = 1.0 / context().loop_period_s;
+      out.flow_x_px_per_s = r.dx_px * rate_hz;
+      out.flow_y_px_per_s = r.dy_px * rate_hz;
+      out.confidence = r.confidence;
+      out.valid_pixels = r.valid_pixels;
+    }
+    previous_ = frame.image;  // same size each frame: a copy into existing storage
+    have_previous_ = true;
+    return out;
+  }
+  std::vector<beeloop::MetadataEntry> DoMetadata() const override {
+    return {{"algorithm", algorithm_ ? algorithm_->Name() : "", {}, 0, 0}};
+  }
+
+  beeloop::Image previous_;
+  bool have_previous_ = false;
+};
+
+template <typename T>
+T Narrow(std::int64_t v) {
+  return static_cast<T>(v);
+}
+
+// ---- lucas_kanade ----
+constexpr beeloop::ParamSpec kLucasKanadeParams[] = {
+    {"window_px", beeloop::ParamType::kInt, "px", "5", 3, 31, nullptr,
+     "Side of the square summation window (odd)"},
+    {"min_eigenvalue", beeloop::ParamType::kDouble, "(levels/px)^2", "1.0", 1e-9, kNaN, nullptr,
+     "Smaller eigenvalue of the window-mean structure tensor below which a pixel is left out"},
+    {"pyramid_levels", beeloop::ParamType::kInt, "", "2", 1, 6, nullptr,
+     "Pyramid levels including full resolution (2 covers shifts of about 2 px)"},
+    {"iterations", beeloop::ParamType::kInt, "", "2", 1, 10, nullptr,
+     "Solve-and-warp iterations per level"},
+};
+
+class LucasKanadePlugin final : public FlowPlugin {
+ private:
+  void DoConfigure(const beeloop::ParameterSet& p) override {
+    beeloop::flow::LucasKanadeOptions o;
+    o.window_px = Narrow<int>(p.GetInt("window_px"));
+    if (o.window_px % 2 == 0) {
+      throw beeloop::ParameterError("window_px",
+                                    "window_px must be odd, got " + std::to_string(o.window_px));
+    }
+    o.min_eigenvalue = p.GetDouble("min_eigenvalue");
+    o.pyramid_levels = Narrow<int>(p.GetInt("pyramid_levels"));
+    o.iterations = Narrow<int>(p.GetInt("iterations"));
+    algorithm_ = std::make_unique<beeloop::flow::LucasKanade>(o);
+  }
+};
+BEELOOP_REGISTER_CLASS(beeloop::IFlow, LucasKanadePlugin, "lucas_kanade",
+                       "Dense Lucas-Kanade (ours, vectorised), averaged to one vector",
+                       kLucasKanadeParams)
+
+// ---- lucas_kanade_opencv ----
+constexpr beeloop::ParamSpec kOpenCvParams[] = {
+    {"window_px", beeloop::ParamType::kInt, "px", "21", 3, 63, nullptr, "cv winSize (odd)"},
+    {"pyramid_levels", beeloop::ParamType::kInt, "", "3", 0, 8, nullptr, "cv maxLevel"},
+    {"grid_step_px", beeloop::ParamType::kInt, "px", "1", 1, 64, nullptr,
+     "Spacing of the tracked grid; 1 tracks every pixel"},
+    {"margin_px", beeloop::ParamType::kInt, "px", "0", 0, 64, nullptr, "Grid border left out"},
+    {"max_iterations", beeloop::ParamType::kInt, "", "30", 1, 100, nullptr, "Iterations per level"},
+    {"epsilon_px", beeloop::ParamType::kDouble, "px", "0.01", 1e-9, 10, nullptr,
+     "Stop when the update is below this"},
+    {"min_eigenvalue", beeloop::ParamType::kDouble, "", "1e-4", 0, kNaN, nullptr,
+     "cv minEigThreshold"},
+};
+
+class LucasKanadeOpenCvPlugin final : public FlowPlugin {
+ private:
+  void DoConfigure(const beeloop::ParameterSet& p) override {
+    beeloop::flow::LucasKanadeOpenCvOptions o;
+    o.window_px = Narrow<int>(p.GetInt("window_px"));
+    if (o.window_px % 2 == 0) {
+      throw beeloop::ParameterError("window_px",
+                                    "window_px must be odd, got " + std::to_string(o.window_px));
+    }
+    o.pyramid_levels = Narrow<int>(p.GetInt("pyramid_levels"));
+    o.grid_step_px = Narrow<int>(p.GetInt("grid_step_px"));
+    o.margin_px = Narrow<int>(p.GetInt("margin_px"));
+    o.max_iterations = Narrow<int>(p.GetInt("max_iterations"));
+    o.epsilon_px = p.GetDouble("epsilon_px");
+    o.min_eigenvalue = p.GetDouble("min_eigenvalue");
+    algorithm_ = std::make_unique<beeloop::flow::LucasKanadeOpenCv>(o);
+  }
+};
+BEELOOP_REGISTER_CLASS(beeloop::IFlow, LucasKanadeOpenCvPlugin, "lucas_kanade_opencv",
+                       "OpenCV pyramidal LK on a dense grid, averaged (the paper's reference)",
+                       kOpenCvParams)
+
+// ---- image_interpolation ----
+constexpr beeloop::ParamSpec kInterpolationParams[] = {
+    {"shift_px", beeloop::ParamType::kInt, "px", "1", 1, 4, nullptr,
+     "Reference shift of the shifted copies (1 = the classic algorithm)"},
+    {"border_px", beeloop::ParamType::kInt, "px", "0", 0, 64, nullptr,
+     "Extra border left out on each side"},
+    {"min_eigenvalue", beeloop::ParamType::kDouble, "(levels/px)^2", "0.05", 1e-9, kNaN, nullptr,
+     "Below this the frame counts as textureless (confidence 0)"},
+};
+
+class ImageInterpolationPlugin final : public FlowPlugin {
+ private:
+  void DoConfigure(const beeloop::ParameterSet& p) override {
+    beeloop::flow::ImageInterpolationOptions o;
+    o.shift_px = Narrow<int>(p.GetInt("shift_px"));
+    o.border_px = Narrow<int>(p.GetInt("border_px"));
+    o.min_eigenvalue = p.GetDouble("min_eigenvalue");
+    algorithm_ = std::make_unique<beeloop::flow::ImageInterpolation>(o);
+  }
+};
+BEELOOP_REGISTER_CLASS(beeloop::IFlow, ImageInterpolationPlugin, "image_interpolation",
+                       "Srinivasan's Image Interpolation Algorithm, subpixel", kInterpolationParams)
+
+}  // namespace

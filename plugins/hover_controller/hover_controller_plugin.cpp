@@ -1,0 +1,182 @@
+// IController plugin: flow-based state estimate (paper Fig. 8) feeding the
+// state-feedback hover controller designed by pole placement or LQR.
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <optional>
+
+#include "beeloop/control/flow_state_estimator.hpp"
+#include "beeloop/control/hover_controller.hpp"
+#include "beeloop/control/pole_placement.hpp"
+#include "beeloop/core/plugin.hpp"
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+constexpr beeloop::ParamSpec kParams[] = {
+    {"design", beeloop::ParamType::kString, "", "\"pole_placement\"", kNaN, kNaN,
+     "pole_placement|lqr", "How K is designed on the hover linearisation"},
+    {"poles_real", beeloop::ParamType::kDoubleList, "1/s", "[-4, -4, -3, -3, -6, -6]", kNaN, kNaN,
+     nullptr, "Real parts of the six closed-loop poles (pole_placement)"},
+    {"poles_imag", beeloop::ParamType::kDoubleList, "1/s", "[3, -3, 3, -3, 6, -6]", kNaN, kNaN,
+     nullptr, "Imaginary parts, in conjugate pairs (pole_placement)"},
+    {"lqr_q_diag", beeloop::ParamType::kDoubleList, "", "[]", 0, kNaN, nullptr,
+     "Diagonal of Q for [x, x', y, y', psi, psi']; empty = Bryson's-rule defaults (lqr)"},
+    {"lqr_r_diag", beeloop::ParamType::kDoubleList, "", "[]", 0, kNaN, nullptr,
+     "Diagonal of R for [F, tau]; empty = defaults (lqr)"},
+    {"mass_mg", beeloop::ParamType::kDouble, "mg", "500", 1, 1e6, nullptr,
+     "The controller's model of the vehicle mass (may differ from the plant's)"},
+    {"inertia_zz_gmm2", beeloop::ParamType::kDouble, "g mm^2", "1.31", 1e-6, 1e6, nullptr,
+     "The controller's model of I_zz"},
+    {"thrust_max_weight_multiple", beeloop::ParamType::kDouble, "", "2", 1e-3, 100, nullptr,
+     "Upper thrust limit as a multiple of m g (paper: 0 < F < 2 F_g)"},
+    {"torque_max_Nm", beeloop::ParamType::kDouble, "N m", "1e-6", 1e-15, 1, nullptr,
+     "Torque limit |tau| (paper: 1e-6 N m)"},
+    {"flow_gain", beeloop::ParamType::kString, "", "\"calibrate\"", kNaN, kNaN, "calibrate|config",
+     "calibrate: measure G with the framework's 1 m/s pan before each run; config: use the values "
+     "below"},
+    {"gain_u_px_per_s_per_mps", beeloop::ParamType::kDouble, "px/s per m/s", "-32", kNaN, kNaN,
+     nullptr, "Flow u per m/s along y_b (flow_gain: config)"},
+    {"gain_v_px_per_s_per_mps", beeloop::ParamType::kDouble, "px/s per m/s", "32", kNaN, kNaN,
+     nullptr, "Flow v per m/s along x_b (flow_gain: config)"},
+    {"attitude_noise_std_rad", beeloop::ParamType::kDouble, "rad", "0", 0, 10, nullptr,
+     "Gaussian noise on the measured psi (0: ideal attitude source)"},
+    {"attitude_rate_noise_std_radps", beeloop::ParamType::kDouble, "rad/s", "0", 0, 1000, nullptr,
+     "Gaussian noise on the measured psi'"},
+    {"attitude_bias_rad", beeloop::ParamType::kDouble, "rad", "0", -1, 1, nullptr, "Bias on psi"},
+    {"attitude_rate_bias_radps", beeloop::ParamType::kDouble, "rad/s", "0", -100, 100, nullptr,
+     "Bias on psi'"},
+};
+
+Eigen::MatrixXd Diagonal(const std::vector<double>& d) {
+  Eigen::VectorXd v(static_cast<Eigen::Index>(d.size()));
+  for (std::size_t i = 0; i < d.size(); ++i) v(static_cast<Eigen::Index>(i)) = d[i];
+  return v.asDiagonal();
+}
+
+std::vector<double> Flatten(const Eigen::MatrixXd& m) {
+  std::vector<double> out;
+  for (Eigen::Index r = 0; r < m.rows(); ++r) {
+    for (Eigen::Index c = 0; c < m.cols(); ++c) out.push_back(m(r, c));
+  }
+  return out;
+}
+
+class HoverControllerPlugin final : public beeloop::IController {
+ private:
+  void DoConfigure(const beeloop::ParameterSet& p) override {
+    params_.mass_kg = p.GetDouble("mass_mg") * 1e-6;
+    params_.inertia_zz_kgm2 = p.GetDouble("inertia_zz_gmm2") * 1e-9;
+    beeloop::control::ActuatorLimits limits;
+    limits.thrust_max_weight_multiple = p.GetDouble("thrust_max_weight_multiple");
+    limits.torque_max_Nm = p.GetDouble("torque_max_Nm");
+    if (p.GetString("design") == "pole_placement") {
+      const auto& re = p.GetDoubleList("poles_real");
+      const auto& im = p.GetDoubleList("poles_imag");
+      if (re.size() != 6 || im.size() != 6) {
+        throw beeloop::ParameterError(
+            "poles_real", fmt::format("expected 6 real and 6 imaginary parts, got {} and {}",
+                                      re.size(), im.size()));
+      }
+      Eigen::VectorXcd poles(6);
+      for (int i = 0; i < 6; ++i) poles(i) = {re[i], im[i]};
+      try {
+        controller_.emplace(beeloop::control::HoverController::WithPoles(params_, poles, limits));
+      } catch (const std::exception& e) {
+        throw beeloop::ParameterError("poles_real", e.what());
+      }
+    } else {
+      const auto& q = p.GetDoubleList("lqr_q_diag");
+      const auto& r = p.GetDoubleList("lqr_r_diag");
+      if (!q.empty() && q.size() != 6) {
+        throw beeloop::ParameterError("lqr_q_diag",
+                                      fmt::format("expected 6 entries, got {}", q.size()));
+      }
+      if (!r.empty() && r.size() != 2) {
+        throw beeloop::ParameterError("lqr_r_diag",
+                                      fmt::format("expected 2 entries, got {}", r.size()));
+      }
+      const Eigen::MatrixXd Q = q.empty() ? beeloop::control::DefaultLqrStateWeight() : Diagonal(q);
+      const Eigen::MatrixXd R =
+          r.empty() ? beeloop::control::DefaultLqrInputWeight(params_) : Diagonal(r);
+      try {
+        controller_.emplace(beeloop::control::HoverController::WithLqr(params_, Q, R, limits));
+      } catch (const std::exception& e) {
+        throw beeloop::ParameterError("lqr_q_diag", e.what());
+      }
+    }
+    calibrate_ = p.GetString("flow_gain") == "calibrate";
+    estimator_config_.gain_u_px_per_m = p.GetDouble("gain_u_px_per_s_per_mps");
+    estimator_config_.gain_v_px_per_m = p.GetDouble("gain_v_px_per_s_per_mps");
+    estimator_config_.attitude_noise_std_rad = p.GetDouble("attitude_noise_std_rad");
+    estimator_config_.attitude_rate_noise_std_radps = p.GetDouble("attitude_rate_noise_std_radps");
+    estimator_config_.attitude_bias_rad = p.GetDouble("attitude_bias_rad");
+    estimator_config_.attitude_rate_bias_radps = p.GetDouble("attitude_rate_bias_radps");
+    try {
+      estimator_config_.Validate();
+    } catch (const std::invalid_argument& e) {
+      throw beeloop::ParameterError("gain_u_px_per_s_per_mps", e.what());
+    }
+  }
+  bool DoWantsFlowGainCalibration() const override { return calibrate_; }
+  void DoSetFlowGain(const beeloop::FlowGain& g) override {
+    estimator_config_.gain_u_px_per_m = g.lateral_px_per_s_per_mps;
+    estimator_config_.gain_v_px_per_m = g.vertical_px_per_s_per_mps;
+  }
+  std::optional<beeloop::FlowGain> DoGain() const override {
+    return beeloop::FlowGain{estimator_config_.gain_u_px_per_m, estimator_config_.gain_v_px_per_m};
+  }
+  void DoStart() override {
+    beeloop::control::FlowStateEstimatorConfig c = estimator_config_;
+    c.seed = context().seed;
+    estimator_.emplace(c);
+    estimate_.setZero();
+  }
+  beeloop::Command DoStep(const beeloop::ControlInput& in) override {
+    estimate_ = estimator_->Update(in.flow.flow_x_px_per_s, in.flow.flow_y_px_per_s, in.period_s,
+                                   in.attitude.psi_rad, in.attitude.psidot_radps);
+    const auto u = controller_->Compute(estimate_);
+    return {u.thrust_N, u.torque_Nm};
+  }
+  beeloop::StateEstimate DoEstimate() const override {
+    using namespace beeloop::control;
+    return {estimate_(kX),    estimate_(kXDot), estimate_(kY),
+            estimate_(kYDot), estimate_(kPsi),  estimate_(kPsiDot)};
+  }
+  std::vector<beeloop::MetadataEntry> DoMetadata() const override {
+    const auto& c = *controller_;
+    auto poles = [](const Eigen::VectorXcd& v, bool imag) {
+      std::vector<double> out;
+      for (Eigen::Index i = 0; i < v.size(); ++i) out.push_back(imag ? v(i).imag() : v(i).real());
+      return out;
+    };
+    std::vector<beeloop::MetadataEntry> m = {
+        {"state_order", "[x, xdot, y, ydot, psi, psidot] in body axes", {}, 0, 0},
+        {"A", "", Flatten(c.A()), 6, 6},
+        {"B", "", Flatten(c.B()), 6, 2},
+        {"K", "", Flatten(c.K()), 2, 6},
+        {"achieved_poles_real", "", poles(c.achieved_poles(), false), 1, 6},
+        {"achieved_poles_imag", "", poles(c.achieved_poles(), true), 1, 6},
+        {"thrust_max_N", "", {c.thrust_max_N()}, 1, 1},
+    };
+    if (c.requested_poles().size() > 0) {
+      m.push_back({"requested_poles_real", "", poles(c.requested_poles(), false), 1, 6});
+      m.push_back({"requested_poles_imag", "", poles(c.requested_poles(), true), 1, 6});
+    }
+    return m;
+  }
+
+  beeloop::physics::BodyParameters params_;
+  std::optional<beeloop::control::HoverController> controller_;
+  beeloop::control::FlowStateEstimatorConfig estimator_config_;
+  std::optional<beeloop::control::FlowStateEstimator> estimator_;
+  beeloop::control::HoverState estimate_ = beeloop::control::HoverState::Zero();
+  bool calibrate_ = true;
+};
+BEELOOP_REGISTER_CLASS(beeloop::IController, HoverControllerPlugin, "hover_controller",
+                       "Flow-based state estimate + pole-placement/LQR hover (paper Fig. 8)",
+                       kParams)
+
+}  // namespace

@@ -1,0 +1,137 @@
+// IPlant plugin: the planar RoboBee body of paper eqs. (1)-(3).
+
+#include <fmt/format.h>
+
+#include <cmath>
+
+#include "beeloop/core/plugin.hpp"
+#include "beeloop/physics/body_model.hpp"
+#include "beeloop/physics/flight_volume.hpp"
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+constexpr beeloop::ParamSpec kParams[] = {
+    {"mass_mg", beeloop::ParamType::kDouble, "mg", "500", 1, 1e6, nullptr,
+     "Vehicle mass (paper Section I: about 500 mg)"},
+    {"inertia_zz_gmm2", beeloop::ParamType::kDouble, "g mm^2", "1.31", 1e-6, 1e6, nullptr,
+     "Moment of inertia about z_b (paper: 1.31 g mm^2)"},
+    {"air_density_kgpm3", beeloop::ParamType::kDouble, "kg/m^3", "1.2", 1e-6, 100, nullptr,
+     "Air density (sea level)"},
+    {"drag_coefficient", beeloop::ParamType::kDouble, "", "1.05", 1e-6, 100, nullptr,
+     "Bluff-body drag coefficient (a cube)"},
+    {"area_cm2", beeloop::ParamType::kDouble, "cm^2", "1", 1e-6, 1e4, nullptr, "Wetted area"},
+    {"drag_model", beeloop::ParamType::kString, "", "\"paper\"", kNaN, kNaN, "paper|relative",
+     "paper: wind force and damping superposed (eqs. 1-2); relative: drag on relative air speed"},
+    {"integrator", beeloop::ParamType::kString, "", "\"euler\"", kNaN, kNaN,
+     "euler|semi_implicit_euler|rk4", "Time integration (the paper uses Euler's method)"},
+    {"initial_x_m", beeloop::ParamType::kDouble, "m", "0", kNaN, kNaN, nullptr, "Start X"},
+    {"initial_z_m", beeloop::ParamType::kDouble, "m", "0.5", kNaN, kNaN, nullptr,
+     "Start Z (height)"},
+    {"initial_psi_rad", beeloop::ParamType::kDouble, "rad", "0", -3.2, 3.2, nullptr,
+     "Start attitude"},
+    {"plane_y_m", beeloop::ParamType::kDouble, "m", "0", kNaN, kNaN, nullptr,
+     "World Y of the plane of motion"},
+    {"x_min_m", beeloop::ParamType::kDouble, "m", "-10", kNaN, kNaN, nullptr, "Flight volume"},
+    {"x_max_m", beeloop::ParamType::kDouble, "m", "10", kNaN, kNaN, nullptr, "Flight volume"},
+    {"z_min_m", beeloop::ParamType::kDouble, "m", "0", kNaN, kNaN, nullptr,
+     "Flight volume: the ground"},
+    {"z_max_m", beeloop::ParamType::kDouble, "m", "10", kNaN, kNaN, nullptr, "Flight volume"},
+};
+
+class PlanarBodyPlugin final : public beeloop::IPlant {
+ private:
+  void DoConfigure(const beeloop::ParameterSet& p) override {
+    beeloop::physics::BodyParameters b;
+    b.mass_kg = p.GetDouble("mass_mg") * 1e-6;
+    b.inertia_zz_kgm2 = p.GetDouble("inertia_zz_gmm2") * 1e-9;  // g mm^2 = 1e-3 kg * 1e-6 m^2
+    b.air_density_kgpm3 = p.GetDouble("air_density_kgpm3");
+    b.drag_coefficient = p.GetDouble("drag_coefficient");
+    b.area_m2 = p.GetDouble("area_cm2") * 1e-4;
+    b.drag_model = p.GetString("drag_model") == "paper"
+                       ? beeloop::physics::DragModel::kPaperSuperposition
+                       : beeloop::physics::DragModel::kRelativeVelocity;
+    model_ = std::make_unique<beeloop::physics::BodyModel>(b);
+    integrator_ = beeloop::physics::IntegratorFromString(p.GetString("integrator"));
+    initial_ = {};
+    initial_.x_world_m = p.GetDouble("initial_x_m");
+    initial_.z_world_m = p.GetDouble("initial_z_m");
+    initial_.psi_rad = p.GetDouble("initial_psi_rad");
+    plane_y_m_ = p.GetDouble("plane_y_m");
+    volume_ = {p.GetDouble("x_min_m"), p.GetDouble("x_max_m"), p.GetDouble("z_min_m"),
+               p.GetDouble("z_max_m")};
+    try {
+      volume_.Validate();
+    } catch (const std::invalid_argument& e) {
+      throw beeloop::ParameterError("x_min_m", e.what());
+    }
+    if (beeloop::physics::CheckFlight(volume_, initial_) !=
+        beeloop::physics::FlightStatus::kInside) {
+      throw beeloop::ParameterError(
+          "initial_z_m", fmt::format("the initial state ({}, {}) m is outside the flight volume",
+                                     initial_.x_world_m, initial_.z_world_m));
+    }
+  }
+  void DoStart() override { state_ = initial_; }
+  void DoStep(double dt_s, const beeloop::Command& u, const beeloop::Wind& w) override {
+    beeloop::physics::Input input;
+    input.thrust_N = u.thrust_N;
+    input.torque_Nm = u.torque_Nm;
+    input.wind_world_mps = {w.x_world_mps, w.z_world_mps};
+    state_ = model_->Step(state_, input, dt_s, integrator_);
+    const auto status = beeloop::physics::CheckFlight(volume_, state_);
+    using beeloop::physics::FlightStatus;
+    if (status == FlightStatus::kInside) return;
+    const std::string where =
+        fmt::format("at X = {:.3f} m, Z = {:.3f} m", state_.x_world_m, state_.z_world_m);
+    switch (status) {
+      case FlightStatus::kHitGround:
+        SetStatus(beeloop::PlantStatus::kHitGround, "hit the ground " + where);
+        break;
+      case FlightStatus::kLeftVolume:
+        SetStatus(beeloop::PlantStatus::kLeftVolume, "left the flight volume " + where);
+        break;
+      default:
+        SetStatus(beeloop::PlantStatus::kDiverged, "state is not finite");
+        break;
+    }
+  }
+  beeloop::BodyState DoState() const override {
+    beeloop::BodyState s;
+    s.x_world_m = state_.x_world_m;
+    s.z_world_m = state_.z_world_m;
+    s.psi_rad = state_.psi_rad;
+    s.xdot_world_mps = state_.xdot_world_mps;
+    s.zdot_world_mps = state_.zdot_world_mps;
+    s.psidot_radps = state_.psidot_radps;
+    s.y_world_m = plane_y_m_;
+    return s;
+  }
+  beeloop::Pose DoSensorPose() const override {
+    // The sensor sits at the body centre (paper Fig. 3).
+    return {state_.x_world_m, plane_y_m_, state_.z_world_m, state_.psi_rad};
+  }
+  beeloop::CostEstimate DoCost() const override {
+    beeloop::CostEstimate c;
+    c.mass_mg = model_ ? model_->parameters().mass_kg * 1e6 : c.mass_mg;
+    return c;
+  }
+  std::vector<beeloop::MetadataEntry> DoMetadata() const override {
+    const auto& b = model_->parameters();
+    return {{"integrator", std::string(beeloop::physics::ToString(integrator_)), {}, 0, 0},
+            {"mass_kg", "", {b.mass_kg}, 1, 1},
+            {"inertia_zz_kgm2", "", {b.inertia_zz_kgm2}, 1, 1},
+            {"terminal_velocity_mps", "", {b.TerminalVelocityMps()}, 1, 1}};
+  }
+
+  std::unique_ptr<beeloop::physics::BodyModel> model_;
+  beeloop::physics::Integrator integrator_ = beeloop::physics::Integrator::kEuler;
+  beeloop::physics::PlanarState initial_, state_;
+  beeloop::physics::FlightVolume volume_;
+  double plane_y_m_ = 0;
+};
+BEELOOP_REGISTER_CLASS(beeloop::IPlant, PlanarBodyPlugin, "planar_body",
+                       "Planar RoboBee body, paper eqs. (1)-(3)", kParams)
+
+}  // namespace

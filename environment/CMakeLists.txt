@@ -29,12 +29,18 @@ add_custom_command(OUTPUT ${meadow_outputs}
   COMMENT "Generating the default meadow scene in ${BEELOOP_MEADOW_DIR}"
   VERBATIM)
 add_custom_target(beeloop_meadow_assets ALL DEPENDS ${meadow_outputs})
+# A viewer: renders one frame of a scene file to a PNG.
+add_executable(beeloop_render_scene tools/render_scene.cpp)
+target_compile_options(beeloop_render_scene PRIVATE ${BEELOOP_WARNING_FLAGS})
+target_include_directories(beeloop_render_scene SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(beeloop_render_scene PRIVATE beeloop::environment CLI11::CLI11 ${OpenCV_LIBS})
+install(TARGETS beeloop_render_scene RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES ${meadow_outputs} DESTINATION ${CMAKE_INSTALL_DATADIR}/beeloop/scenes/meadow)
 
 if(BEELOOP_BUILD_TESTS)
   beeloop_add_test(NAME environment_test
     SOURCES test/wind_test.cpp test/scene_test.cpp test/three_ds_test.cpp test/renderer_test.cpp
-    DEPS beeloop::environment ${OpenCV_LIBS})
+    DEPS beeloop::environment)
   target_compile_definitions(environment_test PRIVATE
     BEELOOP_TEST_DATA_ROOT="${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_DATADIR}/beeloop")
   add_dependencies(environment_test beeloop_meadow_assets)

@@ -4,9 +4,11 @@
 //   build-flow/benchmarks/flow_benchmark --benchmark_min_time=0.2
 //
 // Every benchmark measures the same exactly-rendered pair per size: the
-// analytic texture (seed 2024) moved by kShift. Counters: px (pixels per
-// frame), ns_per_px (time per frame / px), err_px (|mean flow - true shift|).
+// analytic texture (seed 2024) moved by (0.8, -0.5) px. Counters: px (pixels
+// per frame), ns_per_px (thread CPU time per frame / px), err_px (|mean flow -
+// true shift|, px). Read the CPU column on a shared machine.
 #include <benchmark/benchmark.h>
+#include <time.h>
 
 #include <algorithm>
 #include <cmath>
@@ -51,12 +53,18 @@ cv::Mat AsMat(const Image& image) {
   return {image.height(), image.width(), CV_8UC1, const_cast<std::uint8_t*>(image.data())};
 }
 
-void SetCounters(benchmark::State& state, int size, double dx_px, double dy_px) {
+// CPU time of this thread, ns: the benchmarks are single-threaded, so this is
+// the work done, unaffected by other processes sharing the cores.
+double ThreadCpuNs() {
+  timespec now{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &now);
+  return static_cast<double>(now.tv_sec) * 1e9 + static_cast<double>(now.tv_nsec);
+}
+
+void SetCounters(benchmark::State& state, int size, double cpu_ns, double dx_px, double dy_px) {
   const double px = static_cast<double>(size) * size;
   state.counters["px"] = px;
-  // Rate counter inverted: seconds per (px * 1e-9) = ns per px.
-  state.counters["ns_per_px"] = benchmark::Counter(
-      px * 1e-9, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  state.counters["ns_per_px"] = cpu_ns / (static_cast<double>(state.iterations()) * px);
   state.counters["err_px"] = std::hypot(dx_px - kShiftXPx, dy_px - kShiftYPx);
 }
 
@@ -65,11 +73,12 @@ void RunFlowAlgorithm(benchmark::State& state, FlowAlgorithm& algorithm) {
   const int size = static_cast<int>(state.range(0));
   const Pair& pair = PairOfSize(size);
   FlowResult result = algorithm.Compute(pair.previous.view(), pair.current.view());  // warm-up
+  const double start_ns = ThreadCpuNs();
   for (auto _ : state) {
     result = algorithm.Compute(pair.previous.view(), pair.current.view());
     benchmark::DoNotOptimize(result);
   }
-  SetCounters(state, size, result.dx_px, result.dy_px);
+  SetCounters(state, size, ThreadCpuNs() - start_ns, result.dx_px, result.dy_px);
 }
 
 void BM_LucasKanade(benchmark::State& state) {
@@ -120,12 +129,14 @@ void RunDenseOpenCv(benchmark::State& state, cv::DenseOpticalFlow* dis, bool far
     }
   };
   run();
+  const double start_ns = ThreadCpuNs();
   for (auto _ : state) {
     run();
     benchmark::DoNotOptimize(flow.data);
   }
+  const double cpu_ns = ThreadCpuNs() - start_ns;
   const cv::Scalar mean = cv::mean(flow);  // averaged like the paper's LK
-  SetCounters(state, size, mean[0], mean[1]);
+  SetCounters(state, size, cpu_ns, mean[0], mean[1]);
 }
 
 void BM_OpenCvDisUltrafast(benchmark::State& state) {

@@ -13,7 +13,7 @@ struct ImageInterpolationOptions {
   /// 1 is the classic algorithm; larger s trades small-shift accuracy for range.
   int shift_px = 1;
   /// Extra border left out on each side beyond the s pixels the shifted copies
-  /// need, px; 0..(size/4).
+  /// need, px; >= 0 (the frame must stay at least MinimumSizePx()).
   int border_px = 0;
   /// Threshold on the smaller eigenvalue of the per-pixel mean normal matrix
   /// (1/N) sum [A^2, AB; AB, B^2], A = (I1(x-s) - I1(x+s)) / (2 s) and B likewise

@@ -1,0 +1,120 @@
+// IEnvironment plugin: the OpenGL world (a scene YAML; the generated meadow by
+// default) and the 1-cos gust wind of paper Section II-A.
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "beeloop/core/plugin.hpp"
+#include "beeloop/core/plugin_loader.hpp"
+#include "beeloop/environment/renderer.hpp"
+#include "beeloop/environment/scene.hpp"
+#include "beeloop/environment/wind.hpp"
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+constexpr beeloop::ParamSpec kParams[] = {
+    {"scene", beeloop::ParamType::kString, "", "\"\"", kNaN, kNaN, nullptr,
+     "Scene YAML file; empty = the generated meadow in share/beeloop/scenes"},
+    {"backend", beeloop::ParamType::kString, "", "\"auto\"", kNaN, kNaN, "auto|device|surfaceless",
+     "EGL platform: a GPU through EGL devices, or Mesa surfaceless (llvmpipe); auto tries both"},
+    {"downsample", beeloop::ParamType::kString, "", "\"auto\"", kNaN, kNaN, "auto|gpu|cpu",
+     "Where pixel integration averages the supersampled frame (identical bytes either way)"},
+    {"wind", beeloop::ParamType::kString, "", "\"impulse\"", kNaN, kNaN,
+     "none|constant|impulse|step", "Gust shape (paper Fig. 5): 1-cos rise, then fall or hold"},
+    {"wind_start_s", beeloop::ParamType::kDouble, "s", "2", 0, kNaN, nullptr, "Gust onset t0"},
+    {"wind_rise_s", beeloop::ParamType::kDouble, "s", "1", 1e-6, kNaN, nullptr,
+     "Gust rise length L (an impulse falls over another L)"},
+    {"wind_peak_mps", beeloop::ParamType::kDouble, "m/s", "3", -100, 100, nullptr,
+     "Peak gust speed V (Table I: 3 m/s)"},
+    {"wind_direction_deg", beeloop::ParamType::kDouble, "deg", "0", -360, 360, nullptr,
+     "Gust direction in the X-Z plane, from +X towards +Z (0 = along X as in Table I)"},
+};
+
+namespace env = beeloop::environment;
+
+class MeadowPlugin final : public beeloop::IEnvironment {
+ private:
+  void DoConfigure(const beeloop::ParameterSet& p) override {
+    env::GustSpec gust;
+    try {
+      gust.kind = env::ParseGustKind(p.GetString("wind"));
+      gust.start_s = p.GetDouble("wind_start_s");
+      gust.rise_s = p.GetDouble("wind_rise_s");
+      gust.peak_mps = p.GetDouble("wind_peak_mps");
+      gust.direction_xz = env::GustSpec::DirectionFromAngle(p.GetDouble("wind_direction_deg"));
+      wind_ = env::WindModel(gust);
+    } catch (const std::invalid_argument& e) {
+      throw beeloop::ParameterError("wind", e.what());
+    }
+    const std::string& scene = p.GetString("scene");
+    std::filesystem::path scene_path;
+    try {
+      scene_path = scene.empty() ? env::DefaultScenePath(beeloop::DataDirectory())
+                                 : std::filesystem::path(scene);
+      scene_ = env::LoadSceneFile(scene_path);
+    } catch (const std::exception& e) {
+      throw beeloop::ParameterError("scene", e.what());
+    }
+    env::RendererOptions options;
+    const std::string& backend = p.GetString("backend");
+    options.backend = backend == "device"        ? env::Backend::kDevice
+                      : backend == "surfaceless" ? env::Backend::kSurfaceless
+                                                 : env::Backend::kAuto;
+    const std::string& down = p.GetString("downsample");
+    options.downsample = down == "gpu"   ? env::Downsample::kGpu
+                         : down == "cpu" ? env::Downsample::kCpu
+                                         : env::Downsample::kAuto;
+    // One context per component, created once: a sweep reuses it across runs.
+    if (!renderer_ || backend != backend_name_) {
+      try {
+        renderer_ = env::Renderer::Create(options);
+      } catch (const std::exception& e) {
+        throw beeloop::ParameterError("backend", e.what());
+      }
+      backend_name_ = backend;
+      std::fprintf(stderr, "meadow: renderer %s\n", renderer_->Description().c_str());
+    }
+    renderer_->LoadScene(scene_);
+    scene_path_ = scene_path.string();
+  }
+  beeloop::Wind DoWindAt(double t_s, const beeloop::BodyState&) override {
+    const Eigen::Vector2d w = wind_.WindVelocityWorld(t_s);
+    return {w.x(), w.y()};
+  }
+  void DoRender(const beeloop::CameraSpec& camera, const beeloop::Pose& pose,
+                beeloop::Image* out) override {
+    if (camera.width_px != camera.height_px) {
+      throw std::invalid_argument(fmt::format("meadow renders square images; asked for {}x{}",
+                                              camera.width_px, camera.height_px));
+    }
+    env::CameraSpec spec;
+    spec.resolution_px = camera.width_px;
+    spec.fov_deg = camera.fov_deg;
+    spec.supersample = camera.supersample;
+    renderer_->RenderInto(
+        spec,
+        env::CameraPose::Planar({pose.x_world_m, pose.y_world_m, pose.z_world_m}, pose.psi_rad),
+        *out);
+  }
+  std::vector<beeloop::MetadataEntry> DoMetadata() const override {
+    return {
+        {"renderer", renderer_ ? renderer_->Description() : "", {}, 0, 0},
+        {"scene", scene_path_, {}, 0, 0},
+        {"scene_triangles", "", {double(renderer_ ? renderer_->SceneTriangleCount() : 0)}, 1, 1}};
+  }
+
+  env::WindModel wind_;
+  env::SceneDescription scene_;
+  std::unique_ptr<env::Renderer> renderer_;
+  std::string backend_name_;
+  std::string scene_path_;
+};
+BEELOOP_REGISTER_CLASS(beeloop::IEnvironment, MeadowPlugin, "meadow",
+                       "OpenGL world (skybox, height-map ground, 3DS flowers) and 1-cos gusts",
+                       kParams)
+
+}  // namespace

@@ -1,0 +1,111 @@
+// ISensor plugin: the virtual Centeye FireflySmall (paper Section II-B-2).
+// Renders the world at the sensor's pose through the environment, then runs
+// the chip model: calibrated intensity LUT, binning, noise, 8-bit ADC.
+
+#include <fmt/format.h>
+
+#include <memory>
+
+#include "beeloop/core/plugin.hpp"
+#include "beeloop/core/plugin_loader.hpp"
+#include "beeloop/sensors/default_lut.hpp"
+#include "beeloop/sensors/firefly_model.hpp"
+#include "beeloop/sensors/intensity_lut.hpp"
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+constexpr beeloop::ParamSpec kParams[] = {
+    {"resolution_px", beeloop::ParamType::kInt, "px", "64", 4, 1024, nullptr,
+     "Side of the square (virtual) pixel array before binning (Table I: 32..256)"},
+    {"fov_deg", beeloop::ParamType::kDouble, "deg", "90", 1, 170, nullptr,
+     "Full field of view of the pinhole lens (Table I: 70, 90, 110)"},
+    {"supersample", beeloop::ParamType::kInt, "", "4", 1, 8, nullptr,
+     "Pixel integration: rendered samples per pixel along each axis"},
+    {"bin_rows", beeloop::ParamType::kInt, "px", "1", 1, 8, nullptr,
+     "Superpixel binning M (1, 2, 4, 8)"},
+    {"bin_cols", beeloop::ParamType::kInt, "px", "1", 1, 8, nullptr,
+     "Superpixel binning N (1, 2, 4, 8)"},
+    {"lut", beeloop::ParamType::kString, "", "\"\"", kNaN, kNaN, nullptr,
+     "Intensity LUT file; empty = the synthetic default built with beeloop"},
+    {"fpn_offset_sigma_codes", beeloop::ParamType::kDouble, "ADC codes", "0", 0, 64, nullptr,
+     "Fixed-pattern offset noise (seeded; 0 = off)"},
+    {"fpn_gain_sigma", beeloop::ParamType::kDouble, "", "0", 0, 0.5, nullptr,
+     "Fixed-pattern relative gain mismatch (seeded; 0 = off)"},
+    {"temporal_noise_sigma_codes", beeloop::ParamType::kDouble, "ADC codes", "0", 0, 64, nullptr,
+     "Temporal read noise per frame (seeded; 0 = off)"},
+};
+
+namespace sensors = beeloop::sensors;
+
+class VirtualFireflyPlugin final : public beeloop::ISensor {
+ private:
+  void DoConfigure(const beeloop::ParameterSet& p) override {
+    config_ = {};
+    config_.array_mode = sensors::PixelArrayMode::kSquare;
+    config_.square_resolution_px = static_cast<int>(p.GetInt("resolution_px"));
+    config_.bin_rows = static_cast<int>(p.GetInt("bin_rows"));
+    config_.bin_cols = static_cast<int>(p.GetInt("bin_cols"));
+    config_.field_of_view_deg = p.GetDouble("fov_deg");
+    config_.fpn_offset_sigma_codes = p.GetDouble("fpn_offset_sigma_codes");
+    config_.fpn_gain_sigma = p.GetDouble("fpn_gain_sigma");
+    config_.temporal_noise_sigma_codes = p.GetDouble("temporal_noise_sigma_codes");
+    supersample_ = static_cast<int>(p.GetInt("supersample"));
+    const std::string& lut = p.GetString("lut");
+    try {
+      const std::filesystem::path path =
+          lut.empty() ? sensors::FindLut() : std::filesystem::path(lut);
+      if (path.string() != lut_path_) {
+        lut_ = std::make_shared<const sensors::IntensityLut>(sensors::IntensityLut::Load(path));
+        lut_path_ = path.string();
+      }
+    } catch (const std::exception& e) {
+      throw beeloop::ParameterError("lut", e.what());
+    }
+    try {
+      model_ = std::make_unique<sensors::FireflyModel>(lut_, config_);  // validates the config
+    } catch (const std::invalid_argument& e) {
+      throw beeloop::ParameterError("resolution_px", e.what());
+    }
+  }
+  void DoStart() override {
+    // Noise streams restart from this run's seed: same config and seed, same frames.
+    config_.noise_seed = context().seed;
+    model_ = std::make_unique<sensors::FireflyModel>(lut_, config_);
+  }
+  beeloop::CameraSpec DoCamera() const override {
+    beeloop::CameraSpec c;
+    c.width_px = model_->input_width_px();
+    c.height_px = model_->input_height_px();
+    c.fov_deg = config_.field_of_view_deg;
+    c.supersample = supersample_;
+    return c;
+  }
+  void DoCapture(double, const beeloop::Pose& pose, beeloop::IEnvironment& environment,
+                 beeloop::SensorFrame* frame) override {
+    environment.Render(DoCamera(), pose, &rgb_);
+    model_->Process(rgb_, &frame->image);
+  }
+  std::vector<beeloop::MetadataEntry> DoMetadata() const override {
+    return {{"lut", lut_path_, {}, 0, 0},
+            {"output_px",
+             "",
+             {double(model_->output_width_px()), double(model_->output_height_px())},
+             1,
+             2},
+            {"focal_length_px", "", {model_->focal_length_px()}, 1, 1}};
+  }
+
+  sensors::FireflyConfig config_;
+  int supersample_ = 4;
+  std::shared_ptr<const sensors::IntensityLut> lut_;
+  std::string lut_path_;
+  std::unique_ptr<sensors::FireflyModel> model_;
+  beeloop::Image rgb_;
+};
+BEELOOP_REGISTER_CLASS(beeloop::ISensor, VirtualFireflyPlugin, "virtual_firefly",
+                       "Virtual Centeye FireflySmall: calibrated LUT, binning, noise, 8-bit ADC",
+                       kParams)
+
+}  // namespace

@@ -40,7 +40,7 @@ install(FILES ${meadow_outputs} DESTINATION ${CMAKE_INSTALL_DATADIR}/beeloop/sce
 if(BEELOOP_BUILD_TESTS)
   beeloop_add_test(NAME environment_test
     SOURCES test/wind_test.cpp test/scene_test.cpp test/three_ds_test.cpp test/renderer_test.cpp
-    DEPS beeloop::environment)
+    DEPS beeloop::environment Threads::Threads)
   target_compile_definitions(environment_test PRIVATE
     BEELOOP_TEST_DATA_ROOT="${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_DATADIR}/beeloop")
   add_dependencies(environment_test beeloop_meadow_assets)

@@ -183,6 +183,12 @@ EglContext::~EglContext() {
   }
 }
 
+void EglContext::Release() const {
+  if (eglGetCurrentContext() == context_) {
+    eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+  }
+}
+
 void EglContext::MakeCurrent() const {
   if (eglGetCurrentContext() == context_) return;
   if (eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, context_) != EGL_TRUE) {

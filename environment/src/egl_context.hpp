@@ -21,6 +21,8 @@ class EglContext {
 
   /// Makes the context current on the calling thread if it is not already.
   void MakeCurrent() const;
+  /// Releases the context if it is current on the calling thread.
+  void Release() const;
   [[nodiscard]] EglPlatform platform() const { return platform_; }
   /// e.g. "EGL device (EGL_MESA_device_software)" or "EGL surfaceless (Mesa)".
   [[nodiscard]] const std::string& description() const { return description_; }

@@ -612,6 +612,7 @@ std::string Renderer::BackendName() const {
 }
 std::string Renderer::GlRenderer() const { return impl_->gl_renderer; }
 std::string Renderer::GlVendor() const { return impl_->gl_vendor; }
+void Renderer::ReleaseContext() { impl_->egl->Release(); }
 bool Renderer::DownsamplesOnGpu() const { return impl_->gpu_downsample; }
 std::string Renderer::Description() const {
   return impl_->egl->description() + " | GL_RENDERER " + impl_->gl_renderer + " | GL_VENDOR " +

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <fstream>
 #include <numbers>
+#include <thread>
 
 namespace beeloop::environment {
 namespace {
@@ -331,6 +332,24 @@ TEST(RendererTest, BackendsCanBeForced) {
     const Image b = device->Render(spec, CameraPose::Planar({0, 0, 0.5}, 0));
     EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size_bytes()));
   }
+}
+
+TEST(RendererTest, RendersFromAnotherThreadAfterRelease) {
+  auto r = Renderer::Create();
+  r->LoadScene(RectScene("thread", {{-0.2, 0.2, -0.2, 0.2, 1.0}}));
+  CameraSpec spec;
+  spec.resolution_px = 16;
+  const Image here = r->Render(spec, CameraPose{});
+  r->ReleaseContext();
+  Image there;
+  std::thread t([&] {
+    there = r->Render(spec, CameraPose{});
+    r->ReleaseContext();
+  });
+  t.join();
+  ASSERT_EQ(there.size_bytes(), here.size_bytes());
+  EXPECT_EQ(0, std::memcmp(here.data(), there.data(), here.size_bytes()));
+  EXPECT_GT(here.at(8, 8, 0), 200);
 }
 
 TEST(RendererTest, BadArgumentsAreRejected) {

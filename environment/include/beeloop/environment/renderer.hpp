@@ -96,6 +96,11 @@ class Renderer final {
   /// Same, into `out` (reused without allocation when it already has the size).
   void RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloop::Image& out);
 
+  /// Releases the context from the calling thread so that another thread can
+  /// render next (EGL lets a context be current on one thread only). Create,
+  /// LoadScene and Render leave it current on the thread that called them.
+  void ReleaseContext();
+
  private:
   struct Impl;
   explicit Renderer(std::unique_ptr<Impl> impl);

@@ -306,39 +306,37 @@ PolePlacement PlacePoles(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
   // Method 0: replace x_j by the unit vector of S_j closest to the normal of the other
   // eigenvectors, i.e. maximise the angle between x_j and their span.
   double condition = ConditionNumber(X);
-  {
-    for (int sweep = 0; sweep < options.max_sweeps; ++sweep) {
-      for (Eigen::Index j = 0; j < n; ++j) {
-        if (!is_real(j) && lambda(j).imag() < 0.0) continue;  // set with its partner
-        const Eigen::MatrixXcd& S = subspaces[static_cast<size_t>(j)];
-        if (is_real(j)) {
-          const Eigen::VectorXcd y = ComplementDirection(X, j);
-          const Eigen::VectorXcd x = S * (S.adjoint() * y);
-          if (!(x.norm() > 1e-14)) continue;  // y orthogonal to S_j: keep the current vector
-          X.col(j) = MakeReal(x / x.norm());
-          continue;
-        }
-        // Conjugate pair: the ideal x is orthogonal to all other columns AND to its own
-        // conjugate, i.e. x = y1 + i y2 with (y1, y2) a real orthonormal basis of the complement
-        // of the others (then x^T x = 0). The basis is fixed up to a rotation (a phase of x) and
-        // a reflection (x <-> conj x): take whichever of z, conj z projects more onto S_j.
-        const Eigen::MatrixXd Y = PairComplement(X, lambda, j);
-        const Eigen::VectorXcd z =
-            Y.col(0).cast<Complex>() + Complex(0.0, 1.0) * Y.col(1).cast<Complex>();
-        const Eigen::VectorXcd p1 = S * (S.adjoint() * z);
-        const Eigen::VectorXcd p2 = S * (S.adjoint() * z.conjugate());
-        const Eigen::VectorXcd x = p1.norm() >= p2.norm() ? p1 : p2;
-        if (!(x.norm() > 1e-14)) continue;
-        X.col(j) = x / x.norm();
-        X.col(j + 1) = X.col(j).conjugate();
+  for (int sweep = 0; sweep < options.max_sweeps; ++sweep) {
+    for (Eigen::Index j = 0; j < n; ++j) {
+      if (!is_real(j) && lambda(j).imag() < 0.0) continue;  // set with its partner
+      const Eigen::MatrixXcd& S = subspaces[static_cast<size_t>(j)];
+      if (is_real(j)) {
+        const Eigen::VectorXcd y = ComplementDirection(X, j);
+        const Eigen::VectorXcd x = S * (S.adjoint() * y);
+        if (!(x.norm() > 1e-14)) continue;  // y orthogonal to S_j: keep the current vector
+        X.col(j) = MakeReal(x / x.norm());
+        continue;
       }
-      result.sweeps = sweep + 1;
-      const double updated = ConditionNumber(X);
-      const bool converged =
-          std::abs(updated - condition) <= options.convergence_tolerance * condition;
-      condition = updated;
-      if (converged) break;
+      // Conjugate pair: the ideal x is orthogonal to all other columns AND to its own
+      // conjugate, i.e. x = y1 + i y2 with (y1, y2) a real orthonormal basis of the complement
+      // of the others (then x^T x = 0). The basis is fixed up to a rotation (a phase of x) and
+      // a reflection (x <-> conj x): take whichever of z, conj z projects more onto S_j.
+      const Eigen::MatrixXd Y = PairComplement(X, lambda, j);
+      const Eigen::VectorXcd z =
+          Y.col(0).cast<Complex>() + Complex(0.0, 1.0) * Y.col(1).cast<Complex>();
+      const Eigen::VectorXcd p1 = S * (S.adjoint() * z);
+      const Eigen::VectorXcd p2 = S * (S.adjoint() * z.conjugate());
+      const Eigen::VectorXcd x = p1.norm() >= p2.norm() ? p1 : p2;
+      if (!(x.norm() > 1e-14)) continue;
+      X.col(j) = x / x.norm();
+      X.col(j + 1) = X.col(j).conjugate();
     }
+    result.sweeps = sweep + 1;
+    const double updated = ConditionNumber(X);
+    const bool converged =
+        std::abs(updated - condition) <= options.convergence_tolerance * condition;
+    condition = updated;
+    if (converged) break;
   }
   result.eigenvector_condition = condition;
   if (!std::isfinite(condition)) {

@@ -1,6 +1,10 @@
 # Whole-system tests that cross parts: the SDK install test and the configs/
 # runs. Unit tests live beside their part (core/test, flow/test, ...).
 
+if(NOT TARGET beeloop)
+  return()  # a partial build (BEELOOP_PARTS without core) has no CLI to drive
+endif()
+
 # Build a plugin out of tree against the *installed* package and run it.
 add_test(NAME sdk.out_of_tree_plugin
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sdk_install_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})

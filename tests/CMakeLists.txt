@@ -19,3 +19,15 @@ foreach(config IN LISTS BEELOOP_CONFIGS)
                    ${PROJECT_BINARY_DIR}/test_runs/${stem})
   set_tests_properties(configs.${stem} PROPERTIES TIMEOUT 600)
 endforeach()
+
+# The closed loop through the real plugins (needs every part).
+if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET hover_controller
+   AND TARGET planar_body)
+  beeloop_add_test(NAME closed_loop_test SOURCES closed_loop_test.cpp DEPS beeloop::core fmt::fmt)
+  add_dependencies(closed_loop_test flow_plugins meadow virtual_firefly hover_controller planar_body)
+
+  find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
+  beeloop_add_test(NAME cli_test SOURCES cli_test.cpp DEPS beeloop::flow fmt::fmt ${OpenCV_LIBS})
+  target_compile_definitions(cli_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
+  add_dependencies(cli_test beeloop flow_plugins meadow virtual_firefly hover_controller planar_body)
+endif()

@@ -170,10 +170,44 @@ void WritePng(const fs::path& path, const beeloop::Image& image) {
 
 /// Build a one-slot parameter set from `key=value` strings by way of a YAML
 /// config, so the same strict validation applies.
+/// Colour picture of a dense field: hue = direction, brightness = speed
+/// (full brightness at the largest speed in the field); invalid pixels black.
+void WriteDensePng(const fs::path& path, const beeloop::DenseFlowField& f) {
+  float max_speed = 1e-9f;
+  for (std::size_t i = 0; i < f.u_px_per_s.size(); ++i) {
+    if (f.valid[i]) max_speed = std::max(max_speed, std::hypot(f.u_px_per_s[i], f.v_px_per_s[i]));
+  }
+  cv::Mat hsv(f.height, f.width, CV_8UC3, cv::Scalar(0, 0, 0));
+  for (int y = 0; y < f.height; ++y) {
+    for (int x = 0; x < f.width; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * f.width + x;
+      if (!f.valid[i]) continue;
+      const double angle = std::atan2(f.v_px_per_s[i], f.u_px_per_s[i]);  // image axes, v down
+      const double hue = (angle < 0 ? angle + 2 * M_PI : angle) / (2 * M_PI) * 180.0;
+      const double value = 255.0 * std::hypot(f.u_px_per_s[i], f.v_px_per_s[i]) / max_speed;
+      hsv.at<cv::Vec3b>(y, x) =
+          cv::Vec3b(static_cast<std::uint8_t>(hue), 255, static_cast<std::uint8_t>(value));
+    }
+  }
+  cv::Mat bgr;
+  cv::cvtColor(hsv, bgr, cv::COLOR_HSV2BGR);
+  std::vector<std::uint8_t> bytes;
+  if (!cv::imencode(".png", bgr, bytes)) throw beeloop::Error("PNG encoding failed");
+  beeloop::WriteFileAtomically(
+      path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+}
+
 int FlowCommand(const std::string& a, const std::string& b, const std::string& algorithm,
-                const std::vector<std::string>& params, double rate_hz) {
+                std::vector<std::string> params, double rate_hz, const std::string& dense_out) {
   PluginLoader loader;
   const beeloop::ClassInfo& info = loader.Find("flow", algorithm);
+  if (!dense_out.empty()) {
+    if (info.FindParam("dense_field") == nullptr) {
+      throw beeloop::ConfigError(fmt::format(
+          "--dense: flow plugin '{}' has no dense field (try lucas_kanade)", algorithm));
+    }
+    params.push_back("dense_field=true");
+  }
   // Validate the parameters through a temporary config holding just this slot.
   std::string yaml = "params:\n";
   for (const auto& p : params) {
@@ -202,7 +236,14 @@ int FlowCommand(const std::string& a, const std::string& b, const std::string& a
       "{} valid px\n",
       algorithm, f.flow_x_px_per_s / rate_hz, f.flow_y_px_per_s / rate_hz, f.flow_x_px_per_s,
       f.flow_y_px_per_s, rate_hz, f.confidence, f.valid_pixels);
-  (void)info;
+  if (!dense_out.empty()) {
+    const beeloop::DenseFlowField* field = flow->DenseField();
+    if (field == nullptr)
+      throw beeloop::Error(fmt::format("{} returned no dense field", algorithm));
+    WriteDensePng(dense_out, *field);
+    std::cout << fmt::format("dense field written to {} (hue: direction, brightness: speed)\n",
+                             dense_out);
+  }
   return kExitOk;
 }
 
@@ -313,12 +354,15 @@ int main(int argc, char** argv) {
   std::string image_a, image_b, algorithm = "lucas_kanade";
   std::vector<std::string> flow_params;
   double rate_hz = 100;
+  std::string dense_out;
   auto* flow = app.add_subcommand("flow", "Mean optical flow between two images");
   flow->add_option("first", image_a, "First image (PNG, read as grey)")->required();
   flow->add_option("second", image_b, "Second image")->required();
   flow->add_option("-a,--algorithm", algorithm, "Flow plugin name (see `beeloop plugins`)");
   flow->add_option("-p,--param", flow_params, "Plugin parameter KEY=VALUE (repeatable)");
   flow->add_option("--rate-hz", rate_hz, "Frame rate for px/s")->check(CLI::PositiveNumber);
+  flow->add_option("--dense", dense_out,
+                   "Also write the dense field as a colour PNG (LK variants)");
 
   std::vector<std::string> poses;
   std::string render_out = "render";
@@ -350,10 +394,13 @@ int main(int argc, char** argv) {
     }
     if (*plugins) return PluginsCommand(describe, reference, reference_out);
     if (*plot) return Plot(run_dir);
-    if (*flow) return FlowCommand(image_a, image_b, algorithm, flow_params, rate_hz);
+    if (*flow) return FlowCommand(image_a, image_b, algorithm, flow_params, rate_hz, dense_out);
     if (*render) return RenderCommand(config_path, poses, render_out, overrides);
   } catch (const beeloop::ConfigError& e) {
     std::cerr << "error: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const beeloop::ParameterError& e) {
+    std::cerr << "error: parameter '" << e.key() << "': " << e.what() << "\n";
     return kExitBadInput;
   } catch (const beeloop::PluginError& e) {
     std::cerr << "error: " << e.what() << "\n";

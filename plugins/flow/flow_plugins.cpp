@@ -20,13 +20,31 @@ class FlowPlugin : public beeloop::IFlow {
   std::unique_ptr<beeloop::flow::FlowAlgorithm> algorithm_;
 
  private:
-  void DoStart() override { have_previous_ = false; }
+  void DoStart() override {
+    have_previous_ = false;
+    have_dense_ = false;
+  }
   beeloop::FlowEstimate DoStep(const beeloop::SensorFrame& frame) override {
     beeloop::FlowEstimate out;
     if (have_previous_ && previous_.width() == frame.image.width() &&
         previous_.height() == frame.image.height()) {
-      const beeloop::flow::FlowResult r = algorithm_->Compute(previous_.view(), frame.image.view());
       const double rate_hz = 1.0 / context().loop_period_s;
+      beeloop::flow::FlowResult r;
+      if (keep_dense_) {
+        r = algorithm_->ComputeDense(previous_.view(), frame.image.view(), &field_);
+        dense_.width = field_.width;
+        dense_.height = field_.height;
+        dense_.u_px_per_s.resize(field_.u_px.size());
+        dense_.v_px_per_s.resize(field_.v_px.size());
+        for (std::size_t i = 0; i < field_.u_px.size(); ++i) {
+          dense_.u_px_per_s[i] = static_cast<float>(field_.u_px[i] * rate_hz);
+          dense_.v_px_per_s[i] = static_cast<float>(field_.v_px[i] * rate_hz);
+        }
+        dense_.valid = field_.valid;
+        have_dense_ = true;
+      } else {
+        r = algorithm_->Compute(previous_.view(), frame.image.view());
+      }
       out.flow_x_px_per_s = r.dx_px * rate_hz;
       out.flow_y_px_per_s = r.dy_px * rate_hz;
       out.confidence = r.confidence;
@@ -39,9 +57,24 @@ class FlowPlugin : public beeloop::IFlow {
   std::vector<beeloop::MetadataEntry> DoMetadata() const override {
     return {{"algorithm", algorithm_ ? algorithm_->Name() : "", {}, 0, 0}};
   }
+  const beeloop::DenseFlowField* DoDenseField() const override {
+    return have_dense_ ? &dense_ : nullptr;
+  }
 
+ protected:
+  /// Dense variants call this from DoConfigure with their `dense_field` parameter.
+  void KeepDenseField(bool keep) {
+    keep_dense_ = keep;
+    have_dense_ = false;
+  }
+
+ private:
   beeloop::Image previous_;
   bool have_previous_ = false;
+  bool keep_dense_ = false;
+  bool have_dense_ = false;
+  beeloop::flow::DenseField field_;
+  beeloop::DenseFlowField dense_;
 };
 
 template <typename T>
@@ -59,6 +92,8 @@ constexpr beeloop::ParamSpec kLucasKanadeParams[] = {
      "Pyramid levels including full resolution (3 keeps 2 px shifts under 0.02 px error)"},
     {"iterations", beeloop::ParamType::kInt, "", "2", 1, 10, nullptr,
      "Solve-and-warp iterations per level"},
+    {"dense_field", beeloop::ParamType::kBool, "", "false", kNaN, kNaN, nullptr,
+     "Keep the per-pixel field of each frame (IFlow::DenseField; `beeloop flow --dense`)"},
 };
 
 class LucasKanadePlugin final : public FlowPlugin {
@@ -74,6 +109,7 @@ class LucasKanadePlugin final : public FlowPlugin {
     o.pyramid_levels = Narrow<int>(p.GetInt("pyramid_levels"));
     o.iterations = Narrow<int>(p.GetInt("iterations"));
     algorithm_ = std::make_unique<beeloop::flow::LucasKanade>(o);
+    KeepDenseField(p.GetBool("dense_field"));
   }
 };
 BEELOOP_REGISTER_CLASS(beeloop::IFlow, LucasKanadePlugin, "lucas_kanade",
@@ -92,6 +128,8 @@ constexpr beeloop::ParamSpec kOpenCvParams[] = {
      "Stop when the update is below this"},
     {"min_eigenvalue", beeloop::ParamType::kDouble, "", "1e-4", 0, kNaN, nullptr,
      "cv minEigThreshold"},
+    {"dense_field", beeloop::ParamType::kBool, "", "false", kNaN, kNaN, nullptr,
+     "Keep the tracked grid's flow of each frame (IFlow::DenseField; `beeloop flow --dense`)"},
 };
 
 class LucasKanadeOpenCvPlugin final : public FlowPlugin {
@@ -110,6 +148,7 @@ class LucasKanadeOpenCvPlugin final : public FlowPlugin {
     o.epsilon_px = p.GetDouble("epsilon_px");
     o.min_eigenvalue = p.GetDouble("min_eigenvalue");
     algorithm_ = std::make_unique<beeloop::flow::LucasKanadeOpenCv>(o);
+    KeepDenseField(p.GetBool("dense_field"));
   }
 };
 BEELOOP_REGISTER_CLASS(beeloop::IFlow, LucasKanadeOpenCvPlugin, "lucas_kanade_opencv",

@@ -14,8 +14,13 @@ class IFlow : public Component {
   /// this one. Never NaN or infinite: the framework checks.
   [[nodiscard]] FlowEstimate Step(const SensorFrame& frame);
 
+  /// The per-pixel field behind the last Step, or nullptr when the plugin
+  /// does not compute one (or was not configured to keep it).
+  [[nodiscard]] const DenseFlowField* DenseField() const { return DoDenseField(); }
+
  private:
   virtual FlowEstimate DoStep(const SensorFrame& frame) = 0;
+  virtual const DenseFlowField* DoDenseField() const { return nullptr; }
 };
 
 }  // namespace beeloop

@@ -3,6 +3,7 @@
 /// Frames and axes are defined in docs/frames.md.
 
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <string>
 #include <vector>
@@ -73,6 +74,16 @@ struct FlowEstimate {
   double flow_y_px_per_s = 0;
   double confidence = 0;  ///< in [0, 1]; 0 when the frame carried no usable texture
   int valid_pixels = 0;
+};
+
+/// Optional per-pixel flow of the last Step (px/s, image axes), for
+/// algorithms that compute one (dense Lucas-Kanade). Row-major.
+struct DenseFlowField {
+  int width = 0;
+  int height = 0;
+  std::vector<float> u_px_per_s;
+  std::vector<float> v_px_per_s;
+  std::vector<std::uint8_t> valid;  ///< 1 where the pixel has an estimate
 };
 
 /// Measured attitude handed to the controller (ideal: the true psi; see the controller's docs).

@@ -29,5 +29,6 @@ if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET h
   find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
   beeloop_add_test(NAME cli_test SOURCES cli_test.cpp DEPS beeloop::flow fmt::fmt ${OpenCV_LIBS})
   target_compile_definitions(cli_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
-  add_dependencies(cli_test beeloop flow_plugins meadow virtual_firefly hover_controller planar_body)
+  add_dependencies(cli_test beeloop beeloop-calibrate flow_plugins meadow virtual_firefly
+                   hover_controller planar_body)
 endif()

@@ -15,6 +15,7 @@ namespace {
 using beeloop::environment::CameraPose;
 using beeloop::environment::CameraSpec;
 using beeloop::environment::Downsample;
+using beeloop::environment::PixelIntegration;
 using beeloop::environment::Renderer;
 using beeloop::environment::RendererOptions;
 
@@ -39,12 +40,14 @@ Renderer& SharedRenderer(Downsample downsample) {
   return downsample == Downsample::kGpu ? *gpu : downsample == Downsample::kCpu ? *cpu : *automatic;
 }
 
-void Run(benchmark::State& state, Downsample downsample, int supersample) {
+void Run(benchmark::State& state, Downsample downsample, int supersample,
+         PixelIntegration integration = CameraSpec{}.integration) {
   Renderer& r = SharedRenderer(downsample);
   CameraSpec spec;
   spec.resolution_px = static_cast<int>(state.range(0));
   spec.fov_deg = 90.0;
   if (supersample > 0) spec.supersample = supersample;
+  spec.integration = integration;
   beeloop::Image out;
   int i = 0;
   for (auto _ : state) {
@@ -52,29 +55,69 @@ void Run(benchmark::State& state, Downsample downsample, int supersample) {
     r.RenderInto(spec, CameraPose::Planar({0.001 * (i++ % 100), 0.0, 0.5}, 0.0), out);
     benchmark::DoNotOptimize(out.data());
   }
-  state.SetLabel(r.GlRenderer() + (r.DownsamplesOnGpu() ? ", GPU average" : ", CPU average") +
-                 ", supersample " + std::to_string(spec.supersample) + ", " +
-                 std::to_string(r.SceneTriangleCount()) + " triangles");
+  state.SetLabel(
+      r.GlRenderer() + (r.DownsamplesOnGpu() ? ", GPU average" : ", CPU average") +
+      (integration == PixelIntegration::kMultisample ? ", multisample" : ", supersample") + " " +
+      std::to_string(spec.supersample) + ", " + std::to_string(r.SceneTriangleCount()) +
+      " triangles");
 }
 
 // Default settings: what a sensor gets.
 void BM_Render(benchmark::State& state) { Run(state, Downsample::kAuto, 0); }
 BENCHMARK(BM_Render)->Arg(32)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMicrosecond);
 
+// Each integration mode at the factor a sensor would use: exact supersampling
+// 4 x 4 (16 shaded samples per pixel) and 4x multisampling at the output
+// resolution (supersample 2: 2 x 2 coverage samples, one shaded).
+void BM_RenderSupersample4(benchmark::State& state) {
+  Run(state, Downsample::kAuto, 4, PixelIntegration::kSupersample);
+}
+void BM_RenderMultisample2(benchmark::State& state) {
+  Run(state, Downsample::kAuto, 2, PixelIntegration::kMultisample);
+}
+void BM_RenderPointSampled(benchmark::State& state) { Run(state, Downsample::kAuto, 1); }
+BENCHMARK(BM_RenderSupersample4)
+    ->Arg(32)
+    ->Arg(64)
+    ->Arg(128)
+    ->Arg(256)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_RenderMultisample2)
+    ->Arg(32)
+    ->Arg(64)
+    ->Arg(128)
+    ->Arg(256)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_RenderPointSampled)
+    ->Arg(32)
+    ->Arg(64)
+    ->Arg(128)
+    ->Arg(256)
+    ->Unit(benchmark::kMicrosecond);
+
 // Supersample factor at 64 px: the cost of pixel integration.
 void BM_Render64Supersample(benchmark::State& state) {
   state.counters["supersample"] = static_cast<double>(state.range(1));
-  Run(state, Downsample::kAuto, static_cast<int>(state.range(1)));
+  Run(state, Downsample::kAuto, static_cast<int>(state.range(1)), PixelIntegration::kSupersample);
+}
+void BM_Render64Multisample(benchmark::State& state) {
+  state.counters["supersample"] = static_cast<double>(state.range(1));
+  Run(state, Downsample::kAuto, static_cast<int>(state.range(1)), PixelIntegration::kMultisample);
 }
 BENCHMARK(BM_Render64Supersample)
     ->Args({64, 1})
     ->Args({64, 2})
     ->Args({64, 4})
     ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Render64Multisample)->Args({64, 2})->Args({64, 4})->Unit(benchmark::kMicrosecond);
 
 // Where the averaging runs.
-void BM_RenderGpuAverage(benchmark::State& state) { Run(state, Downsample::kGpu, 0); }
-void BM_RenderCpuAverage(benchmark::State& state) { Run(state, Downsample::kCpu, 0); }
+void BM_RenderGpuAverage(benchmark::State& state) {
+  Run(state, Downsample::kGpu, 4, PixelIntegration::kSupersample);
+}
+void BM_RenderCpuAverage(benchmark::State& state) {
+  Run(state, Downsample::kCpu, 4, PixelIntegration::kSupersample);
+}
 BENCHMARK(BM_RenderGpuAverage)->Arg(64)->Arg(128)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_RenderCpuAverage)->Arg(64)->Arg(128)->Unit(benchmark::kMicrosecond);
 

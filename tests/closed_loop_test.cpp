@@ -70,7 +70,7 @@ INSTANTIATE_TEST_SUITE_P(Flows, ClosedLoopTest,
                                            Case{"lucas_kanade", "step"},
                                            Case{"image_interpolation", "impulse"},
                                            Case{"image_interpolation", "step"}),
-                         [](const auto& info) { return info.param.flow + "_" + info.param.wind; });
+                         [](const ::testing::TestParamInfo<Case>& p) { return p.param.flow + "_" + p.param.wind; });
 
 }  // namespace
 }  // namespace beeloop

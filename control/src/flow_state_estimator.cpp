@@ -36,6 +36,10 @@ void FlowStateEstimatorConfig::Validate() const {
   Require(std::isfinite(attitude_rate_noise_std_radps) && attitude_rate_noise_std_radps >= 0.0,
           "attitude_rate_noise_std_radps: expected a finite value >= 0",
           attitude_rate_noise_std_radps);
+  Require(std::isfinite(rotation_u_px_per_rad), "rotation_u_px_per_rad: expected a finite value",
+          rotation_u_px_per_rad);
+  Require(std::isfinite(rotation_v_px_per_rad), "rotation_v_px_per_rad: expected a finite value",
+          rotation_v_px_per_rad);
   Require(std::isfinite(attitude_bias_rad), "attitude_bias_rad: expected a finite value",
           attitude_bias_rad);
   Require(std::isfinite(attitude_rate_bias_radps),
@@ -59,10 +63,6 @@ HoverState FlowStateEstimator::Update(double flow_u_px_per_s, double flow_v_px_p
     message << "FlowStateEstimator::Update: expected a finite period_s > 0, found " << period_s;
     throw std::invalid_argument(message.str());
   }
-  estimate_(kXDot) = flow_v_px_per_s / config_.gain_v_px_per_m;
-  estimate_(kYDot) = flow_u_px_per_s / config_.gain_u_px_per_m;
-  estimate_(kX) += estimate_(kXDot) * period_s;
-  estimate_(kY) += estimate_(kYDot) * period_s;
   // Draw both samples every update (even with zero std) so the sequence depends only on the
   // seed and the number of updates.
   const double n_psi = StandardNormal(rng_);
@@ -70,6 +70,14 @@ HoverState FlowStateEstimator::Update(double flow_u_px_per_s, double flow_v_px_p
   estimate_(kPsi) = psi_rad + config_.attitude_bias_rad + config_.attitude_noise_std_rad * n_psi;
   estimate_(kPsiDot) = psidot_radps + config_.attitude_rate_bias_radps +
                        config_.attitude_rate_noise_std_radps * n_rate;
+  // Remove the flow that the measured yaw rate alone produces (zero gains: the paper's
+  // estimator, which uses the flow as it is).
+  const double u = flow_u_px_per_s - config_.rotation_u_px_per_rad * estimate_(kPsiDot);
+  const double v = flow_v_px_per_s - config_.rotation_v_px_per_rad * estimate_(kPsiDot);
+  estimate_(kXDot) = v / config_.gain_v_px_per_m;
+  estimate_(kYDot) = u / config_.gain_u_px_per_m;
+  estimate_(kX) += estimate_(kXDot) * period_s;
+  estimate_(kY) += estimate_(kYDot) * period_s;
   return estimate_;
 }
 

@@ -27,6 +27,27 @@ TEST(FlowStateEstimatorTest, SignedGainsGiveBodyVelocities) {
   EXPECT_DOUBLE_EQ(x(kPsiDot), -0.2);
 }
 
+TEST(FlowStateEstimatorTest, RotationGainsRemoveTheFlowOfYawAlone) {
+  FlowStateEstimatorConfig config;
+  config.gain_v_px_per_m = 100.0;
+  config.gain_u_px_per_m = -100.0;
+  config.rotation_u_px_per_rad = 12.0;  // texture centroid below the image centre
+  config.rotation_v_px_per_rad = -3.0;
+  FlowStateEstimator estimator(config);
+  // Pure yaw at 0.5 rad/s: the flow is exactly the rotational part -> zero velocity.
+  HoverState x = estimator.Update(6.0, -1.5, 0.01, 0.0, 0.5);
+  EXPECT_DOUBLE_EQ(x(kXDot), 0.0);
+  EXPECT_DOUBLE_EQ(x(kYDot), 0.0);
+  // Yaw plus translation: only the translational part is read as velocity.
+  x = estimator.Update(6.0 - 50.0, -1.5 + 20.0, 0.01, 0.0, 0.5);
+  EXPECT_DOUBLE_EQ(x(kYDot), 0.5);
+  EXPECT_DOUBLE_EQ(x(kXDot), 0.2);
+  // With zero rotation gains (the paper's estimator) the same yaw reads as motion.
+  FlowStateEstimator paper({100.0, -100.0});
+  x = paper.Update(6.0, -1.5, 0.01, 0.0, 0.5);
+  EXPECT_DOUBLE_EQ(x(kYDot), -0.06);
+}
+
 TEST(FlowStateEstimatorTest, PositionsIntegrateOverTheLoopPeriod) {
   FlowStateEstimatorConfig config;
   config.gain_v_px_per_m = 100.0;

@@ -119,7 +119,7 @@ int PluginsCommand(const std::string& describe, bool reference, const std::strin
     std::cout << beeloop::DescribeClass(loader.FindAnySlot(describe));
     return kExitOk;
   }
-  if (reference) {
+  if (reference || !reference_out.empty()) {
     const std::string md = beeloop::ConfigurationReferenceMarkdown(loader);
     if (reference_out.empty()) {
       std::cout << md;

@@ -176,7 +176,9 @@ Command IController::Step(const ControlInput& input) {
 
 void IController::SetFlowGain(const FlowGain& gain) {
   if (!std::isfinite(gain.lateral_px_per_s_per_mps) ||
-      !std::isfinite(gain.vertical_px_per_s_per_mps) || gain.lateral_px_per_s_per_mps == 0 ||
+      !std::isfinite(gain.vertical_px_per_s_per_mps) ||
+      !std::isfinite(gain.rotation_u_px_per_s_per_radps) ||
+      !std::isfinite(gain.rotation_v_px_per_s_per_radps) || gain.lateral_px_per_s_per_mps == 0 ||
       gain.vertical_px_per_s_per_mps == 0) {
     throw Error(fmt::format(
         "{}: flow gain must be finite and non-zero, got lateral {} and vertical {} px/s per m/s "

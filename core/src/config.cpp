@@ -355,7 +355,9 @@ const std::vector<ParamInfo>& RunSettingsSchema() {
       Setting("calibration_speed_mps", T::kDouble, "m/s", "1", 1e-3, 100, {},
               "Speed of the calibration pan (paper: 1 m/s)"),
       Setting("calibration_duration_s", T::kDouble, "s", "0.5", 1e-3, 100, {},
-              "Duration of each calibration pan (horizontal, then vertical)"),
+              "Duration of each calibration pan (horizontal, vertical, then yaw)"),
+      Setting("calibration_yaw_rate_radps", T::kDouble, "rad/s", "1", 1e-3, 100, {},
+              "Yaw rate of the calibration turn that measures the flow of rotation alone"),
   };
   return kSchema;
 }

@@ -19,11 +19,11 @@ class PluginLibrary {
  public:
   PluginLibrary(fs::path path, void* handle, const abi::PluginDescriptor* descriptor)
       : path_(std::move(path)), handle_(handle), descriptor_(descriptor) {}
-  ~PluginLibrary() {
-    // Only reached when the loader and every instance made from this library
-    // are gone, i.e. after the run or sweep.
-    if (handle_ != nullptr) dlclose(handle_);
-  }
+  // The handle is never dlclose'd: objects made by the plugin's code can
+  // outlive every instance -- an exception in flight (its vtable lives in the
+  // plugin), a std::function, a thread-local -- and unmapping that code would
+  // turn them into crashes. The OS unmaps everything at process exit.
+  ~PluginLibrary() = default;
   PluginLibrary(const PluginLibrary&) = delete;
   PluginLibrary& operator=(const PluginLibrary&) = delete;
 

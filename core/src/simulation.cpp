@@ -250,29 +250,36 @@ FlowGain Simulation::CalibrateFlowGain() {
       3, static_cast<int>(std::lround(config_.run.GetDouble("calibration_duration_s") / T)));
   const Pose start = plant_->SensorPose();
   SensorFrame frame;
-  auto pan = [&](double dir_x, double dir_z, bool vertical) {
+  // Mean flow (u, v) per unit rate of a pan: translation (dir_x, dir_z) m/s or yaw rad/s.
+  auto pan = [&](double dir_x, double dir_z, double yaw, const char* name) {
     RunContext ctx = context_;
-    ctx.seed = DeriveSeed(config_.run.GetInt("seed"), vertical ? "calibration_v" : "calibration_h");
+    ctx.seed = DeriveSeed(config_.run.GetInt("seed"), name);
     flow_->Start(ctx);
-    double sum = 0;
+    double sum_u = 0, sum_v = 0;
     int count = 0;
     for (int k = 0; k <= frames; ++k) {
       Pose pose = start;
-      pose.x_world_m += dir_x * speed * k * T;
-      pose.z_world_m += dir_z * speed * k * T;
+      pose.x_world_m += dir_x * k * T;
+      pose.z_world_m += dir_z * k * T;
+      pose.psi_rad += yaw * k * T;
       sensor_->Capture(k * T, pose, *environment_, &frame);
       FlowEstimate f = flow_->Step(frame);
       if (k == 0) continue;  // the first frame has no predecessor
-      sum += vertical ? f.flow_y_px_per_s : f.flow_x_px_per_s;
+      sum_u += f.flow_x_px_per_s;
+      sum_v += f.flow_y_px_per_s;
       ++count;
     }
     flow_->Stop();
-    return sum / count / speed;
+    return std::pair<double, double>(sum_u / count, sum_v / count);
   };
   const double c = std::cos(start.psi_rad), s = std::sin(start.psi_rad);
   FlowGain gain;
-  gain.lateral_px_per_s_per_mps = pan(c, -s, false);  // along y_b
-  gain.vertical_px_per_s_per_mps = pan(s, c, true);   // along x_b
+  gain.lateral_px_per_s_per_mps = pan(c * speed, -s * speed, 0, "calibration_h").first / speed;
+  gain.vertical_px_per_s_per_mps = pan(s * speed, c * speed, 0, "calibration_v").second / speed;
+  const double yaw_rate = config_.run.GetDouble("calibration_yaw_rate_radps");
+  const auto [ru, rv] = pan(0, 0, yaw_rate, "calibration_yaw");
+  gain.rotation_u_px_per_s_per_radps = ru / yaw_rate;
+  gain.rotation_v_px_per_s_per_radps = rv / yaw_rate;
   return gain;
 }
 
@@ -546,8 +553,10 @@ void Simulation::WriteOutputs(const RunResult& result, const std::vector<double>
   if (auto g = controller_->Gain()) {
     gain = fmt::format(
         "{{\"lateral_px_per_s_per_mps\": {}, \"vertical_px_per_s_per_mps\": {}, "
+        "\"rotation_u_px_per_s_per_radps\": {}, \"rotation_v_px_per_s_per_radps\": {}, "
         "\"source\": {}}}",
         JsonNum(g->lateral_px_per_s_per_mps), JsonNum(g->vertical_px_per_s_per_mps),
+        JsonNum(g->rotation_u_px_per_s_per_radps), JsonNum(g->rotation_v_px_per_s_per_radps),
         JsonString(calibrated_ ? "calibration pan" : "configuration"));
   }
   // Wall-clock figures live here, never in the time series, so that the same

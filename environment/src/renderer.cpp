@@ -27,22 +27,20 @@ namespace {
 // does not change as the camera moves: optical flow assumes brightness constancy.
 // Per-vertex (not per-fragment) lighting and a single texture lookup keep the
 // fragment shader to one bilinear fetch, which is what llvmpipe pays for.
+// The scene is static, so LoadScene bakes the lighting into the vertex colours
+// and transforms every vertex to world coordinates once: a frame sets one matrix,
+// the vertex shader does one multiply and the fragment shader one bilinear fetch
+// (what llvmpipe pays for).
 constexpr const char* kMeshVs = R"(#version 330 core
 layout(location = 0) in vec3 a_pos;
-layout(location = 1) in vec3 a_normal;
-layout(location = 2) in vec2 a_uv;
-layout(location = 3) in vec4 a_colour;
-uniform mat4 u_mvp;
-uniform mat3 u_normal_to_world;
-uniform vec3 u_sun;
-uniform float u_ambient;
+layout(location = 1) in vec2 a_uv;
+layout(location = 2) in vec4 a_colour;
+uniform mat4 u_vp;
 out vec2 v_uv;
 out vec4 v_colour;
 void main() {
-  gl_Position = u_mvp * vec4(a_pos, 1.0);
-  // Two-sided: petals and leaves are single sheets.
-  float d = abs(dot(normalize(u_normal_to_world * a_normal), u_sun));
-  v_colour = vec4(a_colour.rgb * (u_ambient + (1.0 - u_ambient) * d), a_colour.a);
+  gl_Position = u_vp * vec4(a_pos, 1.0);
+  v_colour = a_colour;
   v_uv = a_uv;
 }
 )";
@@ -171,60 +169,104 @@ cv::Mat ReadRgb(const std::filesystem::path& file, const std::string& what) {
   return rgb;
 }
 
-struct GpuMesh {
+/// Triangles culled together by one bounding sphere (world coordinates).
+struct Chunk {
+  GLsizei first_index = 0, index_count = 0;
+  Eigen::Vector3f centre_world = Eigen::Vector3f::Zero();
+  float radius_m = 0.0f;
+};
+
+/// World-space vertices (position, uv, lit colour: 9 floats) sharing one texture.
+struct WorldMesh {
+  std::vector<float> vertices;
+  std::vector<std::uint32_t> indices;
+  std::vector<Chunk> chunks;
+  std::size_t VertexCount() const { return vertices.size() / 9; }
+};
+
+/// One WorldMesh on the GPU, drawn with one glMultiDrawElements per frame.
+struct Batch {
   GLuint vao = 0, vbo = 0, ebo = 0;
-  GLsizei index_count = 0;
   GLuint texture = 0;  // 0: the white texture
-  Eigen::Vector3f bound_centre = Eigen::Vector3f::Zero();
-  float bound_radius = 0.0f;
+  std::vector<Chunk> chunks;
 };
 
-struct Instance {
-  std::size_t mesh = 0;
-  Eigen::Matrix4f model = Eigen::Matrix4f::Identity();
-  Eigen::Matrix3f normal_to_world = Eigen::Matrix3f::Identity();
-  Eigen::Vector3f world_centre = Eigen::Vector3f::Zero();
-  float world_radius = 0.0f;
-};
-
-/// Interleaved vertex: position, normal, uv, colour (12 floats).
-GpuMesh UploadMesh(const MeshData& m) {
-  std::vector<float> v;
-  v.reserve(m.positions.size() * 12);
-  Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = -lo;
+/// Appends `m` placed by `model` with its lighting baked in: colour x (ambient +
+/// (1 - ambient) |n . sun|), two-sided because petals and leaves are single
+/// sheets; a sun fixed in the world and no specular term keep brightness constant
+/// as the camera moves (optical flow assumes brightness constancy). Returns the
+/// index of the first vertex appended.
+std::uint32_t AppendVertices(const MeshData& m, const Eigen::Matrix4d& model,
+                             const Eigen::Vector3d& sun, double ambient, WorldMesh& out) {
+  const auto base = static_cast<std::uint32_t>(out.VertexCount());
+  const Eigen::Matrix3d lin = model.topLeftCorner<3, 3>();
+  const Eigen::Matrix3d normal_to_world = lin.inverse().transpose();
   for (std::size_t i = 0; i < m.positions.size(); ++i) {
-    const auto& p = m.positions[i];
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-    v.insert(v.end(), {p.x(), p.y(), p.z(), m.normals[i].x(), m.normals[i].y(), m.normals[i].z(),
-                       m.uvs[i].x(), m.uvs[i].y(), m.colours[i].x(), m.colours[i].y(),
-                       m.colours[i].z(), m.colours[i].w()});
+    const Eigen::Vector3d p = (model * m.positions[i].cast<double>().homogeneous()).head<3>();
+    const Eigen::Vector3d n = normal_to_world * m.normals[i].cast<double>();
+    const double norm = n.norm();
+    const double d = norm > 0.0 ? std::abs(n.dot(sun)) / norm : 0.0;
+    const auto light = static_cast<float>(ambient + (1.0 - ambient) * d);
+    const Eigen::Vector4f& c = m.colours[i];
+    out.vertices.insert(out.vertices.end(), {static_cast<float>(p.x()), static_cast<float>(p.y()),
+                                             static_cast<float>(p.z()), m.uvs[i].x(), m.uvs[i].y(),
+                                             c.x() * light, c.y() * light, c.z() * light, c.w()});
   }
-  GpuMesh g;
-  g.bound_centre = 0.5f * (lo + hi);
-  for (const auto& p : m.positions) {
-    g.bound_radius = std::max(g.bound_radius, (p - g.bound_centre).norm());
+  return base;
+}
+
+/// Appends the triangles `triangles` of `m` (whose vertices start at `base`) as one chunk.
+void AppendChunk(const MeshData& m, std::uint32_t base, const std::vector<std::size_t>& triangles,
+                 WorldMesh& out) {
+  if (triangles.empty()) return;
+  Chunk c;
+  c.first_index = static_cast<GLsizei>(out.indices.size());
+  Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = -lo;
+  auto world = [&](std::uint32_t v) {
+    const float* p = &out.vertices[static_cast<std::size_t>(base + v) * 9];
+    return Eigen::Vector3f(p[0], p[1], p[2]);
+  };
+  for (std::size_t t : triangles) {
+    for (std::size_t k = 0; k < 3; ++k) {
+      const std::uint32_t v = m.indices[3 * t + k];
+      out.indices.push_back(base + v);
+      lo = lo.cwiseMin(world(v));
+      hi = hi.cwiseMax(world(v));
+    }
   }
+  c.index_count = static_cast<GLsizei>(out.indices.size()) - c.first_index;
+  c.centre_world = 0.5f * (lo + hi);
+  for (std::size_t i = static_cast<std::size_t>(c.first_index); i < out.indices.size(); ++i) {
+    const Eigen::Vector3f p = Eigen::Map<const Eigen::Vector3f>(
+        &out.vertices[static_cast<std::size_t>(out.indices[i]) * 9]);
+    c.radius_m = std::max(c.radius_m, (p - c.centre_world).norm());
+  }
+  out.chunks.push_back(c);
+}
+
+Batch UploadBatch(const WorldMesh& w, GLuint texture) {
+  Batch g;
+  g.texture = texture;
+  g.chunks = w.chunks;
   glGenVertexArrays(1, &g.vao);
   glBindVertexArray(g.vao);
   glGenBuffers(1, &g.vbo);
   glBindBuffer(GL_ARRAY_BUFFER, g.vbo);
-  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(v.size() * sizeof(float)), v.data(),
-               GL_STATIC_DRAW);
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(w.vertices.size() * sizeof(float)),
+               w.vertices.data(), GL_STATIC_DRAW);
   glGenBuffers(1, &g.ebo);
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.ebo);
   glBufferData(GL_ELEMENT_ARRAY_BUFFER,
-               static_cast<GLsizeiptr>(m.indices.size() * sizeof(std::uint32_t)), m.indices.data(),
+               static_cast<GLsizeiptr>(w.indices.size() * sizeof(std::uint32_t)), w.indices.data(),
                GL_STATIC_DRAW);
-  const GLsizei stride = 12 * sizeof(float);
-  const std::array<std::pair<GLint, std::size_t>, 4> attrs{{{3, 0}, {3, 3}, {2, 6}, {4, 8}}};
+  const GLsizei stride = 9 * sizeof(float);
+  const std::array<std::pair<GLint, std::size_t>, 3> attrs{{{3, 0}, {2, 3}, {4, 5}}};
   for (GLuint i = 0; i < attrs.size(); ++i) {
     glEnableVertexAttribArray(i);
     glVertexAttribPointer(i, attrs[i].first, GL_FLOAT, GL_FALSE, stride,
                           reinterpret_cast<const void*>(attrs[i].second * sizeof(float)));
   }
   glBindVertexArray(0);
-  g.index_count = static_cast<GLsizei>(m.indices.size());
   return g;
 }
 
@@ -409,30 +451,34 @@ struct Renderer::Impl {
   bool gpu_downsample = false;
 
   GLuint mesh_program = 0, sky_program = 0, downsample_program = 0;
-  GLint u_mvp = -1, u_normal = -1, u_texture = -1, u_sun = -1, u_ambient = -1;
+  GLint u_vp = -1, u_texture = -1;
   GLint u_rot_proj = -1, u_sky = -1, u_source = -1, u_factor = -1;
   GLuint empty_vao = 0, white_texture = 0, sky_vao = 0, sky_vbo = 0, sky_ebo = 0;
 
-  std::vector<GpuMesh> meshes;
-  std::vector<Instance> instances;
+  std::vector<Batch> batches;  // in draw order: models, then the ground
+  // Per-frame scratch for glMultiDrawElements (kept to avoid allocation).
+  std::vector<GLsizei> draw_counts;
+  std::vector<const void*> draw_offsets;
   std::vector<GLuint> scene_textures;
   GLuint sky_texture = 0;
   Eigen::Vector3f background = Eigen::Vector3f::Zero();
   std::size_t triangle_count = 0;
 
   // Framebuffers, kept across frames and rebuilt only when the size changes.
-  int fb_resolution = 0, fb_supersample = 0;
+  int fb_resolution = 0, fb_scale = 0, fb_samples = 0;
   GLuint big_fbo = 0, big_colour = 0, big_depth = 0, small_fbo = 0, small_colour = 0;
+  GLuint ms_fbo = 0, ms_colour = 0, ms_depth = 0;
+  // Overrides the textures' own filter (GL_LINEAR_MIPMAP_NEAREST) when multisampling.
+  GLuint trilinear_sampler = 0;
   std::vector<std::uint8_t> readback;
 
   void DeleteScene() {
-    for (auto& m : meshes) {
+    for (auto& m : batches) {
       glDeleteVertexArrays(1, &m.vao);
       glDeleteBuffers(1, &m.vbo);
       glDeleteBuffers(1, &m.ebo);
     }
-    meshes.clear();
-    instances.clear();
+    batches.clear();
     if (!scene_textures.empty()) {
       glDeleteTextures(static_cast<GLsizei>(scene_textures.size()), scene_textures.data());
     }
@@ -450,14 +496,23 @@ struct Renderer::Impl {
       glDeleteFramebuffers(1, &small_fbo);
       glDeleteRenderbuffers(1, &small_colour);
     }
+    if (ms_fbo != 0) {
+      glDeleteFramebuffers(1, &ms_fbo);
+      glDeleteRenderbuffers(1, &ms_colour);
+      glDeleteRenderbuffers(1, &ms_depth);
+    }
     big_fbo = big_colour = big_depth = small_fbo = small_colour = 0;
-    fb_resolution = fb_supersample = 0;
+    ms_fbo = ms_colour = ms_depth = 0;
+    fb_resolution = fb_scale = fb_samples = 0;
   }
 
-  void EnsureFramebuffers(int resolution, int supersample) {
-    if (resolution == fb_resolution && supersample == fb_supersample) return;
+  /// `scale`: rendered pixels per output pixel along each axis; `samples`: 1, or
+  /// the coverage samples per rendered pixel of a multisample target resolved
+  /// into the single-sample one before read-back.
+  void EnsureFramebuffers(int resolution, int scale, int samples) {
+    if (resolution == fb_resolution && scale == fb_scale && samples == fb_samples) return;
     DeleteFramebuffers();
-    const int big = resolution * supersample;
+    const int big = resolution * scale;
     glGenTextures(1, &big_colour);
     glBindTexture(GL_TEXTURE_2D, big_colour);
     glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, big, big, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
@@ -474,6 +529,25 @@ struct Renderer::Impl {
       throw std::runtime_error("Renderer: supersampled framebuffer of " + std::to_string(big) +
                                " px is incomplete");
     }
+    if (samples > 1) {
+      glGenRenderbuffers(1, &ms_colour);
+      glBindRenderbuffer(GL_RENDERBUFFER, ms_colour);
+      glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_RGBA8, big, big);
+      glGenRenderbuffers(1, &ms_depth);
+      glBindRenderbuffer(GL_RENDERBUFFER, ms_depth);
+      glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_DEPTH_COMPONENT24, big, big);
+      glGenFramebuffers(1, &ms_fbo);
+      glBindFramebuffer(GL_FRAMEBUFFER, ms_fbo);
+      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, ms_colour);
+      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, ms_depth);
+      GLint got = 0;
+      glGetIntegerv(GL_SAMPLES, &got);
+      if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE || got != samples) {
+        throw std::runtime_error("Renderer: expected a complete " + std::to_string(samples) +
+                                 "-sample framebuffer of " + std::to_string(big) +
+                                 " px, found one with " + std::to_string(got) + " samples");
+      }
+    }
     glGenRenderbuffers(1, &small_colour);
     glBindRenderbuffer(GL_RENDERBUFFER, small_colour);
     glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, resolution, resolution);
@@ -485,7 +559,8 @@ struct Renderer::Impl {
     }
     CheckGl("framebuffer creation");
     fb_resolution = resolution;
-    fb_supersample = supersample;
+    fb_scale = scale;
+    fb_samples = samples;
     readback.assign(static_cast<std::size_t>(big) * big * 4, 0);
   }
 };
@@ -506,6 +581,7 @@ Renderer::~Renderer() {
     glDeleteBuffers(1, &impl_->sky_vbo);
     glDeleteBuffers(1, &impl_->sky_ebo);
     glDeleteTextures(1, &impl_->white_texture);
+    glDeleteSamplers(1, &impl_->trilinear_sampler);
   } catch (const std::exception&) {
     // The context is going away with its objects anyway.
   }
@@ -543,11 +619,8 @@ std::unique_ptr<Renderer> Renderer::Create(const RendererOptions& options) {
 
   Impl& r = *impl;
   r.mesh_program = LinkProgram(kMeshVs, kMeshFs, "mesh");
-  r.u_mvp = glGetUniformLocation(r.mesh_program, "u_mvp");
-  r.u_normal = glGetUniformLocation(r.mesh_program, "u_normal_to_world");
+  r.u_vp = glGetUniformLocation(r.mesh_program, "u_vp");
   r.u_texture = glGetUniformLocation(r.mesh_program, "u_texture");
-  r.u_sun = glGetUniformLocation(r.mesh_program, "u_sun");
-  r.u_ambient = glGetUniformLocation(r.mesh_program, "u_ambient");
   r.sky_program = LinkProgram(kSkyVs, kSkyFs, "sky");
   r.u_rot_proj = glGetUniformLocation(r.sky_program, "u_rot_proj");
   r.u_sky = glGetUniformLocation(r.sky_program, "u_sky");
@@ -600,6 +673,14 @@ std::unique_ptr<Renderer> Renderer::Create(const RendererOptions& options) {
   }
   const cv::Mat white(1, 1, CV_8UC3, cv::Scalar(255, 255, 255));
   r.white_texture = UploadTexture(white, false, true);
+  // Multisampling shades once per pixel, so the texture filter alone integrates
+  // texture detail: trilinear, so the footprint blends smoothly across mip levels
+  // instead of switching level abruptly as the camera moves.
+  glGenSamplers(1, &r.trilinear_sampler);
+  glSamplerParameteri(r.trilinear_sampler, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+  glSamplerParameteri(r.trilinear_sampler, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glSamplerParameteri(r.trilinear_sampler, GL_TEXTURE_WRAP_S, GL_REPEAT);
+  glSamplerParameteri(r.trilinear_sampler, GL_TEXTURE_WRAP_T, GL_REPEAT);
   glEnable(GL_DEPTH_TEST);
   glDisable(GL_CULL_FACE);  // petals and leaves are single sheets seen from both sides
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
@@ -634,29 +715,15 @@ void Renderer::LoadScene(const SceneDescription& scene) {
     textures[file] = t;
     return t;
   };
-  auto add_instance = [&](std::size_t mesh, const Eigen::Matrix4d& model) {
-    Instance inst;
-    inst.mesh = mesh;
-    inst.model = model.cast<float>();
-    const Eigen::Matrix3d lin = model.topLeftCorner<3, 3>();
-    inst.normal_to_world = lin.inverse().transpose().cast<float>();
-    const GpuMesh& g = r.meshes[mesh];
-    inst.world_centre =
-        (model * g.bound_centre.cast<double>().homogeneous()).head<3>().cast<float>();
-    const double max_scale = lin.colwise().norm().maxCoeff();
-    inst.world_radius = static_cast<float>(g.bound_radius * max_scale);
-    r.instances.push_back(inst);
-    r.triangle_count += static_cast<std::size_t>(g.index_count / 3);
-  };
+  const Eigen::Vector3d sun = scene.sun_direction.normalized();
 
-  if (scene.ground) {
-    const MeshData ground = BuildGround(*scene.ground);
-    GpuMesh g = UploadMesh(ground);
-    g.texture = texture_for(ground.texture_file, "ground texture");
-    r.meshes.push_back(g);
-    add_instance(r.meshes.size() - 1, Eigen::Matrix4d::Identity());
-  }
-  std::map<std::filesystem::path, std::size_t> mesh_of_file;
+  // Models first, grouped by texture (one batch each, one chunk per placed model),
+  // then the ground: drawing the near, small models first lets early depth testing
+  // skip the ground fragments they hide.
+  std::map<GLuint, std::size_t> batch_of_texture;
+  std::vector<WorldMesh> worlds;
+  std::vector<GLuint> world_textures;
+  std::map<std::filesystem::path, MeshData> mesh_of_file;
   for (const ModelInstance& m : scene.models) {
     auto it = mesh_of_file.find(m.file);
     if (it == mesh_of_file.end()) {
@@ -668,21 +735,54 @@ void Renderer::LoadScene(const SceneDescription& scene) {
       } catch (const std::exception& e) {
         throw SceneError(e.what());
       }
-      GpuMesh g = UploadMesh(data);
-      g.texture = texture_for(data.texture_file, "model texture");
-      r.meshes.push_back(g);
-      it = mesh_of_file.emplace(m.file, r.meshes.size() - 1).first;
+      it = mesh_of_file.emplace(m.file, std::move(data)).first;
+    }
+    const MeshData& data = it->second;
+    const GLuint texture = texture_for(data.texture_file, "model texture");
+    auto [slot, added] = batch_of_texture.emplace(texture, worlds.size());
+    if (added) {
+      worlds.emplace_back();
+      world_textures.push_back(texture);
     }
     Eigen::Matrix4d model = Eigen::Matrix4d::Identity();
     model.topLeftCorner<3, 3>() = m.rotation * m.scale.asDiagonal();
     model.topRightCorner<3, 1>() = m.position_m;
-    add_instance(it->second, model);
+    WorldMesh& w = worlds[slot->second];
+    const std::uint32_t base = AppendVertices(data, model, sun, scene.ambient, w);
+    std::vector<std::size_t> all(data.TriangleCount());
+    for (std::size_t t = 0; t < all.size(); ++t) all[t] = t;
+    AppendChunk(data, base, all, w);
+    r.triangle_count += data.TriangleCount();
   }
-
-  // Draw the (near, small) models before the ground so early depth testing skips
-  // the ground fragments they hide.
-  if (scene.ground && r.instances.size() > 1) {
-    std::rotate(r.instances.begin(), r.instances.begin() + 1, r.instances.end());
+  if (scene.ground) {
+    const MeshData ground = BuildGround(*scene.ground);
+    WorldMesh w;
+    const std::uint32_t base =
+        AppendVertices(ground, Eigen::Matrix4d::Identity(), sun, scene.ambient, w);
+    // Square blocks of grid cells (two triangles each, row-major) so that the
+    // part of the terrain behind or beside the camera costs no vertex work.
+    constexpr int kBlockCells = 6;
+    const int cells_x = scene.ground->grid[0] - 1, cells_y = scene.ground->grid[1] - 1;
+    std::vector<std::size_t> block;
+    for (int bj = 0; bj < cells_y; bj += kBlockCells) {
+      for (int bi = 0; bi < cells_x; bi += kBlockCells) {
+        block.clear();
+        for (int j = bj; j < std::min(bj + kBlockCells, cells_y); ++j) {
+          for (int i = bi; i < std::min(bi + kBlockCells, cells_x); ++i) {
+            const auto cell = static_cast<std::size_t>(j * cells_x + i);
+            block.push_back(2 * cell);
+            block.push_back(2 * cell + 1);
+          }
+        }
+        AppendChunk(ground, base, block, w);
+      }
+    }
+    worlds.push_back(std::move(w));
+    world_textures.push_back(texture_for(ground.texture_file, "ground texture"));
+    r.triangle_count += ground.TriangleCount();
+  }
+  for (std::size_t k = 0; k < worlds.size(); ++k) {
+    r.batches.push_back(UploadBatch(worlds[k], world_textures[k]));
   }
 
   if (scene.sky_faces || scene.generated_sky) {
@@ -717,10 +817,6 @@ void Renderer::LoadScene(const SceneDescription& scene) {
     glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
   }
 
-  const Eigen::Vector3f sun = scene.sun_direction.normalized().cast<float>();
-  glUseProgram(r.mesh_program);
-  glUniform3f(r.u_sun, sun.x(), sun.y(), sun.z());
-  glUniform1f(r.u_ambient, static_cast<float>(scene.ambient));
   CheckGl("LoadScene");
 }
 
@@ -762,8 +858,14 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
 
   Impl& r = *impl_;
   r.egl->MakeCurrent();
-  const int res = spec.resolution_px, ss = spec.supersample, big = res * ss;
-  r.EnsureFramebuffers(res, ss);
+  const bool multisample =
+      spec.integration == PixelIntegration::kMultisample && spec.supersample > 1;
+  // Multisampling: 4 coverage samples per rendered pixel, so a supersample
+  // factor s needs s/2 rendered pixels per output pixel along each axis.
+  const int res = spec.resolution_px;
+  const int ss = multisample ? (spec.supersample + 1) / 2 : spec.supersample, big = res * ss;
+  const int samples = multisample ? 4 : 1;
+  r.EnsureFramebuffers(res, ss, samples);
 
   // GL camera axes: x = image right = y_b, y = image up = x_b, -z = view = z_b.
   Eigen::Matrix3d view_rot;
@@ -784,7 +886,7 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
   }
   for (auto& p : planes) p /= p.head<3>().norm();
 
-  glBindFramebuffer(GL_FRAMEBUFFER, r.big_fbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, multisample ? r.ms_fbo : r.big_fbo);
   glViewport(0, 0, big, big);
   glClearColor(r.background.x(), r.background.y(), r.background.z(), 1.0f);
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
@@ -793,19 +895,37 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
   glDepthFunc(GL_LESS);
   glUseProgram(r.mesh_program);
   glActiveTexture(GL_TEXTURE0);
-  for (const Instance& inst : r.instances) {
-    bool visible = true;
-    for (const auto& p : planes) {
-      visible = visible && p.head<3>().dot(inst.world_centre) + p.w() >= -inst.world_radius;
+  glBindSampler(0, multisample ? r.trilinear_sampler : 0);
+  glUniformMatrix4fv(r.u_vp, 1, GL_FALSE, vp.data());  // Eigen is column-major like GL
+  for (const Batch& batch : r.batches) {
+    r.draw_counts.clear();
+    r.draw_offsets.clear();
+    GLsizei run_first = 0, run_count = 0;  // visible chunks next to each other form one run
+    auto flush = [&] {
+      if (run_count == 0) return;
+      r.draw_counts.push_back(run_count);
+      r.draw_offsets.push_back(
+          reinterpret_cast<const void*>(static_cast<std::uintptr_t>(run_first) * 4u));
+      run_count = 0;
+    };
+    for (const Chunk& c : batch.chunks) {
+      bool visible = true;
+      for (const auto& p : planes) {
+        visible = visible && p.head<3>().dot(c.centre_world) + p.w() >= -c.radius_m;
+      }
+      if (!visible) {
+        flush();
+        continue;
+      }
+      if (run_count == 0) run_first = c.first_index;
+      run_count += c.index_count;
     }
-    if (!visible) continue;
-    const GpuMesh& g = r.meshes[inst.mesh];
-    const Eigen::Matrix4f mvp = vp * inst.model;
-    glUniformMatrix4fv(r.u_mvp, 1, GL_FALSE, mvp.data());  // Eigen is column-major like GL
-    glUniformMatrix3fv(r.u_normal, 1, GL_FALSE, inst.normal_to_world.data());
-    glBindTexture(GL_TEXTURE_2D, g.texture != 0 ? g.texture : r.white_texture);
-    glBindVertexArray(g.vao);
-    glDrawElements(GL_TRIANGLES, g.index_count, GL_UNSIGNED_INT, nullptr);
+    flush();
+    if (r.draw_counts.empty()) continue;
+    glBindTexture(GL_TEXTURE_2D, batch.texture != 0 ? batch.texture : r.white_texture);
+    glBindVertexArray(batch.vao);
+    glMultiDrawElements(GL_TRIANGLES, r.draw_counts.data(), GL_UNSIGNED_INT, r.draw_offsets.data(),
+                        static_cast<GLsizei>(r.draw_counts.size()));
   }
   glBindVertexArray(r.empty_vao);
   if (r.sky_texture != 0) {
@@ -822,6 +942,13 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
     glBindVertexArray(r.sky_vao);
     glDrawElements(GL_TRIANGLES, 36, GL_UNSIGNED_SHORT, nullptr);
     glDepthMask(GL_TRUE);
+  }
+  if (multisample) {
+    // Resolve: each pixel becomes the mean of its coverage samples.
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, r.ms_fbo);
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, r.big_fbo);
+    glBlitFramebuffer(0, 0, big, big, 0, 0, big, big, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+    glBindFramebuffer(GL_FRAMEBUFFER, r.big_fbo);
   }
 
   if (out.width() != res || out.height() != res || out.channels() != 3) {

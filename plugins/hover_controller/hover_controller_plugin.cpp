@@ -41,6 +41,9 @@ constexpr beeloop::ParamSpec kParams[] = {
      nullptr, "Flow u per m/s along y_b (flow_gain: config)"},
     {"gain_v_px_per_s_per_mps", beeloop::ParamType::kDouble, "px/s per m/s", "32", kNaN, kNaN,
      nullptr, "Flow v per m/s along x_b (flow_gain: config)"},
+    {"derotate_flow", beeloop::ParamType::kBool, "", "true", kNaN, kNaN, nullptr,
+     "Subtract the flow of yaw alone (measured by the calibration turn) before reading velocity; "
+     "false = the paper's estimator"},
     {"attitude_noise_std_rad", beeloop::ParamType::kDouble, "rad", "0", 0, 10, nullptr,
      "Gaussian noise on the measured psi (0: ideal attitude source)"},
     {"attitude_rate_noise_std_radps", beeloop::ParamType::kDouble, "rad/s", "0", 0, 1000, nullptr,
@@ -108,6 +111,9 @@ class HoverControllerPlugin final : public beeloop::IController {
       }
     }
     calibrate_ = p.GetString("flow_gain") == "calibrate";
+    derotate_ = p.GetBool("derotate_flow");
+    estimator_config_.rotation_u_px_per_rad = 0;
+    estimator_config_.rotation_v_px_per_rad = 0;
     estimator_config_.gain_u_px_per_m = p.GetDouble("gain_u_px_per_s_per_mps");
     estimator_config_.gain_v_px_per_m = p.GetDouble("gain_v_px_per_s_per_mps");
     estimator_config_.attitude_noise_std_rad = p.GetDouble("attitude_noise_std_rad");
@@ -124,9 +130,13 @@ class HoverControllerPlugin final : public beeloop::IController {
   void DoSetFlowGain(const beeloop::FlowGain& g) override {
     estimator_config_.gain_u_px_per_m = g.lateral_px_per_s_per_mps;
     estimator_config_.gain_v_px_per_m = g.vertical_px_per_s_per_mps;
+    estimator_config_.rotation_u_px_per_rad = derotate_ ? g.rotation_u_px_per_s_per_radps : 0.0;
+    estimator_config_.rotation_v_px_per_rad = derotate_ ? g.rotation_v_px_per_s_per_radps : 0.0;
   }
   std::optional<beeloop::FlowGain> DoGain() const override {
-    return beeloop::FlowGain{estimator_config_.gain_u_px_per_m, estimator_config_.gain_v_px_per_m};
+    return beeloop::FlowGain{estimator_config_.gain_u_px_per_m, estimator_config_.gain_v_px_per_m,
+                             estimator_config_.rotation_u_px_per_rad,
+                             estimator_config_.rotation_v_px_per_rad};
   }
   void DoStart() override {
     beeloop::control::FlowStateEstimatorConfig c = estimator_config_;
@@ -174,6 +184,7 @@ class HoverControllerPlugin final : public beeloop::IController {
   std::optional<beeloop::control::FlowStateEstimator> estimator_;
   beeloop::control::HoverState estimate_ = beeloop::control::HoverState::Zero();
   bool calibrate_ = true;
+  bool derotate_ = true;
 };
 BEELOOP_REGISTER_CLASS(beeloop::IController, HoverControllerPlugin, "hover_controller",
                        "Flow-based state estimate + pole-placement/LQR hover (paper Fig. 8)",

@@ -1,5 +1,5 @@
 // Global block matching: the whole-frame shift (within +-max_shift_px) that
-// minimises the mean absolute difference between the previous and current
+// minimises the mean squared difference between the previous and current
 // frame, refined to subpixel precision by a parabola through the cost at the
 // best integer shift and its two neighbours, per axis.
 //
@@ -32,13 +32,16 @@ class BlockMatchingFlow final : public beeloop::IFlow {
 
   void DoStart() override { previous_ = beeloop::Image(); }
 
-  /// Mean absolute difference between previous(x, y) and current(x + dx, y + dy).
+  /// Mean squared difference between previous(x, y) and current(x + dx, y + dy).
+  /// Squared, not absolute: near its minimum the cost is then close to a
+  /// parabola, so the subpixel fit below is unbiased for smooth images.
   double Cost(const beeloop::Image& current, int dx, int dy) const {
     const int m = max_shift_;
     double sum = 0;
     for (int y = m; y < current.height() - m; ++y) {
       for (int x = m; x < current.width() - m; ++x) {
-        sum += std::abs(int(previous_.at(x, y)) - int(current.at(x + dx, y + dy)));
+        const double d = double(previous_.at(x, y)) - double(current.at(x + dx, y + dy));
+        sum += d * d;
       }
     }
     return sum / double((current.width() - 2 * m) * (current.height() - 2 * m));

@@ -15,6 +15,13 @@ struct FlowStateEstimatorConfig {
   /// Signed flow gain along image u (columns, right) [px/s per m/s along y_b]: the flow_u
   /// measured while panning at +1 m/s along y_b. Negative for the frames of docs/frames.md.
   double gain_u_px_per_m = -1.0;
+  /// Flow along u produced by yaw alone [px/s per rad/s]: measured by rotating the sensor
+  /// about its optical axis. The estimator subtracts rotation_u * psidot_measured before
+  /// dividing by the gain. The mean rotational flow is zero only when the texture the flow
+  /// algorithm weights is centred in the image; 0 (default) is the paper's estimator.
+  double rotation_u_px_per_rad = 0.0;
+  /// Same along v [px/s per rad/s].
+  double rotation_v_px_per_rad = 0.0;
   /// Standard deviation of zero-mean Gaussian noise added to psi [rad] (0: ideal sensor).
   double attitude_noise_std_rad = 0.0;
   /// Standard deviation of zero-mean Gaussian noise added to psidot [rad/s].
@@ -33,6 +40,7 @@ struct FlowStateEstimatorConfig {
 /// Builds the hover-state estimate x_hat = [x, xdot, y, ydot, psi, psidot] from optical flow
 /// and an attitude source: xdot_b = flow_v / G_v, ydot_b = flow_u / G_u; x, y integrate them
 /// over the loop period (forward Euler: the position is advanced with the newest velocity);
+/// the flow is first de-rotated by the rotation gains and the measured psidot (if nonzero);
 /// psi and psidot come from the attitude source, optionally with seeded noise and bias.
 class FlowStateEstimator final {
  public:

@@ -7,14 +7,18 @@
 
 namespace beeloop {
 
+// Errors cross plugin boundaries: default visibility keeps one type identity
+// even in plugins built with -fvisibility=hidden.
+#define BEELOOP_EXPORT __attribute__((visibility("default")))
+
 /// Base of all beeloop errors.
-class Error : public std::runtime_error {
+class BEELOOP_EXPORT Error : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
 
 /// A plugin library or class could not be found, loaded or instantiated.
-class PluginError : public Error {
+class BEELOOP_EXPORT PluginError : public Error {
  public:
   enum class Kind {
     kNotFound,         ///< no plugin with that name in the search path
@@ -34,14 +38,14 @@ class PluginError : public Error {
 
 /// A configuration file or override is malformed. The message starts with
 /// `file:line:column:` when the location is known.
-class ConfigError : public Error {
+class BEELOOP_EXPORT ConfigError : public Error {
  public:
   using Error::Error;
 };
 
 /// A plugin rejects the value of one of its parameters. Throw it from
 /// DoConfigure; the framework adds the plugin name and the file location.
-class ParameterError : public Error {
+class BEELOOP_EXPORT ParameterError : public Error {
  public:
   ParameterError(std::string key, const std::string& message)
       : Error(message), key_(std::move(key)) {}
@@ -52,7 +56,7 @@ class ParameterError : public Error {
 };
 
 /// A component was used out of its lifecycle order (e.g. Step before Start).
-class LifecycleError : public Error {
+class BEELOOP_EXPORT LifecycleError : public Error {
  public:
   using Error::Error;
 };

@@ -11,9 +11,9 @@
 
 namespace beeloop {
 
-/// A loaded plugin library. The dlopen handle lives as long as this object,
-/// and every instance created from it holds a shared_ptr to it, so no code is
-/// unloaded while anything made from it is alive.
+/// A loaded plugin library. Every instance created from it holds a shared_ptr
+/// to it; the library is never unloaded (no dlclose), so no code goes away
+/// while anything made from it -- an instance, an exception -- is alive.
 class PluginLibrary;
 
 /// A parameter declaration copied out of a plugin (owning strings).

@@ -114,6 +114,10 @@ struct StateEstimate {
 struct FlowGain {
   double lateral_px_per_s_per_mps = 0;   ///< flow u per m/s of motion along +y_b (+X at hover)
   double vertical_px_per_s_per_mps = 0;  ///< flow v per m/s of motion along +x_b (+Z at hover)
+  /// Flow u and v per rad/s of yaw about the optical axis alone: zero for texture centred in
+  /// the image, not zero when the algorithm's weight sits off-centre (ground below, sky above).
+  double rotation_u_px_per_s_per_radps = 0;
+  double rotation_v_px_per_s_per_radps = 0;
 };
 
 /// Mass and power a component adds to the vehicle, for weighing performance

@@ -37,6 +37,24 @@ struct RendererOptions {
   bool single_threaded_llvmpipe = true;
 };
 
+/// How a pixel integrates the scene over its area (CameraSpec::integration).
+/// Both use supersample x supersample geometric samples per output pixel and give
+/// point sampling at supersample 1.
+enum class PixelIntegration {
+  /// Shade all supersample x supersample point samples of a pixel and take their
+  /// exact box average (integer sum, rounding half up). Textures are filtered
+  /// bilinearly within the nearest mip level.
+  kSupersample,
+  /// Multisample anti-aliasing: render at resolution_px * ceil(supersample / 2)
+  /// with 4 coverage samples per rendered pixel (GL's standard 4x pattern),
+  /// resolve, then box-average ceil(supersample / 2)^2 rendered pixels exactly.
+  /// Coverage (edges) is integrated at 2 x 2 samples per rendered pixel; the
+  /// fragment shader runs once per rendered pixel and trilinear texture filtering
+  /// integrates texture detail over its footprint. Cheap on a GPU; on llvmpipe
+  /// it measured slower than kSupersample (docs/environment.md).
+  kMultisample,
+};
+
 /// Pinhole camera: full field of view across the square image.
 struct CameraSpec {
   int resolution_px = 64;  ///< width = height, 1..4096
@@ -46,6 +64,8 @@ struct CameraSpec {
   int supersample = 4;
   double near_m = 0.01;
   double far_m = 100.0;
+  /// kSupersample by default: it is the faster one on llvmpipe.
+  PixelIntegration integration = PixelIntegration::kSupersample;
 };
 
 /// Where the camera is and how the body is oriented.

@@ -27,6 +27,7 @@ fs::path SourceDir() {
 struct Case {
   std::string flow;
   std::string wind;
+  friend void PrintTo(const Case& c, std::ostream* os) { *os << c.flow << " / " << c.wind; }
 };
 
 class ClosedLoopTest : public ::testing::TestWithParam<Case> {};
@@ -65,12 +66,11 @@ TEST_P(ClosedLoopTest, HoversThroughTheGustAndConverges) {
   fs::remove_all(out);
 }
 
-INSTANTIATE_TEST_SUITE_P(Flows, ClosedLoopTest,
-                         ::testing::Values(Case{"lucas_kanade", "impulse"},
-                                           Case{"lucas_kanade", "step"},
-                                           Case{"image_interpolation", "impulse"},
-                                           Case{"image_interpolation", "step"}),
-                         [](const ::testing::TestParamInfo<Case>& p) { return p.param.flow + "_" + p.param.wind; });
+INSTANTIATE_TEST_SUITE_P(
+    Flows, ClosedLoopTest,
+    ::testing::Values(Case{"lucas_kanade", "impulse"}, Case{"lucas_kanade", "step"},
+                      Case{"image_interpolation", "impulse"}, Case{"image_interpolation", "step"}),
+    [](const ::testing::TestParamInfo<Case>& p) { return p.param.flow + "_" + p.param.wind; });
 
 }  // namespace
 }  // namespace beeloop

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <fstream>
 #include <numbers>
+#include <numeric>
 #include <thread>
 
 namespace beeloop::environment {
@@ -198,6 +199,9 @@ TEST(RendererTest, SupersamplingIntegratesWhatPointSamplingAliases) {
   // fov 90 deg and 16 px: a pixel is 0.125 m. Stripe k covers
   // [k + 1/16, k + 9/16) of pixel k, so 2 of 4 sub-sample columns are white
   // (exactly 128 after rounding) but the pixel centre always is (255).
+  // Multisampling at supersample 2 has its 4 coverage samples at x = 1/8, 3/8,
+  // 5/8, 7/8 of the pixel (GL's standard pattern, the same columns); at
+  // supersample 4 it renders 2 x 2 pixels of 2 x 2 samples each.
   const int res = 16;
   const double px = 2.0 / res;
   std::vector<Rect> stripes;
@@ -206,19 +210,120 @@ TEST(RendererTest, SupersamplingIntegratesWhatPointSamplingAliases) {
     stripes.push_back({x0, x0 + px / 2.0, -1.5, 1.5, 1.0});
   }
   r.LoadScene(RectScene("stripes", stripes));
-  CameraSpec spec;
-  spec.resolution_px = res;
-  spec.fov_deg = 90.0;
-  spec.supersample = 4;
-  const Image integrated = r.Render(spec, CameraPose::Planar(Eigen::Vector3d::Zero(), 0.0));
-  spec.supersample = 1;
-  const Image point = r.Render(spec, CameraPose::Planar(Eigen::Vector3d::Zero(), 0.0));
-  for (int y = 0; y < res; ++y) {
-    for (int x = 0; x < res; ++x) {
-      ASSERT_EQ(integrated.at(x, y, 0), 128) << x << "," << y;
-      ASSERT_EQ(point.at(x, y, 0), 255) << x << "," << y;
+  for (const auto& [integration, supersample] :
+       std::vector<std::pair<PixelIntegration, int>>{{PixelIntegration::kSupersample, 4},
+                                                     {PixelIntegration::kSupersample, 2},
+                                                     {PixelIntegration::kMultisample, 2},
+                                                     {PixelIntegration::kMultisample, 4}}) {
+    CameraSpec spec;
+    spec.resolution_px = res;
+    spec.fov_deg = 90.0;
+    spec.integration = integration;
+    spec.supersample = supersample;
+    const Image integrated = r.Render(spec, CameraPose::Planar(Eigen::Vector3d::Zero(), 0.0));
+    spec.supersample = 1;
+    const Image point = r.Render(spec, CameraPose::Planar(Eigen::Vector3d::Zero(), 0.0));
+    const bool msaa = integration == PixelIntegration::kMultisample;
+    for (int y = 0; y < res; ++y) {
+      for (int x = 0; x < res; ++x) {
+        ASSERT_EQ(integrated.at(x, y, 0), 128)
+            << x << "," << y << (msaa ? " multisample " : " supersample ") << supersample;
+        ASSERT_EQ(point.at(x, y, 0), 255) << x << "," << y;
+      }
     }
   }
+}
+
+/// A square of side `side_m` at distance `dist_m` on the optical axis (facing the
+/// camera) textured with `texels` x `texels` vertical black/white stripes, one
+/// texel wide, lit by ambient light only.
+SceneDescription StripedSquareScene(double side_m, double dist_m, int texels) {
+  const auto dir = TempDir();
+  {
+    std::ofstream ppm(dir / "stripes.ppm", std::ios::binary);
+    ppm << "P6\n" << texels << " " << texels << "\n255\n";
+    for (int y = 0; y < texels; ++y) {
+      for (int x = 0; x < texels; ++x) {
+        const char v = static_cast<char>(x % 2 == 0 ? 255 : 0);
+        ppm.write(&v, 1).write(&v, 1).write(&v, 1);
+      }
+    }
+    std::ofstream mtl(dir / "striped.mtl");
+    mtl << "newmtl striped\nKd 1 1 1\nKa 0 0 0\nmap_Kd stripes.ppm\n";
+    std::ofstream obj(dir / "striped.obj");
+    const double h = side_m / 2;
+    obj << "mtllib striped.mtl\nusemtl striped\n"
+        << "v " << -h << " " << dist_m << " " << -h << "\nv " << h << " " << dist_m << " " << -h
+        << "\nv " << h << " " << dist_m << " " << h << "\nv " << -h << " " << dist_m << " " << h
+        << "\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n";
+  }
+  std::ofstream yaml(dir / "striped.yaml");
+  yaml << "ambient: 1.0\nbackground_rgb: [0, 0, 0]\nmodels:\n  - file: striped.obj\n";
+  yaml.close();
+  return LoadSceneFile(dir / "striped.yaml");
+}
+
+double Sum(const Image& img) {
+  double s = 0.0;
+  for (int y = 0; y < img.height(); ++y) {
+    for (int x = 0; x < img.width(); ++x) s += img.at(x, y, 0);
+  }
+  return s;
+}
+
+TEST(RendererTest, SubpixelMotionChangesIntegratedIntensitySmoothly) {
+  // A striped square 8 px wide moves sideways in steps of 1/16 px over two
+  // pixels. Its integrated intensity is its area times its mean texture value,
+  // whatever the position, so an integrating pixel keeps the image sum constant;
+  // the only error is the quantisation of each vertical edge's coverage to the
+  // sample columns: at most 1/(2 n) px per edge with n columns per pixel, i.e.
+  // 1/4 of a column of the square for two edges at n = 4 (supersample 2, and
+  // multisampling at supersample 2), and 1/8 at n = 8. Point sampling moves a
+  // whole column of the square at once when an edge crosses a pixel centre.
+  Renderer& r = SharedRenderer();
+  const int res = 32, side_px = 8, texels = 8;
+  const double dist = 1.0, px_m = 2.0 * dist / res;  // fov 90 deg
+  r.LoadScene(StripedSquareScene(side_px * px_m, dist, texels));
+  // Mean of the stripes is 127.5; one column of the square is side_px pixels.
+  const double column = side_px * 127.5;
+  struct Case {
+    PixelIntegration integration;
+    int supersample;
+    double bound_columns;  // largest allowed |sum - mean sum| / column
+  };
+  for (const Case& c : {Case{PixelIntegration::kMultisample, 2, 0.25},
+                        Case{PixelIntegration::kMultisample, 4, 0.125},
+                        Case{PixelIntegration::kSupersample, 4, 0.125}}) {
+    CameraSpec spec;
+    spec.resolution_px = res;
+    spec.fov_deg = 90.0;
+    spec.integration = c.integration;
+    spec.supersample = c.supersample;
+    std::vector<double> sums;
+    for (int step = 0; step <= 32; ++step) {
+      const double shift_px = step / 16.0;
+      sums.push_back(Sum(r.Render(spec, CameraPose::Planar({shift_px * px_m, 0, 0}, 0.0))));
+    }
+    const double mean = std::accumulate(sums.begin(), sums.end(), 0.0) / sums.size();
+    // The mean itself is the area times the texture mean (texels: 8 px x 8 px).
+    EXPECT_NEAR(mean / column, side_px, 0.1) << "supersample " << c.supersample;
+    for (std::size_t i = 0; i < sums.size(); ++i) {
+      // 8-bit rounding of each partly covered pixel adds up to 0.5 per edge pixel.
+      EXPECT_NEAR(sums[i] / column, mean / column, c.bound_columns + 2 * side_px * 0.5 / column)
+          << "step " << i << " supersample " << c.supersample;
+    }
+  }
+  // The comparison can fail: point sampling jumps by about a column.
+  CameraSpec point;
+  point.resolution_px = res;
+  point.supersample = 1;
+  double lo = 1e30, hi = -1e30;
+  for (int step = 0; step <= 32; ++step) {
+    const double s = Sum(r.Render(point, CameraPose::Planar({step / 16.0 * px_m, 0, 0}, 0.0)));
+    lo = std::min(lo, s);
+    hi = std::max(hi, s);
+  }
+  EXPECT_GT((hi - lo) / column, 0.9);
 }
 
 class DefaultSceneTest : public ::testing::Test {

@@ -272,58 +272,61 @@ double Sum(const Image& img) {
 }
 
 TEST(RendererTest, SubpixelMotionChangesIntegratedIntensitySmoothly) {
-  // A striped square 8 px wide moves sideways in steps of 1/16 px over two
-  // pixels. Its integrated intensity is its area times its mean texture value,
-  // whatever the position, so an integrating pixel keeps the image sum constant;
-  // the only error is the quantisation of each vertical edge's coverage to the
-  // sample columns: at most 1/(2 n) px per edge with n columns per pixel, i.e.
-  // 1/4 of a column of the square for two edges at n = 4 (supersample 2, and
-  // multisampling at supersample 2), and 1/8 at n = 8. Point sampling moves a
-  // whole column of the square at once when an edge crosses a pixel centre.
+  // A square 8.5 px wide textured with one-texel black/white stripes (one texel
+  // per pixel: the hardest case) moves sideways in steps of 1/16 px over two
+  // pixels. Its exact integral is its area times the texture mean, whatever the
+  // position. Integrating pixels err only at its two vertical edges: coverage is
+  // quantised to the n sample columns of a pixel (1/(2n) px per edge, at a texel
+  // value of up to twice the mean), and multisampling shades an edge pixel once
+  // at its centre. Bound: 2/n columns of the square (n = 4: supersample 2,
+  // multisample 2, supersample 4; n = 8: multisample 4, whose 2 x 2 rendered
+  // pixels per output pixel have 4 distinct columns each), and no step between
+  // neighbouring positions above 1/2 column. Point sampling jumps by almost a
+  // whole column when an edge crosses a pixel centre (8 vs 9 columns covered).
   Renderer& r = SharedRenderer();
-  const int res = 32, side_px = 8, texels = 8;
+  const int res = 32, texels = 8;
+  const double side_px = 8.5;
   const double dist = 1.0, px_m = 2.0 * dist / res;  // fov 90 deg
   r.LoadScene(StripedSquareScene(side_px * px_m, dist, texels));
-  // Mean of the stripes is 127.5; one column of the square is side_px pixels.
-  const double column = side_px * 127.5;
-  struct Case {
-    PixelIntegration integration;
-    int supersample;
-    double bound_columns;  // largest allowed |sum - mean sum| / column
-  };
-  for (const Case& c : {Case{PixelIntegration::kMultisample, 2, 0.25},
-                        Case{PixelIntegration::kMultisample, 4, 0.125},
-                        Case{PixelIntegration::kSupersample, 4, 0.125}}) {
+  const double column = side_px * 127.5;  // one pixel column of the square at the mean
+  auto sums_for = [&](PixelIntegration integration, int supersample) {
     CameraSpec spec;
     spec.resolution_px = res;
     spec.fov_deg = 90.0;
-    spec.integration = c.integration;
-    spec.supersample = c.supersample;
+    spec.integration = integration;
+    spec.supersample = supersample;
     std::vector<double> sums;
     for (int step = 0; step <= 32; ++step) {
       const double shift_px = step / 16.0;
-      sums.push_back(Sum(r.Render(spec, CameraPose::Planar({shift_px * px_m, 0, 0}, 0.0))));
+      sums.push_back(Sum(r.Render(spec, CameraPose::Planar({shift_px * px_m, 0, 0}, 0.0))) /
+                     column);
     }
-    const double mean = std::accumulate(sums.begin(), sums.end(), 0.0) / sums.size();
-    // The mean itself is the area times the texture mean (texels: 8 px x 8 px).
-    EXPECT_NEAR(mean / column, side_px, 0.1) << "supersample " << c.supersample;
+    return sums;
+  };
+  auto max_step = [](const std::vector<double>& v) {
+    double m = 0.0;
+    for (std::size_t i = 1; i < v.size(); ++i) m = std::max(m, std::abs(v[i] - v[i - 1]));
+    return m;
+  };
+  struct Case {
+    PixelIntegration integration;
+    int supersample;
+    int columns_per_pixel;
+  };
+  for (const Case& c :
+       {Case{PixelIntegration::kMultisample, 2, 4}, Case{PixelIntegration::kMultisample, 4, 8},
+        Case{PixelIntegration::kSupersample, 2, 4}, Case{PixelIntegration::kSupersample, 4, 4}}) {
+    const bool msaa = c.integration == PixelIntegration::kMultisample;
+    const std::vector<double> sums = sums_for(c.integration, c.supersample);
     for (std::size_t i = 0; i < sums.size(); ++i) {
-      // 8-bit rounding of each partly covered pixel adds up to 0.5 per edge pixel.
-      EXPECT_NEAR(sums[i] / column, mean / column, c.bound_columns + 2 * side_px * 0.5 / column)
-          << "step " << i << " supersample " << c.supersample;
+      EXPECT_NEAR(sums[i], side_px, 2.0 / c.columns_per_pixel)
+          << "step " << i << (msaa ? " multisample " : " supersample ") << c.supersample;
     }
+    EXPECT_LT(max_step(sums), 0.5) << (msaa ? "multisample " : "supersample ") << c.supersample;
   }
-  // The comparison can fail: point sampling jumps by about a column.
-  CameraSpec point;
-  point.resolution_px = res;
-  point.supersample = 1;
-  double lo = 1e30, hi = -1e30;
-  for (int step = 0; step <= 32; ++step) {
-    const double s = Sum(r.Render(point, CameraPose::Planar({step / 16.0 * px_m, 0, 0}, 0.0)));
-    lo = std::min(lo, s);
-    hi = std::max(hi, s);
-  }
-  EXPECT_GT((hi - lo) / column, 0.9);
+  // The comparisons can fail: point sampling jumps.
+  EXPECT_GT(max_step(sums_for(PixelIntegration::kSupersample, 1)), 0.75);
+  EXPECT_GT(max_step(sums_for(PixelIntegration::kMultisample, 1)), 0.75);
 }
 
 class DefaultSceneTest : public ::testing::Test {

@@ -10,6 +10,7 @@
 #include <numbers>
 #include <numeric>
 #include <thread>
+#include <tuple>
 
 namespace beeloop::environment {
 namespace {
@@ -109,11 +110,22 @@ TEST(RendererTest, SquareCoversTheExpectedPixels) {
   Renderer& r = SharedRenderer();
   const double side = 0.4, dist = 1.5;
   r.LoadScene(RectScene("square", {{-side / 2, side / 2, -side / 2, side / 2, dist}}));
-  for (const auto& [fov, res] :
-       std::vector<std::pair<double, int>>{{60, 64}, {90, 64}, {90, 50}, {110, 128}, {70, 33}}) {
+  // Multisampling at supersample 2 has 4 sample columns (and rows) per pixel
+  // like supersample 4, so the same bounds apply.
+  for (const auto& [fov, res, integration] : std::vector<std::tuple<double, int, PixelIntegration>>{
+           {60, 64, PixelIntegration::kSupersample},
+           {90, 64, PixelIntegration::kSupersample},
+           {90, 50, PixelIntegration::kSupersample},
+           {110, 128, PixelIntegration::kSupersample},
+           {70, 33, PixelIntegration::kSupersample},
+           {60, 64, PixelIntegration::kMultisample},
+           {90, 50, PixelIntegration::kMultisample},
+           {70, 33, PixelIntegration::kMultisample}}) {
     CameraSpec spec;
     spec.fov_deg = fov;
     spec.resolution_px = res;
+    spec.integration = integration;
+    if (integration == PixelIntegration::kMultisample) spec.supersample = 2;
     const Image img = r.Render(spec, CameraPose::Planar(Eigen::Vector3d::Zero(), 0.0));
     ASSERT_EQ(img.width(), res);
     ASSERT_EQ(img.channels(), 3);
@@ -346,6 +358,13 @@ TEST_F(DefaultSceneTest, RendersAreDeterministic) {
   const Image b = r.Render(spec, pose);
   ASSERT_EQ(a.size_bytes(), b.size_bytes());
   EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size_bytes()));
+  CameraSpec msaa = spec;
+  msaa.integration = PixelIntegration::kMultisample;
+  msaa.supersample = 2;
+  const Image m1 = r.Render(msaa, pose);
+  (void)r.Render(spec, pose);
+  const Image m2 = r.Render(msaa, pose);
+  EXPECT_EQ(0, std::memcmp(m1.data(), m2.data(), m1.size_bytes()));
   // A different pose gives a different image (the comparison can fail).
   const Image c = r.Render(spec, CameraPose::Planar({0.12, 0.0, 0.5}, 3.0 * kDeg));
   EXPECT_NE(0, std::memcmp(a.data(), c.data(), a.size_bytes()));

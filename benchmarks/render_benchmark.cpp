@@ -72,11 +72,20 @@ BENCHMARK(BM_Render)->Arg(32)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMic
 void BM_RenderSupersample4(benchmark::State& state) {
   Run(state, Downsample::kAuto, 4, PixelIntegration::kSupersample);
 }
+void BM_RenderSupersample2(benchmark::State& state) {
+  Run(state, Downsample::kAuto, 2, PixelIntegration::kSupersample);
+}
 void BM_RenderMultisample2(benchmark::State& state) {
   Run(state, Downsample::kAuto, 2, PixelIntegration::kMultisample);
 }
 void BM_RenderPointSampled(benchmark::State& state) { Run(state, Downsample::kAuto, 1); }
 BENCHMARK(BM_RenderSupersample4)
+    ->Arg(32)
+    ->Arg(64)
+    ->Arg(128)
+    ->Arg(256)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_RenderSupersample2)
     ->Arg(32)
     ->Arg(64)
     ->Arg(128)

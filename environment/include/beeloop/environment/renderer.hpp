@@ -59,8 +59,8 @@ enum class PixelIntegration {
 struct CameraSpec {
   int resolution_px = 64;  ///< width = height, 1..4096
   double fov_deg = 90.0;   ///< full angle across the image, (0, 170)
-  /// Pixel integration: each output pixel is the exact box average of
-  /// supersample x supersample point samples (1 = point sampling), 1..8.
+  /// Pixel integration: supersample x supersample samples per output pixel
+  /// (1 = point sampling), 1..8; how they are taken: `integration`.
   int supersample = 4;
   double near_m = 0.01;
   double far_m = 100.0;

@@ -23,6 +23,10 @@ constexpr beeloop::ParamSpec kParams[] = {
      "EGL platform: a GPU through EGL devices, or Mesa surfaceless (llvmpipe); auto tries both"},
     {"downsample", beeloop::ParamType::kString, "", "\"auto\"", kNaN, kNaN, "auto|gpu|cpu",
      "Where pixel integration averages the supersampled frame (identical bytes either way)"},
+    {"pixel_integration", beeloop::ParamType::kString, "", "\"supersample\"", kNaN, kNaN,
+     "supersample|multisample",
+     "supersample: shade every sample and box-average (fastest on llvmpipe); multisample: MSAA "
+     "coverage with trilinear textures (cheap on GPUs)"},
     {"wind", beeloop::ParamType::kString, "", "\"impulse\"", kNaN, kNaN,
      "none|constant|impulse|step", "Gust shape (paper Fig. 5): 1-cos rise, then fall or hold"},
     {"wind_start_s", beeloop::ParamType::kDouble, "s", "2", 0, kNaN, nullptr, "Gust onset t0"},
@@ -79,6 +83,9 @@ class MeadowPlugin final : public beeloop::IEnvironment {
       std::fprintf(stderr, "meadow: renderer %s\n", renderer_->Description().c_str());
     }
     renderer_->LoadScene(scene_);
+    integration_ = p.GetString("pixel_integration") == "multisample"
+                       ? env::PixelIntegration::kMultisample
+                       : env::PixelIntegration::kSupersample;
     scene_path_ = scene_path.string();
   }
   beeloop::Wind DoWindAt(double t_s, const beeloop::BodyState&) override {
@@ -95,6 +102,7 @@ class MeadowPlugin final : public beeloop::IEnvironment {
     spec.resolution_px = camera.width_px;
     spec.fov_deg = camera.fov_deg;
     spec.supersample = camera.supersample;
+    spec.integration = integration_;
     renderer_->RenderInto(
         spec,
         env::CameraPose::Planar({pose.x_world_m, pose.y_world_m, pose.z_world_m}, pose.psi_rad),
@@ -112,6 +120,7 @@ class MeadowPlugin final : public beeloop::IEnvironment {
   std::unique_ptr<env::Renderer> renderer_;
   std::string backend_name_;
   std::string scene_path_;
+  env::PixelIntegration integration_ = env::PixelIntegration::kSupersample;
 };
 BEELOOP_REGISTER_CLASS(beeloop::IEnvironment, MeadowPlugin, "meadow",
                        "OpenGL world (skybox, height-map ground, 3DS flowers) and 1-cos gusts",

@@ -21,8 +21,9 @@ constexpr beeloop::ParamSpec kParams[] = {
      "Side of the square (virtual) pixel array before binning (Table I: 32..256)"},
     {"fov_deg", beeloop::ParamType::kDouble, "deg", "90", 1, 170, nullptr,
      "Full field of view of the pinhole lens (Table I: 70, 90, 110)"},
-    {"supersample", beeloop::ParamType::kInt, "", "4", 1, 8, nullptr,
-     "Pixel integration: rendered samples per pixel along each axis"},
+    {"supersample", beeloop::ParamType::kInt, "", "2", 1, 8, nullptr,
+     "Pixel integration: rendered samples per pixel along each axis (2: 0.35 ms per 64 px frame "
+     "on llvmpipe, 4: 0.94 ms; docs/environment.md)"},
     {"bin_rows", beeloop::ParamType::kInt, "px", "1", 1, 8, nullptr,
      "Superpixel binning M (1, 2, 4, 8)"},
     {"bin_cols", beeloop::ParamType::kInt, "px", "1", 1, 8, nullptr,
@@ -98,7 +99,7 @@ class VirtualFireflyPlugin final : public beeloop::ISensor {
   }
 
   sensors::FireflyConfig config_;
-  int supersample_ = 4;
+  int supersample_ = 2;
   std::shared_ptr<const sensors::IntensityLut> lut_;
   std::string lut_path_;
   std::unique_ptr<sensors::FireflyModel> model_;

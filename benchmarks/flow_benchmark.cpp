@@ -1,7 +1,7 @@
 // Time per frame and mean-flow error of every flow algorithm, with OpenCV's
 // dense methods as baselines, on one core (cv::setNumThreads(1)).
 //
-//   build-flow/benchmarks/flow_benchmark --benchmark_min_time=0.2
+//   build/release/bin/flow_benchmark --benchmark_min_time=0.2
 //
 // Every benchmark measures the same exactly-rendered pair per size: the
 // analytic texture (seed 2024) moved by (0.8, -0.5) px. Counters: px (pixels

@@ -187,8 +187,8 @@ TEST_P(ClosedLoopTest, RejectsGustWithPerfectState) {
   const LoopResult r = RunLoop(controller, loop_hz, gust);
   ASSERT_TRUE(r.finite);
   // The gust peaks at 3 m/s; a hovering controller keeps the bee well below the wind speed.
-  EXPECT_LT(r.max_abs_xdot_mps, 0.5);
-  EXPECT_GT(r.max_abs_xdot_mps, 0.1);  // the gust does push: the metric is not vacuous
+  // docs/control.md records 0.202-0.204 m/s for every rate and gust shape here.
+  EXPECT_NEAR(r.max_abs_xdot_mps, 0.203, 0.03);
   EXPECT_LT(r.converged_at_s, 8.0);
   EXPECT_LT(r.saturated_fraction, 0.02);
   EXPECT_LT(std::abs(r.final_state.xdot_world_mps), 1e-3);

@@ -11,7 +11,13 @@ void ExpectAgree(const physics::BodyParameters& p) {
   ASSERT_EQ(numeric.A.rows(), 6);
   ASSERT_EQ(numeric.B.cols(), 2);
   EXPECT_LT((analytic.A - numeric.A).cwiseAbs().maxCoeff(), 1e-6 * analytic.A.norm());
-  EXPECT_LT((analytic.B - numeric.B).cwiseAbs().maxCoeff(), 1e-6 * analytic.B.norm());
+  // B's columns differ by six orders of magnitude (1/m vs 1/I_zz): compare each against its
+  // own scale, so that a spurious entry in the thrust column cannot hide under 1/I_zz.
+  for (int c = 0; c < 2; ++c) {
+    EXPECT_LT((analytic.B.col(c) - numeric.B.col(c)).cwiseAbs().maxCoeff(),
+              1e-6 * analytic.B.col(c).norm())
+        << "column " << c;
+  }
   // Column by column too: the 1/m entry is 1e-6 of the 1/I_zz one.
   EXPECT_NEAR(numeric.B(kXDot, 0), 1.0 / p.mass_kg, 1e-6 / p.mass_kg);
   EXPECT_NEAR(numeric.B(kPsiDot, 1), 1.0 / p.inertia_zz_kgm2, 1e-6 / p.inertia_zz_kgm2);

@@ -97,8 +97,11 @@ bool EglContext::TryDisplay(EGLDisplay display, std::string& error) {
   EGLContext ctx = eglCreateContext(display, config, EGL_NO_CONTEXT, ctx_attribs);
   if (ctx == EGL_NO_CONTEXT) return give_up("eglCreateContext(OpenGL 3.3 core) failed");
   if (eglMakeCurrent(display, EGL_NO_SURFACE, EGL_NO_SURFACE, ctx) != EGL_TRUE) {
+    // Read the error before eglDestroyContext resets it to EGL_SUCCESS.
+    const std::string why =
+        "eglMakeCurrent without a surface failed (" + EglErrorName(eglGetError()) + ")";
     eglDestroyContext(display, ctx);
-    return give_up("eglMakeCurrent without a surface failed");
+    return give_up(why);
   }
   ++users;
   display_ = display;

@@ -542,8 +542,9 @@ struct Renderer::Impl {
       glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, ms_depth);
       GLint got = 0;
       glGetIntegerv(GL_SAMPLES, &got);
-      if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE || got != samples) {
-        throw std::runtime_error("Renderer: expected a complete " + std::to_string(samples) +
+      // A driver may allocate more samples than asked for (GL spec), never fewer.
+      if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE || got < samples) {
+        throw std::runtime_error("Renderer: expected a complete >= " + std::to_string(samples) +
                                  "-sample framebuffer of " + std::to_string(big) +
                                  " px, found one with " + std::to_string(got) + " samples");
       }
@@ -705,6 +706,15 @@ void Renderer::LoadScene(const SceneDescription& scene) {
   Impl& r = *impl_;
   r.egl->MakeCurrent();
   r.DeleteScene();
+  // A scene that fails part-way (an unreadable texture, mismatched sky faces)
+  // leaves no half-loaded scene behind: the renderer is left empty instead.
+  struct DeleteUnlessLoaded {
+    Impl& r;
+    bool loaded = false;
+    ~DeleteUnlessLoaded() {
+      if (!loaded) r.DeleteScene();
+    }
+  } guard{r};
   r.background = scene.background_rgb.cast<float>();
   std::map<std::filesystem::path, GLuint> textures;
   auto texture_for = [&](const std::filesystem::path& file, const std::string& what) -> GLuint {
@@ -818,6 +828,7 @@ void Renderer::LoadScene(const SceneDescription& scene) {
   }
 
   CheckGl("LoadScene");
+  guard.loaded = true;
 }
 
 beeloop::Image Renderer::Render(const CameraSpec& spec, const CameraPose& pose) {
@@ -842,8 +853,8 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
         "supersample <= 8192, found " +
         std::to_string(spec.supersample));
   }
-  if (!(spec.near_m > 0.0 && spec.far_m > spec.near_m)) {
-    throw std::invalid_argument("Render: expected 0 < near_m < far_m, found near_m " +
+  if (!(spec.near_m > 0.0 && spec.far_m > spec.near_m && std::isfinite(spec.far_m))) {
+    throw std::invalid_argument("Render: expected 0 < near_m < far_m < inf, found near_m " +
                                 std::to_string(spec.near_m) + ", far_m " +
                                 std::to_string(spec.far_m));
   }

@@ -54,7 +54,11 @@ class Reader {
   void CheckKeys(const YAML::Node& map, const std::string& context,
                  std::initializer_list<const char*> allowed) const {
     for (const auto& kv : map) {
-      const std::string k = kv.first.as<std::string>();
+      if (!kv.first.IsScalar()) {
+        throw SceneError(Where(kv.first) + ": expected a plain key in " + context + ", found " +
+                         Describe(kv.first));
+      }
+      const std::string k = kv.first.Scalar();
       bool ok = false;
       std::string list;
       for (const char* a : allowed) {

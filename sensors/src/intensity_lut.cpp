@@ -322,6 +322,16 @@ IntensityLut IntensityLut::Load(const std::filesystem::path& path) {
   const std::streamoff size = in.tellg();
   in.seekg(0, std::ios::beg);
   if (size < 0) throw std::runtime_error("IntensityLut: '" + path.string() + "': cannot size");
+  // Refuse before allocating: a directory or a wrong multi-GB file is not a LUT.
+  constexpr auto kMaxBytes = static_cast<std::streamoff>(kFixedHeaderBytes + kTableBytes +
+                                                         kChecksumBytes + kMaxProvenanceBytes);
+  if (size > kMaxBytes || std::filesystem::is_directory(path)) {
+    throw std::runtime_error(
+        "IntensityLut: '" + path.string() + "': expected a LUT file of at most " +
+        std::to_string(kMaxBytes) + " bytes, found " +
+        (std::filesystem::is_directory(path) ? std::string("a directory")
+                                             : std::to_string(size) + " bytes"));
+  }
   std::vector<std::uint8_t> bytes(static_cast<std::size_t>(size));
   if (!in.read(reinterpret_cast<char*>(bytes.data()), size)) {
     throw std::runtime_error("IntensityLut: '" + path.string() + "': read failed");

@@ -23,7 +23,7 @@ struct LucasKanadeOptions {
   /// window_px + 2 are skipped.
   int pyramid_levels = 3;
   /// Solve-and-warp iterations at each level, 1..10. After the first, the
-  /// current frame is warped (bilinear) by the mean flow found so far and the
+  /// current frame is warped (Lanczos-3) by the mean flow found so far and the
   /// residual is solved, which removes the linearisation bias.
   int iterations = 2;
 };

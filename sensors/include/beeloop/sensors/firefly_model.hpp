@@ -44,7 +44,7 @@ struct FireflyConfig {
   double fpn_gain_sigma = 0.0;
   /// Temporal (read) noise per superpixel per frame: Gaussian sigma, ADC codes, [0, 64].
   double temporal_noise_sigma_codes = 0.0;
-  /// Seed of both noise streams.
+  /// Seed of the three noise streams (offset, gain, temporal).
   std::uint64_t noise_seed = 0;
 };
 

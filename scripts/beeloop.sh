@@ -12,7 +12,7 @@ mode="${1:-demo}"
 packages=(build-essential cmake ninja-build pkg-config git
   libeigen3-dev libopencv-dev libassimp-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev googletest libbenchmark-dev
-  libcli11-dev libspdlog-dev libfmt-dev
+  libcli11-dev libfmt-dev
   libegl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri libgbm-dev
   python3 python3-matplotlib python3-numpy)
 

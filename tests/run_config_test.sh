@@ -12,4 +12,5 @@ grep -q '"status": "completed"' "$out/metrics.json" || { cat "$out/metrics.json"
 # The resolved configuration reproduces the run byte for byte.
 "$beeloop" run "$out/config.yaml" --set run.plot=false -o "$out/again" -q
 cmp "$out/timeseries.csv" "$out/again/timeseries.csv"
+cmp "$out/metrics.json" "$out/again/metrics.json"
 echo "ok: $config"

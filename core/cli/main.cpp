@@ -6,9 +6,12 @@
 // their own tools (e.g. `beeloop calibrate` is sensors' beeloop-calibrate).
 
 #include <fmt/format.h>
+#include <spawn.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -52,11 +55,22 @@ int Plot(const fs::path& run_dir) {
   // Debian's python3 carries matplotlib (python3-matplotlib); a pyenv shim on PATH may not.
   std::string interpreter =
       python ? python : (fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3");
-  const std::string cmd =
-      fmt::format("'{}' '{}' '{}'", interpreter, script.string(), run_dir.string());
-  int rc = std::system(cmd.c_str());
-  if (rc != 0) {
-    std::cerr << "beeloop plot: " << cmd << " failed (is python3-matplotlib installed?)\n";
+  // An argument vector, not a shell line: run folders may hold any character.
+  std::vector<std::string> args = {interpreter, script.string(), run_dir.string()};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  if (posix_spawnp(&pid, interpreter.c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
+    std::cerr << "beeloop plot: cannot start " << interpreter << "\n";
+    return kExitFailed;
+  }
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    std::cerr << "beeloop plot: " << interpreter << " " << script.string()
+              << " failed (is python3-matplotlib installed?)\n";
     return kExitFailed;
   }
   return kExitOk;
@@ -65,9 +79,12 @@ int Plot(const fs::path& run_dir) {
 int RunCommand(const std::string& config_path, const std::vector<std::string>& overrides,
                const std::string& output_dir, bool quiet) {
   PluginLoader loader;
-  std::vector<std::string> all = overrides;
-  if (!output_dir.empty()) all.push_back("run.output_dir=" + output_dir);
-  beeloop::RunConfig config = beeloop::LoadRunConfig(config_path, all, loader);
+  beeloop::RunConfig config = beeloop::LoadRunConfig(config_path, overrides, loader);
+  if (!output_dir.empty()) {
+    // Set directly, not through --set: a folder name is not YAML.
+    config.run.Set("output_dir", output_dir);
+    config.run.SetOrigin("output_dir", "-o");
+  }
   beeloop::Simulation simulation(std::move(config), loader);
   const std::string mode = simulation.config().run.GetString("progress");
   const bool show = mode == "on" || (mode == "auto" && ::isatty(STDERR_FILENO));
@@ -106,6 +123,10 @@ int RunCommand(const std::string& config_path, const std::vector<std::string>& o
             ? "never"
             : fmt::format("{:.2f} s", m.convergence_time_estimate_s),
         result.output_dir.string());
+  }
+  if (quiet && m.status != "completed") {
+    std::cerr << fmt::format("beeloop run {}: {} ({}), written to {}\n", config_path, m.status,
+                             m.status_message, result.output_dir.string());
   }
   if (simulation.config().run.GetBool("plot")) {
     if (Plot(result.output_dir) != kExitOk) std::cerr << "  (plot skipped)\n";
@@ -252,33 +273,44 @@ std::vector<double> ParsePose(const std::string& text) {
   std::stringstream ss(text);
   std::string item;
   while (std::getline(ss, item, ',')) {
+    std::size_t used = 0;
+    double value = 0;
     try {
-      v.push_back(std::stod(item));
+      value = std::stod(item, &used);
     } catch (...) {
-      throw beeloop::ConfigError(
-          fmt::format("--pose '{}': expected X,Z,PSI numbers (m, m, rad)", text));
+      used = 0;
     }
+    if (used == 0 || used != item.size() || !std::isfinite(value)) {
+      throw beeloop::ConfigError(fmt::format(
+          "--pose '{}': expected X,Z,PSI as finite numbers (m, m, rad), found '{}'", text, item));
+    }
+    v.push_back(value);
   }
-  if (v.size() != 3)
-    throw beeloop::ConfigError(fmt::format("--pose '{}': expected X,Z,PSI (3 numbers)", text));
+  if (v.size() != 3) {
+    throw beeloop::ConfigError(
+        fmt::format("--pose '{}': expected X,Z,PSI (3 numbers), found {}", text, v.size()));
+  }
   return v;
 }
 
 int RenderCommand(const std::string& config_path, const std::vector<std::string>& poses,
                   const std::string& out_dir, const std::vector<std::string>& overrides) {
+  std::vector<std::vector<double>> parsed;
+  for (const auto& text : poses) parsed.push_back(ParsePose(text));  // all checked before any work
   PluginLoader loader;
   beeloop::RunConfig config = beeloop::LoadRunConfig(config_path, overrides, loader);
   auto env = loader.Create<beeloop::IEnvironment>(config.slots.at("environment").plugin);
   auto sensor = loader.Create<beeloop::ISensor>(config.slots.at("sensor").plugin);
-  env->Configure(config.slots.at("environment").params);
-  sensor->Configure(config.slots.at("sensor").params);
+  beeloop::ConfigureSlot(*env, config, "environment");
+  beeloop::ConfigureSlot(*sensor, config, "sensor");
   beeloop::RunContext ctx;
   env->Start(ctx);
   sensor->Start(ctx);
   fs::create_directories(out_dir);
   int index = 0;
-  for (const auto& text : poses) {
-    auto v = ParsePose(text);
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    const std::string& text = poses[i];
+    const auto& v = parsed[i];
     beeloop::Pose pose{v[0], 0, v[1], v[2]};
     beeloop::Image rgb;
     env->Render(sensor->Camera(), pose, &rgb);
@@ -386,10 +418,10 @@ int main(int argc, char** argv) {
     if (*validate) {
       PluginLoader loader;
       auto config = beeloop::LoadRunConfig(config_path, overrides, loader);
-      if (print_resolved)
-        std::cout << beeloop::ResolvedConfigYaml(config);
-      else
-        std::cout << config_path << ": ok\n";
+      if (print_resolved) std::cout << beeloop::ResolvedConfigYaml(config);
+      // Configure every component too: plugins check what a schema cannot express.
+      beeloop::Simulation check(std::move(config), loader);
+      if (!print_resolved) std::cout << config_path << ": ok\n";
       return kExitOk;
     }
     if (*plugins) return PluginsCommand(describe, reference, reference_out);

@@ -66,10 +66,11 @@ def main(run_dir):
     def fmt(v, unit):
         return "never" if v is None else f"{v:.3f} {unit}"
 
+    axis = "Z" if metrics.get("metrics_axis") == "z" else "X"
     lines = [
         f"status: {metrics.get('status', '?')}",
-        f"max |X'| true: {fmt(metrics.get('max_abs_velocity_mps'), 'm/s')}",
-        f"max |X'| estimated: {fmt(metrics.get('max_abs_velocity_estimate_mps'), 'm/s')}",
+        f"max |{axis}'| true: {fmt(metrics.get('max_abs_velocity_mps'), 'm/s')}",
+        f"max |{axis}'| estimated: {fmt(metrics.get('max_abs_velocity_estimate_mps'), 'm/s')}",
         f"convergence true: {fmt(metrics.get('convergence_time_s'), 's')}",
         f"convergence estimated: {fmt(metrics.get('convergence_time_estimate_s'), 's')}",
     ]

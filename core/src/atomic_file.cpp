@@ -31,10 +31,12 @@ void WriteFileAtomically(const std::filesystem::path& path, std::string_view con
     p += n;
     left -= static_cast<std::size_t>(n);
   }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    int err = errno;
+  const int sync_error = ::fsync(fd) != 0 ? errno : 0;
+  const int close_error = ::close(fd) != 0 ? errno : 0;  // always close, even after a failed fsync
+  if (sync_error != 0 || close_error != 0) {
     ::unlink(tmp.c_str());
-    throw Error(fmt::format("cannot flush {}: {}", tmp, std::strerror(err)));
+    throw Error(fmt::format("cannot flush {}: {}", tmp,
+                            std::strerror(sync_error != 0 ? sync_error : close_error)));
   }
   if (::rename(tmp.c_str(), path.c_str()) != 0) {
     int err = errno;

@@ -59,10 +59,14 @@ void Component::Start(const RunContext& context) {
     throw;
   }
   state_ = LifecycleState::kRunning;
+  started_ = true;
 }
 
 void Component::Stop() {
-  if (state_ != LifecycleState::kRunning) return;
+  // A component that failed mid-run still gets DoStop, so it can release
+  // hardware; one that never started has nothing to stop.
+  if (state_ != LifecycleState::kRunning && !(state_ == LifecycleState::kError && started_)) return;
+  started_ = false;
   try {
     DoStop();
   } catch (...) {

@@ -4,7 +4,9 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <set>
@@ -192,8 +194,13 @@ ParameterSet Validate(const YAML::Node& map, const std::vector<ParamInfo>& schem
   ParameterSet out;
   std::vector<std::string> names;
   for (const auto& p : schema) names.push_back(p.name);
+  std::set<std::string> seen;
   for (const auto& kv : map) {
     const std::string key = kv.first.Scalar();
+    // yaml-cpp keeps the first of two equal keys; a silently ignored line is worse than an error.
+    if (!seen.insert(key).second) {
+      Fail(file, kv.first.Mark(), fmt::format("{}: key '{}' appears twice", section, key));
+    }
     if (skip.count(key)) continue;
     if (std::find(names.begin(), names.end(), key) == names.end()) {
       Fail(file, kv.first.Mark(),
@@ -230,6 +237,9 @@ ParameterSet Validate(const YAML::Node& map, const std::vector<ParamInfo>& schem
 YAML::Node ParseFile(const fs::path& path) {
   const std::string file = path.string();
   std::error_code ec;
+  if (fs::is_directory(path, ec)) {
+    throw ConfigError(fmt::format("{}: expected a YAML file, found a directory", file));
+  }
   if (!fs::is_regular_file(path, ec)) {
     throw ConfigError(fmt::format("{}: cannot read: no such file", file));
   }
@@ -243,6 +253,9 @@ YAML::Node ParseFile(const fs::path& path) {
                                   file, size, kMaxConfigBytes));
   }
   std::ifstream in(path, std::ios::binary);
+  if (!in.is_open()) {
+    throw ConfigError(fmt::format("{}: cannot read: {}", file, std::strerror(errno)));
+  }
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   // Find binary garbage before yaml-cpp does: it reports it poorly.
   int line = 1, column = 1;
@@ -305,6 +318,9 @@ void ApplyOverride(YAML::Node& root, const std::string& text, const std::string&
   const std::string section = text.substr(0, dot);
   const std::string key = text.substr(dot + 1, eq - dot - 1);
   const std::string value = text.substr(eq + 1);
+  if (section == "run" && (!root["run"].IsDefined() || root["run"].IsNull())) {
+    root["run"] = YAML::Node(YAML::NodeType::Map);  // `run` is optional in the file
+  }
   if (!root[section].IsDefined() || !root[section].IsMap()) {
     throw ConfigError(fmt::format("--set '{}': {} has no section '{}'", text, file, section));
   }
@@ -370,8 +386,12 @@ RunConfig LoadRunConfig(const fs::path& path, const std::vector<std::string>& ov
 
   std::vector<std::string> sections = {"run"};
   for (const auto& s : SlotNames()) sections.push_back(s);
+  std::set<std::string> seen_sections;
   for (const auto& kv : root) {
     const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : std::string("?");
+    if (!seen_sections.insert(key).second) {
+      Fail(file, kv.first.Mark(), fmt::format("section '{}' appears twice", key));
+    }
     if (std::find(sections.begin(), sections.end(), key) == sections.end()) {
       Fail(file, kv.first.Mark(),
            fmt::format("unknown section '{}'{}; expected: {}", key, Suggest(key, sections),
@@ -389,6 +409,16 @@ RunConfig LoadRunConfig(const fs::path& path, const std::vector<std::string>& ov
          fmt::format("run: expected a mapping of settings, found {}", Found(run)));
   }
   config.run = Validate(run, RunSettingsSchema(), file, "run", {});
+  {
+    const double ticks =
+        std::round(config.run.GetDouble("duration_s") * config.run.GetDouble("loop_rate_hz"));
+    if (ticks < 1 || ticks > 1e9) {
+      throw ConfigError(fmt::format(
+          "{}: run.duration_s: expected between one loop period ({} s) and 1e9 periods, found {} s",
+          config.run.Origin("duration_s"), 1.0 / config.run.GetDouble("loop_rate_hz"),
+          config.run.GetDouble("duration_s")));
+    }
+  }
 
   for (const auto& slot : SlotNames()) {
     YAML::Node node = root[slot];

@@ -193,6 +193,12 @@ void PluginLoader::LoadLibrary(const fs::path& path) {
     info.summary = SafeString(c.summary);
     info.requires_real_time = c.requires_real_time != 0;
     info.library_path = canonical;
+    for (const auto& other : found) {
+      if (other.slot == info.slot && other.name == info.name) {
+        mismatch(fmt::format("class list of slot {}", info.slot), "unique class names",
+                 fmt::format("'{}' registered twice", info.name));
+      }
+    }
     if (!IsKnownSlot(info.slot)) {
       mismatch(fmt::format("slot of class '{}'", info.name),
                "one of environment, sensor, flow, controller, plant",
@@ -239,7 +245,7 @@ void PluginLoader::Scan() {
   }
 }
 
-const std::vector<ClassInfo>& PluginLoader::Classes() {
+const std::deque<ClassInfo>& PluginLoader::Classes() {
   Scan();
   return classes_;
 }

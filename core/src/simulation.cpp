@@ -74,9 +74,12 @@ std::string JsonMetadata(const std::vector<MetadataEntry>& entries, const std::s
   for (std::size_t i = 0; i < entries.size(); ++i) {
     const auto& e = entries[i];
     out += fmt::format("{}\n{}  {}: ", i ? "," : "", indent, JsonString(e.key));
+    const bool matrix =
+        e.rows > 1 && e.cols > 0 &&
+        static_cast<std::size_t>(e.rows) * static_cast<std::size_t>(e.cols) == e.values.size();
     if (e.values.empty()) {
       out += JsonString(e.text);
-    } else if (e.rows <= 1) {
+    } else if (!matrix) {  // a flat list (also when a plugin's rows x cols do not match)
       std::vector<std::string> items;
       for (double v : e.values) items.push_back(JsonNum(v));
       out += fmt::format("[{}]", fmt::join(items, ", "));
@@ -161,6 +164,23 @@ const std::vector<std::string>& TimeSeriesColumns() {
   return kColumns;
 }
 
+void ConfigureSlot(Component& component, const RunConfig& config, const std::string& slot) {
+  const SlotConfig& sc = config.slots.at(slot);
+  try {
+    component.Configure(sc.params);
+  } catch (const ParameterError& e) {
+    throw PluginError(
+        PluginError::Kind::kConfigureFailed,
+        fmt::format("{}: {} plugin '{}' rejected parameter '{}' ({}): {}", config.source.string(),
+                    slot, sc.plugin, e.key(), sc.params.Origin(e.key()), e.what()));
+  } catch (const std::exception& e) {
+    // Not a rejected value but a failure of the machine (no EGL, no device,
+    // out of memory): a failed run, not bad input.
+    throw Error(fmt::format("{}: {} plugin '{}' failed to configure: {}", config.source.string(),
+                            slot, sc.plugin, e.what()));
+  }
+}
+
 std::uint64_t DeriveSeed(std::uint64_t run_seed, const std::string& slot) {
   std::uint64_t h = 1469598103934665603ULL;  // FNV-1a of the slot name
   for (unsigned char c : slot) h = (h ^ c) * 1099511628211ULL;
@@ -178,6 +198,9 @@ double ConvergenceTime(const std::vector<double>& t_s, const std::vector<double>
   for (std::size_t i = 1; i < n; ++i) {
     if (std::abs(v[i]) > std::abs(v[peak])) peak = i;
   }
+  // Never disturbed past the threshold: converged from the first sample on
+  // (if the record is long enough to show it).
+  if (std::abs(v[peak]) < threshold) peak = 0;
   // Walk backwards keeping the time the current run of sub-threshold samples ends.
   double quiet_until = kNaN;  // time of the last sample of the current quiet run
   double answer = kNaN;
@@ -200,19 +223,7 @@ Simulation::Simulation(RunConfig config, PluginLoader& loader) : config_(std::mo
   plant_ = loader.Create<IPlant>(config_.slots.at("plant").plugin);
 
   auto configure = [&](Component& component, const std::string& slot) {
-    const SlotConfig& sc = config_.slots.at(slot);
-    try {
-      component.Configure(sc.params);
-    } catch (const ParameterError& e) {
-      throw PluginError(PluginError::Kind::kConfigureFailed,
-                        fmt::format("{}: {} plugin '{}' rejected parameter '{}' ({}): {}",
-                                    config_.source.string(), slot, sc.plugin, e.key(),
-                                    sc.params.Origin(e.key()), e.what()));
-    } catch (const std::exception& e) {
-      throw PluginError(PluginError::Kind::kConfigureFailed,
-                        fmt::format("{}: {} plugin '{}' failed to configure: {}",
-                                    config_.source.string(), slot, sc.plugin, e.what()));
-    }
+    ConfigureSlot(component, config_, slot);
   };
   configure(*environment_, "environment");
   configure(*sensor_, "sensor");
@@ -232,6 +243,7 @@ Simulation::Simulation(RunConfig config, PluginLoader& loader) : config_(std::mo
   substeps_ = std::max(substeps_, 1);
   context_.plant_step_s = context_.loop_period_s / substeps_;
   latency_steps_ = std::llround(run.GetDouble("latency_s") / context_.plant_step_s);
+
   context_.real_time = real_time_;
 }
 
@@ -297,21 +309,16 @@ RunResult Simulation::Run(const Progress& progress) {
     ctx.seed = DeriveSeed(seed, slot);
     c.Start(ctx);
   };
-  start(*environment_, "environment");
-  start(*sensor_, "sensor");
-  start(*plant_, "plant");
-  calibrated_ = false;
-  if (controller_->WantsFlowGainCalibration() && run.GetString("calibrate_flow_gain") == "auto") {
-    gain_ = CalibrateFlowGain();
-    controller_->SetFlowGain(gain_);
-    calibrated_ = true;
-  }
-  start(*flow_, "flow");
-  start(*controller_, "controller");
 
-  const BodyState initial = plant_->State();
+  BodyState initial{};
   std::vector<double> rows;
-  rows.reserve(static_cast<std::size_t>(ticks / record_every + 2) * kColumnCount);
+  // Metrics use every tick, whatever record_every thins the file to.
+  std::vector<double> metric_t, metric_v, metric_v_est;
+  const auto expected_rows = static_cast<std::size_t>(std::min<std::int64_t>(ticks, 1 << 22));
+  rows.reserve((expected_rows / record_every + 2) * kColumnCount);
+  metric_t.reserve(expected_rows);
+  metric_v.reserve(expected_rows);
+  metric_v_est.reserve(expected_rows);
   std::deque<std::pair<std::int64_t, Command>> pending;  // (apply at plant step, command)
   Command applied{};
   bool have_command = false;
@@ -320,12 +327,33 @@ RunResult Simulation::Run(const Progress& progress) {
   timing.busy_min_s = std::numeric_limits<double>::infinity();
   double lateness_sum = 0, busy_sum = 0, sensor_sum = 0, flow_sum = 0, ctrl_sum = 0, plant_sum = 0;
   std::string failure;
-  const double wall_start = MonotonicNow();
+  double wall_start = MonotonicNow();
   double last_progress = wall_start;
   std::int64_t k = 0;
   PlantStatus status = PlantStatus::kOk;
 
+  // Everything from the first Start on is inside the try: whatever throws,
+  // every started component is stopped and what was recorded is written.
   try {
+    start(*environment_, "environment");
+    start(*sensor_, "sensor");
+    start(*plant_, "plant");
+    calibrated_ = false;
+    if (controller_->WantsFlowGainCalibration() && run.GetString("calibrate_flow_gain") == "auto") {
+      gain_ = CalibrateFlowGain();
+      controller_->SetFlowGain(gain_);
+      calibrated_ = true;
+      // Restart the sensor so that its noise streams begin at the run's seed:
+      // the calibration settings must not change the run's sensor noise.
+      sensor_->Stop();
+      start(*sensor_, "sensor");
+    }
+    start(*flow_, "flow");
+    start(*controller_, "controller");
+    initial = plant_->State();
+    wall_start = MonotonicNow();
+    last_progress = wall_start;
+
     for (; k < ticks && status == PlantStatus::kOk; ++k) {
       const double t = static_cast<double>(k) * T;
       if (real_time_) {
@@ -368,6 +396,14 @@ RunResult Simulation::Run(const Progress& progress) {
       }
       const Wind wind_now = environment_->WindAt(t, state);
 
+      {
+        const double c = std::cos(estimate.psi_rad), s = std::sin(estimate.psi_rad);
+        metric_t.push_back(t);
+        metric_v.push_back(axis == 'x' ? state.xdot_world_mps : state.zdot_world_mps);
+        metric_v_est.push_back(axis == 'x'
+                                   ? estimate.xdot_body_mps * s + estimate.ydot_body_mps * c
+                                   : estimate.xdot_body_mps * c - estimate.ydot_body_mps * s);
+      }
       if (k % record_every == 0) {
         const double c = std::cos(estimate.psi_rad), s = std::sin(estimate.psi_rad);
         double r[kColumnCount];
@@ -411,8 +447,8 @@ RunResult Simulation::Run(const Progress& progress) {
           applied = pending.front().second;
           pending.pop_front();
         }
-        const double ts = t + j * dt;
-        const Wind wind = environment_->WindAt(ts, plant_->State());
+        // The first step uses the wind already sampled (and recorded) for this tick.
+        const Wind wind = j == 0 ? wind_now : environment_->WindAt(t + j * dt, plant_->State());
         status = plant_->Step(dt, applied, wind);
       }
       const double t4 = MonotonicNow();
@@ -461,13 +497,10 @@ RunResult Simulation::Run(const Progress& progress) {
   timing.plant_mean_s = plant_sum / n;
   result.timing = timing;
 
-  // Section IV metrics from the recorded series.
-  std::vector<double> t_s, v, v_est;
-  for (std::size_t i = 0; i + kColumnCount <= rows.size(); i += kColumnCount) {
-    t_s.push_back(rows[i + kT]);
-    v.push_back(rows[i + (axis == 'x' ? kXdot : kZdot)]);
-    v_est.push_back(rows[i + (axis == 'x' ? kEstXdot : kEstZdot)]);
-  }
+  // Section IV metrics from every tick.
+  const std::vector<double>& t_s = metric_t;
+  const std::vector<double>& v = metric_v;
+  const std::vector<double>& v_est = metric_v_est;
   auto max_abs = [](const std::vector<double>& x) {
     double m = 0;
     for (double e : x) m = std::max(m, std::abs(e));

@@ -148,6 +148,12 @@ TEST_F(ConfigTest, MalformedConfigsGiveLocatedErrorsAndExitCodeTwo) {
       {"slot_not_mapping",
        Replace(v, "plant:\n  plugin: fixture_plant\n", "plant: fixture_plant\n"), ":13:8",
        "expected a mapping"},
+      {"duplicate_key",
+       Replace(v, "  resolution_px: 16\n", "  resolution_px: 16\n  resolution_px: 32\n"), ":9:3",
+       "appears twice"},
+      {"duplicate_section", v + "flow:\n  plugin: fixture_flow\n", ":15:1",
+       "section 'flow' appears twice"},
+      {"too_short", Replace(v, "duration_s: 1.0", "duration_s: 0.001"), ":2:15", "one loop period"},
       {"plugin_in_wrong_slot", Replace(v, "plugin: fixture_flow", "plugin: fixture_plant"),
        ":10:11", "is a plant plugin"},
   };

@@ -122,14 +122,16 @@ TEST_F(SimulationTest, LatencyDelaysTheAppliedCommandByWholeTicks) {
     a.push_back(v[applied]);
   }
   ASSERT_GT(c.size(), 10u);
-  int compared = 0;
-  for (std::size_t k = 3; k < c.size(); ++k) {
-    // applied at tick k (before this tick's plant steps) = command of tick k-2... k-1 window:
-    // the record shows the command in force at the start of tick k, computed at tick k - 2.
+  // The record shows the command in force over the first plant step of tick k:
+  // with two ticks of latency, the one computed at tick k - 2.
+  int differing = 0;
+  for (std::size_t k = 2; k < c.size(); ++k) {
     EXPECT_DOUBLE_EQ(a[k], c[k - 2]) << k;
-    ++compared;
+    if (c[k] != c[k - 2]) ++differing;
   }
-  EXPECT_GT(compared, 0);
+  // The gust makes the commands vary tick to tick, so a latency of 0 or 1
+  // tick would have failed the comparison above.
+  EXPECT_GT(differing, 20);
 }
 
 TEST_F(SimulationTest, RealTimeAccountingReflectsABlockingSensor) {
@@ -185,6 +187,8 @@ TEST(ConvergenceTimeTest, MatchesHandComputedExample) {
   EXPECT_NEAR(ConvergenceTime(t, v, 0.2, 0.5), 1.6, 1e-9);
   // Not enough quiet time before the end of the record: never.
   EXPECT_TRUE(std::isnan(ConvergenceTime(t, v, 0.2, 2.5)));
+  // Never above the threshold at all: converged from the first sample.
+  EXPECT_DOUBLE_EQ(ConvergenceTime(t, v, 2.0, 0.5), 0.0);
 }
 
 TEST(DeriveSeedTest, DiffersPerSlotAndIsStable) {

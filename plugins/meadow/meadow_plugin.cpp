@@ -73,13 +73,14 @@ class MeadowPlugin final : public beeloop::IEnvironment {
                          : down == "cpu" ? env::Downsample::kCpu
                                          : env::Downsample::kAuto;
     // One context per component, created once: a sweep reuses it across runs.
-    if (!renderer_ || backend != backend_name_) {
+    if (!renderer_ || backend != backend_name_ || down != downsample_name_) {
       try {
         renderer_ = env::Renderer::Create(options);
       } catch (const std::exception& e) {
         throw beeloop::ParameterError("backend", e.what());
       }
       backend_name_ = backend;
+      downsample_name_ = down;
       std::fprintf(stderr, "meadow: renderer %s\n", renderer_->Description().c_str());
     }
     renderer_->LoadScene(scene_);
@@ -119,6 +120,7 @@ class MeadowPlugin final : public beeloop::IEnvironment {
   env::SceneDescription scene_;
   std::unique_ptr<env::Renderer> renderer_;
   std::string backend_name_;
+  std::string downsample_name_;
   std::string scene_path_;
   env::PixelIntegration integration_ = env::PixelIntegration::kSupersample;
 };

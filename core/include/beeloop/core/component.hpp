@@ -44,7 +44,9 @@ class Component {
   void Configure(const ParameterSet& params);
   /// Begin a run. Allowed from Configured and Stopped.
   void Start(const RunContext& context);
-  /// End a run. Allowed from Running; a no-op otherwise (so cleanup paths can always call it).
+  /// End a run. Allowed from Running, and from Error after a failure mid-run
+  /// (DoStop then releases what DoStart took); a no-op otherwise, so cleanup
+  /// paths can always call it.
   void Stop();
 
   [[nodiscard]] LifecycleState state() const { return state_; }
@@ -77,6 +79,7 @@ class Component {
   virtual void ResetInterfaceState() {}
 
   LifecycleState state_ = LifecycleState::kUnconfigured;
+  bool started_ = false;  ///< DoStart succeeded and DoStop has not run yet
   RunContext context_;
   std::string name_;
 };

@@ -1,6 +1,7 @@
 #pragma once
 /// Finds plugin libraries, checks their descriptors and creates instances.
 
+#include <deque>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -65,7 +66,8 @@ class PluginLoader {
 
   /// Every class of every loadable library in the search path. Libraries that
   /// fail to load are skipped and listed by ScanErrors().
-  [[nodiscard]] const std::vector<ClassInfo>& Classes();
+  /// A deque: references into it (held by RunConfig) stay valid as libraries are added.
+  [[nodiscard]] const std::deque<ClassInfo>& Classes();
   [[nodiscard]] const std::vector<std::string>& ScanErrors();
 
   /// The class named `name` in `slot`. Throws PluginError(kNotFound) listing
@@ -90,7 +92,7 @@ class PluginLoader {
 
   std::vector<std::filesystem::path> search_path_;
   std::vector<std::shared_ptr<PluginLibrary>> libraries_;
-  std::vector<ClassInfo> classes_;
+  std::deque<ClassInfo> classes_;
   std::vector<std::string> scan_errors_;
   bool scanned_ = false;
 };

@@ -110,6 +110,11 @@ class Simulation {
   FlowGain gain_;
 };
 
+/// Configure one slot's component from the config. A rejected value becomes
+/// PluginError(kConfigureFailed) naming the file, slot, plugin, key and where
+/// the value came from (bad input); any other failure becomes Error (a failed run).
+void ConfigureSlot(Component& component, const RunConfig& config, const std::string& slot);
+
 /// Per-component seed derived from the run seed (SplitMix64 of seed and slot).
 [[nodiscard]] std::uint64_t DeriveSeed(std::uint64_t run_seed, const std::string& slot);
 

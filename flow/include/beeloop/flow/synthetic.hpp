@@ -28,8 +28,10 @@ struct SyntheticTextureOptions {
 };
 
 /// A reproducible random texture T(x, y) = mean + sum_i a_i cos(k_i . p + phi_i).
-/// Same seed and options give the same bytes on every platform (the random
-/// numbers come from std::mt19937_64's raw output, not from distributions).
+/// Same seed and options give the same random parameters on every platform
+/// (std::mt19937_64's raw output, not distributions) and the same bytes with
+/// the same maths library; a libm that rounds cos/pow differently in the last
+/// bit can flip a pixel that sits exactly on a quantisation boundary.
 class SyntheticTexture final {
  public:
   /// @throws std::invalid_argument for out-of-range options.

@@ -174,6 +174,14 @@ beeloop::Image ReadGrey(const std::string& path) {
   return image;
 }
 
+/// Encode a BGR or grey matrix as PNG and write it atomically.
+void WriteEncodedPng(const fs::path& path, const cv::Mat& bgr_or_grey) {
+  std::vector<std::uint8_t> bytes;
+  if (!cv::imencode(".png", bgr_or_grey, bytes)) throw beeloop::Error("PNG encoding failed");
+  beeloop::WriteFileAtomically(
+      path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+}
+
 void WritePng(const fs::path& path, const beeloop::Image& image) {
   cv::Mat m(image.height(), image.width(), image.channels() == 3 ? CV_8UC3 : CV_8UC1,
             const_cast<std::uint8_t*>(image.data()));
@@ -183,10 +191,7 @@ void WritePng(const fs::path& path, const beeloop::Image& image) {
   } else {
     out = m;
   }
-  std::vector<std::uint8_t> bytes;
-  if (!cv::imencode(".png", out, bytes)) throw beeloop::Error("PNG encoding failed");
-  beeloop::WriteFileAtomically(
-      path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+  WriteEncodedPng(path, out);
 }
 
 /// Build a one-slot parameter set from `key=value` strings by way of a YAML
@@ -212,10 +217,7 @@ void WriteDensePng(const fs::path& path, const beeloop::DenseFlowField& f) {
   }
   cv::Mat bgr;
   cv::cvtColor(hsv, bgr, cv::COLOR_HSV2BGR);
-  std::vector<std::uint8_t> bytes;
-  if (!cv::imencode(".png", bgr, bytes)) throw beeloop::Error("PNG encoding failed");
-  beeloop::WriteFileAtomically(
-      path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+  WriteEncodedPng(path, bgr);
 }
 
 int FlowCommand(const std::string& a, const std::string& b, const std::string& algorithm,

@@ -322,6 +322,13 @@ RunResult Simulation::Run(const Progress& progress) {
   std::deque<std::pair<std::int64_t, Command>> pending;  // (apply at plant step, command)
   Command applied{};
   bool have_command = false;
+  // Take every queued command due at plant step `step`; the last one holds (ZOH).
+  auto apply_due = [&](std::int64_t step) {
+    while (!pending.empty() && pending.front().first <= step) {
+      applied = pending.front().second;
+      pending.pop_front();
+    }
+  };
   SensorFrame frame;
   TimingStats timing;
   timing.busy_min_s = std::numeric_limits<double>::infinity();
@@ -390,22 +397,17 @@ RunResult Simulation::Run(const Progress& progress) {
       }
       // Commands due at this tick's first plant step take effect now, so the
       // record shows the command in force over the first step of the tick.
-      while (!pending.empty() && pending.front().first <= k * substeps_) {
-        applied = pending.front().second;
-        pending.pop_front();
-      }
+      apply_due(k * substeps_);
       const Wind wind_now = environment_->WindAt(t, state);
 
-      {
-        const double c = std::cos(estimate.psi_rad), s = std::sin(estimate.psi_rad);
-        metric_t.push_back(t);
-        metric_v.push_back(axis == 'x' ? state.xdot_world_mps : state.zdot_world_mps);
-        metric_v_est.push_back(axis == 'x'
-                                   ? estimate.xdot_body_mps * s + estimate.ydot_body_mps * c
-                                   : estimate.xdot_body_mps * c - estimate.ydot_body_mps * s);
-      }
+      // The estimated body velocities rotated to world by the estimated psi.
+      const double c = std::cos(estimate.psi_rad), s = std::sin(estimate.psi_rad);
+      const double est_xdot_world = estimate.xdot_body_mps * s + estimate.ydot_body_mps * c;
+      const double est_zdot_world = estimate.xdot_body_mps * c - estimate.ydot_body_mps * s;
+      metric_t.push_back(t);
+      metric_v.push_back(axis == 'x' ? state.xdot_world_mps : state.zdot_world_mps);
+      metric_v_est.push_back(axis == 'x' ? est_xdot_world : est_zdot_world);
       if (k % record_every == 0) {
-        const double c = std::cos(estimate.psi_rad), s = std::sin(estimate.psi_rad);
         double r[kColumnCount];
         r[kT] = t;
         r[kX] = state.x_world_m;
@@ -426,8 +428,8 @@ RunResult Simulation::Run(const Progress& progress) {
         // start point (small-angle: body axes ~ world axes about hover).
         r[kEstX] = initial.x_world_m + estimate.y_body_m;
         r[kEstZ] = initial.z_world_m + estimate.x_body_m;
-        r[kEstXdot] = estimate.xdot_body_mps * s + estimate.ydot_body_mps * c;
-        r[kEstZdot] = estimate.xdot_body_mps * c - estimate.ydot_body_mps * s;
+        r[kEstXdot] = est_xdot_world;
+        r[kEstZdot] = est_zdot_world;
         r[kFlowX] = flow.flow_x_px_per_s;
         r[kFlowY] = flow.flow_y_px_per_s;
         r[kFlowConf] = flow.confidence;
@@ -442,11 +444,7 @@ RunResult Simulation::Run(const Progress& progress) {
       }
 
       for (int j = 0; j < substeps_ && status == PlantStatus::kOk; ++j) {
-        const std::int64_t step = k * substeps_ + j;
-        while (!pending.empty() && pending.front().first <= step) {
-          applied = pending.front().second;
-          pending.pop_front();
-        }
+        apply_due(k * substeps_ + j);
         // The first step uses the wind already sampled (and recorded) for this tick.
         const Wind wind = j == 0 ? wind_now : environment_->WindAt(t + j * dt, plant_->State());
         status = plant_->Step(dt, applied, wind);

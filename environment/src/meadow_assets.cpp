@@ -21,6 +21,19 @@ constexpr double kGroundCenterY = 15.0;
 constexpr double kHeightBase = -0.5;
 constexpr double kHeightScale = 32.0;
 constexpr int kHeightMapSize = 129;
+// Ground mesh vertices in X and Y: 7.5 m x 6 m cells, 96 triangles. llvmpipe pays
+// for every triangle a fragment block touches (docs/environment.md), so the
+// terrain is coarse and the detail is in the texture. The hill and the side
+// slopes start on grid lines, so the mesh is exactly flat where the flowers stand.
+constexpr int kGridX = 9;
+constexpr int kGridY = 7;
+constexpr double kCellX = kGroundSizeX / (kGridX - 1);
+constexpr double kCellY = kGroundSizeY / (kGridY - 1);
+constexpr double kGroundMinY = kGroundCenterY - kGroundSizeY / 2;
+constexpr double kHillStartY = kGroundMinY + kCellY;  // second grid row: Y = 3 m
+constexpr double kHillEndY = kHillStartY + 2 * kCellY;
+constexpr double kSideStartX = kCellX;  // first column off the centre: 7.5 m
+constexpr double kSideEndX = kSideStartX + 2 * kCellX;
 constexpr int kTextureSize = 512;
 constexpr int kSkySize = 128;
 
@@ -169,12 +182,13 @@ struct Placement {
 };
 
 std::vector<Placement> FlowerPlacements() {
-  // Spread 0.6 .. 3.2 m in front and +-3.5 m to the sides; a fixed hash keeps it
-  // reproducible without a random engine.
+  // Spread 0.6 .. 2.9 m in front and +-3.5 m to the sides, where the ground mesh
+  // is flat (Y < kHillStartY); a fixed hash keeps it reproducible without a
+  // random engine.
   std::vector<Placement> out;
   for (std::uint32_t i = 0; i < 12; ++i) {
     const double x = -3.5 + 7.0 * Hash(i, 1, 0, 42u);
-    const double y = 0.6 + 2.6 * Hash(i, 2, 0, 42u);
+    const double y = 0.6 + 2.3 * Hash(i, 2, 0, 42u);
     const double scale = 0.35 + 0.45 * Hash(i, 3, 0, 42u);
     const double yaw = -30.0 + 60.0 * Hash(i, 4, 0, 42u);
     out.push_back({x, y, scale, yaw, (i % 2 == 0) ? "flower_yellow.3ds" : "flower_violet.3ds"});
@@ -202,10 +216,11 @@ void WriteSceneYaml(const std::filesystem::path& file) {
                 "  center_m: [0.0, %.1f]\n"
                 "  height_scale_m: %.1f\n"
                 "  base_m: %.1f\n"
-                "  grid: [25, 19]\n"
+                "  grid: [%d, %d]\n"
                 "  texture_tile_m: 4.0\n"
                 "models:\n",
-                kGroundSizeX, kGroundSizeY, kGroundCenterY, kHeightScale, kHeightBase);
+                kGroundSizeX, kGroundSizeY, kGroundCenterY, kHeightScale, kHeightBase, kGridX,
+                kGridY);
   out << buf;
   for (const Placement& p : FlowerPlacements()) {
     std::snprintf(buf, sizeof buf,
@@ -222,15 +237,12 @@ void WriteSceneYaml(const std::filesystem::path& file) {
 }  // namespace
 
 double MeadowHeightM(double x_m, double y_m) {
-  // Hillside in +Y: flat near the camera, 22 m higher from Y = 16 m on.
-  const double hill = 22.0 * SmoothStep(4.0, 16.0, y_m);
+  // Hillside in +Y: flat near the camera, 22 m higher from Y = 15 m on.
+  const double hill = 22.0 * SmoothStep(kHillStartY, kHillEndY, y_m);
   // Side slopes so that a bee drifting several metres in X still sees terrain.
-  const double sides = 8.0 * SmoothStep(10.0, 24.0, std::abs(x_m));
-  // Gentle bumps, faded out near the hover point so the ground there is at Z ~ 0.
-  const double r = std::hypot(x_m, y_m);
-  const double bumps =
-      0.8 * (Noise3(x_m / 3.0, y_m / 3.0, 0.5, 11u) - 0.5) * SmoothStep(1.5, 6.0, r);
-  return hill + sides + bumps;
+  // No finer relief: the 9 x 7 mesh could not carry it (see kGridX).
+  const double sides = 8.0 * SmoothStep(kSideStartX, kSideEndX, std::abs(x_m));
+  return hill + sides;
 }
 
 ThreeDsModel MakeFlowerModel(const FlowerStyle& style) {
@@ -247,36 +259,28 @@ ThreeDsModel MakeFlowerModel(const FlowerStyle& style) {
   const float head_z = 1.0f;
   using V = Eigen::Vector3f;
 
+  // Few, large triangles: llvmpipe's cost grows with every triangle a fragment
+  // block touches (docs/environment.md), so each part is the fewest faces that
+  // keep its outline: 14 triangles with 6 petals.
+  using I = std::uint16_t;
+  // Stem: a ribbon in the X-Z plane, facing the camera.
   ThreeDsObject stem{"stem", {}, {}, "stem"};
-  for (int k = 0; k < 3; ++k) {
-    const float a = 2.0f * std::numbers::pi_v<float> * static_cast<float>(k) / 3.0f;
-    stem.vertices.emplace_back(0.015f * std::cos(a), 0.015f * std::sin(a), 0.0f);
-    stem.vertices.emplace_back(0.015f * std::cos(a), 0.015f * std::sin(a), head_z - 0.03f);
-  }
-  for (std::uint16_t k = 0; k < 3; ++k) {
-    const auto b0 = static_cast<std::uint16_t>(2 * k), t0 = static_cast<std::uint16_t>(2 * k + 1);
-    const auto b1 = static_cast<std::uint16_t>(2 * ((k + 1) % 3));
-    const auto t1 = static_cast<std::uint16_t>(b1 + 1);
-    stem.faces.push_back({b0, b1, t1});
-    stem.faces.push_back({b0, t1, t0});
-  }
+  stem.vertices = {V(-0.015f, 0.0f, 0.0f), V(0.015f, 0.0f, 0.0f), V(0.015f, 0.0f, head_z - 0.03f),
+                   V(-0.015f, 0.0f, head_z - 0.03f)};
+  stem.faces = {{0, 1, 2}, {0, 2, 3}};
 
-  // Two leaves: flat diamonds leaning out to -X and +X.
+  // Two leaves: triangles leaning out to -X and +X.
   ThreeDsObject leaves{"leaves", {}, {}, "leaf"};
   for (int side : {-1, 1}) {
     const float s = static_cast<float>(side), z = side < 0 ? 0.35f : 0.5f;
-    const auto b = static_cast<std::uint16_t>(leaves.vertices.size());
+    const auto b = static_cast<I>(leaves.vertices.size());
     leaves.vertices.push_back(V(0.0f, 0.0f, z));
-    leaves.vertices.push_back(V(s * 0.12f, -0.04f, z + 0.10f));
-    leaves.vertices.push_back(V(s * 0.25f, 0.0f, z + 0.22f));
-    leaves.vertices.push_back(V(s * 0.10f, 0.04f, z + 0.02f));
-    leaves.faces.push_back(
-        {b, static_cast<std::uint16_t>(b + 1), static_cast<std::uint16_t>(b + 2)});
-    leaves.faces.push_back(
-        {b, static_cast<std::uint16_t>(b + 2), static_cast<std::uint16_t>(b + 3)});
+    leaves.vertices.push_back(V(s * 0.25f, -0.02f, z + 0.22f));
+    leaves.vertices.push_back(V(s * 0.14f, 0.03f, z + 0.01f));
+    leaves.faces.push_back({b, static_cast<I>(b + 1), static_cast<I>(b + 2)});
   }
 
-  // Petals: diamonds in the X-Z plane around the head, alternating colours.
+  // Petals: triangles in the X-Z plane around the head, alternating colours.
   ThreeDsObject petals[2] = {{"petals_a", {}, {}, "petal_a"}, {"petals_b", {}, {}, "petal_b"}};
   for (int k = 0; k < style.petal_count; ++k) {
     const float a = 2.0f * std::numbers::pi_v<float> * static_cast<float>(k) /
@@ -284,25 +288,22 @@ ThreeDsModel MakeFlowerModel(const FlowerStyle& style) {
     const V dir(std::cos(a), 0.0f, std::sin(a)), perp(-std::sin(a), 0.0f, std::cos(a));
     const V c(0.0f, -0.01f, head_z);
     ThreeDsObject& o = petals[k % 2];
-    const auto b = static_cast<std::uint16_t>(o.vertices.size());
-    o.vertices.push_back(c + 0.04f * dir);
-    o.vertices.push_back(c + 0.14f * dir - 0.07f * perp);
+    const auto b = static_cast<I>(o.vertices.size());
+    o.vertices.push_back(c + 0.05f * dir - 0.07f * perp);
     o.vertices.push_back(c + 0.26f * dir + V(0.0f, -0.02f, 0.0f));
-    o.vertices.push_back(c + 0.14f * dir + 0.07f * perp);
-    o.faces.push_back({b, static_cast<std::uint16_t>(b + 1), static_cast<std::uint16_t>(b + 2)});
-    o.faces.push_back({b, static_cast<std::uint16_t>(b + 2), static_cast<std::uint16_t>(b + 3)});
+    o.vertices.push_back(c + 0.05f * dir + 0.07f * perp);
+    o.faces.push_back({b, static_cast<I>(b + 1), static_cast<I>(b + 2)});
   }
 
+  // Centre: a hexagonal disc in front of the petals (a fan of 4 triangles).
   ThreeDsObject centre{"centre", {}, {}, "centre"};
-  centre.vertices.push_back(V(0.0f, -0.03f, head_z));
-  constexpr int kRim = 8;
+  constexpr int kRim = 6;
   for (int k = 0; k < kRim; ++k) {
     const float a = 2.0f * std::numbers::pi_v<float> * static_cast<float>(k) / kRim;
     centre.vertices.push_back(V(0.06f * std::cos(a), -0.02f, head_z + 0.06f * std::sin(a)));
   }
-  for (int k = 0; k < kRim; ++k) {
-    centre.faces.push_back(
-        {0, static_cast<std::uint16_t>(1 + (k + 1) % kRim), static_cast<std::uint16_t>(1 + k)});
+  for (int k = 1; k + 1 < kRim; ++k) {
+    centre.faces.push_back({0, static_cast<I>(k + 1), static_cast<I>(k)});
   }
 
   m.objects = {stem, leaves, petals[0], petals[1], centre};

@@ -56,6 +56,16 @@ void main() {
 }
 )";
 
+// Untextured batches (the default flowers) skip the texture fetch: on llvmpipe
+// a bilinear, mip-mapped fetch is about two thirds of a fragment's cost. Same
+// bytes as kMeshFs would give with a white texture (colour x 1.0).
+constexpr const char* kColourFs = R"(#version 330 core
+in vec2 v_uv;
+in vec4 v_colour;
+out vec4 o_colour;
+void main() { o_colour = vec4(clamp(v_colour.rgb, 0.0, 1.0), 1.0); }
+)";
+
 // One triangle covering the viewport; gl_VertexID gives its corners.
 constexpr const char* kFullscreenVs = R"(#version 330 core
 out vec2 v_ndc;
@@ -187,7 +197,11 @@ struct WorldMesh {
 /// One WorldMesh on the GPU, drawn with one glMultiDrawElements per frame.
 struct Batch {
   GLuint vao = 0, vbo = 0, ebo = 0;
-  GLuint texture = 0;  // 0: the white texture
+  GLuint texture = 0;  // 0: untextured, drawn with the colour-only program
+  // Back faces culled: the ground, a height field seen from above. Its
+  // triangles wind counter-clockwise seen from +Z, so from below it is
+  // transparent (a camera under the terrain has crashed anyway).
+  bool one_sided = false;
   std::vector<Chunk> chunks;
 };
 
@@ -244,9 +258,10 @@ void AppendChunk(const MeshData& m, std::uint32_t base, const std::vector<std::s
   out.chunks.push_back(c);
 }
 
-Batch UploadBatch(const WorldMesh& w, GLuint texture) {
+Batch UploadBatch(const WorldMesh& w, GLuint texture, bool one_sided) {
   Batch g;
   g.texture = texture;
+  g.one_sided = one_sided;
   g.chunks = w.chunks;
   glGenVertexArrays(1, &g.vao);
   glBindVertexArray(g.vao);
@@ -424,6 +439,44 @@ Eigen::Matrix4f Perspective(double fov_deg, double near_m, double far_m) {
   return p.cast<float>();
 }
 
+/// Whether any of the `side` x `side` RGBA8 samples is uncovered. Alpha is 0
+/// (cleared) or 255 (drawn), so the AND of all alphas is 255 only if every
+/// sample was drawn; a branch-free reduction the compiler vectorises.
+bool AnyUncovered(const std::uint8_t* samples, int side) {
+  const std::size_t n = static_cast<std::size_t>(side) * side;
+  std::uint8_t all = 0xFF;
+  for (std::size_t i = 0; i < n; ++i) all &= samples[4 * i + 3];
+  return all != 0xFF;
+}
+
+/// Exact box average of `factor` x `factor` RGBA8 samples (GL rows, bottom-up)
+/// into `res` x `res` RGB8 pixels (row 0 at the top): 8-bit values summed as
+/// integers, divided with rounding half up. `kFactor` = 0 reads `factor` at run
+/// time; otherwise it is the factor.
+template <int kFactor>
+void BoxAverage(const std::uint8_t* samples, int res, std::uint8_t* dst, int factor = kFactor) {
+  const int ss = kFactor > 0 ? kFactor : factor, big = res * ss;
+  const auto n = static_cast<std::uint32_t>(ss * ss);
+  for (int y = 0; y < res; ++y) {
+    std::uint8_t* row = dst + static_cast<std::size_t>(res - 1 - y) * res * 3;
+    const std::uint8_t* band = samples + static_cast<std::size_t>(y) * ss * big * 4;
+    for (int x = 0; x < res; ++x) {
+      std::uint32_t s0 = 0, s1 = 0, s2 = 0;
+      for (int j = 0; j < ss; ++j) {
+        const std::uint8_t* src = band + (static_cast<std::size_t>(j) * big + x * ss) * 4;
+        for (int i = 0; i < ss; ++i, src += 4) {
+          s0 += src[0];
+          s1 += src[1];
+          s2 += src[2];
+        }
+      }
+      row[3 * x] = static_cast<std::uint8_t>((s0 + n / 2) / n);
+      row[3 * x + 1] = static_cast<std::uint8_t>((s1 + n / 2) / n);
+      row[3 * x + 2] = static_cast<std::uint8_t>((s2 + n / 2) / n);
+    }
+  }
+}
+
 }  // namespace
 
 CameraPose CameraPose::Planar(const Eigen::Vector3d& position_world_m, double psi_rad) {
@@ -450,10 +503,10 @@ struct Renderer::Impl {
   std::string gl_renderer, gl_vendor, gl_version;
   bool gpu_downsample = false;
 
-  GLuint mesh_program = 0, sky_program = 0, downsample_program = 0;
-  GLint u_vp = -1, u_texture = -1;
+  GLuint mesh_program = 0, colour_program = 0, sky_program = 0, downsample_program = 0;
+  GLint u_vp = -1, u_texture = -1, u_vp_colour = -1;
   GLint u_rot_proj = -1, u_sky = -1, u_source = -1, u_factor = -1;
-  GLuint empty_vao = 0, white_texture = 0, sky_vao = 0, sky_vbo = 0, sky_ebo = 0;
+  GLuint empty_vao = 0, sky_vao = 0, sky_vbo = 0, sky_ebo = 0;
 
   std::vector<Batch> batches;  // in draw order: models, then the ground
   // Per-frame scratch for glMultiDrawElements (kept to avoid allocation).
@@ -575,13 +628,13 @@ Renderer::~Renderer() {
     impl_->DeleteScene();
     impl_->DeleteFramebuffers();
     glDeleteProgram(impl_->mesh_program);
+    glDeleteProgram(impl_->colour_program);
     glDeleteProgram(impl_->sky_program);
     glDeleteProgram(impl_->downsample_program);
     glDeleteVertexArrays(1, &impl_->empty_vao);
     glDeleteVertexArrays(1, &impl_->sky_vao);
     glDeleteBuffers(1, &impl_->sky_vbo);
     glDeleteBuffers(1, &impl_->sky_ebo);
-    glDeleteTextures(1, &impl_->white_texture);
     glDeleteSamplers(1, &impl_->trilinear_sampler);
   } catch (const std::exception&) {
     // The context is going away with its objects anyway.
@@ -622,6 +675,8 @@ std::unique_ptr<Renderer> Renderer::Create(const RendererOptions& options) {
   r.mesh_program = LinkProgram(kMeshVs, kMeshFs, "mesh");
   r.u_vp = glGetUniformLocation(r.mesh_program, "u_vp");
   r.u_texture = glGetUniformLocation(r.mesh_program, "u_texture");
+  r.colour_program = LinkProgram(kMeshVs, kColourFs, "colour");
+  r.u_vp_colour = glGetUniformLocation(r.colour_program, "u_vp");
   r.sky_program = LinkProgram(kSkyVs, kSkyFs, "sky");
   r.u_rot_proj = glGetUniformLocation(r.sky_program, "u_rot_proj");
   r.u_sky = glGetUniformLocation(r.sky_program, "u_sky");
@@ -672,8 +727,6 @@ std::unique_ptr<Renderer> Renderer::Create(const RendererOptions& options) {
                           reinterpret_cast<const void*>(3 * sizeof(float)));
     glBindVertexArray(0);
   }
-  const cv::Mat white(1, 1, CV_8UC3, cv::Scalar(255, 255, 255));
-  r.white_texture = UploadTexture(white, false, true);
   // Multisampling shades once per pixel, so the texture filter alone integrates
   // texture detail: trilinear, so the footprint blends smoothly across mip levels
   // instead of switching level abruptly as the camera moves.
@@ -684,6 +737,8 @@ std::unique_ptr<Renderer> Renderer::Create(const RendererOptions& options) {
   glSamplerParameteri(r.trilinear_sampler, GL_TEXTURE_WRAP_T, GL_REPEAT);
   glEnable(GL_DEPTH_TEST);
   glDisable(GL_CULL_FACE);  // petals and leaves are single sheets seen from both sides
+  glCullFace(GL_BACK);      // for one-sided batches (the ground)
+  glFrontFace(GL_CCW);
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
   CheckGl("renderer set-up");
   return std::unique_ptr<Renderer>(new Renderer(std::move(impl)));
@@ -733,6 +788,7 @@ void Renderer::LoadScene(const SceneDescription& scene) {
   std::map<GLuint, std::size_t> batch_of_texture;
   std::vector<WorldMesh> worlds;
   std::vector<GLuint> world_textures;
+  std::vector<bool> world_one_sided;
   std::map<std::filesystem::path, MeshData> mesh_of_file;
   for (const ModelInstance& m : scene.models) {
     auto it = mesh_of_file.find(m.file);
@@ -753,6 +809,7 @@ void Renderer::LoadScene(const SceneDescription& scene) {
     if (added) {
       worlds.emplace_back();
       world_textures.push_back(texture);
+      world_one_sided.push_back(false);
     }
     Eigen::Matrix4d model = Eigen::Matrix4d::Identity();
     model.topLeftCorner<3, 3>() = m.rotation * m.scale.asDiagonal();
@@ -789,10 +846,11 @@ void Renderer::LoadScene(const SceneDescription& scene) {
     }
     worlds.push_back(std::move(w));
     world_textures.push_back(texture_for(ground.texture_file, "ground texture"));
+    world_one_sided.push_back(true);
     r.triangle_count += ground.TriangleCount();
   }
   for (std::size_t k = 0; k < worlds.size(); ++k) {
-    r.batches.push_back(UploadBatch(worlds[k], world_textures[k]));
+    r.batches.push_back(UploadBatch(worlds[k], world_textures[k], world_one_sided[k]));
   }
 
   if (scene.sky_faces || scene.generated_sky) {
@@ -899,15 +957,18 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
 
   glBindFramebuffer(GL_FRAMEBUFFER, multisample ? r.ms_fbo : r.big_fbo);
   glViewport(0, 0, big, big);
-  glClearColor(r.background.x(), r.background.y(), r.background.z(), 1.0f);
+  // Alpha 0 marks a sample that nothing covered: every program writes alpha 1.
+  glClearColor(r.background.x(), r.background.y(), r.background.z(), 0.0f);
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   glEnable(GL_DEPTH_TEST);
   glDepthMask(GL_TRUE);
   glDepthFunc(GL_LESS);
-  glUseProgram(r.mesh_program);
   glActiveTexture(GL_TEXTURE0);
   glBindSampler(0, multisample ? r.trilinear_sampler : 0);
-  glUniformMatrix4fv(r.u_vp, 1, GL_FALSE, vp.data());  // Eigen is column-major like GL
+  glUseProgram(r.colour_program);
+  glUniformMatrix4fv(r.u_vp_colour, 1, GL_FALSE, vp.data());  // Eigen is column-major like GL
+  glUseProgram(r.mesh_program);
+  glUniformMatrix4fv(r.u_vp, 1, GL_FALSE, vp.data());
   for (const Batch& batch : r.batches) {
     r.draw_counts.clear();
     r.draw_offsets.clear();
@@ -933,14 +994,32 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
     }
     flush();
     if (r.draw_counts.empty()) continue;
-    glBindTexture(GL_TEXTURE_2D, batch.texture != 0 ? batch.texture : r.white_texture);
+    if (batch.texture != 0) {
+      glUseProgram(r.mesh_program);
+      glBindTexture(GL_TEXTURE_2D, batch.texture);
+    } else {
+      glUseProgram(r.colour_program);
+    }
+    if (batch.one_sided) {
+      glEnable(GL_CULL_FACE);
+    } else {
+      glDisable(GL_CULL_FACE);
+    }
     glBindVertexArray(batch.vao);
     glMultiDrawElements(GL_TRIANGLES, r.draw_counts.data(), GL_UNSIGNED_INT, r.draw_offsets.data(),
                         static_cast<GLsizei>(r.draw_counts.size()));
   }
+  glDisable(GL_CULL_FACE);
   glBindVertexArray(r.empty_vao);
-  if (r.sky_texture != 0) {
-    // Drawn last at depth 1: only pixels no geometry covered run the sky shader.
+  // The sky is drawn last at depth 1, so only samples no geometry covered run
+  // its shader; but llvmpipe still pays for every 4 x 4 block the sky covers
+  // (about 20 us per 64 px frame at supersample 2, for a sky that the default
+  // scene hides at the hover pose). So when the CPU averages, the sky waits for
+  // the read-back, and is drawn (and the frame read again) only if some sample
+  // is still uncovered (alpha 0). Same bytes either way.
+  const bool cpu_average = ss == 1 || !r.gpu_downsample;
+  const bool defer_sky = cpu_average && !multisample && r.sky_texture != 0;
+  auto draw_sky = [&] {
     glDepthFunc(GL_LEQUAL);
     glDepthMask(GL_FALSE);
     glUseProgram(r.sky_program);
@@ -953,7 +1032,8 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
     glBindVertexArray(r.sky_vao);
     glDrawElements(GL_TRIANGLES, 36, GL_UNSIGNED_SHORT, nullptr);
     glDepthMask(GL_TRUE);
-  }
+  };
+  if (r.sky_texture != 0 && !defer_sky) draw_sky();
   if (multisample) {
     // Resolve: each pixel becomes the mean of its coverage samples.
     glBindFramebuffer(GL_READ_FRAMEBUFFER, r.ms_fbo);
@@ -966,28 +1046,31 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
     out = beeloop::Image(res, res, 3);
   }
   std::uint8_t* dst = out.data();
-  if (ss == 1 || !r.gpu_downsample) {
-    glReadPixels(0, 0, big, big, GL_RGBA, GL_UNSIGNED_BYTE, r.readback.data());
-    CheckGl("Render read-back");
-    const std::uint32_t n = static_cast<std::uint32_t>(ss * ss);
-    for (int y = 0; y < res; ++y) {
-      // GL rows run bottom-up; output row 0 is the top.
-      std::uint8_t* row = dst + static_cast<std::size_t>(res - 1 - y) * res * 3;
-      for (int x = 0; x < res; ++x) {
-        std::uint32_t s0 = 0, s1 = 0, s2 = 0;
-        for (int j = 0; j < ss; ++j) {
-          const std::uint8_t* src =
-              r.readback.data() + (static_cast<std::size_t>(y * ss + j) * big + x * ss) * 4;
-          for (int i = 0; i < ss; ++i, src += 4) {
-            s0 += src[0];
-            s1 += src[1];
-            s2 += src[2];
-          }
-        }
-        row[3 * x] = static_cast<std::uint8_t>((s0 + n / 2) / n);
-        row[3 * x + 1] = static_cast<std::uint8_t>((s1 + n / 2) / n);
-        row[3 * x + 2] = static_cast<std::uint8_t>((s2 + n / 2) / n);
-      }
+  if (cpu_average) {
+    const auto read_back = [&] {
+      glReadPixels(0, 0, big, big, GL_RGBA, GL_UNSIGNED_BYTE, r.readback.data());
+      CheckGl("Render read-back");
+    };
+    read_back();
+    if (defer_sky && AnyUncovered(r.readback.data(), big)) {
+      draw_sky();
+      read_back();
+    }
+    // The factor is a compile-time constant for the common cases so that the
+    // compiler unrolls the box; 2 is the default.
+    switch (ss) {
+      case 1:
+        BoxAverage<1>(r.readback.data(), res, dst);
+        break;
+      case 2:
+        BoxAverage<2>(r.readback.data(), res, dst);
+        break;
+      case 4:
+        BoxAverage<4>(r.readback.data(), res, dst);
+        break;
+      default:
+        BoxAverage<0>(r.readback.data(), res, dst, ss);
+        break;
     }
     return;
   }

@@ -370,9 +370,22 @@ TEST_F(DefaultSceneTest, RendersAreDeterministic) {
   EXPECT_NE(0, std::memcmp(a.data(), c.data(), a.size_bytes()));
 }
 
-TEST_F(DefaultSceneTest, GpuAndCpuAveragingAgreeWithAnIndependentBoxFilter) {
+int CountMismatchedBytes(const Image& a, const Image& b) {
+  int n = 0;
+  for (std::size_t i = 0; i < a.size_bytes(); ++i) n += a.data()[i] != b.data()[i];
+  return n;
+}
+
+class SkyPoseTest : public DefaultSceneTest, public ::testing::WithParamInterface<double> {};
+
+// The CPU-averaging path draws the sky only when the read-back shows an
+// uncovered sample; the GPU-averaging path always draws it in line. Both must
+// agree, with each other and with a box filter written here, at a pose where
+// the default scene hides the sky (hover) and where it shows (high above the
+// hill, where the upper half of the view is sky).
+TEST_P(SkyPoseTest, GpuAndCpuAveragingAgreeWithAnIndependentBoxFilter) {
   const SceneDescription meadow = Meadow();
-  const CameraPose pose = CameraPose::Planar({0.0, 0.0, 0.5}, 0.0);
+  const CameraPose pose = CameraPose::Planar({0.0, 0.0, GetParam()}, 0.0);
   RendererOptions gpu_options;
   gpu_options.downsample = Downsample::kGpu;
   RendererOptions cpu_options;
@@ -405,6 +418,53 @@ TEST_F(DefaultSceneTest, GpuAndCpuAveragingAgreeWithAnIndependentBoxFilter) {
     }
   }
   EXPECT_EQ(mismatches, 0);
+  // Whether the sky is in view here, checked against the same scene without it.
+  SceneDescription no_sky = meadow;
+  no_sky.sky_faces.reset();
+  cpu->LoadScene(no_sky);
+  const Image without = cpu->Render(spec, pose);
+  if (GetParam() < 1.0) {
+    EXPECT_EQ(CountMismatchedBytes(b, without), 0) << "the hover view should hide the sky";
+  } else {
+    EXPECT_GT(CountMismatchedBytes(b, without), 32 * 32 * 3 / 4) << "the sky should fill the top";
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(HoverAndHigh, SkyPoseTest, ::testing::Values(0.5, 30.0));
+
+TEST_F(DefaultSceneTest, GroundIsOneSidedSeenFromAbove) {
+  // The ground's back faces are culled (llvmpipe then skips them): from above a
+  // flat ground fills the lower half of the view, from below it is not drawn.
+  SceneDescription flat = Meadow();
+  flat.models.clear();
+  flat.sky_faces.reset();
+  flat.background_rgb = {1.0, 0.0, 1.0};
+  flat.ground->height_scale_m = 0.0;
+  flat.ground->base_m = 0.0;
+  Renderer& r = SharedRenderer();
+  r.LoadScene(flat);
+  CameraSpec spec;
+  spec.resolution_px = 32;
+  spec.supersample = 1;
+  auto background_rows = [&](double z) {
+    const Image img = r.Render(spec, CameraPose::Planar({0.0, 0.0, z}, 0.0));
+    // Background pixels above the horizon and below it; the rows next to the
+    // horizon can see past the ground's far edge (33 m away), so they are left out.
+    std::array<int, 2> halves{0, 0};
+    for (int y = 0; y < 32; ++y) {
+      if (y >= 16 && y < 18) continue;
+      for (int x = 0; x < 32; ++x) {
+        halves[y < 16 ? 0 : 1] +=
+            img.at(x, y, 0) == 255 && img.at(x, y, 1) == 0 && img.at(x, y, 2) == 255;
+      }
+    }
+    return halves;
+  };
+  const auto above = background_rows(1.0);
+  EXPECT_EQ(above[1], 0) << "from above, the ground fills the lower rows";
+  EXPECT_GT(above[0], 15 * 32) << "and the sky-less upper half is background";
+  const auto below = background_rows(-1.0);
+  EXPECT_EQ(below[0] + below[1], 30 * 32) << "from below, nothing is drawn";
 }
 
 TEST_F(DefaultSceneTest, TerrainFillsTheViewAcrossTheFlightEnvelope) {

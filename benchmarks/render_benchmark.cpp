@@ -40,8 +40,10 @@ Renderer& SharedRenderer(Downsample downsample) {
   return downsample == Downsample::kGpu ? *gpu : downsample == Downsample::kCpu ? *cpu : *automatic;
 }
 
+/// `height_m`: camera Z. At the hover height (0.5 m) the hill hides the sky; at
+/// 30 m, above the hill, the sky fills the upper half of the view.
 void Run(benchmark::State& state, Downsample downsample, int supersample,
-         PixelIntegration integration = CameraSpec{}.integration) {
+         PixelIntegration integration = CameraSpec{}.integration, double height_m = 0.5) {
   Renderer& r = SharedRenderer(downsample);
   CameraSpec spec;
   spec.resolution_px = static_cast<int>(state.range(0));
@@ -52,7 +54,7 @@ void Run(benchmark::State& state, Downsample downsample, int supersample,
   int i = 0;
   for (auto _ : state) {
     // A small drift each frame so nothing can be cached between frames.
-    r.RenderInto(spec, CameraPose::Planar({0.001 * (i++ % 100), 0.0, 0.5}, 0.0), out);
+    r.RenderInto(spec, CameraPose::Planar({0.001 * (i++ % 100), 0.0, height_m}, 0.0), out);
     benchmark::DoNotOptimize(out.data());
   }
   state.SetLabel(
@@ -103,6 +105,13 @@ BENCHMARK(BM_RenderPointSampled)
     ->Arg(128)
     ->Arg(256)
     ->Unit(benchmark::kMicrosecond);
+
+// The sky in view: the frame is read back, the sky drawn and the frame read
+// again (the renderer draws the sky only if a sample is uncovered).
+void BM_RenderSupersample2SkyInView(benchmark::State& state) {
+  Run(state, Downsample::kAuto, 2, PixelIntegration::kSupersample, 30.0);
+}
+BENCHMARK(BM_RenderSupersample2SkyInView)->Arg(64)->Unit(benchmark::kMicrosecond);
 
 // Supersample factor at 64 px: the cost of pixel integration.
 void BM_Render64Supersample(benchmark::State& state) {

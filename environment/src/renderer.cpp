@@ -56,14 +56,52 @@ void main() {
 }
 )";
 
-// Untextured batches (the default flowers) skip the texture fetch: on llvmpipe
-// a bilinear, mip-mapped fetch is about two thirds of a fragment's cost. Same
-// bytes as kMeshFs would give with a white texture (colour x 1.0).
+// Two special cases of kMeshVs/kMeshFs, chosen per batch at load time, that
+// give the same bytes with less work per fragment on llvmpipe:
+// - untextured batches (the default flowers) skip the texture fetch, which is
+//   about two thirds of a fragment's cost (colour x white texture = colour);
+// - textured batches whose vertex colours are all grey with texture weight 1
+//   (the ground: tint x light) interpolate one float instead of four (-4 %).
+constexpr const char* kColourVs = R"(#version 330 core
+layout(location = 0) in vec3 a_pos;
+layout(location = 2) in vec4 a_colour;
+uniform mat4 u_vp;
+out vec4 v_colour;
+void main() {
+  gl_Position = u_vp * vec4(a_pos, 1.0);
+  v_colour = a_colour;
+}
+)";
+
 constexpr const char* kColourFs = R"(#version 330 core
-in vec2 v_uv;
 in vec4 v_colour;
 out vec4 o_colour;
 void main() { o_colour = vec4(clamp(v_colour.rgb, 0.0, 1.0), 1.0); }
+)";
+
+constexpr const char* kGreyVs = R"(#version 330 core
+layout(location = 0) in vec3 a_pos;
+layout(location = 1) in vec2 a_uv;
+layout(location = 2) in vec4 a_colour;
+uniform mat4 u_vp;
+out vec2 v_uv;
+out float v_grey;
+void main() {
+  gl_Position = u_vp * vec4(a_pos, 1.0);
+  v_grey = a_colour.r;
+  v_uv = a_uv;
+}
+)";
+
+constexpr const char* kGreyFs = R"(#version 330 core
+in vec2 v_uv;
+in float v_grey;
+uniform sampler2D u_texture;
+out vec4 o_colour;
+void main() {
+  vec3 t = texture(u_texture, v_uv).rgb;
+  o_colour = vec4(clamp(vec3(v_grey) * t, 0.0, 1.0), 1.0);
+}
 )";
 
 // One triangle covering the viewport; gl_VertexID gives its corners.
@@ -194,6 +232,9 @@ struct WorldMesh {
   std::size_t VertexCount() const { return vertices.size() / 9; }
 };
 
+/// Which program draws a batch (see kColourFs and kGreyFs).
+enum class Shading { kTextured, kGreyTextured, kColour };
+
 /// One WorldMesh on the GPU, drawn with one glMultiDrawElements per frame.
 struct Batch {
   GLuint vao = 0, vbo = 0, ebo = 0;
@@ -202,6 +243,7 @@ struct Batch {
   // triangles wind counter-clockwise seen from +Z, so from below it is
   // transparent (a camera under the terrain has crashed anyway).
   bool one_sided = false;
+  Shading shading = Shading::kTextured;
   std::vector<Chunk> chunks;
 };
 
@@ -263,6 +305,12 @@ Batch UploadBatch(const WorldMesh& w, GLuint texture, bool one_sided) {
   g.texture = texture;
   g.one_sided = one_sided;
   g.chunks = w.chunks;
+  bool grey = true;
+  for (std::size_t v = 0; v < w.VertexCount() && grey; ++v) {
+    const float* c = &w.vertices[9 * v + 5];
+    grey = c[0] == c[1] && c[1] == c[2] && c[3] == 1.0f;
+  }
+  g.shading = texture == 0 ? Shading::kColour : grey ? Shading::kGreyTextured : Shading::kTextured;
   glGenVertexArrays(1, &g.vao);
   glBindVertexArray(g.vao);
   glGenBuffers(1, &g.vbo);
@@ -503,8 +551,9 @@ struct Renderer::Impl {
   std::string gl_renderer, gl_vendor, gl_version;
   bool gpu_downsample = false;
 
-  GLuint mesh_program = 0, colour_program = 0, sky_program = 0, downsample_program = 0;
-  GLint u_vp = -1, u_texture = -1, u_vp_colour = -1;
+  GLuint mesh_program = 0, colour_program = 0, grey_program = 0, sky_program = 0,
+         downsample_program = 0;
+  GLint u_vp = -1, u_texture = -1, u_vp_colour = -1, u_vp_grey = -1, u_texture_grey = -1;
   GLint u_rot_proj = -1, u_sky = -1, u_source = -1, u_factor = -1;
   GLuint empty_vao = 0, sky_vao = 0, sky_vbo = 0, sky_ebo = 0;
 
@@ -629,6 +678,7 @@ Renderer::~Renderer() {
     impl_->DeleteFramebuffers();
     glDeleteProgram(impl_->mesh_program);
     glDeleteProgram(impl_->colour_program);
+    glDeleteProgram(impl_->grey_program);
     glDeleteProgram(impl_->sky_program);
     glDeleteProgram(impl_->downsample_program);
     glDeleteVertexArrays(1, &impl_->empty_vao);
@@ -675,8 +725,11 @@ std::unique_ptr<Renderer> Renderer::Create(const RendererOptions& options) {
   r.mesh_program = LinkProgram(kMeshVs, kMeshFs, "mesh");
   r.u_vp = glGetUniformLocation(r.mesh_program, "u_vp");
   r.u_texture = glGetUniformLocation(r.mesh_program, "u_texture");
-  r.colour_program = LinkProgram(kMeshVs, kColourFs, "colour");
+  r.colour_program = LinkProgram(kColourVs, kColourFs, "colour");
   r.u_vp_colour = glGetUniformLocation(r.colour_program, "u_vp");
+  r.grey_program = LinkProgram(kGreyVs, kGreyFs, "grey");
+  r.u_vp_grey = glGetUniformLocation(r.grey_program, "u_vp");
+  r.u_texture_grey = glGetUniformLocation(r.grey_program, "u_texture");
   r.sky_program = LinkProgram(kSkyVs, kSkyFs, "sky");
   r.u_rot_proj = glGetUniformLocation(r.sky_program, "u_rot_proj");
   r.u_sky = glGetUniformLocation(r.sky_program, "u_sky");
@@ -685,6 +738,8 @@ std::unique_ptr<Renderer> Renderer::Create(const RendererOptions& options) {
   r.u_factor = glGetUniformLocation(r.downsample_program, "u_factor");
   glUseProgram(r.mesh_program);
   glUniform1i(r.u_texture, 0);
+  glUseProgram(r.grey_program);
+  glUniform1i(r.u_texture_grey, 0);
   glUseProgram(r.sky_program);
   glUniform1i(r.u_sky, 1);
   glUseProgram(r.downsample_program);
@@ -967,6 +1022,8 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
   glBindSampler(0, multisample ? r.trilinear_sampler : 0);
   glUseProgram(r.colour_program);
   glUniformMatrix4fv(r.u_vp_colour, 1, GL_FALSE, vp.data());  // Eigen is column-major like GL
+  glUseProgram(r.grey_program);
+  glUniformMatrix4fv(r.u_vp_grey, 1, GL_FALSE, vp.data());
   glUseProgram(r.mesh_program);
   glUniformMatrix4fv(r.u_vp, 1, GL_FALSE, vp.data());
   for (const Batch& batch : r.batches) {
@@ -994,11 +1051,18 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
     }
     flush();
     if (r.draw_counts.empty()) continue;
-    if (batch.texture != 0) {
-      glUseProgram(r.mesh_program);
-      glBindTexture(GL_TEXTURE_2D, batch.texture);
-    } else {
-      glUseProgram(r.colour_program);
+    switch (batch.shading) {
+      case Shading::kTextured:
+        glUseProgram(r.mesh_program);
+        glBindTexture(GL_TEXTURE_2D, batch.texture);
+        break;
+      case Shading::kGreyTextured:
+        glUseProgram(r.grey_program);
+        glBindTexture(GL_TEXTURE_2D, batch.texture);
+        break;
+      case Shading::kColour:
+        glUseProgram(r.colour_program);
+        break;
     }
     if (batch.one_sided) {
       glEnable(GL_CULL_FACE);

@@ -275,6 +275,63 @@ SceneDescription StripedSquareScene(double side_m, double dist_m, int texels) {
   return LoadSceneFile(dir / "striped.yaml");
 }
 
+/// A square 2 m wide, 2 m ahead (it fills the central half of a 90 deg view),
+/// with a 1 x 1 texture of colour `texel` and material colour `kd`, lit by
+/// ambient light only.
+SceneDescription TintedSquareScene(const std::string& name, std::array<int, 3> texel,
+                                   std::array<double, 3> kd) {
+  const auto dir = TempDir();
+  {
+    std::ofstream ppm(dir / (name + ".ppm"), std::ios::binary);
+    ppm << "P6\n1 1\n255\n";
+    for (int c : texel) ppm.put(static_cast<char>(c));
+    std::ofstream mtl(dir / (name + ".mtl"));
+    mtl << "newmtl tinted\nKd " << kd[0] << " " << kd[1] << " " << kd[2] << "\nKa 0 0 0\nmap_Kd "
+        << name << ".ppm\n";
+    std::ofstream obj(dir / (name + ".obj"));
+    obj << "mtllib " << name << ".mtl\nusemtl tinted\n"
+        << "v -1 2 -1\nv 1 2 -1\nv 1 2 1\nv -1 2 1\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+        << "f 1/1 2/2 3/3\nf 1/1 3/3 4/4\n";
+  }
+  std::ofstream yaml(dir / (name + ".yaml"));
+  yaml << "ambient: 1.0\nbackground_rgb: [0, 0, 0]\nmodels:\n  - file: " << name << ".obj\n";
+  yaml.close();
+  return LoadSceneFile(dir / (name + ".yaml"));
+}
+
+// A textured model's colour is material colour x texture, whichever program the
+// renderer picks for it (grey vertex colours take a one-float path, coloured
+// ones the general one, untextured ones a path without a fetch).
+TEST(RendererTest, TexturedColourIsMaterialTimesTexture) {
+  struct Case {
+    const char* name;
+    std::array<int, 3> texel;
+    std::array<double, 3> kd;
+  };
+  for (const Case& c : {Case{"tinted_colour", {200, 100, 50}, {1.0, 0.6, 0.2}},
+                        Case{"tinted_grey", {200, 100, 50}, {0.5, 0.5, 0.5}}}) {
+    Renderer& r = SharedRenderer();
+    r.LoadScene(TintedSquareScene(c.name, c.texel, c.kd));
+    CameraSpec spec;
+    spec.resolution_px = 32;
+    spec.supersample = 2;
+    const Image img = r.Render(spec, CameraPose::Planar({0.0, 0.0, 0.0}, 0.0));
+    for (int ch = 0; ch < 3; ++ch) {
+      const double expected =
+          c.texel[static_cast<std::size_t>(ch)] * c.kd[static_cast<std::size_t>(ch)];
+      EXPECT_NEAR(img.at(16, 16, ch), expected, 1.0) << c.name << " channel " << ch;
+      EXPECT_EQ(img.at(1, 1, ch), 0) << c.name << " background";
+    }
+  }
+  Renderer& r = SharedRenderer();
+  r.LoadScene(RectScene("tinted_untextured", {{-1, 1, -1, 1, 2}}));
+  CameraSpec spec;
+  spec.resolution_px = 32;
+  const Image img = r.Render(spec, CameraPose::Planar({0.0, 0.0, 0.0}, 0.0));
+  EXPECT_EQ(img.at(16, 16, 0), 255);
+  EXPECT_EQ(img.at(16, 16, 1), 255);
+}
+
 double Sum(const Image& img) {
   double s = 0.0;
   for (int y = 0; y < img.height(); ++y) {

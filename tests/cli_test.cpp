@@ -94,6 +94,29 @@ TEST_F(CliTest, FlowRejectsBadInputWithExitCodeTwo) {
   EXPECT_THAT(r.out, HasSubstr("odd"));
 }
 
+TEST_F(CliTest, FlowParamValuesAreOneValueEach) {
+  // A value is parsed as one YAML value, never pasted into YAML text: ": " or a
+  // line break in it cannot set another key.
+  const beeloop::flow::SyntheticTexture texture(7);
+  const fs::path a = WritePng("a.png", texture.Render(64, 64));
+  const std::string pair = fmt::format("flow '{}' '{}' ", a.string(), a.string());
+  Result r = Run(pair + "-p 'pyramid_levels=3: 4'");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("pyramid_levels"));
+  EXPECT_THAT(r.out, HasSubstr("expected"));
+  r = Run(pair + "-p 'window_px=3\ndense_field: true'");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("window_px"));
+  r = Run(pair + "-p window_px=7 -p window_px=9");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("given twice"));
+  r = Run(pair + "-p window_px");
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("expected KEY=VALUE"));
+  r = Run(pair + "-p window_px=7 -p 'min_eigenvalue=0.5'");
+  EXPECT_EQ(r.code, 0) << r.out;
+}
+
 TEST_F(CliTest, RenderWritesWhatTheBeeSees) {
   const Result r =
       Run(fmt::format("render configs/hover.yaml --pose 0,0.5,0 --pose 0.5,1.0,0.1 -o '{}'",

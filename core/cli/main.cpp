@@ -194,8 +194,6 @@ void WritePng(const fs::path& path, const beeloop::Image& image) {
   WriteEncodedPng(path, out);
 }
 
-/// Build a one-slot parameter set from `key=value` strings by way of a YAML
-/// config, so the same strict validation applies.
 /// Colour picture of a dense field: hue = direction, brightness = speed
 /// (full brightness at the largest speed in the field); invalid pixels black.
 void WriteDensePng(const fs::path& path, const beeloop::DenseFlowField& f) {
@@ -231,15 +229,7 @@ int FlowCommand(const std::string& a, const std::string& b, const std::string& a
     }
     params.push_back("dense_field=true");
   }
-  // Validate the parameters through a temporary config holding just this slot.
-  std::string yaml = "params:\n";
-  for (const auto& p : params) {
-    auto eq = p.find('=');
-    if (eq == std::string::npos)
-      throw beeloop::ConfigError(fmt::format("--param '{}': expected KEY=VALUE", p));
-    yaml += fmt::format("  {}: {}\n", p.substr(0, eq), p.substr(eq + 1));
-  }
-  beeloop::ParameterSet set = beeloop::ValidateSlotParameters(yaml, "params", info);
+  const beeloop::ParameterSet set = beeloop::ValidateKeyValueParameters(params, "--param", info);
   auto flow = loader.Create<beeloop::IFlow>(algorithm);
   flow->Configure(set);
   beeloop::RunContext ctx;

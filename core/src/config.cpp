@@ -468,6 +468,31 @@ ParameterSet ValidateSlotParameters(const std::string& yaml_text, const std::str
   return Validate(node, info.params, "command line", section, {});
 }
 
+ParameterSet ValidateKeyValueParameters(const std::vector<std::string>& key_values,
+                                        const std::string& option, const ClassInfo& info) {
+  // Built node by node, never by pasting text: a value holding ": " or a line
+  // break stays one value (and is then checked against its type), as with --set.
+  YAML::Node node(YAML::NodeType::Map);
+  for (const std::string& kv : key_values) {
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      throw ConfigError(fmt::format("{} '{}': expected KEY=VALUE", option, kv));
+    }
+    const std::string key = kv.substr(0, eq);
+    if (node[key].IsDefined()) {
+      throw ConfigError(fmt::format("{} '{}': '{}' is given twice", option, kv, key));
+    }
+    YAML::Node parsed;
+    try {
+      parsed = YAML::Load(kv.substr(eq + 1));
+    } catch (const YAML::Exception& e) {
+      throw ConfigError(fmt::format("{} '{}': the value is not YAML: {}", option, kv, e.msg));
+    }
+    node[key] = WithoutMarks(parsed);
+  }
+  return Validate(node, info.params, "command line", option, {});
+}
+
 std::string ResolvedConfigYaml(const RunConfig& config) {
   std::string out = fmt::format("# Resolved configuration: {} with every default filled in.\n",
                                 config.source.string());

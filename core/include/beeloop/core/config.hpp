@@ -56,6 +56,13 @@ struct RunConfig {
                                                   const std::string& section,
                                                   const ClassInfo& info);
 
+/// Checks `KEY=VALUE` strings (a CLI option such as `--param`, named `option` in
+/// errors) against a class's parameters. Each VALUE is parsed as one YAML value,
+/// as `--set` does.
+[[nodiscard]] ParameterSet ValidateKeyValueParameters(const std::vector<std::string>& key_values,
+                                                      const std::string& option,
+                                                      const ClassInfo& info);
+
 /// The fully resolved configuration (every default filled in) as YAML text.
 /// Loading it again gives the same run.
 [[nodiscard]] std::string ResolvedConfigYaml(const RunConfig& config);

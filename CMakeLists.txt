@@ -53,6 +53,12 @@ endif()
 
 include(BeeloopHelpers)
 
+# Before the parts: beeloop_add_test links it into every test, whichever parts
+# BEELOOP_PARTS names.
+if(BEELOOP_BUILD_TESTS)
+  add_subdirectory(tests/test_utilities)
+endif()
+
 foreach(part IN ITEMS core physics control flow environment sensors hardware plugins)
   if(part IN_LIST BEELOOP_PARTS AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt")
     add_subdirectory(${part})

@@ -23,7 +23,9 @@ function(beeloop_add_library)
 endfunction()
 
 # beeloop_add_test(NAME <name> SOURCES ... DEPS ...)
-# One GoogleTest executable; every TEST in it becomes a ctest test.
+# One GoogleTest executable; every TEST in it becomes a ctest test. Each links
+# beeloop::test_utilities (header-only), so a test can use the shared helpers
+# without its part's CMakeLists naming them.
 function(beeloop_add_test)
   cmake_parse_arguments(ARG "" "NAME" "SOURCES;DEPS" ${ARGN})
   if(NOT BEELOOP_BUILD_TESTS)
@@ -31,7 +33,8 @@ function(beeloop_add_test)
   endif()
   add_executable(${ARG_NAME} ${ARG_SOURCES})
   target_compile_options(${ARG_NAME} PRIVATE ${BEELOOP_WARNING_FLAGS})
-  target_link_libraries(${ARG_NAME} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gmock GTest::gtest_main)
+  target_link_libraries(${ARG_NAME} PRIVATE ${ARG_DEPS} beeloop::test_utilities
+                        GTest::gtest GTest::gmock GTest::gtest_main)
   set_target_properties(${ARG_NAME} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/tests")
   gtest_discover_tests(${ARG_NAME} WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}"
                        DISCOVERY_TIMEOUT 60

@@ -4,40 +4,27 @@
 #include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <filesystem>
-#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <regex>
 
 #include "beeloop/flow/synthetic.hpp"
+#include "beeloop/test_utilities/read_file.hpp"
+#include "beeloop/test_utilities/run_command.hpp"
+#include "beeloop/test_utilities/temp_dir.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
+using beeloop::test_utilities::CommandResult;
 using ::testing::HasSubstr;
-
-struct Result {
-  int code;
-  std::string out;
-};
 
 class CliTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / fmt::format("beeloop_cli_{}", ::getpid());
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  Result Run(const std::string& args) {
-    const fs::path log = dir_ / "out.txt";
-    const std::string cmd = fmt::format("'{}' {} > '{}' 2>&1", BEELOOP_CLI, args, log.string());
-    const int status = std::system(cmd.c_str());
-    std::ifstream in(log);
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1,
-            std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>())};
+  /// `beeloop ARGS`: exit code and everything it printed.
+  CommandResult Run(const std::string& args) {
+    return beeloop::test_utilities::RunCommand(BEELOOP_CLI, args);
   }
   fs::path WritePng(const std::string& name, const beeloop::Image& image) {
     cv::Mat m(image.height(), image.width(), CV_8UC1, const_cast<std::uint8_t*>(image.data()));
@@ -45,7 +32,7 @@ class CliTest : public ::testing::Test {
     cv::imwrite(p.string(), m);
     return p;
   }
-  fs::path dir_;
+  const beeloop::test_utilities::TempDir dir_{"cli"};
 };
 
 TEST_F(CliTest, FlowOfAShiftedPairMatchesTheShift) {
@@ -54,26 +41,26 @@ TEST_F(CliTest, FlowOfAShiftedPairMatchesTheShift) {
   const fs::path b = WritePng("b.png", texture.Render(64, 64, 0.6, -0.3));
   for (const char* algorithm : {"lucas_kanade", "lucas_kanade_opencv", "image_interpolation"}) {
     SCOPED_TRACE(algorithm);
-    const Result r =
+    const CommandResult r =
         Run(fmt::format("flow '{}' '{}' --algorithm {}", a.string(), b.string(), algorithm));
-    ASSERT_EQ(r.code, 0) << r.out;
+    ASSERT_EQ(r.exit_code, 0) << r.output;
     std::smatch m;
     ASSERT_TRUE(
-        std::regex_search(r.out, m, std::regex("mean flow ([-+0-9.]+), ([-+0-9.]+) px/frame")))
-        << r.out;
+        std::regex_search(r.output, m, std::regex("mean flow ([-+0-9.]+), ([-+0-9.]+) px/frame")))
+        << r.output;
     EXPECT_NEAR(std::stod(m[1]), 0.6, 0.1);
     EXPECT_NEAR(std::stod(m[2]), -0.3, 0.1);
   }
   const fs::path dense = dir_ / "dense.png";
-  const Result r =
+  const CommandResult r =
       Run(fmt::format("flow '{}' '{}' --dense '{}'", a.string(), b.string(), dense.string()));
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(r.exit_code, 0) << r.output;
   const cv::Mat field = cv::imread(dense.string());
   EXPECT_EQ(field.cols, 64);
   EXPECT_EQ(field.rows, 64);
   EXPECT_EQ(Run(fmt::format("flow '{}' '{}' --algorithm image_interpolation --dense x.png",
                             a.string(), b.string()))
-                .code,
+                .exit_code,
             2);
 }
 
@@ -81,17 +68,17 @@ TEST_F(CliTest, FlowRejectsBadInputWithExitCodeTwo) {
   const beeloop::flow::SyntheticTexture texture(7);
   const fs::path a = WritePng("a.png", texture.Render(64, 64));
   const fs::path small = WritePng("small.png", texture.Render(32, 32));
-  Result r = Run(fmt::format("flow '{}' '{}'", a.string(), small.string()));
-  EXPECT_EQ(r.code, 2);
-  EXPECT_THAT(r.out, HasSubstr("expected the same size"));
+  CommandResult r = Run(fmt::format("flow '{}' '{}'", a.string(), small.string()));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.output, HasSubstr("expected the same size"));
   r = Run(fmt::format("flow '{}' /nonexistent.png", a.string()));
-  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.exit_code, 2);
   r = Run(fmt::format("flow '{}' '{}' --algorithm lucas_kanda", a.string(), a.string()));
-  EXPECT_EQ(r.code, 2);
-  EXPECT_THAT(r.out, HasSubstr("lucas_kanade"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.output, HasSubstr("lucas_kanade"));
   r = Run(fmt::format("flow '{}' '{}' -p window_px=4", a.string(), a.string()));
-  EXPECT_EQ(r.code, 2);
-  EXPECT_THAT(r.out, HasSubstr("odd"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.output, HasSubstr("odd"));
 }
 
 TEST_F(CliTest, FlowParamValuesAreOneValueEach) {
@@ -100,28 +87,28 @@ TEST_F(CliTest, FlowParamValuesAreOneValueEach) {
   const beeloop::flow::SyntheticTexture texture(7);
   const fs::path a = WritePng("a.png", texture.Render(64, 64));
   const std::string pair = fmt::format("flow '{}' '{}' ", a.string(), a.string());
-  Result r = Run(pair + "-p 'pyramid_levels=3: 4'");
-  EXPECT_EQ(r.code, 2) << r.out;
-  EXPECT_THAT(r.out, HasSubstr("pyramid_levels"));
-  EXPECT_THAT(r.out, HasSubstr("expected"));
+  CommandResult r = Run(pair + "-p 'pyramid_levels=3: 4'");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("pyramid_levels"));
+  EXPECT_THAT(r.output, HasSubstr("expected"));
   r = Run(pair + "-p 'window_px=3\ndense_field: true'");
-  EXPECT_EQ(r.code, 2) << r.out;
-  EXPECT_THAT(r.out, HasSubstr("window_px"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("window_px"));
   r = Run(pair + "-p window_px=7 -p window_px=9");
-  EXPECT_EQ(r.code, 2) << r.out;
-  EXPECT_THAT(r.out, HasSubstr("given twice"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("given twice"));
   r = Run(pair + "-p window_px");
-  EXPECT_EQ(r.code, 2) << r.out;
-  EXPECT_THAT(r.out, HasSubstr("expected KEY=VALUE"));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("expected KEY=VALUE"));
   r = Run(pair + "-p window_px=7 -p 'min_eigenvalue=0.5'");
-  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(r.exit_code, 0) << r.output;
 }
 
 TEST_F(CliTest, RenderWritesWhatTheBeeSees) {
-  const Result r =
+  const CommandResult r =
       Run(fmt::format("render configs/hover.yaml --pose 0,0.5,0 --pose 0.5,1.0,0.1 -o '{}'",
                       (dir_ / "view").string()));
-  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(r.exit_code, 0) << r.output;
   const cv::Mat rgb = cv::imread((dir_ / "view" / "rgb_001.png").string(), cv::IMREAD_UNCHANGED);
   const cv::Mat sensor =
       cv::imread((dir_ / "view" / "sensor_001.png").string(), cv::IMREAD_UNCHANGED);
@@ -135,34 +122,31 @@ TEST_F(CliTest, RenderWritesWhatTheBeeSees) {
 }
 
 TEST_F(CliTest, PluginsListsEverySlotAndDescribes) {
-  Result r = Run("plugins");
-  ASSERT_EQ(r.code, 0);
+  CommandResult r = Run("plugins");
+  ASSERT_EQ(r.exit_code, 0);
   for (const char* name : {"meadow", "virtual_firefly", "lucas_kanade", "lucas_kanade_opencv",
                            "image_interpolation", "hover_controller", "planar_body"}) {
-    EXPECT_THAT(r.out, HasSubstr(name));
+    EXPECT_THAT(r.output, HasSubstr(name));
   }
   r = Run("plugins --describe virtual_firefly");
-  EXPECT_EQ(r.code, 0);
-  EXPECT_THAT(r.out, HasSubstr("fov_deg"));
-  EXPECT_EQ(Run("plugins --describe no_such_plugin").code, 2);
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_THAT(r.output, HasSubstr("fov_deg"));
+  EXPECT_EQ(Run("plugins --describe no_such_plugin").exit_code, 2);
 }
 
 TEST_F(CliTest, CalibrateIsDispatchedToTheSensorsTool) {
-  const Result r = Run("calibrate --help");
-  EXPECT_EQ(r.code, 0) << r.out;
-  EXPECT_THAT(r.out, HasSubstr("build-lut"));
+  const CommandResult r = Run("calibrate --help");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("build-lut"));
 }
 
 TEST_F(CliTest, ConfigurationReferenceInDocsIsUpToDate) {
   const fs::path fresh = dir_ / "configuration.md";
-  ASSERT_EQ(Run(fmt::format("plugins --reference-out '{}'", fresh.string())).code, 0);
-  std::ifstream a(fresh), b("docs/configuration.md");
-  const std::string generated((std::istreambuf_iterator<char>(a)),
-                              std::istreambuf_iterator<char>());
-  const std::string committed((std::istreambuf_iterator<char>(b)),
-                              std::istreambuf_iterator<char>());
-  EXPECT_EQ(generated, committed) << "docs/configuration.md is stale: run `beeloop plugins "
-                                     "--reference-out docs/configuration.md`";
+  ASSERT_EQ(Run(fmt::format("plugins --reference-out '{}'", fresh.string())).exit_code, 0);
+  EXPECT_EQ(beeloop::test_utilities::ReadFile(fresh),
+            beeloop::test_utilities::ReadFile("docs/configuration.md"))
+      << "docs/configuration.md is stale: run `beeloop plugins "
+         "--reference-out docs/configuration.md`";
 }
 
 }  // namespace

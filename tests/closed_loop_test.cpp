@@ -3,16 +3,16 @@
 // at low resolution keep the suite fast; the claims are the paper's: the bee
 // stays in its flight volume and its velocity converges after the gust.
 
-#include <fmt/format.h>
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <regex>
 
 #include "beeloop/core/simulation.hpp"
+#include "beeloop/test_utilities/read_file.hpp"
+#include "beeloop/test_utilities/temp_dir.hpp"
 
 namespace beeloop {
 namespace {
@@ -34,8 +34,8 @@ class ClosedLoopTest : public ::testing::TestWithParam<Case> {};
 
 TEST_P(ClosedLoopTest, HoversThroughTheGustAndConverges) {
   const Case c = GetParam();
-  const fs::path out = fs::temp_directory_path() /
-                       fmt::format("beeloop_closed_loop_{}_{}_{}", c.flow, c.wind, ::getpid());
+  const test_utilities::TempDir dir("closed_loop_" + c.flow + "_" + c.wind);
+  const fs::path out = dir / "run";
   PluginLoader loader;
   RunConfig config =
       LoadRunConfig(SourceDir() / "configs" / "hover.yaml",
@@ -54,8 +54,7 @@ TEST_P(ClosedLoopTest, HoversThroughTheGustAndConverges) {
   EXPECT_TRUE(std::isfinite(r.metrics.convergence_time_s));
   EXPECT_LT(r.metrics.convergence_time_s, 11.0);
   // The calibration pan measured a gain with the frames' signs (docs/frames.md).
-  std::ifstream in(out / "metadata.json");
-  const std::string meta((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string meta = test_utilities::ReadFile(out / "metadata.json");
   std::smatch m;
   ASSERT_TRUE(
       std::regex_search(meta, m, std::regex("\"lateral_px_per_s_per_mps\": (-?[0-9.e+-]+)")));
@@ -63,7 +62,6 @@ TEST_P(ClosedLoopTest, HoversThroughTheGustAndConverges) {
   ASSERT_TRUE(
       std::regex_search(meta, m, std::regex("\"vertical_px_per_s_per_mps\": (-?[0-9.e+-]+)")));
   EXPECT_GT(std::stod(m[1]), 0);
-  fs::remove_all(out);
 }
 
 INSTANTIATE_TEST_SUITE_P(

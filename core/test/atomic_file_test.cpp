@@ -1,12 +1,12 @@
 #include "beeloop/core/atomic_file.hpp"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <filesystem>
-#include <fstream>
 
 #include "beeloop/core/errors.hpp"
+#include "beeloop/test_utilities/read_file.hpp"
+#include "beeloop/test_utilities/temp_dir.hpp"
 
 namespace beeloop {
 namespace {
@@ -14,18 +14,14 @@ namespace {
 namespace fs = std::filesystem;
 
 TEST(AtomicFileTest, WritesAndReplacesWithoutLeavingTemporaries) {
-  const fs::path dir = fs::temp_directory_path() / ("beeloop_atomic_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const test_utilities::TempDir dir("atomic");
   const fs::path file = dir / "out.txt";
   WriteFileAtomically(file, "first");
   WriteFileAtomically(file, "second");
-  std::ifstream in(file);
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  EXPECT_EQ(text, "second");
+  EXPECT_EQ(test_utilities::ReadFile(file), "second");
   int entries = 0;
-  for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir)) ++entries;
+  for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir.path())) ++entries;
   EXPECT_EQ(entries, 1);
-  fs::remove_all(dir);
 }
 
 TEST(AtomicFileTest, FailsClearlyInMissingFolder) {

@@ -1,15 +1,14 @@
 #include "beeloop/core/config.hpp"
 
-#include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
-#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+
+#include "beeloop/test_utilities/run_command.hpp"
+#include "beeloop/test_utilities/temp_dir.hpp"
 
 namespace beeloop {
 namespace {
@@ -36,12 +35,7 @@ plant:
 
 class ConfigTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    ::setenv("BEELOOP_PLUGIN_PATH", BEELOOP_FIXTURE_DIR, 1);
-    dir_ = fs::temp_directory_path() / fmt::format("beeloop_config_{}", ::getpid());
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
+  void SetUp() override { ::setenv("BEELOOP_PLUGIN_PATH", BEELOOP_FIXTURE_DIR, 1); }
 
   fs::path Write(const std::string& name, const std::string& text) {
     fs::path p = dir_ / name;
@@ -58,21 +52,16 @@ class ConfigTest : public ::testing::Test {
     return "no error";
   }
   /// Exit code and stderr of `beeloop validate FILE`.
-  std::pair<int, std::string> Cli(const fs::path& p) {
-    const fs::path err = dir_ / "stderr.txt";
-    const std::string cmd = fmt::format("'{}' validate '{}' > /dev/null 2> '{}'", BEELOOP_CLI,
-                                        p.string(), err.string());
-    int status = std::system(cmd.c_str());
-    std::ifstream in(err);
-    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, text};
+  test_utilities::CommandResult Cli(const fs::path& p) {
+    return test_utilities::RunCommand(BEELOOP_CLI, "validate '" + p.string() + "'",
+                                      test_utilities::Capture::kStderr);
   }
   std::string Replace(std::string text, const std::string& from, const std::string& to) {
     auto pos = text.find(from);
     EXPECT_NE(pos, std::string::npos) << from;
     return text.replace(pos, from.size(), to);
   }
-  fs::path dir_;
+  const test_utilities::TempDir dir_{"config"};
 };
 
 TEST_F(ConfigTest, ValidConfigLoadsWithDefaultsFilledIn) {

@@ -3,7 +3,6 @@
 #include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <cstdlib>
@@ -11,16 +10,15 @@
 #include <fstream>
 #include <regex>
 
+#include "beeloop/test_utilities/read_file.hpp"
+#include "beeloop/test_utilities/temp_dir.hpp"
+
 namespace beeloop {
 namespace {
 
 namespace fs = std::filesystem;
+using test_utilities::ReadFile;
 using ::testing::HasSubstr;
-
-std::string ReadAll(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
 
 /// Value of a numeric JSON field (flat search; enough for our own files).
 double JsonField(const std::string& json, const std::string& key) {
@@ -34,8 +32,6 @@ class SimulationTest : public ::testing::Test {
  protected:
   void SetUp() override {
     ::setenv("BEELOOP_PLUGIN_PATH", BEELOOP_FIXTURE_DIR, 1);
-    dir_ = fs::temp_directory_path() / fmt::format("beeloop_sim_{}", ::getpid());
-    fs::create_directories(dir_);
     config_ = dir_ / "run.yaml";
     std::ofstream(config_) << R"(run:
   duration_s: 2.0
@@ -57,31 +53,30 @@ plant:
   plugin: fixture_plant
 )";
   }
-  void TearDown() override { fs::remove_all(dir_); }
-
   RunResult RunWith(std::vector<std::string> overrides, const std::string& out) {
     overrides.push_back("run.output_dir=" + (dir_ / out).string());
     PluginLoader loader;
     Simulation sim(LoadRunConfig(config_, overrides, loader), loader);
     return sim.Run();
   }
-  fs::path dir_, config_;
+  const test_utilities::TempDir dir_{"sim"};
+  fs::path config_;
 };
 
 TEST_F(SimulationTest, SameConfigAndSeedGiveByteIdenticalOutputs) {
   RunWith({}, "a");
   RunWith({}, "b");
-  const std::string a = ReadAll(dir_ / "a" / "timeseries.csv");
+  const std::string a = ReadFile(dir_ / "a" / "timeseries.csv");
   ASSERT_GT(a.size(), 1000u);
-  EXPECT_EQ(a, ReadAll(dir_ / "b" / "timeseries.csv"));
-  EXPECT_EQ(ReadAll(dir_ / "a" / "metrics.json"), ReadAll(dir_ / "b" / "metrics.json"));
+  EXPECT_EQ(a, ReadFile(dir_ / "b" / "timeseries.csv"));
+  EXPECT_EQ(ReadFile(dir_ / "a" / "metrics.json"), ReadFile(dir_ / "b" / "metrics.json"));
   // The resolved configs differ only in output_dir.
-  EXPECT_THAT(ReadAll(dir_ / "a" / "config.yaml"), HasSubstr("plugin: fixture_camera"));
+  EXPECT_THAT(ReadFile(dir_ / "a" / "config.yaml"), HasSubstr("plugin: fixture_camera"));
 }
 
 TEST_F(SimulationTest, WritesDocumentedColumnsAtTheLoopRate) {
   RunResult r = RunWith({}, "cols");
-  const std::string csv = ReadAll(dir_ / "cols" / "timeseries.csv");
+  const std::string csv = ReadFile(dir_ / "cols" / "timeseries.csv");
   const std::string header = csv.substr(0, csv.find('\n'));
   EXPECT_EQ(header, fmt::format("{}", fmt::join(TimeSeriesColumns(), ",")));
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 100);  // 2 s at 50 Hz
@@ -92,7 +87,7 @@ TEST_F(SimulationTest, WritesDocumentedColumnsAtTheLoopRate) {
 
 TEST_F(SimulationTest, CalibrationPanMeasuresThePinholeGain) {
   RunWith({}, "cal");
-  const std::string meta = ReadAll(dir_ / "cal" / "metadata.json");
+  const std::string meta = ReadFile(dir_ / "cal" / "metadata.json");
   // 32 px across 90 deg: focal length 16 px; a wall 1 m away moving at 1 m/s
   // flows at 16 px/s, leftwards for +X motion and downwards for +Z motion.
   // The fixture's central differences over-read texture of period P px by
@@ -145,7 +140,7 @@ TEST_F(SimulationTest, RealTimeAccountingReflectsABlockingSensor) {
   EXPECT_EQ(slow.timing.deadline_misses, 10);
   EXPECT_GE(slow.timing.busy_min_s, 0.03);
   EXPECT_GE(slow.timing.lateness_max_s, 0.01 * 8);  // 10 ms later each tick
-  const std::string meta = ReadAll(dir_ / "slow" / "metadata.json");
+  const std::string meta = ReadFile(dir_ / "slow" / "metadata.json");
   EXPECT_EQ(JsonField(meta, "deadline_misses"), 10);
   EXPECT_THAT(meta, HasSubstr("\"clock\": \"real_time\""));
 
@@ -163,7 +158,7 @@ TEST_F(SimulationTest, LeavingTheFlightVolumeEndsTheRunWithAStatus) {
   RunResult r = RunWith({"controller.mass_kg=1e-6"}, "fall");
   EXPECT_EQ(r.metrics.status, "hit_ground");
   EXPECT_LT(r.virtual_time_s, 2.0);
-  EXPECT_THAT(ReadAll(dir_ / "fall" / "metrics.json"), HasSubstr("\"status\": \"hit_ground\""));
+  EXPECT_THAT(ReadFile(dir_ / "fall" / "metrics.json"), HasSubstr("\"status\": \"hit_ground\""));
 }
 
 TEST(ConvergenceTimeTest, MatchesHandComputedExample) {

@@ -2,15 +2,17 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <Eigen/LU>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <numbers>
 #include <numeric>
 #include <thread>
 #include <tuple>
+
+#include "beeloop/test_utilities/temp_dir.hpp"
 
 namespace beeloop::environment {
 namespace {
@@ -25,11 +27,11 @@ Renderer& SharedRenderer() {
   return *r;
 }
 
-std::filesystem::path TempDir() {
-  const auto d = std::filesystem::temp_directory_path() /
-                 ("beeloop_renderer_test_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(d);
-  return d;
+/// The folder for the scene files these tests write; it lives as long as the
+/// test process, since a loaded scene names its files.
+const std::filesystem::path& TempDir() {
+  static const test_utilities::TempDir dir("renderer_test");
+  return dir.path();
 }
 
 struct Rect {

@@ -2,12 +2,13 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cstring>
+#include <filesystem>
 
 #include "beeloop/environment/meadow_assets.hpp"
 #include "beeloop/environment/model_loader.hpp"
+#include "beeloop/test_utilities/temp_dir.hpp"
 
 namespace beeloop::environment {
 namespace {
@@ -15,11 +16,10 @@ namespace {
 using ::testing::HasSubstr;
 using ::testing::ThrowsMessage;
 
-std::filesystem::path TempDir() {
-  const auto d = std::filesystem::temp_directory_path() /
-                 ("beeloop_three_ds_test_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(d);
-  return d;
+/// The folder for the files these tests write, removed when the process ends.
+const std::filesystem::path& TempDir() {
+  static const test_utilities::TempDir dir("three_ds_test");
+  return dir.path();
 }
 
 TEST(ThreeDsTest, ChunkHeaderAndLength) {

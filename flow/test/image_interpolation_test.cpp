@@ -18,6 +18,7 @@ using testing::ShiftAt;
 using testing::ShiftedPair;
 using testing::ShiftMagnitudesPx;
 using ::testing::ThrowsMessage;
+using testing::VerticalStripes;
 
 // Bounds per shift magnitude (px), documented in docs/flow-algorithms.md. II
 // linearises over +-1 px, so its error grows with the shift.
@@ -116,12 +117,7 @@ TEST(ImageInterpolationTest, LargerReferenceShiftExtendsTheRange) {
 }
 
 TEST(ImageInterpolationTest, EdgeOnlyImageHasZeroConfidence) {
-  Image stripes(48, 48, 1);
-  for (int y = 0; y < 48; ++y) {
-    for (int x = 0; x < 48; ++x) {
-      stripes.at(x, y) = static_cast<std::uint8_t>(128 + 100 * std::sin(0.9 * x));
-    }
-  }
+  const Image stripes = VerticalStripes(48, 48);
   ImageInterpolation ii;
   const FlowResult r = ii.Compute(stripes.view(), stripes.view());
   EXPECT_EQ(r.confidence, 0.0);

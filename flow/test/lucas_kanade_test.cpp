@@ -17,6 +17,7 @@ using testing::ShiftAt;
 using testing::ShiftedPair;
 using testing::ShiftMagnitudesPx;
 using ::testing::ThrowsMessage;
+using testing::VerticalStripes;
 
 // Bounds documented in docs/flow-algorithms.md ("Accuracy bounds").
 double LucasKanadeBoundPx(int size_px) { return size_px <= 32 ? 0.03 : 0.02; }
@@ -136,12 +137,7 @@ TEST(LucasKanadeTest, DenseFieldMatchesTranslationPerPixel) {
 TEST(LucasKanadeTest, EdgeOnlyImageIsRejectedByTheEigenvalueTest) {
   // Vertical stripes: gradient only along u, so every window fails the
   // smaller-eigenvalue test (aperture problem) and nothing is averaged.
-  Image stripes(48, 48, 1);
-  for (int y = 0; y < 48; ++y) {
-    for (int x = 0; x < 48; ++x) {
-      stripes.at(x, y) = static_cast<std::uint8_t>(128 + 100 * std::sin(0.9 * x));
-    }
-  }
+  const Image stripes = VerticalStripes(48, 48);
   LucasKanade lk;
   const FlowResult r = lk.Compute(stripes.view(), stripes.view());
   EXPECT_EQ(r.valid_pixels, 0);

@@ -1,17 +1,17 @@
 // Runs the beeloop-calibrate executable the way a researcher would.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
-#include <sstream>
 #include <string>
+#include <utility>
 
 #include "beeloop/sensors/intensity_lut.hpp"
 #include "beeloop/sensors/synthetic_response.hpp"
+#include "beeloop/test_utilities/run_command.hpp"
+#include "beeloop/test_utilities/temp_dir.hpp"
 
 namespace beeloop::sensors {
 namespace {
@@ -20,29 +20,16 @@ using ::testing::HasSubstr;
 
 class CalibrateTool : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("beeloop_calibrate_" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    std::filesystem::create_directories(dir_);
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
-
   // Exit code of the tool; its stderr is left in stderr_.
   int Run(const std::string& args) {
-    const std::filesystem::path err = dir_ / "stderr.txt";
-    const std::string command =
-        std::string(BEELOOP_CALIBRATE_EXE) + " " + args + " >/dev/null 2>" + err.string();
-    const int status = std::system(command.c_str());
-    std::ifstream in(err);
-    std::stringstream text;
-    text << in.rdbuf();
-    stderr_ = text.str();
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    auto [code, err] =
+        test_utilities::RunCommand(BEELOOP_CALIBRATE_EXE, args, test_utilities::Capture::kStderr);
+    stderr_ = std::move(err);
+    return code;
   }
   std::string Path(const std::string& name) const { return (dir_ / name).string(); }
 
-  std::filesystem::path dir_;
+  const test_utilities::TempDir dir_{"calibrate"};
   std::string stderr_;
 };
 

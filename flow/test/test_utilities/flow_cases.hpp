@@ -53,4 +53,16 @@ inline Image ConstantImage(int width, int height, std::uint8_t level) {
   return image;
 }
 
+/// Vertical stripes, 128 + 100 sin(0.9 x): the gradient is along u only, so
+/// every window fails an aperture-problem (smaller-eigenvalue) test.
+inline Image VerticalStripes(int width, int height) {
+  Image image(width, height, 1);
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width; ++x) {
+      image.at(x, y) = static_cast<std::uint8_t>(128 + 100 * std::sin(0.9 * x));
+    }
+  }
+  return image;
+}
+
 }  // namespace beeloop::flow::testing

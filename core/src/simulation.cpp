@@ -12,6 +12,7 @@
 
 #include "beeloop/core/atomic_file.hpp"
 #include "beeloop/core/version.hpp"
+#include "json_writer.hpp"
 
 namespace beeloop {
 
@@ -41,59 +42,32 @@ std::string Num(double v) {
   return fmt::format("{}", v);
 }
 
-std::string JsonNum(double v) { return std::isfinite(v) ? fmt::format("{}", v) : "null"; }
-
-std::string JsonString(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20)
-          out += fmt::format("\\u{:04x}", c);
-        else
-          out += c;
-    }
-  }
-  return out + "\"";
-}
-
-std::string JsonMetadata(const std::vector<MetadataEntry>& entries, const std::string& indent) {
-  std::string out = "{";
-  for (std::size_t i = 0; i < entries.size(); ++i) {
-    const auto& e = entries[i];
-    out += fmt::format("{}\n{}  {}: ", i ? "," : "", indent, JsonString(e.key));
+/// A component's details: text as a string, values as a flat list or, when rows x cols
+/// matches, as a list of rows.
+void WriteMetadata(detail::JsonWriter& json, const std::vector<MetadataEntry>& entries) {
+  json.BeginObject();
+  for (const MetadataEntry& e : entries) {
+    json.Key(e.key);
     const bool matrix =
         e.rows > 1 && e.cols > 0 &&
         static_cast<std::size_t>(e.rows) * static_cast<std::size_t>(e.cols) == e.values.size();
     if (e.values.empty()) {
-      out += JsonString(e.text);
+      json.String(e.text);
     } else if (!matrix) {  // a flat list (also when a plugin's rows x cols do not match)
-      std::vector<std::string> items;
-      for (double v : e.values) items.push_back(JsonNum(v));
-      out += fmt::format("[{}]", fmt::join(items, ", "));
+      json.BeginArray();
+      for (double v : e.values) json.Number(v);
+      json.EndArray();
     } else {
-      out += "[";
+      json.BeginArray();
       for (int r = 0; r < e.rows; ++r) {
-        std::vector<std::string> items;
-        for (int c = 0; c < e.cols; ++c) items.push_back(JsonNum(e.values[r * e.cols + c]));
-        out += fmt::format("{}[{}]", r ? ", " : "", fmt::join(items, ", "));
+        json.BeginArray();
+        for (int c = 0; c < e.cols; ++c) json.Number(e.values[r * e.cols + c]);
+        json.EndArray();
       }
-      out += "]";
+      json.EndArray();
     }
   }
-  return out + (entries.empty() ? "}" : "\n" + indent + "}");
+  json.EndObject();
 }
 
 enum Column : int {
@@ -547,72 +521,90 @@ void Simulation::WriteOutputs(const RunResult& result, const std::vector<double>
 
   const RunMetrics& m = result.metrics;
   const TimingStats& t = result.timing;
-  std::string metrics = fmt::format(
-      "{{\n  \"status\": {},\n  \"status_message\": {},\n  \"end_time_s\": {},\n"
-      "  \"metrics_axis\": {},\n  \"max_abs_velocity_mps\": {},\n  \"convergence_time_s\": {},\n"
-      "  \"max_abs_velocity_estimate_mps\": {},\n  \"convergence_time_estimate_s\": {},\n"
-      "  \"convergence_threshold_mps\": {},\n  \"convergence_hold_s\": {}\n}}\n",
-      JsonString(m.status), JsonString(m.status_message), JsonNum(m.end_time_s),
-      JsonString(config_.run.GetString("metrics_axis")), JsonNum(m.max_abs_velocity_mps),
-      JsonNum(m.convergence_time_s), JsonNum(m.max_abs_velocity_estimate_mps),
-      JsonNum(m.convergence_time_estimate_s),
-      JsonNum(config_.run.GetDouble("convergence_threshold_mps")),
-      JsonNum(config_.run.GetDouble("convergence_hold_s")));
-  WriteFileAtomically(dir / "metrics.json", metrics);
+  detail::JsonWriter metrics;
+  metrics.BeginObject();
+  metrics.Key("status").String(m.status);
+  metrics.Key("status_message").String(m.status_message);
+  metrics.Key("end_time_s").Number(m.end_time_s);
+  metrics.Key("metrics_axis").String(config_.run.GetString("metrics_axis"));
+  metrics.Key("max_abs_velocity_mps").Number(m.max_abs_velocity_mps);
+  metrics.Key("convergence_time_s").Number(m.convergence_time_s);
+  metrics.Key("max_abs_velocity_estimate_mps").Number(m.max_abs_velocity_estimate_mps);
+  metrics.Key("convergence_time_estimate_s").Number(m.convergence_time_estimate_s);
+  metrics.Key("convergence_threshold_mps")
+      .Number(config_.run.GetDouble("convergence_threshold_mps"));
+  metrics.Key("convergence_hold_s").Number(config_.run.GetDouble("convergence_hold_s"));
+  metrics.EndObject();
+  WriteFileAtomically(dir / "metrics.json", metrics.Finish());
 
-  std::string components;
+  char host[256] = {0};
+  ::gethostname(host, sizeof host - 1);
+  // Wall-clock figures live here, never in the time series, so that the same
+  // configuration and seed give byte-identical timeseries.csv and metrics.json.
+  detail::JsonWriter meta;
+  meta.BeginObject();
+  meta.Key("beeloop_version").String(kVersionString);
+  meta.Key("compiler").String(abi::kCompilerId);
+  meta.Key("stdlib").String(abi::kStdlibId);
+  meta.Key("host").String(host);
+  meta.Key("config_source").String(config_.source.string());
+  meta.Key("seed").Integer(config_.run.GetInt("seed"));
+  meta.Key("clock").String(real_time_ ? "real_time" : "virtual");
+  meta.Key("loop_period_s").Number(context_.loop_period_s);
+  meta.Key("plant_step_s").Number(context_.plant_step_s);
+  meta.Key("plant_steps_per_tick").Integer(substeps_);
+  meta.Key("latency_steps").Integer(latency_steps_);
+  meta.Key("flow_gain");
+  if (auto g = controller_->Gain()) {
+    meta.BeginObject(detail::JsonWriter::Layout::kSingleLine);
+    meta.Key("lateral_px_per_s_per_mps").Number(g->lateral_px_per_s_per_mps);
+    meta.Key("vertical_px_per_s_per_mps").Number(g->vertical_px_per_s_per_mps);
+    meta.Key("rotation_u_px_per_s_per_radps").Number(g->rotation_u_px_per_s_per_radps);
+    meta.Key("rotation_v_px_per_s_per_radps").Number(g->rotation_v_px_per_s_per_radps);
+    meta.Key("source").String(calibrated_ ? "calibration pan" : "configuration");
+    meta.EndObject();
+  } else {
+    meta.Null();
+  }
+  meta.Key("virtual_time_s").Number(result.virtual_time_s);
+  meta.Key("wall_time_s").Number(result.wall_time_s);
+  meta.Key("real_time_factor").Number(result.real_time_factor);
+  meta.Key("timing").BeginObject();
+  meta.Key("ticks").Integer(t.ticks);
+  meta.Key("deadline_misses").Integer(t.deadline_misses);
+  meta.Key("lateness_mean_s").Number(t.lateness_mean_s);
+  meta.Key("lateness_max_s").Number(t.lateness_max_s);
+  meta.Key("busy_mean_s").Number(t.busy_mean_s);
+  meta.Key("busy_min_s").Number(t.busy_min_s);
+  meta.Key("busy_max_s").Number(t.busy_max_s);
+  meta.Key("sensor_mean_s").Number(t.sensor_mean_s);
+  meta.Key("flow_mean_s").Number(t.flow_mean_s);
+  meta.Key("controller_mean_s").Number(t.controller_mean_s);
+  meta.Key("plant_mean_s").Number(t.plant_mean_s);
+  meta.EndObject();  // timing
+  meta.Key("failure").String(failure);
+  meta.Key("components").BeginObject();
   const std::vector<std::pair<std::string, Component*>> parts = {
       {"environment", environment_.get()},
       {"sensor", sensor_.get()},
       {"flow", flow_.get()},
       {"controller", controller_.get()},
       {"plant", plant_.get()}};
-  for (std::size_t i = 0; i < parts.size(); ++i) {
-    const auto& [slot, c] = parts[i];
+  for (const auto& [slot, c] : parts) {
     const SlotConfig& sc = config_.slots.at(slot);
     const CostEstimate cost = c->Cost();
-    components += fmt::format(
-        "{}\n    {}: {{\n      \"plugin\": {},\n      \"library\": {},\n      \"mass_mg\": {},\n"
-        "      \"power_mW\": {},\n      \"details\": {}\n    }}",
-        i ? "," : "", JsonString(slot), JsonString(sc.plugin),
-        JsonString(sc.info->library_path.string()), JsonNum(cost.mass_mg), JsonNum(cost.power_mW),
-        JsonMetadata(c->Metadata(), "      "));
+    meta.Key(slot).BeginObject();
+    meta.Key("plugin").String(sc.plugin);
+    meta.Key("library").String(sc.info->library_path.string());
+    meta.Key("mass_mg").Number(cost.mass_mg);
+    meta.Key("power_mW").Number(cost.power_mW);
+    meta.Key("details");
+    WriteMetadata(meta, c->Metadata());
+    meta.EndObject();
   }
-  char host[256] = {0};
-  ::gethostname(host, sizeof host - 1);
-  std::string gain = "null";
-  if (auto g = controller_->Gain()) {
-    gain = fmt::format(
-        "{{\"lateral_px_per_s_per_mps\": {}, \"vertical_px_per_s_per_mps\": {}, "
-        "\"rotation_u_px_per_s_per_radps\": {}, \"rotation_v_px_per_s_per_radps\": {}, "
-        "\"source\": {}}}",
-        JsonNum(g->lateral_px_per_s_per_mps), JsonNum(g->vertical_px_per_s_per_mps),
-        JsonNum(g->rotation_u_px_per_s_per_radps), JsonNum(g->rotation_v_px_per_s_per_radps),
-        JsonString(calibrated_ ? "calibration pan" : "configuration"));
-  }
-  // Wall-clock figures live here, never in the time series, so that the same
-  // configuration and seed give byte-identical timeseries.csv and metrics.json.
-  std::string meta = fmt::format(
-      "{{\n  \"beeloop_version\": {},\n  \"compiler\": {},\n  \"stdlib\": {},\n  \"host\": {},\n"
-      "  \"config_source\": {},\n  \"seed\": {},\n  \"clock\": {},\n  \"loop_period_s\": {},\n"
-      "  \"plant_step_s\": {},\n  \"plant_steps_per_tick\": {},\n  \"latency_steps\": {},\n"
-      "  \"flow_gain\": {},\n  \"virtual_time_s\": {},\n  \"wall_time_s\": {},\n"
-      "  \"real_time_factor\": {},\n  \"timing\": {{\n    \"ticks\": {},\n    \"deadline_misses\": "
-      "{},\n"
-      "    \"lateness_mean_s\": {},\n    \"lateness_max_s\": {},\n    \"busy_mean_s\": {},\n"
-      "    \"busy_min_s\": {},\n    \"busy_max_s\": {},\n    \"sensor_mean_s\": {},\n"
-      "    \"flow_mean_s\": {},\n    \"controller_mean_s\": {},\n    \"plant_mean_s\": {}\n  }},\n"
-      "  \"failure\": {},\n  \"components\": {{{}\n  }}\n}}\n",
-      JsonString(kVersionString), JsonString(abi::kCompilerId), JsonString(abi::kStdlibId),
-      JsonString(host), JsonString(config_.source.string()), config_.run.GetInt("seed"),
-      JsonString(real_time_ ? "real_time" : "virtual"), JsonNum(context_.loop_period_s),
-      JsonNum(context_.plant_step_s), substeps_, latency_steps_, gain,
-      JsonNum(result.virtual_time_s), JsonNum(result.wall_time_s), JsonNum(result.real_time_factor),
-      t.ticks, t.deadline_misses, JsonNum(t.lateness_mean_s), JsonNum(t.lateness_max_s),
-      JsonNum(t.busy_mean_s), JsonNum(t.busy_min_s), JsonNum(t.busy_max_s),
-      JsonNum(t.sensor_mean_s), JsonNum(t.flow_mean_s), JsonNum(t.controller_mean_s),
-      JsonNum(t.plant_mean_s), JsonString(failure), components);
-  WriteFileAtomically(dir / "metadata.json", meta);
+  meta.EndObject();  // components
+  meta.EndObject();
+  WriteFileAtomically(dir / "metadata.json", meta.Finish());
 }
 
 }  // namespace beeloop

@@ -20,3 +20,8 @@ target_compile_definitions(core_test PRIVATE
   BEELOOP_CLI="$<TARGET_FILE:beeloop>")
 add_dependencies(core_test beeloop_fixtures bad_abi_version bad_descriptor_size bad_missing_hook
                  bad_throwing_constructor bad_wrong_slot beeloop)
+
+# The JSON writer is internal to beeloop_core (core/src), so its test reaches for the header there.
+beeloop_add_test(NAME json_writer_test SOURCES json_writer_test.cpp
+                 DEPS beeloop::core fmt::fmt yaml-cpp)
+target_include_directories(json_writer_test PRIVATE ${PROJECT_SOURCE_DIR}/core/src)

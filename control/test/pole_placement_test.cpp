@@ -5,6 +5,7 @@
 
 #include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <complex>
@@ -32,6 +33,15 @@ void ExpectSpectrum(const Eigen::MatrixXd& A_cl, const Eigen::VectorXcd& poles, 
   };
   for (C p : poles) EXPECT_LT(nearest(p, eig) / std::abs(p), tolerance) << "requested " << p;
   for (C e : eig) EXPECT_LT(nearest(e, poles) / std::abs(e), tolerance) << "achieved " << e;
+}
+
+// 2-norm condition number of the eigenvector matrix of A_cl, columns of unit length (as
+// EigenSolver returns them): computed here, not taken from PlacePoles, so that the error bound
+// below does not rest on a figure from the code under test.
+double EigenvectorCondition(const Eigen::MatrixXd& A_cl) {
+  const Eigen::MatrixXcd X = Eigen::EigenSolver<Eigen::MatrixXd>(A_cl).eigenvectors();
+  const Eigen::VectorXd sigma = Eigen::JacobiSVD<Eigen::MatrixXcd>(X).singularValues();
+  return sigma(0) / sigma(sigma.size() - 1);
 }
 
 // Poles at least 0.3 apart: with one input the eigenvectors are fixed by the poles, and
@@ -89,12 +99,16 @@ TEST(PolePlacementTest, PlacesPolesOnRandomControllableSystems) {
         // with m = 1 the eigenvectors are fixed by the poles and cond(X) can reach 1e8
         // (scipy.signal.place_poles gives the same error on those systems).
         const Eigen::MatrixXd A_cl = A - B * result.K;
-        const double rounding_bound = 10.0 * n * std::numeric_limits<double>::epsilon() *
-                                      result.eigenvector_condition * A_cl.norm() / 0.5;
+        const double condition = EigenvectorCondition(A_cl);
+        const double rounding_bound =
+            10.0 * n * std::numeric_limits<double>::epsilon() * condition * A_cl.norm() / 0.5;
         const double tolerance = m == 1 ? std::max(1e-6, rounding_bound) : 1e-6;
         if (m >= 2) {
-          EXPECT_LT(result.eigenvector_condition, 1e6);
+          EXPECT_LT(condition, 1e6);
         }
+        // The figure PlacePoles reports is the same one, up to the accuracy of the eigenvectors
+        // (seen within 2e-4 relative at cond 6e7).
+        EXPECT_NEAR(result.eigenvector_condition, condition, 1e-2 * condition);
         ExpectSpectrum(A_cl, poles, tolerance);
         EXPECT_LT(result.max_error, tolerance);
         ++systems;

@@ -22,6 +22,8 @@ target_compile_options(beeloop PRIVATE ${BEELOOP_WARNING_FLAGS})
 target_link_libraries(beeloop PRIVATE beeloop::core CLI11::CLI11 fmt::fmt ${OpenCV_LIBS})
 install(TARGETS beeloop RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
+add_subdirectory(sweep)
+
 if(BEELOOP_BUILD_TESTS)
   add_subdirectory(test)
 endif()

@@ -29,48 +29,23 @@
 #include "beeloop/core/sensor.hpp"
 #include "beeloop/core/simulation.hpp"
 #include "beeloop/core/version.hpp"
+#include "tool_support.hpp"
 
 namespace fs = std::filesystem;
 using beeloop::PluginLoader;
 
 namespace {
 
-constexpr int kExitOk = 0;
-constexpr int kExitFailed = 1;
-constexpr int kExitBadInput = 2;
-
-fs::path SelfDirectory() {
-  std::error_code ec;
-  return fs::read_symlink("/proc/self/exe", ec).parent_path();
-}
+using beeloop::cli::kExitBadInput;
+using beeloop::cli::kExitFailed;
+using beeloop::cli::kExitOk;
+using beeloop::cli::SelfDirectory;
 
 /// Redraw plot.png of a run folder with the bundled matplotlib script.
 int Plot(const fs::path& run_dir) {
-  const fs::path script = beeloop::DataDirectory() / "python" / "beeloop_plot.py";
-  if (!fs::exists(script)) {
-    std::cerr << "beeloop plot: plotting script not found at " << script << "\n";
-    return kExitFailed;
-  }
-  const char* python = std::getenv("BEELOOP_PYTHON");
-  // Debian's python3 carries matplotlib (python3-matplotlib); a pyenv shim on PATH may not.
-  std::string interpreter =
-      python ? python : (fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3");
-  // An argument vector, not a shell line: run folders may hold any character.
-  std::vector<std::string> args = {interpreter, script.string(), run_dir.string()};
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  if (posix_spawnp(&pid, interpreter.c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
-    std::cerr << "beeloop plot: cannot start " << interpreter << "\n";
-    return kExitFailed;
-  }
-  int status = 0;
-  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
-  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    std::cerr << "beeloop plot: " << interpreter << " " << script.string()
-              << " failed (is python3-matplotlib installed?)\n";
+  std::string why;
+  if (!beeloop::cli::RunPythonScript("beeloop_plot.py", {run_dir.string()}, &why)) {
+    std::cerr << "beeloop plot: " << why << "\n";
     return kExitFailed;
   }
   return kExitOk;
@@ -347,7 +322,8 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", beeloop::kVersionString);
   app.require_subcommand(1);
   app.footer(
-      "More: `beeloop calibrate --help` (sensor calibration tools), docs/ in the source tree.");
+      "More: `beeloop sweep --help` (design-space sweeps), `beeloop calibrate --help` (sensor "
+      "calibration tools), docs/ in the source tree.");
 
   std::string config_path, output_dir;
   std::vector<std::string> overrides;
@@ -405,7 +381,7 @@ int main(int argc, char** argv) {
     return rc == 0 ? kExitOk : kExitBadInput;
   }
 
-  try {
+  return beeloop::cli::RunWithExitCodes([&] {
     if (*run) return RunCommand(config_path, overrides, output_dir, quiet);
     if (*validate) {
       PluginLoader loader;
@@ -420,21 +396,6 @@ int main(int argc, char** argv) {
     if (*plot) return Plot(run_dir);
     if (*flow) return FlowCommand(image_a, image_b, algorithm, flow_params, rate_hz, dense_out);
     if (*render) return RenderCommand(config_path, poses, render_out, overrides);
-  } catch (const beeloop::ConfigError& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return kExitBadInput;
-  } catch (const beeloop::ParameterError& e) {
-    std::cerr << "error: parameter '" << e.key() << "': " << e.what() << "\n";
-    return kExitBadInput;
-  } catch (const beeloop::PluginError& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return e.kind() == beeloop::PluginError::Kind::kNotFound ||
-                   e.kind() == beeloop::PluginError::Kind::kConfigureFailed
-               ? kExitBadInput
-               : kExitFailed;
-  } catch (const std::exception& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return kExitFailed;
-  }
-  return kExitOk;
+    return kExitOk;
+  });
 }

@@ -236,41 +236,7 @@ ParameterSet Validate(const YAML::Node& map, const std::vector<ParamInfo>& schem
 
 YAML::Node ParseFile(const fs::path& path) {
   const std::string file = path.string();
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) {
-    throw ConfigError(fmt::format("{}: expected a YAML file, found a directory", file));
-  }
-  if (!fs::is_regular_file(path, ec)) {
-    throw ConfigError(fmt::format("{}: cannot read: no such file", file));
-  }
-  auto size = fs::file_size(path, ec);
-  if (ec) throw ConfigError(fmt::format("{}: cannot read: {}", file, ec.message()));
-  if (size == 0)
-    throw ConfigError(fmt::format(
-        "{}:1:1: the file is empty; expected a YAML mapping with a 'run' section", file));
-  if (size > kMaxConfigBytes) {
-    throw ConfigError(fmt::format("{}: {} bytes is too large for a configuration (limit {} bytes)",
-                                  file, size, kMaxConfigBytes));
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in.is_open()) {
-    throw ConfigError(fmt::format("{}: cannot read: {}", file, std::strerror(errno)));
-  }
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  // Find binary garbage before yaml-cpp does: it reports it poorly.
-  int line = 1, column = 1;
-  for (unsigned char c : text) {
-    if (c == 0 || (c < 0x20 && c != '\n' && c != '\r' && c != '\t')) {
-      throw ConfigError(fmt::format("{}:{}:{}: expected YAML text, found binary byte 0x{:02x}",
-                                    file, line, column, c));
-    }
-    if (c == '\n') {
-      ++line;
-      column = 1;
-    } else {
-      ++column;
-    }
-  }
+  const std::string text = ReadYamlText(path, "a YAML mapping with a 'run' section");
   YAML::Node root;
   try {
     root = YAML::Load(text);
@@ -334,6 +300,45 @@ void ApplyOverride(YAML::Node& root, const std::string& text, const std::string&
 }
 
 }  // namespace
+
+std::string ReadYamlText(const fs::path& path, const std::string& expected) {
+  const std::string file = path.string();
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) {
+    throw ConfigError(fmt::format("{}: expected a YAML file, found a directory", file));
+  }
+  if (!fs::is_regular_file(path, ec)) {
+    throw ConfigError(fmt::format("{}: cannot read: no such file", file));
+  }
+  auto size = fs::file_size(path, ec);
+  if (ec) throw ConfigError(fmt::format("{}: cannot read: {}", file, ec.message()));
+  if (size == 0)
+    throw ConfigError(fmt::format("{}:1:1: the file is empty; expected {}", file, expected));
+  if (size > kMaxConfigBytes) {
+    throw ConfigError(fmt::format("{}: {} bytes is too large for a configuration (limit {} bytes)",
+                                  file, size, kMaxConfigBytes));
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in.is_open()) {
+    throw ConfigError(fmt::format("{}: cannot read: {}", file, std::strerror(errno)));
+  }
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // Find binary garbage before yaml-cpp does: it reports it poorly.
+  int line = 1, column = 1;
+  for (unsigned char c : text) {
+    if (c == 0 || (c < 0x20 && c != '\n' && c != '\r' && c != '\t')) {
+      throw ConfigError(fmt::format("{}:{}:{}: expected YAML text, found binary byte 0x{:02x}",
+                                    file, line, column, c));
+    }
+    if (c == '\n') {
+      ++line;
+      column = 1;
+    } else {
+      ++column;
+    }
+  }
+  return text;
+}
 
 const std::vector<ParamInfo>& RunSettingsSchema() {
   using T = ParamType;

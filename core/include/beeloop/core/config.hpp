@@ -63,6 +63,14 @@ struct RunConfig {
                                                       const std::string& option,
                                                       const ClassInfo& info);
 
+/// The text of a YAML file, checked before any parsing: it exists, is a regular
+/// file, is not empty (`expected` says what it should hold, for the message),
+/// is not over the configuration size limit and holds no binary bytes (named
+/// file:line:column). For tools with YAML files of their own (sweep files).
+/// Throws ConfigError.
+[[nodiscard]] std::string ReadYamlText(const std::filesystem::path& path,
+                                       const std::string& expected);
+
 /// The fully resolved configuration (every default filled in) as YAML text.
 /// Loading it again gives the same run.
 [[nodiscard]] std::string ResolvedConfigYaml(const RunConfig& config);

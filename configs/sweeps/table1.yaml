@@ -1,0 +1,20 @@
+# The paper's design-space sweep (Section IV, Table I): 2 algorithms x 4
+# resolutions x 3 fields of view x 5 loop rates x 2 wind models = 240 runs of
+# 120 s, gusts along X with a 3 m/s peak. Fig. 11 groups them by algorithm and
+# wind model (panels) and shows one box per resolution, field of view and loop
+# rate. Run: build/release/bin/beeloop sweep configs/sweeps/table1.yaml
+# (docs/sweep.md: about 25 minutes on 2 cores here).
+base: ../hover.yaml
+set:
+  run.duration_s: 120
+  environment.wind_peak_mps: 3.0
+  environment.wind_direction_deg: 0
+axes:
+  flow.plugin: [lucas_kanade, image_interpolation]
+  environment.wind: [impulse, step]
+  sensor.resolution_px: [32, 64, 128, 256]
+  sensor.fov_deg: [70, 90, 110]
+  run.loop_rate_hz: [40, 60, 80, 100, 120]
+plot:
+  panels: [flow.plugin, environment.wind]
+  bars: [sensor.resolution_px, sensor.fov_deg, run.loop_rate_hz]

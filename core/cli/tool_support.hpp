@@ -1,0 +1,100 @@
+#pragma once
+/// What the command-line tools (`beeloop`, `beeloop-sweep`) share: exit codes,
+/// where the running executable is, and running the bundled Python scripts.
+/// Internal to the tools; not installed.
+
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "beeloop/core/errors.hpp"
+#include "beeloop/core/parameters.hpp"
+#include "beeloop/core/plugin_loader.hpp"
+
+extern char** environ;
+
+namespace beeloop::cli {
+
+/// Exit codes: success, a run or a tool that failed, bad input (a config error).
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailed = 1;
+inline constexpr int kExitBadInput = 2;
+
+/// The folder of the running executable: sibling tools (`beeloop-NAME`) live there.
+inline std::filesystem::path SelfDirectory() {
+  std::error_code ec;
+  return std::filesystem::read_symlink("/proc/self/exe", ec).parent_path();
+}
+
+/// What runs the Python scripts: $BEELOOP_PYTHON, else Debian's /usr/bin/python3
+/// (it carries python3-matplotlib; a pyenv shim first on PATH may not), else
+/// python3 from PATH.
+inline std::string PythonInterpreter() {
+  if (const char* python = std::getenv("BEELOOP_PYTHON")) return python;
+  return std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+}
+
+/// Runs `share/beeloop/python/<script>` with `args` and waits. An argument
+/// vector, not a shell line: run folders may hold any character. Returns false
+/// (and says why in `why`) if the script is missing, cannot start or fails.
+inline bool RunPythonScript(const std::string& script, const std::vector<std::string>& args,
+                            std::string* why) {
+  const std::filesystem::path path = DataDirectory() / "python" / script;
+  if (!std::filesystem::exists(path)) {
+    *why = "script not found at " + path.string();
+    return false;
+  }
+  const std::string interpreter = PythonInterpreter();
+  std::vector<std::string> all = {interpreter, path.string()};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  if (posix_spawnp(&pid, interpreter.c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
+    *why = "cannot start " + interpreter;
+    return false;
+  }
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    *why = interpreter + " " + path.string() + " failed (is python3-matplotlib installed?)";
+    return false;
+  }
+  return true;
+}
+
+/// Runs a tool's body and turns what it throws into one line on stderr and an
+/// exit code: bad input (a configuration, a parameter, an unknown plugin or one
+/// that refuses its parameters) is kExitBadInput, anything else kExitFailed.
+template <typename Body>
+int RunWithExitCodes(Body&& body) {
+  try {
+    return body();
+  } catch (const ConfigError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const ParameterError& e) {
+    std::cerr << "error: parameter '" << e.key() << "': " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const PluginError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return e.kind() == PluginError::Kind::kNotFound ||
+                   e.kind() == PluginError::Kind::kConfigureFailed
+               ? kExitBadInput
+               : kExitFailed;
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitFailed;
+  }
+}
+
+}  // namespace beeloop::cli

@@ -1,0 +1,146 @@
+#!/usr/bin/env python3
+"""Fig. 11-style summary of a beeloop sweep (paper Section IV).
+
+Usage: beeloop_sweep_plot.py SUMMARY_CSV OUT_PNG [--panels A[,B]] [--bars X,Y,...]
+
+One panel per combination of the panel axes (rows: first axis, columns:
+second). In each panel, the upper box plot (blue) is the convergence time of
+X' and the lower one (green) the maximum |X'|; along the x axis, one box per
+value of each bar axis, made of every point of the panel with that value (the
+other bar axes vary inside the box). Points whose run did not complete (the bee
+hit the ground), or that never converged, are left out of a box and counted in
+the panel's title. Writes OUT_PNG atomically (temp file + rename).
+"""
+import argparse
+import csv
+import math
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+LABELS = {
+    "flow.plugin": "algorithm",
+    "sensor.resolution_px": "resolution (px)",
+    "sensor.fov_deg": "field of view (deg)",
+    "run.loop_rate_hz": "loop rate (Hz)",
+    "environment.wind": "wind",
+    "environment.wind_peak_mps": "peak wind (m/s)",
+}
+SHORT = {"lucas_kanade": "LK", "image_interpolation": "II", "lucas_kanade_opencv": "LK (cv)"}
+
+
+def number(text):
+    try:
+        return float(text)
+    except ValueError:
+        return math.nan
+
+
+def in_order(rows, key):
+    """The values of `key` in grid order (the sweep file's order), each once."""
+    return list(dict.fromkeys(r[key] for r in rows))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("summary")
+    ap.add_argument("out")
+    ap.add_argument("--panels", default="")
+    ap.add_argument("--bars", default="")
+    a = ap.parse_args()
+    with open(a.summary, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        print(f"{a.summary}: no points", file=sys.stderr)
+        return 1
+    panels = [p for p in a.panels.split(",") if p]
+    bars = [b for b in a.bars.split(",") if b]
+    for k in panels + bars:
+        if k not in rows[0]:
+            print(f"{a.summary}: no column '{k}'", file=sys.stderr)
+            return 1
+    row_values = in_order(rows, panels[0]) if panels else [None]
+    col_values = in_order(rows, panels[1]) if len(panels) > 1 else [None]
+
+    fig = plt.figure(figsize=(max(6.0, 1.0 + 0.55 * sum(
+        len({r[b] for r in rows}) for b in bars)) * len(col_values), 5.2 * len(row_values)),
+        dpi=100)
+    grid = fig.add_gridspec(2 * len(row_values), len(col_values), hspace=0.45, wspace=0.18)
+    for i, rv in enumerate(row_values):
+        for j, cv in enumerate(col_values):
+            mine = [r for r in rows
+                    if (rv is None or r[panels[0]] == rv) and (cv is None or r[panels[1]] == cv)]
+            ran = [r for r in mine if r["status"] not in ("not_run", "failed")]
+            done = [r for r in ran if r["status"] == "completed"]
+            title_bits = []
+            for k, v in ((panels[0] if panels else None, rv),
+                         (panels[1] if len(panels) > 1 else None, cv)):
+                if k is not None:
+                    title_bits.append(f"{LABELS.get(k, k)} {SHORT.get(v, v)}")
+            missing = len(mine) - len(ran)
+            crashed = len(ran) - len(done)
+            never = sum(1 for r in done if math.isnan(number(r["convergence_time_s"])))
+            notes = [f"{len(done)} of {len(mine)} points"]
+            if crashed:
+                notes.append(f"{crashed} hit the ground")
+            if never:
+                notes.append(f"{never} never converged")
+            if missing:
+                notes.append(f"{missing} not run")
+            ax_c = fig.add_subplot(grid[2 * i, j])
+            ax_m = fig.add_subplot(grid[2 * i + 1, j], sharex=ax_c)
+            for ax, column, colour, ylabel in (
+                    (ax_c, "convergence_time_s", "#4f7fd0", "convergence time (s)"),
+                    (ax_m, "max_abs_velocity_mps", "#4caf50", "max |X'| (m/s)")):
+                data, labels, positions, group_edges = [], [], [], []
+                x = 0
+                for b in bars:
+                    values = in_order(rows, b)
+                    group_edges.append((x, x + len(values) - 1, LABELS.get(b, b)))
+                    for v in values:
+                        ys = [number(r[column]) for r in done if r[b] == v]
+                        data.append([y for y in ys if not math.isnan(y)])
+                        labels.append(SHORT.get(v, v))
+                        positions.append(x)
+                        x += 1
+                    x += 1  # a gap between groups
+                # An empty box (every point crashed) is drawn as nothing.
+                shown = [(d, p) for d, p in zip(data, positions) if d]
+                if shown:
+                    bp = ax.boxplot([d for d, _ in shown], positions=[p for _, p in shown],
+                                    widths=0.6, patch_artist=True, showfliers=True)
+                    for box in bp["boxes"]:
+                        box.set_facecolor(colour)
+                        box.set_alpha(0.75)
+                    for med in bp["medians"]:
+                        med.set_color("black")
+                ax.set_xticks(positions)
+                ax.set_xticklabels(labels, fontsize=8)
+                ax.set_xlim(-0.8, max(positions) + 0.8)
+                ax.set_ylabel(ylabel, fontsize=8)
+                ax.grid(axis="y", alpha=0.3)
+                for lo, hi, name in group_edges:
+                    if ax is ax_m:
+                        ax.annotate(name, xy=((lo + hi) / 2, 0), xycoords=("data", "axes fraction"),
+                                    xytext=(0, -22), textcoords="offset points", ha="center",
+                                    fontsize=8)
+                    if lo > 0:
+                        ax.axvline(lo - 1, color="grey", lw=0.6, alpha=0.5)
+            ax_c.set_title(", ".join(title_bits + ["; ".join(notes)]), fontsize=9)
+            plt.setp(ax_c.get_xticklabels(), visible=False)
+    fig.suptitle(f"Sweep {os.path.basename(os.path.dirname(os.path.abspath(a.summary)))}: "
+                 f"{len(rows)} points",
+                 fontsize=10)
+    tmp = a.out + ".tmp.png"
+    fig.savefig(tmp, bbox_inches="tight", metadata={"Software": None})
+    plt.close(fig)
+    os.replace(tmp, a.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,270 @@
+// beeloop-sweep: run a grid of closed loops (paper Section IV, Table I) and
+// summarise it (Fig. 11). `beeloop sweep ...` dispatches here.
+//
+// Each point runs as its own `beeloop run` process: a point that crashes or
+// hangs its plugins cannot take the sweep down, points run in parallel on
+// separate cores, and every point folder is an ordinary run folder.
+
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <thread>
+
+#include "beeloop/core/atomic_file.hpp"
+#include "beeloop/core/config.hpp"
+#include "beeloop/core/errors.hpp"
+#include "beeloop/core/plugin_loader.hpp"
+#include "sweep.hpp"
+#include "tool_support.hpp"
+
+namespace fs = std::filesystem;
+using namespace beeloop::sweep;
+
+namespace {
+
+using beeloop::cli::kExitBadInput;
+using beeloop::cli::kExitFailed;
+using beeloop::cli::kExitOk;
+using beeloop::cli::SelfDirectory;
+
+std::string ReadText(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+std::string Describe(const SweepSpec& spec, const Point& p) {
+  std::string s;
+  for (std::size_t i = 0; i < spec.axes.size(); ++i) {
+    s += fmt::format("{}{}={}", i ? " " : "", spec.axes[i].key, p.values[i]);
+  }
+  return s;
+}
+
+std::string Clock(double s) {
+  if (!std::isfinite(s) || s < 0) return "?";
+  const long t = std::lround(s);
+  return t >= 3600 ? fmt::format("{}h{:02d}m", t / 3600, (t / 60) % 60)
+                   : fmt::format("{}m{:02d}s", t / 60, t % 60);
+}
+
+/// Spawns `argv` with stdout and stderr going to `log`; returns the pid.
+pid_t Spawn(const std::vector<std::string>& args, const fs::path& log) {
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
+  posix_spawn_file_actions_addclose(&actions, STDIN_FILENO);
+  std::vector<std::string> copy = args;
+  std::vector<char*> argv;
+  for (auto& a : copy) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, copy[0].c_str(), &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) {
+    throw beeloop::Error(fmt::format("cannot start {}: {}", copy[0], std::strerror(rc)));
+  }
+  return pid;
+}
+
+/// Draws Fig. 11 from summary.csv with the bundled matplotlib script.
+bool Plot(const SweepSpec& spec, const fs::path& dir, std::string* why) {
+  std::vector<std::string> args = {(dir / "summary.csv").string(), (dir / "fig11.png").string()};
+  if (!spec.panel_axes.empty()) {
+    args.insert(args.end(), {"--panels", fmt::format("{}", fmt::join(spec.panel_axes, ","))});
+  }
+  args.insert(args.end(), {"--bars", fmt::format("{}", fmt::join(spec.bar_axes, ","))});
+  return beeloop::cli::RunPythonScript("beeloop_sweep_plot.py", args, why);
+}
+
+struct Options {
+  std::string sweep_file, output_dir, shard = "0/1";
+  int jobs = 0;
+  bool dry_run = false, summarize = false, plot = true;
+};
+
+int Sweep(const Options& o) {
+  const SweepSpec spec = LoadSweepFile(o.sweep_file);
+  const std::vector<Point> points = ExpandGrid(spec);
+  const Shard shard = ParseShard(o.shard);
+  const fs::path dir = fs::absolute(o.output_dir.empty() ? fs::path("runs") / "sweeps" /
+                                                               fs::path(o.sweep_file).stem()
+                                                         : fs::path(o.output_dir));
+
+  // Every point is checked before any runs: a typo in the last value of an
+  // axis is found now, not hours into the sweep. Each point's resolved
+  // configuration is also what tells a finished point folder from a stale one.
+  // Per-point plots are off: Fig. 11 is the sweep's plot (a point's `set` or
+  // axis may turn them on again: later --set wins).
+  beeloop::PluginLoader loader;
+  std::vector<std::vector<std::string>> overrides(points.size());
+  std::vector<std::string> expected(points.size());
+  for (const Point& p : points) {
+    overrides[p.index] = {"run.plot=false"};
+    overrides[p.index].insert(overrides[p.index].end(), p.overrides.begin(), p.overrides.end());
+    try {
+      beeloop::RunConfig config = beeloop::LoadRunConfig(spec.base, overrides[p.index], loader);
+      config.run.Set("output_dir", PointDirectory(dir, p).string());
+      expected[p.index] = beeloop::ResolvedConfigYaml(config);
+    } catch (const beeloop::ConfigError& e) {
+      throw beeloop::ConfigError(
+          fmt::format("{}: point {} ({}): {}", o.sweep_file, p.id, Describe(spec, p), e.what()));
+    }
+  }
+  std::cout << fmt::format(
+      "beeloop sweep: {} points ({}), base {}, folder {}\n", points.size(),
+      [&] {
+        std::vector<std::string> dims;
+        for (const auto& a : spec.axes) {
+          dims.push_back(fmt::format("{} {}", a.values.size(), a.key));
+        }
+        return fmt::format("{}", fmt::join(dims, " x "));
+      }(),
+      spec.base.string(), dir.string());
+  if (o.dry_run) {
+    for (const Point& p : points) {
+      if (!shard.Owns(p)) continue;
+      std::cout << fmt::format("{}  {}\n", p.id, fmt::join(p.overrides, " "));
+    }
+    return kExitOk;
+  }
+
+  fs::create_directories(dir / "points");
+  fs::create_directories(dir / "logs");
+  beeloop::WriteFileAtomically(dir / "sweep.yaml", ReadText(o.sweep_file));
+
+  std::vector<std::optional<PointResult>> results(points.size());
+  std::vector<bool> failed(points.size(), false);
+  std::vector<std::size_t> todo;
+  for (const Point& p : points) {
+    const fs::path pd = PointDirectory(dir, p);
+    auto r = ReadPointResult(pd);
+    if (r && ReadText(pd / "config.yaml") == expected[p.index]) {
+      results[p.index] = r;
+    } else if (shard.Owns(p)) {
+      todo.push_back(p.index);
+    }
+  }
+  auto write_summary = [&] {
+    beeloop::WriteFileAtomically(dir / "summary.csv", SummaryCsv(spec, points, results, failed));
+  };
+  const std::size_t owned = static_cast<std::size_t>(
+      std::count_if(points.begin(), points.end(), [&](const Point& p) { return shard.Owns(p); }));
+  std::cout << fmt::format("  shard {}: {} points, {} up to date, {} to run\n", o.shard, owned,
+                           owned - todo.size(), todo.size());
+
+  const std::size_t jobs = o.jobs > 0
+                               ? static_cast<std::size_t>(o.jobs)
+                               : std::max<std::size_t>(1, std::thread::hardware_concurrency());
+  const std::string beeloop_exe = (SelfDirectory() / "beeloop").string();
+  std::map<pid_t, std::pair<std::size_t, std::chrono::steady_clock::time_point>> running;
+  std::size_t next = 0, done = 0, failures = 0;
+  const auto start = std::chrono::steady_clock::now();
+  while (!o.summarize && (next < todo.size() || !running.empty())) {
+    while (next < todo.size() && running.size() < jobs) {
+      const Point& p = points[todo[next++]];
+      std::error_code ec;
+      fs::remove_all(PointDirectory(dir, p), ec);  // a stale or partial folder
+      std::vector<std::string> args = {beeloop_exe, "run", spec.base.string()};
+      for (const auto& ov : overrides[p.index]) args.insert(args.end(), {"--set", ov});
+      args.insert(args.end(), {"-o", PointDirectory(dir, p).string(), "-q"});
+      running[Spawn(args, dir / "logs" / (p.id + ".log"))] = {p.index,
+                                                              std::chrono::steady_clock::now()};
+    }
+    int status = 0;
+    const pid_t pid = ::waitpid(-1, &status, 0);
+    if (pid < 0) {
+      if (errno == EINTR) continue;
+      throw beeloop::Error(fmt::format("waitpid: {}", std::strerror(errno)));
+    }
+    auto it = running.find(pid);
+    if (it == running.end()) continue;
+    const auto [index, began] = it->second;
+    running.erase(it);
+    const Point& p = points[index];
+    const double wall_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
+    // Exit 1 with a complete folder is a finished run whose status is not
+    // "completed" (the bee hit the ground): a result like any other.
+    const bool exited = WIFEXITED(status);
+    const int code = exited ? WEXITSTATUS(status) : -1;
+    std::string outcome;
+    if (exited && (code == 0 || code == 1))
+      results[index] = ReadPointResult(PointDirectory(dir, p));
+    ++done;
+    if (results[index]) {
+      const PointResult& r = *results[index];
+      outcome = fmt::format("{}, max |v| {} m/s, convergence {} s", r.status,
+                            r.max_abs_velocity_mps, r.convergence_time_s);
+    } else {
+      failed[index] = true;
+      ++failures;
+      outcome = exited ? fmt::format("FAILED (exit {}), see {}", code,
+                                     (dir / "logs" / (p.id + ".log")).string())
+                       : fmt::format("FAILED (signal {}), see {}", WTERMSIG(status),
+                                     (dir / "logs" / (p.id + ".log")).string());
+    }
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double eta =
+        elapsed / static_cast<double>(done) * static_cast<double>(todo.size() - done);
+    std::cerr << fmt::format("[{}/{}] {} {:.1f} s ({}): {}  ETA {}\n", done, todo.size(), p.id,
+                             wall_s, Describe(spec, p), outcome, Clock(eta));
+    write_summary();  // after every point: an interrupted sweep keeps what it has
+  }
+  write_summary();
+  std::cout << fmt::format("  summary: {}\n", (dir / "summary.csv").string());
+  if (o.plot) {
+    std::string why;
+    if (Plot(spec, dir, &why)) {
+      std::cout << fmt::format("  plot: {}\n", (dir / "fig11.png").string());
+    } else {
+      std::cerr << "  (plot skipped: " << why << ")\n";
+    }
+  }
+  if (failures > 0) {
+    std::cerr << fmt::format("beeloop sweep: {} of {} points failed\n", failures, todo.size());
+    return kExitFailed;
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "beeloop sweep: run a grid of closed loops (Table I) in parallel processes and summarise "
+      "it (summary.csv, Fig. 11 box plots). Resumable: finished, up-to-date points are kept."};
+  Options o;
+  app.add_option("sweep", o.sweep_file, "Sweep file (docs/sweep.md)")->required();
+  app.add_option("-o,--output", o.output_dir, "Sweep folder (default runs/sweeps/<file stem>)");
+  app.add_option("-j,--jobs", o.jobs, "Points run at once (default: one per core)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--shard", o.shard,
+                 "I/N: run only points with index % N == I (cluster job arrays)");
+  app.add_flag("--dry-run", o.dry_run, "Check every point and list them; run nothing");
+  app.add_flag("--summarize", o.summarize,
+               "Run nothing: rewrite summary.csv and the plot from the point folders");
+  app.add_flag("!--no-plot", o.plot, "Do not draw fig11.png");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? kExitOk : kExitBadInput;
+  }
+  return beeloop::cli::RunWithExitCodes([&] { return Sweep(o); });
+}

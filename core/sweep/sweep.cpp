@@ -1,0 +1,340 @@
+#include "sweep.hpp"
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <set>
+
+#include "beeloop/core/config.hpp"
+#include "beeloop/core/errors.hpp"
+
+namespace fs = std::filesystem;
+
+namespace beeloop::sweep {
+namespace {
+
+/// A grid larger than this is almost certainly a mistake (a typo'd list); a
+/// cluster sweep of that size would be split into several files anyway.
+constexpr std::size_t kMaxPoints = 1'000'000;
+
+std::string At(const fs::path& file, const YAML::Node& node) {
+  const YAML::Mark m = node.Mark();
+  if (m.is_null() || m.line < 0) return file.string();
+  return fmt::format("{}:{}:{}", file.string(), m.line + 1, m.column + 1);
+}
+
+[[noreturn]] void Fail(const fs::path& file, const YAML::Node& node, const std::string& what) {
+  throw ConfigError(fmt::format("{}: {}", At(file, node), what));
+}
+
+std::string Kind(const YAML::Node& n) {
+  if (n.IsMap()) return "a mapping";
+  if (n.IsSequence()) return "a list";
+  if (n.IsNull()) return "nothing";
+  return fmt::format("'{}'", n.Scalar());
+}
+
+/// `SECTION.KEY`: the form `--set` takes.
+void CheckSettingKey(const fs::path& file, const YAML::Node& key_node) {
+  if (!key_node.IsScalar()) Fail(file, key_node, "expected SECTION.KEY, found " + Kind(key_node));
+  const std::string& k = key_node.Scalar();
+  const auto dot = k.find('.');
+  if (dot == std::string::npos || dot == 0 || dot + 1 == k.size() ||
+      k.find('.', dot + 1) != std::string::npos || k.find('=') != std::string::npos) {
+    Fail(file, key_node,
+         fmt::format("expected SECTION.KEY (e.g. sensor.resolution_px), found '{}'", k));
+  }
+}
+
+/// The scalar as `--set` text: YAML's own emitter quotes it where needed, so a
+/// value holding ": " stays one string.
+std::string ScalarText(const fs::path& file, const YAML::Node& v, const std::string& where) {
+  if (!v.IsScalar()) {
+    Fail(file, v, fmt::format("{}: expected a single value, found {}", where, Kind(v)));
+  }
+  YAML::Emitter out;
+  out << v;
+  return out.c_str();
+}
+
+std::vector<std::string> KeyList(const fs::path& file, const YAML::Node& node,
+                                 const std::string& what, const std::vector<Axis>& axes) {
+  if (!node.IsSequence()) {
+    Fail(file, node,
+         fmt::format("plot.{}: expected a list of axis keys, found {}", what, Kind(node)));
+  }
+  std::vector<std::string> out;
+  for (const auto& item : node) {
+    if (!item.IsScalar()) Fail(file, item, fmt::format("plot.{}: expected an axis key", what));
+    const std::string& k = item.Scalar();
+    const bool known =
+        std::any_of(axes.begin(), axes.end(), [&](const Axis& a) { return a.key == k; });
+    if (!known) {
+      std::vector<std::string> names;
+      for (const auto& a : axes) names.push_back(a.key);
+      Fail(file, item,
+           fmt::format("plot.{}: '{}' is not an axis; expected one of: {}", what, k,
+                       fmt::join(names, ", ")));
+    }
+    if (std::find(out.begin(), out.end(), k) != out.end()) {
+      Fail(file, item, fmt::format("plot.{}: '{}' appears twice", what, k));
+    }
+    out.push_back(k);
+  }
+  return out;
+}
+
+}  // namespace
+
+std::size_t SweepSpec::PointCount() const {
+  std::size_t n = 1;
+  for (const auto& a : axes) n *= a.values.size();
+  return n;
+}
+
+SweepSpec LoadSweepFile(const fs::path& file) {
+  const std::string text = ReadYamlText(file, "a sweep: base, set, axes, plot");
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(fmt::format("{}:{}:{}: YAML syntax error: {}", file.string(), e.mark.line + 1,
+                                  e.mark.column + 1, e.msg));
+  }
+  if (!root.IsMap()) Fail(file, root, "expected a mapping with base, axes (and set, plot)");
+
+  SweepSpec spec;
+  spec.file = file;
+  std::set<std::string> seen;
+  // Found sections. Not default-constructed Nodes: those are defined (null)
+  // nodes in yaml-cpp, so "absent" needs a flag.
+  std::optional<YAML::Node> base_o, set_o, axes_o, plot_o;
+  for (const auto& kv : root) {
+    const std::string key = kv.first.Scalar();
+    if (!seen.insert(key).second) Fail(file, kv.first, fmt::format("key '{}' appears twice", key));
+    if (key == "base") {
+      base_o = kv.second;
+    } else if (key == "set") {
+      set_o = kv.second;
+    } else if (key == "axes") {
+      axes_o = kv.second;
+    } else if (key == "plot") {
+      plot_o = kv.second;
+    } else {
+      Fail(file, kv.first,
+           fmt::format("unknown key '{}'; expected one of: base, set, axes, plot", key));
+    }
+  }
+  if (!base_o) {
+    Fail(file, root, "missing key 'base' (the run configuration every point starts from)");
+  }
+  const YAML::Node& base = *base_o;
+  if (!base.IsScalar() || base.Scalar().empty()) {
+    Fail(file, base, "base: expected the path of a run configuration, found " + Kind(base));
+  }
+  spec.base = fs::absolute(file).parent_path() / base.Scalar();
+  if (!fs::is_regular_file(spec.base)) {
+    Fail(file, base, fmt::format("base: no such file: {}", spec.base.string()));
+  }
+  spec.base = fs::weakly_canonical(spec.base);
+
+  std::set<std::string> fixed_keys;
+  if (set_o) {
+    const YAML::Node& set = *set_o;
+    if (!set.IsMap())
+      Fail(file, set, "set: expected a mapping of SECTION.KEY: value, found " + Kind(set));
+    for (const auto& kv : set) {
+      CheckSettingKey(file, kv.first);
+      if (!fixed_keys.insert(kv.first.Scalar()).second) {
+        Fail(file, kv.first, fmt::format("set: '{}' appears twice", kv.first.Scalar()));
+      }
+      spec.fixed.push_back(kv.first.Scalar() + "=" +
+                           ScalarText(file, kv.second, "set." + kv.first.Scalar()));
+    }
+  }
+
+  if (!axes_o) Fail(file, root, "missing key 'axes' (a mapping of SECTION.KEY: [values])");
+  const YAML::Node& axes = *axes_o;
+  if (!axes.IsMap() || axes.size() == 0) {
+    Fail(file, axes, "axes: expected a mapping of SECTION.KEY: [values], found " + Kind(axes));
+  }
+  for (const auto& kv : axes) {
+    CheckSettingKey(file, kv.first);
+    const std::string key = kv.first.Scalar();
+    for (const auto& a : spec.axes) {
+      if (a.key == key) Fail(file, kv.first, fmt::format("axes: '{}' appears twice", key));
+    }
+    if (fixed_keys.count(key) != 0) {
+      Fail(file, kv.first, fmt::format("axes: '{}' is also under set; give it in one place", key));
+    }
+    if (!kv.second.IsSequence() || kv.second.size() == 0) {
+      Fail(file, kv.second,
+           fmt::format("axes.{}: expected a non-empty list of values, found {}", key,
+                       Kind(kv.second)));
+    }
+    Axis axis{key, {}};
+    for (const auto& v : kv.second) {
+      std::string t = ScalarText(file, v, "axes." + key);
+      if (std::find(axis.values.begin(), axis.values.end(), t) != axis.values.end()) {
+        Fail(file, v, fmt::format("axes.{}: value {} appears twice", key, t));
+      }
+      axis.values.push_back(std::move(t));
+    }
+    spec.axes.push_back(std::move(axis));
+    if (spec.PointCount() > kMaxPoints) {
+      Fail(
+          file, kv.first,
+          fmt::format("axes: more than {} points; split the sweep into several files", kMaxPoints));
+    }
+  }
+
+  for (const auto& a : spec.axes) spec.bar_axes.push_back(a.key);
+  if (plot_o) {
+    const YAML::Node& plot = *plot_o;
+    if (!plot.IsMap()) Fail(file, plot, "plot: expected a mapping with panels, bars");
+    std::optional<YAML::Node> bars_node;
+    for (const auto& kv : plot) {
+      const std::string key = kv.first.Scalar();
+      if (key == "panels") {
+        spec.panel_axes = KeyList(file, kv.second, "panels", spec.axes);
+        if (spec.panel_axes.size() > 2) {
+          Fail(file, kv.second, "plot.panels: expected at most two axes (rows, columns)");
+        }
+      } else if (key == "bars") {
+        spec.bar_axes = KeyList(file, kv.second, "bars", spec.axes);
+        bars_node = kv.second;
+      } else {
+        Fail(file, kv.first, fmt::format("plot: unknown key '{}'; expected panels, bars", key));
+      }
+    }
+    for (const auto& p : spec.panel_axes) {
+      if (bars_node &&
+          std::find(spec.bar_axes.begin(), spec.bar_axes.end(), p) != spec.bar_axes.end()) {
+        Fail(file, *bars_node, fmt::format("plot: '{}' is both a panel and a bar axis", p));
+      }
+    }
+    if (!bars_node) {
+      std::erase_if(spec.bar_axes, [&](const std::string& k) {
+        return std::find(spec.panel_axes.begin(), spec.panel_axes.end(), k) !=
+               spec.panel_axes.end();
+      });
+    }
+  }
+  return spec;
+}
+
+std::vector<Point> ExpandGrid(const SweepSpec& spec) {
+  const std::size_t n = spec.PointCount();
+  const int width = std::max<int>(3, static_cast<int>(fmt::format("{}", n - 1).size()));
+  std::vector<Point> points(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    Point& p = points[i];
+    p.index = i;
+    p.id = fmt::format("p{:0{}}", i, width);
+    p.overrides = spec.fixed;
+    // Mixed radix with the last axis fastest.
+    std::size_t rest = i, stride = n;
+    for (const Axis& a : spec.axes) {
+      stride /= a.values.size();
+      const std::string& v = a.values[rest / stride];
+      rest %= stride;
+      p.values.push_back(v);
+      p.overrides.push_back(a.key + "=" + v);
+    }
+  }
+  return points;
+}
+
+Shard ParseShard(const std::string& text) {
+  const auto slash = text.find('/');
+  auto number = [&](const std::string& s) -> std::optional<std::size_t> {
+    if (s.empty() || s.size() > 9 || !std::all_of(s.begin(), s.end(), ::isdigit)) {
+      return std::nullopt;
+    }
+    return static_cast<std::size_t>(std::stoul(s));
+  };
+  if (slash != std::string::npos) {
+    const auto i = number(text.substr(0, slash)), n = number(text.substr(slash + 1));
+    if (i && n && *n > 0 && *i < *n) return Shard{*i, *n};
+  }
+  throw ConfigError(fmt::format(
+      "--shard '{}': expected I/N with 0 <= I < N (e.g. 0/4 for the first of four jobs)", text));
+}
+
+fs::path PointDirectory(const fs::path& sweep_dir, const Point& p) {
+  return sweep_dir / "points" / p.id;
+}
+
+std::optional<PointResult> ReadPointResult(const fs::path& run_dir) {
+  std::error_code ec;
+  if (!fs::is_regular_file(run_dir / "metadata.json", ec) ||
+      !fs::is_regular_file(run_dir / "metrics.json", ec)) {
+    return std::nullopt;
+  }
+  YAML::Node m;
+  try {
+    m = YAML::LoadFile((run_dir / "metrics.json").string());  // JSON is YAML
+  } catch (const YAML::Exception& e) {
+    throw Error(fmt::format("{}: cannot read: {}", (run_dir / "metrics.json").string(), e.msg));
+  }
+  auto text = [&](const char* key) -> std::string {
+    const YAML::Node v = m[key];
+    if (!v) {
+      throw Error(fmt::format("{}: expected key '{}'", (run_dir / "metrics.json").string(), key));
+    }
+    return v.IsNull() ? "nan" : v.Scalar();
+  };
+  PointResult r;
+  r.status = text("status");
+  r.max_abs_velocity_mps = text("max_abs_velocity_mps");
+  r.convergence_time_s = text("convergence_time_s");
+  r.max_abs_velocity_estimate_mps = text("max_abs_velocity_estimate_mps");
+  r.convergence_time_estimate_s = text("convergence_time_estimate_s");
+  return r;
+}
+
+std::string SummaryCsv(const SweepSpec& spec, const std::vector<Point>& points,
+                       const std::vector<std::optional<PointResult>>& results,
+                       const std::vector<bool>& failed) {
+  // A field holding a comma or a quote is quoted, RFC 4180 style.
+  auto field = [](const std::string& s) {
+    if (s.find_first_of(",\"\n") == std::string::npos) return s;
+    std::string q = "\"";
+    for (char c : s) {
+      q.push_back(c);
+      if (c == '"') q.push_back('"');
+    }
+    q.push_back('"');
+    return q;
+  };
+  // Axis values are YAML text; a quoted string is written without its quotes.
+  auto plain = [](const std::string& yaml_text) { return YAML::Load(yaml_text).Scalar(); };
+  std::string out = "point";
+  for (const auto& a : spec.axes) {
+    out.push_back(',');
+    out += field(a.key);
+  }
+  out +=
+      ",status,max_abs_velocity_mps,convergence_time_s,max_abs_velocity_estimate_mps,"
+      "convergence_time_estimate_s\n";
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    out += points[i].id;
+    for (const auto& v : points[i].values) {
+      out.push_back(',');
+      out += field(plain(v));
+    }
+    if (results[i]) {
+      const PointResult& r = *results[i];
+      out += fmt::format(",{},{},{},{},{}\n", field(r.status), r.max_abs_velocity_mps,
+                         r.convergence_time_s, r.max_abs_velocity_estimate_mps,
+                         r.convergence_time_estimate_s);
+    } else {
+      out += failed[i] ? ",failed,,,,\n" : ",not_run,,,,\n";
+    }
+  }
+  return out;
+}
+
+}  // namespace beeloop::sweep

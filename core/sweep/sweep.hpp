@@ -1,0 +1,91 @@
+#pragma once
+/// Design-space sweeps (paper Section IV, Table I): a grid of `beeloop run`
+/// points over configuration settings, each run in its own process and its
+/// own run folder, summarised in one CSV and drawn as Fig. 11-style box plots.
+///
+/// A sweep file:
+///
+///   base: hover.yaml                 # a run configuration, relative to this file
+///   set:                             # applied to every point (optional)
+///     run.duration_s: 120
+///   axes:                            # every combination; the first axis varies slowest
+///     flow.plugin: [image_interpolation, lucas_kanade]
+///     sensor.resolution_px: [32, 64, 128, 256]
+///   plot:                            # optional: how Fig. 11 groups the points
+///     panels: [flow.plugin]          # one panel per value (at most two axes)
+///     bars: [sensor.resolution_px]   # one box per value of each of these axes
+///
+/// Parsing is strict, like run configurations: errors name file:line:column.
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace beeloop::sweep {
+
+/// One swept setting: `SECTION.KEY` and its values as YAML scalars (the text
+/// passed to `--set`, quoted where YAML needs it).
+struct Axis {
+  std::string key;
+  std::vector<std::string> values;
+};
+
+struct SweepSpec {
+  std::filesystem::path file;           ///< the sweep file
+  std::filesystem::path base;           ///< the base run configuration (absolute)
+  std::vector<std::string> fixed;       ///< `SECTION.KEY=VALUE` applied to every point
+  std::vector<Axis> axes;               ///< in file order
+  std::vector<std::string> panel_axes;  ///< plot.panels (keys of `axes`)
+  std::vector<std::string> bar_axes;    ///< plot.bars (keys of `axes`); all axes if absent
+  std::size_t PointCount() const;
+};
+
+/// One point of the grid.
+struct Point {
+  std::size_t index = 0;
+  std::string id;                      ///< "p000", "p001", ... (zero-padded to the count)
+  std::vector<std::string> values;     ///< one per axis, in axis order
+  std::vector<std::string> overrides;  ///< fixed settings, then one per axis
+};
+
+/// Reads and checks a sweep file. Throws beeloop::ConfigError naming
+/// file:line:column, what was expected and what was found.
+[[nodiscard]] SweepSpec LoadSweepFile(const std::filesystem::path& file);
+
+/// Every combination of the axes, first axis slowest.
+[[nodiscard]] std::vector<Point> ExpandGrid(const SweepSpec& spec);
+
+/// `I/N` (0 <= I < N): the points a shard of a cluster job array runs are those
+/// with index % N == I. Throws ConfigError for anything else.
+struct Shard {
+  std::size_t index = 0, count = 1;
+  [[nodiscard]] bool Owns(const Point& p) const { return p.index % count == index; }
+};
+[[nodiscard]] Shard ParseShard(const std::string& text);
+
+/// Where a point's run folder is under a sweep folder: `DIR/points/<id>`.
+[[nodiscard]] std::filesystem::path PointDirectory(const std::filesystem::path& sweep_dir,
+                                                   const Point& p);
+
+/// The outcome of one point as read back from its run folder.
+struct PointResult {
+  std::string status;  ///< the run's status, "failed" or "not_run"
+  /// metrics.json values as written there (empty when not run).
+  std::string max_abs_velocity_mps, convergence_time_s, max_abs_velocity_estimate_mps,
+      convergence_time_estimate_s;
+};
+
+/// Reads `<run_dir>/metrics.json` if the run folder is complete (its
+/// metadata.json, written last, exists); nullopt otherwise.
+[[nodiscard]] std::optional<PointResult> ReadPointResult(const std::filesystem::path& run_dir);
+
+/// The summary table: a header, then one row per point in grid order:
+/// point, each axis, status and the Section IV metrics. `results[i]` belongs to
+/// `points[i]`; nullopt is written as status "not_run" (or "failed" if listed
+/// in `failed`). Deterministic: no wall-clock figures.
+[[nodiscard]] std::string SummaryCsv(const SweepSpec& spec, const std::vector<Point>& points,
+                                     const std::vector<std::optional<PointResult>>& results,
+                                     const std::vector<bool>& failed);
+
+}  // namespace beeloop::sweep

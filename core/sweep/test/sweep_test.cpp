@@ -1,0 +1,271 @@
+// The sweep: file parsing, grid expansion and sharding against loops written
+// here, and whole sweeps through the real `beeloop-sweep` and `beeloop run`.
+
+#include "sweep.hpp"
+
+#include <fmt/format.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <set>
+
+#include "beeloop/core/errors.hpp"
+#include "beeloop/test_utilities/read_file.hpp"
+#include "beeloop/test_utilities/run_command.hpp"
+#include "beeloop/test_utilities/temp_dir.hpp"
+
+namespace beeloop::sweep {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+using test_utilities::ReadFile;
+
+fs::path SourceDir() {
+  const char* s = std::getenv("BEELOOP_SOURCE_DIR");
+  return s ? fs::path(s) : fs::current_path();
+}
+
+class SweepTest : public ::testing::Test {
+ protected:
+  fs::path Write(const std::string& name, const std::string& text) {
+    const fs::path p = dir_ / name;
+    std::ofstream(p) << text;
+    return p;
+  }
+  /// A sweep file over the repository's hover configuration.
+  fs::path SweepFile(const std::string& name, const std::string& rest) {
+    return Write(
+        name, fmt::format("base: {}\n{}", (SourceDir() / "configs" / "hover.yaml").string(), rest));
+  }
+  static test_utilities::CommandResult RunSweep(const std::string& args) {
+    return test_utilities::RunCommand(BEELOOP_SWEEP_EXE, args);
+  }
+  test_utilities::TempDir temp_{"sweep"};
+  const fs::path& dir_ = temp_.path();
+};
+
+TEST_F(SweepTest, GridIsEveryCombinationWithTheFirstAxisSlowest) {
+  const fs::path f = SweepFile("grid.yaml",
+                               "set:\n  run.duration_s: 5\naxes:\n"
+                               "  flow.plugin: [lucas_kanade, image_interpolation]\n"
+                               "  sensor.resolution_px: [32, 64, 128]\n"
+                               "  environment.wind: [impulse, step]\n");
+  const SweepSpec spec = LoadSweepFile(f);
+  ASSERT_EQ(spec.axes.size(), 3u);
+  EXPECT_EQ(spec.PointCount(), 12u);
+  const std::vector<Point> points = ExpandGrid(spec);
+  ASSERT_EQ(points.size(), 12u);
+  // The same grid as three nested loops.
+  std::size_t i = 0;
+  for (const char* flow : {"lucas_kanade", "image_interpolation"}) {
+    for (const char* res : {"32", "64", "128"}) {
+      for (const char* wind : {"impulse", "step"}) {
+        const Point& p = points[i];
+        EXPECT_EQ(p.index, i);
+        EXPECT_EQ(p.id, fmt::format("p{:03d}", i));
+        EXPECT_EQ(p.overrides,
+                  (std::vector<std::string>{"run.duration_s=5", std::string("flow.plugin=") + flow,
+                                            std::string("sensor.resolution_px=") + res,
+                                            std::string("environment.wind=") + wind}));
+        ++i;
+      }
+    }
+  }
+  // Bars default to every axis.
+  EXPECT_EQ(spec.bar_axes,
+            (std::vector<std::string>{"flow.plugin", "sensor.resolution_px", "environment.wind"}));
+}
+
+TEST_F(SweepTest, ValuesNeedingQuotesStayOneValue) {
+  const fs::path f = SweepFile("quote.yaml", "axes:\n  run.output_dir: ['a: b', plain]\n");
+  const std::vector<Point> points = ExpandGrid(LoadSweepFile(f));
+  ASSERT_EQ(points.size(), 2u);
+  EXPECT_EQ(points[0].overrides.back(), "run.output_dir=\"a: b\"");
+  EXPECT_EQ(points[1].overrides.back(), "run.output_dir=plain");
+}
+
+TEST_F(SweepTest, BadSweepFilesNameTheLineAndWhatWasExpected) {
+  struct Case {
+    std::string body, message;
+  };
+  const std::string base = "base: " + (SourceDir() / "configs" / "hover.yaml").string() + "\n";
+  const std::vector<Case> cases = {
+      {base + "axes:\n  sensor.resolution_px: [32]\nextra: 1\n", ":4:1: unknown key 'extra'"},
+      {"axes:\n  sensor.resolution_px: [32]\n", "missing key 'base'"},
+      {"base: nowhere.yaml\naxes:\n  sensor.resolution_px: [32]\n", ":1:7: base: no such file"},
+      {base, "missing key 'axes'"},
+      {base + "axes:\n  resolution_px: [32]\n", ":3:3: expected SECTION.KEY"},
+      {base + "axes:\n  sensor.resolution_px: []\n",
+       ":3:25: axes.sensor.resolution_px: expected a non-empty list"},
+      {base + "axes:\n  sensor.resolution_px: 32\n",
+       "expected a non-empty list of values, found '32'"},
+      {base + "axes:\n  sensor.resolution_px: [32, 64, 32]\n",
+       ":3:34: axes.sensor.resolution_px: value 32 appears twice"},
+      {base + "axes:\n  sensor.resolution_px: [[32, 64]]\n",
+       "expected a single value, found a list"},
+      {base + "set:\n  sensor.resolution_px: 32\naxes:\n  sensor.resolution_px: [64]\n",
+       "is also under set"},
+      {base + "axes:\n  sensor.fov_deg: [90]\nplot:\n  panels: [sensor.resolution_px]\n",
+       ":5:12: plot.panels: 'sensor.resolution_px' is not an axis"},
+      {base + "axes:\n  a.x: [1]\n  b.x: [1]\n  c.x: [1]\nplot:\n  panels: [a.x, b.x, c.x]\n",
+       "plot.panels: expected at most two axes"},
+      {base + "axes: [1, 2\n", "YAML syntax error"},
+  };
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const fs::path f = Write(fmt::format("bad{}.yaml", i), cases[i].body);
+    try {
+      (void)LoadSweepFile(f);
+      ADD_FAILURE() << "accepted: " << cases[i].body;
+    } catch (const ConfigError& e) {
+      EXPECT_THAT(e.what(), HasSubstr(f.string())) << cases[i].body;
+      EXPECT_THAT(e.what(), HasSubstr(cases[i].message)) << cases[i].body;
+    }
+  }
+  // An empty file and a missing one.
+  EXPECT_THROW((void)LoadSweepFile(Write("empty.yaml", "")), ConfigError);
+  EXPECT_THROW((void)LoadSweepFile(dir_ / "missing.yaml"), ConfigError);
+}
+
+TEST_F(SweepTest, ShardsSplitThePointsWithoutOverlap) {
+  const fs::path f = SweepFile("shard.yaml",
+                               "axes:\n  sensor.resolution_px: [32, 64, 128, 256]\n"
+                               "  sensor.fov_deg: [70, 90, 110]\n");
+  const std::vector<Point> points = ExpandGrid(LoadSweepFile(f));
+  for (std::size_t n : {1u, 2u, 5u, 12u, 13u}) {
+    std::vector<int> owners(points.size(), 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Shard s = ParseShard(fmt::format("{}/{}", i, n));
+      for (const Point& p : points) owners[p.index] += s.Owns(p) ? 1 : 0;
+    }
+    for (int o : owners) EXPECT_EQ(o, 1) << n << " shards";
+  }
+  for (const char* bad : {"1/1", "3/2", "a/2", "1", "-1/2", "0/0", "/2", "0/", "1/2/3"}) {
+    EXPECT_THROW((void)ParseShard(bad), ConfigError) << bad;
+  }
+}
+
+TEST_F(SweepTest, SummaryRowsFollowTheGridAndQuoteWhatNeedsIt) {
+  const fs::path f =
+      SweepFile("sum.yaml", "axes:\n  run.output_dir: ['x,y', plain, 'say \"hi\"']\n");
+  const SweepSpec spec = LoadSweepFile(f);
+  const std::vector<Point> points = ExpandGrid(spec);
+  std::vector<std::optional<PointResult>> results(3);
+  results[1] = PointResult{"completed", "0.25", "4.5", "0.3", "nan"};
+  const std::string csv = SummaryCsv(spec, points, results, {false, false, true});
+  EXPECT_EQ(csv,
+            "point,run.output_dir,status,max_abs_velocity_mps,convergence_time_s,"
+            "max_abs_velocity_estimate_mps,convergence_time_estimate_s\n"
+            "p000,\"x,y\",not_run,,,,\n"
+            "p001,plain,completed,0.25,4.5,0.3,nan\n"
+            "p002,\"say \"\"hi\"\"\",failed,,,,\n");
+}
+
+// A whole sweep: four short points in two processes. Each point folder is an
+// ordinary run folder (a direct `beeloop run` with the same settings writes the
+// same metrics.json bytes), the summary holds what the folders hold, a second
+// invocation runs nothing, a changed sweep file runs everything again, and two
+// shards together give the same summary.
+TEST_F(SweepTest, RunsResumesAndShardsAWholeSweep) {
+  const std::string axes =
+      "axes:\n  flow.plugin: [lucas_kanade, image_interpolation]\n"
+      "  environment.wind: [impulse, step]\nplot:\n  panels: [flow.plugin]\n";
+  const fs::path f =
+      SweepFile("small.yaml", "set:\n  run.duration_s: 4\n  sensor.resolution_px: 32\n" + axes);
+  const fs::path out = dir_ / "out";
+  test_utilities::CommandResult r =
+      RunSweep(fmt::format("'{}' -o '{}' -j 2 --no-plot", f.string(), out.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("4 points, 0 up to date, 4 to run"));
+  const std::string summary = ReadFile(out / "summary.csv");
+  std::istringstream lines(summary);
+  std::string line;
+  std::getline(lines, line);
+  EXPECT_EQ(line,
+            "point,flow.plugin,environment.wind,status,max_abs_velocity_mps,convergence_time_s,"
+            "max_abs_velocity_estimate_mps,convergence_time_estimate_s");
+  const std::vector<std::pair<std::string, std::string>> grid = {{"lucas_kanade", "impulse"},
+                                                                 {"lucas_kanade", "step"},
+                                                                 {"image_interpolation", "impulse"},
+                                                                 {"image_interpolation", "step"}};
+  for (std::size_t i = 0; i < grid.size(); ++i) {
+    ASSERT_TRUE(std::getline(lines, line));
+    const fs::path pd = out / "points" / fmt::format("p{:03d}", i);
+    const auto result = ReadPointResult(pd);
+    ASSERT_TRUE(result.has_value()) << pd;
+    EXPECT_EQ(line, fmt::format("p{:03d},{},{},{},{},{},{},{}", i, grid[i].first, grid[i].second,
+                                result->status, result->max_abs_velocity_mps,
+                                result->convergence_time_s, result->max_abs_velocity_estimate_mps,
+                                result->convergence_time_estimate_s));
+    EXPECT_EQ(result->status, "completed");
+    EXPECT_THAT(ReadFile(pd / "config.yaml"), HasSubstr("plugin: " + grid[i].first));
+  }
+  EXPECT_FALSE(std::getline(lines, line));
+
+  // The same point by hand.
+  const fs::path by_hand = dir_ / "by_hand";
+  const auto by_hand_run = test_utilities::RunCommand(
+      fs::path(BEELOOP_SWEEP_EXE).parent_path() / "beeloop",
+      fmt::format("run '{}' --set run.duration_s=4 --set sensor.resolution_px=32 "
+                  "--set flow.plugin=image_interpolation --set environment.wind=step -o '{}' -q",
+                  (SourceDir() / "configs" / "hover.yaml").string(), by_hand.string()));
+  ASSERT_EQ(by_hand_run.exit_code, 0) << by_hand_run.output;
+  EXPECT_EQ(ReadFile(by_hand / "metrics.json"), ReadFile(out / "points" / "p003" / "metrics.json"));
+  EXPECT_EQ(ReadFile(by_hand / "timeseries.csv"),
+            ReadFile(out / "points" / "p003" / "timeseries.csv"));
+
+  // Resume: nothing to do, same summary bytes.
+  r = RunSweep(fmt::format("'{}' -o '{}' --no-plot", f.string(), out.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("4 points, 4 up to date, 0 to run"));
+  EXPECT_EQ(ReadFile(out / "summary.csv"), summary);
+
+  // A lost point folder is run again, and only it.
+  fs::remove(out / "points" / "p002" / "metadata.json");
+  r = RunSweep(fmt::format("'{}' -o '{}' --no-plot", f.string(), out.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("3 up to date, 1 to run"));
+  EXPECT_EQ(ReadFile(out / "summary.csv"), summary);
+
+  // Two shards into a fresh folder give the same summary.
+  const fs::path sharded = dir_ / "sharded";
+  for (const char* s : {"0/2", "1/2"}) {
+    r = RunSweep(
+        fmt::format("'{}' -o '{}' --shard {} -j 1 --no-plot", f.string(), sharded.string(), s));
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_THAT(r.output, HasSubstr("2 points, 0 up to date, 2 to run"));
+  }
+  EXPECT_EQ(ReadFile(sharded / "summary.csv"), summary);
+
+  // A changed sweep file makes every point stale.
+  const fs::path changed =
+      SweepFile("small.yaml", "set:\n  run.duration_s: 3\n  sensor.resolution_px: 32\n" + axes);
+  r = RunSweep(fmt::format("'{}' -o '{}' --dry-run", changed.string(), out.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("p003  run.duration_s=3 sensor.resolution_px=32 "
+                                  "flow.plugin=image_interpolation environment.wind=step"));
+  r = RunSweep(fmt::format("'{}' -o '{}' --summarize --no-plot", changed.string(), out.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("0 up to date, 4 to run"));
+  EXPECT_THAT(ReadFile(out / "summary.csv"), HasSubstr("p000,lucas_kanade,impulse,not_run,,,,"));
+}
+
+TEST_F(SweepTest, EveryPointIsCheckedBeforeAnyRuns) {
+  const fs::path f = SweepFile("badpoint.yaml",
+                               "set:\n  run.duration_s: 2\naxes:\n"
+                               "  sensor.resolution_px: [32, 64, 100000]\n");
+  const fs::path out = dir_ / "out";
+  const test_utilities::CommandResult r =
+      RunSweep(fmt::format("'{}' -o '{}'", f.string(), out.string()));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("point p002 (sensor.resolution_px=100000)"));
+  EXPECT_THAT(r.output, HasSubstr("resolution_px"));
+  EXPECT_FALSE(fs::exists(out / "points")) << "nothing may run";
+}
+
+}  // namespace
+}  // namespace beeloop::sweep

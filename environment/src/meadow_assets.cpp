@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "beeloop/environment/scene.hpp"
+
 namespace beeloop::environment {
 namespace {
 
@@ -152,24 +154,13 @@ cv::Vec3b SkyColour(const Eigen::Vector3d& d) {
 }
 
 void WriteSky(const std::filesystem::path& dir) {
-  // Face axis f and image-up w; image right is f x w (see SkySpec).
-  const std::array<std::pair<Eigen::Vector3d, Eigen::Vector3d>, 6> faces{{
-      {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitZ()},
-      {-Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitZ()},
-      {Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()},
-      {-Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()},
-      {Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitY()},
-      {-Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitY()},
-  }};
+  // Faces in the renderer's convention (scene.hpp: SkyFaceAxis, SkyFaceUp).
   const std::array<const char*, 6> names{"pos_x", "neg_x", "pos_y", "neg_y", "pos_z", "neg_z"};
-  for (std::size_t i = 0; i < faces.size(); ++i) {
-    const Eigen::Vector3d f = faces[i].first, w = faces[i].second, right = f.cross(w);
+  for (std::size_t i = 0; i < names.size(); ++i) {
     cv::Mat img(kSkySize, kSkySize, CV_8UC3);
     for (int r = 0; r < kSkySize; ++r) {
       for (int c = 0; c < kSkySize; ++c) {
-        const double a = 2.0 * (c + 0.5) / kSkySize - 1.0;
-        const double b = 1.0 - 2.0 * (r + 0.5) / kSkySize;
-        img.at<cv::Vec3b>(r, c) = SkyColour((f + a * right + b * w).normalized());
+        img.at<cv::Vec3b>(r, c) = SkyColour(SkyFaceDirection(i, c, r, kSkySize));
       }
     }
     WritePng(dir / (std::string("sky_") + names[i] + ".png"), img);

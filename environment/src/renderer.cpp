@@ -437,34 +437,14 @@ MeshData BuildGround(const GroundSpec& g) {
   return m;
 }
 
-Eigen::Vector3f SkyFaceAxis(std::size_t k) {
-  Eigen::Vector3f f = Eigen::Vector3f::Zero();
-  f[static_cast<int>(k / 2)] = (k % 2 == 0) ? 1.0f : -1.0f;
-  return f;
-}
-Eigen::Vector3f SkyFaceUp(std::size_t k) {
-  return k < 4 ? Eigen::Vector3f::UnitZ() : Eigen::Vector3f::UnitY();
-}
-
 std::array<cv::Mat, 6> GeneratedSkyFaces(const GeneratedSkySpec& s) {
   constexpr int kSize = 32;
-  const std::array<std::pair<Eigen::Vector3d, Eigen::Vector3d>, 6> faces{{
-      {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitZ()},
-      {-Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitZ()},
-      {Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()},
-      {-Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()},
-      {Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitY()},
-      {-Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitY()},
-  }};
   std::array<cv::Mat, 6> out;
   for (std::size_t k = 0; k < 6; ++k) {
-    const Eigen::Vector3d f = faces[k].first, w = faces[k].second, right = f.cross(w);
     out[k] = cv::Mat(kSize, kSize, CV_8UC3);
     for (int r = 0; r < kSize; ++r) {
       for (int c = 0; c < kSize; ++c) {
-        const Eigen::Vector3d d =
-            (f + (2.0 * (c + 0.5) / kSize - 1.0) * right + (1.0 - 2.0 * (r + 0.5) / kSize) * w)
-                .normalized();
+        const Eigen::Vector3d d = SkyFaceDirection(k, c, r, kSize);
         const double t = std::clamp(d.z(), 0.0, 1.0);
         const Eigen::Vector3d col = (1.0 - t) * s.horizon_rgb + t * s.zenith_rgb;
         for (int ch = 0; ch < 3; ++ch) {
@@ -750,7 +730,8 @@ std::unique_ptr<Renderer> Renderer::Create(const RendererOptions& options) {
     std::vector<float> v;
     std::vector<std::uint16_t> idx;
     for (std::size_t k = 0; k < 6; ++k) {
-      const Eigen::Vector3f f = SkyFaceAxis(k), w = SkyFaceUp(k), right = f.cross(w);
+      const Eigen::Vector3f f = SkyFaceAxis(k).cast<float>(), w = SkyFaceUp(k).cast<float>(),
+                            right = f.cross(w);
       const auto base = static_cast<std::uint16_t>(k * 4);
       for (int corner = 0; corner < 4; ++corner) {
         const float a = (corner == 1 || corner == 2) ? 1.0f : -1.0f;

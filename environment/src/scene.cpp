@@ -328,4 +328,20 @@ std::filesystem::path DefaultScenePath(const std::filesystem::path& data_root) {
   return p;
 }
 
+Eigen::Vector3d SkyFaceAxis(std::size_t k) {
+  Eigen::Vector3d f = Eigen::Vector3d::Zero();
+  f[static_cast<int>(k / 2)] = (k % 2 == 0) ? 1.0 : -1.0;
+  return f;
+}
+
+Eigen::Vector3d SkyFaceUp(std::size_t k) {
+  return k < 4 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitY();
+}
+
+Eigen::Vector3d SkyFaceDirection(std::size_t k, int col, int row, int size) {
+  const Eigen::Vector3d f = SkyFaceAxis(k), w = SkyFaceUp(k), right = f.cross(w);
+  const double a = 2.0 * (col + 0.5) / size - 1.0, b = 1.0 - 2.0 * (row + 0.5) / size;
+  return (f + a * right + b * w).normalized();
+}
+
 }  // namespace beeloop::environment

@@ -32,6 +32,16 @@ struct SkySpec {
   std::array<std::filesystem::path, 6> face_files;
 };
 
+/// The sky-face convention, shared by the renderer and the scene generators:
+/// face k (order +X, -X, +Y, -Y, +Z, -Z) is seen from the centre looking along
+/// SkyFaceAxis(k) with image up SkyFaceUp(k) (+Z for the four side faces, +Y
+/// for +Z and -Z) and image right SkyFaceAxis(k) x SkyFaceUp(k).
+[[nodiscard]] Eigen::Vector3d SkyFaceAxis(std::size_t k);
+[[nodiscard]] Eigen::Vector3d SkyFaceUp(std::size_t k);
+/// The unit direction through the centre of pixel (col, row) of a `size` x
+/// `size` face k (row 0 at the top).
+[[nodiscard]] Eigen::Vector3d SkyFaceDirection(std::size_t k, int col, int row, int size);
+
 /// A procedurally generated sky (vertical gradient), used when no faces are given.
 struct GeneratedSkySpec {
   Eigen::Vector3d zenith_rgb{0.35, 0.55, 0.90};   ///< linear 0..1

@@ -3,7 +3,7 @@
 # 120 s, gusts along X with a 3 m/s peak. Fig. 11 groups them by algorithm and
 # wind model (panels) and shows one box per resolution, field of view and loop
 # rate. Run: build/release/bin/beeloop sweep configs/sweeps/table1.yaml
-# (docs/sweep.md: about 25 minutes on 2 cores here).
+# (docs/sweep.md: 38 minutes on 2 cores here, 256 px points the longest).
 base: ../hover.yaml
 set:
   run.duration_s: 120

@@ -229,11 +229,15 @@ struct WorldMesh {
   std::vector<float> vertices;
   std::vector<std::uint32_t> indices;
   std::vector<Chunk> chunks;
+  GLuint texture = 0;      ///< 0: untextured
+  bool one_sided = false;  ///< see Batch::one_sided
   std::size_t VertexCount() const { return vertices.size() / 9; }
 };
 
-/// Which program draws a batch (see kColourFs and kGreyFs).
+/// Which program draws a batch (see kColourFs and kGreyFs); indexes
+/// Impl::mesh_programs.
 enum class Shading { kTextured, kGreyTextured, kColour };
+constexpr std::size_t kShadingCount = 3;
 
 /// One WorldMesh on the GPU, drawn with one glMultiDrawElements per frame.
 struct Batch {
@@ -300,17 +304,19 @@ void AppendChunk(const MeshData& m, std::uint32_t base, const std::vector<std::s
   out.chunks.push_back(c);
 }
 
-Batch UploadBatch(const WorldMesh& w, GLuint texture, bool one_sided) {
+Batch UploadBatch(const WorldMesh& w) {
   Batch g;
-  g.texture = texture;
-  g.one_sided = one_sided;
+  g.texture = w.texture;
+  g.one_sided = w.one_sided;
   g.chunks = w.chunks;
   bool grey = true;
   for (std::size_t v = 0; v < w.VertexCount() && grey; ++v) {
     const float* c = &w.vertices[9 * v + 5];
     grey = c[0] == c[1] && c[1] == c[2] && c[3] == 1.0f;
   }
-  g.shading = texture == 0 ? Shading::kColour : grey ? Shading::kGreyTextured : Shading::kTextured;
+  g.shading = w.texture == 0 ? Shading::kColour
+              : grey         ? Shading::kGreyTextured
+                             : Shading::kTextured;
   glGenVertexArrays(1, &g.vao);
   glBindVertexArray(g.vao);
   glGenBuffers(1, &g.vbo);
@@ -531,9 +537,13 @@ struct Renderer::Impl {
   std::string gl_renderer, gl_vendor, gl_version;
   bool gpu_downsample = false;
 
-  GLuint mesh_program = 0, colour_program = 0, grey_program = 0, sky_program = 0,
-         downsample_program = 0;
-  GLint u_vp = -1, u_texture = -1, u_vp_colour = -1, u_vp_grey = -1, u_texture_grey = -1;
+  /// The scene's programs, indexed by Shading; each takes the view-projection.
+  struct MeshProgram {
+    GLuint id = 0;
+    GLint u_vp = -1;
+  };
+  std::array<MeshProgram, kShadingCount> mesh_programs;
+  GLuint sky_program = 0, downsample_program = 0;
   GLint u_rot_proj = -1, u_sky = -1, u_source = -1, u_factor = -1;
   GLuint empty_vao = 0, sky_vao = 0, sky_vbo = 0, sky_ebo = 0;
 
@@ -656,9 +666,7 @@ Renderer::~Renderer() {
     impl_->egl->MakeCurrent();
     impl_->DeleteScene();
     impl_->DeleteFramebuffers();
-    glDeleteProgram(impl_->mesh_program);
-    glDeleteProgram(impl_->colour_program);
-    glDeleteProgram(impl_->grey_program);
+    for (const auto& p : impl_->mesh_programs) glDeleteProgram(p.id);
     glDeleteProgram(impl_->sky_program);
     glDeleteProgram(impl_->downsample_program);
     glDeleteVertexArrays(1, &impl_->empty_vao);
@@ -702,24 +710,26 @@ std::unique_ptr<Renderer> Renderer::Create(const RendererOptions& options) {
                          (options.downsample == Downsample::kAuto && !software);
 
   Impl& r = *impl;
-  r.mesh_program = LinkProgram(kMeshVs, kMeshFs, "mesh");
-  r.u_vp = glGetUniformLocation(r.mesh_program, "u_vp");
-  r.u_texture = glGetUniformLocation(r.mesh_program, "u_texture");
-  r.colour_program = LinkProgram(kColourVs, kColourFs, "colour");
-  r.u_vp_colour = glGetUniformLocation(r.colour_program, "u_vp");
-  r.grey_program = LinkProgram(kGreyVs, kGreyFs, "grey");
-  r.u_vp_grey = glGetUniformLocation(r.grey_program, "u_vp");
-  r.u_texture_grey = glGetUniformLocation(r.grey_program, "u_texture");
+  struct Source {
+    Shading shading;
+    const char *vs, *fs, *name;
+  };
+  for (const Source& src : {Source{Shading::kTextured, kMeshVs, kMeshFs, "mesh"},
+                            Source{Shading::kGreyTextured, kGreyVs, kGreyFs, "grey"},
+                            Source{Shading::kColour, kColourVs, kColourFs, "colour"}}) {
+    Impl::MeshProgram& p = r.mesh_programs[static_cast<std::size_t>(src.shading)];
+    p.id = LinkProgram(src.vs, src.fs, src.name);
+    p.u_vp = glGetUniformLocation(p.id, "u_vp");
+    glUseProgram(p.id);
+    // Texture unit 0; the colour program has no sampler (location -1: a no-op).
+    glUniform1i(glGetUniformLocation(p.id, "u_texture"), 0);
+  }
   r.sky_program = LinkProgram(kSkyVs, kSkyFs, "sky");
   r.u_rot_proj = glGetUniformLocation(r.sky_program, "u_rot_proj");
   r.u_sky = glGetUniformLocation(r.sky_program, "u_sky");
   r.downsample_program = LinkProgram(kFullscreenVs, kDownsampleFs, "downsample");
   r.u_source = glGetUniformLocation(r.downsample_program, "u_source");
   r.u_factor = glGetUniformLocation(r.downsample_program, "u_factor");
-  glUseProgram(r.mesh_program);
-  glUniform1i(r.u_texture, 0);
-  glUseProgram(r.grey_program);
-  glUniform1i(r.u_texture_grey, 0);
   glUseProgram(r.sky_program);
   glUniform1i(r.u_sky, 1);
   glUseProgram(r.downsample_program);
@@ -823,8 +833,6 @@ void Renderer::LoadScene(const SceneDescription& scene) {
   // skip the ground fragments they hide.
   std::map<GLuint, std::size_t> batch_of_texture;
   std::vector<WorldMesh> worlds;
-  std::vector<GLuint> world_textures;
-  std::vector<bool> world_one_sided;
   std::map<std::filesystem::path, MeshData> mesh_of_file;
   for (const ModelInstance& m : scene.models) {
     auto it = mesh_of_file.find(m.file);
@@ -843,9 +851,7 @@ void Renderer::LoadScene(const SceneDescription& scene) {
     const GLuint texture = texture_for(data.texture_file, "model texture");
     auto [slot, added] = batch_of_texture.emplace(texture, worlds.size());
     if (added) {
-      worlds.emplace_back();
-      world_textures.push_back(texture);
-      world_one_sided.push_back(false);
+      worlds.emplace_back().texture = texture;
     }
     Eigen::Matrix4d model = Eigen::Matrix4d::Identity();
     model.topLeftCorner<3, 3>() = m.rotation * m.scale.asDiagonal();
@@ -880,14 +886,12 @@ void Renderer::LoadScene(const SceneDescription& scene) {
         AppendChunk(ground, base, block, w);
       }
     }
+    w.texture = texture_for(ground.texture_file, "ground texture");
+    w.one_sided = true;
     worlds.push_back(std::move(w));
-    world_textures.push_back(texture_for(ground.texture_file, "ground texture"));
-    world_one_sided.push_back(true);
     r.triangle_count += ground.TriangleCount();
   }
-  for (std::size_t k = 0; k < worlds.size(); ++k) {
-    r.batches.push_back(UploadBatch(worlds[k], world_textures[k], world_one_sided[k]));
-  }
+  for (const WorldMesh& w : worlds) r.batches.push_back(UploadBatch(w));
 
   if (scene.sky_faces || scene.generated_sky) {
     std::array<cv::Mat, 6> faces;
@@ -1001,12 +1005,10 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
   glDepthFunc(GL_LESS);
   glActiveTexture(GL_TEXTURE0);
   glBindSampler(0, multisample ? r.trilinear_sampler : 0);
-  glUseProgram(r.colour_program);
-  glUniformMatrix4fv(r.u_vp_colour, 1, GL_FALSE, vp.data());  // Eigen is column-major like GL
-  glUseProgram(r.grey_program);
-  glUniformMatrix4fv(r.u_vp_grey, 1, GL_FALSE, vp.data());
-  glUseProgram(r.mesh_program);
-  glUniformMatrix4fv(r.u_vp, 1, GL_FALSE, vp.data());
+  for (const auto& p : r.mesh_programs) {
+    glUseProgram(p.id);
+    glUniformMatrix4fv(p.u_vp, 1, GL_FALSE, vp.data());  // Eigen is column-major like GL
+  }
   for (const Batch& batch : r.batches) {
     r.draw_counts.clear();
     r.draw_offsets.clear();
@@ -1032,19 +1034,8 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
     }
     flush();
     if (r.draw_counts.empty()) continue;
-    switch (batch.shading) {
-      case Shading::kTextured:
-        glUseProgram(r.mesh_program);
-        glBindTexture(GL_TEXTURE_2D, batch.texture);
-        break;
-      case Shading::kGreyTextured:
-        glUseProgram(r.grey_program);
-        glBindTexture(GL_TEXTURE_2D, batch.texture);
-        break;
-      case Shading::kColour:
-        glUseProgram(r.colour_program);
-        break;
-    }
+    glUseProgram(r.mesh_programs[static_cast<std::size_t>(batch.shading)].id);
+    if (batch.texture != 0) glBindTexture(GL_TEXTURE_2D, batch.texture);
     if (batch.one_sided) {
       glEnable(GL_CULL_FACE);
     } else {

@@ -48,7 +48,7 @@ std::string ReadText(const fs::path& p) {
 std::string Describe(const SweepSpec& spec, const Point& p) {
   std::string s;
   for (std::size_t i = 0; i < spec.axes.size(); ++i) {
-    s += fmt::format("{}{}={}", i ? " " : "", spec.axes[i].key, p.values[i]);
+    s += fmt::format("{}{}={}", i ? " " : "", spec.axes[i].key, p.labels[i]);
   }
   return s;
 }

@@ -174,13 +174,14 @@ SweepSpec LoadSweepFile(const fs::path& file) {
            fmt::format("axes.{}: expected a non-empty list of values, found {}", key,
                        Kind(kv.second)));
     }
-    Axis axis{key, {}};
+    Axis axis{key, {}, {}};
     for (const auto& v : kv.second) {
       std::string t = ScalarText(file, v, "axes." + key);
       if (std::find(axis.values.begin(), axis.values.end(), t) != axis.values.end()) {
         Fail(file, v, fmt::format("axes.{}: value {} appears twice", key, t));
       }
       axis.values.push_back(std::move(t));
+      axis.labels.push_back(v.Scalar());
     }
     spec.axes.push_back(std::move(axis));
     if (spec.PointCount() > kMaxPoints) {
@@ -238,10 +239,10 @@ std::vector<Point> ExpandGrid(const SweepSpec& spec) {
     std::size_t rest = i, stride = n;
     for (const Axis& a : spec.axes) {
       stride /= a.values.size();
-      const std::string& v = a.values[rest / stride];
+      const std::size_t k = rest / stride;
       rest %= stride;
-      p.values.push_back(v);
-      p.overrides.push_back(a.key + "=" + v);
+      p.labels.push_back(a.labels[k]);
+      p.overrides.push_back(a.key + "=" + a.values[k]);
     }
   }
   return points;
@@ -309,8 +310,6 @@ std::string SummaryCsv(const SweepSpec& spec, const std::vector<Point>& points,
     q.push_back('"');
     return q;
   };
-  // Axis values are YAML text; a quoted string is written without its quotes.
-  auto plain = [](const std::string& yaml_text) { return YAML::Load(yaml_text).Scalar(); };
   std::string out = "point";
   for (const auto& a : spec.axes) {
     out.push_back(',');
@@ -321,9 +320,9 @@ std::string SummaryCsv(const SweepSpec& spec, const std::vector<Point>& points,
       "convergence_time_estimate_s\n";
   for (std::size_t i = 0; i < points.size(); ++i) {
     out += points[i].id;
-    for (const auto& v : points[i].values) {
+    for (const auto& label : points[i].labels) {
       out.push_back(',');
-      out += field(plain(v));
+      out += field(label);
     }
     if (results[i]) {
       const PointResult& r = *results[i];

@@ -29,6 +29,7 @@ namespace beeloop::sweep {
 struct Axis {
   std::string key;
   std::vector<std::string> values;
+  std::vector<std::string> labels;  ///< the same values as plain text (no YAML quotes)
 };
 
 struct SweepSpec {
@@ -45,7 +46,7 @@ struct SweepSpec {
 struct Point {
   std::size_t index = 0;
   std::string id;                      ///< "p000", "p001", ... (zero-padded to the count)
-  std::vector<std::string> values;     ///< one per axis, in axis order
+  std::vector<std::string> labels;     ///< one per axis, in axis order (Axis::labels)
   std::vector<std::string> overrides;  ///< fixed settings, then one per axis
 };
 

@@ -87,6 +87,7 @@ TEST_F(SweepTest, ValuesNeedingQuotesStayOneValue) {
   ASSERT_EQ(points.size(), 2u);
   EXPECT_EQ(points[0].overrides.back(), "run.output_dir=\"a: b\"");
   EXPECT_EQ(points[1].overrides.back(), "run.output_dir=plain");
+  EXPECT_EQ(points[0].labels, (std::vector<std::string>{"a: b"}));  // summary.csv text
 }
 
 TEST_F(SweepTest, BadSweepFilesNameTheLineAndWhatWasExpected) {

@@ -17,6 +17,11 @@ run:
   plant_rate_hz: 10000
   latency_s: 0.0
   seed: 1
+  # The emulated chip runs on this host's CPUs beside the loop, so a busy
+  # machine (CI runs tests two at a time) makes ticks late that a bench would
+  # not: missed deadlines are reported as a warning here. Bench configs keep
+  # the hardware default, deadline_policy: auto, which fails such a run.
+  deadline_policy: warn
   output_dir: runs/hover_hwil_display
 environment:
   plugin: meadow

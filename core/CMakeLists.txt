@@ -4,7 +4,8 @@ configure_file(version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/include/beeloop/core/v
 
 beeloop_add_library(NAME core
   SOURCES src/parameters.cpp src/component.cpp src/plugin_loader.cpp src/config.cpp
-          src/atomic_file.cpp src/simulation.cpp src/json_writer.cpp src/timeseries_writer.cpp
+          src/atomic_file.cpp src/simulation.cpp src/json_writer.cpp src/timeseries_writer.cpp src/run_folder.cpp
+          src/image_header.cpp
   DEPS Threads::Threads ${CMAKE_DL_LIBS}
   PRIVATE_DEPS yaml-cpp fmt::fmt)
 target_include_directories(beeloop_core PUBLIC

@@ -8,8 +8,9 @@ beeloop_add_library(NAME environment
   SOURCES src/wind.cpp src/scene.cpp src/three_ds.cpp src/model_loader.cpp
           src/meadow_assets.cpp src/egl_context.cpp src/renderer.cpp
   DEPS Eigen3::Eigen
-  PRIVATE_DEPS OpenGL::EGL OpenGL::OpenGL assimp::assimp yaml-cpp ${OpenCV_LIBS})
-# Renderer returns beeloop::Image, header-only in core.
+  PRIVATE_DEPS beeloop::core OpenGL::EGL OpenGL::OpenGL assimp::assimp yaml-cpp ${OpenCV_LIBS})
+# Renderer returns beeloop::Image, header-only in core; image files are checked
+# with core's image header reader before they are decoded.
 target_include_directories(beeloop_environment PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/core/include>)
 target_include_directories(beeloop_environment SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
@@ -40,6 +41,7 @@ install(FILES ${meadow_outputs} DESTINATION ${CMAKE_INSTALL_DATADIR}/beeloop/sce
 if(BEELOOP_BUILD_TESTS)
   beeloop_add_test(NAME environment_test
     SOURCES test/wind_test.cpp test/scene_test.cpp test/three_ds_test.cpp test/renderer_test.cpp
+            test/model_hardening_test.cpp
     DEPS beeloop::environment Threads::Threads)
   target_compile_definitions(environment_test PRIVATE
     BEELOOP_TEST_DATA_ROOT="${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_DATADIR}/beeloop")

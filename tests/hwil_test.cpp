@@ -227,6 +227,10 @@ TEST_F(HwilTest, TooManyLostFramesInARowEndTheRun) {
 
 TEST_F(HwilTest, AKilledRunKeepsItsRowsAndSaysItIsIncomplete) {
   const fs::path out = dir_.path() / "killed";
+  // The run writes into killed.partial and takes the name "killed" only when
+  // it ends (core/include/beeloop/core/run_folder.hpp): a killed run leaves
+  // no folder that looks like a run, and its rows beside it.
+  const fs::path partial = dir_.path() / "killed.partial";
   // Killed 10 s in: start-up (a few seconds under sanitizers) and the pans'
   // 1.5 s, then several seconds of run, which the 2 s flushes have put on disk
   // but for the last 2 s.
@@ -235,12 +239,12 @@ TEST_F(HwilTest, AKilledRunKeepsItsRowsAndSaysItIsIncomplete) {
       "pid=\\$!; sleep 10; kill -9 \\$pid; wait \\$pid; exit 0\"",
       BEELOOP_CLI, out.string());
   ASSERT_EQ(std::system(script.c_str()), 0);
-  EXPECT_TRUE(fs::exists(out / "incomplete.json"));
-  EXPECT_THAT(ReadFile(out / "incomplete.json"), HasSubstr("\"status\": \"running\""));
-  EXPECT_FALSE(fs::exists(out / "metrics.json"));
-  EXPECT_FALSE(fs::exists(out / "timeseries.csv"));
-  EXPECT_TRUE(fs::exists(out / "config.yaml"));
-  const Table t = ReadCsv(out / "timeseries.partial.csv");
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_THAT(ReadFile(partial / "incomplete.json"), HasSubstr("\"status\": \"running\""));
+  EXPECT_FALSE(fs::exists(partial / "metrics.json"));
+  EXPECT_FALSE(fs::exists(partial / "timeseries.csv"));
+  EXPECT_TRUE(fs::exists(partial / "config.yaml"));
+  const Table t = ReadCsv(partial / "timeseries.partial.csv");
   EXPECT_EQ(t.header.front(), "t_s");
   ASSERT_GE(t.rows.size(), 100u);
   EXPECT_EQ(t.rows.back().size(), t.header.size());  // whole rows only

@@ -19,7 +19,11 @@ if grep -q "display: x11" "$config"; then
   export DISPLAY=":$(head -n 1 "$fdfile")"
 fi
 "$beeloop" validate "$config" >/dev/null
-"$beeloop" run "$config" --set run.duration_s="${BEELOOP_TEST_DURATION_S:-4}" -o "$out" "$@"
+# Bench configs fail a real-time run that misses deadlines (deadline_policy:
+# auto); here they run on the emulated board on cores shared with other tests,
+# so misses are a warning (tests/run_folder_test.cpp checks the policy itself).
+"$beeloop" run "$config" --set run.duration_s="${BEELOOP_TEST_DURATION_S:-4}" -o "$out" \
+  --set run.deadline_policy=warn "$@"
 for f in config.yaml timeseries.csv metrics.json metadata.json plot.png; do
   [ -s "$out/$f" ] || { echo "missing $out/$f" >&2; exit 1; }
 done

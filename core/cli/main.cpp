@@ -25,8 +25,10 @@
 #include "beeloop/core/atomic_file.hpp"
 #include "beeloop/core/config.hpp"
 #include "beeloop/core/flow.hpp"
+#include "beeloop/core/image_header.hpp"
 #include "beeloop/core/plugin_loader.hpp"
 #include "beeloop/core/regular_file.hpp"
+#include "beeloop/core/run_folder.hpp"
 #include "beeloop/core/sensor.hpp"
 #include "beeloop/core/simulation.hpp"
 #include "beeloop/core/version.hpp"
@@ -46,15 +48,19 @@ using beeloop::cli::SelfDirectory;
 /// Redraw plot.png of a run folder with the bundled matplotlib script.
 int Plot(const fs::path& run_dir) {
   std::string why;
-  if (!beeloop::cli::RunPythonScript("beeloop_plot.py", {run_dir.string()}, &why)) {
+  int script_status = 0;
+  if (!beeloop::cli::RunPythonScript("beeloop_plot.py", {run_dir.string()}, &why, &script_status)) {
     std::cerr << "beeloop plot: " << why << "\n";
-    return kExitFailed;
+    return script_status == kExitBadInput ? kExitBadInput : kExitFailed;
   }
   return kExitOk;
 }
 
 int RunCommand(const std::string& config_path, const std::vector<std::string>& overrides,
                const std::string& output_dir, bool quiet) {
+  // SIGINT, SIGTERM, SIGHUP end the run at the next tick with everything so
+  // far written (status "interrupted", exit 128 + signal); a second one kills.
+  beeloop::InstallInterruptHandlers();
   PluginLoader loader;
   beeloop::RunConfig config = beeloop::LoadRunConfig(config_path, overrides, loader);
   if (!output_dir.empty()) {
@@ -105,9 +111,11 @@ int RunCommand(const std::string& config_path, const std::vector<std::string>& o
     std::cerr << fmt::format("beeloop run {}: {} ({}), written to {}\n", config_path, m.status,
                              m.status_message, result.output_dir.string());
   }
-  if (simulation.config().run.GetBool("plot")) {
+  // An interrupted run is written but not plotted: whoever pressed Ctrl-C wants out.
+  if (simulation.config().run.GetBool("plot") && result.interrupt_signal == 0) {
     if (Plot(result.output_dir) != kExitOk) std::cerr << "  (plot skipped)\n";
   }
+  if (result.interrupt_signal != 0) return beeloop::InterruptExitCode(result.interrupt_signal);
   return m.status == "completed" ? kExitOk : kExitFailed;
 }
 
@@ -142,11 +150,11 @@ int PluginsCommand(const std::string& describe, bool reference, const std::strin
 }
 
 beeloop::Image ReadGrey(const std::string& path) {
-  if (const auto why = beeloop::NotARegularFile(path)) {
-    throw beeloop::ConfigError(fmt::format("{}: {}", path, *why));
-  }
+  // The header first: a decompression bomb is refused before it is decoded.
+  const beeloop::ImageHeader header = beeloop::CheckImageFile(path);  // ImageError: exit 2
   cv::Mat m = cv::imread(path, cv::IMREAD_GRAYSCALE);
   if (m.empty()) throw beeloop::ConfigError(fmt::format("{}: cannot read as an image", path));
+  beeloop::CheckDecodedSize(header, m.cols, m.rows, path);
   beeloop::Image image(m.cols, m.rows, 1);
   for (int y = 0; y < m.rows; ++y) {
     std::copy(m.ptr<std::uint8_t>(y), m.ptr<std::uint8_t>(y) + m.cols, image.data() + y * m.cols);
@@ -215,14 +223,27 @@ int FlowCommand(const std::string& a, const std::string& b, const std::string& a
   beeloop::RunContext ctx;
   ctx.loop_period_s = 1.0 / rate_hz;
   flow->Start(ctx);
-  beeloop::SensorFrame fa{0, ReadGrey(a)}, fb{ctx.loop_period_s, ReadGrey(b)};
-  if (fa.image.width() != fb.image.width() || fa.image.height() != fb.image.height()) {
+  // Both headers before either image is decoded: a size mismatch costs nothing.
+  const beeloop::ImageHeader ha = beeloop::CheckImageFile(a), hb = beeloop::CheckImageFile(b);
+  if (ha.width != hb.width || ha.height != hb.height) {
     throw beeloop::ConfigError(fmt::format("{} is {}x{} but {} is {}x{}: expected the same size", a,
-                                           fa.image.width(), fa.image.height(), b, fb.image.width(),
-                                           fb.image.height()));
+                                           ha.width, ha.height, b, hb.width, hb.height));
   }
-  (void)flow->Step(fa);
-  const beeloop::FlowEstimate f = flow->Step(fb);
+  beeloop::SensorFrame fa{0, ReadGrey(a)}, fb{ctx.loop_period_s, ReadGrey(b)};
+  beeloop::FlowEstimate f;
+  try {
+    (void)flow->Step(fa);
+    f = flow->Step(fb);
+  } catch (const beeloop::Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    // The images are this command's only input: an image the algorithm
+    // cannot use (too small, too thin for its window or pyramid) is bad input.
+    throw beeloop::ConfigError(
+        fmt::format("{} and {} ({}x{} px): flow plugin '{}' cannot use "
+                    "them: {}",
+                    a, b, ha.width, ha.height, algorithm, e.what()));
+  }
   std::cout << fmt::format(
       "{}: mean flow {:+.4f}, {:+.4f} px/frame ({:+.3f}, {:+.3f} px/s at {} Hz), confidence "
       "{:.3f}, "
@@ -382,7 +403,21 @@ int main(int argc, char** argv) {
   flow->add_option("second", image_b, "Second image")->required();
   flow->add_option("-a,--algorithm", algorithm, "Flow plugin name (see `beeloop plugins`)");
   flow->add_option("-p,--param", flow_params, "Plugin parameter KEY=VALUE (repeatable)");
-  flow->add_option("--rate-hz", rate_hz, "Frame rate for px/s")->check(CLI::PositiveNumber);
+  flow->add_option("--rate-hz", rate_hz, "Frame rate for px/s")
+      ->check(CLI::Validator(
+          [](std::string& text) {
+            double v = 0;
+            std::size_t used = 0;
+            try {
+              v = std::stod(text, &used);
+            } catch (...) {
+              used = 0;
+            }
+            return used == text.size() && std::isfinite(v) && v > 0
+                       ? std::string()
+                       : "expected a finite number > 0, found '" + text + "'";
+          },
+          "POSITIVE"));
   flow->add_option("--dense", dense_out,
                    "Also write the dense field as a colour PNG (LK variants)");
 

@@ -46,9 +46,11 @@ inline std::string PythonInterpreter() {
 
 /// Runs `share/beeloop/python/<script>` with `args` and waits. An argument
 /// vector, not a shell line: run folders may hold any character. Returns false
-/// (and says why in `why`) if the script is missing, cannot start or fails.
+/// (and says why in `why`) if the script is missing, cannot start or fails;
+/// `exit_status`, when given, receives the script's exit status (2: the
+/// script said its input was bad, in one line of its own).
 inline bool RunPythonScript(const std::string& script, const std::vector<std::string>& args,
-                            std::string* why) {
+                            std::string* why, int* exit_status = nullptr) {
   const std::filesystem::path path = DataDirectory() / "python" / script;
   if (!std::filesystem::exists(path)) {
     *why = "script not found at " + path.string();
@@ -68,8 +70,13 @@ inline bool RunPythonScript(const std::string& script, const std::vector<std::st
   int status = 0;
   while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
   }
+  if (exit_status != nullptr) *exit_status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    *why = interpreter + " " + path.string() + " failed (is python3-matplotlib installed?)";
+    // The scripts say what was wrong themselves (a missing file, no matplotlib).
+    *why = WIFEXITED(status) ? interpreter + " " + path.string() + " failed with exit status " +
+                                   std::to_string(WEXITSTATUS(status))
+                             : interpreter + " " + path.string() + " was killed by signal " +
+                                   std::to_string(WTERMSIG(status));
     return false;
   }
   return true;

@@ -14,7 +14,13 @@ import json
 import os
 import sys
 
-import matplotlib
+try:
+    import matplotlib
+except ImportError:
+    # One line, not a traceback: the fix is a package, not this script.
+    sys.stderr.write(f"{os.path.basename(sys.argv[0])}: matplotlib is not installed for "
+                     f"{sys.executable} (Debian: apt install python3-matplotlib)\n")
+    sys.exit(1)
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -30,12 +36,38 @@ METRICS = [
 ]
 
 
+class BadInput(Exception):
+    """A run folder this script cannot read: one line for the user, exit 2."""
+
+
 def read_run(run_dir):
-    with open(os.path.join(run_dir, "timeseries.csv"), newline="") as f:
-        rows = list(csv.DictReader(f))
-    series = {k: [float(r[k]) for r in rows] for k in COLUMNS}
-    with open(os.path.join(run_dir, "metrics.json")) as f:
-        metrics = json.load(f)
+    path = os.path.join(run_dir, "timeseries.csv")
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+    except FileNotFoundError:
+        raise BadInput(f"{path}: no such file; expected the run's time series") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as e:
+        raise BadInput(f"{path}: cannot read: {e}") from None
+    if not rows:
+        raise BadInput(f"{path}: no samples (expected a header and at least one row)")
+    missing = [k for k in COLUMNS if k not in rows[0]]
+    if missing:
+        raise BadInput(f"{path}: expected the columns {', '.join(missing)}")
+    try:
+        series = {k: [float(r[k]) for r in rows] for k in COLUMNS}
+    except (TypeError, ValueError) as e:
+        raise BadInput(f"{path}: expected numbers: {e}") from None
+    mpath = os.path.join(run_dir, "metrics.json")
+    try:
+        with open(mpath) as f:
+            metrics = json.load(f)
+    except FileNotFoundError:
+        raise BadInput(f"{mpath}: no such file; expected the run's metrics") from None
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        raise BadInput(f"{mpath}: cannot read: {e}") from None
+    if not isinstance(metrics, dict):
+        raise BadInput(f"{mpath}: expected a JSON object")
     return series, metrics
 
 
@@ -54,7 +86,11 @@ def difference_text(v, first, row):
 
 
 def main(out, runs):
-    data = [(label, *read_run(run_dir)) for run_dir, label in runs]
+    try:
+        data = [(label, *read_run(run_dir)) for run_dir, label in runs]
+    except BadInput as e:
+        print(f"beeloop compare: {e}", file=sys.stderr)
+        return 2
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
 
     fig = plt.figure(figsize=(13, 8.5), dpi=100)

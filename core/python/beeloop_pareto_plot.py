@@ -15,7 +15,13 @@ import math
 import os
 import sys
 
-import matplotlib
+try:
+    import matplotlib
+except ImportError:
+    # One line, not a traceback: the fix is a package, not this script.
+    sys.stderr.write(f"{os.path.basename(sys.argv[0])}: matplotlib is not installed for "
+                     f"{sys.executable} (Debian: apt install python3-matplotlib)\n")
+    sys.exit(1)
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -30,17 +36,34 @@ def number(text):
         return math.nan
 
 
+class BadInput(Exception):
+    """A table this script cannot read: one line for the user, exit 2."""
+
+
 def read(path):
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+    except FileNotFoundError:
+        raise BadInput(f"{path}: no such file; expected a sweep table (summary.csv, pareto.csv)")
+    except (OSError, UnicodeDecodeError, csv.Error) as e:
+        raise BadInput(f"{path}: cannot read: {e}") from None
+    for key in ("point", "status"):
+        if rows and key not in rows[0]:
+            raise BadInput(f"{path}: expected a '{key}' column (a sweep table)")
+    return rows
 
 
 def main(argv):
     if len(argv) != 4:
         sys.stderr.write(__doc__)
         return 2
-    rows = [r for r in read(argv[1]) if r["status"] == "completed"]
-    front = {r["point"] for r in read(argv[2])}
+    try:
+        rows = [r for r in read(argv[1]) if r["status"] == "completed"]
+        front = {r["point"] for r in read(argv[2])}
+    except BadInput as e:
+        sys.stderr.write(f"beeloop_pareto_plot: {e}\n")
+        return 2
     out = argv[3]
     if not rows:
         sys.stderr.write("beeloop_pareto_plot: no completed points to draw\n")

@@ -9,26 +9,85 @@ import json
 import os
 import sys
 
-import matplotlib
+try:
+    import matplotlib
+except ImportError:
+    # One line, not a traceback: the fix is a package, not this script.
+    sys.stderr.write(f"{os.path.basename(sys.argv[0])}: matplotlib is not installed for "
+                     f"{sys.executable} (Debian: apt install python3-matplotlib)\n")
+    sys.exit(1)
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
-def main(run_dir):
+COLUMNS = ["t_s", "X_m", "Z_m", "Xdot_mps", "Zdot_mps", "est_X_m", "est_Z_m", "est_Xdot_mps",
+           "est_Zdot_mps", "wind_X_mps"]
+
+
+class BadInput(Exception):
+    """A run folder this script cannot draw: one line for the user, exit 2."""
+
+
+def read_series(run_dir):
+    """The time series' columns as floats; BadInput naming the file otherwise."""
+    if not os.path.isdir(run_dir):
+        raise BadInput(f"{run_dir}: expected a run folder, found "
+                       f"{'a file' if os.path.exists(run_dir) else 'nothing'}")
     path = os.path.join(run_dir, "timeseries.csv")
-    with open(path, newline="") as f:
-        reader = csv.DictReader(f)
-        rows = list(reader)
+    if not os.path.isfile(path):
+        partial = os.path.join(run_dir, "timeseries.partial.csv")
+        hint = (" (the run has not finished: timeseries.partial.csv holds the rows so far)"
+                if os.path.isfile(partial) else " (is this a run folder?)")
+        raise BadInput(f"{path}: no such file; expected the run's time series{hint}")
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+    except (OSError, UnicodeDecodeError, csv.Error) as e:
+        raise BadInput(f"{path}: cannot read: {e}") from None
     if not rows:
-        print(f"{path}: no samples", file=sys.stderr)
-        return 1
-    col = {k: [float(r[k]) for r in rows] for k in rows[0].keys()}
-    metrics = {}
+        raise BadInput(f"{path}: no samples (expected a header and at least one row)")
+    missing = [k for k in COLUMNS if k not in rows[0]]
+    if missing:
+        raise BadInput(f"{path}: expected the columns {', '.join(missing)}, found "
+                       f"{', '.join(k for k in rows[0] if k is not None)}")
+    col = {}
+    for k in COLUMNS:
+        values = []
+        for line, r in enumerate(rows, start=2):
+            try:
+                values.append(float(r[k]))
+            except (TypeError, ValueError):
+                shown = r[k] if r[k] is None or len(r[k]) <= 40 else r[k][:40] + "..."
+                raise BadInput(f"{path}:{line}: {k}: expected a number, found {shown!r}") from None
+        col[k] = values
+    return col
+
+
+def read_metrics(run_dir):
+    """metrics.json, or {} (with a note) when it is missing or damaged: the
+    plot is still worth drawing without the figures."""
     mpath = os.path.join(run_dir, "metrics.json")
-    if os.path.exists(mpath):
+    if not os.path.exists(mpath):
+        return {}
+    try:
         with open(mpath) as f:
             metrics = json.load(f)
+        if isinstance(metrics, dict):
+            return metrics
+        print(f"{mpath}: expected a JSON object; drawing without the metrics", file=sys.stderr)
+    except (OSError, UnicodeDecodeError, ValueError) as e:
+        print(f"{mpath}: {e}; drawing without the metrics", file=sys.stderr)
+    return {}
+
+
+def main(run_dir):
+    try:
+        col = read_series(run_dir)
+    except BadInput as e:
+        print(f"beeloop plot: {e}", file=sys.stderr)
+        return 2
+    metrics = read_metrics(run_dir)
 
     t = col["t_s"]
     fig = plt.figure(figsize=(11, 6.5), dpi=100)
@@ -64,7 +123,9 @@ def main(run_dir):
     ax_txt.axis("off")
 
     def fmt(v, unit):
-        return "never" if v is None else f"{v:.3f} {unit}"
+        if v is None:
+            return "never"
+        return f"{v:.3f} {unit}" if isinstance(v, (int, float)) else f"{v} {unit}"
 
     axis = "Z" if metrics.get("metrics_axis") == "z" else "X"
     lines = [

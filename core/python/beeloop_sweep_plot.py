@@ -17,7 +17,13 @@ import math
 import os
 import sys
 
-import matplotlib
+try:
+    import matplotlib
+except ImportError:
+    # One line, not a traceback: the fix is a package, not this script.
+    sys.stderr.write(f"{os.path.basename(sys.argv[0])}: matplotlib is not installed for "
+                     f"{sys.executable} (Debian: apt install python3-matplotlib)\n")
+    sys.exit(1)
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -52,8 +58,15 @@ def main():
     ap.add_argument("--panels", default="")
     ap.add_argument("--bars", default="")
     a = ap.parse_args()
-    with open(a.summary, newline="") as f:
-        rows = list(csv.DictReader(f))
+    try:
+        with open(a.summary, newline="") as f:
+            rows = list(csv.DictReader(f))
+    except FileNotFoundError:
+        print(f"{a.summary}: no such file; expected a sweep's summary.csv", file=sys.stderr)
+        return 2
+    except (OSError, UnicodeDecodeError, csv.Error) as e:
+        print(f"{a.summary}: cannot read: {e}", file=sys.stderr)
+        return 2
     if not rows:
         print(f"{a.summary}: no points", file=sys.stderr)
         return 1
@@ -61,8 +74,9 @@ def main():
     bars = [b for b in a.bars.split(",") if b]
     for k in panels + bars:
         if k not in rows[0]:
-            print(f"{a.summary}: no column '{k}'", file=sys.stderr)
-            return 1
+            print(f"{a.summary}: no column '{k}' (expected an axis of the sweep)",
+                  file=sys.stderr)
+            return 2
     row_values = in_order(rows, panels[0]) if panels else [None]
     col_values = in_order(rows, panels[1]) if len(panels) > 1 else [None]
 

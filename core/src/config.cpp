@@ -4,6 +4,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -12,11 +13,134 @@
 #include <set>
 #include <sstream>
 
+#include "beeloop/core/regular_file.hpp"
 #include "beeloop/core/yaml_bounds.hpp"
 
 namespace beeloop {
 
 namespace fs = std::filesystem;
+
+namespace {
+
+/// Length of the well-formed UTF-8 sequence at `s[i]` (1 to 4) with its code
+/// point in `*cp`, or 0 when the bytes there are not one (a stray
+/// continuation byte, an overlong form, a surrogate, past U+10FFFF, cut short).
+std::size_t Utf8At(const std::string& s, std::size_t i, char32_t* cp) {
+  const auto b = [&](std::size_t k) { return static_cast<unsigned char>(s[i + k]); };
+  const unsigned char lead = b(0);
+  std::size_t n = 0;
+  char32_t v = 0, least = 0;
+  if (lead < 0x80) {
+    *cp = lead;
+    return 1;
+  } else if ((lead & 0xe0) == 0xc0) {
+    n = 2, v = lead & 0x1f, least = 0x80;
+  } else if ((lead & 0xf0) == 0xe0) {
+    n = 3, v = lead & 0x0f, least = 0x800;
+  } else if ((lead & 0xf8) == 0xf0) {
+    n = 4, v = lead & 0x07, least = 0x10000;
+  } else {
+    return 0;
+  }
+  if (i + n > s.size()) return 0;
+  for (std::size_t k = 1; k < n; ++k) {
+    if ((b(k) & 0xc0) != 0x80) return 0;
+    v = (v << 6) | (b(k) & 0x3f);
+  }
+  if (v < least || v > 0x10ffff || (v >= 0xd800 && v <= 0xdfff)) return 0;
+  *cp = v;
+  return n;
+}
+
+/// `s` with every character that is not printable in YAML's sense written as
+/// an escape; with `quotes`, `"` and `\` too (the inside of a double-quoted
+/// scalar).
+std::string Escaped(const std::string& s, bool quotes) {
+  std::string out;
+  out.reserve(s.size());
+  for (std::size_t i = 0; i < s.size();) {
+    char32_t cp = 0;
+    const std::size_t n = Utf8At(s, i, &cp);
+    if (n == 0) {
+      // Not a character, so no escape stands for it (\xNN is U+00NN). yaml-cpp
+      // passes such bytes through unchanged, which keeps the value.
+      out.push_back(s[i++]);
+      continue;
+    }
+    switch (cp) {
+      case '"':
+      case '\\':
+        if (quotes) out.push_back('\\');
+        out.push_back(static_cast<char>(cp));
+        break;
+      case '\0':
+        out += "\\0";
+        break;
+      case '\a':
+        out += "\\a";
+        break;
+      case '\b':
+        out += "\\b";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\v':
+        out += "\\v";
+        break;
+      case '\f':
+        out += "\\f";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
+      case 0x1b:
+        out += "\\e";
+        break;
+      default:
+        if (cp < 0x20 || (cp >= 0x7f && cp <= 0x9f)) {
+          // C0 and C1 controls, DEL, and NEL (U+0085, a line break in YAML 1.1).
+          out += fmt::format("\\x{:02X}", static_cast<unsigned>(cp));
+        } else if (cp == 0x2028 || cp == 0x2029 || cp == 0xfeff || cp == 0xfffe || cp == 0xffff) {
+          // Line and paragraph separators (line breaks to some readers), the
+          // byte-order mark and the non-characters.
+          out += fmt::format("\\u{:04X}", static_cast<unsigned>(cp));
+        } else {
+          out.append(s, i, n);
+        }
+    }
+    i += n;
+  }
+  return out;
+}
+
+/// A key or plugin name as it reads best: plain when it is an identifier that
+/// YAML reads back as the same text, double-quoted otherwise.
+std::string YamlName(const std::string& s) {
+  const bool plain =
+      !s.empty() && (std::isalpha(static_cast<unsigned char>(s[0])) || s[0] == '_') &&
+      std::all_of(s.begin(), s.end(),
+                  [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; }) &&
+      s != "null" && s != "Null" && s != "NULL";
+  return plain ? s : YamlDoubleQuoted(s);
+}
+
+}  // namespace
+
+std::string YamlDoubleQuoted(const std::string& text) { return '"' + Escaped(text, true) + '"'; }
+
+std::string EchoText(const std::string& text) {
+  constexpr std::size_t kMaxEcho = 80;
+  std::string shown = Escaped(text, false);
+  if (shown.size() <= kMaxEcho) return shown;
+  std::size_t cut = kMaxEcho;
+  // Not inside a UTF-8 sequence: back up over continuation bytes.
+  while (cut > 0 && (static_cast<unsigned char>(shown[cut]) & 0xc0) == 0x80) --cut;
+  return fmt::format("{}... ({} bytes)", shown.substr(0, cut), text.size());
+}
 
 namespace {
 
@@ -38,6 +162,12 @@ ParamInfo Setting(const char* name, ParamType type, const char* unit, const char
   return p;
 }
 
+/// `file:line:column`, or just `file` when the mark is unknown (a problem of the whole file).
+std::string FileLocation(const std::string& file, const YAML::Mark& mark) {
+  if (mark.is_null() || mark.line < 0) return file;
+  return fmt::format("{}:{}:{}", file, mark.line + 1, mark.column + 1);
+}
+
 std::string Location(const std::string& file, const YAML::Mark& mark) {
   if (mark.is_null() || mark.line < 0) return fmt::format("{}: (from --set)", file);
   // yaml-cpp marks are 0-based; editors count from 1.
@@ -53,11 +183,11 @@ std::string Found(const YAML::Node& node) {
     case YAML::NodeType::Null:
       return "nothing (null)";
     case YAML::NodeType::Scalar:
-      return fmt::format("'{}'", node.Scalar());
+      return fmt::format("'{}'", EchoText(node.Scalar()));
     case YAML::NodeType::Sequence:
-      return "a sequence";
+      return node.size() == 0 ? "an empty sequence" : "a sequence";
     case YAML::NodeType::Map:
-      return "a mapping";
+      return node.size() == 0 ? "an empty mapping" : "a mapping";
     default:
       return "an undefined node";
   }
@@ -180,7 +310,7 @@ ParamValue ConvertValue(const YAML::Node& node, const ParamInfo& p, const std::s
       if (!p.choices.empty() &&
           std::find(p.choices.begin(), p.choices.end(), text) == p.choices.end()) {
         Fail(file, mark,
-             fmt::format("{}: expected {}, found '{}'{}", key, Expected(p), text,
+             fmt::format("{}: expected {}, found '{}'{}", key, Expected(p), EchoText(text),
                          Suggest(text, p.choices)));
       }
       return text;
@@ -240,15 +370,8 @@ YAML::Node ParseFile(const fs::path& path) {
   const std::string file = path.string();
   const std::string text = ReadYamlText(path, "a YAML mapping with a 'run' section");
   YAML::Node root;
-  try {
-    root = YAML::Load(text);
-  } catch (const YAML::ParserException& e) {
-    throw ConfigError(fmt::format("{}: YAML syntax error: {}", Location(file, e.mark), e.msg));
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(fmt::format("{}: YAML error: {}", Location(file, e.mark), e.msg));
-  }
-  if (const auto problem = YamlBoundsProblem(root)) {
-    throw ConfigError(fmt::format("{}: {}", file, *problem));
+  if (const auto problem = ParseOneYamlDocument(text, &root)) {
+    throw ConfigError(fmt::format("{}: {}", FileLocation(file, problem->mark), problem->what));
   }
   if (root.IsNull())
     throw ConfigError(fmt::format(
@@ -278,13 +401,34 @@ YAML::Node WithoutMarks(const YAML::Node& node) {
   return YAML::Node();
 }
 
+/// One VALUE of a command-line KEY=VALUE option, parsed as one YAML document
+/// (`what` names the option in errors). Empty and null are refused: in a
+/// file, `key:` means "the default", but on the command line `key=` is a
+/// value lost (a shell variable that was not set); `empty_string` shows how
+/// to ask for an empty string instead.
+YAML::Node ParseOptionValue(const std::string& value, const std::string& what,
+                            const std::string& empty_string) {
+  YAML::Node parsed;
+  if (const auto problem = ParseOneYamlDocument(value, &parsed)) {
+    throw ConfigError(fmt::format("{}: the value is not valid here: {}", what, problem->what));
+  }
+  if (parsed.IsNull()) {
+    throw ConfigError(fmt::format(
+        "{}: expected a value after '=', found {}; leave the option out for the default, or "
+        "write {} for an empty string (the shell must keep the quotes)",
+        what, value.empty() ? "nothing" : fmt::format("'{}' (null)", EchoText(value)),
+        empty_string));
+  }
+  return WithoutMarks(parsed);
+}
+
 void ApplyOverride(YAML::Node& root, const std::string& text, const std::string& file) {
   const auto eq = text.find('=');
   const auto dot = text.find('.');
   if (eq == std::string::npos || dot == std::string::npos || dot > eq || dot == 0 ||
       dot + 1 == eq) {
-    throw ConfigError(
-        fmt::format("--set '{}': expected SECTION.KEY=VALUE, e.g. sensor.resolution_px=64", text));
+    throw ConfigError(fmt::format(
+        "--set '{}': expected SECTION.KEY=VALUE, e.g. sensor.resolution_px=64", EchoText(text)));
   }
   const std::string section = text.substr(0, dot);
   const std::string key = text.substr(dot + 1, eq - dot - 1);
@@ -293,18 +437,11 @@ void ApplyOverride(YAML::Node& root, const std::string& text, const std::string&
     root["run"] = YAML::Node(YAML::NodeType::Map);  // `run` is optional in the file
   }
   if (!root[section].IsDefined() || !root[section].IsMap()) {
-    throw ConfigError(fmt::format("--set '{}': {} has no section '{}'", text, file, section));
+    throw ConfigError(
+        fmt::format("--set '{}': {} has no section '{}'", EchoText(text), file, EchoText(section)));
   }
-  YAML::Node parsed;
-  try {
-    parsed = YAML::Load(value);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(fmt::format("--set '{}': the value is not YAML: {}", text, e.msg));
-  }
-  if (const auto problem = YamlBoundsProblem(parsed)) {
-    throw ConfigError(fmt::format("--set '{}': {}", text, *problem));
-  }
-  root[section][key] = WithoutMarks(parsed);
+  root[section][key] = ParseOptionValue(value, "--set '" + EchoText(text) + "'",
+                                        "--set '" + EchoText(section + "." + key) + "=\"\"'");
 }
 
 }  // namespace
@@ -313,10 +450,10 @@ std::string ReadYamlText(const fs::path& path, const std::string& expected) {
   const std::string file = path.string();
   std::error_code ec;
   if (fs::is_directory(path, ec)) {
-    throw ConfigError(fmt::format("{}: expected a YAML file, found a directory", file));
+    throw ConfigError(fmt::format("{}: is a directory; expected a YAML file ({})", file, expected));
   }
-  if (!fs::is_regular_file(path, ec)) {
-    throw ConfigError(fmt::format("{}: cannot read: no such file", file));
+  if (const auto problem = NotARegularFile(path)) {
+    throw ConfigError(fmt::format("{}: cannot read: {}", file, *problem));
   }
   auto size = fs::file_size(path, ec);
   if (ec) throw ConfigError(fmt::format("{}: cannot read: {}", file, ec.message()));
@@ -364,6 +501,13 @@ const std::vector<ParamInfo>& RunSettingsSchema() {
       Setting("clock", T::kString, "", "\"auto\"", kNaN, kNaN, {"auto", "virtual", "real_time"},
               "virtual: as fast as possible; real_time: paced to CLOCK_MONOTONIC; auto: real_time "
               "when a hardware plugin is loaded"),
+      Setting("deadline_policy", T::kString, "", "\"auto\"", kNaN, kNaN,
+              {"auto", "fail", "warn", "ignore"},
+              "Real-time runs only: what a run that misses more than max_deadline_miss_fraction "
+              "of its deadlines does. fail: status missed_deadlines, exit 1; warn: a warning; "
+              "auto: fail when a hardware plugin is loaded, else warn"),
+      Setting("max_deadline_miss_fraction", T::kDouble, "", "0.01", 0, 1, {},
+              "Fraction of ticks allowed to end after their period (real-time runs)"),
       Setting("output_dir", T::kString, "", "\"\"", kNaN, kNaN, {},
               "Run folder; empty = runs/<config file name>. Relative to the working directory"),
       Setting("record_every", T::kInt, "ticks", "1", 1, 1e6, {},
@@ -471,13 +615,8 @@ RunConfig LoadRunConfig(const fs::path& path, const std::vector<std::string>& ov
 ParameterSet ValidateSlotParameters(const std::string& yaml_text, const std::string& section,
                                     const ClassInfo& info) {
   YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(fmt::format("{}: parameters are not YAML: {}", section, e.msg));
-  }
-  if (const auto problem = YamlBoundsProblem(root)) {
-    throw ConfigError(fmt::format("{}: parameters: {}", section, *problem));
+  if (const auto problem = ParseOneYamlDocument(yaml_text, &root)) {
+    throw ConfigError(fmt::format("{}: parameters: {}", section, problem->what));
   }
   YAML::Node node = root[section];
   if (!node.IsDefined() || node.IsNull()) node = YAML::Node(YAML::NodeType::Map);
@@ -492,36 +631,33 @@ ParameterSet ValidateKeyValueParameters(const std::vector<std::string>& key_valu
   for (const std::string& kv : key_values) {
     const auto eq = kv.find('=');
     if (eq == std::string::npos || eq == 0) {
-      throw ConfigError(fmt::format("{} '{}': expected KEY=VALUE", option, kv));
+      throw ConfigError(fmt::format("{} '{}': expected KEY=VALUE", option, EchoText(kv)));
     }
     const std::string key = kv.substr(0, eq);
     if (node[key].IsDefined()) {
-      throw ConfigError(fmt::format("{} '{}': '{}' is given twice", option, kv, key));
+      throw ConfigError(
+          fmt::format("{} '{}': '{}' is given twice", option, EchoText(kv), EchoText(key)));
     }
-    YAML::Node parsed;
-    try {
-      parsed = YAML::Load(kv.substr(eq + 1));
-    } catch (const YAML::Exception& e) {
-      throw ConfigError(fmt::format("{} '{}': the value is not YAML: {}", option, kv, e.msg));
-    }
-    if (const auto problem = YamlBoundsProblem(parsed)) {
-      throw ConfigError(fmt::format("{} '{}': {}", option, kv, *problem));
-    }
-    node[key] = WithoutMarks(parsed);
+    node[key] = ParseOptionValue(kv.substr(eq + 1), fmt::format("{} '{}'", option, EchoText(kv)),
+                                 fmt::format("{} '{}=\"\"'", option, EchoText(key)));
   }
   return Validate(node, info.params, "command line", option, {});
 }
 
 std::string ResolvedConfigYaml(const RunConfig& config) {
+  // Comments carry text from the command line: quoted like values, so that a
+  // line break in it cannot end the comment and start YAML.
   std::string out = fmt::format("# Resolved configuration: {} with every default filled in.\n",
-                                config.source.string());
-  for (const auto& o : config.overrides) out += fmt::format("# --set {}\n", o);
+                                YamlDoubleQuoted(config.source.string()));
+  for (const auto& o : config.overrides) out += fmt::format("# --set {}\n", YamlDoubleQuoted(o));
   auto emit = [&](const std::string& section, const ParameterSet& params,
                   const std::string& plugin) {
     out += section + ":\n";
-    if (!plugin.empty()) out += fmt::format("  plugin: {}\n", plugin);
+    if (!plugin.empty()) out += fmt::format("  plugin: {}\n", YamlName(plugin));
     for (const auto& [key, value] : params.values()) {
-      out += fmt::format("  {}: {}\n", key, FormatParamValue(value));
+      const auto* text = std::get_if<std::string>(&value);
+      out += fmt::format("  {}: {}\n", YamlName(key),
+                         text ? YamlDoubleQuoted(*text) : FormatParamValue(value));
     }
   };
   emit("run", config.run, "");
@@ -561,7 +697,14 @@ std::string ConfigurationReferenceMarkdown(PluginLoader& loader) {
       "Generated by `beeloop plugins --reference` from the parameter declarations compiled into\n"
       "the framework and each plugin; do not edit by hand. A configuration file has a `run`\n"
       "section and one section per slot naming its `plugin`; any key below can be overridden\n"
-      "on the command line with `--set SECTION.KEY=VALUE`.\n\n## run\n\n";
+      "on the command line with `--set SECTION.KEY=VALUE`.\n\n"
+      "VALUE is one YAML value, checked against the key's type. Quote a string that YAML would "
+      "read\notherwise: `--set 'run.output_dir=\"a: b\"'`. An empty or null VALUE (`key=`, "
+      "`key=~`,\n`key=null`) is an error rather than the default; an empty string is written "
+      "`--set 'key=\"\"'`\n(the shell must keep the quotes). A run's resolved `config.yaml` "
+      "writes every string\ndouble-quoted, with line breaks and control characters escaped "
+      "(`\\n`, `\\t`, `\\xNN`), so it always\nloads again to the same values.\n\n"
+      "## run\n\n";
   ParamTable(out, RunSettingsSchema());
   for (const auto& slot : SlotNames()) {
     out += fmt::format("## {} plugins\n\n", slot);

@@ -1,12 +1,23 @@
 #include "beeloop/core/plugin_loader.hpp"
 
 #include <dlfcn.h>
+#include <elf.h>
+#include <fcntl.h>
 #include <fmt/format.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <bit>
+#include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <optional>
 #include <set>
 
 #include "beeloop/core/version.hpp"
@@ -76,59 +87,14 @@ bool CompatibleFramework(const std::string& version) {
   return version.rfind(fmt::format("{}.{}.", kVersionMajor, kVersionMinor), 0) == 0;
 }
 
-}  // namespace
+struct OpenedLibrary {
+  void* handle = nullptr;
+  const abi::PluginDescriptor* descriptor = nullptr;
+};
 
-const std::vector<std::string>& SlotNames() {
-  static const std::vector<std::string> kSlots = {"environment", "sensor", "flow", "controller",
-                                                  "plant"};
-  return kSlots;
-}
-
-fs::path BundledPluginDirectory() {
-  fs::path dir = CoreLibraryDirectory();
-  return dir.empty() ? dir : dir / "beeloop" / "plugins";
-}
-
-fs::path DataDirectory() {
-  if (const char* env = std::getenv("BEELOOP_DATA_DIR"); env != nullptr && *env != '\0') {
-    return fs::path(env);
-  }
-  fs::path dir = CoreLibraryDirectory();
-  return dir.empty() ? dir : dir.parent_path() / "share" / "beeloop";
-}
-
-const ParamInfo* ClassInfo::FindParam(const std::string& key) const {
-  for (const auto& p : params) {
-    if (p.name == key) return &p;
-  }
-  return nullptr;
-}
-
-PluginLoader::PluginLoader(std::vector<fs::path> extra_dirs) {
-  if (const char* env = std::getenv("BEELOOP_PLUGIN_PATH"); env != nullptr) {
-    std::string all(env);
-    std::size_t start = 0;
-    while (start <= all.size()) {
-      std::size_t colon = all.find(':', start);
-      if (colon == std::string::npos) colon = all.size();
-      if (colon > start) search_path_.emplace_back(all.substr(start, colon - start));
-      start = colon + 1;
-    }
-  }
-  for (auto& dir : extra_dirs) search_path_.push_back(std::move(dir));
-  if (fs::path bundled = BundledPluginDirectory(); !bundled.empty()) {
-    search_path_.push_back(bundled);
-  }
-}
-
-PluginLoader::~PluginLoader() = default;
-
-void PluginLoader::LoadLibrary(const fs::path& path) {
-  std::error_code ec;
-  const fs::path canonical = fs::weakly_canonical(path, ec);
-  for (const auto& lib : libraries_) {
-    if (lib->path() == canonical) return;
-  }
+/// dlopen `canonical` and check its descriptor field by field, each field only
+/// after the ones that say how to read it. Throws PluginError.
+OpenedLibrary OpenAndCheck(const fs::path& canonical) {
   // RTLD_NOW: fail here on a missing symbol rather than mid-run. RTLD_LOCAL:
   // two plugins may use the same internal symbol names without clashing.
   void* handle = dlopen(canonical.c_str(), RTLD_NOW | RTLD_LOCAL);
@@ -157,17 +123,19 @@ void PluginLoader::LoadLibrary(const fs::path& path) {
                                   canonical.string(), what, expected, actual));
   };
   if (d == nullptr) mismatch("descriptor", "a descriptor", "a null pointer");
-  // The version comes first so that it can be read from any future layout.
+  // The version comes first so that it can be read from any future layout;
+  // the size next, and nothing past it is read until it matches.
   if (d->abi_version != abi::kAbiVersion) {
     mismatch("plugin ABI version", std::to_string(abi::kAbiVersion),
              std::to_string(d->abi_version));
   }
-  if (d->descriptor_size != sizeof(abi::PluginDescriptor) ||
-      d->descriptor_align != alignof(abi::PluginDescriptor)) {
-    mismatch("descriptor layout",
-             fmt::format("size {} align {}", sizeof(abi::PluginDescriptor),
-                         alignof(abi::PluginDescriptor)),
-             fmt::format("size {} align {}", d->descriptor_size, d->descriptor_align));
+  if (d->descriptor_size != sizeof(abi::PluginDescriptor)) {
+    mismatch("descriptor layout", fmt::format("size {}", sizeof(abi::PluginDescriptor)),
+             fmt::format("size {}", d->descriptor_size));
+  }
+  if (d->descriptor_align != alignof(abi::PluginDescriptor)) {
+    mismatch("descriptor layout", fmt::format("align {}", alignof(abi::PluginDescriptor)),
+             fmt::format("align {}", d->descriptor_align));
   }
   if (d->class_descriptor_size != sizeof(abi::ClassDescriptor)) {
     mismatch("class descriptor size", std::to_string(sizeof(abi::ClassDescriptor)),
@@ -183,10 +151,22 @@ void PluginLoader::LoadLibrary(const fs::path& path) {
   if (SafeString(d->compiler_id) != abi::kCompilerId) {
     mismatch("compiler", abi::kCompilerId, SafeString(d->compiler_id));
   }
-  auto library = std::make_shared<PluginLibrary>(canonical, handle, d);
+  return {handle, d};
+}
+
+/// The classes a checked descriptor declares, copied out. Throws PluginError
+/// (and leaves the library open: nothing of it has been used yet).
+std::vector<ClassInfo> ReadClasses(const fs::path& canonical, const abi::PluginDescriptor& d) {
+  auto mismatch = [&](const std::string& what, const std::string& expected,
+                      const std::string& actual) {
+    throw PluginError(PluginError::Kind::kAbiMismatch,
+                      fmt::format("{}: {} mismatch: expected {}, found {} (rebuild the plugin "
+                                  "against this beeloop)",
+                                  canonical.string(), what, expected, actual));
+  };
   std::vector<ClassInfo> found;
-  for (std::uint32_t i = 0; i < d->class_count; ++i) {
-    const abi::ClassDescriptor& c = d->classes[i];
+  for (std::uint32_t i = 0; i < d.class_count; ++i) {
+    const abi::ClassDescriptor& c = d.classes[i];
     ClassInfo info;
     info.slot = SafeString(c.slot);
     info.name = SafeString(c.name);
@@ -220,27 +200,354 @@ void PluginLoader::LoadLibrary(const fs::path& path) {
     }
     found.push_back(std::move(info));
   }
-  libraries_.push_back(std::move(library));
+  return found;
+}
+
+/// The class index section of an ELF shared object (see abi::ClassIndexEntry),
+/// read from the file with every offset checked against its size; no code of
+/// the library runs. nullopt when the file has no index (or is not a 64-bit
+/// ELF file of this machine's byte order): the caller then probes it.
+std::optional<std::vector<std::pair<std::string, std::string>>> ReadClassIndex(
+    const fs::path& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) return std::nullopt;
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) return std::nullopt;
+  const auto size = static_cast<std::uint64_t>(st.st_size);
+  auto read_at = [&](std::uint64_t offset, void* out, std::uint64_t n) {
+    if (offset > size || n > size - offset) return false;
+    return ::pread(fd, out, n, static_cast<off_t>(offset)) == static_cast<ssize_t>(n);
+  };
+  Elf64_Ehdr eh{};
+  if (!read_at(0, &eh, sizeof eh) || std::memcmp(eh.e_ident, ELFMAG, SELFMAG) != 0 ||
+      eh.e_ident[EI_CLASS] != ELFCLASS64 ||
+      eh.e_ident[EI_DATA] !=
+          (std::endian::native == std::endian::little ? ELFDATA2LSB : ELFDATA2MSB) ||
+      eh.e_shentsize != sizeof(Elf64_Shdr) || eh.e_shnum == 0 || eh.e_shstrndx >= eh.e_shnum) {
+    return std::nullopt;
+  }
+  std::vector<Elf64_Shdr> sections(eh.e_shnum);
+  if (!read_at(eh.e_shoff, sections.data(), sections.size() * sizeof(Elf64_Shdr))) {
+    return std::nullopt;
+  }
+  const Elf64_Shdr& names = sections[eh.e_shstrndx];
+  constexpr std::uint64_t kMaxSection = 1 << 20;  // far above any real index or name table
+  if (names.sh_size > kMaxSection) return std::nullopt;
+  std::string name_table(names.sh_size, '\0');
+  if (!read_at(names.sh_offset, name_table.data(), names.sh_size)) return std::nullopt;
+  for (const Elf64_Shdr& sh : sections) {
+    if (sh.sh_name >= name_table.size() || sh.sh_type != SHT_PROGBITS) continue;
+    if (std::strcmp(name_table.c_str() + sh.sh_name, abi::kClassIndexSection) != 0) continue;
+    if (sh.sh_size > kMaxSection) return std::nullopt;
+    std::vector<char> bytes(sh.sh_size);
+    if (!read_at(sh.sh_offset, bytes.data(), sh.sh_size)) return std::nullopt;
+    std::vector<std::pair<std::string, std::string>> classes;
+    // Records are 128 bytes at 8-byte alignment; scan every 8 bytes for the
+    // magic so that padding a linker may insert between objects is skipped.
+    constexpr std::size_t kRecord = sizeof(abi::ClassIndexEntry);
+    for (std::size_t at = 0; at + kRecord <= bytes.size(); at += 8) {
+      if (std::memcmp(bytes.data() + at, abi::kClassIndexMagic, 8) != 0) continue;
+      const char* text = bytes.data() + at + 8;
+      const std::size_t text_size = kRecord - 8;
+      const std::size_t slot_len = strnlen(text, text_size);
+      if (slot_len + 1 >= text_size) continue;
+      const std::size_t name_len = strnlen(text + slot_len + 1, text_size - slot_len - 1);
+      if (slot_len + 1 + name_len >= text_size) continue;
+      classes.emplace_back(std::string(text, slot_len), std::string(text + slot_len + 1, name_len));
+      at += kRecord - 8;
+    }
+    return classes;
+  }
+  return std::nullopt;
+}
+
+std::string SignalName(int sig) {
+  const char* abbrev = sigabbrev_np(sig);
+  return abbrev == nullptr ? fmt::format("signal {}", sig) : fmt::format("SIG{}", abbrev);
+}
+
+/// Open a library in a child process and report its classes (or why it
+/// cannot be used): a constructor that crashes or hangs, or a descriptor that
+/// points nowhere, ends the child, not this process. The child runs the same
+/// checks as LoadLibrary; its report is "slot\tname" lines, or "!" and the
+/// error message.
+PluginLoader::ProbeResult ProbeLibrary(const fs::path& canonical) {
+  PluginLoader::ProbeResult result;
+  int fds[2];
+  if (::pipe2(fds, O_CLOEXEC) != 0) {
+    result.error =
+        fmt::format("{}: cannot probe it: pipe: {}", canonical.string(), std::strerror(errno));
+    return result;
+  }
+  std::fflush(nullptr);  // nothing buffered is written twice
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    ::close(fds[0]);
+    ::close(fds[1]);
+    result.error =
+        fmt::format("{}: cannot probe it: fork: {}", canonical.string(), std::strerror(errno));
+    return result;
+  }
+  if (pid == 0) {
+    ::close(fds[0]);
+    std::string report;
+    try {
+      const OpenedLibrary opened = OpenAndCheck(canonical);
+      for (const ClassInfo& c : ReadClasses(canonical, *opened.descriptor)) {
+        report += c.slot + "\t" + c.name + "\n";
+      }
+    } catch (const std::exception& e) {
+      report = std::string("!") + e.what();
+    }
+    std::size_t done = 0;
+    while (done < report.size()) {
+      const ssize_t n = ::write(fds[1], report.data() + done, report.size() - done);
+      if (n <= 0) break;
+      done += static_cast<std::size_t>(n);
+    }
+    ::_exit(0);  // no atexit handlers or static destructors of the parent's state
+  }
+  ::close(fds[1]);
+  std::string report;
+  constexpr int kProbeTimeoutMs = 10000;
+  constexpr std::size_t kMaxReport = 1 << 20;
+  bool timed_out = false;
+  char buffer[4096];
+  for (;;) {
+    pollfd p{fds[0], POLLIN, 0};
+    const int ready = ::poll(&p, 1, kProbeTimeoutMs);
+    if (ready < 0 && errno == EINTR) continue;
+    if (ready <= 0) {
+      timed_out = true;
+      break;
+    }
+    const ssize_t n = ::read(fds[0], buffer, sizeof buffer);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    report.append(buffer, static_cast<std::size_t>(n));
+    if (report.size() > kMaxReport) break;
+  }
+  ::close(fds[0]);
+  if (timed_out) ::kill(pid, SIGKILL);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (timed_out) {
+    result.error = fmt::format(
+        "{}: opening it did not finish within {} s (a constructor that "
+        "hangs?)",
+        canonical.string(), kProbeTimeoutMs / 1000);
+  } else if (WIFSIGNALED(status)) {
+    result.error = fmt::format(
+        "{}: opening it crashed a probe process ({}): its constructors "
+        "or descriptor are broken",
+        canonical.string(), SignalName(WTERMSIG(status)));
+  } else if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    result.error = fmt::format("{}: opening it ended a probe process with exit status {}",
+                               canonical.string(), WEXITSTATUS(status));
+  } else if (!report.empty() && report[0] == '!') {
+    result.error = report.substr(1);
+  } else {
+    std::size_t start = 0;
+    while (start < report.size()) {
+      std::size_t end = report.find('\n', start);
+      if (end == std::string::npos) end = report.size();
+      const std::string line = report.substr(start, end - start);
+      const std::size_t tab = line.find('\t');
+      if (tab != std::string::npos) {
+        result.classes.emplace_back(line.substr(0, tab), line.substr(tab + 1));
+      }
+      start = end + 1;
+    }
+  }
+  return result;
+}
+
+/// Why a plugin folder or library must not be loaded, or nullopt: anyone on
+/// the machine could replace code in a world-writable one.
+std::optional<std::string> UnsafeFile(const fs::path& path, bool allow_world_writable) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) {
+    return fmt::format("cannot stat it: {}", std::strerror(errno));
+  }
+  if (!S_ISREG(st.st_mode) && !S_ISDIR(st.st_mode)) return "not a regular file";
+  if ((st.st_mode & S_IWOTH) != 0 && !allow_world_writable) {
+    return fmt::format(
+        "it is world-writable (mode {:o}): anyone on this machine could replace its code; "
+        "chmod o-w it, or set BEELOOP_ALLOW_WORLD_WRITABLE_PLUGINS=1 to load it anyway",
+        st.st_mode & 07777);
+  }
+  return std::nullopt;
+}
+
+bool AllowWorldWritable() {
+  const char* env = std::getenv("BEELOOP_ALLOW_WORLD_WRITABLE_PLUGINS");
+  return env != nullptr && std::string(env) == "1";
+}
+
+}  // namespace
+
+const std::vector<std::string>& SlotNames() {
+  static const std::vector<std::string> kSlots = {"environment", "sensor", "flow", "controller",
+                                                  "plant"};
+  return kSlots;
+}
+
+fs::path BundledPluginDirectory() {
+  fs::path dir = CoreLibraryDirectory();
+  return dir.empty() ? dir : dir / "beeloop" / "plugins";
+}
+
+fs::path DataDirectory() {
+  if (const char* env = std::getenv("BEELOOP_DATA_DIR"); env != nullptr && *env != '\0') {
+    return fs::path(env);
+  }
+  fs::path dir = CoreLibraryDirectory();
+  return dir.empty() ? dir : dir.parent_path() / "share" / "beeloop";
+}
+
+const ParamInfo* ClassInfo::FindParam(const std::string& key) const {
+  for (const auto& p : params) {
+    if (p.name == key) return &p;
+  }
+  return nullptr;
+}
+
+PluginLoader::PluginLoader(std::vector<fs::path> extra_dirs) {
+  const bool allow_world_writable = AllowWorldWritable();
+  // Each folder is checked once here; a skipped one is named with the reason.
+  auto add = [&](const fs::path& dir, const char* origin) {
+    std::error_code ec;
+    if (!fs::exists(dir, ec)) {
+      Warn(fmt::format("plugin folder {} ({}) does not exist: skipped", dir.string(), origin));
+      return;
+    }
+    if (!fs::is_directory(dir, ec)) {
+      Warn(
+          fmt::format("plugin folder {} ({}) is a file, not a folder: skipped (name the folder "
+                      "that holds the .so file)",
+                      dir.string(), origin));
+      return;
+    }
+    if (const auto why = UnsafeFile(dir, allow_world_writable)) {
+      Warn(fmt::format("plugin folder {} ({}) skipped: {}", dir.string(), origin, *why));
+      return;
+    }
+    search_path_.push_back(dir);
+  };
+  if (const char* env = std::getenv("BEELOOP_PLUGIN_PATH"); env != nullptr) {
+    std::string all(env);
+    std::size_t start = 0;
+    while (start <= all.size()) {
+      std::size_t colon = all.find(':', start);
+      if (colon == std::string::npos) colon = all.size();
+      if (colon > start) {
+        const fs::path dir(all.substr(start, colon - start));
+        // A relative entry would mean a different folder in every working
+        // directory (a sweep's workers, a SLURM job): refused, not guessed.
+        if (dir.is_relative()) {
+          Warn(
+              fmt::format("BEELOOP_PLUGIN_PATH entry '{}' is a relative path: skipped (give "
+                          "an absolute path)",
+                          dir.string()));
+        } else {
+          add(dir, "BEELOOP_PLUGIN_PATH");
+        }
+      }
+      start = colon + 1;
+    }
+  }
+  for (auto& dir : extra_dirs) add(dir, "given by the program");
+  if (fs::path bundled = BundledPluginDirectory(); !bundled.empty()) {
+    add(bundled, "bundled with beeloop");
+  }
+}
+
+PluginLoader::~PluginLoader() = default;
+
+void PluginLoader::LoadLibrary(const fs::path& path) {
+  std::error_code ec;
+  const fs::path canonical = fs::weakly_canonical(path, ec);
+  for (const auto& lib : libraries_) {
+    if (lib->path() == canonical) return;
+  }
+  const OpenedLibrary opened = OpenAndCheck(canonical);
+  std::vector<ClassInfo> found;
+  try {
+    found = ReadClasses(canonical, *opened.descriptor);
+  } catch (...) {
+    dlclose(opened.handle);
+    throw;
+  }
+  libraries_.push_back(
+      std::make_shared<PluginLibrary>(canonical, opened.handle, opened.descriptor));
   for (auto& info : found) classes_.push_back(std::move(info));
 }
 
-void PluginLoader::Scan() {
-  if (scanned_) return;
-  scanned_ = true;
+void PluginLoader::Warn(std::string message) {
+  std::fprintf(stderr, "beeloop: warning: %s\n", message.c_str());
+  warnings_.push_back(std::move(message));
+}
+
+void PluginLoader::Index() {
+  if (indexed_) return;
+  indexed_ = true;
+  const bool allow_world_writable = AllowWorldWritable();
   for (const auto& dir : search_path_) {
     std::error_code ec;
-    if (!fs::is_directory(dir, ec)) continue;
     std::vector<fs::path> files;
     for (const auto& entry : fs::directory_iterator(dir, ec)) {
       if (entry.path().extension() == ".so") files.push_back(entry.path());
     }
     std::sort(files.begin(), files.end());  // deterministic order
     for (const auto& file : files) {
-      try {
-        LoadLibrary(file);
-      } catch (const PluginError& e) {
-        scan_errors_.emplace_back(e.what());
+      const fs::path canonical = fs::weakly_canonical(file, ec);
+      if (const auto why = UnsafeFile(canonical, allow_world_writable)) {
+        Warn(fmt::format("plugin library {} skipped: {}", canonical.string(), *why));
+        scan_errors_.push_back(fmt::format("{}: {}", canonical.string(), *why));
+        continue;
       }
+      LibraryEntry library;
+      library.path = canonical;
+      library.index = ReadClassIndex(canonical);
+      index_.push_back(std::move(library));
+    }
+  }
+}
+
+const std::vector<std::pair<std::string, std::string>>* PluginLoader::IndexedClasses(
+    LibraryEntry& library) {
+  if (library.index) return &*library.index;
+  EnsureProbed(library, /*announce=*/true);
+  return library.probe.error.empty() ? &library.probe.classes : nullptr;
+}
+
+void PluginLoader::EnsureProbed(LibraryEntry& library, bool announce) {
+  if (library.probed) return;
+  library.probed = true;
+  library.probe = ProbeLibrary(library.path);
+  if (library.probe.error.empty()) return;
+  scan_errors_.push_back(library.probe.error);
+  if (announce) Warn(fmt::format("plugin library skipped: {}", library.probe.error));
+}
+
+void PluginLoader::Scan() {
+  if (scanned_) return;
+  scanned_ = true;
+  Index();
+  // Every library is opened here, each first in a child process: one whose
+  // constructor crashes is listed as skipped instead of ending the listing.
+  for (auto& library : index_) {
+    EnsureProbed(library, /*announce=*/false);
+    if (!library.probe.error.empty()) continue;
+    try {
+      LoadLibrary(library.path);
+    } catch (const PluginError& e) {
+      scan_errors_.emplace_back(e.what());
     }
   }
 }
@@ -256,18 +563,42 @@ const std::vector<std::string>& PluginLoader::ScanErrors() {
 }
 
 const ClassInfo& PluginLoader::Find(const std::string& slot, const std::string& name) {
-  Scan();
-  // First match wins: BEELOOP_PLUGIN_PATH comes first, so a researcher's
-  // plugin can shadow a bundled one of the same name.
+  Index();
+  // First match in search order wins: BEELOOP_PLUGIN_PATH comes first, so a
+  // researcher's plugin can shadow a bundled one of the same name. Only the
+  // library that holds the class is opened.
+  for (auto& library : index_) {
+    const auto* listed = IndexedClasses(library);
+    if (listed == nullptr) continue;
+    const bool here = std::any_of(listed->begin(), listed->end(), [&](const auto& entry) {
+      return entry.first == slot && entry.second == name;
+    });
+    if (!here) continue;
+    LoadLibrary(library.path);
+    for (const auto& c : classes_) {
+      if (c.slot == slot && c.name == name && c.library_path == library.path) return c;
+    }
+    throw PluginError(PluginError::Kind::kAbiMismatch,
+                      fmt::format("{}: its class index lists {} class '{}' but its descriptor "
+                                  "does not (rebuild the plugin)",
+                                  library.path.string(), slot, name));
+  }
+  // Then the libraries a caller loaded by path (LoadLibrary), outside the search path.
   for (const auto& c : classes_) {
     if (c.slot == slot && c.name == name) return c;
   }
   std::string message = fmt::format("no {} plugin named '{}'.", slot, name);
   std::vector<std::string> in_slot;
   std::string elsewhere;
-  for (const auto& c : classes_) {
-    if (c.slot == slot) in_slot.push_back(c.name);
-    if (c.name == name) elsewhere = c.slot;
+  for (auto& library : index_) {
+    const auto* listed = IndexedClasses(library);
+    if (listed == nullptr) continue;
+    for (const auto& [s, n] : *listed) {
+      if (s == slot && std::find(in_slot.begin(), in_slot.end(), n) == in_slot.end()) {
+        in_slot.push_back(n);
+      }
+      if (n == name) elsewhere = s;
+    }
   }
   if (!elsewhere.empty()) message += fmt::format(" ('{}' is a {} plugin.)", name, elsewhere);
   message += fmt::format(

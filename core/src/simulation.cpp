@@ -1,6 +1,8 @@
 #include "beeloop/core/simulation.hpp"
 
 #include <fmt/format.h>
+#include <signal.h>
+#include <string.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -11,6 +13,7 @@
 #include <limits>
 
 #include "beeloop/core/atomic_file.hpp"
+#include "beeloop/core/run_folder.hpp"
 #include "beeloop/core/version.hpp"
 #include "json_writer.hpp"
 #include "timeseries_writer.hpp"
@@ -29,12 +32,23 @@ double MonotonicNow() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
+/// Sleeps to an absolute CLOCK_MONOTONIC time; a signal that asks the run to
+/// end cuts the sleep short.
 void SleepUntil(double deadline_s) {
   timespec ts{};
   ts.tv_sec = static_cast<time_t>(std::floor(deadline_s));
   ts.tv_nsec = static_cast<long>((deadline_s - std::floor(deadline_s)) * 1e9);
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR &&
+         InterruptSignal() == 0) {
   }
+}
+
+/// Thrown inside a run when a signal asked it to end (caught by Run).
+struct Interrupted {};
+
+std::string SignalText(int signal_number) {
+  const char* abbrev = sigabbrev_np(signal_number);
+  return abbrev == nullptr ? fmt::format("signal {}", signal_number) : fmt::format("SIG{}", abbrev);
 }
 
 /// A component's details: text as a string, values as a flat list or, when rows x cols
@@ -214,6 +228,13 @@ Simulation::Simulation(RunConfig config, PluginLoader& loader) : config_(std::mo
   latency_steps_ = std::llround(run.GetDouble("latency_s") / context_.plant_step_s);
 
   context_.real_time = real_time_;
+
+  // The folder is checked now (also by `validate`): a run that cannot be
+  // written is bad input found before any work, not a failure at the end.
+  if (const auto why = RunFolderProblem(OutputDirectory())) {
+    throw ConfigError(fmt::format("{}: run.output_dir ({}): {}", config_.source.string(),
+                                  config_.run.Origin("output_dir"), *why));
+  }
 }
 
 fs::path Simulation::OutputDirectory() const {
@@ -248,6 +269,7 @@ FlowGain Simulation::CalibrateFlowGain() {
     pan_wall_start = MonotonicNow();
     for (int k = 0; k <= frames; ++k) {
       if (real_time_) SleepUntil(pan_wall_start + k * T);
+      if (InterruptSignal() != 0) throw Interrupted{};
       Pose pose = start;
       pose.x_world_m += dir_x * k * T;
       pose.z_world_m += dir_z * k * T;
@@ -294,6 +316,12 @@ RunResult Simulation::Run(const Progress& progress) {
     c.Start(ctx);
   };
 
+  // Checked and locked before any work: a folder that cannot be written, or
+  // one another run is writing, is bad input (ConfigError), found now.
+  RunFolder folder(OutputDirectory());
+  write_dir_ = folder.staging();
+  if (!folder.note().empty()) std::fprintf(stderr, "beeloop: note: %s\n", folder.note().c_str());
+
   BodyState initial{};
   // Rows stream to disk as the run goes (timeseries_writer.hpp).
   std::unique_ptr<detail::TimeSeriesWriter> series;
@@ -321,6 +349,7 @@ RunResult Simulation::Run(const Progress& progress) {
   timing.busy_min_s = std::numeric_limits<double>::infinity();
   double lateness_sum = 0, busy_sum = 0, sensor_sum = 0, flow_sum = 0, ctrl_sum = 0, plant_sum = 0;
   std::string failure;
+  int interrupted_by = 0;
   double wall_start = MonotonicNow();
   double last_progress = wall_start;
   std::int64_t k = 0;
@@ -357,6 +386,8 @@ RunResult Simulation::Run(const Progress& progress) {
     last_progress = wall_start;
 
     for (; k < ticks && status == PlantStatus::kOk; ++k) {
+      // A signal ends the run at a tick boundary: every row so far is whole.
+      if (InterruptSignal() != 0) throw Interrupted{};
       const double t = static_cast<double>(k) * T;
       if (real_time_) {
         const double deadline = wall_start + t;
@@ -476,6 +507,8 @@ RunResult Simulation::Run(const Progress& progress) {
         progress(fraction, (t4 - wall_start) * (1 - fraction) / fraction);
       }
     }
+  } catch (const Interrupted&) {
+    interrupted_by = InterruptSignal();
   } catch (const std::exception& e) {
     failure = e.what();
   }
@@ -516,9 +549,36 @@ RunResult Simulation::Run(const Progress& progress) {
   };
   RunMetrics& m = result.metrics;
   m.status = !failure.empty()             ? "failed"
+             : interrupted_by != 0        ? "interrupted"
              : status == PlantStatus::kOk ? "completed"
                                           : ToString(status);
-  m.status_message = !failure.empty() ? failure : plant_->StatusMessage();
+  m.status_message = !failure.empty() ? failure
+                     : interrupted_by != 0
+                         ? fmt::format("{} received at t = {:.6g} s", SignalText(interrupted_by),
+                                       result.virtual_time_s)
+                         : plant_->StatusMessage();
+  result.interrupt_signal = interrupted_by;
+  // Real time: a loop that cannot hold its rate is not the loop the
+  // configuration describes (run.deadline_policy).
+  m.deadline_miss_fraction =
+      timing.ticks > 0 ? static_cast<double>(timing.deadline_misses) / timing.ticks : 0.0;
+  if (real_time_ && m.status == "completed" &&
+      m.deadline_miss_fraction > run.GetDouble("max_deadline_miss_fraction")) {
+    bool hardware = false;
+    for (const auto& [slot, sc] : config_.slots) hardware = hardware || sc.info->requires_real_time;
+    const std::string policy = run.GetString("deadline_policy");
+    const std::string what = fmt::format(
+        "{} of {} ticks ({:.1f} %) ended after their {} s period (run.max_deadline_miss_fraction "
+        "= {})",
+        timing.deadline_misses, timing.ticks, 100 * m.deadline_miss_fraction, T,
+        run.GetDouble("max_deadline_miss_fraction"));
+    if (policy == "fail" || (policy == "auto" && hardware)) {
+      m.status = "missed_deadlines";
+      m.status_message = what;
+    } else if (policy != "ignore") {
+      std::fprintf(stderr, "beeloop: warning: the loop did not keep real time: %s\n", what.c_str());
+    }
+  }
   m.end_time_s = result.virtual_time_s;
   m.max_abs_velocity_mps = max_abs(v);
   m.max_abs_velocity_estimate_mps = max_abs(v_est);
@@ -528,6 +588,7 @@ RunResult Simulation::Run(const Progress& progress) {
   m.convergence_time_estimate_s = ConvergenceTime(t_s, v_est, thr, hold);
 
   FinishOutputs(result, series.get(), failure);
+  folder.Commit();
   if (!failure.empty()) {
     throw Error(fmt::format("run failed at t = {} s: {} (recorded up to then in {})",
                             result.virtual_time_s, failure, result.output_dir.string()));
@@ -545,16 +606,8 @@ std::vector<std::pair<std::string, Component*>> Simulation::Parts() const {
 
 std::unique_ptr<detail::TimeSeriesWriter> Simulation::BeginOutputs(
     const std::vector<std::string>& columns) {
-  const fs::path dir = OutputDirectory();
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) throw Error(fmt::format("cannot create run folder {}: {}", dir.string(), ec.message()));
-  // A rerun replaces the folder's results: none of the old ones may sit beside
-  // a new run that dies, and a sweep must see this point as not done until it is.
-  for (const char* stale :
-       {"metrics.json", "metadata.json", detail::TimeSeriesWriter::kFinalName}) {
-    fs::remove(dir / stale, ec);
-  }
+  // A fresh staging folder (RunFolder): nothing of an older run is in it.
+  const fs::path& dir = write_dir_;
   WriteFileAtomically(dir / "config.yaml", ResolvedConfigYaml(config_));
   detail::JsonWriter marker;
   marker.BeginObject();
@@ -572,13 +625,10 @@ std::unique_ptr<detail::TimeSeriesWriter> Simulation::BeginOutputs(
 
 void Simulation::FinishOutputs(const RunResult& result, detail::TimeSeriesWriter* series,
                                const std::string& failure) const {
-  const fs::path dir = result.output_dir;
+  const fs::path& dir = write_dir_;
   if (series == nullptr) {
     // The run failed before its first row (a component did not start): the
     // folder still gets every file, with the header-only series.
-    std::error_code ec;
-    fs::create_directories(dir, ec);
-    if (ec) throw Error(fmt::format("cannot create run folder {}: {}", dir.string(), ec.message()));
     WriteFileAtomically(dir / "config.yaml", ResolvedConfigYaml(config_));
     WriteFileAtomically(dir / detail::TimeSeriesWriter::kFinalName,
                         fmt::format("{}\n", fmt::join(TimeSeriesColumns(), ",")));
@@ -601,6 +651,7 @@ void Simulation::FinishOutputs(const RunResult& result, detail::TimeSeriesWriter
   metrics.Key("convergence_threshold_mps")
       .Number(config_.run.GetDouble("convergence_threshold_mps"));
   metrics.Key("convergence_hold_s").Number(config_.run.GetDouble("convergence_hold_s"));
+  metrics.Key("deadline_miss_fraction").Number(m.deadline_miss_fraction);
   metrics.EndObject();
   WriteFileAtomically(dir / "metrics.json", metrics.Finish());
 

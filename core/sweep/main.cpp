@@ -8,6 +8,7 @@
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
+#include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -30,6 +31,7 @@
 #include "beeloop/core/config.hpp"
 #include "beeloop/core/errors.hpp"
 #include "beeloop/core/plugin_loader.hpp"
+#include "beeloop/core/run_folder.hpp"
 #include "slurm.hpp"
 #include "sweep.hpp"
 #include "tool_support.hpp"
@@ -76,8 +78,15 @@ pid_t Spawn(const std::vector<std::string>& args, const fs::path& log) {
   std::vector<char*> argv;
   for (auto& a : copy) argv.push_back(a.data());
   argv.push_back(nullptr);
+  // Each point in its own process group: Ctrl-C reaches the sweep alone, which
+  // passes it on once (a second SIGINT would kill a point mid-write).
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP);
+  posix_spawnattr_setpgroup(&attr, 0);
   pid_t pid = 0;
-  const int rc = posix_spawn(&pid, copy[0].c_str(), &actions, nullptr, argv.data(), environ);
+  const int rc = posix_spawn(&pid, copy[0].c_str(), &actions, &attr, argv.data(), environ);
+  posix_spawnattr_destroy(&attr);
   posix_spawn_file_actions_destroy(&actions);
   if (rc != 0) {
     throw beeloop::Error(fmt::format("cannot start {}: {}", copy[0], std::strerror(rc)));
@@ -182,13 +191,13 @@ struct Options {
 };
 
 /// Where each point stands, from its folder.
-enum class PointState { kDone, kStale, kStarted, kNotRun };
+enum class PointState { kDone, kStale, kStarted, kDamaged, kNotRun };
 
 /// `beeloop sweep FILE -o DIR --status`.
 int Status(const SweepSpec& spec, const std::vector<Point>& points,
            const std::vector<PointState>& states,
            const std::vector<std::optional<PointResult>>& results, const fs::path& dir) {
-  std::size_t done = 0, completed = 0, stale = 0, started = 0, not_run = 0;
+  std::size_t done = 0, completed = 0, stale = 0, started = 0, damaged = 0, not_run = 0;
   std::vector<std::string> started_ids;
   for (const Point& p : points) {
     switch (states[p.index]) {
@@ -204,6 +213,9 @@ int Status(const SweepSpec& spec, const std::vector<Point>& points,
         ++started;
         started_ids.push_back(p.id);
         break;
+      case PointState::kDamaged:
+        ++damaged;
+        break;
       case PointState::kNotRun:
         ++not_run;
         break;
@@ -211,9 +223,10 @@ int Status(const SweepSpec& spec, const std::vector<Point>& points,
   }
   std::cout << fmt::format(
       "{}: {} points in {}\n  done {} ({} completed, {} other statuses), stale {} (configuration "
-      "changed), started without a result {} (failed, cancelled or running), not run {}\n",
+      "changed), started without a result {} (failed, cancelled or running), damaged or "
+      "interrupted {} (run again on resume), not run {}\n",
       spec.file.string(), points.size(), dir.string(), done, completed, done - completed, stale,
-      started, not_run);
+      started, damaged, not_run);
   if (!started_ids.empty()) {
     std::cout << fmt::format("  started without a result: {} (logs in {})\n",
                              fmt::join(started_ids, " "), (dir / "logs").string());
@@ -404,12 +417,14 @@ int Sweep(const Options& o) {
   }
 
   std::vector<std::optional<PointResult>> results(points.size());
-  std::vector<bool> failed(points.size(), false);
+  // The status summary.csv gives a point without a result.
+  std::vector<std::string> no_result(points.size(), "not_run");
   std::vector<PointState> states(points.size(), PointState::kNotRun);
   std::vector<std::size_t> todo;
   for (const Point& p : points) {
     const fs::path pd = PointDirectory(dir, p);
-    auto r = ReadPointResult(pd);
+    PointReading reading = ReadPoint(pd);
+    const auto& r = reading.result;
     if (r && ReadText(pd / "config.yaml") == expected[p.index]) {
       results[p.index] = r;
       states[p.index] = PointState::kDone;
@@ -417,6 +432,16 @@ int Sweep(const Options& o) {
     }
     if (r) {
       states[p.index] = PointState::kStale;
+    } else if (reading.state == PointReading::State::kDamaged ||
+               reading.state == PointReading::State::kInterrupted) {
+      // Not done, whatever it holds: one bad file must not stop the sweep.
+      states[p.index] = PointState::kDamaged;
+      no_result[p.index] =
+          reading.state == PointReading::State::kDamaged ? "damaged" : "interrupted";
+      const char* action = o.summarize || o.status || o.slurm ? "counted as not done"
+                           : shard.Owns(p)                    ? "running it again"
+                                                              : "its shard runs it again";
+      std::cerr << fmt::format("beeloop sweep: point {}: {}; {}\n", p.id, reading.problem, action);
     } else if (fs::exists(dir / "logs" / (p.id + ".log"))) {
       states[p.index] = PointState::kStarted;
     }
@@ -428,7 +453,7 @@ int Sweep(const Options& o) {
   fs::create_directories(dir / "logs");
   beeloop::WriteFileAtomically(dir / "sweep.yaml", ReadText(o.sweep_file));
   auto write_summary = [&] {
-    beeloop::WriteFileAtomically(dir / "summary.csv", SummaryCsv(spec, points, results, failed));
+    beeloop::WriteFileAtomically(dir / "summary.csv", SummaryCsv(spec, points, results, no_result));
     beeloop::WriteFileAtomically(dir / "pareto.csv", ParetoCsv(spec, points, results));
   };
   if (o.slurm) {
@@ -447,8 +472,27 @@ int Sweep(const Options& o) {
   std::map<pid_t, std::pair<std::size_t, std::chrono::steady_clock::time_point>> running;
   std::size_t next = 0, done = 0, failures = 0;
   const auto start = std::chrono::steady_clock::now();
+  // Ctrl-C (or SIGTERM from a batch system) stops the sweep cleanly: no new
+  // point starts, the running ones end at their next tick with their folders
+  // written ("interrupted", run again on resume), the summary is written, and
+  // the sweep exits 128 + the signal. A second signal kills at once.
+  beeloop::InstallInterruptHandlers();
+  int forwarded = 0;
   while (!o.summarize && (next < todo.size() || !running.empty())) {
-    while (next < todo.size() && running.size() < jobs) {
+    if (const int sig = beeloop::InterruptSignal(); sig != 0 && forwarded == 0) {
+      forwarded = sig;
+      // A signal from a terminal reached the points too; one sent to this
+      // process alone (kill PID, scancel) is passed on.
+      for (const auto& [child, info] : running) ::kill(child, sig);
+      std::cerr << fmt::format(
+          "beeloop sweep: {} received: waiting for {} running point(s) to "
+          "stop, {} not started\n",
+          sig == SIGINT    ? "SIGINT"
+          : sig == SIGTERM ? "SIGTERM"
+                           : "signal",
+          running.size(), todo.size() - next);
+    }
+    while (forwarded == 0 && next < todo.size() && running.size() < jobs) {
       const Point& p = points[todo[next++]];
       std::error_code ec;
       fs::remove_all(PointDirectory(dir, p), ec);  // a stale or partial folder
@@ -458,6 +502,7 @@ int Sweep(const Options& o) {
       running[Spawn(args, dir / "logs" / (p.id + ".log"))] = {p.index,
                                                               std::chrono::steady_clock::now()};
     }
+    if (running.empty()) break;  // interrupted with nothing left running
     int status = 0;
     const pid_t pid = ::waitpid(-1, &status, 0);
     if (pid < 0) {
@@ -476,15 +521,20 @@ int Sweep(const Options& o) {
     const bool exited = WIFEXITED(status);
     const int code = exited ? WEXITSTATUS(status) : -1;
     std::string outcome;
-    if (exited && (code == 0 || code == 1))
+    results[index].reset();
+    if (exited && (code == 0 || code == 1)) {
       results[index] = ReadPointResult(PointDirectory(dir, p));
+    }
     ++done;
-    if (results[index]) {
+    if (!results[index] && exited && code > 128) {
+      no_result[index] = "interrupted";  // the point's own run was interrupted
+      outcome = fmt::format("interrupted (exit {})", code);
+    } else if (results[index]) {
       const PointResult& r = *results[index];
       outcome = fmt::format("{}, max |v| {} m/s, convergence {} s", r.status,
                             r.max_abs_velocity_mps, r.convergence_time_s);
     } else {
-      failed[index] = true;
+      no_result[index] = "failed";
       ++failures;
       outcome = exited ? fmt::format("FAILED (exit {}), see {}", code,
                                      (dir / "logs" / (p.id + ".log")).string())
@@ -502,6 +552,10 @@ int Sweep(const Options& o) {
   write_summary();
   std::cout << fmt::format("  summary: {} (the cost trade-off: {})\n",
                            (dir / "summary.csv").string(), (dir / "pareto.csv").string());
+  if (forwarded != 0) {
+    std::cerr << fmt::format("beeloop sweep: interrupted; run the same command again to resume\n");
+    return beeloop::InterruptExitCode(forwarded);
+  }
   if (o.plot) {
     std::string why;
     if (Plot(spec, dir, &why)) {

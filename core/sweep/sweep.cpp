@@ -10,6 +10,7 @@
 
 #include "beeloop/core/config.hpp"
 #include "beeloop/core/errors.hpp"
+#include "beeloop/core/regular_file.hpp"
 #include "beeloop/core/yaml_bounds.hpp"
 
 namespace fs = std::filesystem;
@@ -32,10 +33,10 @@ std::string At(const fs::path& file, const YAML::Node& node) {
 }
 
 std::string Kind(const YAML::Node& n) {
-  if (n.IsMap()) return "a mapping";
-  if (n.IsSequence()) return "a list";
+  if (n.IsMap()) return n.size() == 0 ? "an empty mapping" : "a mapping";
+  if (n.IsSequence()) return n.size() == 0 ? "an empty list" : "a list";
   if (n.IsNull()) return "nothing";
-  return fmt::format("'{}'", n.Scalar());
+  return fmt::format("'{}'", EchoText(n.Scalar()));
 }
 
 /// `SECTION.KEY`: the form `--set` takes.
@@ -46,7 +47,7 @@ void CheckSettingKey(const fs::path& file, const YAML::Node& key_node) {
   if (dot == std::string::npos || dot == 0 || dot + 1 == k.size() ||
       k.find('.', dot + 1) != std::string::npos || k.find('=') != std::string::npos) {
     Fail(file, key_node,
-         fmt::format("expected SECTION.KEY (e.g. sensor.resolution_px), found '{}'", k));
+         fmt::format("expected SECTION.KEY (e.g. sensor.resolution_px), found '{}'", EchoText(k)));
   }
 }
 
@@ -99,14 +100,12 @@ std::size_t SweepSpec::PointCount() const {
 SweepSpec LoadSweepFile(const fs::path& file) {
   const std::string text = ReadYamlText(file, "a sweep: base, set, axes, plot");
   YAML::Node root;
-  try {
-    root = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(fmt::format("{}:{}:{}: YAML syntax error: {}", file.string(), e.mark.line + 1,
-                                  e.mark.column + 1, e.msg));
-  }
-  if (const auto problem = YamlBoundsProblem(root)) {
-    throw ConfigError(fmt::format("{}: {}", file.string(), *problem));
+  if (const auto problem = ParseOneYamlDocument(text, &root)) {
+    const YAML::Mark& m = problem->mark;
+    throw ConfigError(
+        m.is_null() || m.line < 0
+            ? fmt::format("{}: {}", file.string(), problem->what)
+            : fmt::format("{}:{}:{}: {}", file.string(), m.line + 1, m.column + 1, problem->what));
   }
   if (!root.IsMap()) Fail(file, root, "expected a mapping with base, axes (and set, plot)");
 
@@ -140,8 +139,13 @@ SweepSpec LoadSweepFile(const fs::path& file) {
     Fail(file, base, "base: expected the path of a run configuration, found " + Kind(base));
   }
   spec.base = fs::absolute(file).parent_path() / base.Scalar();
-  if (!fs::is_regular_file(spec.base)) {
-    Fail(file, base, fmt::format("base: no such file: {}", spec.base.string()));
+  if (fs::is_directory(spec.base)) {
+    Fail(file, base,
+         fmt::format("base: {} is a directory; expected a run configuration file",
+                     EchoText(spec.base.string())));
+  }
+  if (const auto problem = NotARegularFile(spec.base)) {
+    Fail(file, base, fmt::format("base: {}: {}", *problem, EchoText(spec.base.string())));
   }
   spec.base = fs::weakly_canonical(spec.base);
 
@@ -163,7 +167,10 @@ SweepSpec LoadSweepFile(const fs::path& file) {
   if (!axes_o) Fail(file, root, "missing key 'axes' (a mapping of SECTION.KEY: [values])");
   const YAML::Node& axes = *axes_o;
   if (!axes.IsMap() || axes.size() == 0) {
-    Fail(file, axes, "axes: expected a mapping of SECTION.KEY: [values], found " + Kind(axes));
+    // An empty mapping is a mapping: say that it needs an axis.
+    Fail(file, axes,
+         "axes: expected a non-empty mapping of SECTION.KEY: [values] (at least one axis), found " +
+             Kind(axes));
   }
   for (const auto& kv : axes) {
     CheckSettingKey(file, kv.first);
@@ -273,58 +280,92 @@ fs::path PointDirectory(const fs::path& sweep_dir, const Point& p) {
   return sweep_dir / "points" / p.id;
 }
 
-std::optional<PointResult> ReadPointResult(const fs::path& run_dir) {
+namespace {
+
+/// A run folder's JSON file as a mapping. Throws ConfigError naming the file
+/// and what is wrong with it (ReadYamlText bounds its size; JSON is YAML).
+YAML::Node ReadJsonObject(const fs::path& path) {
+  const std::string text = ReadYamlText(path, "a JSON object");
+  YAML::Node root;
+  if (const auto problem = ParseOneYamlDocument(text, &root)) {
+    const YAML::Mark& m = problem->mark;
+    throw ConfigError(
+        m.is_null() || m.line < 0
+            ? fmt::format("{}: {}", path.string(), problem->what)
+            : fmt::format("{}:{}:{}: {}", path.string(), m.line + 1, m.column + 1, problem->what));
+  }
+  if (!root.IsMap()) {
+    throw ConfigError(
+        fmt::format("{}: expected a JSON object, found {}", path.string(), Kind(root)));
+  }
+  return root;
+}
+
+}  // namespace
+
+PointReading ReadPoint(const fs::path& run_dir) {
+  PointReading reading;
   std::error_code ec;
-  if (!fs::is_regular_file(run_dir / "metadata.json", ec) ||
-      !fs::is_regular_file(run_dir / "metrics.json", ec)) {
-    return std::nullopt;
-  }
-  YAML::Node m;
+  const fs::path metrics_path = run_dir / "metrics.json", meta_path = run_dir / "metadata.json";
+  // metadata.json is written last: without it the run has not finished (or
+  // is running now, in another shard).
+  if (!fs::exists(meta_path, ec) || !fs::exists(metrics_path, ec)) return reading;
   try {
-    m = YAML::LoadFile((run_dir / "metrics.json").string());  // JSON is YAML
-  } catch (const YAML::BadFile&) {
-    return std::nullopt;  // removed since the check: its shard is rerunning it
-  } catch (const YAML::Exception& e) {
-    throw Error(fmt::format("{}: cannot read: {}", (run_dir / "metrics.json").string(), e.msg));
-  }
-  auto text = [&](const char* key) -> std::string {
-    const YAML::Node v = m[key];
-    if (!v) {
-      throw Error(fmt::format("{}: expected key '{}'", (run_dir / "metrics.json").string(), key));
-    }
-    return v.IsNull() ? "nan" : v.Scalar();
-  };
-  PointResult r;
-  r.status = text("status");
-  r.max_abs_velocity_mps = text("max_abs_velocity_mps");
-  r.convergence_time_s = text("convergence_time_s");
-  r.max_abs_velocity_estimate_mps = text("max_abs_velocity_estimate_mps");
-  r.convergence_time_estimate_s = text("convergence_time_estimate_s");
-  YAML::Node meta;
-  try {
-    meta = YAML::LoadFile((run_dir / "metadata.json").string());
-  } catch (const YAML::BadFile&) {
-    return std::nullopt;
-  } catch (const YAML::Exception& e) {
-    throw Error(fmt::format("{}: cannot read: {}", (run_dir / "metadata.json").string(), e.msg));
-  }
-  for (const char* slot : kCostSlots) {
-    const YAML::Node c = meta["components"][slot];
-    const auto figure = [&](const char* key, std::vector<std::string>* texts, double* total) {
-      const YAML::Node v = c ? c[key] : YAML::Node();
-      const std::string t = v && !v.IsNull() ? v.Scalar() : "nan";
-      texts->push_back(t);
-      double value = std::nan("");
-      try {
-        value = std::stod(t);
-      } catch (const std::exception&) {
+    const YAML::Node m = ReadJsonObject(metrics_path);
+    auto text = [&](const char* key) -> std::string {
+      const YAML::Node v = m[key];
+      if (!v) throw ConfigError(fmt::format("{}: missing key '{}'", metrics_path.string(), key));
+      if (v.IsNull()) return "nan";
+      if (!v.IsScalar()) {
+        throw ConfigError(fmt::format("{}: {}: expected a number or a string, found {}",
+                                      metrics_path.string(), key, Kind(v)));
       }
-      *total += value;  // NaN propagates: unknown stays unknown
+      return v.Scalar();
     };
-    figure("mass_mg", &r.slot_mass_mg, &r.total_mass_mg);
-    figure("power_mW", &r.slot_power_mW, &r.total_power_mW);
+    PointResult r;
+    r.status = text("status");
+    r.max_abs_velocity_mps = text("max_abs_velocity_mps");
+    r.convergence_time_s = text("convergence_time_s");
+    r.max_abs_velocity_estimate_mps = text("max_abs_velocity_estimate_mps");
+    r.convergence_time_estimate_s = text("convergence_time_estimate_s");
+    if (r.status == "interrupted") {
+      reading.state = PointReading::State::kInterrupted;
+      reading.problem = fmt::format(
+          "{}: status 'interrupted' (the run was cut short; its figures cover part of it)",
+          metrics_path.string());
+      return reading;
+    }
+    const YAML::Node meta = ReadJsonObject(meta_path);
+    const YAML::Node components = meta["components"];
+    for (const char* slot : kCostSlots) {
+      const YAML::Node c = components && components.IsMap() ? components[slot] : YAML::Node();
+      const auto figure = [&](const char* key, std::vector<std::string>* texts, double* total) {
+        const YAML::Node v = c && c.IsMap() ? c[key] : YAML::Node();
+        const std::string t = v && v.IsScalar() ? v.Scalar() : "nan";
+        texts->push_back(t);
+        double value = std::nan("");
+        try {
+          value = std::stod(t);
+        } catch (const std::exception&) {
+        }
+        *total += value;  // NaN propagates: unknown stays unknown
+      };
+      figure("mass_mg", &r.slot_mass_mg, &r.total_mass_mg);
+      figure("power_mW", &r.slot_power_mW, &r.total_power_mW);
+    }
+    reading.state = PointReading::State::kDone;
+    reading.result = std::move(r);
+  } catch (const ConfigError& e) {
+    // Removed since the check (its shard is running it again): not run, not damaged.
+    if (!fs::exists(meta_path, ec) || !fs::exists(metrics_path, ec)) return PointReading{};
+    reading.state = PointReading::State::kDamaged;
+    reading.problem = e.what();
   }
-  return r;
+  return reading;
+}
+
+std::optional<PointResult> ReadPointResult(const fs::path& run_dir) {
+  return ReadPoint(run_dir).result;
 }
 
 namespace {
@@ -342,7 +383,8 @@ std::string CsvField(const std::string& s) {
 }
 
 /// One point's row of summary.csv (and pareto.csv).
-std::string Row(const Point& p, const std::optional<PointResult>& result, bool failed) {
+std::string Row(const Point& p, const std::optional<PointResult>& result,
+                const std::string& no_result) {
   std::string out = p.id;
   for (const auto& label : p.labels) {
     out.push_back(',');
@@ -351,7 +393,7 @@ std::string Row(const Point& p, const std::optional<PointResult>& result, bool f
   if (!result) {
     // Empty metric (4), total (2) and per-slot (2 each) cells.
     constexpr std::size_t kEmptyCells = 4 + 2 + 2 * std::size(kCostSlots);
-    return out + (failed ? ",failed" : ",not_run") + std::string(kEmptyCells, ',') + "\n";
+    return out + "," + CsvField(no_result) + std::string(kEmptyCells, ',') + "\n";
   }
   const PointResult& r = *result;
   out += fmt::format(",{},{},{},{},{},{},{}", CsvField(r.status), r.max_abs_velocity_mps,
@@ -381,9 +423,9 @@ std::string Header(const SweepSpec& spec) {
 
 std::string SummaryCsv(const SweepSpec& spec, const std::vector<Point>& points,
                        const std::vector<std::optional<PointResult>>& results,
-                       const std::vector<bool>& failed) {
+                       const std::vector<std::string>& no_result) {
   std::string out = Header(spec);
-  for (std::size_t i = 0; i < points.size(); ++i) out += Row(points[i], results[i], failed[i]);
+  for (std::size_t i = 0; i < points.size(); ++i) out += Row(points[i], results[i], no_result[i]);
   return out;
 }
 
@@ -443,7 +485,7 @@ std::string ParetoCsv(const SweepSpec& spec, const std::vector<Point>& points,
   const std::vector<bool> front = ParetoFront(objectives);
   std::string out = Header(spec);
   for (std::size_t i = 0; i < points.size(); ++i) {
-    if (front[i]) out += Row(points[i], results[i], false);
+    if (front[i]) out += Row(points[i], results[i], "not_run");
   }
   return out;
 }

@@ -71,7 +71,7 @@ struct Shard {
 
 /// The outcome of one point as read back from its run folder.
 struct PointResult {
-  std::string status;  ///< the run's status, "failed" or "not_run"
+  std::string status;  ///< the run's status (metrics.json), e.g. "completed", "failed"
   /// metrics.json values as written there (empty when not run).
   std::string max_abs_velocity_mps, convergence_time_s, max_abs_velocity_estimate_mps,
       convergence_time_estimate_s;
@@ -86,18 +86,37 @@ struct PointResult {
 inline constexpr const char* kCostSlots[] = {"sensor", "flow", "controller", "plant",
                                              "environment"};
 
-/// Reads `<run_dir>/metrics.json` if the run folder is complete (its
-/// metadata.json, written last, exists); nullopt otherwise.
+/// What a point's run folder holds.
+struct PointReading {
+  enum class State {
+    kNotRun,       ///< no result yet: no metadata.json (written last) or no metrics.json
+    kDone,         ///< a finished run: `result` holds it
+    kDamaged,      ///< metrics.json or metadata.json cannot be read, is not JSON or lacks a field
+    kInterrupted,  ///< the run was cut short (status "interrupted"): its figures are partial
+  };
+  State state = State::kNotRun;
+  std::optional<PointResult> result;  ///< set when kDone
+  /// kDamaged, kInterrupted: one line naming the file and what is wrong with it.
+  std::string problem;
+};
+
+/// Reads `<run_dir>/metrics.json` and metadata.json. Never throws for what a
+/// folder holds: a damaged or interrupted point is a point to run again, not
+/// a reason to stop the sweep.
+[[nodiscard]] PointReading ReadPoint(const std::filesystem::path& run_dir);
+
+/// ReadPoint(run_dir).result: the point's result if it is done, nullopt otherwise.
 [[nodiscard]] std::optional<PointResult> ReadPointResult(const std::filesystem::path& run_dir);
 
 /// The summary table: a header, then one row per point in grid order:
 /// point, each axis, status, the Section IV metrics, then the design's cost:
 /// total_mass_mg, total_power_mW and each slot's mass and power. `results[i]` belongs to
-/// `points[i]`; nullopt is written as status "not_run" (or "failed" if listed
-/// in `failed`). Deterministic: no wall-clock figures.
+/// `points[i]`; a nullopt is written with the status `no_result[i]` ("not_run",
+/// "failed", "damaged", "interrupted") and empty figures. Deterministic: no
+/// wall-clock figures.
 [[nodiscard]] std::string SummaryCsv(const SweepSpec& spec, const std::vector<Point>& points,
                                      const std::vector<std::optional<PointResult>>& results,
-                                     const std::vector<bool>& failed);
+                                     const std::vector<std::string>& no_result);
 
 /// The non-dominated points (docs/cost-models.md): of the points with every
 /// objective finite, those that no other point matches or beats on all of

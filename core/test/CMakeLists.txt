@@ -10,18 +10,34 @@ foreach(bad IN ITEMS ABI_VERSION DESCRIPTOR_SIZE MISSING_HOOK THROWING_CONSTRUCT
                      OUTPUT_DIRECTORY ${BEELOOP_BAD_FIXTURE_DIR} NO_INSTALL)
   target_compile_definitions(bad_${lower} PRIVATE BEELOOP_BAD_${bad})
 endforeach()
+# Libraries that crash the process that opens them: only probes may touch them.
+set(BEELOOP_HOSTILE_FIXTURE_DIR "${PROJECT_BINARY_DIR}/tests/hostile_plugins")
+foreach(bad IN ITEMS CRASHING_CONSTRUCTOR WILD_DESCRIPTOR)
+  string(TOLOWER ${bad} lower)
+  beeloop_add_plugin(NAME bad_${lower} SOURCES fixtures/bad_plugins.cpp
+                     OUTPUT_DIRECTORY ${BEELOOP_HOSTILE_FIXTURE_DIR} NO_INSTALL)
+  target_compile_definitions(bad_${lower} PRIVATE BEELOOP_BAD_${bad})
+endforeach()
 
 beeloop_add_test(NAME core_test
-  SOURCES plugin_loader_test.cpp config_test.cpp simulation_test.cpp atomic_file_test.cpp
-  DEPS beeloop::core fmt::fmt)
+  SOURCES plugin_loader_test.cpp config_test.cpp config_roundtrip_test.cpp simulation_test.cpp
+          atomic_file_test.cpp
+  DEPS beeloop::core fmt::fmt yaml-cpp)
 target_compile_definitions(core_test PRIVATE
   BEELOOP_FIXTURE_DIR="${BEELOOP_FIXTURE_DIR}"
   BEELOOP_BAD_FIXTURE_DIR="${BEELOOP_BAD_FIXTURE_DIR}"
+  BEELOOP_HOSTILE_FIXTURE_DIR="${BEELOOP_HOSTILE_FIXTURE_DIR}"
   BEELOOP_CLI="$<TARGET_FILE:beeloop>")
 add_dependencies(core_test beeloop_fixtures bad_abi_version bad_descriptor_size bad_missing_hook
-                 bad_throwing_constructor bad_wrong_slot beeloop)
+                 bad_throwing_constructor bad_wrong_slot bad_crashing_constructor
+                 bad_wild_descriptor beeloop)
 
 # The JSON writer is internal to beeloop_core (core/src), so its test reaches for the header there.
 beeloop_add_test(NAME json_writer_test SOURCES json_writer_test.cpp
                  DEPS beeloop::core fmt::fmt yaml-cpp)
 target_include_directories(json_writer_test PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
+
+# The image header reader, checked against what OpenCV's encoders write.
+beeloop_add_test(NAME image_header_test SOURCES image_header_test.cpp
+                 DEPS beeloop::core ${OpenCV_LIBS})
+target_include_directories(image_header_test SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -127,7 +127,7 @@ TEST_F(ConfigTest, MalformedConfigsGiveLocatedErrorsAndExitCodeTwo) {
        ":10:3", "missing 'plugin: NAME'"},
       {"bad_yaml_syntax", Replace(v, "  duration_s: 1.0\n", "  duration_s: [1.0\n"),
        ":[0-9]+:[0-9]+", "YAML syntax error"},
-      {"deep_nesting", deep, ":[0-9]+:[0-9]+", "YAML"},
+      {"deep_nesting", deep, ":2:[0-9]+", "expected nesting at most 64 levels deep"},
       {"empty_file", "", ":1:1", "empty"},
       {"only_comment", "# nothing here\n", ":1:1", "no YAML document"},
       {"binary_garbage", garbage, ":1:5", "binary byte"},
@@ -146,6 +146,13 @@ TEST_F(ConfigTest, MalformedConfigsGiveLocatedErrorsAndExitCodeTwo) {
       {"too_short", Replace(v, "duration_s: 1.0", "duration_s: 0.001"), ":2:15", "one loop period"},
       {"plugin_in_wrong_slot", Replace(v, "plugin: fixture_flow", "plugin: fixture_plant"),
        ":10:11", "is a plant plugin"},
+      // What yaml-cpp alone would drop without a word.
+      {"unknown_tag", Replace(v, "resolution_px: 16", "resolution_px: !foo 16"), ":8:18",
+       "found the tag '!foo'"},
+      {"second_document", v + "---\nrun: {duration_s: 5}\n", ":15:1",
+       "expected one YAML document, found a second one"},
+      {"huge_value", Replace(v, "resolution_px: 16", "resolution_px: " + std::string(1000000, 'x')),
+       ":8:18", "xxx... (1000000 bytes)"},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.name);
@@ -157,6 +164,8 @@ TEST_F(ConfigTest, MalformedConfigsGiveLocatedErrorsAndExitCodeTwo) {
     auto [code, err] = Cli(p);
     EXPECT_EQ(code, 2) << err;
     EXPECT_THAT(err, HasSubstr(c.what));
+    // Short, whatever the file held (the huge value is not echoed in full).
+    EXPECT_LT(message.size(), 1000u) << message;
   }
 }
 
@@ -184,6 +193,68 @@ TEST_F(ConfigTest, SelfReferencingAndExplodingAliasesAreRefused) {
 
 TEST_F(ConfigTest, MissingFileIsAClearError) {
   EXPECT_THAT(ErrorOf(dir_ / "nope.yaml"), HasSubstr("no such file"));
+  fs::create_directory(dir_ / "folder.yaml");
+  EXPECT_THAT(ErrorOf(dir_ / "folder.yaml"),
+              AllOf(HasSubstr("folder.yaml: is a directory"), HasSubstr("expected a YAML file")));
+  auto [code, err] = Cli(dir_ / "folder.yaml");
+  EXPECT_EQ(code, 2) << err;
+  EXPECT_THAT(err, HasSubstr("is a directory"));
+}
+
+// On the command line, `key=` is a value lost (an unset shell variable), not
+// a request for the default: empty and null values are refused, and the
+// message says how to give an empty string.
+TEST_F(ConfigTest, EmptyOrNullOverrideValuesAreErrors) {
+  const fs::path ok = Write("ok.yaml", kValid);
+  for (const char* value : {"", "~", "null", "Null", "NULL", "# only a comment", "  "}) {
+    const std::string o = std::string("run.duration_s=") + value;
+    SCOPED_TRACE(o);
+    EXPECT_THAT(ErrorOf(ok, {o}),
+                AllOf(HasSubstr("expected a value after '='"),
+                      HasSubstr("write --set 'run.duration_s=\"\"' for an empty string")));
+  }
+  // An explicit empty string is a value: valid for a string, wrong for a number.
+  PluginLoader loader;
+  EXPECT_EQ(LoadRunConfig(ok, {"run.output_dir=\"\""}, loader).run.GetString("output_dir"), "");
+  EXPECT_EQ(LoadRunConfig(ok, {"run.output_dir=''"}, loader).run.GetString("output_dir"), "");
+  EXPECT_THAT(ErrorOf(ok, {"sensor.resolution_px=\"\""}), HasSubstr("expected int"));
+  // The same rule for KEY=VALUE plugin options.
+  const ClassInfo& camera = loader.Find("sensor", "fixture_camera");
+  try {
+    (void)ValidateKeyValueParameters({"fov_deg="}, "--param", camera);
+    ADD_FAILURE() << "an empty --param value was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_THAT(e.what(),
+                AllOf(HasSubstr("--param 'fov_deg='"), HasSubstr("expected a value after '='")));
+  }
+  // Through the CLI: exit 2.
+  auto [code, err] = test_utilities::RunCommand(
+      BEELOOP_CLI,
+      "validate '" + ok.string() + "' --set run.duration_s=", test_utilities::Capture::kStderr);
+  EXPECT_EQ(code, 2) << err;
+  EXPECT_THAT(err, HasSubstr("expected a value after '='"));
+}
+
+// --set values are one YAML document with no unknown tag, as files are; a
+// long value is echoed cut short.
+TEST_F(ConfigTest, OverrideValuesFollowTheFileRules) {
+  const fs::path ok = Write("ok.yaml", kValid);
+  EXPECT_THAT(ErrorOf(ok, {"run.seed=1\n---\n2"}), HasSubstr("found a second one"));
+  EXPECT_THAT(ErrorOf(ok, {"run.seed=!foo 1"}), HasSubstr("found the tag '!foo'"));
+  EXPECT_THAT(ErrorOf(ok, {"run.seed=!!int 1"}), HasSubstr("no error"));
+  const std::string message = ErrorOf(ok, {"run.clock=" + std::string(100000, 'y')});
+  EXPECT_THAT(message, HasSubstr("yyy... ("));
+  EXPECT_LT(message.size(), 400u) << message;
+  // A line break in an echoed value is shown escaped: the message stays one line.
+  EXPECT_THAT(ErrorOf(ok, {"run.clock=\"a\\nb\""}), HasSubstr("found 'a\\nb'"));
+}
+
+// A collection that must not be empty says so (not "expected a mapping,
+// found a mapping").
+TEST_F(ConfigTest, EmptyCollectionsAreNamedAsSuch) {
+  const std::string message =
+      ErrorOf(Write("e.yaml", Replace(kValid, "plant:\n  plugin: fixture_plant\n", "plant: []\n")));
+  EXPECT_THAT(message, HasSubstr("found an empty sequence"));
 }
 
 TEST_F(ConfigTest, ReferenceListsRunSettingsAndPluginParameters) {

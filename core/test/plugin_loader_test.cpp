@@ -1,9 +1,15 @@
 #include "beeloop/core/plugin_loader.hpp"
 
+#include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
 
 #include "beeloop/core/flow.hpp"
 #include "beeloop/core/sensor.hpp"
@@ -124,6 +130,135 @@ TEST(PluginLoaderTest, InstancesOutliveTheLoader) {
   flow->Start(RunContext{});
   SensorFrame frame{0, Image(8, 8, 1)};
   EXPECT_EQ(flow->Step(frame).confidence, 0.0);
+}
+
+/// True when a library whose file name contains `name` is mapped into this process.
+bool Mapped(const std::string& name) {
+  std::ifstream maps("/proc/self/maps");
+  std::string line;
+  while (std::getline(maps, line)) {
+    if (line.find(name) != std::string::npos) return true;
+  }
+  return false;
+}
+
+bool AnyContains(const std::vector<std::string>& lines, const std::string& a,
+                 const std::string& b) {
+  for (const auto& l : lines) {
+    if (l.find(a) != std::string::npos && l.find(b) != std::string::npos) return true;
+  }
+  return false;
+}
+
+/// In a fresh process (what is mapped is per process, and other tests open
+/// every library): which libraries Find opens. Exit status 0 when as expected.
+int OnlyTheNamedLibrariesAreOpened() {
+  // The class index is read from the files: the bundled plugins (which the
+  // fixtures do not need) are never mapped into this process.
+  ::setenv("BEELOOP_PLUGIN_PATH", BEELOOP_FIXTURE_DIR, 1);
+  if (Mapped("planar_body.so")) return 1;
+  PluginLoader loader;
+  const ClassInfo& flow = loader.Find("flow", "fixture_flow");
+  if (flow.library_path.string().find("fixture_plugins") == std::string::npos) return 2;
+  if (!Mapped("beeloop_fixtures.so")) return 3;
+  if (Mapped("planar_body.so") || Mapped("meadow.so")) return 4;
+  // A bundled class is then found (and only its library opened) by name.
+  (void)loader.Find("plant", "planar_body");
+  if (!Mapped("planar_body.so")) return 5;
+  if (Mapped("meadow.so")) return 6;
+  return 0;
+}
+
+TEST(PluginLoaderTest, FindOpensOnlyTheLibraryThatHoldsTheClass) {
+  // Re-executed, not forked: a forked child inherits what this process mapped.
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  EXPECT_EXIT(std::exit(OnlyTheNamedLibrariesAreOpened()), ::testing::ExitedWithCode(0), "");
+}
+
+TEST(PluginLoaderTest, CrashingLibrariesHarmNoCommandThatDoesNotNameThem) {
+  // The hostile folder comes first: one library crashes in its ELF
+  // constructor, one hands out a wild descriptor pointer (and has no class
+  // index, so it is probed in a child process).
+  ::setenv("BEELOOP_PLUGIN_PATH",
+           (std::string(BEELOOP_HOSTILE_FIXTURE_DIR) + ":" + BEELOOP_FIXTURE_DIR).c_str(), 1);
+  PluginLoader loader;
+  auto flow = loader.Create<IFlow>("fixture_flow");
+  EXPECT_EQ(flow->name(), "fixture_flow");
+  EXPECT_FALSE(Mapped("bad_crashing_constructor.so"));
+  EXPECT_FALSE(Mapped("bad_wild_descriptor.so"));
+  EXPECT_TRUE(AnyContains(loader.Warnings(), "bad_wild_descriptor.so", "probe process"));
+}
+
+TEST(PluginLoaderTest, ListingProbesEveryLibraryAndSkipsTheOnesThatCrash) {
+  ::setenv("BEELOOP_PLUGIN_PATH",
+           (std::string(BEELOOP_HOSTILE_FIXTURE_DIR) + ":" + BEELOOP_FIXTURE_DIR).c_str(), 1);
+  PluginLoader loader;
+  std::set<std::string> names;
+  for (const auto& c : loader.Classes()) names.insert(c.slot + "/" + c.name);
+  EXPECT_TRUE(names.count("flow/fixture_flow"));
+  EXPECT_TRUE(names.count("plant/planar_body"));
+  EXPECT_FALSE(names.count("flow/crashing_flow"));
+  EXPECT_TRUE(AnyContains(loader.ScanErrors(), "bad_crashing_constructor.so", "probe process"));
+  EXPECT_TRUE(AnyContains(loader.ScanErrors(), "bad_wild_descriptor.so", "probe process"));
+  // The command line's listing says the same and exits 0.
+  const std::string out = ::testing::TempDir() + "/plugins_listing.txt";
+  const std::string cmd =
+      fmt::format("BEELOOP_PLUGIN_PATH={}:{} {} plugins >{} 2>&1", BEELOOP_HOSTILE_FIXTURE_DIR,
+                  BEELOOP_FIXTURE_DIR, BEELOOP_CLI, out);
+  EXPECT_EQ(std::system(cmd.c_str()), 0);
+  std::ifstream in(out);
+  std::stringstream text;
+  text << in.rdbuf();
+  EXPECT_THAT(text.str(), AllOf(HasSubstr("fixture_flow"), HasSubstr("skipped"),
+                                HasSubstr("bad_crashing_constructor.so")));
+}
+
+TEST(PluginLoaderTest, FolderPolicyNamesEverySkippedEntry) {
+  namespace fs = std::filesystem;
+  const fs::path root = fs::path(::testing::TempDir()) / "plugin_folder_policy";
+  fs::remove_all(root);
+  fs::create_directories(root / "open");
+  ::chmod((root / "open").c_str(), 0777);
+  std::ofstream(root / "lib.so") << "not a folder";
+  ::setenv("BEELOOP_PLUGIN_PATH",
+           fmt::format("relative/plugins:{}:{}:{}:{}", (root / "missing").string(),
+                       (root / "lib.so").string(), (root / "open").string(), BEELOOP_FIXTURE_DIR)
+               .c_str(),
+           1);
+  ::unsetenv("BEELOOP_ALLOW_WORLD_WRITABLE_PLUGINS");
+  {
+    PluginLoader loader;
+    const auto& w = loader.Warnings();
+    EXPECT_TRUE(AnyContains(w, "relative/plugins", "relative path"));
+    EXPECT_TRUE(AnyContains(w, (root / "missing").string(), "does not exist"));
+    EXPECT_TRUE(AnyContains(w, (root / "lib.so").string(), "is a file, not a folder"));
+    EXPECT_TRUE(AnyContains(w, (root / "open").string(), "world-writable"));
+    ASSERT_EQ(loader.search_path().front(), fs::path(BEELOOP_FIXTURE_DIR));
+    (void)loader.Find("flow", "fixture_flow");
+  }
+  ::setenv("BEELOOP_ALLOW_WORLD_WRITABLE_PLUGINS", "1", 1);
+  {
+    PluginLoader loader;
+    EXPECT_FALSE(AnyContains(loader.Warnings(), (root / "open").string(), "world-writable"));
+    EXPECT_EQ(loader.search_path().front(), root / "open");
+  }
+  ::unsetenv("BEELOOP_ALLOW_WORLD_WRITABLE_PLUGINS");
+}
+
+TEST(PluginLoaderTest, ClassIndexOfEveryBundledLibraryMatchesItsDescriptor) {
+  // Second implementation: what dlopen + the descriptor say, against what the
+  // index section says, for every bundled plugin (Find uses the index alone).
+  ::unsetenv("BEELOOP_PLUGIN_PATH");
+  PluginLoader listing;
+  std::set<std::string> from_descriptors;
+  for (const auto& c : listing.Classes()) from_descriptors.insert(c.slot + "/" + c.name);
+  ASSERT_GE(from_descriptors.size(), 8u);
+  for (const std::string& entry : from_descriptors) {
+    PluginLoader lazy;
+    const auto slash = entry.find('/');
+    const ClassInfo& info = lazy.Find(entry.substr(0, slash), entry.substr(slash + 1));
+    EXPECT_EQ(info.slot + "/" + info.name, entry);
+  }
 }
 
 TEST(ComponentTest, LifecycleOrderIsEnforced) {

@@ -17,7 +17,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "beeloop/core/regular_file.hpp"
+#include "beeloop/core/image_header.hpp"
 #include "beeloop/environment/model_loader.hpp"
 #include "egl_context.hpp"
 
@@ -207,15 +207,34 @@ GLuint LinkProgram(const char* vs, const char* fs, const char* name) {
   return p;
 }
 
+/// The header of an image file named in a scene, checked before decoding: a
+/// decompression bomb is refused by its declared size (beeloop::kMaxImagePixels).
+beeloop::ImageHeader CheckSceneImage(const std::filesystem::path& file, const std::string& what) {
+  try {
+    return beeloop::CheckImageFile(file);
+  } catch (const beeloop::ImageError& e) {
+    throw SceneError(what + ": " + e.what());
+  }
+}
+
+/// cv::imread of a file whose header was checked, refused if it decodes to another size.
+cv::Mat DecodeChecked(const std::filesystem::path& file, const beeloop::ImageHeader& header,
+                      int flags, const std::string& what) {
+  cv::Mat m = cv::imread(file.string(), flags);
+  if (m.empty()) {
+    throw SceneError(what + ": cannot decode " + header.format + " image '" + file.string() + "'");
+  }
+  try {
+    beeloop::CheckDecodedSize(header, m.cols, m.rows, file);
+  } catch (const beeloop::ImageError& e) {
+    throw SceneError(what + ": " + e.what());
+  }
+  return m;
+}
+
 /// Reads an image file as 8-bit RGB, rows top-down.
 cv::Mat ReadRgb(const std::filesystem::path& file, const std::string& what) {
-  if (const auto why = beeloop::NotARegularFile(file)) {
-    throw SceneError(what + ": image '" + file.string() + "': " + *why);
-  }
-  cv::Mat bgr = cv::imread(file.string(), cv::IMREAD_COLOR);
-  if (bgr.empty()) {
-    throw SceneError(what + ": cannot read image '" + file.string() + "'");
-  }
+  const cv::Mat bgr = DecodeChecked(file, CheckSceneImage(file, what), cv::IMREAD_COLOR, what);
   cv::Mat rgb;
   cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
   return rgb;
@@ -396,13 +415,9 @@ double MacroNoise(double x, double y) {
 }
 
 MeshData BuildGround(const GroundSpec& g) {
-  if (const auto why = beeloop::NotARegularFile(g.height_map_file)) {
-    throw SceneError("ground: height map '" + g.height_map_file.string() + "': " + *why);
-  }
-  cv::Mat raw = cv::imread(g.height_map_file.string(), cv::IMREAD_ANYDEPTH | cv::IMREAD_GRAYSCALE);
-  if (raw.empty()) {
-    throw SceneError("ground: cannot read height map '" + g.height_map_file.string() + "'");
-  }
+  const cv::Mat raw =
+      DecodeChecked(g.height_map_file, CheckSceneImage(g.height_map_file, "ground: height map"),
+                    cv::IMREAD_ANYDEPTH | cv::IMREAD_GRAYSCALE, "ground: height map");
   if (raw.depth() != CV_8U && raw.depth() != CV_16U) {
     throw SceneError("ground: height map '" + g.height_map_file.string() +
                      "': expected an 8- or 16-bit grey image");
@@ -844,15 +859,9 @@ void Renderer::LoadScene(const SceneDescription& scene) {
   for (const ModelInstance& m : scene.models) {
     auto it = mesh_of_file.find(m.file);
     if (it == mesh_of_file.end()) {
-      MeshData data;
-      try {
-        data = LoadModelMesh(m.file);
-      } catch (const SceneError&) {
-        throw;
-      } catch (const std::exception& e) {
-        throw SceneError(e.what());
-      }
-      it = mesh_of_file.emplace(m.file, std::move(data)).first;
+      // Bad model files throw SceneError; anything else (no process for the
+      // parser) is a failure of the machine and stays what it is.
+      it = mesh_of_file.emplace(m.file, LoadModelMesh(m.file)).first;
     }
     const MeshData& data = it->second;
     const GLuint texture = texture_for(data.texture_file, "model texture");
@@ -903,7 +912,24 @@ void Renderer::LoadScene(const SceneDescription& scene) {
   if (scene.sky_faces || scene.generated_sky) {
     std::array<cv::Mat, 6> faces;
     if (scene.sky_faces) {
-      for (std::size_t k = 0; k < 6; ++k) faces[k] = ReadRgb(scene.sky_faces->face_files[k], "sky");
+      // Sizes from the headers first: a mismatched face is refused before any is decoded.
+      const auto& files = scene.sky_faces->face_files;
+      std::array<beeloop::ImageHeader, 6> headers;
+      for (std::size_t k = 0; k < 6; ++k) {
+        headers[k] = CheckSceneImage(files[k], "sky");
+        if (headers[k].width != headers[0].width || headers[k].height != headers[0].height ||
+            headers[k].width != headers[k].height) {
+          throw SceneError(
+              "sky: expected six square faces of equal size; face " + std::to_string(k) + " '" +
+              files[k].string() + "' declares " + std::to_string(headers[k].width) + "x" +
+              std::to_string(headers[k].height) + ", face 0 declares " +
+              std::to_string(headers[0].width) + "x" + std::to_string(headers[0].height));
+        }
+      }
+      for (std::size_t k = 0; k < 6; ++k) {
+        const cv::Mat bgr = DecodeChecked(files[k], headers[k], cv::IMREAD_COLOR, "sky");
+        cv::cvtColor(bgr, faces[k], cv::COLOR_BGR2RGB);
+      }
     } else {
       faces = GeneratedSkyFaces(*scene.generated_sky);
     }

@@ -25,10 +25,24 @@ int main(int argc, char** argv) {
   app.add_option("--fov", spec.fov_deg, "full field of view (deg)");
   app.add_option("--supersample", spec.supersample, "pixel integration factor");
   CLI11_PARSE(app, argc, argv);
+  // Bad input (the scene, or a model or image it names) exits 2 before any
+  // rendering; a failure of the machine (no EGL context, no disk) exits 1.
+  env::SceneDescription scene;
+  try {
+    scene = env::LoadSceneFile(scene_file);
+  } catch (const std::exception& e) {
+    std::cerr << "render_scene: " << e.what() << "\n";
+    return 2;
+  }
   try {
     auto renderer = env::Renderer::Create();
     std::cerr << renderer->Description() << "\n";
-    renderer->LoadScene(env::LoadSceneFile(scene_file));
+    try {
+      renderer->LoadScene(scene);
+    } catch (const env::SceneError& e) {
+      std::cerr << "render_scene: " << scene_file << ": " << e.what() << "\n";
+      return 2;
+    }
     const beeloop::Image img = renderer->Render(
         spec, env::CameraPose::Planar({x_m, y_m, z_m}, psi_deg * 3.14159265358979323846 / 180.0));
     cv::Mat rgb(img.height(), img.width(), CV_8UC3, const_cast<std::uint8_t*>(img.data()));

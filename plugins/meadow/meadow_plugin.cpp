@@ -85,7 +85,13 @@ class MeadowPlugin final : public beeloop::IEnvironment {
       downsample_name_ = down;
       std::fprintf(stderr, "meadow: renderer %s\n", renderer_->Description().c_str());
     }
-    renderer_->LoadScene(scene_);
+    try {
+      renderer_->LoadScene(scene_);
+    } catch (const env::SceneError& e) {
+      // A model, texture, height map or sky face the scene names is bad input
+      // like the scene file itself; GL failures stay errors of the machine.
+      throw beeloop::ParameterError("scene", scene_path.string() + ": " + e.what());
+    }
     integration_ = p.GetString("pixel_integration") == "multisample"
                        ? env::PixelIntegration::kMultisample
                        : env::PixelIntegration::kSupersample;

@@ -123,6 +123,20 @@ TEST_F(SweepTest, BadSweepFilesNameTheLineAndWhatWasExpected) {
        "plot.panels: expected at most two axes"},
       {base + "axes: [1, 2\n", "YAML syntax error"},
       {base + "axes: &a\n  sensor.resolution_px: [*a]\n", "self-referencing alias"},
+      // An empty mapping is named as such, with what it must hold.
+      {base + "axes: {}\n",
+       ":2:7: axes: expected a non-empty mapping of SECTION.KEY: [values] (at least one axis), "
+       "found an empty mapping"},
+      {"base: " + SourceDir().string() + "\naxes:\n  sensor.resolution_px: [32]\n",
+       ":1:7: base: " + SourceDir().string() + " is a directory"},
+      // What yaml-cpp alone would drop without a word.
+      {base + "axes:\n  sensor.resolution_px: [32]\n---\naxes:\n  sensor.fov_deg: [90]\n",
+       ":4:1: expected one YAML document, found a second one"},
+      {base + "axes:\n  sensor.resolution_px: !foo [32]\n", ":3:25: expected no tag"},
+      {base + "axes:\n  sensor.resolution_px: " + std::string(100, '[') + "\n",
+       "expected nesting at most 64 levels deep"},
+      {base + "axes:\n  sensor.resolution_px: " + std::string(5000, 'v') + "\n",
+       "vvv... (5000 bytes)'"},
   };
   for (std::size_t i = 0; i < cases.size(); ++i) {
     const fs::path f = Write(fmt::format("bad{}.yaml", i), cases[i].body);
@@ -137,6 +151,69 @@ TEST_F(SweepTest, BadSweepFilesNameTheLineAndWhatWasExpected) {
   // An empty file and a missing one.
   EXPECT_THROW((void)LoadSweepFile(Write("empty.yaml", "")), ConfigError);
   EXPECT_THROW((void)LoadSweepFile(dir_ / "missing.yaml"), ConfigError);
+}
+
+// A point folder read back: done, not run yet, damaged (each way a file can
+// be) or interrupted; never an exception that would stop a resume.
+TEST_F(SweepTest, PointFoldersReadBackAsDoneNotRunDamagedOrInterrupted) {
+  const std::string metrics =
+      "{\"status\": \"completed\", \"status_message\": \"\", \"max_abs_velocity_mps\": 0.25, "
+      "\"convergence_time_s\": null, \"max_abs_velocity_estimate_mps\": 0.5, "
+      "\"convergence_time_estimate_s\": 4.5}";
+  const std::string meta = "{\"components\": {\"sensor\": {\"mass_mg\": 13.9, \"power_mW\": 2.5}}}";
+  const auto folder = [&](const std::string& name, const std::optional<std::string>& m,
+                          const std::optional<std::string>& md) {
+    const fs::path d = dir_ / name;
+    fs::create_directories(d);
+    if (m) std::ofstream(d / "metrics.json") << *m;
+    if (md) std::ofstream(d / "metadata.json") << *md;
+    return d;
+  };
+  using State = PointReading::State;
+
+  const PointReading done = ReadPoint(folder("done", metrics, meta));
+  ASSERT_EQ(done.state, State::kDone) << done.problem;
+  ASSERT_TRUE(done.result.has_value());
+  EXPECT_EQ(done.result->status, "completed");
+  EXPECT_EQ(done.result->max_abs_velocity_mps, "0.25");
+  EXPECT_EQ(done.result->convergence_time_s, "nan");
+  EXPECT_EQ(done.result->slot_mass_mg.front(), "13.9");
+  EXPECT_TRUE(std::isnan(done.result->total_mass_mg));  // the other slots are unknown
+
+  EXPECT_EQ(ReadPoint(folder("running", metrics, std::nullopt)).state, State::kNotRun);
+  EXPECT_EQ(ReadPoint(folder("empty", std::nullopt, std::nullopt)).state, State::kNotRun);
+
+  std::string no_field = metrics;
+  no_field.erase(no_field.find("\"convergence_time_s\": null, "), 28);
+  std::string interrupted = metrics;
+  interrupted.replace(interrupted.find("completed"), 9, "interrupted");
+  const std::vector<std::pair<std::string, std::string>> damaged = {
+      {"{\"status\": \"completed\", ", "metrics.json:"},  // cut short
+      {"", "metrics.json:1:1: the file is empty"},
+      {"[1, 2]", "expected a JSON object, found a list"},
+      {no_field, "missing key 'convergence_time_s'"},
+      {std::string("{\"status\": \"x\x01\"}"), "binary byte 0x01"},
+      {"{\"status\": {\"a\": 1}}", "status: expected a number or a string, found a mapping"},
+  };
+  for (std::size_t i = 0; i < damaged.size(); ++i) {
+    const fs::path d = folder(fmt::format("damaged{}", i), damaged[i].first, meta);
+    const PointReading r = ReadPoint(d);
+    EXPECT_EQ(r.state, State::kDamaged) << damaged[i].first;
+    EXPECT_FALSE(r.result.has_value());
+    EXPECT_THAT(r.problem, HasSubstr((d / "metrics.json").string())) << r.problem;
+    EXPECT_THAT(r.problem, HasSubstr(damaged[i].second)) << r.problem;
+  }
+  const fs::path bad_meta = folder("bad_meta", metrics, "{\"components\": [");
+  EXPECT_EQ(ReadPoint(bad_meta).state, State::kDamaged);
+  EXPECT_THAT(ReadPoint(bad_meta).problem, HasSubstr((bad_meta / "metadata.json").string()));
+  const fs::path dir_metrics = folder("dir_metrics", std::nullopt, meta);
+  fs::create_directory(dir_metrics / "metrics.json");
+  EXPECT_THAT(ReadPoint(dir_metrics).problem, HasSubstr("is a directory"));
+
+  const PointReading cut = ReadPoint(folder("interrupted", interrupted, meta));
+  EXPECT_EQ(cut.state, State::kInterrupted);
+  EXPECT_FALSE(cut.result.has_value());
+  EXPECT_THAT(cut.problem, HasSubstr("status 'interrupted'"));
 }
 
 TEST_F(SweepTest, ShardsSplitThePointsWithoutOverlap) {
@@ -174,7 +251,7 @@ TEST_F(SweepTest, SummaryRowsFollowTheGridAndQuoteWhatNeedsIt) {
   r.total_mass_mg = 104.9;
   r.total_power_mW = 153.51;
   results[1] = r;
-  const std::string csv = SummaryCsv(spec, points, results, {false, false, true});
+  const std::string csv = SummaryCsv(spec, points, results, {"not_run", "not_run", "failed"});
   const std::string costs =
       ",total_mass_mg,total_power_mW,sensor_mass_mg,sensor_power_mW,flow_mass_mg,flow_power_mW,"
       "controller_mass_mg,controller_power_mW,plant_mass_mg,plant_power_mW,environment_mass_mg,"
@@ -257,6 +334,30 @@ TEST_F(SweepTest, RunsResumesAndShardsAWholeSweep) {
   r = RunSweep(fmt::format("'{}' -o '{}' --no-plot", f.string(), out.string()));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_THAT(r.output, HasSubstr("3 up to date, 1 to run"));
+  EXPECT_EQ(ReadFile(out / "summary.csv"), summary);
+
+  // A damaged metrics.json and an interrupted run are points not done:
+  // --summarize reports them and goes on; a resume runs them again.
+  const fs::path damaged = out / "points" / "p001" / "metrics.json";
+  std::ofstream(damaged, std::ios::trunc) << "{\"status\": \"completed\", ";
+  const fs::path cut = out / "points" / "p002" / "metrics.json";
+  std::string cut_text = ReadFile(cut);
+  cut_text.replace(cut_text.find("\"completed\""), 11, "\"interrupted\"");
+  std::ofstream(cut, std::ios::trunc) << cut_text;
+  r = RunSweep(fmt::format("'{}' -o '{}' --summarize --no-plot", f.string(), out.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("point p001: " + damaged.string()));
+  EXPECT_THAT(r.output, HasSubstr("point p002: " + cut.string() + ": status 'interrupted'"));
+  EXPECT_THAT(r.output, HasSubstr("counted as not done"));
+  EXPECT_THAT(r.output, HasSubstr("2 up to date, 2 to run"));
+  const std::string reported = ReadFile(out / "summary.csv");
+  EXPECT_THAT(reported, HasSubstr("\np001,lucas_kanade,step,damaged,,,"));
+  EXPECT_THAT(reported, HasSubstr("\np002,image_interpolation,impulse,interrupted,,,"));
+  r = RunSweep(fmt::format("'{}' -o '{}' --no-plot", f.string(), out.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("point p001: " + damaged.string()));
+  EXPECT_THAT(r.output, HasSubstr("running it again"));
+  EXPECT_THAT(r.output, HasSubstr("2 up to date, 2 to run"));
   EXPECT_EQ(ReadFile(out / "summary.csv"), summary);
 
   // Two shards into a fresh folder give the same summary.

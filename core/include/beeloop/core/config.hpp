@@ -45,7 +45,9 @@ struct RunConfig {
 [[nodiscard]] const std::vector<ParamInfo>& RunSettingsSchema();
 
 /// Load and validate a configuration. `overrides` are `section.key=value`
-/// strings (values are YAML scalars or flow sequences). Throws ConfigError.
+/// strings (values are YAML scalars or flow sequences). An empty or null value
+/// (`run.duration_s=`, `=~`, `=null`) is an error, not the default; an empty
+/// string is written `key=""`. Throws ConfigError.
 [[nodiscard]] RunConfig LoadRunConfig(const std::filesystem::path& path,
                                       const std::vector<std::string>& overrides,
                                       PluginLoader& loader);
@@ -72,8 +74,22 @@ struct RunConfig {
                                        const std::string& expected);
 
 /// The fully resolved configuration (every default filled in) as YAML text.
-/// Loading it again gives the same run.
+/// Loading it again gives the same run, whatever the strings hold: every
+/// string value is a double-quoted scalar (YamlDoubleQuoted), and the source
+/// path and --set arguments in its comments are quoted the same way, so a
+/// line break in them cannot end a comment.
 [[nodiscard]] std::string ResolvedConfigYaml(const RunConfig& config);
+
+/// `text` as a YAML double-quoted scalar that reads back as the same bytes:
+/// `"` and `\` escaped, control characters, line breaks (also U+0085, U+2028,
+/// U+2029), the byte-order mark and non-characters as \n, \t, \xNN or
+/// \uNNNN; other UTF-8 as is. Bytes that are not UTF-8 are kept as they are
+/// (no YAML escape stands for them; yaml-cpp reads them back unchanged).
+[[nodiscard]] std::string YamlDoubleQuoted(const std::string& text);
+
+/// `text` as error messages echo it: control characters escaped (a line break
+/// would split the message) and, past 80 bytes, cut with "... (N bytes)".
+[[nodiscard]] std::string EchoText(const std::string& text);
 
 /// Markdown reference of the run settings and every plugin's parameters.
 [[nodiscard]] std::string ConfigurationReferenceMarkdown(PluginLoader& loader);

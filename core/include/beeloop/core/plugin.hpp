@@ -157,4 +157,10 @@ beeloop_plugin_descriptor() {
           &beeloop::plugin_detail::Create<CLASS>, &beeloop::plugin_detail::Destroy<CLASS>});  \
   [[maybe_unused]] const auto BEELOOP_CONCAT(beeloop_hook_,                                   \
                                              __LINE__) = &beeloop_plugin_descriptor;          \
+  static_assert(beeloop::abi::FitsClassIndex(INTERFACE::kSlot, NAME),                         \
+                "BEELOOP_REGISTER_CLASS: the class name " #NAME " is too long");              \
+  __attribute__((section("beeloop_class_index"), used,                                        \
+                 aligned(8))) constexpr beeloop::abi::ClassIndexEntry                         \
+      BEELOOP_CONCAT(beeloop_class_index_,                                                    \
+                     __LINE__) = beeloop::abi::MakeClassIndexEntry(INTERFACE::kSlot, NAME);   \
   }

@@ -71,7 +71,45 @@ struct PluginDescriptor {
 
 using DescriptorHook = const PluginDescriptor* (*)();
 
+/// A record in the library file that names one class without running any of
+/// its code. BEELOOP_REGISTER_CLASS places one per class in the ELF section
+/// kClassIndexSection; the loader reads that section from the file and opens
+/// only the libraries whose classes a command needs, so a broken library that
+/// nothing names (a crashing constructor, a wild descriptor) harms no command.
+/// Libraries without the section (hand-written descriptors) are probed in a
+/// child process instead. The same idea as Qt's plugin metadata section.
+struct ClassIndexEntry {
+  char magic[8];   ///< kClassIndexMagic, NUL-padded
+  char text[120];  ///< "SLOT\0NAME\0", NUL-padded
+};
+static_assert(sizeof(ClassIndexEntry) == 128);
+
 }  // namespace v1
+
+/// Section name: a C identifier, so that GNU ld keeps it like any named section.
+inline constexpr const char* kClassIndexSection = "beeloop_class_index";
+inline constexpr char kClassIndexMagic[8] = {'B', 'L', 'C', 'L', 'S', '0', '1', '\0'};
+
+/// The index record for class `name` of `slot`, built at compile time.
+constexpr ClassIndexEntry MakeClassIndexEntry(const char* slot, const char* name) {
+  ClassIndexEntry entry{};
+  for (int i = 0; i < 8; ++i) entry.magic[i] = kClassIndexMagic[i];
+  int n = 0;
+  for (const char* c = slot; *c != '\0'; ++c) entry.text[n++] = *c;
+  entry.text[n++] = '\0';
+  for (const char* c = name; *c != '\0'; ++c) entry.text[n++] = *c;
+  entry.text[n] = '\0';
+  return entry;
+}
+
+/// True when slot and name fit one ClassIndexEntry (checked by the macro).
+constexpr bool FitsClassIndex(const char* slot, const char* name) {
+  int n = 0;
+  while (slot[n] != '\0') ++n;
+  int m = 0;
+  while (name[m] != '\0') ++m;
+  return n + m + 2 <= static_cast<int>(sizeof(ClassIndexEntry::text));
+}
 
 /// Name of the hook every plugin library exports.
 inline constexpr const char* kDescriptorHookName = "beeloop_plugin_descriptor";

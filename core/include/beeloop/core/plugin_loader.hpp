@@ -4,7 +4,9 @@
 #include <deque>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "beeloop/core/component.hpp"
@@ -64,11 +66,22 @@ class PluginLoader {
   /// Libraries already loaded are returned from the cache.
   void LoadLibrary(const std::filesystem::path& path);
 
-  /// Every class of every loadable library in the search path. Libraries that
-  /// fail to load are skipped and listed by ScanErrors().
+  /// Every class of every loadable library in the search path, for listings.
+  /// Each library is first opened in a child process; those that fail to load
+  /// or crash there are skipped and listed by ScanErrors(). Commands that run
+  /// a configuration use Find, which opens only the libraries they name.
   /// A deque: references into it (held by RunConfig) stay valid as libraries are added.
   [[nodiscard]] const std::deque<ClassInfo>& Classes();
   [[nodiscard]] const std::vector<std::string>& ScanErrors();
+  /// Folders and libraries skipped (missing, a file, relative, world-writable,
+  /// crashed when probed), one line each; also printed to stderr as they occur.
+  [[nodiscard]] const std::vector<std::string>& Warnings() const { return warnings_; }
+
+  /// What a child process found in a library: its classes, or why it cannot be used.
+  struct ProbeResult {
+    std::vector<std::pair<std::string, std::string>> classes;  ///< (slot, name)
+    std::string error;                                         ///< empty when usable
+  };
 
   /// The class named `name` in `slot`. Throws PluginError(kNotFound) listing
   /// the directories searched and the classes found in that slot.
@@ -86,6 +99,23 @@ class PluginLoader {
   }
 
  private:
+  /// A library file in the search path and the classes it names.
+  struct LibraryEntry {
+    std::filesystem::path path;  ///< canonical
+    /// From the file's class index section; nullopt when it has none.
+    std::optional<std::vector<std::pair<std::string, std::string>>> index;
+    bool probed = false;
+    ProbeResult probe;
+  };
+
+  void Warn(std::string message);
+  /// List the libraries of every folder and read their class indexes (no dlopen).
+  void Index();
+  /// The classes a library names: its index, else a probe in a child process.
+  /// nullptr when the probe failed.
+  const std::vector<std::pair<std::string, std::string>>* IndexedClasses(LibraryEntry& library);
+  void EnsureProbed(LibraryEntry& library, bool announce);
+  /// Open every library (each probed in a child first), for listings.
   void Scan();
   std::shared_ptr<Component> CreateComponent(const std::string& slot, const std::string& name);
   [[noreturn]] void ThrowWrongSlot(const std::string& slot, const std::string& name);
@@ -94,6 +124,9 @@ class PluginLoader {
   std::vector<std::shared_ptr<PluginLibrary>> libraries_;
   std::deque<ClassInfo> classes_;
   std::vector<std::string> scan_errors_;
+  std::vector<std::string> warnings_;
+  std::vector<LibraryEntry> index_;
+  bool indexed_ = false;
   bool scanned_ = false;
 };
 

@@ -51,13 +51,17 @@ struct TimingStats {
 
 /// Section IV metrics of one run.
 struct RunMetrics {
-  std::string status;  ///< "completed", or the plant status that ended the run
+  /// "completed", "failed", "interrupted" (a signal), "missed_deadlines"
+  /// (run.deadline_policy), or the plant status that ended the run.
+  std::string status;
   std::string status_message;
   double end_time_s = 0;
   double max_abs_velocity_mps = 0;           ///< max |X'| (true world velocity along metrics_axis)
   double convergence_time_s = 0;             ///< NaN when it never converged
   double max_abs_velocity_estimate_mps = 0;  ///< same from the flow-based estimate
   double convergence_time_estimate_s = 0;
+  /// Real-time runs: fraction of ticks that ended after their period (0 when virtual).
+  double deadline_miss_fraction = 0;
 };
 
 /// Convergence time as the paper defines it: the first sample, at or after
@@ -75,6 +79,8 @@ struct RunResult {
   double virtual_time_s = 0;
   double wall_time_s = 0;
   double real_time_factor = 0;  ///< virtual / wall
+  /// The signal that ended the run early (status "interrupted"), else 0.
+  int interrupt_signal = 0;
 };
 
 /// Column names of timeseries.csv, in order (documented in docs/recording.md).
@@ -122,6 +128,8 @@ class Simulation {
   bool calibrated_ = false;
   FlowGain gain_;
   std::size_t series_extra_columns_ = 0;
+  /// Where this run's files go until it ends: the RunFolder's staging folder.
+  std::filesystem::path write_dir_;
 };
 
 /// File a run folder holds while its run has not finished (killed runs keep it).

@@ -9,6 +9,8 @@
 #include <filesystem>
 #include <vector>
 
+#include "beeloop/environment/scene.hpp"
+
 namespace beeloop::environment {
 
 /// Triangles of one model file in model coordinates, all meshes merged.
@@ -26,12 +28,37 @@ struct MeshData {
   [[nodiscard]] std::size_t TriangleCount() const { return indices.size() / 3; }
 };
 
+/// Caps on what one model file may cost (docs/environment.md, "Limits on assets").
+/// A model file is untrusted input: assimp's importers trust the counts a header
+/// declares (a 187-byte PLY that claims 10 million faces parses for minutes) and
+/// crash on some malformed files, so the file is parsed in a child process under
+/// these limits and only the finished mesh comes back.
+inline constexpr std::uint64_t kMaxModelFileBytes = std::uint64_t{256} << 20;  ///< 256 MiB
+inline constexpr std::uint64_t kMaxModelVertices = 4'000'000;
+inline constexpr std::uint64_t kMaxModelTriangles = 4'000'000;
+inline constexpr unsigned kMaxModelParseSeconds = 60;  ///< wall clock, and CPU time
+/// Address space the parse may add to what the process already maps: 4 GiB.
+inline constexpr std::uint64_t kMaxModelParseMemoryBytes = std::uint64_t{4} << 30;
+
+struct ModelLimits {
+  std::uint64_t max_file_bytes = kMaxModelFileBytes;
+  std::uint64_t max_vertices = kMaxModelVertices;    ///< after vertices are joined
+  std::uint64_t max_triangles = kMaxModelTriangles;  ///< after triangulation
+  unsigned max_parse_seconds = kMaxModelParseSeconds;
+  std::uint64_t max_parse_memory_bytes = kMaxModelParseMemoryBytes;
+};
+
 /// Imports `file` for rendering: triangulated, smooth normals, node transforms
 /// applied. 3DS files keep their own Z-up axes (assimp's Y-up root rotation is
 /// undone), so a 3DS model's +Z is world up; other formats come as assimp gives
-/// them (rotate them in the scene file). Throws std::runtime_error with assimp's message when the
-/// file cannot be read, and when meshes use more than one distinct texture.
-[[nodiscard]] MeshData LoadModelMesh(const std::filesystem::path& file);
+/// them (rotate them in the scene file). Throws SceneError naming the file for
+/// bad input: a file assimp cannot read or whose data structure it finds
+/// invalid (face indices out of range...), a file or mesh over `limits`, a parse
+/// that crashes or runs out of time or memory, a non-finite vertex position or
+/// texture coordinate, more than one distinct texture, no triangles. Throws
+/// std::runtime_error (not SceneError) when the machine fails (no process or pipe).
+[[nodiscard]] MeshData LoadModelMesh(const std::filesystem::path& file,
+                                     const ModelLimits& limits = {});
 
 /// Counts as assimp imports a file with identical vertices joined and nothing
 /// else changed: used to check that a written file reads back as written.
@@ -40,6 +67,8 @@ struct ModelCounts {
   std::size_t vertices = 0;
   std::size_t faces = 0;
 };
-[[nodiscard]] ModelCounts CountModelFile(const std::filesystem::path& file);
+/// Errors as LoadModelMesh.
+[[nodiscard]] ModelCounts CountModelFile(const std::filesystem::path& file,
+                                         const ModelLimits& limits = {});
 
 }  // namespace beeloop::environment

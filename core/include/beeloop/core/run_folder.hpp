@@ -1,0 +1,65 @@
+#pragma once
+/// A run folder written as a transaction, and the signals that end a run early.
+///
+/// A run never writes into its folder in place. RunFolder::Open checks the
+/// path (a folder or nothing, a writable parent, names within the system's
+/// limits) and takes a lock before any work, then the run writes into a
+/// staging sibling, `NAME.partial`. Commit puts the staging folder in place of
+/// `NAME` in one rename (an atomic exchange when `NAME` exists) and removes the
+/// old run: a reader sees the old run whole or the new run whole, and a run
+/// that fails or is killed never mixes its files with an older run's.
+/// A killed run's staging folder (its streamed rows, `incomplete.json`) is
+/// kept: the next run into the same folder moves it to `NAME.killed`.
+
+#include <filesystem>
+#include <optional>
+#include <string>
+
+namespace beeloop {
+
+/// Why `dir` cannot hold a run (it is a file, its parent is not writable,
+/// the path is too long), or nullopt. Creates no folder. For `validate`.
+[[nodiscard]] std::optional<std::string> RunFolderProblem(const std::filesystem::path& dir);
+
+class RunFolder {
+ public:
+  /// Checks `dir`, creates its parent folders, takes the lock
+  /// (`.NAME.lock` beside it) and makes a fresh staging folder. Throws
+  /// ConfigError (bad input: exit 2) when the folder is unusable or another
+  /// run holds the lock.
+  explicit RunFolder(std::filesystem::path dir);
+  ~RunFolder();
+  RunFolder(const RunFolder&) = delete;
+  RunFolder& operator=(const RunFolder&) = delete;
+
+  /// Where the run writes until Commit.
+  [[nodiscard]] const std::filesystem::path& staging() const { return staging_; }
+  /// Where the run is after Commit.
+  [[nodiscard]] const std::filesystem::path& path() const { return dir_; }
+  /// A note for the user when a killed run's rows were moved aside, else empty.
+  [[nodiscard]] const std::string& note() const { return note_; }
+
+  /// Replace the folder by the staging folder and remove the old run. Throws Error.
+  void Commit();
+
+ private:
+  std::filesystem::path dir_;
+  std::filesystem::path staging_;
+  std::string note_;
+  int lock_fd_ = -1;
+  bool committed_ = false;
+};
+
+/// Ask every run in this process to end at its next tick boundary, as after
+/// signal `signal_number`. Async-signal-safe.
+void RequestInterrupt(int signal_number) noexcept;
+/// The signal that asked the runs to end, or 0.
+[[nodiscard]] int InterruptSignal() noexcept;
+/// Install handlers for SIGINT, SIGTERM and SIGHUP that call RequestInterrupt.
+/// Each handler is one-shot: a second Ctrl-C ends the process at once.
+void InstallInterruptHandlers();
+/// Exit status for a run ended by `signal_number`: 128 + the signal (130 for
+/// SIGINT, 143 for SIGTERM, 129 for SIGHUP), the shell's convention.
+[[nodiscard]] inline int InterruptExitCode(int signal_number) { return 128 + signal_number; }
+
+}  // namespace beeloop

@@ -272,14 +272,13 @@ SceneDescription ParseScene(const std::string& yaml_text, const std::filesystem:
                             const std::string& display_name) {
   const Reader r(display_name, base_dir);
   YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::Exception& e) {
-    throw SceneError(display_name + ":" + std::to_string(e.mark.line + 1) + ":" +
-                     std::to_string(e.mark.column + 1) + ": YAML syntax error: " + e.msg);
-  }
-  if (const auto problem = beeloop::YamlBoundsProblem(root)) {
-    throw SceneError(display_name + ": " + *problem);
+  // The same rules as configuration files: one document, known tags only,
+  // bounded nesting and aliases, each refusal with its line and column.
+  if (const auto problem = beeloop::ParseOneYamlDocument(yaml_text, &root)) {
+    const YAML::Mark& m = problem->mark;
+    throw SceneError(m.is_null() ? display_name + ": " + problem->what
+                                 : display_name + ":" + std::to_string(m.line + 1) + ":" +
+                                       std::to_string(m.column + 1) + ": " + problem->what);
   }
   SceneDescription scene;
   if (!root.IsMap()) {

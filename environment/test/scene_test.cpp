@@ -75,6 +75,18 @@ TEST(SceneTest, SelfReferencingAliasIsRefused) {
               ThrowsMessage<SceneError>(AllOf(HasSubstr("t.yaml"), HasSubstr("self-referencing"))));
 }
 
+// What yaml-cpp's Load drops without a word is refused with its line: a
+// second document, a tag nothing reads; deep nesting says how deep and where.
+TEST(SceneTest, SecondDocumentsUnknownTagsAndDeepNestingAreRefused) {
+  EXPECT_THAT([] { (void)Parse("ambient: 0.5\n---\nambient: 0.7\n"); },
+              ThrowsMessage<SceneError>(AllOf(HasSubstr("t.yaml:"), HasSubstr("document"))));
+  EXPECT_THAT([] { (void)Parse("ambient: !bright 0.5\n"); },
+              ThrowsMessage<SceneError>(AllOf(HasSubstr("t.yaml:1:"), HasSubstr("!bright"))));
+  EXPECT_THAT(
+      [] { (void)Parse("models: " + std::string(200, '[') + std::string(200, ']') + "\n"); },
+      ThrowsMessage<SceneError>(AllOf(HasSubstr("t.yaml:1:"), HasSubstr("levels deep"))));
+}
+
 TEST(SceneTest, UnknownKeyNamesLineColumnAndKey) {
   EXPECT_THAT(
       [] { (void)Parse("ambient: 0.5\nground:\n  height_map: h.png\n  textur: t.png\n"); },

@@ -117,6 +117,33 @@ TEST_F(CliTest, FlowRejectsBadInputWithExitCodeTwo) {
   r = Run(fmt::format("flow '{}' '{}' -p window_px=4", a.string(), a.string()));
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_THAT(r.output, HasSubstr("odd"));
+  // Images every algorithm refuses are bad input too, as is a rate that is not a number.
+  const fs::path one = WritePng("one.png", texture.Render(1, 1));
+  const fs::path thin = WritePng("thin.png", texture.Render(4000, 1));
+  for (const char* algorithm : {"lucas_kanade", "lucas_kanade_opencv", "image_interpolation"}) {
+    for (const fs::path& image : {one, thin}) {
+      SCOPED_TRACE(fmt::format("{} {}", algorithm, image.filename().string()));
+      r = Run(fmt::format("flow '{}' '{}' -a {}", image.string(), image.string(), algorithm));
+      EXPECT_EQ(r.exit_code, 2) << r.output;
+      EXPECT_THAT(r.output, HasSubstr("cannot use them"));
+    }
+  }
+  for (const char* rate : {"nan", "inf", "-1", "0", "5x"}) {
+    SCOPED_TRACE(rate);
+    r = Run(fmt::format("flow '{}' '{}' --rate-hz {}", a.string(), a.string(), rate));
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_THAT(r.output, HasSubstr("expected a finite number > 0"));
+  }
+}
+
+// The plot scripts say what is missing in one line (exit 2), not with a traceback.
+TEST_F(CliTest, PlotOfAFolderWithoutARunIsOneLineOfBadInput) {
+  const fs::path empty = dir_ / "not_a_run";
+  fs::create_directories(empty);
+  const CommandResult r = Run(fmt::format("plot '{}'", empty.string()));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("timeseries.csv"));
+  EXPECT_THAT(r.output, ::testing::Not(HasSubstr("Traceback")));
 }
 
 TEST_F(CliTest, FlowParamValuesAreOneValueEach) {

@@ -71,5 +71,10 @@ endif()
 if(BEELOOP_BUILD_TESTS AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/tests/CMakeLists.txt")
   add_subdirectory(tests)
 endif()
+# libFuzzer targets for the parsers (docs/fuzzing.md): clang, with the `fuzz` preset's flags.
+option(BEELOOP_FUZZ "Build the libFuzzer targets in tests/fuzz (clang only)" OFF)
+if(BEELOOP_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
 
 include(BeeloopPackaging OPTIONAL)

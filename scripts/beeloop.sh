@@ -6,6 +6,8 @@
 #   test-asan  builds and runs the suite under ASan + UBSan
 #   firmware   cross-compiles the STM32F4 bridge-board firmware
 #              (hardware/firmware/board/stm32f4) and prints its size
+#   fuzz       builds the parsers' libFuzzer targets with clang (ASan + UBSan)
+#              and runs each for $BEELOOP_FUZZ_SECONDS (default 20; docs/fuzzing.md)
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
@@ -24,6 +26,9 @@ test_packages=(slurmctld slurmd slurm-client munge)
 
 # Only the firmware mode needs the cross toolchain.
 firmware_packages=(gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib)
+
+# Only the fuzz mode needs clang and its libFuzzer runtime (docs/fuzzing.md).
+fuzz_packages=(clang libclang-rt-14-dev)
 
 install_missing() {
   local missing=() p
@@ -72,8 +77,14 @@ case "$mode" in
     echo "== firmware: build/firmware-stm32f4/beeloop_firmware_stm32f4.{elf,bin}"
     arm-none-eabi-size build/firmware-stm32f4/beeloop_firmware_stm32f4.elf
     ;;
+  fuzz)
+    # libFuzzer targets for the parsers under ASan + UBSan, each for a bounded time (docs/fuzzing.md).
+    install_missing "${fuzz_packages[@]}"
+    build fuzz
+    tests/fuzz/run_fuzzers.sh build/fuzz "${BEELOOP_FUZZ_SECONDS:-20}"
+    ;;
   *)
-    echo "usage: $0 [demo|test|test-asan|firmware]" >&2
+    echo "usage: $0 [demo|test|test-asan|firmware|fuzz]" >&2
     exit 2
     ;;
 esac

@@ -199,6 +199,23 @@ TEST_F(CliTest, PluginsListsEverySlotAndDescribes) {
   EXPECT_EQ(Run("plugins --describe no_such_plugin").exit_code, 2);
 }
 
+// A user's library that shadows a bundled class: the listing says which is used and why.
+TEST_F(CliTest, PluginsMarksWhichOfTwoSameNamedClassesIsUsed) {
+  const fs::path mine = dir_ / "my_plugins";
+  fs::create_directories(mine);
+  fs::copy_file(fs::path(BEELOOP_CLI).parent_path().parent_path() / "lib" / "beeloop" / "plugins" /
+                    "planar_body.so",
+                mine / "planar_body.so");
+  const CommandResult r = beeloop::test_utilities::RunCommand(
+      "/usr/bin/env",
+      fmt::format("BEELOOP_PLUGIN_PATH='{}' '{}' plugins", mine.string(), BEELOOP_CLI));
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("[used: first in the search path, " +
+                                  (mine / "planar_body.so").string() + "]"));
+  EXPECT_THAT(r.output, HasSubstr("[shadowed by " + (mine / "planar_body.so").string() +
+                                  ", earlier in the search path"));
+}
+
 TEST_F(CliTest, CalibrateIsDispatchedToTheSensorsTool) {
   const CommandResult r = Run("calibrate --help");
   EXPECT_EQ(r.exit_code, 0) << r.output;

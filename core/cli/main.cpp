@@ -18,6 +18,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -134,13 +135,28 @@ int PluginsCommand(const std::string& describe, bool reference, const std::strin
     }
     return kExitOk;
   }
+  // Two classes of one name in one slot: the first in search order is used.
+  std::map<std::string, const beeloop::ClassInfo*> first;
+  std::map<std::string, int> count;
+  for (const auto& c : loader.Classes()) {
+    const std::string key = c.slot + "/" + c.name;
+    first.emplace(key, &c);
+    ++count[key];
+  }
   for (const auto& slot : beeloop::SlotNames()) {
     std::cout << slot << ":\n";
     for (const auto& c : loader.Classes()) {
-      if (c.slot == slot) {
-        std::cout << fmt::format("  {:<24} {}{}\n", c.name, c.summary,
-                                 c.requires_real_time ? " [hardware]" : "");
+      if (c.slot != slot) continue;
+      const std::string key = c.slot + "/" + c.name;
+      std::string mark;
+      if (count[key] > 1) {
+        mark = first[key] == &c
+                   ? fmt::format(" [used: first in the search path, {}]", c.library_path.string())
+                   : fmt::format(" [shadowed by {}, earlier in the search path; this one: {}]",
+                                 first[key]->library_path.string(), c.library_path.string());
       }
+      std::cout << fmt::format("  {:<24} {}{}{}\n", c.name, c.summary,
+                               c.requires_real_time ? " [hardware]" : "", mark);
     }
   }
   std::cout << "searched:\n";

@@ -43,7 +43,9 @@ class PluginLibrary {
 
  private:
   fs::path path_;
-  void* handle_;
+  // Kept though never read: the handle is what the library's lifetime is
+  // tied to, and a debugger finds it here.
+  [[maybe_unused]] void* handle_;
   const abi::PluginDescriptor* descriptor_;
 };
 

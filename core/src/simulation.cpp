@@ -257,12 +257,15 @@ FlowGain Simulation::CalibrateFlowGain() {
   // first render of a run compiles shaders and faults in textures (about 8 ms
   // on llvmpipe): one unpaced frame first, or the pan's first interval is short.
   double pan_wall_start = 0;
+  site_ = {"sensor", "calibration_h", -1, false};
   if (real_time_) sensor_->Capture(0, start, *environment_, &frame);
   // Mean flow (u, v) per unit rate of a pan: translation (dir_x, dir_z) m/s or yaw rad/s.
   auto pan = [&](double dir_x, double dir_z, double yaw, const char* name) {
     RunContext ctx = context_;
     ctx.seed = DeriveSeed(config_.run.GetInt("seed"), name);
+    site_ = {"flow", name, -1, true};
     flow_->Start(ctx);
+    site_.starting = false;
     double sum_u = 0, sum_v = 0;
     int count = 0;
     bool have_frame = false;
@@ -274,10 +277,12 @@ FlowGain Simulation::CalibrateFlowGain() {
       pose.x_world_m += dir_x * k * T;
       pose.z_world_m += dir_z * k * T;
       pose.psi_rad += yaw * k * T;
+      site_.slot = "sensor";
       sensor_->Capture(k * T, pose, *environment_, &frame);
       if (!frame.fresh) continue;  // lost on the link: the pan averages the frames it has
       const bool first = !have_frame;
       have_frame = true;
+      site_.slot = "flow";
       FlowEstimate f = flow_->Step(frame);
       if (first) continue;  // the first frame has no predecessor
       sum_u += f.flow_x_px_per_s;
@@ -310,10 +315,12 @@ RunResult Simulation::Run(const Progress& progress) {
   const int record_every = static_cast<int>(run.GetInt("record_every"));
   const char axis = run.GetString("metrics_axis")[0];
 
-  auto start = [&](Component& c, const std::string& slot) {
+  auto start = [&](Component& c, const char* slot) {
     RunContext ctx = context_;
     ctx.seed = DeriveSeed(seed, slot);
+    site_ = {slot, nullptr, -1, true};
     c.Start(ctx);
+    site_ = {};
   };
 
   // Checked and locked before any work: a folder that cannot be written, or
@@ -364,6 +371,7 @@ RunResult Simulation::Run(const Progress& progress) {
     calibrated_ = false;
     if (controller_->WantsFlowGainCalibration() && run.GetString("calibrate_flow_gain") == "auto") {
       gain_ = CalibrateFlowGain();
+      site_ = {};
       controller_->SetFlowGain(gain_);
       calibrated_ = true;
       // Restart the sensor so that its noise streams begin at the run's seed:
@@ -401,11 +409,15 @@ RunResult Simulation::Run(const Progress& progress) {
         timing.lateness_max_s = std::max(timing.lateness_max_s, late);
       }
       const double t0 = MonotonicNow();
+      site_.tick = k;
+      site_.slot = "plant";
       const BodyState state = plant_->State();
+      site_.slot = "sensor";
       sensor_->Capture(t, plant_->SensorPose(), *environment_, &frame);
       const double t1 = MonotonicNow();
       FlowEstimate flow = last_flow;
       if (frame.fresh) {
+        site_.slot = "flow";
         flow = flow_->Step(frame);
         last_flow = flow;
       } else {
@@ -420,6 +432,7 @@ RunResult Simulation::Run(const Progress& progress) {
       input.period_s = T;
       input.flow = flow;
       input.attitude = Attitude{state.psi_rad, state.psidot_radps};
+      site_.slot = "controller";
       const Command command = controller_->Step(input);
       const StateEstimate estimate = controller_->Estimate();
       const double t3 = MonotonicNow();
@@ -433,6 +446,7 @@ RunResult Simulation::Run(const Progress& progress) {
       // Commands due at this tick's first plant step take effect now, so the
       // record shows the command in force over the first step of the tick.
       apply_due(k * substeps_);
+      site_.slot = "environment";
       const Wind wind_now = environment_->WindAt(t, state);
 
       // The estimated body velocities rotated to world by the estimated psi.
@@ -476,6 +490,7 @@ RunResult Simulation::Run(const Progress& progress) {
         r[kWindX] = wind_now.x_world_mps;
         r[kWindZ] = wind_now.z_world_mps;
         row.assign(r, r + kColumnCount);
+        site_.slot = nullptr;  // the recorders below name themselves
         for (const auto& rec : recorders) rec.second->RecordValues(&row);
         if (row.size() != kColumnCount + series_extra_columns_) {
           throw Error(fmt::format("the plugins that add columns recorded {} values for {} columns",
@@ -484,6 +499,7 @@ RunResult Simulation::Run(const Progress& progress) {
         series->Append(row.data());
       }
 
+      site_.slot = "plant";
       for (int j = 0; j < substeps_ && status == PlantStatus::kOk; ++j) {
         apply_due(k * substeps_ + j);
         // The first step uses the wind already sampled (and recorded) for this tick.
@@ -510,7 +526,7 @@ RunResult Simulation::Run(const Progress& progress) {
   } catch (const Interrupted&) {
     interrupted_by = InterruptSignal();
   } catch (const std::exception& e) {
-    failure = e.what();
+    failure = DescribeFailure(e.what());
   }
   const double wall = MonotonicNow() - wall_start;
   for (Component* c : std::initializer_list<Component*>{
@@ -594,6 +610,22 @@ RunResult Simulation::Run(const Progress& progress) {
                             result.virtual_time_s, failure, result.output_dir.string()));
   }
   return result;
+}
+
+std::string Simulation::DescribeFailure(const std::string& message) const {
+  if (site_.slot == nullptr) return message;
+  const std::string plugin = config_.slots.at(site_.slot).plugin;
+  std::string where;
+  if (site_.pan != nullptr) {
+    where =
+        fmt::format("{}during calibration pan '{}'", site_.starting ? "starting " : "", site_.pan);
+  } else if (site_.starting) {
+    where = "in Start";
+  } else {
+    where = fmt::format("at tick {} (t = {:.6g} s)", site_.tick,
+                        static_cast<double>(site_.tick) * context_.loop_period_s);
+  }
+  return fmt::format("{} plugin '{}' failed {}: {}", site_.slot, plugin, where, message);
 }
 
 std::vector<std::pair<std::string, Component*>> Simulation::Parts() const {

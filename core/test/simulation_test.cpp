@@ -18,6 +18,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using test_utilities::ReadFile;
+using ::testing::AllOf;
 using ::testing::HasSubstr;
 
 /// Value of a numeric JSON field (flat search; enough for our own files).
@@ -159,6 +160,27 @@ TEST_F(SimulationTest, LeavingTheFlightVolumeEndsTheRunWithAStatus) {
   EXPECT_EQ(r.metrics.status, "hit_ground");
   EXPECT_LT(r.virtual_time_s, 2.0);
   EXPECT_THAT(ReadFile(dir_ / "fall" / "metrics.json"), HasSubstr("\"status\": \"hit_ground\""));
+}
+
+// A plugin that throws is named with its slot and where the run was: the
+// calibration pan or the tick; the folder records the same message.
+TEST_F(SimulationTest, AFailureNamesTheSlotThePluginAndThePhase) {
+  for (const auto& [fail_at, where] :
+       {std::pair<std::string, std::string>{"1.0", "at tick 50 (t = 1 s)"},
+        std::pair<std::string, std::string>{"0", "during calibration pan 'calibration_h'"}}) {
+    SCOPED_TRACE(where);
+    try {
+      (void)RunWith({"flow.fail_at_s=" + fail_at}, "fail_" + fail_at);
+      FAIL() << "expected the run to fail";
+    } catch (const Error& e) {
+      EXPECT_THAT(e.what(), HasSubstr("flow plugin 'fixture_flow' failed " + where +
+                                      ": fixture flow fails as configured"));
+    }
+    const std::string metrics =
+        test_utilities::ReadFile(dir_ / ("fail_" + fail_at) / "metrics.json");
+    EXPECT_THAT(metrics, AllOf(HasSubstr("\"status\": \"failed\""),
+                               HasSubstr("flow plugin 'fixture_flow' failed " + where)));
+  }
 }
 
 TEST(ConvergenceTimeTest, MatchesHandComputedExample) {

@@ -128,6 +128,17 @@ class Simulation {
   bool calibrated_ = false;
   FlowGain gain_;
   std::size_t series_extra_columns_ = 0;
+  /// "SLOT plugin 'NAME' failed WHERE: message" for the call in progress.
+  [[nodiscard]] std::string DescribeFailure(const std::string& message) const;
+
+  /// The component call in progress, for a failure's message (literals only).
+  struct CallSite {
+    const char* slot = nullptr;  ///< null: outside any one plugin's call
+    const char* pan = nullptr;   ///< the calibration pan, if in one
+    std::int64_t tick = -1;
+    bool starting = false;
+  };
+  CallSite site_;
   /// Where this run's files go until it ends: the RunFolder's staging folder.
   std::filesystem::path write_dir_;
 };

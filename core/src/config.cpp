@@ -366,6 +366,37 @@ ParameterSet Validate(const YAML::Node& map, const std::vector<ParamInfo>& schem
   return out;
 }
 
+/// `run.plugin_path`: a folder or a sequence of folders, each resolved
+/// against the config file's folder and made absolute.
+std::vector<fs::path> ReadPluginPath(const YAML::Node& run, const fs::path& config_path) {
+  const std::string file = config_path.string();
+  std::vector<fs::path> out;
+  const YAML::Node node = run["plugin_path"];
+  if (!node.IsDefined() || node.IsNull()) return out;
+  std::vector<YAML::Node> entries;
+  if (node.IsScalar()) {
+    entries.push_back(node);
+  } else if (node.IsSequence()) {
+    for (const auto& e : node) entries.push_back(e);
+  } else {
+    Fail(file, node.Mark(),
+         fmt::format("run.plugin_path: expected a folder or a sequence of folders, found {}",
+                     Found(node)));
+  }
+  std::error_code ec;
+  const fs::path base = fs::absolute(config_path, ec).parent_path();
+  for (const auto& e : entries) {
+    if (!e.IsScalar() || e.Scalar().empty()) {
+      Fail(file, e.Mark(),
+           fmt::format("run.plugin_path: expected a folder name, found {}",
+                       e.IsScalar() ? std::string("an empty string") : Found(e)));
+    }
+    const fs::path dir(e.Scalar());
+    out.push_back((dir.is_absolute() ? dir : base / dir).lexically_normal());
+  }
+  return out;
+}
+
 YAML::Node ParseFile(const fs::path& path) {
   const std::string file = path.string();
   const std::string text = ReadYamlText(path, "a YAML mapping with a 'run' section");
@@ -565,7 +596,12 @@ RunConfig LoadRunConfig(const fs::path& path, const std::vector<std::string>& ov
     Fail(file, run.Mark(),
          fmt::format("run: expected a mapping of settings, found {}", Found(run)));
   }
-  config.run = Validate(run, RunSettingsSchema(), file, "run", {});
+  // run.plugin_path is read before the rest: the plugins it names are what
+  // the slots below are looked up in.
+  config.plugin_path = ReadPluginPath(run, path);
+  if (!config.plugin_path.empty())
+    loader.PrependSearchFolders(config.plugin_path, "run.plugin_path");
+  config.run = Validate(run, RunSettingsSchema(), file, "run", {"plugin_path"});
   {
     const double ticks =
         std::round(config.run.GetDouble("duration_s") * config.run.GetDouble("loop_rate_hz"));
@@ -661,6 +697,11 @@ std::string ResolvedConfigYaml(const RunConfig& config) {
     }
   };
   emit("run", config.run, "");
+  if (!config.plugin_path.empty()) {
+    std::vector<std::string> dirs;
+    for (const auto& d : config.plugin_path) dirs.push_back(YamlDoubleQuoted(d.string()));
+    out += fmt::format("  plugin_path: [{}]\n", fmt::join(dirs, ", "));
+  }
   for (const auto& slot : SlotNames()) {
     const auto& sc = config.slots.at(slot);
     emit(slot, sc.params, sc.plugin);
@@ -706,6 +747,11 @@ std::string ConfigurationReferenceMarkdown(PluginLoader& loader) {
       "(`\\n`, `\\t`, `\\xNN`), so it always\nloads again to the same values.\n\n"
       "## run\n\n";
   ParamTable(out, RunSettingsSchema());
+  out +=
+      "`plugin_path` (optional): a folder, or a list of folders, of plugin libraries, searched "
+      "before `BEELOOP_PLUGIN_PATH` and the bundled plugins. Relative entries are resolved "
+      "against the configuration file's folder; the run's `config.yaml` lists them absolute, so "
+      "a run folder finds the same plugins with no environment.\n\n";
   for (const auto& slot : SlotNames()) {
     out += fmt::format("## {} plugins\n\n", slot);
     for (const auto& c : loader.Classes()) {

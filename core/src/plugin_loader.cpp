@@ -419,27 +419,45 @@ const ParamInfo* ClassInfo::FindParam(const std::string& key) const {
   return nullptr;
 }
 
+bool PluginLoader::AcceptFolder(const fs::path& dir, const char* origin) {
+  std::error_code ec;
+  if (!fs::exists(dir, ec)) {
+    Warn(fmt::format("plugin folder {} ({}) does not exist: skipped", dir.string(), origin));
+    return false;
+  }
+  if (!fs::is_directory(dir, ec)) {
+    Warn(
+        fmt::format("plugin folder {} ({}) is a file, not a folder: skipped (name the folder "
+                    "that holds the .so file)",
+                    dir.string(), origin));
+    return false;
+  }
+  if (const auto why = UnsafeFile(dir, AllowWorldWritable())) {
+    Warn(fmt::format("plugin folder {} ({}) skipped: {}", dir.string(), origin, *why));
+    return false;
+  }
+  return true;
+}
+
+void PluginLoader::PrependSearchFolders(const std::vector<fs::path>& dirs, const char* origin) {
+  std::vector<fs::path> accepted;
+  for (const auto& dir : dirs) {
+    if (std::find(search_path_.begin(), search_path_.end(), dir) != search_path_.end()) continue;
+    if (std::find(accepted.begin(), accepted.end(), dir) != accepted.end()) continue;
+    if (AcceptFolder(dir, origin)) accepted.push_back(dir);
+  }
+  if (accepted.empty()) return;
+  search_path_.insert(search_path_.begin(), accepted.begin(), accepted.end());
+  // Listed again on the next lookup; libraries already open stay open.
+  indexed_ = false;
+  scanned_ = false;
+  index_.clear();
+}
+
 PluginLoader::PluginLoader(std::vector<fs::path> extra_dirs) {
-  const bool allow_world_writable = AllowWorldWritable();
   // Each folder is checked once here; a skipped one is named with the reason.
   auto add = [&](const fs::path& dir, const char* origin) {
-    std::error_code ec;
-    if (!fs::exists(dir, ec)) {
-      Warn(fmt::format("plugin folder {} ({}) does not exist: skipped", dir.string(), origin));
-      return;
-    }
-    if (!fs::is_directory(dir, ec)) {
-      Warn(
-          fmt::format("plugin folder {} ({}) is a file, not a folder: skipped (name the folder "
-                      "that holds the .so file)",
-                      dir.string(), origin));
-      return;
-    }
-    if (const auto why = UnsafeFile(dir, allow_world_writable)) {
-      Warn(fmt::format("plugin folder {} ({}) skipped: {}", dir.string(), origin, *why));
-      return;
-    }
-    search_path_.push_back(dir);
+    if (AcceptFolder(dir, origin)) search_path_.push_back(dir);
   };
   if (const char* env = std::getenv("BEELOOP_PLUGIN_PATH"); env != nullptr) {
     std::string all(env);

@@ -257,6 +257,59 @@ TEST_F(ConfigTest, EmptyCollectionsAreNamedAsSuch) {
   EXPECT_THAT(message, HasSubstr("found an empty sequence"));
 }
 
+// run.plugin_path: folders relative to the config file, written absolute
+// into the resolved config, so that a run folder finds its plugins by itself.
+TEST_F(ConfigTest, PluginPathInTheConfigFindsPluginsAndTravelsWithTheRun) {
+  ::unsetenv("BEELOOP_PLUGIN_PATH");
+  const fs::path plugins = dir_ / "my_plugins";
+  fs::create_directories(plugins);
+  fs::copy_file(fs::path(BEELOOP_FIXTURE_DIR) / "beeloop_fixtures.so",
+                plugins / "beeloop_fixtures.so");
+  fs::create_directories(dir_ / "study");
+  const fs::path config =
+      Write("study/run.yaml", Replace(kValid, "run:\n", "run:\n  plugin_path: [../my_plugins]\n"));
+  std::string resolved;
+  {
+    PluginLoader loader;
+    const RunConfig c = LoadRunConfig(config, {}, loader);
+    ASSERT_EQ(c.plugin_path.size(), 1u);
+    EXPECT_EQ(c.plugin_path[0], plugins);
+    EXPECT_EQ(c.slots.at("flow").info->library_path, plugins / "beeloop_fixtures.so");
+    resolved = ResolvedConfigYaml(c);
+  }
+  EXPECT_THAT(resolved, HasSubstr("plugin_path: [\"" + plugins.string() + "\"]"));
+  // The resolved file, elsewhere and with no environment, finds the same library.
+  fs::create_directories(dir_ / "elsewhere");
+  const fs::path again = Write("elsewhere/config.yaml", resolved);
+  PluginLoader loader;
+  const RunConfig c = LoadRunConfig(again, {}, loader);
+  EXPECT_EQ(c.slots.at("plant").info->library_path, plugins / "beeloop_fixtures.so");
+  const std::string settings_again = ResolvedConfigYaml(c);
+  EXPECT_EQ(settings_again.substr(settings_again.find("\nrun:\n")),
+            resolved.substr(resolved.find("\nrun:\n")));  // all but the comments
+
+  // A folder that is not there is a warning naming it; a wrong shape is an error.
+  {
+    PluginLoader warned;
+    const fs::path missing =
+        Write("missing.yaml",
+              Replace(kValid, "run:\n", "run:\n  plugin_path: [nowhere, ../my_plugins]\n"));
+    try {
+      (void)LoadRunConfig(missing, {}, warned);
+    } catch (const ConfigError&) {
+      // fixture plugins are not found without the environment: fine here
+    }
+    ASSERT_FALSE(warned.Warnings().empty());
+    EXPECT_THAT(warned.Warnings().front(),
+                AllOf(HasSubstr((dir_ / "nowhere").string()), HasSubstr("run.plugin_path"),
+                      HasSubstr("does not exist")));
+  }
+  EXPECT_THAT(
+      ErrorOf(Write("shape.yaml", Replace(kValid, "run:\n", "run:\n  plugin_path: {a: 1}\n"))),
+      AllOf(HasSubstr("shape.yaml:2:"), HasSubstr("run.plugin_path: expected a folder")));
+  ::setenv("BEELOOP_PLUGIN_PATH", BEELOOP_FIXTURE_DIR, 1);
+}
+
 TEST_F(ConfigTest, ReferenceListsRunSettingsAndPluginParameters) {
   PluginLoader loader;
   const std::string md = ConfigurationReferenceMarkdown(loader);

@@ -39,6 +39,10 @@ struct RunConfig {
   ParameterSet run;                         ///< validated `run:` settings (RunSettingsSchema)
   std::map<std::string, SlotConfig> slots;  ///< keyed by slot name
   std::vector<std::string> overrides;       ///< the --set arguments, as given
+  /// `run.plugin_path`: plugin folders searched before BEELOOP_PLUGIN_PATH,
+  /// absolute (relative entries are resolved against the config file's
+  /// folder), so that a run folder's config.yaml finds the same plugins.
+  std::vector<std::filesystem::path> plugin_path;
 };
 
 /// The `run:` section's declared settings (same declaration form as plugin parameters).

@@ -50,8 +50,9 @@ using PluginPtr = std::shared_ptr<Interface>;
 
 class PluginLoader {
  public:
-  /// Directories searched, in order: each entry of BEELOOP_PLUGIN_PATH
-  /// (colon-separated), then `extra_dirs`, then the plugin folder next to
+  /// Directories searched, in order: a configuration's run.plugin_path (see
+  /// PrependSearchFolders), each entry of BEELOOP_PLUGIN_PATH (colon-separated,
+  /// absolute), then `extra_dirs`, then the plugin folder next to
   /// libbeeloop_core (lib/beeloop/plugins in the build and install trees).
   explicit PluginLoader(std::vector<std::filesystem::path> extra_dirs = {});
   ~PluginLoader();
@@ -61,6 +62,11 @@ class PluginLoader {
   [[nodiscard]] const std::vector<std::filesystem::path>& search_path() const {
     return search_path_;
   }
+
+  /// Put `dirs` first in the search path (a configuration's run.plugin_path),
+  /// with the same checks as the constructor's folders; `origin` names where
+  /// they came from in the warnings. Folders already in the path are skipped.
+  void PrependSearchFolders(const std::vector<std::filesystem::path>& dirs, const char* origin);
 
   /// Load one library file and check its descriptor. Throws PluginError.
   /// Libraries already loaded are returned from the cache.
@@ -109,6 +115,8 @@ class PluginLoader {
   };
 
   void Warn(std::string message);
+  /// Whether `dir` may be searched (exists, is a folder, not world-writable); warns if not.
+  bool AcceptFolder(const std::filesystem::path& dir, const char* origin);
   /// List the libraries of every folder and read their class indexes (no dlopen).
   void Index();
   /// The classes a library names: its index, else a probe in a child process.

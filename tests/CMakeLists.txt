@@ -39,6 +39,14 @@ if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET h
   add_dependencies(cli_test beeloop beeloop-calibrate flow_plugins meadow virtual_firefly
                    hover_controller planar_body)
 
+  beeloop_add_test(NAME plugin_contract_test SOURCES plugin_contract_test.cpp
+                   DEPS beeloop::core fmt::fmt)
+  add_dependencies(plugin_contract_test flow_plugins meadow virtual_firefly hover_controller
+                   planar_body)
+  if(TARGET centeye_firefly)
+    add_dependencies(plugin_contract_test centeye_firefly)
+  endif()
+
   beeloop_add_test(NAME run_folder_test SOURCES run_folder_test.cpp DEPS beeloop::core fmt::fmt)
   target_compile_definitions(run_folder_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
   add_dependencies(run_folder_test beeloop flow_plugins meadow virtual_firefly hover_controller

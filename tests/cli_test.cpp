@@ -136,6 +136,18 @@ TEST_F(CliTest, FlowRejectsBadInputWithExitCodeTwo) {
   }
 }
 
+// A machine without EGL cannot render: a failed run (exit 1) naming what was
+// tried, not bad input. glvnd finds no EGL vendor through this variable.
+TEST_F(CliTest, NoOpenGlContextIsAFailedRunNotBadInput) {
+  const CommandResult r = beeloop::test_utilities::RunCommand(
+      "/usr/bin/env", fmt::format("__EGL_VENDOR_LIBRARY_FILENAMES=/nonexistent.json '{}' validate "
+                                  "configs/hover.yaml",
+                                  BEELOOP_CLI));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("environment plugin 'meadow' failed to configure"));
+  EXPECT_THAT(r.output, HasSubstr("no headless OpenGL"));
+}
+
 // The plot scripts say what is missing in one line (exit 2), not with a traceback.
 TEST_F(CliTest, PlotOfAFolderWithoutARunIsOneLineOfBadInput) {
   const fs::path empty = dir_ / "not_a_run";

@@ -11,15 +11,7 @@ namespace beeloop::centeye_firefly {
 namespace hw = beeloop::hardware;
 namespace fw = beeloop::firmware;
 
-namespace {
-
-hw::Transport ParseTransport(const std::string& s) {
-  if (s == "serial") return hw::Transport::kSerial;
-  if (s == "gpio") return hw::Transport::kGpio;
-  return hw::Transport::kEmulated;  // the schema admits only the three
-}
-
-}  // namespace
+namespace {}  // namespace
 
 Settings ReadSettings(const ParameterSet& p) {
   Settings s;
@@ -42,11 +34,14 @@ Settings ReadSettings(const ParameterSet& p) {
   s.supersample = static_cast<int>(p.GetInt("supersample"));
   s.frame_timeout_s = p.GetDouble("frame_timeout_s");
   s.max_consecutive_losses = p.GetInt("max_consecutive_losses");
-  s.measured_interval = p.GetString("frame_interval") == "measured";
+  s.measured_interval =
+      p.GetChoice<bool>("frame_interval", {{"measured", true}, {"nominal", false}});
   s.fpn_mask = p.GetString("fpn_mask_dir");
 
   hw::DeviceConfig& d = s.device;
-  d.transport = ParseTransport(p.GetString("transport"));
+  d.transport = p.GetChoice<hw::Transport>("transport", {{"serial", hw::Transport::kSerial},
+                                                         {"gpio", hw::Transport::kGpio},
+                                                         {"emulated", hw::Transport::kEmulated}});
   d.serial_path = p.GetString("device");
   d.baud = static_cast<int>(p.GetInt("baud"));
   d.answer_timeout_s = p.GetDouble("connect_timeout_s");
@@ -68,10 +63,10 @@ Settings ReadSettings(const ParameterSet& p) {
     }
   }
 
-  const std::string& display = p.GetString("display");
-  s.display = display == "x11"    ? Settings::Display::kX11
-              : display == "none" ? Settings::Display::kNone
-                                  : Settings::Display::kOffscreen;
+  s.display =
+      p.GetChoice<Settings::Display>("display", {{"x11", Settings::Display::kX11},
+                                                 {"none", Settings::Display::kNone},
+                                                 {"offscreen", Settings::Display::kOffscreen}});
   if (d.transport == hw::Transport::kEmulated && s.display == Settings::Display::kNone) {
     throw ParameterError("display",
                          "expected offscreen or x11 with transport emulated (the emulated chip "

@@ -78,7 +78,7 @@ class HoverControllerPlugin final : public beeloop::IController {
     beeloop::control::ActuatorLimits limits;
     limits.thrust_max_weight_multiple = p.GetDouble("thrust_max_weight_multiple");
     limits.torque_max_Nm = p.GetDouble("torque_max_Nm");
-    if (p.GetString("design") == "pole_placement") {
+    if (p.GetChoice<bool>("design", {{"pole_placement", true}, {"lqr", false}})) {
       const auto& re = p.GetDoubleList("poles_real");
       const auto& im = p.GetDoubleList("poles_imag");
       if (re.size() != 6 || im.size() != 6) {
@@ -113,7 +113,7 @@ class HoverControllerPlugin final : public beeloop::IController {
         throw beeloop::ParameterError("lqr_q_diag", e.what());
       }
     }
-    calibrate_ = p.GetString("flow_gain") == "calibrate";
+    calibrate_ = p.GetChoice<bool>("flow_gain", {{"calibrate", true}, {"config", false}});
     derotate_ = p.GetBool("derotate_flow");
     estimator_config_.rotation_u_px_per_rad = 0;
     estimator_config_.rotation_v_px_per_rad = 0;

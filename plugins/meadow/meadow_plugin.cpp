@@ -67,20 +67,24 @@ class MeadowPlugin final : public beeloop::IEnvironment {
     }
     env::RendererOptions options;
     const std::string& backend = p.GetString("backend");
-    options.backend = backend == "device"        ? env::Backend::kDevice
-                      : backend == "surfaceless" ? env::Backend::kSurfaceless
-                                                 : env::Backend::kAuto;
+    options.backend =
+        p.GetChoice<env::Backend>("backend", {{"auto", env::Backend::kAuto},
+                                              {"device", env::Backend::kDevice},
+                                              {"surfaceless", env::Backend::kSurfaceless}});
     const std::string& down = p.GetString("downsample");
-    options.downsample = down == "gpu"   ? env::Downsample::kGpu
-                         : down == "cpu" ? env::Downsample::kCpu
-                                         : env::Downsample::kAuto;
+    options.downsample =
+        p.GetChoice<env::Downsample>("downsample", {{"auto", env::Downsample::kAuto},
+                                                    {"gpu", env::Downsample::kGpu},
+                                                    {"cpu", env::Downsample::kCpu}});
+    // Checked before a context is made or the scene drawn into it.
+    const env::PixelIntegration integration = p.GetChoice<env::PixelIntegration>(
+        "pixel_integration", {{"supersample", env::PixelIntegration::kSupersample},
+                              {"multisample", env::PixelIntegration::kMultisample}});
     // One context per component, created once: a sweep reuses it across runs.
     if (!renderer_ || backend != backend_name_ || down != downsample_name_) {
-      try {
-        renderer_ = env::Renderer::Create(options);
-      } catch (const std::exception& e) {
-        throw beeloop::ParameterError("backend", e.what());
-      }
+      // No OpenGL context (no EGL, no GPU behind backend: device) is a failure
+      // of this machine, not of the configuration: the run fails (exit 1).
+      renderer_ = env::Renderer::Create(options);
       backend_name_ = backend;
       downsample_name_ = down;
       std::fprintf(stderr, "meadow: renderer %s\n", renderer_->Description().c_str());
@@ -92,9 +96,7 @@ class MeadowPlugin final : public beeloop::IEnvironment {
       // like the scene file itself; GL failures stay errors of the machine.
       throw beeloop::ParameterError("scene", scene_path.string() + ": " + e.what());
     }
-    integration_ = p.GetString("pixel_integration") == "multisample"
-                       ? env::PixelIntegration::kMultisample
-                       : env::PixelIntegration::kSupersample;
+    integration_ = integration;
     scene_path_ = scene_path.string();
   }
   beeloop::Wind DoWindAt(double t_s, const beeloop::BodyState&) override {

@@ -56,11 +56,16 @@ class PlanarBodyPlugin final : public beeloop::IPlant {
     b.air_density_kgpm3 = p.GetDouble("air_density_kgpm3");
     b.drag_coefficient = p.GetDouble("drag_coefficient");
     b.area_m2 = p.GetDouble("area_cm2") * 1e-4;
-    b.drag_model = p.GetString("drag_model") == "paper"
-                       ? beeloop::physics::DragModel::kPaperSuperposition
-                       : beeloop::physics::DragModel::kRelativeVelocity;
+    using beeloop::physics::DragModel;
+    b.drag_model = p.GetChoice<DragModel>(
+        "drag_model",
+        {{"paper", DragModel::kPaperSuperposition}, {"relative", DragModel::kRelativeVelocity}});
     model_ = std::make_unique<beeloop::physics::BodyModel>(b);
-    integrator_ = beeloop::physics::IntegratorFromString(p.GetString("integrator"));
+    using beeloop::physics::Integrator;
+    integrator_ = p.GetChoice<Integrator>("integrator",
+                                          {{"euler", Integrator::kEuler},
+                                           {"semi_implicit_euler", Integrator::kSemiImplicitEuler},
+                                           {"rk4", Integrator::kRk4}});
     initial_ = {};
     initial_.x_world_m = p.GetDouble("initial_x_m");
     initial_.z_world_m = p.GetDouble("initial_z_m");

@@ -2,8 +2,11 @@
 /// Validated parameter values handed to a component's Configure.
 
 #include <cstdint>
+#include <initializer_list>
 #include <map>
 #include <string>
+#include <string_view>
+#include <utility>
 #include <variant>
 #include <vector>
 
@@ -37,6 +40,22 @@ class ParameterSet {
   [[nodiscard]] double GetDouble(const std::string& key) const;
   [[nodiscard]] const std::string& GetString(const std::string& key) const;
   [[nodiscard]] const std::vector<double>& GetDoubleList(const std::string& key) const;
+
+  /// A string parameter declared with `choices`, as its enumerator. A value
+  /// outside `choices` (possible in a set made by hand, not by the framework)
+  /// is a ParameterError that lists the allowed values, never a silent default.
+  template <typename Enum>
+  [[nodiscard]] Enum GetChoice(
+      const std::string& key,
+      std::initializer_list<std::pair<std::string_view, Enum>> choices) const {
+    const std::string& value = GetString(key);
+    std::string allowed;
+    for (const auto& [name, e] : choices) {
+      if (name == value) return e;
+      allowed += (allowed.empty() ? "" : ", ") + std::string(name);
+    }
+    throw ParameterError(key, "expected one of " + allowed + ", found '" + value + "'");
+  }
 
   [[nodiscard]] const std::map<std::string, ParamValue>& values() const { return values_; }
 

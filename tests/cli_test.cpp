@@ -136,6 +136,20 @@ TEST_F(CliTest, FlowRejectsBadInputWithExitCodeTwo) {
   }
 }
 
+// A value the schema admits but the model refuses is blamed on its own key.
+TEST_F(CliTest, AModelsRefusalNamesTheParameterItCameFrom) {
+  for (const auto& [set, key] :
+       {std::pair<std::string, std::string>{"sensor.bin_rows=3", "bin_rows"},
+        {"sensor.bin_cols=8 --set sensor.resolution_px=36", "bin_cols"},
+        {"controller.gain_v_px_per_s_per_mps=0", "gain_v_px_per_s_per_mps"},
+        {"controller.gain_u_px_per_s_per_mps=0", "gain_u_px_per_s_per_mps"}}) {
+    SCOPED_TRACE(set);
+    const CommandResult r = Run("validate configs/hover.yaml --set " + set);
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_THAT(r.output, HasSubstr("rejected parameter '" + key + "'"));
+  }
+}
+
 // A machine without EGL cannot render: a failed run (exit 1) naming what was
 // tried, not bad input. glvnd finds no EGL vendor through this variable.
 TEST_F(CliTest, NoOpenGlContextIsAFailedRunNotBadInput) {

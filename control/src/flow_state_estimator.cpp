@@ -7,11 +7,13 @@
 namespace beeloop::control {
 namespace {
 
+/// `what` is "FIELD: expected ...": FIELD goes into the error for the caller.
 void Require(bool ok, const char* what, double found) {
   if (!ok) {
     std::ostringstream message;
     message << "FlowStateEstimatorConfig." << what << ", found " << found;
-    throw std::invalid_argument(message.str());
+    const std::string text(what);
+    throw InvalidConfigField(text.substr(0, text.find(':')), message.str());
   }
 }
 

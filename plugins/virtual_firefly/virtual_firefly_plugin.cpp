@@ -26,9 +26,9 @@ constexpr beeloop::ParamSpec kOwnParams[] = {
      "Pixel integration: rendered samples per pixel along each axis (2: 0.35 ms per 64 px frame "
      "on llvmpipe, 4: 0.94 ms; docs/environment.md)"},
     {"bin_rows", beeloop::ParamType::kInt, "px", "1", 1, 8, nullptr,
-     "Superpixel binning M (1, 2, 4, 8)"},
+     "Superpixel binning M: 1, 2, 4 or 8 (the chip's binning network; the model refuses 3, 5-7)"},
     {"bin_cols", beeloop::ParamType::kInt, "px", "1", 1, 8, nullptr,
-     "Superpixel binning N (1, 2, 4, 8)"},
+     "Superpixel binning N: 1, 2, 4 or 8 (as bin_rows)"},
     {"lut", beeloop::ParamType::kString, "", "\"\"", kNaN, kNaN, nullptr,
      "Intensity LUT file; empty = the synthetic default built with beeloop"},
     {"fpn_offset_sigma_codes", beeloop::ParamType::kDouble, "ADC codes", "0", 0, 64, nullptr,
@@ -69,8 +69,13 @@ class VirtualFireflyPlugin final : public beeloop::ISensor {
     }
     try {
       model_ = std::make_unique<sensors::FireflyModel>(lut_, config_);  // validates the config
-    } catch (const std::invalid_argument& e) {
-      throw beeloop::ParameterError("resolution_px", e.what());
+    } catch (const sensors::InvalidConfigField& e) {
+      // The model's field names, as this plugin's parameters spell them.
+      const std::string& f = e.field();
+      throw beeloop::ParameterError(f == "square_resolution_px" ? "resolution_px"
+                                    : f == "field_of_view_deg"  ? "fov_deg"
+                                                                : f,
+                                    e.what());
     }
   }
   void DoStart() override {

@@ -18,7 +18,7 @@ constexpr std::uint64_t kTemporalStream = 3;
 [[noreturn]] void BadConfig(const std::string& field, const std::string& expected, double found) {
   std::ostringstream s;
   s << "FireflyConfig." << field << ": expected " << expected << ", got " << found;
-  throw std::invalid_argument(s.str());
+  throw InvalidConfigField(field, s.str());
 }
 
 void CheckBinning(const char* field, int value) {
@@ -60,7 +60,8 @@ FireflyModel::FireflyModel(std::shared_ptr<const IntensityLut> lut, const Firefl
       std::ostringstream s;
       s << "FireflyConfig: expected square_resolution_px divisible by bin_rows and bin_cols, got "
         << input_width_px_ << " with binning " << config_.bin_rows << "x" << config_.bin_cols;
-      throw std::invalid_argument(s.str());
+      throw InvalidConfigField(input_width_px_ % config_.bin_cols != 0 ? "bin_cols" : "bin_rows",
+                               s.str());
     }
   } else {
     BadConfig("array_mode", "kChip or kSquare", static_cast<int>(config_.array_mode));

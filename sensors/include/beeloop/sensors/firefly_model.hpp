@@ -5,6 +5,9 @@
 
 #include <cstdint>
 #include <memory>
+#include <stdexcept>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "beeloop/core/image.hpp"
@@ -46,6 +49,18 @@ struct FireflyConfig {
   double temporal_noise_sigma_codes = 0.0;
   /// Seed of the three noise streams (offset, gain, temporal).
   std::uint64_t noise_seed = 0;
+};
+
+/// A configuration value the sensor model refuses. field() names the member of
+/// the config struct, so that a plugin blames the parameter it came from.
+class InvalidConfigField : public std::invalid_argument {
+ public:
+  InvalidConfigField(std::string field, const std::string& what)
+      : std::invalid_argument(what), field_(std::move(field)) {}
+  [[nodiscard]] const std::string& field() const { return field_; }
+
+ private:
+  std::string field_;
 };
 
 /// The sensor pipeline: RGB -> LUT (1/256 code) -> fixed-pattern noise ->

@@ -114,16 +114,18 @@ void IEnvironment::Render(const CameraSpec& camera, const Pose& pose, Image* rgb
         "got {}x{} px, supersample {}, fov {} deg",
         camera.width_px, camera.height_px, camera.supersample, camera.fov_deg));
   }
+  // The output check is inside the try: a plugin that breaks its contract is
+  // in the error state like one that throws.
   try {
     DoRender(camera, pose, rgb_out);
+    if (rgb_out->width() != camera.width_px || rgb_out->height() != camera.height_px ||
+        rgb_out->channels() != 3) {
+      throw Error(fmt::format("{}: Render returned a {}x{}x{} image, expected {}x{}x3", name(),
+                              rgb_out->width(), rgb_out->height(), rgb_out->channels(),
+                              camera.width_px, camera.height_px));
+    }
   } catch (...) {
     Fail();
-  }
-  if (rgb_out->width() != camera.width_px || rgb_out->height() != camera.height_px ||
-      rgb_out->channels() != 3) {
-    throw Error(fmt::format("{}: Render returned a {}x{}x{} image, expected {}x{}x3", name(),
-                            rgb_out->width(), rgb_out->height(), rgb_out->channels(),
-                            camera.width_px, camera.height_px));
   }
 }
 
@@ -135,11 +137,11 @@ void ISensor::Capture(double time_s, const Pose& pose, IEnvironment& environment
   frame->fresh = true;
   try {
     DoCapture(time_s, pose, environment, frame);
+    if (frame->image.channels() != 1 || frame->image.empty()) {
+      throw Error(fmt::format("{}: Capture returned no 1-channel image", name()));
+    }
   } catch (...) {
     Fail();
-  }
-  if (frame->image.channels() != 1 || frame->image.empty()) {
-    throw Error(fmt::format("{}: Capture returned no 1-channel image", name()));
   }
   frame->time_s = time_s;
 }

@@ -11,6 +11,7 @@
 #include <set>
 #include <sstream>
 
+#include "beeloop/core/environment.hpp"
 #include "beeloop/core/flow.hpp"
 #include "beeloop/core/sensor.hpp"
 
@@ -259,6 +260,41 @@ TEST(PluginLoaderTest, ClassIndexOfEveryBundledLibraryMatchesItsDescriptor) {
     const ClassInfo& info = lazy.Find(entry.substr(0, slash), entry.substr(slash + 1));
     EXPECT_EQ(info.slot + "/" + info.name, entry);
   }
+}
+
+/// A world that renders the wrong size and a sensor that returns no image:
+/// each breaks its interface's output contract.
+class WrongSizeWorld final : public IEnvironment {
+  void DoConfigure(const ParameterSet&) override {}
+  Wind DoWindAt(double, const BodyState&) override { return {}; }
+  void DoRender(const CameraSpec&, const Pose&, Image* rgb) override { *rgb = Image(2, 2, 3); }
+};
+class EmptySensor final : public ISensor {
+  void DoConfigure(const ParameterSet&) override {}
+  CameraSpec DoCamera() const override { return {}; }
+  void DoCapture(double, const Pose&, IEnvironment&, SensorFrame*) override {}
+};
+
+TEST(ComponentTest, BrokenOutputContractsPutTheComponentInItsErrorState) {
+  RunContext ctx;
+  ctx.loop_period_s = 0.01;
+  ctx.plant_step_s = 0.001;
+  WrongSizeWorld world;
+  world.Configure(ParameterSet{});
+  world.Start(ctx);
+  EmptySensor sensor;
+  sensor.Configure(ParameterSet{});
+  sensor.Start(ctx);
+  CameraSpec camera;
+  camera.width_px = 8;
+  camera.height_px = 8;
+  camera.fov_deg = 90;
+  Image rgb;
+  EXPECT_THROW(world.Render(camera, Pose{}, &rgb), Error);
+  EXPECT_EQ(world.state(), LifecycleState::kError);
+  SensorFrame frame;
+  EXPECT_THROW(sensor.Capture(0, Pose{}, world, &frame), Error);
+  EXPECT_EQ(sensor.state(), LifecycleState::kError);
 }
 
 TEST(ComponentTest, LifecycleOrderIsEnforced) {

@@ -212,6 +212,22 @@ TEST_F(CliTest, RenderWritesWhatTheBeeSees) {
   EXPECT_GT(stddev[0], 5.0);  // textured, not blank
 }
 
+// Without --pose, the view is the one the run starts from: the same pixels as
+// --pose at the plant's configured initial position.
+TEST_F(CliTest, RenderWithoutAPoseShowsTheStartPose) {
+  CommandResult r =
+      Run(fmt::format("render configs/hover.yaml --set plant.initial_x_m=0.25 "
+                      "--set plant.initial_z_m=0.75 -o '{}'",
+                      (dir_ / "start").string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("(the plant's start)"));
+  r = Run(fmt::format("render configs/hover.yaml --pose 0.25,0.75,0 -o '{}'",
+                      (dir_ / "given").string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(beeloop::test_utilities::ReadFile(dir_ / "start" / "sensor_000.png"),
+            beeloop::test_utilities::ReadFile(dir_ / "given" / "sensor_000.png"));
+}
+
 TEST_F(CliTest, PluginsListsEverySlotAndDescribes) {
   CommandResult r = Run("plugins");
   ASSERT_EQ(r.exit_code, 0);

@@ -313,12 +313,26 @@ int RenderCommand(const std::string& config_path, const std::vector<std::string>
   beeloop::ConfigureSlot(*env, config, "environment");
   beeloop::ConfigureSlot(*sensor, config, "sensor");
   beeloop::RunContext ctx;
+  ctx.loop_period_s = 1.0 / config.run.GetDouble("loop_rate_hz");
+  ctx.plant_step_s = 1.0 / config.run.GetDouble("plant_rate_hz");
+  std::vector<std::string> texts = poses;
+  if (parsed.empty()) {
+    // No --pose: where the run starts, the plant's configured initial pose.
+    auto plant = loader.Create<beeloop::IPlant>(config.slots.at("plant").plugin);
+    beeloop::ConfigureSlot(*plant, config, "plant");
+    plant->Start(ctx);
+    const beeloop::Pose start = plant->SensorPose();
+    plant->Stop();
+    parsed.push_back({start.x_world_m, start.z_world_m, start.psi_rad});
+    texts.push_back(fmt::format("{},{},{} (the plant's start)", start.x_world_m, start.z_world_m,
+                                start.psi_rad));
+  }
   env->Start(ctx);
   sensor->Start(ctx);
   fs::create_directories(out_dir);
   int index = 0;
-  for (std::size_t i = 0; i < poses.size(); ++i) {
-    const std::string& text = poses[i];
+  for (std::size_t i = 0; i < parsed.size(); ++i) {
+    const std::string& text = texts[i];
     const auto& v = parsed[i];
     beeloop::Pose pose{v[0], 0, v[1], v[2]};
     beeloop::Image rgb;
@@ -443,7 +457,8 @@ int main(int argc, char** argv) {
       app.add_subcommand("render", "Write what the bee sees (RGB and sensor PNG) at poses");
   render->add_option("config", config_path, "Configuration file (its environment and sensor)")
       ->required();
-  render->add_option("--pose", poses, "X,Z,PSI in m, m, rad (repeatable)")->required();
+  render->add_option("--pose", poses,
+                     "X,Z,PSI in m, m, rad (repeatable; default: the plant's start pose)");
   render->add_option("-o,--output", render_out, "Output folder");
   render->add_option("--set", overrides, "Override a setting: SECTION.KEY=VALUE (repeatable)");
 

@@ -9,7 +9,7 @@
 ///   environment: {plugin: meadow, ...parameters...}
 ///   sensor:      {plugin: virtual_firefly, resolution_px: 64, fov_deg: 90}
 ///   flow:        {plugin: lucas_kanade}
-///   controller:  {plugin: hover_pole_placement}
+///   controller:  {plugin: hover_controller, design: pole_placement}
 ///   plant:       {plugin: planar_body}
 ///
 /// Parsing is strict: unknown keys, missing required keys, wrong types and

@@ -240,7 +240,11 @@ std::uint64_t MappedBytes() {
   const rlimit cpu{limits.max_parse_seconds, limits.max_parse_seconds + 1};
   setrlimit(RLIMIT_CPU, &cpu);
   const std::uint64_t mapped = MappedBytes();
-  if (mapped < std::numeric_limits<rlim_t>::max() - limits.max_parse_memory_bytes) {
+  // Under AddressSanitizer an address-space limit does not bound the parse:
+  // ASan's allocator, out of address space, hangs in its own report instead
+  // of failing the allocation. Sanitizer builds rely on the time limit.
+  if (kModelMemoryLimitEnforced &&
+      mapped < std::numeric_limits<rlim_t>::max() - limits.max_parse_memory_bytes) {
     const rlimit as{mapped + limits.max_parse_memory_bytes, mapped + limits.max_parse_memory_bytes};
     setrlimit(RLIMIT_AS, &as);
   }

@@ -131,11 +131,14 @@ TEST(ModelHardeningTest, LimitsAreEnforcedWithTheLimitNamed) {
     faces.push_back({base, base + 2, base + 1});
   }
   const auto big = Write("big.ply", BinaryPly(vertices, faces));
+  EXPECT_EQ(LoadModelMesh(big).TriangleCount(), 200000u);  // fine with the default limits
+  if (!kModelMemoryLimitEnforced) {
+    GTEST_SKIP() << "the parse's memory limit is not enforced under AddressSanitizer";
+  }
   ModelLimits tight_memory;
   tight_memory.max_parse_memory_bytes = 1 << 20;
   EXPECT_THAT([&] { (void)LoadModelMesh(big, tight_memory); },
               ThrowsMessage<SceneError>(AllOf(HasSubstr("big.ply"), HasSubstr("memory limit"))));
-  EXPECT_EQ(LoadModelMesh(big).TriangleCount(), 200000u);  // fine with the default limits
 }
 
 TEST(ModelHardeningTest, NonFiniteVerticesAreRejected) {

@@ -11,7 +11,24 @@
 
 #include "beeloop/environment/scene.hpp"
 
+#if defined(__SANITIZE_ADDRESS__)
+#define BEELOOP_MODEL_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define BEELOOP_MODEL_ASAN 1
+#endif
+#endif
+
 namespace beeloop::environment {
+
+/// Whether ModelLimits::max_parse_memory_bytes is enforced (an RLIMIT_AS on
+/// the parsing child): not under AddressSanitizer, whose allocator cannot
+/// work under an address-space limit (see model_loader.cpp).
+#if defined(BEELOOP_MODEL_ASAN)
+inline constexpr bool kModelMemoryLimitEnforced = false;
+#else
+inline constexpr bool kModelMemoryLimitEnforced = true;
+#endif
 
 /// Triangles of one model file in model coordinates, all meshes merged.
 struct MeshData {

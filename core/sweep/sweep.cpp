@@ -139,7 +139,10 @@ SweepSpec LoadSweepFile(const fs::path& file) {
     Fail(file, base, "base: expected the path of a run configuration, found " + Kind(base));
   }
   spec.base = fs::absolute(file).parent_path() / base.Scalar();
-  if (fs::is_directory(spec.base)) {
+  // The error_code forms: a name the system refuses (too long, say) is bad
+  // input said by NotARegularFile below, not a filesystem_error thrown here.
+  std::error_code ec;
+  if (fs::is_directory(spec.base, ec)) {
     Fail(file, base,
          fmt::format("base: {} is a directory; expected a run configuration file",
                      EchoText(spec.base.string())));
@@ -147,7 +150,10 @@ SweepSpec LoadSweepFile(const fs::path& file) {
   if (const auto problem = NotARegularFile(spec.base)) {
     Fail(file, base, fmt::format("base: {}: {}", *problem, EchoText(spec.base.string())));
   }
-  spec.base = fs::weakly_canonical(spec.base);
+  spec.base = fs::weakly_canonical(spec.base, ec);
+  if (ec) {
+    Fail(file, base, fmt::format("base: {}: {}", ec.message(), EchoText(spec.base.string())));
+  }
 
   std::set<std::string> fixed_keys;
   if (set_o) {

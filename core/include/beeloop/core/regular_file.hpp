@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <system_error>
 
 namespace beeloop {
 
@@ -17,7 +18,10 @@ namespace beeloop {
   namespace fs = std::filesystem;
   std::error_code ec;
   const fs::file_status st = fs::status(path, ec);
-  if (ec || !fs::exists(st)) return std::string("no such file");
+  if (ec && ec != std::errc::no_such_file_or_directory) {
+    return "cannot look it up: " + ec.message();  // a name too long, a folder not searchable
+  }
+  if (!fs::exists(st)) return std::string("no such file");
   if (fs::is_regular_file(st)) return std::nullopt;
   if (fs::is_directory(st)) return std::string("expected a file, found a directory");
   if (fs::is_fifo(st)) {

@@ -63,8 +63,11 @@ for target in "${targets[@]}"; do
   seed "$target"
   mkdir -p "$findings/$target" "$work/tmp/$target"
   log="$work/$target.log"
+  # A fixed seed (BEELOOP_FUZZ_SEED, default 1): CI explores the same mutations
+  # each time, so a finding is there on every run, not by chance on one; set
+  # another seed, or 0 for a random one, to explore elsewhere (docs/fuzzing.md).
   options=(-max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1
-           -artifact_prefix="$findings/$target/")
+           -seed="${BEELOOP_FUZZ_SEED:-1}" -artifact_prefix="$findings/$target/")
   case "$target" in
     config | sweep | scene) options+=(-dict="$here/yaml.dict") ;;
   esac

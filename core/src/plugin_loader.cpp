@@ -20,6 +20,7 @@
 #include <optional>
 #include <set>
 
+#include "beeloop/core/run_folder.hpp"
 #include "beeloop/core/version.hpp"
 
 namespace beeloop {
@@ -265,11 +266,6 @@ std::optional<std::vector<std::pair<std::string, std::string>>> ReadClassIndex(
     return classes;
   }
   return std::nullopt;
-}
-
-std::string SignalName(int sig) {
-  const char* abbrev = sigabbrev_np(sig);
-  return abbrev == nullptr ? fmt::format("signal {}", sig) : fmt::format("SIG{}", abbrev);
 }
 
 /// Open a library in a child process and report its classes (or why it

@@ -190,6 +190,11 @@ void RequestInterrupt(int signal_number) noexcept {
 
 int InterruptSignal() noexcept { return g_interrupt_signal.load(); }
 
+std::string SignalName(int signal_number) {
+  const char* abbrev = sigabbrev_np(signal_number);
+  return abbrev == nullptr ? fmt::format("signal {}", signal_number) : fmt::format("SIG{}", abbrev);
+}
+
 void InstallInterruptHandlers() {
   struct sigaction action {};
   action.sa_handler = &OnInterruptSignal;

@@ -46,11 +46,6 @@ void SleepUntil(double deadline_s) {
 /// Thrown inside a run when a signal asked it to end (caught by Run).
 struct Interrupted {};
 
-std::string SignalText(int signal_number) {
-  const char* abbrev = sigabbrev_np(signal_number);
-  return abbrev == nullptr ? fmt::format("signal {}", signal_number) : fmt::format("SIG{}", abbrev);
-}
-
 /// A component's details: text as a string, values as a flat list or, when rows x cols
 /// matches, as a list of rows.
 void WriteMetadata(detail::JsonWriter& json, const std::vector<MetadataEntry>& entries) {
@@ -570,7 +565,7 @@ RunResult Simulation::Run(const Progress& progress) {
                                           : ToString(status);
   m.status_message = !failure.empty() ? failure
                      : interrupted_by != 0
-                         ? fmt::format("{} received at t = {:.6g} s", SignalText(interrupted_by),
+                         ? fmt::format("{} received at t = {:.6g} s", SignalName(interrupted_by),
                                        result.virtual_time_s)
                          : plant_->StatusMessage();
   result.interrupt_signal = interrupted_by;

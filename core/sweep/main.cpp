@@ -487,10 +487,7 @@ int Sweep(const Options& o) {
       std::cerr << fmt::format(
           "beeloop sweep: {} received: waiting for {} running point(s) to "
           "stop, {} not started\n",
-          sig == SIGINT    ? "SIGINT"
-          : sig == SIGTERM ? "SIGTERM"
-                           : "signal",
-          running.size(), todo.size() - next);
+          beeloop::SignalName(sig), running.size(), todo.size() - next);
     }
     while (forwarded == 0 && next < todo.size() && running.size() < jobs) {
       const Point& p = points[todo[next++]];

@@ -58,6 +58,8 @@ void RequestInterrupt(int signal_number) noexcept;
 /// Install handlers for SIGINT, SIGTERM and SIGHUP that call RequestInterrupt.
 /// Each handler is one-shot: a second Ctrl-C ends the process at once.
 void InstallInterruptHandlers();
+/// "SIGINT", "SIGTERM", ... (or "signal N" for one without a name), for messages.
+[[nodiscard]] std::string SignalName(int signal_number);
 /// Exit status for a run ended by `signal_number`: 128 + the signal (130 for
 /// SIGINT, 143 for SIGTERM, 129 for SIGHUP), the shell's convention.
 [[nodiscard]] inline int InterruptExitCode(int signal_number) { return 128 + signal_number; }

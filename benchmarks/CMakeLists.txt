@@ -11,3 +11,9 @@ if(TARGET beeloop_environment AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/render_ben
   target_compile_options(render_benchmark PRIVATE ${BEELOOP_WARNING_FLAGS})
   target_link_libraries(render_benchmark PRIVATE beeloop::environment benchmark::benchmark)
 endif()
+if(TARGET beeloop_core AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/replay_benchmark.cpp")
+  # Any flow plugin on a run's recorded frames (frames.bfl), through the plugin interface.
+  add_executable(replay_benchmark replay_benchmark.cpp)
+  target_compile_options(replay_benchmark PRIVATE ${BEELOOP_WARNING_FLAGS})
+  target_link_libraries(replay_benchmark PRIVATE beeloop::core fmt::fmt benchmark::benchmark)
+endif()

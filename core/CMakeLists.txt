@@ -5,7 +5,8 @@ configure_file(version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/include/beeloop/core/v
 beeloop_add_library(NAME core
   SOURCES src/parameters.cpp src/component.cpp src/plugin_loader.cpp src/config.cpp
           src/atomic_file.cpp src/simulation.cpp src/json_writer.cpp src/timeseries_writer.cpp src/run_folder.cpp
-          src/image_header.cpp
+          src/image_header.cpp src/recording.cpp src/run_recorder.cpp src/frame_log.cpp
+          src/replay.cpp
   DEPS Threads::Threads ${CMAKE_DL_LIBS}
   PRIVATE_DEPS yaml-cpp fmt::fmt)
 target_include_directories(beeloop_core PUBLIC
@@ -20,6 +21,12 @@ install(FILES python/beeloop_plot.py DESTINATION ${CMAKE_INSTALL_DATADIR}/beeloo
 configure_file(python/beeloop_compare.py ${PROJECT_BINARY_DIR}/share/beeloop/python/beeloop_compare.py
                COPYONLY)
 install(FILES python/beeloop_compare.py DESTINATION ${CMAKE_INSTALL_DATADIR}/beeloop/python)
+# The column names both scripts use (generated: `beeloop columns --python`), and
+# the reader of recorded frames (frames.bfl).
+foreach(module IN ITEMS beeloop_columns.py beeloop_frames.py)
+  configure_file(python/${module} ${PROJECT_BINARY_DIR}/share/beeloop/python/${module} COPYONLY)
+  install(FILES python/${module} DESTINATION ${CMAKE_INSTALL_DATADIR}/beeloop/python)
+endforeach()
 
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 add_executable(beeloop cli/main.cpp cli/compare.cpp)

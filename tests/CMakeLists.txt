@@ -47,6 +47,16 @@ if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET h
     add_dependencies(plugin_contract_test centeye_firefly)
   endif()
 
+  beeloop_add_test(NAME replay_test SOURCES replay_test.cpp DEPS beeloop::core fmt::fmt)
+  target_compile_definitions(replay_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
+  add_dependencies(replay_test beeloop flow_plugins meadow virtual_firefly hover_controller
+                   planar_body)
+  if(TARGET replay_benchmark)
+    target_compile_definitions(replay_test PRIVATE
+                               BEELOOP_REPLAY_BENCHMARK="$<TARGET_FILE:replay_benchmark>")
+    add_dependencies(replay_test replay_benchmark)
+  endif()
+
   beeloop_add_test(NAME run_folder_test SOURCES run_folder_test.cpp DEPS beeloop::core fmt::fmt)
   target_compile_definitions(run_folder_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
   add_dependencies(run_folder_test beeloop flow_plugins meadow virtual_firefly hover_controller

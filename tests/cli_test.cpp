@@ -264,6 +264,37 @@ TEST_F(CliTest, CalibrateIsDispatchedToTheSensorsTool) {
   EXPECT_THAT(r.output, HasSubstr("build-lut"));
 }
 
+TEST_F(CliTest, TimeSeriesColumnTableAndPythonNamesAreGeneratedFromTheOneList) {
+  const CommandResult md = Run("columns");
+  ASSERT_EQ(md.exit_code, 0) << md.output;
+  EXPECT_THAT(md.output, HasSubstr("| `applied_torque_Nm` |"));
+  const std::string doc = beeloop::test_utilities::ReadFile("docs/recording.md");
+  const std::string begin = "<!-- begin generated: beeloop columns -->\n";
+  const auto from = doc.find(begin);
+  const auto to = doc.find("<!-- end generated: beeloop columns -->");
+  ASSERT_NE(from, std::string::npos);
+  ASSERT_NE(to, std::string::npos);
+  EXPECT_EQ(doc.substr(from + begin.size(), to - from - begin.size()), md.output)
+      << "docs/recording.md's column table is stale: paste `beeloop columns` between its markers";
+  const CommandResult py = Run("columns --python");
+  ASSERT_EQ(py.exit_code, 0) << py.output;
+  EXPECT_EQ(beeloop::test_utilities::ReadFile("core/python/beeloop_columns.py"), py.output)
+      << "run `beeloop columns --python > core/python/beeloop_columns.py`";
+  // The Python module names every column of a real run's header, in order.
+  const CommandResult header = beeloop::test_utilities::RunCommand(
+      "python3",
+      "-c 'import sys; sys.path.insert(0, \"core/python\"); import beeloop_columns as "
+      "c; print(\",\".join(c.NAMES))'");
+  ASSERT_EQ(header.exit_code, 0) << header.output;
+  ASSERT_EQ(Run(fmt::format("run configs/hover.yaml --set run.duration_s=0.05 --set run.plot=false "
+                            "-q -o '{}'",
+                            (dir_ / "cols").string()))
+                .exit_code,
+            0);
+  const std::string csv = beeloop::test_utilities::ReadFile(dir_ / "cols" / "timeseries.csv");
+  EXPECT_EQ(header.output, csv.substr(0, csv.find('\n') + 1));
+}
+
 TEST_F(CliTest, ConfigurationReferenceInDocsIsUpToDate) {
   const fs::path fresh = dir_ / "configuration.md";
   ASSERT_EQ(Run(fmt::format("plugins --reference-out '{}'", fresh.string())).exit_code, 0);

@@ -28,7 +28,9 @@
 #include "beeloop/core/flow.hpp"
 #include "beeloop/core/image_header.hpp"
 #include "beeloop/core/plugin_loader.hpp"
+#include "beeloop/core/recording.hpp"
 #include "beeloop/core/regular_file.hpp"
+#include "beeloop/core/replay.hpp"
 #include "beeloop/core/run_folder.hpp"
 #include "beeloop/core/sensor.hpp"
 #include "beeloop/core/simulation.hpp"
@@ -45,6 +47,29 @@ using beeloop::cli::kExitBadInput;
 using beeloop::cli::kExitFailed;
 using beeloop::cli::kExitOk;
 using beeloop::cli::SelfDirectory;
+
+/// `beeloop replay`: flow (and controller) on a run's recorded frames.
+int ReplayCommand(const std::string& run_dir, const std::vector<std::string>& overrides,
+                  bool controller, const std::string& output_dir) {
+  PluginLoader loader;
+  beeloop::ReplayOptions options;
+  options.run_dir = run_dir;
+  options.overrides = overrides;
+  options.controller = controller;
+  options.output_dir = output_dir;
+  const beeloop::ReplayResult r = beeloop::Replay(options, loader);
+  std::cout << fmt::format(
+      "replayed {} on {} ticks ({} fresh frames) of {}\n"
+      "  flow step {:.1f} us mean; largest difference from the recorded flow {:.6g} px/s\n",
+      r.flow_plugin, r.loop_frames, r.fresh_frames, run_dir, 1e6 * r.flow_step_mean_s,
+      r.max_flow_difference_px_per_s);
+  if (controller) {
+    std::cout << fmt::format("  largest command difference: thrust {:.6g} N, torque {:.6g} N m\n",
+                             r.max_thrust_difference_N, r.max_torque_difference_Nm);
+  }
+  std::cout << fmt::format("  written to {}\n", r.output_dir.string());
+  return kExitOk;
+}
 
 /// Redraw plot.png of a run folder with the bundled matplotlib script.
 int Plot(const fs::path& run_dir) {
@@ -308,9 +333,10 @@ int RenderCommand(const std::string& config_path, const std::vector<std::string>
   for (const auto& text : poses) parsed.push_back(ParsePose(text));  // all checked before any work
   PluginLoader loader;
   beeloop::RunConfig config = beeloop::LoadRunConfig(config_path, overrides, loader);
-  auto env = loader.Create<beeloop::IEnvironment>(config.slots.at("environment").plugin);
+  auto env =
+      loader.Create<beeloop::IEnvironment>(config.slots.at(beeloop::IEnvironment::kSlot).plugin);
   auto sensor = loader.Create<beeloop::ISensor>(config.slots.at("sensor").plugin);
-  beeloop::ConfigureSlot(*env, config, "environment");
+  beeloop::ConfigureSlot(*env, config, beeloop::IEnvironment::kSlot);
   beeloop::ConfigureSlot(*sensor, config, "sensor");
   beeloop::RunContext ctx;
   ctx.loop_period_s = 1.0 / config.run.GetDouble("loop_rate_hz");
@@ -464,6 +490,24 @@ int main(int argc, char** argv) {
 
   std::vector<std::string> compare_dirs, compare_labels;
   std::string compare_png, compare_csv;
+  std::string replay_run, replay_out;
+  bool replay_controller = false;
+  auto* replay = app.add_subcommand(
+      "replay", "Run a flow plugin (and controller) on a run's recorded frames (frames.bfl)");
+  replay->add_option("run_dir", replay_run, "Run folder recorded with run.record_frames: true")
+      ->required();
+  replay->add_option("--set", overrides,
+                     "Change the run's configuration: SECTION.KEY=VALUE, e.g. flow.plugin=NAME");
+  replay->add_flag("--controller", replay_controller,
+                   "Also run the controller on the replayed flow (its commands beside the run's)");
+  replay->add_option("-o,--output", replay_out, "Output folder (default RUN/replay-<flow plugin>)");
+
+  bool columns_python = false;
+  auto* columns = app.add_subcommand(
+      "columns", "List the columns of timeseries.csv (Markdown, or the Python names module)");
+  columns->add_flag("--python", columns_python,
+                    "Print core/python/beeloop_columns.py instead of the Markdown table");
+
   auto* compare = app.add_subcommand(
       "compare", "Compare run folders (Fig. 10): a figure and a table of metrics and differences");
   compare
@@ -499,6 +543,12 @@ int main(int argc, char** argv) {
     if (*plot) return Plot(run_dir);
     if (*flow) return FlowCommand(image_a, image_b, algorithm, flow_params, rate_hz, dense_out);
     if (*render) return RenderCommand(config_path, poses, render_out, overrides);
+    if (*replay) return ReplayCommand(replay_run, overrides, replay_controller, replay_out);
+    if (*columns) {
+      std::cout << (columns_python ? beeloop::TimeSeriesColumnsPython()
+                                   : beeloop::TimeSeriesColumnsMarkdown());
+      return kExitOk;
+    }
     if (*compare) {
       return beeloop::cli::CompareCommand(compare_dirs, compare_png, compare_csv, compare_labels);
     }

@@ -26,7 +26,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
-COLUMNS = ["t_s", "X_m", "Z_m", "Xdot_mps", "Zdot_mps", "est_Xdot_mps", "est_Zdot_mps"]
+from beeloop_columns import Column as C  # noqa: E402  (generated: beeloop columns --python)
+
+COLUMNS = [C.t_s, C.X_m, C.Z_m, C.Xdot_mps, C.Zdot_mps, C.est_Xdot_mps, C.est_Zdot_mps]
 # (metrics.json key, table heading); the heading's V is the metrics axis.
 METRICS = [
     ("max_abs_velocity_mps", "max |V'|\ntrue (m/s)"),
@@ -104,11 +106,11 @@ def main(out, runs):
     for i, (label, s, _) in enumerate(data):
         c = colours[i % len(colours)]
         # The estimates are noisy: thin and under the true curves, which stay readable.
-        for ax, v in ((ax_x, "Xdot_mps"), (ax_z, "Zdot_mps")):
-            ax.plot(s["t_s"], s["est_" + v], color=c, lw=0.7, ls="--", alpha=0.7, zorder=2)
-            ax.plot(s["t_s"], s[v], color=c, lw=1.6, zorder=3)
-        ax_tr.plot(s["X_m"], s["Z_m"], color=c, lw=1.2, label=label)
-        ax_tr.plot(s["X_m"][0], s["Z_m"][0], "o", color=c, ms=4)
+        for ax, v, v_est in ((ax_x, C.Xdot_mps, C.est_Xdot_mps), (ax_z, C.Zdot_mps, C.est_Zdot_mps)):
+            ax.plot(s[C.t_s], s[v_est], color=c, lw=0.7, ls="--", alpha=0.7, zorder=2)
+            ax.plot(s[C.t_s], s[v], color=c, lw=1.6, zorder=3)
+        ax_tr.plot(s[C.X_m], s[C.Z_m], color=c, lw=1.2, label=label)
+        ax_tr.plot(s[C.X_m][0], s[C.Z_m][0], "o", color=c, ms=4)
 
     runs_legend = [Line2D([], [], color=colours[i % len(colours)], lw=1.5, label=label)
                    for i, (label, _, _) in enumerate(data)]

@@ -20,9 +20,11 @@ except ImportError:
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from beeloop_columns import Column as C  # noqa: E402  (generated: beeloop columns --python)
 
-COLUMNS = ["t_s", "X_m", "Z_m", "Xdot_mps", "Zdot_mps", "est_X_m", "est_Z_m", "est_Xdot_mps",
-           "est_Zdot_mps", "wind_X_mps"]
+
+COLUMNS = [C.t_s, C.X_m, C.Z_m, C.Xdot_mps, C.Zdot_mps, C.est_X_m, C.est_Z_m, C.est_Xdot_mps,
+           C.est_Zdot_mps, C.wind_X_mps]
 
 
 class BadInput(Exception):
@@ -89,7 +91,7 @@ def main(run_dir):
         return 2
     metrics = read_metrics(run_dir)
 
-    t = col["t_s"]
+    t = col[C.t_s]
     fig = plt.figure(figsize=(11, 6.5), dpi=100)
     grid = fig.add_gridspec(2, 2, width_ratios=[1.6, 1])
     ax_x = fig.add_subplot(grid[0, 0])
@@ -97,22 +99,22 @@ def main(run_dir):
     ax_tr = fig.add_subplot(grid[0, 1])
     ax_txt = fig.add_subplot(grid[1, 1])
 
-    ax_x.plot(t, col["Xdot_mps"], color="tab:red", lw=1.2, label="X' true")
-    ax_x.plot(t, col["est_Xdot_mps"], color="black", lw=0.9, ls="--", label="X' flow estimate")
-    ax_x.plot(t, col["wind_X_mps"], color="tab:blue", lw=0.8, alpha=0.6, label="wind X")
+    ax_x.plot(t, col[C.Xdot_mps], color="tab:red", lw=1.2, label="X' true")
+    ax_x.plot(t, col[C.est_Xdot_mps], color="black", lw=0.9, ls="--", label="X' flow estimate")
+    ax_x.plot(t, col[C.wind_X_mps], color="tab:blue", lw=0.8, alpha=0.6, label="wind X")
     ax_x.set_ylabel("X' (m/s)")
     ax_x.legend(loc="upper right", fontsize=8)
     ax_x.grid(alpha=0.3)
-    ax_z.plot(t, col["Zdot_mps"], color="tab:red", lw=1.2, label="Z' true")
-    ax_z.plot(t, col["est_Zdot_mps"], color="black", lw=0.9, ls="--", label="Z' flow estimate")
+    ax_z.plot(t, col[C.Zdot_mps], color="tab:red", lw=1.2, label="Z' true")
+    ax_z.plot(t, col[C.est_Zdot_mps], color="black", lw=0.9, ls="--", label="Z' flow estimate")
     ax_z.set_ylabel("Z' (m/s)")
     ax_z.set_xlabel("time (s)")
     ax_z.legend(loc="upper right", fontsize=8)
     ax_z.grid(alpha=0.3)
 
-    ax_tr.plot(col["X_m"], col["Z_m"], color="tab:red", lw=1.2, label="true")
-    ax_tr.plot(col["est_X_m"], col["est_Z_m"], color="black", lw=0.9, ls="--", label="estimate")
-    ax_tr.plot(col["X_m"][0], col["Z_m"][0], "o", color="tab:green", label="start")
+    ax_tr.plot(col[C.X_m], col[C.Z_m], color="tab:red", lw=1.2, label="true")
+    ax_tr.plot(col[C.est_X_m], col[C.est_Z_m], color="black", lw=0.9, ls="--", label="estimate")
+    ax_tr.plot(col[C.X_m][0], col[C.Z_m][0], "o", color="tab:green", label="start")
     ax_tr.set_xlabel("X (m)")
     ax_tr.set_ylabel("Z (m)")
     ax_tr.set_title("Trajectory", fontsize=10)

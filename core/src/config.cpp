@@ -543,6 +543,9 @@ const std::vector<ParamInfo>& RunSettingsSchema() {
               "Run folder; empty = runs/<config file name>. Relative to the working directory"),
       Setting("record_every", T::kInt, "ticks", "1", 1, 1e6, {},
               "Record one row every N loop ticks"),
+      Setting("record_frames", T::kBool, "", "false", kNaN, kNaN, {},
+              "Keep every sensor frame, with the loop's flow and command, in frames.bfl "
+              "(docs/recording.md); `beeloop replay` runs other plugins on them"),
       Setting("progress", T::kString, "", "\"auto\"", kNaN, kNaN, {"auto", "on", "off"},
               "Progress line on stderr; auto = only when stderr is a terminal"),
       Setting("plot", T::kBool, "", "true", kNaN, kNaN, {}, "Draw plot.png into the run folder"),
@@ -567,9 +570,26 @@ const std::vector<ParamInfo>& RunSettingsSchema() {
 }
 
 RunConfig LoadRunConfig(const fs::path& path, const std::vector<std::string>& overrides,
-                        PluginLoader& loader) {
+                        PluginLoader& loader, OnPluginChange on_plugin_change) {
   const std::string file = path.string();
   YAML::Node root = ParseFile(path);
+  if (on_plugin_change == OnPluginChange::kDropParameters) {
+    for (const auto& o : overrides) {
+      const auto dot = o.find('.');
+      const auto eq = o.find('=');
+      if (dot == std::string::npos || eq == std::string::npos || dot > eq) continue;
+      if (o.compare(dot + 1, eq - dot - 1, "plugin") != 0) continue;
+      const std::string slot = o.substr(0, dot);
+      const YAML::Node section = root[slot];
+      if (slot == "run" || !section.IsMap() || !section["plugin"].IsScalar() ||
+          section["plugin"].Scalar() == o.substr(eq + 1)) {
+        continue;
+      }
+      YAML::Node fresh(YAML::NodeType::Map);
+      fresh["plugin"] = section["plugin"];  // replaced by the override below
+      root[slot] = fresh;
+    }
+  }
   for (const auto& o : overrides) ApplyOverride(root, o, file);
 
   std::vector<std::string> sections = {"run"};

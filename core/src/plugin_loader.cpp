@@ -21,6 +21,7 @@
 #include <set>
 
 #include "beeloop/core/run_folder.hpp"
+#include "beeloop/core/slots.hpp"
 #include "beeloop/core/version.hpp"
 
 namespace beeloop {
@@ -390,9 +391,8 @@ bool AllowWorldWritable() {
 }  // namespace
 
 const std::vector<std::string>& SlotNames() {
-  static const std::vector<std::string> kSlots = {"environment", "sensor", "flow", "controller",
-                                                  "plant"};
-  return kSlots;
+  static const std::vector<std::string> kNames(kSlots.begin(), kSlots.end());
+  return kNames;
 }
 
 fs::path BundledPluginDirectory() {

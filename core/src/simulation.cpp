@@ -9,13 +9,15 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <deque>
 #include <limits>
 
 #include "beeloop/core/atomic_file.hpp"
+#include "beeloop/core/frame_log.hpp"
+#include "beeloop/core/recording.hpp"
 #include "beeloop/core/run_folder.hpp"
 #include "beeloop/core/version.hpp"
 #include "json_writer.hpp"
+#include "run_recorder.hpp"
 #include "timeseries_writer.hpp"
 
 namespace beeloop {
@@ -25,6 +27,8 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+/// What frames.bfl records as the command of a calibration pan's frame.
+constexpr Command kNoCommand{kNaN, kNaN};
 
 double MonotonicNow() {
   timespec ts{};
@@ -74,73 +78,7 @@ void WriteMetadata(detail::JsonWriter& json, const std::vector<MetadataEntry>& e
   json.EndObject();
 }
 
-enum Column : int {
-  kT,
-  kX,
-  kZ,
-  kPsi,
-  kXdot,
-  kZdot,
-  kPsidot,
-  kXdotB,
-  kYdotB,
-  kEstXB,
-  kEstXdotB,
-  kEstYB,
-  kEstYdotB,
-  kEstPsi,
-  kEstPsidot,
-  kEstX,
-  kEstZ,
-  kEstXdot,
-  kEstZdot,
-  kFlowX,
-  kFlowY,
-  kFlowConf,
-  kFlowValid,
-  kCmdF,
-  kCmdTau,
-  kAppliedF,
-  kAppliedTau,
-  kWindX,
-  kWindZ,
-  kColumnCount
-};
-
 }  // namespace
-
-const std::vector<std::string>& TimeSeriesColumns() {
-  static const std::vector<std::string> kColumns = {"t_s",
-                                                    "X_m",
-                                                    "Z_m",
-                                                    "psi_rad",
-                                                    "Xdot_mps",
-                                                    "Zdot_mps",
-                                                    "psidot_radps",
-                                                    "xdot_b_mps",
-                                                    "ydot_b_mps",
-                                                    "est_x_b_m",
-                                                    "est_xdot_b_mps",
-                                                    "est_y_b_m",
-                                                    "est_ydot_b_mps",
-                                                    "est_psi_rad",
-                                                    "est_psidot_radps",
-                                                    "est_X_m",
-                                                    "est_Z_m",
-                                                    "est_Xdot_mps",
-                                                    "est_Zdot_mps",
-                                                    "flow_x_px_per_s",
-                                                    "flow_y_px_per_s",
-                                                    "flow_confidence",
-                                                    "flow_valid_px",
-                                                    "cmd_thrust_N",
-                                                    "cmd_torque_Nm",
-                                                    "applied_thrust_N",
-                                                    "applied_torque_Nm",
-                                                    "wind_X_mps",
-                                                    "wind_Z_mps"};
-  return kColumns;
-}
 
 void ConfigureSlot(Component& component, const RunConfig& config, const std::string& slot) {
   const SlotConfig& sc = config.slots.at(slot);
@@ -157,6 +95,17 @@ void ConfigureSlot(Component& component, const RunConfig& config, const std::str
     throw Error(fmt::format("{}: {} plugin '{}' failed to configure: {}", config.source.string(),
                             slot, sc.plugin, e.what()));
   }
+}
+
+RunContext LoopContext(const RunConfig& config, int* substeps) {
+  RunContext context;
+  context.loop_period_s = 1.0 / config.run.GetDouble("loop_rate_hz");
+  const int n = std::max(
+      1, static_cast<int>(
+             std::ceil(config.run.GetDouble("plant_rate_hz") * context.loop_period_s - 1e-9)));
+  context.plant_step_s = context.loop_period_s / n;
+  if (substeps != nullptr) *substeps = n;
+  return context;
 }
 
 std::uint64_t DeriveSeed(std::uint64_t run_seed, const std::string& slot) {
@@ -194,20 +143,17 @@ double ConvergenceTime(const std::vector<double>& t_s, const std::vector<double>
 }
 
 Simulation::Simulation(RunConfig config, PluginLoader& loader) : config_(std::move(config)) {
-  environment_ = loader.Create<IEnvironment>(config_.slots.at("environment").plugin);
-  sensor_ = loader.Create<ISensor>(config_.slots.at("sensor").plugin);
-  flow_ = loader.Create<IFlow>(config_.slots.at("flow").plugin);
-  controller_ = loader.Create<IController>(config_.slots.at("controller").plugin);
-  plant_ = loader.Create<IPlant>(config_.slots.at("plant").plugin);
-
-  auto configure = [&](Component& component, const std::string& slot) {
-    ConfigureSlot(component, config_, slot);
+  // Created and configured in the order of kSlots (slots.hpp).
+  auto create = [&](auto& member) {
+    using Interface = typename std::decay_t<decltype(member)>::element_type;
+    member = loader.Create<Interface>(config_.slots.at(Interface::kSlot).plugin);
   };
-  configure(*environment_, "environment");
-  configure(*sensor_, "sensor");
-  configure(*flow_, "flow");
-  configure(*controller_, "controller");
-  configure(*plant_, "plant");
+  create(environment_);
+  create(sensor_);
+  create(flow_);
+  create(controller_);
+  create(plant_);
+  for (const auto& [slot, component] : Parts()) ConfigureSlot(*component, config_, slot);
 
   const auto& run = config_.run;
   const std::string clock = run.GetString("clock");
@@ -215,11 +161,7 @@ Simulation::Simulation(RunConfig config, PluginLoader& loader) : config_(std::mo
   for (const auto& [slot, sc] : config_.slots) hardware = hardware || sc.info->requires_real_time;
   real_time_ = clock == "real_time" || (clock == "auto" && hardware);
 
-  context_.loop_period_s = 1.0 / run.GetDouble("loop_rate_hz");
-  substeps_ =
-      static_cast<int>(std::ceil(run.GetDouble("plant_rate_hz") * context_.loop_period_s - 1e-9));
-  substeps_ = std::max(substeps_, 1);
-  context_.plant_step_s = context_.loop_period_s / substeps_;
+  context_ = LoopContext(config_, &substeps_);
   latency_steps_ = std::llround(run.GetDouble("latency_s") / context_.plant_step_s);
 
   context_.real_time = real_time_;
@@ -252,13 +194,14 @@ FlowGain Simulation::CalibrateFlowGain() {
   // first render of a run compiles shaders and faults in textures (about 8 ms
   // on llvmpipe): one unpaced frame first, or the pan's first interval is short.
   double pan_wall_start = 0;
-  site_ = {"sensor", "calibration_h", -1, false};
+  site_ = {ISensor::kSlot, "calibration_h", -1, false};
   if (real_time_) sensor_->Capture(0, start, *environment_, &frame);
   // Mean flow (u, v) per unit rate of a pan: translation (dir_x, dir_z) m/s or yaw rad/s.
-  auto pan = [&](double dir_x, double dir_z, double yaw, const char* name) {
+  auto pan = [&](double dir_x, double dir_z, double yaw, FramePhase phase) {
+    const char* name = ToString(phase);
     RunContext ctx = context_;
     ctx.seed = DeriveSeed(config_.run.GetInt("seed"), name);
-    site_ = {"flow", name, -1, true};
+    site_ = {IFlow::kSlot, name, -1, true};
     flow_->Start(ctx);
     site_.starting = false;
     double sum_u = 0, sum_v = 0;
@@ -272,13 +215,18 @@ FlowGain Simulation::CalibrateFlowGain() {
       pose.x_world_m += dir_x * k * T;
       pose.z_world_m += dir_z * k * T;
       pose.psi_rad += yaw * k * T;
-      site_.slot = "sensor";
+      site_.slot = ISensor::kSlot;
       sensor_->Capture(k * T, pose, *environment_, &frame);
-      if (!frame.fresh) continue;  // lost on the link: the pan averages the frames it has
+      const Attitude attitude{pose.psi_rad, yaw};
+      if (!frame.fresh) {  // lost on the link: the pan averages the frames it has
+        if (frames_) frames_->Append(phase, k, frame, attitude, FlowEstimate{}, kNoCommand);
+        continue;
+      }
       const bool first = !have_frame;
       have_frame = true;
-      site_.slot = "flow";
+      site_.slot = IFlow::kSlot;
       FlowEstimate f = flow_->Step(frame);
+      if (frames_) frames_->Append(phase, k, frame, attitude, f, kNoCommand);
       if (first) continue;  // the first frame has no predecessor
       sum_u += f.flow_x_px_per_s;
       sum_v += f.flow_y_px_per_s;
@@ -292,31 +240,153 @@ FlowGain Simulation::CalibrateFlowGain() {
   };
   const double c = std::cos(start.psi_rad), s = std::sin(start.psi_rad);
   FlowGain gain;
-  gain.lateral_px_per_s_per_mps = pan(c * speed, -s * speed, 0, "calibration_h").first / speed;
-  gain.vertical_px_per_s_per_mps = pan(s * speed, c * speed, 0, "calibration_v").second / speed;
+  gain.lateral_px_per_s_per_mps =
+      pan(c * speed, -s * speed, 0, FramePhase::kCalibrationLateral).first / speed;
+  gain.vertical_px_per_s_per_mps =
+      pan(s * speed, c * speed, 0, FramePhase::kCalibrationVertical).second / speed;
   const double yaw_rate = config_.run.GetDouble("calibration_yaw_rate_radps");
-  const auto [ru, rv] = pan(0, 0, yaw_rate, "calibration_yaw");
+  const auto [ru, rv] = pan(0, 0, yaw_rate, FramePhase::kCalibrationYaw);
   gain.rotation_u_px_per_s_per_radps = ru / yaw_rate;
   gain.rotation_v_px_per_s_per_radps = rv / yaw_rate;
   return gain;
 }
 
-RunResult Simulation::Run(const Progress& progress) {
-  const auto& run = config_.run;
-  const std::uint64_t seed = static_cast<std::uint64_t>(run.GetInt("seed"));
+void Simulation::StartComponent(Component& component, const char* slot) {
+  RunContext ctx = context_;
+  ctx.seed = DeriveSeed(static_cast<std::uint64_t>(config_.run.GetInt("seed")), slot);
+  site_ = {slot, nullptr, -1, true};
+  component.Start(ctx);
+  site_ = {};
+}
+
+void Simulation::StartComponents() {
+  StartComponent(*environment_, IEnvironment::kSlot);
+  StartComponent(*sensor_, ISensor::kSlot);
+  StartComponent(*plant_, IPlant::kSlot);
+  calibrated_ = false;
+  if (controller_->WantsFlowGainCalibration() &&
+      config_.run.GetString("calibrate_flow_gain") == "auto") {
+    gain_ = CalibrateFlowGain();
+    site_ = {};
+    controller_->SetFlowGain(gain_);
+    calibrated_ = true;
+    // Restart the sensor so that its noise streams begin at the run's seed:
+    // the calibration settings must not change the run's sensor noise.
+    sensor_->Stop();
+    StartComponent(*sensor_, ISensor::kSlot);
+  }
+  StartComponent(*flow_, IFlow::kSlot);
+  StartComponent(*controller_, IController::kSlot);
+}
+
+void Simulation::StopComponents(std::string* failure) {
+  for (Component* c : std::initializer_list<Component*>{
+           controller_.get(), flow_.get(), plant_.get(), sensor_.get(), environment_.get()}) {
+    try {
+      c->Stop();
+    } catch (const std::exception& e) {
+      if (failure->empty()) *failure = e.what();
+    }
+  }
+}
+
+PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
+                             detail::TimingAccumulator& timing) {
   const double T = context_.loop_period_s;
   const double dt = context_.plant_step_s;
-  const auto ticks = static_cast<std::int64_t>(std::llround(run.GetDouble("duration_s") / T));
-  const int record_every = static_cast<int>(run.GetInt("record_every"));
-  const char axis = run.GetString("metrics_axis")[0];
+  const double t = static_cast<double>(k) * T;
+  LoopState& loop = loop_;
+  if (real_time_) {
+    const double deadline = loop.wall_start_s + t;
+    double now = MonotonicNow();
+    if (now < deadline) {
+      SleepUntil(deadline);
+      now = MonotonicNow();
+    }
+    timing.AddLateness(std::max(0.0, now - deadline));
+  }
+  double stamps[5];
+  stamps[0] = MonotonicNow();
+  site_.tick = k;
+  site_.slot = IPlant::kSlot;
+  const BodyState state = plant_->State();
+  site_.slot = ISensor::kSlot;
+  sensor_->Capture(t, plant_->SensorPose(), *environment_, &loop.frame);
+  stamps[1] = MonotonicNow();
+  FlowEstimate flow = loop.last_flow;
+  if (loop.frame.fresh) {
+    site_.slot = IFlow::kSlot;
+    flow = flow_->Step(loop.frame);
+    loop.last_flow = flow;
+  } else {
+    // A frame lost on the link: hold the last flow (the sensor keeps the
+    // last good image) rather than read a repeated image as zero motion.
+    flow.time_s = t;
+    timing.AddHeldFrame();
+  }
+  stamps[2] = MonotonicNow();
+  ControlInput input;
+  input.time_s = t;
+  input.period_s = T;
+  input.flow = flow;
+  input.attitude = Attitude{state.psi_rad, state.psidot_radps};
+  site_.slot = IController::kSlot;
+  const Command command = controller_->Step(input);
+  const StateEstimate estimate = controller_->Estimate();
+  stamps[3] = MonotonicNow();
+  if (frames_) {
+    site_.slot = nullptr;
+    frames_->Append(FramePhase::kLoop, k, loop.frame, input.attitude, flow, command);
+  }
 
-  auto start = [&](Component& c, const char* slot) {
-    RunContext ctx = context_;
-    ctx.seed = DeriveSeed(seed, slot);
-    site_ = {slot, nullptr, -1, true};
-    c.Start(ctx);
-    site_ = {};
+  // Commands due at this tick's first plant step take effect now, so the
+  // record shows the command in force over the first step of the tick.
+  auto apply_due = [&loop](std::int64_t step) {
+    while (!loop.pending.empty() && loop.pending.front().first <= step) {
+      loop.applied = loop.pending.front().second;
+      loop.pending.pop_front();
+    }
   };
+  loop.pending.emplace_back(k * substeps_ + latency_steps_, command);
+  if (!loop.have_command) {
+    // Until the first command arrives (latency > 0) the body holds the
+    // first command: a run starts from the configured state, not from a fall.
+    loop.applied = command;
+    loop.have_command = true;
+  }
+  apply_due(k * substeps_);
+  site_.slot = IEnvironment::kSlot;
+  const Wind wind_now = environment_->WindAt(t, state);
+
+  TickRecord record;
+  record.time_s = t;
+  record.state = state;
+  record.initial = loop.initial;
+  record.estimate = estimate;
+  record.flow = flow;
+  record.command = command;
+  record.applied = loop.applied;
+  record.wind = wind_now;
+  site_.slot = nullptr;  // plugins that add columns name themselves
+  recorder.Record(k, record);
+
+  site_.slot = IPlant::kSlot;
+  PlantStatus status = PlantStatus::kOk;
+  for (int j = 0; j < substeps_ && status == PlantStatus::kOk; ++j) {
+    apply_due(k * substeps_ + j);
+    // The first step uses the wind already sampled (and recorded) for this tick.
+    const Wind wind = j == 0 ? wind_now : environment_->WindAt(t + j * dt, plant_->State());
+    status = plant_->Step(dt, loop.applied, wind);
+  }
+  stamps[4] = MonotonicNow();
+  timing.AddTick(stamps, real_time_ && stamps[4] > loop.wall_start_s + t + T);
+  return status;
+}
+
+RunResult Simulation::Run(const Progress& progress) {
+  const double T = context_.loop_period_s;
+  const auto ticks =
+      static_cast<std::int64_t>(std::llround(config_.run.GetDouble("duration_s") / T));
 
   // Checked and locked before any work: a folder that cannot be written, or
   // one another run is writing, is bad input (ConfigError), found now.
@@ -324,198 +394,35 @@ RunResult Simulation::Run(const Progress& progress) {
   write_dir_ = folder.staging();
   if (!folder.note().empty()) std::fprintf(stderr, "beeloop: note: %s\n", folder.note().c_str());
 
-  BodyState initial{};
-  // Rows stream to disk as the run goes (timeseries_writer.hpp).
-  std::unique_ptr<detail::TimeSeriesWriter> series;
-  std::vector<std::pair<std::string, Component*>> recorders;  // slots that add columns
-  std::vector<double> row;
-  // Metrics use every tick, whatever record_every thins the file to.
-  std::vector<double> metric_t, metric_v, metric_v_est;
-  const auto expected_rows = static_cast<std::size_t>(std::min<std::int64_t>(ticks, 1 << 22));
-  metric_t.reserve(expected_rows);
-  metric_v.reserve(expected_rows);
-  metric_v_est.reserve(expected_rows);
-  std::deque<std::pair<std::int64_t, Command>> pending;  // (apply at plant step, command)
-  Command applied{};
-  bool have_command = false;
-  // Take every queued command due at plant step `step`; the last one holds (ZOH).
-  auto apply_due = [&](std::int64_t step) {
-    while (!pending.empty() && pending.front().first <= step) {
-      applied = pending.front().second;
-      pending.pop_front();
-    }
-  };
-  SensorFrame frame;
-  FlowEstimate last_flow;
-  TimingStats timing;
-  timing.busy_min_s = std::numeric_limits<double>::infinity();
-  double lateness_sum = 0, busy_sum = 0, sensor_sum = 0, flow_sum = 0, ctrl_sum = 0, plant_sum = 0;
+  loop_ = LoopState{};
+  std::unique_ptr<detail::RunRecorder> recorder;  // rows stream to disk as the run goes
+  detail::TimingAccumulator timing;
+  PlantStatus status = PlantStatus::kOk;
   std::string failure;
   int interrupted_by = 0;
-  double wall_start = MonotonicNow();
-  double last_progress = wall_start;
-  std::int64_t k = 0;
-  PlantStatus status = PlantStatus::kOk;
+  loop_.wall_start_s = MonotonicNow();
 
   // Everything from the first Start on is inside the try: whatever throws,
   // every started component is stopped and what was recorded is written.
   try {
-    start(*environment_, "environment");
-    start(*sensor_, "sensor");
-    start(*plant_, "plant");
-    calibrated_ = false;
-    if (controller_->WantsFlowGainCalibration() && run.GetString("calibrate_flow_gain") == "auto") {
-      gain_ = CalibrateFlowGain();
-      site_ = {};
-      controller_->SetFlowGain(gain_);
-      calibrated_ = true;
-      // Restart the sensor so that its noise streams begin at the run's seed:
-      // the calibration settings must not change the run's sensor noise.
-      sensor_->Stop();
-      start(*sensor_, "sensor");
+    frames_.reset();
+    if (config_.run.GetBool("record_frames")) {
+      frames_ = std::make_unique<FrameLogWriter>(write_dir_ / FrameLogWriter::kFileName, T);
     }
-    start(*flow_, "flow");
-    start(*controller_, "controller");
-    std::vector<std::string> columns = TimeSeriesColumns();
-    for (const auto& [slot, c] : Parts()) {
-      const std::vector<std::string> extra = c->RecordColumns();
-      if (extra.empty()) continue;
-      recorders.emplace_back(slot, c);
-      for (const std::string& name : extra) columns.push_back(slot + "_" + name);
-    }
-    series = BeginOutputs(columns);
-    initial = plant_->State();
-    wall_start = MonotonicNow();
-    last_progress = wall_start;
-
-    for (; k < ticks && status == PlantStatus::kOk; ++k) {
+    StartComponents();
+    recorder = BeginOutputs();
+    loop_.initial = plant_->State();
+    loop_.wall_start_s = MonotonicNow();
+    double last_progress = loop_.wall_start_s;
+    for (std::int64_t k = 0; k < ticks && status == PlantStatus::kOk; ++k) {
       // A signal ends the run at a tick boundary: every row so far is whole.
       if (InterruptSignal() != 0) throw Interrupted{};
-      const double t = static_cast<double>(k) * T;
-      if (real_time_) {
-        const double deadline = wall_start + t;
-        double now = MonotonicNow();
-        if (now < deadline) {
-          SleepUntil(deadline);
-          now = MonotonicNow();
-        }
-        const double late = std::max(0.0, now - deadline);
-        lateness_sum += late;
-        timing.lateness_max_s = std::max(timing.lateness_max_s, late);
-      }
-      const double t0 = MonotonicNow();
-      site_.tick = k;
-      site_.slot = "plant";
-      const BodyState state = plant_->State();
-      site_.slot = "sensor";
-      sensor_->Capture(t, plant_->SensorPose(), *environment_, &frame);
-      const double t1 = MonotonicNow();
-      FlowEstimate flow = last_flow;
-      if (frame.fresh) {
-        site_.slot = "flow";
-        flow = flow_->Step(frame);
-        last_flow = flow;
-      } else {
-        // A frame lost on the link: hold the last flow (the sensor keeps the
-        // last good image) rather than read a repeated image as zero motion.
-        flow.time_s = t;
-        ++timing.frames_held;
-      }
-      const double t2 = MonotonicNow();
-      ControlInput input;
-      input.time_s = t;
-      input.period_s = T;
-      input.flow = flow;
-      input.attitude = Attitude{state.psi_rad, state.psidot_radps};
-      site_.slot = "controller";
-      const Command command = controller_->Step(input);
-      const StateEstimate estimate = controller_->Estimate();
-      const double t3 = MonotonicNow();
-      pending.emplace_back(k * substeps_ + latency_steps_, command);
-      if (!have_command) {
-        // Until the first command arrives (latency > 0) the body holds the
-        // first command: a run starts from the configured state, not from a fall.
-        applied = command;
-        have_command = true;
-      }
-      // Commands due at this tick's first plant step take effect now, so the
-      // record shows the command in force over the first step of the tick.
-      apply_due(k * substeps_);
-      site_.slot = "environment";
-      const Wind wind_now = environment_->WindAt(t, state);
-
-      // The estimated body velocities rotated to world by the estimated psi.
-      const double c = std::cos(estimate.psi_rad), s = std::sin(estimate.psi_rad);
-      const double est_xdot_world = estimate.xdot_body_mps * s + estimate.ydot_body_mps * c;
-      const double est_zdot_world = estimate.xdot_body_mps * c - estimate.ydot_body_mps * s;
-      metric_t.push_back(t);
-      metric_v.push_back(axis == 'x' ? state.xdot_world_mps : state.zdot_world_mps);
-      metric_v_est.push_back(axis == 'x' ? est_xdot_world : est_zdot_world);
-      if (k % record_every == 0) {
-        double r[kColumnCount];
-        r[kT] = t;
-        r[kX] = state.x_world_m;
-        r[kZ] = state.z_world_m;
-        r[kPsi] = state.psi_rad;
-        r[kXdot] = state.xdot_world_mps;
-        r[kZdot] = state.zdot_world_mps;
-        r[kPsidot] = state.psidot_radps;
-        r[kXdotB] = state.xdot_body_mps();
-        r[kYdotB] = state.ydot_body_mps();
-        r[kEstXB] = estimate.x_body_m;
-        r[kEstXdotB] = estimate.xdot_body_mps;
-        r[kEstYB] = estimate.y_body_m;
-        r[kEstYdotB] = estimate.ydot_body_mps;
-        r[kEstPsi] = estimate.psi_rad;
-        r[kEstPsidot] = estimate.psidot_radps;
-        // World position estimate: integrated body displacements added to the
-        // start point (small-angle: body axes ~ world axes about hover).
-        r[kEstX] = initial.x_world_m + estimate.y_body_m;
-        r[kEstZ] = initial.z_world_m + estimate.x_body_m;
-        r[kEstXdot] = est_xdot_world;
-        r[kEstZdot] = est_zdot_world;
-        r[kFlowX] = flow.flow_x_px_per_s;
-        r[kFlowY] = flow.flow_y_px_per_s;
-        r[kFlowConf] = flow.confidence;
-        r[kFlowValid] = flow.valid_pixels;
-        r[kCmdF] = command.thrust_N;
-        r[kCmdTau] = command.torque_Nm;
-        r[kAppliedF] = applied.thrust_N;
-        r[kAppliedTau] = applied.torque_Nm;
-        r[kWindX] = wind_now.x_world_mps;
-        r[kWindZ] = wind_now.z_world_mps;
-        row.assign(r, r + kColumnCount);
-        site_.slot = nullptr;  // the recorders below name themselves
-        for (const auto& rec : recorders) rec.second->RecordValues(&row);
-        if (row.size() != kColumnCount + series_extra_columns_) {
-          throw Error(fmt::format("the plugins that add columns recorded {} values for {} columns",
-                                  row.size() - kColumnCount, series_extra_columns_));
-        }
-        series->Append(row.data());
-      }
-
-      site_.slot = "plant";
-      for (int j = 0; j < substeps_ && status == PlantStatus::kOk; ++j) {
-        apply_due(k * substeps_ + j);
-        // The first step uses the wind already sampled (and recorded) for this tick.
-        const Wind wind = j == 0 ? wind_now : environment_->WindAt(t + j * dt, plant_->State());
-        status = plant_->Step(dt, applied, wind);
-      }
-      const double t4 = MonotonicNow();
-      const double busy = t4 - t0;
-      busy_sum += busy;
-      timing.busy_min_s = std::min(timing.busy_min_s, busy);
-      timing.busy_max_s = std::max(timing.busy_max_s, busy);
-      sensor_sum += t1 - t0;
-      flow_sum += t2 - t1;
-      ctrl_sum += t3 - t2;
-      plant_sum += t4 - t3;
-      if (real_time_ && t4 > wall_start + t + T) ++timing.deadline_misses;
-      ++timing.ticks;
-      if (progress && t4 - last_progress > 0.5) {
-        last_progress = t4;
+      status = Tick(k, *recorder, timing);
+      const double now = MonotonicNow();
+      if (progress && now - last_progress > 0.5) {
+        last_progress = now;
         const double fraction = static_cast<double>(k + 1) / static_cast<double>(ticks);
-        progress(fraction, (t4 - wall_start) * (1 - fraction) / fraction);
+        progress(fraction, (now - loop_.wall_start_s) * (1 - fraction) / fraction);
       }
     }
   } catch (const Interrupted&) {
@@ -523,42 +430,42 @@ RunResult Simulation::Run(const Progress& progress) {
   } catch (const std::exception& e) {
     failure = DescribeFailure(e.what());
   }
-  const double wall = MonotonicNow() - wall_start;
-  for (Component* c : std::initializer_list<Component*>{
-           controller_.get(), flow_.get(), plant_.get(), sensor_.get(), environment_.get()}) {
+  const double wall = MonotonicNow() - loop_.wall_start_s;
+  StopComponents(&failure);
+  if (frames_) {
     try {
-      c->Stop();
+      frames_->Finish();
     } catch (const std::exception& e) {
       if (failure.empty()) failure = e.what();
     }
+    frames_.reset();
   }
 
   RunResult result;
   result.output_dir = OutputDirectory();
   result.real_time = real_time_;
-  result.virtual_time_s = static_cast<double>(timing.ticks) * T;
+  result.timing = timing.Finish();
+  result.virtual_time_s = static_cast<double>(result.timing.ticks) * T;
   result.wall_time_s = wall;
   result.real_time_factor = wall > 0 ? result.virtual_time_s / wall : 0;
-  const double n = std::max<double>(1.0, static_cast<double>(timing.ticks));
-  timing.lateness_mean_s = lateness_sum / n;
-  timing.busy_mean_s = busy_sum / n;
-  if (timing.ticks == 0) timing.busy_min_s = 0;
-  timing.sensor_mean_s = sensor_sum / n;
-  timing.flow_mean_s = flow_sum / n;
-  timing.controller_mean_s = ctrl_sum / n;
-  timing.plant_mean_s = plant_sum / n;
-  result.timing = timing;
+  result.interrupt_signal = interrupted_by;
+  result.metrics = Summarise(result, recorder.get(), status, failure, interrupted_by);
 
-  // Section IV metrics from every tick.
-  const std::vector<double>& t_s = metric_t;
-  const std::vector<double>& v = metric_v;
-  const std::vector<double>& v_est = metric_v_est;
-  auto max_abs = [](const std::vector<double>& x) {
-    double m = 0;
-    for (double e : x) m = std::max(m, std::abs(e));
-    return m;
-  };
-  RunMetrics& m = result.metrics;
+  FinishOutputs(result, recorder.get(), failure);
+  folder.Commit();
+  if (!failure.empty()) {
+    throw Error(fmt::format("run failed at t = {} s: {} (recorded up to then in {})",
+                            result.virtual_time_s, failure, result.output_dir.string()));
+  }
+  return result;
+}
+
+RunMetrics Simulation::Summarise(const RunResult& result, const detail::RunRecorder* recorder,
+                                 PlantStatus status, const std::string& failure,
+                                 int interrupted_by) const {
+  const auto& run = config_.run;
+  const TimingStats& timing = result.timing;
+  RunMetrics m;
   m.status = !failure.empty()             ? "failed"
              : interrupted_by != 0        ? "interrupted"
              : status == PlantStatus::kOk ? "completed"
@@ -568,7 +475,6 @@ RunResult Simulation::Run(const Progress& progress) {
                          ? fmt::format("{} received at t = {:.6g} s", SignalName(interrupted_by),
                                        result.virtual_time_s)
                          : plant_->StatusMessage();
-  result.interrupt_signal = interrupted_by;
   // Real time: a loop that cannot hold its rate is not the loop the
   // configuration describes (run.deadline_policy).
   m.deadline_miss_fraction =
@@ -581,8 +487,8 @@ RunResult Simulation::Run(const Progress& progress) {
     const std::string what = fmt::format(
         "{} of {} ticks ({:.1f} %) ended after their {} s period (run.max_deadline_miss_fraction "
         "= {})",
-        timing.deadline_misses, timing.ticks, 100 * m.deadline_miss_fraction, T,
-        run.GetDouble("max_deadline_miss_fraction"));
+        timing.deadline_misses, timing.ticks, 100 * m.deadline_miss_fraction,
+        context_.loop_period_s, run.GetDouble("max_deadline_miss_fraction"));
     if (policy == "fail" || (policy == "auto" && hardware)) {
       m.status = "missed_deadlines";
       m.status_message = what;
@@ -590,6 +496,17 @@ RunResult Simulation::Run(const Progress& progress) {
       std::fprintf(stderr, "beeloop: warning: the loop did not keep real time: %s\n", what.c_str());
     }
   }
+
+  // Section IV metrics from every tick.
+  static const std::vector<double> kNone;
+  const std::vector<double>& t_s = recorder ? recorder->times_s() : kNone;
+  const std::vector<double>& v = recorder ? recorder->velocity_mps() : kNone;
+  const std::vector<double>& v_est = recorder ? recorder->velocity_estimate_mps() : kNone;
+  auto max_abs = [](const std::vector<double>& x) {
+    double largest = 0;
+    for (double e : x) largest = std::max(largest, std::abs(e));
+    return largest;
+  };
   m.end_time_s = result.virtual_time_s;
   m.max_abs_velocity_mps = max_abs(v);
   m.max_abs_velocity_estimate_mps = max_abs(v_est);
@@ -597,14 +514,7 @@ RunResult Simulation::Run(const Progress& progress) {
   const double hold = run.GetDouble("convergence_hold_s");
   m.convergence_time_s = ConvergenceTime(t_s, v, thr, hold);
   m.convergence_time_estimate_s = ConvergenceTime(t_s, v_est, thr, hold);
-
-  FinishOutputs(result, series.get(), failure);
-  folder.Commit();
-  if (!failure.empty()) {
-    throw Error(fmt::format("run failed at t = {} s: {} (recorded up to then in {})",
-                            result.virtual_time_s, failure, result.output_dir.string()));
-  }
-  return result;
+  return m;
 }
 
 std::string Simulation::DescribeFailure(const std::string& message) const {
@@ -624,15 +534,15 @@ std::string Simulation::DescribeFailure(const std::string& message) const {
 }
 
 std::vector<std::pair<std::string, Component*>> Simulation::Parts() const {
-  return {{"environment", environment_.get()},
-          {"sensor", sensor_.get()},
-          {"flow", flow_.get()},
-          {"controller", controller_.get()},
-          {"plant", plant_.get()}};
+  // The order of kSlots (slots.hpp): the data flow.
+  return {{IEnvironment::kSlot, environment_.get()},
+          {ISensor::kSlot, sensor_.get()},
+          {IFlow::kSlot, flow_.get()},
+          {IController::kSlot, controller_.get()},
+          {IPlant::kSlot, plant_.get()}};
 }
 
-std::unique_ptr<detail::TimeSeriesWriter> Simulation::BeginOutputs(
-    const std::vector<std::string>& columns) {
+std::unique_ptr<detail::RunRecorder> Simulation::BeginOutputs() {
   // A fresh staging folder (RunFolder): nothing of an older run is in it.
   const fs::path& dir = write_dir_;
   WriteFileAtomically(dir / "config.yaml", ResolvedConfigYaml(config_));
@@ -645,22 +555,27 @@ std::unique_ptr<detail::TimeSeriesWriter> Simulation::BeginOutputs(
   marker.Key("pid").Integer(::getpid());
   marker.EndObject();
   WriteFileAtomically(dir / kIncompleteMarker, marker.Finish());
-  series_extra_columns_ = columns.size() - kColumnCount;
+  detail::RunRecorder::Options options;
+  options.record_every = static_cast<int>(config_.run.GetInt("record_every"));
+  options.metrics_axis = config_.run.GetString("metrics_axis")[0];
   // Real-time runs flush every 2 s of wall time: a bench run keeps its rows.
-  return std::make_unique<detail::TimeSeriesWriter>(dir, columns, real_time_ ? 2.0 : 0.0);
+  options.flush_every_s = real_time_ ? 2.0 : 0.0;
+  options.expected_ticks =
+      std::llround(config_.run.GetDouble("duration_s") / context_.loop_period_s);
+  return std::make_unique<detail::RunRecorder>(dir, Parts(), options);
 }
 
-void Simulation::FinishOutputs(const RunResult& result, detail::TimeSeriesWriter* series,
+void Simulation::FinishOutputs(const RunResult& result, detail::RunRecorder* recorder,
                                const std::string& failure) const {
   const fs::path& dir = write_dir_;
-  if (series == nullptr) {
+  if (recorder == nullptr) {
     // The run failed before its first row (a component did not start): the
     // folder still gets every file, with the header-only series.
     WriteFileAtomically(dir / "config.yaml", ResolvedConfigYaml(config_));
     WriteFileAtomically(dir / detail::TimeSeriesWriter::kFinalName,
-                        fmt::format("{}\n", fmt::join(TimeSeriesColumns(), ",")));
+                        fmt::format("{}\n", fmt::join(TimeSeriesColumnNames(), ",")));
   } else {
-    series->Finish();
+    recorder->Finish();
   }
 
   const RunMetrics& m = result.metrics;

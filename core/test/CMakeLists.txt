@@ -21,7 +21,7 @@ endforeach()
 
 beeloop_add_test(NAME core_test
   SOURCES plugin_loader_test.cpp config_test.cpp config_roundtrip_test.cpp simulation_test.cpp
-          atomic_file_test.cpp
+          atomic_file_test.cpp frame_log_test.cpp
   DEPS beeloop::core fmt::fmt yaml-cpp)
 target_compile_definitions(core_test PRIVATE
   BEELOOP_FIXTURE_DIR="${BEELOOP_FIXTURE_DIR}"

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <regex>
 
+#include "beeloop/core/recording.hpp"
 #include "beeloop/test_utilities/read_file.hpp"
 #include "beeloop/test_utilities/temp_dir.hpp"
 
@@ -79,7 +80,7 @@ TEST_F(SimulationTest, WritesDocumentedColumnsAtTheLoopRate) {
   RunResult r = RunWith({}, "cols");
   const std::string csv = ReadFile(dir_ / "cols" / "timeseries.csv");
   const std::string header = csv.substr(0, csv.find('\n'));
-  EXPECT_EQ(header, fmt::format("{}", fmt::join(TimeSeriesColumns(), ",")));
+  EXPECT_EQ(header, fmt::format("{}", fmt::join(beeloop::TimeSeriesColumnNames(), ",")));
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1 + 100);  // 2 s at 50 Hz
   EXPECT_EQ(r.timing.ticks, 100);
   EXPECT_FALSE(r.real_time);
@@ -105,7 +106,7 @@ TEST_F(SimulationTest, LatencyDelaysTheAppliedCommandByWholeTicks) {
   std::ifstream in(dir_ / "lat" / "timeseries.csv");
   std::string line;
   std::getline(in, line);
-  const auto& cols = TimeSeriesColumns();
+  const std::vector<std::string> cols = beeloop::TimeSeriesColumnNames();
   const auto cmd = std::find(cols.begin(), cols.end(), "cmd_thrust_N") - cols.begin();
   const auto applied = std::find(cols.begin(), cols.end(), "applied_thrust_N") - cols.begin();
   std::vector<double> c, a;

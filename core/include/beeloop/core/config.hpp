@@ -52,9 +52,16 @@ struct RunConfig {
 /// strings (values are YAML scalars or flow sequences). An empty or null value
 /// (`run.duration_s=`, `=~`, `=null`) is an error, not the default; an empty
 /// string is written `key=""`. Throws ConfigError.
-[[nodiscard]] RunConfig LoadRunConfig(const std::filesystem::path& path,
-                                      const std::vector<std::string>& overrides,
-                                      PluginLoader& loader);
+///
+/// `on_plugin_change` says what an override `SLOT.plugin=NAME` naming another
+/// plugin than the file's does to the file's other keys of that slot: kept
+/// (`beeloop run`, sweeps: the base file's keys are meant for every variant)
+/// or dropped (`beeloop replay`: a recorded run's config.yaml lists every
+/// parameter of the plugin it ran, which the new plugin would not know).
+enum class OnPluginChange { kKeepParameters, kDropParameters };
+[[nodiscard]] RunConfig LoadRunConfig(
+    const std::filesystem::path& path, const std::vector<std::string>& overrides,
+    PluginLoader& loader, OnPluginChange on_plugin_change = OnPluginChange::kKeepParameters);
 
 /// Validate the mapping `section` of a YAML text against one class's
 /// parameters (used by tools that load a single plugin). Throws ConfigError.

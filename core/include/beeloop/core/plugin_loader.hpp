@@ -142,7 +142,8 @@ class PluginLoader {
 [[nodiscard]] std::filesystem::path BundledPluginDirectory();
 /// Shared data (scenes, LUTs): BEELOOP_DATA_DIR, else share/beeloop next to lib/.
 [[nodiscard]] std::filesystem::path DataDirectory();
-/// Slot names in pipeline order: environment, sensor, flow, controller, plant.
+/// Slot names in pipeline order: environment, sensor, flow, controller, plant
+/// (kSlots in slots.hpp).
 [[nodiscard]] const std::vector<std::string>& SlotNames();
 
 }  // namespace beeloop

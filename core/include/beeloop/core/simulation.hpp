@@ -13,6 +13,7 @@
 /// the same configuration and seed. Real time paces each tick to an absolute
 /// CLOCK_MONOTONIC deadline t0 + k T and records lateness and deadline misses.
 
+#include <deque>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -23,6 +24,7 @@
 #include "beeloop/core/controller.hpp"
 #include "beeloop/core/environment.hpp"
 #include "beeloop/core/flow.hpp"
+#include "beeloop/core/frame_log.hpp"
 #include "beeloop/core/plant.hpp"
 #include "beeloop/core/plugin_loader.hpp"
 #include "beeloop/core/sensor.hpp"
@@ -30,8 +32,9 @@
 namespace beeloop {
 
 namespace detail {
-class TimeSeriesWriter;
-}
+class RunRecorder;
+class TimingAccumulator;
+}  // namespace detail
 
 /// Wall-clock accounting of the loop (filled in both clock modes).
 struct TimingStats {
@@ -83,9 +86,6 @@ struct RunResult {
   int interrupt_signal = 0;
 };
 
-/// Column names of timeseries.csv, in order (documented in docs/recording.md).
-[[nodiscard]] const std::vector<std::string>& TimeSeriesColumns();
-
 class Simulation {
  public:
   /// Creates and configures every component. Throws PluginError or ConfigError.
@@ -104,16 +104,34 @@ class Simulation {
   [[nodiscard]] std::filesystem::path OutputDirectory() const;
 
  private:
+  /// Starts the components in the order the loop needs them: environment,
+  /// sensor and plant, then the calibration pans (which run flow through the
+  /// sensor), then flow and controller.
+  void StartComponents();
+  void StartComponent(Component& component, const char* slot);
   FlowGain CalibrateFlowGain();
-  /// The slots in a fixed order, for recording and metadata.
+  /// One loop tick k (the steps in this file's header): paces it in real
+  /// time, records it, and returns the plant's status after its steps.
+  PlantStatus Tick(std::int64_t k, detail::RunRecorder& recorder,
+                   detail::TimingAccumulator& timing);
+  /// Stops every component, in the reverse of the data flow; the first
+  /// failure goes into `failure` if that is still empty.
+  void StopComponents(std::string* failure);
+  /// The run's status and Section IV metrics from what it recorded.
+  [[nodiscard]] RunMetrics Summarise(const RunResult& result, const detail::RunRecorder* recorder,
+                                     PlantStatus status, const std::string& failure,
+                                     int interrupted_by) const;
+  /// The slots in the table's order (SlotNames()), for recording and metadata.
   [[nodiscard]] std::vector<std::pair<std::string, Component*>> Parts() const;
-  /// Creates the run folder, writes config.yaml and the incomplete marker, and
-  /// opens the streamed time series.
-  std::unique_ptr<detail::TimeSeriesWriter> BeginOutputs(const std::vector<std::string>& columns);
+  /// Writes config.yaml and the incomplete marker into the staging folder,
+  /// and opens the streamed time series.
+  std::unique_ptr<detail::RunRecorder> BeginOutputs();
   /// Completes the time series, writes metrics.json and metadata.json, and
-  /// removes the marker. `series` is null when the run failed before it began.
-  void FinishOutputs(const RunResult& result, detail::TimeSeriesWriter* series,
+  /// removes the marker. `recorder` is null when the run failed before it began.
+  void FinishOutputs(const RunResult& result, detail::RunRecorder* recorder,
                      const std::string& failure) const;
+  /// "SLOT plugin 'NAME' failed WHERE: message" for the call in progress.
+  [[nodiscard]] std::string DescribeFailure(const std::string& message) const;
 
   RunConfig config_;
   PluginPtr<IEnvironment> environment_;
@@ -127,9 +145,19 @@ class Simulation {
   std::int64_t latency_steps_ = 0;
   bool calibrated_ = false;
   FlowGain gain_;
-  std::size_t series_extra_columns_ = 0;
-  /// "SLOT plugin 'NAME' failed WHERE: message" for the call in progress.
-  [[nodiscard]] std::string DescribeFailure(const std::string& message) const;
+
+  /// What the loop carries from one tick to the next.
+  struct LoopState {
+    /// Commands waiting for their plant step: (apply at step, command).
+    std::deque<std::pair<std::int64_t, Command>> pending;
+    Command applied{};  ///< in force now (zero-order hold)
+    bool have_command = false;
+    SensorFrame frame;
+    FlowEstimate last_flow;
+    BodyState initial;        ///< the plant's state at the first tick
+    double wall_start_s = 0;  ///< CLOCK_MONOTONIC at tick 0
+  };
+  LoopState loop_;
 
   /// The component call in progress, for a failure's message (literals only).
   struct CallSite {
@@ -141,6 +169,8 @@ class Simulation {
   CallSite site_;
   /// Where this run's files go until it ends: the RunFolder's staging folder.
   std::filesystem::path write_dir_;
+  /// frames.bfl while a run records its frames (run.record_frames).
+  std::unique_ptr<FrameLogWriter> frames_;
 };
 
 /// File a run folder holds while its run has not finished (killed runs keep it).
@@ -150,6 +180,11 @@ inline constexpr const char* kIncompleteMarker = "incomplete.json";
 /// PluginError(kConfigureFailed) naming the file, slot, plugin, key and where
 /// the value came from (bad input); any other failure becomes Error (a failed run).
 void ConfigureSlot(Component& component, const RunConfig& config, const std::string& slot);
+
+/// The loop's timing that `config` gives every component (period, plant
+/// step); `real_time` false and seed 0. `substeps`, if given, receives the
+/// plant steps per tick.
+[[nodiscard]] RunContext LoopContext(const RunConfig& config, int* substeps = nullptr);
 
 /// Per-component seed derived from the run seed (SplitMix64 of seed and slot).
 [[nodiscard]] std::uint64_t DeriveSeed(std::uint64_t run_seed, const std::string& slot);

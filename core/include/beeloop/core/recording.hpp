@@ -1,0 +1,126 @@
+#pragma once
+/// What a run records at each tick, and the columns of its timeseries.csv,
+/// declared once.
+///
+/// `kTimeSeriesColumns` is the one list of the time series' columns: the
+/// recorder writes the header and every row from it, and `beeloop columns`
+/// generates from it the column table of docs/recording.md and the Python
+/// module of names the plot scripts use (core/python/beeloop_columns.py);
+/// tests check that both generated files are current. A new column is one
+/// line here (plus the regenerated files); nothing else has to agree.
+
+#include <array>
+#include <cmath>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "beeloop/core/types.hpp"
+
+namespace beeloop {
+
+/// Everything the loop knows at the end of one tick's control step.
+struct TickRecord {
+  double time_s = 0;
+  BodyState state;         ///< true state at the tick, before the plant steps
+  BodyState initial;       ///< state at the first tick (origin of the position estimate)
+  StateEstimate estimate;  ///< the controller's estimate after its step
+  FlowEstimate flow;       ///< the flow used this tick (held when no fresh frame came)
+  Command command;         ///< computed at this tick
+  Command applied;         ///< in force over the tick's first plant step (differs with latency)
+  Wind wind;               ///< at the tick
+
+  /// The estimated body velocities rotated to world axes by the estimated psi.
+  [[nodiscard]] double EstimatedXdotWorld() const {
+    return estimate.xdot_body_mps * std::sin(estimate.psi_rad) +
+           estimate.ydot_body_mps * std::cos(estimate.psi_rad);
+  }
+  [[nodiscard]] double EstimatedZdotWorld() const {
+    return estimate.xdot_body_mps * std::cos(estimate.psi_rad) -
+           estimate.ydot_body_mps * std::sin(estimate.psi_rad);
+  }
+};
+
+/// One column of timeseries.csv.
+struct TimeSeriesColumn {
+  std::string_view name;     ///< header text; a valid identifier in C++ and Python
+  std::string_view meaning;  ///< one line for docs/recording.md
+  double (*value)(const TickRecord&);
+};
+
+// clang-format off
+inline constexpr std::array kTimeSeriesColumns = {
+    TimeSeriesColumn{"t_s", "virtual time of the tick",
+                     [](const TickRecord& r) { return r.time_s; }},
+    TimeSeriesColumn{"X_m", "true position X (world, docs/frames.md)",
+                     [](const TickRecord& r) { return r.state.x_world_m; }},
+    TimeSeriesColumn{"Z_m", "true position Z (up)",
+                     [](const TickRecord& r) { return r.state.z_world_m; }},
+    TimeSeriesColumn{"psi_rad", "true attitude psi",
+                     [](const TickRecord& r) { return r.state.psi_rad; }},
+    TimeSeriesColumn{"Xdot_mps", "true world velocity X'",
+                     [](const TickRecord& r) { return r.state.xdot_world_mps; }},
+    TimeSeriesColumn{"Zdot_mps", "true world velocity Z'",
+                     [](const TickRecord& r) { return r.state.zdot_world_mps; }},
+    TimeSeriesColumn{"psidot_radps", "true yaw rate psi'",
+                     [](const TickRecord& r) { return r.state.psidot_radps; }},
+    TimeSeriesColumn{"xdot_b_mps", "true velocity along the body axis x_b",
+                     [](const TickRecord& r) { return r.state.xdot_body_mps(); }},
+    TimeSeriesColumn{"ydot_b_mps", "true velocity along the body axis y_b",
+                     [](const TickRecord& r) { return r.state.ydot_body_mps(); }},
+    TimeSeriesColumn{"est_x_b_m", "the controller's estimate of the paper's state x (body axes)",
+                     [](const TickRecord& r) { return r.estimate.x_body_m; }},
+    TimeSeriesColumn{"est_xdot_b_mps", "estimate of x'",
+                     [](const TickRecord& r) { return r.estimate.xdot_body_mps; }},
+    TimeSeriesColumn{"est_y_b_m", "estimate of y",
+                     [](const TickRecord& r) { return r.estimate.y_body_m; }},
+    TimeSeriesColumn{"est_ydot_b_mps", "estimate of y'",
+                     [](const TickRecord& r) { return r.estimate.ydot_body_mps; }},
+    TimeSeriesColumn{"est_psi_rad", "estimate of psi",
+                     [](const TickRecord& r) { return r.estimate.psi_rad; }},
+    TimeSeriesColumn{"est_psidot_radps", "estimate of psi'",
+                     [](const TickRecord& r) { return r.estimate.psidot_radps; }},
+    // Small-angle world position estimate: body axes ~ world axes about hover.
+    TimeSeriesColumn{"est_X_m", "start point X plus the integrated body displacement y",
+                     [](const TickRecord& r) { return r.initial.x_world_m + r.estimate.y_body_m; }},
+    TimeSeriesColumn{"est_Z_m", "start point Z plus the integrated body displacement x",
+                     [](const TickRecord& r) { return r.initial.z_world_m + r.estimate.x_body_m; }},
+    TimeSeriesColumn{"est_Xdot_mps", "estimated body velocities rotated to world by the estimated psi: X'",
+                     [](const TickRecord& r) { return r.EstimatedXdotWorld(); }},
+    TimeSeriesColumn{"est_Zdot_mps", "the same: Z'",
+                     [](const TickRecord& r) { return r.EstimatedZdotWorld(); }},
+    TimeSeriesColumn{"flow_x_px_per_s", "the flow plugin's output along image u (right)",
+                     [](const TickRecord& r) { return r.flow.flow_x_px_per_s; }},
+    TimeSeriesColumn{"flow_y_px_per_s", "the flow plugin's output along image v (down)",
+                     [](const TickRecord& r) { return r.flow.flow_y_px_per_s; }},
+    TimeSeriesColumn{"flow_confidence", "the flow plugin's confidence in [0, 1]",
+                     [](const TickRecord& r) { return r.flow.confidence; }},
+    TimeSeriesColumn{"flow_valid_px", "pixels the flow plugin used",
+                     [](const TickRecord& r) { return static_cast<double>(r.flow.valid_pixels); }},
+    TimeSeriesColumn{"cmd_thrust_N", "thrust F computed at this tick",
+                     [](const TickRecord& r) { return r.command.thrust_N; }},
+    TimeSeriesColumn{"cmd_torque_Nm", "torque tau computed at this tick",
+                     [](const TickRecord& r) { return r.command.torque_Nm; }},
+    TimeSeriesColumn{"applied_thrust_N", "thrust in force over this tick's first plant step (differs with latency)",
+                     [](const TickRecord& r) { return r.applied.thrust_N; }},
+    TimeSeriesColumn{"applied_torque_Nm", "torque in force over this tick's first plant step",
+                     [](const TickRecord& r) { return r.applied.torque_Nm; }},
+    TimeSeriesColumn{"wind_X_mps", "wind X at the tick",
+                     [](const TickRecord& r) { return r.wind.x_world_mps; }},
+    TimeSeriesColumn{"wind_Z_mps", "wind Z at the tick",
+                     [](const TickRecord& r) { return r.wind.z_world_mps; }},
+};
+// clang-format on
+
+/// The column names in order (the header of timeseries.csv before any
+/// plugin's own columns).
+[[nodiscard]] std::vector<std::string> TimeSeriesColumnNames();
+
+/// The column table as Markdown (the section of docs/recording.md between its
+/// generated-section markers).
+[[nodiscard]] std::string TimeSeriesColumnsMarkdown();
+
+/// A Python module naming every column (core/python/beeloop_columns.py).
+[[nodiscard]] std::string TimeSeriesColumnsPython();
+
+}  // namespace beeloop

@@ -1,0 +1,154 @@
+#!/usr/bin/env python3
+"""Reader of a beeloop run's frames.bfl (run.record_frames: true; the layout is
+in docs/recording.md, "frames.bfl", and core/include/beeloop/core/frame_log.hpp).
+
+As a module:
+    from beeloop_frames import read_frames
+    log = read_frames("runs/hover/frames.bfl")
+    log.width, log.height, log.loop_period_s, log.complete
+    for r in log.records: r.phase, r.index, r.fresh, r.time_s, r.flow_x_px_per_s, ...
+    log.image(i)   # record i's pixels as a height x width numpy uint8 array (None if lost)
+
+From the shell:
+    beeloop_frames.py FRAMES            a summary
+    beeloop_frames.py FRAMES --dump     one line per record (used by the tests)
+Exit 2 on a file that is not a frame log, with the byte offset that is wrong.
+"""
+import os
+import struct
+import sys
+from collections import Counter, namedtuple
+
+MAGIC = b"BLFRAMES"
+RECORD_MAGIC = b"FREC"
+VERSION = 1
+HEADER = struct.Struct("<8sIIIIdQQ16x")  # 64 bytes
+RECORD = struct.Struct("<4sBBxxqdddddddiIdd")  # 96 bytes
+PHASES = ("loop", "calibration_h", "calibration_v", "calibration_yaw")
+MAX_SIDE = 4096
+
+Record = namedtuple("Record", "offset phase index fresh time_s exposure_time_s psi_rad "
+                              "psidot_radps flow_x_px_per_s flow_y_px_per_s flow_confidence "
+                              "flow_valid_px cmd_thrust_N cmd_torque_Nm")
+
+
+class BadFrameLog(Exception):
+    """Not a frame log, or a damaged one: the message names the byte."""
+
+
+class FrameLog:
+    def __init__(self, path):
+        self.path = path
+        with open(path, "rb") as f:
+            self._bytes = f.read()
+        b = self._bytes
+        if len(b) < HEADER.size or b[:8] != MAGIC:
+            self._bad(0, f"expected a beeloop frame log (magic \"BLFRAMES\", {HEADER.size} bytes "
+                         f"of header), found {'a shorter file' if len(b) < HEADER.size else 'other bytes'}")
+        (_, version, header_size, self.width, self.height, self.loop_period_s, count,
+         index) = HEADER.unpack_from(b, 0)
+        if version != VERSION:
+            self._bad(8, f"expected version {VERSION}, found {version}")
+        if header_size != HEADER.size:
+            self._bad(12, f"expected a header of {HEADER.size} bytes, found {header_size}")
+        if self.width > MAX_SIDE or self.height > MAX_SIDE:
+            self._bad(16, f"expected an image of at most {MAX_SIDE}x{MAX_SIDE}, found "
+                          f"{self.width}x{self.height}")
+        self.complete = index != 0
+        self.records = []
+        if self.complete:
+            if index > len(b) or (len(b) - index) != 8 * count:
+                self._bad(32, f"expected an index of {count} records at byte {index} ending the "
+                              f"file, found a file of {len(b)} bytes")
+            for (offset,) in struct.iter_unpack("<Q", b[index:]):
+                self.records.append(self._record(offset, walking=False))
+        else:
+            offset = HEADER.size
+            while True:
+                r = self._record(offset, walking=True)
+                if r is None:
+                    break
+                self.records.append(r)
+                offset += RECORD.size + self._padded(self._pixels(r))
+
+    def _bad(self, offset, what):
+        raise BadFrameLog(f"{self.path}: byte {offset}: {what}")
+
+    def _pixels(self, r):
+        return self.width * self.height if r.fresh else 0
+
+    @staticmethod
+    def _padded(n):
+        return (n + 7) & ~7
+
+    def _record(self, offset, walking):
+        b = self._bytes
+        if offset < HEADER.size or len(b) - offset < RECORD.size:
+            if walking:
+                return None
+            self._bad(offset, "expected a record here, found the end of the file")
+        (magic, phase, fresh, index, time_s, exposure, psi, psidot, fx, fy, conf, valid, pixels,
+         thrust, torque) = RECORD.unpack_from(b, offset)
+        expected = self.width * self.height if fresh else 0
+        if magic != RECORD_MAGIC or phase >= len(PHASES) or fresh > 1 or pixels != expected:
+            if walking:
+                return None
+            self._bad(offset, f"expected a record of phase < {len(PHASES)}, fresh 0 or 1 and "
+                              f"{expected} pixel bytes, found phase {phase}, fresh {fresh} and "
+                              f"{pixels} bytes")
+        if len(b) - offset < RECORD.size + self._padded(pixels):
+            if walking:
+                return None
+            self._bad(offset, "expected the record's pixels, found the end of the file")
+        return Record(offset, PHASES[phase], index, bool(fresh), time_s, exposure, psi, psidot,
+                      fx, fy, conf, valid, thrust, torque)
+
+    def image(self, i):
+        """Record i's pixels (height x width, uint8), or None for a lost frame."""
+        r = self.records[i]
+        if not r.fresh:
+            return None
+        import numpy as np
+        start = r.offset + RECORD.size
+        return np.frombuffer(self._bytes, dtype=np.uint8, count=self.width * self.height,
+                             offset=start).reshape(self.height, self.width)
+
+    def pixel_sum(self, i):
+        r = self.records[i]
+        if not r.fresh:
+            return 0
+        start = r.offset + RECORD.size
+        return sum(self._bytes[start:start + self.width * self.height])
+
+
+def read_frames(path):
+    return FrameLog(path)
+
+
+def main(argv):
+    if len(argv) not in (2, 3) or (len(argv) == 3 and argv[2] != "--dump"):
+        print(f"usage: {os.path.basename(argv[0])} FRAMES [--dump]", file=sys.stderr)
+        return 2
+    try:
+        log = read_frames(argv[1])
+    except (OSError, BadFrameLog) as e:
+        print(f"beeloop_frames: {e}", file=sys.stderr)
+        return 2
+    if len(argv) == 3:
+        for i, r in enumerate(log.records):
+            print(f"{r.phase} {r.index} {int(r.fresh)} {log.pixel_sum(i)} "
+                  f"{r.flow_x_px_per_s:.17g} {r.flow_y_px_per_s:.17g} {r.psi_rad:.17g} "
+                  f"{r.cmd_thrust_N:.17g}")
+        return 0
+    phases = Counter(r.phase for r in log.records)
+    print(f"{log.path}: {len(log.records)} records ({'complete' if log.complete else 'unfinished'}), "
+          f"{log.width}x{log.height} px, loop period {log.loop_period_s:g} s")
+    for name in PHASES:
+        if phases[name]:
+            fresh = sum(1 for r in log.records if r.phase == name and r.fresh)
+            print(f"  {name}: {phases[name]} frames, {fresh} fresh")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))

@@ -1,0 +1,339 @@
+#include "beeloop/core/frame_log.hpp"
+
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <bit>
+#include <cerrno>
+#include <cstring>
+
+#include "beeloop/core/errors.hpp"
+
+namespace beeloop {
+
+namespace {
+
+static_assert(std::endian::native == std::endian::little,
+              "frames.bfl is little-endian; this writer copies native fields");
+
+constexpr char kMagic[8] = {'B', 'L', 'F', 'R', 'A', 'M', 'E', 'S'};
+constexpr char kRecordMagic[4] = {'F', 'R', 'E', 'C'};
+constexpr std::uint32_t kVersion = 1;
+constexpr std::size_t kHeaderBytes = 64;
+constexpr std::size_t kRecordHeadBytes = 96;
+constexpr std::size_t kFlushBytes = 1 << 20;
+/// The largest image a record may hold (the chip's 128 x 256 is 32 KiB).
+constexpr std::uint32_t kMaxSide = 4096;
+
+// Offsets of the header's fields.
+constexpr std::size_t kHeaderVersion = 8, kHeaderSize = 12, kHeaderWidth = 16, kHeaderHeight = 20,
+                      kHeaderPeriod = 24, kHeaderCount = 32, kHeaderIndex = 40;
+// Offsets of a record head's fields.
+constexpr std::size_t kRecPhase = 4, kRecFresh = 5, kRecIndex = 8, kRecTime = 16, kRecExposure = 24,
+                      kRecPsi = 32, kRecPsidot = 40, kRecFlowX = 48, kRecFlowY = 56,
+                      kRecConfidence = 64, kRecValid = 72, kRecPixels = 76, kRecThrust = 80,
+                      kRecTorque = 88;
+
+template <typename T>
+void Put(char* base, std::size_t offset, T value) {
+  std::memcpy(base + offset, &value, sizeof value);
+}
+
+template <typename T>
+T Get(const char* base, std::size_t offset) {
+  T value;
+  std::memcpy(&value, base + offset, sizeof value);
+  return value;
+}
+
+std::size_t Padded(std::size_t n) { return (n + 7) & ~std::size_t{7}; }
+
+}  // namespace
+
+const char* ToString(FramePhase phase) {
+  switch (phase) {
+    case FramePhase::kLoop:
+      return "loop";
+    case FramePhase::kCalibrationLateral:
+      return "calibration_h";
+    case FramePhase::kCalibrationVertical:
+      return "calibration_v";
+    case FramePhase::kCalibrationYaw:
+      return "calibration_yaw";
+  }
+  return "unknown";
+}
+
+FrameLogWriter::FrameLogWriter(const std::filesystem::path& path, double loop_period_s)
+    : path_(path), loop_period_s_(loop_period_s) {
+  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0)
+    throw Error(fmt::format("cannot create {}: {}", path.string(), std::strerror(errno)));
+  char header[kHeaderBytes] = {};
+  std::memcpy(header, kMagic, sizeof kMagic);
+  Put<std::uint32_t>(header, kHeaderVersion, kVersion);
+  Put<std::uint32_t>(header, kHeaderSize, kHeaderBytes);
+  Put<double>(header, kHeaderPeriod, loop_period_s);
+  buffer_.reserve(kFlushBytes + 64 * 1024);
+  Write(header, sizeof header);
+}
+
+FrameLogWriter::~FrameLogWriter() {
+  if (fd_ < 0) return;
+  // Not finished (an exception is on its way): keep the whole records written
+  // so far; the reader walks a file without an index.
+  try {
+    Flush();
+  } catch (...) {
+  }
+  ::close(fd_);
+}
+
+void FrameLogWriter::Write(const void* data, std::size_t size) {
+  buffer_.append(static_cast<const char*>(data), size);
+  written_ += size;
+}
+
+void FrameLogWriter::Flush() {
+  const char* p = buffer_.data();
+  std::size_t left = buffer_.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd_, p, left);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      throw Error(fmt::format("cannot write {}: {}", path_.string(), std::strerror(errno)));
+    }
+    p += n;
+    left -= static_cast<std::size_t>(n);
+  }
+  buffer_.clear();
+}
+
+void FrameLogWriter::Append(FramePhase phase, std::int64_t index, const SensorFrame& frame,
+                            const Attitude& attitude, const FlowEstimate& flow,
+                            const Command& command) {
+  const Image& image = frame.image;
+  const bool fresh = frame.fresh && !image.empty();
+  if (fresh) {
+    if (image.channels() != 1) {
+      throw Error(fmt::format("{}: expected 1-channel sensor frames, found {} channels",
+                              path_.string(), image.channels()));
+    }
+    if (width_ == 0) {
+      width_ = image.width();
+      height_ = image.height();
+      // The size goes into the header now, so that a log the run never
+      // finishes can still be read.
+      Flush();
+      char size[8];
+      Put<std::uint32_t>(size, 0, static_cast<std::uint32_t>(width_));
+      Put<std::uint32_t>(size, 4, static_cast<std::uint32_t>(height_));
+      if (::pwrite(fd_, size, sizeof size, kHeaderWidth) != static_cast<ssize_t>(sizeof size)) {
+        throw Error(fmt::format("cannot write {}: {}", path_.string(), std::strerror(errno)));
+      }
+    } else if (image.width() != width_ || image.height() != height_) {
+      throw Error(fmt::format("{}: frame {} is {}x{}, the log's frames are {}x{}", path_.string(),
+                              offsets_.size(), image.width(), image.height(), width_, height_));
+    }
+  }
+  const std::size_t pixels = fresh ? image.size_bytes() : 0;
+  char head[kRecordHeadBytes] = {};
+  std::memcpy(head, kRecordMagic, sizeof kRecordMagic);
+  Put<std::uint8_t>(head, kRecPhase, static_cast<std::uint8_t>(phase));
+  Put<std::uint8_t>(head, kRecFresh, fresh ? 1 : 0);
+  Put<std::int64_t>(head, kRecIndex, index);
+  Put<double>(head, kRecTime, frame.time_s);
+  Put<double>(head, kRecExposure, frame.exposure_time_s);
+  Put<double>(head, kRecPsi, attitude.psi_rad);
+  Put<double>(head, kRecPsidot, attitude.psidot_radps);
+  Put<double>(head, kRecFlowX, flow.flow_x_px_per_s);
+  Put<double>(head, kRecFlowY, flow.flow_y_px_per_s);
+  Put<double>(head, kRecConfidence, flow.confidence);
+  Put<std::int32_t>(head, kRecValid, flow.valid_pixels);
+  Put<std::uint32_t>(head, kRecPixels, static_cast<std::uint32_t>(pixels));
+  Put<double>(head, kRecThrust, command.thrust_N);
+  Put<double>(head, kRecTorque, command.torque_Nm);
+  offsets_.push_back(written_);
+  Write(head, sizeof head);
+  if (pixels > 0) {
+    Write(image.data(), pixels);
+    static constexpr char kZeros[8] = {};
+    Write(kZeros, Padded(pixels) - pixels);
+  }
+  if (buffer_.size() >= kFlushBytes) Flush();
+}
+
+void FrameLogWriter::Finish() {
+  if (fd_ < 0) return;
+  const std::uint64_t index_offset = written_;
+  Write(offsets_.data(), offsets_.size() * sizeof(std::uint64_t));
+  Flush();
+  char fields[kHeaderBytes - kHeaderWidth] = {};
+  Put<std::uint32_t>(fields, kHeaderWidth - kHeaderWidth, static_cast<std::uint32_t>(width_));
+  Put<std::uint32_t>(fields, kHeaderHeight - kHeaderWidth, static_cast<std::uint32_t>(height_));
+  Put<double>(fields, kHeaderPeriod - kHeaderWidth, loop_period_s_);
+  Put<std::uint64_t>(fields, kHeaderCount - kHeaderWidth, offsets_.size());
+  Put<std::uint64_t>(fields, kHeaderIndex - kHeaderWidth, index_offset);
+  // The count and index go in last, after the records are on disk: a crash
+  // before this leaves a file the reader walks instead.
+  if (::fsync(fd_) != 0 ||
+      ::pwrite(fd_, fields, sizeof fields, kHeaderWidth) != static_cast<ssize_t>(sizeof fields) ||
+      ::fsync(fd_) != 0) {
+    const int err = errno;
+    ::close(fd_);
+    fd_ = -1;
+    throw Error(fmt::format("cannot finish {}: {}", path_.string(), std::strerror(err)));
+  }
+  ::close(fd_);
+  fd_ = -1;
+}
+
+FrameLogReader::FrameLogReader(const std::filesystem::path& path) : path_(path) {
+  // Mapped, not read: a bench recording from the chip is hundreds of MiB.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    throw ConfigError(fmt::format("{}: cannot open: {}", path.string(), std::strerror(errno)));
+  }
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    throw ConfigError(fmt::format("{}: expected a regular file", path.string()));
+  }
+  size_ = static_cast<std::size_t>(st.st_size);
+  if (size_ > 0) {
+    void* map = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd, 0);
+    if (map == MAP_FAILED) {
+      const int err = errno;
+      ::close(fd);
+      throw ConfigError(fmt::format("{}: cannot map: {}", path.string(), std::strerror(err)));
+    }
+    data_ = static_cast<const char*>(map);
+  }
+  ::close(fd);
+  try {
+    Index();
+  } catch (...) {
+    if (data_ != nullptr) ::munmap(const_cast<char*>(data_), size_);
+    throw;
+  }
+}
+
+void FrameLogReader::Index() {
+  const std::filesystem::path& path = path_;
+  const char* b = data_;
+  const std::size_t size = size_;
+  auto bad = [&](std::size_t offset, const std::string& what) {
+    return ConfigError(fmt::format("{}: byte {}: {}", path.string(), offset, what));
+  };
+  if (size < kHeaderBytes || std::memcmp(b, kMagic, sizeof kMagic) != 0) {
+    throw bad(0, fmt::format("expected a beeloop frame log (magic \"BLFRAMES\", {} bytes of "
+                             "header), found {}",
+                             kHeaderBytes, size < kHeaderBytes ? "a shorter file" : "other bytes"));
+  }
+  if (const auto v = Get<std::uint32_t>(b, kHeaderVersion); v != kVersion) {
+    throw bad(kHeaderVersion, fmt::format("expected version {}, found {}", kVersion, v));
+  }
+  if (const auto h = Get<std::uint32_t>(b, kHeaderSize); h != kHeaderBytes) {
+    throw bad(kHeaderSize, fmt::format("expected a header of {} bytes, found {}", kHeaderBytes, h));
+  }
+  const auto width = Get<std::uint32_t>(b, kHeaderWidth);
+  const auto height = Get<std::uint32_t>(b, kHeaderHeight);
+  loop_period_s_ = Get<double>(b, kHeaderPeriod);
+  const auto count = Get<std::uint64_t>(b, kHeaderCount);
+  const auto index = Get<std::uint64_t>(b, kHeaderIndex);
+  if (width > kMaxSide || height > kMaxSide) {
+    throw bad(kHeaderWidth, fmt::format("expected an image of at most {0}x{0}, found {1}x{2}",
+                                        kMaxSide, width, height));
+  }
+  width_ = static_cast<int>(width);
+  height_ = static_cast<int>(height);
+
+  // One record's bounds; its size including pixels and padding.
+  auto check_record = [&](std::uint64_t offset, bool walking) -> std::size_t {
+    if (offset < kHeaderBytes || offset > size || size - offset < kRecordHeadBytes) {
+      if (walking) return 0;
+      throw bad(offset, "expected a record here, found the end of the file");
+    }
+    const char* r = b + offset;
+    if (std::memcmp(r, kRecordMagic, sizeof kRecordMagic) != 0) {
+      if (walking) return 0;
+      throw bad(offset, "expected a record (\"FREC\"), found other bytes");
+    }
+    const auto pixels = Get<std::uint32_t>(r, kRecPixels);
+    const auto fresh = Get<std::uint8_t>(r, kRecFresh);
+    const auto phase = Get<std::uint8_t>(r, kRecPhase);
+    const std::size_t expected = fresh ? static_cast<std::size_t>(width) * height : 0;
+    if (phase >= kFramePhaseCount || fresh > 1 || pixels != expected) {
+      if (walking) return 0;
+      throw bad(offset, fmt::format("expected a record of phase < {}, fresh 0 or 1 and {} pixel "
+                                    "bytes, found phase {}, fresh {} and {} bytes",
+                                    kFramePhaseCount, expected, phase, fresh, pixels));
+    }
+    const std::size_t total = kRecordHeadBytes + Padded(pixels);
+    if (size - offset < total) {
+      if (walking) return 0;
+      throw bad(offset, fmt::format("expected a record of {} bytes, found {} to the end", total,
+                                    size - offset));
+    }
+    return total;
+  };
+
+  if (index != 0) {
+    if (index < kHeaderBytes || index > size || (size - index) / 8 != count ||
+        (size - index) % 8 != 0) {
+      throw bad(kHeaderCount, fmt::format("expected an index of {} records at byte {} ending the "
+                                          "file, found a file of {} bytes",
+                                          count, index, size));
+    }
+    offsets_.resize(count);
+    std::memcpy(offsets_.data(), b + index, count * sizeof(std::uint64_t));
+    for (std::uint64_t offset : offsets_) {
+      if (offset >= index)
+        throw bad(index, fmt::format("index points past the records: {}", offset));
+      check_record(offset, false);
+    }
+    complete_ = true;
+  } else {
+    // An unfinished log (the run was killed): walk the records and keep
+    // each whole one. The image size went into the header with the first frame.
+    for (std::uint64_t offset = kHeaderBytes;;) {
+      const std::size_t n = check_record(offset, true);
+      if (n == 0) break;
+      offsets_.push_back(offset);
+      offset += n;
+    }
+  }
+}
+
+FrameLogReader::~FrameLogReader() {
+  if (data_ != nullptr) ::munmap(const_cast<char*>(data_), size_);
+}
+
+FrameRecord FrameLogReader::Read(std::size_t i) const {
+  const char* r = data_ + offsets_.at(i);
+  FrameRecord out;
+  out.phase = static_cast<FramePhase>(Get<std::uint8_t>(r, kRecPhase));
+  out.index = Get<std::int64_t>(r, kRecIndex);
+  out.frame.fresh = Get<std::uint8_t>(r, kRecFresh) != 0;
+  out.frame.time_s = Get<double>(r, kRecTime);
+  out.frame.exposure_time_s = Get<double>(r, kRecExposure);
+  out.attitude.psi_rad = Get<double>(r, kRecPsi);
+  out.attitude.psidot_radps = Get<double>(r, kRecPsidot);
+  out.flow.time_s = out.frame.time_s;
+  out.flow.flow_x_px_per_s = Get<double>(r, kRecFlowX);
+  out.flow.flow_y_px_per_s = Get<double>(r, kRecFlowY);
+  out.flow.confidence = Get<double>(r, kRecConfidence);
+  out.flow.valid_pixels = Get<std::int32_t>(r, kRecValid);
+  out.command.thrust_N = Get<double>(r, kRecThrust);
+  out.command.torque_Nm = Get<double>(r, kRecTorque);
+  if (out.frame.fresh) {
+    out.frame.image = Image(width_, height_, 1);
+    std::memcpy(out.frame.image.data(), r + kRecordHeadBytes, out.frame.image.size_bytes());
+  }
+  return out;
+}
+
+}  // namespace beeloop

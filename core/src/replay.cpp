@@ -1,0 +1,237 @@
+#include "beeloop/core/replay.hpp"
+
+#include <fmt/format.h>
+#include <time.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "beeloop/core/atomic_file.hpp"
+#include "beeloop/core/config.hpp"
+#include "beeloop/core/controller.hpp"
+#include "beeloop/core/errors.hpp"
+#include "beeloop/core/flow.hpp"
+#include "beeloop/core/frame_log.hpp"
+#include "beeloop/core/run_folder.hpp"
+#include "beeloop/core/simulation.hpp"
+#include "json_writer.hpp"
+#include "timeseries_writer.hpp"
+
+namespace beeloop {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+double MonotonicNow() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+/// Mean flow of one recorded calibration pan through `flow`, as
+/// Simulation::CalibrateFlowGain averages it: every fresh frame after the first.
+std::pair<double, double> PanMean(const FrameLogReader& log, FramePhase phase, IFlow& flow,
+                                  const RunContext& context, std::uint64_t seed) {
+  RunContext ctx = context;
+  ctx.seed = DeriveSeed(seed, ToString(phase));
+  flow.Start(ctx);
+  double sum_u = 0, sum_v = 0;
+  int count = 0;
+  bool have_frame = false;
+  for (std::size_t i = 0; i < log.size(); ++i) {
+    const FrameRecord r = log.Read(i);
+    if (r.phase != phase || !r.frame.fresh) continue;
+    const FlowEstimate f = flow.Step(r.frame);
+    if (!have_frame) {
+      have_frame = true;  // the first frame has no predecessor
+      continue;
+    }
+    sum_u += f.flow_x_px_per_s;
+    sum_v += f.flow_y_px_per_s;
+    ++count;
+  }
+  flow.Stop();
+  if (count == 0) {
+    throw ConfigError(fmt::format(
+        "the recorded run has no two frames of calibration pan '{}' (was it calibrated?)",
+        ToString(phase)));
+  }
+  return {sum_u / count, sum_v / count};
+}
+
+}  // namespace
+
+ReplayResult Replay(const ReplayOptions& options, PluginLoader& loader) {
+  const fs::path& run = options.run_dir;
+  if (!fs::is_directory(run)) {
+    throw ConfigError(fmt::format("{}: expected a run folder, found {}", run.string(),
+                                  fs::exists(run) ? "a file" : "nothing"));
+  }
+  const fs::path log_path = run / FrameLogWriter::kFileName;
+  if (!fs::exists(log_path)) {
+    throw ConfigError(
+        fmt::format("{}: no {}: record the run with `run.record_frames: true` "
+                    "(or --set run.record_frames=true)",
+                    run.string(), FrameLogWriter::kFileName));
+  }
+  RunConfig config = LoadRunConfig(run / "config.yaml", options.overrides, loader,
+                                   OnPluginChange::kDropParameters);
+  const FrameLogReader log(log_path);
+  const RunContext context = LoopContext(config);
+  if (std::abs(log.loop_period_s() - context.loop_period_s) > 1e-12 * context.loop_period_s) {
+    throw ConfigError(
+        fmt::format("{}: the frames were recorded at a period of {} s; the "
+                    "configuration's is {} s (run.loop_rate_hz cannot change in a "
+                    "replay)",
+                    log_path.string(), log.loop_period_s(), context.loop_period_s));
+  }
+  const auto seed = static_cast<std::uint64_t>(config.run.GetInt("seed"));
+
+  ReplayResult result;
+  result.flow_plugin = config.slots.at(IFlow::kSlot).plugin;
+  result.output_dir =
+      options.output_dir.empty() ? run / ("replay-" + result.flow_plugin) : options.output_dir;
+  RunFolder folder(result.output_dir);
+
+  PluginPtr<IFlow> flow = loader.Create<IFlow>(result.flow_plugin);
+  ConfigureSlot(*flow, config, IFlow::kSlot);
+  PluginPtr<IController> controller;
+  if (options.controller) {
+    controller = loader.Create<IController>(config.slots.at(IController::kSlot).plugin);
+    ConfigureSlot(*controller, config, IController::kSlot);
+    if (controller->WantsFlowGainCalibration() &&
+        config.run.GetString("calibrate_flow_gain") == "auto") {
+      // The same arithmetic as the loop's calibration, on the recorded pans.
+      const double speed = config.run.GetDouble("calibration_speed_mps");
+      const double yaw_rate = config.run.GetDouble("calibration_yaw_rate_radps");
+      FlowGain gain;
+      gain.lateral_px_per_s_per_mps =
+          PanMean(log, FramePhase::kCalibrationLateral, *flow, context, seed).first / speed;
+      gain.vertical_px_per_s_per_mps =
+          PanMean(log, FramePhase::kCalibrationVertical, *flow, context, seed).second / speed;
+      const auto [ru, rv] = PanMean(log, FramePhase::kCalibrationYaw, *flow, context, seed);
+      gain.rotation_u_px_per_s_per_radps = ru / yaw_rate;
+      gain.rotation_v_px_per_s_per_radps = rv / yaw_rate;
+      controller->SetFlowGain(gain);
+      result.gain = gain;
+    }
+  }
+
+  std::vector<std::string> columns = {"t_s",
+                                      "fresh",
+                                      "recorded_flow_x_px_per_s",
+                                      "recorded_flow_y_px_per_s",
+                                      "recorded_flow_confidence",
+                                      "flow_x_px_per_s",
+                                      "flow_y_px_per_s",
+                                      "flow_confidence",
+                                      "flow_valid_px"};
+  if (controller) {
+    for (const char* c :
+         {"recorded_cmd_thrust_N", "recorded_cmd_torque_Nm", "cmd_thrust_N", "cmd_torque_Nm"}) {
+      columns.emplace_back(c);
+    }
+  }
+  detail::TimeSeriesWriter series(folder.staging(), columns, 0.0);
+  // The file is replay.csv, not the run's timeseries.csv: renamed at the end.
+
+  RunContext ctx = context;
+  ctx.seed = DeriveSeed(seed, IFlow::kSlot);
+  flow->Start(ctx);
+  if (controller) {
+    ctx.seed = DeriveSeed(seed, IController::kSlot);
+    controller->Start(ctx);
+  }
+  FlowEstimate last_flow;
+  double flow_wall = 0;
+  std::vector<double> row;
+  for (std::size_t i = 0; i < log.size(); ++i) {
+    const FrameRecord r = log.Read(i);
+    if (r.phase != FramePhase::kLoop) continue;
+    const double t = static_cast<double>(r.index) * context.loop_period_s;
+    FlowEstimate f = last_flow;
+    if (r.frame.fresh) {
+      const double w0 = MonotonicNow();
+      f = flow->Step(r.frame);
+      flow_wall += MonotonicNow() - w0;
+      last_flow = f;
+      ++result.fresh_frames;
+    } else {
+      f.time_s = t;  // held, as the loop holds it
+    }
+    ++result.loop_frames;
+    result.max_flow_difference_px_per_s = std::max(
+        {result.max_flow_difference_px_per_s, std::abs(f.flow_x_px_per_s - r.flow.flow_x_px_per_s),
+         std::abs(f.flow_y_px_per_s - r.flow.flow_y_px_per_s)});
+    row = {t,
+           r.frame.fresh ? 1.0 : 0.0,
+           r.flow.flow_x_px_per_s,
+           r.flow.flow_y_px_per_s,
+           r.flow.confidence,
+           f.flow_x_px_per_s,
+           f.flow_y_px_per_s,
+           f.confidence,
+           static_cast<double>(f.valid_pixels)};
+    if (controller) {
+      ControlInput input;
+      input.time_s = t;
+      input.period_s = context.loop_period_s;
+      input.flow = f;
+      input.attitude = r.attitude;
+      const Command command = controller->Step(input);
+      result.max_thrust_difference_N =
+          std::max(result.max_thrust_difference_N, std::abs(command.thrust_N - r.command.thrust_N));
+      result.max_torque_difference_Nm = std::max(result.max_torque_difference_Nm,
+                                                 std::abs(command.torque_Nm - r.command.torque_Nm));
+      row.insert(row.end(),
+                 {r.command.thrust_N, r.command.torque_Nm, command.thrust_N, command.torque_Nm});
+    }
+    series.Append(row.data());
+  }
+  if (controller) controller->Stop();
+  flow->Stop();
+  series.Finish();
+  fs::rename(folder.staging() / detail::TimeSeriesWriter::kFinalName,
+             folder.staging() / "replay.csv");
+  result.flow_step_mean_s =
+      result.fresh_frames > 0 ? flow_wall / static_cast<double>(result.fresh_frames) : 0.0;
+
+  WriteFileAtomically(folder.staging() / "config.yaml", ResolvedConfigYaml(config));
+  detail::JsonWriter json;
+  json.BeginObject();
+  json.Key("source_run").String(fs::absolute(run).lexically_normal().string());
+  json.Key("frames_complete").Bool(log.complete());
+  json.Key("flow_plugin").String(result.flow_plugin);
+  json.Key("flow_library").String(config.slots.at(IFlow::kSlot).info->library_path.string());
+  json.Key("controller_plugin");
+  if (controller) {
+    json.String(config.slots.at(IController::kSlot).plugin);
+  } else {
+    json.Null();
+  }
+  json.Key("loop_frames").Integer(static_cast<std::int64_t>(result.loop_frames));
+  json.Key("fresh_frames").Integer(static_cast<std::int64_t>(result.fresh_frames));
+  json.Key("max_flow_difference_px_per_s").Number(result.max_flow_difference_px_per_s);
+  json.Key("max_thrust_difference_N").Number(result.max_thrust_difference_N);
+  json.Key("max_torque_difference_Nm").Number(result.max_torque_difference_Nm);
+  json.Key("flow_gain");
+  if (result.gain) {
+    json.BeginObject(detail::JsonWriter::Layout::kSingleLine);
+    json.Key("lateral_px_per_s_per_mps").Number(result.gain->lateral_px_per_s_per_mps);
+    json.Key("vertical_px_per_s_per_mps").Number(result.gain->vertical_px_per_s_per_mps);
+    json.Key("rotation_u_px_per_s_per_radps").Number(result.gain->rotation_u_px_per_s_per_radps);
+    json.Key("rotation_v_px_per_s_per_radps").Number(result.gain->rotation_v_px_per_s_per_radps);
+    json.EndObject();
+  } else {
+    json.Null();
+  }
+  // Wall-clock figures: the only part of a replay that differs between runs.
+  json.Key("flow_step_mean_s").Number(result.flow_step_mean_s);
+  json.EndObject();
+  WriteFileAtomically(folder.staging() / "replay.json", json.Finish());
+  folder.Commit();
+  return result;
+}
+
+}  // namespace beeloop

@@ -1,0 +1,87 @@
+#include "run_recorder.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <limits>
+
+#include "beeloop/core/errors.hpp"
+
+namespace beeloop::detail {
+
+namespace {
+
+std::vector<std::string> Header(const RunRecorder::Parts& parts) {
+  std::vector<std::string> columns = TimeSeriesColumnNames();
+  for (const auto& [slot, component] : parts) {
+    for (const std::string& name : component->RecordColumns()) columns.push_back(slot + "_" + name);
+  }
+  return columns;
+}
+
+}  // namespace
+
+RunRecorder::RunRecorder(const std::filesystem::path& dir, const Parts& parts,
+                         const Options& options)
+    : options_(options), series_(dir, Header(parts), options.flush_every_s) {
+  for (const auto& part : parts) {
+    const std::size_t n = part.second->RecordColumns().size();
+    if (n == 0) continue;
+    recorders_.push_back(part);
+    extra_columns_ += n;
+  }
+  const auto expected = static_cast<std::size_t>(
+      std::clamp<std::int64_t>(options.expected_ticks, 0, std::int64_t{1} << 22));
+  t_s_.reserve(expected);
+  v_.reserve(expected);
+  v_est_.reserve(expected);
+  row_.reserve(kTimeSeriesColumns.size() + extra_columns_);
+}
+
+void RunRecorder::Record(std::int64_t tick, const TickRecord& r) {
+  // Metrics use every tick, whatever record_every thins the file to.
+  const bool x = options_.metrics_axis == 'x';
+  t_s_.push_back(r.time_s);
+  v_.push_back(x ? r.state.xdot_world_mps : r.state.zdot_world_mps);
+  v_est_.push_back(x ? r.EstimatedXdotWorld() : r.EstimatedZdotWorld());
+  if (tick % options_.record_every != 0) return;
+
+  row_.clear();
+  for (const TimeSeriesColumn& column : kTimeSeriesColumns) row_.push_back(column.value(r));
+  for (const auto& recorder : recorders_) recorder.second->RecordValues(&row_);
+  if (row_.size() != kTimeSeriesColumns.size() + extra_columns_) {
+    throw Error(fmt::format("the plugins that add columns recorded {} values for {} columns",
+                            row_.size() - kTimeSeriesColumns.size(), extra_columns_));
+  }
+  series_.Append(row_.data());
+}
+
+void TimingAccumulator::AddLateness(double late_s) {
+  lateness_sum_ += late_s;
+  stats_.lateness_max_s = std::max(stats_.lateness_max_s, late_s);
+}
+
+void TimingAccumulator::AddTick(const double (&stamps)[5], bool missed) {
+  const double busy = stamps[4] - stamps[0];
+  busy_sum_ += busy;
+  stats_.busy_min_s = any_ ? std::min(stats_.busy_min_s, busy) : busy;
+  stats_.busy_max_s = std::max(stats_.busy_max_s, busy);
+  any_ = true;
+  for (int i = 0; i < 4; ++i) stage_sum_[i] += stamps[i + 1] - stamps[i];
+  if (missed) ++stats_.deadline_misses;
+  ++stats_.ticks;
+}
+
+TimingStats TimingAccumulator::Finish() const {
+  TimingStats t = stats_;
+  const double n = std::max<double>(1.0, static_cast<double>(t.ticks));
+  t.lateness_mean_s = lateness_sum_ / n;
+  t.busy_mean_s = busy_sum_ / n;
+  t.sensor_mean_s = stage_sum_[0] / n;
+  t.flow_mean_s = stage_sum_[1] / n;
+  t.controller_mean_s = stage_sum_[2] / n;
+  t.plant_mean_s = stage_sum_[3] / n;
+  return t;
+}
+
+}  // namespace beeloop::detail

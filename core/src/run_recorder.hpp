@@ -1,0 +1,81 @@
+#pragma once
+/// The recording half of a run, apart from the loop that produces it:
+/// `RunRecorder` streams timeseries.csv (the core's columns, then those of
+/// plugins that add their own) and keeps, for every tick whatever
+/// `run.record_every` thins the file to, the samples the Section IV metrics
+/// need; `TimingAccumulator` turns per-tick wall-clock stamps into
+/// `TimingStats`.
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "beeloop/core/component.hpp"
+#include "beeloop/core/recording.hpp"
+#include "beeloop/core/simulation.hpp"
+#include "timeseries_writer.hpp"
+
+namespace beeloop::detail {
+
+class RunRecorder {
+ public:
+  /// The slots, in order, whose components may add columns (`RecordColumns`).
+  using Parts = std::vector<std::pair<std::string, Component*>>;
+
+  struct Options {
+    int record_every = 1;      ///< one row of the file per this many ticks
+    char metrics_axis = 'x';   ///< 'x' or 'z': the velocity the metrics use
+    double flush_every_s = 0;  ///< wall seconds between flushes; 0 = when 64 KiB wait
+    std::int64_t expected_ticks = 0;
+  };
+
+  /// Opens `dir`/timeseries.partial.csv with the header. Throws Error.
+  RunRecorder(const std::filesystem::path& dir, const Parts& parts, const Options& options);
+
+  /// One tick: metric samples always, a row when the tick is due for one.
+  /// Throws Error when a plugin's columns do not match its values or the disk
+  /// refuses the row.
+  void Record(std::int64_t tick, const TickRecord& record);
+
+  /// Flushes, fsyncs and renames the series to timeseries.csv.
+  void Finish() { series_.Finish(); }
+
+  /// Per tick: time, true and estimated velocity along the metrics axis.
+  [[nodiscard]] const std::vector<double>& times_s() const { return t_s_; }
+  [[nodiscard]] const std::vector<double>& velocity_mps() const { return v_; }
+  [[nodiscard]] const std::vector<double>& velocity_estimate_mps() const { return v_est_; }
+
+ private:
+  std::vector<std::pair<std::string, Component*>> recorders_;  ///< parts that add columns
+  std::size_t extra_columns_ = 0;
+  Options options_;
+  TimeSeriesWriter series_;
+  std::vector<double> row_;
+  std::vector<double> t_s_, v_, v_est_;
+};
+
+/// Sums of per-tick wall-clock figures, and the statistics made from them.
+class TimingAccumulator {
+ public:
+  /// How late a real-time tick started after its deadline (>= 0).
+  void AddLateness(double late_s);
+  /// One tick's stamps: start, after capture, after flow, after control,
+  /// after the plant; `missed` when it ended after the next deadline.
+  void AddTick(const double (&stamps)[5], bool missed);
+  void AddHeldFrame() { ++stats_.frames_held; }
+  [[nodiscard]] std::int64_t ticks() const { return stats_.ticks; }
+  /// Means over the ticks so far (zeros when there were none).
+  [[nodiscard]] TimingStats Finish() const;
+
+ private:
+  TimingStats stats_;
+  double lateness_sum_ = 0;
+  double busy_sum_ = 0;
+  double stage_sum_[4] = {0, 0, 0, 0};
+  bool any_ = false;
+};
+
+}  // namespace beeloop::detail

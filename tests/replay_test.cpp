@@ -1,0 +1,212 @@
+// Recorded frames and replay (docs/recording.md): a run with
+// run.record_frames keeps every sensor frame in frames.bfl; `beeloop replay`
+// runs plugins on them. The checks are against the run itself: replaying the
+// plugins the run used must give back its flow and commands bit for bit, and
+// the Python reader (a second implementation of the format) must read the
+// same records as the C++ one.
+
+#include <fmt/format.h>
+#include <fmt/printf.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <vector>
+
+#include "beeloop/core/frame_log.hpp"
+#include "beeloop/test_utilities/read_file.hpp"
+#include "beeloop/test_utilities/run_command.hpp"
+#include "beeloop/test_utilities/temp_dir.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using beeloop::FrameLogReader;
+using beeloop::FramePhase;
+using beeloop::test_utilities::CommandResult;
+using beeloop::test_utilities::ReadFile;
+using ::testing::HasSubstr;
+
+/// A CSV file as columns of numbers by header name.
+std::map<std::string, std::vector<double>> ReadCsv(const fs::path& path) {
+  std::istringstream in(ReadFile(path));
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> names;
+  for (std::istringstream h(line); std::getline(h, line, ',');) names.push_back(line);
+  std::map<std::string, std::vector<double>> columns;
+  while (std::getline(in, line)) {
+    std::istringstream row(line);
+    std::string cell;
+    for (std::size_t c = 0; c < names.size() && std::getline(row, cell, ','); ++c) {
+      columns[names[c]].push_back(cell == "nan" ? std::nan("") : std::stod(cell));
+    }
+  }
+  return columns;
+}
+
+class ReplayTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new beeloop::test_utilities::TempDir("replay");
+    run_ = dir_->path() / "run";
+    // 3 s of the hover job with its calibration pans, every frame kept.
+    const CommandResult r =
+        Beeloop(fmt::format("run configs/hover.yaml --set run.duration_s=3 --set run.plot=false "
+                            "--set run.record_frames=true -o '{}'",
+                            run_.string()));
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static CommandResult Beeloop(const std::string& args) {
+    return beeloop::test_utilities::RunCommand(BEELOOP_CLI, args);
+  }
+  static beeloop::test_utilities::TempDir* dir_;
+  static fs::path run_;
+};
+
+beeloop::test_utilities::TempDir* ReplayTest::dir_ = nullptr;
+fs::path ReplayTest::run_;
+
+TEST_F(ReplayTest, TheLogHoldsEveryTickAndThePansWithWhatTheLoopRecorded) {
+  const FrameLogReader log(run_ / "frames.bfl");
+  EXPECT_TRUE(log.complete());
+  EXPECT_EQ(log.loop_period_s(), 0.01);
+  const auto series = ReadCsv(run_ / "timeseries.csv");
+  std::size_t loop = 0, pans[4] = {0, 0, 0, 0};
+  for (std::size_t i = 0; i < log.size(); ++i) {
+    const beeloop::FrameRecord r = log.Read(i);
+    ++pans[static_cast<int>(r.phase)];
+    if (r.phase != FramePhase::kLoop) continue;
+    ASSERT_EQ(r.index, static_cast<std::int64_t>(loop));
+    EXPECT_EQ(r.frame.image.width(), log.width());
+    // The same numbers the time series holds for this tick.
+    EXPECT_EQ(r.flow.flow_x_px_per_s, series.at("flow_x_px_per_s").at(loop));
+    EXPECT_EQ(r.flow.flow_y_px_per_s, series.at("flow_y_px_per_s").at(loop));
+    EXPECT_EQ(r.attitude.psi_rad, series.at("psi_rad").at(loop));
+    EXPECT_EQ(r.command.thrust_N, series.at("cmd_thrust_N").at(loop));
+    EXPECT_EQ(r.command.torque_Nm, series.at("cmd_torque_Nm").at(loop));
+    ++loop;
+  }
+  EXPECT_EQ(loop, series.at("t_s").size());
+  EXPECT_EQ(loop, 300u);
+  // Each calibration pan (run.calibration_duration_s / period frames, plus one).
+  EXPECT_GT(pans[1], 2u);
+  EXPECT_EQ(pans[1], pans[2]);
+  EXPECT_EQ(pans[1], pans[3]);
+}
+
+TEST_F(ReplayTest, ReplayingTheRunsOwnPluginsGivesBackItsFlowAndCommandsBitForBit) {
+  const fs::path out = dir_->path() / "same";
+  const CommandResult r =
+      Beeloop(fmt::format("replay '{}' --controller -o '{}'", run_.string(), out.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string json = ReadFile(out / "replay.json");
+  EXPECT_THAT(json, HasSubstr("\"max_flow_difference_px_per_s\": 0,"));
+  EXPECT_THAT(json, HasSubstr("\"max_thrust_difference_N\": 0,"));
+  EXPECT_THAT(json, HasSubstr("\"max_torque_difference_Nm\": 0,"));
+  const auto replay = ReadCsv(out / "replay.csv");
+  const auto series = ReadCsv(run_ / "timeseries.csv");
+  EXPECT_EQ(replay.at("t_s"), series.at("t_s"));
+  EXPECT_EQ(replay.at("flow_x_px_per_s"), series.at("flow_x_px_per_s"));
+  EXPECT_EQ(replay.at("cmd_torque_Nm"), series.at("cmd_torque_Nm"));
+  // The gain the replayed pans measured is the one the run calibrated.
+  const std::string meta = ReadFile(run_ / "metadata.json");
+  const auto gain_of = [](const std::string& text) {
+    const auto at = text.find("\"lateral_px_per_s_per_mps\": ");
+    return text.substr(at, text.find(',', at) - at);
+  };
+  EXPECT_EQ(gain_of(json), gain_of(meta));
+}
+
+TEST_F(ReplayTest, AnotherFlowPluginRunsOnTheSameFrames) {
+  const CommandResult r =
+      Beeloop(fmt::format("replay '{}' --set flow.plugin=image_interpolation", run_.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const fs::path out = run_ / "replay-image_interpolation";
+  const auto replay = ReadCsv(out / "replay.csv");
+  const auto series = ReadCsv(run_ / "timeseries.csv");
+  ASSERT_EQ(replay.at("t_s"), series.at("t_s"));
+  EXPECT_EQ(replay.at("recorded_flow_x_px_per_s"), series.at("flow_x_px_per_s"));
+  // A different algorithm on the same pictures: close, not equal. During the
+  // gust the two agree on the sign and rough size of the lateral flow.
+  const auto& mine = replay.at("flow_x_px_per_s");
+  const auto& theirs = replay.at("recorded_flow_x_px_per_s");
+  double max_diff = 0, dot = 0, norm_a = 0, norm_b = 0;
+  for (std::size_t i = 0; i < mine.size(); ++i) {
+    max_diff = std::max(max_diff, std::abs(mine[i] - theirs[i]));
+    dot += mine[i] * theirs[i];
+    norm_a += mine[i] * mine[i];
+    norm_b += theirs[i] * theirs[i];
+  }
+  EXPECT_GT(max_diff, 0);
+  EXPECT_GT(dot / std::sqrt(norm_a * norm_b), 0.9);
+  EXPECT_THAT(ReadFile(out / "config.yaml"), HasSubstr("plugin: image_interpolation"));
+}
+
+TEST_F(ReplayTest, ThePythonReaderReadsTheSameRecords) {
+  const CommandResult r = beeloop::test_utilities::RunCommand(
+      "python3",
+      fmt::format("core/python/beeloop_frames.py '{}' --dump", (run_ / "frames.bfl").string()),
+      beeloop::test_utilities::Capture::kStdoutAndStderr);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const FrameLogReader log(run_ / "frames.bfl");
+  std::string expected;
+  for (std::size_t i = 0; i < log.size(); ++i) {
+    const beeloop::FrameRecord rec = log.Read(i);
+    std::uint64_t sum = 0;
+    if (rec.frame.fresh) {
+      for (std::size_t p = 0; p < rec.frame.image.size_bytes(); ++p)
+        sum += rec.frame.image.data()[p];
+    }
+    expected += fmt::format(
+        "{} {} {} {} {} {} {} {}\n", beeloop::ToString(rec.phase), rec.index,
+        rec.frame.fresh ? 1 : 0, sum, fmt::sprintf("%.17g", rec.flow.flow_x_px_per_s),
+        fmt::sprintf("%.17g", rec.flow.flow_y_px_per_s),
+        fmt::sprintf("%.17g", rec.attitude.psi_rad), fmt::sprintf("%.17g", rec.command.thrust_N));
+  }
+  EXPECT_EQ(r.output, expected);
+}
+
+#ifdef BEELOOP_REPLAY_BENCHMARK
+TEST_F(ReplayTest, TheBenchmarkTimesAFlowPluginOnTheRecordedFrames) {
+  // Whether it runs and times the plugin named, not how fast (no thresholds).
+  const CommandResult r = beeloop::test_utilities::RunCommand(
+      BEELOOP_REPLAY_BENCHMARK,
+      fmt::format("'{}' --set flow.plugin=image_interpolation --benchmark_min_time=0.01",
+                  run_.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("BM_FlowOnRecordedFrames"));
+  EXPECT_THAT(r.output, HasSubstr("image_interpolation on 300 frames"));
+  const CommandResult bad =
+      beeloop::test_utilities::RunCommand(BEELOOP_REPLAY_BENCHMARK, "/nonexistent_run");
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+}
+#endif
+
+TEST_F(ReplayTest, ARunWithoutFramesIsBadInput) {
+  const fs::path plain = dir_->path() / "plain";
+  ASSERT_EQ(Beeloop(fmt::format("run configs/hover.yaml --set run.duration_s=3 "
+                                "--set run.plot=false -o '{}'",
+                                plain.string()))
+                .exit_code,
+            0);
+  // Keeping the frames changes nothing else the run writes.
+  EXPECT_EQ(ReadFile(plain / "timeseries.csv"), ReadFile(run_ / "timeseries.csv"));
+  EXPECT_EQ(ReadFile(plain / "metrics.json"), ReadFile(run_ / "metrics.json"));
+  const CommandResult r = Beeloop(fmt::format("replay '{}'", plain.string()));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("record_frames: true"));
+  const CommandResult none = Beeloop(fmt::format("replay '{}'", (dir_->path() / "nope").string()));
+  EXPECT_EQ(none.exit_code, 2) << none.output;
+  EXPECT_THAT(none.output, HasSubstr("expected a run folder, found nothing"));
+}
+
+}  // namespace

@@ -10,9 +10,10 @@
 // --set changes the run's configuration as `beeloop replay` does. One
 // iteration is one Step on the next fresh loop frame (the frames cycle; the
 // plugin is restarted at each wrap so it never sees a jump as motion).
-// Counters: px (pixels per frame), ns_per_px (CPU time per Step / px).
+// Counters: px (pixels per frame), ns_per_px (thread CPU time per Step / px).
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
+#include <time.h>
 
 #include <cstdio>
 #include <cstring>
@@ -27,6 +28,12 @@
 #include "beeloop/core/simulation.hpp"
 
 namespace {
+
+double ThreadCpuNs() {
+  timespec now{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &now);
+  return static_cast<double>(now.tv_sec) * 1e9 + static_cast<double>(now.tv_nsec);
+}
 
 struct Recorded {
   std::string run_dir;
@@ -63,6 +70,7 @@ void BM_FlowOnRecordedFrames(benchmark::State& state) {
                                      beeloop::IFlow::kSlot);
   flow->Start(context);
   std::size_t next = 0;
+  const double cpu_start_ns = ThreadCpuNs();
   for (auto _ : state) {
     if (next == frames.size()) {
       state.PauseTiming();
@@ -73,14 +81,16 @@ void BM_FlowOnRecordedFrames(benchmark::State& state) {
     }
     benchmark::DoNotOptimize(flow->Step(frames[next++]));
   }
+  const double cpu_ns = ThreadCpuNs() - cpu_start_ns;
   flow->Stop();
   const double px = static_cast<double>(frames.front().image.width()) *
                     static_cast<double>(frames.front().image.height());
   state.SetLabel(fmt::format("{} on {} frames {}x{}", name, frames.size(),
                              frames.front().image.width(), frames.front().image.height()));
   state.counters["px"] = px;
-  state.counters["ns_per_px"] = benchmark::Counter(
-      1e9 / px, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+  // Thread CPU time (the Step and the rare restarts): other processes on
+  // the cores do not count, as in flow_benchmark.
+  state.counters["ns_per_px"] = cpu_ns / (static_cast<double>(state.iterations()) * px);
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -191,6 +192,28 @@ TEST_F(HwilTest, LostFramesAreHeldOverAndCounted) {
     }
   }
   EXPECT_EQ(stale_rows, held);
+}
+
+TEST_F(HwilTest, FramesFromTheChipAreRecordedAndReplayedBitForBit) {
+  // What run.record_frames is for: frames the chip delivered (lost ones
+  // included) kept for developing flow offline. Replaying the bench run's own
+  // plugins on them gives back its flow and commands exactly, with the
+  // device's exposure times and the held flow of the lost frames.
+  const fs::path out = dir_.path() / "recorded";
+  ASSERT_EQ(RunTo("configs/hover_hwil_emulated.yaml", out,
+                  "--set run.duration_s=2 --set run.record_frames=true "
+                  "--set sensor.emulator_bit_flip_rate=2e-5")
+                .exit_code,
+            0);
+  const CommandResult r = Beeloop(fmt::format("replay '{}' --controller", out.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("largest difference from the recorded flow 0 px/s"));
+  EXPECT_THAT(r.output, HasSubstr("largest command difference: thrust 0 N, torque 0 N m"));
+  const Table replay = ReadCsv(out / "replay-lucas_kanade" / "replay.csv");
+  const std::vector<double> fresh = replay.Numbers("fresh");
+  const double lost = static_cast<double>(std::count(fresh.begin(), fresh.end(), 0.0));
+  EXPECT_GT(lost, 0);
+  EXPECT_EQ(lost, JsonNumber(ReadFile(out / "metadata.json"), "frames_held"));
 }
 
 TEST_F(HwilTest, ADisconnectEndsTheRunWithItsFolderComplete) {

@@ -57,6 +57,11 @@ if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET h
     add_dependencies(replay_test replay_benchmark)
   endif()
 
+  beeloop_add_test(NAME metrics_test SOURCES metrics_test.cpp DEPS fmt::fmt)
+  target_compile_definitions(metrics_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
+  add_dependencies(metrics_test beeloop flow_plugins meadow virtual_firefly hover_controller
+                   planar_body)
+
   beeloop_add_test(NAME run_folder_test SOURCES run_folder_test.cpp DEPS beeloop::core fmt::fmt)
   target_compile_definitions(run_folder_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
   add_dependencies(run_folder_test beeloop flow_plugins meadow virtual_firefly hover_controller

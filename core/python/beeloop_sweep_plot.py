@@ -103,6 +103,15 @@ def main():
                 notes.append(f"{crashed} hit the ground")
             if never:
                 notes.append(f"{never} never converged")
+            # The figures behind the two boxes (metrics.json; empty for older runs).
+            cycling = sum(1 for r in done if r.get("settling") == "limit_cycle")
+            saturated = sum(1 for r in done
+                            if any(number(r.get(k) or "nan") > 0.1
+                                   for k in ("thrust_limit_fraction", "torque_limit_fraction")))
+            if cycling:
+                notes.append(f"{cycling} limit-cycling")
+            if saturated:
+                notes.append(f"{saturated} at a limit in >10 % of ticks")
             if missing:
                 notes.append(f"{missing} not run")
             ax_c = fig.add_subplot(grid[2 * i, j])

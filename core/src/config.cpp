@@ -555,6 +555,9 @@ const std::vector<ParamInfo>& RunSettingsSchema() {
               "Convergence: |velocity| stays under this (paper Section IV: 0.1 m/s)"),
       Setting("convergence_hold_s", T::kDouble, "s", "0.5", 0, 1e4, {},
               "Convergence: ...for this long (paper Section IV: 0.5 s)"),
+      Setting("limit_cycle_psidot_radps", T::kDouble, "rad/s", "0.5", 1e-6, 1e3, {},
+              "metrics.json settling: a psi' oscillation above this over the final window is a "
+              "limit cycle (X' uses convergence_threshold_mps)"),
       Setting(
           "calibrate_flow_gain", T::kString, "", "\"auto\"", kNaN, kNaN, {"auto", "off"},
           "auto: pan the body before the run to measure the flow gain G when the controller asks "

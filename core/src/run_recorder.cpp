@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 #include "beeloop/core/errors.hpp"
@@ -35,6 +36,7 @@ RunRecorder::RunRecorder(const std::filesystem::path& dir, const Parts& parts,
   t_s_.reserve(expected);
   v_.reserve(expected);
   v_est_.reserve(expected);
+  psidot_.reserve(expected);
   row_.reserve(kTimeSeriesColumns.size() + extra_columns_);
 }
 
@@ -44,6 +46,15 @@ void RunRecorder::Record(std::int64_t tick, const TickRecord& r) {
   t_s_.push_back(r.time_s);
   v_.push_back(x ? r.state.xdot_world_mps : r.state.zdot_world_mps);
   v_est_.push_back(x ? r.EstimatedXdotWorld() : r.EstimatedZdotWorld());
+  // std::clamp returns the bound itself, so a clamped command equals it exactly.
+  const CommandLimits& lim = options_.limits;
+  if (r.command.thrust_N >= lim.thrust_max_N || r.command.thrust_N <= lim.thrust_min_N) {
+    ++thrust_limited_;
+  }
+  if (std::abs(r.command.torque_Nm) >= lim.torque_max_Nm) ++torque_limited_;
+  psidot_.push_back(r.state.psidot_radps);
+  max_abs_psi_ = std::max(max_abs_psi_, std::abs(r.state.psi_rad));
+  max_abs_psidot_ = std::max(max_abs_psidot_, std::abs(r.state.psidot_radps));
   if (tick % options_.record_every != 0) return;
 
   row_.clear();

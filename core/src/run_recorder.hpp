@@ -30,6 +30,7 @@ class RunRecorder {
     char metrics_axis = 'x';   ///< 'x' or 'z': the velocity the metrics use
     double flush_every_s = 0;  ///< wall seconds between flushes; 0 = when 64 KiB wait
     std::int64_t expected_ticks = 0;
+    CommandLimits limits;  ///< the controller's, for the ticks at a limit
   };
 
   /// Opens `dir`/timeseries.partial.csv with the header. Throws Error.
@@ -47,6 +48,14 @@ class RunRecorder {
   [[nodiscard]] const std::vector<double>& times_s() const { return t_s_; }
   [[nodiscard]] const std::vector<double>& velocity_mps() const { return v_; }
   [[nodiscard]] const std::vector<double>& velocity_estimate_mps() const { return v_est_; }
+  /// Per tick: the true yaw rate psi'.
+  [[nodiscard]] const std::vector<double>& yaw_rate_radps() const { return psidot_; }
+  /// Ticks whose computed command was at a limit (thrust either bound, |torque| its bound).
+  [[nodiscard]] std::int64_t thrust_limited_ticks() const { return thrust_limited_; }
+  [[nodiscard]] std::int64_t torque_limited_ticks() const { return torque_limited_; }
+  /// Largest true |psi| and |psi'| over the ticks.
+  [[nodiscard]] double max_abs_psi_rad() const { return max_abs_psi_; }
+  [[nodiscard]] double max_abs_psidot_radps() const { return max_abs_psidot_; }
 
  private:
   std::vector<std::pair<std::string, Component*>> recorders_;  ///< parts that add columns
@@ -54,7 +63,9 @@ class RunRecorder {
   Options options_;
   TimeSeriesWriter series_;
   std::vector<double> row_;
-  std::vector<double> t_s_, v_, v_est_;
+  std::vector<double> t_s_, v_, v_est_, psidot_;
+  std::int64_t thrust_limited_ = 0, torque_limited_ = 0;
+  double max_abs_psi_ = 0, max_abs_psidot_ = 0;
 };
 
 /// Sums of per-tick wall-clock figures, and the statistics made from them.

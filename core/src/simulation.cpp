@@ -97,6 +97,43 @@ void ConfigureSlot(Component& component, const RunConfig& config, const std::str
   }
 }
 
+std::string Settling(const std::vector<double>& t_s, const std::vector<double>& v, double threshold,
+                     double convergence_time_s) {
+  const std::string settled = std::isnan(convergence_time_s) ? "not_converged" : "converged";
+  const std::size_t n = std::min(t_s.size(), v.size());
+  if (n < 16) return settled;
+  // The final window: the last 10 s, or the second half of a shorter run.
+  const double window = std::min(10.0, 0.5 * (t_s[n - 1] - t_s[0]));
+  std::size_t from = n;
+  while (from > 0 && t_s[from - 1] >= t_s[n - 1] - window) --from;
+  const std::size_t m = n - from;
+  if (m < 16) return settled;
+  double mean = 0;
+  for (std::size_t i = from; i < n; ++i) mean += v[i];
+  mean /= static_cast<double>(m);
+  // Swings about the mean: a sign change counts once the deviation passes a
+  // quarter of the threshold on the other side (noise around zero does not).
+  double amplitude = 0, first_half = 0, second_half = 0;
+  int crossings = 0, sign = 0;
+  for (std::size_t i = from; i < n; ++i) {
+    const double d = v[i] - mean;
+    amplitude = std::max(amplitude, std::abs(d));
+    (i - from < m / 2 ? first_half : second_half) += d * d;
+    if (std::abs(d) >= 0.25 * threshold) {
+      const int s = d > 0 ? 1 : -1;
+      if (sign != 0 && s != sign) ++crossings;
+      sign = s;
+    }
+  }
+  const double rms_first = std::sqrt(first_half / static_cast<double>(m / 2));
+  const double rms_second = std::sqrt(second_half / static_cast<double>(m - m / 2));
+  // Three whole periods above the threshold that are not dying out.
+  if (amplitude > threshold && crossings >= 6 && rms_second >= 0.5 * rms_first) {
+    return "limit_cycle";
+  }
+  return settled;
+}
+
 RunContext LoopContext(const RunConfig& config, int* substeps) {
   RunContext context;
   context.loop_period_s = 1.0 / config.run.GetDouble("loop_rate_hz");
@@ -514,6 +551,33 @@ RunMetrics Simulation::Summarise(const RunResult& result, const detail::RunRecor
   const double hold = run.GetDouble("convergence_hold_s");
   m.convergence_time_s = ConvergenceTime(t_s, v, thr, hold);
   m.convergence_time_estimate_s = ConvergenceTime(t_s, v_est, thr, hold);
+
+  // What the two numbers above do not show: saturation, attitude, what is
+  // left after convergence, and whether the run ended oscillating.
+  const double ticks = static_cast<double>(std::max<std::int64_t>(1, timing.ticks));
+  m.thrust_limit_fraction = recorder ? recorder->thrust_limited_ticks() / ticks : 0.0;
+  m.torque_limit_fraction = recorder ? recorder->torque_limited_ticks() / ticks : 0.0;
+  m.max_abs_psi_rad = recorder ? recorder->max_abs_psi_rad() : 0.0;
+  m.max_abs_psidot_radps = recorder ? recorder->max_abs_psidot_radps() : 0.0;
+  m.rms_velocity_after_convergence_mps = kNaN;
+  if (!std::isnan(m.convergence_time_s)) {
+    double sum = 0;
+    std::size_t count = 0;
+    for (std::size_t i = 0; i < std::min(t_s.size(), v.size()); ++i) {
+      if (t_s[i] < m.convergence_time_s) continue;
+      sum += v[i] * v[i];
+      ++count;
+    }
+    m.rms_velocity_after_convergence_mps = std::sqrt(sum / static_cast<double>(count));
+  }
+  m.settling = Settling(t_s, v, thr, m.convergence_time_s);
+  // An attitude that chatters between the torque limits while X' looks
+  // settled is a limit cycle too.
+  if (recorder != nullptr &&
+      Settling(t_s, recorder->yaw_rate_radps(), run.GetDouble("limit_cycle_psidot_radps"), 0.0) ==
+          "limit_cycle") {
+    m.settling = "limit_cycle";
+  }
   return m;
 }
 
@@ -562,6 +626,7 @@ std::unique_ptr<detail::RunRecorder> Simulation::BeginOutputs() {
   options.flush_every_s = real_time_ ? 2.0 : 0.0;
   options.expected_ticks =
       std::llround(config_.run.GetDouble("duration_s") / context_.loop_period_s);
+  options.limits = controller_->Limits();
   return std::make_unique<detail::RunRecorder>(dir, Parts(), options);
 }
 
@@ -594,6 +659,12 @@ void Simulation::FinishOutputs(const RunResult& result, detail::RunRecorder* rec
       .Number(config_.run.GetDouble("convergence_threshold_mps"));
   metrics.Key("convergence_hold_s").Number(config_.run.GetDouble("convergence_hold_s"));
   metrics.Key("deadline_miss_fraction").Number(m.deadline_miss_fraction);
+  metrics.Key("settling").String(m.settling);
+  metrics.Key("rms_velocity_after_convergence_mps").Number(m.rms_velocity_after_convergence_mps);
+  metrics.Key("thrust_limit_fraction").Number(m.thrust_limit_fraction);
+  metrics.Key("torque_limit_fraction").Number(m.torque_limit_fraction);
+  metrics.Key("max_abs_psi_rad").Number(m.max_abs_psi_rad);
+  metrics.Key("max_abs_psidot_radps").Number(m.max_abs_psidot_radps);
   metrics.EndObject();
   WriteFileAtomically(dir / "metrics.json", metrics.Finish());
 

@@ -334,6 +334,10 @@ PointReading ReadPoint(const fs::path& run_dir) {
     r.convergence_time_s = text("convergence_time_s");
     r.max_abs_velocity_estimate_mps = text("max_abs_velocity_estimate_mps");
     r.convergence_time_estimate_s = text("convergence_time_estimate_s");
+    // Added later: a sweep folder of older runs still reads, with them empty.
+    auto optional_text = [&](const char* key) { return m[key] ? text(key) : std::string(); };
+    r.settling = optional_text("settling");
+    for (const char* key : kExtraMetrics) r.extra_metrics.push_back(optional_text(key));
     if (r.status == "interrupted") {
       reading.state = PointReading::State::kInterrupted;
       reading.problem = fmt::format(
@@ -397,14 +401,19 @@ std::string Row(const Point& p, const std::optional<PointResult>& result,
     out += CsvField(label);
   }
   if (!result) {
-    // Empty metric (4), total (2) and per-slot (2 each) cells.
-    constexpr std::size_t kEmptyCells = 4 + 2 + 2 * std::size(kCostSlots);
+    // Empty metric (4 + settling + extras), total (2) and per-slot (2 each) cells.
+    constexpr std::size_t kEmptyCells =
+        4 + 1 + std::size(kExtraMetrics) + 2 + 2 * std::size(kCostSlots);
     return out + "," + CsvField(no_result) + std::string(kEmptyCells, ',') + "\n";
   }
   const PointResult& r = *result;
-  out += fmt::format(",{},{},{},{},{},{},{}", CsvField(r.status), r.max_abs_velocity_mps,
+  out += fmt::format(",{},{},{},{},{},{}", CsvField(r.status), r.max_abs_velocity_mps,
                      r.convergence_time_s, r.max_abs_velocity_estimate_mps,
-                     r.convergence_time_estimate_s, r.total_mass_mg, r.total_power_mW);
+                     r.convergence_time_estimate_s, CsvField(r.settling));
+  for (std::size_t k = 0; k < std::size(kExtraMetrics); ++k) {
+    out += "," + (k < r.extra_metrics.size() ? r.extra_metrics[k] : std::string());
+  }
+  out += fmt::format(",{},{}", r.total_mass_mg, r.total_power_mW);
   for (std::size_t k = 0; k < r.slot_mass_mg.size(); ++k) {
     out += fmt::format(",{},{}", r.slot_mass_mg[k], r.slot_power_mW[k]);
   }
@@ -420,7 +429,9 @@ std::string Header(const SweepSpec& spec) {
   }
   out +=
       ",status,max_abs_velocity_mps,convergence_time_s,max_abs_velocity_estimate_mps,"
-      "convergence_time_estimate_s,total_mass_mg,total_power_mW";
+      "convergence_time_estimate_s,settling";
+  for (const char* key : kExtraMetrics) out += fmt::format(",{}", key);
+  out += ",total_mass_mg,total_power_mW";
   for (const char* slot : kCostSlots) out += fmt::format(",{0}_mass_mg,{0}_power_mW", slot);
   return out + '\n';
 }

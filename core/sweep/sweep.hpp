@@ -75,6 +75,10 @@ struct PointResult {
   /// metrics.json values as written there (empty when not run).
   std::string max_abs_velocity_mps, convergence_time_s, max_abs_velocity_estimate_mps,
       convergence_time_estimate_s;
+  /// The figures beyond those two (metrics.json; empty for a run written
+  /// before they existed): settling, then kExtraMetrics in that order.
+  std::string settling;
+  std::vector<std::string> extra_metrics;
   /// metadata.json's cost figures per slot (kCostSlots order), mass then
   /// power, as written there ("nan" for unknown).
   std::vector<std::string> slot_mass_mg, slot_power_mW;
@@ -85,6 +89,11 @@ struct PointResult {
 /// The slots whose costs summary.csv lists, in its column order.
 inline constexpr const char* kCostSlots[] = {"sensor", "flow", "controller", "plant",
                                              "environment"};
+
+/// metrics.json's numbers that summary.csv lists after the paper's four, in order.
+inline constexpr const char* kExtraMetrics[] = {"rms_velocity_after_convergence_mps",
+                                                "thrust_limit_fraction", "torque_limit_fraction",
+                                                "max_abs_psi_rad", "max_abs_psidot_radps"};
 
 /// What a point's run folder holds.
 struct PointReading {

@@ -209,6 +209,35 @@ TEST(ConvergenceTimeTest, MatchesHandComputedExample) {
   EXPECT_DOUBLE_EQ(ConvergenceTime(t, v, 2.0, 0.5), 0.0);
 }
 
+// Settling on signals whose answer is known by construction (100 Hz, 30 s).
+TEST(SettlingTest, TellsASustainedOscillationFromADecayingOneAndFromNoise) {
+  std::vector<double> t;
+  for (int i = 0; i < 3000; ++i) t.push_back(0.01 * i);
+  auto signal = [&](auto&& f) {
+    std::vector<double> v;
+    for (double s : t) v.push_back(f(s));
+    return v;
+  };
+  const double kPi = 3.14159265358979;
+  // 0.3 m/s at 1 Hz to the end: a limit cycle, whatever the convergence time says.
+  EXPECT_EQ(Settling(t, signal([&](double s) { return 0.3 * std::sin(2 * kPi * s); }), 0.1, 2.0),
+            "limit_cycle");
+  // The same swing dying out with a 5 s time constant: still 0.37 m/s at the
+  // window's start (20 s), but halving in less than 5 s: not sustained.
+  EXPECT_EQ(
+      Settling(t, signal([&](double s) { return 20 * std::exp(-s / 5) * std::sin(2 * kPi * s); }),
+               0.1, std::nan("")),
+      "not_converged");
+  // An oscillation under the threshold is not one that matters.
+  EXPECT_EQ(Settling(t, signal([&](double s) { return 0.05 * std::sin(2 * kPi * s); }), 0.1, 4.0),
+            "converged");
+  // A slow drift that never settles (one swing in the window) is not a cycle.
+  EXPECT_EQ(Settling(t, signal([&](double s) { return 0.02 * s; }), 0.1, std::nan("")),
+            "not_converged");
+  // Too short a record to judge: the convergence time decides.
+  EXPECT_EQ(Settling({0, 0.01}, {1, -1}, 0.1, 0.0), "converged");
+}
+
 TEST(DeriveSeedTest, DiffersPerSlotAndIsStable) {
   EXPECT_NE(DeriveSeed(1, "sensor"), DeriveSeed(1, "flow"));
   EXPECT_NE(DeriveSeed(1, "sensor"), DeriveSeed(2, "sensor"));

@@ -3,7 +3,10 @@
 
 #include <fmt/format.h>
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 #include <cmath>
+#include <limits>
 #include <optional>
 
 #include "beeloop/control/flow_state_estimator.hpp"
@@ -69,9 +72,23 @@ std::vector<double> Flatten(const Eigen::MatrixXd& m) {
   return out;
 }
 
+/// 2-norm condition number of the eigenvector matrix of A - B K: how far the
+/// closed loop is from normal (1 = orthogonal modes; large = poles sensitive
+/// to model error, and transients larger than the poles suggest).
+double EigenvectorCondition(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
+                            const Eigen::MatrixXd& K) {
+  const Eigen::EigenSolver<Eigen::MatrixXd> eig(A - B * K);
+  const Eigen::JacobiSVD<Eigen::MatrixXcd> svd(eig.eigenvectors());
+  const auto& sigma = svd.singularValues();
+  return sigma(sigma.size() - 1) > 0 ? sigma(0) / sigma(sigma.size() - 1)
+                                     : std::numeric_limits<double>::infinity();
+}
+
 class HoverControllerPlugin final : public beeloop::IController {
  private:
   void DoConfigure(const beeloop::ParameterSet& p) override {
+    lqr_q_.resize(0, 0);
+    lqr_r_.resize(0, 0);
     mcu_ = beeloop::ReadMcuEnergyModel(p);
     params_.mass_kg = p.GetDouble("mass_mg") * 1e-6;
     params_.inertia_zz_kgm2 = p.GetDouble("inertia_zz_gmm2") * 1e-9;
@@ -107,6 +124,8 @@ class HoverControllerPlugin final : public beeloop::IController {
       const Eigen::MatrixXd Q = q.empty() ? beeloop::control::DefaultLqrStateWeight() : Diagonal(q);
       const Eigen::MatrixXd R =
           r.empty() ? beeloop::control::DefaultLqrInputWeight(params_) : Diagonal(r);
+      lqr_q_ = Q;
+      lqr_r_ = R;
       try {
         controller_.emplace(beeloop::control::HoverController::WithLqr(params_, Q, R, limits));
       } catch (const std::exception& e) {
@@ -158,6 +177,10 @@ class HoverControllerPlugin final : public beeloop::IController {
     const auto u = controller_->Compute(estimate_);
     return {u.thrust_N, u.torque_Nm};
   }
+  beeloop::CommandLimits DoLimits() const override {
+    return {controller_->limits().thrust_min_N, controller_->thrust_max_N(),
+            controller_->limits().torque_max_Nm};
+  }
   beeloop::StateEstimate DoEstimate() const override {
     using namespace beeloop::control;
     return {estimate_(kX),    estimate_(kXDot), estimate_(kY),
@@ -187,7 +210,15 @@ class HoverControllerPlugin final : public beeloop::IController {
         {"achieved_poles_real", "", poles(c.achieved_poles(), false), 1, 6},
         {"achieved_poles_imag", "", poles(c.achieved_poles(), true), 1, 6},
         {"thrust_max_N", "", {c.thrust_max_N()}, 1, 1},
+        {"eigenvector_condition", "", {EigenvectorCondition(c.A(), c.B(), c.K())}, 1, 1},
     };
+    if (lqr_q_.size() > 0) {
+      m.push_back({"design", "lqr", {}, 0, 0});
+      m.push_back({"Q", "", Flatten(lqr_q_), 6, 6});
+      m.push_back({"R", "", Flatten(lqr_r_), 2, 2});
+    } else {
+      m.push_back({"design", "pole_placement", {}, 0, 0});
+    }
     if (c.requested_poles().size() > 0) {
       m.push_back({"requested_poles_real", "", poles(c.requested_poles(), false), 1, 6});
       m.push_back({"requested_poles_imag", "", poles(c.requested_poles(), true), 1, 6});
@@ -197,6 +228,7 @@ class HoverControllerPlugin final : public beeloop::IController {
 
   beeloop::physics::BodyParameters params_;
   std::optional<beeloop::control::HoverController> controller_;
+  Eigen::MatrixXd lqr_q_, lqr_r_;  ///< the LQR weights (empty for pole placement)
   beeloop::control::FlowStateEstimatorConfig estimator_config_;
   std::optional<beeloop::control::FlowStateEstimator> estimator_;
   beeloop::control::HoverState estimate_ = beeloop::control::HoverState::Zero();

@@ -258,12 +258,15 @@ TEST_F(SweepTest, SummaryRowsFollowTheGridAndQuoteWhatNeedsIt) {
       "environment_power_mW\n";
   EXPECT_EQ(csv,
             "point,run.output_dir,status,max_abs_velocity_mps,convergence_time_s,"
-            "max_abs_velocity_estimate_mps,convergence_time_estimate_s" +
+            "max_abs_velocity_estimate_mps,convergence_time_estimate_s,settling,"
+            "rms_velocity_after_convergence_mps,thrust_limit_fraction,torque_limit_fraction,"
+            "max_abs_psi_rad,max_abs_psidot_radps" +
                 costs +
-                "p000,\"x,y\",not_run,,,,,,,,,,,,,,,,\n"
-                "p001,plain,completed,0.25,4.5,0.3,nan,104.9,153.51,13.9,2.5,11,36,0,0.01,80,"
-                "115,0,0\n"
-                "p002,\"say \"\"hi\"\"\",failed,,,,,,,,,,,,,,,,\n");
+                "p000,\"x,y\",not_run,,,,,,,,,,,,,,,,,,,,,,\n"
+                // A run written before the settling figures: their cells are empty.
+                "p001,plain,completed,0.25,4.5,0.3,nan,,,,,,,104.9,153.51,13.9,2.5,11,36,0,"
+                "0.01,80,115,0,0\n"
+                "p002,\"say \"\"hi\"\"\",failed,,,,,,,,,,,,,,,,,,,,,,\n");
 }
 
 // A whole sweep: four short points in two processes. Each point folder is an
@@ -288,7 +291,10 @@ TEST_F(SweepTest, RunsResumesAndShardsAWholeSweep) {
   std::getline(lines, line);
   EXPECT_THAT(line, StartsWith("point,flow.plugin,environment.wind,status,max_abs_velocity_mps,"
                                "convergence_time_s,max_abs_velocity_estimate_mps,"
-                               "convergence_time_estimate_s,total_mass_mg,total_power_mW,"));
+                               "convergence_time_estimate_s,settling,"
+                               "rms_velocity_after_convergence_mps,thrust_limit_fraction,"
+                               "torque_limit_fraction,max_abs_psi_rad,max_abs_psidot_radps,"
+                               "total_mass_mg,total_power_mW,"));
   const std::vector<std::pair<std::string, std::string>> grid = {{"lucas_kanade", "impulse"},
                                                                  {"lucas_kanade", "step"},
                                                                  {"image_interpolation", "impulse"},
@@ -300,10 +306,15 @@ TEST_F(SweepTest, RunsResumesAndShardsAWholeSweep) {
     ASSERT_TRUE(result.has_value()) << pd;
     EXPECT_THAT(line,
                 StartsWith(fmt::format(
-                    "p{:03d},{},{},{},{},{},{},{},{},{},", i, grid[i].first, grid[i].second,
+                    "p{:03d},{},{},{},{},{},{},{},{},{},{},", i, grid[i].first, grid[i].second,
                     result->status, result->max_abs_velocity_mps, result->convergence_time_s,
                     result->max_abs_velocity_estimate_mps, result->convergence_time_estimate_s,
-                    result->total_mass_mg, result->total_power_mW)));
+                    result->settling, fmt::join(result->extra_metrics, ","), result->total_mass_mg,
+                    result->total_power_mW)));
+    // The figures summary.csv adds come from the point's metrics.json as written.
+    EXPECT_THAT(
+        ReadFile(pd / "metrics.json"),
+        HasSubstr(fmt::format("\"max_abs_psidot_radps\": {}", result->extra_metrics.back())));
     // Every slot's cost is known (no unknowns in the shipped plugins).
     EXPECT_TRUE(std::isfinite(result->total_mass_mg) && std::isfinite(result->total_power_mW));
     EXPECT_EQ(result->status, "completed");

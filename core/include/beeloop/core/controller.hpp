@@ -24,6 +24,10 @@ class IController : public Component {
   void SetFlowGain(const FlowGain& gain);
   /// The gain in use (from calibration or config); empty if not applicable.
   [[nodiscard]] std::optional<FlowGain> Gain() const { return DoGain(); }
+  /// The range the controller clamps its command to, after Configure. The
+  /// scheduler reports the fraction of ticks at a limit (metrics.json); a
+  /// controller that does not clamp keeps the default (unbounded).
+  [[nodiscard]] CommandLimits Limits() const { return DoLimits(); }
 
  private:
   virtual Command DoStep(const ControlInput& input) = 0;
@@ -31,6 +35,7 @@ class IController : public Component {
   virtual bool DoWantsFlowGainCalibration() const { return false; }
   virtual void DoSetFlowGain(const FlowGain& /*gain*/) {}
   virtual std::optional<FlowGain> DoGain() const { return std::nullopt; }
+  virtual CommandLimits DoLimits() const { return {}; }
 };
 
 }  // namespace beeloop

@@ -65,7 +65,25 @@ struct RunMetrics {
   double convergence_time_estimate_s = 0;
   /// Real-time runs: fraction of ticks that ended after their period (0 when virtual).
   double deadline_miss_fraction = 0;
+  /// Fraction of ticks whose computed command was at a limit of the
+  /// controller's (IController::Limits): thrust at either bound, |torque| at its.
+  double thrust_limit_fraction = 0;
+  double torque_limit_fraction = 0;
+  double max_abs_psi_rad = 0;       ///< largest true |psi|
+  double max_abs_psidot_radps = 0;  ///< largest true |psi'|
+  /// RMS of the metrics-axis velocity from the convergence time to the end;
+  /// NaN when the run never converged.
+  double rms_velocity_after_convergence_mps = 0;
+  /// How the run ended, beyond its status (docs/recording.md): "converged",
+  /// "limit_cycle" (a sustained oscillation above the convergence threshold
+  /// over the final window) or "not_converged".
+  std::string settling;
 };
+
+/// "limit_cycle", "converged" or "not_converged" for a velocity record, as
+/// RunMetrics::settling (docs/recording.md gives the rule).
+[[nodiscard]] std::string Settling(const std::vector<double>& t_s, const std::vector<double>& v,
+                                   double threshold, double convergence_time_s);
 
 /// Convergence time as the paper defines it: the first sample, at or after
 /// the peak of |v|, after which |v| stays below `threshold` for the following

@@ -46,6 +46,14 @@ struct Command {
   double torque_Nm = 0;  ///< yaw torque tau about +z_b
 };
 
+/// The command range a controller clamps to (IController::Limits). The
+/// scheduler counts the ticks at a limit (metrics.json). Unbounded by default.
+struct CommandLimits {
+  double thrust_min_N = -std::numeric_limits<double>::infinity();
+  double thrust_max_N = std::numeric_limits<double>::infinity();
+  double torque_max_Nm = std::numeric_limits<double>::infinity();  ///< |tau| bound
+};
+
 /// Wind velocity in the world frame.
 struct Wind {
   double x_world_mps = 0;

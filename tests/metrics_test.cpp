@@ -1,0 +1,143 @@
+// The metrics beyond max |X'| and convergence time (docs/recording.md,
+// metrics.json): saturation, attitude, what is left after convergence, and
+// whether a run ended oscillating. Checked on a run built to saturate (the
+// LQR design with its default, too stiff, torque weight at 60 Hz) against the
+// run's own time series, and the closed-loop conditioning against numpy.
+
+#include <fmt/format.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <sstream>
+#include <vector>
+
+#include "beeloop/test_utilities/read_file.hpp"
+#include "beeloop/test_utilities/run_command.hpp"
+#include "beeloop/test_utilities/temp_dir.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using beeloop::test_utilities::CommandResult;
+using beeloop::test_utilities::ReadFile;
+using ::testing::HasSubstr;
+
+std::map<std::string, std::vector<double>> ReadCsv(const fs::path& path) {
+  std::istringstream in(ReadFile(path));
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> names;
+  for (std::istringstream h(line); std::getline(h, line, ',');) names.push_back(line);
+  std::map<std::string, std::vector<double>> columns;
+  while (std::getline(in, line)) {
+    std::istringstream row(line);
+    std::string cell;
+    for (std::size_t c = 0; c < names.size() && std::getline(row, cell, ','); ++c) {
+      columns[names[c]].push_back(cell == "nan" ? std::nan("") : std::stod(cell));
+    }
+  }
+  return columns;
+}
+
+/// The number after `"key": ` in a JSON text (NaN for null).
+double Number(const std::string& json, const std::string& key) {
+  const auto at = json.find("\"" + key + "\": ");
+  if (at == std::string::npos) return std::nan("missing");
+  const std::string rest = json.substr(at + key.size() + 4);
+  return rest.rfind("null", 0) == 0 ? std::nan("") : std::stod(rest);
+}
+
+class MetricsTest : public ::testing::Test {
+ protected:
+  CommandResult Run(const fs::path& out, const std::string& args) {
+    return beeloop::test_utilities::RunCommand(
+        BEELOOP_CLI,
+        fmt::format("run configs/hover_lqr_step.yaml --set run.plot=false -q -o '{}' {}",
+                    out.string(), args));
+  }
+  const beeloop::test_utilities::TempDir dir_{"metrics"};
+};
+
+TEST_F(MetricsTest, ARunThatSaturatesSaysSoAndTheFiguresMatchItsTimeSeries) {
+  // Bryson's default torque weight, 1 / (0.1 uN m)^2: the attitude loop is
+  // too fast for 60 Hz and chatters between the torque limits (docs/control.md).
+  const fs::path out = dir_.path() / "chatter";
+  ASSERT_EQ(Run(out, "--set 'controller.lqr_r_diag=[665031,1e14]'").exit_code, 0);
+  const std::string metrics = ReadFile(out / "metrics.json");
+  const auto series = ReadCsv(out / "timeseries.csv");
+  const auto& t = series.at("t_s");
+  const auto& torque = series.at("cmd_torque_Nm");
+  const auto& thrust = series.at("cmd_thrust_N");
+  const double torque_max = 1e-6;  // hover_controller's torque_max_Nm default
+  const std::string meta = ReadFile(out / "metadata.json");
+  const auto list_at = meta.find("\"thrust_max_N\": [");
+  ASSERT_NE(list_at, std::string::npos);
+  const double thrust_max = std::stod(meta.substr(list_at + 17));
+
+  double at_limit = 0, thrust_at_limit = 0, psi = 0, psidot = 0;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    at_limit += std::abs(torque[i]) >= torque_max ? 1 : 0;
+    thrust_at_limit += thrust[i] <= 0 || thrust[i] >= thrust_max ? 1 : 0;
+    psi = std::max(psi, std::abs(series.at("psi_rad")[i]));
+    psidot = std::max(psidot, std::abs(series.at("psidot_radps")[i]));
+  }
+  EXPECT_DOUBLE_EQ(Number(metrics, "torque_limit_fraction"), at_limit / t.size());
+  EXPECT_GT(Number(metrics, "torque_limit_fraction"), 0.5);
+  EXPECT_DOUBLE_EQ(Number(metrics, "thrust_limit_fraction"), thrust_at_limit / t.size());
+  EXPECT_DOUBLE_EQ(Number(metrics, "max_abs_psi_rad"), psi);
+  EXPECT_DOUBLE_EQ(Number(metrics, "max_abs_psidot_radps"), psidot);
+  EXPECT_GT(psidot, 5.0);
+  // X' converges while the attitude chatters: completed, but a limit cycle.
+  EXPECT_THAT(metrics, HasSubstr("\"status\": \"completed\""));
+  EXPECT_THAT(metrics, HasSubstr("\"settling\": \"limit_cycle\""));
+  const double converged_at = Number(metrics, "convergence_time_s");
+  ASSERT_FALSE(std::isnan(converged_at));
+  double sum = 0, n = 0;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    if (t[i] < converged_at) continue;
+    sum += series.at("Xdot_mps")[i] * series.at("Xdot_mps")[i];
+    ++n;
+  }
+  EXPECT_NEAR(Number(metrics, "rms_velocity_after_convergence_mps"), std::sqrt(sum / n), 1e-15);
+}
+
+TEST_F(MetricsTest, TheShippedWeightsNeitherSaturateNorOscillate) {
+  const fs::path out = dir_.path() / "shipped";
+  ASSERT_EQ(Run(out, "").exit_code, 0);
+  const std::string metrics = ReadFile(out / "metrics.json");
+  EXPECT_EQ(Number(metrics, "torque_limit_fraction"), 0);
+  EXPECT_EQ(Number(metrics, "thrust_limit_fraction"), 0);
+  EXPECT_LT(Number(metrics, "max_abs_psidot_radps"), 0.5);
+  EXPECT_THAT(metrics, HasSubstr("\"settling\": \"converged\""));
+}
+
+TEST_F(MetricsTest, MetadataRecordsTheWeightsAndTheConditioningNumpyFindsToo) {
+  const fs::path out = dir_.path() / "meta";
+  ASSERT_EQ(Run(out, "--set run.duration_s=0.1").exit_code, 0);
+  // numpy (LAPACK) recomputes the eigenvector condition number of A - B K
+  // from the A, B and K written beside it, and reads Q and R back.
+  const std::string script = fmt::format(
+      "import json, numpy as np; c = json.load(open('{}'))['components']['controller']['details']; "
+      "A, B, K = (np.array(c[k]) for k in 'ABK'); "
+      "w, V = np.linalg.eig(A - B @ K); "
+      "print(np.linalg.cond(V) / c['eigenvector_condition'][0]); "
+      "print(c['design'], np.array(c['Q']).shape, np.array(c['R']).diagonal()[1])",
+      (out / "metadata.json").string());
+  // Debian's interpreter, which has python3-numpy (as the CLI picks it; a
+  // pyenv shim first on PATH may lack it).
+  const fs::path python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+  const CommandResult r = beeloop::test_utilities::RunCommand(python, "-c \"" + script + "\"");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::istringstream lines(r.output);
+  double ratio = 0;
+  lines >> ratio;
+  EXPECT_NEAR(ratio, 1.0, 1e-6);
+  std::string rest;
+  std::getline(lines >> std::ws, rest);
+  EXPECT_EQ(rest, "lqr (6, 6) 2500000000000000");
+}
+
+}  // namespace

@@ -4,6 +4,9 @@ beeloop_add_library(NAME control
   SOURCES src/linearization.cpp src/pole_placement.cpp src/lqr.cpp src/flow_state_estimator.cpp
           src/hover_controller.cpp
   DEPS Eigen3::Eigen beeloop::physics)
+# InvalidConfigField; header-only, so no link dependency on core.
+target_include_directories(beeloop_control PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/core/include>)
 
 beeloop_add_test(NAME control_test
   SOURCES test/linearization_test.cpp test/pole_placement_test.cpp test/lqr_test.cpp

@@ -125,7 +125,7 @@ class HoverControllerPlugin final : public beeloop::IController {
     estimator_config_.attitude_rate_bias_radps = p.GetDouble("attitude_rate_bias_radps");
     try {
       estimator_config_.Validate();
-    } catch (const beeloop::control::InvalidConfigField& e) {
+    } catch (const beeloop::InvalidConfigField& e) {
       // The estimator's field names, as this plugin's parameters spell them.
       const std::string& f = e.field();
       throw beeloop::ParameterError(f == "gain_u_px_per_m"   ? "gain_u_px_per_s_per_mps"

@@ -2,27 +2,13 @@
 
 #include <cstdint>
 #include <random>
-#include <stdexcept>
-#include <string>
-#include <utility>
 
 #include "beeloop/control/linearization.hpp"
+#include "beeloop/core/invalid_config_field.hpp"
 
 namespace beeloop::control {
 
 /// Configuration of FlowStateEstimator (paper Fig. 8).
-/// A configuration value the estimator refuses. field() names the member of
-/// the config struct, so that a plugin blames the parameter it came from.
-class InvalidConfigField : public std::invalid_argument {
- public:
-  InvalidConfigField(std::string field, const std::string& what)
-      : std::invalid_argument(what), field_(std::move(field)) {}
-  [[nodiscard]] const std::string& field() const { return field_; }
-
- private:
-  std::string field_;
-};
-
 struct FlowStateEstimatorConfig {
   /// Signed flow gain along image v (rows, down) [px/s per m/s along x_b]: the flow_v measured
   /// while panning at +1 m/s along x_b (up at hover). Positive for the frames of docs/frames.md.

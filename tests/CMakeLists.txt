@@ -40,7 +40,7 @@ if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET h
                    hover_controller planar_body)
 
   beeloop_add_test(NAME plugin_contract_test SOURCES plugin_contract_test.cpp
-                   DEPS beeloop::core fmt::fmt)
+                   DEPS beeloop::core beeloop::sensors fmt::fmt)
   add_dependencies(plugin_contract_test flow_plugins meadow virtual_firefly hover_controller
                    planar_body)
   if(TARGET centeye_firefly)

@@ -212,6 +212,20 @@ TEST_F(CliTest, RenderWritesWhatTheBeeSees) {
   EXPECT_GT(stddev[0], 5.0);  // textured, not blank
 }
 
+// The ends of the sensor's fov_deg range render: before, the schema took 170
+// and the renderer refused it (fov in (0, 170)) when the run started.
+TEST_F(CliTest, RenderAtTheEndsOfTheFieldOfViewRange) {
+  for (const char* fov : {"1", "170"}) {
+    const CommandResult r =
+        Run(fmt::format("render configs/hover.yaml --set sensor.fov_deg={} -o '{}'", fov,
+                        (dir_ / (std::string("fov") + fov)).string()));
+    EXPECT_EQ(r.exit_code, 0) << fov << ": " << r.output;
+  }
+  const CommandResult r = Run("validate configs/hover.yaml --set sensor.fov_deg=171");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("fov_deg"));
+}
+
 // Without --pose, the view is the one the run starts from: the same pixels as
 // --pose at the plant's configured initial position.
 TEST_F(CliTest, RenderWithoutAPoseShowsTheStartPose) {

@@ -108,11 +108,13 @@ void IEnvironment::Render(const CameraSpec& camera, const Pose& pose, Image* rgb
   RequireRunning("Render");
   if (rgb_out == nullptr) throw std::invalid_argument("IEnvironment::Render: rgb_out is null");
   if (camera.width_px <= 0 || camera.height_px <= 0 || camera.supersample < 1 ||
-      !(camera.fov_deg > 0 && camera.fov_deg < 180)) {
+      camera.supersample > kMaxSupersample ||
+      !(camera.fov_deg >= kMinFovDeg && camera.fov_deg <= kMaxFovDeg)) {
     throw std::invalid_argument(fmt::format(
-        "IEnvironment::Render: expected positive size, supersample >= 1 and 0 < fov < 180 deg, "
-        "got {}x{} px, supersample {}, fov {} deg",
-        camera.width_px, camera.height_px, camera.supersample, camera.fov_deg));
+        "IEnvironment::Render: expected positive size, supersample in [1, {}] and fov in [{}, {}] "
+        "deg, got {}x{} px, supersample {}, fov {} deg",
+        kMaxSupersample, kMinFovDeg, kMaxFovDeg, camera.width_px, camera.height_px,
+        camera.supersample, camera.fov_deg));
   }
   // The output check is inside the try: a plugin that breaks its contract is
   // in the error state like one that throws.

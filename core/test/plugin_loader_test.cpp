@@ -20,6 +20,7 @@ namespace {
 
 using ::testing::AllOf;
 using ::testing::HasSubstr;
+using ::testing::ThrowsMessage;
 
 std::string Bad(const char* name) {
   return std::string(BEELOOP_BAD_FIXTURE_DIR) + "/" + name + ".so";
@@ -295,6 +296,45 @@ TEST(ComponentTest, BrokenOutputContractsPutTheComponentInItsErrorState) {
   SensorFrame frame;
   EXPECT_THROW(sensor.Capture(0, Pose{}, world, &frame), Error);
   EXPECT_EQ(sensor.state(), LifecycleState::kError);
+}
+
+/// Renders a grey image of the asked size: a world that keeps its contract.
+class GreyWorld final : public IEnvironment {
+  void DoConfigure(const ParameterSet&) override {}
+  Wind DoWindAt(double, const BodyState&) override { return {}; }
+  void DoRender(const CameraSpec& c, const Pose&, Image* rgb) override {
+    *rgb = Image(c.width_px, c.height_px, 3);
+  }
+};
+
+// IEnvironment::Render takes exactly the camera limits of types.hpp (the
+// sensors' schemas and the renderer share them); before, it took any field of
+// view in (0, 180) and any supersample >= 1, which no renderer drew.
+TEST(ComponentTest, RenderTakesExactlyTheCameraLimits) {
+  RunContext ctx;
+  ctx.loop_period_s = 0.01;
+  ctx.plant_step_s = 0.001;
+  Image rgb;
+  auto render = [&](double fov_deg, int supersample) {
+    GreyWorld world;
+    world.Configure(ParameterSet{});
+    world.Start(ctx);
+    CameraSpec camera;
+    camera.width_px = camera.height_px = 8;
+    camera.fov_deg = fov_deg;
+    camera.supersample = supersample;
+    world.Render(camera, Pose{}, &rgb);
+  };
+  EXPECT_NO_THROW(render(kMinFovDeg, 1));
+  EXPECT_NO_THROW(render(kMaxFovDeg, kMaxSupersample));
+  EXPECT_THAT([&] { render(175, 1); },
+              ThrowsMessage<std::invalid_argument>(
+                  AllOf(HasSubstr("fov in [1, 170] deg"), HasSubstr("fov 175 deg"))));
+  EXPECT_THAT([&] { render(0.5, 1); }, ThrowsMessage<std::invalid_argument>(HasSubstr("fov 0.5")));
+  EXPECT_THAT([&] { render(90, kMaxSupersample + 1); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("supersample in [1, 8]")));
+  EXPECT_EQ(CameraSpec{}.supersample, kDefaultSupersample);
+  EXPECT_EQ(CameraSpec{}.fov_deg, kDefaultFovDeg);
 }
 
 TEST(ComponentTest, LifecycleOrderIsEnforced) {

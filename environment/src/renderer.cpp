@@ -6,7 +6,9 @@
 #include <cstdlib>
 #include <map>
 #include <numbers>
+#include <sstream>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #define GL_GLEXT_PROTOTYPES 1
@@ -482,6 +484,13 @@ std::array<cv::Mat, 6> GeneratedSkyFaces(const GeneratedSkySpec& s) {
     }
   }
   return out;
+}
+
+/// A limit as people write it: 170, not 170.000000.
+std::string Number(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
 }
 
 Eigen::Matrix4f Perspective(double fov_deg, double near_m, double far_m) {
@@ -969,19 +978,21 @@ beeloop::Image Renderer::Render(const CameraSpec& spec, const CameraPose& pose) 
 }
 
 void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloop::Image& out) {
-  if (spec.resolution_px < 1 || spec.resolution_px > 4096) {
-    throw std::invalid_argument("Render: expected resolution_px in [1, 4096], found " +
+  if (spec.resolution_px < 1 || spec.resolution_px > kMaxResolutionPx) {
+    throw std::invalid_argument("Render: expected resolution_px in [1, " +
+                                std::to_string(kMaxResolutionPx) + "], found " +
                                 std::to_string(spec.resolution_px));
   }
-  if (!(spec.fov_deg > 0.0 && spec.fov_deg < 170.0)) {
-    throw std::invalid_argument("Render: expected fov_deg in (0, 170), found " +
+  if (!(spec.fov_deg >= beeloop::kMinFovDeg && spec.fov_deg <= beeloop::kMaxFovDeg)) {
+    throw std::invalid_argument("Render: expected fov_deg in [" + Number(beeloop::kMinFovDeg) +
+                                ", " + Number(beeloop::kMaxFovDeg) + "], found " +
                                 std::to_string(spec.fov_deg));
   }
-  if (spec.supersample < 1 || spec.supersample > 8 ||
-      spec.resolution_px * spec.supersample > 8192) {
+  if (spec.supersample < 1 || spec.supersample > beeloop::kMaxSupersample ||
+      spec.resolution_px * spec.supersample > kMaxFramebufferPx) {
     throw std::invalid_argument(
-        "Render: expected supersample in [1, 8] with resolution_px * "
-        "supersample <= 8192, found " +
+        "Render: expected supersample in [1, " + std::to_string(beeloop::kMaxSupersample) +
+        "] with resolution_px * supersample <= " + std::to_string(kMaxFramebufferPx) + ", found " +
         std::to_string(spec.supersample));
   }
   if (!(spec.near_m > 0.0 && spec.far_m > spec.near_m && std::isfinite(spec.far_m))) {

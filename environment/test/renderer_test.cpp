@@ -27,6 +27,14 @@ Renderer& SharedRenderer() {
   return *r;
 }
 
+/// The camera these tests' bounds were set with: 4 x 4 samples per pixel
+/// (CameraSpec's default is the sensors' 2 x 2).
+CameraSpec Camera4() {
+  CameraSpec c;
+  c.supersample = 4;
+  return c;
+}
+
 /// The folder for the scene files these tests write; it lives as long as the
 /// test process, since a loaded scene names its files.
 const std::filesystem::path& TempDir() {
@@ -123,7 +131,7 @@ TEST(RendererTest, SquareCoversTheExpectedPixels) {
            {60, 64, PixelIntegration::kMultisample},
            {90, 50, PixelIntegration::kMultisample},
            {70, 33, PixelIntegration::kMultisample}}) {
-    CameraSpec spec;
+    CameraSpec spec = Camera4();
     spec.fov_deg = fov;
     spec.resolution_px = res;
     spec.integration = integration;
@@ -169,7 +177,7 @@ TEST(RendererTest, MotionMovesTheImageTheDocumentedWay) {
   Renderer& r = SharedRenderer();
   const double dist = 2.0;
   r.LoadScene(RectScene("feature", {{-0.1, 0.1, -0.1, 0.1, dist}}));
-  CameraSpec spec;
+  CameraSpec spec = Camera4();
   spec.resolution_px = 64;
   spec.fov_deg = 90.0;
   const double f = 64 / 2.0;  // px, tan(45 deg) = 1
@@ -188,7 +196,7 @@ TEST(RendererTest, PsiRotatesAboutTheOpticalAxis) {
   Renderer& r = SharedRenderer();
   const Eigen::Vector3d feature(0.0, 2.0, 0.6);  // above the optical axis
   r.LoadScene(RectScene("offaxis", {{-0.08, 0.08, 0.52, 0.68, 2.0}}));
-  CameraSpec spec;
+  CameraSpec spec = Camera4();
   spec.resolution_px = 96;
   spec.fov_deg = 90.0;
   for (double psi_deg : {0.0, 15.0, 30.0, -20.0}) {
@@ -229,7 +237,7 @@ TEST(RendererTest, SupersamplingIntegratesWhatPointSamplingAliases) {
                                                      {PixelIntegration::kSupersample, 2},
                                                      {PixelIntegration::kMultisample, 2},
                                                      {PixelIntegration::kMultisample, 4}}) {
-    CameraSpec spec;
+    CameraSpec spec = Camera4();
     spec.resolution_px = res;
     spec.fov_deg = 90.0;
     spec.integration = integration;
@@ -314,7 +322,7 @@ TEST(RendererTest, TexturedColourIsMaterialTimesTexture) {
                         Case{"tinted_grey", {200, 100, 50}, {0.5, 0.5, 0.5}}}) {
     Renderer& r = SharedRenderer();
     r.LoadScene(TintedSquareScene(c.name, c.texel, c.kd));
-    CameraSpec spec;
+    CameraSpec spec = Camera4();
     spec.resolution_px = 32;
     spec.supersample = 2;
     const Image img = r.Render(spec, CameraPose::Planar({0.0, 0.0, 0.0}, 0.0));
@@ -327,7 +335,7 @@ TEST(RendererTest, TexturedColourIsMaterialTimesTexture) {
   }
   Renderer& r = SharedRenderer();
   r.LoadScene(RectScene("tinted_untextured", {{-1, 1, -1, 1, 2}}));
-  CameraSpec spec;
+  CameraSpec spec = Camera4();
   spec.resolution_px = 32;
   const Image img = r.Render(spec, CameraPose::Planar({0.0, 0.0, 0.0}, 0.0));
   EXPECT_EQ(img.at(16, 16, 0), 255);
@@ -361,7 +369,7 @@ TEST(RendererTest, SubpixelMotionChangesIntegratedIntensitySmoothly) {
   r.LoadScene(StripedSquareScene(side_px * px_m, dist, texels));
   const double column = side_px * 127.5;  // one pixel column of the square at the mean
   auto sums_for = [&](PixelIntegration integration, int supersample) {
-    CameraSpec spec;
+    CameraSpec spec = Camera4();
     spec.resolution_px = res;
     spec.fov_deg = 90.0;
     spec.integration = integration;
@@ -410,7 +418,7 @@ class DefaultSceneTest : public ::testing::Test {
 TEST_F(DefaultSceneTest, RendersAreDeterministic) {
   Renderer& r = SharedRenderer();
   r.LoadScene(Meadow());
-  CameraSpec spec;
+  CameraSpec spec = Camera4();
   const CameraPose pose = CameraPose::Planar({0.1, 0.0, 0.5}, 3.0 * kDeg);
   const Image a = r.Render(spec, pose);
   (void)r.Render(spec, CameraPose::Planar({1.0, 0.0, 2.0}, 0.0));
@@ -453,7 +461,7 @@ TEST_P(SkyPoseTest, GpuAndCpuAveragingAgreeWithAnIndependentBoxFilter) {
   auto cpu = Renderer::Create(cpu_options);
   gpu->LoadScene(meadow);
   cpu->LoadScene(meadow);
-  CameraSpec spec;
+  CameraSpec spec = Camera4();
   spec.resolution_px = 32;
   spec.supersample = 4;
   const Image a = gpu->Render(spec, pose);
@@ -502,7 +510,7 @@ TEST_F(DefaultSceneTest, GroundIsOneSidedSeenFromAbove) {
   flat.ground->base_m = 0.0;
   Renderer& r = SharedRenderer();
   r.LoadScene(flat);
-  CameraSpec spec;
+  CameraSpec spec = Camera4();
   spec.resolution_px = 32;
   spec.supersample = 1;
   auto background_rows = [&](double z) {
@@ -534,7 +542,7 @@ TEST_F(DefaultSceneTest, TerrainFillsTheViewAcrossTheFlightEnvelope) {
   meadow.background_rgb = {1.0, 0.0, 1.0};
   Renderer& r = SharedRenderer();
   r.LoadScene(meadow);
-  CameraSpec spec;
+  CameraSpec spec = Camera4();
   spec.resolution_px = 32;
   spec.supersample = 1;
   for (double fov : {70.0, 90.0, 110.0}) {
@@ -572,7 +580,7 @@ TEST(RendererTest, BackendsCanBeForced) {
     const SceneDescription meadow = LoadSceneFile(DefaultScenePath(BEELOOP_TEST_DATA_ROOT));
     surfaceless->LoadScene(meadow);
     device->LoadScene(meadow);
-    CameraSpec spec;
+    CameraSpec spec = Camera4();
     spec.resolution_px = 32;
     const Image a = surfaceless->Render(spec, CameraPose::Planar({0, 0, 0.5}, 0));
     const Image b = device->Render(spec, CameraPose::Planar({0, 0, 0.5}, 0));
@@ -583,7 +591,7 @@ TEST(RendererTest, BackendsCanBeForced) {
 TEST(RendererTest, RendersFromAnotherThreadAfterRelease) {
   auto r = Renderer::Create();
   r->LoadScene(RectScene("thread", {{-0.2, 0.2, -0.2, 0.2, 1.0}}));
-  CameraSpec spec;
+  CameraSpec spec = Camera4();
   spec.resolution_px = 16;
   const Image here = r->Render(spec, CameraPose{});
   r->ReleaseContext();
@@ -600,14 +608,21 @@ TEST(RendererTest, RendersFromAnotherThreadAfterRelease) {
 
 TEST(RendererTest, BadArgumentsAreRejected) {
   Renderer& r = SharedRenderer();
-  CameraSpec spec;
+  CameraSpec spec = Camera4();
   spec.resolution_px = 0;
   EXPECT_THAT([&] { (void)r.Render(spec, CameraPose{}); },
               ThrowsMessage<std::invalid_argument>(HasSubstr("resolution_px")));
   spec = CameraSpec{};
   spec.fov_deg = 180.0;
   EXPECT_THAT([&] { (void)r.Render(spec, CameraPose{}); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("fov_deg in [1, 170]")));
+  spec.fov_deg = 0.5;
+  EXPECT_THAT([&] { (void)r.Render(spec, CameraPose{}); },
               ThrowsMessage<std::invalid_argument>(HasSubstr("fov_deg")));
+  spec = CameraSpec{};
+  spec.supersample = beeloop::kMaxSupersample + 1;
+  EXPECT_THAT([&] { (void)r.Render(spec, CameraPose{}); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("supersample in [1, 8]")));
   CameraPose bad;
   bad.rotation_world_body = 2.0 * Eigen::Matrix3d::Identity();
   EXPECT_THAT([&] { (void)r.Render(CameraSpec{}, bad); },
@@ -617,6 +632,28 @@ TEST(RendererTest, BadArgumentsAreRejected) {
       {"/nonexistent/model.3ds", {}, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Ones()});
   EXPECT_THAT([&] { r.LoadScene(missing); },
               ThrowsMessage<SceneError>(HasSubstr("/nonexistent/model.3ds")));
+}
+
+// What a sensor's schema accepts the renderer draws: the camera limits of
+// core/types.hpp at both ends (170 deg was refused before, 1 deg never
+// tried), and the defaults are the sensors' (beeloop::CameraSpec).
+TEST(RendererTest, RendersAtTheCameraLimits) {
+  Renderer& r = SharedRenderer();
+  // 4 m square at 1 m: it fills a 1 deg view; at 170 deg (f = 8 / tan 85 deg
+  // = 0.7 px) it spans the centre 2.8 px.
+  r.LoadScene(RectScene("limits", {{-2.0, 2.0, -2.0, 2.0, 1.0}}));
+  for (const double fov : {beeloop::kMinFovDeg, beeloop::kMaxFovDeg}) {
+    CameraSpec spec;
+    spec.resolution_px = 16;
+    spec.fov_deg = fov;
+    spec.supersample = beeloop::kMaxSupersample;
+    const Image img = r.Render(spec, CameraPose::Planar(Eigen::Vector3d::Zero(), 0.0));
+    ASSERT_EQ(img.width(), 16) << "fov " << fov;
+    EXPECT_GT(img.at(8, 8, 0), 127) << "fov " << fov;
+    EXPECT_EQ(img.at(0, 0, 0) > 127, fov == beeloop::kMinFovDeg) << "fov " << fov;
+  }
+  EXPECT_EQ(CameraSpec{}.supersample, beeloop::CameraSpec{}.supersample);
+  EXPECT_EQ(CameraSpec{}.fov_deg, beeloop::CameraSpec{}.fov_deg);
 }
 
 TEST(RendererTest, HoverRotationMatchesFrames) {

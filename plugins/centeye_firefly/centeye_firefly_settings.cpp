@@ -11,7 +11,16 @@ namespace beeloop::centeye_firefly {
 namespace hw = beeloop::hardware;
 namespace fw = beeloop::firmware;
 
-namespace {}  // namespace
+// The sensor model's binning factors (the schema's and virtual_firefly's) are
+// the chip's, whose switch encodings the firmware owns.
+static_assert(
+    [] {
+      for (int f = -1; f <= 2 * sensors::kMaxBinning; ++f) {
+        if (fw::IsBinningFactor(f) != sensors::IsBinningFactor(f)) return false;
+      }
+      return true;
+    }(),
+    "firmware and sensor model disagree on the binning factors");
 
 Settings ReadSettings(const ParameterSet& p) {
   Settings s;

@@ -13,6 +13,7 @@
 #include "beeloop/hardware/stimulus_display.hpp"
 #include "beeloop/hardware/x11_display.hpp"
 #include "beeloop/sensors/firefly_cost.hpp"
+#include "beeloop/sensors/firefly_model.hpp"
 #include "beeloop/sensors/intensity_lut.hpp"
 
 namespace beeloop::centeye_firefly {
@@ -20,17 +21,17 @@ namespace beeloop::centeye_firefly {
 inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 inline constexpr beeloop::ParamSpec kCenteyeFireflyOwnParams[] = {
-    {"resolution_px", beeloop::ParamType::kInt, "px", "64", 16, 128, nullptr,
+    {"resolution_px", beeloop::ParamType::kInt, "px", "64", 16, sensors::kChipRows, nullptr,
      "Side of the centred square of physical pixels read (a multiple of 16, <= 128); the "
      "rendering is shown to fill it"},
-    {"fov_deg", beeloop::ParamType::kDouble, "deg", "90", 1, 170, nullptr,
-     "Field of view of the rendering shown on the display (the pinhole the paper models)"},
-    {"supersample", beeloop::ParamType::kInt, "", "2", 1, 8, nullptr,
+    {"fov_deg", beeloop::ParamType::kDouble, "deg", "90", beeloop::kMinFovDeg, beeloop::kMaxFovDeg,
+     nullptr, "Field of view of the rendering shown on the display (the pinhole the paper models)"},
+    {"supersample", beeloop::ParamType::kInt, "", "2", 1, beeloop::kMaxSupersample, nullptr,
      "Pixel integration of the rendering shown: samples per display pixel along each axis"},
-    {"bin_rows", beeloop::ParamType::kInt, "px", "1", 1, 8, nullptr,
-     "Superpixel binning M (1, 2, 4, 8), set on the chip by VSW"},
-    {"bin_cols", beeloop::ParamType::kInt, "px", "1", 1, 8, nullptr,
-     "Superpixel binning N (1, 2, 4, 8), set on the chip by HSW"},
+    {"bin_rows", beeloop::ParamType::kInt, "px", "1", sensors::kMinBinning, sensors::kMaxBinning,
+     nullptr, "Superpixel binning M (1, 2, 4, 8), set on the chip by VSW"},
+    {"bin_cols", beeloop::ParamType::kInt, "px", "1", sensors::kMinBinning, sensors::kMaxBinning,
+     nullptr, "Superpixel binning N (1, 2, 4, 8), set on the chip by HSW"},
     {"transport", beeloop::ParamType::kString, "", "emulated", kNaN, kNaN, "emulated|serial|gpio",
      "How the chip is reached: the emulated board on a pty, a bridge board on a serial port, or "
      "this host's GPIO lines"},
@@ -78,12 +79,12 @@ inline constexpr beeloop::ParamSpec kCenteyeFireflyOwnParams[] = {
      "Emulated bench: false leaves the bus empty (the probe must fail)"},
     {"emulator_chip_seed", beeloop::ParamType::kInt, "", "1", 0, 1e15, nullptr,
      "Emulated chip: seed of its fixed pattern (one value per chip)"},
-    {"emulator_fpn_offset_sigma_codes", beeloop::ParamType::kDouble, "ADC codes", "0", 0, 64,
-     nullptr, "Emulated chip: fixed-pattern offset noise"},
-    {"emulator_fpn_gain_sigma", beeloop::ParamType::kDouble, "", "0", 0, 0.5, nullptr,
-     "Emulated chip: fixed-pattern relative gain mismatch"},
-    {"emulator_temporal_noise_sigma_codes", beeloop::ParamType::kDouble, "ADC codes", "0", 0, 64,
-     nullptr, "Emulated chip: temporal read noise per frame"},
+    {"emulator_fpn_offset_sigma_codes", beeloop::ParamType::kDouble, "ADC codes", "0", 0,
+     sensors::kMaxNoiseSigmaCodes, nullptr, "Emulated chip: fixed-pattern offset noise"},
+    {"emulator_fpn_gain_sigma", beeloop::ParamType::kDouble, "", "0", 0, sensors::kMaxFpnGainSigma,
+     nullptr, "Emulated chip: fixed-pattern relative gain mismatch"},
+    {"emulator_temporal_noise_sigma_codes", beeloop::ParamType::kDouble, "ADC codes", "0", 0,
+     sensors::kMaxNoiseSigmaCodes, nullptr, "Emulated chip: temporal read noise per frame"},
     {"emulator_lens_offset_px", beeloop::ParamType::kDoubleList, "px", "[0, 0]", -64, 64, nullptr,
      "Emulated lens: the image lands shifted by [dx, dy] output pixels (misalignment)"},
     {"emulator_lens_scale", beeloop::ParamType::kDouble, "", "1", 0.5, 2, nullptr,
@@ -115,8 +116,8 @@ inline constexpr auto kCenteyeFireflyParams =
 struct Settings {
   hardware::DeviceConfig device;  ///< device.display is left null: see MakeDisplay
   int resolution_px = 64;
-  double fov_deg = 90;
-  int supersample = 2;
+  double fov_deg = beeloop::kDefaultFovDeg;
+  int supersample = beeloop::kDefaultSupersample;
   double frame_timeout_s = 0.05;
   std::int64_t max_consecutive_losses = 10;
   bool measured_interval = true;

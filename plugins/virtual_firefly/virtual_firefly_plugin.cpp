@@ -17,30 +17,35 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
+namespace sensors = beeloop::sensors;
+
+// Ranges from the model's and the camera's limits (firefly_model.hpp,
+// core/types.hpp); the default texts are checked against the constants by
+// tests/plugin_contract_test.cpp.
 constexpr beeloop::ParamSpec kOwnParams[] = {
-    {"resolution_px", beeloop::ParamType::kInt, "px", "64", 4, 1024, nullptr,
+    {"resolution_px", beeloop::ParamType::kInt, "px", "64", sensors::kMinSquareResolutionPx,
+     sensors::kMaxSquareResolutionPx, nullptr,
      "Side of the square (virtual) pixel array before binning (Table I: 32..256)"},
-    {"fov_deg", beeloop::ParamType::kDouble, "deg", "90", 1, 170, nullptr,
-     "Full field of view of the pinhole lens (Table I: 70, 90, 110)"},
-    {"supersample", beeloop::ParamType::kInt, "", "2", 1, 8, nullptr,
-     "Pixel integration: rendered samples per pixel along each axis (2: 0.35 ms per 64 px frame "
-     "on llvmpipe, 4: 0.94 ms; docs/environment.md)"},
-    {"bin_rows", beeloop::ParamType::kInt, "px", "1", 1, 8, nullptr,
+    {"fov_deg", beeloop::ParamType::kDouble, "deg", "90", beeloop::kMinFovDeg, beeloop::kMaxFovDeg,
+     nullptr, "Full field of view of the pinhole lens (Table I: 70, 90, 110)"},
+    {"supersample", beeloop::ParamType::kInt, "", "2", 1, beeloop::kMaxSupersample, nullptr,
+     "Pixel integration: rendered samples per pixel along each axis (2: 0.185 ms per 64 px frame "
+     "on llvmpipe, 4: 0.61 ms; docs/environment.md)"},
+    {"bin_rows", beeloop::ParamType::kInt, "px", "1", sensors::kMinBinning, sensors::kMaxBinning,
+     nullptr,
      "Superpixel binning M: 1, 2, 4 or 8 (the chip's binning network; the model refuses 3, 5-7)"},
-    {"bin_cols", beeloop::ParamType::kInt, "px", "1", 1, 8, nullptr,
-     "Superpixel binning N: 1, 2, 4 or 8 (as bin_rows)"},
+    {"bin_cols", beeloop::ParamType::kInt, "px", "1", sensors::kMinBinning, sensors::kMaxBinning,
+     nullptr, "Superpixel binning N: 1, 2, 4 or 8 (as bin_rows)"},
     {"lut", beeloop::ParamType::kString, "", "\"\"", kNaN, kNaN, nullptr,
      "Intensity LUT file; empty = the synthetic default built with beeloop"},
-    {"fpn_offset_sigma_codes", beeloop::ParamType::kDouble, "ADC codes", "0", 0, 64, nullptr,
-     "Fixed-pattern offset noise (seeded; 0 = off)"},
-    {"fpn_gain_sigma", beeloop::ParamType::kDouble, "", "0", 0, 0.5, nullptr,
+    {"fpn_offset_sigma_codes", beeloop::ParamType::kDouble, "ADC codes", "0", 0,
+     sensors::kMaxNoiseSigmaCodes, nullptr, "Fixed-pattern offset noise (seeded; 0 = off)"},
+    {"fpn_gain_sigma", beeloop::ParamType::kDouble, "", "0", 0, sensors::kMaxFpnGainSigma, nullptr,
      "Fixed-pattern relative gain mismatch (seeded; 0 = off)"},
-    {"temporal_noise_sigma_codes", beeloop::ParamType::kDouble, "ADC codes", "0", 0, 64, nullptr,
-     "Temporal read noise per frame (seeded; 0 = off)"},
+    {"temporal_noise_sigma_codes", beeloop::ParamType::kDouble, "ADC codes", "0", 0,
+     sensors::kMaxNoiseSigmaCodes, nullptr, "Temporal read noise per frame (seeded; 0 = off)"},
 };
-constexpr auto kParams = beeloop::JoinParams(kOwnParams, beeloop::sensors::kFireflyCostParams);
-
-namespace sensors = beeloop::sensors;
+constexpr auto kParams = beeloop::JoinParams(kOwnParams, sensors::kFireflyCostParams);
 
 class VirtualFireflyPlugin final : public beeloop::ISensor {
  private:
@@ -69,7 +74,7 @@ class VirtualFireflyPlugin final : public beeloop::ISensor {
     }
     try {
       model_ = std::make_unique<sensors::FireflyModel>(lut_, config_);  // validates the config
-    } catch (const sensors::InvalidConfigField& e) {
+    } catch (const beeloop::InvalidConfigField& e) {
       // The model's field names, as this plugin's parameters spell them.
       const std::string& f = e.field();
       throw beeloop::ParameterError(f == "square_resolution_px" ? "resolution_px"
@@ -115,7 +120,7 @@ class VirtualFireflyPlugin final : public beeloop::ISensor {
 
   sensors::FireflyConfig config_;
   sensors::FireflyCostModel cost_;
-  int supersample_ = 2;
+  int supersample_ = beeloop::kDefaultSupersample;
   std::shared_ptr<const sensors::IntensityLut> lut_;
   std::string lut_path_;
   std::unique_ptr<sensors::FireflyModel> model_;

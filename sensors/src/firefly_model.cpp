@@ -22,14 +22,16 @@ constexpr std::uint64_t kTemporalStream = 3;
 }
 
 void CheckBinning(const char* field, int value) {
-  if (value != 1 && value != 2 && value != 4 && value != 8) {
+  if (!IsBinningFactor(value)) {
     BadConfig(field, "one of 1, 2, 4, 8 (the chip's binning network)", value);
   }
 }
 
-void CheckSigma(const char* field, double value, double max) {
-  if (!std::isfinite(value) || value < 0.0 || value > max) {
-    BadConfig(field, "a value in [0, " + std::to_string(static_cast<int>(max)) + "]", value);
+void CheckSigma(const char* field, double value) {
+  if (!std::isfinite(value) || value < 0.0 || value > kMaxNoiseSigmaCodes) {
+    BadConfig(field,
+              "a value in [0, " + std::to_string(static_cast<int>(kMaxNoiseSigmaCodes)) + "]",
+              value);
   }
 }
 
@@ -51,8 +53,12 @@ FireflyModel::FireflyModel(std::shared_ptr<const IntensityLut> lut, const Firefl
     input_width_px_ = kChipColumns;
     input_height_px_ = kChipRows;
   } else if (config_.array_mode == PixelArrayMode::kSquare) {
-    if (config_.square_resolution_px < 1 || config_.square_resolution_px > 1024) {
-      BadConfig("square_resolution_px", "an integer in [1, 1024] px", config_.square_resolution_px);
+    if (config_.square_resolution_px < kMinSquareResolutionPx ||
+        config_.square_resolution_px > kMaxSquareResolutionPx) {
+      BadConfig("square_resolution_px",
+                "an integer in [" + std::to_string(kMinSquareResolutionPx) + ", " +
+                    std::to_string(kMaxSquareResolutionPx) + "] px",
+                config_.square_resolution_px);
     }
     input_width_px_ = config_.square_resolution_px;
     input_height_px_ = config_.square_resolution_px;
@@ -66,15 +72,19 @@ FireflyModel::FireflyModel(std::shared_ptr<const IntensityLut> lut, const Firefl
   } else {
     BadConfig("array_mode", "kChip or kSquare", static_cast<int>(config_.array_mode));
   }
-  if (!std::isfinite(config_.field_of_view_deg) || config_.field_of_view_deg <= 0.0 ||
-      config_.field_of_view_deg >= 180.0) {
-    BadConfig("field_of_view_deg", "a value in (0, 180) degrees", config_.field_of_view_deg);
+  // The negated test also refuses NaN.
+  if (!(config_.field_of_view_deg >= kMinFovDeg && config_.field_of_view_deg <= kMaxFovDeg)) {
+    std::ostringstream range;
+    range << "a value in [" << kMinFovDeg << ", " << kMaxFovDeg << "] degrees";
+    BadConfig("field_of_view_deg", range.str(), config_.field_of_view_deg);
   }
-  CheckSigma("fpn_offset_sigma_codes", config_.fpn_offset_sigma_codes, 64.0);
-  CheckSigma("temporal_noise_sigma_codes", config_.temporal_noise_sigma_codes, 64.0);
+  CheckSigma("fpn_offset_sigma_codes", config_.fpn_offset_sigma_codes);
+  CheckSigma("temporal_noise_sigma_codes", config_.temporal_noise_sigma_codes);
   if (!std::isfinite(config_.fpn_gain_sigma) || config_.fpn_gain_sigma < 0.0 ||
-      config_.fpn_gain_sigma > 0.5) {
-    BadConfig("fpn_gain_sigma", "a relative sigma in [0, 0.5]", config_.fpn_gain_sigma);
+      config_.fpn_gain_sigma > kMaxFpnGainSigma) {
+    std::ostringstream range;
+    range << "a relative sigma in [0, " << kMaxFpnGainSigma << "]";
+    BadConfig("fpn_gain_sigma", range.str(), config_.fpn_gain_sigma);
   }
 
   const std::size_t pixels =

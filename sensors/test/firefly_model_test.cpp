@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 namespace beeloop::sensors {
@@ -94,8 +95,11 @@ TEST(FireflyModel, FourByEightBinningMatchesClosedForm) {
 }
 
 TEST(FireflyModel, AdcRoundsHalfUpWithoutBinning) {
-  FireflyModel model(AnalyticLut(), Square(2));
-  Image rgb(2, 2, 3), out;
+  FireflyModel model(AnalyticLut(), Square(kMinSquareResolutionPx));
+  Image rgb(4, 4, 3), out;
+  for (int y = 0; y < 4; ++y) {
+    for (int x = 0; x < 4; ++x) SetResponse(&rgb, x, y, 0);
+  }
   SetResponse(&rgb, 0, 0, 10 * 256 + 128);  // 10.5 -> 11
   SetResponse(&rgb, 1, 0, 10 * 256 + 127);  // 10.496 -> 10
   SetResponse(&rgb, 0, 1, 0);
@@ -280,6 +284,48 @@ TEST(FireflyModel, ReusedOutputIsNotReallocated) {
   EXPECT_EQ(out.at(5, 5), 30);
 }
 
+// The model's limits are the schema's (virtual_firefly's ParamSpec ranges are
+// made of the same constants): both ends are taken, one step past is refused.
+// Before, the model took 1..3 px and fields of view in (0, 1) and (170, 180)
+// that the schema refused.
+TEST(FireflyModel, TakesExactlyTheSchemasRanges) {
+  for (const int r : {kMinSquareResolutionPx, kMaxSquareResolutionPx}) {
+    EXPECT_NO_THROW({ FireflyModel m(AnalyticLut(), Square(r)); }) << r;
+  }
+  EXPECT_THAT([] { FireflyModel m(AnalyticLut(), Square(kMinSquareResolutionPx - 1)); },
+              ThrowsMessage<std::invalid_argument>(
+                  AllOf(HasSubstr("square_resolution_px"), HasSubstr("[4, 1024]"))));
+  EXPECT_THAT([] { FireflyModel m(AnalyticLut(), Square(kMaxSquareResolutionPx + 1)); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("square_resolution_px")));
+  for (const double deg : {beeloop::kMinFovDeg, beeloop::kMaxFovDeg}) {
+    FireflyConfig c = Square(64);
+    c.field_of_view_deg = deg;
+    EXPECT_NO_THROW({ FireflyModel m(AnalyticLut(), c); }) << deg;
+  }
+  for (const double deg : {0.5, 175.0}) {
+    FireflyConfig c = Square(64);
+    c.field_of_view_deg = deg;
+    EXPECT_THAT([&] { FireflyModel m(AnalyticLut(), c); },
+                ThrowsMessage<std::invalid_argument>(
+                    AllOf(HasSubstr("field_of_view_deg"), HasSubstr("[1, 170]"))))
+        << deg;
+  }
+  for (int f = 0; f <= kMaxBinning + 1; ++f) {
+    if (IsBinningFactor(f)) {
+      EXPECT_NO_THROW({ FireflyModel m(AnalyticLut(), Square(64, f, f)); }) << f;
+    } else {
+      EXPECT_THROW({ FireflyModel m(AnalyticLut(), Square(64, f, f)); }, InvalidConfigField) << f;
+    }
+  }
+  FireflyConfig noise = Square(64);
+  noise.temporal_noise_sigma_codes = kMaxNoiseSigmaCodes;
+  noise.fpn_offset_sigma_codes = kMaxNoiseSigmaCodes;
+  noise.fpn_gain_sigma = kMaxFpnGainSigma;
+  EXPECT_NO_THROW({ FireflyModel m(AnalyticLut(), noise); });
+  noise.fpn_gain_sigma = kMaxFpnGainSigma * 1.01;
+  EXPECT_THROW({ FireflyModel m(AnalyticLut(), noise); }, InvalidConfigField);
+}
+
 TEST(FireflyModel, RejectsBadConfigurationAndInput) {
   EXPECT_THAT([] { FireflyModel m(nullptr, FireflyConfig{}); },
               ThrowsMessage<std::invalid_argument>(HasSubstr("got null")));
@@ -293,6 +339,10 @@ TEST(FireflyModel, RejectsBadConfigurationAndInput) {
   FireflyConfig fov = Square(64);
   fov.field_of_view_deg = 180.0;
   EXPECT_THAT([&] { FireflyModel m(AnalyticLut(), fov); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("field_of_view_deg")));
+  FireflyConfig nan_fov = Square(64);
+  nan_fov.field_of_view_deg = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THAT([&] { FireflyModel m(AnalyticLut(), nan_fov); },
               ThrowsMessage<std::invalid_argument>(HasSubstr("field_of_view_deg")));
   FireflyConfig noise = Square(64);
   noise.temporal_noise_sigma_codes = -1.0;

@@ -52,13 +52,30 @@ struct Wind {
   double z_world_mps = 0;
 };
 
+/// Limits and defaults of a CameraSpec: what a sensor may ask of its
+/// environment and every environment must render. One place for the sensor
+/// plugins' parameter tables (ParamSpec min/max), the sensor model, the
+/// renderer and IEnvironment::Render's check, so that a value the schema
+/// accepts is one the renderer draws.
+/// Full field of view, deg. 170 deg: a pinhole's image grows as tan(fov / 2),
+/// so beyond it nearly the whole image is the rim (tan 85 deg = 11.4).
+inline constexpr double kMinFovDeg = 1;
+inline constexpr double kMaxFovDeg = 170;
+inline constexpr double kDefaultFovDeg = 90;  ///< Table I's middle value
+/// Pixel integration, rendered samples per output pixel along each axis.
+inline constexpr int kMaxSupersample = 8;
+/// 2 x 2 exact supersampling: the sensors' default (docs/environment.md, the
+/// cost of pixel integration on llvmpipe).
+inline constexpr int kDefaultSupersample = 2;
+
 /// Pinhole camera of a sensor: square or rectangular image, full field of view across the width.
 struct CameraSpec {
   int width_px = 64;
   int height_px = 64;
-  double fov_deg = 90;
-  /// Rendered samples per output pixel along each axis (pixel integration); 1 = point sampling.
-  int supersample = 1;
+  double fov_deg = kDefaultFovDeg;  ///< [kMinFovDeg, kMaxFovDeg]
+  /// Rendered samples per output pixel along each axis (pixel integration), [1, kMaxSupersample];
+  /// 1 = point sampling.
+  int supersample = kDefaultSupersample;
 };
 
 /// One 8-bit intensity image from a sensor.

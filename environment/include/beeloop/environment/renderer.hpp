@@ -10,6 +10,7 @@
 #include <string>
 
 #include "beeloop/core/image.hpp"
+#include "beeloop/core/types.hpp"
 #include "beeloop/environment/scene.hpp"
 
 namespace beeloop::environment {
@@ -55,13 +56,22 @@ enum class PixelIntegration {
   kMultisample,
 };
 
-/// Pinhole camera: full field of view across the square image.
+/// Largest output image side the renderer draws, px.
+inline constexpr int kMaxResolutionPx = 4096;
+/// Largest side of the supersampled framebuffer (resolution_px * supersample), px.
+inline constexpr int kMaxFramebufferPx = 8192;
+
+/// Pinhole camera: full field of view across the square image. Field of view
+/// and supersample have the limits and defaults of every sensor's camera
+/// (beeloop::CameraSpec, core/types.hpp).
 struct CameraSpec {
-  int resolution_px = 64;  ///< width = height, 1..4096
-  double fov_deg = 90.0;   ///< full angle across the image, (0, 170)
+  int resolution_px = 64;  ///< width = height, [1, kMaxResolutionPx]
+  /// Full angle across the image, [beeloop::kMinFovDeg, beeloop::kMaxFovDeg].
+  double fov_deg = beeloop::kDefaultFovDeg;
   /// Pixel integration: supersample x supersample samples per output pixel
-  /// (1 = point sampling), 1..8; how they are taken: `integration`.
-  int supersample = 4;
+  /// (1 = point sampling), [1, beeloop::kMaxSupersample], with resolution_px *
+  /// supersample <= kMaxFramebufferPx; how they are taken: `integration`.
+  int supersample = beeloop::kDefaultSupersample;
   double near_m = 0.01;
   double far_m = 100.0;
   /// kSupersample by default: it is the faster one on llvmpipe.

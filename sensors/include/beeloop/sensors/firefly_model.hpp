@@ -5,12 +5,11 @@
 
 #include <cstdint>
 #include <memory>
-#include <stdexcept>
-#include <string>
-#include <utility>
 #include <vector>
 
 #include "beeloop/core/image.hpp"
+#include "beeloop/core/invalid_config_field.hpp"
+#include "beeloop/core/types.hpp"
 #include "beeloop/sensors/gaussian_sampler.hpp"
 #include "beeloop/sensors/intensity_lut.hpp"
 
@@ -30,37 +29,47 @@ inline constexpr int kChipRows = 128;
 inline constexpr int kChipColumns = 256;
 inline constexpr double kPixelPitch_um = 18.3;
 
+/// Limits of FireflyConfig: the model checks them, and the sensor plugins'
+/// parameter tables (ParamSpec min/max) are made of them, so a value the
+/// schema accepts is one the model takes. The field of view's are the
+/// camera's (beeloop::kMinFovDeg, kMaxFovDeg in core/types.hpp).
+/// Side of the virtual square array, px.
+inline constexpr int kMinSquareResolutionPx = 4;
+inline constexpr int kMaxSquareResolutionPx = 1024;
+/// Superpixel binning per axis: the chip's binning network offers 1, 2, 4 or
+/// 8 (IsBinningFactor); the schema's range is [kMinBinning, kMaxBinning].
+inline constexpr int kMinBinning = 1;
+inline constexpr int kMaxBinning = 8;
+[[nodiscard]] constexpr bool IsBinningFactor(int factor) {
+  return factor == 1 || factor == 2 || factor == 4 || factor == 8;
+}
+/// Largest Gaussian sigma of the offset and temporal noise, ADC codes (a
+/// quarter of the 8-bit range).
+inline constexpr double kMaxNoiseSigmaCodes = 64;
+/// Largest relative sigma of the fixed-pattern gain mismatch.
+inline constexpr double kMaxFpnGainSigma = 0.5;
+
 struct FireflyConfig {
   PixelArrayMode array_mode = PixelArrayMode::kSquare;
-  /// Side of the virtual array, px (kSquare only); 1..1024, divisible by the binning.
+  /// Side of the virtual array, px (kSquare only); [kMinSquareResolutionPx,
+  /// kMaxSquareResolutionPx], divisible by the binning.
   int square_resolution_px = 64;
-  /// Superpixel binning: bin_rows (M) x bin_cols (N) pixels, each in {1, 2, 4, 8}.
+  /// Superpixel binning: bin_rows (M) x bin_cols (N) pixels, each one of IsBinningFactor's.
   int bin_rows = 1;
   int bin_cols = 1;
-  /// Full field of view across the image width (columns), degrees, (0, 180).
+  /// Full field of view across the image width (columns), degrees, [kMinFovDeg, kMaxFovDeg].
   /// The vertical one follows from square pixels.
-  double field_of_view_deg = 90.0;
-  /// Fixed-pattern offset per physical pixel: Gaussian sigma, ADC codes, [0, 64].
+  double field_of_view_deg = kDefaultFovDeg;
+  /// Fixed-pattern offset per physical pixel: Gaussian sigma, ADC codes, [0, kMaxNoiseSigmaCodes].
   double fpn_offset_sigma_codes = 0.0;
   /// Fixed-pattern gain mismatch per physical pixel: Gaussian sigma of the
-  /// relative gain error (0.01 = 1 %), [0, 0.5].
+  /// relative gain error (0.01 = 1 %), [0, kMaxFpnGainSigma].
   double fpn_gain_sigma = 0.0;
-  /// Temporal (read) noise per superpixel per frame: Gaussian sigma, ADC codes, [0, 64].
+  /// Temporal (read) noise per superpixel per frame: Gaussian sigma, ADC codes,
+  /// [0, kMaxNoiseSigmaCodes].
   double temporal_noise_sigma_codes = 0.0;
   /// Seed of the three noise streams (offset, gain, temporal).
   std::uint64_t noise_seed = 0;
-};
-
-/// A configuration value the sensor model refuses. field() names the member of
-/// the config struct, so that a plugin blames the parameter it came from.
-class InvalidConfigField : public std::invalid_argument {
- public:
-  InvalidConfigField(std::string field, const std::string& what)
-      : std::invalid_argument(what), field_(std::move(field)) {}
-  [[nodiscard]] const std::string& field() const { return field_; }
-
- private:
-  std::string field_;
 };
 
 /// The sensor pipeline: RGB -> LUT (1/256 code) -> fixed-pattern noise ->

@@ -142,6 +142,9 @@ BENCHMARK(BM_RenderCpuAverage)->Arg(64)->Arg(128)->Unit(benchmark::kMicrosecond)
 }  // namespace
 
 int main(int argc, char** argv) {
+  // One render thread unless the user chose: the figures are per core
+  // (docs/environment.md, "Threads").
+  ::setenv("LP_NUM_THREADS", "0", /*overwrite=*/0);
   benchmark::Initialize(&argc, argv);
   std::cout << "renderer: " << SharedRenderer(Downsample::kAuto).Description() << "\n";
   benchmark::RunSpecifiedBenchmarks();

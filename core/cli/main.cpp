@@ -383,6 +383,7 @@ int Dispatch(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  beeloop::cli::DefaultToOneRenderThread();  // before any plugin, and inherited by Dispatch's tools
   if (argc > 1 && argv[1][0] != '-') {
     const std::string first = argv[1];
     if (first != "run" && first != "plugins" && first != "validate" && first != "plot" &&

@@ -44,6 +44,14 @@ inline std::string PythonInterpreter() {
   return std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
 }
 
+/// The programs' choice of llvmpipe threads (libraries never change the
+/// environment): LP_NUM_THREADS=0 unless the user has set it. At the sensor's
+/// frame sizes llvmpipe's worker threads cost more than they give, and with
+/// none a frame's CPU time is its cost; the rendered bytes are the same either
+/// way. Mesa reads the variable when the first EGL display starts, so a
+/// program calls this first thing in main (docs/environment.md, "Threads").
+inline void DefaultToOneRenderThread() { ::setenv("LP_NUM_THREADS", "0", /*overwrite=*/0); }
+
 /// Runs `share/beeloop/python/<script>` with `args` and waits. An argument
 /// vector, not a shell line: run folders may hold any character. Returns false
 /// (and says why in `why`) if the script is missing, cannot start or fails;

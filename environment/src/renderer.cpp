@@ -711,10 +711,6 @@ Renderer::~Renderer() {
 }
 
 std::unique_ptr<Renderer> Renderer::Create(const RendererOptions& options) {
-  if (options.single_threaded_llvmpipe) {
-    // Must happen before the driver loads; overwrite = 0 keeps a user's choice.
-    setenv("LP_NUM_THREADS", "0", 0);
-  }
   auto impl = std::make_unique<Impl>();
   impl->options = options;
   const bool device = options.backend != Backend::kSurfaceless;

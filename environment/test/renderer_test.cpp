@@ -9,6 +9,7 @@
 #include <fstream>
 #include <numbers>
 #include <numeric>
+#include <optional>
 #include <thread>
 #include <tuple>
 
@@ -112,8 +113,18 @@ TEST(RendererTest, ReportsWhichRendererIsUsed) {
   EXPECT_THAT(r.Description(), HasSubstr("GL_RENDERER " + r.GlRenderer()));
   EXPECT_FALSE(r.GlVendor().empty());
   EXPECT_TRUE(r.BackendName() == "device" || r.BackendName() == "surfaceless");
-  // The renderer sets single-threaded llvmpipe unless the user chose otherwise.
-  EXPECT_NE(std::getenv("LP_NUM_THREADS"), nullptr);
+}
+
+// A library leaves the process environment to its program: Create no longer
+// sets LP_NUM_THREADS (beeloop's programs do, docs/environment.md).
+TEST(RendererTest, CreateLeavesTheEnvironmentAlone) {
+  const char* before = std::getenv("LP_NUM_THREADS");
+  const std::optional<std::string> saved =
+      before != nullptr ? std::optional<std::string>(before) : std::nullopt;
+  ::unsetenv("LP_NUM_THREADS");
+  const auto r = Renderer::Create();
+  EXPECT_EQ(std::getenv("LP_NUM_THREADS"), nullptr);
+  if (saved) ::setenv("LP_NUM_THREADS", saved->c_str(), 1);
 }
 
 TEST(RendererTest, SquareCoversTheExpectedPixels) {

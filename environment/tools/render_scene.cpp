@@ -1,6 +1,7 @@
 // Renders one frame of a scene file to a PNG: a way to look at a scene, and how
 // docs/images/meadow_hover.png is made.
 #include <CLI/CLI.hpp>
+#include <cstdlib>
 #include <exception>
 #include <iostream>
 #include <opencv2/imgcodecs.hpp>
@@ -9,6 +10,8 @@
 #include "beeloop/environment/renderer.hpp"
 
 int main(int argc, char** argv) {
+  // One render thread unless the user chose, as beeloop runs (docs/environment.md, "Threads").
+  ::setenv("LP_NUM_THREADS", "0", /*overwrite=*/0);
   namespace env = beeloop::environment;
   CLI::App app{"Render one frame of a beeloop scene file to a PNG"};
   std::string scene_file, out_file;

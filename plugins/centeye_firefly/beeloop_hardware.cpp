@@ -590,6 +590,7 @@ int Capture(const std::string& config_path, const std::vector<std::string>& over
 }  // namespace
 
 int main(int argc, char** argv) {
+  beeloop::cli::DefaultToOneRenderThread();  // before the environment plugin starts EGL
   CLI::App app{"beeloop hardware: bench tools for the centeye_firefly sensor"};
   app.require_subcommand(1);
   std::string config_path, out_dir;

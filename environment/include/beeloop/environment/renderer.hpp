@@ -30,12 +30,14 @@ enum class Downsample {
   kCpu,   ///< read back the supersampled frame and average on the CPU (faster on llvmpipe)
 };
 
+/// The renderer never changes the process environment. Mesa's llvmpipe reads
+/// LP_NUM_THREADS once, when the first EGL display is initialised; beeloop's
+/// programs set it to 0 (all work on the calling thread) at start unless the
+/// user has set it (docs/environment.md, "Threads"). A program of your own
+/// that wants the same sets it before its first Renderer::Create.
 struct RendererOptions {
   Backend backend = Backend::kAuto;
   Downsample downsample = Downsample::kAuto;
-  /// With llvmpipe, set LP_NUM_THREADS=0 (single-threaded, reproducible and at
-  /// these sizes faster) unless the user already set it.
-  bool single_threaded_llvmpipe = true;
 };
 
 /// How a pixel integrates the scene over its area (CameraSpec::integration).

@@ -1,12 +1,13 @@
 // Render() of the default meadow scene at the hover pose, pixel integration and
 // read-back included. Run: build/bin/render_benchmark
-// The scene is found under $BEELOOP_DATA_ROOT, else <exe>/../share/beeloop (the
+// The scene is found under $BEELOOP_DATA_DIR, else <exe>/../share/beeloop (the
 // build tree and install tree layouts).
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <string>
 
 #include "beeloop/environment/renderer.hpp"
 
@@ -20,7 +21,12 @@ using beeloop::environment::Renderer;
 using beeloop::environment::RendererOptions;
 
 std::filesystem::path DataRoot() {
-  if (const char* env = std::getenv("BEELOOP_DATA_ROOT")) return env;
+  if (std::getenv("BEELOOP_DATA_ROOT") != nullptr) {
+    std::cerr << "render_benchmark: BEELOOP_DATA_ROOT is no longer read; set BEELOOP_DATA_DIR "
+                 "(the share/beeloop folder) instead\n";
+    std::exit(2);
+  }
+  if (const char* env = std::getenv("BEELOOP_DATA_DIR"); env != nullptr && *env != '\0') return env;
   return std::filesystem::canonical("/proc/self/exe").parent_path().parent_path() / "share" /
          "beeloop";
 }
@@ -146,7 +152,8 @@ int main(int argc, char** argv) {
   // (docs/environment.md, "Threads").
   ::setenv("LP_NUM_THREADS", "0", /*overwrite=*/0);
   benchmark::Initialize(&argc, argv);
-  std::cout << "renderer: " << SharedRenderer(Downsample::kAuto).Description() << "\n";
+  const std::string renderer = SharedRenderer(Downsample::kAuto).Description();
+  std::cout << "renderer: " << renderer << "\n";
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   return 0;

@@ -17,9 +17,17 @@ const int kLibraryAnchor = 0;
 }  // namespace
 
 std::vector<std::filesystem::path> LutSearchPaths() {
+  // One variable names the data folder (scenes, LUTs, scripts); a user who
+  // still sets the old LUT-only one is told, not silently ignored.
+  if (const char* old = std::getenv("BEELOOP_LUT_DIR"); old != nullptr) {
+    throw std::runtime_error(
+        std::string("BEELOOP_LUT_DIR is no longer read: unset it and set BEELOOP_DATA_DIR to the "
+                    "data folder that holds luts/ (BEELOOP_LUT_DIR was '") +
+        old + "')");
+  }
   std::vector<std::filesystem::path> paths;
-  if (const char* env = std::getenv("BEELOOP_LUT_DIR"); env != nullptr && *env != '\0') {
-    paths.emplace_back(env);
+  if (const char* env = std::getenv("BEELOOP_DATA_DIR"); env != nullptr && *env != '\0') {
+    paths.push_back(std::filesystem::path(env) / "luts");
   }
   // Relative to this library, so the build tree and any relocated install work.
   Dl_info info{};
@@ -42,8 +50,10 @@ std::filesystem::path FindLut(const std::filesystem::path& file_name) {
     if (std::filesystem::is_regular_file(candidate, ec)) return candidate;
     searched += "\n  " + candidate.string();
   }
-  throw std::runtime_error("FindLut: '" + file_name.string() + "' not found; searched:" + searched +
-                           "\n(build the beeloop_default_lut target, or set BEELOOP_LUT_DIR)");
+  throw std::runtime_error(
+      "FindLut: '" + file_name.string() + "' not found; searched:" + searched +
+      "\n(build the beeloop_default_lut target, or set BEELOOP_DATA_DIR to a folder "
+      "with luts/ in it)");
 }
 
 std::shared_ptr<const IntensityLut> SharedDefaultLut() {

@@ -54,12 +54,27 @@ TEST(DefaultLut, NotFoundListsThePathsSearched) {
                                                       HasSubstr("share/beeloop/luts"))));
 }
 
-TEST(DefaultLut, EnvironmentVariableComesFirst) {
-  ::setenv("BEELOOP_LUT_DIR", "/tmp/beeloop_lut_dir_test", 1);
+TEST(DefaultLut, DataFolderVariableComesFirst) {
+  ::setenv("BEELOOP_DATA_DIR", "/tmp/beeloop_data_dir_test", 1);
   const auto paths = LutSearchPaths();
-  ::unsetenv("BEELOOP_LUT_DIR");
+  ::unsetenv("BEELOOP_DATA_DIR");
   ASSERT_FALSE(paths.empty());
-  EXPECT_EQ(paths.front(), "/tmp/beeloop_lut_dir_test");
+  EXPECT_EQ(paths.front(), "/tmp/beeloop_data_dir_test/luts");
+  // Unset, the first folder is the one beside this library (the build tree here).
+  EXPECT_EQ(LutSearchPaths().front().filename(), "luts");
+  EXPECT_NE(LutSearchPaths().front(), "/tmp/beeloop_data_dir_test/luts");
+}
+
+TEST(DefaultLut, RetiredLutVariableIsAnErrorNamingTheDataFolderVariable) {
+  ::setenv("BEELOOP_LUT_DIR", "/tmp/beeloop_lut_dir_test", 1);
+  EXPECT_THAT([] { (void)LutSearchPaths(); },
+              ThrowsMessage<std::runtime_error>(
+                  AllOf(HasSubstr("BEELOOP_LUT_DIR is no longer read"),
+                        HasSubstr("BEELOOP_DATA_DIR"), HasSubstr("/tmp/beeloop_lut_dir_test"))));
+  EXPECT_THAT([] { (void)FindLut(); },
+              ThrowsMessage<std::runtime_error>(HasSubstr("BEELOOP_DATA_DIR")));
+  ::unsetenv("BEELOOP_LUT_DIR");
+  EXPECT_NO_THROW((void)LutSearchPaths());
 }
 
 }  // namespace

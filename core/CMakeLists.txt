@@ -16,6 +16,10 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/include/beeloop/core/version.hpp
 # Plotting script: share/beeloop/python in both build and install trees.
 configure_file(python/beeloop_plot.py ${PROJECT_BINARY_DIR}/share/beeloop/python/beeloop_plot.py COPYONLY)
 install(FILES python/beeloop_plot.py DESTINATION ${CMAKE_INSTALL_DATADIR}/beeloop/python)
+# What every script there imports (core/sweep's included), beside them.
+configure_file(python/beeloop_script.py ${PROJECT_BINARY_DIR}/share/beeloop/python/beeloop_script.py
+               COPYONLY)
+install(FILES python/beeloop_script.py DESTINATION ${CMAKE_INSTALL_DATADIR}/beeloop/python)
 # `beeloop compare`'s figure (Fig. 10 style, several runs), the same way.
 configure_file(python/beeloop_compare.py ${PROJECT_BINARY_DIR}/share/beeloop/python/beeloop_compare.py
                COPYONLY)

@@ -9,21 +9,15 @@ Usage: beeloop_compare.py OUT.png RUN_DIR LABEL [RUN_DIR LABEL ...]
 `beeloop compare` runs it after checking the folders and their columns.
 Writes OUT.png atomically (temp file + rename).
 """
-import csv
-import json
 import os
 import sys
 
-try:
-    import matplotlib
-except ImportError:
-    # One line, not a traceback: the fix is a package, not this script.
-    sys.stderr.write(f"{os.path.basename(sys.argv[0])}: matplotlib is not installed for "
-                     f"{sys.executable} (Debian: apt install python3-matplotlib)\n")
-    sys.exit(1)
+# The shared module lies beside this script (source, build and install trees);
+# named explicitly so that python3 -P or PYTHONSAFEPATH still finds it.
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from beeloop_script import BadInput, pyplot, read_csv_rows, read_json  # noqa: E402
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+plt = pyplot()
 from matplotlib.lines import Line2D  # noqa: E402
 
 COLUMNS = ["t_s", "X_m", "Z_m", "Xdot_mps", "Zdot_mps", "est_Xdot_mps", "est_Zdot_mps"]
@@ -36,19 +30,10 @@ METRICS = [
 ]
 
 
-class BadInput(Exception):
-    """A run folder this script cannot read: one line for the user, exit 2."""
-
 
 def read_run(run_dir):
     path = os.path.join(run_dir, "timeseries.csv")
-    try:
-        with open(path, newline="") as f:
-            rows = list(csv.DictReader(f))
-    except FileNotFoundError:
-        raise BadInput(f"{path}: no such file; expected the run's time series") from None
-    except (OSError, UnicodeDecodeError, csv.Error) as e:
-        raise BadInput(f"{path}: cannot read: {e}") from None
+    rows = read_csv_rows(path, "the run's time series")
     if not rows:
         raise BadInput(f"{path}: no samples (expected a header and at least one row)")
     missing = [k for k in COLUMNS if k not in rows[0]]
@@ -59,13 +44,7 @@ def read_run(run_dir):
     except (TypeError, ValueError) as e:
         raise BadInput(f"{path}: expected numbers: {e}") from None
     mpath = os.path.join(run_dir, "metrics.json")
-    try:
-        with open(mpath) as f:
-            metrics = json.load(f)
-    except FileNotFoundError:
-        raise BadInput(f"{mpath}: no such file; expected the run's metrics") from None
-    except (OSError, UnicodeDecodeError, ValueError) as e:
-        raise BadInput(f"{mpath}: cannot read: {e}") from None
+    metrics = read_json(mpath, "the run's metrics")
     if not isinstance(metrics, dict):
         raise BadInput(f"{mpath}: expected a JSON object")
     return series, metrics

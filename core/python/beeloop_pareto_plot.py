@@ -10,21 +10,16 @@ time, power and mass, and better on one) are marked and labelled with their
 point id. Colour: the flow algorithm, when the sweep varies it. Writes
 OUT_PNG atomically (temp file + rename).
 """
-import csv
 import math
 import os
 import sys
 
-try:
-    import matplotlib
-except ImportError:
-    # One line, not a traceback: the fix is a package, not this script.
-    sys.stderr.write(f"{os.path.basename(sys.argv[0])}: matplotlib is not installed for "
-                     f"{sys.executable} (Debian: apt install python3-matplotlib)\n")
-    sys.exit(1)
+# The shared module lies beside this script (source, build and install trees);
+# named explicitly so that python3 -P or PYTHONSAFEPATH still finds it.
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from beeloop_script import BadInput, pyplot, read_csv_rows  # noqa: E402
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+plt = pyplot()
 
 COLOURS = ["tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown"]
 
@@ -36,18 +31,9 @@ def number(text):
         return math.nan
 
 
-class BadInput(Exception):
-    """A table this script cannot read: one line for the user, exit 2."""
-
 
 def read(path):
-    try:
-        with open(path, newline="") as f:
-            rows = list(csv.DictReader(f))
-    except FileNotFoundError:
-        raise BadInput(f"{path}: no such file; expected a sweep table (summary.csv, pareto.csv)")
-    except (OSError, UnicodeDecodeError, csv.Error) as e:
-        raise BadInput(f"{path}: cannot read: {e}") from None
+    rows = read_csv_rows(path, "a sweep table (summary.csv, pareto.csv)")
     for key in ("point", "status"):
         if rows and key not in rows[0]:
             raise BadInput(f"{path}: expected a '{key}' column (a sweep table)")

@@ -4,29 +4,21 @@ X', Z' over time, true against flow-estimated. Usage: beeloop_plot.py RUN_DIR
 
 Writes RUN_DIR/plot.png atomically (temp file + rename).
 """
-import csv
 import json
 import os
 import sys
 
-try:
-    import matplotlib
-except ImportError:
-    # One line, not a traceback: the fix is a package, not this script.
-    sys.stderr.write(f"{os.path.basename(sys.argv[0])}: matplotlib is not installed for "
-                     f"{sys.executable} (Debian: apt install python3-matplotlib)\n")
-    sys.exit(1)
+# The shared module lies beside this script (source, build and install trees);
+# named explicitly so that python3 -P or PYTHONSAFEPATH still finds it.
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from beeloop_script import BadInput, pyplot, read_csv_rows  # noqa: E402
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+plt = pyplot()
 
 
 COLUMNS = ["t_s", "X_m", "Z_m", "Xdot_mps", "Zdot_mps", "est_X_m", "est_Z_m", "est_Xdot_mps",
            "est_Zdot_mps", "wind_X_mps"]
 
-
-class BadInput(Exception):
-    """A run folder this script cannot draw: one line for the user, exit 2."""
 
 
 def read_series(run_dir):
@@ -40,11 +32,7 @@ def read_series(run_dir):
         hint = (" (the run has not finished: timeseries.partial.csv holds the rows so far)"
                 if os.path.isfile(partial) else " (is this a run folder?)")
         raise BadInput(f"{path}: no such file; expected the run's time series{hint}")
-    try:
-        with open(path, newline="") as f:
-            rows = list(csv.DictReader(f))
-    except (OSError, UnicodeDecodeError, csv.Error) as e:
-        raise BadInput(f"{path}: cannot read: {e}") from None
+    rows = read_csv_rows(path, "the run's time series")
     if not rows:
         raise BadInput(f"{path}: no samples (expected a header and at least one row)")
     missing = [k for k in COLUMNS if k not in rows[0]]

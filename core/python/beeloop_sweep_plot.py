@@ -12,21 +12,16 @@ hit the ground), or that never converged, are left out of a box and counted in
 the panel's title. Writes OUT_PNG atomically (temp file + rename).
 """
 import argparse
-import csv
 import math
 import os
 import sys
 
-try:
-    import matplotlib
-except ImportError:
-    # One line, not a traceback: the fix is a package, not this script.
-    sys.stderr.write(f"{os.path.basename(sys.argv[0])}: matplotlib is not installed for "
-                     f"{sys.executable} (Debian: apt install python3-matplotlib)\n")
-    sys.exit(1)
+# The shared module lies beside this script (source, build and install trees);
+# named explicitly so that python3 -P or PYTHONSAFEPATH still finds it.
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from beeloop_script import BadInput, pyplot, read_csv_rows  # noqa: E402
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+plt = pyplot()
 
 LABELS = {
     "flow.plugin": "algorithm",
@@ -59,13 +54,9 @@ def main():
     ap.add_argument("--bars", default="")
     a = ap.parse_args()
     try:
-        with open(a.summary, newline="") as f:
-            rows = list(csv.DictReader(f))
-    except FileNotFoundError:
-        print(f"{a.summary}: no such file; expected a sweep's summary.csv", file=sys.stderr)
-        return 2
-    except (OSError, UnicodeDecodeError, csv.Error) as e:
-        print(f"{a.summary}: cannot read: {e}", file=sys.stderr)
+        rows = read_csv_rows(a.summary, "a sweep's summary.csv")
+    except BadInput as e:
+        print(e, file=sys.stderr)
         return 2
     if not rows:
         print(f"{a.summary}: no points", file=sys.stderr)

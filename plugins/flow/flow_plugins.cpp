@@ -122,7 +122,8 @@ constexpr beeloop::ParamSpec kLucasKanadeParamsOwn[] = {
     {"min_eigenvalue", beeloop::ParamType::kDouble, "(levels/px)^2", "1.0", 1e-9, kNaN, nullptr,
      "Smaller eigenvalue of the window-mean structure tensor below which a pixel is left out"},
     {"pyramid_levels", beeloop::ParamType::kInt, "", "3", 1, 6, nullptr,
-     "Pyramid levels including full resolution (3 keeps 2 px shifts under 0.02 px error)"},
+     "Pyramid levels including full resolution (3: shifts up to 2 px within 0.008 px from 64 "
+     "px up, 0.021 px at 32 px; docs/flow-algorithms.md)"},
     {"iterations", beeloop::ParamType::kInt, "", "2", 1, 10, nullptr,
      "Solve-and-warp iterations per level"},
     {"dense_field", beeloop::ParamType::kBool, "", "false", kNaN, kNaN, nullptr,

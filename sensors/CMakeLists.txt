@@ -30,8 +30,8 @@ install(TARGETS beeloop-calibrate RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # The default LUT: the synthetic model sampled on a 26^3 grid, then the same
 # nearest-neighbour build a bench calibration goes through (CSV included).
-set(BEELOOP_LUT_DIR "${PROJECT_BINARY_DIR}/share/beeloop/luts")
-set(BEELOOP_DEFAULT_LUT "${BEELOOP_LUT_DIR}/firefly_synthetic.lut" PARENT_SCOPE)
+set(beeloop_build_lut_dir "${PROJECT_BINARY_DIR}/share/beeloop/luts")
+set(BEELOOP_DEFAULT_LUT "${beeloop_build_lut_dir}/firefly_synthetic.lut" PARENT_SCOPE)
 set(synthetic_csv "${PROJECT_BINARY_DIR}/share/beeloop/calibration/firefly_synthetic_samples.csv")
 add_custom_command(
   OUTPUT "${synthetic_csv}"
@@ -41,20 +41,20 @@ add_custom_command(
   COMMENT "Sampling the synthetic FireflySmall response model"
   VERBATIM)
 add_custom_command(
-  OUTPUT "${BEELOOP_LUT_DIR}/firefly_synthetic.lut"
-  COMMAND ${CMAKE_COMMAND} -E make_directory "${BEELOOP_LUT_DIR}"
-  COMMAND beeloop-calibrate build-lut "${synthetic_csv}" -o "${BEELOOP_LUT_DIR}/firefly_synthetic.lut"
+  OUTPUT "${beeloop_build_lut_dir}/firefly_synthetic.lut"
+  COMMAND ${CMAKE_COMMAND} -E make_directory "${beeloop_build_lut_dir}"
+  COMMAND beeloop-calibrate build-lut "${synthetic_csv}" -o "${beeloop_build_lut_dir}/firefly_synthetic.lut"
           --provenance "SYNTHETIC FireflySmall model (docs/sensor.md), not a bench calibration"
   DEPENDS beeloop-calibrate "${synthetic_csv}"
   COMMENT "Building the default (synthetic) intensity LUT"
   VERBATIM)
-add_custom_target(beeloop_default_lut ALL DEPENDS "${BEELOOP_LUT_DIR}/firefly_synthetic.lut")
-install(FILES "${BEELOOP_LUT_DIR}/firefly_synthetic.lut"
+add_custom_target(beeloop_default_lut ALL DEPENDS "${beeloop_build_lut_dir}/firefly_synthetic.lut")
+install(FILES "${beeloop_build_lut_dir}/firefly_synthetic.lut"
         DESTINATION ${CMAKE_INSTALL_DATADIR}/beeloop/luts)
 
 # Regenerates docs/images/lut_response.png's source image in the build tree (not ALL).
 add_custom_target(beeloop_lut_plot
-  COMMAND beeloop-calibrate plot-lut "${BEELOOP_LUT_DIR}/firefly_synthetic.lut"
+  COMMAND beeloop-calibrate plot-lut "${beeloop_build_lut_dir}/firefly_synthetic.lut"
           -o "${PROJECT_BINARY_DIR}/share/beeloop/lut_response.png"
   DEPENDS beeloop_default_lut
   VERBATIM)

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "beeloop/core/image.hpp"
+#include "beeloop/core/types.hpp"
 #include "beeloop/environment/scene.hpp"
 
 namespace beeloop::environment {
@@ -29,12 +30,14 @@ enum class Downsample {
   kCpu,   ///< read back the supersampled frame and average on the CPU (faster on llvmpipe)
 };
 
+/// The renderer never changes the process environment. Mesa's llvmpipe reads
+/// LP_NUM_THREADS once, when the first EGL display is initialised; beeloop's
+/// programs set it to 0 (all work on the calling thread) at start unless the
+/// user has set it (docs/environment.md, "Threads"). A program of your own
+/// that wants the same sets it before its first Renderer::Create.
 struct RendererOptions {
   Backend backend = Backend::kAuto;
   Downsample downsample = Downsample::kAuto;
-  /// With llvmpipe, set LP_NUM_THREADS=0 (single-threaded, reproducible and at
-  /// these sizes faster) unless the user already set it.
-  bool single_threaded_llvmpipe = true;
 };
 
 /// How a pixel integrates the scene over its area (CameraSpec::integration).
@@ -55,13 +58,22 @@ enum class PixelIntegration {
   kMultisample,
 };
 
-/// Pinhole camera: full field of view across the square image.
+/// Largest output image side the renderer draws, px.
+inline constexpr int kMaxResolutionPx = 4096;
+/// Largest side of the supersampled framebuffer (resolution_px * supersample), px.
+inline constexpr int kMaxFramebufferPx = 8192;
+
+/// Pinhole camera: full field of view across the square image. Field of view
+/// and supersample have the limits and defaults of every sensor's camera
+/// (beeloop::CameraSpec, core/types.hpp).
 struct CameraSpec {
-  int resolution_px = 64;  ///< width = height, 1..4096
-  double fov_deg = 90.0;   ///< full angle across the image, (0, 170)
+  int resolution_px = 64;  ///< width = height, [1, kMaxResolutionPx]
+  /// Full angle across the image, [beeloop::kMinFovDeg, beeloop::kMaxFovDeg].
+  double fov_deg = beeloop::kDefaultFovDeg;
   /// Pixel integration: supersample x supersample samples per output pixel
-  /// (1 = point sampling), 1..8; how they are taken: `integration`.
-  int supersample = 4;
+  /// (1 = point sampling), [1, beeloop::kMaxSupersample], with resolution_px *
+  /// supersample <= kMaxFramebufferPx; how they are taken: `integration`.
+  int supersample = beeloop::kDefaultSupersample;
   double near_m = 0.01;
   double far_m = 100.0;
   /// kSupersample by default: it is the faster one on llvmpipe.

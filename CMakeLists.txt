@@ -53,17 +53,16 @@ endif()
 
 include(BeeloopHelpers)
 
-# Before the parts: beeloop_add_test links it into every test, whichever parts
-# BEELOOP_PARTS names.
-if(BEELOOP_BUILD_TESTS)
-  add_subdirectory(tests/test_utilities)
-endif()
-
 foreach(part IN ITEMS core physics control flow environment sensors hardware plugins)
   if(part IN_LIST BEELOOP_PARTS AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt")
     add_subdirectory(${part})
   endif()
 endforeach()
+
+# The test helpers, after the parts its own tests load (beeloop_add_test links
+# its in-tree target into every test, whichever parts BEELOOP_PARTS names;
+# beeloop::testing is installed for plugin projects).
+add_subdirectory(testing)
 
 if(BEELOOP_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)

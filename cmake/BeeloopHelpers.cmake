@@ -24,8 +24,9 @@ endfunction()
 
 # beeloop_add_test(NAME <name> SOURCES ... DEPS ...)
 # One GoogleTest executable; every TEST in it becomes a ctest test. Each links
-# beeloop::test_utilities (header-only), so a test can use the shared helpers
-# without its part's CMakeLists naming them.
+# beeloop::test_utilities (the include folder of testing/, header-only), so a
+# test can use the helpers that need no beeloop library without its part's
+# CMakeLists naming them; the others come with beeloop::testing.
 function(beeloop_add_test)
   cmake_parse_arguments(ARG "" "NAME" "SOURCES;DEPS" ${ARGN})
   if(NOT BEELOOP_BUILD_TESTS)

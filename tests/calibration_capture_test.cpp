@@ -16,16 +16,16 @@
 
 #include "beeloop/sensors/calibration_csv.hpp"
 #include "beeloop/sensors/intensity_lut.hpp"
-#include "beeloop/test_utilities/read_file.hpp"
-#include "beeloop/test_utilities/run_command.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/files.hpp"
+#include "beeloop/testing/run_command.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 using beeloop::sensors::IntensityLut;
-using beeloop::test_utilities::CommandResult;
-using beeloop::test_utilities::ReadFile;
+using beeloop::testing::CommandResult;
+using beeloop::testing::ReadFile;
 using ::testing::HasSubstr;
 
 constexpr const char* kEpoch = "1797084000";  // 2026-12-12T14:00:00Z
@@ -46,7 +46,7 @@ class CalibrationCaptureTest : public ::testing::Test {
     return (fs::temp_directory_path() / fmt::format("capture_truth_{}.lut", ::getpid())).string();
   }
   static CommandResult Beeloop(const std::string& args) {
-    return beeloop::test_utilities::RunCommand(BEELOOP_CLI, args);
+    return beeloop::testing::RunCommand(BEELOOP_CLI, args);
   }
   /// The capture command on the emulated bench with that chip: 4 x 4
   /// binning (256 superpixels averaged), a fixed pattern of 1 code that
@@ -58,7 +58,7 @@ class CalibrationCaptureTest : public ::testing::Test {
         "--set sensor.emulator_fpn_offset_sigma_codes=1 --frames 2 --settle-s 0 -o '{}' {}",
         TrueLut(), out.string(), extra);
   }
-  const beeloop::test_utilities::TempDir dir_{"capture"};
+  const beeloop::testing::TempDir dir_{"capture"};
 };
 
 TEST_F(CalibrationCaptureTest, TheCapturedLutReproducesTheChipWithinOneCode) {

@@ -11,21 +11,21 @@
 #include <regex>
 
 #include "beeloop/flow/synthetic.hpp"
-#include "beeloop/test_utilities/read_file.hpp"
-#include "beeloop/test_utilities/run_command.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/files.hpp"
+#include "beeloop/testing/run_command.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
-using beeloop::test_utilities::CommandResult;
+using beeloop::testing::CommandResult;
 using ::testing::HasSubstr;
 
 class CliTest : public ::testing::Test {
  protected:
   /// `beeloop ARGS`: exit code and everything it printed.
   CommandResult Run(const std::string& args) {
-    return beeloop::test_utilities::RunCommand(BEELOOP_CLI, args);
+    return beeloop::testing::RunCommand(BEELOOP_CLI, args);
   }
   fs::path WritePng(const std::string& name, const beeloop::Image& image) {
     cv::Mat m(image.height(), image.width(), CV_8UC1, const_cast<std::uint8_t*>(image.data()));
@@ -33,7 +33,7 @@ class CliTest : public ::testing::Test {
     cv::imwrite(p.string(), m);
     return p;
   }
-  const beeloop::test_utilities::TempDir dir_{"cli"};
+  const beeloop::testing::TempDir dir_{"cli"};
 };
 
 // Output that never arrived is a failure: a full disk behind stdout must not
@@ -42,7 +42,7 @@ TEST_F(CliTest, AFailedWriteToStdoutIsAFailure) {
   for (const char* args : {"plugins", "validate configs/hover.yaml",
                            "sweep configs/sweeps/quick.yaml --dry-run -o /tmp/beeloop_dry"}) {
     SCOPED_TRACE(args);
-    const CommandResult r = beeloop::test_utilities::RunCommand(
+    const CommandResult r = beeloop::testing::RunCommand(
         "/bin/sh", fmt::format("-c \"'{}' {} >/dev/full\"", BEELOOP_CLI, args));
     EXPECT_EQ(r.exit_code, 1) << r.output;
     EXPECT_THAT(r.output, HasSubstr("cannot write to standard output"));
@@ -66,7 +66,7 @@ TEST_F(CliTest, AFifoWhereAFileIsReadIsBadInputNotAHang) {
   };
   for (const auto& [args, message] : cases) {
     SCOPED_TRACE(args);
-    const CommandResult r = beeloop::test_utilities::RunCommand(
+    const CommandResult r = beeloop::testing::RunCommand(
         "/usr/bin/timeout", fmt::format("20 '{}' {}", BEELOOP_CLI, args));
     EXPECT_EQ(r.exit_code, 2) << r.output;
     EXPECT_THAT(r.output, HasSubstr(message));
@@ -153,7 +153,7 @@ TEST_F(CliTest, AModelsRefusalNamesTheParameterItCameFrom) {
 // A machine without EGL cannot render: a failed run (exit 1) naming what was
 // tried, not bad input. glvnd finds no EGL vendor through this variable.
 TEST_F(CliTest, NoOpenGlContextIsAFailedRunNotBadInput) {
-  const CommandResult r = beeloop::test_utilities::RunCommand(
+  const CommandResult r = beeloop::testing::RunCommand(
       "/usr/bin/env", fmt::format("__EGL_VENDOR_LIBRARY_FILENAMES=/nonexistent.json '{}' validate "
                                   "configs/hover.yaml",
                                   BEELOOP_CLI));
@@ -224,8 +224,8 @@ TEST_F(CliTest, RenderWithoutAPoseShowsTheStartPose) {
   r = Run(fmt::format("render configs/hover.yaml --pose 0.25,0.75,0 -o '{}'",
                       (dir_ / "given").string()));
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_EQ(beeloop::test_utilities::ReadFile(dir_ / "start" / "sensor_000.png"),
-            beeloop::test_utilities::ReadFile(dir_ / "given" / "sensor_000.png"));
+  EXPECT_EQ(beeloop::testing::ReadFile(dir_ / "start" / "sensor_000.png"),
+            beeloop::testing::ReadFile(dir_ / "given" / "sensor_000.png"));
 }
 
 TEST_F(CliTest, PluginsListsEverySlotAndDescribes) {
@@ -248,7 +248,7 @@ TEST_F(CliTest, PluginsMarksWhichOfTwoSameNamedClassesIsUsed) {
   fs::copy_file(fs::path(BEELOOP_CLI).parent_path().parent_path() / "lib" / "beeloop" / "plugins" /
                     "planar_body.so",
                 mine / "planar_body.so");
-  const CommandResult r = beeloop::test_utilities::RunCommand(
+  const CommandResult r = beeloop::testing::RunCommand(
       "/usr/bin/env",
       fmt::format("BEELOOP_PLUGIN_PATH='{}' '{}' plugins", mine.string(), BEELOOP_CLI));
   EXPECT_EQ(r.exit_code, 0) << r.output;
@@ -267,8 +267,8 @@ TEST_F(CliTest, CalibrateIsDispatchedToTheSensorsTool) {
 TEST_F(CliTest, ConfigurationReferenceInDocsIsUpToDate) {
   const fs::path fresh = dir_ / "configuration.md";
   ASSERT_EQ(Run(fmt::format("plugins --reference-out '{}'", fresh.string())).exit_code, 0);
-  EXPECT_EQ(beeloop::test_utilities::ReadFile(fresh),
-            beeloop::test_utilities::ReadFile("docs/configuration.md"))
+  EXPECT_EQ(beeloop::testing::ReadFile(fresh),
+            beeloop::testing::ReadFile("docs/configuration.md"))
       << "docs/configuration.md is stale: run `beeloop plugins "
          "--reference-out docs/configuration.md`";
 }

@@ -11,8 +11,8 @@
 #include <regex>
 
 #include "beeloop/core/simulation.hpp"
-#include "beeloop/test_utilities/read_file.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/files.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace beeloop {
 namespace {
@@ -34,7 +34,7 @@ class ClosedLoopTest : public ::testing::TestWithParam<Case> {};
 
 TEST_P(ClosedLoopTest, HoversThroughTheGustAndConverges) {
   const Case c = GetParam();
-  const test_utilities::TempDir dir("closed_loop_" + c.flow + "_" + c.wind);
+  const testing::TempDir dir("closed_loop_" + c.flow + "_" + c.wind);
   const fs::path out = dir / "run";
   PluginLoader loader;
   RunConfig config =
@@ -54,7 +54,7 @@ TEST_P(ClosedLoopTest, HoversThroughTheGustAndConverges) {
   EXPECT_TRUE(std::isfinite(r.metrics.convergence_time_s));
   EXPECT_LT(r.metrics.convergence_time_s, 11.0);
   // The calibration pan measured a gain with the frames' signs (docs/frames.md).
-  const std::string meta = test_utilities::ReadFile(out / "metadata.json");
+  const std::string meta = testing::ReadFile(out / "metadata.json");
   std::smatch m;
   ASSERT_TRUE(
       std::regex_search(meta, m, std::regex("\"lateral_px_per_s_per_mps\": (-?[0-9.e+-]+)")));

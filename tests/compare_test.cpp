@@ -20,22 +20,22 @@
 #include <string>
 #include <vector>
 
-#include "beeloop/test_utilities/read_file.hpp"
-#include "beeloop/test_utilities/run_command.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/files.hpp"
+#include "beeloop/testing/run_command.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
-using beeloop::test_utilities::CommandResult;
-using beeloop::test_utilities::ReadFile;
-using beeloop::test_utilities::TempDir;
+using beeloop::testing::CommandResult;
+using beeloop::testing::ReadFile;
+using beeloop::testing::TempDir;
 using ::testing::AllOf;
 using ::testing::HasSubstr;
 
 /// `beeloop ARGS`: exit code and everything it printed.
 CommandResult Beeloop(const std::string& args) {
-  return beeloop::test_utilities::RunCommand(BEELOOP_CLI, args);
+  return beeloop::testing::RunCommand(BEELOOP_CLI, args);
 }
 
 fs::path SourceDir() {

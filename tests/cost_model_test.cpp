@@ -11,8 +11,8 @@
 #include <filesystem>
 
 #include "beeloop/sensors/firefly_cost.hpp"
-#include "beeloop/test_utilities/run_command.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/run_command.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace {
 
@@ -40,14 +40,14 @@ class CostOfARunTest : public ::testing::Test {
  protected:
   YAML::Node Run(const std::string& extra) {
     const fs::path out = dir_.path() / "run";
-    const auto r = beeloop::test_utilities::RunCommand(
+    const auto r = beeloop::testing::RunCommand(
         BEELOOP_CLI, fmt::format("run configs/hover.yaml -o '{}' -q --set run.plot=false "
                                  "--set run.duration_s=0.5 {}",
                                  out.string(), extra));
     EXPECT_EQ(r.exit_code, 0) << r.output;
     return YAML::LoadFile((out / "metadata.json").string())["components"];
   }
-  const beeloop::test_utilities::TempDir dir_{"cost"};
+  const beeloop::testing::TempDir dir_{"cost"};
 };
 
 TEST_F(CostOfARunTest, EverySlotReportsTheHandWorkedFigure) {

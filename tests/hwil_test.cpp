@@ -12,15 +12,15 @@
 #include <regex>
 #include <sstream>
 
-#include "beeloop/test_utilities/read_file.hpp"
-#include "beeloop/test_utilities/run_command.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/files.hpp"
+#include "beeloop/testing/run_command.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
-using beeloop::test_utilities::CommandResult;
-using beeloop::test_utilities::ReadFile;
+using beeloop::testing::CommandResult;
+using beeloop::testing::ReadFile;
 using ::testing::HasSubstr;
 
 /// A CSV file as columns of text cells (the numbers as written).
@@ -71,14 +71,14 @@ double JsonNumber(const std::string& json, const std::string& key) {
 class HwilTest : public ::testing::Test {
  protected:
   CommandResult Beeloop(const std::string& args) {
-    return beeloop::test_utilities::RunCommand(BEELOOP_CLI, args);
+    return beeloop::testing::RunCommand(BEELOOP_CLI, args);
   }
   /// `beeloop run CONFIG -o DIR args` with the plot off.
   CommandResult RunTo(const std::string& config, const fs::path& dir, const std::string& args) {
     return Beeloop(
         fmt::format("run {} -o '{}' --set run.plot=false -q {}", config, dir.string(), args));
   }
-  const beeloop::test_utilities::TempDir dir_{"hwil"};
+  const beeloop::testing::TempDir dir_{"hwil"};
 };
 
 TEST_F(HwilTest, TheEmulatedBenchHoldsHoverInRealTime) {

@@ -15,9 +15,11 @@
 #include "beeloop/core/plant.hpp"
 #include "beeloop/core/plugin_loader.hpp"
 #include "beeloop/core/sensor.hpp"
+#include "beeloop/testing/parameter_error.hpp"
 
 namespace {
 
+using ::testing::AllOf;
 using ::testing::HasSubstr;
 
 std::shared_ptr<beeloop::Component> Make(beeloop::PluginLoader& loader,
@@ -43,16 +45,9 @@ TEST(PluginContractTest, AValueOutsideTheDeclaredChoicesIsRefusedNamingThem) {
       beeloop::ParameterSet set = beeloop::ValidateKeyValueParameters(key_values, "--param", c);
       set.Set(p.name, std::string("not_a_choice"));
       auto component = Make(loader, c);
-      try {
-        component->Configure(set);
-        ADD_FAILURE() << "accepted 'not_a_choice'";
-      } catch (const beeloop::ParameterError& e) {
-        EXPECT_EQ(e.key(), p.name) << e.what();
-        EXPECT_THAT(e.what(), HasSubstr("not_a_choice"));
-        EXPECT_THAT(e.what(), HasSubstr(p.choices.front()));
-      } catch (const std::exception& e) {
-        ADD_FAILURE() << "not a ParameterError: " << e.what();
-      }
+      EXPECT_THAT([&] { component->Configure(set); },
+                  beeloop::testing::ThrowsParameterError(
+                      p.name, AllOf(HasSubstr("not_a_choice"), HasSubstr(p.choices.front()))));
       ++checked;
     }
   }

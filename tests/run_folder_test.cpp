@@ -19,15 +19,15 @@
 #include <thread>
 
 #include "beeloop/core/errors.hpp"
-#include "beeloop/test_utilities/read_file.hpp"
-#include "beeloop/test_utilities/run_command.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/files.hpp"
+#include "beeloop/testing/run_command.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
-using beeloop::test_utilities::CommandResult;
-using beeloop::test_utilities::ReadFile;
+using beeloop::testing::CommandResult;
+using beeloop::testing::ReadFile;
 using ::testing::AllOf;
 using ::testing::HasSubstr;
 
@@ -40,9 +40,9 @@ std::set<std::string> Names(const fs::path& dir) {
 class RunFolderTest : public ::testing::Test {
  protected:
   CommandResult Beeloop(const std::string& args) {
-    return beeloop::test_utilities::RunCommand(BEELOOP_CLI, args);
+    return beeloop::testing::RunCommand(BEELOOP_CLI, args);
   }
-  const beeloop::test_utilities::TempDir dir_{"run_folder"};
+  const beeloop::testing::TempDir dir_{"run_folder"};
 };
 
 TEST_F(RunFolderTest, UnusableFoldersAreNamedBeforeAnyWork) {
@@ -124,7 +124,7 @@ TEST_F(RunFolderTest, ARerunThatFailsWritingLeavesTheEarlierRunWhole) {
   const std::string metrics = ReadFile(run / "metrics.json");
   const std::string series = ReadFile(run / "timeseries.csv");
   // ulimit -f counts 512-byte blocks in dash: 64 KiB, well short of 10 s of rows.
-  const CommandResult r = beeloop::test_utilities::RunCommand(
+  const CommandResult r = beeloop::testing::RunCommand(
       "/bin/sh", fmt::format("-c \"trap '' XFSZ; ulimit -f 128; exec '{}' run configs/hover.yaml "
                              "-q -o '{}' --set run.duration_s=10 --set run.plot=false\"",
                              BEELOOP_CLI, run.string()));

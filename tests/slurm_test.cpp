@@ -17,16 +17,16 @@
 #include <regex>
 #include <thread>
 
-#include "beeloop/test_utilities/read_file.hpp"
-#include "beeloop/test_utilities/run_command.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/files.hpp"
+#include "beeloop/testing/run_command.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
-using beeloop::test_utilities::CommandResult;
-using beeloop::test_utilities::ReadFile;
-using beeloop::test_utilities::RunCommand;
+using beeloop::testing::CommandResult;
+using beeloop::testing::ReadFile;
+using beeloop::testing::RunCommand;
 using ::testing::HasSubstr;
 using ::testing::Not;
 
@@ -40,7 +40,7 @@ class SlurmSweepTest : public ::testing::Test {
     started_ = true;  // before: a start that fails half-way is stopped too (stop is idempotent)
     const CommandResult r = RunCommand("tests/slurm/single_node_cluster.sh",
                                        fmt::format("start '{}'", cluster_.string()),
-                                       beeloop::test_utilities::Capture::kStdoutAndStderr);
+                                       beeloop::testing::Capture::kStdoutAndStderr);
     ASSERT_EQ(r.exit_code, 0) << r.output;
     ::setenv("SLURM_CONF", (cluster_ / "slurm.conf").c_str(), 1);
   }
@@ -88,7 +88,7 @@ class SlurmSweepTest : public ::testing::Test {
     }
   }
 
-  const beeloop::test_utilities::TempDir dir_{"slurm"};
+  const beeloop::testing::TempDir dir_{"slurm"};
   const fs::path cluster_ = dir_.path() / "cluster";
   bool started_ = false;
 };
@@ -151,7 +151,7 @@ TEST_F(SlurmSweepTest, AnArrayOfShardsGivesTheLocalSummaryEvenAfterACancelledTas
 // Bad options are refused before anything is written or submitted (no
 // cluster needed).
 TEST(SlurmSweepOptionsTest, BadSubmissionOptionsAreBadInput) {
-  const beeloop::test_utilities::TempDir temp{"slurm_options"};
+  const beeloop::testing::TempDir temp{"slurm_options"};
   const fs::path dir = temp.path() / "bad";
   const auto Beeloop = [](const std::string& args) { return RunCommand(BEELOOP_CLI, args); };
   CommandResult r = Beeloop(fmt::format(

@@ -5,8 +5,8 @@
 #include <filesystem>
 
 #include "beeloop/core/errors.hpp"
-#include "beeloop/test_utilities/read_file.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/files.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace beeloop {
 namespace {
@@ -14,11 +14,11 @@ namespace {
 namespace fs = std::filesystem;
 
 TEST(AtomicFileTest, WritesAndReplacesWithoutLeavingTemporaries) {
-  const test_utilities::TempDir dir("atomic");
+  const testing::TempDir dir("atomic");
   const fs::path file = dir / "out.txt";
   WriteFileAtomically(file, "first");
   WriteFileAtomically(file, "second");
-  EXPECT_EQ(test_utilities::ReadFile(file), "second");
+  EXPECT_EQ(testing::ReadFile(file), "second");
   int entries = 0;
   for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir.path())) ++entries;
   EXPECT_EQ(entries, 1);

@@ -17,7 +17,7 @@
 #include <sstream>
 
 #include "beeloop/core/config.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace beeloop {
 namespace {
@@ -110,11 +110,6 @@ std::string EmitterQuoted(const std::string& s) {
 class ConfigRoundTripTest : public ::testing::Test {
  protected:
   void SetUp() override { ::setenv("BEELOOP_PLUGIN_PATH", BEELOOP_FIXTURE_DIR, 1); }
-  fs::path Write(const std::string& name, const std::string& text) {
-    const fs::path p = dir_ / name;
-    std::ofstream(p, std::ios::binary) << text;
-    return p;
-  }
   /// Every value and plugin of `b` equals `a`'s.
   static void ExpectSameRun(const RunConfig& a, const RunConfig& b) {
     EXPECT_EQ(a.run.values(), b.run.values());
@@ -124,8 +119,8 @@ class ConfigRoundTripTest : public ::testing::Test {
       EXPECT_EQ(sc.params.values(), b.slots.at(slot).params.values()) << slot;
     }
   }
-  const test_utilities::TempDir dir_{"config_roundtrip"};
-  const fs::path base_ = Write("base.yaml", kBase);
+  const testing::TempDir dir_{"config_roundtrip"};
+  const fs::path base_ = dir_.Write("base.yaml", kBase);
 };
 
 // The run section's free string (output_dir, as `-o` sets it: any bytes),
@@ -169,7 +164,7 @@ TEST_F(ConfigRoundTripTest, ArbitraryStringsAndOverridesLoadBackToTheSameRun) {
     config.source = "configs/" + g.String(false) + ".yaml";
     const std::string resolved = ResolvedConfigYaml(config);
 
-    const fs::path again_path = Write(fmt::format("resolved{}.yaml", trial), resolved);
+    const fs::path again_path = dir_.Write(fmt::format("resolved{}.yaml", trial), resolved);
     RunConfig again;
     try {
       again = LoadRunConfig(again_path, {}, loader);

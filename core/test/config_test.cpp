@@ -7,8 +7,8 @@
 #include <filesystem>
 #include <fstream>
 
-#include "beeloop/test_utilities/run_command.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/run_command.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace beeloop {
 namespace {
@@ -38,11 +38,6 @@ class ConfigTest : public ::testing::Test {
  protected:
   void SetUp() override { ::setenv("BEELOOP_PLUGIN_PATH", BEELOOP_FIXTURE_DIR, 1); }
 
-  fs::path Write(const std::string& name, const std::string& text) {
-    fs::path p = dir_ / name;
-    std::ofstream(p, std::ios::binary) << text;
-    return p;
-  }
   std::string ErrorOf(const fs::path& p, const std::vector<std::string>& overrides = {}) {
     PluginLoader loader;
     try {
@@ -53,32 +48,32 @@ class ConfigTest : public ::testing::Test {
     return "no error";
   }
   /// Exit code and stderr of `beeloop validate FILE`.
-  test_utilities::CommandResult Cli(const fs::path& p) {
-    return test_utilities::RunCommand(BEELOOP_CLI, "validate '" + p.string() + "'",
-                                      test_utilities::Capture::kStderr);
+  testing::CommandResult Cli(const fs::path& p) {
+    return testing::RunCommand(BEELOOP_CLI, "validate '" + p.string() + "'",
+                               testing::Capture::kStderr);
   }
   std::string Replace(std::string text, const std::string& from, const std::string& to) {
     auto pos = text.find(from);
     EXPECT_NE(pos, std::string::npos) << from;
     return text.replace(pos, from.size(), to);
   }
-  const test_utilities::TempDir dir_{"config"};
+  const testing::TempDir dir_{"config"};
 };
 
 TEST_F(ConfigTest, ValidConfigLoadsWithDefaultsFilledIn) {
   PluginLoader loader;
-  RunConfig c = LoadRunConfig(Write("ok.yaml", kValid), {}, loader);
+  RunConfig c = LoadRunConfig(dir_.Write("ok.yaml", kValid), {}, loader);
   EXPECT_DOUBLE_EQ(c.run.GetDouble("loop_rate_hz"), 50);
   EXPECT_DOUBLE_EQ(c.run.GetDouble("plant_rate_hz"), 10000);  // default
   EXPECT_EQ(c.slots.at("sensor").params.GetInt("resolution_px"), 16);
   EXPECT_DOUBLE_EQ(c.slots.at("sensor").params.GetDouble("fov_deg"), 90);  // default
   EXPECT_EQ(c.slots.at("sensor").params.Origin("resolution_px"),
-            Write("ok.yaml", kValid).string() + ":8:18");
+            dir_.Write("ok.yaml", kValid).string() + ":8:18");
 }
 
 TEST_F(ConfigTest, OverridesReplaceValuesAndAreChecked) {
   PluginLoader loader;
-  const fs::path p = Write("ok.yaml", kValid);
+  const fs::path p = dir_.Write("ok.yaml", kValid);
   RunConfig c = LoadRunConfig(p, {"sensor.resolution_px=64", "run.seed=7"}, loader);
   EXPECT_EQ(c.slots.at("sensor").params.GetInt("resolution_px"), 64);
   EXPECT_EQ(c.run.GetInt("seed"), 7);
@@ -89,9 +84,9 @@ TEST_F(ConfigTest, OverridesReplaceValuesAndAreChecked) {
 
 TEST_F(ConfigTest, ResolvedConfigLoadsBackToTheSameValues) {
   PluginLoader loader;
-  RunConfig c = LoadRunConfig(Write("ok.yaml", kValid), {"run.latency_s=0.003"}, loader);
+  RunConfig c = LoadRunConfig(dir_.Write("ok.yaml", kValid), {"run.latency_s=0.003"}, loader);
   const std::string resolved = ResolvedConfigYaml(c);
-  RunConfig again = LoadRunConfig(Write("resolved.yaml", resolved), {}, loader);
+  RunConfig again = LoadRunConfig(dir_.Write("resolved.yaml", resolved), {}, loader);
   const std::string again_text = ResolvedConfigYaml(again);
   EXPECT_EQ(again_text.substr(again_text.find("\nrun:")), resolved.substr(resolved.find("\nrun:")));
   EXPECT_DOUBLE_EQ(again.run.GetDouble("latency_s"), 0.003);
@@ -156,7 +151,7 @@ TEST_F(ConfigTest, MalformedConfigsGiveLocatedErrorsAndExitCodeTwo) {
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.name);
-    const fs::path p = Write(std::string(c.name) + ".yaml", c.text);
+    const fs::path p = dir_.Write(std::string(c.name) + ".yaml", c.text);
     const std::string message = ErrorOf(p);
     EXPECT_THAT(message, HasSubstr(p.string())) << message;
     EXPECT_THAT(message, ::testing::ContainsRegex(c.location)) << message;
@@ -173,7 +168,7 @@ TEST_F(ConfigTest, MalformedConfigsGiveLocatedErrorsAndExitCodeTwo) {
 // billions of nodes: both are refused before anything walks the document,
 // in the file and in --set values (a crash and a hang before).
 TEST_F(ConfigTest, SelfReferencingAndExplodingAliasesAreRefused) {
-  const fs::path ok = Write("ok.yaml", kValid);
+  const fs::path ok = dir_.Write("ok.yaml", kValid);
   EXPECT_THAT(ErrorOf(ok, {"run.duration_s=&a [*a]"}),
               AllOf(HasSubstr("--set 'run.duration_s=&a [*a]'"),
                     HasSubstr("nesting at most 64 levels"), HasSubstr("self-referencing alias")));
@@ -185,9 +180,9 @@ TEST_F(ConfigTest, SelfReferencingAndExplodingAliasesAreRefused) {
     for (int i = 0; i < 10; ++i) bomb += (i ? ", *" : "*") + p;
     bomb += "]\n";
   }
-  EXPECT_THAT(ErrorOf(Write("bomb.yaml", bomb)),
+  EXPECT_THAT(ErrorOf(dir_.Write("bomb.yaml", bomb)),
               AllOf(HasSubstr("bomb.yaml"), HasSubstr("nodes with aliases expanded")));
-  EXPECT_THAT(ErrorOf(Write("cyclic.yaml", "run: &l\n  - *l\n")),
+  EXPECT_THAT(ErrorOf(dir_.Write("cyclic.yaml", "run: &l\n  - *l\n")),
               AllOf(HasSubstr("cyclic.yaml"), HasSubstr("self-referencing")));
 }
 
@@ -205,7 +200,7 @@ TEST_F(ConfigTest, MissingFileIsAClearError) {
 // a request for the default: empty and null values are refused, and the
 // message says how to give an empty string.
 TEST_F(ConfigTest, EmptyOrNullOverrideValuesAreErrors) {
-  const fs::path ok = Write("ok.yaml", kValid);
+  const fs::path ok = dir_.Write("ok.yaml", kValid);
   for (const char* value : {"", "~", "null", "Null", "NULL", "# only a comment", "  "}) {
     const std::string o = std::string("run.duration_s=") + value;
     SCOPED_TRACE(o);
@@ -228,9 +223,9 @@ TEST_F(ConfigTest, EmptyOrNullOverrideValuesAreErrors) {
                 AllOf(HasSubstr("--param 'fov_deg='"), HasSubstr("expected a value after '='")));
   }
   // Through the CLI: exit 2.
-  auto [code, err] = test_utilities::RunCommand(
+  auto [code, err] = testing::RunCommand(
       BEELOOP_CLI,
-      "validate '" + ok.string() + "' --set run.duration_s=", test_utilities::Capture::kStderr);
+      "validate '" + ok.string() + "' --set run.duration_s=", testing::Capture::kStderr);
   EXPECT_EQ(code, 2) << err;
   EXPECT_THAT(err, HasSubstr("expected a value after '='"));
 }
@@ -238,7 +233,7 @@ TEST_F(ConfigTest, EmptyOrNullOverrideValuesAreErrors) {
 // --set values are one YAML document with no unknown tag, as files are; a
 // long value is echoed cut short.
 TEST_F(ConfigTest, OverrideValuesFollowTheFileRules) {
-  const fs::path ok = Write("ok.yaml", kValid);
+  const fs::path ok = dir_.Write("ok.yaml", kValid);
   EXPECT_THAT(ErrorOf(ok, {"run.seed=1\n---\n2"}), HasSubstr("found a second one"));
   EXPECT_THAT(ErrorOf(ok, {"run.seed=!foo 1"}), HasSubstr("found the tag '!foo'"));
   EXPECT_THAT(ErrorOf(ok, {"run.seed=!!int 1"}), HasSubstr("no error"));
@@ -252,8 +247,8 @@ TEST_F(ConfigTest, OverrideValuesFollowTheFileRules) {
 // A collection that must not be empty says so (not "expected a mapping,
 // found a mapping").
 TEST_F(ConfigTest, EmptyCollectionsAreNamedAsSuch) {
-  const std::string message =
-      ErrorOf(Write("e.yaml", Replace(kValid, "plant:\n  plugin: fixture_plant\n", "plant: []\n")));
+  const std::string message = ErrorOf(
+      dir_.Write("e.yaml", Replace(kValid, "plant:\n  plugin: fixture_plant\n", "plant: []\n")));
   EXPECT_THAT(message, HasSubstr("found an empty sequence"));
 }
 
@@ -266,8 +261,8 @@ TEST_F(ConfigTest, PluginPathInTheConfigFindsPluginsAndTravelsWithTheRun) {
   fs::copy_file(fs::path(BEELOOP_FIXTURE_DIR) / "beeloop_fixtures.so",
                 plugins / "beeloop_fixtures.so");
   fs::create_directories(dir_ / "study");
-  const fs::path config =
-      Write("study/run.yaml", Replace(kValid, "run:\n", "run:\n  plugin_path: [../my_plugins]\n"));
+  const fs::path config = dir_.Write(
+      "study/run.yaml", Replace(kValid, "run:\n", "run:\n  plugin_path: [../my_plugins]\n"));
   std::string resolved;
   {
     PluginLoader loader;
@@ -280,7 +275,7 @@ TEST_F(ConfigTest, PluginPathInTheConfigFindsPluginsAndTravelsWithTheRun) {
   EXPECT_THAT(resolved, HasSubstr("plugin_path: [\"" + plugins.string() + "\"]"));
   // The resolved file, elsewhere and with no environment, finds the same library.
   fs::create_directories(dir_ / "elsewhere");
-  const fs::path again = Write("elsewhere/config.yaml", resolved);
+  const fs::path again = dir_.Write("elsewhere/config.yaml", resolved);
   PluginLoader loader;
   const RunConfig c = LoadRunConfig(again, {}, loader);
   EXPECT_EQ(c.slots.at("plant").info->library_path, plugins / "beeloop_fixtures.so");
@@ -292,8 +287,8 @@ TEST_F(ConfigTest, PluginPathInTheConfigFindsPluginsAndTravelsWithTheRun) {
   {
     PluginLoader warned;
     const fs::path missing =
-        Write("missing.yaml",
-              Replace(kValid, "run:\n", "run:\n  plugin_path: [nowhere, ../my_plugins]\n"));
+        dir_.Write("missing.yaml",
+                   Replace(kValid, "run:\n", "run:\n  plugin_path: [nowhere, ../my_plugins]\n"));
     try {
       (void)LoadRunConfig(missing, {}, warned);
     } catch (const ConfigError&) {
@@ -305,7 +300,7 @@ TEST_F(ConfigTest, PluginPathInTheConfigFindsPluginsAndTravelsWithTheRun) {
                       HasSubstr("does not exist")));
   }
   EXPECT_THAT(
-      ErrorOf(Write("shape.yaml", Replace(kValid, "run:\n", "run:\n  plugin_path: {a: 1}\n"))),
+      ErrorOf(dir_.Write("shape.yaml", Replace(kValid, "run:\n", "run:\n  plugin_path: {a: 1}\n"))),
       AllOf(HasSubstr("shape.yaml:2:"), HasSubstr("run.plugin_path: expected a folder")));
   ::setenv("BEELOOP_PLUGIN_PATH", BEELOOP_FIXTURE_DIR, 1);
 }

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace beeloop {
 namespace {
@@ -22,14 +22,12 @@ using ::testing::HasSubstr;
 using ::testing::ThrowsMessage;
 
 const std::filesystem::path& TempDir() {
-  static const test_utilities::TempDir dir("image_header_test");
+  static const testing::TempDir dir("image_header_test");
   return dir.path();
 }
 
 std::filesystem::path WriteBytes(const std::string& name, const std::string& bytes) {
-  const auto path = TempDir() / name;
-  std::ofstream(path, std::ios::binary) << bytes;
-  return path;
+  return testing::WriteFile(TempDir() / name, bytes);
 }
 
 ImageHeader Parse(const std::string& bytes) {

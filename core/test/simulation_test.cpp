@@ -10,16 +10,16 @@
 #include <fstream>
 #include <regex>
 
-#include "beeloop/test_utilities/read_file.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/files.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace beeloop {
 namespace {
 
 namespace fs = std::filesystem;
-using test_utilities::ReadFile;
 using ::testing::AllOf;
 using ::testing::HasSubstr;
+using testing::ReadFile;
 
 /// Value of a numeric JSON field (flat search; enough for our own files).
 double JsonField(const std::string& json, const std::string& key) {
@@ -60,7 +60,7 @@ plant:
     Simulation sim(LoadRunConfig(config_, overrides, loader), loader);
     return sim.Run();
   }
-  const test_utilities::TempDir dir_{"sim"};
+  const testing::TempDir dir_{"sim"};
   fs::path config_;
 };
 
@@ -176,8 +176,7 @@ TEST_F(SimulationTest, AFailureNamesTheSlotThePluginAndThePhase) {
       EXPECT_THAT(e.what(), HasSubstr("flow plugin 'fixture_flow' failed " + where +
                                       ": fixture flow fails as configured"));
     }
-    const std::string metrics =
-        test_utilities::ReadFile(dir_ / ("fail_" + fail_at) / "metrics.json");
+    const std::string metrics = testing::ReadFile(dir_ / ("fail_" + fail_at) / "metrics.json");
     EXPECT_THAT(metrics, AllOf(HasSubstr("\"status\": \"failed\""),
                                HasSubstr("flow plugin 'fixture_flow' failed " + where)));
   }

@@ -16,7 +16,7 @@
 #include "beeloop/environment/model_loader.hpp"
 #include "beeloop/environment/renderer.hpp"
 #include "beeloop/environment/three_ds.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace beeloop::environment {
 namespace {
@@ -26,7 +26,7 @@ using ::testing::HasSubstr;
 using ::testing::ThrowsMessage;
 
 const std::filesystem::path& TempDir() {
-  static const test_utilities::TempDir dir("model_hardening_test");
+  static const testing::TempDir dir("model_hardening_test");
   return dir.path();
 }
 

@@ -12,7 +12,7 @@
 #include <thread>
 #include <tuple>
 
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace beeloop::environment {
 namespace {
@@ -30,7 +30,7 @@ Renderer& SharedRenderer() {
 /// The folder for the scene files these tests write; it lives as long as the
 /// test process, since a loaded scene names its files.
 const std::filesystem::path& TempDir() {
-  static const test_utilities::TempDir dir("renderer_test");
+  static const testing::TempDir dir("renderer_test");
   return dir.path();
 }
 

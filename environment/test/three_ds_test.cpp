@@ -8,7 +8,7 @@
 
 #include "beeloop/environment/meadow_assets.hpp"
 #include "beeloop/environment/model_loader.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace beeloop::environment {
 namespace {
@@ -18,7 +18,7 @@ using ::testing::ThrowsMessage;
 
 /// The folder for the files these tests write, removed when the process ends.
 const std::filesystem::path& TempDir() {
-  static const test_utilities::TempDir dir("three_ds_test");
+  static const testing::TempDir dir("three_ds_test");
   return dir.path();
 }
 

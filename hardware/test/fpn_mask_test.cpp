@@ -11,7 +11,7 @@
 
 #include "beeloop/hardware/hardware_error.hpp"
 #include "beeloop/sensors/default_lut.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace beeloop::hardware {
 namespace {
@@ -77,7 +77,7 @@ TEST(FpnMaskTest, TheMaskCapturedOverTheLinkIsTheChipsPatternAndRemovesIt) {
 }
 
 TEST(FpnMaskTest, FilesRoundTripAndNameTheirMode) {
-  test_utilities::TempDir dir("fpn");
+  testing::TempDir dir("fpn");
   FpnMask mask;
   mask.mode = fw::CentredSquareMode(32, 2, 4);
   mask.frames = 128;

@@ -14,7 +14,7 @@
 #include "beeloop/hardware/hardware_error.hpp"
 #include "beeloop/hardware/mcu_emulator.hpp"
 #include "beeloop/sensors/default_lut.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace beeloop::hardware {
 namespace {
@@ -176,7 +176,7 @@ TEST(LinkTest, MissingDeviceNonTtyAndSilentLinkGiveClearErrors) {
   EXPECT_THAT([] { (void)SerialPort::Open("/dev/ttyBEELOOP_NONE", 115200); },
               ThrowsMessage<HardwareError>(
                   AllOf(HasSubstr("/dev/ttyBEELOOP_NONE"), HasSubstr("is the board plugged in"))));
-  test_utilities::TempDir dir("serial");
+  testing::TempDir dir("serial");
   const auto file = dir.path() / "plain_file";
   {
     std::FILE* f = std::fopen(file.c_str(), "w");

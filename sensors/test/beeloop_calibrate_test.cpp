@@ -10,8 +10,8 @@
 
 #include "beeloop/sensors/intensity_lut.hpp"
 #include "beeloop/sensors/synthetic_response.hpp"
-#include "beeloop/test_utilities/run_command.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/run_command.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace beeloop::sensors {
 namespace {
@@ -23,13 +23,13 @@ class CalibrateTool : public ::testing::Test {
   // Exit code of the tool; its stderr is left in stderr_.
   int Run(const std::string& args) {
     auto [code, err] =
-        test_utilities::RunCommand(BEELOOP_CALIBRATE_EXE, args, test_utilities::Capture::kStderr);
+        testing::RunCommand(BEELOOP_CALIBRATE_EXE, args, testing::Capture::kStderr);
     stderr_ = std::move(err);
     return code;
   }
   std::string Path(const std::string& name) const { return (dir_ / name).string(); }
 
-  const test_utilities::TempDir dir_{"calibrate"};
+  const testing::TempDir dir_{"calibrate"};
   std::string stderr_;
 };
 

@@ -16,9 +16,9 @@
 #include <set>
 
 #include "beeloop/core/errors.hpp"
-#include "beeloop/test_utilities/read_file.hpp"
-#include "beeloop/test_utilities/run_command.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/files.hpp"
+#include "beeloop/testing/run_command.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 #include "slurm.hpp"
 
 namespace beeloop::sweep {
@@ -29,7 +29,7 @@ using ::testing::HasSubstr;
 using ::testing::Not;
 using ::testing::StartsWith;
 
-using test_utilities::ReadFile;
+using testing::ReadFile;
 
 fs::path SourceDir() {
   const char* s = std::getenv("BEELOOP_SOURCE_DIR");
@@ -38,20 +38,15 @@ fs::path SourceDir() {
 
 class SweepTest : public ::testing::Test {
  protected:
-  fs::path Write(const std::string& name, const std::string& text) {
-    const fs::path p = dir_ / name;
-    std::ofstream(p) << text;
-    return p;
-  }
   /// A sweep file over the repository's hover configuration.
   fs::path SweepFile(const std::string& name, const std::string& rest) {
-    return Write(
+    return temp_.Write(
         name, fmt::format("base: {}\n{}", (SourceDir() / "configs" / "hover.yaml").string(), rest));
   }
-  static test_utilities::CommandResult RunSweep(const std::string& args) {
-    return test_utilities::RunCommand(BEELOOP_SWEEP_EXE, args);
+  static testing::CommandResult RunSweep(const std::string& args) {
+    return testing::RunCommand(BEELOOP_SWEEP_EXE, args);
   }
-  test_utilities::TempDir temp_{"sweep"};
+  testing::TempDir temp_{"sweep"};
   const fs::path& dir_ = temp_.path();
 };
 
@@ -139,7 +134,7 @@ TEST_F(SweepTest, BadSweepFilesNameTheLineAndWhatWasExpected) {
        "vvv... (5000 bytes)'"},
   };
   for (std::size_t i = 0; i < cases.size(); ++i) {
-    const fs::path f = Write(fmt::format("bad{}.yaml", i), cases[i].body);
+    const fs::path f = temp_.Write(fmt::format("bad{}.yaml", i), cases[i].body);
     try {
       (void)LoadSweepFile(f);
       ADD_FAILURE() << "accepted: " << cases[i].body;
@@ -149,7 +144,7 @@ TEST_F(SweepTest, BadSweepFilesNameTheLineAndWhatWasExpected) {
     }
   }
   // An empty file and a missing one.
-  EXPECT_THROW((void)LoadSweepFile(Write("empty.yaml", "")), ConfigError);
+  EXPECT_THROW((void)LoadSweepFile(temp_.Write("empty.yaml", "")), ConfigError);
   EXPECT_THROW((void)LoadSweepFile(dir_ / "missing.yaml"), ConfigError);
 }
 
@@ -278,7 +273,7 @@ TEST_F(SweepTest, RunsResumesAndShardsAWholeSweep) {
   const fs::path f =
       SweepFile("small.yaml", "set:\n  run.duration_s: 4\n  sensor.resolution_px: 32\n" + axes);
   const fs::path out = dir_ / "out";
-  test_utilities::CommandResult r =
+  testing::CommandResult r =
       RunSweep(fmt::format("'{}' -o '{}' -j 2 --no-plot", f.string(), out.string()));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_THAT(r.output, HasSubstr("4 points, 0 up to date, 4 to run"));
@@ -313,7 +308,7 @@ TEST_F(SweepTest, RunsResumesAndShardsAWholeSweep) {
 
   // The same point by hand.
   const fs::path by_hand = dir_ / "by_hand";
-  const auto by_hand_run = test_utilities::RunCommand(
+  const auto by_hand_run = testing::RunCommand(
       fs::path(BEELOOP_SWEEP_EXE).parent_path() / "beeloop",
       fmt::format("run '{}' --set run.duration_s=4 --set sensor.resolution_px=32 "
                   "--set flow.plugin=image_interpolation --set environment.wind=step -o '{}' -q",
@@ -388,8 +383,7 @@ TEST_F(SweepTest, EveryPointIsCheckedBeforeAnyRuns) {
                                "set:\n  run.duration_s: 2\naxes:\n"
                                "  sensor.resolution_px: [32, 64, 100000]\n");
   const fs::path out = dir_ / "out";
-  const test_utilities::CommandResult r =
-      RunSweep(fmt::format("'{}' -o '{}'", f.string(), out.string()));
+  const testing::CommandResult r = RunSweep(fmt::format("'{}' -o '{}'", f.string(), out.string()));
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_THAT(r.output, HasSubstr("point p002 (sensor.resolution_px=100000)"));
   EXPECT_THAT(r.output, HasSubstr("resolution_px"));

@@ -11,7 +11,9 @@
 #include <string_view>
 #include <system_error>
 
-namespace beeloop::test_utilities {
+#include "beeloop/testing/files.hpp"
+
+namespace beeloop::testing {
 
 /// Creates `<temp>/beeloop_<tag>_XXXXXX` with mkdtemp and removes it, with
 /// everything in it, on destruction. mkdtemp picks a name no one else holds:
@@ -42,9 +44,13 @@ class TempDir final {
   const std::filesystem::path& path() const { return path_; }
   /// `dir / "name"` reads like the path it stands for.
   std::filesystem::path operator/(const std::filesystem::path& name) const { return path_ / name; }
+  /// Writes `bytes` to `name` in this folder (WriteFile) and returns its path.
+  std::filesystem::path Write(const std::filesystem::path& name, std::string_view bytes) const {
+    return WriteFile(path_ / name, bytes);
+  }
 
  private:
   std::filesystem::path path_;
 };
 
-}  // namespace beeloop::test_utilities
+}  // namespace beeloop::testing

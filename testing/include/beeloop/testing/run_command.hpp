@@ -13,7 +13,7 @@
 #include <stdexcept>
 #include <string>
 
-namespace beeloop::test_utilities {
+namespace beeloop::testing {
 
 /// Which of the program's output streams RunCommand returns; the other goes to
 /// /dev/null.
@@ -51,4 +51,4 @@ inline CommandResult RunCommand(const std::filesystem::path& program, const std:
   return result;
 }
 
-}  // namespace beeloop::test_utilities
+}  // namespace beeloop::testing

@@ -3,6 +3,17 @@
 # Builds a loadable plugin library <name>.so that links beeloop::core, hides
 # every symbol but the descriptor hook, and installs into lib/beeloop/plugins.
 # Used inside this tree and by researchers' projects through find_package(beeloop).
+#
+# A project that gives no CMAKE_BUILD_TYPE (single-configuration generators:
+# Ninja, Makefiles) is built as Release: CMake's default is no flags at all,
+# i.e. -O0, and a plugin's code runs inside every tick of the loop (block
+# matching at -O0 took 7.6 ms of flow per tick against 1.3 ms as Release). Give
+# -DCMAKE_BUILD_TYPE=Debug to step through a plugin in a debugger.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type (beeloop's default: Release)" FORCE)
+  message(STATUS "beeloop: no CMAKE_BUILD_TYPE given, building Release")
+endif()
+
 function(beeloop_add_plugin)
   cmake_parse_arguments(ARG "NO_INSTALL" "NAME;OUTPUT_DIRECTORY" "SOURCES;LIBRARIES" ${ARGN})
   if(NOT ARG_NAME OR NOT ARG_SOURCES)

@@ -21,8 +21,22 @@ configure_file(python/beeloop_compare.py ${PROJECT_BINARY_DIR}/share/beeloop/pyt
                COPYONLY)
 install(FILES python/beeloop_compare.py DESTINATION ${CMAKE_INSTALL_DATADIR}/beeloop/python)
 
+# `beeloop plugin new`'s templates, compiled into the CLI as a generated header.
+set(BEELOOP_PLUGIN_TEMPLATES CMakeLists.txt.in config.yaml.in)
+foreach(slot IN ITEMS environment sensor flow controller plant)
+  list(APPEND BEELOOP_PLUGIN_TEMPLATES ${slot}.cpp.in ${slot}_test.cpp.in)
+endforeach()
+list(TRANSFORM BEELOOP_PLUGIN_TEMPLATES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/cli/templates/)
+set(plugin_templates_header ${CMAKE_CURRENT_BINARY_DIR}/cli_generated/plugin_templates.hpp)
+add_custom_command(OUTPUT ${plugin_templates_header}
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${plugin_templates_header}
+          "-DTEMPLATES=${BEELOOP_PLUGIN_TEMPLATES}" -P ${CMAKE_CURRENT_SOURCE_DIR}/cli/embed_templates.cmake
+  DEPENDS ${BEELOOP_PLUGIN_TEMPLATES} ${CMAKE_CURRENT_SOURCE_DIR}/cli/embed_templates.cmake
+  COMMENT "Embedding the templates of beeloop plugin new" VERBATIM)
+
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
-add_executable(beeloop cli/main.cpp cli/compare.cpp)
+add_executable(beeloop cli/main.cpp cli/compare.cpp cli/plugin_scaffold.cpp ${plugin_templates_header})
+target_include_directories(beeloop PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/cli_generated)
 target_compile_options(beeloop PRIVATE ${BEELOOP_WARNING_FLAGS})
 target_link_libraries(beeloop PRIVATE beeloop::core CLI11::CLI11 fmt::fmt ${OpenCV_LIBS})
 target_link_libraries(beeloop PRIVATE yaml-cpp)  # compare reads metrics.json (JSON is YAML)

@@ -40,7 +40,7 @@ if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET h
                    hover_controller planar_body)
 
   beeloop_add_test(NAME plugin_contract_test SOURCES plugin_contract_test.cpp
-                   DEPS beeloop::core fmt::fmt)
+                   DEPS beeloop::core beeloop::testing fmt::fmt)
   add_dependencies(plugin_contract_test flow_plugins meadow virtual_firefly hover_controller
                    planar_body)
   if(TARGET centeye_firefly)
@@ -52,6 +52,11 @@ if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET h
   add_dependencies(run_folder_test beeloop flow_plugins meadow virtual_firefly hover_controller
                    planar_body)
 endif()
+
+# `beeloop plugin new`'s output and refusals (building it: sdk.out_of_tree_plugin).
+beeloop_add_test(NAME plugin_scaffold_test SOURCES plugin_scaffold_test.cpp DEPS fmt::fmt)
+target_compile_definitions(plugin_scaffold_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
+add_dependencies(plugin_scaffold_test beeloop)
 
 # Hardware in the loop on the emulated bench, through the command line.
 if(TARGET centeye_firefly AND TARGET beeloop-hardware AND TARGET flow_plugins AND TARGET meadow

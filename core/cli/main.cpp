@@ -34,6 +34,7 @@
 #include "beeloop/core/simulation.hpp"
 #include "beeloop/core/version.hpp"
 #include "compare.hpp"
+#include "plugin_scaffold.hpp"
 #include "tool_support.hpp"
 
 namespace fs = std::filesystem;
@@ -386,7 +387,7 @@ int main(int argc, char** argv) {
   if (argc > 1 && argv[1][0] != '-') {
     const std::string first = argv[1];
     if (first != "run" && first != "plugins" && first != "validate" && first != "plot" &&
-        first != "flow" && first != "render" && first != "compare") {
+        first != "flow" && first != "render" && first != "compare" && first != "plugin") {
       int rc = Dispatch(argc, argv);
       if (rc >= 0) return rc;
     }
@@ -477,6 +478,8 @@ int main(int argc, char** argv) {
                    "Labels, comma-separated, one per run (default: folder name and sensor plugin)")
       ->delimiter(',');
 
+  const beeloop::cli::PluginCommand plugin_command(app);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -502,6 +505,7 @@ int main(int argc, char** argv) {
     if (*compare) {
       return beeloop::cli::CompareCommand(compare_dirs, compare_png, compare_csv, compare_labels);
     }
+    if (plugin_command.selected()) return plugin_command.Run();
     return kExitOk;
   });
 }

@@ -12,3 +12,10 @@ install(FILES "${PROJECT_BINARY_DIR}/beeloopConfig.cmake"
               "${PROJECT_BINARY_DIR}/beeloopConfigVersion.cmake"
               "${PROJECT_SOURCE_DIR}/cmake/BeeloopPlugin.cmake"
         DESTINATION "${BEELOOP_CMAKE_INSTALL_DIR}")
+
+# What a researcher starts from, installed beside the data (docs/writing-plugins.md):
+# the worked example plugin projects and the runnable configurations.
+install(DIRECTORY "${PROJECT_SOURCE_DIR}/docs/examples/"
+        DESTINATION "${CMAKE_INSTALL_DATADIR}/beeloop/examples")
+install(DIRECTORY "${PROJECT_SOURCE_DIR}/configs/"
+        DESTINATION "${CMAKE_INSTALL_DATADIR}/beeloop/configs" FILES_MATCHING PATTERN "*.yaml")

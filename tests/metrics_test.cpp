@@ -14,15 +14,15 @@
 #include <sstream>
 #include <vector>
 
-#include "beeloop/test_utilities/read_file.hpp"
-#include "beeloop/test_utilities/run_command.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/files.hpp"
+#include "beeloop/testing/run_command.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
-using beeloop::test_utilities::CommandResult;
-using beeloop::test_utilities::ReadFile;
+using beeloop::testing::CommandResult;
+using beeloop::testing::ReadFile;
 using ::testing::HasSubstr;
 
 std::map<std::string, std::vector<double>> ReadCsv(const fs::path& path) {
@@ -53,12 +53,12 @@ double Number(const std::string& json, const std::string& key) {
 class MetricsTest : public ::testing::Test {
  protected:
   CommandResult Run(const fs::path& out, const std::string& args) {
-    return beeloop::test_utilities::RunCommand(
+    return beeloop::testing::RunCommand(
         BEELOOP_CLI,
         fmt::format("run configs/hover_lqr_step.yaml --set run.plot=false -q -o '{}' {}",
                     out.string(), args));
   }
-  const beeloop::test_utilities::TempDir dir_{"metrics"};
+  const beeloop::testing::TempDir dir_{"metrics"};
 };
 
 TEST_F(MetricsTest, ARunThatSaturatesSaysSoAndTheFiguresMatchItsTimeSeries) {
@@ -129,7 +129,7 @@ TEST_F(MetricsTest, MetadataRecordsTheWeightsAndTheConditioningNumpyFindsToo) {
   // Debian's interpreter, which has python3-numpy (as the CLI picks it; a
   // pyenv shim first on PATH may lack it).
   const fs::path python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
-  const CommandResult r = beeloop::test_utilities::RunCommand(python, "-c \"" + script + "\"");
+  const CommandResult r = beeloop::testing::RunCommand(python, "-c \"" + script + "\"");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   std::istringstream lines(r.output);
   double ratio = 0;

@@ -18,17 +18,17 @@
 #include <vector>
 
 #include "beeloop/core/frame_log.hpp"
-#include "beeloop/test_utilities/read_file.hpp"
-#include "beeloop/test_utilities/run_command.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/files.hpp"
+#include "beeloop/testing/run_command.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 using beeloop::FrameLogReader;
 using beeloop::FramePhase;
-using beeloop::test_utilities::CommandResult;
-using beeloop::test_utilities::ReadFile;
+using beeloop::testing::CommandResult;
+using beeloop::testing::ReadFile;
 using ::testing::HasSubstr;
 
 /// A CSV file as columns of numbers by header name.
@@ -52,7 +52,7 @@ std::map<std::string, std::vector<double>> ReadCsv(const fs::path& path) {
 class ReplayTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = new beeloop::test_utilities::TempDir("replay");
+    dir_ = new beeloop::testing::TempDir("replay");
     run_ = dir_->path() / "run";
     // 3 s of the hover job with its calibration pans, every frame kept.
     const CommandResult r =
@@ -66,13 +66,13 @@ class ReplayTest : public ::testing::Test {
     dir_ = nullptr;
   }
   static CommandResult Beeloop(const std::string& args) {
-    return beeloop::test_utilities::RunCommand(BEELOOP_CLI, args);
+    return beeloop::testing::RunCommand(BEELOOP_CLI, args);
   }
-  static beeloop::test_utilities::TempDir* dir_;
+  static beeloop::testing::TempDir* dir_;
   static fs::path run_;
 };
 
-beeloop::test_utilities::TempDir* ReplayTest::dir_ = nullptr;
+beeloop::testing::TempDir* ReplayTest::dir_ = nullptr;
 fs::path ReplayTest::run_;
 
 TEST_F(ReplayTest, TheLogHoldsEveryTickAndThePansWithWhatTheLoopRecorded) {
@@ -152,10 +152,10 @@ TEST_F(ReplayTest, AnotherFlowPluginRunsOnTheSameFrames) {
 }
 
 TEST_F(ReplayTest, ThePythonReaderReadsTheSameRecords) {
-  const CommandResult r = beeloop::test_utilities::RunCommand(
+  const CommandResult r = beeloop::testing::RunCommand(
       "python3",
       fmt::format("core/python/beeloop_frames.py '{}' --dump", (run_ / "frames.bfl").string()),
-      beeloop::test_utilities::Capture::kStdoutAndStderr);
+      beeloop::testing::Capture::kStdoutAndStderr);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const FrameLogReader log(run_ / "frames.bfl");
   std::string expected;
@@ -178,7 +178,7 @@ TEST_F(ReplayTest, ThePythonReaderReadsTheSameRecords) {
 #ifdef BEELOOP_REPLAY_BENCHMARK
 TEST_F(ReplayTest, TheBenchmarkTimesAFlowPluginOnTheRecordedFrames) {
   // Whether it runs and times the plugin named, not how fast (no thresholds).
-  const CommandResult r = beeloop::test_utilities::RunCommand(
+  const CommandResult r = beeloop::testing::RunCommand(
       BEELOOP_REPLAY_BENCHMARK,
       fmt::format("'{}' --set flow.plugin=image_interpolation --benchmark_min_time=0.01",
                   run_.string()));
@@ -186,7 +186,7 @@ TEST_F(ReplayTest, TheBenchmarkTimesAFlowPluginOnTheRecordedFrames) {
   EXPECT_THAT(r.output, HasSubstr("BM_FlowOnRecordedFrames"));
   EXPECT_THAT(r.output, HasSubstr("image_interpolation on 300 frames"));
   const CommandResult bad =
-      beeloop::test_utilities::RunCommand(BEELOOP_REPLAY_BENCHMARK, "/nonexistent_run");
+      beeloop::testing::RunCommand(BEELOOP_REPLAY_BENCHMARK, "/nonexistent_run");
   EXPECT_EQ(bad.exit_code, 2) << bad.output;
 }
 #endif

@@ -13,7 +13,7 @@
 #include <fstream>
 
 #include "beeloop/core/errors.hpp"
-#include "beeloop/test_utilities/temp_dir.hpp"
+#include "beeloop/testing/temp_dir.hpp"
 
 namespace {
 
@@ -87,7 +87,7 @@ void Poke(const fs::path& path, std::streamoff offset, const std::string& bytes)
 
 class FrameLogTest : public ::testing::Test {
  protected:
-  const beeloop::test_utilities::TempDir dir_{"frame_log"};
+  const beeloop::testing::TempDir dir_{"frame_log"};
   const fs::path path_ = dir_.path() / FrameLogWriter::kFileName;
 };
 

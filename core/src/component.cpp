@@ -199,13 +199,14 @@ void IController::SetFlowGain(const FlowGain& gain) {
   DoSetFlowGain(gain);
 }
 
-PlantStatus IPlant::Step(double dt_s, const Command& command, const Wind& wind) {
+PlantStatus IPlant::Step(double time_s, double dt_s, const Command& command,
+                         const WindField& wind) {
   RequireRunning("Step");
   if (!(dt_s > 0))
     throw std::invalid_argument(fmt::format("IPlant::Step: dt must be > 0, got {}", dt_s));
   if (status_ != PlantStatus::kOk) return status_;
   try {
-    DoStep(dt_s, command, wind);
+    DoStep(time_s, dt_s, command, wind);
   } catch (...) {
     Fail();
   }

@@ -47,6 +47,25 @@ void SleepUntil(double deadline_s) {
   }
 }
 
+/// The environment's wind as the plant's integrator asks for it. A failure in
+/// it is the environment's: the call site says so while it runs.
+template <typename Site>
+class EnvironmentWind final : public WindField {
+ public:
+  EnvironmentWind(IEnvironment& environment, Site& site) : environment_(environment), site_(site) {}
+  [[nodiscard]] Wind At(double time_s, const BodyState& body) const override {
+    const char* caller = site_.slot;
+    site_.slot = IEnvironment::kSlot;
+    const Wind wind = environment_.WindAt(time_s, body);
+    site_.slot = caller;
+    return wind;
+  }
+
+ private:
+  IEnvironment& environment_;
+  Site& site_;
+};
+
 /// Thrown inside a run when a signal asked it to end (caught by Run).
 struct Interrupted {};
 
@@ -409,11 +428,11 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
 
   site_.slot = IPlant::kSlot;
   PlantStatus status = PlantStatus::kOk;
+  const EnvironmentWind wind(*environment_, site_);
   for (int j = 0; j < substeps_ && status == PlantStatus::kOk; ++j) {
     apply_due(k * substeps_ + j);
-    // The first step uses the wind already sampled (and recorded) for this tick.
-    const Wind wind = j == 0 ? wind_now : environment_->WindAt(t + j * dt, plant_->State());
-    status = plant_->Step(dt, loop.applied, wind);
+    // The plant asks for the wind at each stage of its integrator.
+    status = plant_->Step(t + j * dt, dt, loop.applied, wind);
   }
   stamps[4] = MonotonicNow();
   timing.AddTick(stamps, real_time_ && stamps[4] > loop.wall_start_s + t + T);

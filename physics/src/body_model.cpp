@@ -69,13 +69,17 @@ StateVector BodyModel::Derivative(const PlanarState& state, const Input& input) 
   return derivative;
 }
 
-PlanarState BodyModel::Step(const PlanarState& state, const Input& input, double dt_s,
-                            Integrator integrator) const {
+void BodyModel::CheckStep(double dt_s) {
   if (!std::isfinite(dt_s) || dt_s <= 0.0) {
     std::ostringstream message;
     message << "BodyModel::Step: expected a finite time step dt_s > 0, found " << dt_s;
     throw std::invalid_argument(message.str());
   }
+}
+
+PlanarState BodyModel::Step(const PlanarState& state, const Input& input, double dt_s,
+                            Integrator integrator) const {
+  CheckStep(dt_s);
   const StateVector s = state.ToVector();
   switch (integrator) {
     case Integrator::kEuler:

@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -144,6 +145,64 @@ TEST(BodyModelTest, ConvergenceOrders) {
   EXPECT_NEAR(ObservedOrder(Integrator::kEuler), 1.0, 0.15);
   EXPECT_NEAR(ObservedOrder(Integrator::kSemiImplicitEuler), 1.0, 0.15);
   EXPECT_NEAR(ObservedOrder(Integrator::kRk4), 4.0, 0.3);
+}
+
+// The same in a gust that varies within each step: the paper's 1 - cos
+// discrete gust (peak 3 m/s over 0.2 s, starting at 0.05 s), evaluated where
+// each stage needs it. Holding it over a step instead (sampled at the step's
+// start) makes even RK4 first order; with the wind at the stage times it
+// stays fourth order.
+double ObservedOrderInGust(bool wind_at_stages) {
+  const BodyParameters p;
+  const BodyModel model(p);
+  const PlanarState start{0.0, 1.0, 0.2, 1.5, 0.8, 0.5};
+  const Input input{1.2 * p.WeightN(), 2e-10, WorldVector::Zero()};
+  const double kPi = 3.14159265358979323846;
+  const auto gust = [&](double t, const PlanarState&) {
+    const double u = std::clamp((t - 0.05) / 0.2, 0.0, 1.0);
+    return WorldVector(1.5 * (1 - std::cos(2 * kPi * u)), 0.0);
+  };
+  const double t_end = 0.3;
+  auto simulate = [&](double dt, bool at_stages) {
+    PlanarState s = start;
+    const auto steps = static_cast<int>(std::llround(t_end / dt));
+    for (int i = 0; i < steps; ++i) {
+      const double t = i * dt;
+      if (at_stages) {
+        s = model.StepInWind(s, input, t, dt, Integrator::kRk4, gust);
+      } else {
+        Input held = input;
+        held.wind_world_mps = gust(t, s);
+        s = model.Step(s, held, dt, Integrator::kRk4);
+      }
+    }
+    return s.ToVector();
+  };
+  const auto reference = simulate(1e-5, true);
+  const double e1 = (simulate(0.01, wind_at_stages) - reference).norm();
+  const double e2 = (simulate(0.005, wind_at_stages) - reference).norm();
+  return std::log2(e1 / e2);
+}
+
+TEST(BodyModelTest, Rk4StaysFourthOrderWithTheWindAtItsStages) {
+  EXPECT_NEAR(ObservedOrderInGust(true), 4.0, 0.3);
+  EXPECT_NEAR(ObservedOrderInGust(false), 1.0, 0.2);
+}
+
+TEST(BodyModelTest, EulerStepInWindSamplesTheWindOnceAtTheStart) {
+  const BodyModel model{BodyParameters{}};
+  const PlanarState start{0.0, 1.0, 0.0, 0.3, 0.0, 0.0};
+  int calls = 0;
+  const PlanarState a = model.StepInWind(start, Input{}, 2.0, 1e-3, Integrator::kEuler,
+                                         [&](double t, const PlanarState&) {
+                                           ++calls;
+                                           EXPECT_EQ(t, 2.0);
+                                           return WorldVector(1.0, 0.0);
+                                         });
+  EXPECT_EQ(calls, 1);
+  const PlanarState b =
+      model.Step(start, Input{0, 0, WorldVector(1.0, 0.0)}, 1e-3, Integrator::kEuler);
+  EXPECT_EQ(a.ToVector(), b.ToVector());
 }
 
 TEST(BodyModelTest, BadStepThrowsNonFiniteStatePropagates) {

@@ -86,12 +86,18 @@ class PlanarBodyPlugin final : public beeloop::IPlant {
     }
   }
   void DoStart() override { state_ = initial_; }
-  void DoStep(double dt_s, const beeloop::Command& u, const beeloop::Wind& w) override {
+  void DoStep(double time_s, double dt_s, const beeloop::Command& u,
+              const beeloop::WindField& wind) override {
     beeloop::physics::Input input;
     input.thrust_N = u.thrust_N;
     input.torque_Nm = u.torque_Nm;
-    input.wind_world_mps = {w.x_world_mps, w.z_world_mps};
-    state_ = model_->Step(state_, input, dt_s, integrator_);
+    // The wind at each integrator stage, where that stage has the body.
+    state_ =
+        model_->StepInWind(state_, input, time_s, dt_s, integrator_,
+                           [&](double t, const beeloop::physics::PlanarState& stage) {
+                             const beeloop::Wind w = wind.At(t, ToBodyState(stage));
+                             return beeloop::physics::WorldVector(w.x_world_mps, w.z_world_mps);
+                           });
     const auto status = beeloop::physics::CheckFlight(volume_, state_);
     using beeloop::physics::FlightStatus;
     if (status == FlightStatus::kInside) return;
@@ -109,17 +115,18 @@ class PlanarBodyPlugin final : public beeloop::IPlant {
         break;
     }
   }
-  beeloop::BodyState DoState() const override {
+  beeloop::BodyState ToBodyState(const beeloop::physics::PlanarState& p) const {
     beeloop::BodyState s;
-    s.x_world_m = state_.x_world_m;
-    s.z_world_m = state_.z_world_m;
-    s.psi_rad = state_.psi_rad;
-    s.xdot_world_mps = state_.xdot_world_mps;
-    s.zdot_world_mps = state_.zdot_world_mps;
-    s.psidot_radps = state_.psidot_radps;
+    s.x_world_m = p.x_world_m;
+    s.z_world_m = p.z_world_m;
+    s.psi_rad = p.psi_rad;
+    s.xdot_world_mps = p.xdot_world_mps;
+    s.zdot_world_mps = p.zdot_world_mps;
+    s.psidot_radps = p.psidot_radps;
     s.y_world_m = plane_y_m_;
     return s;
   }
+  beeloop::BodyState DoState() const override { return ToBodyState(state_); }
   beeloop::Pose DoSensorPose() const override {
     // The sensor sits at the body centre (paper Fig. 3).
     return {state_.x_world_m, plane_y_m_, state_.z_world_m, state_.psi_rad};

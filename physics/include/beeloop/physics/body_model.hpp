@@ -49,7 +49,37 @@ class BodyModel final {
   [[nodiscard]] PlanarState Step(const PlanarState& state, const Input& input, double dt_s,
                                  Integrator integrator = Integrator::kRk4) const;
 
+  /// As Step, with the wind taken from `wind_at(time, stage state)` (a
+  /// callable returning WorldVector) where each stage of the scheme needs it;
+  /// `input.wind_world_mps` is not used. The Euler schemes sample it once, at
+  /// (time_s, state); RK4 at its four stages (time_s, time_s + dt/2 twice,
+  /// time_s + dt), so that it stays fourth order in a wind that varies over
+  /// the step (docs/physics.md).
+  template <typename WindAt>
+  [[nodiscard]] PlanarState StepInWind(const PlanarState& state, Input input, double time_s,
+                                       double dt_s, Integrator integrator, WindAt&& wind_at) const {
+    if (integrator != Integrator::kRk4) {
+      input.wind_world_mps = wind_at(time_s, state);
+      return Step(state, input, dt_s, integrator);
+    }
+    CheckStep(dt_s);
+    const auto f = [&](double t, const StateVector& v) {
+      const PlanarState stage = PlanarState::FromVector(v);
+      input.wind_world_mps = wind_at(t, stage);
+      return Derivative(stage, input);
+    };
+    const StateVector s = state.ToVector();
+    const StateVector k1 = f(time_s, s);
+    const StateVector k2 = f(time_s + 0.5 * dt_s, s + 0.5 * dt_s * k1);
+    const StateVector k3 = f(time_s + 0.5 * dt_s, s + 0.5 * dt_s * k2);
+    const StateVector k4 = f(time_s + dt_s, s + dt_s * k3);
+    return PlanarState::FromVector(s + dt_s / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4));
+  }
+
  private:
+  /// Throws std::invalid_argument unless dt_s is finite and positive.
+  static void CheckStep(double dt_s);
+
   BodyParameters parameters_;
 };
 

@@ -147,17 +147,18 @@ struct PlantRun {
   std::string status_message;
 };
 
-/// A plant stepped `steps` times by the context's plant step under `command`
-/// and `wind`, ending early (as a run does) once its status is not ok.
+/// A plant stepped `steps` times by the context's plant step (step k from
+/// time k dt) under `command` and `wind`, ending early (as a run does) once
+/// its status is not ok.
 inline PlantRun RunPlant(IPlant& plant, const ParameterSet& params, const RunContext& context,
-                         const Command& command, const Wind& wind, int steps) {
+                         const Command& command, const WindField& wind, int steps) {
   PlantRun run;
   plant.Configure(params);
   plant.Start(context);
   run.initial = plant.State();
   try {
     for (int k = 0; k < steps && run.status == PlantStatus::kOk; ++k) {
-      run.status = plant.Step(context.plant_step_s, command, wind);
+      run.status = plant.Step(k * context.plant_step_s, context.plant_step_s, command, wind);
       run.states.push_back(plant.State());
     }
   } catch (...) {
@@ -168,9 +169,17 @@ inline PlantRun RunPlant(IPlant& plant, const ParameterSet& params, const RunCon
   plant.Stop();
   return run;
 }
+inline PlantRun RunPlant(IPlant& plant, const ParameterSet& params, const RunContext& context,
+                         const Command& command, const Wind& wind, int steps) {
+  return RunPlant(plant, params, context, command, ConstantWind(wind), steps);
+}
+inline PlantRun RunPlant(LoadedPlugin<IPlant>& plant, const RunContext& context,
+                         const Command& command, const WindField& wind, int steps) {
+  return RunPlant(*plant.component, plant.params, context, command, wind, steps);
+}
 inline PlantRun RunPlant(LoadedPlugin<IPlant>& plant, const RunContext& context,
                          const Command& command, const Wind& wind, int steps) {
-  return RunPlant(*plant.component, plant.params, context, command, wind, steps);
+  return RunPlant(*plant.component, plant.params, context, command, ConstantWind(wind), steps);
 }
 
 /// An environment rendering `camera` at each pose (RGB images), frame k at time k * loop period.

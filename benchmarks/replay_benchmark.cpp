@@ -118,9 +118,17 @@ int main(int argc, char** argv) {
   try {
     // Checked before timing: bad input is an error message, not a benchmark failure.
     beeloop::PluginLoader loader;
-    (void)beeloop::LoadRunConfig(args.run_dir + "/config.yaml", args.overrides, loader,
-                                 beeloop::OnPluginChange::kDropParameters);
-    (void)beeloop::FrameLogReader(args.run_dir + "/" + beeloop::FrameLogWriter::kFileName);
+    const beeloop::RunConfig config =
+        beeloop::LoadRunConfig(args.run_dir + "/config.yaml", args.overrides, loader,
+                               beeloop::OnPluginChange::kDropParameters);
+    const beeloop::FrameLogReader log(args.run_dir + "/" + beeloop::FrameLogWriter::kFileName);
+    // As `beeloop replay`: the frames were taken at the recorded period.
+    if (beeloop::LoopContext(config).loop_period_s != log.loop_period_s()) {
+      std::fprintf(stderr, "replay_benchmark: the frames were recorded at a period of %g s, the "
+                   "configuration's is %g s (run.loop_rate_hz cannot change)\n",
+                   log.loop_period_s(), beeloop::LoopContext(config).loop_period_s);
+      return 2;
+    }
   } catch (const beeloop::Error& e) {
     std::fprintf(stderr, "replay_benchmark: %s\n", e.what());
     return 2;

@@ -17,6 +17,7 @@
 #include <sstream>
 #include <vector>
 
+#include "beeloop/core/errors.hpp"
 #include "beeloop/core/frame_log.hpp"
 #include "beeloop/testing/files.hpp"
 #include "beeloop/testing/run_command.hpp"
@@ -115,15 +116,25 @@ TEST_F(ReplayTest, ReplayingTheRunsOwnPluginsGivesBackItsFlowAndCommandsBitForBi
   const auto replay = ReadCsv(out / "replay.csv");
   const auto series = ReadCsv(run_ / "timeseries.csv");
   EXPECT_EQ(replay.at("t_s"), series.at("t_s"));
-  EXPECT_EQ(replay.at("flow_x_px_per_s"), series.at("flow_x_px_per_s"));
-  EXPECT_EQ(replay.at("cmd_torque_Nm"), series.at("cmd_torque_Nm"));
+  for (const char* column : {"flow_x_px_per_s", "flow_y_px_per_s", "flow_confidence",
+                             "flow_valid_px", "cmd_thrust_N", "cmd_torque_Nm"}) {
+    EXPECT_EQ(replay.at(column), series.at(column)) << column;
+  }
   // The gain the replayed pans measured is the one the run calibrated.
   const std::string meta = ReadFile(run_ / "metadata.json");
-  const auto gain_of = [](const std::string& text) {
-    const auto at = text.find("\"lateral_px_per_s_per_mps\": ");
-    return text.substr(at, text.find(',', at) - at);
+  const auto gain_of = [](const std::string& text, const std::string& key) {
+    const auto at = text.find("\"" + key + "\": ");
+    return at == std::string::npos ? std::string("missing")
+                                   : text.substr(at, text.find_first_of(",}", at) - at);
   };
-  EXPECT_EQ(gain_of(json), gain_of(meta));
+  EXPECT_EQ(gain_of(json, "lateral_px_per_s_per_mps"), gain_of(meta, "lateral_px_per_s_per_mps"));
+  EXPECT_EQ(gain_of(json, "vertical_px_per_s_per_mps"), gain_of(meta, "vertical_px_per_s_per_mps"));
+  EXPECT_EQ(gain_of(json, "rotation_u_px_per_s_per_radps"),
+            gain_of(meta, "rotation_u_px_per_s_per_radps"));
+  // Its config.yaml writes elsewhere than the source run: rerunning it as a
+  // run must not replace the recording.
+  EXPECT_THAT(ReadFile(out / "config.yaml"),
+              HasSubstr(fmt::format("output_dir: \"{}\"", (out / "run").string())));
 }
 
 TEST_F(ReplayTest, AnotherFlowPluginRunsOnTheSameFrames) {
@@ -190,6 +201,51 @@ TEST_F(ReplayTest, TheBenchmarkTimesAFlowPluginOnTheRecordedFrames) {
   EXPECT_EQ(bad.exit_code, 2) << bad.output;
 }
 #endif
+
+TEST_F(ReplayTest, BothReadersRefuseADamagedLogNamingTheSameByte) {
+  const fs::path copy = dir_->path() / "damaged.bfl";
+  fs::copy_file(run_ / "frames.bfl", copy, fs::copy_options::overwrite_existing);
+  {
+    // Record 3's pixel count no longer matches the header's image size.
+    std::fstream f(copy, std::ios::in | std::ios::out | std::ios::binary);
+    const std::streamoff record3 = 64 + 3 * (96 + 64 * 64);
+    f.seekp(record3 + 76);
+    f.write("\x01\0\0\0", 4);
+  }
+  std::string cpp;
+  try {
+    FrameLogReader damaged(copy);
+  } catch (const beeloop::ConfigError& e) {
+    cpp = e.what();
+  }
+  const std::string byte = fmt::format("byte {}:", 64 + 3 * (96 + 64 * 64));
+  EXPECT_THAT(cpp, HasSubstr(byte));
+  const CommandResult py = beeloop::testing::RunCommand(
+      "python3", fmt::format("core/python/beeloop_frames.py '{}'", copy.string()));
+  EXPECT_EQ(py.exit_code, 2) << py.output;
+  EXPECT_THAT(py.output, HasSubstr(byte));
+  // A replay of a damaged log is bad input too.
+  const fs::path run_copy = dir_->path() / "damaged_run";
+  fs::create_directories(run_copy);
+  fs::copy_file(run_ / "config.yaml", run_copy / "config.yaml");
+  fs::copy_file(copy, run_copy / "frames.bfl");
+  const CommandResult r = Beeloop(fmt::format("replay '{}'", run_copy.string()));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr(byte));
+}
+
+TEST_F(ReplayTest, SettingsTheRecordingFixedCannotChange) {
+  const CommandResult pan =
+      Beeloop(fmt::format("replay '{}' --controller --set run.calibration_speed_mps=2 -o '{}'",
+                          run_.string(), (dir_->path() / "pan").string()));
+  EXPECT_EQ(pan.exit_code, 2) << pan.output;
+  EXPECT_THAT(pan.output,
+              HasSubstr("run.calibration_speed_mps: the recorded pans were taken at 1"));
+  const CommandResult rate = Beeloop(fmt::format("replay '{}' --set run.loop_rate_hz=50 -o '{}'",
+                                                 run_.string(), (dir_->path() / "rate").string()));
+  EXPECT_EQ(rate.exit_code, 2) << rate.output;
+  EXPECT_THAT(rate.output, HasSubstr("cannot change in a replay"));
+}
 
 TEST_F(ReplayTest, ARunWithoutFramesIsBadInput) {
   const fs::path plain = dir_->path() / "plain";

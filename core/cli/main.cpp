@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -413,8 +414,10 @@ int main(int argc, char** argv) {
   beeloop::cli::DefaultToOneRenderThread();  // before any plugin, and inherited by Dispatch's tools
   if (argc > 1 && argv[1][0] != '-') {
     const std::string first = argv[1];
-    if (first != "run" && first != "plugins" && first != "validate" && first != "plot" &&
-        first != "flow" && first != "render" && first != "compare" && first != "plugin") {
+    // This binary's own commands; anything else may be a beeloop-<name> tool.
+    static const char* const kOwn[] = {"run",    "plugins", "validate", "plot",   "flow",
+                                       "render", "compare", "plugin",   "replay", "columns"};
+    if (std::find(std::begin(kOwn), std::end(kOwn), first) == std::end(kOwn)) {
       int rc = Dispatch(argc, argv);
       if (rc >= 0) return rc;
     }

@@ -56,12 +56,20 @@ class FrameLog:
                           f"{self.width}x{self.height}")
         self.complete = index != 0
         self.records = []
+        # Where the records end: at the index, or at the end of an unfinished file.
+        self._end = index if self.complete and index <= len(b) else len(b)
         if self.complete:
-            if index > len(b) or (len(b) - index) != 8 * count:
+            if index < HEADER.size or index > len(b) or (len(b) - index) != 8 * count:
                 self._bad(32, f"expected an index of {count} records at byte {index} ending the "
                               f"file, found a file of {len(b)} bytes")
-            for (offset,) in struct.iter_unpack("<Q", b[index:]):
-                self.records.append(self._record(offset, walking=False))
+            following = HEADER.size  # records follow each other, in order
+            for i, (offset,) in enumerate(struct.iter_unpack("<Q", b[index:])):
+                if offset < following:
+                    self._bad(index + 8 * i, f"expected record {i} at byte {following} or later, "
+                                             f"found {offset}")
+                r = self._record(offset, walking=False)
+                self.records.append(r)
+                following = offset + RECORD.size + self._padded(self._pixels(r))
         else:
             offset = HEADER.size
             while True:
@@ -83,23 +91,27 @@ class FrameLog:
 
     def _record(self, offset, walking):
         b = self._bytes
-        if offset < HEADER.size or len(b) - offset < RECORD.size:
+        end = self._end
+        if offset < HEADER.size or offset > end or end - offset < RECORD.size:
             if walking:
                 return None
             self._bad(offset, "expected a record here, found the end of the file")
         (magic, phase, fresh, index, time_s, exposure, psi, psidot, fx, fy, conf, valid, pixels,
          thrust, torque) = RECORD.unpack_from(b, offset)
         expected = self.width * self.height if fresh else 0
-        if magic != RECORD_MAGIC or phase >= len(PHASES) or fresh > 1 or pixels != expected:
+        if (magic != RECORD_MAGIC or phase >= len(PHASES) or fresh > 1 or pixels != expected
+                or (fresh and expected == 0)):
             if walking:
                 return None
             self._bad(offset, f"expected a record of phase < {len(PHASES)}, fresh 0 or 1 and "
                               f"{expected} pixel bytes, found phase {phase}, fresh {fresh} and "
                               f"{pixels} bytes")
-        if len(b) - offset < RECORD.size + self._padded(pixels):
+        total = RECORD.size + self._padded(pixels)
+        if end - offset < total:
             if walking:
                 return None
-            self._bad(offset, "expected the record's pixels, found the end of the file")
+            self._bad(offset, f"expected a record of {total} bytes, found {end - offset} to the end "
+                              f"of the records")
         return Record(offset, PHASES[phase], index, bool(fresh), time_s, exposure, psi, psidot,
                       fx, fy, conf, valid, thrust, torque)
 

@@ -98,13 +98,19 @@ void FrameLogWriter::Write(const void* data, std::size_t size) {
 }
 
 void FrameLogWriter::Flush() {
+  if (failed_) return;  // the file's end is unknown: write nothing more
   const char* p = buffer_.data();
   std::size_t left = buffer_.size();
   while (left > 0) {
     const ssize_t n = ::write(fd_, p, left);
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) {
-      throw Error(fmt::format("cannot write {}: {}", path_.string(), std::strerror(errno)));
+      // Whatever part reached the file stays there, once: the log ends at the
+      // last whole record and the reader walks it (no index is written).
+      const int err = n < 0 ? errno : ENOSPC;
+      buffer_.clear();
+      failed_ = true;
+      throw Error(fmt::format("cannot write {}: {}", path_.string(), std::strerror(err)));
     }
     p += n;
     left -= static_cast<std::size_t>(n);
@@ -123,6 +129,11 @@ void FrameLogWriter::Append(FramePhase phase, std::int64_t index, const SensorFr
                               path_.string(), image.channels()));
     }
     if (width_ == 0) {
+      if (image.width() > static_cast<int>(kMaxSide) ||
+          image.height() > static_cast<int>(kMaxSide)) {
+        throw Error(fmt::format("{}: frames of {}x{} px: a frame log holds at most {}x{}",
+                                path_.string(), image.width(), image.height(), kMaxSide, kMaxSide));
+      }
       width_ = image.width();
       height_ = image.height();
       // The size goes into the header now, so that a log the run never
@@ -168,6 +179,14 @@ void FrameLogWriter::Append(FramePhase phase, std::int64_t index, const SensorFr
 
 void FrameLogWriter::Finish() {
   if (fd_ < 0) return;
+  if (failed_) {
+    ::close(fd_);
+    fd_ = -1;
+    throw Error(
+        fmt::format("{}: not finished: an earlier write failed (the records before it "
+                    "are kept, without an index)",
+                    path_.string()));
+  }
   const std::uint64_t index_offset = written_;
   Write(offsets_.data(), offsets_.size() * sizeof(std::uint64_t));
   Flush();
@@ -251,9 +270,11 @@ void FrameLogReader::Index() {
   width_ = static_cast<int>(width);
   height_ = static_cast<int>(height);
 
+  // Where the records end: at the index, or at the end of an unfinished file.
+  const std::size_t end = index != 0 && index <= size ? static_cast<std::size_t>(index) : size;
   // One record's bounds; its size including pixels and padding.
   auto check_record = [&](std::uint64_t offset, bool walking) -> std::size_t {
-    if (offset < kHeaderBytes || offset > size || size - offset < kRecordHeadBytes) {
+    if (offset < kHeaderBytes || offset > end || end - offset < kRecordHeadBytes) {
       if (walking) return 0;
       throw bad(offset, "expected a record here, found the end of the file");
     }
@@ -266,17 +287,18 @@ void FrameLogReader::Index() {
     const auto fresh = Get<std::uint8_t>(r, kRecFresh);
     const auto phase = Get<std::uint8_t>(r, kRecPhase);
     const std::size_t expected = fresh ? static_cast<std::size_t>(width) * height : 0;
-    if (phase >= kFramePhaseCount || fresh > 1 || pixels != expected) {
+    if (phase >= kFramePhaseCount || fresh > 1 || pixels != expected || (fresh && expected == 0)) {
       if (walking) return 0;
       throw bad(offset, fmt::format("expected a record of phase < {}, fresh 0 or 1 and {} pixel "
                                     "bytes, found phase {}, fresh {} and {} bytes",
                                     kFramePhaseCount, expected, phase, fresh, pixels));
     }
     const std::size_t total = kRecordHeadBytes + Padded(pixels);
-    if (size - offset < total) {
+    if (end - offset < total) {
       if (walking) return 0;
-      throw bad(offset, fmt::format("expected a record of {} bytes, found {} to the end", total,
-                                    size - offset));
+      throw bad(offset, fmt::format("expected a record of {} bytes, found {} to the end of the "
+                                    "records",
+                                    total, end - offset));
     }
     return total;
   };
@@ -290,10 +312,14 @@ void FrameLogReader::Index() {
     }
     offsets_.resize(count);
     std::memcpy(offsets_.data(), b + index, count * sizeof(std::uint64_t));
-    for (std::uint64_t offset : offsets_) {
-      if (offset >= index)
-        throw bad(index, fmt::format("index points past the records: {}", offset));
-      check_record(offset, false);
+    std::uint64_t next = kHeaderBytes;  // records follow each other, in order
+    for (std::size_t i = 0; i < offsets_.size(); ++i) {
+      const std::uint64_t offset = offsets_[i];
+      if (offset < next) {
+        throw bad(index + 8 * i,
+                  fmt::format("expected record {} at byte {} or later, found {}", i, next, offset));
+      }
+      next = offset + check_record(offset, false);
     }
     complete_ = true;
   } else {

@@ -23,6 +23,38 @@ namespace fs = std::filesystem;
 
 namespace {
 
+/// The larger of `largest` and `d`, where NaN wins: a plugin that returned
+/// NaN differs from the recording, and must not read as "no difference".
+void KeepLargest(double* largest, double d) {
+  if (!(d <= *largest)) *largest = d;
+}
+
+/// Stops a started component when the replay leaves early (a plugin threw),
+/// as a run stops every component it started.
+class StopOnExit {
+ public:
+  explicit StopOnExit(Component* component) : component_(component) {}
+  StopOnExit(const StopOnExit&) = delete;
+  StopOnExit& operator=(const StopOnExit&) = delete;
+  ~StopOnExit() {
+    if (component_ == nullptr) return;
+    try {
+      component_->Stop();
+    } catch (...) {  // already failing: the first error is the one reported
+    }
+  }
+  void Watch(Component* component) { component_ = component; }
+  /// Stops it now, letting a failure of Stop propagate.
+  void Stop() {
+    Component* c = component_;
+    component_ = nullptr;
+    if (c != nullptr) c->Stop();
+  }
+
+ private:
+  Component* component_;
+};
+
 double MonotonicNow() {
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -36,6 +68,7 @@ std::pair<double, double> PanMean(const FrameLogReader& log, FramePhase phase, I
   RunContext ctx = context;
   ctx.seed = DeriveSeed(seed, ToString(phase));
   flow.Start(ctx);
+  StopOnExit stop(&flow);
   double sum_u = 0, sum_v = 0;
   int count = 0;
   bool have_frame = false;
@@ -51,7 +84,7 @@ std::pair<double, double> PanMean(const FrameLogReader& log, FramePhase phase, I
     sum_v += f.flow_y_px_per_s;
     ++count;
   }
-  flow.Stop();
+  stop.Stop();
   if (count == 0) {
     throw ConfigError(fmt::format(
         "the recorded run has no two frames of calibration pan '{}' (was it calibrated?)",
@@ -87,6 +120,20 @@ ReplayResult Replay(const ReplayOptions& options, PluginLoader& loader) {
                     log_path.string(), log.loop_period_s(), context.loop_period_s));
   }
   const auto seed = static_cast<std::uint64_t>(config.run.GetInt("seed"));
+  // The pans were taken at the recorded speeds and durations: a gain from
+  // them at other settings would be silently wrong.
+  {
+    const RunConfig recorded = LoadRunConfig(run / "config.yaml", {}, loader);
+    for (const char* key :
+         {"calibration_speed_mps", "calibration_yaw_rate_radps", "calibration_duration_s"}) {
+      if (config.run.GetDouble(key) != recorded.run.GetDouble(key)) {
+        throw ConfigError(fmt::format(
+            "{}: run.{}: the recorded pans were taken at {}; a replay cannot change it (found {})",
+            (run / "config.yaml").string(), key, recorded.run.GetDouble(key),
+            config.run.GetDouble(key)));
+      }
+    }
+  }
 
   ReplayResult result;
   result.flow_plugin = config.slots.at(IFlow::kSlot).plugin;
@@ -139,9 +186,12 @@ ReplayResult Replay(const ReplayOptions& options, PluginLoader& loader) {
   RunContext ctx = context;
   ctx.seed = DeriveSeed(seed, IFlow::kSlot);
   flow->Start(ctx);
+  StopOnExit stop_flow(flow.get());
+  StopOnExit stop_controller(nullptr);
   if (controller) {
     ctx.seed = DeriveSeed(seed, IController::kSlot);
     controller->Start(ctx);
+    stop_controller.Watch(controller.get());
   }
   FlowEstimate last_flow;
   double flow_wall = 0;
@@ -161,9 +211,10 @@ ReplayResult Replay(const ReplayOptions& options, PluginLoader& loader) {
       f.time_s = t;  // held, as the loop holds it
     }
     ++result.loop_frames;
-    result.max_flow_difference_px_per_s = std::max(
-        {result.max_flow_difference_px_per_s, std::abs(f.flow_x_px_per_s - r.flow.flow_x_px_per_s),
-         std::abs(f.flow_y_px_per_s - r.flow.flow_y_px_per_s)});
+    KeepLargest(&result.max_flow_difference_px_per_s,
+                std::abs(f.flow_x_px_per_s - r.flow.flow_x_px_per_s));
+    KeepLargest(&result.max_flow_difference_px_per_s,
+                std::abs(f.flow_y_px_per_s - r.flow.flow_y_px_per_s));
     row = {t,
            r.frame.fresh ? 1.0 : 0.0,
            r.flow.flow_x_px_per_s,
@@ -180,23 +231,28 @@ ReplayResult Replay(const ReplayOptions& options, PluginLoader& loader) {
       input.flow = f;
       input.attitude = r.attitude;
       const Command command = controller->Step(input);
-      result.max_thrust_difference_N =
-          std::max(result.max_thrust_difference_N, std::abs(command.thrust_N - r.command.thrust_N));
-      result.max_torque_difference_Nm = std::max(result.max_torque_difference_Nm,
-                                                 std::abs(command.torque_Nm - r.command.torque_Nm));
+      KeepLargest(&result.max_thrust_difference_N, std::abs(command.thrust_N - r.command.thrust_N));
+      KeepLargest(&result.max_torque_difference_Nm,
+                  std::abs(command.torque_Nm - r.command.torque_Nm));
       row.insert(row.end(),
                  {r.command.thrust_N, r.command.torque_Nm, command.thrust_N, command.torque_Nm});
     }
     series.Append(row.data());
   }
-  if (controller) controller->Stop();
-  flow->Stop();
+  stop_controller.Stop();
+  stop_flow.Stop();
   series.Finish();
   fs::rename(folder.staging() / detail::TimeSeriesWriter::kFinalName,
              folder.staging() / "replay.csv");
   result.flow_step_mean_s =
       result.fresh_frames > 0 ? flow_wall / static_cast<double>(result.fresh_frames) : 0.0;
 
+  // The configuration the replay used. Its output_dir is pointed into the
+  // replay's folder: rerunning it as a run must not replace the recorded run
+  // (and its frames) it came from.
+  config.run.Set("output_dir",
+                 (fs::absolute(result.output_dir) / "run").lexically_normal().string());
+  config.run.SetOrigin("output_dir", "beeloop replay (away from the source run)");
   WriteFileAtomically(folder.staging() / "config.yaml", ResolvedConfigYaml(config));
   detail::JsonWriter json;
   json.BeginObject();

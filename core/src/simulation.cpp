@@ -132,11 +132,10 @@ std::string Settling(const std::vector<double>& t_s, const std::vector<double>& 
   mean /= static_cast<double>(m);
   // Swings about the mean: a sign change counts once the deviation passes a
   // quarter of the threshold on the other side (noise around zero does not).
-  double amplitude = 0, first_half = 0, second_half = 0;
+  double first_half = 0, second_half = 0;
   int crossings = 0, sign = 0;
   for (std::size_t i = from; i < n; ++i) {
     const double d = v[i] - mean;
-    amplitude = std::max(amplitude, std::abs(d));
     (i - from < m / 2 ? first_half : second_half) += d * d;
     if (std::abs(d) >= 0.25 * threshold) {
       const int s = d > 0 ? 1 : -1;
@@ -146,8 +145,11 @@ std::string Settling(const std::vector<double>& t_s, const std::vector<double>& 
   }
   const double rms_first = std::sqrt(first_half / static_cast<double>(m / 2));
   const double rms_second = std::sqrt(second_half / static_cast<double>(m - m / 2));
-  // Three whole periods above the threshold that are not dying out.
-  if (amplitude > threshold && crossings >= 6 && rms_second >= 0.5 * rms_first) {
+  // Three whole periods, sustained above the threshold (the RMS of the whole
+  // window, times sqrt 2 as for a sine, so that one spike in noise is not
+  // one), and not dying out.
+  const double rms = std::sqrt((first_half + second_half) / static_cast<double>(m));
+  if (std::sqrt(2.0) * rms > threshold && crossings >= 6 && rms_second >= 0.5 * rms_first) {
     return "limit_cycle";
   }
   return settled;
@@ -390,10 +392,6 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   const Command command = controller_->Step(input);
   const StateEstimate estimate = controller_->Estimate();
   stamps[3] = MonotonicNow();
-  if (frames_) {
-    site_.slot = nullptr;
-    frames_->Append(FramePhase::kLoop, k, loop.frame, input.attitude, flow, command);
-  }
 
   // Commands due at this tick's first plant step take effect now, so the
   // record shows the command in force over the first step of the tick.
@@ -436,6 +434,12 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   }
   stamps[4] = MonotonicNow();
   timing.AddTick(stamps, real_time_ && stamps[4] > loop.wall_start_s + t + T);
+  // Recording the frame is the recorder's time, not a stage's: it shows as
+  // the next tick's lateness in real time, never in a stage's mean.
+  if (frames_) {
+    site_.slot = nullptr;
+    frames_->Append(FramePhase::kLoop, k, loop.frame, input.attitude, flow, command);
+  }
   return status;
 }
 

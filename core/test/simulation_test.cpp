@@ -230,6 +230,16 @@ TEST(SettlingTest, TellsASustainedOscillationFromADecayingOneAndFromNoise) {
   // An oscillation under the threshold is not one that matters.
   EXPECT_EQ(Settling(t, signal([&](double s) { return 0.05 * std::sin(2 * kPi * s); }), 0.1, 4.0),
             "converged");
+  // Noise well under the threshold with one spike above it: a converged run
+  // that was knocked once, not a cycle (sign changes galore, but no sustained swing).
+  std::uint64_t x = 12345;
+  auto noise = [&]() {  // uniform in [-1, 1), a fixed sequence
+    x = x * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(x >> 11) / 4503599627370496.0 - 1.0;
+  };
+  std::vector<double> knocked = signal([&](double) { return 0.04 * noise(); });
+  knocked[2500] = 0.15;
+  EXPECT_EQ(Settling(t, knocked, 0.1, 3.0), "converged");
   // A slow drift that never settles (one swing in the window) is not a cycle.
   EXPECT_EQ(Settling(t, signal([&](double s) { return 0.02 * s; }), 0.1, std::nan("")),
             "not_converged");

@@ -86,6 +86,7 @@ class FrameLogWriter {
   int width_ = 0;
   int height_ = 0;
   double loop_period_s_ = 0;
+  bool failed_ = false;  ///< a write failed: nothing more is written
 };
 
 /// Reads frames.bfl: the file is mapped and checked, and the records are

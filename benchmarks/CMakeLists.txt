@@ -17,3 +17,11 @@ if(TARGET beeloop_core AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/replay_benchmark.
   target_compile_options(replay_benchmark PRIVATE ${BEELOOP_WARNING_FLAGS})
   target_link_libraries(replay_benchmark PRIVATE beeloop::core fmt::fmt benchmark::benchmark)
 endif()
+if(TARGET beeloop_testing AND TARGET planar_body AND TARGET hover_controller
+   AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/loop_benchmark.cpp")
+  # The plant and controller stages per tick, through the bundled plugins.
+  add_executable(loop_benchmark loop_benchmark.cpp)
+  target_compile_options(loop_benchmark PRIVATE ${BEELOOP_WARNING_FLAGS})
+  target_link_libraries(loop_benchmark PRIVATE beeloop::testing benchmark::benchmark)
+  add_dependencies(loop_benchmark planar_body hover_controller)
+endif()

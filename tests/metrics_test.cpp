@@ -10,6 +10,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <sstream>
 #include <vector>
@@ -138,6 +139,36 @@ TEST_F(MetricsTest, MetadataRecordsTheWeightsAndTheConditioningNumpyFindsToo) {
   std::string rest;
   std::getline(lines >> std::ws, rest);
   EXPECT_EQ(rest, "lqr (6, 6) 2500000000000000");
+}
+
+TEST_F(MetricsTest, SweepMediansArePerPanelWithHingesAndCounts) {
+  // Seven points: a panel with five (one failed, one never converged) and
+  // one with two, whose figures are worked out by hand below.
+  const fs::path csv = dir_.path() / "summary.csv";
+  std::ofstream(csv) << "point,flow.plugin,sensor.resolution_px,status,max_abs_velocity_mps,"
+                        "convergence_time_s\n"
+                        "p0,lk,32,completed,0.1,4\n"
+                        "p1,lk,32,completed,0.3,nan\n"
+                        "p2,lk,32,completed,0.2,3\n"
+                        "p3,lk,32,completed,0.4,5\n"
+                        "p4,lk,32,hit_ground,9,nan\n"
+                        "p5,ii,32,completed,0.5,2\n"
+                        "p6,ii,32,completed,0.7,6\n";
+  const CommandResult r = beeloop::testing::RunCommand(
+      "python3", fmt::format("core/python/beeloop_sweep_medians.py '{}' --panels flow.plugin "
+                             "--by sensor.resolution_px",
+                             csv.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  // lk: max |X'| of 0.1 0.2 0.3 0.4 -> median 0.25, hinges 0.15 and 0.35.
+  EXPECT_THAT(r.output, HasSubstr("| lk | 0.250 [0.150, 0.350] (4); 1 not completed |"));
+  // lk: converged times 3 4 5 -> median 4, hinges (of 3 4 and 4 5) 3.5 and 4.5.
+  EXPECT_THAT(r.output,
+              HasSubstr("| lk | 4.00 [3.50, 4.50] (3); 1 not completed, 1 never converged |"));
+  EXPECT_THAT(r.output, HasSubstr("| ii | 0.600 [0.500, 0.700] (2) |"));
+  const CommandResult bad = beeloop::testing::RunCommand(
+      "python3",
+      fmt::format("core/python/beeloop_sweep_medians.py '{}' --panels nope --by x", csv.string()));
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
 }
 
 }  // namespace

@@ -4,11 +4,17 @@
 # wind model (panels) and shows one box per resolution, field of view and loop
 # rate. Run: build/release/bin/beeloop sweep configs/sweeps/table1.yaml
 # (docs/sweep.md: 38 minutes on 2 cores here, 256 px points the longest).
+#
+# With the paper's estimator: velocity = flow / G, G from the 1 m/s
+# calibration pans, and no de-rotation (the paper subtracts no rotational
+# flow). table1_derotated.yaml runs the same grid with beeloop's estimator,
+# which also subtracts the yaw flow H psi' (docs/control.md).
 base: ../hover.yaml
 set:
   run.duration_s: 120
   environment.wind_peak_mps: 3.0
   environment.wind_direction_deg: 0
+  controller.derotate_flow: false
 axes:
   flow.plugin: [lucas_kanade, image_interpolation]
   environment.wind: [impulse, step]

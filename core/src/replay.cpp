@@ -15,6 +15,7 @@
 #include "beeloop/core/run_folder.hpp"
 #include "beeloop/core/simulation.hpp"
 #include "json_writer.hpp"
+#include "pan_average.hpp"
 #include "timeseries_writer.hpp"
 
 namespace beeloop {
@@ -69,28 +70,19 @@ std::pair<double, double> PanMean(const FrameLogReader& log, FramePhase phase, I
   ctx.seed = DeriveSeed(seed, ToString(phase));
   flow.Start(ctx);
   StopOnExit stop(&flow);
-  double sum_u = 0, sum_v = 0;
-  int count = 0;
-  bool have_frame = false;
+  detail::PanAverage average;
   for (std::size_t i = 0; i < log.size(); ++i) {
     const FrameRecord r = log.Read(i);
     if (r.phase != phase || !r.frame.fresh) continue;
-    const FlowEstimate f = flow.Step(r.frame);
-    if (!have_frame) {
-      have_frame = true;  // the first frame has no predecessor
-      continue;
-    }
-    sum_u += f.flow_x_px_per_s;
-    sum_v += f.flow_y_px_per_s;
-    ++count;
+    average.Add(flow.Step(r.frame), r.frame.exposure_time_s);
   }
   stop.Stop();
-  if (count == 0) {
+  if (average.count() == 0) {
     throw ConfigError(fmt::format(
         "the recorded run has no two frames of calibration pan '{}' (was it calibrated?)",
         ToString(phase)));
   }
-  return {sum_u / count, sum_v / count};
+  return average.Mean();
 }
 
 }  // namespace

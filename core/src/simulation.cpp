@@ -17,6 +17,7 @@
 #include "beeloop/core/run_folder.hpp"
 #include "beeloop/core/version.hpp"
 #include "json_writer.hpp"
+#include "pan_average.hpp"
 #include "run_recorder.hpp"
 #include "timeseries_writer.hpp"
 
@@ -262,9 +263,7 @@ FlowGain Simulation::CalibrateFlowGain() {
     site_ = {IFlow::kSlot, name, -1, true};
     flow_->Start(ctx);
     site_.starting = false;
-    double sum_u = 0, sum_v = 0;
-    int count = 0;
-    bool have_frame = false;
+    detail::PanAverage average;
     pan_wall_start = MonotonicNow();
     for (int k = 0; k <= frames; ++k) {
       if (real_time_) SleepUntil(pan_wall_start + k * T);
@@ -280,21 +279,16 @@ FlowGain Simulation::CalibrateFlowGain() {
         if (frames_) frames_->Append(phase, k, frame, attitude, FlowEstimate{}, kNoCommand);
         continue;
       }
-      const bool first = !have_frame;
-      have_frame = true;
       site_.slot = IFlow::kSlot;
       FlowEstimate f = flow_->Step(frame);
       if (frames_) frames_->Append(phase, k, frame, attitude, f, kNoCommand);
-      if (first) continue;  // the first frame has no predecessor
-      sum_u += f.flow_x_px_per_s;
-      sum_v += f.flow_y_px_per_s;
-      ++count;
+      average.Add(f, frame.exposure_time_s);
     }
     flow_->Stop();
-    if (count == 0) {
+    if (average.count() == 0) {
       throw Error(fmt::format("calibration pan '{}': no two frames in a row arrived", name));
     }
-    return std::pair<double, double>(sum_u / count, sum_v / count);
+    return average.Mean();
   };
   const double c = std::cos(start.psi_rad), s = std::sin(start.psi_rad);
   FlowGain gain;

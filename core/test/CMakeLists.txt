@@ -36,6 +36,9 @@ add_dependencies(core_test beeloop_fixtures bad_abi_version bad_descriptor_size 
 beeloop_add_test(NAME json_writer_test SOURCES json_writer_test.cpp
                  DEPS beeloop::core fmt::fmt yaml-cpp)
 target_include_directories(json_writer_test PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
+# So is the calibration pan's average, shared by the loop and the replay.
+beeloop_add_test(NAME pan_average_test SOURCES pan_average_test.cpp DEPS beeloop::core)
+target_include_directories(pan_average_test PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
 
 # The image header reader, checked against what OpenCV's encoders write.
 beeloop_add_test(NAME image_header_test SOURCES image_header_test.cpp

@@ -26,23 +26,6 @@ using beeloop::testing::CommandResult;
 using beeloop::testing::ReadFile;
 using ::testing::HasSubstr;
 
-std::map<std::string, std::vector<double>> ReadCsv(const fs::path& path) {
-  std::istringstream in(ReadFile(path));
-  std::string line;
-  std::getline(in, line);
-  std::vector<std::string> names;
-  for (std::istringstream h(line); std::getline(h, line, ',');) names.push_back(line);
-  std::map<std::string, std::vector<double>> columns;
-  while (std::getline(in, line)) {
-    std::istringstream row(line);
-    std::string cell;
-    for (std::size_t c = 0; c < names.size() && std::getline(row, cell, ','); ++c) {
-      columns[names[c]].push_back(cell == "nan" ? std::nan("") : std::stod(cell));
-    }
-  }
-  return columns;
-}
-
 /// The number after `"key": ` in a JSON text (NaN for null).
 double Number(const std::string& json, const std::string& key) {
   const auto at = json.find("\"" + key + "\": ");
@@ -68,7 +51,7 @@ TEST_F(MetricsTest, ARunThatSaturatesSaysSoAndTheFiguresMatchItsTimeSeries) {
   const fs::path out = dir_.path() / "chatter";
   ASSERT_EQ(Run(out, "--set 'controller.lqr_r_diag=[665031,1e14]'").exit_code, 0);
   const std::string metrics = ReadFile(out / "metrics.json");
-  const auto series = ReadCsv(out / "timeseries.csv");
+  const auto series = beeloop::testing::ReadCsvColumns(out / "timeseries.csv");
   const auto& t = series.at("t_s");
   const auto& torque = series.at("cmd_torque_Nm");
   const auto& thrust = series.at("cmd_thrust_N");

@@ -32,24 +32,6 @@ using beeloop::testing::CommandResult;
 using beeloop::testing::ReadFile;
 using ::testing::HasSubstr;
 
-/// A CSV file as columns of numbers by header name.
-std::map<std::string, std::vector<double>> ReadCsv(const fs::path& path) {
-  std::istringstream in(ReadFile(path));
-  std::string line;
-  std::getline(in, line);
-  std::vector<std::string> names;
-  for (std::istringstream h(line); std::getline(h, line, ',');) names.push_back(line);
-  std::map<std::string, std::vector<double>> columns;
-  while (std::getline(in, line)) {
-    std::istringstream row(line);
-    std::string cell;
-    for (std::size_t c = 0; c < names.size() && std::getline(row, cell, ','); ++c) {
-      columns[names[c]].push_back(cell == "nan" ? std::nan("") : std::stod(cell));
-    }
-  }
-  return columns;
-}
-
 class ReplayTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -80,7 +62,7 @@ TEST_F(ReplayTest, TheLogHoldsEveryTickAndThePansWithWhatTheLoopRecorded) {
   const FrameLogReader log(run_ / "frames.bfl");
   EXPECT_TRUE(log.complete());
   EXPECT_EQ(log.loop_period_s(), 0.01);
-  const auto series = ReadCsv(run_ / "timeseries.csv");
+  const auto series = beeloop::testing::ReadCsvColumns(run_ / "timeseries.csv");
   std::size_t loop = 0, pans[4] = {0, 0, 0, 0};
   for (std::size_t i = 0; i < log.size(); ++i) {
     const beeloop::FrameRecord r = log.Read(i);
@@ -113,8 +95,8 @@ TEST_F(ReplayTest, ReplayingTheRunsOwnPluginsGivesBackItsFlowAndCommandsBitForBi
   EXPECT_THAT(json, HasSubstr("\"max_flow_difference_px_per_s\": 0,"));
   EXPECT_THAT(json, HasSubstr("\"max_thrust_difference_N\": 0,"));
   EXPECT_THAT(json, HasSubstr("\"max_torque_difference_Nm\": 0,"));
-  const auto replay = ReadCsv(out / "replay.csv");
-  const auto series = ReadCsv(run_ / "timeseries.csv");
+  const auto replay = beeloop::testing::ReadCsvColumns(out / "replay.csv");
+  const auto series = beeloop::testing::ReadCsvColumns(run_ / "timeseries.csv");
   EXPECT_EQ(replay.at("t_s"), series.at("t_s"));
   for (const char* column : {"flow_x_px_per_s", "flow_y_px_per_s", "flow_confidence",
                              "flow_valid_px", "cmd_thrust_N", "cmd_torque_Nm"}) {
@@ -142,8 +124,8 @@ TEST_F(ReplayTest, AnotherFlowPluginRunsOnTheSameFrames) {
       Beeloop(fmt::format("replay '{}' --set flow.plugin=image_interpolation", run_.string()));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const fs::path out = run_ / "replay-image_interpolation";
-  const auto replay = ReadCsv(out / "replay.csv");
-  const auto series = ReadCsv(run_ / "timeseries.csv");
+  const auto replay = beeloop::testing::ReadCsvColumns(out / "replay.csv");
+  const auto series = beeloop::testing::ReadCsvColumns(run_ / "timeseries.csv");
   ASSERT_EQ(replay.at("t_s"), series.at("t_s"));
   EXPECT_EQ(replay.at("recorded_flow_x_px_per_s"), series.at("flow_x_px_per_s"));
   // A different algorithm on the same pictures: close, not equal. During the

@@ -5,9 +5,13 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
+#include <map>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace beeloop::testing {
 
@@ -30,6 +34,28 @@ inline std::filesystem::path WriteFile(const std::filesystem::path& path, std::s
   out.close();
   if (!out) throw std::runtime_error("cannot write " + path.string());
   return path;
+}
+
+/// A CSV file with a header line (timeseries.csv, replay.csv, summary.csv)
+/// as columns of numbers by header name; "nan" reads as NaN. Throws as
+/// ReadFile does, and std::invalid_argument on a cell that is not a number.
+inline std::map<std::string, std::vector<double>> ReadCsvColumns(
+    const std::filesystem::path& path) {
+  std::istringstream in(ReadFile(path));
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> names;
+  for (std::istringstream header(line); std::getline(header, line, ',');) names.push_back(line);
+  std::map<std::string, std::vector<double>> columns;
+  while (std::getline(in, line)) {
+    std::istringstream row(line);
+    std::string cell;
+    for (std::size_t c = 0; c < names.size() && std::getline(row, cell, ','); ++c) {
+      columns[names[c]].push_back(cell == "nan" ? std::numeric_limits<double>::quiet_NaN()
+                                                : std::stod(cell));
+    }
+  }
+  return columns;
 }
 
 }  // namespace beeloop::testing

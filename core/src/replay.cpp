@@ -15,6 +15,7 @@
 #include "beeloop/core/run_folder.hpp"
 #include "beeloop/core/simulation.hpp"
 #include "json_writer.hpp"
+#include "monotonic_clock.hpp"
 #include "pan_average.hpp"
 #include "timeseries_writer.hpp"
 
@@ -55,12 +56,6 @@ class StopOnExit {
  private:
   Component* component_;
 };
-
-double MonotonicNow() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
 
 /// Mean flow of one recorded calibration pan through `flow`, as
 /// Simulation::CalibrateFlowGain averages it: every fresh frame after the first.
@@ -194,9 +189,9 @@ ReplayResult Replay(const ReplayOptions& options, PluginLoader& loader) {
     const double t = static_cast<double>(r.index) * context.loop_period_s;
     FlowEstimate f = last_flow;
     if (r.frame.fresh) {
-      const double w0 = MonotonicNow();
+      const double w0 = detail::MonotonicNow();
       f = flow->Step(r.frame);
-      flow_wall += MonotonicNow() - w0;
+      flow_wall += detail::MonotonicNow() - w0;
       last_flow = f;
       ++result.fresh_frames;
     } else {

@@ -17,6 +17,7 @@
 #include "beeloop/core/run_folder.hpp"
 #include "beeloop/core/version.hpp"
 #include "json_writer.hpp"
+#include "monotonic_clock.hpp"
 #include "pan_average.hpp"
 #include "run_recorder.hpp"
 #include "timeseries_writer.hpp"
@@ -30,12 +31,6 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 /// What frames.bfl records as the command of a calibration pan's frame.
 constexpr Command kNoCommand{kNaN, kNaN};
-
-double MonotonicNow() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
 
 /// Sleeps to an absolute CLOCK_MONOTONIC time; a signal that asks the run to
 /// end cuts the sleep short.
@@ -264,7 +259,7 @@ FlowGain Simulation::CalibrateFlowGain() {
     flow_->Start(ctx);
     site_.starting = false;
     detail::PanAverage average;
-    pan_wall_start = MonotonicNow();
+    pan_wall_start = detail::MonotonicNow();
     for (int k = 0; k <= frames; ++k) {
       if (real_time_) SleepUntil(pan_wall_start + k * T);
       if (InterruptSignal() != 0) throw Interrupted{};
@@ -350,21 +345,21 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   LoopState& loop = loop_;
   if (real_time_) {
     const double deadline = loop.wall_start_s + t;
-    double now = MonotonicNow();
+    double now = detail::MonotonicNow();
     if (now < deadline) {
       SleepUntil(deadline);
-      now = MonotonicNow();
+      now = detail::MonotonicNow();
     }
     timing.AddLateness(std::max(0.0, now - deadline));
   }
   double stamps[5];
-  stamps[0] = MonotonicNow();
+  stamps[0] = detail::MonotonicNow();
   site_.tick = k;
   site_.slot = IPlant::kSlot;
   const BodyState state = plant_->State();
   site_.slot = ISensor::kSlot;
   sensor_->Capture(t, plant_->SensorPose(), *environment_, &loop.frame);
-  stamps[1] = MonotonicNow();
+  stamps[1] = detail::MonotonicNow();
   FlowEstimate flow = loop.last_flow;
   if (loop.frame.fresh) {
     site_.slot = IFlow::kSlot;
@@ -376,7 +371,7 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
     flow.time_s = t;
     timing.AddHeldFrame();
   }
-  stamps[2] = MonotonicNow();
+  stamps[2] = detail::MonotonicNow();
   ControlInput input;
   input.time_s = t;
   input.period_s = T;
@@ -385,7 +380,7 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   site_.slot = IController::kSlot;
   const Command command = controller_->Step(input);
   const StateEstimate estimate = controller_->Estimate();
-  stamps[3] = MonotonicNow();
+  stamps[3] = detail::MonotonicNow();
 
   // Commands due at this tick's first plant step take effect now, so the
   // record shows the command in force over the first step of the tick.
@@ -426,7 +421,7 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
     // The plant asks for the wind at each stage of its integrator.
     status = plant_->Step(t + j * dt, dt, loop.applied, wind);
   }
-  stamps[4] = MonotonicNow();
+  stamps[4] = detail::MonotonicNow();
   timing.AddTick(stamps, real_time_ && stamps[4] > loop.wall_start_s + t + T);
   // Recording the frame is the recorder's time, not a stage's: it shows as
   // the next tick's lateness in real time, never in a stage's mean.
@@ -454,7 +449,7 @@ RunResult Simulation::Run(const Progress& progress) {
   PlantStatus status = PlantStatus::kOk;
   std::string failure;
   int interrupted_by = 0;
-  loop_.wall_start_s = MonotonicNow();
+  loop_.wall_start_s = detail::MonotonicNow();
 
   // Everything from the first Start on is inside the try: whatever throws,
   // every started component is stopped and what was recorded is written.
@@ -466,13 +461,13 @@ RunResult Simulation::Run(const Progress& progress) {
     StartComponents();
     recorder = BeginOutputs();
     loop_.initial = plant_->State();
-    loop_.wall_start_s = MonotonicNow();
+    loop_.wall_start_s = detail::MonotonicNow();
     double last_progress = loop_.wall_start_s;
     for (std::int64_t k = 0; k < ticks && status == PlantStatus::kOk; ++k) {
       // A signal ends the run at a tick boundary: every row so far is whole.
       if (InterruptSignal() != 0) throw Interrupted{};
       status = Tick(k, *recorder, timing);
-      const double now = MonotonicNow();
+      const double now = detail::MonotonicNow();
       if (progress && now - last_progress > 0.5) {
         last_progress = now;
         const double fraction = static_cast<double>(k + 1) / static_cast<double>(ticks);
@@ -484,7 +479,7 @@ RunResult Simulation::Run(const Progress& progress) {
   } catch (const std::exception& e) {
     failure = DescribeFailure(e.what());
   }
-  const double wall = MonotonicNow() - loop_.wall_start_s;
+  const double wall = detail::MonotonicNow() - loop_.wall_start_s;
   StopComponents(&failure);
   if (frames_) {
     try {

@@ -10,18 +10,13 @@
 #include <cstring>
 
 #include "beeloop/core/errors.hpp"
+#include "monotonic_clock.hpp"
 
 namespace beeloop::detail {
 
 namespace {
 
 constexpr std::size_t kFlushBytes = 64 * 1024;
-
-double WallSeconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
 
 }  // namespace
 
@@ -38,7 +33,7 @@ TimeSeriesWriter::TimeSeriesWriter(const std::filesystem::path& dir,
   if (fd_ < 0) throw Error(fmt::format("cannot create {}: {}", path, std::strerror(errno)));
   buffer_ = fmt::format("{}\n", fmt::join(columns, ","));
   buffer_.reserve(kFlushBytes + 4096);
-  last_flush_s_ = WallSeconds();
+  last_flush_s_ = MonotonicNow();
   Flush();
 }
 
@@ -62,7 +57,7 @@ void TimeSeriesWriter::Append(const double* values) {
   if (buffer_.size() >= kFlushBytes) {
     Flush();
   } else if (flush_every_s_ > 0 && (rows_ & 15) == 0) {
-    const double now = WallSeconds();
+    const double now = MonotonicNow();
     if (now - last_flush_s_ >= flush_every_s_) Flush();
   }
 }
@@ -81,7 +76,7 @@ void TimeSeriesWriter::Flush() {
     left -= static_cast<std::size_t>(n);
   }
   buffer_.clear();
-  last_flush_s_ = WallSeconds();
+  last_flush_s_ = MonotonicNow();
 }
 
 void TimeSeriesWriter::Finish() {

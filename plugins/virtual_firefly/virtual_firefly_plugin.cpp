@@ -100,6 +100,9 @@ class VirtualFireflyPlugin final : public beeloop::ISensor {
                  beeloop::SensorFrame* frame) override {
     environment.Render(DoCamera(), pose, &rgb_);
     model_->Process(rgb_, &frame->image);
+    // Square physical pixels: one focal length in input pixels, divided by each axis' binning.
+    frame->focal_x_px = model_->focal_length_px() / model_->config().bin_cols;
+    frame->focal_y_px = model_->focal_length_px() / model_->config().bin_rows;
   }
   std::vector<beeloop::MetadataEntry> DoMetadata() const override {
     return {{"lut", lut_path_, {}, 0, 0},

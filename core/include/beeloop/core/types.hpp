@@ -99,6 +99,12 @@ struct SensorFrame {
   /// corrupted on the link): `image` then still holds the last good frame and
   /// the scheduler holds the last flow instead of computing flow of a repeat.
   bool fresh = true;
+  /// Pinhole focal lengths of `image` along u and v, in its pixels (after any
+  /// binning): f = (size / 2) / tan(fov / 2) per axis. NaN when the sensor does
+  /// not know its optics. Flow plugins take the rotational field of a yaw from
+  /// them (docs/frames.md); with NaN they assume square pixels.
+  double focal_x_px = std::numeric_limits<double>::quiet_NaN();
+  double focal_y_px = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// One flow vector for the whole sensor, in image axes (u right, v down).
@@ -108,6 +114,13 @@ struct FlowEstimate {
   double flow_y_px_per_s = 0;
   double confidence = 0;  ///< in [0, 1]; 0 when the frame carried no usable texture
   int valid_pixels = 0;
+  /// The flow this estimate would hold per rad/s of yaw psi' (rotation about
+  /// the optical axis), from the same pixels and weights: the plugin's own
+  /// reduction applied to the rotational field psi' x r of each pixel. A
+  /// controller subtracts psi' times it to de-rotate per pixel before the mean
+  /// (docs/control.md). NaN when the plugin does not compute it.
+  double rotation_x_px_per_s_per_radps = std::numeric_limits<double>::quiet_NaN();
+  double rotation_y_px_per_s_per_radps = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// Optional per-pixel flow of the last Step (px/s, image axes), for

@@ -22,6 +22,7 @@ beeloop_add_test(NAME flow_test
     test/lucas_kanade_test.cpp
     test/lucas_kanade_opencv_test.cpp
     test/make_flow_algorithm_test.cpp
+    test/rotational_response_test.cpp
     test/synthetic_test.cpp
   DEPS beeloop::flow Eigen3::Eigen)
 if(TARGET flow_test)

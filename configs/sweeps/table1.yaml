@@ -14,7 +14,7 @@ set:
   run.duration_s: 120
   environment.wind_peak_mps: 3.0
   environment.wind_direction_deg: 0
-  controller.derotate_flow: false
+  controller.derotation: none
 axes:
   flow.plugin: [lucas_kanade, image_interpolation]
   environment.wind: [impulse, step]

@@ -6,14 +6,14 @@
 # (docs/sweep.md: 38 minutes on 2 cores here, 256 px points the longest).
 #
 # This file: the same grid with beeloop's estimator, which also subtracts the
-# flow of yaw, H psi', with H from a calibration turn (docs/control.md);
+# flow of yaw per pixel, psi' x r, before the mean (docs/control.md);
 # table1.yaml is the paper's estimator (no de-rotation).
 base: ../hover.yaml
 set:
   run.duration_s: 120
   environment.wind_peak_mps: 3.0
   environment.wind_direction_deg: 0
-  controller.derotate_flow: true
+  controller.derotation: per_pixel
 axes:
   flow.plugin: [lucas_kanade, image_interpolation]
   environment.wind: [impulse, step]

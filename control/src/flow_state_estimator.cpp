@@ -60,9 +60,30 @@ void FlowStateEstimator::Reset() {
 
 HoverState FlowStateEstimator::Update(double flow_u_px_per_s, double flow_v_px_per_s,
                                       double period_s, double psi_rad, double psidot_radps) {
+  return Advance(flow_u_px_per_s, flow_v_px_per_s, config_.rotation_u_px_per_rad,
+                 config_.rotation_v_px_per_rad, period_s, psi_rad, psidot_radps);
+}
+
+HoverState FlowStateEstimator::UpdateDerotated(double flow_u_px_per_s, double flow_v_px_per_s,
+                                               double rotation_u_px_per_rad,
+                                               double rotation_v_px_per_rad, double period_s,
+                                               double psi_rad, double psidot_radps) {
+  if (!std::isfinite(rotation_u_px_per_rad) || !std::isfinite(rotation_v_px_per_rad)) {
+    std::ostringstream message;
+    message << "FlowStateEstimator::UpdateDerotated: expected a finite rotational response, found ("
+            << rotation_u_px_per_rad << ", " << rotation_v_px_per_rad << ")";
+    throw std::invalid_argument(message.str());
+  }
+  return Advance(flow_u_px_per_s, flow_v_px_per_s, rotation_u_px_per_rad, rotation_v_px_per_rad,
+                 period_s, psi_rad, psidot_radps);
+}
+
+HoverState FlowStateEstimator::Advance(double flow_u_px_per_s, double flow_v_px_per_s,
+                                       double rotation_u_px_per_rad, double rotation_v_px_per_rad,
+                                       double period_s, double psi_rad, double psidot_radps) {
   if (!std::isfinite(period_s) || period_s <= 0.0) {
     std::ostringstream message;
-    message << "FlowStateEstimator::Update: expected a finite period_s > 0, found " << period_s;
+    message << "FlowStateEstimator: expected a finite period_s > 0, found " << period_s;
     throw std::invalid_argument(message.str());
   }
   // Draw both samples every update (even with zero std) so the sequence depends only on the
@@ -74,8 +95,8 @@ HoverState FlowStateEstimator::Update(double flow_u_px_per_s, double flow_v_px_p
                        config_.attitude_rate_noise_std_radps * n_rate;
   // Remove the flow that the measured yaw rate alone produces (zero gains: the paper's
   // estimator, which uses the flow as it is).
-  const double u = flow_u_px_per_s - config_.rotation_u_px_per_rad * estimate_(kPsiDot);
-  const double v = flow_v_px_per_s - config_.rotation_v_px_per_rad * estimate_(kPsiDot);
+  const double u = flow_u_px_per_s - rotation_u_px_per_rad * estimate_(kPsiDot);
+  const double v = flow_v_px_per_s - rotation_v_px_per_rad * estimate_(kPsiDot);
   estimate_(kXDot) = v / config_.gain_v_px_per_m;
   estimate_(kYDot) = u / config_.gain_u_px_per_m;
   estimate_(kX) += estimate_(kXDot) * period_s;

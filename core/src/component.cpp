@@ -168,6 +168,12 @@ FlowEstimate IFlow::Step(const SensorFrame& frame) {
     estimate.confidence = 0;
     estimate.valid_pixels = 0;
   }
+  if (!std::isfinite(estimate.rotation_x_px_per_s_per_radps) ||
+      !std::isfinite(estimate.rotation_y_px_per_s_per_radps) || estimate.confidence == 0) {
+    // A rotational response is both components or none, and none without a flow.
+    estimate.rotation_x_px_per_s_per_radps = std::numeric_limits<double>::quiet_NaN();
+    estimate.rotation_y_px_per_s_per_radps = std::numeric_limits<double>::quiet_NaN();
+  }
   estimate.time_s = frame.time_s;
   return estimate;
 }

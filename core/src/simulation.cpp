@@ -250,6 +250,9 @@ FlowGain Simulation::CalibrateFlowGain() {
   double pan_wall_start = 0;
   site_ = {ISensor::kSlot, "calibration_h", -1, false};
   if (real_time_) sensor_->Capture(0, start, *environment_, &frame);
+  double response_u = 0;
+  double response_v = 0;
+  int responses = 0;
   // Mean flow (u, v) per unit rate of a pan: translation (dir_x, dir_z) m/s or yaw rad/s.
   auto pan = [&](double dir_x, double dir_z, double yaw, FramePhase phase) {
     const char* name = ToString(phase);
@@ -278,6 +281,11 @@ FlowGain Simulation::CalibrateFlowGain() {
       FlowEstimate f = flow_->Step(frame);
       if (frames_) frames_->Append(phase, k, frame, attitude, f, kNoCommand);
       average.Add(f, frame.exposure_time_s);
+      if (phase == FramePhase::kCalibrationYaw && std::isfinite(f.rotation_x_px_per_s_per_radps)) {
+        response_u += f.rotation_x_px_per_s_per_radps;
+        response_v += f.rotation_y_px_per_s_per_radps;
+        ++responses;
+      }
     }
     flow_->Stop();
     if (average.count() == 0) {
@@ -295,6 +303,8 @@ FlowGain Simulation::CalibrateFlowGain() {
   const auto [ru, rv] = pan(0, 0, yaw_rate, FramePhase::kCalibrationYaw);
   gain.rotation_u_px_per_s_per_radps = ru / yaw_rate;
   gain.rotation_v_px_per_s_per_radps = rv / yaw_rate;
+  turn_response_u_ = responses > 0 ? response_u / responses : std::nan("");
+  turn_response_v_ = responses > 0 ? response_v / responses : std::nan("");
   return gain;
 }
 
@@ -705,6 +715,12 @@ void Simulation::FinishOutputs(const RunResult& result, detail::RunRecorder* rec
     meta.Key("rotation_u_px_per_s_per_radps").Number(g->rotation_u_px_per_s_per_radps);
     meta.Key("rotation_v_px_per_s_per_radps").Number(g->rotation_v_px_per_s_per_radps);
     meta.Key("source").String(calibrated_ ? "calibration pan" : "configuration");
+    if (calibrated_) {
+      // What the flow plugin predicts for the same turn from its pixels and
+      // the analytic field (per-pixel de-rotation); null when it has none.
+      meta.Key("turn_response_u_px_per_s_per_radps").Number(turn_response_u_);
+      meta.Key("turn_response_v_px_per_s_per_radps").Number(turn_response_v_);
+    }
     meta.EndObject();
   } else {
     meta.Null();

@@ -21,6 +21,11 @@ FlowResult Sanitised(FlowResult result) {
   }
   result.confidence = std::clamp(result.confidence, 0.0, 1.0);
   if (result.confidence == 0.0) return FlowResult{};
+  if (!std::isfinite(result.rotation_dx_px_per_rad) ||
+      !std::isfinite(result.rotation_dy_px_per_rad)) {
+    result.rotation_dx_px_per_rad = std::numeric_limits<double>::quiet_NaN();
+    result.rotation_dy_px_per_rad = std::numeric_limits<double>::quiet_NaN();
+  }
   return result;
 }
 
@@ -33,6 +38,15 @@ void DenseField::Reset(int new_width, int new_height) {
   u_px.assign(count, 0.0F);
   v_px.assign(count, 0.0F);
   valid.assign(count, 0);
+}
+
+void FlowAlgorithm::SetFocalRatio(double focal_x_over_focal_y) {
+  if (!std::isfinite(focal_x_over_focal_y) || focal_x_over_focal_y <= 0.0) {
+    throw std::invalid_argument(std::string(Name()) +
+                                ": expected a finite focal ratio > 0 (focal_x / focal_y), found " +
+                                std::to_string(focal_x_over_focal_y));
+  }
+  focal_ratio_ = focal_x_over_focal_y;
 }
 
 void FlowAlgorithm::CheckInputs(ImageView previous, ImageView current) const {

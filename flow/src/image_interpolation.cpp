@@ -40,6 +40,13 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
   std::int64_t bb = 0;
   std::int64_t ae = 0;
   std::int64_t be = 0;
+  // Coordinate-weighted sums for the rotational response (x- and y-weighted
+  // moments of the normal matrix): y-weighted ones per row, x-weighted ones per
+  // pixel in int64 (|A2 B2 x| reaches 2^24 a pixel at 256 px).
+  std::int64_t aa_y = 0;
+  std::int64_t ab_y = 0;
+  std::int64_t ab_x = 0;
+  std::int64_t bb_x = 0;
   for (int y = y0; y < y1; ++y) {
     const std::uint8_t* p = previous.row(y);
     const std::uint8_t* up = previous.row(y - s);
@@ -50,6 +57,8 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
     std::int32_t rbb = 0;
     std::int32_t rae = 0;
     std::int32_t rbe = 0;
+    std::int64_t rab_x = 0;
+    std::int64_t rbb_x = 0;
     for (int x = x0; x < x1; ++x) {
       // f1 = I1(x - s), f2 = I1(x + s), f3 = I1(y - s), f4 = I1(y + s).
       const std::int32_t a2 = static_cast<std::int32_t>(p[x - s]) - p[x + s];
@@ -60,7 +69,13 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
       rbb += b2 * b2;
       rae += a2 * e;
       rbe += b2 * e;
+      rab_x += static_cast<std::int64_t>(a2 * b2) * x;
+      rbb_x += static_cast<std::int64_t>(b2 * b2) * x;
     }
+    aa_y += static_cast<std::int64_t>(raa) * y;
+    ab_y += static_cast<std::int64_t>(rab) * y;
+    ab_x += rab_x;
+    bb_x += rbb_x;
     aa += raa;
     ab += rab;
     bb += rbb;
@@ -92,11 +107,24 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
   result.dy_px = 2.0 * s * cy;
   result.confidence = lambda_min / lambda_max;
   result.valid_pixels = static_cast<int>(count);
+  // Rotational response: the same solve applied to the residual E_rot =
+  // (A2 r_x + B2 r_y) / 2s that the rotational field r (RotationalField) would
+  // make, r_x = q (y - cy), r_y = -(x - cx) / q; dx = 2 s c_x cancels the 1/2s.
+  const auto field = RotationalField::For(previous.width, previous.height, focal_ratio());
+  const double q = field.focal_ratio;
+  const double rhs_a = q * (static_cast<double>(aa_y) - field.centre_y_px * daa) -
+                       (static_cast<double>(ab_x) - field.centre_x_px * dab) / q;
+  const double rhs_b = q * (static_cast<double>(ab_y) - field.centre_y_px * dab) -
+                       (static_cast<double>(bb_x) - field.centre_x_px * dbb) / q;
+  result.rotation_dx_px_per_rad = (dbb * rhs_a - dab * rhs_b) / det;
+  result.rotation_dy_px_per_rad = (daa * rhs_b - dab * rhs_a) / det;
   return result;
 }
 
 // Per pixel of the window: three differences and five multiply-adds (13);
 // per row five adds into the totals; the 2 x 2 solve at the end is constant.
+// The rotational response's two extra multiply-adds a pixel are not counted:
+// they serve per-pixel de-rotation, which a target without it leaves out.
 double ImageInterpolation::OperationsPerFrame(int width, int height) const {
   const int margin = options_.shift_px + options_.border_px;
   const double w = std::max(0, width - 2 * margin), h = std::max(0, height - 2 * margin);

@@ -361,6 +361,8 @@ LucasKanade::LevelSums LucasKanade::SolveLevel(const Level& level, float prior_u
   double total_u = 0.0;
   double total_v = 0.0;
   double total_valid = 0.0;
+  double total_x = 0.0;
+  double total_y = 0.0;
   for (int y = sy0; y < sy1; ++y) {
     if (y > sy0) {
       for (int k = 0; k < 5; ++k) {
@@ -382,24 +384,31 @@ LucasKanade::LevelSums LucasKanade::SolveLevel(const Level& level, float prior_u
     float acc_u[kLanes] = {};
     float acc_v[kLanes] = {};
     float acc_k[kLanes] = {};
+    float acc_kx[kLanes] = {};  // the valid pixels' column indices (exact in float below 2^24)
     int x = sx0;
     for (; x + kLanes <= sx1; x += kLanes) {
       for (int j = 0; j < kLanes; ++j) {
         acc_u[j] += ru[x + j];
         acc_v[j] += rv[x + j];
         acc_k[j] += rk[x + j];
+        acc_kx[j] += rk[x + j] * static_cast<float>(x + j);
       }
     }
     for (; x < sx1; ++x) {
       acc_u[0] += ru[x];
       acc_v[0] += rv[x];
       acc_k[0] += rk[x];
+      acc_kx[0] += rk[x] * static_cast<float>(x);
     }
+    double row_valid = 0.0;
     for (int j = 0; j < kLanes; ++j) {
       total_u += acc_u[j];
       total_v += acc_v[j];
-      total_valid += acc_k[j];
+      row_valid += acc_k[j];
+      total_x += acc_kx[j];
     }
+    total_valid += row_valid;
+    total_y += row_valid * y;
     if (write_field) {
       const std::ptrdiff_t o = static_cast<std::ptrdiff_t>(y) * w;
       float* fu = field->u_px.data() + o;
@@ -416,6 +425,8 @@ LucasKanade::LevelSums LucasKanade::SolveLevel(const Level& level, float prior_u
   sums.sum_u_px = total_u;
   sums.sum_v_px = total_v;
   sums.valid = static_cast<long long>(std::llround(total_valid));
+  sums.sum_x_px = total_x;
+  sums.sum_y_px = total_y;
   return sums;
 }
 
@@ -451,6 +462,14 @@ FlowResult LucasKanade::Run(ImageView previous, ImageView current, DenseField* f
   result.dy_px = v_px;
   result.valid_pixels = static_cast<int>(last.valid);
   result.confidence = static_cast<double>(last.valid) / static_cast<double>(last.candidates);
+  // The estimate is the mean of the final dense field (the prior is uniform),
+  // so its rotational response is the mean rotational field over the same
+  // valid pixels: the field is linear, so that is the field at their centroid.
+  const double count = static_cast<double>(last.valid);
+  const Level& finest = levels_.front();
+  const auto field_of_rotation = RotationalField::For(finest.width, finest.height, focal_ratio());
+  result.rotation_dx_px_per_rad = field_of_rotation.dx_px(0.0, last.sum_y_px / count);
+  result.rotation_dy_px_per_rad = field_of_rotation.dy_px(last.sum_x_px / count, 0.0);
   return result;
 }
 
@@ -460,7 +479,8 @@ FlowResult LucasKanade::Run(ImageView previous, ImageView current, DenseField* f
 // per level and iteration, over the level's pixels: SixTapRow 11, the
 // vertical warp with sum and difference 13, TensorProductsRow 9, the running
 // column sums 2 a product (10), the horizontal box 2r a product (10r),
-// SolveRow 16 (a square root and a divide among them), the reductions 3.
+// SolveRow 16 (a square root and a divide among them), the reductions 3 (the
+// rotational response's column sum, for per-pixel de-rotation only, is not counted).
 // Border effects (a few rows and columns) are ignored: an upper bound.
 double LucasKanade::OperationsPerFrame(int width, int height) const {
   const double r = options_.window_px / 2;

@@ -89,6 +89,8 @@ FlowResult LucasKanadeOpenCv::Run(ImageView previous, ImageView current, DenseFi
                            options_.pyramid_levels, criteria, 0, options_.min_eigenvalue);
   double sum_u = 0.0;
   double sum_v = 0.0;
+  double sum_x = 0.0;  // the kept points' coordinates, for the rotational response
+  double sum_y = 0.0;
   int kept = 0;
   for (std::size_t i = 0; i < impl.points.size(); ++i) {
     const double u = impl.tracked[i].x - impl.points[i].x;
@@ -98,6 +100,8 @@ FlowResult LucasKanadeOpenCv::Run(ImageView previous, ImageView current, DenseFi
     if (!ok) continue;
     sum_u += u;
     sum_v += v;
+    sum_x += impl.points[i].x;
+    sum_y += impl.points[i].y;
     ++kept;
     if (field != nullptr) {
       const auto index = static_cast<std::size_t>(impl.points[i].y) * field->width +
@@ -112,6 +116,10 @@ FlowResult LucasKanadeOpenCv::Run(ImageView previous, ImageView current, DenseFi
   result.dy_px = sum_v / kept;
   result.valid_pixels = kept;
   result.confidence = static_cast<double>(kept) / static_cast<double>(impl.points.size());
+  // The mean over the kept points of their rotational field (linear: the field at their centroid).
+  const auto rotation = RotationalField::For(previous.width, previous.height, focal_ratio());
+  result.rotation_dx_px_per_rad = rotation.dx_px(0.0, sum_y / kept);
+  result.rotation_dy_px_per_rad = rotation.dy_px(sum_x / kept, 0.0);
   return result;
 }
 

@@ -33,6 +33,9 @@ class FlowPlugin : public beeloop::IFlow {
       // (hardware), the nominal loop period otherwise.
       const double interval_s = frame.exposure_time_s - previous_exposure_s_;
       const double rate_hz = interval_s > 0 ? 1.0 / interval_s : 1.0 / context().loop_period_s;
+      // Square pixels unless the sensor says otherwise (the rotational response's field shape).
+      const double ratio = frame.focal_x_px / frame.focal_y_px;
+      algorithm_->SetFocalRatio(std::isfinite(ratio) && ratio > 0 ? ratio : 1.0);
       beeloop::flow::FlowResult r;
       if (keep_dense_) {
         r = algorithm_->ComputeDense(previous_.view(), frame.image.view(), &field_);
@@ -53,6 +56,9 @@ class FlowPlugin : public beeloop::IFlow {
       out.flow_y_px_per_s = r.dy_px * rate_hz;
       out.confidence = r.confidence;
       out.valid_pixels = r.valid_pixels;
+      // px per rad of turn between frames is px/s per rad/s of yaw rate.
+      out.rotation_x_px_per_s_per_radps = r.rotation_dx_px_per_rad;
+      out.rotation_y_px_per_s_per_radps = r.rotation_dy_px_per_rad;
     }
     previous_ = frame.image;  // same size each frame: a copy into existing storage
     previous_exposure_s_ = frame.exposure_time_s;

@@ -45,9 +45,12 @@ constexpr beeloop::ParamSpec kOwnParams[] = {
      nullptr, "Flow u per m/s along y_b (flow_gain: config)"},
     {"gain_v_px_per_s_per_mps", beeloop::ParamType::kDouble, "px/s per m/s", "32", kNaN, kNaN,
      nullptr, "Flow v per m/s along x_b (flow_gain: config)"},
-    {"derotate_flow", beeloop::ParamType::kBool, "", "true", kNaN, kNaN, nullptr,
-     "Subtract the flow of yaw alone (measured by the calibration turn) before reading velocity; "
-     "false = the paper's estimator"},
+    {"derotation", beeloop::ParamType::kString, "", "\"per_pixel\"", kNaN, kNaN,
+     "per_pixel|calibrated|none",
+     "Remove the flow of yaw before reading velocity. per_pixel: subtract psi' x r from each "
+     "pixel before the mean (the flow plugin's per-frame rotational response; the calibrated one "
+     "for a plugin that has none); calibrated: one gain from the calibration turn; none: the "
+     "paper's estimator"},
     {"attitude_noise_std_rad", beeloop::ParamType::kDouble, "rad", "0", 0, 10, nullptr,
      "Gaussian noise on the measured psi (0: ideal attitude source)"},
     {"attitude_rate_noise_std_radps", beeloop::ParamType::kDouble, "rad/s", "0", 0, 1000, nullptr,
@@ -133,7 +136,10 @@ class HoverControllerPlugin final : public beeloop::IController {
       }
     }
     calibrate_ = p.GetChoice<bool>("flow_gain", {{"calibrate", true}, {"config", false}});
-    derotate_ = p.GetBool("derotate_flow");
+    derotation_ = p.GetChoice<Derotation>("derotation", {{"per_pixel", Derotation::kPerPixel},
+                                                         {"calibrated", Derotation::kCalibrated},
+                                                         {"none", Derotation::kNone}});
+    derotate_ = derotation_ != Derotation::kNone;
     estimator_config_.rotation_u_px_per_rad = 0;
     estimator_config_.rotation_v_px_per_rad = 0;
     estimator_config_.gain_u_px_per_m = p.GetDouble("gain_u_px_per_s_per_mps");
@@ -170,10 +176,23 @@ class HoverControllerPlugin final : public beeloop::IController {
     c.seed = context().seed;
     estimator_.emplace(c);
     estimate_.setZero();
+    calibrated_fallback_ticks_ = 0;
   }
   beeloop::Command DoStep(const beeloop::ControlInput& in) override {
-    estimate_ = estimator_->Update(in.flow.flow_x_px_per_s, in.flow.flow_y_px_per_s, in.period_s,
-                                   in.attitude.psi_rad, in.attitude.psidot_radps);
+    const beeloop::FlowEstimate& f = in.flow;
+    const bool have_response = std::isfinite(f.rotation_x_px_per_s_per_radps);
+    if (derotation_ == Derotation::kPerPixel && have_response) {
+      estimate_ = estimator_->UpdateDerotated(f.flow_x_px_per_s, f.flow_y_px_per_s,
+                                              f.rotation_x_px_per_s_per_radps,
+                                              f.rotation_y_px_per_s_per_radps, in.period_s,
+                                              in.attitude.psi_rad, in.attitude.psidot_radps);
+    } else {
+      // A flow with confidence has a response unless its plugin computes none:
+      // those ticks fall back to the calibrated gain, and metadata counts them.
+      if (derotation_ == Derotation::kPerPixel && f.confidence > 0) ++calibrated_fallback_ticks_;
+      estimate_ = estimator_->Update(f.flow_x_px_per_s, f.flow_y_px_per_s, in.period_s,
+                                     in.attitude.psi_rad, in.attitude.psidot_radps);
+    }
     const auto u = controller_->Compute(estimate_);
     return {u.thrust_N, u.torque_Nm};
   }
@@ -211,7 +230,21 @@ class HoverControllerPlugin final : public beeloop::IController {
         {"achieved_poles_imag", "", poles(c.achieved_poles(), true), 1, 6},
         {"thrust_max_N", "", {c.thrust_max_N()}, 1, 1},
         {"eigenvector_condition", "", {EigenvectorCondition(c.A(), c.B(), c.K())}, 1, 1},
+        {"derotation",
+         derotation_ == Derotation::kPerPixel     ? "per_pixel"
+         : derotation_ == Derotation::kCalibrated ? "calibrated"
+                                                  : "none",
+         {},
+         0,
+         0},
     };
+    if (derotation_ == Derotation::kPerPixel) {
+      m.push_back({"derotation_calibrated_fallback_ticks",
+                   "",
+                   {static_cast<double>(calibrated_fallback_ticks_)},
+                   1,
+                   1});
+    }
     if (lqr_q_.size() > 0) {
       m.push_back({"design", "lqr", {}, 0, 0});
       m.push_back({"Q", "", Flatten(lqr_q_), 6, 6});
@@ -233,7 +266,10 @@ class HoverControllerPlugin final : public beeloop::IController {
   std::optional<beeloop::control::FlowStateEstimator> estimator_;
   beeloop::control::HoverState estimate_ = beeloop::control::HoverState::Zero();
   bool calibrate_ = true;
-  bool derotate_ = true;
+  enum class Derotation { kPerPixel, kCalibrated, kNone };
+  Derotation derotation_ = Derotation::kPerPixel;
+  bool derotate_ = true;  ///< the calibrated gain H is used (calibrated, and per_pixel's fallback)
+  long long calibrated_fallback_ticks_ = 0;
   beeloop::McuEnergyModel mcu_;
 };
 BEELOOP_REGISTER_CLASS(beeloop::IController, HoverControllerPlugin, "hover_controller",

@@ -53,6 +53,15 @@ class FlowStateEstimator final {
   HoverState Update(double flow_u_px_per_s, double flow_v_px_per_s, double period_s, double psi_rad,
                     double psidot_radps);
 
+  /// As Update, but de-rotates per pixel: with this frame's rotational response
+  /// (rotation_u, rotation_v) [px/s per rad/s], the flow the algorithm reads on
+  /// this frame's own pixels per rad/s of yaw (FlowEstimate), in place of the
+  /// configured rotation gains. flow - psidot_measured * response is the mean of
+  /// the per-pixel flow after subtracting each pixel's rotational field.
+  HoverState UpdateDerotated(double flow_u_px_per_s, double flow_v_px_per_s,
+                             double rotation_u_px_per_rad, double rotation_v_px_per_rad,
+                             double period_s, double psi_rad, double psidot_radps);
+
   /// Latest estimate (zero before the first Update).
   [[nodiscard]] const HoverState& estimate() const { return estimate_; }
   /// Zeroes the integrated positions and restarts the noise sequence from the seed.
@@ -60,6 +69,10 @@ class FlowStateEstimator final {
   [[nodiscard]] const FlowStateEstimatorConfig& config() const { return config_; }
 
  private:
+  HoverState Advance(double flow_u_px_per_s, double flow_v_px_per_s, double rotation_u_px_per_rad,
+                     double rotation_v_px_per_rad, double period_s, double psi_rad,
+                     double psidot_radps);
+
   FlowStateEstimatorConfig config_;
   std::mt19937_64 rng_;
   HoverState estimate_ = HoverState::Zero();

@@ -16,6 +16,7 @@
 #include <deque>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -163,6 +164,11 @@ class Simulation {
   std::int64_t latency_steps_ = 0;
   bool calibrated_ = false;
   FlowGain gain_;
+  /// Mean over the calibration turn's frames of the flow plugin's own
+  /// rotational response (FlowEstimate), beside the turn's measured flow per
+  /// rad/s in metadata; NaN when the plugin computes none.
+  double turn_response_u_ = std::numeric_limits<double>::quiet_NaN();
+  double turn_response_v_ = std::numeric_limits<double>::quiet_NaN();
 
   /// What the loop carries from one tick to the next.
   struct LoopState {

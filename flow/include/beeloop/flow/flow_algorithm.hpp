@@ -11,6 +11,7 @@
 /// dy_px = +d for content moving down.
 
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "beeloop/core/image.hpp"
@@ -27,6 +28,37 @@ struct FlowResult {
   double confidence = 0;
   /// Number of pixels (or tracked points) that contributed to the mean.
   int valid_pixels = 0;
+  /// Rotational response: the (dx_px, dy_px) this result would hold per radian
+  /// the camera turns about its optical axis between the frames, from the same
+  /// pixels and weights as the mean (px per rad). The rotational field of a
+  /// turn by +1 rad is RotationalField below; since every algorithm here reduces
+  /// the frame linearly, subtracting psi * (this) from the result is the same as
+  /// subtracting psi * (the field) from each pixel before the mean. NaN when the
+  /// algorithm does not compute it or the result is not valid.
+  double rotation_dx_px_per_rad = std::numeric_limits<double>::quiet_NaN();
+  double rotation_dy_px_per_rad = std::numeric_limits<double>::quiet_NaN();
+};
+
+/// Per-pixel flow of the camera turning by +1 rad about its optical axis
+/// (z_b, docs/frames.md): image content at pixel (x, y) moves by
+/// (ratio * (y - cy), -(x - cx) / ratio) px, where (cx, cy) is the image centre
+/// ((width - 1) / 2, (height - 1) / 2 in pixel indices) and ratio is
+/// focal_x / focal_y (1 for square pixels). Derivation in docs/control.md.
+struct RotationalField {
+  double centre_x_px = 0;
+  double centre_y_px = 0;
+  double focal_ratio = 1;  ///< focal_x / focal_y
+
+  /// The field of a width x height image.
+  static RotationalField For(int width, int height, double focal_ratio) {
+    return {0.5 * (width - 1), 0.5 * (height - 1), focal_ratio};
+  }
+  [[nodiscard]] double dx_px(double /*x_px*/, double y_px) const {
+    return focal_ratio * (y_px - centre_y_px);
+  }
+  [[nodiscard]] double dy_px(double x_px, double /*y_px*/) const {
+    return -(x_px - centre_x_px) / focal_ratio;
+  }
 };
 
 /// Per-pixel flow, row-major, same size as the input frames.
@@ -82,8 +114,16 @@ class FlowAlgorithm {
   /// Name as the factory and YAML spell it, e.g. "lucas_kanade".
   [[nodiscard]] virtual const char* Name() const = 0;
 
+  /// Pixel shape of the frames that follow, focal_x / focal_y of their pinhole
+  /// (1, the default, for square pixels): the shape of the rotational field
+  /// behind FlowResult's rotational response.
+  /// @throws std::invalid_argument unless finite and > 0.
+  void SetFocalRatio(double focal_x_over_focal_y);
+  [[nodiscard]] double focal_ratio() const { return focal_ratio_; }
+
  private:
   void CheckInputs(ImageView previous, ImageView current) const;
+  double focal_ratio_ = 1.0;
   virtual FlowResult DoCompute(ImageView previous, ImageView current) = 0;
   /// Only called when SupportsDense(); `field` is already Reset() to the frame size.
   virtual FlowResult DoComputeDense(ImageView previous, ImageView current, DenseField* field);

@@ -56,6 +56,8 @@ class LucasKanade final : public FlowAlgorithm {
     double sum_v_px = 0;
     long long valid = 0;
     long long candidates = 0;
+    double sum_x_px = 0;  ///< sums of the valid pixels' coordinates (the rotational response)
+    double sum_y_px = 0;
   };
 
   FlowResult DoCompute(ImageView previous, ImageView current) override;

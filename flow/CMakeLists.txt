@@ -22,8 +22,12 @@ beeloop_add_test(NAME flow_test
     test/lucas_kanade_test.cpp
     test/lucas_kanade_opencv_test.cpp
     test/make_flow_algorithm_test.cpp
+    test/natural_texture_accuracy_test.cpp
     test/synthetic_test.cpp
-  DEPS beeloop::flow Eigen3::Eigen)
+  DEPS beeloop::flow Eigen3::Eigen ${OpenCV_LIBS})
 if(TARGET flow_test)
   target_include_directories(flow_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/test)
+  # Photographic textures of the natural-texture accuracy suite (test/data/textures/README.md).
+  target_compile_definitions(flow_test PRIVATE
+    BEELOOP_FLOW_TEXTURE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/test/data/textures")
 endif()

@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include <tuple>
+#include <utility>
 
 namespace beeloop::flow {
 
@@ -23,18 +25,37 @@ ImageInterpolation::ImageInterpolation(const ImageInterpolationOptions& options)
         "ImageInterpolation: expected min_eigenvalue > 0 (levels/px)^2, found " +
         std::to_string(options.min_eigenvalue));
   }
+  if (options.iterations < 1 || options.iterations > 10) {
+    throw std::invalid_argument("ImageInterpolation: expected iterations in 1..10, found " +
+                                std::to_string(options.iterations));
+  }
 }
 
-FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) {
-  const int s = options_.shift_px;
-  const int margin = s + options_.border_px;
-  const int x0 = margin;
-  const int x1 = previous.width - margin;
-  const int y0 = margin;
-  const int y1 = previous.height - margin;
-  // Integer sums of the un-halved differences A2 = f1 - f2, B2 = f3 - f4 and
-  // E = I2 - I1: exact, and |A2 E| <= 255^2 so a row fits int32 for widths
-  // below 33000; rows are added in int64.
+namespace {
+
+// Normal-equation sums of one solve over the pixel rectangle [x0, x1) x [y0, y1),
+// in the un-halved differences A2 = f1 - f2, B2 = f3 - f4 and the residual E.
+struct NormalSums {
+  double aa = 0;
+  double ab = 0;
+  double bb = 0;
+  double ae = 0;
+  double be = 0;
+  int x0 = 0;
+  int x1 = 0;
+  int y0 = 0;
+  int y1 = 0;
+  [[nodiscard]] double count() const {
+    return std::max(0.0, static_cast<double>(x1 - x0)) *
+           std::max(0.0, static_cast<double>(y1 - y0));
+  }
+};
+
+// The classic one-shot sums against the raw current frame, E = I2 - I1. Integer
+// sums: exact, and |A2 E| <= 255^2 so a row fits int32 for widths below 33000;
+// rows are added in int64.
+NormalSums ClassicSums(ImageView previous, ImageView current, int s, int x0, int x1, int y0,
+                       int y1) {
   std::int64_t aa = 0;
   std::int64_t ab = 0;
   std::int64_t bb = 0;
@@ -67,40 +88,165 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
     ae += rae;
     be += rbe;
   }
+  return {static_cast<double>(aa),
+          static_cast<double>(ab),
+          static_cast<double>(bb),
+          static_cast<double>(ae),
+          static_cast<double>(be),
+          x0,
+          x1,
+          y0,
+          y1};
+}
+
+constexpr int kFirstTap = -2;  // Lanczos-3 taps -2 .. 3 around the source pixel
+constexpr int kTaps = 6;
+
+// Normalised Lanczos-3 weights for sampling at fraction t in [0, 1) past a
+// pixel (the kernel LucasKanade warps with, for the same reason: its phase error
+// stays below 0.01 px for periods >= 4 px, where bilinear reaches 0.05 px).
+void LanczosWeights(double t, float* weights) {
+  constexpr double kPi = 3.14159265358979323846;
+  auto sinc = [](double x) { return x == 0.0 ? 1.0 : std::sin(kPi * x) / (kPi * x); };
+  double w[kTaps];
+  double total = 0.0;
+  for (int j = 0; j < kTaps; ++j) {
+    const double x = t - (j + kFirstTap);
+    w[j] = sinc(x) * sinc(x / 3.0);
+    total += w[j];
+  }
+  for (int j = 0; j < kTaps; ++j) weights[j] = static_cast<float>(w[j] / total);
+}
+
+}  // namespace
+
+// Iteration 1 is Srinivasan's solve. Each further one samples I2 at p + d
+// (separable Lanczos-3), which undoes the estimate d so far, and solves the same
+// model for the residual shift: d += residual. The linearisation error of one
+// step (the gain below 1 at large shifts, above 1 for fine texture at small
+// ones) shrinks geometrically; the fixed point is I2(p + d) = I1(p).
+FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) {
+  const int s = options_.shift_px;
+  const int margin = s + options_.border_px;
+  const int width = previous.width;
+  const int height = previous.height;
   FlowResult result;
-  const double count = static_cast<double>(x1 - x0) * static_cast<double>(y1 - y0);
-  if (count <= 0.0) return result;
-  // Model: I2 = I1 + (dx / 2s) A2 + (dy / 2s) B2. Normal matrix of the halved
+  NormalSums sums =
+      ClassicSums(previous, current, s, margin, width - margin, margin, height - margin);
+  if (sums.count() <= 0.0) return result;
+  // Model: E = (dx / 2s) A2 + (dy / 2s) B2. Normal matrix of the halved
   // regressors A = A2 / 2s, per pixel, for the threshold and the confidence.
-  const double scale = 1.0 / (4.0 * s * s * count);
-  const double maa = static_cast<double>(aa) * scale;
-  const double mab = static_cast<double>(ab) * scale;
-  const double mbb = static_cast<double>(bb) * scale;
-  const double half_trace = 0.5 * (maa + mbb);
-  const double root = std::hypot(0.5 * (maa - mbb), mab);
-  const double lambda_min = half_trace - root;
-  const double lambda_max = half_trace + root;
+  auto eigenvalues = [s](const NormalSums& n) {
+    const double scale = 1.0 / (4.0 * s * s * n.count());
+    const double maa = n.aa * scale;
+    const double mab = n.ab * scale;
+    const double mbb = n.bb * scale;
+    const double half_trace = 0.5 * (maa + mbb);
+    const double root = std::hypot(0.5 * (maa - mbb), mab);
+    return std::pair{half_trace - root, half_trace + root};
+  };
+  // Solves [aa ab; ab bb] c = [ae; be] in doubles; the shift is 2 s c.
+  auto solve = [s](const NormalSums& n, double* dx, double* dy) {
+    const double det = n.aa * n.bb - n.ab * n.ab;
+    *dx = 2.0 * s * (n.bb * n.ae - n.ab * n.be) / det;
+    *dy = 2.0 * s * (n.aa * n.be - n.ab * n.ae) / det;
+  };
+  auto [lambda_min, lambda_max] = eigenvalues(sums);
   if (!(lambda_min >= options_.min_eigenvalue)) return result;
-  // Solve [aa ab; ab bb] c = [ae; be] exactly in doubles, then dx = 2 s c_x.
-  const double daa = static_cast<double>(aa);
-  const double dab = static_cast<double>(ab);
-  const double dbb = static_cast<double>(bb);
-  const double det = daa * dbb - dab * dab;
-  const double cx = (dbb * static_cast<double>(ae) - dab * static_cast<double>(be)) / det;
-  const double cy = (daa * static_cast<double>(be) - dab * static_cast<double>(ae)) / det;
-  result.dx_px = 2.0 * s * cx;
-  result.dy_px = 2.0 * s * cy;
+  double dx_px = 0.0;
+  double dy_px = 0.0;
+  solve(sums, &dx_px, &dy_px);
+
+  for (int it = 1; it < options_.iterations; ++it) {
+    // An estimate beyond a quarter of the frame leaves too little overlap to refine.
+    if (!(std::abs(dx_px) < 0.25 * width && std::abs(dy_px) < 0.25 * height)) break;
+    const int ix = static_cast<int>(std::floor(dx_px));
+    const int iy = static_cast<int>(std::floor(dy_px));
+    // Pixels whose taps p + (ix, iy) + (-2 .. 3) lie inside the frame, with the
+    // same border on both sides so that the region stays centred (a rotation
+    // about the centre then still averages to zero).
+    const int extent_x = std::max(-ix - kFirstTap, ix + kFirstTap + kTaps - 1);
+    const int extent_y = std::max(-iy - kFirstTap, iy + kFirstTap + kTaps - 1);
+    const int x0 = std::max(margin, extent_x);
+    const int x1 = std::min(width - margin, width - extent_x);
+    const int y0 = std::max(margin, extent_y);
+    const int y1 = std::min(height - margin, height - extent_y);
+    if (x1 <= x0 || y1 <= y0) break;
+    float wx[kTaps];
+    float wy[kTaps];
+    LanczosWeights(dx_px - ix, wx);
+    LanczosWeights(dy_px - iy, wy);
+    const int columns = x1 - x0;
+    // Horizontally interpolated source rows y0 + iy - 2 .. y1 + iy + 2.
+    const int first_row = y0 + iy + kFirstTap;
+    const int rows = (y1 - y0) + kTaps - 1;
+    horizontal_.resize(static_cast<std::size_t>(rows) * columns);
+    for (int r = 0; r < rows; ++r) {
+      const std::uint8_t* src = current.row(first_row + r) + x0 + ix + kFirstTap;
+      float* dst = horizontal_.data() + static_cast<std::ptrdiff_t>(r) * columns;
+      for (int x = 0; x < columns; ++x) {
+        dst[x] = wx[0] * src[x] + wx[1] * src[x + 1] + wx[2] * src[x + 2] + wx[3] * src[x + 3] +
+                 wx[4] * src[x + 4] + wx[5] * src[x + 5];
+      }
+    }
+    NormalSums next{0, 0, 0, 0, 0, x0, x1, y0, y1};
+    for (int y = y0; y < y1; ++y) {
+      const std::uint8_t* p = previous.row(y);
+      const std::uint8_t* up = previous.row(y - s);
+      const std::uint8_t* down = previous.row(y + s);
+      const float* h[kTaps];
+      for (int j = 0; j < kTaps; ++j) {
+        h[j] = horizontal_.data() + static_cast<std::ptrdiff_t>(y - y0 + j) * columns - x0;
+      }
+      float raa = 0.0F;
+      float rab = 0.0F;
+      float rbb = 0.0F;
+      float rae = 0.0F;
+      float rbe = 0.0F;
+      for (int x = x0; x < x1; ++x) {
+        const float warped = wy[0] * h[0][x] + wy[1] * h[1][x] + wy[2] * h[2][x] + wy[3] * h[3][x] +
+                             wy[4] * h[4][x] + wy[5] * h[5][x];
+        const auto a2 = static_cast<float>(static_cast<int>(p[x - s]) - p[x + s]);
+        const auto b2 = static_cast<float>(static_cast<int>(up[x]) - down[x]);
+        const float e = warped - static_cast<float>(p[x]);
+        raa += a2 * a2;
+        rab += a2 * b2;
+        rbb += b2 * b2;
+        rae += a2 * e;
+        rbe += b2 * e;
+      }
+      next.aa += raa;
+      next.ab += rab;
+      next.bb += rbb;
+      next.ae += rae;
+      next.be += rbe;
+    }
+    if (!(eigenvalues(next).first >= options_.min_eigenvalue)) break;
+    double rx = 0.0;
+    double ry = 0.0;
+    solve(next, &rx, &ry);
+    dx_px += rx;
+    dy_px += ry;
+    sums = next;
+  }
+  std::tie(lambda_min, lambda_max) = eigenvalues(sums);
+  result.dx_px = dx_px;
+  result.dy_px = dy_px;
   result.confidence = lambda_min / lambda_max;
-  result.valid_pixels = static_cast<int>(count);
+  result.valid_pixels = static_cast<int>(sums.count());
   return result;
 }
 
 // Per pixel of the window: three differences and five multiply-adds (13);
 // per row five adds into the totals; the 2 x 2 solve at the end is constant.
+// Each further iteration: the separable 6 + 6 tap warp (22), the difference
+// and the two regressors (3), five multiply-adds (10); the same per row and
+// solve. Its region is a few pixels smaller: an upper bound.
 double ImageInterpolation::OperationsPerFrame(int width, int height) const {
   const int margin = options_.shift_px + options_.border_px;
   const double w = std::max(0, width - 2 * margin), h = std::max(0, height - 2 * margin);
-  return 13.0 * w * h + 5.0 * h + 30.0;
+  return 13.0 * w * h + 5.0 * h + 30.0 +
+         (options_.iterations - 1) * (35.0 * w * h + 5.0 * h + 30.0);
 }
 
 }  // namespace beeloop::flow

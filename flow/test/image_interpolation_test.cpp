@@ -30,9 +30,13 @@ double ImageInterpolationBoundPx(double magnitude_px) {
 
 class ImageInterpolationSizeTest : public ::testing::TestWithParam<int> {};
 
-TEST_P(ImageInterpolationSizeTest, RecoversSmallShiftsAndDegradesAsDocumented) {
+// Srinivasan's one-shot solve (iterations: 1), whose linearisation error grows
+// with the shift.
+TEST_P(ImageInterpolationSizeTest, OneShotRecoversSmallShiftsAndDegradesAsDocumented) {
   const int size = GetParam();
-  ImageInterpolation ii;
+  ImageInterpolationOptions one_shot;
+  one_shot.iterations = 1;
+  ImageInterpolation ii(one_shot);
   double mean_error_at_half = 0.0;
   double mean_error_at_two = 0.0;
   for (const double magnitude : ShiftMagnitudesPx()) {
@@ -52,6 +56,21 @@ TEST_P(ImageInterpolationSizeTest, RecoversSmallShiftsAndDegradesAsDocumented) {
     }
   }
   EXPECT_GT(mean_error_at_two, 4.0 * mean_error_at_half);
+}
+
+// The default iterates the solve on the warped frame: 2 px within 0.05 px.
+TEST_P(ImageInterpolationSizeTest, IteratedRecoversShiftsUpToTwoPixels) {
+  const int size = GetParam();
+  ImageInterpolation ii;
+  for (const double magnitude : ShiftMagnitudesPx()) {
+    for (int direction = 0; direction < 8; ++direction) {
+      const auto shift = ShiftAt(magnitude, direction);
+      const auto pair = ShiftedPair(size, shift, 100 + direction);
+      const FlowResult r = ii.Compute(pair.previous.view(), pair.current.view());
+      EXPECT_LE(FlowErrorPx(r, shift), magnitude == 0.0 ? 1e-9 : 0.05)
+          << "size " << size << " shift (" << shift.dx_px << ", " << shift.dy_px << ")";
+    }
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Sizes, ImageInterpolationSizeTest, ::testing::Values(32, 64, 128, 256));
@@ -79,7 +98,9 @@ TEST(ImageInterpolationTest, MatchesAStraightforwardImplementationOfSrinivasan19
     }
   }
   const Eigen::Vector2d solution = regressors.colPivHouseholderQr().solve(target);
-  ImageInterpolation ii;
+  ImageInterpolationOptions one_shot;  // the paper's algorithm
+  one_shot.iterations = 1;
+  ImageInterpolation ii(one_shot);
   const FlowResult r = ii.Compute(pair.previous.view(), pair.current.view());
   EXPECT_NEAR(r.dx_px, solution(0), 1e-9);
   EXPECT_NEAR(r.dy_px, solution(1), 1e-9);
@@ -95,14 +116,22 @@ TEST(ImageInterpolationTest, RotationAboutCentreAveragesToZero) {
   const Image b = texture.Render(64, 64, 0.0, 0.0, 0.02);
   ImageInterpolation ii;
   const FlowResult r = ii.Compute(a.view(), b.view());
-  EXPECT_NEAR(r.dx_px, 0.0, 0.03);
-  EXPECT_NEAR(r.dy_px, 0.0, 0.03);
+  // II weights pixels by gradient energy, so the mean is the energy-weighted
+  // mean of the rotational field: zero only for evenly spread texture. The
+  // iterated default converges onto it (-0.031 px here, one-shot -0.02 px).
+  EXPECT_NEAR(r.dx_px, 0.0, 0.04);
+  EXPECT_NEAR(r.dy_px, 0.0, 0.04);
 }
 
-TEST(ImageInterpolationTest, LargerReferenceShiftExtendsTheRange) {
+// Of the one-shot solve. Iterated, s = 2 does not help (its regressor
+// vanishes for 4 px periods), so the default keeps s = 1.
+TEST(ImageInterpolationTest, LargerReferenceShiftExtendsTheOneShotRange) {
   ImageInterpolationOptions wide;
   wide.shift_px = 2;
-  ImageInterpolation classic;
+  wide.iterations = 1;
+  ImageInterpolationOptions one_shot;
+  one_shot.iterations = 1;
+  ImageInterpolation classic(one_shot);
   ImageInterpolation extended(wide);
   double classic_error = 0.0;
   double extended_error = 0.0;
@@ -137,14 +166,25 @@ TEST(ImageInterpolationTest, RejectsBadOptionsNamingTheField) {
   o.min_eigenvalue = -1.0;
   EXPECT_THAT([&] { ImageInterpolation{o}; },
               ThrowsMessage<std::invalid_argument>(HasSubstr("min_eigenvalue > 0")));
+  o = {};
+  o.iterations = 0;
+  EXPECT_THAT([&] { ImageInterpolation{o}; },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("iterations in 1..10, found 0")));
 }
 
 // Three differences and five multiply-adds a pixel inside the shift margin,
 // five adds a row, and the 2 x 2 solve (docs/cost-models.md).
 TEST(ImageInterpolationCost, OperationsAreThirteenAPixel) {
-  const ImageInterpolation ii(ImageInterpolationOptions{});
+  ImageInterpolationOptions one_shot;
+  one_shot.iterations = 1;
+  const ImageInterpolation ii(one_shot);
   EXPECT_EQ(ii.OperationsPerFrame(64, 64), 13.0 * 62 * 62 + 5 * 62 + 30);
+  // Each further iteration: the 6 + 6 tap warp (22), the difference and the
+  // regressors (3) and five multiply-adds (10) a pixel, five adds a row.
+  EXPECT_EQ(ImageInterpolation(ImageInterpolationOptions{}).OperationsPerFrame(64, 64),
+            13.0 * 62 * 62 + 5 * 62 + 30 + 2 * (35.0 * 62 * 62 + 5 * 62 + 30));
   ImageInterpolationOptions wide;
+  wide.iterations = 1;
   wide.shift_px = 2;
   wide.border_px = 3;
   EXPECT_EQ(ImageInterpolation(wide).OperationsPerFrame(64, 32), 13.0 * 54 * 22 + 5 * 22 + 30);

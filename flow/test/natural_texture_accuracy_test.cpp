@@ -9,7 +9,6 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -17,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "beeloop/flow/image_interpolation.hpp"
 #include "beeloop/flow/lucas_kanade_opencv.hpp"
 #include "beeloop/flow/make_flow_algorithm.hpp"
 #include "test_utilities/natural_textures.hpp"
@@ -30,12 +30,12 @@ using testing::TextureDirectory;
 
 constexpr int kSizes[] = {32, 64, 128};
 constexpr const char* kTextures[] = {"brick", "grass", "gravel", "camera"};
-constexpr const char* kPlugins[] = {"lucas_kanade", "image_interpolation", "lucas_kanade_opencv"};
+// The plugins, plus Srinivasan's one-shot II (iterations: 1) for comparison.
+constexpr const char* kPlugins[] = {"lucas_kanade", "image_interpolation", "lucas_kanade_opencv",
+                                    "image_interpolation_one_shot"};
 constexpr int kMarginPx = 32;  // around the frame, inside the mirrored patch
 constexpr int kShiftCases = 32;
 constexpr int kRotationCases = 8;
-
-double g_seconds[3] = {};
 
 // The plugins with their defaults, except that OpenCV tracks a grid of 32 x 32
 // points (every pixel at 32 px, every 4th at 128 px): the mean of 1024 tracks
@@ -47,6 +47,10 @@ std::vector<std::unique_ptr<FlowAlgorithm>> Algorithms(int size) {
       LucasKanadeOpenCvOptions options;
       options.grid_step_px = size / 32;
       algorithms.push_back(std::make_unique<LucasKanadeOpenCv>(options));
+    } else if (std::string(name) == "image_interpolation_one_shot") {
+      ImageInterpolationOptions options;
+      options.iterations = 1;
+      algorithms.push_back(std::make_unique<ImageInterpolation>(options));
     } else {
       algorithms.push_back(MakeFlowAlgorithm(name));
     }
@@ -91,6 +95,12 @@ struct Cell {
   std::vector<double> shift_errors_px;
   std::vector<double> rotation_errors_px;
   std::vector<double> gains;  // estimate along the true shift / its magnitude, 0.35..1.5 px
+  double along_px2 = 0;       // sum of estimate . true shift over those cases
+  double truth_px2 = 0;       // sum of |true shift|^2 over those cases
+  // Least-squares gain of the estimate on the true shift: the slope that the
+  // closed loop sees, unlike one case's ratio, which at 0.35 px turns a 0.02 px
+  // error into 6 %.
+  [[nodiscard]] double Slope() const { return along_px2 / truth_px2; }
 };
 
 // plugin -> texture -> size -> cell; computed once for all tests below.
@@ -120,19 +130,18 @@ const Results& SuiteResults() {
           const Image current = patches[static_cast<std::size_t>(c.patch)].Render(
               size, c.dx_px, c.dy_px, c.rotation_rad);
           for (std::size_t a = 0; a < algorithms.size(); ++a) {
-            const auto t0 = std::chrono::steady_clock::now();
             const FlowResult f = algorithms[a]->Compute(
                 previous[static_cast<std::size_t>(c.patch)].view(), current.view());
-            g_seconds[a] +=
-                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
             Cell& cell = r[kPlugins[a]][texture_name][size];
             const double error = std::hypot(f.dx_px - c.dx_px, f.dy_px - c.dy_px);
             if (c.rotation_rad == 0.0) {
               cell.shift_errors_px.push_back(error);
               const double magnitude = std::hypot(c.dx_px, c.dy_px);
               if (magnitude >= 0.35 && magnitude <= 1.5) {
-                cell.gains.push_back((f.dx_px * c.dx_px + f.dy_px * c.dy_px) /
-                                     (magnitude * magnitude));
+                const double along = f.dx_px * c.dx_px + f.dy_px * c.dy_px;
+                cell.gains.push_back(along / (magnitude * magnitude));
+                cell.along_px2 += along;
+                cell.truth_px2 += magnitude * magnitude;
               }
             } else {
               cell.rotation_errors_px.push_back(error);
@@ -146,32 +155,44 @@ const Results& SuiteResults() {
   return results;
 }
 
+// Shift cases of all textures at one size (4 x 32).
 std::vector<double> PooledShiftErrors(const std::string& plugin, int size) {
   std::vector<double> all;
   for (const auto& [texture, sizes] : SuiteResults().at(plugin)) {
     const Cell& cell = sizes.at(size);
     all.insert(all.end(), cell.shift_errors_px.begin(), cell.shift_errors_px.end());
-    all.insert(all.end(), cell.rotation_errors_px.begin(), cell.rotation_errors_px.end());
   }
   return all;
+}
+
+// The gain farthest from 1.
+double WorstGain(const std::vector<double>& gains) {
+  double worst = 1.0;
+  for (const double g : gains) {
+    if (std::abs(g - 1.0) > std::abs(worst - 1.0)) worst = g;
+  }
+  return worst;
 }
 
 TEST(NaturalTextureAccuracy, PrintsTheTable) {
   std::printf(
       "| plugin | texture | size px | shift median px | shift p90 px | rotation median px | "
-      "rotation p90 px | median gain 0.35-1.5 px |\n|---|---|---|---|---|---|---|---|\n");
+      "rotation p90 px | gain 0.35-1.5 px: median | worst "
+      "|\n|---|---|---|---|---|---|---|---|---|\n");
   for (const char* plugin : kPlugins) {
     for (const char* texture : kTextures) {
       for (const int size : kSizes) {
         const Cell& c = SuiteResults().at(plugin).at(texture).at(size);
-        std::printf("| %s | %s | %d | %.3f | %.3f | %.3f | %.3f | %.3f |\n", plugin, texture, size,
-                    Percentile(c.shift_errors_px, 0.5), Percentile(c.shift_errors_px, 0.9),
-                    Percentile(c.rotation_errors_px, 0.5), Percentile(c.rotation_errors_px, 0.9),
-                    Percentile(c.gains, 0.5));
+        std::printf("| %s | %s | %d | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f |\n", plugin,
+                    texture, size, Percentile(c.shift_errors_px, 0.5),
+                    Percentile(c.shift_errors_px, 0.9), Percentile(c.rotation_errors_px, 0.5),
+                    Percentile(c.rotation_errors_px, 0.9), c.Slope(), Percentile(c.gains, 0.5),
+                    WorstGain(c.gains));
       }
     }
   }
-  std::printf("\n| plugin | size px | all cases median px | p90 px |\n|---|---|---|---|\n");
+  std::printf(
+      "\n| plugin | size px | shifts, all textures: median px | p90 px |\n|---|---|---|---|\n");
   for (const char* plugin : kPlugins) {
     for (const int size : kSizes) {
       const auto all = PooledShiftErrors(plugin, size);
@@ -179,8 +200,45 @@ TEST(NaturalTextureAccuracy, PrintsTheTable) {
                   Percentile(all, 0.9));
     }
   }
-  std::printf("seconds: %.2f %.2f %.2f\n", g_seconds[0], g_seconds[1], g_seconds[2]);
   SUCCEED();
+}
+
+// Per size over all textures: one texture's 32 cases give a 90th percentile
+// that rests on three or four pairs, and a texture where every estimator
+// struggles (brick at 32 px: periodic mortar lines) would decide alone.
+TEST(NaturalTextureAccuracy, OurLucasKanadeTailIsNoWorseThanOpenCvs) {
+  for (const int size : kSizes) {
+    const double ours = Percentile(PooledShiftErrors("lucas_kanade", size), 0.9);
+    const double opencv = Percentile(PooledShiftErrors("lucas_kanade_opencv", size), 0.9);
+    EXPECT_LE(ours, opencv) << "size " << size << " px";
+    // And in absolute terms, so that both cannot drift together.
+    EXPECT_LE(ours, size <= 32 ? 0.08 : 0.03) << "size " << size << " px";
+  }
+}
+
+// Each texture and size: the least-squares gain of the estimate along the true
+// shift, over the shift cases of 0.35-1.5 px, within 5 % of 1.
+TEST(NaturalTextureAccuracy, ImageInterpolationGainIsWithinFivePercentOfOne) {
+  for (const char* texture : kTextures) {
+    for (const int size : kSizes) {
+      const Cell& c = SuiteResults().at("image_interpolation").at(texture).at(size);
+      ASSERT_FALSE(c.gains.empty());
+      EXPECT_NEAR(c.Slope(), 1.0, 0.05) << texture << " at " << size << " px";
+    }
+  }
+}
+
+// The suite can tell: Srinivasan's one-shot solve misses the 5 % somewhere.
+TEST(NaturalTextureAccuracy, OneShotImageInterpolationMissesTheGainBound) {
+  double worst = 1.0;
+  for (const char* texture : kTextures) {
+    for (const int size : kSizes) {
+      const double g =
+          SuiteResults().at("image_interpolation_one_shot").at(texture).at(size).Slope();
+      if (std::abs(g - 1.0) > std::abs(worst - 1.0)) worst = g;
+    }
+  }
+  EXPECT_GT(std::abs(worst - 1.0), 0.05);
 }
 
 }  // namespace

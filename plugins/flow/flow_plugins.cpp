@@ -203,6 +203,9 @@ constexpr beeloop::ParamSpec kInterpolationParamsOwn[] = {
      "Extra border left out on each side"},
     {"min_eigenvalue", beeloop::ParamType::kDouble, "(levels/px)^2", "0.05", 1e-9, kNaN, nullptr,
      "Below this the frame counts as textureless (confidence 0)"},
+    {"iterations", beeloop::ParamType::kInt, "", "3", 1, 10, nullptr,
+     "Solves; each after the first warps the current frame by the estimate and adds the "
+     "residual (1 = Srinivasan's one-shot algorithm; docs/flow-algorithms.md)"},
 };
 constexpr auto kInterpolationParams =
     beeloop::JoinParams(kInterpolationParamsOwn, beeloop::kMcuCostParams, beeloop::kMcuHostParams);
@@ -214,6 +217,7 @@ class ImageInterpolationPlugin final : public FlowPlugin {
     o.shift_px = Narrow<int>(p.GetInt("shift_px"));
     o.border_px = Narrow<int>(p.GetInt("border_px"));
     o.min_eigenvalue = p.GetDouble("min_eigenvalue");
+    o.iterations = Narrow<int>(p.GetInt("iterations"));
     algorithm_ = std::make_unique<beeloop::flow::ImageInterpolation>(o);
     ReadCostParams(p);
   }

@@ -3,6 +3,8 @@
 /// 401-415, 1994), the subpixel variant of the paper. Equations:
 /// docs/flow-algorithms.md.
 
+#include <vector>
+
 #include "beeloop/flow/flow_algorithm.hpp"
 
 namespace beeloop::flow {
@@ -19,6 +21,12 @@ struct ImageInterpolationOptions {
   /// (1/N) sum [A^2, AB; AB, B^2], A = (I1(x-s) - I1(x+s)) / (2 s) and B likewise
   /// along y, in (levels/px)^2; > 0. Below it the frame counts as textureless.
   double min_eigenvalue = 0.05;
+  /// Solves, 1..10. 1 is Srinivasan's one-shot algorithm, which reads natural
+  /// textures' shifts several per cent off (its linearisation); each further
+  /// solve samples the current frame at p + the estimate so far (Lanczos-3) and
+  /// adds the residual shift. 3 brings shifts up to 2 px within 0.05 px
+  /// (docs/flow-algorithms.md, "Accuracy on natural textures").
+  int iterations = 3;
 };
 
 /// One global 2x2 least-squares fit of I2 ~ I1 + dx A + dy B over the frame.
@@ -41,6 +49,7 @@ class ImageInterpolation final : public FlowAlgorithm {
   FlowResult DoCompute(ImageView previous, ImageView current) override;
 
   ImageInterpolationOptions options_;
+  std::vector<float> horizontal_;  // horizontally interpolated rows of the warp, reused
 };
 
 }  // namespace beeloop::flow

@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include <tuple>
+#include <utility>
 
 namespace beeloop::flow {
 
@@ -23,30 +25,42 @@ ImageInterpolation::ImageInterpolation(const ImageInterpolationOptions& options)
         "ImageInterpolation: expected min_eigenvalue > 0 (levels/px)^2, found " +
         std::to_string(options.min_eigenvalue));
   }
+  if (options.iterations < 1 || options.iterations > 10) {
+    throw std::invalid_argument("ImageInterpolation: expected iterations in 1..10, found " +
+                                std::to_string(options.iterations));
+  }
 }
 
-FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) {
-  const int s = options_.shift_px;
-  const int margin = s + options_.border_px;
-  const int x0 = margin;
-  const int x1 = previous.width - margin;
-  const int y0 = margin;
-  const int y1 = previous.height - margin;
-  // Integer sums of the un-halved differences A2 = f1 - f2, B2 = f3 - f4 and
-  // E = I2 - I1: exact, and |A2 E| <= 255^2 so a row fits int32 for widths
-  // below 33000; rows are added in int64.
+namespace {
+
+// Normal-equation sums of one solve over the pixel rectangle [x0, x1) x [y0, y1),
+// in the un-halved differences A2 = f1 - f2, B2 = f3 - f4 and the residual E.
+struct NormalSums {
+  double aa = 0;
+  double ab = 0;
+  double bb = 0;
+  double ae = 0;
+  double be = 0;
+  int x0 = 0;
+  int x1 = 0;
+  int y0 = 0;
+  int y1 = 0;
+  [[nodiscard]] double count() const {
+    return std::max(0.0, static_cast<double>(x1 - x0)) *
+           std::max(0.0, static_cast<double>(y1 - y0));
+  }
+};
+
+// The classic one-shot sums against the raw current frame, E = I2 - I1. Integer
+// sums: exact, and |A2 E| <= 255^2 so a row fits int32 for widths below 33000;
+// rows are added in int64.
+NormalSums ClassicSums(ImageView previous, ImageView current, int s, int x0, int x1, int y0,
+                       int y1) {
   std::int64_t aa = 0;
   std::int64_t ab = 0;
   std::int64_t bb = 0;
   std::int64_t ae = 0;
   std::int64_t be = 0;
-  // Coordinate-weighted sums for the rotational response (x- and y-weighted
-  // moments of the normal matrix): y-weighted ones per row, x-weighted ones per
-  // pixel in int64 (|A2 B2 x| reaches 2^24 a pixel at 256 px).
-  std::int64_t aa_y = 0;
-  std::int64_t ab_y = 0;
-  std::int64_t ab_x = 0;
-  std::int64_t bb_x = 0;
   for (int y = y0; y < y1; ++y) {
     const std::uint8_t* p = previous.row(y);
     const std::uint8_t* up = previous.row(y - s);
@@ -57,8 +71,6 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
     std::int32_t rbb = 0;
     std::int32_t rae = 0;
     std::int32_t rbe = 0;
-    std::int64_t rab_x = 0;
-    std::int64_t rbb_x = 0;
     for (int x = x0; x < x1; ++x) {
       // f1 = I1(x - s), f2 = I1(x + s), f3 = I1(y - s), f4 = I1(y + s).
       const std::int32_t a2 = static_cast<std::int32_t>(p[x - s]) - p[x + s];
@@ -69,66 +81,224 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
       rbb += b2 * b2;
       rae += a2 * e;
       rbe += b2 * e;
-      rab_x += static_cast<std::int64_t>(a2 * b2) * x;
-      rbb_x += static_cast<std::int64_t>(b2 * b2) * x;
     }
-    aa_y += static_cast<std::int64_t>(raa) * y;
-    ab_y += static_cast<std::int64_t>(rab) * y;
-    ab_x += rab_x;
-    bb_x += rbb_x;
     aa += raa;
     ab += rab;
     bb += rbb;
     ae += rae;
     be += rbe;
   }
+  return {static_cast<double>(aa),
+          static_cast<double>(ab),
+          static_cast<double>(bb),
+          static_cast<double>(ae),
+          static_cast<double>(be),
+          x0,
+          x1,
+          y0,
+          y1};
+}
+
+constexpr int kFirstTap = -2;  // Lanczos-3 taps -2 .. 3 around the source pixel
+constexpr int kTaps = 6;
+
+// Normalised Lanczos-3 weights for sampling at fraction t in [0, 1) past a
+// pixel (the kernel LucasKanade warps with, for the same reason: its phase error
+// stays below 0.01 px for periods >= 4 px, where bilinear reaches 0.05 px).
+void LanczosWeights(double t, float* weights) {
+  constexpr double kPi = 3.14159265358979323846;
+  auto sinc = [](double x) { return x == 0.0 ? 1.0 : std::sin(kPi * x) / (kPi * x); };
+  double w[kTaps];
+  double total = 0.0;
+  for (int j = 0; j < kTaps; ++j) {
+    const double x = t - (j + kFirstTap);
+    w[j] = sinc(x) * sinc(x / 3.0);
+    total += w[j];
+  }
+  for (int j = 0; j < kTaps; ++j) weights[j] = static_cast<float>(w[j] / total);
+}
+
+// Coordinate-weighted moments of the regressors over the sums' rectangle, for
+// the rotational response: sum A2^2 y, A2 B2 y, A2 B2 x, B2^2 x (int64: |A2 B2 x|
+// reaches 2^24 a pixel at 256 px).
+struct RotationMoments {
+  double aa_y = 0;
+  double ab_y = 0;
+  double ab_x = 0;
+  double bb_x = 0;
+};
+
+RotationMoments MomentsOf(ImageView previous, int s, const NormalSums& region) {
+  std::int64_t aa_y = 0;
+  std::int64_t ab_y = 0;
+  std::int64_t ab_x = 0;
+  std::int64_t bb_x = 0;
+  for (int y = region.y0; y < region.y1; ++y) {
+    const std::uint8_t* p = previous.row(y);
+    const std::uint8_t* up = previous.row(y - s);
+    const std::uint8_t* down = previous.row(y + s);
+    std::int64_t raa = 0;
+    std::int64_t rab = 0;
+    for (int x = region.x0; x < region.x1; ++x) {
+      const std::int32_t a2 = static_cast<std::int32_t>(p[x - s]) - p[x + s];
+      const std::int32_t b2 = static_cast<std::int32_t>(up[x]) - down[x];
+      raa += a2 * a2;
+      rab += a2 * b2;
+      ab_x += static_cast<std::int64_t>(a2 * b2) * x;
+      bb_x += static_cast<std::int64_t>(b2 * b2) * x;
+    }
+    aa_y += raa * y;
+    ab_y += rab * y;
+  }
+  return {static_cast<double>(aa_y), static_cast<double>(ab_y), static_cast<double>(ab_x),
+          static_cast<double>(bb_x)};
+}
+
+}  // namespace
+
+// Iteration 1 is Srinivasan's solve. Each further one samples I2 at p + d
+// (separable Lanczos-3), which undoes the estimate d so far, and solves the same
+// model for the residual shift: d += residual. The linearisation error of one
+// step (the gain below 1 at large shifts, above 1 for fine texture at small
+// ones) shrinks geometrically; the fixed point is I2(p + d) = I1(p).
+FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) {
+  const int s = options_.shift_px;
+  const int margin = s + options_.border_px;
+  const int width = previous.width;
+  const int height = previous.height;
   FlowResult result;
-  const double count = static_cast<double>(x1 - x0) * static_cast<double>(y1 - y0);
-  if (count <= 0.0) return result;
-  // Model: I2 = I1 + (dx / 2s) A2 + (dy / 2s) B2. Normal matrix of the halved
+  NormalSums sums =
+      ClassicSums(previous, current, s, margin, width - margin, margin, height - margin);
+  if (sums.count() <= 0.0) return result;
+  // Model: E = (dx / 2s) A2 + (dy / 2s) B2. Normal matrix of the halved
   // regressors A = A2 / 2s, per pixel, for the threshold and the confidence.
-  const double scale = 1.0 / (4.0 * s * s * count);
-  const double maa = static_cast<double>(aa) * scale;
-  const double mab = static_cast<double>(ab) * scale;
-  const double mbb = static_cast<double>(bb) * scale;
-  const double half_trace = 0.5 * (maa + mbb);
-  const double root = std::hypot(0.5 * (maa - mbb), mab);
-  const double lambda_min = half_trace - root;
-  const double lambda_max = half_trace + root;
+  auto eigenvalues = [s](const NormalSums& n) {
+    const double scale = 1.0 / (4.0 * s * s * n.count());
+    const double maa = n.aa * scale;
+    const double mab = n.ab * scale;
+    const double mbb = n.bb * scale;
+    const double half_trace = 0.5 * (maa + mbb);
+    const double root = std::hypot(0.5 * (maa - mbb), mab);
+    return std::pair{half_trace - root, half_trace + root};
+  };
+  // Solves [aa ab; ab bb] c = [ae; be] in doubles; the shift is 2 s c.
+  auto solve = [s](const NormalSums& n, double* dx, double* dy) {
+    const double det = n.aa * n.bb - n.ab * n.ab;
+    *dx = 2.0 * s * (n.bb * n.ae - n.ab * n.be) / det;
+    *dy = 2.0 * s * (n.aa * n.be - n.ab * n.ae) / det;
+  };
+  auto [lambda_min, lambda_max] = eigenvalues(sums);
   if (!(lambda_min >= options_.min_eigenvalue)) return result;
-  // Solve [aa ab; ab bb] c = [ae; be] exactly in doubles, then dx = 2 s c_x.
-  const double daa = static_cast<double>(aa);
-  const double dab = static_cast<double>(ab);
-  const double dbb = static_cast<double>(bb);
-  const double det = daa * dbb - dab * dab;
-  const double cx = (dbb * static_cast<double>(ae) - dab * static_cast<double>(be)) / det;
-  const double cy = (daa * static_cast<double>(be) - dab * static_cast<double>(ae)) / det;
-  result.dx_px = 2.0 * s * cx;
-  result.dy_px = 2.0 * s * cy;
+  double dx_px = 0.0;
+  double dy_px = 0.0;
+  solve(sums, &dx_px, &dy_px);
+
+  for (int it = 1; it < options_.iterations; ++it) {
+    // An estimate beyond a quarter of the frame leaves too little overlap to refine.
+    if (!(std::abs(dx_px) < 0.25 * width && std::abs(dy_px) < 0.25 * height)) break;
+    const int ix = static_cast<int>(std::floor(dx_px));
+    const int iy = static_cast<int>(std::floor(dy_px));
+    // Pixels whose taps p + (ix, iy) + (-2 .. 3) lie inside the frame, with the
+    // same border on both sides so that the region stays centred (a rotation
+    // about the centre then still averages to zero).
+    const int extent_x = std::max(-ix - kFirstTap, ix + kFirstTap + kTaps - 1);
+    const int extent_y = std::max(-iy - kFirstTap, iy + kFirstTap + kTaps - 1);
+    const int x0 = std::max(margin, extent_x);
+    const int x1 = std::min(width - margin, width - extent_x);
+    const int y0 = std::max(margin, extent_y);
+    const int y1 = std::min(height - margin, height - extent_y);
+    if (x1 <= x0 || y1 <= y0) break;
+    float wx[kTaps];
+    float wy[kTaps];
+    LanczosWeights(dx_px - ix, wx);
+    LanczosWeights(dy_px - iy, wy);
+    const int columns = x1 - x0;
+    // Horizontally interpolated source rows y0 + iy - 2 .. y1 + iy + 2.
+    const int first_row = y0 + iy + kFirstTap;
+    const int rows = (y1 - y0) + kTaps - 1;
+    horizontal_.resize(static_cast<std::size_t>(rows) * columns);
+    for (int r = 0; r < rows; ++r) {
+      const std::uint8_t* src = current.row(first_row + r) + x0 + ix + kFirstTap;
+      float* dst = horizontal_.data() + static_cast<std::ptrdiff_t>(r) * columns;
+      for (int x = 0; x < columns; ++x) {
+        dst[x] = wx[0] * src[x] + wx[1] * src[x + 1] + wx[2] * src[x + 2] + wx[3] * src[x + 3] +
+                 wx[4] * src[x + 4] + wx[5] * src[x + 5];
+      }
+    }
+    NormalSums next{0, 0, 0, 0, 0, x0, x1, y0, y1};
+    for (int y = y0; y < y1; ++y) {
+      const std::uint8_t* p = previous.row(y);
+      const std::uint8_t* up = previous.row(y - s);
+      const std::uint8_t* down = previous.row(y + s);
+      const float* h[kTaps];
+      for (int j = 0; j < kTaps; ++j) {
+        h[j] = horizontal_.data() + static_cast<std::ptrdiff_t>(y - y0 + j) * columns - x0;
+      }
+      float raa = 0.0F;
+      float rab = 0.0F;
+      float rbb = 0.0F;
+      float rae = 0.0F;
+      float rbe = 0.0F;
+      for (int x = x0; x < x1; ++x) {
+        const float warped = wy[0] * h[0][x] + wy[1] * h[1][x] + wy[2] * h[2][x] + wy[3] * h[3][x] +
+                             wy[4] * h[4][x] + wy[5] * h[5][x];
+        const auto a2 = static_cast<float>(static_cast<int>(p[x - s]) - p[x + s]);
+        const auto b2 = static_cast<float>(static_cast<int>(up[x]) - down[x]);
+        const float e = warped - static_cast<float>(p[x]);
+        raa += a2 * a2;
+        rab += a2 * b2;
+        rbb += b2 * b2;
+        rae += a2 * e;
+        rbe += b2 * e;
+      }
+      next.aa += raa;
+      next.ab += rab;
+      next.bb += rbb;
+      next.ae += rae;
+      next.be += rbe;
+    }
+    if (!(eigenvalues(next).first >= options_.min_eigenvalue)) break;
+    double rx = 0.0;
+    double ry = 0.0;
+    solve(next, &rx, &ry);
+    dx_px += rx;
+    dy_px += ry;
+    sums = next;
+  }
+  std::tie(lambda_min, lambda_max) = eigenvalues(sums);
+  result.dx_px = dx_px;
+  result.dy_px = dy_px;
   result.confidence = lambda_min / lambda_max;
-  result.valid_pixels = static_cast<int>(count);
-  // Rotational response: the same solve applied to the residual E_rot =
-  // (A2 r_x + B2 r_y) / 2s that the rotational field r (RotationalField) would
-  // make, r_x = q (y - cy), r_y = -(x - cx) / q; dx = 2 s c_x cancels the 1/2s.
-  const auto field = RotationalField::For(previous.width, previous.height, focal_ratio());
+  result.valid_pixels = static_cast<int>(sums.count());
+  // Rotational response: the last solve applied to the residual E_rot =
+  // (A2 r_x + B2 r_y) / 2s that the rotational field r (RotationalField) makes
+  // over the last solve's pixels, r_x = q (y - cy), r_y = -(x - cx) / q; the
+  // shift 2 s c cancels the 1 / 2s. The regressors come from the previous
+  // frame alone, so every iteration's normal matrix is this one's region's.
+  const RotationMoments m = MomentsOf(previous, s, sums);
+  const auto field = RotationalField::For(width, height, focal_ratio());
   const double q = field.focal_ratio;
-  const double rhs_a = q * (static_cast<double>(aa_y) - field.centre_y_px * daa) -
-                       (static_cast<double>(ab_x) - field.centre_x_px * dab) / q;
-  const double rhs_b = q * (static_cast<double>(ab_y) - field.centre_y_px * dab) -
-                       (static_cast<double>(bb_x) - field.centre_x_px * dbb) / q;
-  result.rotation_dx_px_per_rad = (dbb * rhs_a - dab * rhs_b) / det;
-  result.rotation_dy_px_per_rad = (daa * rhs_b - dab * rhs_a) / det;
+  const double rhs_a =
+      q * (m.aa_y - field.centre_y_px * sums.aa) - (m.ab_x - field.centre_x_px * sums.ab) / q;
+  const double rhs_b =
+      q * (m.ab_y - field.centre_y_px * sums.ab) - (m.bb_x - field.centre_x_px * sums.bb) / q;
+  const double det = sums.aa * sums.bb - sums.ab * sums.ab;
+  result.rotation_dx_px_per_rad = (sums.bb * rhs_a - sums.ab * rhs_b) / det;
+  result.rotation_dy_px_per_rad = (sums.aa * rhs_b - sums.ab * rhs_a) / det;
   return result;
 }
 
 // Per pixel of the window: three differences and five multiply-adds (13);
 // per row five adds into the totals; the 2 x 2 solve at the end is constant.
-// The rotational response's two extra multiply-adds a pixel are not counted:
-// they serve per-pixel de-rotation, which a target without it leaves out.
+// (The rotational response's moments, for per-pixel de-rotation only, are not
+// counted: a target that does not de-rotate leaves them out.) Each further iteration: the separable
+// 6 + 6 tap warp (22), the difference and the two regressors (3), five multiply-adds (10); the same
+// per row and solve. Its region is a few pixels smaller: an upper bound.
 double ImageInterpolation::OperationsPerFrame(int width, int height) const {
   const int margin = options_.shift_px + options_.border_px;
   const double w = std::max(0, width - 2 * margin), h = std::max(0, height - 2 * margin);
-  return 13.0 * w * h + 5.0 * h + 30.0;
+  return 13.0 * w * h + 5.0 * h + 30.0 +
+         (options_.iterations - 1) * (35.0 * w * h + 5.0 * h + 30.0);
 }
 
 }  // namespace beeloop::flow

@@ -493,39 +493,45 @@ std::string Number(double v) {
   return s.str();
 }
 
-Eigen::Matrix4f Perspective(double fov_deg, double near_m, double far_m) {
+/// GL projection of a pinhole with square pixels: `fov_deg` across the width,
+/// so the vertical scale is the horizontal one times width / height (1.0
+/// exactly for a square image, which keeps its bytes).
+Eigen::Matrix4f Perspective(double fov_deg, int width_px, int height_px, double near_m,
+                            double far_m) {
   const double f = 1.0 / std::tan(fov_deg * std::numbers::pi / 360.0);
+  const double aspect = static_cast<double>(width_px) / static_cast<double>(height_px);
   Eigen::Matrix4d p = Eigen::Matrix4d::Zero();
   p(0, 0) = f;
-  p(1, 1) = f;
+  p(1, 1) = f * aspect;
   p(2, 2) = (far_m + near_m) / (near_m - far_m);
   p(2, 3) = 2.0 * far_m * near_m / (near_m - far_m);
   p(3, 2) = -1.0;
   return p.cast<float>();
 }
 
-/// Whether any of the `side` x `side` RGBA8 samples is uncovered. Alpha is 0
+/// Whether any of the `width` x `height` RGBA8 samples is uncovered. Alpha is 0
 /// (cleared) or 255 (drawn), so the AND of all alphas is 255 only if every
 /// sample was drawn; a branch-free reduction the compiler vectorises.
-bool AnyUncovered(const std::uint8_t* samples, int side) {
-  const std::size_t n = static_cast<std::size_t>(side) * side;
+bool AnyUncovered(const std::uint8_t* samples, int width, int height) {
+  const std::size_t n = static_cast<std::size_t>(width) * height;
   std::uint8_t all = 0xFF;
   for (std::size_t i = 0; i < n; ++i) all &= samples[4 * i + 3];
   return all != 0xFF;
 }
 
 /// Exact box average of `factor` x `factor` RGBA8 samples (GL rows, bottom-up)
-/// into `res` x `res` RGB8 pixels (row 0 at the top): 8-bit values summed as
-/// integers, divided with rounding half up. `kFactor` = 0 reads `factor` at run
-/// time; otherwise it is the factor.
+/// into `width` x `height` RGB8 pixels (row 0 at the top): 8-bit values summed
+/// as integers, divided with rounding half up. `kFactor` = 0 reads `factor` at
+/// run time; otherwise it is the factor.
 template <int kFactor>
-void BoxAverage(const std::uint8_t* samples, int res, std::uint8_t* dst, int factor = kFactor) {
-  const int ss = kFactor > 0 ? kFactor : factor, big = res * ss;
+void BoxAverage(const std::uint8_t* samples, int width, int height, std::uint8_t* dst,
+                int factor = kFactor) {
+  const int ss = kFactor > 0 ? kFactor : factor, big = width * ss;
   const auto n = static_cast<std::uint32_t>(ss * ss);
-  for (int y = 0; y < res; ++y) {
-    std::uint8_t* row = dst + static_cast<std::size_t>(res - 1 - y) * res * 3;
+  for (int y = 0; y < height; ++y) {
+    std::uint8_t* row = dst + static_cast<std::size_t>(height - 1 - y) * width * 3;
     const std::uint8_t* band = samples + static_cast<std::size_t>(y) * ss * big * 4;
-    for (int x = 0; x < res; ++x) {
+    for (int x = 0; x < width; ++x) {
       std::uint32_t s0 = 0, s1 = 0, s2 = 0;
       for (int j = 0; j < ss; ++j) {
         const std::uint8_t* src = band + (static_cast<std::size_t>(j) * big + x * ss) * 4;
@@ -588,7 +594,7 @@ struct Renderer::Impl {
   std::size_t triangle_count = 0;
 
   // Framebuffers, kept across frames and rebuilt only when the size changes.
-  int fb_resolution = 0, fb_scale = 0, fb_samples = 0;
+  int fb_width = 0, fb_height = 0, fb_scale = 0, fb_samples = 0;
   GLuint big_fbo = 0, big_colour = 0, big_depth = 0, small_fbo = 0, small_colour = 0;
   GLuint ms_fbo = 0, ms_colour = 0, ms_depth = 0;
   // Overrides the textures' own filter (GL_LINEAR_MIPMAP_NEAREST) when multisampling.
@@ -626,39 +632,42 @@ struct Renderer::Impl {
     }
     big_fbo = big_colour = big_depth = small_fbo = small_colour = 0;
     ms_fbo = ms_colour = ms_depth = 0;
-    fb_resolution = fb_scale = fb_samples = 0;
+    fb_width = fb_height = fb_scale = fb_samples = 0;
   }
 
   /// `scale`: rendered pixels per output pixel along each axis; `samples`: 1, or
   /// the coverage samples per rendered pixel of a multisample target resolved
   /// into the single-sample one before read-back.
-  void EnsureFramebuffers(int resolution, int scale, int samples) {
-    if (resolution == fb_resolution && scale == fb_scale && samples == fb_samples) return;
+  void EnsureFramebuffers(int width, int height, int scale, int samples) {
+    if (width == fb_width && height == fb_height && scale == fb_scale && samples == fb_samples) {
+      return;
+    }
     DeleteFramebuffers();
-    const int big = resolution * scale;
+    const int big_w = width * scale, big_h = height * scale;
     glGenTextures(1, &big_colour);
     glBindTexture(GL_TEXTURE_2D, big_colour);
-    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, big, big, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, big_w, big_h, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
     glGenRenderbuffers(1, &big_depth);
     glBindRenderbuffer(GL_RENDERBUFFER, big_depth);
-    glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, big, big);
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, big_w, big_h);
     glGenFramebuffers(1, &big_fbo);
     glBindFramebuffer(GL_FRAMEBUFFER, big_fbo);
     glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, big_colour, 0);
     glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, big_depth);
     if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
-      throw std::runtime_error("Renderer: supersampled framebuffer of " + std::to_string(big) +
-                               " px is incomplete");
+      throw std::runtime_error("Renderer: supersampled framebuffer of " + std::to_string(big_w) +
+                               "x" + std::to_string(big_h) + " px is incomplete");
     }
     if (samples > 1) {
       glGenRenderbuffers(1, &ms_colour);
       glBindRenderbuffer(GL_RENDERBUFFER, ms_colour);
-      glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_RGBA8, big, big);
+      glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_RGBA8, big_w, big_h);
       glGenRenderbuffers(1, &ms_depth);
       glBindRenderbuffer(GL_RENDERBUFFER, ms_depth);
-      glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_DEPTH_COMPONENT24, big, big);
+      glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_DEPTH_COMPONENT24, big_w,
+                                       big_h);
       glGenFramebuffers(1, &ms_fbo);
       glBindFramebuffer(GL_FRAMEBUFFER, ms_fbo);
       glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, ms_colour);
@@ -668,13 +677,14 @@ struct Renderer::Impl {
       // A driver may allocate more samples than asked for (GL spec), never fewer.
       if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE || got < samples) {
         throw std::runtime_error("Renderer: expected a complete >= " + std::to_string(samples) +
-                                 "-sample framebuffer of " + std::to_string(big) +
-                                 " px, found one with " + std::to_string(got) + " samples");
+                                 "-sample framebuffer of " + std::to_string(big_w) + "x" +
+                                 std::to_string(big_h) + " px, found one with " +
+                                 std::to_string(got) + " samples");
       }
     }
     glGenRenderbuffers(1, &small_colour);
     glBindRenderbuffer(GL_RENDERBUFFER, small_colour);
-    glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, resolution, resolution);
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, width, height);
     glGenFramebuffers(1, &small_fbo);
     glBindFramebuffer(GL_FRAMEBUFFER, small_fbo);
     glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, small_colour);
@@ -682,10 +692,11 @@ struct Renderer::Impl {
       throw std::runtime_error("Renderer: output framebuffer is incomplete");
     }
     CheckGl("framebuffer creation");
-    fb_resolution = resolution;
+    fb_width = width;
+    fb_height = height;
     fb_scale = scale;
     fb_samples = samples;
-    readback.assign(static_cast<std::size_t>(big) * big * 4, 0);
+    readback.assign(static_cast<std::size_t>(big_w) * big_h * 4, 0);
   }
 };
 
@@ -979,17 +990,22 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
                                 std::to_string(kMaxResolutionPx) + "], found " +
                                 std::to_string(spec.resolution_px));
   }
+  if (spec.height_px < 0 || spec.height_px > kMaxResolutionPx) {
+    throw std::invalid_argument(
+        "Render: expected height_px in [1, " + std::to_string(kMaxResolutionPx) +
+        "] or 0 (= resolution_px), found " + std::to_string(spec.height_px));
+  }
   if (!(spec.fov_deg >= beeloop::kMinFovDeg && spec.fov_deg <= beeloop::kMaxFovDeg)) {
     throw std::invalid_argument("Render: expected fov_deg in [" + Number(beeloop::kMinFovDeg) +
                                 ", " + Number(beeloop::kMaxFovDeg) + "], found " +
                                 std::to_string(spec.fov_deg));
   }
   if (spec.supersample < 1 || spec.supersample > beeloop::kMaxSupersample ||
-      spec.resolution_px * spec.supersample > kMaxFramebufferPx) {
+      std::max(spec.resolution_px, spec.rows()) * spec.supersample > kMaxFramebufferPx) {
     throw std::invalid_argument(
         "Render: expected supersample in [1, " + std::to_string(beeloop::kMaxSupersample) +
-        "] with resolution_px * supersample <= " + std::to_string(kMaxFramebufferPx) + ", found " +
-        std::to_string(spec.supersample));
+        "] with the larger side * supersample <= " + std::to_string(kMaxFramebufferPx) +
+        ", found " + std::to_string(spec.supersample));
   }
   if (!(spec.near_m > 0.0 && spec.far_m > spec.near_m && std::isfinite(spec.far_m))) {
     throw std::invalid_argument("Render: expected 0 < near_m < far_m < inf, found near_m " +
@@ -1011,10 +1027,11 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
       spec.integration == PixelIntegration::kMultisample && spec.supersample > 1;
   // Multisampling: 4 coverage samples per rendered pixel, so a supersample
   // factor s needs s/2 rendered pixels per output pixel along each axis.
-  const int res = spec.resolution_px;
-  const int ss = multisample ? (spec.supersample + 1) / 2 : spec.supersample, big = res * ss;
+  const int width = spec.resolution_px, height = spec.rows();
+  const int ss = multisample ? (spec.supersample + 1) / 2 : spec.supersample;
+  const int big_w = width * ss, big_h = height * ss;
   const int samples = multisample ? 4 : 1;
-  r.EnsureFramebuffers(res, ss, samples);
+  r.EnsureFramebuffers(width, height, ss, samples);
 
   // GL camera axes: x = image right = y_b, y = image up = x_b, -z = view = z_b.
   Eigen::Matrix3d view_rot;
@@ -1024,7 +1041,7 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
   Eigen::Matrix4d view = Eigen::Matrix4d::Identity();
   view.topLeftCorner<3, 3>() = view_rot;
   view.topRightCorner<3, 1>() = -view_rot * pose.position_world_m;
-  const Eigen::Matrix4f proj = Perspective(spec.fov_deg, spec.near_m, spec.far_m);
+  const Eigen::Matrix4f proj = Perspective(spec.fov_deg, width, height, spec.near_m, spec.far_m);
   const Eigen::Matrix4f vp = proj * view.cast<float>();
 
   // Frustum planes (Gribb-Hartmann) for culling whole objects by bounding sphere.
@@ -1036,7 +1053,7 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
   for (auto& p : planes) p /= p.head<3>().norm();
 
   glBindFramebuffer(GL_FRAMEBUFFER, multisample ? r.ms_fbo : r.big_fbo);
-  glViewport(0, 0, big, big);
+  glViewport(0, 0, big_w, big_h);
   // Alpha 0 marks a sample that nothing covered: every program writes alpha 1.
   glClearColor(r.background.x(), r.background.y(), r.background.z(), 0.0f);
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
@@ -1114,21 +1131,21 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
     // Resolve: each pixel becomes the mean of its coverage samples.
     glBindFramebuffer(GL_READ_FRAMEBUFFER, r.ms_fbo);
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, r.big_fbo);
-    glBlitFramebuffer(0, 0, big, big, 0, 0, big, big, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+    glBlitFramebuffer(0, 0, big_w, big_h, 0, 0, big_w, big_h, GL_COLOR_BUFFER_BIT, GL_NEAREST);
     glBindFramebuffer(GL_FRAMEBUFFER, r.big_fbo);
   }
 
-  if (out.width() != res || out.height() != res || out.channels() != 3) {
-    out = beeloop::Image(res, res, 3);
+  if (out.width() != width || out.height() != height || out.channels() != 3) {
+    out = beeloop::Image(width, height, 3);
   }
   std::uint8_t* dst = out.data();
   if (cpu_average) {
     const auto read_back = [&] {
-      glReadPixels(0, 0, big, big, GL_RGBA, GL_UNSIGNED_BYTE, r.readback.data());
+      glReadPixels(0, 0, big_w, big_h, GL_RGBA, GL_UNSIGNED_BYTE, r.readback.data());
       CheckGl("Render read-back");
     };
     read_back();
-    if (defer_sky && AnyUncovered(r.readback.data(), big)) {
+    if (defer_sky && AnyUncovered(r.readback.data(), big_w, big_h)) {
       draw_sky();
       read_back();
     }
@@ -1136,22 +1153,22 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
     // compiler unrolls the box; 2 is the default.
     switch (ss) {
       case 1:
-        BoxAverage<1>(r.readback.data(), res, dst);
+        BoxAverage<1>(r.readback.data(), width, height, dst);
         break;
       case 2:
-        BoxAverage<2>(r.readback.data(), res, dst);
+        BoxAverage<2>(r.readback.data(), width, height, dst);
         break;
       case 4:
-        BoxAverage<4>(r.readback.data(), res, dst);
+        BoxAverage<4>(r.readback.data(), width, height, dst);
         break;
       default:
-        BoxAverage<0>(r.readback.data(), res, dst, ss);
+        BoxAverage<0>(r.readback.data(), width, height, dst, ss);
         break;
     }
     return;
   }
   glBindFramebuffer(GL_FRAMEBUFFER, r.small_fbo);
-  glViewport(0, 0, res, res);
+  glViewport(0, 0, width, height);
   glDisable(GL_DEPTH_TEST);
   glUseProgram(r.downsample_program);
   glUniform1i(r.u_factor, ss);
@@ -1159,12 +1176,12 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
   glBindTexture(GL_TEXTURE_2D, r.big_colour);
   glDrawArrays(GL_TRIANGLES, 0, 3);
   glEnable(GL_DEPTH_TEST);
-  glReadPixels(0, 0, res, res, GL_RGBA, GL_UNSIGNED_BYTE, r.readback.data());
+  glReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, r.readback.data());
   CheckGl("Render read-back");
-  for (int y = 0; y < res; ++y) {
-    const std::uint8_t* src = r.readback.data() + static_cast<std::size_t>(y) * res * 4;
-    std::uint8_t* row = dst + static_cast<std::size_t>(res - 1 - y) * res * 3;
-    for (int x = 0; x < res; ++x) {
+  for (int y = 0; y < height; ++y) {
+    const std::uint8_t* src = r.readback.data() + static_cast<std::size_t>(y) * width * 4;
+    std::uint8_t* row = dst + static_cast<std::size_t>(height - 1 - y) * width * 3;
+    for (int x = 0; x < width; ++x) {
       row[3 * x] = src[4 * x];
       row[3 * x + 1] = src[4 * x + 1];
       row[3 * x + 2] = src[4 * x + 2];

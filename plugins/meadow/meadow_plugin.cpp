@@ -1,8 +1,6 @@
 // IEnvironment plugin: the OpenGL world (a scene YAML; the generated meadow by
 // default) and the 1-cos gust wind of paper Section II-A.
 
-#include <fmt/format.h>
-
 #include <cmath>
 #include <cstdio>
 
@@ -105,12 +103,12 @@ class MeadowPlugin final : public beeloop::IEnvironment {
   }
   void DoRender(const beeloop::CameraSpec& camera, const beeloop::Pose& pose,
                 beeloop::Image* out) override {
-    if (camera.width_px != camera.height_px) {
-      throw std::invalid_argument(fmt::format("meadow renders square images; asked for {}x{}",
-                                              camera.width_px, camera.height_px));
-    }
+    // Square pixels, fov_deg across the width (beeloop::CameraSpec): the
+    // renderer's camera is the same pinhole, so a 256 x 128 array gets the
+    // vertical field of view its pixel geometry implies.
     env::CameraSpec spec;
     spec.resolution_px = camera.width_px;
+    spec.height_px = camera.height_px;
     spec.fov_deg = camera.fov_deg;
     spec.supersample = camera.supersample;
     spec.integration = integration_;

@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <memory>
 
 #include "beeloop/core/plugin.hpp"
@@ -16,6 +17,9 @@
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+/// How far a given fov_y_deg may be from the one fov_deg implies, deg: room
+/// for a value rounded to two decimals (53.13 for 53.1301).
+constexpr double kFovYToleranceDeg = 0.05;
 
 namespace sensors = beeloop::sensors;
 
@@ -23,11 +27,20 @@ namespace sensors = beeloop::sensors;
 // core/types.hpp); the default texts are checked against the constants by
 // tests/plugin_contract_test.cpp.
 constexpr beeloop::ParamSpec kOwnParams[] = {
+    {"array", beeloop::ParamType::kString, "", "\"square\"", kNaN, kNaN, "square|firefly_small",
+     "Pixel array: square = a virtual resolution_px x resolution_px array (Table I); "
+     "firefly_small = the real chip, 128 rows x 256 columns of square pixels"},
     {"resolution_px", beeloop::ParamType::kInt, "px", "64", sensors::kMinSquareResolutionPx,
      sensors::kMaxSquareResolutionPx, nullptr,
-     "Side of the square (virtual) pixel array before binning (Table I: 32..256)"},
+     "Side of the square (virtual) pixel array before binning (Table I: 32..256); array: square "
+     "only (firefly_small ignores it)"},
     {"fov_deg", beeloop::ParamType::kDouble, "deg", "90", beeloop::kMinFovDeg, beeloop::kMaxFovDeg,
-     nullptr, "Full field of view of the pinhole lens (Table I: 70, 90, 110)"},
+     nullptr,
+     "Full field of view of the pinhole lens across the columns (Table I: 70, 90, 110); it sets "
+     "the optics"},
+    {"fov_y_deg", beeloop::ParamType::kDouble, "deg", "0", 0, beeloop::kMaxFovDeg, nullptr,
+     "Full field of view across the rows: 0 = follows from fov_deg and the square pixels (53.13 "
+     "for firefly_small at 90); otherwise a check that must agree with that within 0.05 deg"},
     {"supersample", beeloop::ParamType::kInt, "", "2", 1, beeloop::kMaxSupersample, nullptr,
      "Pixel integration: rendered samples per pixel along each axis (2: 0.185 ms per 64 px frame "
      "on llvmpipe, 4: 0.61 ms; docs/environment.md)"},
@@ -51,7 +64,9 @@ class VirtualFireflyPlugin final : public beeloop::ISensor {
  private:
   void DoConfigure(const beeloop::ParameterSet& p) override {
     config_ = {};
-    config_.array_mode = sensors::PixelArrayMode::kSquare;
+    config_.array_mode = p.GetChoice<sensors::PixelArrayMode>(
+        "array", {{"square", sensors::PixelArrayMode::kSquare},
+                  {"firefly_small", sensors::PixelArrayMode::kChip}});
     config_.square_resolution_px = static_cast<int>(p.GetInt("resolution_px"));
     config_.bin_rows = static_cast<int>(p.GetInt("bin_rows"));
     config_.bin_cols = static_cast<int>(p.GetInt("bin_cols"));
@@ -82,6 +97,22 @@ class VirtualFireflyPlugin final : public beeloop::ISensor {
                                                                 : f,
                                     e.what());
     }
+    CheckVerticalFov(p.GetDouble("fov_y_deg"));
+  }
+  /// fov_deg sets the lens; a given fov_y_deg must be the one the array's
+  /// square pixels imply, so that a config cannot ask for optics the pinhole
+  /// does not have.
+  void CheckVerticalFov(double fov_y_deg) const {
+    if (fov_y_deg == 0.0) return;
+    const double implied = model_->vertical_field_of_view_deg();
+    if (!(std::abs(fov_y_deg - implied) <= kFovYToleranceDeg)) {
+      throw beeloop::ParameterError(
+          "fov_y_deg",
+          fmt::format("expected 0 (derived) or the {:.4f} deg that fov_deg {} gives across {} rows "
+                      "of square pixels ({} columns), within {} deg; found {}",
+                      implied, config_.field_of_view_deg, model_->input_height_px(),
+                      model_->input_width_px(), kFovYToleranceDeg, fov_y_deg));
+    }
   }
   void DoStart() override {
     // Noise streams restart from this run's seed: same config and seed, same frames.
@@ -101,8 +132,8 @@ class VirtualFireflyPlugin final : public beeloop::ISensor {
     environment.Render(DoCamera(), pose, &rgb_);
     model_->Process(rgb_, &frame->image);
     // Square physical pixels: one focal length in input pixels, divided by each axis' binning.
-    frame->focal_x_px = model_->focal_length_px() / model_->config().bin_cols;
-    frame->focal_y_px = model_->focal_length_px() / model_->config().bin_rows;
+    frame->focal_x_px = model_->output_focal_x_px();
+    frame->focal_y_px = model_->output_focal_y_px();
   }
   std::vector<beeloop::MetadataEntry> DoMetadata() const override {
     return {{"lut", lut_path_, {}, 0, 0},

@@ -60,24 +60,32 @@ enum class PixelIntegration {
 
 /// Largest output image side the renderer draws, px.
 inline constexpr int kMaxResolutionPx = 4096;
-/// Largest side of the supersampled framebuffer (resolution_px * supersample), px.
+/// Largest side of the supersampled framebuffer (side * supersample), px.
 inline constexpr int kMaxFramebufferPx = 8192;
 
-/// Pinhole camera: full field of view across the square image. Field of view
-/// and supersample have the limits and defaults of every sensor's camera
+/// Pinhole camera with square pixels: full field of view across the image
+/// width; the vertical one follows from the pixel geometry,
+/// tan(fov_y / 2) = (height / width) tan(fov_deg / 2). Field of view and
+/// supersample have the limits and defaults of every sensor's camera
 /// (beeloop::CameraSpec, core/types.hpp).
 struct CameraSpec {
-  int resolution_px = 64;  ///< width = height, [1, kMaxResolutionPx]
-  /// Full angle across the image, [beeloop::kMinFovDeg, beeloop::kMaxFovDeg].
+  /// Image width (columns), [1, kMaxResolutionPx]; also the height unless height_px is set.
+  int resolution_px = 64;
+  /// Image height (rows), [1, kMaxResolutionPx]; 0 = resolution_px (a square image).
+  int height_px = 0;
+  /// Full angle across the image width, [beeloop::kMinFovDeg, beeloop::kMaxFovDeg].
   double fov_deg = beeloop::kDefaultFovDeg;
   /// Pixel integration: supersample x supersample samples per output pixel
-  /// (1 = point sampling), [1, beeloop::kMaxSupersample], with resolution_px *
+  /// (1 = point sampling), [1, beeloop::kMaxSupersample], with each side *
   /// supersample <= kMaxFramebufferPx; how they are taken: `integration`.
   int supersample = beeloop::kDefaultSupersample;
   double near_m = 0.01;
   double far_m = 100.0;
   /// kSupersample by default: it is the faster one on llvmpipe.
   PixelIntegration integration = PixelIntegration::kSupersample;
+
+  /// The image height in rows: height_px, or resolution_px when height_px is 0.
+  [[nodiscard]] int rows() const { return height_px == 0 ? resolution_px : height_px; }
 };
 
 /// Where the camera is and how the body is oriented.
@@ -122,7 +130,8 @@ class Renderer final {
   /// (sky excluded).
   [[nodiscard]] std::size_t SceneTriangleCount() const;
 
-  /// RGB image, 3 channels, resolution_px x resolution_px, row 0 at the top.
+  /// RGB image, 3 channels, resolution_px wide and height_px (or resolution_px) high, row 0
+  /// at the top.
   /// Throws std::invalid_argument for a bad spec or a pose that is not a rotation.
   [[nodiscard]] beeloop::Image Render(const CameraSpec& spec, const CameraPose& pose);
   /// Same, into `out` (reused without allocation when it already has the size).

@@ -58,7 +58,7 @@ struct FireflyConfig {
   int bin_rows = 1;
   int bin_cols = 1;
   /// Full field of view across the image width (columns), degrees, [kMinFovDeg, kMaxFovDeg].
-  /// The vertical one follows from square pixels.
+  /// The vertical one follows from square pixels (vertical_field_of_view_deg).
   double field_of_view_deg = kDefaultFovDeg;
   /// Fixed-pattern offset per physical pixel: Gaussian sigma, ADC codes, [0, kMaxNoiseSigmaCodes].
   double fpn_offset_sigma_codes = 0.0;
@@ -89,8 +89,15 @@ class FireflyModel final {
   [[nodiscard]] int output_height_px() const { return input_height_px_ / config_.bin_rows; }
   /// Pinhole focal length in input pixels, from field_of_view_deg across the width.
   [[nodiscard]] double focal_length_px() const;
-  /// Vertical field of view of the input array, degrees.
+  /// Vertical field of view of the input array, degrees. Binning does not
+  /// change either field of view: a superpixel covers the angle of its pixels.
   [[nodiscard]] double vertical_field_of_view_deg() const;
+  /// Focal lengths of the output image in its own pixels: the physical pixels
+  /// are square, so one focal length divided by each axis' binning (a binned
+  /// M x N superpixel is N pixels wide and M high; not square when M != N).
+  /// What SensorFrame::focal_x_px and focal_y_px carry.
+  [[nodiscard]] double output_focal_x_px() const { return focal_length_px() / config_.bin_cols; }
+  [[nodiscard]] double output_focal_y_px() const { return focal_length_px() / config_.bin_rows; }
   [[nodiscard]] const FireflyConfig& config() const { return config_; }
   [[nodiscard]] const IntensityLut& lut() const { return *lut_; }
 

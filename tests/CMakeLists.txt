@@ -47,6 +47,10 @@ if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET h
     add_dependencies(plugin_contract_test centeye_firefly)
   endif()
 
+  beeloop_add_test(NAME virtual_firefly_test SOURCES virtual_firefly_test.cpp
+                   DEPS beeloop::core beeloop::testing fmt::fmt)
+  add_dependencies(virtual_firefly_test virtual_firefly)
+
   beeloop_add_test(NAME replay_test SOURCES replay_test.cpp DEPS beeloop::core fmt::fmt)
   target_compile_definitions(replay_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
   add_dependencies(replay_test beeloop flow_plugins meadow virtual_firefly hover_controller

@@ -184,6 +184,97 @@ TEST(RendererTest, SquareCoversTheExpectedPixels) {
   }
 }
 
+/// Where the rectangle {x0, x1, z0, z1} at depth `dist` in front of the planar
+/// pose at the origin (psi = 0) lands in a width x height image: each axis
+/// through its own pinhole, the vertical focal length from the vertical field
+/// of view that square pixels give (docs/frames.md, docs/sensor.md).
+struct Footprint {
+  double u0, u1, v0, v1;
+};
+Footprint ExpectedFootprint(int width, int height, double fov_deg, const Rect& r) {
+  const double fx = width / (2.0 * std::tan(fov_deg * kDeg / 2.0));
+  const double fov_y_rad = 2.0 * std::atan(std::tan(fov_deg * kDeg / 2.0) * height / width);
+  const double fy = height / (2.0 * std::tan(fov_y_rad / 2.0));
+  // u right = +X, v down = -Z at psi = 0.
+  return {width / 2.0 + fx * r.x0 / r.y, width / 2.0 + fx * r.x1 / r.y,
+          height / 2.0 - fy * r.z1 / r.y, height / 2.0 - fy * r.z0 / r.y};
+}
+
+// The chip's 256 x 128 array and other non-square images: an off-centre
+// rectangle lands where each axis' pinhole puts it. Before, the renderer drew
+// square images only.
+TEST(RendererTest, NonSquareImagesProjectEachAxisThroughItsPinhole) {
+  Renderer& r = SharedRenderer();
+  const Rect rect{0.1, 0.5, -0.3, 0.05, 2.0};
+  r.LoadScene(RectScene("off_centre", {rect}));
+  for (const auto& [width, height] :
+       std::vector<std::pair<int, int>>{{256, 128}, {128, 256}, {64, 32}, {50, 30}, {48, 48}}) {
+    for (const double fov : {60.0, 90.0}) {
+      for (const PixelIntegration integration :
+           {PixelIntegration::kSupersample, PixelIntegration::kMultisample}) {
+        CameraSpec spec = Camera4();
+        spec.resolution_px = width;
+        spec.height_px = height;
+        spec.fov_deg = fov;
+        spec.integration = integration;
+        if (integration == PixelIntegration::kMultisample) spec.supersample = 2;
+        const Image img = r.Render(spec, CameraPose::Planar(Eigen::Vector3d::Zero(), 0.0));
+        const std::string what = std::to_string(width) + "x" + std::to_string(height) + " fov " +
+                                 std::to_string(fov) + " integration " +
+                                 std::to_string(static_cast<int>(integration));
+        ASSERT_EQ(img.width(), width) << what;
+        ASSERT_EQ(img.height(), height) << what;
+        ASSERT_EQ(img.channels(), 3) << what;
+        const Footprint e = ExpectedFootprint(width, height, fov, rect);
+        // Covered length along the rectangle's middle row and column (4 x 4
+        // sub-samples quantise each edge to 1/4 px).
+        const int mid_row = static_cast<int>((e.v0 + e.v1) / 2.0);
+        const int mid_col = static_cast<int>((e.u0 + e.u1) / 2.0);
+        double row_sum = 0.0, col_sum = 0.0;
+        for (int x = 0; x < width; ++x) row_sum += img.at(x, mid_row, 0) / 255.0;
+        for (int y = 0; y < height; ++y) col_sum += img.at(mid_col, y, 0) / 255.0;
+        EXPECT_NEAR(row_sum, e.u1 - e.u0, 0.3) << what;
+        EXPECT_NEAR(col_sum, e.v1 - e.v0, 0.3) << what;
+        const Centroid c = CentroidOf(img);
+        EXPECT_NEAR(c.u, (e.u0 + e.u1) / 2.0, 0.15) << what;
+        EXPECT_NEAR(c.v, (e.v0 + e.v1) / 2.0, 0.15) << what;
+      }
+    }
+  }
+}
+
+// height_px = 0 is the square image it always was, byte for byte; and the GPU
+// and CPU averaging paths agree on a non-square image.
+TEST(RendererTest, HeightDefaultsToSquareAndBothAveragingPathsAgreeOnNonSquare) {
+  const SceneDescription scene = RectScene("non_square_paths", {{-0.3, 0.2, -0.25, 0.1, 1.5}});
+  RendererOptions gpu_options;
+  gpu_options.downsample = Downsample::kGpu;
+  RendererOptions cpu_options;
+  cpu_options.downsample = Downsample::kCpu;
+  auto gpu = Renderer::Create(gpu_options);
+  auto cpu = Renderer::Create(cpu_options);
+  gpu->LoadScene(scene);
+  cpu->LoadScene(scene);
+  const CameraPose pose = CameraPose::Planar(Eigen::Vector3d::Zero(), 0.2);
+  CameraSpec square = Camera4();
+  square.resolution_px = 40;
+  CameraSpec explicit_square = square;
+  explicit_square.height_px = 40;
+  const Image a = cpu->Render(square, pose), b = cpu->Render(explicit_square, pose);
+  ASSERT_EQ(a.height(), 40);
+  ASSERT_EQ(a.size_bytes(), b.size_bytes());
+  EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size_bytes()));
+  CameraSpec wide = Camera4();
+  wide.resolution_px = 64;
+  wide.height_px = 32;
+  const Image g = gpu->Render(wide, pose), c = cpu->Render(wide, pose);
+  ASSERT_EQ(g.width(), 64);
+  ASSERT_EQ(g.height(), 32);
+  ASSERT_EQ(g.size_bytes(), c.size_bytes());
+  EXPECT_EQ(0, std::memcmp(g.data(), c.data(), g.size_bytes()));
+  EXPECT_GT(CentroidOf(c).mass, 0.0);
+}
+
 TEST(RendererTest, MotionMovesTheImageTheDocumentedWay) {
   Renderer& r = SharedRenderer();
   const double dist = 2.0;
@@ -630,6 +721,17 @@ TEST(RendererTest, BadArgumentsAreRejected) {
   spec.fov_deg = 0.5;
   EXPECT_THAT([&] { (void)r.Render(spec, CameraPose{}); },
               ThrowsMessage<std::invalid_argument>(HasSubstr("fov_deg")));
+  spec = CameraSpec{};
+  spec.height_px = -1;
+  EXPECT_THAT([&] { (void)r.Render(spec, CameraPose{}); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("height_px")));
+  spec.height_px = kMaxResolutionPx + 1;
+  EXPECT_THAT([&] { (void)r.Render(spec, CameraPose{}); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("height_px")));
+  spec.height_px = kMaxResolutionPx;  // the taller side sets the framebuffer's limit
+  spec.supersample = 4;
+  EXPECT_THAT([&] { (void)r.Render(spec, CameraPose{}); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("supersample")));
   spec = CameraSpec{};
   spec.supersample = beeloop::kMaxSupersample + 1;
   EXPECT_THAT([&] { (void)r.Render(spec, CameraPose{}); },

@@ -7,6 +7,8 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <string>
+#include <vector>
 
 namespace beeloop::sensors {
 namespace {
@@ -270,6 +272,116 @@ TEST(FireflyModel, ChipAndSquareGeometry) {
     FireflyModel s(AnalyticLut(), Square(r));
     EXPECT_EQ(s.output_width_px(), r);
     EXPECT_EQ(s.output_height_px(), r);
+  }
+}
+
+constexpr int kChipBinnings[] = {1, 2, 4, 8};
+
+FireflyConfig Chip(int bin_rows, int bin_cols, double fov_deg = kDefaultFovDeg) {
+  FireflyConfig c;
+  c.array_mode = PixelArrayMode::kChip;
+  c.bin_rows = bin_rows;
+  c.bin_cols = bin_cols;
+  c.field_of_view_deg = fov_deg;
+  return c;
+}
+
+double Deg(double rad) { return rad * 180.0 / std::numbers::pi; }
+
+// Every M x N mode of the real chip (M, N in {1, 2, 4, 8}): the output is
+// (256/N) x (128/M) superpixels, N pixels wide and M high, so the output's
+// focal lengths are f/N and f/M in its own pixels, and each axis still sees
+// the whole array's field of view: fov across the columns, and across the
+// rows the angle the square physical pixels give.
+TEST(FireflyModel, AllSixteenChipModesHaveTheirGeometry) {
+  for (const double fov : {70.0, 90.0, 110.0}) {
+    const double half = fov * std::numbers::pi / 360.0;
+    const double f = 128.0 / std::tan(half);  // 256 columns across fov
+    const double fov_y = Deg(2.0 * std::atan(std::tan(half) * 128.0 / 256.0));
+    for (const int m : kChipBinnings) {
+      for (const int n : kChipBinnings) {
+        const FireflyModel model(AnalyticLut(), Chip(m, n, fov));
+        const std::string what =
+            "M " + std::to_string(m) + " N " + std::to_string(n) + " fov " + std::to_string(fov);
+        EXPECT_EQ(model.input_width_px(), kChipColumns) << what;
+        EXPECT_EQ(model.input_height_px(), kChipRows) << what;
+        EXPECT_EQ(model.output_width_px(), 256 / n) << what;
+        EXPECT_EQ(model.output_height_px(), 128 / m) << what;
+        EXPECT_NEAR(model.focal_length_px(), f, 1e-9) << what;
+        EXPECT_NEAR(model.output_focal_x_px(), f / n, 1e-9) << what;
+        EXPECT_NEAR(model.output_focal_y_px(), f / m, 1e-9) << what;
+        // Pixel aspect of the output: a superpixel is N / M times as wide as high.
+        EXPECT_NEAR(model.output_focal_y_px() / model.output_focal_x_px(), double(n) / m, 1e-12)
+            << what;
+        // The fields of view, from the output image's own size and focal lengths.
+        EXPECT_NEAR(Deg(2.0 * std::atan(0.5 * model.output_width_px() / model.output_focal_x_px())),
+                    fov, 1e-9)
+            << what;
+        EXPECT_NEAR(
+            Deg(2.0 * std::atan(0.5 * model.output_height_px() / model.output_focal_y_px())), fov_y,
+            1e-9)
+            << what;
+        EXPECT_NEAR(model.vertical_field_of_view_deg(), fov_y, 1e-9) << what;
+      }
+    }
+  }
+  // The paper's numbers: 90 deg across the columns is 53.13 deg across the rows.
+  EXPECT_NEAR(FireflyModel(AnalyticLut(), Chip(1, 1)).vertical_field_of_view_deg(), 53.1301, 1e-4);
+}
+
+// Binning in every mode is the superpixel mean of the LUT responses (1/256
+// code), rounded half up, computed here directly on a 256 x 128 frame.
+TEST(FireflyModel, AllSixteenChipModesBinToTheSuperpixelMean) {
+  Image rgb(kChipColumns, kChipRows, 3);
+  std::uint32_t state = 12345;
+  std::vector<int> units(static_cast<std::size_t>(kChipColumns) * kChipRows);
+  for (int y = 0; y < kChipRows; ++y) {
+    for (int x = 0; x < kChipColumns; ++x) {
+      state = state * 1664525u + 1013904223u;  // LCG: a fixed, irregular scene
+      const int u = static_cast<int>((state >> 8) % (200 * 256));
+      units[static_cast<std::size_t>(y) * kChipColumns + x] = u;
+      SetResponse(&rgb, x, y, u);
+    }
+  }
+  for (const int m : kChipBinnings) {
+    for (const int n : kChipBinnings) {
+      FireflyModel model(AnalyticLut(), Chip(m, n));
+      Image out;
+      model.Process(rgb, &out);
+      ASSERT_EQ(out.width(), 256 / n);
+      ASSERT_EQ(out.height(), 128 / m);
+      int mismatches = 0;
+      for (int oy = 0; oy < out.height(); ++oy) {
+        for (int ox = 0; ox < out.width(); ++ox) {
+          double sum = 0;
+          for (int dy = 0; dy < m; ++dy) {
+            for (int dx = 0; dx < n; ++dx) {
+              sum += units[static_cast<std::size_t>(oy * m + dy) * kChipColumns + ox * n + dx];
+            }
+          }
+          const double codes = sum / (m * n * 256.0);
+          mismatches += out.at(ox, oy) != static_cast<int>(std::floor(codes + 0.5));
+        }
+      }
+      EXPECT_EQ(mismatches, 0) << "M " << m << " N " << n;
+    }
+  }
+}
+
+// The chip has no other binning: 3, 5, 6, 7 (inside the schema's integer
+// range) and 0, 16 are refused, naming the field, the allowed values and the value.
+TEST(FireflyModel, ChipRefusesBinningsItDoesNotHave) {
+  for (const int bad : {0, 3, 5, 6, 7, 16}) {
+    EXPECT_THAT(
+        [&] { FireflyModel m(AnalyticLut(), Chip(bad, 1)); },
+        ThrowsMessage<std::invalid_argument>(AllOf(HasSubstr("bin_rows"), HasSubstr("1, 2, 4, 8"),
+                                                   HasSubstr("got " + std::to_string(bad)))))
+        << bad;
+    EXPECT_THAT(
+        [&] { FireflyModel m(AnalyticLut(), Chip(1, bad)); },
+        ThrowsMessage<std::invalid_argument>(AllOf(HasSubstr("bin_cols"), HasSubstr("1, 2, 4, 8"),
+                                                   HasSubstr("got " + std::to_string(bad)))))
+        << bad;
   }
 }
 

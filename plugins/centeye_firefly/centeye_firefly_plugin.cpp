@@ -11,6 +11,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <numbers>
 
 #include "beeloop/core/plugin.hpp"
 #include "beeloop/firmware/firefly_chip.hpp"
@@ -106,6 +107,16 @@ class CenteyeFireflyPlugin final : public beeloop::ISensor {
     }
     if (fpn_) hw::ApplyFpnMask(*fpn_, captured_.pixels.data());
     std::copy(captured_.pixels.begin(), captured_.pixels.end(), frame->image.data());
+    // The optics are known when this plugin shows the rendering itself: its
+    // pinhole's fov_deg fills the resolution_px square of square physical
+    // pixels read, so one focal length divided by each axis' binning. With
+    // display none the bench shows its own stimulus and the lens is unknown.
+    if (settings_.display != Settings::Display::kNone) {
+      const double focal_px =
+          0.5 * settings_.resolution_px / std::tan(settings_.fov_deg * std::numbers::pi / 360.0);
+      frame->focal_x_px = focal_px / settings_.device.mode.bin_cols;
+      frame->focal_y_px = focal_px / settings_.device.mode.bin_rows;
+    }
     // The device's clock, anchored at the first frame of this Start to the tick it answered.
     if (!have_anchor_) {
       anchor_device_s_ = captured_.device_time_s;

@@ -111,7 +111,7 @@ class CenteyeFireflyPlugin final : public beeloop::ISensor {
     // pinhole's fov_deg fills the resolution_px square of square physical
     // pixels read, so one focal length divided by each axis' binning. With
     // display none the bench shows its own stimulus and the lens is unknown.
-    if (settings_.display != Settings::Display::kNone) {
+    if (settings_.display != cf::Settings::Display::kNone) {
       const double focal_px =
           0.5 * settings_.resolution_px / std::tan(settings_.fov_deg * std::numbers::pi / 360.0);
       frame->focal_x_px = focal_px / settings_.device.mode.bin_cols;

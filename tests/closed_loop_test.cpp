@@ -64,6 +64,42 @@ TEST_P(ClosedLoopTest, HoversThroughTheGustAndConverges) {
   EXPECT_GT(std::stod(m[1]), 0);
 }
 
+// Table I's hardest corner for the estimator (#13): LK at 256 px with a 110 deg
+// field of view. Its valid pixels sit far from the image centre and move with
+// the image, so one calibrated rotation gain subtracts the wrong yaw flow and
+// the bee fell (docs/control.md). Per-pixel de-rotation holds it.
+TEST(ClosedLoopDerotationTest, LucasKanadeAt256PxAnd110DegHoldsHoverWithPerPixelDerotation) {
+  const testing::TempDir dir("closed_loop_derotation");
+  const fs::path out = dir / "run";
+  PluginLoader loader;
+  RunConfig config =
+      LoadRunConfig(SourceDir() / "configs" / "hover.yaml",
+                    {"run.duration_s=20", "run.plot=false", "run.output_dir=" + out.string(),
+                     "run.loop_rate_hz=40", "sensor.resolution_px=256", "sensor.fov_deg=110",
+                     "flow.plugin=lucas_kanade", "environment.wind=impulse",
+                     "environment.wind_peak_mps=3", "controller.derotation=per_pixel"},
+                    loader);
+  Simulation simulation(std::move(config), loader);
+  const RunResult r = simulation.Run();
+  EXPECT_EQ(r.metrics.status, "completed") << r.metrics.status_message;
+  EXPECT_LT(r.metrics.max_abs_velocity_mps, 0.5);
+  EXPECT_TRUE(std::isfinite(r.metrics.convergence_time_s));
+  const std::string meta = testing::ReadFile(out / "metadata.json");
+  // The flow plugin's own prediction of the calibration turn (its pixels and
+  // the analytic field) against the turn the renderer drew: same sign, and
+  // within the linearisation error of 256 px frames (about 20 %).
+  std::smatch m;
+  ASSERT_TRUE(
+      std::regex_search(meta, m, std::regex("\"rotation_u_px_per_s_per_radps\": (-?[0-9.e+-]+)")));
+  const double measured = std::stod(m[1]);
+  ASSERT_TRUE(std::regex_search(
+      meta, m, std::regex("\"turn_response_u_px_per_s_per_radps\": (-?[0-9.e+-]+)")));
+  const double predicted = std::stod(m[1]);
+  EXPECT_GT(std::abs(measured), 5.0) << "the turn must show in the mean at 256 px";
+  EXPECT_NEAR(predicted / measured, 1.0, 0.3) << predicted << " against " << measured;
+  EXPECT_NE(meta.find("\"derotation_calibrated_fallback_ticks\": [0]"), std::string::npos);
+}
+
 INSTANTIATE_TEST_SUITE_P(
     Flows, ClosedLoopTest,
     ::testing::Values(Case{"lucas_kanade", "impulse"}, Case{"lucas_kanade", "step"},

@@ -48,6 +48,25 @@ TEST(FlowStateEstimatorTest, RotationGainsRemoveTheFlowOfYawAlone) {
   EXPECT_DOUBLE_EQ(x(kYDot), -0.06);
 }
 
+TEST(FlowStateEstimatorTest, PerPixelDerotationUsesThisFramesResponseAndTheMeasuredRate) {
+  FlowStateEstimatorConfig config;
+  config.gain_v_px_per_m = 100.0;
+  config.gain_u_px_per_m = -100.0;
+  config.rotation_u_px_per_rad = 50.0;  // a calibrated gain the per-frame response replaces
+  config.attitude_rate_bias_radps = 0.1;
+  FlowStateEstimator estimator(config);
+  // Moving at 0.2 m/s along y_b (flow u -20) while turning at 0.4 rad/s measured as 0.5: this
+  // frame's pixels put (8, -2) px/s per rad/s of yaw into the mean.
+  const double rate = 0.5;
+  const HoverState x =
+      estimator.UpdateDerotated(-20.0 + 8.0 * rate, 60.0 - 2.0 * rate, 8.0, -2.0, 0.01, 0.0, 0.4);
+  EXPECT_DOUBLE_EQ(x(kPsiDot), rate);
+  EXPECT_NEAR(x(kYDot), 0.2, 1e-12);
+  EXPECT_NEAR(x(kXDot), 0.6, 1e-12);
+  EXPECT_THAT([&] { (void)estimator.UpdateDerotated(0, 0, std::nan(""), 0, 0.01, 0, 0); },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("rotational response")));
+}
+
 TEST(FlowStateEstimatorTest, PositionsIntegrateOverTheLoopPeriod) {
   FlowStateEstimatorConfig config;
   config.gain_v_px_per_m = 100.0;

@@ -44,3 +44,12 @@ target_include_directories(pan_average_test PRIVATE ${PROJECT_SOURCE_DIR}/core/s
 beeloop_add_test(NAME image_header_test SOURCES image_header_test.cpp
                  DEPS beeloop::core ${OpenCV_LIBS})
 target_include_directories(image_header_test SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+
+# docs/paper-reproduction.md's generated blocks are current for
+# docs/data/table1_summary.csv, and the script is right on a synthetic sweep.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME paper_reproduction_test
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/beeloop_paper_reproduction_test.py
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+endif()

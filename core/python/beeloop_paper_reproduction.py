@@ -1,0 +1,440 @@
+#!/usr/bin/env python3
+"""The numbers of docs/paper-reproduction.md: each Fig. 11 finding of the paper
+checked against a Table I sweep's summary.csv, as Markdown blocks.
+
+Usage: beeloop_paper_reproduction.py [SUMMARY | SWEEP_FOLDER] [--doc PAGE (--check | --update)]
+
+SUMMARY defaults to docs/data/table1_summary.csv; a folder means its
+summary.csv. Without --doc the blocks go to stdout. With --doc, each block of
+PAGE between "<!-- beeloop_paper_reproduction.py NAME -->" and "<!-- end NAME -->"
+is compared with (--check: exit 1 and name the stale blocks) or replaced by
+(--update) the block NAME computed here.
+
+Conventions (also printed in the "conventions" block):
+- Panels are (flow.plugin, environment.wind), never pooled.
+- Cells are "median [q1, q3] (n)": quartiles are Tukey's hinges (the medians
+  of the lower and upper halves, the middle value in both), as
+  beeloop_sweep_medians.py does.
+- Points that did not complete (status other than "completed", e.g. hit the
+  ground) are left out of every statistic and counted.
+- A completed point whose convergence time does not exist (it never stayed
+  under 0.1 m/s) gets the run length (--run-length, 120 s) as its
+  convergence time: censored at the worst value, so it ranks last.
+- Spearman's rho: Pearson correlation of the ranks, ties given their average
+  rank; "-" where either side is constant or n < 3. Direction: "paper" when
+  rho has the paper's sign and |rho| >= 0.3, "opposite" when it has the
+  other sign and |rho| >= 0.3, "flat" otherwise.
+Pure standard library; the same input gives the same bytes.
+"""
+import argparse
+import math
+import os
+import re
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from beeloop_script import BadInput, read_csv_rows  # noqa: E402
+from beeloop_sweep_medians import hinges  # noqa: E402
+
+NAME = "beeloop_paper_reproduction.py"
+FLOW, WIND = "flow.plugin", "environment.wind"
+RES, FOV, RATE = "sensor.resolution_px", "sensor.fov_deg", "run.loop_rate_hz"
+VEL, CONV = "max_abs_velocity_mps", "convergence_time_s"
+METRICS = [(VEL, "max abs(X') (m/s)", "{:.3f}"), (CONV, "convergence time (s)", "{:.2f}")]
+FACTORS = [(RES, "resolution (px)", "a"), (FOV, "field of view (deg)", "c"),
+           (RATE, "loop rate (Hz)", "b")]
+# The paper's sign of the factor-metric trend (Section IV): resolution and
+# loop rate lower both metrics, a wider field of view raises both.
+PAPER_SIGN = {RES: -1, RATE: -1, FOV: +1}
+THRESHOLD = 0.3
+# G at 64 px, 90 deg (px/s per m/s, lateral): the emulated bench's calibration
+# pan of configs/hover_hwil_emulated.yaml (docs/hardware.md).
+GAIN_64_90 = 17.585
+
+
+def number(text):
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def ranks(values):
+    order = sorted(range(len(values)), key=lambda i: values[i])
+    r = [0.0] * len(values)
+    i = 0
+    while i < len(order):
+        j = i
+        while j + 1 < len(order) and values[order[j + 1]] == values[order[i]]:
+            j += 1
+        for k in range(i, j + 1):
+            r[order[k]] = (i + j) / 2 + 1
+        i = j + 1
+    return r
+
+
+def spearman(x, y):
+    """Spearman's rho with average ranks for ties; None when undefined."""
+    if len(x) < 3:
+        return None
+    rx, ry = ranks(x), ranks(y)
+    mx, my = sum(rx) / len(rx), sum(ry) / len(ry)
+    sxy = sum((a - mx) * (b - my) for a, b in zip(rx, ry))
+    sxx = sum((a - mx) ** 2 for a in rx)
+    syy = sum((b - my) ** 2 for b in ry)
+    if sxx == 0 or syy == 0:
+        return None
+    return sxy / math.sqrt(sxx * syy)
+
+
+def median(v):
+    s = sorted(v)
+    n = len(s)
+    return s[n // 2] if n % 2 else (s[n // 2 - 1] + s[n // 2]) / 2
+
+
+def fmt_rho(rho):
+    return "-" if rho is None else f"{rho:+.2f}"
+
+
+def direction(rho, sign):
+    if rho is None or abs(rho) < THRESHOLD:
+        return "flat"
+    return "paper" if (rho > 0) == (sign > 0) else "opposite"
+
+
+def levels(rows, key):
+    return sorted({r[key] for r in rows}, key=float)
+
+
+def in_order(rows, key):
+    seen = []
+    for r in rows:
+        if r[key] not in seen:
+            seen.append(r[key])
+    return seen
+
+
+class Sweep:
+    def __init__(self, rows, run_length):
+        self.rows = rows
+        self.run_length = run_length
+        self.panels = [(f, w) for f in in_order(rows, FLOW) for w in in_order(rows, WIND)
+                       if any(r[FLOW] == f and r[WIND] == w for r in rows)]
+
+    def value(self, r, metric):
+        """The metric of a completed point (convergence time censored), else None."""
+        if r["status"] != "completed":
+            return None
+        v = number(r[metric])
+        if math.isnan(v):
+            return self.run_length if metric == CONV else None
+        return v
+
+    def panel(self, p):
+        return [r for r in self.rows if (r[FLOW], r[WIND]) == p]
+
+
+def cell(values, fmt):
+    if not values:
+        return "-"
+    q1, q3 = hinges(values)
+    return f"{fmt.format(median(values))} [{fmt.format(q1)}, {fmt.format(q3)}] ({len(values)})"
+
+
+def block_conventions(s):
+    out = [f"Source: `{s.source}`, {len(s.rows)} points; run length for censored "
+           f"convergence times {s.run_length:g} s. Cells: median [Tukey hinges] (n over "
+           f"completed points). Spearman's rho over completed points, ties at average "
+           f"rank; direction \"paper\" / \"opposite\" at |rho| >= {THRESHOLD}, "
+           f"\"flat\" below.", "",
+           "| panel | points | completed | converged | completed, never converged (censored) |",
+           "|---|---|---|---|---|"]
+    for p in s.panels:
+        rows = s.panel(p)
+        done = [r for r in rows if r["status"] == "completed"]
+        conv = [r for r in done if not math.isnan(number(r[CONV]))]
+        out.append(f"| {', '.join(p)} | {len(rows)} | {len(done)} | {len(conv)} | "
+                   f"{len(done) - len(conv)} |")
+    return out
+
+
+def block_factor(s, factor):
+    vals = levels(s.rows, factor)
+    sign = PAPER_SIGN[factor]
+    out = [f"| panel, metric | " + " | ".join(vals) +
+           f" | not completed | rho (n) | direction (paper: {'+' if sign > 0 else '-'}) |",
+           "|---" * (len(vals) + 4) + "|"]
+    for p in s.panels:
+        rows = s.panel(p)
+        lost = sum(r["status"] != "completed" for r in rows)
+        for metric, title, fmt in METRICS:
+            cells, xs, ys = [], [], []
+            for v in vals:
+                got = [s.value(r, metric) for r in rows if r[factor] == v]
+                got = [g for g in got if g is not None]
+                cells.append(cell(got, fmt))
+                xs += [float(v)] * len(got)
+                ys += got
+            rho = spearman(xs, ys)
+            out.append(f"| {', '.join(p)}, {title} | " + " | ".join(cells) +
+                       f" | {lost} | {fmt_rho(rho)} ({len(xs)}) | {direction(rho, sign)} |")
+    return out
+
+
+def block_lk_vs_ii(s):
+    key = lambda r: (r[WIND], r[RES], r[FOV], r[RATE])  # noqa: E731
+    lk = {key(r): r for r in s.rows if r[FLOW] == "lucas_kanade"}
+    ii = {key(r): r for r in s.rows if r[FLOW] == "image_interpolation"}
+    pairs = sorted(set(lk) & set(ii), key=lambda k: (k[0], float(k[1]), float(k[2]), float(k[3])))
+    out = ["| wind | resolution | metric | pairs | both completed | LK better | II better | "
+           "tie | only LK completed | only II completed | median LK - II [hinges] |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
+    groups = []
+    for w in in_order(s.rows, WIND):
+        for res in levels(s.rows, RES) + ["all"]:
+            groups.append((w, res))
+    groups.append(("all", "all"))
+    for w, res in groups:
+        mine = [k for k in pairs if w in ("all", k[0]) and res in ("all", k[1])]
+        for metric, title, fmt in METRICS:
+            better_lk = better_ii = tie = only_lk = only_ii = 0
+            diffs = []
+            for k in mine:
+                a, b = s.value(lk[k], metric), s.value(ii[k], metric)
+                if a is None and b is None:
+                    continue
+                if b is None:
+                    only_lk += 1
+                elif a is None:
+                    only_ii += 1
+                else:
+                    diffs.append(a - b)
+                    better_lk += a < b
+                    better_ii += a > b
+                    tie += a == b
+            n = len(diffs)
+            frac = lambda c: f"{c} ({c / n:.0%})" if n else "0"  # noqa: E731
+            out.append(f"| {w} | {res} | {title} | {len(mine)} | {n} | {frac(better_lk)} | "
+                       f"{frac(better_ii)} | {tie} | {only_lk} | {only_ii} | "
+                       f"{cell(diffs, '{:+.3f}' if metric == VEL else '{:+.2f}')} |")
+    return out
+
+
+def quadratic(xs, ys):
+    """Least-squares y = a x^2 + b x + c (normal equations, Cramer's rule)."""
+    s = [sum(x ** k for x in xs) for k in range(5)]
+    t = [sum(y * x ** k for x, y in zip(xs, ys)) for k in (2, 1, 0)]
+    m = [[s[4], s[3], s[2]], [s[3], s[2], s[1]], [s[2], s[1], s[0]]]
+    det = lambda a: (a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])  # noqa: E731
+                     - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+                     + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]))
+    d = det(m)
+    coef = []
+    for col in range(3):
+        mc = [row[:] for row in m]
+        for i in range(3):
+            mc[i][col] = t[i]
+        coef.append(det(mc) / d)
+    return coef
+
+
+def block_parabola(s):
+    out = ["Quadratic least-squares fit of the per-level medians against "
+           "x = log2(resolution px) (the levels are equally spaced in x): a > 0 opens "
+           "upwards (U, a minimum), a < 0 downwards (a maximum, an inverted U); the "
+           "vertex is at x = -b / 2a.", "",
+           "| panel, metric | medians 32 / 64 / 128 / 256 px | a | vertex (px) | "
+           "vertex inside 32-256 px | shape |",
+           "|---|---|---|---|---|---|"]
+    vals = levels(s.rows, RES)
+    for p in s.panels:
+        rows = s.panel(p)
+        for metric, title, fmt in METRICS:
+            xs, ys = [], []
+            for v in vals:
+                got = [s.value(r, metric) for r in rows if r[RES] == v]
+                got = [g for g in got if g is not None]
+                if got:
+                    xs.append(math.log2(float(v)))
+                    ys.append(median(got))
+            if len(xs) < 3:
+                out.append(f"| {', '.join(p)}, {title} | - | - | - | - | - |")
+                continue
+            a, b, _ = quadratic(xs, ys)
+            vx = -b / (2 * a) if a != 0 else math.nan
+            inside = min(xs) <= vx <= max(xs)
+            shape = ("U (minimum inside)" if a > 0 else "inverted U (maximum inside)") \
+                if inside else ("convex, monotone over the range" if a > 0
+                                else "concave, monotone over the range")
+            out.append(f"| {', '.join(p)}, {title} | " +
+                       " / ".join(fmt.format(y) for y in ys) +
+                       f" | {a:+.4f} | {2 ** vx:.0f} | {'yes' if inside else 'no'} | {shape} |")
+    return out
+
+
+def block_independence(s):
+    out = ["Spearman's rho of each factor against the metric within every slice that "
+           "fixes the other two factors (the panel fixed too); \"same sign\" counts the "
+           "slices whose rho has the sign of the panel's overall rho (from the factor "
+           "blocks), \"paper\" those with the paper's sign; slices with rho undefined "
+           "(constant, or under 3 completed points) are counted apart.", "",
+           "| factor | panel, metric | slices | overall rho | same sign | paper's sign | "
+           "opposite to paper | rho = 0 or undefined | median slice rho |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for factor, fname, _ in FACTORS:
+        others = [f for f, _, _ in FACTORS if f != factor]
+        sign = PAPER_SIGN[factor]
+        for p in s.panels:
+            rows = s.panel(p)
+            for metric, title, _ in METRICS:
+                xs, ys = [], []
+                for r in rows:
+                    v = s.value(r, metric)
+                    if v is not None:
+                        xs.append(float(r[factor]))
+                        ys.append(v)
+                overall = spearman(xs, ys)
+                slices = sorted({tuple(r[o] for o in others) for r in rows},
+                                key=lambda k: tuple(float(x) for x in k))
+                rhos = []
+                for sl in slices:
+                    sx, sy = [], []
+                    for r in rows:
+                        if tuple(r[o] for o in others) == sl:
+                            v = s.value(r, metric)
+                            if v is not None:
+                                sx.append(float(r[factor]))
+                                sy.append(v)
+                    rhos.append(spearman(sx, sy))
+                defined = [x for x in rhos if x is not None and x != 0]
+                same = sum(1 for x in defined if overall is not None and (x > 0) == (overall > 0))
+                paper = sum(1 for x in defined if (x > 0) == (sign > 0))
+                med = fmt_rho(median(defined)) if defined else "-"
+                out.append(f"| {fname} | {', '.join(p)}, {title} | {len(slices)} | "
+                           f"{fmt_rho(overall)} | {same if overall is not None else '-'} | "
+                           f"{paper} | {len(defined) - paper} | {len(rhos) - len(defined)} | "
+                           f"{med} |")
+    return out
+
+
+def block_shift(s):
+    vals_res, vals_fov, vals_rate = levels(s.rows, RES), levels(s.rows, FOV), levels(s.rows, RATE)
+    out = [f"Image shift per frame (px) at 1 m/s lateral: G / rate, with G scaled from "
+           f"the measured {GAIN_64_90} px/s per m/s at 64 px, 90 deg as "
+           f"G = {GAIN_64_90} (res / 64) tan(45 deg) / tan(fov / 2) (the pinhole focal "
+           f"length in px; the scene's depths held fixed). At the sweep's typical "
+           f"max |X'| of 0.2 m/s multiply by 0.2.", "",
+           "| resolution, fov | " + " | ".join(f"{v} Hz" for v in vals_rate) + " |",
+           "|---" * (len(vals_rate) + 1) + "|"]
+    for res in vals_res:
+        for fov in vals_fov:
+            g = GAIN_64_90 * float(res) / 64 / math.tan(math.radians(float(fov)) / 2)
+            out.append(f"| {res} px, {fov} deg | " +
+                       " | ".join(f"{g / float(rate):.3f}" for rate in vals_rate) + " |")
+    return out
+
+
+def block_fig10(s):
+    """The sweep's points at the paper's Fig. 10 configuration (LK, 64 px, 90 deg,
+    100 Hz), both gusts: the model side of Fig. 10."""
+    cols = [(VEL, "max abs(X') (m/s)", "{:.3f}"), (CONV, "convergence time (s)", "{:.2f}"),
+            ("max_abs_velocity_estimate_mps", "max abs(X' estimate) (m/s)", "{:.3f}"),
+            ("convergence_time_estimate_s", "convergence time of the estimate (s)", "{:.2f}")]
+    out = ["| point | wind | status | " + " | ".join(t for _, t, _ in cols) + " |",
+           "|---" * (len(cols) + 3) + "|"]
+    for r in s.rows:
+        if (r[FLOW], r[RES], r[FOV], r[RATE]) == ("lucas_kanade", "64", "90", "100"):
+            cells = []
+            for c, _, f in cols:
+                v = number(r.get(c))
+                cells.append("-" if math.isnan(v) else f.format(v))
+            out.append(f"| {r.get('point', '')} | {r[WIND]} | {r['status']} | " +
+                       " | ".join(cells) + " |")
+    return out
+
+
+def blocks(s):
+    out = {"conventions": block_conventions(s), "fig10": block_fig10(s)}
+    for factor, _, panel_letter in FACTORS:
+        out[f"fig11{panel_letter}"] = block_factor(s, factor)
+    out["fig11d"] = block_lk_vs_ii(s)
+    out["fig11e"] = block_parabola(s)
+    out["independence"] = block_independence(s)
+    out["shift"] = block_shift(s)
+    return {k: "\n".join(v) for k, v in out.items()}
+
+
+BLOCK = re.compile(r"(<!-- " + re.escape(NAME) + r" (\w+) -->\n)(.*?)(<!-- end \2 -->)", re.S)
+
+
+def apply_doc(text, computed):
+    """(new text, stale names, unknown names) with every block of `text` replaced."""
+    stale, unknown = [], []
+
+    def sub(m):
+        name = m.group(2)
+        if name not in computed:
+            unknown.append(name)
+            return m.group(0)
+        body = "\n" + computed[name] + "\n\n"
+        if m.group(3) != body:
+            stale.append(name)
+        return m.group(1) + body + m.group(4)
+
+    return BLOCK.sub(sub, text), stale, unknown
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("summary", nargs="?", default="docs/data/table1_summary.csv",
+                    help="a sweep's summary.csv or its folder")
+    ap.add_argument("--run-length", type=float, default=120.0,
+                    help="seconds given to a completed point that never converged")
+    ap.add_argument("--doc", help="a page with the generated blocks")
+    mode = ap.add_mutually_exclusive_group()
+    mode.add_argument("--check", action="store_true", help="exit 1 if a block of --doc is stale")
+    mode.add_argument("--update", action="store_true", help="rewrite the blocks of --doc")
+    a = ap.parse_args()
+    path = a.summary
+    if os.path.isdir(path):
+        path = os.path.join(path, "summary.csv")
+    try:
+        rows = read_csv_rows(path, "a sweep's summary.csv (beeloop sweep)")
+        for k in (FLOW, WIND, RES, FOV, RATE, "status", VEL, CONV):
+            if not rows or k not in rows[0]:
+                raise BadInput(f"{path}: expected a column '{k}'")
+        if a.doc:
+            with open(a.doc) as f:
+                text = f.read()
+    except BadInput as e:
+        print(e, file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(f"{a.doc}: cannot read: {e}", file=sys.stderr)
+        return 2
+    s = Sweep(rows, a.run_length)
+    s.source = os.path.basename(os.path.normpath(path))
+    computed = blocks(s)
+    if not a.doc:
+        for name, body in computed.items():
+            print(f"<!-- {NAME} {name} -->\n\n{body}\n\n<!-- end {name} -->\n")
+        return 0
+    new, stale, unknown = apply_doc(text, computed)
+    if unknown:
+        print(f"{a.doc}: unknown blocks: {', '.join(unknown)}", file=sys.stderr)
+        return 2
+    if a.update:
+        if new != text:
+            with open(a.doc, "w") as f:
+                f.write(new)
+        return 0
+    if stale:
+        print(f"{a.doc}: stale blocks ({', '.join(stale)}); regenerate with "
+              f"{NAME} {a.summary} --doc {a.doc} --update", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

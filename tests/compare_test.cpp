@@ -101,7 +101,11 @@ class CompareRealRunsTest : public ::testing::Test {
     dir_ = std::make_unique<TempDir>("compare");
     const std::string common = fmt::format(
         "run '{}' --set run.duration_s=6 --set environment.wind_start_s=0.5 "
-        "--set sensor.resolution_px=32 --set sensor.supersample=2 --set run.plot=false -q",
+        "--set sensor.resolution_px=32 --set sensor.supersample=2 --set run.plot=false -q "
+        // The one-gain estimator: at 32 px LK's per-frame rotational response
+        // jumps with its valid-pixel mask, and the per-pixel estimate does not
+        // settle within these 6 s (the true velocity does; docs/control.md).
+        "--set controller.derotation=calibrated",
         (SourceDir() / "configs" / "hover.yaml").string());
     for (const auto& [name, extra] : std::vector<std::pair<std::string, std::string>>{
              {"lk", "--set flow.plugin=lucas_kanade"},

@@ -49,7 +49,13 @@ TEST_F(MetricsTest, ARunThatSaturatesSaysSoAndTheFiguresMatchItsTimeSeries) {
   // Bryson's default torque weight, 1 / (0.1 uN m)^2: the attitude loop is
   // too fast for 60 Hz and chatters between the torque limits (docs/control.md).
   const fs::path out = dir_.path() / "chatter";
-  ASSERT_EQ(Run(out, "--set 'controller.lqr_r_diag=[665031,1e14]'").exit_code, 0);
+  // With the one-gain de-rotation: per-pixel de-rotation (the default) calms
+  // this design enough that it no longer saturates (docs/control.md).
+  ASSERT_EQ(Run(out,
+                "--set 'controller.lqr_r_diag=[665031,1e14]' "
+                "--set controller.derotation=calibrated")
+                .exit_code,
+            0);
   const std::string metrics = ReadFile(out / "metrics.json");
   const auto series = beeloop::testing::ReadCsvColumns(out / "timeseries.csv");
   const auto& t = series.at("t_s");

@@ -73,13 +73,13 @@ TEST_F(CostOfARunTest, EverySlotReportsTheHandWorkedFigure) {
 // sensor's read-out, and a target's current per MHz scales the compute.
 TEST_F(CostOfARunTest, DesignChoicesMoveTheCost) {
   const double lk = Run("")["flow"]["power_mW"].as<double>();
-  // Srinivasan's one-shot II (the paper's), then the default of three solves,
+  // Srinivasan's one-shot II (the paper's, the default), then three solves,
   // each further one a warp and a solve (35 operations a pixel).
-  const YAML::Node ii = Run("--set flow.plugin=image_interpolation --set flow.iterations=1");
+  const YAML::Node ii = Run("--set flow.plugin=image_interpolation");
   const double one_shot = 13.0 * 62 * 62 + 5 * 62 + 30;
   EXPECT_NEAR(ii["flow"]["power_mW"].as<double>(), 1 + one_shot * 100 * 0.378e-6, 1e-9);
   EXPECT_LT(ii["flow"]["power_mW"].as<double>() - 1, (lk - 1) / 15);
-  const YAML::Node iterated = Run("--set flow.plugin=image_interpolation");
+  const YAML::Node iterated = Run("--set flow.plugin=image_interpolation --set flow.iterations=3");
   EXPECT_NEAR(iterated["flow"]["power_mW"].as<double>(),
               1 + (one_shot + 2 * (35.0 * 62 * 62 + 5 * 62 + 30)) * 100 * 0.378e-6, 1e-9);
   EXPECT_LT(iterated["flow"]["power_mW"].as<double>() - 1, (lk - 1) / 2);

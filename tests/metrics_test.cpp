@@ -46,16 +46,12 @@ class MetricsTest : public ::testing::Test {
 };
 
 TEST_F(MetricsTest, ARunThatSaturatesSaysSoAndTheFiguresMatchItsTimeSeries) {
-  // Bryson's default torque weight, 1 / (0.1 uN m)^2: the attitude loop is
-  // too fast for 60 Hz and chatters between the torque limits (docs/control.md).
+  // A torque weight ten times below Bryson's default, 1 / (0.32 uN m)^2: the
+  // attitude loop is far too fast for 60 Hz and chatters between the torque
+  // limits (docs/control.md; Bryson's own default chattered too until the flow
+  // read turns right, with the turn prior of the seventh session).
   const fs::path out = dir_.path() / "chatter";
-  // With the one-gain de-rotation: per-pixel de-rotation (the default) calms
-  // this design enough that it no longer saturates (docs/control.md).
-  ASSERT_EQ(Run(out,
-                "--set 'controller.lqr_r_diag=[665031,1e14]' "
-                "--set controller.derotation=calibrated")
-                .exit_code,
-            0);
+  ASSERT_EQ(Run(out, "--set 'controller.lqr_r_diag=[665031,1e13]'").exit_code, 0);
   const std::string metrics = ReadFile(out / "metrics.json");
   const auto series = beeloop::testing::ReadCsvColumns(out / "timeseries.csv");
   const auto& t = series.at("t_s");

@@ -22,7 +22,7 @@ from collections import Counter, namedtuple
 MAGIC = b"BLFRAMES"
 RECORD_MAGIC = b"FREC"
 VERSION = 1
-HEADER = struct.Struct("<8sIIIIdQQ16x")  # 64 bytes
+HEADER = struct.Struct("<8sIIIIdQQdd")  # 64 bytes
 RECORD = struct.Struct("<4sBBxxqdddddddiIdd")  # 96 bytes
 PHASES = ("loop", "calibration_h", "calibration_v", "calibration_yaw")
 MAX_SIDE = 4096
@@ -46,7 +46,10 @@ class FrameLog:
             self._bad(0, f"expected a beeloop frame log (magic \"BLFRAMES\", {HEADER.size} bytes "
                          f"of header), found {'a shorter file' if len(b) < HEADER.size else 'other bytes'}")
         (_, version, header_size, self.width, self.height, self.loop_period_s, count,
-         index) = HEADER.unpack_from(b, 0)
+         index, focal_x, focal_y) = HEADER.unpack_from(b, 0)
+        # Focal lengths of the frames in px; None when the sensor did not say (0 in the file).
+        self.focal_x_px = focal_x if focal_x > 0 else None
+        self.focal_y_px = focal_y if focal_y > 0 else None
         if version != VERSION:
             self._bad(8, f"expected version {VERSION}, found {version}")
         if header_size != HEADER.size:

@@ -146,6 +146,7 @@ void ISensor::Capture(double time_s, const Pose& pose, IEnvironment& environment
     Fail();
   }
   frame->time_s = time_s;
+  frame->psi_rad = pose.psi_rad;  // the attitude the frame was taken at (a gyro's reading)
 }
 
 FlowEstimate IFlow::Step(const SensorFrame& frame) {

@@ -8,7 +8,9 @@
 
 #include <bit>
 #include <cerrno>
+#include <cmath>
 #include <cstring>
+#include <limits>
 
 #include "beeloop/core/errors.hpp"
 
@@ -30,7 +32,8 @@ constexpr std::uint32_t kMaxSide = 4096;
 
 // Offsets of the header's fields.
 constexpr std::size_t kHeaderVersion = 8, kHeaderSize = 12, kHeaderWidth = 16, kHeaderHeight = 20,
-                      kHeaderPeriod = 24, kHeaderCount = 32, kHeaderIndex = 40;
+                      kHeaderPeriod = 24, kHeaderCount = 32, kHeaderIndex = 40, kHeaderFocalX = 48,
+                      kHeaderFocalY = 56;
 // Offsets of a record head's fields.
 constexpr std::size_t kRecPhase = 4, kRecFresh = 5, kRecIndex = 8, kRecTime = 16, kRecExposure = 24,
                       kRecPsi = 32, kRecPsidot = 40, kRecFlowX = 48, kRecFlowY = 56,
@@ -136,13 +139,20 @@ void FrameLogWriter::Append(FramePhase phase, std::int64_t index, const SensorFr
       }
       width_ = image.width();
       height_ = image.height();
+      // 0 for unknown (logs before 0.3 have zeros there too).
+      focal_x_px_ = std::isfinite(frame.focal_x_px) ? frame.focal_x_px : 0.0;
+      focal_y_px_ = std::isfinite(frame.focal_y_px) ? frame.focal_y_px : 0.0;
       // The size goes into the header now, so that a log the run never
       // finishes can still be read.
       Flush();
       char size[8];
       Put<std::uint32_t>(size, 0, static_cast<std::uint32_t>(width_));
       Put<std::uint32_t>(size, 4, static_cast<std::uint32_t>(height_));
-      if (::pwrite(fd_, size, sizeof size, kHeaderWidth) != static_cast<ssize_t>(sizeof size)) {
+      char focal[16];
+      Put<double>(focal, 0, focal_x_px_);
+      Put<double>(focal, 8, focal_y_px_);
+      if (::pwrite(fd_, size, sizeof size, kHeaderWidth) != static_cast<ssize_t>(sizeof size) ||
+          ::pwrite(fd_, focal, sizeof focal, kHeaderFocalX) != static_cast<ssize_t>(sizeof focal)) {
         throw Error(fmt::format("cannot write {}: {}", path_.string(), std::strerror(errno)));
       }
     } else if (image.width() != width_ || image.height() != height_) {
@@ -196,6 +206,8 @@ void FrameLogWriter::Finish() {
   Put<double>(fields, kHeaderPeriod - kHeaderWidth, loop_period_s_);
   Put<std::uint64_t>(fields, kHeaderCount - kHeaderWidth, offsets_.size());
   Put<std::uint64_t>(fields, kHeaderIndex - kHeaderWidth, index_offset);
+  Put<double>(fields, kHeaderFocalX - kHeaderWidth, focal_x_px_);
+  Put<double>(fields, kHeaderFocalY - kHeaderWidth, focal_y_px_);
   // The count and index go in last, after the records are on disk: a crash
   // before this leaves a file the reader walks instead.
   if (::fsync(fd_) != 0 ||
@@ -269,6 +281,11 @@ void FrameLogReader::Index() {
   }
   width_ = static_cast<int>(width);
   height_ = static_cast<int>(height);
+  const auto known = [](double f) {
+    return std::isfinite(f) && f > 0 ? f : std::numeric_limits<double>::quiet_NaN();
+  };
+  focal_x_px_ = known(Get<double>(b, kHeaderFocalX));
+  focal_y_px_ = known(Get<double>(b, kHeaderFocalY));
 
   // Where the records end: at the index, or at the end of an unfinished file.
   const std::size_t end = index != 0 && index <= size ? static_cast<std::size_t>(index) : size;
@@ -348,6 +365,10 @@ FrameRecord FrameLogReader::Read(std::size_t i) const {
   out.frame.exposure_time_s = Get<double>(r, kRecExposure);
   out.attitude.psi_rad = Get<double>(r, kRecPsi);
   out.attitude.psidot_radps = Get<double>(r, kRecPsidot);
+  // What the scheduler handed the flow plugin with this frame.
+  out.frame.psi_rad = out.attitude.psi_rad;
+  out.frame.focal_x_px = focal_x_px_;
+  out.frame.focal_y_px = focal_y_px_;
   out.flow.time_s = out.frame.time_s;
   out.flow.flow_x_px_per_s = Get<double>(r, kRecFlowX);
   out.flow.flow_y_px_per_s = Get<double>(r, kRecFlowY);

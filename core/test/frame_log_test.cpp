@@ -40,6 +40,8 @@ FrameRecord MakeRecord(int i, int width, int height) {
       r.frame.image.at(x, y) = static_cast<std::uint8_t>(x * 7 + y * 3 + i);
   }
   r.attitude = {0.001 * i, -0.5 * i};
+  r.frame.focal_x_px = 31.5;  // a 2 x 4 binning's shape
+  r.frame.focal_y_px = 63.0;
   r.flow = FlowEstimate{r.frame.time_s, 1.5 * i, -2.25 * i, 0.5, 100 + i};
   if (r.phase == FramePhase::kLoop) r.command = {1e-3 * i, -1e-7 * i};
   return r;
@@ -56,6 +58,10 @@ void ExpectSame(const FrameRecord& a, const FrameRecord& b) {
     EXPECT_EQ(a.frame.exposure_time_s, b.frame.exposure_time_s);
   }
   EXPECT_EQ(a.attitude.psi_rad, b.attitude.psi_rad);
+  // What the flow plugin was handed: the frame's attitude and optics.
+  EXPECT_EQ(b.frame.psi_rad, a.attitude.psi_rad);
+  EXPECT_EQ(b.frame.focal_x_px, a.frame.focal_x_px);
+  EXPECT_EQ(b.frame.focal_y_px, a.frame.focal_y_px);
   EXPECT_EQ(a.attitude.psidot_radps, b.attitude.psidot_radps);
   EXPECT_EQ(a.flow.flow_x_px_per_s, b.flow.flow_x_px_per_s);
   EXPECT_EQ(a.flow.flow_y_px_per_s, b.flow.flow_y_px_per_s);
@@ -105,6 +111,20 @@ TEST_F(FrameLogTest, WhatIsWrittenIsReadBack) {
   EXPECT_EQ(reader.loop_period_s(), 0.01);
   ASSERT_EQ(reader.size(), static_cast<std::size_t>(kCount));
   for (int i = 0; i < kCount; ++i) ExpectSame(MakeRecord(i, kWidth, kHeight), reader.Read(i));
+}
+
+TEST_F(FrameLogTest, UnknownOpticsReadBackAsNaN) {
+  {
+    FrameLogWriter writer(path_, 0.01);
+    FrameRecord r = MakeRecord(0, 8, 8);
+    r.frame.focal_x_px = std::nan("");
+    r.frame.focal_y_px = std::nan("");
+    writer.Append(r);
+    writer.Finish();
+  }
+  const FrameLogReader reader(path_);
+  EXPECT_TRUE(std::isnan(reader.Read(0).frame.focal_x_px));
+  EXPECT_TRUE(std::isnan(reader.Read(0).frame.focal_y_px));
 }
 
 TEST_F(FrameLogTest, ALogTheRunNeverFinishedKeepsItsWholeRecords) {

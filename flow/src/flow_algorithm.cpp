@@ -49,6 +49,14 @@ void FlowAlgorithm::SetFocalRatio(double focal_x_over_focal_y) {
   focal_ratio_ = focal_x_over_focal_y;
 }
 
+void FlowAlgorithm::SetTurnPrior(double turn_rad) {
+  if (!std::isfinite(turn_rad)) {
+    throw std::invalid_argument(std::string(Name()) + ": expected a finite turn prior, found " +
+                                std::to_string(turn_rad));
+  }
+  turn_prior_rad_ = turn_rad;
+}
+
 void FlowAlgorithm::CheckInputs(ImageView previous, ImageView current) const {
   const std::string who = std::string(Name()) + ": ";
   if (previous.empty() || current.empty()) {

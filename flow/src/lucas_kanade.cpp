@@ -1,6 +1,7 @@
 #include "beeloop/flow/lucas_kanade.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <stdexcept>
@@ -10,6 +11,9 @@ namespace beeloop::flow {
 namespace {
 
 constexpr int kLanes = 8;  // independent partial sums so the reductions vectorise
+// The smallest displacement of a level's edge by the turn prior for which the
+// level warps by the turn (LucasKanade::Run).
+constexpr double kTurnWarpMinPx = 0.5;
 
 void ResizeIfNeeded(std::vector<float>& buffer, std::size_t count) {
   if (buffer.size() != count) buffer.assign(count, 0.0F);
@@ -274,25 +278,138 @@ void LucasKanade::BuildPyramid(ImageView previous, ImageView current) {
   }
 }
 
+std::array<int, 4> LucasKanade::WarpTurned(const Level& level, float prior_u_px, float prior_v_px,
+                                           double turn_rad) {
+  // Target pixel (x, y) samples I2 at (x + u + a (y - cy), y + v + b (x - cx)),
+  // the prior plus the turn's field (RotationalField: a = q turn, b = -turn / q).
+  // Pass 1 shifts each source row y' by u - a v + a (y' - cy); pass 2 samples
+  // each column x at y + v + b (x - cx). Together they sample at the target up
+  // to a b (x - cx), second order in the turn (0.04 px at a 256 px edge for
+  // 0.017 rad, against 2 px of field).
+  const int w = level.width;
+  const int h = level.height;
+  const auto rotation = RotationalField::For(w, h, focal_ratio());
+  const double a = rotation.focal_ratio * turn_rad;
+  const double b = -turn_rad / rotation.focal_ratio;
+  auto column_shift = [&](int x) { return prior_v_px + b * (x - rotation.centre_x_px); };
+  auto row_shift = [&](int row) {
+    return prior_u_px - a * prior_v_px + a * (row - rotation.centre_y_px);
+  };
+  // Taps j = -2 .. 3 around floor(shift) must stay inside the frame.
+  const int v_lo = static_cast<int>(std::floor(std::min(column_shift(0), column_shift(w - 1))));
+  const int v_hi = static_cast<int>(std::floor(std::max(column_shift(0), column_shift(w - 1))));
+  const int y0 = std::max(0, -v_lo - kFirstTap);
+  const int y1 = std::min(h, h - v_hi - (kFirstTap + kTaps - 1));
+  const int first_row = y0 + v_lo + kFirstTap;
+  const int last_row = y1 - 1 + v_hi + kFirstTap + kTaps - 1;  // inclusive
+  const int u_lo =
+      static_cast<int>(std::floor(std::min(row_shift(first_row), row_shift(last_row))));
+  const int u_hi =
+      static_cast<int>(std::floor(std::max(row_shift(first_row), row_shift(last_row))));
+  const int x0 = std::max(0, -u_lo - kFirstTap);
+  const int x1 = std::min(w, w - u_hi - (kFirstTap + kTaps - 1));
+  if (x1 <= x0 || y1 <= y0) return {0, 0, 0, 0};
+
+  const float* cur = level.current.data();
+  float* rows = warped_.data();  // horizontally warped rows, indexed by source row
+  float weights[kTaps];
+  for (int row = first_row; row <= last_row; ++row) {
+    const double shift = row_shift(row);
+    const int ix = static_cast<int>(std::floor(shift));
+    InterpolationWeights(static_cast<float>(shift - ix), weights);
+    const std::ptrdiff_t o = static_cast<std::ptrdiff_t>(row) * w;
+    SixTapRow(cur + o + ix, rows + o, weights, x0, x1);
+  }
+  ResizeIfNeeded(column_weights_, static_cast<std::size_t>(w) * kTaps);
+  column_offsets_.resize(static_cast<std::size_t>(w));
+  for (int x = x0; x < x1; ++x) {
+    const double shift = column_shift(x);
+    const int iy = static_cast<int>(std::floor(shift));
+    InterpolationWeights(static_cast<float>(shift - iy), column_weights_.data() + x * kTaps);
+    column_offsets_[static_cast<std::size_t>(x)] = (iy + kFirstTap) * w;
+  }
+  const float* prev = level.previous.data();
+  const float* cw = column_weights_.data();
+  const int* offsets = column_offsets_.data();
+  for (int y = y0; y < y1; ++y) {
+    const std::ptrdiff_t o = static_cast<std::ptrdiff_t>(y) * w;
+    const float* base = rows + o;
+    float* sum = sum_.data() + o;
+    float* diff = difference_.data() + o;
+    for (int x = x0; x < x1; ++x) {
+      const float* tap = base + offsets[x] + x;
+      const float* wt = cw + x * kTaps;
+      const float warped = wt[0] * tap[0] + wt[1] * tap[w] + wt[2] * tap[2 * w] +
+                           wt[3] * tap[3 * w] + wt[4] * tap[4 * w] + wt[5] * tap[5 * w];
+      sum[x] = prev[o + x] + warped;
+      diff[x] = warped - prev[o + x];
+    }
+  }
+  return {x0, x1, y0, y1};
+}
+
 LucasKanade::LevelSums LucasKanade::SolveLevel(const Level& level, float prior_u_px,
-                                               float prior_v_px, DenseField* field) {
+                                               float prior_v_px, double turn_rad,
+                                               DenseField* field) {
   const int w = level.width;
   const int h = level.height;
   const int r = options_.window_px / 2;
-  const int ix = static_cast<int>(std::floor(prior_u_px));
-  const int iy = static_cast<int>(std::floor(prior_v_px));
-  const float fx = prior_u_px - static_cast<float>(ix);
-  const float fy = prior_v_px - static_cast<float>(iy);
-  // Pixels whose interpolation taps (x + ix - 2 .. x + ix + 3) lie inside the
-  // frame; with a zero fraction only the centre tap is used.
-  const int lo_x = fx == 0.0F ? 0 : kFirstTap;
-  const int hi_x = fx == 0.0F ? 0 : kFirstTap + kTaps - 1;
-  const int lo_y = fy == 0.0F ? 0 : kFirstTap;
-  const int hi_y = fy == 0.0F ? 0 : kFirstTap + kTaps - 1;
-  const int wx0 = std::max(0, -ix - lo_x);
-  const int wx1 = std::min(w, w - ix - hi_x);
-  const int wy0 = std::max(0, -iy - lo_y);
-  const int wy1 = std::min(h, h - iy - hi_y);
+  const float* prev = level.previous.data();
+  float* sum = sum_.data();
+  float* diff = difference_.data();
+  // 1. Warp the current frame by the prior and form S = I1 + I2w (for the
+  //    mean-of-both-frames gradient), It = I2w - I1, over [wx0, wx1) x [wy0, wy1).
+  int wx0 = 0;
+  int wx1 = 0;
+  int wy0 = 0;
+  int wy1 = 0;
+  if (turn_rad != 0.0) {
+    const std::array<int, 4> region = WarpTurned(level, prior_u_px, prior_v_px, turn_rad);
+    wx0 = region[0];
+    wx1 = region[1];
+    wy0 = region[2];
+    wy1 = region[3];
+  } else {
+    // A uniform shift: separable Lanczos-3 with constant weights.
+    const int ix = static_cast<int>(std::floor(prior_u_px));
+    const int iy = static_cast<int>(std::floor(prior_v_px));
+    const float fx = prior_u_px - static_cast<float>(ix);
+    const float fy = prior_v_px - static_cast<float>(iy);
+    // Pixels whose interpolation taps (x + ix - 2 .. x + ix + 3) lie inside the
+    // frame; with a zero fraction only the centre tap is used.
+    const int lo_x = fx == 0.0F ? 0 : kFirstTap;
+    const int hi_x = fx == 0.0F ? 0 : kFirstTap + kTaps - 1;
+    const int lo_y = fy == 0.0F ? 0 : kFirstTap;
+    const int hi_y = fy == 0.0F ? 0 : kFirstTap + kTaps - 1;
+    wx0 = std::max(0, -ix - lo_x);
+    wx1 = std::min(w, w - ix - hi_x);
+    wy0 = std::max(0, -iy - lo_y);
+    wy1 = std::min(h, h - iy - hi_y);
+    float weights_x[kTaps];
+    float weights_y[kTaps];
+    InterpolationWeights(fx, weights_x);
+    InterpolationWeights(fy, weights_y);
+    const float* cur = level.current.data();
+    float* rows = warped_.data();  // horizontally warped rows, indexed by source row
+    for (int row = wy0 + iy + lo_y; row < wy1 + iy + hi_y; ++row) {
+      const std::ptrdiff_t o = static_cast<std::ptrdiff_t>(row) * w;
+      if (fx == 0.0F) {
+        // Integer shift: a copy, and no reads outside the source taps.
+        std::copy(cur + o + ix + wx0, cur + o + ix + wx1, rows + o + wx0);
+      } else {
+        SixTapRow(cur + o + ix, rows + o, weights_x, wx0, wx1);
+      }
+    }
+    for (int y = wy0; y < wy1; ++y) {
+      const std::ptrdiff_t o = static_cast<std::ptrdiff_t>(y) * w;
+      const float* centre = rows + static_cast<std::ptrdiff_t>(y + iy) * w;
+      // With a zero fraction the weights are (0, 0, 1, 0, 0, 0): pass the centre
+      // row six times rather than rows that may lie outside the frame.
+      const float* taps[kTaps];
+      for (int j = 0; j < kTaps; ++j) taps[j] = fy == 0.0F ? centre : centre + (j + kFirstTap) * w;
+      WarpColumnSumDifferenceRow(taps, weights_y, prev + o, sum + o, diff + o, wx0, wx1);
+    }
+  }
   // Central differences need one more pixel on each side; the window r more.
   const int gx0 = wx0 + 1;
   const int gx1 = wx1 - 1;
@@ -305,36 +422,6 @@ LucasKanade::LevelSums LucasKanade::SolveLevel(const Level& level, float prior_u
   LevelSums sums;
   if (sx1 <= sx0 || sy1 <= sy0) return sums;
   sums.candidates = static_cast<long long>(sx1 - sx0) * (sy1 - sy0);
-
-  // 1. Warp the current frame by the prior (separable Lanczos-3, constant weights)
-  //    and form S = I1 + I2w (for the mean-of-both-frames gradient), It = I2w - I1.
-  float weights_x[kTaps];
-  float weights_y[kTaps];
-  InterpolationWeights(fx, weights_x);
-  InterpolationWeights(fy, weights_y);
-  const float* prev = level.previous.data();
-  const float* cur = level.current.data();
-  float* sum = sum_.data();
-  float* diff = difference_.data();
-  float* rows = warped_.data();  // horizontally warped rows, indexed by source row
-  for (int row = wy0 + iy + lo_y; row < wy1 + iy + hi_y; ++row) {
-    const std::ptrdiff_t o = static_cast<std::ptrdiff_t>(row) * w;
-    if (fx == 0.0F) {
-      // Integer shift: a copy, and no reads outside the source taps.
-      std::copy(cur + o + ix + wx0, cur + o + ix + wx1, rows + o + wx0);
-    } else {
-      SixTapRow(cur + o + ix, rows + o, weights_x, wx0, wx1);
-    }
-  }
-  for (int y = wy0; y < wy1; ++y) {
-    const std::ptrdiff_t o = static_cast<std::ptrdiff_t>(y) * w;
-    const float* centre = rows + static_cast<std::ptrdiff_t>(y + iy) * w;
-    // With a zero fraction the weights are (0, 0, 1, 0, 0, 0): pass the centre
-    // row six times rather than rows that may lie outside the frame.
-    const float* taps[kTaps];
-    for (int j = 0; j < kTaps; ++j) taps[j] = fy == 0.0F ? centre : centre + (j + kFirstTap) * w;
-    WarpColumnSumDifferenceRow(taps, weights_y, prev + o, sum + o, diff + o, wx0, wx1);
-  }
 
   // 2. Gradients and the five structure-tensor products.
   for (int y = gy0; y < gy1; ++y) {
@@ -414,10 +501,14 @@ LucasKanade::LevelSums LucasKanade::SolveLevel(const Level& level, float prior_u
       float* fu = field->u_px.data() + o;
       float* fv = field->v_px.data() + o;
       std::uint8_t* fk = field->valid.data() + o;
+      // The prior at each pixel: the shift plus the turn's field.
+      const auto rotation = RotationalField::For(w, h, focal_ratio());
+      const auto prior_u_row = static_cast<float>(prior_u_px + turn_rad * rotation.dx_px(0.0, y));
       for (int xx = sx0; xx < sx1; ++xx) {
         // ru, rv are already 0 where the pixel was rejected.
-        fu[xx] = rk[xx] * prior_u_px + ru[xx];
-        fv[xx] = rk[xx] * prior_v_px + rv[xx];
+        const auto prior_v = static_cast<float>(prior_v_px + turn_rad * rotation.dy_px(xx, 0.0));
+        fu[xx] = rk[xx] * prior_u_row + ru[xx];
+        fv[xx] = rk[xx] * prior_v + rv[xx];
         fk[xx] = static_cast<std::uint8_t>(rk[xx]);
       }
     }
@@ -432,6 +523,12 @@ LucasKanade::LevelSums LucasKanade::SolveLevel(const Level& level, float prior_u
 
 FlowResult LucasKanade::Run(ImageView previous, ImageView current, DenseField* field) {
   BuildPyramid(previous, current);
+  // A turn is an angle: the same at every level of the pyramid. A level warps
+  // by it only where it moves the level's edge by kTurnWarpMinPx or more:
+  // below that the uniform warp is as good, and keeps its larger region (the
+  // turned warp always needs all six taps).
+  const double turn = turn_prior();
+  double warped_turn = 0.0;  // the turn the last solve's warp held
   double u_px = 0.0;
   double v_px = 0.0;
   LevelSums last;
@@ -449,7 +546,9 @@ FlowResult LucasKanade::Run(ImageView previous, ImageView current, DenseField* f
     }
     for (int it = 0; it < options_.iterations; ++it) {
       const bool finest_last = l == 0 && it + 1 == options_.iterations;
-      last = SolveLevel(level, static_cast<float>(u_px), static_cast<float>(v_px),
+      const double edge_px = 0.5 * std::max(level.width, level.height) * std::abs(turn);
+      warped_turn = edge_px >= kTurnWarpMinPx ? turn : 0.0;
+      last = SolveLevel(level, static_cast<float>(u_px), static_cast<float>(v_px), warped_turn,
                         finest_last ? field : nullptr);
       if (last.valid == 0) break;
       u_px += last.sum_u_px / static_cast<double>(last.valid);
@@ -470,6 +569,10 @@ FlowResult LucasKanade::Run(ImageView previous, ImageView current, DenseField* f
   const auto field_of_rotation = RotationalField::For(finest.width, finest.height, focal_ratio());
   result.rotation_dx_px_per_rad = field_of_rotation.dx_px(0.0, last.sum_y_px / count);
   result.rotation_dy_px_per_rad = field_of_rotation.dy_px(last.sum_x_px / count, 0.0);
+  // The shift u, v was solved around the turn's field: the whole mean flow
+  // adds the field's mean over the same pixels.
+  result.dx_px += warped_turn * result.rotation_dx_px_per_rad;
+  result.dy_px += warped_turn * result.rotation_dy_px_per_rad;
   return result;
 }
 

@@ -84,9 +84,22 @@ FlowResult LucasKanadeOpenCv::Run(ImageView previous, ImageView current, DenseFi
   if (impl.points.empty()) return result;
   const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
                                   options_.max_iterations, options_.epsilon_px);
+  const auto rotation = RotationalField::For(previous.width, previous.height, focal_ratio());
+  const double turn = turn_prior();
+  int flags = 0;
+  if (turn != 0.0) {
+    // Start each point at its place after the turn (OpenCV scales the guess per level).
+    impl.tracked.resize(impl.points.size());
+    for (std::size_t i = 0; i < impl.points.size(); ++i) {
+      const cv::Point2f& p = impl.points[i];
+      impl.tracked[i] = {static_cast<float>(p.x + turn * rotation.dx_px(p.x, p.y)),
+                         static_cast<float>(p.y + turn * rotation.dy_px(p.x, p.y))};
+    }
+    flags = cv::OPTFLOW_USE_INITIAL_FLOW;
+  }
   cv::calcOpticalFlowPyrLK(Wrap(previous), Wrap(current), impl.points, impl.tracked, impl.status,
                            impl.error, cv::Size(options_.window_px, options_.window_px),
-                           options_.pyramid_levels, criteria, 0, options_.min_eigenvalue);
+                           options_.pyramid_levels, criteria, flags, options_.min_eigenvalue);
   double sum_u = 0.0;
   double sum_v = 0.0;
   double sum_x = 0.0;  // the kept points' coordinates, for the rotational response
@@ -117,7 +130,6 @@ FlowResult LucasKanadeOpenCv::Run(ImageView previous, ImageView current, DenseFi
   result.valid_pixels = kept;
   result.confidence = static_cast<double>(kept) / static_cast<double>(impl.points.size());
   // The mean over the kept points of their rotational field (linear: the field at their centroid).
-  const auto rotation = RotationalField::For(previous.width, previous.height, focal_ratio());
   result.rotation_dx_px_per_rad = rotation.dx_px(0.0, sum_y / kept);
   result.rotation_dy_px_per_rad = rotation.dy_px(sum_x / kept, 0.0);
   return result;

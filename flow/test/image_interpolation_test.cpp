@@ -58,10 +58,12 @@ TEST_P(ImageInterpolationSizeTest, OneShotRecoversSmallShiftsAndDegradesAsDocume
   EXPECT_GT(mean_error_at_two, 4.0 * mean_error_at_half);
 }
 
-// The default iterates the solve on the warped frame: 2 px within 0.05 px.
+// Three solves, each on the frame warped by the estimate: 2 px within 0.05 px.
 TEST_P(ImageInterpolationSizeTest, IteratedRecoversShiftsUpToTwoPixels) {
   const int size = GetParam();
-  ImageInterpolation ii;
+  ImageInterpolationOptions iterated;
+  iterated.iterations = 3;
+  ImageInterpolation ii(iterated);
   for (const double magnitude : ShiftMagnitudesPx()) {
     for (int direction = 0; direction < 8; ++direction) {
       const auto shift = ShiftAt(magnitude, direction);
@@ -110,17 +112,22 @@ TEST(ImageInterpolationTest, MatchesAStraightforwardImplementationOfSrinivasan19
   EXPECT_LT(r.dy_px, -0.2);
 }
 
-TEST(ImageInterpolationTest, RotationAboutCentreAveragesToZero) {
+TEST(ImageInterpolationTest, RotationAboutCentreReadsAsItsRotationalResponse) {
   const SyntheticTexture texture(41);
   const Image a = texture.Render(64, 64);
   const Image b = texture.Render(64, 64, 0.0, 0.0, 0.02);
-  ImageInterpolation ii;
-  const FlowResult r = ii.Compute(a.view(), b.view());
-  // II weights pixels by gradient energy, so the mean is the energy-weighted
-  // mean of the rotational field: zero only for evenly spread texture. The
-  // iterated default converges onto it (-0.031 px here, one-shot -0.02 px).
-  EXPECT_NEAR(r.dx_px, 0.0, 0.04);
-  EXPECT_NEAR(r.dy_px, 0.0, 0.04);
+  for (const int iterations : {1, 3}) {
+    ImageInterpolationOptions options;
+    options.iterations = iterations;
+    ImageInterpolation ii(options);
+    const FlowResult r = ii.Compute(a.view(), b.view());
+    // II weights pixels by gradient energy, so the mean is the energy-weighted
+    // mean of the rotational field, not zero: its rotational response says how
+    // much. The texture's turn of +0.02 (+u towards +v) is a camera turn of -0.02.
+    EXPECT_NEAR(r.dx_px, -0.02 * r.rotation_dx_px_per_rad, 0.01) << iterations;
+    EXPECT_NEAR(r.dy_px, -0.02 * r.rotation_dy_px_per_rad, 0.01) << iterations;
+    EXPECT_LT(std::hypot(r.dx_px, r.dy_px), 0.04) << iterations;
+  }
 }
 
 // Of the one-shot solve. Iterated, s = 2 does not help (its regressor
@@ -181,7 +188,9 @@ TEST(ImageInterpolationCost, OperationsAreThirteenAPixel) {
   EXPECT_EQ(ii.OperationsPerFrame(64, 64), 13.0 * 62 * 62 + 5 * 62 + 30);
   // Each further iteration: the 6 + 6 tap warp (22), the difference and the
   // regressors (3) and five multiply-adds (10) a pixel, five adds a row.
-  EXPECT_EQ(ImageInterpolation(ImageInterpolationOptions{}).OperationsPerFrame(64, 64),
+  ImageInterpolationOptions three;
+  three.iterations = 3;
+  EXPECT_EQ(ImageInterpolation(three).OperationsPerFrame(64, 64),
             13.0 * 62 * 62 + 5 * 62 + 30 + 2 * (35.0 * 62 * 62 + 5 * 62 + 30));
   ImageInterpolationOptions wide;
   wide.iterations = 1;

@@ -30,9 +30,10 @@ using testing::TextureDirectory;
 
 constexpr int kSizes[] = {32, 64, 128};
 constexpr const char* kTextures[] = {"brick", "grass", "gravel", "camera"};
-// The plugins, plus Srinivasan's one-shot II (iterations: 1) for comparison.
+// The plugins with their defaults (image_interpolation is Srinivasan's one-shot
+// solve, the paper's), plus the iterated II (iterations: 3) that meets the bound.
 constexpr const char* kPlugins[] = {"lucas_kanade", "image_interpolation", "lucas_kanade_opencv",
-                                    "image_interpolation_one_shot"};
+                                    "image_interpolation_iterated"};
 constexpr int kMarginPx = 32;  // around the frame, inside the mirrored patch
 constexpr int kShiftCases = 32;
 constexpr int kRotationCases = 8;
@@ -47,9 +48,9 @@ std::vector<std::unique_ptr<FlowAlgorithm>> Algorithms(int size) {
       LucasKanadeOpenCvOptions options;
       options.grid_step_px = size / 32;
       algorithms.push_back(std::make_unique<LucasKanadeOpenCv>(options));
-    } else if (std::string(name) == "image_interpolation_one_shot") {
+    } else if (std::string(name) == "image_interpolation_iterated") {
       ImageInterpolationOptions options;
-      options.iterations = 1;
+      options.iterations = 3;
       algorithms.push_back(std::make_unique<ImageInterpolation>(options));
     } else {
       algorithms.push_back(MakeFlowAlgorithm(name));
@@ -177,8 +178,8 @@ double WorstGain(const std::vector<double>& gains) {
 TEST(NaturalTextureAccuracy, PrintsTheTable) {
   std::printf(
       "| plugin | texture | size px | shift median px | shift p90 px | rotation median px | "
-      "rotation p90 px | gain 0.35-1.5 px: median | worst "
-      "|\n|---|---|---|---|---|---|---|---|---|\n");
+      "rotation p90 px | gain 0.35-1.5 px: slope | median | worst "
+      "|\n|---|---|---|---|---|---|---|---|---|---|\n");
   for (const char* plugin : kPlugins) {
     for (const char* texture : kTextures) {
       for (const int size : kSizes) {
@@ -218,10 +219,10 @@ TEST(NaturalTextureAccuracy, OurLucasKanadeTailIsNoWorseThanOpenCvs) {
 
 // Each texture and size: the least-squares gain of the estimate along the true
 // shift, over the shift cases of 0.35-1.5 px, within 5 % of 1.
-TEST(NaturalTextureAccuracy, ImageInterpolationGainIsWithinFivePercentOfOne) {
+TEST(NaturalTextureAccuracy, IteratedImageInterpolationGainIsWithinFivePercentOfOne) {
   for (const char* texture : kTextures) {
     for (const int size : kSizes) {
-      const Cell& c = SuiteResults().at("image_interpolation").at(texture).at(size);
+      const Cell& c = SuiteResults().at("image_interpolation_iterated").at(texture).at(size);
       ASSERT_FALSE(c.gains.empty());
       EXPECT_NEAR(c.Slope(), 1.0, 0.05) << texture << " at " << size << " px";
     }
@@ -233,8 +234,7 @@ TEST(NaturalTextureAccuracy, OneShotImageInterpolationMissesTheGainBound) {
   double worst = 1.0;
   for (const char* texture : kTextures) {
     for (const int size : kSizes) {
-      const double g =
-          SuiteResults().at("image_interpolation_one_shot").at(texture).at(size).Slope();
+      const double g = SuiteResults().at("image_interpolation").at(texture).at(size).Slope();
       if (std::abs(g - 1.0) > std::abs(worst - 1.0)) worst = g;
     }
   }

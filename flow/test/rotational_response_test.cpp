@@ -133,6 +133,65 @@ INSTANTIATE_TEST_SUITE_P(
              std::to_string(static_cast<int>(param.param.focal_ratio * 10));
     });
 
+// A turn that moves the image's edge by 2 px (one frame at 1 rad/s and 60 Hz
+// is 0.017 rad: 2 px at 256 px) leaves each pixel of a per-pixel solve around
+// a uniform shift with up to 2 px of residual; with the turn as the prior the
+// warp takes it out. On this smooth texture our LK's error without the prior
+// is a few hundredths of a pixel; on the rendered meadow at 256 px it read the
+// calibration turn 41 % high (docs/control.md).
+struct TurnCase {
+  std::string algorithm;
+  int size_px;
+};
+
+class TurnPriorTest : public ::testing::TestWithParam<TurnCase> {};
+
+TEST_P(TurnPriorTest, WithTheTurnAsPriorALargeTurnReadsAsTurnTimesResponse) {
+  const TurnCase& p = GetParam();
+  const GroundScene scene(p.size_px, p.size_px);
+  const double turn = 2.0 / (0.5 * p.size_px);
+  const Image first = scene.Render(0, 0, 0, 1.0);
+  const Image second = scene.Render(turn, 0.4, -0.3, 1.0);
+  auto algorithm = MakeFlowAlgorithm(p.algorithm);
+  const FlowResult shift = algorithm->Compute(first.view(), scene.Render(0, 0.4, -0.3, 1.0).view());
+  const FlowResult cold = algorithm->Compute(first.view(), second.view());
+  algorithm->SetTurnPrior(turn);
+  const FlowResult primed = algorithm->Compute(first.view(), second.view());
+  ASSERT_GT(primed.confidence, 0);
+  ASSERT_GT(turn * primed.rotation_dx_px_per_rad, 0.5) << "the turn must matter";
+  // A turn of theta also pulls each pixel towards the centre by theta^2 / 2 of
+  // its offset (the field is the first order of the rotation): for LK's mean,
+  // theta^2 / 2 of the kept pixels' centroid (-R_y, R_x) with square pixels.
+  const double shrink = 0.5 * turn * turn;
+  const double expected_dx =
+      shift.dx_px + turn * primed.rotation_dx_px_per_rad + shrink * primed.rotation_dy_px_per_rad;
+  const double expected_dy =
+      shift.dy_px + turn * primed.rotation_dy_px_per_rad - shrink * primed.rotation_dx_px_per_rad;
+  if (p.algorithm == "lucas_kanade") {
+    EXPECT_NEAR(primed.dx_px, expected_dx, 0.012);
+    EXPECT_NEAR(primed.dy_px, expected_dy, 0.012);
+    EXPECT_GT(std::hypot(cold.dx_px - expected_dx, cold.dy_px - expected_dy), 0.02);
+  } else {
+    // OpenCV iterates each point to convergence: the prior changes nothing.
+    EXPECT_NEAR(primed.dx_px, cold.dx_px, 0.01);
+    EXPECT_NEAR(primed.dy_px, cold.dy_px, 0.01);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Algorithms, TurnPriorTest,
+                         ::testing::Values(TurnCase{"lucas_kanade", 64},
+                                           TurnCase{"lucas_kanade", 128},
+                                           TurnCase{"lucas_kanade_opencv", 64}),
+                         [](const ::testing::TestParamInfo<TurnCase>& param) {
+                           return param.param.algorithm + "_" +
+                                  std::to_string(param.param.size_px) + "px";
+                         });
+
+TEST(RotationalResponse, ATurnPriorMustBeFinite) {
+  auto lk = MakeFlowAlgorithm("lucas_kanade");
+  EXPECT_THROW(lk->SetTurnPrior(std::nan("")), std::invalid_argument);
+}
+
 TEST(RotationalResponse, DenseLucasKanadeGivesTheMeanFieldOverItsValidPixels) {
   auto lk = MakeFlowAlgorithm("lucas_kanade");
   lk->SetFocalRatio(1.5);

@@ -36,6 +36,9 @@ class FlowPlugin : public beeloop::IFlow {
       // Square pixels unless the sensor says otherwise (the rotational response's field shape).
       const double ratio = frame.focal_x_px / frame.focal_y_px;
       algorithm_->SetFocalRatio(std::isfinite(ratio) && ratio > 0 ? ratio : 1.0);
+      // The turn since the previous frame from the attitude source: a linearisation point.
+      const double turn = frame.psi_rad - previous_psi_rad_;
+      algorithm_->SetTurnPrior(std::isfinite(turn) ? turn : 0.0);
       beeloop::flow::FlowResult r;
       if (keep_dense_) {
         r = algorithm_->ComputeDense(previous_.view(), frame.image.view(), &field_);
@@ -62,6 +65,7 @@ class FlowPlugin : public beeloop::IFlow {
     }
     previous_ = frame.image;  // same size each frame: a copy into existing storage
     previous_exposure_s_ = frame.exposure_time_s;
+    previous_psi_rad_ = frame.psi_rad;
     have_previous_ = true;
     return out;
   }
@@ -106,6 +110,7 @@ class FlowPlugin : public beeloop::IFlow {
  private:
   beeloop::Image previous_;
   double previous_exposure_s_ = kNaN;  ///< NaN compares false: nominal period
+  double previous_psi_rad_ = kNaN;     ///< NaN: no turn prior
   bool have_previous_ = false;
   bool keep_dense_ = false;
   bool have_dense_ = false;
@@ -209,7 +214,7 @@ constexpr beeloop::ParamSpec kInterpolationParamsOwn[] = {
      "Extra border left out on each side"},
     {"min_eigenvalue", beeloop::ParamType::kDouble, "(levels/px)^2", "0.05", 1e-9, kNaN, nullptr,
      "Below this the frame counts as textureless (confidence 0)"},
-    {"iterations", beeloop::ParamType::kInt, "", "3", 1, 10, nullptr,
+    {"iterations", beeloop::ParamType::kInt, "", "1", 1, 10, nullptr,
      "Solves; each after the first warps the current frame by the estimate and adds the "
      "residual (1 = Srinivasan's one-shot algorithm; docs/flow-algorithms.md)"},
 };

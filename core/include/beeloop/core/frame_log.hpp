@@ -85,6 +85,8 @@ class FrameLogWriter {
   std::vector<std::uint64_t> offsets_;
   int width_ = 0;
   int height_ = 0;
+  double focal_x_px_ = 0;  ///< the frames' focal lengths, 0 (writer) or NaN (reader) if unknown
+  double focal_y_px_ = 0;
   double loop_period_s_ = 0;
   bool failed_ = false;  ///< a write failed: nothing more is written
 };
@@ -121,6 +123,8 @@ class FrameLogReader {
   std::vector<std::uint64_t> offsets_;
   int width_ = 0;
   int height_ = 0;
+  double focal_x_px_ = 0;  ///< the frames' focal lengths, 0 (writer) or NaN (reader) if unknown
+  double focal_y_px_ = 0;
   double loop_period_s_ = 0;
   bool complete_ = false;
 };

@@ -105,6 +105,11 @@ struct SensorFrame {
   /// them (docs/frames.md); with NaN they assume square pixels.
   double focal_x_px = std::numeric_limits<double>::quiet_NaN();
   double focal_y_px = std::numeric_limits<double>::quiet_NaN();
+  /// The sensor's attitude psi (its turn about the optical axis) at this
+  /// frame, from the attitude source: set by the scheduler (a gyro on the
+  /// vehicle), NaN when unknown. Flow plugins may take the turn between two
+  /// frames as a linearisation point; their result still holds the whole flow.
+  double psi_rad = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// One flow vector for the whole sensor, in image axes (u right, v down).

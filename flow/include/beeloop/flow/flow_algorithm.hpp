@@ -121,9 +121,20 @@ class FlowAlgorithm {
   void SetFocalRatio(double focal_x_over_focal_y);
   [[nodiscard]] double focal_ratio() const { return focal_ratio_; }
 
+  /// The camera's turn about its optical axis between the two frames of the
+  /// next Compute, when known (e.g. from a gyro; 0 otherwise), rad. Algorithms
+  /// that warp (LucasKanade, LucasKanadeOpenCv) start from it, so that each
+  /// pixel's residual motion stays small where the turn moves the image's edge
+  /// by pixels; the result is still the whole flow, the turn's included, and
+  /// is the same to first order whatever the prior. Others ignore it.
+  /// @throws std::invalid_argument unless finite.
+  void SetTurnPrior(double turn_rad);
+  [[nodiscard]] double turn_prior() const { return turn_prior_rad_; }
+
  private:
   void CheckInputs(ImageView previous, ImageView current) const;
   double focal_ratio_ = 1.0;
+  double turn_prior_rad_ = 0.0;
   virtual FlowResult DoCompute(ImageView previous, ImageView current) = 0;
   /// Only called when SupportsDense(); `field` is already Reset() to the frame size.
   virtual FlowResult DoComputeDense(ImageView previous, ImageView current, DenseField* field);

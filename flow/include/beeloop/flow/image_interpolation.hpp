@@ -25,8 +25,10 @@ struct ImageInterpolationOptions {
   /// textures' shifts several per cent off (its linearisation); each further
   /// solve samples the current frame at p + the estimate so far (Lanczos-3) and
   /// adds the residual shift. 3 brings shifts up to 2 px within 0.05 px
-  /// (docs/flow-algorithms.md, "Accuracy on natural textures").
-  int iterations = 3;
+  /// (docs/flow-algorithms.md, "Accuracy on natural textures"). The default is
+  /// the paper's algorithm, which Table I, the cost models and the paper's
+  /// estimator's stability rest on (docs/flow-algorithms.md says why).
+  int iterations = 1;
 };
 
 /// One global 2x2 least-squares fit of I2 ~ I1 + dx A + dy B over the frame.

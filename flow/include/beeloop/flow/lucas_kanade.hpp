@@ -2,6 +2,7 @@
 /// Fast dense Lucas-Kanade flow (Lucas & Kanade 1981), averaged to one vector.
 /// Equations and the conditioning threshold: docs/flow-algorithms.md.
 
+#include <array>
 #include <vector>
 
 #include "beeloop/flow/flow_algorithm.hpp"
@@ -64,7 +65,15 @@ class LucasKanade final : public FlowAlgorithm {
   FlowResult DoComputeDense(ImageView previous, ImageView current, DenseField* field) override;
   FlowResult Run(ImageView previous, ImageView current, DenseField* field);
   void BuildPyramid(ImageView previous, ImageView current);
-  LevelSums SolveLevel(const Level& level, float prior_u_px, float prior_v_px, DenseField* field);
+  /// One solve at `level` around the prior: the uniform shift plus, when
+  /// `turn_rad` is not 0, the turn's rotational field (docs/flow-algorithms.md).
+  LevelSums SolveLevel(const Level& level, float prior_u_px, float prior_v_px, double turn_rad,
+                       DenseField* field);
+  /// Warps the current frame by the prior with the turn (two shears: per-row
+  /// then per-column Lanczos-3) into sum_ and difference_; returns the region
+  /// {x0, x1, y0, y1} it filled.
+  std::array<int, 4> WarpTurned(const Level& level, float prior_u_px, float prior_v_px,
+                                double turn_rad);
 
   LucasKanadeOptions options_;
   std::vector<Level> levels_;
@@ -79,6 +88,8 @@ class LucasKanade final : public FlowAlgorithm {
   std::vector<float> row_v_;
   std::vector<float> row_valid_;
   std::vector<float> downsample_rows_;
+  std::vector<float> column_weights_;  ///< per column, the turned warp's vertical taps
+  std::vector<int> column_offsets_;
 };
 
 }  // namespace beeloop::flow

@@ -46,12 +46,12 @@ class MetricsTest : public ::testing::Test {
 };
 
 TEST_F(MetricsTest, ARunThatSaturatesSaysSoAndTheFiguresMatchItsTimeSeries) {
-  // A torque weight ten times below Bryson's default, 1 / (0.32 uN m)^2: the
+  // A torque weight five times below Bryson's default, 1 / (0.22 uN m)^2: the
   // attitude loop is far too fast for 60 Hz and chatters between the torque
   // limits (docs/control.md; Bryson's own default chattered too until the flow
   // read turns right, with the turn prior of the seventh session).
   const fs::path out = dir_.path() / "chatter";
-  ASSERT_EQ(Run(out, "--set 'controller.lqr_r_diag=[665031,1e13]'").exit_code, 0);
+  ASSERT_EQ(Run(out, "--set 'controller.lqr_r_diag=[665031,2e13]'").exit_code, 0);
   const std::string metrics = ReadFile(out / "metrics.json");
   const auto series = beeloop::testing::ReadCsvColumns(out / "timeseries.csv");
   const auto& t = series.at("t_s");

@@ -87,7 +87,7 @@ TEST(ClosedLoopDerotationTest, LucasKanadeAt256PxAnd110DegHoldsHoverWithPerPixel
   const std::string meta = testing::ReadFile(out / "metadata.json");
   // The flow plugin's own prediction of the calibration turn (its pixels and
   // the analytic field) against the turn the renderer drew: same sign, and
-  // within the linearisation error of 256 px frames (about 20 %).
+  // within 10 % (1-3 % measured with the turn prior; 24 % off without it).
   std::smatch m;
   ASSERT_TRUE(
       std::regex_search(meta, m, std::regex("\"rotation_u_px_per_s_per_radps\": (-?[0-9.e+-]+)")));
@@ -96,7 +96,7 @@ TEST(ClosedLoopDerotationTest, LucasKanadeAt256PxAnd110DegHoldsHoverWithPerPixel
       meta, m, std::regex("\"turn_response_u_px_per_s_per_radps\": (-?[0-9.e+-]+)")));
   const double predicted = std::stod(m[1]);
   EXPECT_GT(std::abs(measured), 5.0) << "the turn must show in the mean at 256 px";
-  EXPECT_NEAR(predicted / measured, 1.0, 0.3) << predicted << " against " << measured;
+  EXPECT_NEAR(predicted / measured, 1.0, 0.1) << predicted << " against " << measured;
   EXPECT_NE(meta.find("\"derotation_calibrated_fallback_ticks\": [0]"), std::string::npos);
 }
 

@@ -232,7 +232,7 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
       const std::uint8_t* down = previous.row(y + s);
       const float* h[kTaps];
       for (int j = 0; j < kTaps; ++j) {
-        h[j] = horizontal_.data() + static_cast<std::ptrdiff_t>(y - y0 + j) * columns - x0;
+        h[j] = horizontal_.data() + static_cast<std::ptrdiff_t>(y - y0 + j) * columns;
       }
       float raa = 0.0F;
       float rab = 0.0F;
@@ -240,8 +240,9 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
       float rae = 0.0F;
       float rbe = 0.0F;
       for (int x = x0; x < x1; ++x) {
-        const float warped = wy[0] * h[0][x] + wy[1] * h[1][x] + wy[2] * h[2][x] + wy[3] * h[3][x] +
-                             wy[4] * h[4][x] + wy[5] * h[5][x];
+        const int c = x - x0;  // h[j] starts at column x0
+        const float warped = wy[0] * h[0][c] + wy[1] * h[1][c] + wy[2] * h[2][c] + wy[3] * h[3][c] +
+                             wy[4] * h[4][c] + wy[5] * h[5][c];
         const auto a2 = static_cast<float>(static_cast<int>(p[x - s]) - p[x + s]);
         const auto b2 = static_cast<float>(static_cast<int>(up[x]) - down[x]);
         const float e = warped - static_cast<float>(p[x]);

@@ -85,9 +85,11 @@ void InterpolationWeights(float t, float* weights) {
   for (int j = 0; j < kTaps; ++j) weights[j] = static_cast<float>(w[j] / total);
 }
 
-// out[x] = sum_j weights[j] * in[x + j - 2], j = 0..5.
-void SixTapRow(const float* __restrict in, float* __restrict out, const float* weights, int x0,
-               int x1) {
+// out[x] = sum_j weights[j] * row[x + shift + j - 2], j = 0..5. The shift is
+// an index, not a pointer offset: row + shift may lie before the row's start.
+void SixTapRow(const float* __restrict row, int shift, float* __restrict out, const float* weights,
+               int x0, int x1) {
+  const float* in = row;
   const float w0 = weights[0];
   const float w1 = weights[1];
   const float w2 = weights[2];
@@ -95,8 +97,9 @@ void SixTapRow(const float* __restrict in, float* __restrict out, const float* w
   const float w4 = weights[4];
   const float w5 = weights[5];
   for (int x = x0; x < x1; ++x) {
-    out[x] = w0 * in[x - 2] + w1 * in[x - 1] + w2 * in[x] + w3 * in[x + 1] + w4 * in[x + 2] +
-             w5 * in[x + 3];
+    const int c = x + shift;
+    out[x] = w0 * in[c - 2] + w1 * in[c - 1] + w2 * in[c] + w3 * in[c + 1] + w4 * in[c + 2] +
+             w5 * in[c + 3];
   }
 }
 
@@ -318,7 +321,7 @@ std::array<int, 4> LucasKanade::WarpTurned(const Level& level, float prior_u_px,
     const int ix = static_cast<int>(std::floor(shift));
     InterpolationWeights(static_cast<float>(shift - ix), weights);
     const std::ptrdiff_t o = static_cast<std::ptrdiff_t>(row) * w;
-    SixTapRow(cur + o + ix, rows + o, weights, x0, x1);
+    SixTapRow(cur + o, ix, rows + o, weights, x0, x1);
   }
   ResizeIfNeeded(column_weights_, static_cast<std::size_t>(w) * kTaps);
   column_offsets_.resize(static_cast<std::size_t>(w));
@@ -397,7 +400,7 @@ LucasKanade::LevelSums LucasKanade::SolveLevel(const Level& level, float prior_u
         // Integer shift: a copy, and no reads outside the source taps.
         std::copy(cur + o + ix + wx0, cur + o + ix + wx1, rows + o + wx0);
       } else {
-        SixTapRow(cur + o + ix, rows + o, weights_x, wx0, wx1);
+        SixTapRow(cur + o, ix, rows + o, weights_x, wx0, wx1);
       }
     }
     for (int y = wy0; y < wy1; ++y) {
@@ -546,8 +549,14 @@ FlowResult LucasKanade::Run(ImageView previous, ImageView current, DenseField* f
     }
     for (int it = 0; it < options_.iterations; ++it) {
       const bool finest_last = l == 0 && it + 1 == options_.iterations;
-      const double edge_px = 0.5 * std::max(level.width, level.height) * std::abs(turn);
-      warped_turn = edge_px >= kTurnWarpMinPx ? turn : 0.0;
+      // The field's largest displacement: q (h / 2) along u, (w / 2) / q along v.
+      const double q = focal_ratio();
+      const double edge_px = 0.5 * std::abs(turn) * std::max(q * level.height, level.width / q);
+      // A turn that moves the edge by a quarter of the frame or more can only
+      // come from a bad attitude: the level then solves without it.
+      warped_turn =
+          edge_px >= kTurnWarpMinPx && edge_px < 0.25 * std::min(level.width, level.height) ? turn
+                                                                                            : 0.0;
       last = SolveLevel(level, static_cast<float>(u_px), static_cast<float>(v_px), warped_turn,
                         finest_last ? field : nullptr);
       if (last.valid == 0) break;

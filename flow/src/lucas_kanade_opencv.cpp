@@ -87,7 +87,11 @@ FlowResult LucasKanadeOpenCv::Run(ImageView previous, ImageView current, DenseFi
   const auto rotation = RotationalField::For(previous.width, previous.height, focal_ratio());
   const double turn = turn_prior();
   int flags = 0;
-  if (turn != 0.0) {
+  // As LK: a turn that moves the edge by a quarter of the frame or more can
+  // only come from a bad attitude, and is not used.
+  const double edge_px = 0.5 * std::abs(turn) *
+                         std::max(focal_ratio() * previous.height, previous.width / focal_ratio());
+  if (turn != 0.0 && edge_px < 0.25 * std::min(previous.width, previous.height)) {
     // Start each point at its place after the turn (OpenCV scales the guess per level).
     impl.tracked.resize(impl.points.size());
     for (std::size_t i = 0; i < impl.points.size(); ++i) {

@@ -13,6 +13,7 @@
 #include <string>
 
 #include "beeloop/flow/flow_algorithm.hpp"
+#include "beeloop/flow/image_interpolation.hpp"
 #include "beeloop/flow/make_flow_algorithm.hpp"
 #include "beeloop/flow/synthetic.hpp"
 
@@ -70,13 +71,23 @@ struct Case {
 
 class RotationalResponseTest : public ::testing::TestWithParam<Case> {};
 
+/// The factory's algorithm, or Image Interpolation with three solves.
+std::unique_ptr<FlowAlgorithm> Make(const std::string& name) {
+  if (name == "image_interpolation_iterated") {
+    ImageInterpolationOptions options;
+    options.iterations = 3;
+    return std::make_unique<ImageInterpolation>(options);
+  }
+  return MakeFlowAlgorithm(name);
+}
+
 /// A turn that moves the content at the image's edge by about a third of a
 /// pixel along u (the component the ground's centroid makes), rad.
 double Turn(const Case& p) { return 0.33 / (0.5 * p.size_px) / std::min(p.focal_ratio, 1.0); }
 
 TEST_P(RotationalResponseTest, SubtractingTurnTimesResponseLeavesTheTranslation) {
   const Case& p = GetParam();
-  auto algorithm = MakeFlowAlgorithm(p.algorithm);
+  auto algorithm = Make(p.algorithm);
   algorithm->SetFocalRatio(p.focal_ratio);
   const GroundScene scene(p.size_px, p.size_px);
   const Image first = scene.Render(0, 0, 0, p.focal_ratio);
@@ -106,7 +117,7 @@ TEST_P(RotationalResponseTest, SubtractingTurnTimesResponseLeavesTheTranslation)
 
 TEST_P(RotationalResponseTest, APureTurnReadsAsTurnTimesResponse) {
   const Case& p = GetParam();
-  auto algorithm = MakeFlowAlgorithm(p.algorithm);
+  auto algorithm = Make(p.algorithm);
   algorithm->SetFocalRatio(p.focal_ratio);
   const GroundScene scene(p.size_px, p.size_px);
   const double turn = Turn(p);
@@ -127,6 +138,8 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{"lucas_kanade", 256, 1.0}, Case{"lucas_kanade", 64, 2.0},
                       Case{"lucas_kanade", 64, 0.5}, Case{"image_interpolation", 64, 1.0},
                       Case{"image_interpolation", 128, 1.0}, Case{"image_interpolation", 64, 2.0},
+                      Case{"image_interpolation_iterated", 64, 1.0},
+                      Case{"image_interpolation_iterated", 128, 2.0},
                       Case{"lucas_kanade_opencv", 64, 1.0}, Case{"lucas_kanade_opencv", 64, 2.0}),
     [](const ::testing::TestParamInfo<Case>& param) {
       return param.param.algorithm + "_" + std::to_string(param.param.size_px) + "px_ratio" +
@@ -215,6 +228,52 @@ TEST(RotationalResponse, DenseLucasKanadeGivesTheMeanFieldOverItsValidPixels) {
   ASSERT_EQ(count, r.valid_pixels);
   EXPECT_NEAR(r.rotation_dx_px_per_rad, sum_dx / count, 1e-6);
   EXPECT_NEAR(r.rotation_dy_px_per_rad, sum_dy / count, 1e-6);
+}
+
+TEST(RotationalResponse, DenseFieldWithATurnPriorHoldsTheTurnAndAveragesToTheResult) {
+  auto lk = MakeFlowAlgorithm("lucas_kanade");
+  const GroundScene scene(128, 128);
+  const double turn = 1.5 / 64;  // 1.5 px at the edge: the turned warp is used
+  lk->SetTurnPrior(turn);
+  DenseField field;
+  const FlowResult r = lk->ComputeDense(scene.Render(0, 0, 0, 1.0).view(),
+                                        scene.Render(turn, 0.3, 0.2, 1.0).view(), &field);
+  ASSERT_GT(r.valid_pixels, 0);
+  double sum_u = 0;
+  double sum_v = 0;
+  double rows_below = 0;
+  double rows_above = 0;
+  double count_below = 0;
+  double count_above = 0;
+  for (int y = 0; y < field.height; ++y) {
+    for (int x = 0; x < field.width; ++x) {
+      const auto i = static_cast<std::size_t>(y * field.width + x);
+      if (field.valid[i] == 0) continue;
+      sum_u += field.u_px[i];
+      sum_v += field.v_px[i];
+      // The field's u grows with the row: compare two bands of rows.
+      (y > 100 ? rows_below : rows_above) += field.u_px[i];
+      (y > 100 ? count_below : count_above) += 1;
+    }
+  }
+  EXPECT_NEAR(sum_u / r.valid_pixels, r.dx_px, 1e-3);
+  EXPECT_NEAR(sum_v / r.valid_pixels, r.dy_px, 1e-3);
+  ASSERT_GT(count_below, 0);
+  ASSERT_GT(count_above, 0);
+  // Rows about 40 px apart differ by the turn times 40 px along u.
+  const auto rotation = RotationalField::For(128, 128, 1.0);
+  double mean_y_below = 0;
+  double mean_y_above = 0;
+  for (int y = 0; y < field.height; ++y) {
+    for (int x = 0; x < field.width; ++x) {
+      if (field.valid[static_cast<std::size_t>(y * field.width + x)] == 0) continue;
+      (y > 100 ? mean_y_below : mean_y_above) += y;
+    }
+  }
+  mean_y_below /= count_below;
+  mean_y_above /= count_above;
+  EXPECT_NEAR(rows_below / count_below - rows_above / count_above,
+              turn * (rotation.dx_px(0, mean_y_below) - rotation.dx_px(0, mean_y_above)), 0.03);
 }
 
 TEST(RotationalResponse, FieldIsTheTurnOfTheImagePlane) {

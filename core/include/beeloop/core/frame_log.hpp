@@ -8,7 +8,8 @@
 /// Layout, little-endian, every field at its natural alignment:
 ///   header (64 bytes): magic "BLFRAMES", u32 version (1), u32 header size,
 ///     u32 width, u32 height, f64 loop period (s), u64 record count,
-///     u64 index offset, 16 bytes reserved (0);
+///     u64 index offset, f64 focal length along u and along v (px; 0 when
+///     unknown, and in logs before 0.3);
 ///   records, one per frame, each a fixed 96-byte head then width x height
 ///     8-bit pixels when the frame is fresh (none when it was lost);
 ///   index: u64 file offset of each record, in order; written last.

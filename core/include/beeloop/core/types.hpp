@@ -106,9 +106,12 @@ struct SensorFrame {
   double focal_x_px = std::numeric_limits<double>::quiet_NaN();
   double focal_y_px = std::numeric_limits<double>::quiet_NaN();
   /// The sensor's attitude psi (its turn about the optical axis) at this
-  /// frame, from the attitude source: set by the scheduler (a gyro on the
-  /// vehicle), NaN when unknown. Flow plugins may take the turn between two
-  /// frames as a linearisation point; their result still holds the whole flow.
+  /// frame: the pose's, ideal and noise-free, set by ISensor::Capture (NaN
+  /// before a capture). Flow plugins may take the turn between two frames as
+  /// a linearisation point (what a gyro would give on the vehicle); their
+  /// result still holds the whole flow, so noise in it would only move the
+  /// point the solves are linearised about. The controller's attitude noise
+  /// applies to its own attitude input, not to this.
   double psi_rad = std::numeric_limits<double>::quiet_NaN();
 };
 

@@ -30,6 +30,22 @@ Renderer& SharedRenderer() {
 
 /// The camera these tests' bounds were set with: 4 x 4 samples per pixel
 /// (CameraSpec's default is the sensors' 2 x 2).
+/// One renderer per averaging path (GPU and CPU downsampling), both with `scene` loaded.
+struct AveragingPaths {
+  std::unique_ptr<Renderer> gpu;
+  std::unique_ptr<Renderer> cpu;
+};
+AveragingPaths BothAveragingPaths(const SceneDescription& scene) {
+  RendererOptions gpu_options;
+  gpu_options.downsample = Downsample::kGpu;
+  RendererOptions cpu_options;
+  cpu_options.downsample = Downsample::kCpu;
+  AveragingPaths paths{Renderer::Create(gpu_options), Renderer::Create(cpu_options)};
+  paths.gpu->LoadScene(scene);
+  paths.cpu->LoadScene(scene);
+  return paths;
+}
+
 CameraSpec Camera4() {
   CameraSpec c;
   c.supersample = 4;
@@ -247,14 +263,7 @@ TEST(RendererTest, NonSquareImagesProjectEachAxisThroughItsPinhole) {
 // and CPU averaging paths agree on a non-square image.
 TEST(RendererTest, HeightDefaultsToSquareAndBothAveragingPathsAgreeOnNonSquare) {
   const SceneDescription scene = RectScene("non_square_paths", {{-0.3, 0.2, -0.25, 0.1, 1.5}});
-  RendererOptions gpu_options;
-  gpu_options.downsample = Downsample::kGpu;
-  RendererOptions cpu_options;
-  cpu_options.downsample = Downsample::kCpu;
-  auto gpu = Renderer::Create(gpu_options);
-  auto cpu = Renderer::Create(cpu_options);
-  gpu->LoadScene(scene);
-  cpu->LoadScene(scene);
+  auto [gpu, cpu] = BothAveragingPaths(scene);
   const CameraPose pose = CameraPose::Planar(Eigen::Vector3d::Zero(), 0.2);
   CameraSpec square = Camera4();
   square.resolution_px = 40;
@@ -555,14 +564,7 @@ class SkyPoseTest : public DefaultSceneTest, public ::testing::WithParamInterfac
 TEST_P(SkyPoseTest, GpuAndCpuAveragingAgreeWithAnIndependentBoxFilter) {
   const SceneDescription meadow = Meadow();
   const CameraPose pose = CameraPose::Planar({0.0, 0.0, GetParam()}, 0.0);
-  RendererOptions gpu_options;
-  gpu_options.downsample = Downsample::kGpu;
-  RendererOptions cpu_options;
-  cpu_options.downsample = Downsample::kCpu;
-  auto gpu = Renderer::Create(gpu_options);
-  auto cpu = Renderer::Create(cpu_options);
-  gpu->LoadScene(meadow);
-  cpu->LoadScene(meadow);
+  auto [gpu, cpu] = BothAveragingPaths(meadow);
   CameraSpec spec = Camera4();
   spec.resolution_px = 32;
   spec.supersample = 4;

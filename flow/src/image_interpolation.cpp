@@ -8,6 +8,8 @@
 #include <tuple>
 #include <utility>
 
+#include "lanczos3.hpp"
+
 namespace beeloop::flow {
 
 ImageInterpolation::ImageInterpolation(const ImageInterpolationOptions& options)
@@ -51,11 +53,27 @@ struct NormalSums {
   }
 };
 
+// Coordinate-weighted moments of the regressors over the sums' rectangle, for
+// the rotational response: sum A2^2 y, A2 B2 y, A2 B2 x, B2^2 x (int64: |A2 B2 x|
+// reaches 2^24 a pixel at 256 px).
+struct RotationMoments {
+  double aa_y = 0;
+  double ab_y = 0;
+  double ab_x = 0;
+  double bb_x = 0;
+};
+
 // The classic one-shot sums against the raw current frame, E = I2 - I1. Integer
 // sums: exact, and |A2 E| <= 255^2 so a row fits int32 for widths below 33000;
 // rows are added in int64.
-NormalSums ClassicSums(ImageView previous, ImageView current, int s, int x0, int x1, int y0,
-                       int y1) {
+// The moments for the rotational response are taken in the same pass
+// (`moments`): the one-shot default needs no second one.
+NormalSums ClassicSums(ImageView previous, ImageView current, int s, int x0, int x1, int y0, int y1,
+                       RotationMoments* moments) {
+  std::int64_t aa_y = 0;
+  std::int64_t ab_y = 0;
+  std::int64_t ab_x = 0;
+  std::int64_t bb_x = 0;
   std::int64_t aa = 0;
   std::int64_t ab = 0;
   std::int64_t bb = 0;
@@ -71,6 +89,8 @@ NormalSums ClassicSums(ImageView previous, ImageView current, int s, int x0, int
     std::int32_t rbb = 0;
     std::int32_t rae = 0;
     std::int32_t rbe = 0;
+    std::int64_t rab_x = 0;
+    std::int64_t rbb_x = 0;
     for (int x = x0; x < x1; ++x) {
       // f1 = I1(x - s), f2 = I1(x + s), f3 = I1(y - s), f4 = I1(y + s).
       const std::int32_t a2 = static_cast<std::int32_t>(p[x - s]) - p[x + s];
@@ -81,13 +101,21 @@ NormalSums ClassicSums(ImageView previous, ImageView current, int s, int x0, int
       rbb += b2 * b2;
       rae += a2 * e;
       rbe += b2 * e;
+      rab_x += static_cast<std::int64_t>(a2 * b2) * x;
+      rbb_x += static_cast<std::int64_t>(b2 * b2) * x;
     }
+    aa_y += static_cast<std::int64_t>(raa) * y;
+    ab_y += static_cast<std::int64_t>(rab) * y;
+    ab_x += rab_x;
+    bb_x += rbb_x;
     aa += raa;
     ab += rab;
     bb += rbb;
     ae += rae;
     be += rbe;
   }
+  *moments = {static_cast<double>(aa_y), static_cast<double>(ab_y), static_cast<double>(ab_x),
+              static_cast<double>(bb_x)};
   return {static_cast<double>(aa),
           static_cast<double>(ab),
           static_cast<double>(bb),
@@ -99,34 +127,8 @@ NormalSums ClassicSums(ImageView previous, ImageView current, int s, int x0, int
           y1};
 }
 
-constexpr int kFirstTap = -2;  // Lanczos-3 taps -2 .. 3 around the source pixel
-constexpr int kTaps = 6;
-
-// Normalised Lanczos-3 weights for sampling at fraction t in [0, 1) past a
-// pixel (the kernel LucasKanade warps with, for the same reason: its phase error
-// stays below 0.01 px for periods >= 4 px, where bilinear reaches 0.05 px).
-void LanczosWeights(double t, float* weights) {
-  constexpr double kPi = 3.14159265358979323846;
-  auto sinc = [](double x) { return x == 0.0 ? 1.0 : std::sin(kPi * x) / (kPi * x); };
-  double w[kTaps];
-  double total = 0.0;
-  for (int j = 0; j < kTaps; ++j) {
-    const double x = t - (j + kFirstTap);
-    w[j] = sinc(x) * sinc(x / 3.0);
-    total += w[j];
-  }
-  for (int j = 0; j < kTaps; ++j) weights[j] = static_cast<float>(w[j] / total);
-}
-
-// Coordinate-weighted moments of the regressors over the sums' rectangle, for
-// the rotational response: sum A2^2 y, A2 B2 y, A2 B2 x, B2^2 x (int64: |A2 B2 x|
-// reaches 2^24 a pixel at 256 px).
-struct RotationMoments {
-  double aa_y = 0;
-  double ab_y = 0;
-  double ab_x = 0;
-  double bb_x = 0;
-};
+using detail::kFirstTap;
+using detail::kTaps;
 
 RotationMoments MomentsOf(ImageView previous, int s, const NormalSums& region) {
   std::int64_t aa_y = 0;
@@ -167,8 +169,10 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
   const int width = previous.width;
   const int height = previous.height;
   FlowResult result;
-  NormalSums sums =
-      ClassicSums(previous, current, s, margin, width - margin, margin, height - margin);
+  RotationMoments classic_moments;
+  NormalSums sums = ClassicSums(previous, current, s, margin, width - margin, margin,
+                                height - margin, &classic_moments);
+  const NormalSums classic = sums;
   if (sums.count() <= 0.0) return result;
   // Model: E = (dx / 2s) A2 + (dy / 2s) B2. Normal matrix of the halved
   // regressors A = A2 / 2s, per pixel, for the threshold and the confidence.
@@ -210,8 +214,8 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
     if (x1 <= x0 || y1 <= y0) break;
     float wx[kTaps];
     float wy[kTaps];
-    LanczosWeights(dx_px - ix, wx);
-    LanczosWeights(dy_px - iy, wy);
+    detail::Lanczos3Weights(dx_px - ix, wx);  // LucasKanade's kernel
+    detail::Lanczos3Weights(dy_px - iy, wy);
     const int columns = x1 - x0;
     // Horizontally interpolated source rows y0 + iy - 2 .. y1 + iy + 2.
     const int first_row = y0 + iy + kFirstTap;
@@ -276,7 +280,10 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
   // over the last solve's pixels, r_x = q (y - cy), r_y = -(x - cx) / q; the
   // shift 2 s c cancels the 1 / 2s. The regressors come from the previous
   // frame alone, so every iteration's normal matrix is this one's region's.
-  const RotationMoments m = MomentsOf(previous, s, sums);
+  // An iteration that solved over a smaller region needs that region's moments.
+  const bool same_region = sums.x0 == classic.x0 && sums.x1 == classic.x1 &&
+                           sums.y0 == classic.y0 && sums.y1 == classic.y1;
+  const RotationMoments m = same_region ? classic_moments : MomentsOf(previous, s, sums);
   const auto field = RotationalField::For(width, height, focal_ratio());
   const double q = field.focal_ratio;
   const double rhs_a =

@@ -7,6 +7,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "lanczos3.hpp"
+
 namespace beeloop::flow {
 namespace {
 
@@ -64,27 +66,8 @@ void Downsample(const float* in, int width, int height, float* out, int out_widt
 // The kernels below take __restrict row pointers: with five or more streams GCC
 // gives up on runtime alias checks and would leave the loops scalar.
 
-// Interpolation taps -2 .. 3 around the source pixel.
-constexpr int kFirstTap = -2;
-constexpr int kTaps = 6;
-
-// Normalised Lanczos-3 weights for a shift by fraction t in [0, 1). Not
-// bilinear or Keys cubic: both shift the phase of 4-6 px periods by 0.02-0.05
-// px at quarter-pixel fractions, and the warp iterations converge onto that
-// error; Lanczos-3 keeps it below 0.01 px for periods >= 4 px.
-void InterpolationWeights(float t, float* weights) {
-  constexpr double kPi = 3.14159265358979323846;
-  auto sinc = [](double x) { return x == 0.0 ? 1.0 : std::sin(kPi * x) / (kPi * x); };
-  double total = 0.0;
-  double w[kTaps];
-  for (int j = 0; j < kTaps; ++j) {
-    const double x = static_cast<double>(t) - (j + kFirstTap);
-    w[j] = sinc(x) * sinc(x / 3.0);
-    total += w[j];
-  }
-  for (int j = 0; j < kTaps; ++j) weights[j] = static_cast<float>(w[j] / total);
-}
-
+using detail::kFirstTap;
+using detail::kTaps;
 // out[x] = sum_j weights[j] * row[x + shift + j - 2], j = 0..5. The shift is
 // an index, not a pointer offset: row + shift may lie before the row's start.
 void SixTapRow(const float* __restrict row, int shift, float* __restrict out, const float* weights,
@@ -319,7 +302,7 @@ std::array<int, 4> LucasKanade::WarpTurned(const Level& level, float prior_u_px,
   for (int row = first_row; row <= last_row; ++row) {
     const double shift = row_shift(row);
     const int ix = static_cast<int>(std::floor(shift));
-    InterpolationWeights(static_cast<float>(shift - ix), weights);
+    detail::Lanczos3Weights(static_cast<float>(shift - ix), weights);
     const std::ptrdiff_t o = static_cast<std::ptrdiff_t>(row) * w;
     SixTapRow(cur + o, ix, rows + o, weights, x0, x1);
   }
@@ -328,7 +311,7 @@ std::array<int, 4> LucasKanade::WarpTurned(const Level& level, float prior_u_px,
   for (int x = x0; x < x1; ++x) {
     const double shift = column_shift(x);
     const int iy = static_cast<int>(std::floor(shift));
-    InterpolationWeights(static_cast<float>(shift - iy), column_weights_.data() + x * kTaps);
+    detail::Lanczos3Weights(static_cast<float>(shift - iy), column_weights_.data() + x * kTaps);
     column_offsets_[static_cast<std::size_t>(x)] = (iy + kFirstTap) * w;
   }
   const float* prev = level.previous.data();
@@ -390,8 +373,8 @@ LucasKanade::LevelSums LucasKanade::SolveLevel(const Level& level, float prior_u
     wy1 = std::min(h, h - iy - hi_y);
     float weights_x[kTaps];
     float weights_y[kTaps];
-    InterpolationWeights(fx, weights_x);
-    InterpolationWeights(fy, weights_y);
+    detail::Lanczos3Weights(fx, weights_x);
+    detail::Lanczos3Weights(fy, weights_y);
     const float* cur = level.current.data();
     float* rows = warped_.data();  // horizontally warped rows, indexed by source row
     for (int row = wy0 + iy + lo_y; row < wy1 + iy + hi_y; ++row) {

@@ -139,7 +139,6 @@ class HoverControllerPlugin final : public beeloop::IController {
     derotation_ = p.GetChoice<Derotation>("derotation", {{"per_pixel", Derotation::kPerPixel},
                                                          {"calibrated", Derotation::kCalibrated},
                                                          {"none", Derotation::kNone}});
-    derotate_ = derotation_ != Derotation::kNone;
     estimator_config_.rotation_u_px_per_rad = 0;
     estimator_config_.rotation_v_px_per_rad = 0;
     estimator_config_.gain_u_px_per_m = p.GetDouble("gain_u_px_per_s_per_mps");
@@ -163,8 +162,10 @@ class HoverControllerPlugin final : public beeloop::IController {
   void DoSetFlowGain(const beeloop::FlowGain& g) override {
     estimator_config_.gain_u_px_per_m = g.lateral_px_per_s_per_mps;
     estimator_config_.gain_v_px_per_m = g.vertical_px_per_s_per_mps;
-    estimator_config_.rotation_u_px_per_rad = derotate_ ? g.rotation_u_px_per_s_per_radps : 0.0;
-    estimator_config_.rotation_v_px_per_rad = derotate_ ? g.rotation_v_px_per_s_per_radps : 0.0;
+    // The calibrated H serves `calibrated`, and `per_pixel` for a flow without a response.
+    const bool use_h = derotation_ != Derotation::kNone;
+    estimator_config_.rotation_u_px_per_rad = use_h ? g.rotation_u_px_per_s_per_radps : 0.0;
+    estimator_config_.rotation_v_px_per_rad = use_h ? g.rotation_v_px_per_s_per_radps : 0.0;
   }
   std::optional<beeloop::FlowGain> DoGain() const override {
     return beeloop::FlowGain{estimator_config_.gain_u_px_per_m, estimator_config_.gain_v_px_per_m,
@@ -268,7 +269,6 @@ class HoverControllerPlugin final : public beeloop::IController {
   bool calibrate_ = true;
   enum class Derotation { kPerPixel, kCalibrated, kNone };
   Derotation derotation_ = Derotation::kPerPixel;
-  bool derotate_ = true;  ///< the calibrated gain H is used (calibrated, and per_pixel's fallback)
   long long calibrated_fallback_ticks_ = 0;
   beeloop::McuEnergyModel mcu_;
 };

@@ -123,3 +123,11 @@ if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET h
   add_dependencies(compare_test beeloop flow_plugins meadow virtual_firefly hover_controller
                    planar_body)
 endif()
+
+# Each pixel-integration mode's sensor image against an 8 x 8 supersampled reference.
+if(TARGET beeloop::environment AND TARGET beeloop::sensors)
+  beeloop_add_test(NAME pixel_integration_fidelity_test SOURCES pixel_integration_fidelity_test.cpp
+                   DEPS beeloop::environment beeloop::sensors fmt::fmt)
+  target_compile_definitions(pixel_integration_fidelity_test PRIVATE
+    BEELOOP_TEST_DATA_ROOT="${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_DATADIR}/beeloop")
+endif()

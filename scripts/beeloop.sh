@@ -16,7 +16,7 @@ mode="${1:-demo}"
 packages=(build-essential cmake ninja-build pkg-config git
   libeigen3-dev libopencv-dev libassimp-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev googletest libbenchmark-dev
-  libcli11-dev libfmt-dev
+  libcli11-dev libfmt-dev libxxhash-dev libpng-dev
   libegl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri libgbm-dev
   libx11-dev libxrandr-dev libxext-dev libxpresent-dev xvfb
   python3 python3-matplotlib python3-numpy)

@@ -1,4 +1,7 @@
 # Virtual Centeye FireflySmall sensor and its intensity LUT (paper Section II-B).
+# xxHash (XXH3-64) checksums LUT files of format 3 at memory speed (docs/sensor.md).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET GLOBAL libxxhash)  # the LUT fuzzer too
 beeloop_add_library(NAME sensors
   SOURCES
     src/calibration_csv.cpp
@@ -8,7 +11,7 @@ beeloop_add_library(NAME sensors
     src/gaussian_sampler.cpp
     src/intensity_lut.cpp
     src/synthetic_response.cpp
-  PRIVATE_DEPS ${CMAKE_DL_LIBS})
+  PRIVATE_DEPS ${CMAKE_DL_LIBS} PkgConfig::XXHASH)
 # Image type only; header-only, so no link dependency on core.
 target_include_directories(beeloop_sensors PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/core/include>)

@@ -1,8 +1,12 @@
 #include "beeloop/sensors/intensity_lut.hpp"
 
 #include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
 #include <unistd.h>
+#include <xxhash.h>
 
+#include <algorithm>
 #include <array>
 #include <bit>
 #include <cerrno>
@@ -27,10 +31,23 @@ namespace {
 constexpr std::array<std::uint8_t, 8> kMagic = {'B', 'E', 'E', 'L', 'U', 'T', '\r', '\n'};
 // Version 1: magic, version, type, dims, samples, provenance length (36 B).
 // Version 2 adds the capture time (int64) and the sensor-mode length (48 B).
+// Version 3 pads with zeros after the provenance to a multiple of kTableAlignment
+// (so a mapped file's table is aligned) and checksums with XXH3-64.
 constexpr std::size_t kFixedHeaderBytesV1 = 36;
 constexpr std::size_t kFixedHeaderBytes = 48;
 constexpr std::size_t kChecksumBytes = 8;
+constexpr std::size_t kTableAlignment = 64;
 constexpr std::size_t kTableBytes = IntensityLut::kEntryCount * 2;
+// The checksum of bytes [0, n) of a file of `version`.
+std::uint64_t ChecksumOf(std::uint32_t version, std::span<const std::uint8_t> bytes) {
+  return version >= 3 ? XXH3_64bits(bytes.data(), bytes.size()) : Fnv1a64Of(bytes);
+}
+// Zero bytes between the provenance (ending at `offset`) and the table.
+std::size_t PaddingBytes(std::uint32_t version, std::size_t offset) {
+  return version >= 3 ? (kTableAlignment - offset % kTableAlignment) % kTableAlignment : 0;
+}
+const char* ChecksumName(std::uint32_t version) { return version >= 3 ? "XXH3-64" : "FNV-1a 64"; }
+
 constexpr std::uint32_t kNoLabel = std::numeric_limits<std::uint32_t>::max();
 
 // Little-endian writers into a buffer sized up front (no push_back: GCC 12
@@ -171,7 +188,17 @@ std::uint16_t QuantizeResponse(double response_codes) {
 
 IntensityLut::IntensityLut(std::vector<std::uint16_t> table, std::uint32_t sample_count,
                            std::string provenance, LutCapture capture)
-    : table_(std::move(table)),
+    : IntensityLut(
+          [&table] {
+            auto owned = std::make_shared<const std::vector<std::uint16_t>>(std::move(table));
+            return Stored{owned, std::span<const std::uint16_t>(*owned)};
+          }(),
+          sample_count, std::move(provenance), std::move(capture)) {}
+
+IntensityLut::IntensityLut(Stored stored, std::uint32_t sample_count, std::string provenance,
+                           LutCapture capture)
+    : storage_(std::move(stored.owner)),
+      table_(stored.table),
       sample_count_(sample_count),
       provenance_(std::move(provenance)),
       capture_(std::move(capture)) {
@@ -193,19 +220,28 @@ IntensityLut::IntensityLut(std::vector<std::uint16_t> table, std::uint32_t sampl
                                 std::to_string(kMaxSensorModeBytes) + " bytes, got " +
                                 std::to_string(capture_.sensor_mode.size()));
   }
-  for (std::size_t i = 0; i < table_.size(); ++i) {
-    if (table_[i] > kMaxRaw) {
-      throw std::invalid_argument("IntensityLut: entry " + std::to_string(i) + " is " +
-                                  std::to_string(table_[i]) + ", expected at most " +
-                                  std::to_string(kMaxRaw) + " (255 ADC codes)");
-    }
+  // A max reduction the compiler vectorises (16 Mi entries at every load);
+  // the first offending entry is looked for only when there is one.
+  // (a saturating subtraction: SSE2, the default x86-64 target, has no
+  // unsigned 16-bit max).
+  std::uint16_t over = 0;
+  for (const std::uint16_t v : table_) {
+    over |= static_cast<std::uint16_t>(v > kMaxRaw ? v - kMaxRaw : 0);
+  }
+  if (over != 0) {
+    const auto bad =
+        std::find_if(table_.begin(), table_.end(), [](std::uint16_t v) { return v > kMaxRaw; });
+    throw std::invalid_argument("IntensityLut: entry " + std::to_string(bad - table_.begin()) +
+                                " is " + std::to_string(*bad) + ", expected at most " +
+                                std::to_string(kMaxRaw) + " (255 ADC codes)");
   }
 }
 
 std::vector<std::uint8_t> IntensityLut::Serialize() const {
   const std::string& mode = capture_.sensor_mode;
-  std::vector<std::uint8_t> out(kFixedHeaderBytes + mode.size() + provenance_.size() + kTableBytes +
-                                kChecksumBytes);
+  const std::size_t text_end = kFixedHeaderBytes + mode.size() + provenance_.size();
+  const std::size_t padding = PaddingBytes(kFormatVersion, text_end);
+  std::vector<std::uint8_t> out(text_end + padding + kTableBytes + kChecksumBytes);
   std::uint8_t* p = out.data();
   std::memcpy(p, kMagic.data(), kMagic.size());
   p += kMagic.size();
@@ -219,7 +255,7 @@ std::vector<std::uint8_t> IntensityLut::Serialize() const {
   std::memcpy(p, mode.data(), mode.size());
   p += mode.size();
   std::memcpy(p, provenance_.data(), provenance_.size());
-  p += provenance_.size();
+  p += provenance_.size() + padding;  // the vector is zero-filled
   if constexpr (std::endian::native == std::endian::little) {
     std::memcpy(p, table_.data(), kTableBytes);
   } else {
@@ -230,12 +266,18 @@ std::vector<std::uint8_t> IntensityLut::Serialize() const {
   }
   p += kTableBytes;
   const std::size_t checked = static_cast<std::size_t>(p - out.data());
-  PutU64(p, Fnv1a64Of(std::span<const std::uint8_t>(out.data(), checked)));
+  PutU64(p, ChecksumOf(kFormatVersion, std::span<const std::uint8_t>(out.data(), checked)));
   return out;
 }
 
 IntensityLut IntensityLut::Deserialize(std::span<const std::uint8_t> bytes,
                                        const std::string& source_name) {
+  return FromImage(bytes, source_name, nullptr);
+}
+
+IntensityLut IntensityLut::FromImage(std::span<const std::uint8_t> bytes,
+                                     const std::string& source_name,
+                                     std::shared_ptr<const void> mapping) {
   if (bytes.size() < kFixedHeaderBytesV1 + 12) {  // up to the v2 lengths
     Fail(source_name, "truncated: expected at least " +
                           std::to_string(kFixedHeaderBytes + kTableBytes + kChecksumBytes) +
@@ -248,8 +290,8 @@ IntensityLut IntensityLut::Deserialize(std::span<const std::uint8_t> bytes,
   }
   const std::uint8_t* p = bytes.data();
   const std::uint32_t version = GetU32(p + 8);
-  if (version != 1 && version != kFormatVersion) {
-    Fail(source_name, "unsupported format version: expected 1 or " +
+  if (version < 1 || version > kFormatVersion) {
+    Fail(source_name, "unsupported format version: expected 1 to " +
                           std::to_string(kFormatVersion) + ", found " + std::to_string(version));
   }
   const std::uint32_t element_type = GetU32(p + 12);
@@ -290,35 +332,52 @@ IntensityLut IntensityLut::Deserialize(std::span<const std::uint8_t> bytes,
     Fail(source_name, "provenance length: expected at most " + std::to_string(kMaxProvenanceBytes) +
                           " bytes, found " + std::to_string(provenance_bytes));
   }
-  const std::size_t expected =
-      header_bytes + mode_bytes + provenance_bytes + kTableBytes + kChecksumBytes;
+  const std::size_t text_end = header_bytes + mode_bytes + provenance_bytes;
+  const std::size_t padding = PaddingBytes(version, text_end);
+  const std::size_t expected = text_end + padding + kTableBytes + kChecksumBytes;
   if (bytes.size() != expected) {
     Fail(source_name, std::string(bytes.size() < expected ? "truncated" : "trailing bytes") +
                           ": expected " + std::to_string(expected) + " bytes, found " +
                           std::to_string(bytes.size()));
   }
+  if (std::any_of(p + text_end, p + text_end + padding, [](std::uint8_t b) { return b != 0; })) {
+    Fail(source_name, "expected " + std::to_string(padding) + " zero bytes of padding at offset " +
+                          std::to_string(text_end) + ", found other bytes");
+  }
   const std::size_t checked = expected - kChecksumBytes;
   const std::uint64_t stored = GetU64(p + checked);
-  const std::uint64_t computed = Fnv1a64Of(bytes.first(checked));
+  const std::uint64_t computed = ChecksumOf(version, bytes.first(checked));
   if (stored != computed) {
-    Fail(source_name, "checksum mismatch (FNV-1a 64 over header and table): expected " +
-                          Hex64(stored) + " as stored in the file, found " + Hex64(computed) +
+    Fail(source_name, std::string("checksum mismatch (") + ChecksumName(version) +
+                          " over header and table): expected " + Hex64(stored) +
+                          " as stored in the file, found " + Hex64(computed) +
                           "; the file is corrupt");
   }
   capture.sensor_mode.assign(reinterpret_cast<const char*>(p + header_bytes), mode_bytes);
   std::string provenance(reinterpret_cast<const char*>(p + header_bytes + mode_bytes),
                          provenance_bytes);
-  const std::uint8_t* table_bytes = p + header_bytes + mode_bytes + provenance_bytes;
-  std::vector<std::uint16_t> table(kEntryCount);
-  if constexpr (std::endian::native == std::endian::little) {
-    std::memcpy(table.data(), table_bytes, kTableBytes);
-  } else {
-    for (std::size_t i = 0; i < kEntryCount; ++i) {
-      table[i] = static_cast<std::uint16_t>(table_bytes[2 * i] | (table_bytes[2 * i + 1] << 8));
+  const std::uint8_t* table_bytes = p + text_end + padding;
+  const auto stored_table = [&]() -> Stored {
+    if (mapping != nullptr && std::endian::native == std::endian::little &&
+        reinterpret_cast<std::uintptr_t>(table_bytes) % alignof(std::uint16_t) == 0) {
+      // In place: the bytes are little-endian uint16 at an aligned address,
+      // and the mapping lives as long as the table.
+      return {std::move(mapping),
+              std::span(reinterpret_cast<const std::uint16_t*>(table_bytes), kEntryCount)};
     }
-  }
+    auto copy = std::make_shared<std::vector<std::uint16_t>>(kEntryCount);
+    std::vector<std::uint16_t>& table = *copy;
+    if constexpr (std::endian::native == std::endian::little) {
+      std::memcpy(table.data(), table_bytes, kTableBytes);
+    } else {
+      for (std::size_t i = 0; i < kEntryCount; ++i) {
+        table[i] = static_cast<std::uint16_t>(table_bytes[2 * i] | (table_bytes[2 * i + 1] << 8));
+      }
+    }
+    return {copy, std::span<const std::uint16_t>(table)};
+  };
   try {
-    return IntensityLut(std::move(table), sample_count, std::move(provenance), std::move(capture));
+    return IntensityLut(stored_table(), sample_count, std::move(provenance), std::move(capture));
   } catch (const std::invalid_argument& e) {
     Fail(source_name, e.what());
   }
@@ -370,31 +429,48 @@ IntensityLut IntensityLut::Load(const std::filesystem::path& path) {
     throw std::runtime_error("IntensityLut: '" + path.string() +
                              "': cannot open for reading: " + *why);
   }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
     throw std::runtime_error("IntensityLut: '" + path.string() +
                              "': cannot open for reading: " + std::strerror(errno));
   }
-  in.seekg(0, std::ios::end);
-  const std::streamoff size = in.tellg();
-  in.seekg(0, std::ios::beg);
-  if (size < 0) throw std::runtime_error("IntensityLut: '" + path.string() + "': cannot size");
-  // Refuse before allocating: a directory or a wrong multi-GB file is not a LUT.
-  constexpr auto kMaxBytes =
-      static_cast<std::streamoff>(kFixedHeaderBytes + kTableBytes + kChecksumBytes +
-                                  kMaxProvenanceBytes + IntensityLut::kMaxSensorModeBytes);
-  if (size > kMaxBytes || std::filesystem::is_directory(path)) {
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    const int err = errno;
+    ::close(fd);
+    throw std::runtime_error("IntensityLut: '" + path.string() +
+                             "': cannot size: " + std::strerror(err));
+  }
+  // Refuse before mapping: a directory or a wrong multi-GB file is not a LUT.
+  constexpr auto kMaxBytes = static_cast<off_t>(kFixedHeaderBytes + kTableBytes + kChecksumBytes +
+                                                kMaxProvenanceBytes + kMaxSensorModeBytes);
+  if (S_ISDIR(st.st_mode) || st.st_size > kMaxBytes) {
+    ::close(fd);
     throw std::runtime_error(
         "IntensityLut: '" + path.string() + "': expected a LUT file of at most " +
         std::to_string(kMaxBytes) + " bytes, found " +
-        (std::filesystem::is_directory(path) ? std::string("a directory")
-                                             : std::to_string(size) + " bytes"));
+        (S_ISDIR(st.st_mode) ? std::string("a directory") : std::to_string(st.st_size) + " bytes"));
   }
-  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(size));
-  if (!in.read(reinterpret_cast<char*>(bytes.data()), size)) {
-    throw std::runtime_error("IntensityLut: '" + path.string() + "': read failed");
+  const auto size = static_cast<std::size_t>(st.st_size);
+  if (size == 0) {
+    ::close(fd);
+    return Deserialize({}, path.string());  // says what was expected
   }
-  return Deserialize(bytes, path.string());
+  // Mapped, not read: the page cache's pages are hashed and, for format 3,
+  // used as the table without a copy (start-up, #12: 150 ms read, hashed
+  // byte by byte and copied, against a few ms).
+  void* map = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+  const int map_errno = errno;
+  ::close(fd);
+  if (map == MAP_FAILED) {
+    throw std::runtime_error("IntensityLut: '" + path.string() +
+                             "': cannot map: " + std::strerror(map_errno));
+  }
+  // The table may be used in place (format 3), so the mapping is shared with it.
+  std::shared_ptr<const void> mapping(
+      map, [size](const void* m) { ::munmap(const_cast<void*>(m), size); });
+  return FromImage(std::span(static_cast<const std::uint8_t*>(map), size), path.string(),
+                   std::move(mapping));
 }
 
 std::vector<std::uint32_t> NearestSampleLabels(std::span<const CalibrationSample> samples) {

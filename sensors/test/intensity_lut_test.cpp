@@ -221,10 +221,12 @@ TEST_F(LutFileTest, RoundTripIsByteExact) {
   EXPECT_EQ(loaded.capture().sensor_mode, "bin 8x8");
   EXPECT_EQ(loaded.Serialize(), bytes);
   // The documented layout (docs/sensor.md): 48-byte header, sensor mode,
-  // provenance, table, checksum.
-  EXPECT_EQ(bytes.size(), 48u + 7u + 20u + 2u * IntensityLut::kEntryCount + 8u);
+  // provenance, zeros to the next multiple of 64, table, checksum.
+  EXPECT_EQ(bytes.size(), 128u + 2u * IntensityLut::kEntryCount + 8u);
+  EXPECT_TRUE(std::all_of(bytes.begin() + 75, bytes.begin() + 128, [](auto b) { return b == 0; }));
+  EXPECT_EQ(bytes[128], lut_->table()[0] & 0xFF);
   EXPECT_EQ(bytes[0], 'B');
-  EXPECT_EQ(bytes[8], 2);   // format version, little-endian
+  EXPECT_EQ(bytes[8], 3);   // format version, little-endian
   EXPECT_EQ(bytes[28], 4);  // sample count
   std::uint64_t captured = 0;
   for (int i = 7; i >= 0; --i) captured = (captured << 8) | bytes[32 + i];
@@ -234,13 +236,40 @@ TEST_F(LutFileTest, RoundTripIsByteExact) {
   EXPECT_EQ(std::string(bytes.begin() + 48, bytes.begin() + 55), "bin 8x8");
 }
 
+// A version-2 file (no padding, FNV-1a 64) written by an older beeloop still loads.
+TEST_F(LutFileTest, VersionTwoFilesStillLoad) {
+  const std::vector<std::uint8_t> v3 = ReadBytes(lut_path_);
+  std::vector<std::uint8_t> v2(v3.begin(), v3.begin() + 75);  // header, mode, provenance
+  v2[8] = 2;
+  v2.insert(v2.end(), v3.begin() + 128, v3.end() - 8);  // the table
+  const std::uint64_t sum = Fnv1a64Of(std::span<const std::uint8_t>(v2));
+  for (int i = 0; i < 8; ++i) v2.push_back(static_cast<std::uint8_t>(sum >> (8 * i)));
+  WriteCorrupt(v2);
+  const IntensityLut loaded = IntensityLut::Load(corrupt_path_);
+  EXPECT_EQ(loaded.provenance(), "unit test provenance");
+  EXPECT_EQ(loaded.capture().sensor_mode, "bin 8x8");
+  EXPECT_TRUE(std::equal(loaded.table().begin(), loaded.table().end(), lut_->table().begin()));
+  // Saved again, it is a version-3 file.
+  EXPECT_EQ(loaded.Serialize(), v3);
+}
+
+TEST_F(LutFileTest, NonZeroPaddingIsRejected) {
+  std::vector<std::uint8_t> bytes = ReadBytes(lut_path_);
+  bytes[100] = 1;
+  WriteCorrupt(bytes);
+  EXPECT_THAT([&] { (void)IntensityLut::Load(corrupt_path_); },
+              ThrowsMessage<std::runtime_error>(
+                  AllOf(HasSubstr("expected 53 zero bytes of padding at offset 75"))));
+}
+
 // A version-1 file (no capture fields) written by an older beeloop still loads.
 TEST_F(LutFileTest, VersionOneFilesStillLoad) {
-  const std::vector<std::uint8_t> v2 = ReadBytes(lut_path_);
-  std::vector<std::uint8_t> v1(v2.begin(), v2.begin() + 32);
+  const std::vector<std::uint8_t> v3 = ReadBytes(lut_path_);
+  std::vector<std::uint8_t> v1(v3.begin(), v3.begin() + 32);
   v1[8] = 1;
-  v1.insert(v1.end(), v2.begin() + 44, v2.begin() + 48);  // provenance length
-  v1.insert(v1.end(), v2.begin() + 55, v2.end() - 8);     // provenance and table
+  v1.insert(v1.end(), v3.begin() + 44, v3.begin() + 48);  // provenance length
+  v1.insert(v1.end(), v3.begin() + 55, v3.begin() + 75);  // provenance
+  v1.insert(v1.end(), v3.begin() + 128, v3.end() - 8);    // table
   const std::uint64_t sum = Fnv1a64Of(std::span<const std::uint8_t>(v1));
   for (int i = 0; i < 8; ++i) v1.push_back(static_cast<std::uint8_t>(sum >> (8 * i)));
   WriteCorrupt(v1);
@@ -339,7 +368,7 @@ TEST_F(LutFileTest, WrongVersionIsRejected) {
   WriteCorrupt(bytes);
   EXPECT_THAT([&] { (void)IntensityLut::Load(corrupt_path_); },
               ThrowsMessage<std::runtime_error>(
-                  AllOf(HasSubstr("format version"), HasSubstr("expected 1 or 2, found 7"))));
+                  AllOf(HasSubstr("format version"), HasSubstr("expected 1 to 3, found 7"))));
 }
 
 TEST_F(LutFileTest, MissingFileNamesThePath) {

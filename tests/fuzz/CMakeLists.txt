@@ -52,7 +52,7 @@ beeloop_add_fuzzer(NAME config SOURCES config_fuzzer.cpp DEPS beeloop::core)
 beeloop_add_fuzzer(NAME sweep SOURCES sweep_fuzzer.cpp DEPS beeloop_sweep_internal)
 beeloop_add_fuzzer(NAME scene SOURCES scene_fuzzer.cpp DEPS beeloop::environment)
 beeloop_add_fuzzer(NAME calibration_csv SOURCES calibration_csv_fuzzer.cpp DEPS beeloop::sensors)
-beeloop_add_fuzzer(NAME lut SOURCES lut_fuzzer.cpp DEPS beeloop::sensors)
+beeloop_add_fuzzer(NAME lut SOURCES lut_fuzzer.cpp DEPS beeloop::sensors PkgConfig::XXHASH)
 beeloop_add_fuzzer(NAME firmware_protocol SOURCES firmware_protocol_fuzzer.cpp
                    DEPS beeloop::firmware)
 beeloop_add_fuzzer(NAME firefly_link SOURCES firefly_link_fuzzer.cpp DEPS beeloop::hardware util)

@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -47,8 +48,11 @@ class IntensityLut final {
   static constexpr int kUnitsPerCode = 256;
   /// Largest stored value: ADC code 255.
   static constexpr std::uint16_t kMaxRaw = 255 * kUnitsPerCode;
-  /// Written by Serialize(); Deserialize() also reads version 1 (no capture fields).
-  static constexpr std::uint32_t kFormatVersion = 2;
+  /// Written by Serialize(); Deserialize() also reads version 2 (the same
+  /// layout with an FNV-1a 64 checksum) and version 1 (no capture fields).
+  /// Version 3's checksum is XXH3-64: FNV-1a, one byte at a time, took 0.1 s
+  /// of every run's start-up for the 32 MiB table.
+  static constexpr std::uint32_t kFormatVersion = 3;
   /// Element type tag in the file header: 1 = little-endian uint16, 1/256 ADC code.
   static constexpr std::uint32_t kElementTypeU16Code256 = 1;
   /// Longest provenance string a file may carry, in bytes.
@@ -80,7 +84,7 @@ class IntensityLut final {
   [[nodiscard]] const std::string& provenance() const { return provenance_; }
   [[nodiscard]] const LutCapture& capture() const { return capture_; }
 
-  /// The file image: header, table, FNV-1a 64 checksum (docs/sensor.md).
+  /// The file image: header, table, XXH3-64 checksum (docs/sensor.md).
   [[nodiscard]] std::vector<std::uint8_t> Serialize() const;
   /// Parses a file image; `source_name` names it in error messages.
   /// Throws std::runtime_error on bad magic, version, element type,
@@ -91,11 +95,26 @@ class IntensityLut final {
   /// Writes atomically: `path`.tmp, fsync, rename over `path`.
   /// Throws std::runtime_error naming the file on any I/O failure.
   void Save(const std::filesystem::path& path) const;
-  /// Reads and verifies a file written by Save().
+  /// Reads (memory-mapped) and verifies a file written by Save().
   [[nodiscard]] static IntensityLut Load(const std::filesystem::path& path);
 
  private:
-  std::vector<std::uint16_t> table_;
+  /// A table and what owns its memory: a vector, or a mapped file.
+  struct Stored {
+    std::shared_ptr<const void> owner;
+    std::span<const std::uint16_t> table;
+  };
+  /// Validated as the public constructor.
+  IntensityLut(Stored stored, std::uint32_t sample_count, std::string provenance,
+               LutCapture capture);
+  /// Deserialize's parser; with `mapping` (owning `bytes`) the table is used in
+  /// place when it is aligned and in the host's byte order, else copied.
+  [[nodiscard]] static IntensityLut FromImage(std::span<const std::uint8_t> bytes,
+                                              const std::string& source_name,
+                                              std::shared_ptr<const void> mapping);
+
+  std::shared_ptr<const void> storage_;  // owns the memory table_ views
+  std::span<const std::uint16_t> table_;
   std::uint32_t sample_count_ = 0;
   std::string provenance_;
   LutCapture capture_;

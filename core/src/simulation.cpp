@@ -197,6 +197,13 @@ double ConvergenceTime(const std::vector<double>& t_s, const std::vector<double>
 }
 
 Simulation::Simulation(RunConfig config, PluginLoader& loader) : config_(std::move(config)) {
+  constructed_at_s_ = detail::MonotonicNow();
+  double mark = constructed_at_s_;
+  const auto phase = [&](std::string name) {
+    const double now = detail::MonotonicNow();
+    startup_s_.emplace_back(std::move(name), now - mark);
+    mark = now;
+  };
   // Created and configured in the order of kSlots (slots.hpp).
   auto create = [&](auto& member) {
     using Interface = typename std::decay_t<decltype(member)>::element_type;
@@ -207,7 +214,11 @@ Simulation::Simulation(RunConfig config, PluginLoader& loader) : config_(std::mo
   create(flow_);
   create(controller_);
   create(plant_);
-  for (const auto& [slot, component] : Parts()) ConfigureSlot(*component, config_, slot);
+  phase("create_plugins_s");
+  for (const auto& [slot, component] : Parts()) {
+    ConfigureSlot(*component, config_, slot);
+    phase("configure_" + slot + "_s");
+  }
 
   const auto& run = config_.run;
   const std::string clock = run.GetString("clock");
@@ -323,7 +334,9 @@ void Simulation::StartComponents() {
   calibrated_ = false;
   if (controller_->WantsFlowGainCalibration() &&
       config_.run.GetString("calibrate_flow_gain") == "auto") {
+    const double pans = detail::MonotonicNow();
     gain_ = CalibrateFlowGain();
+    startup_s_.emplace_back("calibration_pans_s", detail::MonotonicNow() - pans);
     site_ = {};
     controller_->SetFlowGain(gain_);
     calibrated_ = true;
@@ -468,11 +481,14 @@ RunResult Simulation::Run(const Progress& progress) {
     if (config_.run.GetBool("record_frames")) {
       frames_ = std::make_unique<FrameLogWriter>(write_dir_ / FrameLogWriter::kFileName, T);
     }
+    const double starting = detail::MonotonicNow();
     StartComponents();
+    startup_s_.emplace_back("start_components_s", detail::MonotonicNow() - starting);
     recorder = BeginOutputs();
     loop_.initial = plant_->State();
     loop_.wall_start_s = detail::MonotonicNow();
     double last_progress = loop_.wall_start_s;
+    startup_s_.emplace_back("construction_to_first_tick_s", loop_.wall_start_s - constructed_at_s_);
     for (std::int64_t k = 0; k < ticks && status == PlantStatus::kOk; ++k) {
       // A signal ends the run at a tick boundary: every row so far is whole.
       if (InterruptSignal() != 0) throw Interrupted{};
@@ -741,6 +757,9 @@ void Simulation::FinishOutputs(const RunResult& result, detail::RunRecorder* rec
   meta.Key("flow_mean_s").Number(t.flow_mean_s);
   meta.Key("controller_mean_s").Number(t.controller_mean_s);
   meta.Key("plant_mean_s").Number(t.plant_mean_s);
+  meta.Key("startup").BeginObject();
+  for (const auto& [name, seconds] : startup_s_) meta.Key(name).Number(seconds);
+  meta.EndObject();
   meta.EndObject();  // timing
   meta.Key("failure").String(failure);
   meta.Key("components").BeginObject();

@@ -364,6 +364,28 @@ Batch UploadBatch(const WorldMesh& w) {
   return g;
 }
 
+/// The next mip level of an 8-bit RGB image: half the size (rounded down, at
+/// least 1), each texel the exact mean of the 2 x 2 block it covers, rounded
+/// half up; a block that would run past an odd edge is clipped to the image.
+cv::Mat HalfLevel(const cv::Mat& rgb) {
+  const int w = std::max(1, rgb.cols / 2), h = std::max(1, rgb.rows / 2);
+  cv::Mat out(h, w, CV_8UC3);
+  for (int y = 0; y < h; ++y) {
+    const int y0 = std::min(2 * y, rgb.rows - 1), y1 = std::min(2 * y + 1, rgb.rows - 1);
+    const std::uint8_t* r0 = rgb.ptr<std::uint8_t>(y0);
+    const std::uint8_t* r1 = rgb.ptr<std::uint8_t>(y1);
+    std::uint8_t* o = out.ptr<std::uint8_t>(y);
+    for (int x = 0; x < w; ++x) {
+      const int x0 = 3 * std::min(2 * x, rgb.cols - 1), x1 = 3 * std::min(2 * x + 1, rgb.cols - 1);
+      for (int c = 0; c < 3; ++c) {
+        o[3 * x + c] =
+            static_cast<std::uint8_t>((r0[x0 + c] + r0[x1 + c] + r1[x0 + c] + r1[x1 + c] + 2) / 4);
+      }
+    }
+  }
+  return out;
+}
+
 GLuint UploadTexture(const cv::Mat& rgb, bool mipmaps, bool repeat) {
   GLuint t = 0;
   glGenTextures(1, &t);
@@ -371,7 +393,15 @@ GLuint UploadTexture(const cv::Mat& rgb, bool mipmaps, bool repeat) {
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
   cv::Mat c = rgb.isContinuous() ? rgb : rgb.clone();
   glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, c.cols, c.rows, 0, GL_RGB, GL_UNSIGNED_BYTE, c.data);
-  if (mipmaps) glGenerateMipmap(GL_TEXTURE_2D);
+  // The mip levels are made here, not by glGenerateMipmap: llvmpipe does that
+  // with a blit shader it compiles with LLVM, 140 ms of every run's start-up
+  // for a 512 x 512 texture (1 ms here); and the levels are the same bytes on
+  // every driver, where glGenerateMipmap's filter is the driver's choice.
+  for (int level = 1; mipmaps && (c.cols > 1 || c.rows > 1); ++level) {
+    c = HalfLevel(c);
+    glTexImage2D(GL_TEXTURE_2D, level, GL_RGB8, c.cols, c.rows, 0, GL_RGB, GL_UNSIGNED_BYTE,
+                 c.data);
+  }
   // Bilinear within the nearest mip level: trilinear measured 20-30 % slower on
   // llvmpipe, and the supersampling box filter already blends across mip steps.
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER,

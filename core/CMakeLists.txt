@@ -47,10 +47,28 @@ add_custom_command(OUTPUT ${plugin_templates_header}
   COMMENT "Embedding the templates of beeloop plugin new" VERBATIM)
 
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(PNG REQUIRED)
+# Image files without imgcodecs at start-up (image_io/image_io.hpp says why):
+# PNG through libpng, other formats through a module loaded when one is read.
+add_library(beeloop_image_io STATIC image_io/image_io.cpp)
+set_target_properties(beeloop_image_io PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_compile_options(beeloop_image_io PRIVATE ${BEELOOP_WARNING_FLAGS})
+target_include_directories(beeloop_image_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/image_io)
+target_link_libraries(beeloop_image_io PUBLIC opencv_core PRIVATE beeloop::core PNG::PNG
+                                                                    ${CMAKE_DL_LIBS})
+add_library(beeloop_imgcodecs MODULE image_io/imgcodecs_module.cpp)
+target_compile_options(beeloop_imgcodecs PRIVATE ${BEELOOP_WARNING_FLAGS})
+target_link_libraries(beeloop_imgcodecs PRIVATE opencv_core opencv_imgcodecs)
+set_target_properties(beeloop_imgcodecs PROPERTIES
+  LIBRARY_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}/beeloop")
+install(TARGETS beeloop_imgcodecs LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/beeloop)
+
 add_executable(beeloop cli/main.cpp cli/compare.cpp cli/plugin_scaffold.cpp ${plugin_templates_header})
 target_include_directories(beeloop PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/cli_generated)
 target_compile_options(beeloop PRIVATE ${BEELOOP_WARNING_FLAGS})
-target_link_libraries(beeloop PRIVATE beeloop::core CLI11::CLI11 fmt::fmt ${OpenCV_LIBS})
+target_link_libraries(beeloop PRIVATE beeloop::core beeloop_image_io CLI11::CLI11 fmt::fmt
+                                      opencv_core opencv_imgproc)
+add_dependencies(beeloop beeloop_imgcodecs)
 target_link_libraries(beeloop PRIVATE yaml-cpp)  # compare reads metrics.json (JSON is YAML)
 install(TARGETS beeloop RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 

@@ -8,7 +8,8 @@ beeloop_add_library(NAME environment
   SOURCES src/wind.cpp src/scene.cpp src/three_ds.cpp src/model_loader.cpp
           src/meadow_assets.cpp src/egl_context.cpp src/renderer.cpp
   DEPS Eigen3::Eigen
-  PRIVATE_DEPS beeloop::core OpenGL::EGL OpenGL::OpenGL assimp::assimp yaml-cpp ${OpenCV_LIBS})
+  PRIVATE_DEPS beeloop::core OpenGL::EGL OpenGL::OpenGL assimp::assimp yaml-cpp opencv_core
+               opencv_imgproc beeloop_image_io)
 # Renderer returns beeloop::Image, header-only in core; image files are checked
 # with core's image header reader before they are decoded.
 target_include_directories(beeloop_environment PUBLIC

@@ -20,7 +20,6 @@
 #include <fstream>
 #include <iostream>
 #include <map>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
@@ -37,6 +36,7 @@
 #include "beeloop/core/simulation.hpp"
 #include "beeloop/core/version.hpp"
 #include "compare.hpp"
+#include "image_io.hpp"
 #include "plugin_scaffold.hpp"
 #include "tool_support.hpp"
 
@@ -195,7 +195,7 @@ int PluginsCommand(const std::string& describe, bool reference, const std::strin
 beeloop::Image ReadGrey(const std::string& path) {
   // The header first: a decompression bomb is refused before it is decoded.
   const beeloop::ImageHeader header = beeloop::CheckImageFile(path);  // ImageError: exit 2
-  cv::Mat m = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  cv::Mat m = beeloop::image_io::ReadFile(path, beeloop::image_io::Decode::kGrey8);
   if (m.empty()) throw beeloop::ConfigError(fmt::format("{}: cannot read as an image", path));
   beeloop::CheckDecodedSize(header, m.cols, m.rows, path);
   beeloop::Image image(m.cols, m.rows, 1);
@@ -207,8 +207,7 @@ beeloop::Image ReadGrey(const std::string& path) {
 
 /// Encode a BGR or grey matrix as PNG and write it atomically.
 void WriteEncodedPng(const fs::path& path, const cv::Mat& bgr_or_grey) {
-  std::vector<std::uint8_t> bytes;
-  if (!cv::imencode(".png", bgr_or_grey, bytes)) throw beeloop::Error("PNG encoding failed");
+  const std::vector<std::uint8_t> bytes = beeloop::image_io::EncodePng(bgr_or_grey);
   beeloop::WriteFileAtomically(
       path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
 }

@@ -53,3 +53,10 @@ if(Python3_Interpreter_FOUND)
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/beeloop_paper_reproduction_test.py
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 endif()
+
+# The PNG reader and writer that keep imgcodecs out of start-up, against imgcodecs.
+find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
+find_package(PNG REQUIRED)
+beeloop_add_test(NAME image_io_test SOURCES image_io_test.cpp
+                 DEPS beeloop_image_io beeloop::core PNG::PNG ${OpenCV_LIBS})
+add_dependencies(image_io_test beeloop_imgcodecs)

@@ -6,12 +6,14 @@
 #include <fstream>
 #include <numbers>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
+#include "beeloop/core/atomic_file.hpp"
 #include "beeloop/environment/scene.hpp"
+#include "image_io.hpp"
 
 namespace beeloop::environment {
 namespace {
@@ -95,9 +97,9 @@ cv::Vec3b Mix(const cv::Vec3d& a, const cv::Vec3d& b, double t) {
 }
 
 void WritePng(const std::filesystem::path& file, const cv::Mat& image) {
-  if (!cv::imwrite(file.string(), image)) {
-    throw std::runtime_error("cannot write image '" + file.string() + "'");
-  }
+  const std::vector<std::uint8_t> png = beeloop::image_io::EncodePng(image);
+  beeloop::WriteFileAtomically(
+      file, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
 }
 
 /// Grass with mid-frequency structure: periods from 1/4 of the tile down to about

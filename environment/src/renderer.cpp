@@ -16,11 +16,11 @@
 
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "beeloop/core/image_header.hpp"
 #include "beeloop/environment/model_loader.hpp"
+#include "image_io.hpp"
 #include "egl_context.hpp"
 
 namespace beeloop::environment {
@@ -219,10 +219,10 @@ beeloop::ImageHeader CheckSceneImage(const std::filesystem::path& file, const st
   }
 }
 
-/// cv::imread of a file whose header was checked, refused if it decodes to another size.
+/// Decodes a file whose header was checked, refused if it decodes to another size.
 cv::Mat DecodeChecked(const std::filesystem::path& file, const beeloop::ImageHeader& header,
-                      int flags, const std::string& what) {
-  cv::Mat m = cv::imread(file.string(), flags);
+                      beeloop::image_io::Decode decode, const std::string& what) {
+  cv::Mat m = beeloop::image_io::ReadFile(file, decode);
   if (m.empty()) {
     throw SceneError(what + ": cannot decode " + header.format + " image '" + file.string() + "'");
   }
@@ -236,7 +236,8 @@ cv::Mat DecodeChecked(const std::filesystem::path& file, const beeloop::ImageHea
 
 /// Reads an image file as 8-bit RGB, rows top-down.
 cv::Mat ReadRgb(const std::filesystem::path& file, const std::string& what) {
-  const cv::Mat bgr = DecodeChecked(file, CheckSceneImage(file, what), cv::IMREAD_COLOR, what);
+  const cv::Mat bgr = DecodeChecked(file, CheckSceneImage(file, what), beeloop::image_io::Decode::kBgr8,
+                                    what);
   cv::Mat rgb;
   cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
   return rgb;
@@ -449,7 +450,7 @@ double MacroNoise(double x, double y) {
 MeshData BuildGround(const GroundSpec& g) {
   const cv::Mat raw =
       DecodeChecked(g.height_map_file, CheckSceneImage(g.height_map_file, "ground: height map"),
-                    cv::IMREAD_ANYDEPTH | cv::IMREAD_GRAYSCALE, "ground: height map");
+                    beeloop::image_io::Decode::kGreyAnyDepth, "ground: height map");
   if (raw.depth() != CV_8U && raw.depth() != CV_16U) {
     throw SceneError("ground: height map '" + g.height_map_file.string() +
                      "': expected an 8- or 16-bit grey image");
@@ -973,7 +974,7 @@ void Renderer::LoadScene(const SceneDescription& scene) {
         }
       }
       for (std::size_t k = 0; k < 6; ++k) {
-        const cv::Mat bgr = DecodeChecked(files[k], headers[k], cv::IMREAD_COLOR, "sky");
+        const cv::Mat bgr = DecodeChecked(files[k], headers[k], beeloop::image_io::Decode::kBgr8, "sky");
         cv::cvtColor(bgr, faces[k], cv::COLOR_BGR2RGB);
       }
     } else {

@@ -9,7 +9,7 @@
 /// Use, wherever a user-named image file is decoded:
 ///
 ///     const beeloop::ImageHeader h = beeloop::CheckImageFile(path);  // throws ImageError
-///     cv::Mat m = cv::imread(path, ...);
+///     cv::Mat m = beeloop::image_io::ReadFile(path, ...);  // core/image_io
 ///     beeloop::CheckDecodedSize(h, m.cols, m.rows, path);             // throws ImageError
 
 #include <cstdint>

@@ -10,6 +10,7 @@
 #include "beeloop/core/flow.hpp"
 #include "beeloop/core/plant.hpp"
 #include "beeloop/core/sensor.hpp"
+#include "monotonic_clock.hpp"
 
 namespace beeloop {
 
@@ -119,7 +120,9 @@ void IEnvironment::Render(const CameraSpec& camera, const Pose& pose, Image* rgb
   // The output check is inside the try: a plugin that breaks its contract is
   // in the error state like one that throws.
   try {
+    const double start = detail::MonotonicNow();
     DoRender(camera, pose, rgb_out);
+    detail::ThreadRenderSeconds() += detail::MonotonicNow() - start;
     if (rgb_out->width() != camera.width_px || rgb_out->height() != camera.height_px ||
         rgb_out->channels() != 3) {
       throw Error(fmt::format("{}: Render returned a {}x{}x{} image, expected {}x{}x3", name(),

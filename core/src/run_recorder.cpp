@@ -72,13 +72,14 @@ void TimingAccumulator::AddLateness(double late_s) {
   stats_.lateness_max_s = std::max(stats_.lateness_max_s, late_s);
 }
 
-void TimingAccumulator::AddTick(const double (&stamps)[5], bool missed) {
-  const double busy = stamps[4] - stamps[0];
+void TimingAccumulator::AddTick(const double (&stamps)[kStamps], double render_s, bool missed) {
+  const double busy = stamps[kStamps - 1] - stamps[0];
   busy_sum_ += busy;
   stats_.busy_min_s = any_ ? std::min(stats_.busy_min_s, busy) : busy;
   stats_.busy_max_s = std::max(stats_.busy_max_s, busy);
   any_ = true;
-  for (int i = 0; i < 4; ++i) stage_sum_[i] += stamps[i + 1] - stamps[i];
+  for (int i = 0; i + 1 < kStamps; ++i) stage_sum_[i] += stamps[i + 1] - stamps[i];
+  render_sum_ += render_s;
   if (missed) ++stats_.deadline_misses;
   ++stats_.ticks;
 }
@@ -91,7 +92,9 @@ TimingStats TimingAccumulator::Finish() const {
   t.sensor_mean_s = stage_sum_[0] / n;
   t.flow_mean_s = stage_sum_[1] / n;
   t.controller_mean_s = stage_sum_[2] / n;
-  t.plant_mean_s = stage_sum_[3] / n;
+  t.other_mean_s = stage_sum_[3] / n;
+  t.plant_mean_s = stage_sum_[4] / n;
+  t.render_mean_s = render_sum_ / n;
   return t;
 }
 

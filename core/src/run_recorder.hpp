@@ -73,9 +73,12 @@ class TimingAccumulator {
  public:
   /// How late a real-time tick started after its deadline (>= 0).
   void AddLateness(double late_s);
+  static constexpr int kStamps = 6;
   /// One tick's stamps: start, after capture, after flow, after control,
-  /// after the plant; `missed` when it ended after the next deadline.
-  void AddTick(const double (&stamps)[5], bool missed);
+  /// after the tick's bookkeeping and record (commands due, the wind, the
+  /// time-series row), after the plant; `render_s` of the capture was the
+  /// environment's render; `missed` when it ended after the next deadline.
+  void AddTick(const double (&stamps)[kStamps], double render_s, bool missed);
   void AddHeldFrame() { ++stats_.frames_held; }
   [[nodiscard]] std::int64_t ticks() const { return stats_.ticks; }
   /// Means over the ticks so far (zeros when there were none).
@@ -85,7 +88,8 @@ class TimingAccumulator {
   TimingStats stats_;
   double lateness_sum_ = 0;
   double busy_sum_ = 0;
-  double stage_sum_[4] = {0, 0, 0, 0};
+  double stage_sum_[kStamps - 1] = {};
+  double render_sum_ = 0;
   bool any_ = false;
 };
 

@@ -375,7 +375,9 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
     }
     timing.AddLateness(std::max(0.0, now - deadline));
   }
-  double stamps[5];
+  // start, after capture, flow, control, bookkeeping and record, plant.
+  double stamps[detail::TimingAccumulator::kStamps];
+  const double rendered_before = detail::ThreadRenderSeconds();
   stamps[0] = detail::MonotonicNow();
   site_.tick = k;
   site_.slot = IPlant::kSlot;
@@ -435,6 +437,7 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   record.wind = wind_now;
   site_.slot = nullptr;  // plugins that add columns name themselves
   recorder.Record(k, record);
+  stamps[4] = detail::MonotonicNow();
 
   site_.slot = IPlant::kSlot;
   PlantStatus status = PlantStatus::kOk;
@@ -444,8 +447,9 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
     // The plant asks for the wind at each stage of its integrator.
     status = plant_->Step(t + j * dt, dt, loop.applied, wind);
   }
-  stamps[4] = detail::MonotonicNow();
-  timing.AddTick(stamps, real_time_ && stamps[4] > loop.wall_start_s + t + T);
+  stamps[5] = detail::MonotonicNow();
+  timing.AddTick(stamps, detail::ThreadRenderSeconds() - rendered_before,
+                 real_time_ && stamps[5] > loop.wall_start_s + t + T);
   // Recording the frame is the recorder's time, not a stage's: it shows as
   // the next tick's lateness in real time, never in a stage's mean.
   if (frames_) {
@@ -757,6 +761,8 @@ void Simulation::FinishOutputs(const RunResult& result, detail::RunRecorder* rec
   meta.Key("flow_mean_s").Number(t.flow_mean_s);
   meta.Key("controller_mean_s").Number(t.controller_mean_s);
   meta.Key("plant_mean_s").Number(t.plant_mean_s);
+  meta.Key("render_mean_s").Number(t.render_mean_s);
+  meta.Key("other_mean_s").Number(t.other_mean_s);
   meta.Key("startup").BeginObject();
   for (const auto& [name, seconds] : startup_s_) meta.Key(name).Number(seconds);
   meta.EndObject();

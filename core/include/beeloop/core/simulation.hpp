@@ -44,13 +44,19 @@ struct TimingStats {
   std::int64_t frames_held = 0;      ///< ticks with no fresh frame: the last flow was held
   double lateness_mean_s = 0;        ///< tick start minus its deadline (real time; 0 in virtual)
   double lateness_max_s = 0;
-  double busy_mean_s = 0;  ///< work per tick (capture + flow + control + plant)
+  double busy_mean_s = 0;  ///< work per tick (capture + flow + control + other + plant)
   double busy_min_s = 0;
   double busy_max_s = 0;
-  double sensor_mean_s = 0;  ///< per-stage means
+  /// Per-stage means per tick. sensor: the whole capture, render included;
+  /// render: the part of it in IEnvironment::Render; other: the tick's
+  /// bookkeeping (commands due, the wind) and its time-series row; plant: the
+  /// plant's steps alone.
+  double sensor_mean_s = 0;
   double flow_mean_s = 0;
   double controller_mean_s = 0;
   double plant_mean_s = 0;
+  double render_mean_s = 0;
+  double other_mean_s = 0;
 };
 
 /// Section IV metrics of one run.

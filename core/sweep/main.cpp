@@ -386,6 +386,7 @@ int Sweep(const Options& o) {
   beeloop::PluginLoader loader;
   std::vector<std::vector<std::string>> overrides(points.size());
   std::vector<std::string> expected(points.size());
+  std::vector<double> work(points.size(), 1.0);
   for (const Point& p : points) {
     overrides[p.index] = {"run.plot=false"};
     overrides[p.index].insert(overrides[p.index].end(), p.overrides.begin(), p.overrides.end());
@@ -393,6 +394,7 @@ int Sweep(const Options& o) {
       beeloop::RunConfig config = beeloop::LoadRunConfig(spec.base, overrides[p.index], loader);
       config.run.Set("output_dir", PointDirectory(dir, p).string());
       expected[p.index] = beeloop::ResolvedConfigYaml(config);
+      work[p.index] = EstimatedWork(config);
     } catch (const beeloop::ConfigError& e) {
       throw beeloop::ConfigError(
           fmt::format("{}: point {} ({}): {}", o.sweep_file, p.id, Describe(spec, p), e.what()));
@@ -465,6 +467,17 @@ int Sweep(const Options& o) {
   std::cout << fmt::format("  shard {}: {} points, {} up to date, {} to run\n", o.shard, owned,
                            owned - todo.size(), todo.size());
 
+  // Longest first: with a pool of workers the short points fill in at the end
+  // instead of one long point running alone on a machine otherwise idle.
+  {
+    std::vector<double> todo_work;
+    for (const std::size_t i : todo) todo_work.push_back(work[i]);
+    std::vector<std::size_t> ordered;
+    for (const std::size_t k : LongestFirst(todo_work)) ordered.push_back(todo[k]);
+    todo = std::move(ordered);
+  }
+  double work_left = 0, work_done = 0;
+  for (const std::size_t i : todo) work_left += work[i];
   const std::size_t jobs = o.jobs > 0
                                ? static_cast<std::size_t>(o.jobs)
                                : std::max<std::size_t>(1, std::thread::hardware_concurrency());
@@ -540,8 +553,10 @@ int Sweep(const Options& o) {
     }
     const double elapsed =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    const double eta =
-        elapsed / static_cast<double>(done) * static_cast<double>(todo.size() - done);
+    // By estimated work, not by points: the longest points run first.
+    work_done += work[index];
+    work_left -= work[index];
+    const double eta = work_done > 0 ? elapsed / work_done * std::max(0.0, work_left) : 0.0;
     std::cerr << fmt::format("[{}/{}] {} {:.1f} s ({}): {}  ETA {}\n", done, todo.size(), p.id,
                              wall_s, Describe(spec, p), outcome, Clock(eta));
     write_summary();  // after every point: an interrupted sweep keeps what it has

@@ -6,7 +6,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <set>
+#include <variant>
 
 #include "beeloop/core/config.hpp"
 #include "beeloop/core/errors.hpp"
@@ -505,6 +507,43 @@ std::string ParetoCsv(const SweepSpec& spec, const std::vector<Point>& points,
     if (front[i]) out += Row(points[i], results[i], "not_run");
   }
   return out;
+}
+
+double EstimatedWork(const RunConfig& config) {
+  const double ticks = config.run.GetDouble("duration_s") * config.run.GetDouble("loop_rate_hz");
+  // Per-tick costs on llvmpipe (docs/performance.md): a rendered sample about
+  // 10 ns, the flow about 13 ns per output pixel (LK; II is less), and about
+  // 70 us of everything else (plant, control, record, the render's fixed part).
+  constexpr double kSampleNs = 10, kFlowPixelNs = 13, kFixedNs = 70'000;
+  double width = 0, height = 0, supersample = 1;
+  if (const auto it = config.slots.find("sensor"); it != config.slots.end()) {
+    const ParameterSet& p = it->second.params;
+    const auto value = [&p](const char* key) -> std::optional<double> {
+      if (!p.Has(key)) return std::nullopt;
+      const ParamValue& v = p.values().at(key);
+      if (const auto* i = std::get_if<std::int64_t>(&v)) return static_cast<double>(*i);
+      if (const auto* d = std::get_if<double>(&v)) return *d;
+      return std::nullopt;
+    };
+    if (p.Has("array") && std::holds_alternative<std::string>(p.values().at("array")) &&
+        p.GetString("array") == "firefly_small") {
+      width = 256;
+      height = 128;
+    } else if (const auto r = value("resolution_px")) {
+      width = height = *r;
+    }
+    supersample = value("supersample").value_or(1.0);
+  }
+  const double samples = width * height * supersample * supersample;
+  return ticks * (kSampleNs * samples + kFlowPixelNs * width * height + kFixedNs);
+}
+
+std::vector<std::size_t> LongestFirst(const std::vector<double>& work) {
+  std::vector<std::size_t> order(work.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(),
+                   [&work](std::size_t a, std::size_t b) { return work[a] > work[b]; });
+  return order;
 }
 
 }  // namespace beeloop::sweep

@@ -389,6 +389,36 @@ TEST_F(SweepTest, RunsResumesAndShardsAWholeSweep) {
   EXPECT_THAT(ReadFile(out / "summary.csv"), HasSubstr("p000,lucas_kanade,impulse,not_run,,,,"));
 }
 
+// Points start longest first by their estimated work, so a pool of workers
+// ends together; one worker (-j 1) finishes them in the order they started.
+TEST_F(SweepTest, PointsStartLongestFirst) {
+  const fs::path f =
+      SweepFile("order.yaml",
+                "set:\n  run.duration_s: 0.2\n"
+                "axes:\n  sensor.resolution_px: [16, 64, 32]\n  run.loop_rate_hz: [50, 100]\n");
+  const fs::path out = dir_ / "out";
+  const testing::CommandResult r =
+      RunSweep(fmt::format("'{}' -o '{}' -j 1 --no-plot", f.string(), out.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  // Grid order: p000 16 px 50 Hz, p001 16 px 100 Hz, p002 64/50, p003 64/100,
+  // p004 32/50, p005 32/100. Longest first by the estimate: twice the ticks
+  // outweigh 4x the pixels at these sizes, where a tick's fixed part (about
+  // 70 us) is most of it, so 16 px at 100 Hz comes before 32 px at 50 Hz.
+  std::vector<std::string> started;
+  std::istringstream lines(r.output);
+  std::string line;
+  while (std::getline(lines, line)) {
+    if (line.rfind("[", 0) == 0) started.push_back(line.substr(line.find("] ") + 2, 4));
+  }
+  EXPECT_EQ(started, (std::vector<std::string>{"p003", "p002", "p005", "p001", "p004", "p000"}))
+      << r.output;
+}
+
+TEST(LongestFirst, OrdersByWorkAndKeepsTies) {
+  EXPECT_EQ(LongestFirst({1, 5, 3, 5, 0}), (std::vector<std::size_t>{1, 3, 2, 0, 4}));
+  EXPECT_TRUE(LongestFirst({}).empty());
+}
+
 TEST_F(SweepTest, EveryPointIsCheckedBeforeAnyRuns) {
   const fs::path f = SweepFile("badpoint.yaml",
                                "set:\n  run.duration_s: 2\naxes:\n"

@@ -104,7 +104,7 @@ class PixelIntegrationFidelityTest : public ::testing::Test {
 
 // Exact supersampling converges on the reference as the factor grows, at
 // every size and field of view, and 4 x 4 is within 1 code mean of it. The
-// default (2 x 2) is reported, not bounded: it is 1.0-2.3 codes from the
+// default (2 x 2) is reported, not bounded: it is 0.6-2.5 codes from the
 // reference (docs/environment.md), above #12's 1-code aim, which only 4 x 4
 // meets on this scene (at 3x the cost on llvmpipe).
 TEST_F(PixelIntegrationFidelityTest, SupersamplingConvergesOnAnEightByEightReference) {

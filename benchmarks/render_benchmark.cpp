@@ -143,6 +143,22 @@ void BM_RenderCpuAverage(benchmark::State& state) {
   Run(state, Downsample::kCpu, 4, PixelIntegration::kSupersample);
 }
 BENCHMARK(BM_RenderGpuAverage)->Arg(64)->Arg(128)->Unit(benchmark::kMicrosecond);
+
+// Start-up: what a run's environment costs before its first frame, a second
+// renderer in the process (EGL display initialised, LLVM loaded) creating its
+// context, loading the default scene (mip levels, the models' parse in a
+// child process) and drawing its first 64 px frame (the shaders' compile).
+void BM_StartRendererAndScene(benchmark::State& state) {
+  const auto scene =
+      beeloop::environment::LoadSceneFile(beeloop::environment::DefaultScenePath(DataRoot()));
+  for (auto _ : state) {
+    auto r = Renderer::Create();
+    r->LoadScene(scene);
+    CameraSpec spec;
+    benchmark::DoNotOptimize(r->Render(spec, CameraPose::Planar({0.0, 0.0, 0.5}, 0.0)).data());
+  }
+}
+BENCHMARK(BM_StartRendererAndScene)->Unit(benchmark::kMillisecond)->Iterations(5);
 BENCHMARK(BM_RenderCpuAverage)->Arg(64)->Arg(128)->Unit(benchmark::kMicrosecond);
 
 }  // namespace

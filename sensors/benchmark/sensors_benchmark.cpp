@@ -1,8 +1,10 @@
 // Speed of the LUT build and of one sensor frame (docs/sensor.md, "Performance").
 #include <benchmark/benchmark.h>
 
+#include <filesystem>
 #include <random>
 
+#include "beeloop/sensors/default_lut.hpp"
 #include "beeloop/sensors/firefly_model.hpp"
 #include "beeloop/sensors/synthetic_response.hpp"
 
@@ -22,6 +24,15 @@ void BM_BuildLutFromSamples(benchmark::State& state) {
   state.counters["samples"] = static_cast<double>(samples.size());
 }
 BENCHMARK(BM_BuildLutFromSamples)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// What every run pays at start-up: loading the default LUT file (format 3:
+// mapped, XXH3-checked, used in place; docs/sensor.md). The file is in the
+// page cache after the first iteration, as for every run but a machine's first.
+void BM_LoadDefaultLut(benchmark::State& state) {
+  const std::filesystem::path file = FindLut();
+  for (auto _ : state) benchmark::DoNotOptimize(IntensityLut::Load(file));
+}
+BENCHMARK(BM_LoadDefaultLut)->Unit(benchmark::kMillisecond);
 
 // A textured scene: smooth colour gradients plus a checkerboard, like a rendered floor.
 beeloop::Image Scene(int w, int h, bool random_colours) {

@@ -467,6 +467,9 @@ IntensityLut IntensityLut::Load(const std::filesystem::path& path) {
                              "': cannot map: " + std::strerror(map_errno));
   }
   // The table may be used in place (format 3), so the mapping is shared with it.
+  // Save replaces a file by rename, so a mapped table never changes under a
+  // reader; a file truncated in place by another program while mapped would
+  // fault on access, as any mapped file does.
   std::shared_ptr<const void> mapping(
       map, [size](const void* m) { ::munmap(const_cast<void*>(m), size); });
   return FromImage(std::span(static_cast<const std::uint8_t*>(map), size), path.string(),

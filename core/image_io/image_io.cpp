@@ -10,6 +10,7 @@
 #include <fstream>
 #include <iterator>
 #include <mutex>
+#include <opencv2/imgcodecs.hpp>  // the IMREAD_ flags only: nothing of it is linked
 #include <stdexcept>
 
 #include "beeloop/core/plugin_loader.hpp"
@@ -128,13 +129,13 @@ ReadFunction ImgcodecsReader() {
 int ImreadFlags(Decode decode) {
   switch (decode) {
     case Decode::kBgr8:
-      return 1;  // cv::IMREAD_COLOR
+      return cv::IMREAD_COLOR;
     case Decode::kGrey8:
-      return 0;  // cv::IMREAD_GRAYSCALE
+      return cv::IMREAD_GRAYSCALE;
     case Decode::kGreyAnyDepth:
-      return 2;  // cv::IMREAD_ANYDEPTH (with IMREAD_GRAYSCALE = 0)
+      return cv::IMREAD_GRAYSCALE | cv::IMREAD_ANYDEPTH;
   }
-  return 1;
+  return cv::IMREAD_COLOR;
 }
 
 }  // namespace
@@ -146,10 +147,13 @@ std::filesystem::path ImgcodecsModulePath() {
 cv::Mat ReadFile(const std::filesystem::path& file, Decode decode) {
   std::ifstream in(file, std::ios::binary);
   if (!in) return {};
-  std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)),
-                                  std::istreambuf_iterator<char>());
-  if (bytes.size() >= sizeof kPngSignature &&
-      std::memcmp(bytes.data(), kPngSignature, sizeof kPngSignature) == 0) {
+  // The signature decides; only a PNG is read here, whole. Any other file is
+  // left to the module, which reads it itself.
+  char signature[sizeof kPngSignature] = {};
+  if (in.read(signature, sizeof signature) &&
+      std::memcmp(signature, kPngSignature, sizeof kPngSignature) == 0) {
+    std::vector<std::uint8_t> bytes(signature, signature + sizeof signature);
+    bytes.insert(bytes.end(), std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
     return DecodePng(bytes, decode);
   }
   cv::Mat out;

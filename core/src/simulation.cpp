@@ -201,7 +201,7 @@ Simulation::Simulation(RunConfig config, PluginLoader& loader) : config_(std::mo
   double mark = constructed_at_s_;
   const auto phase = [&](std::string name) {
     const double now = detail::MonotonicNow();
-    startup_s_.emplace_back(std::move(name), now - mark);
+    construction_s_.emplace_back(std::move(name), now - mark);
     mark = now;
   };
   // Created and configured in the order of kSlots (slots.hpp).
@@ -336,7 +336,7 @@ void Simulation::StartComponents() {
       config_.run.GetString("calibrate_flow_gain") == "auto") {
     const double pans = detail::MonotonicNow();
     gain_ = CalibrateFlowGain();
-    startup_s_.emplace_back("calibration_pans_s", detail::MonotonicNow() - pans);
+    run_start_s_.emplace_back("calibration_pans_s", detail::MonotonicNow() - pans);
     site_ = {};
     controller_->SetFlowGain(gain_);
     calibrated_ = true;
@@ -471,6 +471,7 @@ RunResult Simulation::Run(const Progress& progress) {
   if (!folder.note().empty()) std::fprintf(stderr, "beeloop: note: %s\n", folder.note().c_str());
 
   loop_ = LoopState{};
+  run_start_s_.clear();                           // this run's start-up, not a previous Run's
   std::unique_ptr<detail::RunRecorder> recorder;  // rows stream to disk as the run goes
   detail::TimingAccumulator timing;
   PlantStatus status = PlantStatus::kOk;
@@ -487,12 +488,13 @@ RunResult Simulation::Run(const Progress& progress) {
     }
     const double starting = detail::MonotonicNow();
     StartComponents();
-    startup_s_.emplace_back("start_components_s", detail::MonotonicNow() - starting);
+    run_start_s_.emplace_back("start_components_s", detail::MonotonicNow() - starting);
     recorder = BeginOutputs();
     loop_.initial = plant_->State();
     loop_.wall_start_s = detail::MonotonicNow();
     double last_progress = loop_.wall_start_s;
-    startup_s_.emplace_back("construction_to_first_tick_s", loop_.wall_start_s - constructed_at_s_);
+    run_start_s_.emplace_back("construction_to_first_tick_s",
+                              loop_.wall_start_s - constructed_at_s_);
     for (std::int64_t k = 0; k < ticks && status == PlantStatus::kOk; ++k) {
       // A signal ends the run at a tick boundary: every row so far is whole.
       if (InterruptSignal() != 0) throw Interrupted{};
@@ -764,7 +766,9 @@ void Simulation::FinishOutputs(const RunResult& result, detail::RunRecorder* rec
   meta.Key("render_mean_s").Number(t.render_mean_s);
   meta.Key("other_mean_s").Number(t.other_mean_s);
   meta.Key("startup").BeginObject();
-  for (const auto& [name, seconds] : startup_s_) meta.Key(name).Number(seconds);
+  for (const auto* phases : {&construction_s_, &run_start_s_}) {
+    for (const auto& [name, seconds] : *phases) meta.Key(name).Number(seconds);
+  }
   meta.EndObject();
   meta.EndObject();  // timing
   meta.Key("failure").String(failure);

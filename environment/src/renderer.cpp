@@ -20,8 +20,8 @@
 
 #include "beeloop/core/image_header.hpp"
 #include "beeloop/environment/model_loader.hpp"
-#include "image_io.hpp"
 #include "egl_context.hpp"
+#include "image_io.hpp"
 
 namespace beeloop::environment {
 namespace {
@@ -236,8 +236,8 @@ cv::Mat DecodeChecked(const std::filesystem::path& file, const beeloop::ImageHea
 
 /// Reads an image file as 8-bit RGB, rows top-down.
 cv::Mat ReadRgb(const std::filesystem::path& file, const std::string& what) {
-  const cv::Mat bgr = DecodeChecked(file, CheckSceneImage(file, what), beeloop::image_io::Decode::kBgr8,
-                                    what);
+  const cv::Mat bgr =
+      DecodeChecked(file, CheckSceneImage(file, what), beeloop::image_io::Decode::kBgr8, what);
   cv::Mat rgb;
   cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
   return rgb;
@@ -367,7 +367,8 @@ Batch UploadBatch(const WorldMesh& w) {
 
 /// The next mip level of an 8-bit RGB image: half the size (rounded down, at
 /// least 1), each texel the exact mean of the 2 x 2 block it covers, rounded
-/// half up; a block that would run past an odd edge is clipped to the image.
+/// half up. An odd side's last row or column is dropped; a side of 1 is
+/// averaged with itself.
 cv::Mat HalfLevel(const cv::Mat& rgb) {
   const int w = std::max(1, rgb.cols / 2), h = std::max(1, rgb.rows / 2);
   cv::Mat out(h, w, CV_8UC3);
@@ -974,7 +975,8 @@ void Renderer::LoadScene(const SceneDescription& scene) {
         }
       }
       for (std::size_t k = 0; k < 6; ++k) {
-        const cv::Mat bgr = DecodeChecked(files[k], headers[k], beeloop::image_io::Decode::kBgr8, "sky");
+        const cv::Mat bgr =
+            DecodeChecked(files[k], headers[k], beeloop::image_io::Decode::kBgr8, "sky");
         cv::cvtColor(bgr, faces[k], cv::COLOR_BGR2RGB);
       }
     } else {

@@ -28,8 +28,6 @@ Renderer& SharedRenderer() {
   return *r;
 }
 
-/// The camera these tests' bounds were set with: 4 x 4 samples per pixel
-/// (CameraSpec's default is the sensors' 2 x 2).
 /// One renderer per averaging path (GPU and CPU downsampling), both with `scene` loaded.
 struct AveragingPaths {
   std::unique_ptr<Renderer> gpu;
@@ -46,6 +44,8 @@ AveragingPaths BothAveragingPaths(const SceneDescription& scene) {
   return paths;
 }
 
+/// The camera these tests' bounds were set with: 4 x 4 samples per pixel
+/// (CameraSpec's default is the sensors' 2 x 2).
 CameraSpec Camera4() {
   CameraSpec c;
   c.supersample = 4;

@@ -58,6 +58,12 @@ std::filesystem::path TempPath(const std::string& name) {
          ("beeloop_sensors_" + std::string(info->name()) + "_" + name);
 }
 
+/// Versions 1 and 2 end with the FNV-1a 64 of every byte before it, little-endian.
+void AppendFnvChecksum(std::vector<std::uint8_t>& image) {
+  const std::uint64_t sum = Fnv1a64Of(std::span<const std::uint8_t>(image));
+  for (int i = 0; i < 8; ++i) image.push_back(static_cast<std::uint8_t>(sum >> (8 * i)));
+}
+
 std::vector<std::uint8_t> ReadBytes(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
@@ -242,8 +248,7 @@ TEST_F(LutFileTest, VersionTwoFilesStillLoad) {
   std::vector<std::uint8_t> v2(v3.begin(), v3.begin() + 75);  // header, mode, provenance
   v2[8] = 2;
   v2.insert(v2.end(), v3.begin() + 128, v3.end() - 8);  // the table
-  const std::uint64_t sum = Fnv1a64Of(std::span<const std::uint8_t>(v2));
-  for (int i = 0; i < 8; ++i) v2.push_back(static_cast<std::uint8_t>(sum >> (8 * i)));
+  AppendFnvChecksum(v2);
   WriteCorrupt(v2);
   const IntensityLut loaded = IntensityLut::Load(corrupt_path_);
   EXPECT_EQ(loaded.provenance(), "unit test provenance");
@@ -259,7 +264,7 @@ TEST_F(LutFileTest, NonZeroPaddingIsRejected) {
   WriteCorrupt(bytes);
   EXPECT_THAT([&] { (void)IntensityLut::Load(corrupt_path_); },
               ThrowsMessage<std::runtime_error>(
-                  AllOf(HasSubstr("expected 53 zero bytes of padding at offset 75"))));
+                  HasSubstr("expected 53 zero bytes of padding at offset 75")));
 }
 
 // A version-1 file (no capture fields) written by an older beeloop still loads.
@@ -270,8 +275,7 @@ TEST_F(LutFileTest, VersionOneFilesStillLoad) {
   v1.insert(v1.end(), v3.begin() + 44, v3.begin() + 48);  // provenance length
   v1.insert(v1.end(), v3.begin() + 55, v3.begin() + 75);  // provenance
   v1.insert(v1.end(), v3.begin() + 128, v3.end() - 8);    // table
-  const std::uint64_t sum = Fnv1a64Of(std::span<const std::uint8_t>(v1));
-  for (int i = 0; i < 8; ++i) v1.push_back(static_cast<std::uint8_t>(sum >> (8 * i)));
+  AppendFnvChecksum(v1);
   WriteCorrupt(v1);
   const IntensityLut loaded = IntensityLut::Load(corrupt_path_);
   EXPECT_EQ(loaded.provenance(), "unit test provenance");

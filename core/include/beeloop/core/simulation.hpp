@@ -170,9 +170,11 @@ class Simulation {
   std::int64_t latency_steps_ = 0;
   bool calibrated_ = false;
   /// Where start-up went, in order (metadata.json -> timing.startup, seconds):
-  /// creating the plugins, configuring each slot, starting the components
-  /// (with the calibration pans), and from construction to the first tick.
-  std::vector<std::pair<std::string, double>> startup_s_;
+  /// creating the plugins and configuring each slot (the construction's), then
+  /// the last Run's: the calibration pans, starting the components, and from
+  /// construction to the first tick.
+  std::vector<std::pair<std::string, double>> construction_s_;
+  std::vector<std::pair<std::string, double>> run_start_s_;
   double constructed_at_s_ = 0;
   FlowGain gain_;
   /// Mean over the calibration turn's frames of the flow plugin's own

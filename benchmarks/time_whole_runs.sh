@@ -29,7 +29,10 @@ run() {
   local dir="$out/$kind-$px-$which" start end
   rm -rf "$dir"
   start=$(date +%s.%N)
-  "${bin[$which]}" run "$cfg" --set run.plot=false "$@" -o "$dir" -q >/dev/null 2>&1 || true
+  if ! "${bin[$which]}" run "$cfg" --set run.plot=false "$@" -o "$dir" -q >"$dir.log" 2>&1; then
+    echo "$kind round $round, $px px, binary $which failed: see $dir.log" >&2
+    return 0
+  fi
   end=$(date +%s.%N)
   /usr/bin/python3 - "$kind" "$which" "$round" "$px" "$start" "$end" \
       "$dir/metadata.json" >>"$csv" <<'PY'

@@ -103,15 +103,14 @@ class PixelIntegrationFidelityTest : public ::testing::Test {
 };
 
 // Exact supersampling converges on the reference as the factor grows, at
-// every size and field of view, and 4 x 4 is within 1 code mean of it. The
-// default (2 x 2) is reported, not bounded: it is 0.6-2.5 codes from the
-// reference (docs/environment.md), above #12's 1-code aim, which only 4 x 4
-// meets on this scene (at 3x the cost on llvmpipe).
+// every size and field of view, and the sensors' default factor
+// (SupersampleForSize: 3 x 3 under 128 px, 2 x 2 from 128 px) is within 1 code
+// mean of it: #12's fidelity bound. 4 x 4 is within it everywhere too.
 TEST_F(PixelIntegrationFidelityTest, SupersamplingConvergesOnAnEightByEightReference) {
   const Mode reference{"supersample 8 (reference)", env::PixelIntegration::kSupersample, 8};
   const Mode exact[] = {
       {"point sampled (supersample 1)", env::PixelIntegration::kSupersample, 1},
-      {"supersample 2 (default)", env::PixelIntegration::kSupersample, 2},
+      {"supersample 2", env::PixelIntegration::kSupersample, 2},
       {"supersample 3", env::PixelIntegration::kSupersample, 3},
       {"supersample 4", env::PixelIntegration::kSupersample, 4},
   };
@@ -121,8 +120,10 @@ TEST_F(PixelIntegrationFidelityTest, SupersamplingConvergesOnAnEightByEightRefer
   };
   std::printf("| mode | px | fov | mean |d| codes | p99 |d| codes |\n|---|---|---|---|---|\n");
   const auto row = [](const Mode& mode, int px, double fov, const Distance& d) {
-    std::printf("| %s | %d | %.0f | %.3f | %.0f |\n", mode.name, px, fov, d.mean_codes,
-                d.p99_codes);
+    const bool is_default = mode.integration == env::PixelIntegration::kSupersample &&
+                            mode.supersample == SupersampleForSize(px, px);
+    std::printf("| %s%s | %d | %.0f | %.3f | %.0f |\n", mode.name, is_default ? " (default)" : "",
+                px, fov, d.mean_codes, d.p99_codes);
   };
   for (const int px : {32, 64, 128, 256}) {
     for (const double fov : {70.0, 90.0, 110.0}) {
@@ -134,7 +135,7 @@ TEST_F(PixelIntegrationFidelityTest, SupersamplingConvergesOnAnEightByEightRefer
         row(mode, px, fov, d);
         EXPECT_LT(d.mean_codes, previous) << mode.name << " at " << where;
         previous = d.mean_codes;
-        if (mode.supersample == 4) {
+        if (mode.supersample == 4 || mode.supersample == SupersampleForSize(px, px)) {
           EXPECT_LT(d.mean_codes, 1.0) << mode.name << " at " << where;
         }
       }

@@ -82,10 +82,9 @@ TEST(PluginContractTest, SensorSchemasAreTheCameraAndModelLimits) {
     EXPECT_EQ(std::stod(fov.default_value), beeloop::kDefaultFovDeg);
     EXPECT_EQ(std::stod(fov.default_value), sensors::FireflyConfig{}.field_of_view_deg);
     const beeloop::ParamInfo& ss = param("supersample");
-    EXPECT_EQ(ss.min, 1);
+    EXPECT_EQ(ss.min, beeloop::kSupersampleBySize);
     EXPECT_EQ(ss.max, beeloop::kMaxSupersample);
-    EXPECT_EQ(std::stoi(ss.default_value), beeloop::kDefaultSupersample);
-    EXPECT_EQ(std::stoi(ss.default_value), beeloop::CameraSpec{}.supersample);
+    EXPECT_EQ(std::stoi(ss.default_value), beeloop::kSupersampleBySize);
     for (const char* key : {"bin_rows", "bin_cols"}) {
       EXPECT_EQ(param(key).min, sensors::kMinBinning) << key;
       EXPECT_EQ(param(key).max, sensors::kMaxBinning) << key;

@@ -28,6 +28,24 @@ namespace fs = std::filesystem;
 
 namespace {
 
+/// The vector instruction set the build was compiled for. beeloop has no
+/// run-time dispatch (docs/performance.md, "Flow: SIMD"), so this is the path
+/// every stage took; a build for another target may give other bytes.
+constexpr const char* kSimdPath =
+#if defined(__AVX512F__)
+    "x86-64 AVX-512";
+#elif defined(__AVX2__)
+    "x86-64 AVX2";
+#elif defined(__SSE4_2__)
+    "x86-64 SSE4.2";
+#elif defined(__SSE2__)
+    "x86-64 SSE2";
+#elif defined(__ARM_NEON)
+    "arm NEON";
+#else
+    "scalar";
+#endif
+
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 /// What frames.bfl records as the command of a calibration pan's frame.
 constexpr Command kNoCommand{kNaN, kNaN};
@@ -721,6 +739,7 @@ void Simulation::FinishOutputs(const RunResult& result, detail::RunRecorder* rec
   meta.Key("beeloop_version").String(kVersionString);
   meta.Key("compiler").String(abi::kCompilerId);
   meta.Key("stdlib").String(abi::kStdlibId);
+  meta.Key("simd").String(kSimdPath);
   meta.Key("host").String(host);
   meta.Key("config_source").String(config_.source.string());
   meta.Key("seed").Integer(config_.run.GetInt("seed"));

@@ -532,7 +532,9 @@ double EstimatedWork(const RunConfig& config) {
     } else if (const auto r = value("resolution_px")) {
       width = height = *r;
     }
-    supersample = value("supersample").value_or(1.0);
+    supersample = ResolveSupersample(
+        static_cast<int>(value("supersample").value_or(double(kSupersampleBySize))),
+        static_cast<int>(width), static_cast<int>(height));
   }
   const double samples = width * height * supersample * supersample;
   return ticks * (kSampleNs * samples + kFlowPixelNs * width * height + kFixedNs);

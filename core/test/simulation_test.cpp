@@ -87,6 +87,24 @@ TEST_F(SimulationTest, WritesDocumentedColumnsAtTheLoopRate) {
   EXPECT_EQ(r.metrics.status, "completed");
 }
 
+// #12: the vector path every stage took is in the metadata. The test asks
+// the compiler that built it, which is the one that built the library.
+TEST_F(SimulationTest, MetadataRecordsTheSimdPath) {
+  RunWith({}, "simd");
+  const std::string meta = ReadFile(dir_ / "simd" / "metadata.json");
+#if defined(__AVX512F__)
+  EXPECT_THAT(meta, HasSubstr("\"simd\": \"x86-64 AVX-512\""));
+#elif defined(__AVX2__)
+  EXPECT_THAT(meta, HasSubstr("\"simd\": \"x86-64 AVX2\""));
+#elif defined(__SSE4_2__)
+  EXPECT_THAT(meta, HasSubstr("\"simd\": \"x86-64 SSE4.2\""));
+#elif defined(__SSE2__)
+  EXPECT_THAT(meta, HasSubstr("\"simd\": \"x86-64 SSE2\""));
+#else
+  EXPECT_THAT(meta, HasSubstr("\"simd\": \""));
+#endif
+}
+
 TEST_F(SimulationTest, CalibrationPanMeasuresThePinholeGain) {
   RunWith({}, "cal");
   const std::string meta = ReadFile(dir_ / "cal" / "metadata.json");

@@ -409,6 +409,15 @@ GLuint UploadTexture(const cv::Mat& rgb, bool mipmaps, bool repeat) {
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER,
                   mipmaps ? GL_LINEAR_MIPMAP_NEAREST : GL_LINEAR);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  // One mip level finer than GL's choice. GL picks the level whose texel is
+  // one sample apart, and its bilinear tent spans two samples, so a pixel's
+  // s x s box of samples integrated about (s + 1) samples of texture, not s.
+  // A level finer, the tent spans one sample and the box comes out close to
+  // the pixel's own: the 8-bit sensor image moves 30-50 % closer to an 8 x 8
+  // supersampled reference at every size, at no cost (docs/environment.md,
+  // "Pixel integration against a reference"; -0.5 and -1.5 measured worse).
+  // Multisampling binds its own sampler, whose bias is 0.
+  if (mipmaps) glTexParameterf(GL_TEXTURE_2D, GL_TEXTURE_LOD_BIAS, -1.0f);
   const GLint wrap = repeat ? GL_REPEAT : GL_CLAMP_TO_EDGE;
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, wrap);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, wrap);
@@ -1183,13 +1192,17 @@ void Renderer::RenderInto(const CameraSpec& spec, const CameraPose& pose, beeloo
       read_back();
     }
     // The factor is a compile-time constant for the common cases so that the
-    // compiler unrolls the box; 2 is the default.
+    // compiler unrolls the box; 3 and 2 are the sensors' defaults
+    // (SupersampleForSize).
     switch (ss) {
       case 1:
         BoxAverage<1>(r.readback.data(), width, height, dst);
         break;
       case 2:
         BoxAverage<2>(r.readback.data(), width, height, dst);
+        break;
+      case 3:
+        BoxAverage<3>(r.readback.data(), width, height, dst);
         break;
       case 4:
         BoxAverage<4>(r.readback.data(), width, height, dst);

@@ -307,7 +307,8 @@ int ValidateSensor(const std::string& config_path, const std::vector<std::string
   beeloop::CameraSpec camera;
   camera.width_px = camera.height_px = s.resolution_px;
   camera.fov_deg = s.fov_deg;
-  camera.supersample = s.supersample;
+  camera.supersample =
+      beeloop::ResolveSupersample(s.supersample, camera.width_px, camera.height_px);
 
   std::mt19937_64 random(seed);
   std::uniform_real_distribution<double> x_m(-0.5, 0.5), z_m(0.3, 1.0), psi_rad(-0.2, 0.2);

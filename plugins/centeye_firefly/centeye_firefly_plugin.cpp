@@ -64,7 +64,7 @@ class CenteyeFireflyPlugin final : public beeloop::ISensor {
     c.width_px = settings_.resolution_px;
     c.height_px = settings_.resolution_px;
     c.fov_deg = settings_.fov_deg;
-    c.supersample = settings_.supersample;
+    c.supersample = beeloop::ResolveSupersample(settings_.supersample, c.width_px, c.height_px);
     return c;
   }
 

@@ -26,8 +26,10 @@ inline constexpr beeloop::ParamSpec kCenteyeFireflyOwnParams[] = {
      "rendering is shown to fill it"},
     {"fov_deg", beeloop::ParamType::kDouble, "deg", "90", beeloop::kMinFovDeg, beeloop::kMaxFovDeg,
      nullptr, "Field of view of the rendering shown on the display (the pinhole the paper models)"},
-    {"supersample", beeloop::ParamType::kInt, "", "2", 1, beeloop::kMaxSupersample, nullptr,
-     "Pixel integration of the rendering shown: samples per display pixel along each axis"},
+    {"supersample", beeloop::ParamType::kInt, "", "0", beeloop::kSupersampleBySize,
+     beeloop::kMaxSupersample, nullptr,
+     "Pixel integration of the rendering shown: samples per display pixel along each axis; 0 = "
+     "by size, as the virtual sensor (3 under 128 px, 2 from 128 px)"},
     {"bin_rows", beeloop::ParamType::kInt, "px", "1", sensors::kMinBinning, sensors::kMaxBinning,
      nullptr, "Superpixel binning M (1, 2, 4, 8), set on the chip by VSW"},
     {"bin_cols", beeloop::ParamType::kInt, "px", "1", sensors::kMinBinning, sensors::kMaxBinning,
@@ -117,7 +119,7 @@ struct Settings {
   hardware::DeviceConfig device;  ///< device.display is left null: see MakeDisplay
   int resolution_px = 64;
   double fov_deg = beeloop::kDefaultFovDeg;
-  int supersample = beeloop::kDefaultSupersample;
+  int supersample = beeloop::kSupersampleBySize;
   double frame_timeout_s = 0.05;
   std::int64_t max_consecutive_losses = 10;
   bool measured_interval = true;

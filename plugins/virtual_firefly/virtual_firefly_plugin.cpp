@@ -41,9 +41,11 @@ constexpr beeloop::ParamSpec kOwnParams[] = {
     {"fov_y_deg", beeloop::ParamType::kDouble, "deg", "0", 0, beeloop::kMaxFovDeg, nullptr,
      "Full field of view across the rows: 0 = follows from fov_deg and the square pixels (53.13 "
      "for firefly_small at 90); otherwise a check that must agree with that within 0.05 deg"},
-    {"supersample", beeloop::ParamType::kInt, "", "2", 1, beeloop::kMaxSupersample, nullptr,
-     "Pixel integration: rendered samples per pixel along each axis (2: 0.185 ms per 64 px frame "
-     "on llvmpipe, 4: 0.61 ms; docs/environment.md)"},
+    {"supersample", beeloop::ParamType::kInt, "", "0", beeloop::kSupersampleBySize,
+     beeloop::kMaxSupersample, nullptr,
+     "Pixel integration: rendered samples per pixel along each axis; 0 = by the rendered image's "
+     "size, 3 under 128 px and 2 from 128 px, the least within 1 ADC code of an 8 x 8 reference "
+     "(docs/environment.md)"},
     {"bin_rows", beeloop::ParamType::kInt, "px", "1", sensors::kMinBinning, sensors::kMaxBinning,
      nullptr,
      "Superpixel binning M: 1, 2, 4 or 8 (the chip's binning network; the model refuses 3, 5-7)"},
@@ -124,7 +126,7 @@ class VirtualFireflyPlugin final : public beeloop::ISensor {
     c.width_px = model_->input_width_px();
     c.height_px = model_->input_height_px();
     c.fov_deg = config_.field_of_view_deg;
-    c.supersample = supersample_;
+    c.supersample = beeloop::ResolveSupersample(supersample_, c.width_px, c.height_px);
     return c;
   }
   void DoCapture(double, const beeloop::Pose& pose, beeloop::IEnvironment& environment,
@@ -142,7 +144,8 @@ class VirtualFireflyPlugin final : public beeloop::ISensor {
              {double(model_->output_width_px()), double(model_->output_height_px())},
              1,
              2},
-            {"focal_length_px", "", {model_->focal_length_px()}, 1, 1}};
+            {"focal_length_px", "", {model_->focal_length_px()}, 1, 1},
+            {"supersample", "", {double(DoCamera().supersample)}, 1, 1}};
   }
 
   /// docs/cost-models.md: one sample per superpixel per frame, at the loop rate.
@@ -154,7 +157,7 @@ class VirtualFireflyPlugin final : public beeloop::ISensor {
 
   sensors::FireflyConfig config_;
   sensors::FireflyCostModel cost_;
-  int supersample_ = beeloop::kDefaultSupersample;
+  int supersample_ = beeloop::kSupersampleBySize;
   std::shared_ptr<const sensors::IntensityLut> lut_;
   std::string lut_path_;
   std::unique_ptr<sensors::FireflyModel> model_;

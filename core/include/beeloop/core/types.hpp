@@ -72,9 +72,27 @@ inline constexpr double kMaxFovDeg = 170;
 inline constexpr double kDefaultFovDeg = 90;  ///< Table I's middle value
 /// Pixel integration, rendered samples per output pixel along each axis.
 inline constexpr int kMaxSupersample = 8;
-/// 2 x 2 exact supersampling: the sensors' default (docs/environment.md, the
-/// cost of pixel integration on llvmpipe).
+/// A CameraSpec's own default: 2 x 2 exact supersampling, what the sensors
+/// choose from 128 px up (SupersampleForSize).
 inline constexpr int kDefaultSupersample = 2;
+/// A sensor's `supersample: 0`, its default: the factor is chosen by the
+/// rendered image's size (SupersampleForSize).
+inline constexpr int kSupersampleBySize = 0;
+
+/// The smallest exact-supersampling factor whose 8-bit sensor image stays
+/// within 1 ADC code mean of an 8 x 8 supersampled reference of the same view
+/// at every Table I size and field of view (#12's fidelity bound, measured by
+/// tests/pixel_integration_fidelity_test.cpp, figures in docs/environment.md):
+/// 3 x 3 for images whose larger side is under 128 px, 2 x 2 from 128 px.
+/// Small images pay more samples per pixel but are cheap to render.
+constexpr int SupersampleForSize(int width_px, int height_px) {
+  return (width_px > height_px ? width_px : height_px) < 128 ? 3 : 2;
+}
+
+/// A sensor's `supersample` parameter made concrete for an image of the given size.
+constexpr int ResolveSupersample(int requested, int width_px, int height_px) {
+  return requested == kSupersampleBySize ? SupersampleForSize(width_px, height_px) : requested;
+}
 
 /// Pinhole camera of a sensor: square or rectangular image, full field of view across the width.
 struct CameraSpec {

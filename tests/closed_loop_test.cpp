@@ -9,6 +9,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <regex>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "beeloop/core/simulation.hpp"
 #include "beeloop/testing/files.hpp"
@@ -98,6 +101,65 @@ TEST(ClosedLoopDerotationTest, LucasKanadeAt256PxAnd110DegHoldsHoverWithPerPixel
   EXPECT_GT(std::abs(measured), 5.0) << "the turn must show in the mean at 256 px";
   EXPECT_NEAR(predicted / measured, 1.0, 0.1) << predicted << " against " << measured;
   EXPECT_NE(meta.find("\"derotation_calibrated_fallback_ticks\": [0]"), std::string::npos);
+}
+
+/// metadata.json's calibration turn: the rate of flow v the renderer's turn
+/// made (`rotation_v`, measured) and the one the flow plugin's own response
+/// predicted over the same frames (`turn_response_v`).
+std::pair<double, double> CalibrationTurnV(const fs::path& run) {
+  const std::string meta = testing::ReadFile(run / "metadata.json");
+  std::smatch m;
+  const auto field = [&](const char* key) {
+    EXPECT_TRUE(
+        std::regex_search(meta, m, std::regex(std::string("\"") + key + "\": (-?[0-9.e+-]+)")))
+        << key;
+    return std::stod(m[1]);
+  };
+  return {field("rotation_v_px_per_s_per_radps"), field("turn_response_v_px_per_s_per_radps")};
+}
+
+// Image Interpolation at the same corner, in the step gust at 60 Hz, where
+// Table I with per-pixel de-rotation lost it (docs/sweep.md): one global solve
+// cannot follow a turn that moves a 256 px, 110 deg image's edge by pixels, so
+// it reads the turn far from its own linear response and per-pixel
+// de-rotation subtracts the wrong flow. With the gyro's turn as its prior
+// (`flow.turn_prior: true`) it reads the calibration turn as predicted and
+// holds hover.
+TEST(ClosedLoopDerotationTest, ImageInterpolationAt256PxAnd110DegHoldsHoverWithTheTurnPrior) {
+  const testing::TempDir dir("closed_loop_ii_turn_prior");
+  const std::vector<std::string> common = {"run.plot=false",
+                                           "run.loop_rate_hz=60",
+                                           "sensor.resolution_px=256",
+                                           "sensor.fov_deg=110",
+                                           "flow.plugin=image_interpolation",
+                                           "environment.wind=step",
+                                           "environment.wind_peak_mps=3",
+                                           "controller.derotation=per_pixel"};
+  const auto run = [&](const std::string& name, double duration_s, bool prior) {
+    std::vector<std::string> set = common;
+    set.push_back("run.duration_s=" + std::to_string(duration_s));
+    set.push_back("run.output_dir=" + (dir / name).string());
+    set.push_back(std::string("flow.turn_prior=") + (prior ? "true" : "false"));
+    PluginLoader loader;
+    Simulation simulation(LoadRunConfig(SourceDir() / "configs" / "hover.yaml", set, loader),
+                          loader);
+    return simulation.Run();
+  };
+  // Without the prior (the paper's algorithm): only the calibration, which
+  // shows the misreading.
+  run("cold", 0.05, false);
+  const auto [cold_measured, cold_predicted] = CalibrationTurnV(dir / "cold");
+  EXPECT_GT(std::abs(cold_predicted / cold_measured - 1.0), 0.5)
+      << cold_predicted << " against " << cold_measured;
+
+  const RunResult r = run("primed", 20, true);
+  EXPECT_EQ(r.metrics.status, "completed") << r.metrics.status_message;
+  EXPECT_LT(r.metrics.max_abs_velocity_mps, 0.5);
+  EXPECT_TRUE(std::isfinite(r.metrics.convergence_time_s));
+  EXPECT_LT(r.metrics.max_abs_psidot_radps, 1.0);
+  const auto [measured, predicted] = CalibrationTurnV(dir / "primed");
+  EXPECT_GT(std::abs(measured), 5.0) << "the turn must show in the mean at 256 px";
+  EXPECT_NEAR(predicted / measured, 1.0, 0.1) << predicted << " against " << measured;
 }
 
 INSTANTIATE_TEST_SUITE_P(

@@ -6,14 +6,18 @@
 # (docs/sweep.md: 38 minutes on 2 cores here, 256 px points the longest).
 #
 # This file: the same grid with beeloop's estimator, which also subtracts the
-# flow of yaw per pixel, psi' x r, before the mean (docs/control.md);
-# table1.yaml is the paper's estimator (no de-rotation).
+# flow of yaw per pixel, psi' x r, before the mean (docs/control.md), and
+# gives every flow algorithm the gyro's turn between frames as its
+# linearisation point (flow.turn_prior: LK has it by default; Image
+# Interpolation needs it at wide, fine images, docs/flow-algorithms.md);
+# table1.yaml is the paper's estimator (no de-rotation, II without a prior).
 base: ../hover.yaml
 set:
   run.duration_s: 120
   environment.wind_peak_mps: 3.0
   environment.wind_direction_deg: 0
   controller.derotation: per_pixel
+  flow.turn_prior: true
 axes:
   flow.plugin: [lucas_kanade, image_interpolation]
   environment.wind: [impulse, step]

@@ -7,6 +7,7 @@
 #include <string>
 #include <tuple>
 #include <utility>
+#include <vector>
 
 #include "lanczos3.hpp"
 
@@ -156,6 +157,110 @@ RotationMoments MomentsOf(ImageView previous, int s, const NormalSums& region) {
           static_cast<double>(bb_x)};
 }
 
+// Target pixel p = (x, y) samples I2 at (x + dx + a (y - cy), y + dy + b (x - cx)),
+// a = q turn, b = -turn / q (RotationalField), as two shears like
+// LucasKanade::WarpTurned: pass 1 shifts each source row y' by
+// dx - a dy + a (y' - cy), pass 2 samples each column x at y + dy + b (x - cx);
+// together they sample the target up to a b (x - cx) (second order in the
+// turn). With turn 0 both shifts are uniform and this is the plain warp by d.
+// The region keeps the same border on both sides, so that it stays centred
+// (a rotation about the centre then still averages to zero).
+// `horizontal` is the caller's buffer, kept across frames.
+NormalSums WarpedSums(ImageView previous, ImageView current, int s, int margin, double dx_px,
+                      double dy_px, double turn_rad, const RotationalField& field,
+                      std::vector<float>& horizontal) {
+  // Per-column weights and first-tap rows: scratch kept per thread, so that
+  // ImageInterpolation's layout (an installed header) stays as it is.
+  thread_local std::vector<float> column_weights;
+  thread_local std::vector<int> column_rows;
+  const int width = previous.width;
+  const int height = previous.height;
+  const double a = field.focal_ratio * turn_rad;
+  const double b = -turn_rad / field.focal_ratio;
+  auto column_shift = [&](int x) { return dy_px + b * (x - field.centre_x_px); };
+  auto row_shift = [&](int row) { return dx_px - a * dy_px + a * (row - field.centre_y_px); };
+  // Taps floor(shift) - 2 .. floor(shift) + 3 must stay inside the frame.
+  const int v_lo = static_cast<int>(std::floor(std::min(column_shift(0), column_shift(width - 1))));
+  const int v_hi = static_cast<int>(std::floor(std::max(column_shift(0), column_shift(width - 1))));
+  const int extent_y = std::max(-v_lo - kFirstTap, v_hi + kFirstTap + kTaps - 1);
+  const int y0 = std::max(margin, extent_y);
+  const int y1 = std::min(height - margin, height - extent_y);
+  const int first_row = y0 + v_lo + kFirstTap;
+  const int last_row = y1 - 1 + v_hi + kFirstTap + kTaps - 1;  // inclusive
+  const int u_lo =
+      static_cast<int>(std::floor(std::min(row_shift(first_row), row_shift(last_row))));
+  const int u_hi =
+      static_cast<int>(std::floor(std::max(row_shift(first_row), row_shift(last_row))));
+  const int extent_x = std::max(-u_lo - kFirstTap, u_hi + kFirstTap + kTaps - 1);
+  const int x0 = std::max(margin, extent_x);
+  const int x1 = std::min(width - margin, width - extent_x);
+  NormalSums out{0, 0, 0, 0, 0, x0, x1, y0, y1};
+  if (x1 <= x0 || y1 <= y0 || first_row < 0 || last_row >= height) {
+    out.x1 = out.x0;
+    return out;
+  }
+  const int columns = x1 - x0;
+  const int rows = last_row - first_row + 1;
+  // Horizontally interpolated source rows first_row .. last_row, columns x0 .. x1.
+  horizontal.resize(static_cast<std::size_t>(rows) * columns);
+  float wx[kTaps];
+  for (int r = 0; r < rows; ++r) {
+    const double shift = row_shift(first_row + r);
+    const int ix = static_cast<int>(std::floor(shift));
+    detail::Lanczos3Weights(shift - ix, wx);
+    const std::uint8_t* src = current.row(first_row + r) + x0 + ix + kFirstTap;
+    float* dst = horizontal.data() + static_cast<std::ptrdiff_t>(r) * columns;
+    for (int x = 0; x < columns; ++x) {
+      dst[x] = wx[0] * src[x] + wx[1] * src[x + 1] + wx[2] * src[x + 2] + wx[3] * src[x + 3] +
+               wx[4] * src[x + 4] + wx[5] * src[x + 5];
+    }
+  }
+  // Per column: the first tap's row in the buffer and the six vertical weights.
+  column_weights.resize(static_cast<std::size_t>(columns) * kTaps);
+  column_rows.resize(static_cast<std::size_t>(columns));
+  for (int c = 0; c < columns; ++c) {
+    const double shift = column_shift(x0 + c);
+    const int iy = static_cast<int>(std::floor(shift));
+    detail::Lanczos3Weights(shift - iy, column_weights.data() + c * kTaps);
+    column_rows[static_cast<std::size_t>(c)] = iy + kFirstTap - (first_row - y0);
+  }
+  for (int y = y0; y < y1; ++y) {
+    const std::uint8_t* p = previous.row(y);
+    const std::uint8_t* up = previous.row(y - s);
+    const std::uint8_t* down = previous.row(y + s);
+    float raa = 0.0F;
+    float rab = 0.0F;
+    float rbb = 0.0F;
+    float rae = 0.0F;
+    float rbe = 0.0F;
+    for (int x = x0; x < x1; ++x) {
+      const int c = x - x0;
+      const float* wy = column_weights.data() + c * kTaps;
+      // Row y + iy - 2 of the frame is buffer row y - y0 + column_rows[c].
+      const float* h =
+          horizontal.data() +
+          static_cast<std::ptrdiff_t>(y - y0 + column_rows[static_cast<std::size_t>(c)]) * columns +
+          c;
+      const float warped = wy[0] * h[0] + wy[1] * h[columns] + wy[2] * h[2 * columns] +
+                           wy[3] * h[3 * columns] + wy[4] * h[4 * columns] + wy[5] * h[5 * columns];
+      const auto a2 = static_cast<float>(static_cast<int>(p[x - s]) - p[x + s]);
+      const auto b2 = static_cast<float>(static_cast<int>(up[x]) - down[x]);
+      const float e = warped - static_cast<float>(p[x]);
+      raa += a2 * a2;
+      rab += a2 * b2;
+      rbb += b2 * b2;
+      rae += a2 * e;
+      rbe += b2 * e;
+    }
+    out.aa += raa;
+    out.ab += rab;
+    out.bb += rbb;
+    out.ae += rae;
+    out.be += rbe;
+  }
+  return out;
+}
+
 }  // namespace
 
 // Iteration 1 is Srinivasan's solve. Each further one samples I2 at p + d
@@ -163,11 +268,18 @@ RotationMoments MomentsOf(ImageView previous, int s, const NormalSums& region) {
 // model for the residual shift: d += residual. The linearisation error of one
 // step (the gain below 1 at large shifts, above 1 for fine texture at small
 // ones) shrinks geometrically; the fixed point is I2(p + d) = I1(p).
+//
+// With a turn prior (SetTurnPrior), every solve, the first included, samples
+// I2 at p + d + turn r(p) instead, r the rotational field: the solve then sees
+// the translation alone, however far the turn moves the frame's edge. The
+// result is d + turn R, R the solve's rotational response: the whole flow, as
+// without the prior, to first order (docs/flow-algorithms.md).
 FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) {
   const int s = options_.shift_px;
   const int margin = s + options_.border_px;
   const int width = previous.width;
   const int height = previous.height;
+  const double turn = turn_prior();
   FlowResult result;
   RotationMoments classic_moments;
   NormalSums sums = ClassicSums(previous, current, s, margin, width - margin, margin,
@@ -195,73 +307,27 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
   if (!(lambda_min >= options_.min_eigenvalue)) return result;
   double dx_px = 0.0;
   double dy_px = 0.0;
-  solve(sums, &dx_px, &dy_px);
+  const auto field = RotationalField::For(width, height, focal_ratio());
+  if (turn == 0.0) {
+    solve(sums, &dx_px, &dy_px);
+  } else {
+    // The first solve against I2 sampled at p + turn r(p); the classic sums
+    // above only supplied the threshold (their regressors are the same).
+    const NormalSums turned =
+        WarpedSums(previous, current, s, margin, 0.0, 0.0, turn, field, horizontal_);
+    if (turned.count() <= 0.0 || !(eigenvalues(turned).first >= options_.min_eigenvalue)) {
+      return result;
+    }
+    solve(turned, &dx_px, &dy_px);
+    sums = turned;
+  }
 
   for (int it = 1; it < options_.iterations; ++it) {
     // An estimate beyond a quarter of the frame leaves too little overlap to refine.
     if (!(std::abs(dx_px) < 0.25 * width && std::abs(dy_px) < 0.25 * height)) break;
-    const int ix = static_cast<int>(std::floor(dx_px));
-    const int iy = static_cast<int>(std::floor(dy_px));
-    // Pixels whose taps p + (ix, iy) + (-2 .. 3) lie inside the frame, with the
-    // same border on both sides so that the region stays centred (a rotation
-    // about the centre then still averages to zero).
-    const int extent_x = std::max(-ix - kFirstTap, ix + kFirstTap + kTaps - 1);
-    const int extent_y = std::max(-iy - kFirstTap, iy + kFirstTap + kTaps - 1);
-    const int x0 = std::max(margin, extent_x);
-    const int x1 = std::min(width - margin, width - extent_x);
-    const int y0 = std::max(margin, extent_y);
-    const int y1 = std::min(height - margin, height - extent_y);
-    if (x1 <= x0 || y1 <= y0) break;
-    float wx[kTaps];
-    float wy[kTaps];
-    detail::Lanczos3Weights(dx_px - ix, wx);  // LucasKanade's kernel
-    detail::Lanczos3Weights(dy_px - iy, wy);
-    const int columns = x1 - x0;
-    // Horizontally interpolated source rows y0 + iy - 2 .. y1 + iy + 2.
-    const int first_row = y0 + iy + kFirstTap;
-    const int rows = (y1 - y0) + kTaps - 1;
-    horizontal_.resize(static_cast<std::size_t>(rows) * columns);
-    for (int r = 0; r < rows; ++r) {
-      const std::uint8_t* src = current.row(first_row + r) + x0 + ix + kFirstTap;
-      float* dst = horizontal_.data() + static_cast<std::ptrdiff_t>(r) * columns;
-      for (int x = 0; x < columns; ++x) {
-        dst[x] = wx[0] * src[x] + wx[1] * src[x + 1] + wx[2] * src[x + 2] + wx[3] * src[x + 3] +
-                 wx[4] * src[x + 4] + wx[5] * src[x + 5];
-      }
-    }
-    NormalSums next{0, 0, 0, 0, 0, x0, x1, y0, y1};
-    for (int y = y0; y < y1; ++y) {
-      const std::uint8_t* p = previous.row(y);
-      const std::uint8_t* up = previous.row(y - s);
-      const std::uint8_t* down = previous.row(y + s);
-      const float* h[kTaps];
-      for (int j = 0; j < kTaps; ++j) {
-        h[j] = horizontal_.data() + static_cast<std::ptrdiff_t>(y - y0 + j) * columns;
-      }
-      float raa = 0.0F;
-      float rab = 0.0F;
-      float rbb = 0.0F;
-      float rae = 0.0F;
-      float rbe = 0.0F;
-      for (int x = x0; x < x1; ++x) {
-        const int c = x - x0;  // h[j] starts at column x0
-        const float warped = wy[0] * h[0][c] + wy[1] * h[1][c] + wy[2] * h[2][c] + wy[3] * h[3][c] +
-                             wy[4] * h[4][c] + wy[5] * h[5][c];
-        const auto a2 = static_cast<float>(static_cast<int>(p[x - s]) - p[x + s]);
-        const auto b2 = static_cast<float>(static_cast<int>(up[x]) - down[x]);
-        const float e = warped - static_cast<float>(p[x]);
-        raa += a2 * a2;
-        rab += a2 * b2;
-        rbb += b2 * b2;
-        rae += a2 * e;
-        rbe += b2 * e;
-      }
-      next.aa += raa;
-      next.ab += rab;
-      next.bb += rbb;
-      next.ae += rae;
-      next.be += rbe;
-    }
+    const NormalSums next =
+        WarpedSums(previous, current, s, margin, dx_px, dy_px, turn, field, horizontal_);
+    if (next.count() <= 0.0) break;
     if (!(eigenvalues(next).first >= options_.min_eigenvalue)) break;
     double rx = 0.0;
     double ry = 0.0;
@@ -284,7 +350,6 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
   const bool same_region = sums.x0 == classic.x0 && sums.x1 == classic.x1 &&
                            sums.y0 == classic.y0 && sums.y1 == classic.y1;
   const RotationMoments m = same_region ? classic_moments : MomentsOf(previous, s, sums);
-  const auto field = RotationalField::For(width, height, focal_ratio());
   const double q = field.focal_ratio;
   const double rhs_a =
       q * (m.aa_y - field.centre_y_px * sums.aa) - (m.ab_x - field.centre_x_px * sums.ab) / q;
@@ -293,6 +358,9 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
   const double det = sums.aa * sums.bb - sums.ab * sums.ab;
   result.rotation_dx_px_per_rad = (sums.bb * rhs_a - sums.ab * rhs_b) / det;
   result.rotation_dy_px_per_rad = (sums.aa * rhs_b - sums.ab * rhs_a) / det;
+  // The turn the warp took out, put back as this solve reads a turn.
+  result.dx_px += turn * result.rotation_dx_px_per_rad;
+  result.dy_px += turn * result.rotation_dy_px_per_rad;
   return result;
 }
 

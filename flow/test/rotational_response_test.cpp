@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <memory>
 #include <string>
 
@@ -165,7 +166,7 @@ TEST_P(TurnPriorTest, WithTheTurnAsPriorALargeTurnReadsAsTurnTimesResponse) {
   const double turn = 2.0 / (0.5 * p.size_px);
   const Image first = scene.Render(0, 0, 0, 1.0);
   const Image second = scene.Render(turn, 0.4, -0.3, 1.0);
-  auto algorithm = MakeFlowAlgorithm(p.algorithm);
+  auto algorithm = Make(p.algorithm);
   const FlowResult shift = algorithm->Compute(first.view(), scene.Render(0, 0.4, -0.3, 1.0).view());
   const FlowResult cold = algorithm->Compute(first.view(), second.view());
   algorithm->SetTurnPrior(turn);
@@ -184,6 +185,15 @@ TEST_P(TurnPriorTest, WithTheTurnAsPriorALargeTurnReadsAsTurnTimesResponse) {
     EXPECT_NEAR(primed.dx_px, expected_dx, 0.012);
     EXPECT_NEAR(primed.dy_px, expected_dy, 0.012);
     EXPECT_GT(std::hypot(cold.dx_px - expected_dx, cold.dy_px - expected_dy), 0.02);
+  } else if (p.algorithm != "lucas_kanade_opencv") {
+    // Image Interpolation's one global solve cannot follow a field that moves
+    // the edge by 2 px: without the prior the one-shot solve reads the turn
+    // 0.6 px off its own linear response (three solves: 0.03 px); with it, as
+    // the translation alone plus turn x response, within 0.04 px (0.003 px).
+    const double primed_error = std::hypot(primed.dx_px - expected_dx, primed.dy_px - expected_dy);
+    const double cold_error = std::hypot(cold.dx_px - expected_dx, cold.dy_px - expected_dy);
+    EXPECT_LT(primed_error, 0.045);
+    EXPECT_GT(cold_error, 5 * primed_error);
   } else {
     // OpenCV iterates each point to convergence: the prior changes nothing.
     EXPECT_NEAR(primed.dx_px, cold.dx_px, 0.01);
@@ -191,14 +201,15 @@ TEST_P(TurnPriorTest, WithTheTurnAsPriorALargeTurnReadsAsTurnTimesResponse) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Algorithms, TurnPriorTest,
-                         ::testing::Values(TurnCase{"lucas_kanade", 64},
-                                           TurnCase{"lucas_kanade", 128},
-                                           TurnCase{"lucas_kanade_opencv", 64}),
-                         [](const ::testing::TestParamInfo<TurnCase>& param) {
-                           return param.param.algorithm + "_" +
-                                  std::to_string(param.param.size_px) + "px";
-                         });
+INSTANTIATE_TEST_SUITE_P(
+    Algorithms, TurnPriorTest,
+    ::testing::Values(TurnCase{"lucas_kanade", 64}, TurnCase{"lucas_kanade", 128},
+                      TurnCase{"lucas_kanade_opencv", 64}, TurnCase{"image_interpolation", 64},
+                      TurnCase{"image_interpolation", 256},
+                      TurnCase{"image_interpolation_iterated", 128}),
+    [](const ::testing::TestParamInfo<TurnCase>& param) {
+      return param.param.algorithm + "_" + std::to_string(param.param.size_px) + "px";
+    });
 
 TEST(RotationalResponse, ATurnPriorMustBeFinite) {
   auto lk = MakeFlowAlgorithm("lucas_kanade");

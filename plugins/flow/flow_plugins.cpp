@@ -2,6 +2,7 @@
 // lucas_kanade_opencv (the paper's OpenCV reference) and image_interpolation
 // (Srinivasan). Each remembers the previous frame and reports px/s.
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 
@@ -38,7 +39,7 @@ class FlowPlugin : public beeloop::IFlow {
       algorithm_->SetFocalRatio(std::isfinite(ratio) && ratio > 0 ? ratio : 1.0);
       // The turn since the previous frame from the attitude source: a linearisation point.
       const double turn = frame.psi_rad - previous_psi_rad_;
-      algorithm_->SetTurnPrior(std::isfinite(turn) ? turn : 0.0);
+      algorithm_->SetTurnPrior(turn_prior_ && std::isfinite(turn) ? turn : 0.0);
       beeloop::flow::FlowResult r;
       if (keep_dense_) {
         r = algorithm_->ComputeDense(previous_.view(), frame.image.view(), &field_);
@@ -87,8 +88,12 @@ class FlowPlugin : public beeloop::IFlow {
   /// For the frames of the last run (the sensor's size); NaN before any.
   double OperationsPerFrame() const {
     if (!algorithm_ || previous_.width() == 0) return kNaN;
-    return algorithm_->OperationsPerFrame(previous_.width(), previous_.height());
+    return algorithm_->OperationsPerFrame(previous_.width(), previous_.height()) +
+           (turn_prior_ ? TurnPriorOperations(previous_.width(), previous_.height()) : 0.0);
   }
+  /// What the turn prior adds to a frame's operations, when the algorithm's
+  /// own count leaves it out.
+  virtual double TurnPriorOperations(int /*width*/, int /*height*/) const { return 0.0; }
   const beeloop::DenseFlowField* DoDenseField() const override {
     return have_dense_ ? &dense_ : nullptr;
   }
@@ -101,6 +106,8 @@ class FlowPlugin : public beeloop::IFlow {
     mcu_mass_mg_ = p.GetDouble("cost_mcu_mass_mg");
     mcu_static_mW_ = p.GetDouble("cost_mcu_static_mW");
   }
+  /// Every plugin calls this from DoConfigure with its `turn_prior` parameter.
+  void UseTurnPrior(bool use) { turn_prior_ = use; }
   /// Dense variants call this from DoConfigure with their `dense_field` parameter.
   void KeepDenseField(bool keep) {
     keep_dense_ = keep;
@@ -112,6 +119,7 @@ class FlowPlugin : public beeloop::IFlow {
   double previous_exposure_s_ = kNaN;  ///< NaN compares false: nominal period
   double previous_psi_rad_ = kNaN;     ///< NaN: no turn prior
   bool have_previous_ = false;
+  bool turn_prior_ = true;
   bool keep_dense_ = false;
   bool have_dense_ = false;
   beeloop::flow::DenseField field_;
@@ -137,6 +145,9 @@ constexpr beeloop::ParamSpec kLucasKanadeParamsOwn[] = {
      "px up, 0.021 px at 32 px; docs/flow-algorithms.md)"},
     {"iterations", beeloop::ParamType::kInt, "", "2", 1, 10, nullptr,
      "Solve-and-warp iterations per level"},
+    {"turn_prior", beeloop::ParamType::kBool, "", "true", kNaN, kNaN, nullptr,
+     "Warp by the attitude source's turn between frames (a gyro) before solving: a "
+     "linearisation point; the flow reported is the whole flow, the turn's included"},
     {"dense_field", beeloop::ParamType::kBool, "", "false", kNaN, kNaN, nullptr,
      "Keep the per-pixel field of each frame (IFlow::DenseField; `beeloop flow --dense`)"},
 };
@@ -157,6 +168,7 @@ class LucasKanadePlugin final : public FlowPlugin {
     o.iterations = Narrow<int>(p.GetInt("iterations"));
     algorithm_ = std::make_unique<beeloop::flow::LucasKanade>(o);
     ReadCostParams(p);
+    UseTurnPrior(p.GetBool("turn_prior"));
     KeepDenseField(p.GetBool("dense_field"));
   }
 };
@@ -176,6 +188,8 @@ constexpr beeloop::ParamSpec kOpenCvParamsOwn[] = {
      "Stop when the update is below this"},
     {"min_eigenvalue", beeloop::ParamType::kDouble, "", "1e-4", 0, kNaN, nullptr,
      "cv minEigThreshold"},
+    {"turn_prior", beeloop::ParamType::kBool, "", "true", kNaN, kNaN, nullptr,
+     "Start each point where the attitude source's turn between frames puts it (a gyro)"},
     {"dense_field", beeloop::ParamType::kBool, "", "false", kNaN, kNaN, nullptr,
      "Keep the tracked grid's flow of each frame (IFlow::DenseField; `beeloop flow --dense`)"},
 };
@@ -199,6 +213,7 @@ class LucasKanadeOpenCvPlugin final : public FlowPlugin {
     o.min_eigenvalue = p.GetDouble("min_eigenvalue");
     algorithm_ = std::make_unique<beeloop::flow::LucasKanadeOpenCv>(o);
     ReadCostParams(p);
+    UseTurnPrior(p.GetBool("turn_prior"));
     KeepDenseField(p.GetBool("dense_field"));
   }
 };
@@ -217,21 +232,36 @@ constexpr beeloop::ParamSpec kInterpolationParamsOwn[] = {
     {"iterations", beeloop::ParamType::kInt, "", "1", 1, 10, nullptr,
      "Solves; each after the first warps the current frame by the estimate and adds the "
      "residual (1 = Srinivasan's one-shot algorithm; docs/flow-algorithms.md)"},
+    {"turn_prior", beeloop::ParamType::kBool, "", "false", kNaN, kNaN, nullptr,
+     "Warp by the attitude source's turn between frames (a gyro) before every solve, so that "
+     "wide, fine images that turn by pixels read right; false = the paper's algorithm "
+     "(docs/flow-algorithms.md)"},
 };
 constexpr auto kInterpolationParams =
     beeloop::JoinParams(kInterpolationParamsOwn, beeloop::kMcuCostParams, beeloop::kMcuHostParams);
 
 class ImageInterpolationPlugin final : public FlowPlugin {
  private:
+  /// With the prior the first solve is a warped one too: the 6 + 6 tap warp,
+  /// 22 operations a pixel (ImageInterpolation::OperationsPerFrame's count).
+  double TurnPriorOperations(int width, int height) const override {
+    const int margin = shift_px_ + border_px_;
+    return 22.0 * std::max(0, width - 2 * margin) * std::max(0, height - 2 * margin);
+  }
   void DoConfigure(const beeloop::ParameterSet& p) override {
     beeloop::flow::ImageInterpolationOptions o;
     o.shift_px = Narrow<int>(p.GetInt("shift_px"));
     o.border_px = Narrow<int>(p.GetInt("border_px"));
     o.min_eigenvalue = p.GetDouble("min_eigenvalue");
     o.iterations = Narrow<int>(p.GetInt("iterations"));
+    shift_px_ = o.shift_px;
+    border_px_ = o.border_px;
     algorithm_ = std::make_unique<beeloop::flow::ImageInterpolation>(o);
     ReadCostParams(p);
+    UseTurnPrior(p.GetBool("turn_prior"));
   }
+  int shift_px_ = 1;
+  int border_px_ = 0;
 };
 BEELOOP_REGISTER_CLASS(beeloop::IFlow, ImageInterpolationPlugin, "image_interpolation",
                        "Srinivasan's Image Interpolation Algorithm, subpixel", kInterpolationParams)

@@ -363,9 +363,15 @@ TEST_F(HwilTest, CalibrateLatencyMeasuresTheDisplaysLag) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   std::smatch m;
   ASSERT_TRUE(std::regex_search(r.output, m, std::regex("median ([0-9.]+) ms"))) << r.output;
-  EXPECT_GE(std::stod(m[1]), 19.9);
-  EXPECT_LE(std::stod(m[1]), 60.0);
-  EXPECT_THAT(r.output, HasSubstr("suggested: --set run.latency_s=0.02"));
+  const double median_ms = std::stod(m[1]);
+  EXPECT_GE(median_ms, 19.9);
+  EXPECT_LE(median_ms, 60.0);
+  // The suggestion is the median in seconds (4 decimals: a median of 19.91 ms
+  // suggests 0.0199, one of 20.00 ms 0.0200).
+  ASSERT_TRUE(std::regex_search(
+      r.output, m, std::regex(R"(suggested: --set run\.latency_s=([0-9.]+) \(the median\))")))
+      << r.output;
+  EXPECT_NEAR(std::stod(m[1]), median_ms / 1000.0, 0.00006) << r.output;
 }
 
 TEST_F(HwilTest, AFixedPatternMaskIsCapturedAndUsedByName) {

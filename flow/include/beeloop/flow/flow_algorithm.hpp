@@ -122,11 +122,12 @@ class FlowAlgorithm {
   [[nodiscard]] double focal_ratio() const { return focal_ratio_; }
 
   /// The camera's turn about its optical axis between the two frames of the
-  /// next Compute, when known (e.g. from a gyro; 0 otherwise), rad. Algorithms
-  /// that warp (LucasKanade, LucasKanadeOpenCv) start from it, so that each
+  /// next Compute, when known (e.g. from a gyro; 0 otherwise), rad. LucasKanade,
+  /// LucasKanadeOpenCv and ImageInterpolation start from it, so that each
   /// pixel's residual motion stays small where the turn moves the image's edge
   /// by pixels; the result is still the whole flow, the turn's included, and
-  /// is the same to first order whatever the prior. Others ignore it.
+  /// is the same to first order whatever the prior. (The plugins pass it when
+  /// their `turn_prior` parameter is true: by default for LK, not for II.)
   /// @throws std::invalid_argument unless finite.
   void SetTurnPrior(double turn_rad);
   [[nodiscard]] double turn_prior() const { return turn_prior_rad_; }

@@ -280,10 +280,16 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
   const int width = previous.width;
   const int height = previous.height;
   const double turn = turn_prior();
+  const auto field = RotationalField::For(width, height, focal_ratio());
   FlowResult result;
+  // The first solve: Srinivasan's, against the raw current frame (exact
+  // integer sums, with the rotational moments taken in the same pass), or,
+  // with a turn prior, against I2 sampled at p + turn r(p).
   RotationMoments classic_moments;
-  NormalSums sums = ClassicSums(previous, current, s, margin, width - margin, margin,
-                                height - margin, &classic_moments);
+  NormalSums sums =
+      turn == 0.0 ? ClassicSums(previous, current, s, margin, width - margin, margin,
+                                height - margin, &classic_moments)
+                  : WarpedSums(previous, current, s, margin, 0.0, 0.0, turn, field, horizontal_);
   const NormalSums classic = sums;
   if (sums.count() <= 0.0) return result;
   // Model: E = (dx / 2s) A2 + (dy / 2s) B2. Normal matrix of the halved
@@ -307,20 +313,7 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
   if (!(lambda_min >= options_.min_eigenvalue)) return result;
   double dx_px = 0.0;
   double dy_px = 0.0;
-  const auto field = RotationalField::For(width, height, focal_ratio());
-  if (turn == 0.0) {
-    solve(sums, &dx_px, &dy_px);
-  } else {
-    // The first solve against I2 sampled at p + turn r(p); the classic sums
-    // above only supplied the threshold (their regressors are the same).
-    const NormalSums turned =
-        WarpedSums(previous, current, s, margin, 0.0, 0.0, turn, field, horizontal_);
-    if (turned.count() <= 0.0 || !(eigenvalues(turned).first >= options_.min_eigenvalue)) {
-      return result;
-    }
-    solve(turned, &dx_px, &dy_px);
-    sums = turned;
-  }
+  solve(sums, &dx_px, &dy_px);
 
   for (int it = 1; it < options_.iterations; ++it) {
     // An estimate beyond a quarter of the frame leaves too little overlap to refine.
@@ -347,7 +340,7 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
   // shift 2 s c cancels the 1 / 2s. The regressors come from the previous
   // frame alone, so every iteration's normal matrix is this one's region's.
   // An iteration that solved over a smaller region needs that region's moments.
-  const bool same_region = sums.x0 == classic.x0 && sums.x1 == classic.x1 &&
+  const bool same_region = turn == 0.0 && sums.x0 == classic.x0 && sums.x1 == classic.x1 &&
                            sums.y0 == classic.y0 && sums.y1 == classic.y1;
   const RotationMoments m = same_region ? classic_moments : MomentsOf(previous, s, sums);
   const double q = field.focal_ratio;
@@ -370,6 +363,13 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
 // counted: a target that does not de-rotate leaves them out.) Each further iteration: the separable
 // 6 + 6 tap warp (22), the difference and the two regressors (3), five multiply-adds (10); the same
 // per row and solve. Its region is a few pixels smaller: an upper bound.
+// With a turn prior the first solve is a warped one too: the 6 + 6 tap warp,
+// 22 more a pixel.
+double ImageInterpolation::TurnPriorOperationsPerFrame(int width, int height) const {
+  const int margin = options_.shift_px + options_.border_px;
+  return 22.0 * std::max(0, width - 2 * margin) * std::max(0, height - 2 * margin);
+}
+
 double ImageInterpolation::OperationsPerFrame(int width, int height) const {
   const int margin = options_.shift_px + options_.border_px;
   const double w = std::max(0, width - 2 * margin), h = std::max(0, height - 2 * margin);

@@ -2,7 +2,6 @@
 // lucas_kanade_opencv (the paper's OpenCV reference) and image_interpolation
 // (Srinivasan). Each remembers the previous frame and reports px/s.
 
-#include <algorithm>
 #include <cmath>
 #include <memory>
 
@@ -242,11 +241,9 @@ constexpr auto kInterpolationParams =
 
 class ImageInterpolationPlugin final : public FlowPlugin {
  private:
-  /// With the prior the first solve is a warped one too: the 6 + 6 tap warp,
-  /// 22 operations a pixel (ImageInterpolation::OperationsPerFrame's count).
   double TurnPriorOperations(int width, int height) const override {
-    const int margin = shift_px_ + border_px_;
-    return 22.0 * std::max(0, width - 2 * margin) * std::max(0, height - 2 * margin);
+    return static_cast<const beeloop::flow::ImageInterpolation&>(*algorithm_)
+        .TurnPriorOperationsPerFrame(width, height);
   }
   void DoConfigure(const beeloop::ParameterSet& p) override {
     beeloop::flow::ImageInterpolationOptions o;
@@ -254,14 +251,10 @@ class ImageInterpolationPlugin final : public FlowPlugin {
     o.border_px = Narrow<int>(p.GetInt("border_px"));
     o.min_eigenvalue = p.GetDouble("min_eigenvalue");
     o.iterations = Narrow<int>(p.GetInt("iterations"));
-    shift_px_ = o.shift_px;
-    border_px_ = o.border_px;
     algorithm_ = std::make_unique<beeloop::flow::ImageInterpolation>(o);
     ReadCostParams(p);
     UseTurnPrior(p.GetBool("turn_prior"));
   }
-  int shift_px_ = 1;
-  int border_px_ = 0;
 };
 BEELOOP_REGISTER_CLASS(beeloop::IFlow, ImageInterpolationPlugin, "image_interpolation",
                        "Srinivasan's Image Interpolation Algorithm, subpixel", kInterpolationParams)

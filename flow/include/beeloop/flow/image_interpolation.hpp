@@ -41,6 +41,9 @@ class ImageInterpolation final : public FlowAlgorithm {
 
   /// 2 (shift_px + border_px) + 1: at least one pixel inside the border.
   [[nodiscard]] double OperationsPerFrame(int width, int height) const override;
+  /// What a turn prior (SetTurnPrior) adds to OperationsPerFrame: the first
+  /// solve becomes a warped one.
+  [[nodiscard]] double TurnPriorOperationsPerFrame(int width, int height) const;
   [[nodiscard]] int MinimumSizePx() const override {
     return 2 * (options_.shift_px + options_.border_px) + 1;
   }

@@ -16,6 +16,11 @@ namespace {
 
 std::string Quote(std::string_view s) { return "'" + std::string(s) + "'"; }
 
+std::string Hex(unsigned char byte) {
+  constexpr char kDigits[] = "0123456789abcdef";
+  return {kDigits[byte >> 4], kDigits[byte & 0xF]};
+}
+
 std::uint8_t ParseChannel(std::string_view field, const char* name, const std::string& source,
                           std::size_t line) {
   unsigned value = 0;
@@ -50,12 +55,16 @@ bool IsKey(std::string_view key) {
   return true;
 }
 
-bool IsOneLine(std::string_view value) {
-  for (char c : value) {
-    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7F) return false;
+/// Index of the first control byte (below 0x20, or DEL) in `value`, or npos.
+std::size_t FirstControlByte(std::string_view value) {
+  for (std::size_t i = 0; i < value.size(); ++i) {
+    const auto c = static_cast<unsigned char>(value[i]);
+    if (c < 0x20 || c == 0x7F) return i;
   }
-  return true;
+  return std::string_view::npos;
 }
+
+bool IsOneLine(std::string_view value) { return FirstControlByte(value) == std::string_view::npos; }
 
 }  // namespace
 
@@ -121,7 +130,19 @@ std::vector<CalibrationSample> ParseCalibrationCsv(std::istream& in, const std::
         throw CalibrationCsvError(source_name, line_number,
                                   "metadata key " + Quote(key) + " given twice");
       }
-      local_metadata.entries.emplace_back(key, text.substr(colon + 2));
+      std::string value = text.substr(colon + 2);
+      // The rule of CalibrationMetadata::Add(): a value is one line of
+      // printable text. A stray '\r' or other control byte would not survive
+      // WriteCalibrationCsv() and a second parse (the fuzzer found "x\r\r").
+      if (const std::size_t bad = FirstControlByte(value); bad != std::string_view::npos) {
+        throw CalibrationCsvError(
+            source_name, line_number,
+            "metadata key " + Quote(key) +
+                ": expected a value of printable text, found control byte 0x" +
+                Hex(static_cast<unsigned char>(value[bad])) + " at column " +
+                std::to_string(colon + 3 + bad));
+      }
+      local_metadata.entries.emplace_back(key, std::move(value));
       continue;
     }
     if (!saw_header) {

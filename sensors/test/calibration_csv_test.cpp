@@ -73,6 +73,12 @@ TEST(CalibrationCsv, ErrorsNameFileLineAndProblem) {
       {"#\nr,g,b,response\n1,2,3,4\n", 1, "expected a metadata line"},
       {"# a: 1\n# a: 2\nr,g,b,response\n1,2,3,4\n", 2, "metadata key 'a' given twice"},
       {"r,g,b,response\n# a: 1\n1,2,3,4\n", 2, "expected 4 fields"},
+      // What Add() refuses, the parser refuses: the fuzzer's "\r\r" ending
+      // lost one '\r' on the way through WriteCalibrationCsv().
+      {"# dev: /dev/t\r\r\nr,g,b,response\n1,2,3,4\n", 1,
+       "metadata key 'dev': expected a value of printable text, found control byte 0x0d at "
+       "column 14"},
+      {"# a: b\tc\nr,g,b,response\n1,2,3,4\n", 1, "found control byte 0x09 at column 7"},
   };
   for (const BadCase& c : cases) {
     SCOPED_TRACE(c.text);

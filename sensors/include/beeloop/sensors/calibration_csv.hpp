@@ -43,7 +43,8 @@ struct CalibrationMetadata {
 };
 
 /// Parses CSV text. Strict: metadata lines `# key: value` may come only
-/// before the header, with keys [a-z0-9_]+ and no key twice; the header must
+/// before the header, with keys [a-z0-9_]+, no key twice and values of
+/// printable text (no control byte, as Add() requires); the header must
 /// be exactly `r,g,b,response`; each row has four fields without spaces; r, g,
 /// b are decimal integers 0..255; response is a finite decimal number in
 /// [0, 255]; no colour may repeat; blank lines are errors except a single

@@ -131,3 +131,11 @@ if(TARGET beeloop::environment AND TARGET beeloop::sensors)
   target_compile_definitions(pixel_integration_fidelity_test PRIVATE
     BEELOOP_TEST_DATA_ROOT="${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_DATADIR}/beeloop")
 endif()
+# Our LK's reading of a small rendered turn against the analytic field, with
+# and without its prefilter (docs/flow-algorithms.md).
+if(TARGET beeloop::environment AND TARGET beeloop::sensors AND TARGET beeloop::flow)
+  beeloop_add_test(NAME rendered_turn_test SOURCES rendered_turn_test.cpp
+                   DEPS beeloop::environment beeloop::sensors beeloop::flow opencv_core opencv_imgproc)
+  target_compile_definitions(rendered_turn_test PRIVATE
+    BEELOOP_TEST_DATA_ROOT="${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_DATADIR}/beeloop")
+endif()

@@ -103,6 +103,29 @@ TEST(ClosedLoopDerotationTest, LucasKanadeAt256PxAnd110DegHoldsHoverWithPerPixel
   EXPECT_NE(meta.find("\"derotation_calibrated_fallback_ticks\": [0]"), std::string::npos);
 }
 
+// LK at 128 px, 110 deg and 120 Hz, where Table I with per-pixel de-rotation
+// ended in a yaw limit cycle (psi' to 1.13 rad/s, `settling: limit_cycle`):
+// each frame's turn is too small for the turn prior, and on the unfiltered,
+// aliased rendered frames LK reads small turns several times off their field
+// (tests/rendered_turn_test.cpp). With the 0.7 px prefilter it settles.
+TEST(ClosedLoopDerotationTest, LucasKanadeAt128PxAnd120HzSettlesWithThePrefilter) {
+  const testing::TempDir dir("closed_loop_presmooth");
+  PluginLoader loader;
+  RunConfig config = LoadRunConfig(
+      SourceDir() / "configs" / "hover.yaml",
+      {"run.duration_s=20", "run.plot=false", "run.output_dir=" + (dir / "run").string(),
+       "run.loop_rate_hz=120", "sensor.resolution_px=128", "sensor.fov_deg=110",
+       "flow.plugin=lucas_kanade", "flow.presmooth_sigma_px=0.7", "environment.wind=impulse",
+       "environment.wind_peak_mps=3", "controller.derotation=per_pixel"},
+      loader);
+  Simulation simulation(std::move(config), loader);
+  const RunResult r = simulation.Run();
+  EXPECT_EQ(r.metrics.status, "completed") << r.metrics.status_message;
+  EXPECT_EQ(r.metrics.settling, "converged");
+  EXPECT_LT(r.metrics.max_abs_psidot_radps, 0.5);
+  EXPECT_LT(r.metrics.max_abs_velocity_mps, 0.25);
+}
+
 /// metadata.json's calibration turn: the rate of flow v the renderer's turn
 /// made (`rotation_v`, measured) and the one the flow plugin's own response
 /// predicted over the same frames (`turn_response_v`).

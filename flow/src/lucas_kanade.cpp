@@ -204,6 +204,53 @@ LucasKanade::LucasKanade(const LucasKanadeOptions& options) : options_(options) 
     throw std::invalid_argument("LucasKanade: expected iterations in 1..10, found " +
                                 std::to_string(options.iterations));
   }
+  const double sigma = options.presmooth_sigma_px;
+  if (!(sigma >= 0.0 && sigma <= 3.0)) {
+    throw std::invalid_argument("LucasKanade: expected presmooth_sigma_px in [0, 3] px, found " +
+                                std::to_string(sigma));
+  }
+  if (sigma > 0.0) {
+    // Sampled Gaussian to 3 sigma, normalised so that a flat image stays flat.
+    const int r = static_cast<int>(std::ceil(3.0 * sigma));
+    std::vector<double> taps(static_cast<std::size_t>(2 * r + 1));
+    double total = 0.0;
+    for (int i = -r; i <= r; ++i) {
+      taps[static_cast<std::size_t>(i + r)] = std::exp(-0.5 * i * i / (sigma * sigma));
+      total += taps[static_cast<std::size_t>(i + r)];
+    }
+    for (const double t : taps) presmooth_kernel_.push_back(static_cast<float>(t / total));
+  }
+}
+
+void LucasKanade::Presmooth(float* image, int width, int height) {
+  const int r = static_cast<int>(presmooth_kernel_.size() / 2);
+  const float* k = presmooth_kernel_.data() + r;  // k[-r..r]
+  float* rows = warped_.data();                   // free until the first warp
+  // Along rows, into `rows`; columns beyond the edge repeat the edge pixel.
+  for (int y = 0; y < height; ++y) {
+    const float* in = image + static_cast<std::ptrdiff_t>(y) * width;
+    float* out = rows + static_cast<std::ptrdiff_t>(y) * width;
+    for (int x = 0; x < width; ++x) {
+      float acc = 0.0F;
+      if (x >= r && x + r < width) {
+        for (int i = -r; i <= r; ++i) acc += k[i] * in[x + i];
+      } else {
+        for (int i = -r; i <= r; ++i) acc += k[i] * in[std::clamp(x + i, 0, width - 1)];
+      }
+      out[x] = acc;
+    }
+  }
+  // Down the columns, back into `image`, a whole row at a time (vectorises).
+  for (int y = 0; y < height; ++y) {
+    float* out = image + static_cast<std::ptrdiff_t>(y) * width;
+    for (int x = 0; x < width; ++x) out[x] = 0.0F;
+    for (int i = -r; i <= r; ++i) {
+      const float* in =
+          rows + static_cast<std::ptrdiff_t>(std::clamp(y + i, 0, height - 1)) * width;
+      const float weight = k[i];
+      for (int x = 0; x < width; ++x) out[x] += weight * in[x];
+    }
+  }
 }
 
 FlowResult LucasKanade::DoCompute(ImageView previous, ImageView current) {
@@ -254,6 +301,10 @@ void LucasKanade::BuildPyramid(ImageView previous, ImageView current) {
 
   ConvertToFloat(previous, levels_[0].previous.data());
   ConvertToFloat(current, levels_[0].current.data());
+  if (!presmooth_kernel_.empty()) {
+    Presmooth(levels_[0].previous.data(), previous.width, previous.height);
+    Presmooth(levels_[0].current.data(), current.width, current.height);
+  }
   for (std::size_t l = 1; l < levels_.size(); ++l) {
     const Level& fine = levels_[l - 1];
     Level& coarse = levels_[l];
@@ -581,6 +632,8 @@ double LucasKanade::OperationsPerFrame(int width, int height) const {
   const double r = options_.window_px / 2;
   const double per_pixel_iteration = 11 + 13 + 9 + 10 + 10 * r + 16 + 3;
   double ops = 2.0 * width * height;  // ConvertToFloat
+  // The prefilter: two passes of 2r + 1 multiply-adds per pixel, two frames.
+  ops += 2.0 * 2.0 * static_cast<double>(presmooth_kernel_.size()) * width * height;
   int w = width, h = height;
   for (int level = 0; level < options_.pyramid_levels; ++level) {
     if (level > 0) {

@@ -144,6 +144,9 @@ constexpr beeloop::ParamSpec kLucasKanadeParamsOwn[] = {
      "px up, 0.021 px at 32 px; docs/flow-algorithms.md)"},
     {"iterations", beeloop::ParamType::kInt, "", "2", 1, 10, nullptr,
      "Solve-and-warp iterations per level"},
+    {"presmooth_sigma_px", beeloop::ParamType::kDouble, "px", "0", 0, 3, nullptr,
+     "Gaussian prefilter of both frames before the pyramid (0: none); 0.7 stops small turns "
+     "of an aliased rendered image reading wrong (docs/flow-algorithms.md)"},
     {"turn_prior", beeloop::ParamType::kBool, "", "true", kNaN, kNaN, nullptr,
      "Warp by the attitude source's turn between frames (a gyro) before solving: a "
      "linearisation point; the flow reported is the whole flow, the turn's included"},
@@ -165,6 +168,7 @@ class LucasKanadePlugin final : public FlowPlugin {
     o.min_eigenvalue = p.GetDouble("min_eigenvalue");
     o.pyramid_levels = Narrow<int>(p.GetInt("pyramid_levels"));
     o.iterations = Narrow<int>(p.GetInt("iterations"));
+    o.presmooth_sigma_px = p.GetDouble("presmooth_sigma_px");
     algorithm_ = std::make_unique<beeloop::flow::LucasKanade>(o);
     ReadCostParams(p);
     UseTurnPrior(p.GetBool("turn_prior"));

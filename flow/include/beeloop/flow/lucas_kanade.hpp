@@ -27,6 +27,13 @@ struct LucasKanadeOptions {
   /// current frame is warped (Lanczos-3) by the mean flow found so far and the
   /// residual is solved, which removes the linearisation bias.
   int iterations = 2;
+  /// Gaussian prefilter of both full-resolution frames before the pyramid:
+  /// sigma in px, [0, 3]; 0 = none (the default, the unfiltered frames). A
+  /// rendered or pixel-integrated image aliases: under sub-pixel motion its
+  /// finest detail moves at speeds of its own, and per-pixel solves on it read
+  /// small turns several times wrong (docs/flow-algorithms.md, "Small motions
+  /// on rendered frames"); 0.7 px takes that out for a few per cent of detail.
+  double presmooth_sigma_px = 0.0;
 };
 
 /// Dense LK: one least-squares flow per pixel over a window, gradients from the
@@ -46,6 +53,10 @@ class LucasKanade final : public FlowAlgorithm {
   [[nodiscard]] const LucasKanadeOptions& options() const { return options_; }
 
  private:
+  /// Convolves `image` (width x height, row-major) in place with the
+  /// separable kernel presmooth_kernel_ (edges replicated).
+  void Presmooth(float* image, int width, int height);
+
   struct Level {
     int width = 0;
     int height = 0;
@@ -76,6 +87,8 @@ class LucasKanade final : public FlowAlgorithm {
                                 double turn_rad);
 
   LucasKanadeOptions options_;
+  /// The prefilter's taps, -r..r (empty without one).
+  std::vector<float> presmooth_kernel_;
   std::vector<Level> levels_;
   // Scratch, sized to the finest level and reused at every level and frame.
   std::vector<float> warped_;

@@ -94,6 +94,15 @@ void BM_LucasKanadeSingleLevel(benchmark::State& state) {
   RunFlowAlgorithm(state, algorithm);
 }
 
+// The default with the 0.7 px prefilter (docs/flow-algorithms.md, "Small
+// motions on rendered frames").
+void BM_LucasKanadePrefiltered(benchmark::State& state) {
+  beeloop::flow::LucasKanadeOptions options;
+  options.presmooth_sigma_px = 0.7;
+  beeloop::flow::LucasKanade algorithm(options);
+  RunFlowAlgorithm(state, algorithm);
+}
+
 void BM_ImageInterpolation(benchmark::State& state) {
   beeloop::flow::ImageInterpolation algorithm;
   RunFlowAlgorithm(state, algorithm);
@@ -160,6 +169,7 @@ void BM_OpenCvFarneback(benchmark::State& state) { RunDenseOpenCv(state, nullptr
 #define BEELOOP_FLOW_SIZES Arg(32)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMicrosecond)
 BENCHMARK(BM_LucasKanade)->BEELOOP_FLOW_SIZES;
 BENCHMARK(BM_LucasKanadeSingleLevel)->BEELOOP_FLOW_SIZES;
+BENCHMARK(BM_LucasKanadePrefiltered)->BEELOOP_FLOW_SIZES;
 BENCHMARK(BM_ImageInterpolation)->BEELOOP_FLOW_SIZES;
 BENCHMARK(BM_LucasKanadeOpenCvEveryPixel)->BEELOOP_FLOW_SIZES;
 BENCHMARK(BM_LucasKanadeOpenCvGrid4)->BEELOOP_FLOW_SIZES;

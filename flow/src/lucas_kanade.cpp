@@ -227,25 +227,33 @@ void LucasKanade::Presmooth(float* image, int width, int height) {
   const float* k = presmooth_kernel_.data() + r;  // k[-r..r]
   float* rows = warped_.data();                   // free until the first warp
   // Along rows, into `rows`; columns beyond the edge repeat the edge pixel.
+  // Tap by tap over the row's interior, so that the loop over x vectorises;
+  // every sum adds its taps from -r to r, the order of the edge columns' loop,
+  // so a pixel's value does not depend on which loop made it.
+  const int x0 = std::min(r, width);
+  const int x1 = std::max(x0, width - r);
   for (int y = 0; y < height; ++y) {
-    const float* in = image + static_cast<std::ptrdiff_t>(y) * width;
-    float* out = rows + static_cast<std::ptrdiff_t>(y) * width;
-    for (int x = 0; x < width; ++x) {
-      float acc = 0.0F;
-      if (x >= r && x + r < width) {
-        for (int i = -r; i <= r; ++i) acc += k[i] * in[x + i];
-      } else {
-        for (int i = -r; i <= r; ++i) acc += k[i] * in[std::clamp(x + i, 0, width - 1)];
-      }
-      out[x] = acc;
+    const float* __restrict in = image + static_cast<std::ptrdiff_t>(y) * width;
+    float* __restrict out = rows + static_cast<std::ptrdiff_t>(y) * width;
+    for (int x = x0; x < x1; ++x) out[x] = 0.0F;
+    for (int i = -r; i <= r; ++i) {
+      const float weight = k[i];
+      for (int x = x0; x < x1; ++x) out[x] += weight * in[x + i];
     }
+    const auto edge = [&](int x) {
+      float acc = 0.0F;
+      for (int i = -r; i <= r; ++i) acc += k[i] * in[std::clamp(x + i, 0, width - 1)];
+      out[x] = acc;
+    };
+    for (int x = 0; x < x0; ++x) edge(x);
+    for (int x = x1; x < width; ++x) edge(x);
   }
   // Down the columns, back into `image`, a whole row at a time (vectorises).
   for (int y = 0; y < height; ++y) {
-    float* out = image + static_cast<std::ptrdiff_t>(y) * width;
+    float* __restrict out = image + static_cast<std::ptrdiff_t>(y) * width;
     for (int x = 0; x < width; ++x) out[x] = 0.0F;
     for (int i = -r; i <= r; ++i) {
-      const float* in =
+      const float* __restrict in =
           rows + static_cast<std::ptrdiff_t>(std::clamp(y + i, 0, height - 1)) * width;
       const float weight = k[i];
       for (int x = 0; x < width; ++x) out[x] += weight * in[x];

@@ -40,6 +40,26 @@ TEST_P(LucasKanadeSizeTest, RecoversExactSubpixelTranslationsUpToTwoPixels) {
   }
 }
 
+// A Gaussian commutes with a uniform shift, so the prefilter must leave the
+// shift as it was (only the frame's edge, where it replicates, differs).
+TEST_P(LucasKanadeSizeTest, WithThePrefilterRecoversTheSameTranslations) {
+  const int size = GetParam();
+  LucasKanadeOptions options;
+  options.presmooth_sigma_px = 0.7;
+  LucasKanade lk(options);
+  for (const double magnitude : ShiftMagnitudesPx()) {
+    for (int direction = 0; direction < 8; ++direction) {
+      const auto shift = ShiftAt(magnitude, direction);
+      const auto pair = ShiftedPair(size, shift, 100 + direction);
+      const FlowResult r = lk.Compute(pair.previous.view(), pair.current.view());
+      EXPECT_LE(FlowErrorPx(r, shift), LucasKanadeBoundPx(size))
+          << "size " << size << " shift (" << shift.dx_px << ", " << shift.dy_px << ") got ("
+          << r.dx_px << ", " << r.dy_px << ")";
+      EXPECT_GT(r.confidence, 0.9);
+    }
+  }
+}
+
 TEST_P(LucasKanadeSizeTest, AgreesWithOpenCvPyramidalLk) {
   const int size = GetParam();
   LucasKanade ours;
@@ -174,6 +194,12 @@ TEST(LucasKanadeTest, RejectsBadOptionsNamingTheField) {
   o.iterations = 11;
   EXPECT_THAT([&] { LucasKanade{o}; },
               ThrowsMessage<std::invalid_argument>(HasSubstr("iterations in 1..10, found 11")));
+  for (const double sigma : {-0.1, 3.5, std::nan("")}) {
+    o = {};
+    o.presmooth_sigma_px = sigma;
+    EXPECT_THAT([&] { LucasKanade{o}; }, ThrowsMessage<std::invalid_argument>(
+                                             HasSubstr("presmooth_sigma_px in [0, 3] px, found")));
+  }
 }
 
 // The operation count by hand for 64 x 64, window 5, 3 levels, 2 iterations
@@ -187,6 +213,11 @@ TEST(LucasKanadeCost, OperationsAreCountedLevelByLevel) {
   EXPECT_EQ(by_hand, 943616);
   // 16 x 16: a second level of 8 x 8 (at least window + 2 = 7 px), no third (4 x 4).
   EXPECT_EQ(lk.OperationsPerFrame(16, 16), 2 * 256 + 2 * 82 * (256 + 64) + 14 * (16 * 8 + 8 * 8));
+  // The prefilter at 0.7 px: taps to 3 sigma, r = 3, so 7 taps; two passes
+  // over two frames at full resolution.
+  LucasKanadeOptions filtered;
+  filtered.presmooth_sigma_px = 0.7;
+  EXPECT_EQ(LucasKanade(filtered).OperationsPerFrame(64, 64), by_hand + 2 * 2 * 7 * 4096);
 }
 
 }  // namespace

@@ -145,8 +145,8 @@ constexpr beeloop::ParamSpec kLucasKanadeParamsOwn[] = {
     {"iterations", beeloop::ParamType::kInt, "", "2", 1, 10, nullptr,
      "Solve-and-warp iterations per level"},
     {"presmooth_sigma_px", beeloop::ParamType::kDouble, "px", "0", 0, 3, nullptr,
-     "Gaussian prefilter of both frames before the pyramid (0: none); 0.7 stops small turns "
-     "of an aliased rendered image reading wrong (docs/flow-algorithms.md)"},
+     "Gaussian prefilter of both frames before the pyramid (0: none); 0.7 cuts LK's misreading "
+     "of small turns of aliased rendered frames 3-6x (docs/flow-algorithms.md)"},
     {"turn_prior", beeloop::ParamType::kBool, "", "true", kNaN, kNaN, nullptr,
      "Warp by the attitude source's turn between frames (a gyro) before solving: a "
      "linearisation point; the flow reported is the whole flow, the turn's included"},

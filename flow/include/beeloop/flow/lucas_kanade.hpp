@@ -32,7 +32,7 @@ struct LucasKanadeOptions {
   /// rendered or pixel-integrated image aliases: under sub-pixel motion its
   /// finest detail moves at speeds of its own, and per-pixel solves on it read
   /// small turns several times wrong (docs/flow-algorithms.md, "Small motions
-  /// on rendered frames"); 0.7 px takes that out for a few per cent of detail.
+  /// on rendered frames"); 0.7 px cuts that error 3-6x at 128-256 px.
   double presmooth_sigma_px = 0.0;
 };
 

@@ -123,7 +123,8 @@ std::unique_ptr<env::Renderer> RenderedTurnTest::renderer_;
 // same frames reads close to the field, so LK itself is not the cause.
 // The 0.7 px prefilter cuts the rendered error to well under half (measured
 // by the experiment of docs/flow-algorithms.md: 8.1 -> 2.4 px/rad at 128 px,
-// 19.1 -> 3.1 at 256 px).
+// 19.1 -> 3.1 at 256 px). The figures are llvmpipe's; a GPU driver filters
+// textures its own way, so on the EGL device platform they will differ.
 TEST_F(RenderedTurnTest, APrefilterMakesASmallRenderedTurnReadAsItsField) {
   for (const int size : {128, 256}) {
     SCOPED_TRACE(size);

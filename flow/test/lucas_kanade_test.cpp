@@ -24,9 +24,9 @@ double LucasKanadeBoundPx(int size_px) { return size_px <= 32 ? 0.03 : 0.02; }
 
 class LucasKanadeSizeTest : public ::testing::TestWithParam<int> {};
 
-TEST_P(LucasKanadeSizeTest, RecoversExactSubpixelTranslationsUpToTwoPixels) {
-  const int size = GetParam();
-  LucasKanade lk;
+/// Every shift magnitude of ShiftMagnitudesPx() in 8 directions, each within
+/// the documented bound and with nearly every pixel valid.
+void ExpectRecoversTranslations(LucasKanade& lk, int size) {
   for (const double magnitude : ShiftMagnitudesPx()) {
     for (int direction = 0; direction < 8; ++direction) {
       const auto shift = ShiftAt(magnitude, direction);
@@ -40,24 +40,18 @@ TEST_P(LucasKanadeSizeTest, RecoversExactSubpixelTranslationsUpToTwoPixels) {
   }
 }
 
+TEST_P(LucasKanadeSizeTest, RecoversExactSubpixelTranslationsUpToTwoPixels) {
+  LucasKanade lk;
+  ExpectRecoversTranslations(lk, GetParam());
+}
+
 // A Gaussian commutes with a uniform shift, so the prefilter must leave the
 // shift as it was (only the frame's edge, where it replicates, differs).
 TEST_P(LucasKanadeSizeTest, WithThePrefilterRecoversTheSameTranslations) {
-  const int size = GetParam();
   LucasKanadeOptions options;
   options.presmooth_sigma_px = 0.7;
   LucasKanade lk(options);
-  for (const double magnitude : ShiftMagnitudesPx()) {
-    for (int direction = 0; direction < 8; ++direction) {
-      const auto shift = ShiftAt(magnitude, direction);
-      const auto pair = ShiftedPair(size, shift, 100 + direction);
-      const FlowResult r = lk.Compute(pair.previous.view(), pair.current.view());
-      EXPECT_LE(FlowErrorPx(r, shift), LucasKanadeBoundPx(size))
-          << "size " << size << " shift (" << shift.dx_px << ", " << shift.dy_px << ") got ("
-          << r.dx_px << ", " << r.dy_px << ")";
-      EXPECT_GT(r.confidence, 0.9);
-    }
-  }
+  ExpectRecoversTranslations(lk, GetParam());
 }
 
 TEST_P(LucasKanadeSizeTest, AgreesWithOpenCvPyramidalLk) {

@@ -27,6 +27,14 @@ foreach(config IN LISTS BEELOOP_CONFIGS)
   set_tests_properties(configs.${stem} PROPERTIES TIMEOUT 600)
 endforeach()
 
+# The planar configs give the outputs saved from beeloop 0.4.0 (tests/planar_reference/).
+add_test(NAME planar_reference
+         COMMAND ${BEELOOP_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/planar_reference/planar_reference.py
+                 check $<TARGET_FILE:beeloop> ${PROJECT_SOURCE_DIR}/configs
+                 ${CMAKE_CURRENT_SOURCE_DIR}/data/planar_reference
+                 ${PROJECT_BINARY_DIR}/test_runs/planar_reference)
+set_tests_properties(planar_reference PROPERTIES TIMEOUT 900)
+
 # The closed loop through the real plugins (needs every part).
 if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET hover_controller
    AND TARGET planar_body)

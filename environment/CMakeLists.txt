@@ -5,7 +5,7 @@ find_package(assimp REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 
 beeloop_add_library(NAME environment
-  SOURCES src/wind.cpp src/scene.cpp src/three_ds.cpp src/model_loader.cpp
+  SOURCES src/wind.cpp src/dryden.cpp src/scene.cpp src/three_ds.cpp src/model_loader.cpp
           src/meadow_assets.cpp src/egl_context.cpp src/renderer.cpp
   DEPS Eigen3::Eigen
   PRIVATE_DEPS beeloop::core OpenGL::EGL OpenGL::OpenGL assimp::assimp yaml-cpp opencv_core
@@ -41,7 +41,8 @@ install(FILES ${meadow_outputs} DESTINATION ${CMAKE_INSTALL_DATADIR}/beeloop/sce
 
 if(BEELOOP_BUILD_TESTS)
   beeloop_add_test(NAME environment_test
-    SOURCES test/wind_test.cpp test/scene_test.cpp test/three_ds_test.cpp test/renderer_test.cpp
+    SOURCES test/wind_test.cpp test/dryden_test.cpp test/scene_test.cpp test/three_ds_test.cpp
+            test/renderer_test.cpp
             test/model_hardening_test.cpp
     DEPS beeloop::environment Threads::Threads)
   target_compile_definitions(environment_test PRIVATE

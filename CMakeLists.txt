@@ -37,6 +37,15 @@ if(BEELOOP_WARNINGS_AS_ERRORS)
   list(APPEND BEELOOP_WARNING_FLAGS -Werror)
 endif()
 
+# Python tests that import numpy or scipy run Debian's interpreter, where the README's set-up
+# installs them (python3-numpy, python3-scipy), whatever python3 comes first on PATH.
+if(EXISTS /usr/bin/python3)
+  set(BEELOOP_TEST_PYTHON /usr/bin/python3)
+else()
+  find_package(Python3 REQUIRED COMPONENTS Interpreter)
+  set(BEELOOP_TEST_PYTHON ${Python3_EXECUTABLE})
+endif()
+
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)

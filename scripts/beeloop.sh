@@ -21,8 +21,9 @@ packages=(build-essential cmake ninja-build pkg-config git
   libx11-dev libxrandr-dev libxext-dev libxpresent-dev xvfb
   python3 python3-matplotlib python3-numpy)
 
-# The test modes also start a private single-node SLURM cluster (slurm_test).
-test_packages=(slurmctld slurmd slurm-client munge)
+# The test modes also start a private single-node SLURM cluster (slurm_test), and check
+# the 6-DOF hover LQR against scipy (control.rigid_hover_care).
+test_packages=(slurmctld slurmd slurm-client munge python3-scipy)
 
 # Only the firmware mode needs the cross toolchain.
 firmware_packages=(gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib)

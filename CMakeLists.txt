@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(beeloop VERSION 0.4.0 LANGUAGES C CXX
+project(beeloop VERSION 1.0.0 LANGUAGES C CXX
         DESCRIPTION "Hardware-in-the-loop framework for optical-flow sensing on a robotic bee")
 
 set(CMAKE_CXX_STANDARD 20)

@@ -30,7 +30,7 @@ class GustWind final : public beeloop::WindField {
  public:
   [[nodiscard]] beeloop::Wind At(double time_s, const beeloop::BodyState&) const override {
     const double u = std::clamp((time_s - 2.0) / 1.0, 0.0, 1.0);
-    return {1.5 * (1 - std::cos(2 * 3.14159265358979323846 * u)), 0.0};
+    return {{1.5 * (1 - std::cos(2 * 3.14159265358979323846 * u)), 0.0, 0.0}};
   }
 };
 
@@ -40,11 +40,11 @@ void BM_PlantTick(benchmark::State& state, const char* integrator, bool gust) {
   const beeloop::RunContext context = beeloop::testing::HoverContext();
   plant.component->Configure(plant.params);
   plant.component->Start(context);
-  const beeloop::ConstantWind calm({0.5, 0.0});
+  const beeloop::ConstantWind calm(beeloop::Wind{{0.5, 0.0, 0.0}});
   const GustWind gusty;
   const beeloop::WindField& wind = gust ? static_cast<const beeloop::WindField&>(gusty) : calm;
   // Hover thrust: the body stays inside its flight volume for every iteration.
-  const beeloop::Command hover{500e-6 * 9.81, 0.0};
+  const beeloop::Command hover = beeloop::Command::Planar(500e-6 * 9.81, 0.0);
   constexpr int kSteps = 100;
   double t = 0;
   for (auto _ : state) {

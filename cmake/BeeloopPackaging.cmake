@@ -7,7 +7,7 @@ install(EXPORT beeloopTargets NAMESPACE beeloop:: DESTINATION "${BEELOOP_CMAKE_I
 configure_package_config_file("${PROJECT_SOURCE_DIR}/cmake/beeloopConfig.cmake.in"
   "${PROJECT_BINARY_DIR}/beeloopConfig.cmake" INSTALL_DESTINATION "${BEELOOP_CMAKE_INSTALL_DIR}")
 write_basic_package_version_file("${PROJECT_BINARY_DIR}/beeloopConfigVersion.cmake"
-  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMajorVersion)
 install(FILES "${PROJECT_BINARY_DIR}/beeloopConfig.cmake"
               "${PROJECT_BINARY_DIR}/beeloopConfigVersion.cmake"
               "${PROJECT_SOURCE_DIR}/cmake/BeeloopPlugin.cmake"

@@ -73,9 +73,9 @@ TEST_F(ReplayTest, TheLogHoldsEveryTickAndThePansWithWhatTheLoopRecorded) {
     // The same numbers the time series holds for this tick.
     EXPECT_EQ(r.flow.flow_x_px_per_s, series.at("flow_x_px_per_s").at(loop));
     EXPECT_EQ(r.flow.flow_y_px_per_s, series.at("flow_y_px_per_s").at(loop));
-    EXPECT_EQ(r.attitude.psi_rad, series.at("psi_rad").at(loop));
+    EXPECT_EQ(r.attitude.PlanarPsi(), series.at("psi_rad").at(loop));
     EXPECT_EQ(r.command.thrust_N, series.at("cmd_thrust_N").at(loop));
-    EXPECT_EQ(r.command.torque_Nm, series.at("cmd_torque_Nm").at(loop));
+    EXPECT_EQ(r.command.torque_body_Nm.z, series.at("cmd_torque_Nm").at(loop));
     ++loop;
   }
   EXPECT_EQ(loop, series.at("t_s").size());
@@ -159,11 +159,15 @@ TEST_F(ReplayTest, ThePythonReaderReadsTheSameRecords) {
       for (std::size_t p = 0; p < rec.frame.image.size_bytes(); ++p)
         sum += rec.frame.image.data()[p];
     }
+    const beeloop::Quaternion& q = rec.attitude.orientation;
+    const beeloop::Vec3& tau = rec.command.torque_body_Nm;
     expected += fmt::format(
-        "{} {} {} {} {} {} {} {}\n", beeloop::ToString(rec.phase), rec.index,
+        "{} {} {} {} {} {} {} {} {} {} {} {} {} {}\n", beeloop::ToString(rec.phase), rec.index,
         rec.frame.fresh ? 1 : 0, sum, fmt::sprintf("%.17g", rec.flow.flow_x_px_per_s),
-        fmt::sprintf("%.17g", rec.flow.flow_y_px_per_s),
-        fmt::sprintf("%.17g", rec.attitude.psi_rad), fmt::sprintf("%.17g", rec.command.thrust_N));
+        fmt::sprintf("%.17g", rec.flow.flow_y_px_per_s), fmt::sprintf("%.17g", q.w),
+        fmt::sprintf("%.17g", q.x), fmt::sprintf("%.17g", q.y), fmt::sprintf("%.17g", q.z),
+        fmt::sprintf("%.17g", rec.command.thrust_N), fmt::sprintf("%.17g", tau.x),
+        fmt::sprintf("%.17g", tau.y), fmt::sprintf("%.17g", tau.z));
   }
   EXPECT_EQ(r.output, expected);
 }
@@ -190,8 +194,9 @@ TEST_F(ReplayTest, BothReadersRefuseADamagedLogNamingTheSameByte) {
   {
     // Record 3's pixel count no longer matches the header's image size.
     std::fstream f(copy, std::ios::in | std::ios::out | std::ios::binary);
-    const std::streamoff record3 = 64 + 3 * (96 + 64 * 64);
-    f.seekp(record3 + 76);
+    // Version 2 records: a 160-byte head, its pixel count at byte 124.
+    const std::streamoff record3 = 64 + 3 * (160 + 64 * 64);
+    f.seekp(record3 + 124);
     f.write("\x01\0\0\0", 4);
   }
   std::string cpp;
@@ -200,7 +205,7 @@ TEST_F(ReplayTest, BothReadersRefuseADamagedLogNamingTheSameByte) {
   } catch (const beeloop::ConfigError& e) {
     cpp = e.what();
   }
-  const std::string byte = fmt::format("byte {}:", 64 + 3 * (96 + 64 * 64));
+  const std::string byte = fmt::format("byte {}:", 64 + 3 * (160 + 64 * 64));
   EXPECT_THAT(cpp, HasSubstr(byte));
   const CommandResult py = beeloop::testing::RunCommand(
       "python3", fmt::format("core/python/beeloop_frames.py '{}'", copy.string()));

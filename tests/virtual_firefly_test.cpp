@@ -42,7 +42,8 @@ TEST_F(VirtualFireflyTest, AllSixteenFireflySmallModes) {
                               {"array=firefly_small", fmt::format("bin_rows={}", m),
                                fmt::format("bin_cols={}", n), "fov_deg=90", "supersample=1"});
       FakeEnvironment world;
-      const auto frames = RunSensor(sensor, HoverContext(), world, {{0, 0, 0.5, 0}});
+      const auto frames =
+          RunSensor(sensor, HoverContext(), world, {beeloop::Pose::Planar(0, 0, 0.5, 0)});
       ASSERT_EQ(frames.size(), 1U) << what;
       // The environment renders the physical array: 256 columns x 128 rows of
       // square pixels, 90 deg across the columns.
@@ -72,7 +73,8 @@ TEST_F(VirtualFireflyTest, SquareArrayIsTheDefault) {
                                     {"resolution_px=32", "bin_rows=2", "bin_cols=4", "fov_deg=90"});
   EXPECT_EQ(sensor.params.GetString("array"), "square");
   FakeEnvironment world;
-  const auto frames = RunSensor(sensor, HoverContext(), world, {{0, 0, 0.5, 0}});
+  const auto frames =
+      RunSensor(sensor, HoverContext(), world, {beeloop::Pose::Planar(0, 0, 0.5, 0)});
   ASSERT_EQ(frames.size(), 1U);
   EXPECT_EQ(world.last_camera().width_px, 32);
   EXPECT_EQ(world.last_camera().height_px, 32);
@@ -92,8 +94,10 @@ TEST_F(VirtualFireflyTest, BinnedFrameIsTheSuperpixelMeanOfTheScene) {
       LoadPlugin<ISensor>(folder_, "virtual_firefly",
                           {"array=firefly_small", "bin_rows=2", "bin_cols=4", "supersample=1"});
   FakeEnvironment world;
-  const Image a = RunSensor(full, HoverContext(), world, {{0, 0, 0.5, 0}})[0].image;
-  const Image b = RunSensor(binned, HoverContext(), world, {{0, 0, 0.5, 0}})[0].image;
+  const Image a =
+      RunSensor(full, HoverContext(), world, {beeloop::Pose::Planar(0, 0, 0.5, 0)})[0].image;
+  const Image b =
+      RunSensor(binned, HoverContext(), world, {beeloop::Pose::Planar(0, 0, 0.5, 0)})[0].image;
   ASSERT_EQ(b.width(), 64);
   ASSERT_EQ(b.height(), 64);
   double worst = 0;
@@ -119,7 +123,7 @@ TEST_F(VirtualFireflyTest, RefusesBinningsTheChipDoesNotHave) {
       FakeEnvironment world;
       EXPECT_THAT(
           [&] {
-            (void)RunSensor(sensor, HoverContext(), world, {{0, 0, 0.5, 0}});
+            (void)RunSensor(sensor, HoverContext(), world, {beeloop::Pose::Planar(0, 0, 0.5, 0)});
           },
           ThrowsParameterError(
               key, AllOf(HasSubstr("1, 2, 4, 8"), HasSubstr(fmt::format("got {}", bad)))))
@@ -142,20 +146,20 @@ TEST_F(VirtualFireflyTest, GivenVerticalFieldOfViewMustAgreeWithTheGeometry) {
   for (const char* ok : {"fov_y_deg=53.13", "fov_y_deg=0"}) {
     auto sensor =
         LoadPlugin<ISensor>(folder_, "virtual_firefly", {"array=firefly_small", "fov_deg=90", ok});
-    EXPECT_NO_THROW((void)RunSensor(sensor, HoverContext(), world, {{0, 0, 0.5, 0}})) << ok;
+    EXPECT_NO_THROW(
+        (void)RunSensor(sensor, HoverContext(), world, {beeloop::Pose::Planar(0, 0, 0.5, 0)}))
+        << ok;
   }
   auto wrong = LoadPlugin<ISensor>(folder_, "virtual_firefly",
                                    {"array=firefly_small", "fov_deg=90", "fov_y_deg=60"});
   EXPECT_THAT(
-      [&] {
-        (void)RunSensor(wrong, HoverContext(), world, {{0, 0, 0.5, 0}});
-      },
+      [&] { (void)RunSensor(wrong, HoverContext(), world, {beeloop::Pose::Planar(0, 0, 0.5, 0)}); },
       ThrowsParameterError("fov_y_deg", AllOf(HasSubstr("53.1301"), HasSubstr("60"))));
   // A square array's vertical field of view is its horizontal one.
   auto square = LoadPlugin<ISensor>(folder_, "virtual_firefly", {"fov_deg=70", "fov_y_deg=53"});
   EXPECT_THAT(
       [&] {
-        (void)RunSensor(square, HoverContext(), world, {{0, 0, 0.5, 0}});
+        (void)RunSensor(square, HoverContext(), world, {beeloop::Pose::Planar(0, 0, 0.5, 0)});
       },
       ThrowsParameterError("fov_y_deg", HasSubstr("70.0000")));
 }

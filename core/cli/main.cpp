@@ -303,7 +303,10 @@ int FlowCommand(const std::string& a, const std::string& b, const std::string& a
   return kExitOk;
 }
 
-std::vector<double> ParsePose(const std::string& text) {
+/// `--pose`: X,Z,PSI (m, m, rad; the planar pose, Y = 0) or X,Y,Z,ROLL,PITCH,YAW (m, m, m,
+/// deg, deg, deg: the body turned from its hover attitude about its own axes x_b, y_b, z_b;
+/// yaw is psi). docs/environment.md, "beeloop render".
+beeloop::Pose ParsePose(const std::string& text) {
   std::vector<double> v;
   std::stringstream ss(text);
   std::string item;
@@ -317,20 +320,28 @@ std::vector<double> ParsePose(const std::string& text) {
     }
     if (used == 0 || used != item.size() || !std::isfinite(value)) {
       throw beeloop::ConfigError(fmt::format(
-          "--pose '{}': expected X,Z,PSI as finite numbers (m, m, rad), found '{}'", text, item));
+          "--pose '{}': expected X,Z,PSI (m, m, rad) or X,Y,Z,ROLL,PITCH,YAW (m, deg) as finite "
+          "numbers, found '{}'",
+          text, item));
     }
     v.push_back(value);
   }
-  if (v.size() != 3) {
-    throw beeloop::ConfigError(
-        fmt::format("--pose '{}': expected X,Z,PSI (3 numbers), found {}", text, v.size()));
+  if (v.size() == 3) return beeloop::Pose::Planar(v[0], 0, v[1], v[2]);
+  if (v.size() == 6) {
+    constexpr double kRadPerDeg = 3.14159265358979323846 / 180;
+    return {
+        {v[0], v[1], v[2]},
+        beeloop::kHoverOrientation * beeloop::Quaternion::FromRollPitchYaw(
+                                         v[3] * kRadPerDeg, v[4] * kRadPerDeg, v[5] * kRadPerDeg)};
   }
-  return v;
+  throw beeloop::ConfigError(
+      fmt::format("--pose '{}': expected X,Z,PSI (3 numbers) or X,Y,Z,ROLL,PITCH,YAW (6), found {}",
+                  text, v.size()));
 }
 
 int RenderCommand(const std::string& config_path, const std::vector<std::string>& poses,
                   const std::string& out_dir, const std::vector<std::string>& overrides) {
-  std::vector<std::vector<double>> parsed;
+  std::vector<beeloop::Pose> parsed;
   for (const auto& text : poses) parsed.push_back(ParsePose(text));  // all checked before any work
   PluginLoader loader;
   beeloop::RunConfig config = beeloop::LoadRunConfig(config_path, overrides, loader);
@@ -350,9 +361,13 @@ int RenderCommand(const std::string& config_path, const std::vector<std::string>
     plant->Start(ctx);
     const beeloop::Pose start = plant->SensorPose();
     plant->Stop();
-    parsed.push_back({start.x_world_m, start.z_world_m, start.psi_rad});
-    texts.push_back(fmt::format("{},{},{} (the plant's start)", start.x_world_m, start.z_world_m,
-                                start.psi_rad));
+    parsed.push_back(start);
+    constexpr double kDegPerRad = 180 / 3.14159265358979323846;
+    const beeloop::Vec3 rpy =
+        (beeloop::kHoverOrientation.Conjugate() * start.orientation).RollPitchYaw();
+    texts.push_back(fmt::format("{},{},{},{},{},{} (the plant's start)", start.position_world_m.x,
+                                start.position_world_m.y, start.position_world_m.z,
+                                rpy.x * kDegPerRad, rpy.y * kDegPerRad, rpy.z * kDegPerRad));
   }
   env->Start(ctx);
   sensor->Start(ctx);
@@ -360,8 +375,7 @@ int RenderCommand(const std::string& config_path, const std::vector<std::string>
   int index = 0;
   for (std::size_t i = 0; i < parsed.size(); ++i) {
     const std::string& text = texts[i];
-    const auto& v = parsed[i];
-    beeloop::Pose pose{v[0], 0, v[1], v[2]};
+    const beeloop::Pose& pose = parsed[i];
     beeloop::Image rgb;
     env->Render(sensor->Camera(), pose, &rgb);
     beeloop::SensorFrame frame;
@@ -488,7 +502,8 @@ int main(int argc, char** argv) {
   render->add_option("config", config_path, "Configuration file (its environment and sensor)")
       ->required();
   render->add_option("--pose", poses,
-                     "X,Z,PSI in m, m, rad (repeatable; default: the plant's start pose)");
+                     "X,Z,PSI (m, m, rad) or X,Y,Z,ROLL,PITCH,YAW (m, deg about x_b, y_b, z_b from "
+                     "hover) (repeatable; default: the plant's start pose)");
   render->add_option("-o,--output", render_out, "Output folder");
   render->add_option("--set", overrides, "Override a setting: SECTION.KEY=VALUE (repeatable)");
 

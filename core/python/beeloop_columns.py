@@ -12,10 +12,10 @@ class Column:
     t_s = "t_s"  # virtual time of the tick
     X_m = "X_m"  # true position X (world, docs/frames.md)
     Z_m = "Z_m"  # true position Z (up)
-    psi_rad = "psi_rad"  # true attitude psi
+    psi_rad = "psi_rad"  # true attitude psi (the planar projection, PlanarPsi)
     Xdot_mps = "Xdot_mps"  # true world velocity X'
     Zdot_mps = "Zdot_mps"  # true world velocity Z'
-    psidot_radps = "psidot_radps"  # true yaw rate psi'
+    psidot_radps = "psidot_radps"  # true yaw rate psi' (the body rate about z_b)
     xdot_b_mps = "xdot_b_mps"  # true velocity along the body axis x_b
     ydot_b_mps = "ydot_b_mps"  # true velocity along the body axis y_b
     est_x_b_m = "est_x_b_m"  # the controller's estimate of the paper's state x (body axes)
@@ -33,9 +33,9 @@ class Column:
     flow_confidence = "flow_confidence"  # the flow plugin's confidence in [0, 1]
     flow_valid_px = "flow_valid_px"  # pixels the flow plugin used
     cmd_thrust_N = "cmd_thrust_N"  # thrust F computed at this tick
-    cmd_torque_Nm = "cmd_torque_Nm"  # torque tau computed at this tick
+    cmd_torque_Nm = "cmd_torque_Nm"  # torque tau about z_b computed at this tick
     applied_thrust_N = "applied_thrust_N"  # thrust in force over this tick's first plant step (differs with latency)
-    applied_torque_Nm = "applied_torque_Nm"  # torque in force over this tick's first plant step
+    applied_torque_Nm = "applied_torque_Nm"  # torque about z_b in force over this tick's first plant step
     wind_X_mps = "wind_X_mps"  # wind X at the tick
     wind_Z_mps = "wind_Z_mps"  # wind Z at the tick
 

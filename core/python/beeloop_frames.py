@@ -14,6 +14,7 @@ From the shell:
     beeloop_frames.py FRAMES --dump     one line per record (used by the tests)
 Exit 2 on a file that is not a frame log, with the byte offset that is wrong.
 """
+import math
 import os
 import struct
 import sys
@@ -21,15 +22,38 @@ from collections import Counter, namedtuple
 
 MAGIC = b"BLFRAMES"
 RECORD_MAGIC = b"FREC"
-VERSION = 1
+VERSION = 2
+PLANAR_VERSION = 1  # beeloop 0.x: psi, psi' and one torque; still read
 HEADER = struct.Struct("<8sIIIIdQQdd")  # 64 bytes
-RECORD = struct.Struct("<4sBBxxqdddddddiIdd")  # 96 bytes
+RECORD = struct.Struct("<4sBBxxqdddddddddddddiIdddd")  # 160 bytes
+PLANAR_RECORD = struct.Struct("<4sBBxxqdddddddiIdd")  # 96 bytes
 PHASES = ("loop", "calibration_h", "calibration_v", "calibration_yaw")
 MAX_SIDE = 4096
 
-Record = namedtuple("Record", "offset phase index fresh time_s exposure_time_s psi_rad "
-                              "psidot_radps flow_x_px_per_s flow_y_px_per_s flow_confidence "
-                              "flow_valid_px cmd_thrust_N cmd_torque_Nm")
+# orientation: (w, x, y, z), body to world; angular_velocity_radps and cmd_torque_body_Nm:
+# (x_b, y_b, z_b). psi_rad, psidot_radps and cmd_torque_Nm are the planar projection (psi
+# from Z to x_b about +Y, the rate and the torque about z_b; docs/frames.md).
+Record = namedtuple("Record", "offset phase index fresh time_s exposure_time_s orientation "
+                              "angular_velocity_radps flow_x_px_per_s flow_y_px_per_s "
+                              "flow_confidence flow_valid_px cmd_thrust_N cmd_torque_body_Nm "
+                              "psi_rad psidot_radps cmd_torque_Nm")
+
+
+def planar_psi(q):
+    """atan2 of x_b's X and Z components (beeloop::PlanarPsi)."""
+    w, x, y, z = q
+    return math.atan2(2 * (x * y + w * z), 2 * (x * z - w * y))
+
+
+def planar_orientation(psi):
+    """The hover attitude turned by psi about +Y (beeloop::PlanarOrientation)."""
+    c, s = math.cos(0.5 * psi), math.sin(0.5 * psi)
+    h = (0.5, -0.5, -0.5, -0.5)
+    a = (c, 0.0, s, 0.0)
+    return (a[0] * h[0] - a[1] * h[1] - a[2] * h[2] - a[3] * h[3],
+            a[0] * h[1] + a[1] * h[0] + a[2] * h[3] - a[3] * h[2],
+            a[0] * h[2] - a[1] * h[3] + a[2] * h[0] + a[3] * h[1],
+            a[0] * h[3] + a[1] * h[2] - a[2] * h[1] + a[3] * h[0])
 
 
 class BadFrameLog(Exception):
@@ -50,8 +74,11 @@ class FrameLog:
         # Focal lengths of the frames in px; None when the sensor did not say (0 in the file).
         self.focal_x_px = focal_x if focal_x > 0 else None
         self.focal_y_px = focal_y if focal_y > 0 else None
-        if version != VERSION:
-            self._bad(8, f"expected version {VERSION}, found {version}")
+        if version not in (VERSION, PLANAR_VERSION):
+            self._bad(8, f"expected version {VERSION} (or {PLANAR_VERSION}, a planar log of "
+                         f"beeloop 0.x), found {version}")
+        self.version = version
+        self._layout = RECORD if version == VERSION else PLANAR_RECORD
         if header_size != HEADER.size:
             self._bad(12, f"expected a header of {HEADER.size} bytes, found {header_size}")
         if self.width > MAX_SIDE or self.height > MAX_SIDE:
@@ -72,7 +99,7 @@ class FrameLog:
                                              f"found {offset}")
                 r = self._record(offset, walking=False)
                 self.records.append(r)
-                following = offset + RECORD.size + self._padded(self._pixels(r))
+                following = offset + self._layout.size + self._padded(self._pixels(r))
         else:
             offset = HEADER.size
             while True:
@@ -80,7 +107,7 @@ class FrameLog:
                 if r is None:
                     break
                 self.records.append(r)
-                offset += RECORD.size + self._padded(self._pixels(r))
+                offset += self._layout.size + self._padded(self._pixels(r))
 
     def _bad(self, offset, what):
         raise BadFrameLog(f"{self.path}: byte {offset}: {what}")
@@ -95,12 +122,22 @@ class FrameLog:
     def _record(self, offset, walking):
         b = self._bytes
         end = self._end
-        if offset < HEADER.size or offset > end or end - offset < RECORD.size:
+        layout = self._layout
+        if offset < HEADER.size or offset > end or end - offset < layout.size:
             if walking:
                 return None
             self._bad(offset, "expected a record here, found the end of the file")
-        (magic, phase, fresh, index, time_s, exposure, psi, psidot, fx, fy, conf, valid, pixels,
-         thrust, torque) = RECORD.unpack_from(b, offset)
+        if layout is RECORD:
+            (magic, phase, fresh, index, time_s, exposure, qw, qx, qy, qz, rx, ry, rz, exact_psi,
+             fx, fy, conf, valid, pixels, thrust, tx, ty, tz) = layout.unpack_from(b, offset)
+            orientation, rates, torque = (qw, qx, qy, qz), (rx, ry, rz), (tx, ty, tz)
+            # The planar psi the orientation was made from, when the loop recorded one.
+            psi = exact_psi if math.isfinite(exact_psi) else planar_psi(orientation)
+        else:
+            (magic, phase, fresh, index, time_s, exposure, psi, psidot, fx, fy, conf, valid,
+             pixels, thrust, tz) = layout.unpack_from(b, offset)
+            orientation = planar_orientation(psi) if math.isfinite(psi) else (math.nan,) * 4
+            rates, torque = (0.0, 0.0, psidot), (0.0, 0.0, tz)
         expected = self.width * self.height if fresh else 0
         if (magic != RECORD_MAGIC or phase >= len(PHASES) or fresh > 1 or pixels != expected
                 or (fresh and expected == 0)):
@@ -109,14 +146,14 @@ class FrameLog:
             self._bad(offset, f"expected a record of phase < {len(PHASES)}, fresh 0 or 1 and "
                               f"{expected} pixel bytes, found phase {phase}, fresh {fresh} and "
                               f"{pixels} bytes")
-        total = RECORD.size + self._padded(pixels)
+        total = layout.size + self._padded(pixels)
         if end - offset < total:
             if walking:
                 return None
             self._bad(offset, f"expected a record of {total} bytes, found {end - offset} to the end "
                               f"of the records")
-        return Record(offset, PHASES[phase], index, bool(fresh), time_s, exposure, psi, psidot,
-                      fx, fy, conf, valid, thrust, torque)
+        return Record(offset, PHASES[phase], index, bool(fresh), time_s, exposure, orientation,
+                      rates, fx, fy, conf, valid, thrust, torque, psi, rates[2], torque[2])
 
     def image(self, i):
         """Record i's pixels (height x width, uint8), or None for a lost frame."""
@@ -124,7 +161,7 @@ class FrameLog:
         if not r.fresh:
             return None
         import numpy as np
-        start = r.offset + RECORD.size
+        start = r.offset + self._layout.size
         return np.frombuffer(self._bytes, dtype=np.uint8, count=self.width * self.height,
                              offset=start).reshape(self.height, self.width)
 
@@ -132,7 +169,7 @@ class FrameLog:
         r = self.records[i]
         if not r.fresh:
             return 0
-        start = r.offset + RECORD.size
+        start = r.offset + self._layout.size
         return sum(self._bytes[start:start + self.width * self.height])
 
 
@@ -152,8 +189,9 @@ def main(argv):
     if len(argv) == 3:
         for i, r in enumerate(log.records):
             print(f"{r.phase} {r.index} {int(r.fresh)} {log.pixel_sum(i)} "
-                  f"{r.flow_x_px_per_s:.17g} {r.flow_y_px_per_s:.17g} {r.psi_rad:.17g} "
-                  f"{r.cmd_thrust_N:.17g}")
+                  f"{r.flow_x_px_per_s:.17g} {r.flow_y_px_per_s:.17g} "
+                  + " ".join(f"{c:.17g}" for c in r.orientation) + f" {r.cmd_thrust_N:.17g} "
+                  + " ".join(f"{c:.17g}" for c in r.cmd_torque_body_Nm))
         return 0
     phases = Counter(r.phase for r in log.records)
     print(f"{log.path}: {len(log.records)} records ({'complete' if log.complete else 'unfinished'}), "

@@ -92,11 +92,32 @@ void Component::Fail() {
 
 // ---- interface wrappers: argument checks live here, once ----
 
+namespace {
+
+/// A pose's position must be finite and its orientation a unit quaternion (to 1e-9).
+void CheckPose(const char* where, const Pose& pose) {
+  const Quaternion& q = pose.orientation;
+  const double norm = q.Norm();
+  if (!IsFinite(pose.position_world_m) || !std::isfinite(norm) || std::abs(norm - 1) > 1e-9) {
+    throw std::invalid_argument(fmt::format(
+        "{}: expected a finite position and a unit orientation quaternion, found position ({}, "
+        "{}, {}) m, orientation ({}, {}, {}, {}) of norm {}{}",
+        where, pose.position_world_m.x, pose.position_world_m.y, pose.position_world_m.z, q.w, q.x,
+        q.y, q.z, norm,
+        norm == 0 || (q.x == 0 && q.y == 0 && q.z == 0)
+            ? " (0.x's Pose{x, y, z, psi} now sets the quaternion's w to psi: write "
+              "Pose::Planar(x, y, z, psi))"
+            : ""));
+  }
+}
+
+}  // namespace
+
 Wind IEnvironment::WindAt(double time_s, const BodyState& body) {
   RequireRunning("WindAt");
   try {
     Wind wind = DoWindAt(time_s, body);
-    if (!std::isfinite(wind.x_world_mps) || !std::isfinite(wind.z_world_mps)) {
+    if (!IsFinite(wind.velocity_world_mps)) {
       throw Error(fmt::format("{}: wind at t = {} s is not finite", name(), time_s));
     }
     return wind;
@@ -108,6 +129,7 @@ Wind IEnvironment::WindAt(double time_s, const BodyState& body) {
 void IEnvironment::Render(const CameraSpec& camera, const Pose& pose, Image* rgb_out) {
   RequireRunning("Render");
   if (rgb_out == nullptr) throw std::invalid_argument("IEnvironment::Render: rgb_out is null");
+  CheckPose("IEnvironment::Render", pose);
   if (camera.width_px <= 0 || camera.height_px <= 0 || camera.supersample < 1 ||
       camera.supersample > kMaxSupersample ||
       !(camera.fov_deg >= kMinFovDeg && camera.fov_deg <= kMaxFovDeg)) {
@@ -138,6 +160,7 @@ void ISensor::Capture(double time_s, const Pose& pose, IEnvironment& environment
                       SensorFrame* frame) {
   RequireRunning("Capture");
   if (frame == nullptr) throw std::invalid_argument("ISensor::Capture: frame is null");
+  CheckPose("ISensor::Capture", pose);
   frame->exposure_time_s = std::numeric_limits<double>::quiet_NaN();
   frame->fresh = true;
   try {
@@ -149,7 +172,9 @@ void ISensor::Capture(double time_s, const Pose& pose, IEnvironment& environment
     Fail();
   }
   frame->time_s = time_s;
-  frame->psi_rad = pose.psi_rad;  // the attitude the frame was taken at (a gyro's reading)
+  // The attitude the frame was taken at (a gyro's reading); the scheduler adds the rates.
+  frame->attitude = {pose.orientation, Attitude::Unknown().angular_velocity_radps,
+                     pose.planar_psi_rad};
 }
 
 FlowEstimate IFlow::Step(const SensorFrame& frame) {
@@ -186,7 +211,7 @@ Command IController::Step(const ControlInput& input) {
   RequireRunning("Step");
   try {
     Command command = DoStep(input);
-    if (!std::isfinite(command.thrust_N) || !std::isfinite(command.torque_Nm)) {
+    if (!std::isfinite(command.thrust_N) || !IsFinite(command.torque_body_Nm)) {
       throw Error(fmt::format("{}: command at t = {} s is not finite", name(), input.time_s));
     }
     return command;

@@ -23,9 +23,11 @@ static_assert(std::endian::native == std::endian::little,
 
 constexpr char kMagic[8] = {'B', 'L', 'F', 'R', 'A', 'M', 'E', 'S'};
 constexpr char kRecordMagic[4] = {'F', 'R', 'E', 'C'};
-constexpr std::uint32_t kVersion = 1;
+/// Version 2 (beeloop 1.0) records the 3-D attitude and torque; version 1
+/// (0.x, planar: psi, psi', one torque) is still read.
+constexpr std::uint32_t kVersion = 2;
+constexpr std::uint32_t kPlanarVersion = 1;
 constexpr std::size_t kHeaderBytes = 64;
-constexpr std::size_t kRecordHeadBytes = 96;
 constexpr std::size_t kFlushBytes = 1 << 20;
 /// The largest image a record may hold (the chip's 128 x 256 is 32 KiB).
 constexpr std::uint32_t kMaxSide = 4096;
@@ -34,11 +36,21 @@ constexpr std::uint32_t kMaxSide = 4096;
 constexpr std::size_t kHeaderVersion = 8, kHeaderSize = 12, kHeaderWidth = 16, kHeaderHeight = 20,
                       kHeaderPeriod = 24, kHeaderCount = 32, kHeaderIndex = 40, kHeaderFocalX = 48,
                       kHeaderFocalY = 56;
-// Offsets of a record head's fields.
-constexpr std::size_t kRecPhase = 4, kRecFresh = 5, kRecIndex = 8, kRecTime = 16, kRecExposure = 24,
-                      kRecPsi = 32, kRecPsidot = 40, kRecFlowX = 48, kRecFlowY = 56,
-                      kRecConfidence = 64, kRecValid = 72, kRecPixels = 76, kRecThrust = 80,
-                      kRecTorque = 88;
+// Offsets of a record head's fields, the same in both versions.
+constexpr std::size_t kRecPhase = 4, kRecFresh = 5, kRecIndex = 8, kRecTime = 16, kRecExposure = 24;
+/// Where the rest of a record head's fields are, by version.
+struct RecordLayout {
+  std::size_t head_bytes;
+  std::size_t flow_x, flow_y, confidence, valid, pixels, thrust;
+  // Version 2: quaternion w, x, y, z, rates x, y, z, the planar psi, torques x, y, z (8 bytes
+  // apart).
+  std::size_t orientation, rates, planar_psi, torque;
+  // Version 1: psi, psi' and the torque about z_b.
+  std::size_t psi, psidot, torque_z;
+};
+constexpr RecordLayout kLayout{160, 96, 104, 112, 120, 124, 128, 32, 64, 88, 136, 0, 0, 0};
+constexpr RecordLayout kPlanarLayout{96, 48, 56, 64, 72, 76, 80, 0, 0, 0, 0, 32, 40, 88};
+constexpr std::size_t kRecordHeadBytes = kLayout.head_bytes;
 
 template <typename T>
 void Put(char* base, std::size_t offset, T value) {
@@ -168,15 +180,21 @@ void FrameLogWriter::Append(FramePhase phase, std::int64_t index, const SensorFr
   Put<std::int64_t>(head, kRecIndex, index);
   Put<double>(head, kRecTime, frame.time_s);
   Put<double>(head, kRecExposure, frame.exposure_time_s);
-  Put<double>(head, kRecPsi, attitude.psi_rad);
-  Put<double>(head, kRecPsidot, attitude.psidot_radps);
-  Put<double>(head, kRecFlowX, flow.flow_x_px_per_s);
-  Put<double>(head, kRecFlowY, flow.flow_y_px_per_s);
-  Put<double>(head, kRecConfidence, flow.confidence);
-  Put<std::int32_t>(head, kRecValid, flow.valid_pixels);
-  Put<std::uint32_t>(head, kRecPixels, static_cast<std::uint32_t>(pixels));
-  Put<double>(head, kRecThrust, command.thrust_N);
-  Put<double>(head, kRecTorque, command.torque_Nm);
+  const Quaternion& q = attitude.orientation;
+  const Vec3& rates = attitude.angular_velocity_radps;
+  const Vec3& torque = command.torque_body_Nm;
+  const double numbers[] = {q.w, q.x, q.y, q.z, rates.x, rates.y, rates.z};
+  for (std::size_t i = 0; i < 7; ++i) Put<double>(head, kLayout.orientation + 8 * i, numbers[i]);
+  Put<double>(head, kLayout.planar_psi, attitude.planar_psi_rad);
+  Put<double>(head, kLayout.flow_x, flow.flow_x_px_per_s);
+  Put<double>(head, kLayout.flow_y, flow.flow_y_px_per_s);
+  Put<double>(head, kLayout.confidence, flow.confidence);
+  Put<std::int32_t>(head, kLayout.valid, flow.valid_pixels);
+  Put<std::uint32_t>(head, kLayout.pixels, static_cast<std::uint32_t>(pixels));
+  Put<double>(head, kLayout.thrust, command.thrust_N);
+  Put<double>(head, kLayout.torque, torque.x);
+  Put<double>(head, kLayout.torque + 8, torque.y);
+  Put<double>(head, kLayout.torque + 16, torque.z);
   offsets_.push_back(written_);
   Write(head, sizeof head);
   if (pixels > 0) {
@@ -264,9 +282,13 @@ void FrameLogReader::Index() {
                              "header), found {}",
                              kHeaderBytes, size < kHeaderBytes ? "a shorter file" : "other bytes"));
   }
-  if (const auto v = Get<std::uint32_t>(b, kHeaderVersion); v != kVersion) {
-    throw bad(kHeaderVersion, fmt::format("expected version {}, found {}", kVersion, v));
+  version_ = Get<std::uint32_t>(b, kHeaderVersion);
+  if (version_ != kVersion && version_ != kPlanarVersion) {
+    throw bad(kHeaderVersion, fmt::format("expected version {} (or {}, a planar log of beeloop "
+                                          "0.x), found {}",
+                                          kVersion, kPlanarVersion, version_));
   }
+  const RecordLayout& layout = version_ == kVersion ? kLayout : kPlanarLayout;
   if (const auto h = Get<std::uint32_t>(b, kHeaderSize); h != kHeaderBytes) {
     throw bad(kHeaderSize, fmt::format("expected a header of {} bytes, found {}", kHeaderBytes, h));
   }
@@ -291,7 +313,7 @@ void FrameLogReader::Index() {
   const std::size_t end = index != 0 && index <= size ? static_cast<std::size_t>(index) : size;
   // One record's bounds; its size including pixels and padding.
   auto check_record = [&](std::uint64_t offset, bool walking) -> std::size_t {
-    if (offset < kHeaderBytes || offset > end || end - offset < kRecordHeadBytes) {
+    if (offset < kHeaderBytes || offset > end || end - offset < layout.head_bytes) {
       if (walking) return 0;
       throw bad(offset, "expected a record here, found the end of the file");
     }
@@ -300,7 +322,7 @@ void FrameLogReader::Index() {
       if (walking) return 0;
       throw bad(offset, "expected a record (\"FREC\"), found other bytes");
     }
-    const auto pixels = Get<std::uint32_t>(r, kRecPixels);
+    const auto pixels = Get<std::uint32_t>(r, layout.pixels);
     const auto fresh = Get<std::uint8_t>(r, kRecFresh);
     const auto phase = Get<std::uint8_t>(r, kRecPhase);
     const std::size_t expected = fresh ? static_cast<std::size_t>(width) * height : 0;
@@ -310,7 +332,7 @@ void FrameLogReader::Index() {
                                     "bytes, found phase {}, fresh {} and {} bytes",
                                     kFramePhaseCount, expected, phase, fresh, pixels));
     }
-    const std::size_t total = kRecordHeadBytes + Padded(pixels);
+    const std::size_t total = layout.head_bytes + Padded(pixels);
     if (end - offset < total) {
       if (walking) return 0;
       throw bad(offset, fmt::format("expected a record of {} bytes, found {} to the end of the "
@@ -363,22 +385,34 @@ FrameRecord FrameLogReader::Read(std::size_t i) const {
   out.frame.fresh = Get<std::uint8_t>(r, kRecFresh) != 0;
   out.frame.time_s = Get<double>(r, kRecTime);
   out.frame.exposure_time_s = Get<double>(r, kRecExposure);
-  out.attitude.psi_rad = Get<double>(r, kRecPsi);
-  out.attitude.psidot_radps = Get<double>(r, kRecPsidot);
+  const RecordLayout& layout = version_ == kVersion ? kLayout : kPlanarLayout;
+  if (version_ == kVersion) {
+    const auto at = [&](std::size_t k) { return Get<double>(r, layout.orientation + 8 * k); };
+    out.attitude.orientation = {at(0), at(1), at(2), at(3)};
+    out.attitude.angular_velocity_radps = {at(4), at(5), at(6)};
+    out.attitude.planar_psi_rad = Get<double>(r, layout.planar_psi);
+    out.command.torque_body_Nm = {Get<double>(r, layout.torque), Get<double>(r, layout.torque + 8),
+                                  Get<double>(r, layout.torque + 16)};
+  } else {
+    // A planar log: psi about z_b from the hover attitude (docs/frames.md).
+    const double psi = Get<double>(r, layout.psi);
+    out.attitude = std::isfinite(psi) ? Attitude::Planar(psi, Get<double>(r, layout.psidot))
+                                      : Attitude::Unknown();
+    out.command.torque_body_Nm = {0, 0, Get<double>(r, layout.torque_z)};
+  }
   // What the scheduler handed the flow plugin with this frame.
-  out.frame.psi_rad = out.attitude.psi_rad;
+  out.frame.attitude = out.attitude;
   out.frame.focal_x_px = focal_x_px_;
   out.frame.focal_y_px = focal_y_px_;
   out.flow.time_s = out.frame.time_s;
-  out.flow.flow_x_px_per_s = Get<double>(r, kRecFlowX);
-  out.flow.flow_y_px_per_s = Get<double>(r, kRecFlowY);
-  out.flow.confidence = Get<double>(r, kRecConfidence);
-  out.flow.valid_pixels = Get<std::int32_t>(r, kRecValid);
-  out.command.thrust_N = Get<double>(r, kRecThrust);
-  out.command.torque_Nm = Get<double>(r, kRecTorque);
+  out.flow.flow_x_px_per_s = Get<double>(r, layout.flow_x);
+  out.flow.flow_y_px_per_s = Get<double>(r, layout.flow_y);
+  out.flow.confidence = Get<double>(r, layout.confidence);
+  out.flow.valid_pixels = Get<std::int32_t>(r, layout.valid);
+  out.command.thrust_N = Get<double>(r, layout.thrust);
   if (out.frame.fresh) {
     out.frame.image = Image(width_, height_, 1);
-    std::memcpy(out.frame.image.data(), r + kRecordHeadBytes, out.frame.image.size_bytes());
+    std::memcpy(out.frame.image.data(), r + layout.head_bytes, out.frame.image.size_bytes());
   }
   return out;
 }

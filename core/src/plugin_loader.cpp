@@ -86,10 +86,21 @@ bool IsKnownSlot(const std::string& slot) {
   return std::find(slots.begin(), slots.end(), slot) != slots.end();
 }
 
-/// Major.minor must match: the interfaces may change between minor versions before 1.0.
+/// Major.minor must match: a plugin binary is rebuilt for each minor version
+/// (its source still builds against every 1.x; docs/writing-plugins.md,
+/// "Compatibility").
 bool CompatibleFramework(const std::string& version) {
   return version.rfind(fmt::format("{}.{}.", kVersionMajor, kVersionMinor), 0) == 0;
 }
+
+/// What a plugin built against beeloop 0.x has to change: the planar types became 3-D in 1.0.
+constexpr const char* kPortingFromPlanar =
+    "it was built against beeloop {} (0.x), whose interfaces were planar. 1.0 made them 3-D: "
+    "BodyState and Pose hold a position and an orientation quaternion (psi is "
+    "state.Planar().psi_rad or PlanarPsi), Command has torque_body_Nm (the paper's torque is "
+    ".z), Wind has velocity_world_mps, and Attitude and SensorFrame::attitude carry the "
+    "quaternion and the body rates. Port the source as docs/writing-plugins.md, \"Porting a "
+    "0.x plugin\", shows, and rebuild it against this beeloop";
 
 struct OpenedLibrary {
   void* handle = nullptr;
@@ -145,9 +156,16 @@ OpenedLibrary OpenAndCheck(const fs::path& canonical) {
     mismatch("class descriptor size", std::to_string(sizeof(abi::ClassDescriptor)),
              std::to_string(d->class_descriptor_size));
   }
-  if (!CompatibleFramework(SafeString(d->framework_version))) {
-    mismatch("framework version", fmt::format("{}.{}.x", kVersionMajor, kVersionMinor),
-             SafeString(d->framework_version));
+  if (const std::string built = SafeString(d->framework_version); !CompatibleFramework(built)) {
+    if (built.rfind("0.", 0) == 0 && kVersionMajor >= 1) {
+      close_on_error();
+      throw PluginError(PluginError::Kind::kAbiMismatch,
+                        fmt::format("{}: framework version mismatch: expected {}.{}.x, found {}: "
+                                    "{}",
+                                    canonical.string(), kVersionMajor, kVersionMinor, built,
+                                    fmt::format(fmt::runtime(kPortingFromPlanar), built)));
+    }
+    mismatch("framework version", fmt::format("{}.{}.x", kVersionMajor, kVersionMinor), built);
   }
   if (SafeString(d->stdlib_id) != abi::kStdlibId) {
     mismatch("C++ standard library", abi::kStdlibId, SafeString(d->stdlib_id));

@@ -219,10 +219,13 @@ ReplayResult Replay(const ReplayOptions& options, PluginLoader& loader) {
       input.attitude = r.attitude;
       const Command command = controller->Step(input);
       KeepLargest(&result.max_thrust_difference_N, std::abs(command.thrust_N - r.command.thrust_N));
-      KeepLargest(&result.max_torque_difference_Nm,
-                  std::abs(command.torque_Nm - r.command.torque_Nm));
-      row.insert(row.end(),
-                 {r.command.thrust_N, r.command.torque_Nm, command.thrust_N, command.torque_Nm});
+      // The largest difference over the three torque axes.
+      const Vec3 torque_difference = command.torque_body_Nm - r.command.torque_body_Nm;
+      for (double d : {torque_difference.x, torque_difference.y, torque_difference.z}) {
+        KeepLargest(&result.max_torque_difference_Nm, std::abs(d));
+      }
+      row.insert(row.end(), {r.command.thrust_N, r.command.torque_body_Nm.z, command.thrust_N,
+                             command.torque_body_Nm.z});
     }
     series.Append(row.data());
   }

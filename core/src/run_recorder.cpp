@@ -44,17 +44,23 @@ void RunRecorder::Record(std::int64_t tick, const TickRecord& r) {
   // Metrics use every tick, whatever record_every thins the file to.
   const bool x = options_.metrics_axis == 'x';
   t_s_.push_back(r.time_s);
-  v_.push_back(x ? r.state.xdot_world_mps : r.state.zdot_world_mps);
+  v_.push_back(x ? r.state.velocity_world_mps.x : r.state.velocity_world_mps.z);
   v_est_.push_back(x ? r.EstimatedXdotWorld() : r.EstimatedZdotWorld());
   // std::clamp returns the bound itself, so a clamped command equals it exactly.
   const CommandLimits& lim = options_.limits;
   if (r.command.thrust_N >= lim.thrust_max_N || r.command.thrust_N <= lim.thrust_min_N) {
     ++thrust_limited_;
   }
-  if (std::abs(r.command.torque_Nm) >= lim.torque_max_Nm) ++torque_limited_;
-  psidot_.push_back(r.state.psidot_radps);
-  max_abs_psi_ = std::max(max_abs_psi_, std::abs(r.state.psi_rad));
-  max_abs_psidot_ = std::max(max_abs_psidot_, std::abs(r.state.psidot_radps));
+  // A tick counts once when any axis is at its limit.
+  const Vec3& tau = r.command.torque_body_Nm;
+  if (std::abs(tau.x) >= lim.torque_max_Nm.x || std::abs(tau.y) >= lim.torque_max_Nm.y ||
+      std::abs(tau.z) >= lim.torque_max_Nm.z) {
+    ++torque_limited_;
+  }
+  const double psidot = r.state.angular_velocity_body_radps.z;
+  psidot_.push_back(psidot);
+  max_abs_psi_ = std::max(max_abs_psi_, std::abs(r.state.Planar().psi_rad));
+  max_abs_psidot_ = std::max(max_abs_psidot_, std::abs(psidot));
   if (tick % options_.record_every != 0) return;
 
   row_.clear();

@@ -48,7 +48,7 @@ constexpr const char* kSimdPath =
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 /// What frames.bfl records as the command of a calibration pan's frame.
-constexpr Command kNoCommand{kNaN, kNaN};
+constexpr Command kNoCommand{kNaN, {kNaN, kNaN, kNaN}};
 
 /// Sleeps to an absolute CLOCK_MONOTONIC time; a signal that asks the run to
 /// end cuts the sleep short.
@@ -282,8 +282,9 @@ FlowGain Simulation::CalibrateFlowGain() {
   double response_u = 0;
   double response_v = 0;
   int responses = 0;
-  // Mean flow (u, v) per unit rate of a pan: translation (dir_x, dir_z) m/s or yaw rad/s.
-  auto pan = [&](double dir_x, double dir_z, double yaw, FramePhase phase) {
+  // Mean flow (u, v) per unit rate of a pan: translation `velocity` (world, m/s) or a turn
+  // about the sensor's optical axis (rad/s).
+  auto pan = [&](const Vec3& velocity, double yaw, FramePhase phase) {
     const char* name = ToString(phase);
     RunContext ctx = context_;
     ctx.seed = DeriveSeed(config_.run.GetInt("seed"), name);
@@ -296,12 +297,25 @@ FlowGain Simulation::CalibrateFlowGain() {
       if (real_time_) SleepUntil(pan_wall_start + k * T);
       if (InterruptSignal() != 0) throw Interrupted{};
       Pose pose = start;
-      pose.x_world_m += dir_x * k * T;
-      pose.z_world_m += dir_z * k * T;
-      pose.psi_rad += yaw * k * T;
+      pose.position_world_m.x += velocity.x * k * T;
+      pose.position_world_m.y += velocity.y * k * T;
+      pose.position_world_m.z += velocity.z * k * T;
+      if (yaw != 0) {
+        // A planar start turns in psi, as the paper's planar pose does; any other about the
+        // sensor's own optical axis.
+        const double start_psi = start.planar_psi_rad;
+        if (std::isfinite(start_psi) && PlanarOrientation(start_psi) == start.orientation) {
+          pose = Pose::Planar(pose.position_world_m.x, pose.position_world_m.y,
+                              pose.position_world_m.z, start_psi + yaw * k * T);
+        } else {
+          pose.orientation = start.orientation * Quaternion::FromAxisAngle({0, 0, 1}, yaw * k * T);
+          pose.planar_psi_rad = kNaN;
+        }
+      }
       site_.slot = ISensor::kSlot;
       sensor_->Capture(k * T, pose, *environment_, &frame);
-      const Attitude attitude{pose.psi_rad, yaw};
+      const Attitude attitude{pose.orientation, {0, 0, yaw}, pose.planar_psi_rad};
+      frame.attitude.angular_velocity_radps = attitude.angular_velocity_radps;
       if (!frame.fresh) {  // lost on the link: the pan averages the frames it has
         if (frames_) frames_->Append(phase, k, frame, attitude, FlowEstimate{}, kNoCommand);
         continue;
@@ -322,14 +336,15 @@ FlowGain Simulation::CalibrateFlowGain() {
     }
     return average.Mean();
   };
-  const double c = std::cos(start.psi_rad), s = std::sin(start.psi_rad);
+  // Lateral: along the sensor's image-right axis (y_b at the default mount); vertical: along
+  // its image-up axis (x_b, the lift axis).
   FlowGain gain;
   gain.lateral_px_per_s_per_mps =
-      pan(c * speed, -s * speed, 0, FramePhase::kCalibrationLateral).first / speed;
+      pan(speed * start.orientation.AxisY(), 0, FramePhase::kCalibrationLateral).first / speed;
   gain.vertical_px_per_s_per_mps =
-      pan(s * speed, c * speed, 0, FramePhase::kCalibrationVertical).second / speed;
+      pan(speed * start.orientation.AxisX(), 0, FramePhase::kCalibrationVertical).second / speed;
   const double yaw_rate = config_.run.GetDouble("calibration_yaw_rate_radps");
-  const auto [ru, rv] = pan(0, 0, yaw_rate, FramePhase::kCalibrationYaw);
+  const auto [ru, rv] = pan({}, yaw_rate, FramePhase::kCalibrationYaw);
   gain.rotation_u_px_per_s_per_radps = ru / yaw_rate;
   gain.rotation_v_px_per_s_per_radps = rv / yaw_rate;
   turn_response_u_ = responses > 0 ? response_u / responses : std::nan("");
@@ -401,7 +416,12 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   site_.slot = IPlant::kSlot;
   const BodyState state = plant_->State();
   site_.slot = ISensor::kSlot;
-  sensor_->Capture(t, plant_->SensorPose(), *environment_, &loop.frame);
+  const Pose sensor_pose = plant_->SensorPose();
+  sensor_->Capture(t, sensor_pose, *environment_, &loop.frame);
+  // The body rates in the sensor's axes (the same axes at the default mount).
+  loop.frame.attitude.angular_velocity_radps =
+      (sensor_pose.orientation.Conjugate() * state.orientation)
+          .Rotate(state.angular_velocity_body_radps);
   stamps[1] = detail::MonotonicNow();
   FlowEstimate flow = loop.last_flow;
   if (loop.frame.fresh) {
@@ -419,7 +439,7 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   input.time_s = t;
   input.period_s = T;
   input.flow = flow;
-  input.attitude = Attitude{state.psi_rad, state.psidot_radps};
+  input.attitude = Attitude::Of(state);
   site_.slot = IController::kSlot;
   const Command command = controller_->Step(input);
   const StateEstimate estimate = controller_->Estimate();

@@ -4,7 +4,8 @@ set(BEELOOP_FIXTURE_DIR "${PROJECT_BINARY_DIR}/tests/fixture_plugins")
 set(BEELOOP_BAD_FIXTURE_DIR "${PROJECT_BINARY_DIR}/tests/bad_plugins")
 beeloop_add_plugin(NAME beeloop_fixtures SOURCES fixtures/fixture_plugins.cpp
                    OUTPUT_DIRECTORY ${BEELOOP_FIXTURE_DIR} NO_INSTALL)
-foreach(bad IN ITEMS ABI_VERSION DESCRIPTOR_SIZE MISSING_HOOK THROWING_CONSTRUCTOR WRONG_SLOT)
+foreach(bad IN ITEMS ABI_VERSION DESCRIPTOR_SIZE MISSING_HOOK THROWING_CONSTRUCTOR WRONG_SLOT
+                    PLANAR_FRAMEWORK)
   string(TOLOWER ${bad} lower)
   beeloop_add_plugin(NAME bad_${lower} SOURCES fixtures/bad_plugins.cpp
                      OUTPUT_DIRECTORY ${BEELOOP_BAD_FIXTURE_DIR} NO_INSTALL)
@@ -21,8 +22,8 @@ endforeach()
 
 beeloop_add_test(NAME core_test
   SOURCES plugin_loader_test.cpp config_test.cpp config_roundtrip_test.cpp simulation_test.cpp
-          atomic_file_test.cpp frame_log_test.cpp
-  DEPS beeloop::core fmt::fmt yaml-cpp)
+          atomic_file_test.cpp frame_log_test.cpp geometry_test.cpp
+  DEPS beeloop::core fmt::fmt yaml-cpp Eigen3::Eigen)
 target_compile_definitions(core_test PRIVATE
   BEELOOP_FIXTURE_DIR="${BEELOOP_FIXTURE_DIR}"
   BEELOOP_BAD_FIXTURE_DIR="${BEELOOP_BAD_FIXTURE_DIR}"
@@ -30,7 +31,7 @@ target_compile_definitions(core_test PRIVATE
   BEELOOP_CLI="$<TARGET_FILE:beeloop>")
 add_dependencies(core_test beeloop_fixtures bad_abi_version bad_descriptor_size bad_missing_hook
                  bad_throwing_constructor bad_wrong_slot bad_crashing_constructor
-                 bad_wild_descriptor beeloop)
+                 bad_wild_descriptor bad_planar_framework beeloop)
 
 # The JSON writer is internal to beeloop_core (core/src), so its test reaches for the header there.
 beeloop_add_test(NAME json_writer_test SOURCES json_writer_test.cpp

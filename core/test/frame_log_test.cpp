@@ -39,11 +39,14 @@ FrameRecord MakeRecord(int i, int width, int height) {
     for (int x = 0; x < width; ++x)
       r.frame.image.at(x, y) = static_cast<std::uint8_t>(x * 7 + y * 3 + i);
   }
-  r.attitude = {0.001 * i, -0.5 * i};
+  r.attitude =
+      i % 3 ? beeloop::Attitude{beeloop::Quaternion::FromAxisAngle({0.6, 0.0, 0.8}, 0.001 * i),
+                                {0.1 * i, 0.2, -0.5 * i}}
+            : beeloop::Attitude::Planar(0.001 * i, -0.5 * i);
   r.frame.focal_x_px = 31.5;  // a 2 x 4 binning's shape
   r.frame.focal_y_px = 63.0;
   r.flow = FlowEstimate{r.frame.time_s, 1.5 * i, -2.25 * i, 0.5, 100 + i};
-  if (r.phase == FramePhase::kLoop) r.command = {1e-3 * i, -1e-7 * i};
+  if (r.phase == FramePhase::kLoop) r.command = {1e-3 * i, {2e-8 * i, 3e-9, -1e-7 * i}};
   return r;
 }
 
@@ -57,12 +60,17 @@ void ExpectSame(const FrameRecord& a, const FrameRecord& b) {
   } else {
     EXPECT_EQ(a.frame.exposure_time_s, b.frame.exposure_time_s);
   }
-  EXPECT_EQ(a.attitude.psi_rad, b.attitude.psi_rad);
+  EXPECT_EQ(a.attitude.orientation, b.attitude.orientation);
+  EXPECT_EQ(a.attitude.angular_velocity_radps, b.attitude.angular_velocity_radps);
+  EXPECT_EQ(std::isnan(a.attitude.planar_psi_rad), std::isnan(b.attitude.planar_psi_rad));
+  if (!std::isnan(a.attitude.planar_psi_rad)) {
+    EXPECT_EQ(a.attitude.planar_psi_rad, b.attitude.planar_psi_rad);
+  }
   // What the flow plugin was handed: the frame's attitude and optics.
-  EXPECT_EQ(b.frame.psi_rad, a.attitude.psi_rad);
+  EXPECT_EQ(b.frame.attitude.orientation, a.attitude.orientation);
+  EXPECT_EQ(b.frame.attitude.angular_velocity_radps, a.attitude.angular_velocity_radps);
   EXPECT_EQ(b.frame.focal_x_px, a.frame.focal_x_px);
   EXPECT_EQ(b.frame.focal_y_px, a.frame.focal_y_px);
-  EXPECT_EQ(a.attitude.psidot_radps, b.attitude.psidot_radps);
   EXPECT_EQ(a.flow.flow_x_px_per_s, b.flow.flow_x_px_per_s);
   EXPECT_EQ(a.flow.flow_y_px_per_s, b.flow.flow_y_px_per_s);
   EXPECT_EQ(a.flow.confidence, b.flow.confidence);
@@ -71,7 +79,7 @@ void ExpectSame(const FrameRecord& a, const FrameRecord& b) {
     EXPECT_TRUE(std::isnan(b.command.thrust_N));
   } else {
     EXPECT_EQ(a.command.thrust_N, b.command.thrust_N);
-    EXPECT_EQ(a.command.torque_Nm, b.command.torque_Nm);
+    EXPECT_EQ(a.command.torque_body_Nm, b.command.torque_body_Nm);
   }
   if (a.frame.fresh) {
     ASSERT_EQ(b.frame.image.width(), a.frame.image.width());
@@ -162,17 +170,67 @@ TEST_F(FrameLogTest, DamageIsBadInputNamingTheByte) {
   };
   EXPECT_THAT(damaged([&] { Poke(copy, 0, "PNG!"); }),
               AllOf(HasSubstr("copy.bfl: byte 0"), HasSubstr("BLFRAMES")));
-  EXPECT_THAT(damaged([&] { Poke(copy, 8, std::string("\x07\0\0\0", 4)); }),
-              AllOf(HasSubstr("byte 8"), HasSubstr("expected version 1, found 7")));
+  EXPECT_THAT(
+      damaged([&] { Poke(copy, 8, std::string("\x07\0\0\0", 4)); }),
+      AllOf(HasSubstr("byte 8"), HasSubstr("expected version 2 (or 1"), HasSubstr("found 7")));
   EXPECT_THAT(damaged([&] { Poke(copy, 16, std::string("\xff\xff\0\0", 4)); }),
               HasSubstr("expected an image of at most 4096x4096"));
   // A record's pixel count that disagrees with the header.
-  EXPECT_THAT(damaged([&] { Poke(copy, 64 + 76, std::string("\x05\0\0\0", 4)); }),
+  EXPECT_THAT(damaged([&] { Poke(copy, 64 + 124, std::string("\x05\0\0\0", 4)); }),
               AllOf(HasSubstr("byte 64"), HasSubstr("64 pixel bytes")));
   // Cut short: the index no longer ends the file where the header says.
   EXPECT_THAT(damaged([&] { Truncate(copy, fs::file_size(copy) - 3); }),
               HasSubstr("expected an index of 6 records"));
   EXPECT_THAT(damaged([&] { Truncate(copy, 10); }), HasSubstr("a shorter file"));
+}
+
+/// Appends `value`'s bytes (little-endian, as the format is).
+template <typename T>
+void PutBytes(std::string* out, T value) {
+  out->append(reinterpret_cast<const char*>(&value), sizeof value);
+}
+
+TEST_F(FrameLogTest, AVersionOneLogOfBeeloop0xIsReadAsPlanar) {
+  // Written byte by byte from the 0.x layout (docs/recording.md): a 64-byte header, one loop
+  // record with a 96-byte head (psi, psi', one torque) and 2 x 2 pixels padded to 8, the index.
+  std::string bytes = "BLFRAMES";
+  PutBytes<std::uint32_t>(&bytes, 1);
+  PutBytes<std::uint32_t>(&bytes, 64);
+  PutBytes<std::uint32_t>(&bytes, 2);  // width
+  PutBytes<std::uint32_t>(&bytes, 2);  // height
+  PutBytes<double>(&bytes, 0.01);
+  PutBytes<std::uint64_t>(&bytes, 1);            // count
+  PutBytes<std::uint64_t>(&bytes, 64 + 96 + 8);  // index offset
+  PutBytes<double>(&bytes, 0.0);
+  PutBytes<double>(&bytes, 0.0);
+  bytes += "FREC";
+  bytes += std::string("\0\1\0\0", 4);  // phase loop, fresh
+  PutBytes<std::int64_t>(&bytes, 7);
+  for (double v : {0.07, std::nan(""), 0.25, -1.5, 3.0, -4.0, 0.75}) PutBytes<double>(&bytes, v);
+  PutBytes<std::int32_t>(&bytes, 4);
+  PutBytes<std::uint32_t>(&bytes, 4);
+  PutBytes<double>(&bytes, 1e-3);
+  PutBytes<double>(&bytes, -2e-8);
+  bytes += std::string("\x0a\x0b\x0c\x0d\0\0\0\0", 8);
+  PutBytes<std::uint64_t>(&bytes, 64);
+  ASSERT_EQ(bytes.size(), 64U + 96 + 8 + 8);
+  {
+    std::ofstream out(path_, std::ios::binary);
+    out << bytes;
+  }
+  const FrameLogReader log(path_);
+  ASSERT_EQ(log.size(), 1U);
+  const FrameRecord r = log.Read(0);
+  EXPECT_EQ(r.index, 7);
+  EXPECT_EQ(r.attitude.PlanarPsi(), 0.25);
+  EXPECT_EQ(r.attitude.orientation, beeloop::PlanarOrientation(0.25));
+  EXPECT_EQ(r.attitude.angular_velocity_radps, (beeloop::Vec3{0, 0, -1.5}));
+  EXPECT_EQ(r.frame.attitude.orientation, r.attitude.orientation);
+  EXPECT_EQ(r.flow.flow_x_px_per_s, 3.0);
+  EXPECT_EQ(r.flow.confidence, 0.75);
+  EXPECT_EQ(r.command.thrust_N, 1e-3);
+  EXPECT_EQ(r.command.torque_body_Nm, (beeloop::Vec3{0, 0, -2e-8}));
+  EXPECT_EQ(r.frame.image.at(1, 1), 0x0d);
 }
 
 TEST_F(FrameLogTest, FramesOfAnotherSizeOrColourAreRefused) {

@@ -45,6 +45,15 @@ TEST(PluginLoaderTest, RejectsWrongAbiVersionSayingExpectedAndFound) {
               AllOf(HasSubstr("ABI version"), HasSubstr("expected 1"), HasSubstr("found 999")));
 }
 
+TEST(PluginLoaderTest, APluginBuiltAgainst0xIsToldWhatChangedAndHowToPort) {
+  std::string message;
+  EXPECT_EQ(LoadKind(Bad("bad_planar_framework"), &message), PluginError::Kind::kAbiMismatch);
+  EXPECT_THAT(message,
+              AllOf(HasSubstr("bad_planar_framework.so"), HasSubstr("found 0.4.0"),
+                    HasSubstr("planar"), HasSubstr("torque_body_Nm"),
+                    HasSubstr("state.Planar().psi_rad"), HasSubstr("docs/writing-plugins.md")));
+}
+
 TEST(PluginLoaderTest, RejectsWrongDescriptorSize) {
   std::string message;
   EXPECT_EQ(LoadKind(Bad("bad_descriptor_size"), &message), PluginError::Kind::kAbiMismatch);

@@ -321,7 +321,11 @@ int ValidateSensor(const std::string& config_path, const std::vector<std::string
   double sum = 0, sum_sq = 0, sum_abs = 0;
   std::int64_t count = 0;
   for (int i = 0; i < images; ++i) {
-    const beeloop::Pose pose{x_m(random), 0, z_m(random), psi_rad(random)};
+    // Drawn in this order (x, z, psi): the views are the same for the same seed as before.
+    const double x = x_m(random);
+    const double z = z_m(random);
+    const double psi = psi_rad(random);
+    const beeloop::Pose pose = beeloop::Pose::Planar(x, 0, z, psi);
     environment->Render(camera, pose, &rgb);
     display.Show(rgb);
     if (settle_s > 0) std::this_thread::sleep_for(std::chrono::duration<double>(settle_s));
@@ -356,8 +360,8 @@ int ValidateSensor(const std::string& config_path, const std::vector<std::string
     dxs.push_back(a.dx_px);
     dys.push_back(a.dy_px);
     scales.push_back(a.scale);
-    images_csv += fmt::format("{},{},{},{},{},{},{},{},{},{}\n", i, pose.x_world_m, pose.z_world_m,
-                              pose.psi_rad, d.mean, d.sd, d.mean_abs, a.dx_px, a.dy_px, a.scale);
+    images_csv += fmt::format("{},{},{},{},{},{},{},{},{},{}\n", i, x, z, psi, d.mean, d.sd,
+                              d.mean_abs, a.dx_px, a.dy_px, a.scale);
     std::cerr << fmt::format("\r  image {}/{}", i + 1, images) << std::flush;
   }
   std::cerr << "\n";

@@ -37,7 +37,7 @@ class FlowPlugin : public beeloop::IFlow {
       const double ratio = frame.focal_x_px / frame.focal_y_px;
       algorithm_->SetFocalRatio(std::isfinite(ratio) && ratio > 0 ? ratio : 1.0);
       // The turn since the previous frame from the attitude source: a linearisation point.
-      const double turn = frame.psi_rad - previous_psi_rad_;
+      const double turn = beeloop::TurnAboutOpticalAxis(previous_attitude_, frame.attitude);
       algorithm_->SetTurnPrior(turn_prior_ && std::isfinite(turn) ? turn : 0.0);
       beeloop::flow::FlowResult r;
       if (keep_dense_) {
@@ -65,7 +65,7 @@ class FlowPlugin : public beeloop::IFlow {
     }
     previous_ = frame.image;  // same size each frame: a copy into existing storage
     previous_exposure_s_ = frame.exposure_time_s;
-    previous_psi_rad_ = frame.psi_rad;
+    previous_attitude_ = frame.attitude;
     have_previous_ = true;
     return out;
   }
@@ -116,7 +116,8 @@ class FlowPlugin : public beeloop::IFlow {
  private:
   beeloop::Image previous_;
   double previous_exposure_s_ = kNaN;  ///< NaN compares false: nominal period
-  double previous_psi_rad_ = kNaN;     ///< NaN: no turn prior
+  /// Unknown (NaN): no turn prior.
+  beeloop::Attitude previous_attitude_ = beeloop::Attitude::Unknown();
   bool have_previous_ = false;
   bool turn_prior_ = true;
   bool keep_dense_ = false;

@@ -186,20 +186,23 @@ class HoverControllerPlugin final : public beeloop::IController {
       estimate_ = estimator_->UpdateDerotated(f.flow_x_px_per_s, f.flow_y_px_per_s,
                                               f.rotation_x_px_per_s_per_radps,
                                               f.rotation_y_px_per_s_per_radps, in.period_s,
-                                              in.attitude.psi_rad, in.attitude.psidot_radps);
+                                              in.attitude.PlanarPsi(), in.attitude.PlanarPsidot());
     } else {
       // A flow with confidence has a response unless its plugin computes none:
       // those ticks fall back to the calibrated gain, and metadata counts them.
       if (derotation_ == Derotation::kPerPixel && f.confidence > 0) ++calibrated_fallback_ticks_;
       estimate_ = estimator_->Update(f.flow_x_px_per_s, f.flow_y_px_per_s, in.period_s,
-                                     in.attitude.psi_rad, in.attitude.psidot_radps);
+                                     in.attitude.PlanarPsi(), in.attitude.PlanarPsidot());
     }
     const auto u = controller_->Compute(estimate_);
-    return {u.thrust_N, u.torque_Nm};
+    // The paper's law (Fig. 8): thrust and the torque about z_b; none about x_b or y_b.
+    return beeloop::Command::Planar(u.thrust_N, u.torque_Nm);
   }
   beeloop::CommandLimits DoLimits() const override {
-    return {controller_->limits().thrust_min_N, controller_->thrust_max_N(),
-            controller_->limits().torque_max_Nm};
+    constexpr double kInf = std::numeric_limits<double>::infinity();
+    return {controller_->limits().thrust_min_N,
+            controller_->thrust_max_N(),
+            {kInf, kInf, controller_->limits().torque_max_Nm}};
   }
   beeloop::StateEstimate DoEstimate() const override {
     using namespace beeloop::control;

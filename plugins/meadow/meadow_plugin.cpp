@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "beeloop/core/eigen.hpp"
 #include "beeloop/core/plugin.hpp"
 #include "beeloop/core/plugin_loader.hpp"
 #include "beeloop/environment/renderer.hpp"
@@ -99,7 +100,7 @@ class MeadowPlugin final : public beeloop::IEnvironment {
   }
   beeloop::Wind DoWindAt(double t_s, const beeloop::BodyState&) override {
     const Eigen::Vector2d w = wind_.WindVelocityWorld(t_s);
-    return {w.x(), w.y()};
+    return {{w.x(), 0, w.y()}};
   }
   void DoRender(const beeloop::CameraSpec& camera, const beeloop::Pose& pose,
                 beeloop::Image* out) override {
@@ -112,10 +113,17 @@ class MeadowPlugin final : public beeloop::IEnvironment {
     spec.fov_deg = camera.fov_deg;
     spec.supersample = camera.supersample;
     spec.integration = integration_;
-    renderer_->RenderInto(
-        spec,
-        env::CameraPose::Planar({pose.x_world_m, pose.y_world_m, pose.z_world_m}, pose.psi_rad),
-        *out);
+    // A planar pose renders through the paper's planar axes (cos and sin of psi, the 0.x
+    // arithmetic); any other through its quaternion's rotation matrix.
+    const double psi = pose.planar_psi_rad;
+    env::CameraPose camera_pose;
+    if (std::isfinite(psi) && beeloop::PlanarOrientation(psi) == pose.orientation) {
+      camera_pose = env::CameraPose::Planar(beeloop::ToEigen(pose.position_world_m), psi);
+    } else {
+      camera_pose.position_world_m = beeloop::ToEigen(pose.position_world_m);
+      camera_pose.rotation_world_body = beeloop::RotationMatrix(pose.orientation);
+    }
+    renderer_->RenderInto(spec, camera_pose, *out);
   }
   std::vector<beeloop::MetadataEntry> DoMetadata() const override {
     return {

@@ -89,15 +89,19 @@ class PlanarBodyPlugin final : public beeloop::IPlant {
   void DoStep(double time_s, double dt_s, const beeloop::Command& u,
               const beeloop::WindField& wind) override {
     beeloop::physics::Input input;
+    // The paper's body takes the thrust and the torque about z_b (eqs. 1 and 3); the torques
+    // about x_b and y_b have nothing to act on in the plane and are ignored.
     input.thrust_N = u.thrust_N;
-    input.torque_Nm = u.torque_Nm;
+    input.torque_Nm = u.torque_body_Nm.z;
     // The wind at each integrator stage, where that stage has the body.
-    state_ =
-        model_->StepInWind(state_, input, time_s, dt_s, integrator_,
-                           [&](double t, const beeloop::physics::PlanarState& stage) {
-                             const beeloop::Wind w = wind.At(t, ToBodyState(stage));
-                             return beeloop::physics::WorldVector(w.x_world_mps, w.z_world_mps);
-                           });
+    state_ = model_->StepInWind(state_, input, time_s, dt_s, integrator_,
+                                [&](double t, const beeloop::physics::PlanarState& stage) {
+                                  // The wind's Y component blows along z_b, which eqs. (1)-(2)
+                                  // have no term for: the planar body takes X and Z.
+                                  const beeloop::Wind w = wind.At(t, ToBodyState(stage));
+                                  return beeloop::physics::WorldVector(w.velocity_world_mps.x,
+                                                                       w.velocity_world_mps.z);
+                                });
     const auto status = beeloop::physics::CheckFlight(volume_, state_);
     using beeloop::physics::FlightStatus;
     if (status == FlightStatus::kInside) return;
@@ -116,7 +120,7 @@ class PlanarBodyPlugin final : public beeloop::IPlant {
     }
   }
   beeloop::BodyState ToBodyState(const beeloop::physics::PlanarState& p) const {
-    beeloop::BodyState s;
+    beeloop::PlanarBodyState s;
     s.x_world_m = p.x_world_m;
     s.z_world_m = p.z_world_m;
     s.psi_rad = p.psi_rad;
@@ -124,12 +128,12 @@ class PlanarBodyPlugin final : public beeloop::IPlant {
     s.zdot_world_mps = p.zdot_world_mps;
     s.psidot_radps = p.psidot_radps;
     s.y_world_m = plane_y_m_;
-    return s;
+    return beeloop::BodyState::FromPlanar(s);
   }
   beeloop::BodyState DoState() const override { return ToBodyState(state_); }
   beeloop::Pose DoSensorPose() const override {
-    // The sensor sits at the body centre (paper Fig. 3).
-    return {state_.x_world_m, plane_y_m_, state_.z_world_m, state_.psi_rad};
+    // The sensor sits at the body centre looking along z_b (paper Fig. 3).
+    return beeloop::Pose::Planar(state_.x_world_m, plane_y_m_, state_.z_world_m, state_.psi_rad);
   }
   /// The airframe's share of a design's cost (docs/cost-models.md). Not
   /// `mass_mg`: that is the mass the dynamics fly, whatever it is made of.

@@ -19,8 +19,8 @@ TEST(ControllerInputsTest, FlowIsGTimesVelocityPlusHTimesYawRate) {
   EXPECT_DOUBLE_EQ(in.flow.flow_x_px_per_s, -30 * 0.5 + 2 * 2);
   EXPECT_DOUBLE_EQ(in.flow.flow_y_px_per_s, 40 * -0.25 - 3 * 2);
   EXPECT_EQ(in.flow.confidence, 1);
-  EXPECT_EQ(in.attitude.psi_rad, 0.1);
-  EXPECT_EQ(in.attitude.psidot_radps, 2);
+  EXPECT_NEAR(in.attitude.PlanarPsi(), 0.1, 1e-15);
+  EXPECT_EQ(in.attitude.PlanarPsidot(), 2);
 }
 
 TEST(ControllerInputsTest, SequencesOfRestMotionAndBlindness) {

@@ -31,7 +31,7 @@ TEST(FakeEnvironmentTest, PixelCentresSeeTheWallThroughAnExactPinhole) {
   FakeEnvironment world;
   const CameraSpec camera = Camera(8);
   Image rgb;
-  world.Render(camera, {0.2, 0, 0.5, 0}, &rgb);
+  world.Render(camera, Pose::Planar(0.2, 0, 0.5, 0), &rgb);
   ASSERT_EQ(rgb.channels(), 3);
   const double f = FakeEnvironment::FocalPx(camera);
   EXPECT_DOUBLE_EQ(f, 4.0);  // 90 deg across 8 px
@@ -40,7 +40,7 @@ TEST(FakeEnvironmentTest, PixelCentresSeeTheWallThroughAnExactPinhole) {
   EXPECT_EQ(rgb.at(5, 2, 0), static_cast<int>(std::lround(level)));
   EXPECT_EQ(rgb.at(5, 2, 1), rgb.at(5, 2, 0));
   EXPECT_EQ(world.render_count(), 1);
-  EXPECT_EQ(world.last_pose().x_world_m, 0.2);
+  EXPECT_EQ(world.last_pose().position_world_m.x, 0.2);
 }
 
 TEST(FakeEnvironmentTest, MotionOfOnePixelsWorthMovesTheImageOnePixel) {
@@ -48,9 +48,9 @@ TEST(FakeEnvironmentTest, MotionOfOnePixelsWorthMovesTheImageOnePixel) {
   const CameraSpec camera = Camera(32, 2);
   const double pixel_m = 1.0 / FakeEnvironment::FocalPx(camera);
   Image a, right, up;
-  world.Render(camera, {0, 0, 0.5, 0}, &a);
-  world.Render(camera, {pixel_m, 0, 0.5, 0}, &right);
-  world.Render(camera, {0, 0, 0.5 + pixel_m, 0}, &up);
+  world.Render(camera, Pose::Planar(0, 0, 0.5, 0), &a);
+  world.Render(camera, Pose::Planar(pixel_m, 0, 0.5, 0), &right);
+  world.Render(camera, Pose::Planar(0, 0, 0.5 + pixel_m, 0), &up);
   // Channel 0 through at(x, y): compare grey images.
   auto grey = [](const Image& rgb) {
     Image g(rgb.width(), rgb.height(), 1);
@@ -66,14 +66,13 @@ TEST(FakeEnvironmentTest, MotionOfOnePixelsWorthMovesTheImageOnePixel) {
 
 TEST(FakeEnvironmentTest, WindIsTheConfiguredOneAndRaysBehindTheWallAreFlat) {
   FakeEnvironmentOptions options;
-  options.wind = {1.5, -0.25};
+  options.wind = {{1.5, 0.75, -0.25}};
   options.behind_wall_level = 9;
   FakeEnvironment world(options);
   const Wind w = world.WindAt(3.0, BodyState{});
-  EXPECT_EQ(w.x_world_mps, 1.5);
-  EXPECT_EQ(w.z_world_mps, -0.25);
+  EXPECT_EQ(w.velocity_world_mps, (Vec3{1.5, 0.75, -0.25}));
   Image rgb;
-  world.Render(Camera(4), {0, 2.0, 0.5, 0}, &rgb);  // Y = 2 m: past the wall at 1 m
+  world.Render(Camera(4), Pose::Planar(0, 2.0, 0.5, 0), &rgb);  // Y = 2 m: past the wall at 1 m
   EXPECT_EQ(rgb.at(0, 0, 0), 9);
   EXPECT_EQ(rgb.at(3, 3, 2), 9);
 }

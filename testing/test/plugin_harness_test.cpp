@@ -72,11 +72,12 @@ TEST_F(PluginHarnessTest, RunControllerHandsOverTheGainBeforeStart) {
 
 TEST_F(PluginHarnessTest, RunPlantHoldsTheCommandOverPlantSteps) {
   auto plant = LoadPlugin<IPlant>(folder_, "planar_body");
-  const PlantRun hover = RunPlant(plant, HoverContext(), {500e-6 * 9.81, 0}, Wind{}, 1000);
+  const PlantRun hover =
+      RunPlant(plant, HoverContext(), Command::Planar(500e-6 * 9.81, 0), Wind{}, 1000);
   EXPECT_EQ(hover.status, PlantStatus::kOk);
   ASSERT_EQ(hover.states.size(), 1000U);
-  EXPECT_EQ(hover.initial.z_world_m, 0.5);
-  EXPECT_THAT(hover.states.back().z_world_m, DoubleNear(0.5, 1e-9));
+  EXPECT_EQ(hover.initial.position_world_m.z, 0.5);
+  EXPECT_THAT(hover.states.back().position_world_m.z, DoubleNear(0.5, 1e-9));
   const PlantRun fall = RunPlant(plant, HoverContext(), {}, Wind{}, 100000);
   EXPECT_EQ(fall.status, PlantStatus::kHitGround) << fall.status_message;
   EXPECT_LT(fall.states.size(), 100000U) << "a run ends at the first status that is not ok";
@@ -85,10 +86,11 @@ TEST_F(PluginHarnessTest, RunPlantHoldsTheCommandOverPlantSteps) {
 TEST_F(PluginHarnessTest, RunSensorTakesOneFramePerPoseThroughTheEnvironment) {
   auto sensor = LoadPlugin<ISensor>(folder_, "virtual_firefly", {"resolution_px=32"});
   FakeEnvironment world;
-  const auto frames = RunSensor(sensor, HoverContext(), world, {{0, 0, 0.5, 0}, {0.01, 0, 0.5, 0}});
+  const auto frames = RunSensor(sensor, HoverContext(), world,
+                                {Pose::Planar(0, 0, 0.5, 0), Pose::Planar(0.01, 0, 0.5, 0)});
   ASSERT_EQ(frames.size(), 2U);
   EXPECT_EQ(world.render_count(), 2);
-  EXPECT_EQ(world.last_pose().x_world_m, 0.01);
+  EXPECT_EQ(world.last_pose().position_world_m.x, 0.01);
   EXPECT_EQ(frames[1].image.channels(), 1);
   EXPECT_DOUBLE_EQ(frames[1].time_s, 0.01);
 }

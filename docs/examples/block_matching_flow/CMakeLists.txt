@@ -3,6 +3,6 @@
 cmake_minimum_required(VERSION 3.25)
 project(block_matching_flow LANGUAGES CXX)
 
-find_package(beeloop 0.4 REQUIRED)
+find_package(beeloop 1.0 REQUIRED)
 
 beeloop_add_plugin(NAME block_matching_flow SOURCES block_matching_flow.cpp)

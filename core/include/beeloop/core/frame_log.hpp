@@ -6,12 +6,14 @@
 /// controller) on them, and `replay_benchmark` times a flow plugin on them.
 ///
 /// Layout, little-endian, every field at its natural alignment:
-///   header (64 bytes): magic "BLFRAMES", u32 version (1), u32 header size,
+///   header (64 bytes): magic "BLFRAMES", u32 version (2), u32 header size,
 ///     u32 width, u32 height, f64 loop period (s), u64 record count,
 ///     u64 index offset, f64 focal length along u and along v (px; 0 when
 ///     unknown, and in logs before 0.3);
-///   records, one per frame, each a fixed 96-byte head then width x height
+///   records, one per frame, each a fixed 160-byte head then width x height
 ///     8-bit pixels when the frame is fresh (none when it was lost);
+///     docs/recording.md has the head's fields. Version 1 (beeloop 0.x, a
+///     96-byte head with the planar psi, psi' and one torque) is still read.
 ///   index: u64 file offset of each record, in order; written last.
 /// A run that was killed leaves count and index offset 0: the reader then
 /// walks the records from the header on, keeping every whole one.
@@ -122,6 +124,7 @@ class FrameLogReader {
   const char* data_ = nullptr;
   std::size_t size_ = 0;
   std::vector<std::uint64_t> offsets_;
+  std::uint32_t version_ = 0;
   int width_ = 0;
   int height_ = 0;
   double focal_x_px_ = 0;  ///< the frames' focal lengths, 0 (writer) or NaN (reader) if unknown

@@ -8,19 +8,22 @@
 #include <string>
 #include <vector>
 
+#include "beeloop/core/geometry.hpp"
 #include "beeloop/core/image.hpp"
 
 namespace beeloop {
 
-/// True rigid-body state of the bee in the world X-Z plane (docs/frames.md).
-struct BodyState {
+/// The paper's planar state (Fig. 3, eqs. 1-3): the motion in the world X-Z
+/// plane, psi about z_b from Z to x_b, and the plane's depth Y. A projection of
+/// BodyState (BodyState::Planar), so that planar code reads as the paper prints it.
+struct PlanarBodyState {
   double x_world_m = 0;       ///< X, horizontal
   double z_world_m = 0;       ///< Z, up
   double psi_rad = 0;         ///< rotation about z_b taking Z to x_b
   double xdot_world_mps = 0;  ///< dX/dt
   double zdot_world_mps = 0;  ///< dZ/dt
-  double psidot_radps = 0;    ///< dpsi/dt
-  double y_world_m = 0;       ///< depth of the plane of motion (constant)
+  double psidot_radps = 0;    ///< dpsi/dt, the body rate about z_b
+  double y_world_m = 0;       ///< depth of the plane of motion
 
   /// Velocity along the thrust axis x_b.
   [[nodiscard]] double xdot_body_mps() const {
@@ -32,18 +35,82 @@ struct BodyState {
   }
 };
 
-/// Pose of the sensor: at the body centre, looking along z_b, image up along x_b.
-struct Pose {
-  double x_world_m = 0;
-  double y_world_m = 0;
-  double z_world_m = 0;
-  double psi_rad = 0;
+/// True rigid-body state of the bee (docs/frames.md, docs/architecture.md).
+struct BodyState {
+  Vec3 position_world_m;
+  /// Body to world: v_world = orientation.Rotate(v_body). Unit norm.
+  Quaternion orientation = kHoverOrientation;
+  Vec3 velocity_world_mps;
+  /// Body rates about x_b (the lift axis), y_b and z_b (the camera axis).
+  Vec3 angular_velocity_body_radps;
+  /// The psi `orientation` was made from by PlanarOrientation (FromPlanar sets
+  /// it; NaN otherwise): Planar() returns it while it still reproduces the
+  /// orientation exactly (PlanarPsi), so planar runs keep their 0.x bytes.
+  double planar_psi_rad = std::numeric_limits<double>::quiet_NaN();
+
+  /// The planar projection: X, Z, psi = PlanarPsi(orientation), X', Z', the
+  /// rate about z_b, and Y. Exact for a body in the X-Z plane.
+  [[nodiscard]] PlanarBodyState Planar() const {
+    PlanarBodyState p;
+    p.x_world_m = position_world_m.x;
+    p.z_world_m = position_world_m.z;
+    p.psi_rad = PlanarPsi(orientation, planar_psi_rad);
+    p.xdot_world_mps = velocity_world_mps.x;
+    p.zdot_world_mps = velocity_world_mps.z;
+    p.psidot_radps = angular_velocity_body_radps.z;
+    p.y_world_m = position_world_m.y;
+    return p;
+  }
+  /// The body in the plane Y = p.y_world_m with attitude PlanarOrientation(psi).
+  [[nodiscard]] static BodyState FromPlanar(const PlanarBodyState& p) {
+    BodyState s;
+    s.position_world_m = {p.x_world_m, p.y_world_m, p.z_world_m};
+    s.orientation = PlanarOrientation(p.psi_rad);
+    s.velocity_world_mps = {p.xdot_world_mps, 0, p.zdot_world_mps};
+    s.angular_velocity_body_radps = {0, 0, p.psidot_radps};
+    s.planar_psi_rad = p.psi_rad;
+    return s;
+  }
 };
 
-/// Actuator command in the body frame (paper eqs. 1 and 3).
+/// Pose of a sensor: where it is and how its axes lie in the world. A sensor's
+/// axes are named as the body's: it looks along its z, image up along its x,
+/// image right along its y (docs/frames.md). The default is the body's own
+/// camera at hover.
+struct Pose {
+  Vec3 position_world_m;
+  /// Sensor axes to world. Unit norm.
+  Quaternion orientation = kHoverOrientation;
+  /// The psi `orientation` was made from (Pose::Planar; NaN otherwise), as BodyState's.
+  double planar_psi_rad = std::numeric_limits<double>::quiet_NaN();
+
+  /// The planar pose: at (x, y, z), attitude PlanarOrientation(psi).
+  [[nodiscard]] static Pose Planar(double x_world_m, double y_world_m, double z_world_m,
+                                   double psi_rad) {
+    return {{x_world_m, y_world_m, z_world_m}, PlanarOrientation(psi_rad), psi_rad};
+  }
+  /// PlanarPsi of the orientation (exact for a planar pose).
+  [[nodiscard]] double PlanarPsi() const { return beeloop::PlanarPsi(orientation, planar_psi_rad); }
+};
+
+/// `mount` (a pose in the frame of `base`) carried by `base`: the world pose of
+/// a sensor mounted at `mount` on a body at `base`.
+[[nodiscard]] inline Pose Compose(const Pose& base, const Pose& mount) {
+  return {base.position_world_m + base.orientation.Rotate(mount.position_world_m),
+          base.orientation * mount.orientation, std::numeric_limits<double>::quiet_NaN()};
+}
+
+/// Actuator command in body axes: the lift along x_b and three torques. The
+/// paper's planar body takes the thrust and the torque about z_b (eqs. 1 and 3)
+/// and ignores the other two.
 struct Command {
-  double thrust_N = 0;   ///< lift force F along +x_b
-  double torque_Nm = 0;  ///< yaw torque tau about +z_b
+  double thrust_N = 0;  ///< lift force F along +x_b
+  Vec3 torque_body_Nm;  ///< about x_b, y_b and z_b; z is the paper's tau_psi
+
+  /// The paper's command: thrust and the torque about z_b.
+  [[nodiscard]] static Command Planar(double thrust_N, double torque_z_Nm) {
+    return {thrust_N, {0, 0, torque_z_Nm}};
+  }
 };
 
 /// The command range a controller clamps to (IController::Limits). The
@@ -51,13 +118,15 @@ struct Command {
 struct CommandLimits {
   double thrust_min_N = -std::numeric_limits<double>::infinity();
   double thrust_max_N = std::numeric_limits<double>::infinity();
-  double torque_max_Nm = std::numeric_limits<double>::infinity();  ///< |tau| bound
+  /// |tau| bound per body axis.
+  Vec3 torque_max_Nm = {std::numeric_limits<double>::infinity(),
+                        std::numeric_limits<double>::infinity(),
+                        std::numeric_limits<double>::infinity()};
 };
 
-/// Wind velocity in the world frame.
+/// Wind: the air's velocity in the world frame.
 struct Wind {
-  double x_world_mps = 0;
-  double z_world_mps = 0;
+  Vec3 velocity_world_mps;
 };
 
 /// Limits and defaults of a CameraSpec: what a sensor may ask of its
@@ -94,6 +163,46 @@ constexpr int ResolveSupersample(int requested, int width_px, int height_px) {
   return requested == kSupersampleBySize ? SupersampleForSize(width_px, height_px) : requested;
 }
 
+/// An attitude as a controller or a flow plugin receives it: the orientation
+/// of the body (or sensor) axes in the world and the rates about those axes.
+/// Ideal in the loop (the plant's true state); see the controller's docs for noise.
+struct Attitude {
+  Quaternion orientation = kHoverOrientation;  ///< body (sensor) axes to world
+  Vec3 angular_velocity_radps;                 ///< about the body (sensor) axes
+  /// The psi `orientation` was made from (NaN when not planar), as BodyState's.
+  double planar_psi_rad = std::numeric_limits<double>::quiet_NaN();
+
+  /// The true attitude of a body state: its orientation and body rates.
+  [[nodiscard]] static Attitude Of(const BodyState& state) {
+    return {state.orientation, state.angular_velocity_body_radps, state.planar_psi_rad};
+  }
+  /// NaN in every component: not measured.
+  [[nodiscard]] static Attitude Unknown() {
+    constexpr double n = std::numeric_limits<double>::quiet_NaN();
+    return {{n, n, n, n}, {n, n, n}, n};
+  }
+  /// The planar attitude: PlanarOrientation(psi), rate psidot about z.
+  [[nodiscard]] static Attitude Planar(double psi_rad, double psidot_radps) {
+    return {PlanarOrientation(psi_rad), {0, 0, psidot_radps}, psi_rad};
+  }
+  /// The paper's psi (PlanarPsi, exact for a planar attitude) and psi' (the rate about z).
+  [[nodiscard]] double PlanarPsi() const { return beeloop::PlanarPsi(orientation, planar_psi_rad); }
+  [[nodiscard]] double PlanarPsidot() const { return angular_velocity_radps.z; }
+};
+
+/// The turn about the optical axis (z) from attitude `from` to attitude `to`:
+/// the z component of the rotation vector of from* to, rad. Two planar
+/// attitudes (both exact, PlanarPsi) turn by psi(to) - psi(from), computed so.
+/// NaN when either orientation is unknown.
+[[nodiscard]] inline double TurnAboutOpticalAxis(const Attitude& from, const Attitude& to) {
+  if (std::isfinite(from.planar_psi_rad) && std::isfinite(to.planar_psi_rad) &&
+      PlanarOrientation(from.planar_psi_rad) == from.orientation &&
+      PlanarOrientation(to.planar_psi_rad) == to.orientation) {
+    return to.planar_psi_rad - from.planar_psi_rad;
+  }
+  return (from.orientation.Conjugate() * to.orientation).RotationVector().z;
+}
+
 /// Pinhole camera of a sensor: square or rectangular image, full field of view across the width.
 struct CameraSpec {
   int width_px = 64;
@@ -123,14 +232,15 @@ struct SensorFrame {
   /// them (docs/frames.md); with NaN they assume square pixels.
   double focal_x_px = std::numeric_limits<double>::quiet_NaN();
   double focal_y_px = std::numeric_limits<double>::quiet_NaN();
-  /// The sensor's attitude psi (its turn about the optical axis) at this
-  /// frame: the pose's, ideal and noise-free, set by ISensor::Capture (NaN
-  /// before a capture). Flow plugins may take the turn between two frames as
-  /// a linearisation point (what a gyro would give on the vehicle); their
-  /// result still holds the whole flow, so noise in it would only move the
-  /// point the solves are linearised about. The controller's attitude noise
-  /// applies to its own attitude input, not to this.
-  double psi_rad = std::numeric_limits<double>::quiet_NaN();
+  /// The sensor's attitude at this frame: its axes' orientation (set by
+  /// ISensor::Capture from the pose, ideal and noise-free; NaN before a
+  /// capture) and its body rates (set by the scheduler; NaN where not known).
+  /// Flow plugins may take the turn between two frames as a linearisation point
+  /// (what a gyro would give on the vehicle; TurnAboutOpticalAxis); their result
+  /// still holds the whole flow, so noise in it would only move the point the
+  /// solves are linearised about. The controller's attitude noise applies to its
+  /// own attitude input, not to this.
+  Attitude attitude = Attitude::Unknown();
 };
 
 /// One flow vector for the whole sensor, in image axes (u right, v down).
@@ -157,12 +267,6 @@ struct DenseFlowField {
   std::vector<float> u_px_per_s;
   std::vector<float> v_px_per_s;
   std::vector<std::uint8_t> valid;  ///< 1 where the pixel has an estimate
-};
-
-/// Measured attitude handed to the controller (ideal: the true psi; see the controller's docs).
-struct Attitude {
-  double psi_rad = 0;
-  double psidot_radps = 0;
 };
 
 /// What a controller sees each tick.

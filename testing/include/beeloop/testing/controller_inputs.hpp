@@ -38,8 +38,9 @@ inline ControlInput InputFor(const FlowGain& gain, const BodyMotion& motion, int
                                gain.rotation_v_px_per_s_per_radps * motion.psidot_radps;
   input.flow.confidence = 1.0;
   input.flow.valid_pixels = 1;
-  input.attitude.psi_rad = motion.psi_rad;
-  input.attitude.psidot_radps = motion.psidot_radps;
+  // The planar attitude: psi about z_b, rate psi' about z_b.
+  input.attitude.orientation = PlanarOrientation(motion.psi_rad);
+  input.attitude.angular_velocity_radps = {0, 0, motion.psidot_radps};
   return input;
 }
 

@@ -64,20 +64,23 @@ class FakeEnvironment final : public IEnvironment {
       *rgb_out = Image(camera.width_px, camera.height_px, 3);
     }
     const double f = FocalPx(camera);
-    const double c = std::cos(pose.psi_rad), s = std::sin(pose.psi_rad);
-    const double depth_m = options_.wall_y_m - pose.y_world_m;
+    // The sensor's axes in the world: it looks along z, image up is x, image right is y.
+    const Vec3 up = pose.orientation.AxisX(), right = pose.orientation.AxisY(),
+               forward = pose.orientation.AxisZ();
+    const Vec3& p = pose.position_world_m;
     const int n = camera.supersample;
     for (int v = 0; v < camera.height_px; ++v) {
       for (int u = 0; u < camera.width_px; ++u) {
         double sum = 0;
         for (int j = 0; j < n; ++j) {
           for (int i = 0; i < n; ++i) {
-            // Camera ray (right a, down b) per unit depth; right is y_b, up is x_b.
+            // Camera ray (right a, down b) per unit distance along the optical axis.
             const double a = (u + (i + 0.5) / n - 0.5 * camera.width_px) / f;
             const double b = (v + (j + 0.5) / n - 0.5 * camera.height_px) / f;
-            sum += depth_m > 0 ? WallLevel(pose.x_world_m + depth_m * (a * c - b * s),
-                                           pose.z_world_m + depth_m * (-a * s - b * c))
-                               : options_.behind_wall_level;
+            const Vec3 ray = forward + a * right - b * up;
+            // Where the ray meets the wall plane Y = wall_y_m, if ahead of the camera.
+            const double t = ray.y != 0 ? (options_.wall_y_m - p.y) / ray.y : -1;
+            sum += t > 0 ? WallLevel(p.x + t * ray.x, p.z + t * ray.z) : options_.behind_wall_level;
           }
         }
         const auto level = static_cast<std::uint8_t>(std::lround(sum / (n * n)));

@@ -42,6 +42,15 @@ if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET h
   add_dependencies(closed_loop_test flow_plugins meadow virtual_firefly hover_controller planar_body)
 
   find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
+  beeloop_add_test(NAME hover_3d_test SOURCES hover_3d_test.cpp DEPS beeloop::core fmt::fmt)
+  target_compile_definitions(hover_3d_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
+  add_dependencies(hover_3d_test beeloop flow_plugins meadow virtual_firefly hover_controller
+                   planar_body rigid_body rigid_hover)
+
+  beeloop_add_test(NAME render_attitude_test SOURCES render_attitude_test.cpp
+                   DEPS beeloop::core beeloop::testing fmt::fmt)
+  add_dependencies(render_attitude_test meadow virtual_firefly)
+
   beeloop_add_test(NAME cli_test SOURCES cli_test.cpp DEPS beeloop::flow fmt::fmt ${OpenCV_LIBS})
   target_compile_definitions(cli_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
   add_dependencies(cli_test beeloop beeloop-calibrate flow_plugins meadow virtual_firefly

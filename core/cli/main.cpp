@@ -359,7 +359,7 @@ int RenderCommand(const std::string& config_path, const std::vector<std::string>
     auto plant = loader.Create<beeloop::IPlant>(config.slots.at("plant").plugin);
     beeloop::ConfigureSlot(*plant, config, "plant");
     plant->Start(ctx);
-    const beeloop::Pose start = plant->SensorPose();
+    const beeloop::Pose start = beeloop::ISensor::Mounted(plant->SensorPose(), sensor->Mount());
     plant->Stop();
     parsed.push_back(start);
     constexpr double kDegPerRad = 180 / 3.14159265358979323846;

@@ -38,8 +38,25 @@ class Column:
     applied_torque_Nm = "applied_torque_Nm"  # torque about z_b in force over this tick's first plant step
     wind_X_mps = "wind_X_mps"  # wind X at the tick
     wind_Z_mps = "wind_Z_mps"  # wind Z at the tick
+    Y_m = "Y_m"  # true position Y (6-DOF)
+    Ydot_mps = "Ydot_mps"  # true world velocity Y' (6-DOF)
+    q_w = "q_w"  # orientation quaternion, body to world: w (6-DOF)
+    q_x = "q_x"  # the same: x
+    q_y = "q_y"  # the same: y
+    q_z = "q_z"  # the same: z
+    roll_rad = "roll_rad"  # roll about x_b from hover (intrinsic z-y'-x'', docs/frames.md; 6-DOF)
+    pitch_rad = "pitch_rad"  # pitch about y_b from hover (6-DOF)
+    yaw_rad = "yaw_rad"  # yaw about z_b from hover, the paper's psi for a planar attitude (6-DOF)
+    omega_x_b_radps = "omega_x_b_radps"  # true body rate about x_b, the lift axis (6-DOF; about z_b: psidot_radps)
+    omega_y_b_radps = "omega_y_b_radps"  # true body rate about y_b (6-DOF)
+    cmd_torque_x_Nm = "cmd_torque_x_Nm"  # torque about x_b computed at this tick (6-DOF; about z_b: cmd_torque_Nm)
+    cmd_torque_y_Nm = "cmd_torque_y_Nm"  # torque about y_b computed at this tick (6-DOF)
+    applied_torque_x_Nm = "applied_torque_x_Nm"  # torque about x_b in force over this tick's first plant step (6-DOF)
+    applied_torque_y_Nm = "applied_torque_y_Nm"  # torque about y_b in force over this tick's first plant step (6-DOF)
+    wind_Y_mps = "wind_Y_mps"  # wind Y at the tick (6-DOF)
 
 
+# Every run's columns, in order (a planar plant writes these).
 NAMES = (
     "t_s",
     "X_m",
@@ -70,4 +87,24 @@ NAMES = (
     "applied_torque_Nm",
     "wind_X_mps",
     "wind_Z_mps",
+)
+
+# Added after NAMES, in order, by a 6-DOF plant.
+SIX_DOF_NAMES = (
+    "Y_m",
+    "Ydot_mps",
+    "q_w",
+    "q_x",
+    "q_y",
+    "q_z",
+    "roll_rad",
+    "pitch_rad",
+    "yaw_rad",
+    "omega_x_b_radps",
+    "omega_y_b_radps",
+    "cmd_torque_x_Nm",
+    "cmd_torque_y_Nm",
+    "applied_torque_x_Nm",
+    "applied_torque_y_Nm",
+    "wind_Y_mps",
 )

@@ -1,6 +1,9 @@
 #!/usr/bin/env python3
 """Fig. 10-style picture of one beeloop run: trajectory in the X-Z plane, and
-X', Z' over time, true against flow-estimated. Usage: beeloop_plot.py RUN_DIR
+X', Z' over time, true against flow-estimated. A run of a 6-DOF plant (its
+series has the quaternion columns) gets the 3-D figure instead: the top and
+side views of the trajectory, the attitude, and the four commands.
+Usage: beeloop_plot.py RUN_DIR
 
 Writes RUN_DIR/plot.png atomically (temp file + rename).
 """
@@ -20,6 +23,9 @@ from beeloop_columns import Column as C  # noqa: E402  (generated: beeloop colum
 
 COLUMNS = [C.t_s, C.X_m, C.Z_m, C.Xdot_mps, C.Zdot_mps, C.est_X_m, C.est_Z_m, C.est_Xdot_mps,
            C.est_Zdot_mps, C.wind_X_mps]
+# Written by 6-DOF plants only (beeloop_columns.SIX_DOF_NAMES).
+SIX_DOF_COLUMNS = [C.Y_m, C.Ydot_mps, C.roll_rad, C.pitch_rad, C.yaw_rad, C.cmd_thrust_N,
+                   C.cmd_torque_x_Nm, C.cmd_torque_y_Nm, C.cmd_torque_Nm, C.wind_Y_mps]
 
 
 
@@ -37,12 +43,13 @@ def read_series(run_dir):
     rows = read_csv_rows(path, "the run's time series")
     if not rows:
         raise BadInput(f"{path}: no samples (expected a header and at least one row)")
-    missing = [k for k in COLUMNS if k not in rows[0]]
+    wanted = COLUMNS + (SIX_DOF_COLUMNS if C.q_w in rows[0] else [])
+    missing = [k for k in wanted if k not in rows[0]]
     if missing:
         raise BadInput(f"{path}: expected the columns {', '.join(missing)}, found "
                        f"{', '.join(k for k in rows[0] if k is not None)}")
     col = {}
-    for k in COLUMNS:
+    for k in wanted:
         values = []
         for line, r in enumerate(rows, start=2):
             try:
@@ -78,7 +85,92 @@ def main(run_dir):
         print(f"beeloop plot: {e}", file=sys.stderr)
         return 2
     metrics = read_metrics(run_dir)
+    if C.Y_m in col:
+        fig = figure_six_dof(col, metrics)
+    else:
+        fig = figure_planar(col, metrics)
+    fig.suptitle(os.path.basename(os.path.abspath(run_dir)))
+    fig.tight_layout()
+    out = os.path.join(run_dir, "plot.png")
+    tmp = out + f".tmp.{os.getpid()}.png"
+    fig.savefig(tmp)
+    os.replace(tmp, out)
+    return 0
 
+
+def metric_lines(metrics):
+    def fmt(v, unit):
+        if v is None:
+            return "never"
+        return f"{v:.3f} {unit}" if isinstance(v, (int, float)) else f"{v} {unit}"
+
+    axis = "Z" if metrics.get("metrics_axis") == "z" else "X"
+    return [
+        f"status: {metrics.get('status', '?')}",
+        f"max |{axis}'| true: {fmt(metrics.get('max_abs_velocity_mps'), 'm/s')}",
+        f"max |{axis}'| estimated: {fmt(metrics.get('max_abs_velocity_estimate_mps'), 'm/s')}",
+        f"convergence true: {fmt(metrics.get('convergence_time_s'), 's')}",
+        f"convergence estimated: {fmt(metrics.get('convergence_time_estimate_s'), 's')}",
+    ]
+
+
+def figure_six_dof(col, metrics):
+    """Top view, side view, attitude and commands of a 6-DOF run."""
+    t = col[C.t_s]
+    fig = plt.figure(figsize=(12, 8), dpi=100)
+    grid = fig.add_gridspec(3, 2)
+    ax_top = fig.add_subplot(grid[0, 0])
+    ax_side = fig.add_subplot(grid[0, 1])
+    ax_v = fig.add_subplot(grid[1, 0])
+    ax_att = fig.add_subplot(grid[1, 1], sharex=ax_v)
+    ax_f = fig.add_subplot(grid[2, 0], sharex=ax_v)
+    ax_tau = fig.add_subplot(grid[2, 1], sharex=ax_v)
+    ax_top.plot(col[C.X_m], col[C.Y_m], color="tab:red", lw=1.2)
+    ax_top.plot(col[C.X_m][0], col[C.Y_m][0], "o", color="tab:green", label="start")
+    ax_top.set_xlabel("X (m)")
+    ax_top.set_ylabel("Y (m)")
+    ax_top.set_title("Top view", fontsize=10)
+    ax_top.set_aspect("equal", adjustable="datalim")
+    ax_top.legend(fontsize=8)
+    ax_side.plot(col[C.X_m], col[C.Z_m], color="tab:red", lw=1.2, label="X-Z")
+    ax_side.plot(col[C.Y_m], col[C.Z_m], color="tab:blue", lw=1.0, label="Y-Z")
+    ax_side.set_xlabel("X or Y (m)")
+    ax_side.set_ylabel("Z (m)")
+    ax_side.set_title("Side views", fontsize=10)
+    ax_side.set_aspect("equal", adjustable="datalim")
+    ax_side.legend(fontsize=8)
+    ax_v.plot(t, col[C.Xdot_mps], color="tab:red", lw=1.1, label="X'")
+    ax_v.plot(t, col[C.Ydot_mps], color="tab:blue", lw=1.1, label="Y'")
+    ax_v.plot(t, col[C.Zdot_mps], color="tab:green", lw=1.1, label="Z'")
+    ax_v.plot(t, col[C.wind_X_mps], color="tab:red", lw=0.7, alpha=0.4, ls=":", label="wind X")
+    ax_v.plot(t, col[C.wind_Y_mps], color="tab:blue", lw=0.7, alpha=0.4, ls=":", label="wind Y")
+    ax_v.set_ylabel("velocity (m/s)")
+    ax_v.legend(loc="upper right", fontsize=7, ncol=2)
+    for k, c, name in ((C.roll_rad, "tab:purple", "roll (x_b)"),
+                       (C.pitch_rad, "tab:orange", "pitch (y_b)"),
+                       (C.yaw_rad, "tab:cyan", "yaw (z_b, psi)")):
+        ax_att.plot(t, col[k], color=c, lw=1.0, label=name)
+    ax_att.set_ylabel("attitude from hover (rad)")
+    ax_att.legend(loc="upper right", fontsize=7)
+    ax_f.plot(t, [1e3 * f for f in col[C.cmd_thrust_N]], color="black", lw=1.0)
+    ax_f.set_ylabel("thrust (mN)")
+    ax_f.set_xlabel("time (s)")
+    for k, c, name in ((C.cmd_torque_x_Nm, "tab:purple", "tau x_b"),
+                       (C.cmd_torque_y_Nm, "tab:orange", "tau y_b"),
+                       (C.cmd_torque_Nm, "tab:cyan", "tau z_b")):
+        ax_tau.plot(t, [1e6 * v for v in col[k]], color=c, lw=0.9, label=name)
+    ax_tau.set_ylabel("torque (uN m)")
+    ax_tau.set_xlabel("time (s)")
+    ax_tau.legend(loc="upper right", fontsize=7)
+    for ax in (ax_top, ax_side, ax_v, ax_att, ax_f, ax_tau):
+        ax.grid(alpha=0.3)
+    ax_top.text(0.02, 0.02, "\n".join(metric_lines(metrics)), transform=ax_top.transAxes,
+                fontsize=7, family="monospace", va="bottom")
+    return fig
+
+
+def figure_planar(col, metrics):
+    """The paper's Fig. 10 layout."""
     t = col[C.t_s]
     fig = plt.figure(figsize=(11, 6.5), dpi=100)
     grid = fig.add_gridspec(2, 2, width_ratios=[1.6, 1])
@@ -111,28 +203,9 @@ def main(run_dir):
     ax_tr.set_aspect("equal", adjustable="datalim")
 
     ax_txt.axis("off")
-
-    def fmt(v, unit):
-        if v is None:
-            return "never"
-        return f"{v:.3f} {unit}" if isinstance(v, (int, float)) else f"{v} {unit}"
-
-    axis = "Z" if metrics.get("metrics_axis") == "z" else "X"
-    lines = [
-        f"status: {metrics.get('status', '?')}",
-        f"max |{axis}'| true: {fmt(metrics.get('max_abs_velocity_mps'), 'm/s')}",
-        f"max |{axis}'| estimated: {fmt(metrics.get('max_abs_velocity_estimate_mps'), 'm/s')}",
-        f"convergence true: {fmt(metrics.get('convergence_time_s'), 's')}",
-        f"convergence estimated: {fmt(metrics.get('convergence_time_estimate_s'), 's')}",
-    ]
-    ax_txt.text(0.0, 0.95, "\n".join(lines), va="top", family="monospace", fontsize=9)
-    fig.suptitle(os.path.basename(os.path.abspath(run_dir)))
-    fig.tight_layout()
-    out = os.path.join(run_dir, "plot.png")
-    tmp = out + f".tmp.{os.getpid()}.png"
-    fig.savefig(tmp)
-    os.replace(tmp, out)
-    return 0
+    ax_txt.text(0.0, 0.95, "\n".join(metric_lines(metrics)), va="top", family="monospace",
+                fontsize=9)
+    return fig
 
 
 if __name__ == "__main__":

@@ -4,17 +4,20 @@
 
 namespace beeloop {
 
-std::vector<std::string> TimeSeriesColumnNames() {
+std::vector<std::string> TimeSeriesColumnNames(PlantMotion motion) {
   std::vector<std::string> names;
   names.reserve(kTimeSeriesColumns.size());
-  for (const TimeSeriesColumn& c : kTimeSeriesColumns) names.emplace_back(c.name);
+  for (const TimeSeriesColumn& c : kTimeSeriesColumns) {
+    if (Writes(c, motion)) names.emplace_back(c.name);
+  }
   return names;
 }
 
 std::string TimeSeriesColumnsMarkdown() {
-  std::string md = "| column | meaning |\n|---|---|\n";
+  std::string md = "| column | meaning | written by |\n|---|---|---|\n";
   for (const TimeSeriesColumn& c : kTimeSeriesColumns) {
-    md += fmt::format("| `{}` | {} |\n", c.name, c.meaning);
+    md += fmt::format("| `{}` | {} | {} |\n", c.name, c.meaning,
+                      c.six_dof_only ? "6-DOF plants" : "every run");
   }
   return md;
 }
@@ -30,8 +33,14 @@ std::string TimeSeriesColumnsPython() {
   for (const TimeSeriesColumn& c : kTimeSeriesColumns) {
     py += fmt::format("    {0} = \"{0}\"  # {1}\n", c.name, c.meaning);
   }
-  py += "\n\nNAMES = (\n";
-  for (const TimeSeriesColumn& c : kTimeSeriesColumns) py += fmt::format("    \"{}\",\n", c.name);
+  py += "\n\n# Every run's columns, in order (a planar plant writes these).\nNAMES = (\n";
+  for (const TimeSeriesColumn& c : kTimeSeriesColumns) {
+    if (!c.six_dof_only) py += fmt::format("    \"{}\",\n", c.name);
+  }
+  py += ")\n\n# Added after NAMES, in order, by a 6-DOF plant.\nSIX_DOF_NAMES = (\n";
+  for (const TimeSeriesColumn& c : kTimeSeriesColumns) {
+    if (c.six_dof_only) py += fmt::format("    \"{}\",\n", c.name);
+  }
   py += ")\n";
   return py;
 }

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "beeloop/core/atomic_file.hpp"
 #include "beeloop/core/config.hpp"
@@ -27,6 +28,15 @@ namespace {
 
 /// The larger of `largest` and `d`, where NaN wins: a plugin that returned
 /// NaN differs from the recording, and must not read as "no difference".
+/// A frame log records no body state: a replayed controller gets NaN for it.
+BodyState UnknownState() {
+  constexpr double n = std::numeric_limits<double>::quiet_NaN();
+  BodyState s;
+  s.position_world_m = s.velocity_world_mps = s.angular_velocity_body_radps = {n, n, n};
+  s.orientation = {n, n, n, n};
+  return s;
+}
+
 void KeepLargest(double* largest, double d) {
   if (!(d <= *largest)) *largest = d;
 }
@@ -217,6 +227,7 @@ ReplayResult Replay(const ReplayOptions& options, PluginLoader& loader) {
       input.period_s = context.loop_period_s;
       input.flow = f;
       input.attitude = r.attitude;
+      input.true_state = UnknownState();
       const Command command = controller->Step(input);
       KeepLargest(&result.max_thrust_difference_N, std::abs(command.thrust_N - r.command.thrust_N));
       // The largest difference over the three torque axes.

@@ -12,8 +12,8 @@ namespace beeloop::detail {
 
 namespace {
 
-std::vector<std::string> Header(const RunRecorder::Parts& parts) {
-  std::vector<std::string> columns = TimeSeriesColumnNames();
+std::vector<std::string> Header(const RunRecorder::Parts& parts, PlantMotion motion) {
+  std::vector<std::string> columns = TimeSeriesColumnNames(motion);
   for (const auto& [slot, component] : parts) {
     for (const std::string& name : component->RecordColumns()) columns.push_back(slot + "_" + name);
   }
@@ -24,7 +24,7 @@ std::vector<std::string> Header(const RunRecorder::Parts& parts) {
 
 RunRecorder::RunRecorder(const std::filesystem::path& dir, const Parts& parts,
                          const Options& options)
-    : options_(options), series_(dir, Header(parts), options.flush_every_s) {
+    : options_(options), series_(dir, Header(parts, options.motion), options.flush_every_s) {
   for (const auto& part : parts) {
     const std::size_t n = part.second->RecordColumns().size();
     if (n == 0) continue;
@@ -64,11 +64,14 @@ void RunRecorder::Record(std::int64_t tick, const TickRecord& r) {
   if (tick % options_.record_every != 0) return;
 
   row_.clear();
-  for (const TimeSeriesColumn& column : kTimeSeriesColumns) row_.push_back(column.value(r));
+  for (const TimeSeriesColumn& column : kTimeSeriesColumns) {
+    if (Writes(column, options_.motion)) row_.push_back(column.value(r));
+  }
+  const std::size_t own = row_.size();
   for (const auto& recorder : recorders_) recorder.second->RecordValues(&row_);
-  if (row_.size() != kTimeSeriesColumns.size() + extra_columns_) {
+  if (row_.size() != own + extra_columns_) {
     throw Error(fmt::format("the plugins that add columns recorded {} values for {} columns",
-                            row_.size() - kTimeSeriesColumns.size(), extra_columns_));
+                            row_.size() - own, extra_columns_));
   }
   series_.Append(row_.data());
 }

@@ -30,7 +30,8 @@ class RunRecorder {
     char metrics_axis = 'x';   ///< 'x' or 'z': the velocity the metrics use
     double flush_every_s = 0;  ///< wall seconds between flushes; 0 = when 64 KiB wait
     std::int64_t expected_ticks = 0;
-    CommandLimits limits;  ///< the controller's, for the ticks at a limit
+    CommandLimits limits;                       ///< the controller's, for the ticks at a limit
+    PlantMotion motion = PlantMotion::kPlanar;  ///< which columns (Writes)
   };
 
   /// Opens `dir`/timeseries.partial.csv with the header. Throws Error.

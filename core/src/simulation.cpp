@@ -238,6 +238,15 @@ Simulation::Simulation(RunConfig config, PluginLoader& loader) : config_(std::mo
     phase("configure_" + slot + "_s");
   }
 
+  // A controller designed for one kind of body is refused on another before any work.
+  if (const std::string why = controller_->CheckPlant(plant_->Motion()); !why.empty()) {
+    throw ConfigError(
+        fmt::format("{}: controller.plugin ({}) cannot fly plant.plugin ({}), a {} "
+                    "body: {}",
+                    config_.source.string(), config_.slots.at(IController::kSlot).plugin,
+                    config_.slots.at(IPlant::kSlot).plugin, ToString(plant_->Motion()), why));
+  }
+
   const auto& run = config_.run;
   const std::string clock = run.GetString("clock");
   bool hardware = false;
@@ -270,7 +279,7 @@ FlowGain Simulation::CalibrateFlowGain() {
   const double T = context_.loop_period_s;
   const int frames = std::max(
       3, static_cast<int>(std::lround(config_.run.GetDouble("calibration_duration_s") / T)));
-  const Pose start = plant_->SensorPose();
+  const Pose start = ISensor::Mounted(plant_->SensorPose(), sensor_->Mount());
   SensorFrame frame;
   // A hardware sensor timestamps its frames: pans run on the loop's clock too,
   // so that the measured frame interval is the period the pan assumes. The
@@ -416,9 +425,9 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   site_.slot = IPlant::kSlot;
   const BodyState state = plant_->State();
   site_.slot = ISensor::kSlot;
-  const Pose sensor_pose = plant_->SensorPose();
+  const Pose sensor_pose = ISensor::Mounted(plant_->SensorPose(), sensor_->Mount());
   sensor_->Capture(t, sensor_pose, *environment_, &loop.frame);
-  // The body rates in the sensor's axes (the same axes at the default mount).
+  // The body rates in the sensor's axes (the body's own at the default mount).
   loop.frame.attitude.angular_velocity_radps =
       (sensor_pose.orientation.Conjugate() * state.orientation)
           .Rotate(state.angular_velocity_body_radps);
@@ -440,6 +449,7 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   input.period_s = T;
   input.flow = flow;
   input.attitude = Attitude::Of(state);
+  input.true_state = state;
   site_.slot = IController::kSlot;
   const Command command = controller_->Step(input);
   const StateEstimate estimate = controller_->Estimate();
@@ -704,6 +714,7 @@ std::unique_ptr<detail::RunRecorder> Simulation::BeginOutputs() {
   detail::RunRecorder::Options options;
   options.record_every = static_cast<int>(config_.run.GetInt("record_every"));
   options.metrics_axis = config_.run.GetString("metrics_axis")[0];
+  options.motion = plant_->Motion();
   // Real-time runs flush every 2 s of wall time: a bench run keeps its rows.
   options.flush_every_s = real_time_ ? 2.0 : 0.0;
   options.expected_ticks =
@@ -719,8 +730,9 @@ void Simulation::FinishOutputs(const RunResult& result, detail::RunRecorder* rec
     // The run failed before its first row (a component did not start): the
     // folder still gets every file, with the header-only series.
     WriteFileAtomically(dir / "config.yaml", ResolvedConfigYaml(config_));
-    WriteFileAtomically(dir / detail::TimeSeriesWriter::kFinalName,
-                        fmt::format("{}\n", fmt::join(TimeSeriesColumnNames(), ",")));
+    WriteFileAtomically(
+        dir / detail::TimeSeriesWriter::kFinalName,
+        fmt::format("{}\n", fmt::join(TimeSeriesColumnNames(plant_->Motion()), ",")));
   } else {
     recorder->Finish();
   }

@@ -29,9 +29,11 @@ std::string ToString(GustKind kind) {
   return "unknown";
 }
 
-Eigen::Vector2d GustSpec::DirectionFromAngle(double angle_deg) {
-  const double a = angle_deg * std::numbers::pi / 180.0;
-  return {std::cos(a), std::sin(a)};
+Eigen::Vector3d GustSpec::DirectionFromAzimuthElevation(double azimuth_deg, double elevation_deg) {
+  const double a = azimuth_deg * std::numbers::pi / 180.0;
+  const double e = elevation_deg * std::numbers::pi / 180.0;
+  // cos(0) and sin(0) are exact, so azimuth 0 gives (cos e, 0, sin e) to the bit.
+  return {std::cos(e) * std::cos(a), std::cos(e) * std::sin(a), std::sin(e)};
 }
 
 WindModel::WindModel(std::vector<GustSpec> gusts) : gusts_(std::move(gusts)) {
@@ -45,11 +47,11 @@ WindModel::WindModel(std::vector<GustSpec> gusts) : gusts_(std::move(gusts)) {
     if ((g.kind == GustKind::kImpulse || g.kind == GustKind::kStep) && !(g.rise_s > 0.0)) {
       throw std::invalid_argument(where + "expected rise_s > 0, found " + std::to_string(g.rise_s));
     }
-    const double n = g.direction_xz.norm();
+    const double n = g.direction_world.norm();
     if (!std::isfinite(n) || n == 0.0) {
-      throw std::invalid_argument(where + "expected a non-zero finite direction_xz");
+      throw std::invalid_argument(where + "expected a non-zero finite direction_world");
     }
-    g.direction_xz /= n;
+    g.direction_world /= n;
   }
 }
 
@@ -72,9 +74,9 @@ double WindModel::GustSpeedMps(const GustSpec& g, double t_s) {
   return 0.0;
 }
 
-Eigen::Vector2d WindModel::WindVelocityWorld(double t_s) const {
-  Eigen::Vector2d v = Eigen::Vector2d::Zero();
-  for (const GustSpec& g : gusts_) v += GustSpeedMps(g, t_s) * g.direction_xz;
+Eigen::Vector3d WindModel::WindVelocityWorld(double t_s) const {
+  Eigen::Vector3d v = Eigen::Vector3d::Zero();
+  for (const GustSpec& g : gusts_) v += GustSpeedMps(g, t_s) * g.direction_world;
   return v;
 }
 

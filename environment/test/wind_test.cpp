@@ -35,6 +35,7 @@ TEST(WindTest, ImpulseFollowsTheOneMinusCosineFormula) {
       expected = 3.0 / 2.0 * (1.0 + std::cos(std::numbers::pi * (t - 2.5) / 0.5));
     EXPECT_NEAR(wind.WindVelocityWorld(t).x(), expected, 1e-12) << "t = " << t;
     EXPECT_EQ(wind.WindVelocityWorld(t).y(), 0.0);
+    EXPECT_EQ(wind.WindVelocityWorld(t).z(), 0.0);
   }
 }
 
@@ -69,8 +70,8 @@ TEST(WindTest, StepHoldsThePeak) {
 }
 
 TEST(WindTest, NoneAndConstant) {
-  EXPECT_EQ(WindModel().WindVelocityWorld(1.0), Eigen::Vector2d::Zero());
-  EXPECT_EQ(WindModel(Gust(GustKind::kNone)).WindVelocityWorld(2.5), Eigen::Vector2d::Zero());
+  EXPECT_EQ(WindModel().WindVelocityWorld(1.0), Eigen::Vector3d::Zero());
+  EXPECT_EQ(WindModel(Gust(GustKind::kNone)).WindVelocityWorld(2.5), Eigen::Vector3d::Zero());
   const WindModel constant(Gust(GustKind::kConstant));
   EXPECT_EQ(constant.WindVelocityWorld(0.0).x(), 3.0);
   EXPECT_EQ(constant.WindVelocityWorld(-5.0).x(), 3.0);
@@ -78,13 +79,29 @@ TEST(WindTest, NoneAndConstant) {
 
 TEST(WindTest, DirectionIsNormalisedAndGustsAdd) {
   GustSpec up = Gust(GustKind::kConstant);
-  up.direction_xz = GustSpec::DirectionFromAngle(90.0);
+  up.direction_world = GustSpec::DirectionFromAzimuthElevation(0.0, 90.0);
   GustSpec diagonal = Gust(GustKind::kStep);
-  diagonal.direction_xz = {2.0, 2.0};
+  diagonal.direction_world = {2.0, 0.0, 2.0};
   const WindModel wind({up, diagonal});
-  const Eigen::Vector2d v = wind.WindVelocityWorld(10.0);
+  const Eigen::Vector3d v = wind.WindVelocityWorld(10.0);
   EXPECT_NEAR(v.x(), 3.0 / std::sqrt(2.0), 1e-12);
-  EXPECT_NEAR(v.y(), 3.0 + 3.0 / std::sqrt(2.0), 1e-12);
+  EXPECT_NEAR(v.y(), 0.0, 1e-12);
+  EXPECT_NEAR(v.z(), 3.0 + 3.0 / std::sqrt(2.0), 1e-12);
+}
+
+TEST(WindTest, AzimuthAndElevationPointTheGustInThreeDimensions) {
+  // Azimuth from +X towards +Y, elevation above the horizontal.
+  const Eigen::Vector3d d = GustSpec::DirectionFromAzimuthElevation(45.0, 10.0);
+  const double c = std::cos(10.0 * std::numbers::pi / 180.0);
+  EXPECT_NEAR(d.x(), c / std::sqrt(2.0), 1e-15);
+  EXPECT_NEAR(d.y(), c / std::sqrt(2.0), 1e-15);
+  EXPECT_NEAR(d.z(), std::sin(10.0 * std::numbers::pi / 180.0), 1e-15);
+  // The default and azimuth 0 keep the gust of Table I along +X, bit for bit.
+  EXPECT_EQ(GustSpec::DirectionFromAzimuthElevation(0.0, 0.0), Eigen::Vector3d::UnitX());
+  EXPECT_EQ(GustSpec::DirectionFromAzimuthElevation(90.0, 0.0).y(), 1.0);
+  GustSpec side = Gust(GustKind::kConstant);
+  side.direction_world = GustSpec::DirectionFromAzimuthElevation(90.0, 0.0);
+  EXPECT_NEAR(WindModel(side).WindVelocityWorld(0.0).y(), 3.0, 1e-15);
 }
 
 TEST(WindTest, BadParametersAreRejected) {
@@ -93,7 +110,7 @@ TEST(WindTest, BadParametersAreRejected) {
   EXPECT_THAT([&] { WindModel w(g); },
               ThrowsMessage<std::invalid_argument>(HasSubstr("rise_s > 0")));
   g = Gust(GustKind::kStep);
-  g.direction_xz = Eigen::Vector2d::Zero();
+  g.direction_world = Eigen::Vector3d::Zero();
   EXPECT_THAT([&] { WindModel w(g); },
               ThrowsMessage<std::invalid_argument>(HasSubstr("direction")));
   EXPECT_THAT([] { (void)ParseGustKind("gusty"); },

@@ -14,6 +14,7 @@
 #include <numbers>
 
 #include "beeloop/core/plugin.hpp"
+#include "beeloop/core/sensor_mount.hpp"
 #include "beeloop/firmware/firefly_chip.hpp"
 #include "beeloop/hardware/firefly_device.hpp"
 #include "beeloop/hardware/fpn_mask.hpp"
@@ -31,6 +32,7 @@ using cf::kNaN;
 class CenteyeFireflyPlugin final : public beeloop::ISensor {
  private:
   void DoConfigure(const beeloop::ParameterSet& p) override {
+    mount_ = beeloop::ReadSensorMount(p);
     device_.reset();  // a new configuration opens the device afresh at Start
     settings_ = cf::ReadSettings(p);
     stimulus_ = {};  // closes an earlier window before a new one opens
@@ -59,6 +61,7 @@ class CenteyeFireflyPlugin final : public beeloop::ISensor {
     delivered_ = 0;
   }
 
+  beeloop::Pose DoMount() const override { return mount_; }
   beeloop::CameraSpec DoCamera() const override {
     beeloop::CameraSpec c;
     c.width_px = settings_.resolution_px;
@@ -204,6 +207,7 @@ class CenteyeFireflyPlugin final : public beeloop::ISensor {
   std::uint64_t delivered_ = 0;
   beeloop::Image rgb_;
   hw::CapturedFrame captured_;
+  beeloop::Pose mount_;
 };
 BEELOOP_REGISTER_HARDWARE_CLASS(beeloop::ISensor, CenteyeFireflyPlugin, "centeye_firefly",
                                 "Centeye FireflySmall: stimulus display, then the chip through "

@@ -8,6 +8,7 @@
 
 #include "beeloop/core/parameters.hpp"
 #include "beeloop/core/plugin.hpp"
+#include "beeloop/core/sensor_mount.hpp"
 #include "beeloop/hardware/firefly_device.hpp"
 #include "beeloop/hardware/fpn_mask.hpp"
 #include "beeloop/hardware/stimulus_display.hpp"
@@ -111,8 +112,8 @@ inline constexpr beeloop::ParamSpec kCenteyeFireflyOwnParams[] = {
 };
 
 /// With the cost model's (the same as virtual_firefly's: docs/cost-models.md).
-inline constexpr auto kCenteyeFireflyParams =
-    beeloop::JoinParams(kCenteyeFireflyOwnParams, sensors::kFireflyCostParams);
+inline constexpr auto kCenteyeFireflyParams = beeloop::JoinParams(
+    kCenteyeFireflyOwnParams, sensors::kFireflyCostParams, beeloop::kSensorMountParams);
 
 /// Everything the plugin reads from its parameters.
 struct Settings {

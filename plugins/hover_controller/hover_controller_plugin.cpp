@@ -198,6 +198,11 @@ class HoverControllerPlugin final : public beeloop::IController {
     // The paper's law (Fig. 8): thrust and the torque about z_b; none about x_b or y_b.
     return beeloop::Command::Planar(u.thrust_N, u.torque_Nm);
   }
+  std::string DoCheckPlant(beeloop::PlantMotion motion) const override {
+    if (motion == beeloop::PlantMotion::kPlanar) return {};
+    return "hover_controller is the paper's planar law (thrust and the torque about z_b, "
+           "designed on eqs. 1-3); for a 6-DOF body use controller.plugin: rigid_hover";
+  }
   beeloop::CommandLimits DoLimits() const override {
     constexpr double kInf = std::numeric_limits<double>::infinity();
     return {controller_->limits().thrust_min_N,

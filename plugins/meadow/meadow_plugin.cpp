@@ -3,10 +3,12 @@
 
 #include <cmath>
 #include <cstdio>
+#include <optional>
 
 #include "beeloop/core/eigen.hpp"
 #include "beeloop/core/plugin.hpp"
 #include "beeloop/core/plugin_loader.hpp"
+#include "beeloop/environment/dryden.hpp"
 #include "beeloop/environment/renderer.hpp"
 #include "beeloop/environment/scene.hpp"
 #include "beeloop/environment/wind.hpp"
@@ -27,14 +29,36 @@ constexpr beeloop::ParamSpec kParams[] = {
      "supersample: shade every sample and box-average (fastest on llvmpipe); multisample: MSAA "
      "coverage with trilinear textures (cheap on GPUs)"},
     {"wind", beeloop::ParamType::kString, "", "\"impulse\"", kNaN, kNaN,
-     "none|constant|impulse|step", "Gust shape (paper Fig. 5): 1-cos rise, then fall or hold"},
+     "none|constant|impulse|step|dryden",
+     "Gust shape (paper Fig. 5): 1-cos rise, then fall or hold; dryden: no gust, Dryden "
+     "turbulence alone (the turbulence_ keys)"},
     {"wind_start_s", beeloop::ParamType::kDouble, "s", "2", 0, kNaN, nullptr, "Gust onset t0"},
     {"wind_rise_s", beeloop::ParamType::kDouble, "s", "1", 1e-6, kNaN, nullptr,
      "Gust rise length L (an impulse falls over another L)"},
     {"wind_peak_mps", beeloop::ParamType::kDouble, "m/s", "3", -100, 100, nullptr,
      "Peak gust speed V (Table I: 3 m/s)"},
     {"wind_direction_deg", beeloop::ParamType::kDouble, "deg", "0", -360, 360, nullptr,
-     "Gust direction in the X-Z plane, from +X towards +Z (0 = along X as in Table I)"},
+     "Gust elevation above the horizontal, towards +Z; with wind_azimuth_deg 0 the angle in the "
+     "X-Z plane from +X towards +Z (0 = along X as in Table I)"},
+    {"wind_azimuth_deg", beeloop::ParamType::kDouble, "deg", "0", -360, 360, nullptr,
+     "Gust azimuth in the horizontal plane, from +X towards +Y (0 = along X as in Table I)"},
+    {"turbulence", beeloop::ParamType::kString, "", "\"none\"", kNaN, kNaN, "none|dryden",
+     "Continuous turbulence added to the gust: Dryden, MIL-F-8785C low-altitude forms "
+     "(docs/environment.md), seeded from run.seed"},
+    {"turbulence_start_s", beeloop::ParamType::kDouble, "s", "0", 0, kNaN, nullptr,
+     "When the turbulence (and its mean wind) begins"},
+    {"turbulence_duration_s", beeloop::ParamType::kDouble, "s", "1e9", 1e-6, kNaN, nullptr,
+     "How long it blows"},
+    {"turbulence_w20_mps", beeloop::ParamType::kDouble, "m/s", "2", 0, 100, nullptr,
+     "W_20, the wind at 20 ft that sets the intensities (sigma_w = 0.1 W_20)"},
+    {"turbulence_mean_mps", beeloop::ParamType::kDouble, "m/s", "1", 1e-3, 100, nullptr,
+     "Mean wind at the bee, added while the turbulence blows, and the speed the frozen "
+     "turbulence is advected at"},
+    {"turbulence_azimuth_deg", beeloop::ParamType::kDouble, "deg", "0", -360, 360, nullptr,
+     "Direction the mean wind blows towards, from +X towards +Y"},
+    {"turbulence_height_m", beeloop::ParamType::kDouble, "m", "0.5", 0, 304.8, nullptr,
+     "Height for the scale lengths; below 10 ft (3.048 m) the 10 ft scales (the specification "
+     "starts there)"},
 };
 
 namespace env = beeloop::environment;
@@ -46,12 +70,29 @@ class MeadowPlugin final : public beeloop::IEnvironment {
   void DoConfigure(const beeloop::ParameterSet& p) override {
     env::GustSpec gust;
     try {
-      gust.kind = env::ParseGustKind(p.GetString("wind"));
+      // `wind: dryden` is the turbulence alone: no gust.
+      const bool dryden_only = p.GetString("wind") == "dryden";
+      gust.kind = dryden_only ? env::GustKind::kNone : env::ParseGustKind(p.GetString("wind"));
       gust.start_s = p.GetDouble("wind_start_s");
       gust.rise_s = p.GetDouble("wind_rise_s");
       gust.peak_mps = p.GetDouble("wind_peak_mps");
-      gust.direction_xz = env::GustSpec::DirectionFromAngle(p.GetDouble("wind_direction_deg"));
+      gust.direction_world = env::GustSpec::DirectionFromAzimuthElevation(
+          p.GetDouble("wind_azimuth_deg"), p.GetDouble("wind_direction_deg"));
       wind_ = env::WindModel(gust);
+      turbulence_spec_.reset();
+      const bool turbulence =
+          p.GetChoice<bool>("turbulence", {{"none", false}, {"dryden", true}});
+      if (dryden_only || turbulence) {
+        env::DrydenSpec d;
+        d.start_s = p.GetDouble("turbulence_start_s");
+        d.duration_s = p.GetDouble("turbulence_duration_s");
+        d.w20_mps = p.GetDouble("turbulence_w20_mps");
+        d.mean_speed_mps = p.GetDouble("turbulence_mean_mps");
+        d.azimuth_deg = p.GetDouble("turbulence_azimuth_deg");
+        d.height_m = p.GetDouble("turbulence_height_m");
+        d.Validate();
+        turbulence_spec_ = d;
+      }
     } catch (const std::invalid_argument& e) {
       throw beeloop::ParameterError("wind", e.what());
     }
@@ -98,9 +139,18 @@ class MeadowPlugin final : public beeloop::IEnvironment {
     integration_ = integration;
     scene_path_ = scene_path.string();
   }
+  void DoStart() override {
+    turbulence_.reset();
+    if (turbulence_spec_) {
+      env::DrydenSpec d = *turbulence_spec_;
+      d.seed = context().seed;  // the environment's own stream of run.seed
+      turbulence_.emplace(d);
+    }
+  }
   beeloop::Wind DoWindAt(double t_s, const beeloop::BodyState&) override {
-    const Eigen::Vector2d w = wind_.WindVelocityWorld(t_s);
-    return {{w.x(), 0, w.y()}};
+    Eigen::Vector3d w = wind_.WindVelocityWorld(t_s);
+    if (turbulence_) w += turbulence_->WindWorld(t_s);
+    return {beeloop::FromEigen(w)};
   }
   void DoRender(const beeloop::CameraSpec& camera, const beeloop::Pose& pose,
                 beeloop::Image* out) override {
@@ -133,6 +183,8 @@ class MeadowPlugin final : public beeloop::IEnvironment {
   }
 
   env::WindModel wind_;
+  std::optional<env::DrydenSpec> turbulence_spec_;
+  std::optional<env::DrydenTurbulence> turbulence_;
   env::SceneDescription scene_;
   std::unique_ptr<env::Renderer> renderer_;
   std::string backend_name_;

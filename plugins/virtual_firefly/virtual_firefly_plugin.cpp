@@ -9,6 +9,7 @@
 
 #include "beeloop/core/plugin.hpp"
 #include "beeloop/core/plugin_loader.hpp"
+#include "beeloop/core/sensor_mount.hpp"
 #include "beeloop/sensors/default_lut.hpp"
 #include "beeloop/sensors/firefly_cost.hpp"
 #include "beeloop/sensors/firefly_model.hpp"
@@ -60,11 +61,13 @@ constexpr beeloop::ParamSpec kOwnParams[] = {
     {"temporal_noise_sigma_codes", beeloop::ParamType::kDouble, "ADC codes", "0", 0,
      sensors::kMaxNoiseSigmaCodes, nullptr, "Temporal read noise per frame (seeded; 0 = off)"},
 };
-constexpr auto kParams = beeloop::JoinParams(kOwnParams, sensors::kFireflyCostParams);
+constexpr auto kParams =
+    beeloop::JoinParams(kOwnParams, sensors::kFireflyCostParams, beeloop::kSensorMountParams);
 
 class VirtualFireflyPlugin final : public beeloop::ISensor {
  private:
   void DoConfigure(const beeloop::ParameterSet& p) override {
+    mount_ = beeloop::ReadSensorMount(p);
     config_ = {};
     config_.array_mode = p.GetChoice<sensors::PixelArrayMode>(
         "array", {{"square", sensors::PixelArrayMode::kSquare},
@@ -121,6 +124,7 @@ class VirtualFireflyPlugin final : public beeloop::ISensor {
     config_.noise_seed = context().seed;
     model_ = std::make_unique<sensors::FireflyModel>(lut_, config_);
   }
+  beeloop::Pose DoMount() const override { return mount_; }
   beeloop::CameraSpec DoCamera() const override {
     beeloop::CameraSpec c;
     c.width_px = model_->input_width_px();
@@ -162,6 +166,7 @@ class VirtualFireflyPlugin final : public beeloop::ISensor {
   std::string lut_path_;
   std::unique_ptr<sensors::FireflyModel> model_;
   beeloop::Image rgb_;
+  beeloop::Pose mount_;
 };
 BEELOOP_REGISTER_CLASS(beeloop::ISensor, VirtualFireflyPlugin, "virtual_firefly",
                        "Virtual Centeye FireflySmall: calibrated LUT, binning, noise, 8-bit ADC",

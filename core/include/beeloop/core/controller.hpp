@@ -1,5 +1,6 @@
 #pragma once
 #include <optional>
+#include <string>
 
 #include "beeloop/core/component.hpp"
 
@@ -28,6 +29,10 @@ class IController : public Component {
   /// scheduler reports the fraction of ticks at a limit (metrics.json); a
   /// controller that does not clamp keeps the default (unbounded).
   [[nodiscard]] CommandLimits Limits() const { return DoLimits(); }
+  /// Empty when this controller can fly a plant of `motion`; otherwise why
+  /// not and what to use instead. Asked after Configure, before any run (so
+  /// `beeloop validate` reports it); the default flies both.
+  [[nodiscard]] std::string CheckPlant(PlantMotion motion) const { return DoCheckPlant(motion); }
 
  private:
   virtual Command DoStep(const ControlInput& input) = 0;
@@ -36,6 +41,7 @@ class IController : public Component {
   virtual void DoSetFlowGain(const FlowGain& /*gain*/) {}
   virtual std::optional<FlowGain> DoGain() const { return std::nullopt; }
   virtual CommandLimits DoLimits() const { return {}; }
+  virtual std::string DoCheckPlant(PlantMotion /*motion*/) const { return {}; }
 };
 
 }  // namespace beeloop

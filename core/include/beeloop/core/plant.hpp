@@ -46,6 +46,10 @@ class IPlant : public Component {
   [[nodiscard]] BodyState State() const { return DoState(); }
   /// Pose of the sensor mounted on the body.
   [[nodiscard]] Pose SensorPose() const { return DoSensorPose(); }
+  /// The motion the plant models, after Configure: kPlanar (the default, the
+  /// paper's body) or kSixDof. The framework asks the controller whether it can
+  /// fly it before any run (IController::CheckPlant).
+  [[nodiscard]] PlantMotion Motion() const { return DoMotion(); }
   /// Status of the last step, with a readable reason when it is not kOk.
   [[nodiscard]] PlantStatus Status() const { return status_; }
   [[nodiscard]] const std::string& StatusMessage() const { return status_message_; }
@@ -61,6 +65,7 @@ class IPlant : public Component {
                       const WindField& wind) = 0;
   virtual BodyState DoState() const = 0;
   virtual Pose DoSensorPose() const = 0;
+  virtual PlantMotion DoMotion() const { return PlantMotion::kPlanar; }
   void ResetInterfaceState() final { SetStatus(PlantStatus::kOk, {}); }
 
   PlantStatus status_ = PlantStatus::kOk;

@@ -46,7 +46,16 @@ struct TimeSeriesColumn {
   std::string_view name;     ///< header text; a valid identifier in C++ and Python
   std::string_view meaning;  ///< one line for docs/recording.md
   double (*value)(const TickRecord&);
+  /// Written only for a 6-DOF plant (PlantMotion::kSixDof): a planar run keeps
+  /// the columns, names and values of 0.x.
+  bool six_dof_only = false;
 };
+
+/// The attitude as roll, pitch, yaw about x_b, y_b, z_b from the hover
+/// attitude (docs/frames.md): yaw is the paper's psi.
+[[nodiscard]] inline Vec3 RollPitchYawFromHover(const Quaternion& orientation) {
+  return (kHoverOrientation.Conjugate() * orientation).RollPitchYaw();
+}
 
 // clang-format off
 inline constexpr std::array kTimeSeriesColumns = {
@@ -109,12 +118,48 @@ inline constexpr std::array kTimeSeriesColumns = {
                      [](const TickRecord& r) { return r.wind.velocity_world_mps.x; }},
     TimeSeriesColumn{"wind_Z_mps", "wind Z at the tick",
                      [](const TickRecord& r) { return r.wind.velocity_world_mps.z; }},
+    // The 6-DOF body's own: what the planar projection above leaves out.
+    TimeSeriesColumn{"Y_m", "true position Y (6-DOF)",
+                     [](const TickRecord& r) { return r.state.position_world_m.y; }, true},
+    TimeSeriesColumn{"Ydot_mps", "true world velocity Y' (6-DOF)",
+                     [](const TickRecord& r) { return r.state.velocity_world_mps.y; }, true},
+    TimeSeriesColumn{"q_w", "orientation quaternion, body to world: w (6-DOF)",
+                     [](const TickRecord& r) { return r.state.orientation.w; }, true},
+    TimeSeriesColumn{"q_x", "the same: x", [](const TickRecord& r) { return r.state.orientation.x; }, true},
+    TimeSeriesColumn{"q_y", "the same: y", [](const TickRecord& r) { return r.state.orientation.y; }, true},
+    TimeSeriesColumn{"q_z", "the same: z", [](const TickRecord& r) { return r.state.orientation.z; }, true},
+    TimeSeriesColumn{"roll_rad", "roll about x_b from hover (intrinsic z-y'-x'', docs/frames.md; 6-DOF)",
+                     [](const TickRecord& r) { return RollPitchYawFromHover(r.state.orientation).x; }, true},
+    TimeSeriesColumn{"pitch_rad", "pitch about y_b from hover (6-DOF)",
+                     [](const TickRecord& r) { return RollPitchYawFromHover(r.state.orientation).y; }, true},
+    TimeSeriesColumn{"yaw_rad", "yaw about z_b from hover, the paper's psi for a planar attitude (6-DOF)",
+                     [](const TickRecord& r) { return RollPitchYawFromHover(r.state.orientation).z; }, true},
+    TimeSeriesColumn{"omega_x_b_radps", "true body rate about x_b, the lift axis (6-DOF; about z_b: psidot_radps)",
+                     [](const TickRecord& r) { return r.state.angular_velocity_body_radps.x; }, true},
+    TimeSeriesColumn{"omega_y_b_radps", "true body rate about y_b (6-DOF)",
+                     [](const TickRecord& r) { return r.state.angular_velocity_body_radps.y; }, true},
+    TimeSeriesColumn{"cmd_torque_x_Nm", "torque about x_b computed at this tick (6-DOF; about z_b: cmd_torque_Nm)",
+                     [](const TickRecord& r) { return r.command.torque_body_Nm.x; }, true},
+    TimeSeriesColumn{"cmd_torque_y_Nm", "torque about y_b computed at this tick (6-DOF)",
+                     [](const TickRecord& r) { return r.command.torque_body_Nm.y; }, true},
+    TimeSeriesColumn{"applied_torque_x_Nm", "torque about x_b in force over this tick's first plant step (6-DOF)",
+                     [](const TickRecord& r) { return r.applied.torque_body_Nm.x; }, true},
+    TimeSeriesColumn{"applied_torque_y_Nm", "torque about y_b in force over this tick's first plant step (6-DOF)",
+                     [](const TickRecord& r) { return r.applied.torque_body_Nm.y; }, true},
+    TimeSeriesColumn{"wind_Y_mps", "wind Y at the tick (6-DOF)",
+                     [](const TickRecord& r) { return r.wind.velocity_world_mps.y; }, true},
 };
 // clang-format on
 
+/// Whether a run of a plant of `motion` writes `column`.
+[[nodiscard]] inline bool Writes(const TimeSeriesColumn& column, PlantMotion motion) {
+  return !column.six_dof_only || motion == PlantMotion::kSixDof;
+}
+
 /// The column names in order (the header of timeseries.csv before any
-/// plugin's own columns).
-[[nodiscard]] std::vector<std::string> TimeSeriesColumnNames();
+/// plugin's own columns) for a plant of `motion`.
+[[nodiscard]] std::vector<std::string> TimeSeriesColumnNames(
+    PlantMotion motion = PlantMotion::kPlanar);
 
 /// The column table as Markdown (the section of docs/recording.md between its
 /// generated-section markers).

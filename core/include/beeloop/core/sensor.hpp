@@ -22,7 +22,23 @@ class ISensor : public Component {
   /// The camera this sensor sees the world through (valid once configured).
   [[nodiscard]] CameraSpec Camera() const { return DoCamera(); }
 
+  /// Where the sensor sits on the body, as a pose in the frame of the body's
+  /// own camera (IPlant::SensorPose: at the body centre with the body's axes):
+  /// the scheduler captures at Compose(plant.SensorPose(), Mount()). The
+  /// default is identity, the paper's sensor along z_b at the centre; the
+  /// bundled sensors read it from `mount_position_mm` and `mount_rpy_deg`.
+  [[nodiscard]] Pose Mount() const { return DoMount(); }
+
+  /// The pose a sensor at `mount` captures from on a body whose own camera is at
+  /// `body_camera`: Compose(body_camera, mount), and `body_camera` itself, bit for
+  /// bit, for the identity mount (so that a planar pose stays planar).
+  [[nodiscard]] static Pose Mounted(const Pose& body_camera, const Pose& mount) {
+    if (mount.position_world_m == Vec3{} && mount.orientation == Quaternion{}) return body_camera;
+    return Compose(body_camera, mount);
+  }
+
  private:
+  virtual Pose DoMount() const { return {{}, Quaternion{}}; }
   virtual void DoCapture(double time_s, const Pose& pose, IEnvironment& environment,
                          SensorFrame* frame) = 0;
   virtual CameraSpec DoCamera() const = 0;

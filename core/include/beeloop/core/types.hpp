@@ -275,6 +275,12 @@ struct ControlInput {
   double period_s = 0;  ///< loop period
   FlowEstimate flow;
   Attitude attitude;
+  /// The plant's true state at the tick, for laws designed on perfect state
+  /// information (the paper designs its K so; `rigid_hover` flies on it) and
+  /// as ground truth. A flow-based controller reads `flow` and `attitude`
+  /// only. All NaN where no state is known (`beeloop replay`: a frame log
+  /// holds none).
+  BodyState true_state;
 };
 
 /// The controller's estimate of the paper's state vector [x, x', y, y', psi, psi'] in body axes.
@@ -303,6 +309,15 @@ struct CostEstimate {
   double mass_mg = std::numeric_limits<double>::quiet_NaN();
   double power_mW = std::numeric_limits<double>::quiet_NaN();
 };
+
+/// The motion a plant models: the paper's planar body (X-Z plane, psi about
+/// z_b) or a free rigid body. A controller may fly one or both
+/// (IController::CheckPlant).
+enum class PlantMotion { kPlanar, kSixDof };
+
+[[nodiscard]] inline const char* ToString(PlantMotion motion) {
+  return motion == PlantMotion::kPlanar ? "planar" : "6-DOF";
+}
 
 /// How a plant ends a run.
 enum class PlantStatus { kOk, kHitGround, kLeftVolume, kDiverged };

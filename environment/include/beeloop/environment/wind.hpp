@@ -32,12 +32,14 @@ struct GustSpec {
   GustKind kind = GustKind::kNone;
   double start_s = 0.0;   ///< t0: when the rise begins
   double rise_s = 1.0;    ///< L: duration of the rise (and of an impulse's fall), > 0
-  double peak_mps = 0.0;  ///< V: peak speed along `direction_xz` (may be negative)
-  /// Direction in the world X-Z plane as (X, Z); normalised by WindModel; default +X.
-  Eigen::Vector2d direction_xz = Eigen::Vector2d::UnitX();
+  double peak_mps = 0.0;  ///< V: peak speed along `direction_world` (may be negative)
+  /// Direction in the world frame (X, Y, Z); normalised by WindModel; default +X.
+  Eigen::Vector3d direction_world = Eigen::Vector3d::UnitX();
 
-  /// Direction from an angle in the X-Z plane measured from +X towards +Z.
-  static Eigen::Vector2d DirectionFromAngle(double angle_deg);
+  /// The direction at `azimuth_deg` from +X towards +Y in the horizontal plane and
+  /// `elevation_deg` above it (towards +Z): (cos e cos a, cos e sin a, sin e). With azimuth 0
+  /// the elevation is the angle in the X-Z plane from +X towards +Z.
+  static Eigen::Vector3d DirectionFromAzimuthElevation(double azimuth_deg, double elevation_deg);
 };
 
 /// The sum of a list of gusts, evaluated in world coordinates.
@@ -52,8 +54,8 @@ class WindModel final {
 
   /// Speed along one gust's own direction at time `t_s` (m/s).
   [[nodiscard]] static double GustSpeedMps(const GustSpec& gust, double t_s);
-  /// Wind velocity in the world frame at time `t_s` as (X, Z) components, m/s.
-  [[nodiscard]] Eigen::Vector2d WindVelocityWorld(double t_s) const;
+  /// Wind velocity in the world frame at time `t_s` (X, Y, Z), m/s.
+  [[nodiscard]] Eigen::Vector3d WindVelocityWorld(double t_s) const;
   [[nodiscard]] const std::vector<GustSpec>& gusts() const { return gusts_; }
 
  private:

@@ -1,0 +1,162 @@
+// IController plugin: the 6-DOF hover LQR on the true state (control::DesignRigidHover;
+// docs/control.md, "The 6-DOF hover law").
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <optional>
+
+#include "beeloop/control/rigid_hover.hpp"
+#include "beeloop/core/eigen.hpp"
+#include "beeloop/core/plugin.hpp"
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+constexpr beeloop::ParamSpec kParams[] = {
+    {"mass_mg", beeloop::ParamType::kDouble, "mg", "111", 1, 1e6, nullptr,
+     "Design model: mass (rigid_body's default, Fuller et al. 2014)"},
+    {"inertia_gmm2", beeloop::ParamType::kDoubleList, "g mm^2", "[0.5, 1.5, 1.5]", 1e-6, 1e6,
+     nullptr, "Design model: principal moments about x_b, y_b, z_b"},
+    {"wing_drag_Nspm", beeloop::ParamType::kDouble, "N s/m", "2e-4", 1e-9, 1, nullptr,
+     "Design model: the stroke-averaged wing drag b_w"},
+    {"wing_offset_mm", beeloop::ParamType::kDouble, "mm", "7", 0.01, 100, nullptr,
+     "Design model: r_w"},
+    {"body_thickness_mm", beeloop::ParamType::kDouble, "mm", "2.5", 0.01, 100, nullptr,
+     "Design model: h"},
+    {"wing_length_mm", beeloop::ParamType::kDouble, "mm", "15", 0.01, 1000, nullptr,
+     "Design model: l_wing"},
+    {"weight_position_m", beeloop::ParamType::kDouble, "m", "0.05", 1e-6, 100, nullptr,
+     "LQR (Bryson's rule): a large position error"},
+    {"weight_attitude_rad", beeloop::ParamType::kDouble, "rad", "0.2", 1e-6, 10, nullptr,
+     "LQR: a large attitude error"},
+    {"weight_velocity_mps", beeloop::ParamType::kDouble, "m/s", "0.2", 1e-6, 100, nullptr,
+     "LQR: a large velocity"},
+    {"weight_rate_radps", beeloop::ParamType::kDouble, "rad/s", "2", 1e-6, 1e4, nullptr,
+     "LQR: a large body rate"},
+    {"weight_thrust_fraction", beeloop::ParamType::kDouble, "", "0.25", 1e-6, 10, nullptr,
+     "LQR: a large thrust change, as a fraction of the weight"},
+    {"weight_torque_Nm", beeloop::ParamType::kDouble, "N m", "1e-7", 1e-15, 1, nullptr,
+     "LQR: a large torque"},
+    {"thrust_max_weight_multiple", beeloop::ParamType::kDouble, "", "2", 1, 100, nullptr,
+     "Thrust limit 0 < F < k m g (the paper: 2)"},
+    {"torque_max_Nm", beeloop::ParamType::kDouble, "N m", "2e-6", 1e-15, 1, nullptr,
+     "|tau| limit per body axis (Fuller et al. 2014: 2e-6 N m; the paper's planar body: 1e-6)"},
+    {"setpoint_m", beeloop::ParamType::kDoubleList, "m", "[]", kNaN, kNaN, nullptr,
+     "Where to hover, X, Y, Z (world); empty: where the run starts"},
+};
+
+class RigidHoverPlugin final : public beeloop::IController {
+ private:
+  void DoConfigure(const beeloop::ParameterSet& p) override {
+    params_ = {};
+    params_.mass_kg = p.GetDouble("mass_mg") * 1e-6;
+    const auto& inertia = p.GetDoubleList("inertia_gmm2");
+    if (inertia.size() != 3) {
+      throw beeloop::ParameterError("inertia_gmm2",
+                                    fmt::format("expected 3 numbers, found {}", inertia.size()));
+    }
+    params_.inertia_kgm2 = Eigen::Vector3d(inertia[0], inertia[1], inertia[2]) * 1e-9;
+    params_.drag_model = beeloop::physics::RigidDragModel::kStrokeAveraged;
+    params_.wing_drag_Nspm = p.GetDouble("wing_drag_Nspm");
+    params_.wing_offset_m = p.GetDouble("wing_offset_mm") * 1e-3;
+    params_.body_thickness_m = p.GetDouble("body_thickness_mm") * 1e-3;
+    params_.wing_length_m = p.GetDouble("wing_length_mm") * 1e-3;
+    beeloop::control::RigidHoverWeights w;
+    w.position_m = p.GetDouble("weight_position_m");
+    w.attitude_rad = p.GetDouble("weight_attitude_rad");
+    w.velocity_mps = p.GetDouble("weight_velocity_mps");
+    w.rate_radps = p.GetDouble("weight_rate_radps");
+    w.thrust_fraction_of_weight = p.GetDouble("weight_thrust_fraction");
+    w.torque_Nm = p.GetDouble("weight_torque_Nm");
+    try {
+      design_ = beeloop::control::DesignRigidHover(params_, w);
+    } catch (const std::exception& e) {
+      throw beeloop::ParameterError("weight_position_m",
+                                    fmt::format("no stabilising LQR: {}", e.what()));
+    }
+    thrust_max_N_ = p.GetDouble("thrust_max_weight_multiple") * params_.WeightN();
+    torque_max_Nm_ = p.GetDouble("torque_max_Nm");
+    const auto& setpoint = p.GetDoubleList("setpoint_m");
+    if (!setpoint.empty() && setpoint.size() != 3) {
+      throw beeloop::ParameterError(
+          "setpoint_m", fmt::format("expected 3 numbers or none, found {}", setpoint.size()));
+    }
+    configured_setpoint_.reset();
+    if (setpoint.size() == 3)
+      configured_setpoint_ = Eigen::Vector3d(setpoint[0], setpoint[1], setpoint[2]);
+  }
+  std::string DoCheckPlant(beeloop::PlantMotion motion) const override {
+    if (motion == beeloop::PlantMotion::kSixDof) return {};
+    return "rigid_hover flies the 6-DOF body (rigid_body) on its linearisation about hover; for "
+           "the paper's planar body use controller.plugin: hover_controller";
+  }
+  void DoStart() override {
+    setpoint_ = configured_setpoint_;
+    estimate_ = {};
+  }
+  beeloop::Command DoStep(const beeloop::ControlInput& in) override {
+    beeloop::physics::RigidState s;
+    s.position_world_m = beeloop::ToEigen(in.true_state.position_world_m);
+    s.orientation = beeloop::ToEigen(in.true_state.orientation);
+    s.velocity_world_mps = beeloop::ToEigen(in.true_state.velocity_world_mps);
+    s.angular_velocity_body_radps = beeloop::ToEigen(in.true_state.angular_velocity_body_radps);
+    if (!s.IsFinite()) {
+      throw beeloop::Error(
+          "rigid_hover flies on the true state, and this tick has none (a replay holds no "
+          "state)");
+    }
+    if (!setpoint_) setpoint_ = s.position_world_m;  // hold where the run starts
+    const beeloop::physics::RigidInput u =
+        beeloop::control::RigidHoverCommand(design_, params_, s, *setpoint_);
+    // What the law knows, in the paper's planar terms for the est_ columns (perfect state).
+    const beeloop::PlanarBodyState planar = in.true_state.Planar();
+    estimate_.x_body_m = planar.z_world_m - setpoint_->z();
+    estimate_.y_body_m = planar.x_world_m - setpoint_->x();
+    estimate_.xdot_body_mps = planar.xdot_body_mps();
+    estimate_.ydot_body_mps = planar.ydot_body_mps();
+    estimate_.psi_rad = planar.psi_rad;
+    estimate_.psidot_radps = planar.psidot_radps;
+    const auto clamp_torque = [&](double t) {
+      return std::clamp(t, -torque_max_Nm_, torque_max_Nm_);
+    };
+    return {std::clamp(u.thrust_N, 0.0, thrust_max_N_),
+            {clamp_torque(u.torque_body_Nm.x()), clamp_torque(u.torque_body_Nm.y()),
+             clamp_torque(u.torque_body_Nm.z())}};
+  }
+  beeloop::StateEstimate DoEstimate() const override { return estimate_; }
+  beeloop::CommandLimits DoLimits() const override {
+    return {0.0, thrust_max_N_, {torque_max_Nm_, torque_max_Nm_, torque_max_Nm_}};
+  }
+  std::vector<beeloop::MetadataEntry> DoMetadata() const override {
+    std::vector<double> k(design_.K.data(), design_.K.data() + design_.K.size());
+    std::vector<double> poles_re, poles_im;
+    for (Eigen::Index i = 0; i < design_.closed_loop_poles.size(); ++i) {
+      poles_re.push_back(design_.closed_loop_poles(i).real());
+      poles_im.push_back(design_.closed_loop_poles(i).imag());
+    }
+    // K is column-major in Eigen: written as its transpose, 12 rows of the 4 inputs.
+    return {{"state_order",
+             "[X, Y, Z] - setpoint (world), rotation vector from hover (body), [X', Y', Z'] "
+             "(world), body rates; inputs [F - m g, tau_x, tau_y, tau_z]",
+             {},
+             0,
+             0},
+            {"K_transpose", "", k, 12, 4},
+            {"closed_loop_poles_real", "", poles_re, 1, static_cast<int>(poles_re.size())},
+            {"closed_loop_poles_imag", "", poles_im, 1, static_cast<int>(poles_im.size())}};
+  }
+
+  beeloop::physics::RigidBodyParameters params_;
+  beeloop::control::RigidHoverDesign design_;
+  double thrust_max_N_ = 0, torque_max_Nm_ = 0;
+  std::optional<Eigen::Vector3d> configured_setpoint_, setpoint_;
+  beeloop::StateEstimate estimate_;
+};
+BEELOOP_REGISTER_CLASS(beeloop::IController, RigidHoverPlugin, "rigid_hover",
+                       "6-DOF hover LQR on the true state (perfect state information)", kParams)
+
+}  // namespace

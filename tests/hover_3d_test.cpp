@@ -1,0 +1,95 @@
+// configs/hover_3d.yaml end to end (the 6-DOF body under the 6-DOF hover law through a 3-D
+// gust and Dryden turbulence), and the controllers refusing the body they were not designed for.
+#include <fmt/format.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include "beeloop/testing/files.hpp"
+#include "beeloop/testing/run_command.hpp"
+#include "beeloop/testing/temp_dir.hpp"
+
+namespace {
+
+using ::testing::AllOf;
+using ::testing::HasSubstr;
+
+class Hover3dTest : public ::testing::Test {
+ protected:
+  beeloop::testing::CommandResult Run(const std::string& args) {
+    return beeloop::testing::RunCommand(BEELOOP_CLI, args,
+                                        beeloop::testing::Capture::kStdoutAndStderr);
+  }
+  const beeloop::testing::TempDir dir_{"hover_3d"};
+};
+
+TEST_F(Hover3dTest, TheGustAndTheTurbulenceAreRiddenOutAndHoverIsHeld) {
+  const auto run = dir_.path() / "run";
+  const auto r = Run(fmt::format("run configs/hover_3d.yaml -q -o '{}'", run.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto s = beeloop::testing::ReadCsvColumns(run / "timeseries.csv");
+  const auto& t = s.at("t_s");
+  ASSERT_EQ(t.size(), 4000U);
+  double worst_norm = 0, peak_speed = 0, peak_wind_y = 0, peak_roll = 0;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    const double norm =
+        std::sqrt(s.at("q_w")[i] * s.at("q_w")[i] + s.at("q_x")[i] * s.at("q_x")[i] +
+                  s.at("q_y")[i] * s.at("q_y")[i] + s.at("q_z")[i] * s.at("q_z")[i]);
+    worst_norm = std::max(worst_norm, std::abs(norm - 1));
+    peak_speed = std::max(peak_speed, std::hypot(s.at("Xdot_mps")[i], s.at("Ydot_mps")[i]));
+    peak_wind_y = std::max(peak_wind_y, std::abs(s.at("wind_Y_mps")[i]));
+    peak_roll = std::max(peak_roll, std::abs(s.at("roll_rad")[i]));
+  }
+  EXPECT_LT(worst_norm, 1e-12);
+  // The gust from azimuth 45 deg blows as much along Y as along X, and the body is pushed,
+  // rolls and pitches to fight it: the run is 3-D, not the planar one in disguise.
+  EXPECT_GT(peak_wind_y, 1.5);
+  EXPECT_GT(peak_speed, 0.5);
+  EXPECT_GT(peak_roll, 0.01);
+  // 14 s after the turbulence ends the body is back at its start, at rest.
+  const std::size_t last = t.size() - 1;
+  EXPECT_LT(std::abs(s.at("X_m")[last]), 1e-3);
+  EXPECT_LT(std::abs(s.at("Y_m")[last]), 1e-3);
+  EXPECT_LT(std::abs(s.at("Z_m")[last] - 0.5), 1e-3);
+  EXPECT_LT(std::hypot(s.at("Xdot_mps")[last], s.at("Ydot_mps")[last]), 1e-3);
+  // The 3-D figure (top and side views, attitude, commands) was drawn from these columns.
+  ASSERT_TRUE(std::filesystem::exists(run / "plot.png"));
+  EXPECT_GT(std::filesystem::file_size(run / "plot.png"), 50000U);
+  const std::string metrics = beeloop::testing::ReadFile(run / "metrics.json");
+  EXPECT_THAT(metrics, AllOf(HasSubstr("\"status\": \"completed\""),
+                             HasSubstr("\"settling\": \"converged\"")));
+}
+
+TEST_F(Hover3dTest, EachControllerRefusesTheBodyItWasNotDesignedFor) {
+  auto r = Run("validate configs/hover_3d.yaml --set controller.plugin=hover_controller");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_THAT(r.output, AllOf(HasSubstr("hover_controller"), HasSubstr("rigid_body"),
+                              HasSubstr("6-DOF"), HasSubstr("use controller.plugin: rigid_hover")));
+  const auto planar = dir_.path() / "planar_rigid_hover.yaml";
+  beeloop::testing::WriteFile(planar,
+                              "environment: {plugin: meadow}\n"
+                              "sensor: {plugin: virtual_firefly}\n"
+                              "flow: {plugin: lucas_kanade}\n"
+                              "controller: {plugin: rigid_hover}\n"
+                              "plant: {plugin: planar_body}\n");
+  r = Run(fmt::format("validate '{}'", planar.string()));
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_THAT(r.output, AllOf(HasSubstr("planar_body"), HasSubstr("planar"),
+                              HasSubstr("use controller.plugin: hover_controller")));
+  EXPECT_EQ(Run("validate configs/hover_3d.yaml").exit_code, 0);
+}
+
+TEST_F(Hover3dTest, APlanarRunKeepsExactlyThePlanarColumns) {
+  const auto run = dir_.path() / "planar";
+  const auto r =
+      Run(fmt::format("run configs/hover.yaml -q -o '{}' --set run.duration_s=0.1", run.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string header = beeloop::testing::ReadFile(run / "timeseries.csv").substr(0, 400);
+  EXPECT_THAT(header, HasSubstr("wind_X_mps,wind_Z_mps\n"));
+  EXPECT_THAT(header, ::testing::Not(HasSubstr("q_w")));
+}
+
+}  // namespace

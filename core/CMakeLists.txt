@@ -25,9 +25,10 @@ install(FILES python/beeloop_script.py DESTINATION ${CMAKE_INSTALL_DATADIR}/beel
 configure_file(python/beeloop_compare.py ${PROJECT_BINARY_DIR}/share/beeloop/python/beeloop_compare.py
                COPYONLY)
 install(FILES python/beeloop_compare.py DESTINATION ${CMAKE_INSTALL_DATADIR}/beeloop/python)
-# The column names both scripts use (generated: `beeloop columns --python`), and
+# The column and metric names the scripts use (generated: `beeloop columns --python`,
+# `beeloop metrics --python`), and
 # the reader of recorded frames (frames.bfl).
-foreach(module IN ITEMS beeloop_columns.py beeloop_frames.py beeloop_sweep_medians.py
+foreach(module IN ITEMS beeloop_columns.py beeloop_metrics.py beeloop_frames.py beeloop_sweep_medians.py
                         beeloop_paper_reproduction.py)
   configure_file(python/${module} ${PROJECT_BINARY_DIR}/share/beeloop/python/${module} COPYONLY)
   install(FILES python/${module} DESTINATION ${CMAKE_INSTALL_DATADIR}/beeloop/python)

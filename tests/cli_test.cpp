@@ -278,6 +278,44 @@ TEST_F(CliTest, CalibrateIsDispatchedToTheSensorsTool) {
   EXPECT_THAT(r.output, HasSubstr("build-lut"));
 }
 
+TEST_F(CliTest, MetricsTableAndPythonKeysAreGeneratedFromTheOneList) {
+  const CommandResult md = Run("metrics");
+  ASSERT_EQ(md.exit_code, 0) << md.output;
+  EXPECT_THAT(md.output, HasSubstr("| `max_abs_velocity_mps` |"));
+  const std::string doc = beeloop::testing::ReadFile("docs/recording.md");
+  const std::string begin = "<!-- begin generated: beeloop metrics -->\n";
+  const auto from = doc.find(begin);
+  const auto to = doc.find("<!-- end generated: beeloop metrics -->");
+  ASSERT_NE(from, std::string::npos);
+  ASSERT_NE(to, std::string::npos);
+  EXPECT_EQ(doc.substr(from + begin.size(), to - from - begin.size()), md.output)
+      << "docs/recording.md's metrics table is stale: paste `beeloop metrics` between its markers";
+  const CommandResult py = Run("metrics --python");
+  ASSERT_EQ(py.exit_code, 0) << py.output;
+  EXPECT_EQ(beeloop::testing::ReadFile("core/python/beeloop_metrics.py"), py.output)
+      << "run `beeloop metrics --python > core/python/beeloop_metrics.py`";
+  // A planar run writes exactly the planar keys, in order.
+  const CommandResult keys = beeloop::testing::RunCommand(
+      "python3",
+      "-c 'import sys; sys.path.insert(0, \"core/python\"); import beeloop_metrics as "
+      "m; print(\",\".join(m.KEYS))'");
+  ASSERT_EQ(keys.exit_code, 0) << keys.output;
+  ASSERT_EQ(Run(fmt::format("run configs/hover.yaml --set run.duration_s=0.05 --set run.plot=false "
+                            "-q -o '{}'",
+                            (dir_ / "keys").string()))
+                .exit_code,
+            0);
+  const std::string json = beeloop::testing::ReadFile(dir_ / "keys" / "metrics.json");
+  std::string written;
+  for (std::size_t at = json.find("\n  \""); at != std::string::npos;
+       at = json.find("\n  \"", at + 1)) {
+    const std::size_t end = json.find('"', at + 4);
+    if (!written.empty()) written.push_back(',');
+    written.append(json, at + 4, end - at - 4);
+  }
+  EXPECT_EQ(keys.output, written + "\n");
+}
+
 TEST_F(CliTest, TimeSeriesColumnTableAndPythonNamesAreGeneratedFromTheOneList) {
   const CommandResult md = Run("columns");
   ASSERT_EQ(md.exit_code, 0) << md.output;
@@ -312,8 +350,7 @@ TEST_F(CliTest, TimeSeriesColumnTableAndPythonNamesAreGeneratedFromTheOneList) {
 TEST_F(CliTest, ConfigurationReferenceInDocsIsUpToDate) {
   const fs::path fresh = dir_ / "configuration.md";
   ASSERT_EQ(Run(fmt::format("plugins --reference-out '{}'", fresh.string())).exit_code, 0);
-  EXPECT_EQ(beeloop::testing::ReadFile(fresh),
-            beeloop::testing::ReadFile("docs/configuration.md"))
+  EXPECT_EQ(beeloop::testing::ReadFile(fresh), beeloop::testing::ReadFile("docs/configuration.md"))
       << "docs/configuration.md is stale: run `beeloop plugins "
          "--reference-out docs/configuration.md`";
 }

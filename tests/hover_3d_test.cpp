@@ -61,6 +61,27 @@ TEST_F(Hover3dTest, TheGustAndTheTurbulenceAreRiddenOutAndHoverIsHeld) {
   const std::string metrics = beeloop::testing::ReadFile(run / "metrics.json");
   EXPECT_THAT(metrics, AllOf(HasSubstr("\"status\": \"completed\""),
                              HasSubstr("\"settling\": \"converged\"")));
+  // The 3-D metrics, recomputed here from the series: the gust blows along azimuth 45 deg.
+  double along = 0, across = 0;
+  const double d = std::sqrt(0.5);
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    const double vx = s.at("Xdot_mps")[i], vy = s.at("Ydot_mps")[i];
+    along = std::max(along, std::abs(d * vx + d * vy));
+    across = std::max(across, std::abs(-d * vx + d * vy));
+  }
+  const auto number = [&](const std::string& key) {
+    const auto at = metrics.find("\"" + key + "\": ");
+    EXPECT_NE(at, std::string::npos) << key;
+    return std::stod(metrics.substr(at + key.size() + 4));
+  };
+  // The series is written with 17 digits; the direction the run found is the strongest
+  // wind's, within the turbulence's few degrees of 45.
+  EXPECT_NEAR(number("max_abs_velocity_along_gust_mps"), along, 0.02 * along);
+  EXPECT_NEAR(number("max_abs_velocity_across_gust_mps"), across, 0.2 * along);
+  EXPECT_GT(number("max_abs_velocity_along_gust_mps"),
+            3 * number("max_abs_velocity_across_gust_mps"));
+  EXPECT_EQ(number("torque_x_limit_fraction"), 0);
+  EXPECT_GT(number("convergence_time_horizontal_s"), 3.0);
 }
 
 TEST_F(Hover3dTest, EachControllerRefusesTheBodyItWasNotDesignedFor) {

@@ -11,13 +11,15 @@
 #include <string_view>
 #include <vector>
 
+#include "beeloop/core/simulation.hpp"
+
 namespace beeloop::cli {
 
 /// The Section IV metrics of metrics.json that the comparison reports, in
 /// table order (docs/recording.md).
 inline constexpr std::array<std::string_view, 4> kComparedMetrics = {
-    "max_abs_velocity_mps", "convergence_time_s", "max_abs_velocity_estimate_mps",
-    "convergence_time_estimate_s"};
+    MetricKey("max_abs_velocity_mps"), MetricKey("convergence_time_s"),
+    MetricKey("max_abs_velocity_estimate_mps"), MetricKey("convergence_time_estimate_s")};
 
 /// Metric values in kComparedMetrics order; nullopt where metrics.json holds
 /// null (a run that never converged) or where a difference has no value.

@@ -429,7 +429,8 @@ int main(int argc, char** argv) {
     const std::string first = argv[1];
     // This binary's own commands; anything else may be a beeloop-<name> tool.
     static const char* const kOwn[] = {"run",    "plugins", "validate", "plot",   "flow",
-                                       "render", "compare", "plugin",   "replay", "columns"};
+                                       "render", "compare", "plugin",   "replay", "columns",
+                                       "metrics"};
     if (std::find(std::begin(kOwn), std::end(kOwn), first) == std::end(kOwn)) {
       int rc = Dispatch(argc, argv);
       if (rc >= 0) return rc;
@@ -521,6 +522,11 @@ int main(int argc, char** argv) {
                    "Also run the controller on the replayed flow (its commands beside the run's)");
   replay->add_option("-o,--output", replay_out, "Output folder (default RUN/replay-<flow plugin>)");
 
+  bool metrics_python = false;
+  auto* metrics_command = app.add_subcommand(
+      "metrics", "List the keys of metrics.json (Markdown, or the Python names module)");
+  metrics_command->add_flag("--python", metrics_python,
+                            "Print core/python/beeloop_metrics.py instead of the Markdown table");
   bool columns_python = false;
   auto* columns = app.add_subcommand(
       "columns", "List the columns of timeseries.csv (Markdown, or the Python names module)");
@@ -565,6 +571,10 @@ int main(int argc, char** argv) {
     if (*flow) return FlowCommand(image_a, image_b, algorithm, flow_params, rate_hz, dense_out);
     if (*render) return RenderCommand(config_path, poses, render_out, overrides);
     if (*replay) return ReplayCommand(replay_run, overrides, replay_controller, replay_out);
+    if (*metrics_command) {
+      std::cout << (metrics_python ? beeloop::RunMetricsPython() : beeloop::RunMetricsMarkdown());
+      return kExitOk;
+    }
     if (*columns) {
       std::cout << (columns_python ? beeloop::TimeSeriesColumnsPython()
                                    : beeloop::TimeSeriesColumnsMarkdown());

@@ -19,6 +19,7 @@ from beeloop_script import BadInput, pyplot, read_csv_rows  # noqa: E402
 plt = pyplot()
 
 from beeloop_columns import Column as C  # noqa: E402  (generated: beeloop columns --python)
+from beeloop_metrics import Metric as M  # noqa: E402  (generated: beeloop metrics --python)
 
 
 COLUMNS = [C.t_s, C.X_m, C.Z_m, C.Xdot_mps, C.Zdot_mps, C.est_X_m, C.est_Z_m, C.est_Xdot_mps,
@@ -104,14 +105,22 @@ def metric_lines(metrics):
             return "never"
         return f"{v:.3f} {unit}" if isinstance(v, (int, float)) else f"{v} {unit}"
 
-    axis = "Z" if metrics.get("metrics_axis") == "z" else "X"
-    return [
-        f"status: {metrics.get('status', '?')}",
-        f"max |{axis}'| true: {fmt(metrics.get('max_abs_velocity_mps'), 'm/s')}",
-        f"max |{axis}'| estimated: {fmt(metrics.get('max_abs_velocity_estimate_mps'), 'm/s')}",
-        f"convergence true: {fmt(metrics.get('convergence_time_s'), 's')}",
-        f"convergence estimated: {fmt(metrics.get('convergence_time_estimate_s'), 's')}",
+    axis = "Z" if metrics.get(M.metrics_axis) == "z" else "X"
+    lines = [
+        f"status: {metrics.get(M.status, '?')}",
+        f"max |{axis}'| true: {fmt(metrics.get(M.max_abs_velocity_mps), 'm/s')}",
+        f"max |{axis}'| estimated: {fmt(metrics.get(M.max_abs_velocity_estimate_mps), 'm/s')}",
+        f"convergence true: {fmt(metrics.get(M.convergence_time_s), 's')}",
+        f"convergence estimated: {fmt(metrics.get(M.convergence_time_estimate_s), 's')}",
     ]
+    if M.max_horizontal_speed_mps in metrics:  # a 6-DOF run
+        lines += [
+            f"max horizontal speed: {fmt(metrics.get(M.max_horizontal_speed_mps), 'm/s')}",
+            f"  along the gust: {fmt(metrics.get(M.max_abs_velocity_along_gust_mps), 'm/s')}",
+            f"  across it: {fmt(metrics.get(M.max_abs_velocity_across_gust_mps), 'm/s')}",
+            f"horizontal convergence: {fmt(metrics.get(M.convergence_time_horizontal_s), 's')}",
+        ]
+    return lines
 
 
 def figure_six_dof(col, metrics):

@@ -53,9 +53,16 @@ void RunRecorder::Record(std::int64_t tick, const TickRecord& r) {
   }
   // A tick counts once when any axis is at its limit.
   const Vec3& tau = r.command.torque_body_Nm;
-  if (std::abs(tau.x) >= lim.torque_max_Nm.x || std::abs(tau.y) >= lim.torque_max_Nm.y ||
-      std::abs(tau.z) >= lim.torque_max_Nm.z) {
-    ++torque_limited_;
+  const bool at_limit[3] = {std::abs(tau.x) >= lim.torque_max_Nm.x,
+                            std::abs(tau.y) >= lim.torque_max_Nm.y,
+                            std::abs(tau.z) >= lim.torque_max_Nm.z};
+  if (at_limit[0] || at_limit[1] || at_limit[2]) ++torque_limited_;
+  for (int i = 0; i < 3; ++i) torque_axis_limited_[i] += at_limit[i];
+  if (options_.motion == PlantMotion::kSixDof) {
+    vh_x_.push_back(r.state.velocity_world_mps.x);
+    vh_y_.push_back(r.state.velocity_world_mps.y);
+    wh_x_.push_back(r.wind.velocity_world_mps.x);
+    wh_y_.push_back(r.wind.velocity_world_mps.y);
   }
   const double psidot = r.state.angular_velocity_body_radps.z;
   psidot_.push_back(psidot);

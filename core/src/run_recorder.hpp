@@ -54,6 +54,15 @@ class RunRecorder {
   /// Ticks whose computed command was at a limit (thrust either bound, |torque| its bound).
   [[nodiscard]] std::int64_t thrust_limited_ticks() const { return thrust_limited_; }
   [[nodiscard]] std::int64_t torque_limited_ticks() const { return torque_limited_; }
+  /// Ticks with the torque about x_b, y_b, z_b at its limit.
+  [[nodiscard]] const std::int64_t* torque_axis_limited_ticks() const {
+    return torque_axis_limited_;
+  }
+  /// A 6-DOF plant's: the horizontal true velocity and wind at each tick (empty for planar).
+  [[nodiscard]] const std::vector<double>& horizontal_velocity_x() const { return vh_x_; }
+  [[nodiscard]] const std::vector<double>& horizontal_velocity_y() const { return vh_y_; }
+  [[nodiscard]] const std::vector<double>& horizontal_wind_x() const { return wh_x_; }
+  [[nodiscard]] const std::vector<double>& horizontal_wind_y() const { return wh_y_; }
   /// Largest true |psi| and |psi'| over the ticks.
   [[nodiscard]] double max_abs_psi_rad() const { return max_abs_psi_; }
   [[nodiscard]] double max_abs_psidot_radps() const { return max_abs_psidot_; }
@@ -66,6 +75,8 @@ class RunRecorder {
   std::vector<double> row_;
   std::vector<double> t_s_, v_, v_est_, psidot_;
   std::int64_t thrust_limited_ = 0, torque_limited_ = 0;
+  std::int64_t torque_axis_limited_[3] = {0, 0, 0};
+  std::vector<double> vh_x_, vh_y_, wh_x_, wh_y_;
   double max_abs_psi_ = 0, max_abs_psidot_ = 0;
 };
 

@@ -320,7 +320,8 @@ PointReading ReadPoint(const fs::path& run_dir) {
   if (!fs::exists(meta_path, ec) || !fs::exists(metrics_path, ec)) return reading;
   try {
     const YAML::Node m = ReadJsonObject(metrics_path);
-    auto text = [&](const char* key) -> std::string {
+    auto text = [&](std::string_view name) -> std::string {
+      const std::string key(name);
       const YAML::Node v = m[key];
       if (!v) throw ConfigError(fmt::format("{}: missing key '{}'", metrics_path.string(), key));
       if (v.IsNull()) return "nan";
@@ -331,15 +332,17 @@ PointReading ReadPoint(const fs::path& run_dir) {
       return v.Scalar();
     };
     PointResult r;
-    r.status = text("status");
-    r.max_abs_velocity_mps = text("max_abs_velocity_mps");
-    r.convergence_time_s = text("convergence_time_s");
-    r.max_abs_velocity_estimate_mps = text("max_abs_velocity_estimate_mps");
-    r.convergence_time_estimate_s = text("convergence_time_estimate_s");
+    r.status = text(MetricKey("status"));
+    r.max_abs_velocity_mps = text(MetricKey("max_abs_velocity_mps"));
+    r.convergence_time_s = text(MetricKey("convergence_time_s"));
+    r.max_abs_velocity_estimate_mps = text(MetricKey("max_abs_velocity_estimate_mps"));
+    r.convergence_time_estimate_s = text(MetricKey("convergence_time_estimate_s"));
     // Added later: a sweep folder of older runs still reads, with them empty.
-    auto optional_text = [&](const char* key) { return m[key] ? text(key) : std::string(); };
-    r.settling = optional_text("settling");
-    for (const char* key : kExtraMetrics) r.extra_metrics.push_back(optional_text(key));
+    auto optional_text = [&](std::string_view key) {
+      return m[std::string(key)] ? text(key) : std::string();
+    };
+    r.settling = optional_text(MetricKey("settling"));
+    for (std::string_view key : kExtraMetrics) r.extra_metrics.push_back(optional_text(key));
     if (r.status == "interrupted") {
       reading.state = PointReading::State::kInterrupted;
       reading.problem = fmt::format(
@@ -432,7 +435,7 @@ std::string Header(const SweepSpec& spec) {
   out +=
       ",status,max_abs_velocity_mps,convergence_time_s,max_abs_velocity_estimate_mps,"
       "convergence_time_estimate_s,settling";
-  for (const char* key : kExtraMetrics) out += fmt::format(",{}", key);
+  for (std::string_view key : kExtraMetrics) out += fmt::format(",{}", key);
   out += ",total_mass_mg,total_power_mW";
   for (const char* slot : kCostSlots) out += fmt::format(",{0}_mass_mg,{0}_power_mW", slot);
   return out + '\n';

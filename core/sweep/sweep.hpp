@@ -20,7 +20,10 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
+
+#include "beeloop/core/simulation.hpp"
 
 namespace beeloop {
 struct RunConfig;
@@ -95,9 +98,13 @@ inline constexpr const char* kCostSlots[] = {"sensor", "flow", "controller", "pl
                                              "environment"};
 
 /// metrics.json's numbers that summary.csv lists after the paper's four, in order.
-inline constexpr const char* kExtraMetrics[] = {"rms_velocity_after_convergence_mps",
-                                                "thrust_limit_fraction", "torque_limit_fraction",
-                                                "max_abs_psi_rad", "max_abs_psidot_radps"};
+inline constexpr std::string_view kExtraMetrics[] = {
+    MetricKey("rms_velocity_after_convergence_mps"),
+    MetricKey("thrust_limit_fraction"),
+    MetricKey("torque_limit_fraction"),
+    MetricKey("max_abs_psi_rad"),
+    MetricKey("max_abs_psidot_radps"),
+};
 
 /// What a point's run folder holds.
 struct PointReading {

@@ -19,6 +19,7 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "beeloop/core/config.hpp"
@@ -85,7 +86,78 @@ struct RunMetrics {
   /// "limit_cycle" (a sustained oscillation above the convergence threshold
   /// over the final window) or "not_converged".
   std::string settling;
+  // The settings the metrics were taken with (run.metrics_axis, ...).
+  std::string metrics_axis;
+  double convergence_threshold_mps = 0;
+  double convergence_hold_s = 0;
+  // A 6-DOF plant's (kRunMetrics: six_dof_only). The gust's horizontal direction is that of
+  // the strongest horizontal wind of the run (+X when there was none).
+  double max_abs_velocity_along_gust_mps = 0;   ///< max |v_h . d|, d the gust's direction
+  double max_abs_velocity_across_gust_mps = 0;  ///< max |v_h . (Z x d)|
+  double max_horizontal_speed_mps = 0;          ///< max |v_h|
+  /// Convergence of the horizontal speed |v_h| (the paper's rule); NaN if never.
+  double convergence_time_horizontal_s = 0;
+  double torque_x_limit_fraction = 0;  ///< ticks with |tau_x| at its limit
+  double torque_y_limit_fraction = 0;
+  double torque_z_limit_fraction = 0;
 };
+
+/// One key of metrics.json. `kRunMetrics` is the one list: the run writes
+/// metrics.json from it, `beeloop metrics` generates the table of
+/// docs/recording.md and the Python module of key names
+/// (core/python/beeloop_metrics.py), and the sweep and `beeloop compare` read
+/// the keys it names.
+struct RunMetricField {
+  std::string_view key;
+  std::string_view meaning;
+  double (*number)(const RunMetrics&);            ///< for a number (NaN: null)
+  const std::string* (*text)(const RunMetrics&);  ///< for a string, else nullptr
+  /// Written only for a 6-DOF plant: a planar run's metrics.json keeps 0.x's keys.
+  bool six_dof_only = false;
+};
+
+// clang-format off
+inline constexpr RunMetricField kRunMetrics[] = {
+    {"status", "completed, failed, interrupted, missed_deadlines, or the plant status that ended the run", nullptr, [](const RunMetrics& m) { return &m.status; }},
+    {"status_message", "why, when the run did not complete", nullptr, [](const RunMetrics& m) { return &m.status_message; }},
+    {"end_time_s", "virtual time at the end", [](const RunMetrics& m) { return m.end_time_s; }, nullptr},
+    {"metrics_axis", "the world velocity the Section IV metrics use (x: X', z: Z')", nullptr, [](const RunMetrics& m) { return &m.metrics_axis; }},
+    {"max_abs_velocity_mps", "max |X'| (true, along metrics_axis), paper Section IV", [](const RunMetrics& m) { return m.max_abs_velocity_mps; }, nullptr},
+    {"convergence_time_s", "first time after the peak when |X'| stays under the threshold for the hold time; null if never", [](const RunMetrics& m) { return m.convergence_time_s; }, nullptr},
+    {"max_abs_velocity_estimate_mps", "the same from the flow-based estimate", [](const RunMetrics& m) { return m.max_abs_velocity_estimate_mps; }, nullptr},
+    {"convergence_time_estimate_s", "the same from the flow-based estimate", [](const RunMetrics& m) { return m.convergence_time_estimate_s; }, nullptr},
+    {"convergence_threshold_mps", "run.convergence_threshold_mps (paper: 0.1)", [](const RunMetrics& m) { return m.convergence_threshold_mps; }, nullptr},
+    {"convergence_hold_s", "run.convergence_hold_s (paper: 0.5)", [](const RunMetrics& m) { return m.convergence_hold_s; }, nullptr},
+    {"deadline_miss_fraction", "real-time runs: ticks that ended after their period", [](const RunMetrics& m) { return m.deadline_miss_fraction; }, nullptr},
+    {"settling", "converged, limit_cycle or not_converged", nullptr, [](const RunMetrics& m) { return &m.settling; }},
+    {"rms_velocity_after_convergence_mps", "RMS of the metrics-axis velocity from convergence on; null if never converged", [](const RunMetrics& m) { return m.rms_velocity_after_convergence_mps; }, nullptr},
+    {"thrust_limit_fraction", "ticks whose thrust was at a limit of the controller's", [](const RunMetrics& m) { return m.thrust_limit_fraction; }, nullptr},
+    {"torque_limit_fraction", "ticks with a torque at its limit (any axis)", [](const RunMetrics& m) { return m.torque_limit_fraction; }, nullptr},
+    {"max_abs_psi_rad", "largest true |psi| (the planar projection)", [](const RunMetrics& m) { return m.max_abs_psi_rad; }, nullptr},
+    {"max_abs_psidot_radps", "largest true |psi'| (the rate about z_b)", [](const RunMetrics& m) { return m.max_abs_psidot_radps; }, nullptr},
+    {"max_abs_velocity_along_gust_mps", "max horizontal speed along the gust's direction (6-DOF)", [](const RunMetrics& m) { return m.max_abs_velocity_along_gust_mps; }, nullptr, true},
+    {"max_abs_velocity_across_gust_mps", "max horizontal speed across it (6-DOF)", [](const RunMetrics& m) { return m.max_abs_velocity_across_gust_mps; }, nullptr, true},
+    {"max_horizontal_speed_mps", "max |(X', Y')| (6-DOF)", [](const RunMetrics& m) { return m.max_horizontal_speed_mps; }, nullptr, true},
+    {"convergence_time_horizontal_s", "the paper's convergence rule on |(X', Y')|; null if never (6-DOF)", [](const RunMetrics& m) { return m.convergence_time_horizontal_s; }, nullptr, true},
+    {"torque_x_limit_fraction", "ticks with |tau| about x_b at its limit (6-DOF)", [](const RunMetrics& m) { return m.torque_x_limit_fraction; }, nullptr, true},
+    {"torque_y_limit_fraction", "the same about y_b (6-DOF)", [](const RunMetrics& m) { return m.torque_y_limit_fraction; }, nullptr, true},
+    {"torque_z_limit_fraction", "the same about z_b (6-DOF)", [](const RunMetrics& m) { return m.torque_z_limit_fraction; }, nullptr, true},
+};
+// clang-format on
+
+/// The key of kRunMetrics that names `key`, checked at compile time where
+/// used in a constant expression: a misspelt metric does not build.
+[[nodiscard]] consteval std::string_view MetricKey(std::string_view key) {
+  for (const RunMetricField& f : kRunMetrics) {
+    if (f.key == key) return f.key;
+  }
+  throw "not a key of kRunMetrics";
+}
+
+/// The metrics table as Markdown (docs/recording.md, between its markers).
+[[nodiscard]] std::string RunMetricsMarkdown();
+/// A Python module naming every key (core/python/beeloop_metrics.py).
+[[nodiscard]] std::string RunMetricsPython();
 
 /// "limit_cycle", "converged" or "not_converged" for a velocity record, as
 /// RunMetrics::settling (docs/recording.md gives the rule).

@@ -15,6 +15,7 @@
 #include "beeloop/core/frame_log.hpp"
 #include "beeloop/core/run_folder.hpp"
 #include "beeloop/core/simulation.hpp"
+#include "flow_to_control.hpp"
 #include "json_writer.hpp"
 #include "monotonic_clock.hpp"
 #include "pan_average.hpp"
@@ -197,15 +198,11 @@ ReplayResult Replay(const ReplayOptions& options, PluginLoader& loader) {
     const FrameRecord r = log.Read(i);
     if (r.phase != FramePhase::kLoop) continue;
     const double t = static_cast<double>(r.index) * context.loop_period_s;
-    FlowEstimate f = last_flow;
+    const double w0 = detail::MonotonicNow();
+    const FlowEstimate f = detail::StepOrHoldFlow(*flow, r.frame, t, &last_flow);
     if (r.frame.fresh) {
-      const double w0 = detail::MonotonicNow();
-      f = flow->Step(r.frame);
       flow_wall += detail::MonotonicNow() - w0;
-      last_flow = f;
       ++result.fresh_frames;
-    } else {
-      f.time_s = t;  // held, as the loop holds it
     }
     ++result.loop_frames;
     KeepLargest(&result.max_flow_difference_px_per_s,
@@ -222,13 +219,8 @@ ReplayResult Replay(const ReplayOptions& options, PluginLoader& loader) {
            f.confidence,
            static_cast<double>(f.valid_pixels)};
     if (controller) {
-      ControlInput input;
-      input.time_s = t;
-      input.period_s = context.loop_period_s;
-      input.flow = f;
-      input.attitude = r.attitude;
-      input.true_state = UnknownState();
-      const Command command = controller->Step(input);
+      const Command command = controller->Step(
+          detail::MakeControlInput(t, context.loop_period_s, f, r.attitude, UnknownState()));
       KeepLargest(&result.max_thrust_difference_N, std::abs(command.thrust_N - r.command.thrust_N));
       // The largest difference over the three torque axes.
       const Vec3 torque_difference = command.torque_body_Nm - r.command.torque_body_Nm;

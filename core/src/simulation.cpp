@@ -16,6 +16,7 @@
 #include "beeloop/core/recording.hpp"
 #include "beeloop/core/run_folder.hpp"
 #include "beeloop/core/version.hpp"
+#include "flow_to_control.hpp"
 #include "json_writer.hpp"
 #include "monotonic_clock.hpp"
 #include "pan_average.hpp"
@@ -465,24 +466,11 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
       (sensor_pose.orientation.Conjugate() * state.orientation)
           .Rotate(state.angular_velocity_body_radps);
   stamps[1] = detail::MonotonicNow();
-  FlowEstimate flow = loop.last_flow;
-  if (loop.frame.fresh) {
-    site_.slot = IFlow::kSlot;
-    flow = flow_->Step(loop.frame);
-    loop.last_flow = flow;
-  } else {
-    // A frame lost on the link: hold the last flow (the sensor keeps the
-    // last good image) rather than read a repeated image as zero motion.
-    flow.time_s = t;
-    timing.AddHeldFrame();
-  }
+  site_.slot = IFlow::kSlot;
+  const FlowEstimate flow = detail::StepOrHoldFlow(*flow_, loop.frame, t, &loop.last_flow);
+  if (!loop.frame.fresh) timing.AddHeldFrame();
   stamps[2] = detail::MonotonicNow();
-  ControlInput input;
-  input.time_s = t;
-  input.period_s = T;
-  input.flow = flow;
-  input.attitude = Attitude::Of(state);
-  input.true_state = state;
+  const ControlInput input = detail::MakeControlInput(t, T, flow, Attitude::Of(state), state);
   site_.slot = IController::kSlot;
   const Command command = controller_->Step(input);
   const StateEstimate estimate = controller_->Estimate();

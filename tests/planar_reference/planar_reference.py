@@ -4,12 +4,20 @@
   planar_reference.py save  RUNS_DIR DATA_DIR   writes DATA_DIR/<config>/ from run folders
   planar_reference.py check BEELOOP CONFIGS_DIR DATA_DIR WORK_DIR
                                                 runs each saved config and compares
+  planar_reference.py sweep BEELOOP CONFIGS_DIR SUMMARY_CSV WORK_DIR
+                                                reruns 16 points of Table I and compares
+                                                them with the sweep's saved summary
 
 What is saved per config (the outputs of beeloop 0.4.0, before the 3-D types):
   metrics.json          as written by the run;
   columns.json          per time-series column: its name, the SHA-256 of its exact text
                         (every row), its minimum and maximum;
   timeseries.csv.xz     every 5th row of timeseries.csv (the whole file would be 15 MB).
+
+The sweep check reruns the 16 points of Table I (configs/sweeps/table1.yaml) at
+32 and 64 px, 70 and 110 deg and 100 Hz, for both algorithms and both gusts (the
+quick sweep's axes at Table I's 120 s), and compares every metric with
+docs/data/table1_summary.csv, which the 0.4 build wrote.
 
 The check (docs/physics.md, "The planar results"): a column whose text hashes the same is
 bit-identical; any other column must stay within 1e-6 of its saved range at every saved row,
@@ -143,11 +151,72 @@ def check(beeloop, configs_dir, data_dir, work_dir):
     return 1 if problems else 0
 
 
+# Table I's `set` (configs/sweeps/table1.yaml), applied to configs/hover.yaml.
+TABLE1_SET = ["run.duration_s=120", "environment.wind_peak_mps=3.0",
+              "environment.wind_direction_deg=0", "controller.derotation=none",
+              "run.plot=false"]
+TABLE1_AXES = ["flow.plugin", "environment.wind", "sensor.resolution_px", "sensor.fov_deg",
+               "run.loop_rate_hz"]
+TABLE1_METRICS = ["status", "max_abs_velocity_mps", "convergence_time_s",
+                  "max_abs_velocity_estimate_mps", "convergence_time_estimate_s", "settling",
+                  "rms_velocity_after_convergence_mps", "thrust_limit_fraction",
+                  "torque_limit_fraction", "max_abs_psi_rad", "max_abs_psidot_radps"]
+
+
+def sweep(beeloop, configs_dir, summary_csv, work_dir):
+    with open(summary_csv, newline="") as f:
+        rows = [r for r in csv.DictReader(f)
+                if r["sensor.resolution_px"] in ("32", "64") and r["sensor.fov_deg"] in ("70", "110")
+                and r["run.loop_rate_hz"] == "100"]
+    if len(rows) != 16:
+        print(f"FAIL {summary_csv}: expected 16 points at 32/64 px, 70/110 deg, 100 Hz, found "
+              f"{len(rows)}")
+        return 1
+    problems, identical = [], 0
+    for r in rows:
+        run = os.path.join(work_dir, r["point"])
+        cmd = [beeloop, "run", os.path.join(configs_dir, "hover.yaml"), "-q", "-o", run]
+        for item in TABLE1_SET + [f"{axis}={r[axis]}" for axis in TABLE1_AXES]:
+            cmd += ["--set", item]
+        result = subprocess.run(cmd, capture_output=True, text=True)
+        if result.returncode not in (0, 1):  # 1: the bee hit the ground, a result too
+            problems.append(f"{r['point']}: `{' '.join(cmd)}` exited {result.returncode}:\n"
+                            f"{result.stderr}")
+            continue
+        with open(os.path.join(run, "metrics.json")) as f:
+            metrics = json.load(f)
+        same = True
+        for key in TABLE1_METRICS:
+            saved, new = r[key], metrics.get(key)
+            if key in ("status", "settling"):
+                if saved != new:
+                    problems.append(f"{r['point']}: {key} = {new!r}, saved {saved!r}")
+                    same = False
+                continue
+            ref = math.nan if saved in ("", "nan") else float(saved)
+            value = math.nan if new is None else float(new)
+            if math.isnan(ref) and math.isnan(value):
+                continue
+            if value != ref:
+                same = False
+                if not abs(value - ref) <= METRIC_TOLERANCE * abs(ref):
+                    problems.append(f"{r['point']}: {key} = {value}, saved {ref} (over 0.5 %)")
+        identical += same
+        print(f"  {r['point']} ({', '.join(r[a] for a in TABLE1_AXES)}): "
+              f"{'identical' if same else 'moved'}")
+    print(f"  {identical} of {len(rows)} points give the saved metrics bit for bit")
+    for p in problems:
+        print("FAIL", p)
+    return 1 if problems else 0
+
+
 if __name__ == "__main__":
     if len(sys.argv) == 4 and sys.argv[1] == "save":
         save(sys.argv[2], sys.argv[3])
     elif len(sys.argv) == 6 and sys.argv[1] == "check":
         sys.exit(check(*sys.argv[2:]))
+    elif len(sys.argv) == 6 and sys.argv[1] == "sweep":
+        sys.exit(sweep(*sys.argv[2:]))
     else:
         print(__doc__)
         sys.exit(2)

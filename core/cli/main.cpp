@@ -428,9 +428,9 @@ int main(int argc, char** argv) {
   if (argc > 1 && argv[1][0] != '-') {
     const std::string first = argv[1];
     // This binary's own commands; anything else may be a beeloop-<name> tool.
-    static const char* const kOwn[] = {"run",    "plugins", "validate", "plot",   "flow",
-                                       "render", "compare", "plugin",   "replay", "columns",
-                                       "metrics"};
+    static const char* const kOwn[] = {"run",    "plugins", "validate", "plot",
+                                       "flow",   "render",  "compare",  "plugin",
+                                       "replay", "columns", "metrics"};
     if (std::find(std::begin(kOwn), std::end(kOwn), first) == std::end(kOwn)) {
       int rc = Dispatch(argc, argv);
       if (rc >= 0) return rc;

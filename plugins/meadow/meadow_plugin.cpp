@@ -80,8 +80,7 @@ class MeadowPlugin final : public beeloop::IEnvironment {
           p.GetDouble("wind_azimuth_deg"), p.GetDouble("wind_direction_deg"));
       wind_ = env::WindModel(gust);
       turbulence_spec_.reset();
-      const bool turbulence =
-          p.GetChoice<bool>("turbulence", {{"none", false}, {"dryden", true}});
+      const bool turbulence = p.GetChoice<bool>("turbulence", {{"none", false}, {"dryden", true}});
       if (dryden_only || turbulence) {
         env::DrydenSpec d;
         d.start_s = p.GetDouble("turbulence_start_s");

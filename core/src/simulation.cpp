@@ -10,11 +10,14 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <tuple>
+#include <utility>
 
 #include "beeloop/core/atomic_file.hpp"
 #include "beeloop/core/frame_log.hpp"
 #include "beeloop/core/recording.hpp"
 #include "beeloop/core/run_folder.hpp"
+#include "beeloop/core/slots.hpp"
 #include "beeloop/core/version.hpp"
 #include "flow_to_control.hpp"
 #include "json_writer.hpp"
@@ -257,15 +260,13 @@ Simulation::Simulation(RunConfig config, PluginLoader& loader) : config_(std::mo
     mark = now;
   };
   // Created and configured in the order of kSlots (slots.hpp).
-  auto create = [&](auto& member) {
-    using Interface = typename std::decay_t<decltype(member)>::element_type;
-    member = loader.Create<Interface>(config_.slots.at(Interface::kSlot).plugin);
-  };
-  create(environment_);
-  create(sensor_);
-  create(flow_);
-  create(controller_);
-  create(plant_);
+  std::apply(
+      [&](auto&... member) {
+        ((member = loader.Create<typename std::decay_t<decltype(member)>::element_type>(
+              config_.slots.at(std::decay_t<decltype(member)>::element_type::kSlot).plugin)),
+         ...);
+      },
+      SlotMembers());
   phase("create_plugins_s");
   for (const auto& [slot, component] : Parts()) {
     ConfigureSlot(*component, config_, slot);
@@ -744,13 +745,27 @@ std::string Simulation::DescribeFailure(const std::string& message) const {
   return fmt::format("{} plugin '{}' failed {}: {}", site_.slot, plugin, where, message);
 }
 
+namespace {
+
+/// SlotMembers() holds one member per slot, in kSlots' order.
+template <typename Tuple, std::size_t... I>
+constexpr bool InSlotOrder(std::index_sequence<I...>) {
+  return ((std::string_view(std::decay_t<std::tuple_element_t<I, Tuple>>::element_type::kSlot) ==
+           std::string_view(kSlots[I])) &&
+          ...);
+}
+}  // namespace
+
 std::vector<std::pair<std::string, Component*>> Simulation::Parts() const {
   // The order of kSlots (slots.hpp): the data flow.
-  return {{IEnvironment::kSlot, environment_.get()},
-          {ISensor::kSlot, sensor_.get()},
-          {IFlow::kSlot, flow_.get()},
-          {IController::kSlot, controller_.get()},
-          {IPlant::kSlot, plant_.get()}};
+  using SlotTuple = decltype(SlotMembers());
+  static_assert(std::tuple_size_v<SlotTuple> == kSlots.size() &&
+                    InSlotOrder<SlotTuple>(std::make_index_sequence<kSlots.size()>{}),
+                "Simulation::SlotMembers must list one member per slot in kSlots' order");
+  std::vector<std::pair<std::string, Component*>> parts;
+  std::apply([&](const auto&... member) { (parts.emplace_back(member->kSlot, member.get()), ...); },
+             SlotMembers());
+  return parts;
 }
 
 std::unique_ptr<detail::RunRecorder> Simulation::BeginOutputs() {

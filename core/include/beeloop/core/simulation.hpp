@@ -20,6 +20,7 @@
 #include <memory>
 #include <string>
 #include <string_view>
+#include <tuple>
 #include <vector>
 
 #include "beeloop/core/config.hpp"
@@ -236,6 +237,11 @@ class Simulation {
   PluginPtr<IFlow> flow_;
   PluginPtr<IController> controller_;
   PluginPtr<IPlant> plant_;
+  /// The five members in the order of kSlots (slots.hpp), the one place they are listed: the
+  /// constructor creates and configures, and Parts() lists, by walking it (a static_assert in
+  /// simulation.cpp checks the order against kSlots).
+  auto SlotMembers() { return std::tie(environment_, sensor_, flow_, controller_, plant_); }
+  auto SlotMembers() const { return std::tie(environment_, sensor_, flow_, controller_, plant_); }
   bool real_time_ = false;
   RunContext context_;
   int substeps_ = 1;

@@ -33,14 +33,14 @@ add_test(NAME planar_reference
                  check $<TARGET_FILE:beeloop> ${PROJECT_SOURCE_DIR}/configs
                  ${CMAKE_CURRENT_SOURCE_DIR}/data/planar_reference
                  ${PROJECT_BINARY_DIR}/test_runs/planar_reference)
-set_tests_properties(planar_reference PROPERTIES TIMEOUT 900)
+set_tests_properties(planar_reference PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
 # 16 points of Table I against the summary the 0.4 build wrote (docs/data/).
 add_test(NAME planar_reference.table1_points
          COMMAND ${BEELOOP_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/planar_reference/planar_reference.py
                  sweep $<TARGET_FILE:beeloop> ${PROJECT_SOURCE_DIR}/configs
                  ${PROJECT_SOURCE_DIR}/docs/data/table1_summary.csv
                  ${PROJECT_BINARY_DIR}/test_runs/planar_reference_table1)
-set_tests_properties(planar_reference.table1_points PROPERTIES TIMEOUT 900)
+set_tests_properties(planar_reference.table1_points PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
 
 # The closed loop through the real plugins (needs every part).
 if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET hover_controller

@@ -211,6 +211,12 @@ def sweep(beeloop, configs_dir, summary_csv, work_dir):
 
 
 if __name__ == "__main__":
+    # Skipped only when BEELOOP_SKIP_PLANAR_REFERENCE is set (its value says why): the bytes
+    # are the release build's; a sanitizer build checks memory, not them.
+    why = os.environ.get("BEELOOP_SKIP_PLANAR_REFERENCE")
+    if why is not None and len(sys.argv) > 1 and sys.argv[1] in ("check", "sweep"):
+        print(f"planar reference skipped (BEELOOP_SKIP_PLANAR_REFERENCE): {why}")
+        sys.exit(77)
     if len(sys.argv) == 4 and sys.argv[1] == "save":
         save(sys.argv[2], sys.argv[3])
     elif len(sys.argv) == 6 and sys.argv[1] == "check":

@@ -21,14 +21,15 @@ plt = pyplot()
 from matplotlib.lines import Line2D  # noqa: E402
 
 from beeloop_columns import Column as C  # noqa: E402  (generated: beeloop columns --python)
+from beeloop_metrics import Metric as M  # noqa: E402  (generated: beeloop metrics --python)
 
 COLUMNS = [C.t_s, C.X_m, C.Z_m, C.Xdot_mps, C.Zdot_mps, C.est_Xdot_mps, C.est_Zdot_mps]
 # (metrics.json key, table heading); the heading's V is the metrics axis.
 METRICS = [
-    ("max_abs_velocity_mps", "max |V'|\ntrue (m/s)"),
-    ("max_abs_velocity_estimate_mps", "max |V'|\nest. (m/s)"),
-    ("convergence_time_s", "conv.\ntrue (s)"),
-    ("convergence_time_estimate_s", "conv.\nest. (s)"),
+    (M.max_abs_velocity_mps, "max |V'|\ntrue (m/s)"),
+    (M.max_abs_velocity_estimate_mps, "max |V'|\nest. (m/s)"),
+    (M.convergence_time_s, "conv.\ntrue (s)"),
+    (M.convergence_time_estimate_s, "conv.\nest. (s)"),
 ]
 
 
@@ -116,7 +117,7 @@ def main(out, runs):
     first = data[0][2]
     cells = []
     for row, (label, _, m) in enumerate(data):
-        line = [label, m.get("status", "?")]
+        line = [label, m.get(M.status, "?")]
         line += [value_text(m.get(k), "time" in k) for k, _ in METRICS]
         line += [difference_text(m.get(k), first.get(k), row) for k, _ in METRICS]
         cells.append(line)

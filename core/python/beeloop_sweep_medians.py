@@ -18,8 +18,12 @@ import os
 import statistics
 import sys
 
-METRICS = [("max_abs_velocity_mps", "max abs(X') (m/s)", "{:.3f}"),
-           ("convergence_time_s", "convergence time (s)", "{:.2f}")]
+# summary.csv names its metric columns as metrics.json's keys.
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from beeloop_metrics import Metric as M  # noqa: E402  (generated: beeloop metrics --python)
+
+METRICS = [(M.max_abs_velocity_mps, "max abs(X') (m/s)", "{:.3f}"),
+           (M.convergence_time_s, "convergence time (s)", "{:.2f}")]
 
 
 def number(text):
@@ -48,7 +52,7 @@ def in_order(rows, key):
 
 
 def cell(rows, column, fmt):
-    done = [r for r in rows if r["status"] == "completed"]
+    done = [r for r in rows if r[M.status] == "completed"]
     values = [number(r[column]) for r in done]
     finite = [v for v in values if not math.isnan(v)]
     note = []
@@ -77,7 +81,7 @@ def main():
         print(f"{a.summary}: cannot read: {e}", file=sys.stderr)
         return 2
     panels = [p for p in a.panels.split(",") if p]
-    for k in panels + [a.by, "status"] + [m for m, _, _ in METRICS]:
+    for k in panels + [a.by, M.status] + [m for m, _, _ in METRICS]:
         if not rows or k not in rows[0]:
             print(f"{a.summary}: expected a column '{k}'", file=sys.stderr)
             return 2

@@ -26,12 +26,16 @@
 #include <set>
 #include <sstream>
 #include <thread>
+#include <type_traits>
+#include <variant>
 
 #include "beeloop/core/atomic_file.hpp"
 #include "beeloop/core/config.hpp"
 #include "beeloop/core/errors.hpp"
 #include "beeloop/core/plugin_loader.hpp"
 #include "beeloop/core/run_folder.hpp"
+#include "beeloop/core/sensor.hpp"
+#include "beeloop/core/simulation.hpp"
 #include "slurm.hpp"
 #include "sweep.hpp"
 #include "tool_support.hpp"
@@ -40,6 +44,42 @@ namespace fs = std::filesystem;
 using namespace beeloop::sweep;
 
 namespace {
+
+/// The camera each point's sensor reports, asked of the configured plugin (any sensor, not
+/// only the bundled ones), once per distinct sensor configuration: Table I's 240 points have
+/// 12 (a configure loads the sensor's LUT).
+class SensorCameras {
+ public:
+  explicit SensorCameras(beeloop::PluginLoader& loader) : loader_(loader) {}
+  beeloop::CameraSpec Of(const beeloop::RunConfig& config) {
+    const beeloop::SlotConfig& slot = config.slots.at(beeloop::ISensor::kSlot);
+    std::string key = slot.plugin;
+    for (const auto& [name, value] : slot.params.values()) {
+      key += "\n" + name + "=" +
+             std::visit(
+                 [](const auto& v) -> std::string {
+                   using T = std::decay_t<decltype(v)>;
+                   if constexpr (std::is_same_v<T, std::string>) {
+                     return v;
+                   } else if constexpr (std::is_same_v<T, std::vector<double>>) {
+                     return fmt::format("[{}]", fmt::join(v, ","));
+                   } else {
+                     return fmt::format("{}", v);
+                   }
+                 },
+                 value);
+    }
+    const auto found = cameras_.find(key);
+    if (found != cameras_.end()) return found->second;
+    auto sensor = loader_.Create<beeloop::ISensor>(slot.plugin);
+    beeloop::ConfigureSlot(*sensor, config, beeloop::ISensor::kSlot);
+    return cameras_.emplace(key, sensor->Camera()).first->second;
+  }
+
+ private:
+  beeloop::PluginLoader& loader_;
+  std::map<std::string, beeloop::CameraSpec> cameras_;
+};
 
 using beeloop::cli::kExitBadInput;
 using beeloop::cli::kExitFailed;
@@ -384,6 +424,7 @@ int Sweep(const Options& o) {
   // Per-point plots are off: Fig. 11 is the sweep's plot (a point's `set` or
   // axis may turn them on again: later --set wins).
   beeloop::PluginLoader loader;
+  SensorCameras cameras(loader);
   std::vector<std::vector<std::string>> overrides(points.size());
   std::vector<std::string> expected(points.size());
   std::vector<double> work(points.size(), 1.0);
@@ -394,7 +435,7 @@ int Sweep(const Options& o) {
       beeloop::RunConfig config = beeloop::LoadRunConfig(spec.base, overrides[p.index], loader);
       config.run.Set("output_dir", PointDirectory(dir, p).string());
       expected[p.index] = beeloop::ResolvedConfigYaml(config);
-      work[p.index] = EstimatedWork(config);
+      work[p.index] = EstimatedWork(config, cameras.Of(config));
     } catch (const beeloop::ConfigError& e) {
       throw beeloop::ConfigError(
           fmt::format("{}: point {} ({}): {}", o.sweep_file, p.id, Describe(spec, p), e.what()));

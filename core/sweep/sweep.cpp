@@ -512,33 +512,14 @@ std::string ParetoCsv(const SweepSpec& spec, const std::vector<Point>& points,
   return out;
 }
 
-double EstimatedWork(const RunConfig& config) {
+double EstimatedWork(const RunConfig& config, const CameraSpec& camera) {
   const double ticks = config.run.GetDouble("duration_s") * config.run.GetDouble("loop_rate_hz");
   // Per-tick costs on llvmpipe (docs/performance.md): a rendered sample about
   // 10 ns, the flow about 13 ns per output pixel (LK; II is less), and about
   // 70 us of everything else (plant, control, record, the render's fixed part).
   constexpr double kSampleNs = 10, kFlowPixelNs = 13, kFixedNs = 70'000;
-  double width = 0, height = 0, supersample = 1;
-  if (const auto it = config.slots.find("sensor"); it != config.slots.end()) {
-    const ParameterSet& p = it->second.params;
-    const auto value = [&p](const char* key) -> std::optional<double> {
-      if (!p.Has(key)) return std::nullopt;
-      const ParamValue& v = p.values().at(key);
-      if (const auto* i = std::get_if<std::int64_t>(&v)) return static_cast<double>(*i);
-      if (const auto* d = std::get_if<double>(&v)) return *d;
-      return std::nullopt;
-    };
-    if (p.Has("array") && std::holds_alternative<std::string>(p.values().at("array")) &&
-        p.GetString("array") == "firefly_small") {
-      width = 256;
-      height = 128;
-    } else if (const auto r = value("resolution_px")) {
-      width = height = *r;
-    }
-    supersample = ResolveSupersample(
-        static_cast<int>(value("supersample").value_or(double(kSupersampleBySize))),
-        static_cast<int>(width), static_cast<int>(height));
-  }
+  const double width = camera.width_px, height = camera.height_px;
+  const double supersample = camera.supersample;
   const double samples = width * height * supersample * supersample;
   return ticks * (kSampleNs * samples + kFlowPixelNs * width * height + kFixedNs);
 }

@@ -150,14 +150,13 @@ struct PointReading {
                                     const std::vector<std::optional<PointResult>>& results);
 
 /// An estimate of a point's work, in arbitrary units proportional to its
-/// wall time on one core, from its resolved configuration alone: ticks
-/// (duration_s x loop_rate_hz) times the per-tick cost of the rendered
-/// samples (the sensor's image, `resolution_px` square or the FireflySmall's
-/// 128 x 256 array, times `supersample`^2), the flow on the sensor's image,
-/// and a fixed part. Calibrated on this machine's hover and 256 px runs
-/// (docs/performance.md); it only orders points, so a sensor without these
-/// parameters still gets ticks x the fixed part.
-[[nodiscard]] double EstimatedWork(const RunConfig& config);
+/// wall time on one core, from its resolved configuration and the camera its
+/// configured sensor plugin reports (ISensor::Camera): ticks (duration_s x
+/// loop_rate_hz) times the per-tick cost of the rendered samples (the camera's
+/// width x height x supersample^2), the flow on the sensor's image, and a
+/// fixed part. Calibrated on this machine's hover and 256 px runs
+/// (docs/performance.md); it only orders points.
+[[nodiscard]] double EstimatedWork(const RunConfig& config, const CameraSpec& camera);
 
 /// The order to start points in so that a pool of workers finishes together:
 /// longest first by `work` (ties keep their grid order). Returns positions

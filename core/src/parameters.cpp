@@ -60,6 +60,13 @@ const std::vector<double>& ParameterSet::GetDoubleList(const std::string& key) c
   return Get<std::vector<double>>(key, "list of double");
 }
 
+Vec3 ParameterSet::GetVec3(const std::string& key) const {
+  const std::vector<double>& v = GetDoubleList(key);
+  if (v.size() != 3)
+    throw ParameterError(key, fmt::format("expected 3 numbers, found {}", v.size()));
+  return {v[0], v[1], v[2]};
+}
+
 namespace {
 std::string FormatDouble(double v) {
   // Shortest text that reads back to the same double, so resolved configs

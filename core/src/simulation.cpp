@@ -348,7 +348,7 @@ FlowGain Simulation::CalibrateFlowGain() {
         // A planar start turns in psi, as the paper's planar pose does; any other about the
         // sensor's own optical axis.
         const double start_psi = start.planar_psi_rad;
-        if (std::isfinite(start_psi) && PlanarOrientation(start_psi) == start.orientation) {
+        if (IsPlanarOrientationOf(start.orientation, start_psi)) {
           pose = Pose::Planar(pose.position_world_m.x, pose.position_world_m.y,
                               pose.position_world_m.z, start_psi + yaw * k * T);
         } else {

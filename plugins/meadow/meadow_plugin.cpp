@@ -166,7 +166,7 @@ class MeadowPlugin final : public beeloop::IEnvironment {
     // arithmetic); any other through its quaternion's rotation matrix.
     const double psi = pose.planar_psi_rad;
     env::CameraPose camera_pose;
-    if (std::isfinite(psi) && beeloop::PlanarOrientation(psi) == pose.orientation) {
+    if (beeloop::IsPlanarOrientationOf(pose.orientation, psi)) {
       camera_pose = env::CameraPose::Planar(beeloop::ToEigen(pose.position_world_m), psi);
     } else {
       camera_pose.position_world_m = beeloop::ToEigen(pose.position_world_m);

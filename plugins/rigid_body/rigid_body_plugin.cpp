@@ -62,14 +62,6 @@ constexpr beeloop::ParamSpec kParams[] = {
      "Cost model: power to hover, actuators and their drive (RoboBee X-Wing: 110-120 mW)"},
 };
 
-Eigen::Vector3d Triple(const beeloop::ParameterSet& p, const char* key) {
-  const auto& v = p.GetDoubleList(key);
-  if (v.size() != 3) {
-    throw beeloop::ParameterError(key, fmt::format("expected 3 numbers, found {}", v.size()));
-  }
-  return {v[0], v[1], v[2]};
-}
-
 class RigidBodyPlugin final : public beeloop::IPlant {
  private:
   void DoConfigure(const beeloop::ParameterSet& p) override {
@@ -78,7 +70,8 @@ class RigidBodyPlugin final : public beeloop::IPlant {
     flight_power_mW_ = p.GetDouble("cost_flight_power_mW");
     ph::RigidBodyParameters b;
     b.mass_kg = p.GetDouble("mass_mg") * 1e-6;
-    b.inertia_kgm2 = Triple(p, "inertia_gmm2") * 1e-9;  // g mm^2 = 1e-3 kg * 1e-6 m^2
+    b.inertia_kgm2 =
+        beeloop::ToEigen(p.GetVec3("inertia_gmm2")) * 1e-9;  // g mm^2 = 1e-3 kg * 1e-6 m^2
     b.drag_model = p.GetChoice<ph::RigidDragModel>(
         "drag_model", {{"stroke_averaged", ph::RigidDragModel::kStrokeAveraged},
                        {"paper", ph::RigidDragModel::kPaper},
@@ -100,8 +93,8 @@ class RigidBodyPlugin final : public beeloop::IPlant {
                        {"semi_implicit_euler", ph::Integrator::kSemiImplicitEuler},
                        {"euler", ph::Integrator::kEuler}});
     initial_ = {};
-    initial_.position_world_m = Triple(p, "initial_position_m");
-    const Eigen::Vector3d rpy = Triple(p, "initial_rpy_deg") * kRadPerDeg;
+    initial_.position_world_m = beeloop::ToEigen(p.GetVec3("initial_position_m"));
+    const Eigen::Vector3d rpy = beeloop::ToEigen(p.GetVec3("initial_rpy_deg")) * kRadPerDeg;
     initial_.orientation =
         beeloop::ToEigen(beeloop::kHoverOrientation *
                          beeloop::Quaternion::FromRollPitchYaw(rpy.x(), rpy.y(), rpy.z()));

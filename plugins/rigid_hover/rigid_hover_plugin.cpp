@@ -54,12 +54,7 @@ class RigidHoverPlugin final : public beeloop::IController {
   void DoConfigure(const beeloop::ParameterSet& p) override {
     params_ = {};
     params_.mass_kg = p.GetDouble("mass_mg") * 1e-6;
-    const auto& inertia = p.GetDoubleList("inertia_gmm2");
-    if (inertia.size() != 3) {
-      throw beeloop::ParameterError("inertia_gmm2",
-                                    fmt::format("expected 3 numbers, found {}", inertia.size()));
-    }
-    params_.inertia_kgm2 = Eigen::Vector3d(inertia[0], inertia[1], inertia[2]) * 1e-9;
+    params_.inertia_kgm2 = beeloop::ToEigen(p.GetVec3("inertia_gmm2")) * 1e-9;
     params_.drag_model = beeloop::physics::RigidDragModel::kStrokeAveraged;
     params_.wing_drag_Nspm = p.GetDouble("wing_drag_Nspm");
     params_.wing_offset_m = p.GetDouble("wing_offset_mm") * 1e-3;

@@ -158,11 +158,15 @@ inline constexpr Quaternion kHoverOrientation{0.5, -0.5, -0.5, -0.5};
 /// reproduces `orientation` bit for bit, so that the paper's planar arithmetic
 /// sees the psi its plant integrated and not one rounded through a quaternion;
 /// a stale or absent (NaN) value is never used.
+/// Whether `orientation` is PlanarOrientation(`psi_rad`) bit for bit (false for
+/// a NaN angle): when a planar angle carried beside a quaternion may be used.
+[[nodiscard]] inline bool IsPlanarOrientationOf(const Quaternion& orientation, double psi_rad) {
+  return std::isfinite(psi_rad) && PlanarOrientation(psi_rad) == orientation;
+}
+
 [[nodiscard]] inline double PlanarPsi(const Quaternion& orientation,
                                       double exact_psi_rad = std::nan("")) {
-  if (std::isfinite(exact_psi_rad) && PlanarOrientation(exact_psi_rad) == orientation) {
-    return exact_psi_rad;
-  }
+  if (IsPlanarOrientationOf(orientation, exact_psi_rad)) return exact_psi_rad;
   const Vec3 x_b = orientation.AxisX();
   return std::atan2(x_b.x, x_b.z);
 }

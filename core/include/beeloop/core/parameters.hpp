@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "beeloop/core/errors.hpp"
+#include "beeloop/core/geometry.hpp"
 #include "beeloop/core/plugin_abi.hpp"
 
 namespace beeloop {
@@ -40,6 +41,9 @@ class ParameterSet {
   [[nodiscard]] double GetDouble(const std::string& key) const;
   [[nodiscard]] const std::string& GetString(const std::string& key) const;
   [[nodiscard]] const std::vector<double>& GetDoubleList(const std::string& key) const;
+  /// A list parameter of exactly three numbers (a position, a roll/pitch/yaw,
+  /// principal moments) as a Vec3; ParameterError naming the key otherwise.
+  [[nodiscard]] Vec3 GetVec3(const std::string& key) const;
 
   /// A string parameter declared with `choices`, as its enumerator. A value
   /// outside `choices` (possible in a set made by hand, not by the framework)

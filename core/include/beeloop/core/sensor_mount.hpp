@@ -3,11 +3,8 @@
 /// to their own (beeloop::JoinParams) and return from ISensor::DoMount; the
 /// bundled `virtual_firefly` and `centeye_firefly` do.
 
-#include <fmt/format.h>
-
 #include <cmath>
 
-#include "beeloop/core/errors.hpp"
 #include "beeloop/core/parameters.hpp"
 #include "beeloop/core/plugin_abi.hpp"
 #include "beeloop/core/types.hpp"
@@ -25,15 +22,9 @@ inline constexpr ParamSpec kSensorMountParams[] = {
 /// The mount the two parameters give: a pose in the body camera's frame.
 /// Throws ParameterError unless each list holds 3 numbers.
 [[nodiscard]] inline Pose ReadSensorMount(const ParameterSet& p) {
-  const auto triple = [&](const char* key) {
-    const auto& v = p.GetDoubleList(key);
-    if (v.size() != 3)
-      throw ParameterError(key, fmt::format("expected 3 numbers, found {}", v.size()));
-    return Vec3{v[0], v[1], v[2]};
-  };
   constexpr double kRadPerDeg = 3.14159265358979323846 / 180;
-  const Vec3 rpy = triple("mount_rpy_deg");
-  Pose mount{1e-3 * triple("mount_position_mm"), Quaternion{}};
+  const Vec3 rpy = p.GetVec3("mount_rpy_deg");
+  Pose mount{1e-3 * p.GetVec3("mount_position_mm"), Quaternion{}};
   if (rpy != Vec3{}) {
     mount.orientation =
         Quaternion::FromRollPitchYaw(rpy.x * kRadPerDeg, rpy.y * kRadPerDeg, rpy.z * kRadPerDeg);

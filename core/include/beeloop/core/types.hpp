@@ -195,9 +195,8 @@ struct Attitude {
 /// attitudes (both exact, PlanarPsi) turn by psi(to) - psi(from), computed so.
 /// NaN when either orientation is unknown.
 [[nodiscard]] inline double TurnAboutOpticalAxis(const Attitude& from, const Attitude& to) {
-  if (std::isfinite(from.planar_psi_rad) && std::isfinite(to.planar_psi_rad) &&
-      PlanarOrientation(from.planar_psi_rad) == from.orientation &&
-      PlanarOrientation(to.planar_psi_rad) == to.orientation) {
+  if (IsPlanarOrientationOf(from.orientation, from.planar_psi_rad) &&
+      IsPlanarOrientationOf(to.orientation, to.planar_psi_rad)) {
     return to.planar_psi_rad - from.planar_psi_rad;
   }
   return (from.orientation.Conjugate() * to.orientation).RotationVector().z;

@@ -46,8 +46,11 @@ add_executable(${target}
   src/usart2_serial_link.cpp
   src/main.cpp)
 set_target_properties(${target} PROPERTIES SUFFIX ".elf" LINK_DEPENDS "${linker_script}")
+# core/include for beeloop/core/firefly_array.hpp alone: the chip's array and binning
+# limits, freestanding, shared with the host's sensor model.
 target_include_directories(${target} PRIVATE
   ${firmware_dir}/include
+  ${firmware_dir}/../../core/include
   ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_definitions(${target} PRIVATE BEELOOP_STM32F4_BAUD=${BEELOOP_STM32F4_BAUD})
 # -g costs no flash: debug info stays in the .elf, for gdb over OpenOCD / st-util.

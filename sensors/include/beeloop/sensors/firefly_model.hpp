@@ -7,6 +7,7 @@
 #include <memory>
 #include <vector>
 
+#include "beeloop/core/firefly_array.hpp"
 #include "beeloop/core/image.hpp"
 #include "beeloop/core/invalid_config_field.hpp"
 #include "beeloop/core/types.hpp"
@@ -24,10 +25,11 @@ enum class PixelArrayMode {
   kSquare,
 };
 
-/// Chip constants from the paper (Section II-B-1).
-inline constexpr int kChipRows = 128;
-inline constexpr int kChipColumns = 256;
-inline constexpr double kPixelPitch_um = 18.3;
+/// Chip constants from the paper (Section II-B-1), shared with the firmware
+/// (beeloop/core/firefly_array.hpp).
+inline constexpr int kChipRows = firefly::kRows;
+inline constexpr int kChipColumns = firefly::kColumns;
+inline constexpr double kPixelPitch_um = firefly::kPixelPitch_um;
 
 /// Limits of FireflyConfig: the model checks them, and the sensor plugins'
 /// parameter tables (ParamSpec min/max) are made of them, so a value the
@@ -38,11 +40,9 @@ inline constexpr int kMinSquareResolutionPx = 4;
 inline constexpr int kMaxSquareResolutionPx = 1024;
 /// Superpixel binning per axis: the chip's binning network offers 1, 2, 4 or
 /// 8 (IsBinningFactor); the schema's range is [kMinBinning, kMaxBinning].
-inline constexpr int kMinBinning = 1;
-inline constexpr int kMaxBinning = 8;
-[[nodiscard]] constexpr bool IsBinningFactor(int factor) {
-  return factor == 1 || factor == 2 || factor == 4 || factor == 8;
-}
+inline constexpr int kMinBinning = firefly::kMinBinning;
+inline constexpr int kMaxBinning = firefly::kMaxBinning;
+using firefly::IsBinningFactor;
 /// Largest Gaussian sigma of the offset and temporal noise, ADC codes (a
 /// quarter of the 8-bit range).
 inline constexpr double kMaxNoiseSigmaCodes = 64;

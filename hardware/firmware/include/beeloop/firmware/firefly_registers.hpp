@@ -17,6 +17,8 @@
 
 #include <cstdint>
 
+#include "beeloop/core/firefly_array.hpp"
+
 namespace beeloop::firmware {
 
 namespace reg {
@@ -63,11 +65,12 @@ inline constexpr std::uint8_t kAmpOpResetCaps = 42;
 inline constexpr std::uint8_t kAmpOpRelease = 41;
 inline constexpr std::uint8_t kAmpOpAmplify = 21;
 
-/// Physical array (paper Section II-B-1).
-inline constexpr int kRows = 128;
-inline constexpr int kColumns = 256;
-/// Binning switches repeat every 8 pixels, so superpixels are 1, 2, 4 or 8 pixels a side.
-inline constexpr int kSwitchGroup = 8;
+/// Physical array and binning network (paper Section II-B-1), shared with the
+/// sensor model (beeloop/core/firefly_array.hpp).
+inline constexpr int kRows = firefly::kRows;
+inline constexpr int kColumns = firefly::kColumns;
+inline constexpr int kSwitchGroup = firefly::kSwitchGroup;
+using firefly::IsBinningFactor;
 
 /// True for the registers that take 8-bit values and span four address codes.
 [[nodiscard]] constexpr bool IsWideRegister(std::uint8_t addr) {
@@ -112,10 +115,6 @@ struct BusWrite {
 
 /// HSW pattern for N-column superpixels: bit k (1..7) shorts column k - 1 to
 /// column k inside each group of 8. Firefly.cpp: 2 -> 0xAA, 4 -> 0xEE, 8 -> 0xFE.
-[[nodiscard]] constexpr bool IsBinningFactor(int factor) {
-  return factor == 1 || factor == 2 || factor == 4 || factor == 8;
-}
-
 [[nodiscard]] constexpr std::uint8_t HswPattern(int bin_cols) {
   if (!IsBinningFactor(bin_cols)) return 0xFF;  // not a mode (0xFE would be 8 columns)
   return static_cast<std::uint8_t>(VswPattern(bin_cols) << 1);

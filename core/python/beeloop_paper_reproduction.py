@@ -34,12 +34,13 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from beeloop_script import BadInput, read_csv_rows  # noqa: E402
+from beeloop_metrics import Metric as M  # noqa: E402  (generated: beeloop metrics --python)
 from beeloop_sweep_medians import hinges  # noqa: E402
 
 NAME = "beeloop_paper_reproduction.py"
 FLOW, WIND = "flow.plugin", "environment.wind"
 RES, FOV, RATE = "sensor.resolution_px", "sensor.fov_deg", "run.loop_rate_hz"
-VEL, CONV = "max_abs_velocity_mps", "convergence_time_s"
+VEL, CONV = M.max_abs_velocity_mps, M.convergence_time_s
 METRICS = [(VEL, "max abs(X') (m/s)", "{:.3f}"), (CONV, "convergence time (s)", "{:.2f}")]
 FACTORS = [(RES, "resolution (px)", "a"), (FOV, "field of view (deg)", "c"),
            (RATE, "loop rate (Hz)", "b")]
@@ -124,7 +125,7 @@ class Sweep:
 
     def value(self, r, metric):
         """The metric of a completed point (convergence time censored), else None."""
-        if r["status"] != "completed":
+        if r[M.status] != "completed":
             return None
         v = number(r[metric])
         if math.isnan(v):
@@ -152,7 +153,7 @@ def block_conventions(s):
            "|---|---|---|---|---|"]
     for p in s.panels:
         rows = s.panel(p)
-        done = [r for r in rows if r["status"] == "completed"]
+        done = [r for r in rows if r[M.status] == "completed"]
         conv = [r for r in done if not math.isnan(number(r[CONV]))]
         out.append(f"| {', '.join(p)} | {len(rows)} | {len(done)} | {len(conv)} | "
                    f"{len(done) - len(conv)} |")
@@ -167,7 +168,7 @@ def block_factor(s, factor):
            "|---" * (len(vals) + 4) + "|"]
     for p in s.panels:
         rows = s.panel(p)
-        lost = sum(r["status"] != "completed" for r in rows)
+        lost = sum(r[M.status] != "completed" for r in rows)
         for metric, title, fmt in METRICS:
             cells, xs, ys = [], [], []
             for v in vals:
@@ -339,8 +340,8 @@ def block_fig10(s):
     """The sweep's points at the paper's Fig. 10 configuration (LK, 64 px, 90 deg,
     100 Hz), both gusts: the model side of Fig. 10."""
     cols = [(VEL, "max abs(X') (m/s)", "{:.3f}"), (CONV, "convergence time (s)", "{:.2f}"),
-            ("max_abs_velocity_estimate_mps", "max abs(X' estimate) (m/s)", "{:.3f}"),
-            ("convergence_time_estimate_s", "convergence time of the estimate (s)", "{:.2f}")]
+            (M.max_abs_velocity_estimate_mps, "max abs(X' estimate) (m/s)", "{:.3f}"),
+            (M.convergence_time_estimate_s, "convergence time of the estimate (s)", "{:.2f}")]
     out = ["| point | wind | status | " + " | ".join(t for _, t, _ in cols) + " |",
            "|---" * (len(cols) + 3) + "|"]
     for r in s.rows:
@@ -349,7 +350,7 @@ def block_fig10(s):
             for c, _, f in cols:
                 v = number(r.get(c))
                 cells.append("-" if math.isnan(v) else f.format(v))
-            out.append(f"| {r.get('point', '')} | {r[WIND]} | {r['status']} | " +
+            out.append(f"| {r.get('point', '')} | {r[WIND]} | {r[M.status]} | " +
                        " | ".join(cells) + " |")
     return out
 
@@ -401,7 +402,7 @@ def main():
         path = os.path.join(path, "summary.csv")
     try:
         rows = read_csv_rows(path, "a sweep's summary.csv (beeloop sweep)")
-        for k in (FLOW, WIND, RES, FOV, RATE, "status", VEL, CONV):
+        for k in (FLOW, WIND, RES, FOV, RATE, M.status, VEL, CONV):
             if not rows or k not in rows[0]:
                 raise BadInput(f"{path}: expected a column '{k}'")
         if a.doc:

@@ -18,6 +18,7 @@ import sys
 # named explicitly so that python3 -P or PYTHONSAFEPATH still finds it.
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from beeloop_script import BadInput, pyplot, read_csv_rows  # noqa: E402
+from beeloop_metrics import Metric as M  # noqa: E402  (generated: beeloop metrics --python)
 
 plt = pyplot()
 
@@ -34,7 +35,7 @@ def number(text):
 
 def read(path):
     rows = read_csv_rows(path, "a sweep table (summary.csv, pareto.csv)")
-    for key in ("point", "status"):
+    for key in ("point", M.status):
         if rows and key not in rows[0]:
             raise BadInput(f"{path}: expected a '{key}' column (a sweep table)")
     return rows
@@ -45,7 +46,7 @@ def main(argv):
         sys.stderr.write(__doc__)
         return 2
     try:
-        rows = [r for r in read(argv[1]) if r["status"] == "completed"]
+        rows = [r for r in read(argv[1]) if r[M.status] == "completed"]
         front = {r["point"] for r in read(argv[2])}
     except BadInput as e:
         sys.stderr.write(f"beeloop_pareto_plot: {e}\n")
@@ -61,15 +62,15 @@ def main(argv):
         for g, group in enumerate(groups):
             pts = [r for r in rows if r.get("flow.plugin", "") == group]
             ax.scatter([number(r[key]) for r in pts],
-                       [number(r["max_abs_velocity_mps"]) for r in pts],
+                       [number(r[M.max_abs_velocity_mps]) for r in pts],
                        s=18, color=COLOURS[g % len(COLOURS)], alpha=0.6,
                        label=group or "points")
         on = [r for r in rows if r["point"] in front]
-        ax.scatter([number(r[key]) for r in on], [number(r["max_abs_velocity_mps"]) for r in on],
+        ax.scatter([number(r[key]) for r in on], [number(r[M.max_abs_velocity_mps]) for r in on],
                    s=70, facecolors="none", edgecolors="red", linewidths=1.5,
                    label="Pareto front (4 objectives)")
         for r in on:
-            ax.annotate(r["point"], (number(r[key]), number(r["max_abs_velocity_mps"])),
+            ax.annotate(r["point"], (number(r[key]), number(r[M.max_abs_velocity_mps])),
                         textcoords="offset points", xytext=(4, 4), fontsize=7, color="red")
         ax.set_xlabel(label)
         ax.grid(alpha=0.3)

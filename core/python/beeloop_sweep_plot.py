@@ -20,6 +20,7 @@ import sys
 # named explicitly so that python3 -P or PYTHONSAFEPATH still finds it.
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from beeloop_script import BadInput, pyplot, read_csv_rows  # noqa: E402
+from beeloop_metrics import Metric as M  # noqa: E402  (generated: beeloop metrics --python)
 
 plt = pyplot()
 
@@ -79,8 +80,8 @@ def main():
         for j, cv in enumerate(col_values):
             mine = [r for r in rows
                     if (rv is None or r[panels[0]] == rv) and (cv is None or r[panels[1]] == cv)]
-            ran = [r for r in mine if r["status"] not in ("not_run", "failed")]
-            done = [r for r in ran if r["status"] == "completed"]
+            ran = [r for r in mine if r[M.status] not in ("not_run", "failed")]
+            done = [r for r in ran if r[M.status] == "completed"]
             title_bits = []
             for k, v in ((panels[0] if panels else None, rv),
                          (panels[1] if len(panels) > 1 else None, cv)):
@@ -88,17 +89,17 @@ def main():
                     title_bits.append(f"{LABELS.get(k, k)} {SHORT.get(v, v)}")
             missing = len(mine) - len(ran)
             crashed = len(ran) - len(done)
-            never = sum(1 for r in done if math.isnan(number(r["convergence_time_s"])))
+            never = sum(1 for r in done if math.isnan(number(r[M.convergence_time_s])))
             notes = [f"{len(done)} of {len(mine)} points"]
             if crashed:
                 notes.append(f"{crashed} hit the ground")
             if never:
                 notes.append(f"{never} never converged")
             # The figures behind the two boxes (metrics.json; empty for older runs).
-            cycling = sum(1 for r in done if r.get("settling") == "limit_cycle")
+            cycling = sum(1 for r in done if r.get(M.settling) == "limit_cycle")
             saturated = sum(1 for r in done
                             if any(number(r.get(k) or "nan") > 0.1
-                                   for k in ("thrust_limit_fraction", "torque_limit_fraction")))
+                                   for k in (M.thrust_limit_fraction, M.torque_limit_fraction)))
             if cycling:
                 notes.append(f"{cycling} limit-cycling")
             if saturated:
@@ -108,8 +109,8 @@ def main():
             ax_c = fig.add_subplot(grid[2 * i, j])
             ax_m = fig.add_subplot(grid[2 * i + 1, j], sharex=ax_c)
             for ax, column, colour, ylabel in (
-                    (ax_c, "convergence_time_s", "#4f7fd0", "convergence time (s)"),
-                    (ax_m, "max_abs_velocity_mps", "#4caf50", "max |X'| (m/s)")):
+                    (ax_c, M.convergence_time_s, "#4f7fd0", "convergence time (s)"),
+                    (ax_m, M.max_abs_velocity_mps, "#4caf50", "max |X'| (m/s)")):
                 data, labels, positions, group_edges = [], [], [], []
                 x = 0
                 for b in bars:

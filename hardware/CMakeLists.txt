@@ -23,6 +23,7 @@ beeloop_add_library(NAME hardware
     src/chip_emulator.cpp
     src/firefly_device.cpp
     src/firefly_link.cpp
+    src/frame_clock.cpp
     src/fpn_mask.cpp
     src/gpio_bus.cpp
     src/mcu_emulator.cpp
@@ -34,7 +35,7 @@ beeloop_add_library(NAME hardware
 
 if(BEELOOP_BUILD_TESTS)
   beeloop_add_test(NAME hardware_test
-    SOURCES test/chip_emulator_test.cpp test/fpn_mask_test.cpp test/gpio_bus_test.cpp test/gpio_sim_test.cpp test/link_test.cpp
+    SOURCES test/chip_emulator_test.cpp test/fpn_mask_test.cpp test/gpio_bus_test.cpp test/gpio_sim_test.cpp test/link_test.cpp test/protocol_faults_test.cpp
             test/x11_display_test.cpp
     DEPS beeloop::hardware fmt::fmt)
   add_dependencies(hardware_test beeloop_default_lut)

@@ -100,7 +100,7 @@ TEST(ClosedLoopDerotationTest, LucasKanadeAt256PxAnd110DegHoldsHoverWithPerPixel
   const double predicted = std::stod(m[1]);
   EXPECT_GT(std::abs(measured), 5.0) << "the turn must show in the mean at 256 px";
   EXPECT_NEAR(predicted / measured, 1.0, 0.1) << predicted << " against " << measured;
-  EXPECT_NE(meta.find("\"derotation_calibrated_fallback_ticks\": [0]"), std::string::npos);
+  EXPECT_NE(meta.find("\"derotation_calibrated_fallback_ticks\": 0,"), std::string::npos);
 }
 
 // LK at 128 px, 110 deg and 120 Hz, where Table I with per-pixel de-rotation

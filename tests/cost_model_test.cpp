@@ -59,7 +59,7 @@ TEST_F(CostOfARunTest, EverySlotReportsTheHandWorkedFigure) {
   // flow (LK, 64 px): the MCU's 11 mg; 1 mW + 943,616 operations x 100 Hz x 0.378 nJ.
   EXPECT_DOUBLE_EQ(c["flow"]["mass_mg"].as<double>(), 11);
   EXPECT_NEAR(c["flow"]["power_mW"].as<double>(), 1 + 943616 * 100 * op_nJ * 1e-6, 1e-9);
-  EXPECT_EQ(c["flow"]["details"]["operations_per_frame"][0].as<double>(), 943616);
+  EXPECT_EQ(c["flow"]["details"]["operations_per_frame"].as<double>(), 943616);
   // controller: 80 operations a tick on the same MCU.
   EXPECT_DOUBLE_EQ(c["controller"]["mass_mg"].as<double>(), 0);
   EXPECT_NEAR(c["controller"]["power_mW"].as<double>(), 80 * 100 * op_nJ * 1e-6, 1e-12);

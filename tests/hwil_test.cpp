@@ -65,7 +65,6 @@ double JsonNumber(const std::string& json, const std::string& key) {
   const auto at = json.find(pattern);
   if (at == std::string::npos) return std::nan("");
   std::size_t end = at + pattern.size();
-  if (json[end] == '[') ++end;  // metadata details are [value] lists
   return std::stod(json.substr(end));
 }
 

@@ -59,9 +59,10 @@ TEST_F(MetricsTest, ARunThatSaturatesSaysSoAndTheFiguresMatchItsTimeSeries) {
   const auto& thrust = series.at("cmd_thrust_N");
   const double torque_max = 1e-6;  // hover_controller's torque_max_Nm default
   const std::string meta = ReadFile(out / "metadata.json");
-  const auto list_at = meta.find("\"thrust_max_N\": [");
+  // One value: a plain number in metadata.json.
+  const auto list_at = meta.find("\"thrust_max_N\": ");
   ASSERT_NE(list_at, std::string::npos);
-  const double thrust_max = std::stod(meta.substr(list_at + 17));
+  const double thrust_max = std::stod(meta.substr(list_at + 16));
 
   double at_limit = 0, thrust_at_limit = 0, psi = 0, psidot = 0;
   for (std::size_t i = 0; i < t.size(); ++i) {
@@ -109,7 +110,7 @@ TEST_F(MetricsTest, MetadataRecordsTheWeightsAndTheConditioningNumpyFindsToo) {
       "import json, numpy as np; c = json.load(open('{}'))['components']['controller']['details']; "
       "A, B, K = (np.array(c[k]) for k in 'ABK'); "
       "w, V = np.linalg.eig(A - B @ K); "
-      "print(np.linalg.cond(V) / c['eigenvector_condition'][0]); "
+      "print(np.linalg.cond(V) / c['eigenvector_condition']); "
       "print(c['design'], np.array(c['Q']).shape, np.array(c['R']).diagonal()[1])",
       (out / "metadata.json").string());
   // Debian's interpreter, which has python3-numpy (as the CLI picks it; a

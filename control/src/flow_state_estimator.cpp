@@ -78,9 +78,7 @@ HoverState FlowStateEstimator::UpdateDerotated(double flow_u_px_per_s, double fl
                  period_s, psi_rad, psidot_radps);
 }
 
-HoverState FlowStateEstimator::Advance(double flow_u_px_per_s, double flow_v_px_per_s,
-                                       double rotation_u_px_per_rad, double rotation_v_px_per_rad,
-                                       double period_s, double psi_rad, double psidot_radps) {
+void FlowStateEstimator::UpdateAttitude(double period_s, double psi_rad, double psidot_radps) {
   if (!std::isfinite(period_s) || period_s <= 0.0) {
     std::ostringstream message;
     message << "FlowStateEstimator: expected a finite period_s > 0, found " << period_s;
@@ -93,12 +91,25 @@ HoverState FlowStateEstimator::Advance(double flow_u_px_per_s, double flow_v_px_
   estimate_(kPsi) = psi_rad + config_.attitude_bias_rad + config_.attitude_noise_std_rad * n_psi;
   estimate_(kPsiDot) = psidot_radps + config_.attitude_rate_bias_radps +
                        config_.attitude_rate_noise_std_radps * n_rate;
+}
+
+HoverState FlowStateEstimator::Advance(double flow_u_px_per_s, double flow_v_px_per_s,
+                                       double rotation_u_px_per_rad, double rotation_v_px_per_rad,
+                                       double period_s, double psi_rad, double psidot_radps) {
+  UpdateAttitude(period_s, psi_rad, psidot_radps);
   // Remove the flow that the measured yaw rate alone produces (zero gains: the paper's
   // estimator, which uses the flow as it is).
   const double u = flow_u_px_per_s - rotation_u_px_per_rad * estimate_(kPsiDot);
   const double v = flow_v_px_per_s - rotation_v_px_per_rad * estimate_(kPsiDot);
   estimate_(kXDot) = v / config_.gain_v_px_per_m;
   estimate_(kYDot) = u / config_.gain_u_px_per_m;
+  estimate_(kX) += estimate_(kXDot) * period_s;
+  estimate_(kY) += estimate_(kYDot) * period_s;
+  return estimate_;
+}
+
+HoverState FlowStateEstimator::Hold(double period_s, double psi_rad, double psidot_radps) {
+  UpdateAttitude(period_s, psi_rad, psidot_radps);
   estimate_(kX) += estimate_(kXDot) * period_s;
   estimate_(kY) += estimate_(kYDot) * period_s;
   return estimate_;

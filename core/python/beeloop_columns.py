@@ -54,6 +54,8 @@ class Column:
     applied_torque_x_Nm = "applied_torque_x_Nm"  # torque about x_b in force over this tick's first plant step (6-DOF)
     applied_torque_y_Nm = "applied_torque_y_Nm"  # torque about y_b in force over this tick's first plant step (6-DOF)
     wind_Y_mps = "wind_Y_mps"  # wind Y at the tick (6-DOF)
+    sensor_loss_reason = "sensor_loss_reason"  # why the tick had no fresh frame: 0 fresh, 1 timeout, 2 corrupt, 3 geometry, 4 binning, 5 version, 6 read error, 7 other (hardware)
+    sensor_blind = "sensor_blind"  # 1 when the tick's frame had no usable texture: the flow was handed on with zero confidence (hardware)
 
 
 # Every run's columns, in order (a planar plant writes these).
@@ -107,4 +109,10 @@ SIX_DOF_NAMES = (
     "applied_torque_x_Nm",
     "applied_torque_y_Nm",
     "wind_Y_mps",
+)
+
+# Added after those, in order, by a run with a hardware plugin.
+HARDWARE_NAMES = (
+    "sensor_loss_reason",
+    "sensor_blind",
 )

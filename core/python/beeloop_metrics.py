@@ -34,9 +34,28 @@ class Metric:
     torque_x_limit_fraction = "torque_x_limit_fraction"  # ticks with |tau| about x_b at its limit (6-DOF)
     torque_y_limit_fraction = "torque_y_limit_fraction"  # the same about y_b (6-DOF)
     torque_z_limit_fraction = "torque_z_limit_fraction"  # the same about z_b (6-DOF)
+    late_ticks = "late_ticks"  # ticks that ended after their period (hardware)
+    frames_lost = "frames_lost"  # ticks whose frame was lost, so the last flow was held (hardware)
+    frames_lost_timeout = "frames_lost_timeout"  # of those: nothing answered within frame_timeout_s
+    frames_lost_corrupt = "frames_lost_corrupt"  # of those: the frame failed its framing, checksum or length checks
+    frames_lost_geometry = "frames_lost_geometry"  # of those: the frame had another size than requested
+    frames_lost_binning = "frames_lost_binning"  # of those: the frame had another binning than requested
+    frames_lost_version = "frames_lost_version"  # of those: the device spoke another protocol version
+    frames_lost_read_error = "frames_lost_read_error"  # of those: the port or bus read failed
+    frames_lost_other = "frames_lost_other"  # of those: lost for a reason the sensor did not give
+    frames_blind = "frames_blind"  # fresh frames with no usable texture, handed on with zero confidence (hardware)
+    link_errors = "link_errors"  # device messages that failed framing, checksum, length or version (hardware)
+    sequence_gaps = "sequence_gaps"  # device messages never received (hardware)
+    duplicate_messages = "duplicate_messages"  # device messages received twice (hardware)
+    reordered_messages = "reordered_messages"  # device messages received after a later one (hardware)
+    stale_frames = "stale_frames"  # answers to an earlier request, dropped (hardware)
+    clock_steps = "clock_steps"  # device timestamps that stepped; those frames took the host's interval (hardware)
+    interval_fallbacks = "interval_fallbacks"  # frames whose measured interval was out of bounds; the ticks' was used (hardware)
+    catch_up_frames = "catch_up_frames"  # of those: shorter than the bound, ticks run back to back after a stall (hardware)
 
 
-# Every run's keys, in order; then those a 6-DOF plant adds.
+# Every run's keys, in order; then those a 6-DOF plant adds; then those a run with a hardware
+# plugin adds.
 KEYS = (
     "status",
     "status_message",
@@ -64,4 +83,24 @@ SIX_DOF_KEYS = (
     "torque_x_limit_fraction",
     "torque_y_limit_fraction",
     "torque_z_limit_fraction",
+)
+HARDWARE_KEYS = (
+    "late_ticks",
+    "frames_lost",
+    "frames_lost_timeout",
+    "frames_lost_corrupt",
+    "frames_lost_geometry",
+    "frames_lost_binning",
+    "frames_lost_version",
+    "frames_lost_read_error",
+    "frames_lost_other",
+    "frames_blind",
+    "link_errors",
+    "sequence_gaps",
+    "duplicate_messages",
+    "reordered_messages",
+    "stale_frames",
+    "clock_steps",
+    "interval_fallbacks",
+    "catch_up_frames",
 )

@@ -163,8 +163,15 @@ void ISensor::Capture(double time_s, const Pose& pose, IEnvironment& environment
   CheckPose("ISensor::Capture", pose);
   frame->exposure_time_s = std::numeric_limits<double>::quiet_NaN();
   frame->fresh = true;
+  frame->loss = FrameLoss::kNone;
+  frame->blind = false;
   try {
     DoCapture(time_s, pose, environment, frame);
+    if (frame->fresh) {
+      frame->loss = FrameLoss::kNone;
+    } else if (frame->loss == FrameLoss::kNone) {
+      frame->loss = FrameLoss::kOther;
+    }
     if (frame->image.channels() != 1 || frame->image.empty()) {
       throw Error(fmt::format("{}: Capture returned no 1-channel image", name()));
     }

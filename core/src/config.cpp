@@ -539,6 +539,9 @@ const std::vector<ParamInfo>& RunSettingsSchema() {
               "auto: fail when a hardware plugin is loaded, else warn"),
       Setting("max_deadline_miss_fraction", T::kDouble, "", "0.01", 0, 1, {},
               "Fraction of ticks allowed to end after their period (real-time runs)"),
+      Setting("max_blind_s", T::kDouble, "s", "1", 1e-3, 1e7, {},
+              "Longest run of blind frames (no usable texture: a covered lens, a saturated "
+              "chip) before the run ends with status sensor_blind, exit 1"),
       Setting("output_dir", T::kString, "", "\"\"", kNaN, kNaN, {},
               "Run folder; empty = runs/<config file name>. Relative to the working directory"),
       Setting("record_every", T::kInt, "ticks", "1", 1, 1e6, {},

@@ -10,7 +10,8 @@ namespace beeloop::detail {
 
 /// The tick's flow: the plugin's Step on a fresh frame (remembered in `last`),
 /// or, for a frame lost on the link, the last flow held and stamped with the
-/// tick's time, rather than a repeated image read as zero motion.
+/// tick's time, rather than a repeated image read as zero motion. A blind
+/// frame's flow is handed on with zero confidence.
 inline FlowEstimate StepOrHoldFlow(IFlow& flow, const SensorFrame& frame, double time_s,
                                    FlowEstimate* last) {
   if (!frame.fresh) {
@@ -19,6 +20,9 @@ inline FlowEstimate StepOrHoldFlow(IFlow& flow, const SensorFrame& frame, double
     return held;
   }
   *last = flow.Step(frame);
+  // A blind frame still becomes the plugin's previous frame, but its flow
+  // carries no information: zero confidence, which estimators hold through.
+  if (frame.blind) last->confidence = 0;
   return *last;
 }
 

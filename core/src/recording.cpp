@@ -4,11 +4,11 @@
 
 namespace beeloop {
 
-std::vector<std::string> TimeSeriesColumnNames(PlantMotion motion) {
+std::vector<std::string> TimeSeriesColumnNames(PlantMotion motion, bool hardware) {
   std::vector<std::string> names;
   names.reserve(kTimeSeriesColumns.size());
   for (const TimeSeriesColumn& c : kTimeSeriesColumns) {
-    if (Writes(c, motion)) names.emplace_back(c.name);
+    if (Writes(c, motion, hardware)) names.emplace_back(c.name);
   }
   return names;
 }
@@ -17,7 +17,9 @@ std::string TimeSeriesColumnsMarkdown() {
   std::string md = "| column | meaning | written by |\n|---|---|---|\n";
   for (const TimeSeriesColumn& c : kTimeSeriesColumns) {
     md += fmt::format("| `{}` | {} | {} |\n", c.name, c.meaning,
-                      c.six_dof_only ? "6-DOF plants" : "every run");
+                      c.six_dof_only    ? "6-DOF plants"
+                      : c.hardware_only ? "hardware runs"
+                                        : "every run");
   }
   return md;
 }
@@ -35,11 +37,16 @@ std::string TimeSeriesColumnsPython() {
   }
   py += "\n\n# Every run's columns, in order (a planar plant writes these).\nNAMES = (\n";
   for (const TimeSeriesColumn& c : kTimeSeriesColumns) {
-    if (!c.six_dof_only) py += fmt::format("    \"{}\",\n", c.name);
+    if (!c.six_dof_only && !c.hardware_only) py += fmt::format("    \"{}\",\n", c.name);
   }
   py += ")\n\n# Added after NAMES, in order, by a 6-DOF plant.\nSIX_DOF_NAMES = (\n";
   for (const TimeSeriesColumn& c : kTimeSeriesColumns) {
     if (c.six_dof_only) py += fmt::format("    \"{}\",\n", c.name);
+  }
+  py +=
+      ")\n\n# Added after those, in order, by a run with a hardware plugin.\nHARDWARE_NAMES = (\n";
+  for (const TimeSeriesColumn& c : kTimeSeriesColumns) {
+    if (c.hardware_only) py += fmt::format("    \"{}\",\n", c.name);
   }
   py += ")\n";
   return py;

@@ -12,8 +12,9 @@ namespace beeloop::detail {
 
 namespace {
 
-std::vector<std::string> Header(const RunRecorder::Parts& parts, PlantMotion motion) {
-  std::vector<std::string> columns = TimeSeriesColumnNames(motion);
+std::vector<std::string> Header(const RunRecorder::Parts& parts, PlantMotion motion,
+                                bool hardware) {
+  std::vector<std::string> columns = TimeSeriesColumnNames(motion, hardware);
   for (const auto& [slot, component] : parts) {
     for (const std::string& name : component->RecordColumns()) columns.push_back(slot + "_" + name);
   }
@@ -24,7 +25,8 @@ std::vector<std::string> Header(const RunRecorder::Parts& parts, PlantMotion mot
 
 RunRecorder::RunRecorder(const std::filesystem::path& dir, const Parts& parts,
                          const Options& options)
-    : options_(options), series_(dir, Header(parts, options.motion), options.flush_every_s) {
+    : options_(options),
+      series_(dir, Header(parts, options.motion, options.hardware), options.flush_every_s) {
   for (const auto& part : parts) {
     const std::size_t n = part.second->RecordColumns().size();
     if (n == 0) continue;
@@ -72,7 +74,7 @@ void RunRecorder::Record(std::int64_t tick, const TickRecord& r) {
 
   row_.clear();
   for (const TimeSeriesColumn& column : kTimeSeriesColumns) {
-    if (Writes(column, options_.motion)) row_.push_back(column.value(r));
+    if (Writes(column, options_.motion, options_.hardware)) row_.push_back(column.value(r));
   }
   const std::size_t own = row_.size();
   for (const auto& recorder : recorders_) recorder.second->RecordValues(&row_);

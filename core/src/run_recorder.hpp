@@ -32,6 +32,7 @@ class RunRecorder {
     std::int64_t expected_ticks = 0;
     CommandLimits limits;                       ///< the controller's, for the ticks at a limit
     PlantMotion motion = PlantMotion::kPlanar;  ///< which columns (Writes)
+    bool hardware = false;                      ///< a hardware plugin's columns too (Writes)
   };
 
   /// Opens `dir`/timeseries.partial.csv with the header. Throws Error.
@@ -91,7 +92,15 @@ class TimingAccumulator {
   /// time-series row), after the plant; `render_s` of the capture was the
   /// environment's render; `missed` when it ended after the next deadline.
   void AddTick(const double (&stamps)[kStamps], double render_s, bool missed);
-  void AddHeldFrame() { ++stats_.frames_held; }
+  /// The tick's frame as the sensor delivered it: a lost one (by kind), a blind one.
+  void AddFrame(const SensorFrame& frame) {
+    if (!frame.fresh) {
+      ++stats_.frames_held;
+      ++stats_.frames_lost_by_kind[static_cast<int>(frame.loss)];
+    } else if (frame.blind) {
+      ++stats_.frames_blind;
+    }
+  }
   [[nodiscard]] std::int64_t ticks() const { return stats_.ticks; }
   /// Means over the ticks so far (zeros when there were none).
   [[nodiscard]] TimingStats Finish() const;

@@ -87,8 +87,8 @@ class EnvironmentWind final : public WindField {
 /// Thrown inside a run when a signal asked it to end (caught by Run).
 struct Interrupted {};
 
-/// A component's details: text as a string, values as a flat list or, when rows x cols
-/// matches, as a list of rows.
+/// A component's details: text as a string, one value (1 x 1) as a number, values as a
+/// flat list or, when rows x cols matches, as a list of rows.
 void WriteMetadata(detail::JsonWriter& json, const std::vector<MetadataEntry>& entries) {
   json.BeginObject();
   for (const MetadataEntry& e : entries) {
@@ -98,6 +98,8 @@ void WriteMetadata(detail::JsonWriter& json, const std::vector<MetadataEntry>& e
         static_cast<std::size_t>(e.rows) * static_cast<std::size_t>(e.cols) == e.values.size();
     if (e.values.empty()) {
       json.String(e.text);
+    } else if (e.values.size() == 1 && e.rows == 1 && e.cols == 1) {
+      json.Number(e.values[0]);
     } else if (!matrix) {  // a flat list (also when a plugin's rows x cols do not match)
       json.BeginArray();
       for (double v : e.values) json.Number(v);
@@ -138,7 +140,9 @@ std::string RunMetricsMarkdown() {
   std::string md = "| key | meaning | written by |\n|---|---|---|\n";
   for (const RunMetricField& f : kRunMetrics) {
     md += fmt::format("| `{}` | {} | {} |\n", f.key, f.meaning,
-                      f.six_dof_only ? "6-DOF plants" : "every run");
+                      f.six_dof_only    ? "6-DOF plants"
+                      : f.hardware_only ? "hardware runs"
+                                        : "every run");
   }
   return md;
 }
@@ -155,13 +159,19 @@ std::string RunMetricsPython() {
   for (const RunMetricField& f : kRunMetrics) {
     py += fmt::format("    {0} = \"{0}\"  # {1}\n", f.key, f.meaning);
   }
-  py += "\n\n# Every run's keys, in order; then those a 6-DOF plant adds.\nKEYS = (\n";
+  py +=
+      "\n\n# Every run's keys, in order; then those a 6-DOF plant adds; then those a run with a "
+      "hardware\n# plugin adds.\nKEYS = (\n";
   for (const RunMetricField& f : kRunMetrics) {
-    if (!f.six_dof_only) py += fmt::format("    \"{}\",\n", f.key);
+    if (!f.six_dof_only && !f.hardware_only) py += fmt::format("    \"{}\",\n", f.key);
   }
   py += ")\nSIX_DOF_KEYS = (\n";
   for (const RunMetricField& f : kRunMetrics) {
     if (f.six_dof_only) py += fmt::format("    \"{}\",\n", f.key);
+  }
+  py += ")\nHARDWARE_KEYS = (\n";
+  for (const RunMetricField& f : kRunMetrics) {
+    if (f.hardware_only) py += fmt::format("    \"{}\",\n", f.key);
   }
   py += ")\n";
   return py;
@@ -286,10 +296,12 @@ Simulation::Simulation(RunConfig config, PluginLoader& loader) : config_(std::mo
   const std::string clock = run.GetString("clock");
   bool hardware = false;
   for (const auto& [slot, sc] : config_.slots) hardware = hardware || sc.info->requires_real_time;
+  hardware_ = hardware;
   real_time_ = clock == "real_time" || (clock == "auto" && hardware);
 
   context_ = LoopContext(config_, &substeps_);
   latency_steps_ = std::llround(run.GetDouble("latency_s") / context_.plant_step_s);
+  max_blind_s_ = run.GetDouble("max_blind_s");
 
   context_.real_time = real_time_;
 
@@ -469,7 +481,16 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   stamps[1] = detail::MonotonicNow();
   site_.slot = IFlow::kSlot;
   const FlowEstimate flow = detail::StepOrHoldFlow(*flow_, loop.frame, t, &loop.last_flow);
-  if (!loop.frame.fresh) timing.AddHeldFrame();
+  timing.AddFrame(loop.frame);
+  if (loop.frame.fresh) {
+    if (!loop.frame.blind) {
+      loop.blind_since_s = std::numeric_limits<double>::quiet_NaN();
+    } else if (std::isnan(loop.blind_since_s)) {
+      loop.blind_since_s = t;
+    } else if (t - loop.blind_since_s >= max_blind_s_) {
+      loop.sensor_blind = true;
+    }
+  }
   stamps[2] = detail::MonotonicNow();
   const ControlInput input = detail::MakeControlInput(t, T, flow, Attitude::Of(state), state);
   site_.slot = IController::kSlot;
@@ -505,6 +526,8 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   record.command = command;
   record.applied = loop.applied;
   record.wind = wind_now;
+  record.frame_loss = loop.frame.loss;
+  record.frame_blind = loop.frame.fresh && loop.frame.blind;
   site_.slot = nullptr;  // plugins that add columns name themselves
   recorder.Record(k, record);
   stamps[4] = detail::MonotonicNow();
@@ -565,7 +588,7 @@ RunResult Simulation::Run(const Progress& progress) {
     double last_progress = loop_.wall_start_s;
     run_start_s_.emplace_back("construction_to_first_tick_s",
                               loop_.wall_start_s - constructed_at_s_);
-    for (std::int64_t k = 0; k < ticks && status == PlantStatus::kOk; ++k) {
+    for (std::int64_t k = 0; k < ticks && status == PlantStatus::kOk && !loop_.sensor_blind; ++k) {
       // A signal ends the run at a tick boundary: every row so far is whole.
       if (InterruptSignal() != 0) throw Interrupted{};
       status = Tick(k, *recorder, timing);
@@ -582,6 +605,7 @@ RunResult Simulation::Run(const Progress& progress) {
     failure = DescribeFailure(e.what());
   }
   const double wall = detail::MonotonicNow() - loop_.wall_start_s;
+  const SensorHealth sensor_health = sensor_->Health();  // before Stop: this run's counts
   StopComponents(&failure);
   if (frames_) {
     try {
@@ -601,6 +625,7 @@ RunResult Simulation::Run(const Progress& progress) {
   result.real_time_factor = wall > 0 ? result.virtual_time_s / wall : 0;
   result.interrupt_signal = interrupted_by;
   result.metrics = Summarise(result, recorder.get(), status, failure, interrupted_by);
+  result.metrics.sensor_health = sensor_health;
 
   FinishOutputs(result, recorder.get(), failure);
   folder.Commit();
@@ -619,21 +644,31 @@ RunMetrics Simulation::Summarise(const RunResult& result, const detail::RunRecor
   RunMetrics m;
   m.status = !failure.empty()             ? "failed"
              : interrupted_by != 0        ? "interrupted"
+             : loop_.sensor_blind         ? "sensor_blind"
              : status == PlantStatus::kOk ? "completed"
                                           : ToString(status);
-  m.status_message = !failure.empty() ? failure
-                     : interrupted_by != 0
-                         ? fmt::format("{} received at t = {:.6g} s", SignalName(interrupted_by),
-                                       result.virtual_time_s)
-                         : plant_->StatusMessage();
+  m.status_message =
+      !failure.empty()      ? failure
+      : interrupted_by != 0 ? fmt::format("{} received at t = {:.6g} s", SignalName(interrupted_by),
+                                          result.virtual_time_s)
+      : loop_.sensor_blind  ? fmt::format(
+                                  "the {} sensor's frames had no usable texture from t = "
+                                   "{:.6g} s on, longer than run.max_blind_s = {} s",
+                                  config_.slots.at(ISensor::kSlot).plugin, loop_.blind_since_s,
+                                  run.GetDouble("max_blind_s"))
+                           : plant_->StatusMessage();
   // Real time: a loop that cannot hold its rate is not the loop the
   // configuration describes (run.deadline_policy).
   m.deadline_miss_fraction =
       timing.ticks > 0 ? static_cast<double>(timing.deadline_misses) / timing.ticks : 0.0;
+  m.late_ticks = timing.deadline_misses;
+  m.frames_lost = timing.frames_held;
+  std::copy(std::begin(timing.frames_lost_by_kind), std::end(timing.frames_lost_by_kind),
+            std::begin(m.frames_lost_by_kind));
+  m.frames_blind = timing.frames_blind;
   if (real_time_ && m.status == "completed" &&
       m.deadline_miss_fraction > run.GetDouble("max_deadline_miss_fraction")) {
-    bool hardware = false;
-    for (const auto& [slot, sc] : config_.slots) hardware = hardware || sc.info->requires_real_time;
+    const bool hardware = hardware_;
     const std::string policy = run.GetString("deadline_policy");
     const std::string what = fmt::format(
         "{} of {} ticks ({:.1f} %) ended after their {} s period (run.max_deadline_miss_fraction "
@@ -785,6 +820,7 @@ std::unique_ptr<detail::RunRecorder> Simulation::BeginOutputs() {
   options.record_every = static_cast<int>(config_.run.GetInt("record_every"));
   options.metrics_axis = config_.run.GetString("metrics_axis")[0];
   options.motion = plant_->Motion();
+  options.hardware = hardware_;
   // Real-time runs flush every 2 s of wall time: a bench run keeps its rows.
   options.flush_every_s = real_time_ ? 2.0 : 0.0;
   options.expected_ticks =
@@ -802,7 +838,7 @@ void Simulation::FinishOutputs(const RunResult& result, detail::RunRecorder* rec
     WriteFileAtomically(dir / "config.yaml", ResolvedConfigYaml(config_));
     WriteFileAtomically(
         dir / detail::TimeSeriesWriter::kFinalName,
-        fmt::format("{}\n", fmt::join(TimeSeriesColumnNames(plant_->Motion()), ",")));
+        fmt::format("{}\n", fmt::join(TimeSeriesColumnNames(plant_->Motion(), hardware_), ",")));
   } else {
     recorder->Finish();
   }
@@ -813,7 +849,7 @@ void Simulation::FinishOutputs(const RunResult& result, detail::RunRecorder* rec
   metrics.BeginObject();
   const bool six_dof = plant_->Motion() == PlantMotion::kSixDof;
   for (const RunMetricField& field : kRunMetrics) {
-    if (field.six_dof_only && !six_dof) continue;
+    if ((field.six_dof_only && !six_dof) || (field.hardware_only && !hardware_)) continue;
     metrics.Key(std::string(field.key));
     if (field.text != nullptr) {
       metrics.String(*field.text(m));

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <iterator>
 #include <type_traits>
 
 #include "beeloop/firmware/firmware_core.hpp"
@@ -35,6 +37,20 @@ std::string ProbeFailureMessage(const std::string& where, int sum_abs_change_cod
       "pin assignment",
       where, n, fw::ProbeResult::kMinMeanChangeCodes, static_cast<double>(sum_abs_change_codes) / n,
       first_code >= 0 ? fmt::format(" (first read 0x{:02X})", first_code) : std::string());
+}
+
+DeviceStats DeviceStats::Since(const DeviceStats& base) const {
+  DeviceStats d;
+  d.frames = frames - base.frames;
+  d.lost = lost - base.lost;
+  for (int k = 0; k < kFrameLossKinds; ++k)
+    d.lost_by_kind[k] = lost_by_kind[k] - base.lost_by_kind[k];
+  d.link_errors = link_errors - base.link_errors;
+  d.sequence_gaps = sequence_gaps - base.sequence_gaps;
+  d.duplicates = duplicates - base.duplicates;
+  d.reordered = reordered - base.reordered;
+  d.stale = stale - base.stale;
+  return d;
 }
 
 namespace {
@@ -78,9 +94,15 @@ class SerialDevice final : public FireflyDevice {
   bool Capture(CapturedFrame* frame, double timeout_s) override {
     const double requested = MonotonicSeconds();
     link_->RequestFrame();
-    if (!link_->ReceiveFrame(&received_, timeout_s) || received_.info.rows != mode_.output_rows() ||
-        received_.info.cols != mode_.output_cols()) {
+    fw::FrameInfo expected;
+    expected.rows = static_cast<std::uint16_t>(mode_.output_rows());
+    expected.cols = static_cast<std::uint16_t>(mode_.output_cols());
+    expected.bin_rows = static_cast<std::uint8_t>(mode_.bin_rows);
+    expected.bin_cols = static_cast<std::uint8_t>(mode_.bin_cols);
+    last_loss_ = link_->ReceiveFrame(&received_, expected, timeout_s);
+    if (last_loss_ != FrameLoss::kNone) {
       ++lost_;
+      ++lost_by_kind_[static_cast<int>(last_loss_)];
       return false;
     }
     frame->rows = received_.info.rows;
@@ -88,23 +110,28 @@ class SerialDevice final : public FireflyDevice {
     frame->pixels.swap(received_.pixels);
     frame->device_time_s = static_cast<double>(received_.device_time_us) * 1e-6;
     frame->latency_s = received_.host_receive_time_s - requested;
+    frame->host_request_s = requested;
     frame->frame_index = received_.info.frame_index;
     return true;
   }
 
-  DeviceStats stats() const override {
-    const DeviceStats t = Totals();
-    return DeviceStats{t.frames - base_.frames, t.lost - base_.lost,
-                       t.link_errors - base_.link_errors, t.sequence_gaps - base_.sequence_gaps,
-                       t.stale - base_.stale};
-  }
+  DeviceStats stats() const override { return Totals().Since(base_); }
   void ResetStats() override { base_ = Totals(); }
 
  private:
   /// Counts since Open.
   DeviceStats Totals() const {
     const LinkStats& s = link_->stats();
-    return DeviceStats{s.frames, lost_, s.parser.errors, s.sequence_gaps, s.stale_frames};
+    DeviceStats d;
+    d.frames = s.frames;
+    d.lost = lost_;
+    std::copy(std::begin(lost_by_kind_), std::end(lost_by_kind_), std::begin(d.lost_by_kind));
+    d.link_errors = s.parser.errors;
+    d.sequence_gaps = s.sequence_gaps;
+    d.duplicates = s.duplicates;
+    d.reordered = s.reordered;
+    d.stale = s.stale_frames;
+    return d;
   }
 
   /// Answers can be lost like frames (a lost answer is a timeout): try again a
@@ -127,6 +154,7 @@ class SerialDevice final : public FireflyDevice {
   int attempts_ = 5;
   double timeout_s_ = 1.0;
   std::uint64_t lost_ = 0;
+  std::uint64_t lost_by_kind_[kFrameLossKinds] = {};
   DeviceStats base_;  ///< Totals() at the last ResetStats
 };
 
@@ -162,27 +190,32 @@ class GpioDevice final : public FireflyDevice {
   bool Capture(CapturedFrame* frame, double) override {
     const double start = MonotonicSeconds();
     frame->pixels.resize(mode_.output_pixels());
-    (void)chip_.ReadFrame(frame->pixels.data(), frame->pixels.size());
+    if (chip_.ReadFrame(frame->pixels.data(), frame->pixels.size()) != fw::ChipStatus::kOk) {
+      last_loss_ = FrameLoss::kReadError;  // the bus failed mid-frame: the frame is lost
+      ++stats_.lost;
+      ++stats_.lost_by_kind[static_cast<int>(last_loss_)];
+      return false;
+    }
+    last_loss_ = FrameLoss::kNone;
     frame->rows = mode_.output_rows();
     frame->cols = mode_.output_cols();
     frame->device_time_s = start;  // the host's clock drives the bus
     frame->latency_s = MonotonicSeconds() - start;
+    frame->host_request_s = start;
     frame->frame_index = frames_++;
+    ++stats_.frames;
     return true;
   }
 
-  DeviceStats stats() const override {
-    DeviceStats d;
-    d.frames = frames_ - frames_at_reset_;
-    return d;
-  }
-  void ResetStats() override { frames_at_reset_ = frames_; }
+  DeviceStats stats() const override { return stats_.Since(base_); }
+  void ResetStats() override { base_ = stats_; }
 
  private:
   GpioChipBus bus_;
   fw::FireflyChip chip_;
   std::uint32_t frames_ = 0;
-  std::uint32_t frames_at_reset_ = 0;
+  DeviceStats stats_;  ///< since Open
+  DeviceStats base_;   ///< stats_ at the last ResetStats
 };
 
 }  // namespace

@@ -46,19 +46,49 @@ void FireflyLink::Send(fw::MessageType type, const std::uint8_t* payload, std::u
 }
 
 void FireflyLink::NoteSequence(std::uint16_t sequence) {
-  if (have_board_sequence_) {
-    const auto expected = static_cast<std::uint16_t>(last_board_sequence_ + 1);
-    stats_.sequence_gaps += static_cast<std::uint16_t>(sequence - expected);
+  if (!have_board_sequence_) {
+    have_board_sequence_ = true;
+    last_board_sequence_ = sequence;
+    received_window_ = 1;
+    return;
   }
-  have_board_sequence_ = true;
-  last_board_sequence_ = sequence;
+  // The signed distance modulo 2^16: ahead of the last (gap of ahead - 1), the
+  // last itself again, or behind it (a duplicate of, or a late, earlier message).
+  const auto ahead =
+      static_cast<std::int16_t>(static_cast<std::uint16_t>(sequence - last_board_sequence_));
+  if (ahead > 0) {
+    stats_.sequence_gaps += static_cast<std::uint64_t>(ahead - 1);
+    received_window_ = ahead < 64 ? (received_window_ << ahead) | 1u : 1u;
+    last_board_sequence_ = sequence;
+    return;
+  }
+  const int behind = -ahead;
+  if (behind >= 64) {
+    ++stats_.reordered;  // too old to tell a duplicate from a late one
+    return;
+  }
+  const std::uint64_t bit = std::uint64_t{1} << behind;
+  if ((received_window_ & bit) != 0) {
+    ++stats_.duplicates;
+  } else {
+    ++stats_.reordered;  // counted as a gap when its successor came: it was not lost
+    received_window_ |= bit;
+    if (stats_.sequence_gaps > 0) --stats_.sequence_gaps;
+  }
 }
 
-bool FireflyLink::NextMessage(double timeout_s) {
+FireflyLink::Next FireflyLink::NextMessage(double timeout_s) {
   const double deadline = MonotonicSeconds() + timeout_s;
   for (;;) {
     while (chunk_begin_ < chunk_end_) {
       const auto event = parser_.Push(receive_chunk_[chunk_begin_++]);
+      if (event == fw::MessageParser::Event::kError) {
+        stats_.parser = parser_.counters();
+        if (parser_.last_error() == fw::ParseError::kVersion) {
+          stats_.foreign_version = parser_.foreign_version();
+        }
+        return Next::kBadMessage;
+      }
       if (event == fw::MessageParser::Event::kMessage) {
         stats_.parser = parser_.counters();
         NoteSequence(parser_.header().sequence);
@@ -69,12 +99,12 @@ bool FireflyLink::NextMessage(double timeout_s) {
           stats_.last_board_error =
               n >= 2 ? std::string(reinterpret_cast<const char*>(p + 2), n - 2) : "";
         }
-        return true;
+        return Next::kMessage;
       }
     }
     stats_.parser = parser_.counters();
     const double left = deadline - MonotonicSeconds();
-    if (left <= 0) return false;
+    if (left <= 0) return Next::kTimeout;
     chunk_begin_ = 0;
     chunk_end_ = port_.Read(receive_chunk_.data(), receive_chunk_.size(), left);
   }
@@ -82,7 +112,8 @@ bool FireflyLink::NextMessage(double timeout_s) {
 
 bool FireflyLink::WaitFor(fw::MessageType type, double timeout_s) {
   const double deadline = MonotonicSeconds() + timeout_s;
-  while (NextMessage(deadline - MonotonicSeconds())) {
+  for (Next next; (next = NextMessage(deadline - MonotonicSeconds())) != Next::kTimeout;) {
+    if (next == Next::kBadMessage) continue;  // counted; the answer may still come
     if (parser_.header().type == type) return true;
     if (parser_.header().type == fw::MessageType::kError) {
       throw HardwareError(Kind::kProtocol, fmt::format("board on {} reported an error: {}",
@@ -95,6 +126,14 @@ bool FireflyLink::WaitFor(fw::MessageType type, double timeout_s) {
 fw::IdentifyPayload FireflyLink::Identify(double timeout_s) {
   Send(fw::MessageType::kHello, nullptr, 0);
   if (!WaitFor(fw::MessageType::kIdentify, timeout_s)) {
+    if (stats_.foreign_version != 0) {
+      throw HardwareError(
+          Kind::kProtocol,
+          fmt::format("the board on {} speaks protocol version {}, this host version {}: "
+                      "flash the firmware of this beeloop (scripts/beeloop.sh firmware), or run "
+                      "the beeloop its firmware came with",
+                      port_.path(), stats_.foreign_version, fw::kProtocolVersion));
+    }
     throw HardwareError(
         Kind::kTimeout,
         fmt::format("no answer on {} within {} s: expected an Identify message from the "
@@ -142,8 +181,32 @@ void FireflyLink::SetMode(const fw::SetModePayload& mode, double timeout_s) {
 void FireflyLink::RequestFrame() { Send(fw::MessageType::kCapture, nullptr, 0); }
 
 bool FireflyLink::ReceiveFrame(LinkFrame* frame, double timeout_s) {
+  return Receive(frame, nullptr, timeout_s) == FrameLoss::kNone;
+}
+
+FrameLoss FireflyLink::ReceiveFrame(LinkFrame* frame, const fw::FrameInfo& expected,
+                                    double timeout_s) {
+  return Receive(frame, &expected, timeout_s);
+}
+
+FrameLoss FireflyLink::Receive(LinkFrame* frame, const fw::FrameInfo* expected, double timeout_s) {
   const double deadline = MonotonicSeconds() + timeout_s;
-  while (NextMessage(deadline - MonotonicSeconds())) {
+  // A failed message at least this long was the frame asked for (a few
+  // stray bytes between messages are shorter): give it up now.
+  const std::size_t frame_bytes =
+      expected ? fw::kHeaderBytes + fw::FrameInfo::kBytes +
+                     static_cast<std::size_t>(expected->rows) * expected->cols + fw::kCrcBytes
+               : 0;
+  for (Next next; (next = NextMessage(deadline - MonotonicSeconds())) != Next::kTimeout;) {
+    if (next == Next::kBadMessage) {
+      if (expected == nullptr) continue;
+      if (parser_.last_error() == fw::ParseError::kVersion) return FrameLoss::kVersion;
+      if (parser_.last_error_bytes() >= frame_bytes / 2) {
+        ++stats_.corrupt_frames;
+        return FrameLoss::kCorrupt;
+      }
+      continue;
+    }
     const fw::Header& h = parser_.header();
     if (h.type != fw::MessageType::kFrame) continue;  // errors are counted in NextMessage
     fw::FrameInfo info;
@@ -156,6 +219,16 @@ bool FireflyLink::ReceiveFrame(LinkFrame* frame, double timeout_s) {
       ++stats_.stale_frames;  // a late answer to a request already given up on
       continue;
     }
+    if (expected != nullptr) {
+      if (info.rows != expected->rows || info.cols != expected->cols) {
+        ++stats_.geometry_mismatches;
+        return FrameLoss::kGeometry;
+      }
+      if (info.bin_rows != expected->bin_rows || info.bin_cols != expected->bin_cols) {
+        ++stats_.binning_mismatches;
+        return FrameLoss::kBinning;
+      }
+    }
     frame->info = info;
     frame->sequence = h.sequence;
     frame->device_time_us = h.timestamp_us;
@@ -163,10 +236,10 @@ bool FireflyLink::ReceiveFrame(LinkFrame* frame, double timeout_s) {
     const std::uint8_t* pixels = parser_.payload() + fw::FrameInfo::kBytes;
     frame->pixels.assign(pixels, pixels + static_cast<std::size_t>(info.rows) * info.cols);
     ++stats_.frames;
-    return true;
+    return FrameLoss::kNone;
   }
   ++stats_.timeouts;
-  return false;
+  return FrameLoss::kTimeout;
 }
 
 }  // namespace beeloop::hardware

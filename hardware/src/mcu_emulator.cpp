@@ -6,6 +6,7 @@
 #include <termios.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
@@ -82,6 +83,17 @@ class McuEmulator::Board final : public fw::SerialLink, public fw::MicrosClock {
     const bool is_frame =
         pending_.size() > 4 && pending_[3] == static_cast<std::uint8_t>(fw::MessageType::kFrame);
     if (keep_sent_frames && is_frame) RecordFrame();
+    if (faults_.any_protocol()) {
+      ApplyProtocolFaults(is_frame);
+      return;
+    }
+    SendEncoded();
+  }
+
+  /// Sends pending_ through the byte-level faults.
+  void SendEncoded() {
+    const bool is_frame =
+        pending_.size() > 4 && pending_[3] == static_cast<std::uint8_t>(fw::MessageType::kFrame);
     out_.clear();
     out_.push_back(0);
     bool touched = false;
@@ -117,6 +129,96 @@ class McuEmulator::Board final : public fw::SerialLink, public fw::MicrosClock {
     }
     if (stall) std::this_thread::sleep_for(std::chrono::duration<double>(faults_.stall_s));
     WriteOut();
+  }
+
+  /// Decodes pending_, changes the message as the protocol faults say, and
+  /// sends it (well formed, with a CRC that checks, unless it is to be corrupted).
+  void ApplyProtocolFaults(bool is_frame) {
+    std::vector<std::uint8_t> raw(pending_.begin() + 1, pending_.end() - 1);
+    const long n = fw::CobsDecodeInPlace(raw.data(), raw.size());
+    if (n < static_cast<long>(fw::kHeaderBytes + fw::kCrcBytes)) return SendEncoded();
+    raw.resize(static_cast<std::size_t>(n) - fw::kCrcBytes);  // header | payload
+    if (faults_.protocol_version >= 0) raw[0] = static_cast<std::uint8_t>(faults_.protocol_version);
+    fw::FrameInfo info;
+    const bool frame = is_frame && fw::DecodeFrameInfo(raw.data() + fw::kHeaderBytes,
+                                                       raw.size() - fw::kHeaderBytes, &info);
+    bool corrupt = false, duplicate = false, hold = false, stall = false;
+    if (frame) {
+      const std::int64_t i = info.frame_index;
+      const auto every = [i](int period) { return period > 0 && i % period == period - 1; };
+      std::uint8_t* pixels = raw.data() + fw::kHeaderBytes + fw::FrameInfo::kBytes;
+      const std::size_t pixel_count = static_cast<std::size_t>(info.rows) * info.cols;
+      std::lock_guard<std::mutex> lock(mutex);
+      if (faults_.uniform_from_frame >= 0 && i >= faults_.uniform_from_frame &&
+          i < faults_.uniform_from_frame + faults_.uniform_frames) {
+        std::fill(pixels, pixels + pixel_count, static_cast<std::uint8_t>(faults_.uniform_value));
+        ++injected.uniform;
+      }
+      if (faults_.clock_step_at_frame >= 0 && i >= faults_.clock_step_at_frame) {
+        const auto t = static_cast<double>(fw::GetU64(raw.data() + 8)) + faults_.clock_step_s * 1e6;
+        fw::PutU64(raw.data() + 8, static_cast<std::uint64_t>(std::max(0.0, t)));
+        ++injected.clock_stepped;
+      }
+      if (every(faults_.wrong_binning_every)) {
+        info.bin_rows = static_cast<std::uint8_t>(info.bin_rows * 2);
+        ++injected.wrong_binning;
+      }
+      if (every(faults_.wrong_geometry_every) && info.rows > 1) {
+        info.rows = static_cast<std::uint16_t>(info.rows - 1);  // and the last row goes
+        raw.resize(raw.size() - info.cols);
+        fw::PutU32(raw.data() + 4, static_cast<std::uint32_t>(raw.size() - fw::kHeaderBytes));
+        ++injected.wrong_geometry;
+      }
+      fw::EncodeFrameInfo(info, raw.data() + fw::kHeaderBytes);
+      corrupt = every(faults_.corrupt_every) ||
+                (faults_.frame_loss_rate > 0 && Uniform() < faults_.frame_loss_rate);
+      injected.frames_corrupted += corrupt;
+      duplicate = every(faults_.duplicate_every);
+      injected.duplicated += duplicate;
+      hold = every(faults_.reorder_every);
+      injected.reordered += hold;
+      stall = every(faults_.stall_every);
+      injected.frames_stalled += stall;
+    }
+    std::uint8_t crc[fw::kCrcBytes];
+    fw::PutU32(crc, fw::Crc32(raw.data(), raw.size()));
+    raw.insert(raw.end(), crc, crc + fw::kCrcBytes);
+    if (corrupt) raw[raw.size() / 2] ^= 0x10;  // the CRC fails: the frame is lost
+    CobsEncode(raw, &pending_);
+    if (stall) std::this_thread::sleep_for(std::chrono::duration<double>(faults_.stall_s));
+    if (hold) {
+      held_ = pending_;  // sent after the next message
+      return;
+    }
+    const std::vector<std::uint8_t> message = pending_;
+    SendEncoded();
+    if (duplicate) {
+      pending_ = message;
+      SendEncoded();
+    }
+    if (!held_.empty()) {
+      pending_.swap(held_);
+      held_.clear();
+      SendEncoded();
+    }
+  }
+
+  /// 0x00, COBS(raw), 0x00 into out.
+  static void CobsEncode(const std::vector<std::uint8_t>& raw, std::vector<std::uint8_t>* out) {
+    out->assign(1, 0);
+    std::size_t code_at = out->size();
+    out->push_back(1);
+    for (const std::uint8_t b : raw) {
+      if (b != 0) {
+        out->push_back(b);
+        ++(*out)[code_at];
+      }
+      if (b == 0 || (*out)[code_at] == 0xFF) {
+        code_at = out->size();
+        out->push_back(1);
+      }
+    }
+    out->push_back(0);
   }
 
   void RecordFrame() {
@@ -158,6 +260,7 @@ class McuEmulator::Board final : public fw::SerialLink, public fw::MicrosClock {
   std::uint8_t rx_[4096] = {};
   std::size_t rx_pos_ = 0, rx_len_ = 0;
   std::vector<std::uint8_t> pending_;
+  std::vector<std::uint8_t> held_;  ///< a frame held back by reorder_every
   std::vector<std::uint8_t> out_;
 };
 

@@ -18,6 +18,7 @@
 #include "beeloop/firmware/firefly_chip.hpp"
 #include "beeloop/hardware/firefly_device.hpp"
 #include "beeloop/hardware/fpn_mask.hpp"
+#include "beeloop/hardware/frame_clock.hpp"
 #include "beeloop/hardware/hardware_error.hpp"
 #include "beeloop/hardware/stimulus_display.hpp"
 #include "centeye_firefly_settings.hpp"
@@ -54,7 +55,7 @@ class CenteyeFireflyPlugin final : public beeloop::ISensor {
       }
     }
     device_->ResetStats();  // per run: the calibration pans count on their own
-    have_anchor_ = false;
+    clock_ = hw::FrameClock(settings_.clock);
     consecutive_losses_ = 0;
     latency_sum_s_ = 0;
     latency_max_s_ = 0;
@@ -86,6 +87,7 @@ class CenteyeFireflyPlugin final : public beeloop::ISensor {
     }
     last_fresh_ = ok;
     if (!ok) {
+      frame->loss = device_->last_loss();
       ++consecutive_losses_;
       if (consecutive_losses_ > settings_.max_consecutive_losses) {
         const hw::DeviceStats s = device_->stats();
@@ -120,17 +122,46 @@ class CenteyeFireflyPlugin final : public beeloop::ISensor {
       frame->focal_x_px = focal_px / settings_.device.mode.bin_cols;
       frame->focal_y_px = focal_px / settings_.device.mode.bin_rows;
     }
-    // The device's clock, anchored at the first frame of this Start to the tick it answered.
-    if (!have_anchor_) {
-      anchor_device_s_ = captured_.device_time_s;
-      anchor_run_s_ = time_s;
-      have_anchor_ = true;
-    }
-    exposure_s_ = anchor_run_s_ + (captured_.device_time_s - anchor_device_s_);
+    // On the run's time axis: the first frame of this Start at its tick, then
+    // each frame one checked interval after the previous fresh one (FrameClock).
+    // With frame_interval nominal it stays NaN: flow then divides by the loop
+    // periods between the two frames it used, a lost frame between them included.
+    const hw::FrameTiming timing =
+        clock_.Add(time_s, captured_.device_time_s, captured_.host_request_s);
+    exposure_s_ = timing.exposure_s;
     if (settings_.measured_interval) frame->exposure_time_s = exposure_s_;
+    frame->blind = CodeSpread(captured_.pixels) <= settings_.contrast_floor_codes;
     latency_sum_s_ += captured_.latency_s;
     latency_max_s_ = std::max(latency_max_s_, captured_.latency_s);
     ++delivered_;
+  }
+
+  /// The standard deviation of a frame's codes: 0 for a uniform frame.
+  static double CodeSpread(const std::vector<std::uint8_t>& codes) {
+    if (codes.empty()) return 0;
+    double sum = 0, sum_sq = 0;
+    for (const std::uint8_t c : codes) {
+      sum += c;
+      sum_sq += static_cast<double>(c) * c;
+    }
+    const double n = static_cast<double>(codes.size());
+    const double mean = sum / n;
+    return std::sqrt(std::max(0.0, sum_sq / n - mean * mean));
+  }
+
+  beeloop::SensorHealth DoHealth() const override {
+    beeloop::SensorHealth h;
+    if (!device_) return h;
+    const hw::DeviceStats s = device_->stats();
+    h.link_errors = s.link_errors;
+    h.sequence_gaps = s.sequence_gaps;
+    h.duplicates = s.duplicates;
+    h.reordered = s.reordered;
+    h.stale_frames = s.stale;
+    h.clock_steps = clock_.counts().clock_steps;
+    h.interval_fallbacks = clock_.counts().interval_fallbacks;
+    h.catch_up_frames = clock_.counts().catch_up_frames;
+    return h;
   }
 
   std::vector<std::string> DoRecordColumns() const override {
@@ -178,9 +209,22 @@ class CenteyeFireflyPlugin final : public beeloop::ISensor {
       out.push_back({"firmware", info.firmware_version, {}, 0, 0});
       out.push_back({"frames_delivered", "", {double(s.frames)}, 1, 1});
       out.push_back({"frames_lost", "", {double(s.lost)}, 1, 1});
-      out.push_back({"link_errors", "", {double(s.link_errors)}, 1, 1});
-      out.push_back({"sequence_gaps", "", {double(s.sequence_gaps)}, 1, 1});
-      out.push_back({"stale_frames", "", {double(s.stale)}, 1, 1});
+      for (int k = 1; k < beeloop::kFrameLossKinds; ++k) {
+        out.push_back({fmt::format("frames_lost_{}", beeloop::ToString(beeloop::FrameLoss(k))),
+                       "",
+                       {double(s.lost_by_kind[k])},
+                       1,
+                       1});
+      }
+      const beeloop::SensorHealth h = DoHealth();
+      out.push_back({"link_errors", "", {double(h.link_errors)}, 1, 1});
+      out.push_back({"sequence_gaps", "", {double(h.sequence_gaps)}, 1, 1});
+      out.push_back({"duplicate_messages", "", {double(h.duplicates)}, 1, 1});
+      out.push_back({"reordered_messages", "", {double(h.reordered)}, 1, 1});
+      out.push_back({"stale_frames", "", {double(h.stale_frames)}, 1, 1});
+      out.push_back({"clock_steps", "", {double(h.clock_steps)}, 1, 1});
+      out.push_back({"interval_fallbacks", "", {double(h.interval_fallbacks)}, 1, 1});
+      out.push_back({"catch_up_frames", "", {double(h.catch_up_frames)}, 1, 1});
       out.push_back({"capture_latency_mean_s",
                      "",
                      {delivered_ ? latency_sum_s_ / double(delivered_) : kNaN},
@@ -198,10 +242,8 @@ class CenteyeFireflyPlugin final : public beeloop::ISensor {
   bool device_failed_ = false;
   std::int64_t consecutive_losses_ = 0;
   bool last_fresh_ = false;
-  bool have_anchor_ = false;
+  hw::FrameClock clock_;   ///< this Start's frames on the run's time axis
   double exposure_s_ = 0;  ///< the last frame's exposure on the run's time axis
-  double anchor_device_s_ = 0;
-  double anchor_run_s_ = 0;
   double latency_sum_s_ = 0;
   double latency_max_s_ = 0;
   std::uint64_t delivered_ = 0;

@@ -42,6 +42,9 @@ Settings ReadSettings(const ParameterSet& p) {
   s.fov_deg = p.GetDouble("fov_deg");
   s.supersample = static_cast<int>(p.GetInt("supersample"));
   s.frame_timeout_s = p.GetDouble("frame_timeout_s");
+  s.clock.interval_tolerance = p.GetDouble("frame_interval_tolerance");
+  s.clock.clock_step_tolerance_s = p.GetDouble("clock_step_tolerance_s");
+  s.contrast_floor_codes = p.GetDouble("contrast_floor_codes");
   s.max_consecutive_losses = p.GetInt("max_consecutive_losses");
   s.measured_interval =
       p.GetChoice<bool>("frame_interval", {{"measured", true}, {"nominal", false}});
@@ -132,6 +135,12 @@ Settings ReadSettings(const ParameterSet& p) {
   f.stall_rate = p.GetDouble("emulator_stall_rate");
   f.stall_s = p.GetDouble("emulator_stall_s");
   f.disconnect_after_s = p.GetDouble("emulator_disconnect_after_s");
+  f.frame_loss_rate = p.GetDouble("emulator_frame_loss_rate");
+  f.clock_step_at_frame = p.GetInt("emulator_clock_step_at_frame");
+  f.clock_step_s = p.GetDouble("emulator_clock_step_s");
+  f.uniform_from_frame = p.GetInt("emulator_uniform_from_frame");
+  f.uniform_frames = p.GetInt("emulator_uniform_frames");
+  f.uniform_value = static_cast<int>(p.GetInt("emulator_uniform_value"));
   return s;
 }
 

@@ -11,6 +11,7 @@
 #include "beeloop/core/sensor_mount.hpp"
 #include "beeloop/hardware/firefly_device.hpp"
 #include "beeloop/hardware/fpn_mask.hpp"
+#include "beeloop/hardware/frame_clock.hpp"
 #include "beeloop/hardware/stimulus_display.hpp"
 #include "beeloop/hardware/x11_display.hpp"
 #include "beeloop/sensors/firefly_cost.hpp"
@@ -68,8 +69,20 @@ inline constexpr beeloop::ParamSpec kCenteyeFireflyOwnParams[] = {
     {"frame_timeout_s", beeloop::ParamType::kDouble, "s", "0.05", 0.001, 10, nullptr,
      "Longest wait for a frame before it counts as lost"},
     {"frame_interval", beeloop::ParamType::kString, "", "measured", kNaN, kNaN, "measured|nominal",
-     "What flow divides by: the device's measured interval between exposures, or the loop "
-     "period (the interval the displayed world moved by)"},
+     "What flow divides by: the device's measured interval between the two frames it used "
+     "(checked against the ticks' and the host's clocks), or the loop period (the interval the "
+     "displayed world moved by per tick)"},
+    {"frame_interval_tolerance", beeloop::ParamType::kDouble, "", "0.5", 0.01, 10, nullptr,
+     "A measured interval further than this fraction from the ticks' between the same two "
+     "frames is not believed: the ticks' is used and the frame counted (interval_fallbacks; "
+     "catch_up_frames when short)"},
+    {"clock_step_tolerance_s", beeloop::ParamType::kDouble, "s", "0.005", 1e-5, 10, nullptr,
+     "A frame whose device-minus-host clock offset leaves its drift-tracking fit by more than "
+     "this, or whose timestamp does not increase, is a clock step: its interval is the host's "
+     "(clock_steps)"},
+    {"contrast_floor_codes", beeloop::ParamType::kDouble, "ADC codes", "2", 0, 128, nullptr,
+     "A frame whose codes' standard deviation is at or under this has no usable texture: it "
+     "is delivered flagged blind, and its flow handed on with zero confidence"},
     {"max_consecutive_losses", beeloop::ParamType::kInt, "", "10", 0, 100000, nullptr,
      "Lost frames in a row that end the run (the flow is held over shorter gaps)"},
     {"connect_timeout_s", beeloop::ParamType::kDouble, "s", "1", 0.01, 60, nullptr,
@@ -109,6 +122,20 @@ inline constexpr beeloop::ParamSpec kCenteyeFireflyOwnParams[] = {
      "Emulated link: length of a stall"},
     {"emulator_disconnect_after_s", beeloop::ParamType::kDouble, "s", "-1", -1, 1e6, nullptr,
      "Emulated link: the board goes away this long after it powers up (-1: never)"},
+    {"emulator_frame_loss_rate", beeloop::ParamType::kDouble, "", "0", 0, 1, nullptr,
+     "Emulated link: probability that a frame arrives corrupted (its checksum fails: it is lost)"},
+    {"emulator_clock_step_at_frame", beeloop::ParamType::kInt, "", "-1", -1, 1e12, nullptr,
+     "Emulated board: from this frame index on its timestamps are off by emulator_clock_step_s "
+     "(-1: never)"},
+    {"emulator_clock_step_s", beeloop::ParamType::kDouble, "s", "0", -1e3, 1e3, nullptr,
+     "Emulated board: the size of that clock step (negative: back)"},
+    {"emulator_uniform_from_frame", beeloop::ParamType::kInt, "", "-1", -1, 1e12, nullptr,
+     "Emulated board: from this frame index on, emulator_uniform_frames frames have every pixel "
+     "at emulator_uniform_value (-1: never)"},
+    {"emulator_uniform_frames", beeloop::ParamType::kInt, "", "0", 0, 1e12, nullptr,
+     "Emulated board: how many uniform frames"},
+    {"emulator_uniform_value", beeloop::ParamType::kInt, "ADC codes", "255", 0, 255, nullptr,
+     "Emulated board: their code (0: a covered lens; 255: a saturated chip, a bus reading 0xFF)"},
 };
 
 /// With the cost model's (the same as virtual_firefly's: docs/cost-models.md).
@@ -124,6 +151,8 @@ struct Settings {
   double frame_timeout_s = 0.05;
   std::int64_t max_consecutive_losses = 10;
   bool measured_interval = true;
+  hardware::FrameClockConfig clock;  ///< how measured intervals are checked
+  double contrast_floor_codes = 2;   ///< at or under: blind
   enum class Display { kOffscreen, kX11, kNone } display = Display::kOffscreen;
   hardware::X11DisplayConfig x11;
   double emulated_display_lag_s = 0;

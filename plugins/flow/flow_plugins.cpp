@@ -2,6 +2,7 @@
 // lucas_kanade_opencv (the paper's OpenCV reference) and image_interpolation
 // (Srinivasan). Each remembers the previous frame and reports px/s.
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 
@@ -30,9 +31,13 @@ class FlowPlugin : public beeloop::IFlow {
     if (have_previous_ && previous_.width() == frame.image.width() &&
         previous_.height() == frame.image.height()) {
       // The measured interval between exposures when the device timestamps them
-      // (hardware), the nominal loop period otherwise.
+      // (hardware), else the loop periods between the two frames' ticks: one,
+      // exactly, unless frames were lost between them.
       const double interval_s = frame.exposure_time_s - previous_exposure_s_;
-      const double rate_hz = interval_s > 0 ? 1.0 / interval_s : 1.0 / context().loop_period_s;
+      const double periods =
+          std::max(1.0, std::round((frame.time_s - previous_time_s_) / context().loop_period_s));
+      const double rate_hz =
+          interval_s > 0 ? 1.0 / interval_s : 1.0 / (periods * context().loop_period_s);
       // Square pixels unless the sensor says otherwise (the rotational response's field shape).
       const double ratio = frame.focal_x_px / frame.focal_y_px;
       algorithm_->SetFocalRatio(std::isfinite(ratio) && ratio > 0 ? ratio : 1.0);
@@ -65,6 +70,7 @@ class FlowPlugin : public beeloop::IFlow {
     }
     previous_ = frame.image;  // same size each frame: a copy into existing storage
     previous_exposure_s_ = frame.exposure_time_s;
+    previous_time_s_ = frame.time_s;
     previous_attitude_ = frame.attitude;
     have_previous_ = true;
     return out;
@@ -116,6 +122,7 @@ class FlowPlugin : public beeloop::IFlow {
  private:
   beeloop::Image previous_;
   double previous_exposure_s_ = kNaN;  ///< NaN compares false: nominal period
+  double previous_time_s_ = 0;
   /// Unknown (NaN): no turn prior.
   beeloop::Attitude previous_attitude_ = beeloop::Attitude::Unknown();
   bool have_previous_ = false;

@@ -178,11 +178,18 @@ class HoverControllerPlugin final : public beeloop::IController {
     estimator_.emplace(c);
     estimate_.setZero();
     calibrated_fallback_ticks_ = 0;
+    have_flow_ = false;
   }
   beeloop::Command DoStep(const beeloop::ControlInput& in) override {
     const beeloop::FlowEstimate& f = in.flow;
     const bool have_response = std::isfinite(f.rotation_x_px_per_s_per_radps);
-    if (derotation_ == Derotation::kPerPixel && have_response) {
+    if (!(f.confidence > 0) && have_flow_) {
+      // No information in this flow (a blind or textureless frame): hold the
+      // velocity estimate rather than read zero motion. Before the first flow
+      // with confidence there is nothing to hold, and the estimate reads it.
+      estimate_ =
+          estimator_->Hold(in.period_s, in.attitude.PlanarPsi(), in.attitude.PlanarPsidot());
+    } else if (derotation_ == Derotation::kPerPixel && have_response) {
       estimate_ = estimator_->UpdateDerotated(f.flow_x_px_per_s, f.flow_y_px_per_s,
                                               f.rotation_x_px_per_s_per_radps,
                                               f.rotation_y_px_per_s_per_radps, in.period_s,
@@ -194,6 +201,7 @@ class HoverControllerPlugin final : public beeloop::IController {
       estimate_ = estimator_->Update(f.flow_x_px_per_s, f.flow_y_px_per_s, in.period_s,
                                      in.attitude.PlanarPsi(), in.attitude.PlanarPsidot());
     }
+    have_flow_ = have_flow_ || f.confidence > 0;
     const auto u = controller_->Compute(estimate_);
     // The paper's law (Fig. 8): thrust and the torque about z_b; none about x_b or y_b.
     return beeloop::Command::Planar(u.thrust_N, u.torque_Nm);
@@ -278,6 +286,7 @@ class HoverControllerPlugin final : public beeloop::IController {
   enum class Derotation { kPerPixel, kCalibrated, kNone };
   Derotation derotation_ = Derotation::kPerPixel;
   long long calibrated_fallback_ticks_ = 0;
+  bool have_flow_ = false;  ///< a flow with confidence came since Start: one to hold
   beeloop::McuEnergyModel mcu_;
 };
 BEELOOP_REGISTER_CLASS(beeloop::IController, HoverControllerPlugin, "hover_controller",

@@ -260,13 +260,17 @@ MessageParser::Event MessageParser::Fail(ParseError error) {
 
 MessageParser::Event MessageParser::Complete() {
   const long decoded = CobsDecodeInPlace(buffer_, length_);
+  last_error_bytes_ = length_;  // kept only if this message fails
   length_ = 0;
   if (decoded < 0) return Fail(ParseError::kCobs);
   const auto n = static_cast<std::size_t>(decoded);
   if (n < kHeaderBytes + kCrcBytes) return Fail(ParseError::kTooShort);
   const std::uint32_t crc = GetU32(buffer_ + n - kCrcBytes);
   if (Crc32(buffer_, n - kCrcBytes) != crc) return Fail(ParseError::kCrc);
-  if (buffer_[0] != kProtocolVersion) return Fail(ParseError::kVersion);
+  if (buffer_[0] != kProtocolVersion) {
+    foreign_version_ = buffer_[0];
+    return Fail(ParseError::kVersion);
+  }
   Header h;
   h.version = buffer_[0];
   h.type = static_cast<MessageType>(buffer_[1]);
@@ -293,6 +297,7 @@ MessageParser::Event MessageParser::Push(std::uint8_t byte) {
   if (length_ == capacity_) {
     discarding_ = true;
     length_ = 0;
+    last_error_bytes_ = capacity_;
     return Fail(ParseError::kOverflow);
   }
   buffer_[length_++] = byte;

@@ -62,6 +62,12 @@ class FlowStateEstimator final {
                              double rotation_u_px_per_rad, double rotation_v_px_per_rad,
                              double period_s, double psi_rad, double psidot_radps);
 
+  /// One loop update without a flow measurement (a blind frame, zero
+  /// confidence): the velocities are held at their last estimate, the
+  /// positions advance with them, and the attitude is updated (its noise is
+  /// drawn as by Update, so the sequence still depends only on the seed and the
+  /// number of updates). Throws as Update.
+  HoverState Hold(double period_s, double psi_rad, double psidot_radps);
   /// Latest estimate (zero before the first Update).
   [[nodiscard]] const HoverState& estimate() const { return estimate_; }
   /// Zeroes the integrated positions and restarts the noise sequence from the seed.
@@ -72,6 +78,9 @@ class FlowStateEstimator final {
   HoverState Advance(double flow_u_px_per_s, double flow_v_px_per_s, double rotation_u_px_per_rad,
                      double rotation_v_px_per_rad, double period_s, double psi_rad,
                      double psidot_radps);
+
+  /// Checks the period and sets psi and psidot from the attitude model.
+  void UpdateAttitude(double period_s, double psi_rad, double psidot_radps);
 
   FlowStateEstimatorConfig config_;
   std::mt19937_64 rng_;

@@ -29,6 +29,8 @@ struct TickRecord {
   Command command;         ///< computed at this tick
   Command applied;         ///< in force over the tick's first plant step (differs with latency)
   Wind wind;               ///< at the tick
+  FrameLoss frame_loss = FrameLoss::kNone;  ///< why the tick's frame was not fresh
+  bool frame_blind = false;                 ///< the tick's frame had no usable texture
 
   /// The estimated body velocities rotated to world axes by the estimated psi.
   [[nodiscard]] double EstimatedXdotWorld() const {
@@ -49,6 +51,8 @@ struct TimeSeriesColumn {
   /// Written only for a 6-DOF plant (PlantMotion::kSixDof): a planar run keeps
   /// the columns, names and values of 0.x.
   bool six_dof_only = false;
+  /// Written only for a run with a hardware plugin (ClassInfo::requires_real_time).
+  bool hardware_only = false;
 };
 
 /// The attitude as roll, pitch, yaw about x_b, y_b, z_b from the hover
@@ -148,18 +152,24 @@ inline constexpr std::array kTimeSeriesColumns = {
                      [](const TickRecord& r) { return r.applied.torque_body_Nm.y; }, true},
     TimeSeriesColumn{"wind_Y_mps", "wind Y at the tick (6-DOF)",
                      [](const TickRecord& r) { return r.wind.velocity_world_mps.y; }, true},
+    TimeSeriesColumn{"sensor_loss_reason", "why the tick had no fresh frame: 0 fresh, 1 timeout, 2 corrupt, 3 geometry, 4 binning, 5 version, 6 read error, 7 other (hardware)",
+                     [](const TickRecord& r) { return double(static_cast<int>(r.frame_loss)); }, false, true},
+    TimeSeriesColumn{"sensor_blind", "1 when the tick's frame had no usable texture: the flow was handed on with zero confidence (hardware)",
+                     [](const TickRecord& r) { return r.frame_blind ? 1.0 : 0.0; }, false, true},
 };
 // clang-format on
 
-/// Whether a run of a plant of `motion` writes `column`.
-[[nodiscard]] inline bool Writes(const TimeSeriesColumn& column, PlantMotion motion) {
-  return !column.six_dof_only || motion == PlantMotion::kSixDof;
+/// Whether a run of a plant of `motion`, with a hardware plugin or not, writes `column`.
+[[nodiscard]] inline bool Writes(const TimeSeriesColumn& column, PlantMotion motion,
+                                 bool hardware = false) {
+  return (!column.six_dof_only || motion == PlantMotion::kSixDof) &&
+         (!column.hardware_only || hardware);
 }
 
 /// The column names in order (the header of timeseries.csv before any
-/// plugin's own columns) for a plant of `motion`.
+/// plugin's own columns) for a plant of `motion`, with a hardware plugin or not.
 [[nodiscard]] std::vector<std::string> TimeSeriesColumnNames(
-    PlantMotion motion = PlantMotion::kPlanar);
+    PlantMotion motion = PlantMotion::kPlanar, bool hardware = false);
 
 /// The column table as Markdown (the section of docs/recording.md between its
 /// generated-section markers).

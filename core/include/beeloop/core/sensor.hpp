@@ -13,10 +13,11 @@ class ISensor : public Component {
 
   /// Take one frame at time_s from a sensor at `pose`. The frame's image is an
   /// 8-bit intensity image; `frame` is reused across calls to avoid allocation.
-  /// Before DoCapture the framework sets exposure_time_s to NaN and fresh to
-  /// true; a hardware sensor sets the exposure time from its device's clock,
-  /// and marks a tick whose frame was lost with fresh = false (keeping the
-  /// last good image), or throws to end the run.
+  /// Before DoCapture the framework sets exposure_time_s to NaN, fresh to
+  /// true, loss to kNone and blind to false; a hardware sensor sets the
+  /// exposure time from its device's clock, and marks a tick whose frame was
+  /// lost with fresh = false and the loss's kind (keeping the last good
+  /// image), or throws to end the run. A lost frame without a kind is kOther.
   void Capture(double time_s, const Pose& pose, IEnvironment& environment, SensorFrame* frame);
 
   /// The camera this sensor sees the world through (valid once configured).
@@ -29,6 +30,10 @@ class ISensor : public Component {
   /// bundled sensors read it from `mount_position_mm` and `mount_rpy_deg`.
   [[nodiscard]] Pose Mount() const { return DoMount(); }
 
+  /// The sensor's link counters since its Start (all zero for a simulated
+  /// sensor): the run reports them in metrics.json and on its progress line.
+  [[nodiscard]] SensorHealth Health() const { return DoHealth(); }
+
   /// The pose a sensor at `mount` captures from on a body whose own camera is at
   /// `body_camera`: Compose(body_camera, mount), and `body_camera` itself, bit for
   /// bit, for the identity mount (so that a planar pose stays planar).
@@ -39,6 +44,7 @@ class ISensor : public Component {
 
  private:
   virtual Pose DoMount() const { return {{}, Quaternion{}}; }
+  virtual SensorHealth DoHealth() const { return {}; }
   virtual void DoCapture(double time_s, const Pose& pose, IEnvironment& environment,
                          SensorFrame* frame) = 0;
   virtual CameraSpec DoCamera() const = 0;

@@ -44,7 +44,10 @@ struct TimingStats {
   std::int64_t ticks = 0;
   std::int64_t deadline_misses = 0;  ///< ticks whose work ended after the next deadline (real time)
   std::int64_t frames_held = 0;      ///< ticks with no fresh frame: the last flow was held
-  double lateness_mean_s = 0;        ///< tick start minus its deadline (real time; 0 in virtual)
+  /// frames_held by SensorFrame::loss (index: the FrameLoss code; kNone's stays 0).
+  std::int64_t frames_lost_by_kind[kFrameLossKinds] = {};
+  std::int64_t frames_blind = 0;  ///< fresh frames flagged blind (SensorFrame::blind)
+  double lateness_mean_s = 0;     ///< tick start minus its deadline (real time; 0 in virtual)
   double lateness_max_s = 0;
   double busy_mean_s = 0;  ///< work per tick (capture + flow + control + other + plant)
   double busy_min_s = 0;
@@ -64,7 +67,8 @@ struct TimingStats {
 /// Section IV metrics of one run.
 struct RunMetrics {
   /// "completed", "failed", "interrupted" (a signal), "missed_deadlines"
-  /// (run.deadline_policy), or the plant status that ended the run.
+  /// (run.deadline_policy), "sensor_blind" (run.max_blind_s), or the plant
+  /// status that ended the run.
   std::string status;
   std::string status_message;
   double end_time_s = 0;
@@ -101,6 +105,13 @@ struct RunMetrics {
   double torque_x_limit_fraction = 0;  ///< ticks with |tau_x| at its limit
   double torque_y_limit_fraction = 0;
   double torque_z_limit_fraction = 0;
+  // A run with a hardware plugin's (kRunMetrics: hardware_only): its ticks, its
+  // sensor's frames by what became of them, and the sensor's link counters.
+  std::int64_t late_ticks = 0;
+  std::int64_t frames_lost = 0;
+  std::int64_t frames_lost_by_kind[kFrameLossKinds] = {};
+  std::int64_t frames_blind = 0;
+  SensorHealth sensor_health;
 };
 
 /// One key of metrics.json. `kRunMetrics` is the one list: the run writes
@@ -115,6 +126,8 @@ struct RunMetricField {
   const std::string* (*text)(const RunMetrics&);  ///< for a string, else nullptr
   /// Written only for a 6-DOF plant: a planar run's metrics.json keeps 0.x's keys.
   bool six_dof_only = false;
+  /// Written only for a run with a hardware plugin (ClassInfo::requires_real_time).
+  bool hardware_only = false;
 };
 
 // clang-format off
@@ -143,6 +156,24 @@ inline constexpr RunMetricField kRunMetrics[] = {
     {"torque_x_limit_fraction", "ticks with |tau| about x_b at its limit (6-DOF)", [](const RunMetrics& m) { return m.torque_x_limit_fraction; }, nullptr, true},
     {"torque_y_limit_fraction", "the same about y_b (6-DOF)", [](const RunMetrics& m) { return m.torque_y_limit_fraction; }, nullptr, true},
     {"torque_z_limit_fraction", "the same about z_b (6-DOF)", [](const RunMetrics& m) { return m.torque_z_limit_fraction; }, nullptr, true},
+    {"late_ticks", "ticks that ended after their period (hardware)", [](const RunMetrics& m) { return double(m.late_ticks); }, nullptr, false, true},
+    {"frames_lost", "ticks whose frame was lost, so the last flow was held (hardware)", [](const RunMetrics& m) { return double(m.frames_lost); }, nullptr, false, true},
+    {"frames_lost_timeout", "of those: nothing answered within frame_timeout_s", [](const RunMetrics& m) { return double(m.frames_lost_by_kind[int(FrameLoss::kTimeout)]); }, nullptr, false, true},
+    {"frames_lost_corrupt", "of those: the frame failed its framing, checksum or length checks", [](const RunMetrics& m) { return double(m.frames_lost_by_kind[int(FrameLoss::kCorrupt)]); }, nullptr, false, true},
+    {"frames_lost_geometry", "of those: the frame had another size than requested", [](const RunMetrics& m) { return double(m.frames_lost_by_kind[int(FrameLoss::kGeometry)]); }, nullptr, false, true},
+    {"frames_lost_binning", "of those: the frame had another binning than requested", [](const RunMetrics& m) { return double(m.frames_lost_by_kind[int(FrameLoss::kBinning)]); }, nullptr, false, true},
+    {"frames_lost_version", "of those: the device spoke another protocol version", [](const RunMetrics& m) { return double(m.frames_lost_by_kind[int(FrameLoss::kVersion)]); }, nullptr, false, true},
+    {"frames_lost_read_error", "of those: the port or bus read failed", [](const RunMetrics& m) { return double(m.frames_lost_by_kind[int(FrameLoss::kReadError)]); }, nullptr, false, true},
+    {"frames_lost_other", "of those: lost for a reason the sensor did not give", [](const RunMetrics& m) { return double(m.frames_lost_by_kind[int(FrameLoss::kOther)]); }, nullptr, false, true},
+    {"frames_blind", "fresh frames with no usable texture, handed on with zero confidence (hardware)", [](const RunMetrics& m) { return double(m.frames_blind); }, nullptr, false, true},
+    {"link_errors", "device messages that failed framing, checksum, length or version (hardware)", [](const RunMetrics& m) { return double(m.sensor_health.link_errors); }, nullptr, false, true},
+    {"sequence_gaps", "device messages never received (hardware)", [](const RunMetrics& m) { return double(m.sensor_health.sequence_gaps); }, nullptr, false, true},
+    {"duplicate_messages", "device messages received twice (hardware)", [](const RunMetrics& m) { return double(m.sensor_health.duplicates); }, nullptr, false, true},
+    {"reordered_messages", "device messages received after a later one (hardware)", [](const RunMetrics& m) { return double(m.sensor_health.reordered); }, nullptr, false, true},
+    {"stale_frames", "answers to an earlier request, dropped (hardware)", [](const RunMetrics& m) { return double(m.sensor_health.stale_frames); }, nullptr, false, true},
+    {"clock_steps", "device timestamps that stepped; those frames took the host's interval (hardware)", [](const RunMetrics& m) { return double(m.sensor_health.clock_steps); }, nullptr, false, true},
+    {"interval_fallbacks", "frames whose measured interval was out of bounds; the ticks' was used (hardware)", [](const RunMetrics& m) { return double(m.sensor_health.interval_fallbacks); }, nullptr, false, true},
+    {"catch_up_frames", "of those: shorter than the bound, ticks run back to back after a stall (hardware)", [](const RunMetrics& m) { return double(m.sensor_health.catch_up_frames); }, nullptr, false, true},
 };
 // clang-format on
 
@@ -243,6 +274,8 @@ class Simulation {
   auto SlotMembers() { return std::tie(environment_, sensor_, flow_, controller_, plant_); }
   auto SlotMembers() const { return std::tie(environment_, sensor_, flow_, controller_, plant_); }
   bool real_time_ = false;
+  double max_blind_s_ = 1;  ///< run.max_blind_s
+  bool hardware_ = false;   ///< a slot holds a hardware plugin (requires_real_time)
   RunContext context_;
   int substeps_ = 1;
   std::int64_t latency_steps_ = 0;
@@ -271,6 +304,10 @@ class Simulation {
     FlowEstimate last_flow;
     BodyState initial;        ///< the plant's state at the first tick
     double wall_start_s = 0;  ///< CLOCK_MONOTONIC at tick 0
+    /// Virtual time of the first of the blind frames in a row up to now; NaN when
+    /// the last frame was not blind (lost frames neither start nor end a run of them).
+    double blind_since_s = std::numeric_limits<double>::quiet_NaN();
+    bool sensor_blind = false;  ///< blind for longer than run.max_blind_s: the run ends
   };
   LoopState loop_;
 

@@ -212,6 +212,43 @@ struct CameraSpec {
   int supersample = kDefaultSupersample;
 };
 
+/// Why a sensor delivered no fresh frame at a tick (SensorFrame::loss). The
+/// numbers are the codes of the `sensor_loss_reason` column (docs/recording.md).
+enum class FrameLoss : std::uint8_t {
+  kNone = 0,       ///< a fresh frame
+  kTimeout = 1,    ///< nothing answered within the sensor's timeout
+  kCorrupt = 2,    ///< the frame arrived but failed its framing, checksum or length checks
+  kGeometry = 3,   ///< it answered the request with another size than was asked for
+  kBinning = 4,    ///< it answered with another binning than was asked for
+  kVersion = 5,    ///< the device speaks another protocol version
+  kReadError = 6,  ///< the port or bus read failed
+  kOther = 7,      ///< the sensor marked the frame lost without a reason
+};
+inline constexpr int kFrameLossKinds = 8;
+/// "none", "timeout", "corrupt", "geometry", "binning", "version", "read_error", "other".
+[[nodiscard]] inline const char* ToString(FrameLoss loss) {
+  constexpr const char* kNames[kFrameLossKinds] = {"none",    "timeout", "corrupt",    "geometry",
+                                                   "binning", "version", "read_error", "other"};
+  const auto i = static_cast<int>(loss);
+  return i < kFrameLossKinds ? kNames[i] : "unknown";
+}
+
+/// A hardware sensor's link counters since its Start (ISensor::Health): what
+/// went wrong below the frames, for metrics.json, the progress line and the
+/// end-of-run summary. A simulated sensor's are all zero.
+struct SensorHealth {
+  std::uint64_t link_errors = 0;    ///< messages that failed framing, checksum, length or version
+  std::uint64_t sequence_gaps = 0;  ///< device messages never received
+  std::uint64_t duplicates = 0;     ///< device messages received twice
+  std::uint64_t reordered = 0;      ///< device messages received after a later one
+  std::uint64_t stale_frames = 0;   ///< answers to an earlier request, dropped
+  std::uint64_t clock_steps = 0;    ///< device timestamps that stepped (interval from the host)
+  /// Frames whose measured interval fell outside the bounds around the ticks'
+  /// (the ticks' interval was used instead); catch_up_frames of them were short.
+  std::uint64_t interval_fallbacks = 0;
+  std::uint64_t catch_up_frames = 0;  ///< intervals under the bound: ticks run back to back
+};
+
 /// One 8-bit intensity image from a sensor.
 struct SensorFrame {
   double time_s = 0;  ///< the tick the frame was taken for (set by ISensor::Capture)
@@ -225,6 +262,13 @@ struct SensorFrame {
   /// corrupted on the link): `image` then still holds the last good frame and
   /// the scheduler holds the last flow instead of computing flow of a repeat.
   bool fresh = true;
+  /// Why the frame is not fresh (kNone when it is).
+  FrameLoss loss = FrameLoss::kNone;
+  /// A fresh frame with no usable texture (uniform, or under the sensor's
+  /// contrast floor: a covered lens, a saturated chip, a bus that reads one
+  /// value). The flow is computed but the scheduler hands the controller zero
+  /// confidence, so an estimator holds its estimate rather than read zero motion.
+  bool blind = false;
   /// Pinhole focal lengths of `image` along u and v, in its pixels (after any
   /// binning): f = (size / 2) / tan(fov / 2) per axis. NaN when the sensor does
   /// not know its optics. Flow plugins take the rotational field of a yaw from

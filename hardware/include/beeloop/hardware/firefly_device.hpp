@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "beeloop/core/types.hpp"
 #include "beeloop/firmware/firefly_chip.hpp"
 #include "beeloop/hardware/gpio_bus.hpp"
 #include "beeloop/hardware/mcu_emulator.hpp"
@@ -51,16 +52,23 @@ struct CapturedFrame {
   std::vector<std::uint8_t> pixels;  ///< row-major, upright
   double device_time_s = 0;          ///< read-out start on the device's clock
   double latency_s = 0;              ///< request to last byte, host clock
+  double host_request_s = 0;         ///< the host's CLOCK_MONOTONIC when it was requested
   std::uint32_t frame_index = 0;
 };
 
 /// Counts since Open, for metadata and per-tick records.
 struct DeviceStats {
   std::uint64_t frames = 0;
-  std::uint64_t lost = 0;           ///< Capture calls that returned false
-  std::uint64_t link_errors = 0;    ///< messages that failed framing, COBS, CRC or length checks
+  std::uint64_t lost = 0;                            ///< Capture calls that returned false
+  std::uint64_t lost_by_kind[kFrameLossKinds] = {};  ///< `lost` by why (index: FrameLoss)
+  std::uint64_t link_errors = 0;    ///< messages that failed framing, COBS, CRC, length or version
   std::uint64_t sequence_gaps = 0;  ///< board messages never seen
+  std::uint64_t duplicates = 0;     ///< board messages seen twice
+  std::uint64_t reordered = 0;      ///< board messages seen after a later one
   std::uint64_t stale = 0;          ///< late answers dropped
+
+  /// The counts since `base` was taken.
+  [[nodiscard]] DeviceStats Since(const DeviceStats& base) const;
 };
 
 class FireflyDevice {
@@ -81,9 +89,11 @@ class FireflyDevice {
   /// Changes the read-out mode (binning, region).
   virtual void SetMode(const firmware::ChipMode& mode) = 0;
   /// One frame of the current mode within timeout_s. false when it was lost
-  /// (timeout, or it failed its checks); throws HardwareError kDisconnected
-  /// when the device went away.
+  /// (last_loss() says why: a timeout, or at once when it failed its checks);
+  /// throws HardwareError kDisconnected when the device went away.
   virtual bool Capture(CapturedFrame* frame, double timeout_s) = 0;
+  /// Why the last Capture returned false (kNone after a good frame).
+  [[nodiscard]] FrameLoss last_loss() const { return last_loss_; }
   [[nodiscard]] virtual DeviceStats stats() const = 0;
   /// Counts from zero again (Open calls it after its settling frame).
   virtual void ResetStats() = 0;
@@ -91,6 +101,7 @@ class FireflyDevice {
  protected:
   DeviceInfo info_;
   firmware::ChipMode mode_;
+  FrameLoss last_loss_ = FrameLoss::kNone;
 };
 
 /// The probe's failure text: what a chip would have shown, what was seen.

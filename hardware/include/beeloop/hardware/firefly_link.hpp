@@ -2,13 +2,15 @@
 /// The host side of the bridge-board protocol (firmware/protocol.hpp): asks
 /// the board who it is, sets the read-out mode, requests frames and takes
 /// them off the serial link. Corrupted or missing messages are counted, never
-/// delivered; a frame is handed out only when its CRC, its length and its
-/// geometry check out.
+/// delivered; a frame is handed out only when its CRC, its length, its
+/// request and its geometry check out. Sequence numbers are compared modulo
+/// 2^16: gaps, duplicates and reorders are counted apart.
 
 #include <cstdint>
 #include <string>
 #include <vector>
 
+#include "beeloop/core/types.hpp"
 #include "beeloop/firmware/protocol.hpp"
 #include "beeloop/hardware/serial_port.hpp"
 
@@ -25,12 +27,18 @@ struct LinkFrame {
 
 /// What the link has seen, for the run's metadata and per-tick columns.
 struct LinkStats {
-  std::uint64_t frames = 0;         ///< frames delivered
-  std::uint64_t sequence_gaps = 0;  ///< board messages never received (gaps in sequence)
-  std::uint64_t stale_frames = 0;   ///< answers to an earlier request, dropped
-  std::uint64_t timeouts = 0;       ///< ReceiveFrame calls that ran out of time
-  std::uint64_t board_errors = 0;   ///< kError messages from the board
-  firmware::ParserCounters parser;  ///< framing, COBS, CRC, length errors
+  std::uint64_t frames = 0;               ///< frames delivered
+  std::uint64_t sequence_gaps = 0;        ///< board messages never received (gaps in sequence)
+  std::uint64_t duplicates = 0;           ///< board messages received a second time
+  std::uint64_t reordered = 0;            ///< board messages received after a later one
+  std::uint64_t stale_frames = 0;         ///< answers to an earlier request, dropped
+  std::uint64_t corrupt_frames = 0;       ///< frames abandoned at once: they failed their checks
+  std::uint64_t geometry_mismatches = 0;  ///< answers of another size than requested
+  std::uint64_t binning_mismatches = 0;   ///< answers labelled with another binning
+  std::uint8_t foreign_version = 0;       ///< the other protocol version seen, if any
+  std::uint64_t timeouts = 0;             ///< ReceiveFrame calls that ran out of time
+  std::uint64_t board_errors = 0;         ///< kError messages from the board
+  firmware::ParserCounters parser;        ///< framing, COBS, CRC, length errors
   std::string last_board_error;
 };
 
@@ -49,18 +57,29 @@ class FireflyLink {
   /// Sends kCapture; the answer is taken by ReceiveFrame.
   void RequestFrame();
 
-  /// Waits up to timeout_s for the frame that answers the last RequestFrame.
-  /// Returns false on timeout (counted). Throws kDisconnected when the link
-  /// goes away.
+  /// Waits up to timeout_s for the frame that answers the last RequestFrame,
+  /// of any geometry. Returns false on timeout (counted). Throws kDisconnected
+  /// when the link goes away.
   bool ReceiveFrame(LinkFrame* frame, double timeout_s);
+
+  /// The same, checked against what was requested (`expected`: rows, cols,
+  /// bin_rows, bin_cols). Returns kNone with the frame, or why there is none:
+  /// kTimeout after timeout_s; at once, without waiting out the timeout,
+  /// kCorrupt (a message as long as half the frame failed its checks: it was
+  /// the frame), kGeometry or kBinning (the answer is not what was asked for)
+  /// and kVersion (the board speaks another protocol version). Each is counted.
+  FrameLoss ReceiveFrame(LinkFrame* frame, const firmware::FrameInfo& expected, double timeout_s);
 
   [[nodiscard]] const LinkStats& stats() const { return stats_; }
   [[nodiscard]] const std::string& path() const { return port_.path(); }
 
  private:
   void Send(firmware::MessageType type, const std::uint8_t* payload, std::uint32_t n);
-  /// Next complete, valid message within timeout_s; false on timeout.
-  bool NextMessage(double timeout_s);
+  enum class Next : std::uint8_t { kMessage, kBadMessage, kTimeout };
+  /// Next complete message within timeout_s: kMessage (valid; parser_ holds
+  /// it), kBadMessage (one failed its checks; parser_ says how), kTimeout.
+  Next NextMessage(double timeout_s);
+  FrameLoss Receive(LinkFrame* frame, const firmware::FrameInfo* expected, double timeout_s);
   bool WaitFor(firmware::MessageType type, double timeout_s);
   void NoteSequence(std::uint16_t sequence);
 
@@ -75,6 +94,9 @@ class FireflyLink {
   std::uint16_t last_request_sequence_ = 0;
   bool have_board_sequence_ = false;
   std::uint16_t last_board_sequence_ = 0;
+  /// Bit k: board message last_board_sequence_ - k was received (k < 64), so
+  /// that a late message is told from a duplicate and taken off the gaps.
+  std::uint64_t received_window_ = 0;
   LinkStats stats_;
 };
 

@@ -218,6 +218,12 @@ class MessageParser {
   [[nodiscard]] const Header& header() const { return header_; }
   [[nodiscard]] const std::uint8_t* payload() const { return buffer_ + kHeaderBytes; }
   [[nodiscard]] ParseError last_error() const { return last_error_; }
+  /// Encoded bytes of the message that last failed (the capacity for an overflow), so
+  /// that a receiver can tell a corrupted frame from a few stray bytes.
+  [[nodiscard]] std::size_t last_error_bytes() const { return last_error_bytes_; }
+  /// The version byte of the last message that checked out but spoke another
+  /// protocol version (kVersion); 0 when there was none.
+  [[nodiscard]] std::uint8_t foreign_version() const { return foreign_version_; }
   [[nodiscard]] const ParserCounters& counters() const { return counters_; }
   /// Forget a partial message (after a reconnect).
   void Reset() {
@@ -235,6 +241,8 @@ class MessageParser {
   bool discarding_ = false;
   Header header_{};
   ParseError last_error_ = ParseError::kNone;
+  std::size_t last_error_bytes_ = 0;
+  std::uint8_t foreign_version_ = 0;
   ParserCounters counters_{};
 };
 

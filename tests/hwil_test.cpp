@@ -10,6 +10,7 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <numeric>
 #include <regex>
 #include <sstream>
 
@@ -231,6 +232,99 @@ TEST_F(HwilTest, FramesFromTheChipAreRecordedAndReplayedBitForBit) {
   const double lost = static_cast<double>(std::count(fresh.begin(), fresh.end(), 0.0));
   EXPECT_GT(lost, 0);
   EXPECT_EQ(lost, JsonNumber(ReadFile(out / "metadata.json"), "frames_held"));
+}
+
+/// Uniform frames (a saturated chip) are delivered flagged blind, counted in
+/// metrics.json and the sensor_blind column, and the estimate holds through
+/// them instead of reading zero velocity.
+TEST_F(HwilTest, UniformFramesAreBlindAndTheEstimateHoldsThroughThem) {
+  const fs::path out = dir_.path() / "blind";
+  // The calibration pans read about 300 frames; frames 600-649 are inside the flight.
+  const CommandResult r =
+      RunTo("configs/hover_hwil_emulated.yaml", out,
+            "--set run.duration_s=6 --set sensor.emulator_uniform_from_frame=600 "
+            "--set sensor.emulator_uniform_frames=50");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string metrics = ReadFile(out / "metrics.json");
+  const double blind = JsonNumber(metrics, "frames_blind");
+  EXPECT_GE(blind, 40);  // a frame late on a loaded machine is lost instead
+  EXPECT_LE(blind, 50);
+  const Table t = ReadCsv(out / "timeseries.csv");
+  const std::vector<double> flag = t.Numbers("sensor_blind");
+  const std::vector<double> confidence = t.Numbers("flow_confidence");
+  const std::vector<double> xdot = t.Numbers("est_xdot_b_mps");
+  const std::vector<double> ydot = t.Numbers("est_ydot_b_mps");
+  EXPECT_EQ(std::accumulate(flag.begin(), flag.end(), 0.0), blind);
+  for (std::size_t i = 1; i < flag.size(); ++i) {
+    if (flag[i] != 1) continue;
+    EXPECT_EQ(confidence[i], 0) << i;
+    EXPECT_EQ(xdot[i], xdot[i - 1]) << i;  // held, not zero
+    EXPECT_EQ(ydot[i], ydot[i - 1]) << i;
+  }
+}
+
+TEST_F(HwilTest, ASensorBlindForLongerThanMaxBlindEndsTheRun) {
+  const fs::path out = dir_.path() / "covered";
+  const CommandResult r =
+      RunTo("configs/hover_hwil_emulated.yaml", out,
+            "--set run.duration_s=8 --set sensor.emulator_uniform_from_frame=600 "
+            "--set sensor.emulator_uniform_frames=100000 "
+            "--set sensor.emulator_uniform_value=0 --set run.max_blind_s=0.5");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  const std::string metrics = ReadFile(out / "metrics.json");
+  EXPECT_THAT(metrics, HasSubstr("\"status\": \"sensor_blind\""));
+  EXPECT_THAT(metrics, HasSubstr("run.max_blind_s = 0.5 s"));
+  const std::vector<double> t = ReadCsv(out / "timeseries.csv").Numbers("t_s");
+  ASSERT_FALSE(t.empty());
+  EXPECT_LT(t.back(), 7.0);
+}
+
+/// A board clock that steps back 9.9 ms (172x a tick's flow before FrameClock)
+/// is flagged, and the flow of that tick keeps its size.
+TEST_F(HwilTest, ABoardClockStepIsCountedAndKeptOutOfTheFlow) {
+  const fs::path out = dir_.path() / "clock_step";
+  const CommandResult r =
+      RunTo("configs/hover_hwil_emulated.yaml", out,
+            "--set run.duration_s=5 --set sensor.emulator_clock_step_at_frame=600 "
+            "--set sensor.emulator_clock_step_s=-0.0099");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string metrics = ReadFile(out / "metrics.json");
+  EXPECT_GE(JsonNumber(metrics, "clock_steps"), 1);
+  const Table t = ReadCsv(out / "timeseries.csv");
+  const std::vector<double> exposure = t.Numbers("sensor_exposure_s");
+  const std::vector<double> fresh = t.Numbers("sensor_frame_fresh");
+  // Every interval the flow divided by stays within the tolerance of its ticks'.
+  double last = std::nan(""), last_t = 0;
+  const std::vector<double> time = t.Numbers("t_s");
+  for (std::size_t i = 0; i < fresh.size(); ++i) {
+    if (fresh[i] != 1) continue;
+    if (!std::isnan(last)) {
+      const double ticks = time[i] - last_t;
+      EXPECT_GE(exposure[i] - last, 0.5 * ticks - 1e-9) << i;
+      EXPECT_LE(exposure[i] - last, 1.5 * ticks + 1e-9) << i;
+    }
+    last = exposure[i];
+    last_t = time[i];
+  }
+  EXPECT_LT(JsonNumber(metrics, "max_abs_velocity_mps"), 0.3);
+}
+
+/// Frames lost on the link are given up at once, counted by kind in
+/// metrics.json, and the ticks' loss reasons are in the time series.
+TEST_F(HwilTest, CorruptedFramesAreCountedByKindAndInTheTimeSeries) {
+  const fs::path out = dir_.path() / "lossy";
+  const CommandResult r =
+      RunTo("configs/hover_hwil_emulated.yaml", out,
+            "--set run.duration_s=4 --set sensor.emulator_frame_loss_rate=0.05");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string metrics = ReadFile(out / "metrics.json");
+  const double corrupt = JsonNumber(metrics, "frames_lost_corrupt");
+  EXPECT_GT(corrupt, 0);
+  const std::vector<double> reason = ReadCsv(out / "timeseries.csv").Numbers("sensor_loss_reason");
+  EXPECT_EQ(static_cast<double>(std::count(reason.begin(), reason.end(), 2.0)), corrupt);
+  EXPECT_EQ(JsonNumber(metrics, "frames_lost"),
+            static_cast<double>(
+                std::count_if(reason.begin(), reason.end(), [](double c) { return c != 0; })));
 }
 
 TEST_F(HwilTest, ADisconnectEndsTheRunWithItsFolderComplete) {

@@ -98,16 +98,36 @@ int RunCommand(const std::string& config_path, const std::vector<std::string>& o
   }
   beeloop::Simulation simulation(std::move(config), loader);
   const std::string mode = simulation.config().run.GetString("progress");
-  const bool show = mode == "on" || (mode == "auto" && ::isatty(STDERR_FILENO));
+  // On a terminal: one line redrawn in place. Off one (a log, CI), a real-time
+  // run prints a line at every 10 %, so a two-minute bench run shows its health.
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  const bool in_place = mode == "on" || (mode == "auto" && tty);
+  const bool every_tenth = !in_place && mode == "auto" && simulation.real_time() && !quiet;
+  const bool show = in_place || every_tenth;
   const auto wall_start = std::chrono::steady_clock::now();
   beeloop::Simulation::Progress progress;
   if (show) {
-    progress = [wall_start](double fraction, double eta_s) {
+    progress = [wall_start, in_place,
+                next_tenth = 1](const beeloop::Simulation::ProgressReport& r) mutable {
       const double elapsed =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-      if (elapsed < 2.0) return;  // short runs stay quiet
-      std::fprintf(stderr, "\r  %5.1f%%  elapsed %6.1f s  ETA %6.1f s ", 100 * fraction, elapsed,
-                   eta_s);
+      if (in_place && elapsed < 2.0) return;  // short runs stay quiet
+      if (!in_place && r.fraction * 10 < next_tenth) return;
+      const std::string health =
+          r.hardware ? fmt::format(
+                           "  lost {} (link errors {}, late ticks {}, catch-up {}, clock "
+                           "steps {})",
+                           r.frames_lost, r.sensor.link_errors, r.late_ticks,
+                           r.sensor.catch_up_frames, r.sensor.clock_steps)
+                     : std::string();
+      const std::string line = fmt::format("  {:5.1f}%  elapsed {:6.1f} s  ETA {:6.1f} s{}",
+                                           100 * r.fraction, elapsed, r.eta_s, health);
+      if (in_place) {
+        std::fprintf(stderr, "\r%s ", line.c_str());
+      } else {
+        std::fprintf(stderr, "%s\n", line.c_str());
+        next_tenth = static_cast<int>(r.fraction * 10) + 1;
+      }
       std::fflush(stderr);
     };
   }
@@ -116,7 +136,7 @@ int RunCommand(const std::string& config_path, const std::vector<std::string>& o
                              simulation.real_time() ? "real-time" : "virtual");
   }
   beeloop::RunResult result = simulation.Run(progress);
-  if (show) std::fprintf(stderr, "\r%60s\r", "");
+  if (in_place) std::fprintf(stderr, "\r%100s\r", "");
   const auto& m = result.metrics;
   if (!quiet) {
     std::cout << fmt::format(
@@ -134,6 +154,23 @@ int RunCommand(const std::string& config_path, const std::vector<std::string>& o
             ? "never"
             : fmt::format("{:.2f} s", m.convergence_time_estimate_s),
         result.output_dir.string());
+    if (simulation.hardware()) {
+      std::cout << fmt::format(
+          "  hardware: {} frames lost (timeout {}, corrupt {}, geometry {}, binning {}, version "
+          "{}, read error {}), {} blind; {} link errors, {} sequence gaps, {} duplicates, {} "
+          "reordered, {} stale; {} late ticks, {} catch-up frames, {} interval fallbacks, {} "
+          "clock steps\n",
+          m.frames_lost, m.frames_lost_by_kind[int(beeloop::FrameLoss::kTimeout)],
+          m.frames_lost_by_kind[int(beeloop::FrameLoss::kCorrupt)],
+          m.frames_lost_by_kind[int(beeloop::FrameLoss::kGeometry)],
+          m.frames_lost_by_kind[int(beeloop::FrameLoss::kBinning)],
+          m.frames_lost_by_kind[int(beeloop::FrameLoss::kVersion)],
+          m.frames_lost_by_kind[int(beeloop::FrameLoss::kReadError)], m.frames_blind,
+          m.sensor_health.link_errors, m.sensor_health.sequence_gaps, m.sensor_health.duplicates,
+          m.sensor_health.reordered, m.sensor_health.stale_frames, m.late_ticks,
+          m.sensor_health.catch_up_frames, m.sensor_health.interval_fallbacks,
+          m.sensor_health.clock_steps);
+    }
   }
   if (quiet && m.status != "completed") {
     std::cerr << fmt::format("beeloop run {}: {} ({}), written to {}\n", config_path, m.status,

@@ -595,8 +595,17 @@ RunResult Simulation::Run(const Progress& progress) {
       const double now = detail::MonotonicNow();
       if (progress && now - last_progress > 0.5) {
         last_progress = now;
-        const double fraction = static_cast<double>(k + 1) / static_cast<double>(ticks);
-        progress(fraction, (now - loop_.wall_start_s) * (1 - fraction) / fraction);
+        ProgressReport report;
+        report.fraction = static_cast<double>(k + 1) / static_cast<double>(ticks);
+        report.eta_s = (now - loop_.wall_start_s) * (1 - report.fraction) / report.fraction;
+        report.hardware = hardware_;
+        if (hardware_) {
+          const TimingStats so_far = timing.Finish();
+          report.frames_lost = so_far.frames_held;
+          report.late_ticks = so_far.deadline_misses;
+          report.sensor = sensor_->Health();
+        }
+        progress(report);
       }
     }
   } catch (const Interrupted&) {

@@ -220,13 +220,26 @@ class Simulation {
   /// Creates and configures every component. Throws PluginError or ConfigError.
   Simulation(RunConfig config, PluginLoader& loader);
 
-  /// Progress callback: fraction done in [0, 1] and estimated seconds left.
-  using Progress = std::function<void(double fraction, double eta_s)>;
+  /// What a progress line shows: the fraction done in [0, 1], the estimated
+  /// seconds left and, for a run with a hardware plugin, the health so far.
+  struct ProgressReport {
+    double fraction = 0;
+    double eta_s = 0;
+    bool hardware = false;
+    std::int64_t frames_lost = 0;  ///< ticks whose frame was lost (the flow held)
+    std::int64_t late_ticks = 0;   ///< ticks that ended after their period
+    SensorHealth sensor;
+  };
+  /// Called about twice a second of wall time.
+  using Progress = std::function<void(const ProgressReport& report)>;
 
   /// Run to completion (or until the plant leaves its flight volume) and write
   /// the run folder. Throws Error when a component fails mid-run; what was
   /// recorded up to then is still written, with status "failed".
   RunResult Run(const Progress& progress = {});
+
+  /// Whether a slot holds a hardware plugin (ClassInfo::requires_real_time).
+  [[nodiscard]] bool hardware() const { return hardware_; }
 
   [[nodiscard]] const RunConfig& config() const { return config_; }
   [[nodiscard]] bool real_time() const { return real_time_; }

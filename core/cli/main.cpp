@@ -474,11 +474,19 @@ int main(int argc, char** argv) {
     }
   }
   CLI::App app{"beeloop: hardware-in-the-loop simulation of optical-flow hover for a robotic bee"};
+  beeloop::cli::NameTool(app, "beeloop");
   app.set_version_flag("--version", beeloop::kVersionString);
   app.require_subcommand(1);
   app.footer(
-      "More: `beeloop sweep --help` (design-space sweeps), `beeloop calibrate --help` (sensor "
-      "calibration tools), docs/ in the source tree.");
+      "More commands, each with its own --help:\n"
+      "  sweep            Run a grid of closed loops (Table I), locally or on SLURM; summarise "
+      "it\n"
+      "  calibrate        Intensity LUTs for the virtual sensor; on a bench: capture, fpn, "
+      "latency\n"
+      "  hardware         Bench tools for the centeye_firefly sensor: probe, fpn, capture, "
+      "latency\n"
+      "  validate-sensor  Compare a bench's frames with the sensor model's (Fig. 9)\n"
+      "docs/ in the source tree has the rest.");
 
   std::string config_path, output_dir;
   std::vector<std::string> overrides;

@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
@@ -134,6 +135,16 @@ int RunWithExitCodesUnchecked(Body&& body) {
 template <typename Body>
 int RunWithExitCodes(Body&& body) {
   return CheckedStdout(RunWithExitCodesUnchecked(std::forward<Body>(body)));
+}
+
+/// Names a tool as its users type it ("beeloop sweep", not the beeloop-sweep
+/// binary that `beeloop` runs), so that its usage line says so, and starts its
+/// command-line errors with "error:" as every other error of the tools.
+inline void NameTool(CLI::App& app, const std::string& name) {
+  app.name(name);
+  app.failure_message([](const CLI::App* a, const CLI::Error& e) {
+    return "error: " + CLI::FailureMessage::simple(a, e);
+  });
 }
 
 }  // namespace beeloop::cli

@@ -639,6 +639,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "beeloop sweep: run a grid of closed loops (Table I) in parallel processes and summarise "
       "it (summary.csv, Fig. 11 box plots). Resumable: finished, up-to-date points are kept."};
+  beeloop::cli::NameTool(app, "beeloop sweep");
   Options o;
   app.add_option("sweep", o.sweep_file, "Sweep file (docs/sweep.md)")->required();
   app.add_option("-o,--output", o.output_dir, "Sweep folder (default runs/sweeps/<file stem>)");

@@ -597,6 +597,7 @@ int Capture(const std::string& config_path, const std::vector<std::string>& over
 int main(int argc, char** argv) {
   beeloop::cli::DefaultToOneRenderThread();  // before the environment plugin starts EGL
   CLI::App app{"beeloop hardware: bench tools for the centeye_firefly sensor"};
+  beeloop::cli::NameTool(app, "beeloop hardware");
   app.require_subcommand(1);
   std::string config_path, out_dir;
   std::vector<std::string> overrides;

@@ -137,7 +137,10 @@ int PlotLut(const std::string& lut_path, const std::string& out) {
 
 int main(int argc, char** argv) {
   CLI::App app{"beeloop-calibrate: intensity LUTs for the virtual FireflySmall sensor"};
-  app.name("beeloop-calibrate");
+  app.name("beeloop calibrate");  // as typed: `beeloop calibrate` runs this binary
+  app.failure_message([](const CLI::App* a, const CLI::Error& e) {
+    return "error: " + CLI::FailureMessage::simple(a, e);
+  });
   app.require_subcommand(1);
   app.footer(
       "On a bench (a centeye_firefly sensor config), `beeloop calibrate` also has:\n"

@@ -102,6 +102,9 @@ class TimingAccumulator {
     }
   }
   [[nodiscard]] std::int64_t ticks() const { return stats_.ticks; }
+  /// The counts so far (ticks, misses, frames held, lost and blind); the means
+  /// are Finish's.
+  [[nodiscard]] const TimingStats& counts() const { return stats_; }
   /// Means over the ticks so far (zeros when there were none).
   [[nodiscard]] TimingStats Finish() const;
 

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <iterator>
+#include <numeric>
 #include <type_traits>
 
 #include "beeloop/firmware/firmware_core.hpp"
@@ -101,7 +102,6 @@ class SerialDevice final : public FireflyDevice {
     expected.bin_cols = static_cast<std::uint8_t>(mode_.bin_cols);
     last_loss_ = link_->ReceiveFrame(&received_, expected, timeout_s);
     if (last_loss_ != FrameLoss::kNone) {
-      ++lost_;
       ++lost_by_kind_[static_cast<int>(last_loss_)];
       return false;
     }
@@ -124,8 +124,8 @@ class SerialDevice final : public FireflyDevice {
     const LinkStats& s = link_->stats();
     DeviceStats d;
     d.frames = s.frames;
-    d.lost = lost_;
     std::copy(std::begin(lost_by_kind_), std::end(lost_by_kind_), std::begin(d.lost_by_kind));
+    d.lost = std::accumulate(std::begin(lost_by_kind_), std::end(lost_by_kind_), std::uint64_t{0});
     d.link_errors = s.parser.errors;
     d.sequence_gaps = s.sequence_gaps;
     d.duplicates = s.duplicates;
@@ -153,9 +153,8 @@ class SerialDevice final : public FireflyDevice {
   LinkFrame received_;
   int attempts_ = 5;
   double timeout_s_ = 1.0;
-  std::uint64_t lost_ = 0;
-  std::uint64_t lost_by_kind_[kFrameLossKinds] = {};
-  DeviceStats base_;  ///< Totals() at the last ResetStats
+  std::uint64_t lost_by_kind_[kFrameLossKinds] = {};  ///< since Open
+  DeviceStats base_;                                  ///< Totals() at the last ResetStats
 };
 
 /// The chip on this host's GPIO lines: the chip layer runs here, not on a board.

@@ -201,10 +201,7 @@ FrameLoss FireflyLink::Receive(LinkFrame* frame, const fw::FrameInfo* expected, 
     if (next == Next::kBadMessage) {
       if (expected == nullptr) continue;
       if (parser_.last_error() == fw::ParseError::kVersion) return FrameLoss::kVersion;
-      if (parser_.last_error_bytes() >= frame_bytes / 2) {
-        ++stats_.corrupt_frames;
-        return FrameLoss::kCorrupt;
-      }
+      if (parser_.last_error_bytes() >= frame_bytes / 2) return FrameLoss::kCorrupt;
       continue;
     }
     const fw::Header& h = parser_.header();
@@ -220,12 +217,8 @@ FrameLoss FireflyLink::Receive(LinkFrame* frame, const fw::FrameInfo* expected, 
       continue;
     }
     if (expected != nullptr) {
-      if (info.rows != expected->rows || info.cols != expected->cols) {
-        ++stats_.geometry_mismatches;
-        return FrameLoss::kGeometry;
-      }
+      if (info.rows != expected->rows || info.cols != expected->cols) return FrameLoss::kGeometry;
       if (info.bin_rows != expected->bin_rows || info.bin_cols != expected->bin_cols) {
-        ++stats_.binning_mismatches;
         return FrameLoss::kBinning;
       }
     }

@@ -190,12 +190,8 @@ class McuEmulator::Board final : public fw::SerialLink, public fw::MicrosClock {
       held_ = pending_;  // sent after the next message
       return;
     }
-    const std::vector<std::uint8_t> message = pending_;
     SendEncoded();
-    if (duplicate) {
-      pending_ = message;
-      SendEncoded();
-    }
+    if (duplicate) SendEncoded();  // the same bytes again: pending_ is left as it was
     if (!held_.empty()) {
       pending_.swap(held_);
       held_.clear();

@@ -27,18 +27,15 @@ struct LinkFrame {
 
 /// What the link has seen, for the run's metadata and per-tick columns.
 struct LinkStats {
-  std::uint64_t frames = 0;               ///< frames delivered
-  std::uint64_t sequence_gaps = 0;        ///< board messages never received (gaps in sequence)
-  std::uint64_t duplicates = 0;           ///< board messages received a second time
-  std::uint64_t reordered = 0;            ///< board messages received after a later one
-  std::uint64_t stale_frames = 0;         ///< answers to an earlier request, dropped
-  std::uint64_t corrupt_frames = 0;       ///< frames abandoned at once: they failed their checks
-  std::uint64_t geometry_mismatches = 0;  ///< answers of another size than requested
-  std::uint64_t binning_mismatches = 0;   ///< answers labelled with another binning
-  std::uint8_t foreign_version = 0;       ///< the other protocol version seen, if any
-  std::uint64_t timeouts = 0;             ///< ReceiveFrame calls that ran out of time
-  std::uint64_t board_errors = 0;         ///< kError messages from the board
-  firmware::ParserCounters parser;        ///< framing, COBS, CRC, length errors
+  std::uint64_t frames = 0;          ///< frames delivered
+  std::uint64_t sequence_gaps = 0;   ///< board messages never received (gaps in sequence)
+  std::uint64_t duplicates = 0;      ///< board messages received a second time
+  std::uint64_t reordered = 0;       ///< board messages received after a later one
+  std::uint64_t stale_frames = 0;    ///< answers to an earlier request, dropped
+  std::uint8_t foreign_version = 0;  ///< the other protocol version seen, if any
+  std::uint64_t timeouts = 0;        ///< ReceiveFrame calls that ran out of time
+  std::uint64_t board_errors = 0;    ///< kError messages from the board
+  firmware::ParserCounters parser;   ///< framing, COBS, CRC, length errors
   std::string last_board_error;
 };
 
@@ -67,7 +64,8 @@ class FireflyLink {
   /// kTimeout after timeout_s; at once, without waiting out the timeout,
   /// kCorrupt (a message as long as half the frame failed its checks: it was
   /// the frame), kGeometry or kBinning (the answer is not what was asked for)
-  /// and kVersion (the board speaks another protocol version). Each is counted.
+  /// and kVersion (the board speaks another protocol version). The caller counts
+  /// them by kind (FireflyDevice: DeviceStats::lost_by_kind).
   FrameLoss ReceiveFrame(LinkFrame* frame, const firmware::FrameInfo& expected, double timeout_s);
 
   [[nodiscard]] const LinkStats& stats() const { return stats_; }

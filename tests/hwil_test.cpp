@@ -348,15 +348,36 @@ TEST_F(HwilTest, ADisconnectEndsTheRunWithItsFolderComplete) {
   EXPECT_LT(last, 3.0);
 }
 
-TEST_F(HwilTest, TooManyLostFramesInARowEndTheRun) {
-  const fs::path out = dir_.path() / "stalled";
-  const CommandResult r =
+// A board that is missing, or silent from the start, fails the run before its
+// first tick: nothing is written and the previous run in the folder stays.
+TEST_F(HwilTest, ARunThatFailsBeforeItsFirstTickLeavesThePreviousRunAlone) {
+  const fs::path out = dir_.path() / "kept";
+  ASSERT_EQ(RunTo("configs/hover_hwil_emulated.yaml", out, "--set run.duration_s=2").exit_code, 0);
+  const std::string metrics = ReadFile(out / "metrics.json");
+  const std::string series = ReadFile(out / "timeseries.csv");
+  const auto unchanged = [&] {
+    EXPECT_EQ(ReadFile(out / "metrics.json"), metrics);
+    EXPECT_EQ(ReadFile(out / "timeseries.csv"), series);
+    EXPECT_FALSE(fs::exists(dir_.path() / "kept.partial"));
+    EXPECT_FALSE(fs::exists(dir_.path() / "kept.failed"));
+  };
+  // Silent: every frame is late, so the calibration pans lose six in a row.
+  CommandResult r =
       RunTo("configs/hover_hwil_emulated.yaml", out,
             "--set sensor.emulator_stall_rate=1 --set sensor.emulator_stall_s=0.08 "
             "--set sensor.frame_timeout_s=0.02 --set sensor.max_consecutive_losses=5");
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_THAT(r.output, HasSubstr("6 frames lost in a row (limit max_consecutive_losses = 5"));
-  EXPECT_THAT(ReadFile(out / "metrics.json"), HasSubstr("\"status\": \"failed\""));
+  EXPECT_THAT(r.output, HasSubstr(fmt::format("run failed before its first tick")));
+  EXPECT_THAT(r.output,
+              HasSubstr(fmt::format("nothing was written; {} is as it was", out.string())));
+  unchanged();
+  // Missing: the serial device does not exist.
+  r = RunTo("configs/hover_hwil_serial.yaml", out, "--set sensor.device=/dev/ttyNONE9");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("cannot open serial device /dev/ttyNONE9"));
+  EXPECT_THAT(r.output, HasSubstr("run failed before its first tick"));
+  unchanged();
 }
 
 TEST_F(HwilTest, AKilledRunKeepsItsRowsAndSaysItIsIncomplete) {

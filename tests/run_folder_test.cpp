@@ -30,6 +30,7 @@ using beeloop::testing::CommandResult;
 using beeloop::testing::ReadFile;
 using ::testing::AllOf;
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 std::set<std::string> Names(const fs::path& dir) {
   std::set<std::string> names;
@@ -106,10 +107,45 @@ TEST_F(RunFolderTest, AKilledRunsRowsAreMovedAsideByTheNextRun) {
     std::ofstream(folder.staging() / "timeseries.partial.csv") << "t_s\n0\n";
     // No Commit: as if killed.
   }
-  beeloop::RunFolder next(run);
-  EXPECT_THAT(next.note(), HasSubstr("killed.killed"));
-  EXPECT_EQ(ReadFile(dir_.path() / "killed.killed" / "timeseries.partial.csv"), "t_s\n0\n");
-  EXPECT_TRUE(Names(next.staging()).empty());
+  {
+    beeloop::RunFolder next(run);
+    EXPECT_THAT(next.note(), AllOf(HasSubstr("killed run into this folder were moved to"),
+                                   HasSubstr("killed.killed")));
+    EXPECT_THAT(next.note(), Not(HasSubstr("in place of")));
+    EXPECT_EQ(ReadFile(dir_.path() / "killed.killed" / "timeseries.partial.csv"), "t_s\n0\n");
+    EXPECT_TRUE(Names(next.staging()).empty());
+    std::ofstream(next.staging() / "timeseries.partial.csv") << "t_s\n1\n";
+    std::ofstream(next.staging() / beeloop::kIncompleteMarker) << R"({"status": "running"})";
+  }
+  // Killed again: the older killed run's rows are replaced, and the note says so.
+  beeloop::RunFolder third(run);
+  EXPECT_THAT(third.note(), HasSubstr("(in place of the older killed run's there)"));
+  EXPECT_EQ(ReadFile(dir_.path() / "killed.killed" / "timeseries.partial.csv"), "t_s\n1\n");
+}
+
+TEST_F(RunFolderTest, AFailedRunsRowsAreMovedAsideAsFailed) {
+  const fs::path run = dir_.path() / "broken";
+  for (const char* marker : {R"({"status": "failed", "message": "disk full"})", ""}) {
+    SCOPED_TRACE(marker);
+    {
+      beeloop::RunFolder folder(run);
+      std::ofstream(folder.staging() / "timeseries.partial.csv") << "t_s\n0\n";
+      if (*marker != 0) {
+        std::ofstream(folder.staging() / beeloop::kIncompleteMarker) << marker;
+      } else {
+        // No marker but the finished files: it failed to take its name.
+        std::ofstream(folder.staging() / "metrics.json") << "{}";
+      }
+    }
+    beeloop::RunFolder next(run);
+    EXPECT_THAT(next.note(), AllOf(HasSubstr("failed run into this folder were moved to"),
+                                   HasSubstr((dir_.path() / "broken.failed").string())));
+    EXPECT_FALSE(fs::exists(dir_.path() / "broken.killed"));
+    EXPECT_EQ(ReadFile(dir_.path() / "broken.failed" / "timeseries.partial.csv"), "t_s\n0\n");
+    next.Abandon();  // as a run that fails before its first tick
+    EXPECT_FALSE(fs::exists(next.staging()));
+    EXPECT_FALSE(fs::exists(run));
+  }
 }
 
 // A rerun that fails while writing (here the file-size limit stands in for a
@@ -134,6 +170,17 @@ TEST_F(RunFolderTest, ARerunThatFailsWritingLeavesTheEarlierRunWhole) {
   EXPECT_EQ(ReadFile(run / "timeseries.csv"), series);
   EXPECT_EQ(Names(run), (std::set<std::string>{"config.yaml", "metadata.json", "metrics.json",
                                                "timeseries.csv"}));
+  // Its rows stay in the staging folder, marked as a failed run's; the next
+  // run moves them to full_disk.failed and says so.
+  const fs::path partial = dir_.path() / "full_disk.partial";
+  EXPECT_THAT(ReadFile(partial / beeloop::kIncompleteMarker),
+              AllOf(HasSubstr("\"status\": \"failed\""), HasSubstr("File too large")));
+  const CommandResult next = Beeloop(fmt::format(
+      "run configs/hover.yaml -o '{}' --set run.duration_s=1 --set run.plot=false", run.string()));
+  EXPECT_EQ(next.exit_code, 0) << next.output;
+  EXPECT_THAT(next.output, HasSubstr(fmt::format("failed run into this folder were moved to {}",
+                                                 (dir_.path() / "full_disk.failed").string())));
+  EXPECT_TRUE(fs::exists(dir_.path() / "full_disk.failed" / beeloop::kIncompleteMarker));
 }
 
 // SIGINT, SIGTERM and SIGHUP end the run at a tick boundary, with the folder

@@ -12,6 +12,8 @@
 #include <atomic>
 #include <cerrno>
 #include <cstring>
+#include <fstream>
+#include <iterator>
 
 #include "beeloop/core/errors.hpp"
 
@@ -27,6 +29,7 @@ constexpr std::size_t kLongestInnerName = 128;
 // Suffixes added to the folder's own name for its siblings.
 constexpr const char* kStagingSuffix = ".partial";
 constexpr const char* kKilledSuffix = ".killed";
+constexpr const char* kFailedSuffix = ".failed";
 // The longest a sibling's name is beyond the folder's: "." + NAME + ".partial".
 constexpr std::size_t kLongestSuffix = 9;
 
@@ -40,6 +43,20 @@ fs::path Normalised(const fs::path& dir) {
   fs::path p = fs::absolute(dir).lexically_normal();
   if (!p.has_filename() && p.has_parent_path()) p = p.parent_path();
   return p;
+}
+
+/// Whether a staging folder left behind is a failed run's rather than a
+/// killed one's: its marker says "failed", or it has none but holds the
+/// finished files (the run could not take its folder's name). With neither,
+/// the run was killed, before it began recording or while it ran.
+bool LeftByAFailedRun(const fs::path& staging) {
+  std::ifstream in(staging / kIncompleteMarker);
+  if (!in) {
+    std::error_code ec;
+    return fs::exists(staging / "metrics.json", ec) || fs::exists(staging / "timeseries.csv", ec);
+  }
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return text.find("\"status\": \"failed\"") != std::string::npos;
 }
 
 std::atomic<int> g_interrupt_signal{0};
@@ -118,16 +135,21 @@ RunFolder::RunFolder(fs::path requested) : dir_(Normalised(requested)) {
 
   staging_ = Sibling(dir_, "", kStagingSuffix);
   if (fs::exists(fs::symlink_status(staging_, ec))) {
-    // Left by a run that was killed: its rows are worth keeping, once.
-    const fs::path killed = Sibling(dir_, "", kKilledSuffix);
-    fs::remove_all(killed, ec);
-    fs::rename(staging_, killed, ec);
+    // Left by a run that was killed or failed while writing: its rows are
+    // worth keeping, once, under a name that says which.
+    const bool failed = LeftByAFailedRun(staging_);
+    const char* what = failed ? "failed" : "killed";
+    const fs::path aside = Sibling(dir_, "", failed ? kFailedSuffix : kKilledSuffix);
+    const bool replacing = fs::exists(fs::symlink_status(aside, ec));
+    fs::remove_all(aside, ec);
+    fs::rename(staging_, aside, ec);
     if (ec) {
-      throw Error(fmt::format("cannot move the killed run's folder {} aside to {}: {}",
-                              staging_.string(), killed.string(), ec.message()));
+      throw Error(fmt::format("cannot move the {} run's folder {} aside to {}: {}", what,
+                              staging_.string(), aside.string(), ec.message()));
     }
-    note_ =
-        fmt::format("the rows of a killed run into this folder were moved to {}", killed.string());
+    note_ = fmt::format(
+        "the rows of a {} run into this folder were moved to {}{}", what, aside.string(),
+        replacing ? fmt::format(" (in place of the older {} run's there)", what) : std::string());
   }
   if (!fs::create_directory(staging_, ec) || ec) {
     throw ConfigError(fmt::format("cannot create staging folder {}: {}", staging_.string(),
@@ -181,6 +203,12 @@ void RunFolder::Commit() {
     ::close(parent);
   }
   committed_ = true;
+}
+
+void RunFolder::Abandon() noexcept {
+  if (committed_) return;
+  std::error_code ec;
+  fs::remove_all(staging_, ec);
 }
 
 void RequestInterrupt(int signal_number) noexcept {

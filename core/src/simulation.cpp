@@ -617,8 +617,24 @@ RunResult Simulation::Run(const Progress& progress) {
   result.metrics = Summarise(result, recorder.get(), status, failure, interrupted_by);
   result.metrics.sensor_health = sensor_health;
 
-  FinishOutputs(result, recorder.get(), failure);
-  folder.Commit();
+  if (!failure.empty() && result.timing.ticks == 0) {
+    // The device is missing, refused or silent: nothing was recorded, so
+    // nothing is written, and the folder keeps the run that was there.
+    folder.Abandon();
+    throw Error(
+        fmt::format("run failed before its first tick: {} (nothing was written; {} is as "
+                    "it was)",
+                    failure, result.output_dir.string()));
+  }
+  try {
+    FinishOutputs(result, recorder.get(), failure);
+    folder.Commit();
+  } catch (const std::exception& e) {
+    // The staging folder stays for the user; its marker says it failed, so
+    // the next run into this folder moves it to NAME.failed, not NAME.killed.
+    MarkFailed(e.what());
+    throw;
+  }
   if (!failure.empty()) {
     throw Error(fmt::format("run failed at t = {} s: {} (recorded up to then in {})",
                             result.virtual_time_s, failure, result.output_dir.string()));
@@ -791,6 +807,24 @@ std::vector<std::pair<std::string, Component*>> Simulation::Parts() const {
   std::apply([&](const auto&... member) { (parts.emplace_back(member->kSlot, member.get()), ...); },
              SlotMembers());
   return parts;
+}
+
+void Simulation::MarkFailed(const std::string& why) const noexcept {
+  try {
+    detail::JsonWriter marker;
+    marker.BeginObject();
+    marker.Key("status").String("failed");
+    marker.Key("meaning").String(
+        "this run failed before it could finish its files; timeseries.partial.csv holds the "
+        "rows written so far");
+    marker.Key("message").String(why);
+    marker.Key("pid").Integer(::getpid());
+    marker.EndObject();
+    WriteFileAtomically(write_dir_ / kIncompleteMarker, marker.Finish());
+  } catch (const std::exception&) {
+    // A full disk may refuse this too: the folder then reads as left behind
+    // without a marker, which the next run also takes for a failed run.
+  }
 }
 
 std::unique_ptr<detail::RunRecorder> Simulation::BeginOutputs() {

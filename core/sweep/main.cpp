@@ -574,7 +574,10 @@ int Sweep(const Options& o) {
     std::string outcome;
     results[index].reset();
     if (exited && (code == 0 || code == 1)) {
-      results[index] = ReadPointResult(PointDirectory(dir, p));
+      // A run that fails before its first tick writes nothing and leaves the
+      // folder as it was: a stale result there is not this run's.
+      const fs::path pd = PointDirectory(dir, p);
+      if (ReadText(pd / "config.yaml") == expected[index]) results[index] = ReadPointResult(pd);
     }
     ++done;
     if (!results[index] && exited && code > 128) {

@@ -195,7 +195,14 @@ TEST_F(SimulationTest, AFailureNamesTheSlotThePluginAndThePhase) {
       EXPECT_THAT(e.what(), HasSubstr("flow plugin 'fixture_flow' failed " + where +
                                       ": fixture flow fails as configured"));
     }
-    const std::string metrics = testing::ReadFile(dir_ / ("fail_" + fail_at) / "metrics.json");
+    const fs::path folder = dir_ / ("fail_" + fail_at);
+    if (fail_at == "0") {
+      // Before the first tick: nothing recorded, so nothing written.
+      EXPECT_FALSE(fs::exists(folder));
+      EXPECT_FALSE(fs::exists(dir_ / ("fail_" + fail_at + ".partial")));
+      continue;
+    }
+    const std::string metrics = testing::ReadFile(folder / "metrics.json");
     EXPECT_THAT(metrics, AllOf(HasSubstr("\"status\": \"failed\""),
                                HasSubstr("flow plugin 'fixture_flow' failed " + where)));
   }

@@ -8,14 +8,23 @@
 /// `NAME` in one rename (an atomic exchange when `NAME` exists) and removes the
 /// old run: a reader sees the old run whole or the new run whole, and a run
 /// that fails or is killed never mixes its files with an older run's.
-/// A killed run's staging folder (its streamed rows, `incomplete.json`) is
-/// kept: the next run into the same folder moves it to `NAME.killed`.
+/// A run that fails before its first tick abandons its staging folder: `NAME`
+/// stays as it was and nothing is written. A killed run's staging folder (its
+/// streamed rows, `incomplete.json` with status "running") is kept, and so is
+/// that of a run that failed while writing its files (status "failed"): the
+/// next run into the same folder moves it to `NAME.killed` or `NAME.failed`
+/// and says so, naming an older folder of that name it replaces.
 
 #include <filesystem>
 #include <optional>
 #include <string>
 
 namespace beeloop {
+
+/// File a run folder holds while its run has not finished: `"status":
+/// "running"` while it runs (and after it was killed), `"failed"` when it
+/// failed and could not finish its files.
+inline constexpr const char* kIncompleteMarker = "incomplete.json";
 
 /// Why `dir` cannot hold a run (it is a file, its parent is not writable,
 /// the path is too long), or nullopt. Creates no folder. For `validate`.
@@ -36,11 +45,15 @@ class RunFolder {
   [[nodiscard]] const std::filesystem::path& staging() const { return staging_; }
   /// Where the run is after Commit.
   [[nodiscard]] const std::filesystem::path& path() const { return dir_; }
-  /// A note for the user when a killed run's rows were moved aside, else empty.
+  /// A note for the user when a killed or failed run's rows were moved
+  /// aside, else empty.
   [[nodiscard]] const std::string& note() const { return note_; }
 
   /// Replace the folder by the staging folder and remove the old run. Throws Error.
   void Commit();
+  /// Remove the staging folder and leave the folder as it was: for a run
+  /// that failed before it had anything to record. Never throws.
+  void Abandon() noexcept;
 
  private:
   std::filesystem::path dir_;

@@ -30,6 +30,7 @@
 #include "beeloop/core/frame_log.hpp"
 #include "beeloop/core/plant.hpp"
 #include "beeloop/core/plugin_loader.hpp"
+#include "beeloop/core/run_folder.hpp"
 #include "beeloop/core/sensor.hpp"
 
 namespace beeloop {
@@ -268,6 +269,8 @@ class Simulation {
   /// Writes config.yaml and the incomplete marker into the staging folder,
   /// and opens the streamed time series.
   std::unique_ptr<detail::RunRecorder> BeginOutputs();
+  /// Mark the staging folder as a failed run's (best effort).
+  void MarkFailed(const std::string& why) const noexcept;
   /// Completes the time series, writes metrics.json and metadata.json, and
   /// removes the marker. `recorder` is null when the run failed before it began.
   void FinishOutputs(const RunResult& result, detail::RunRecorder* recorder,
@@ -337,9 +340,6 @@ class Simulation {
   /// frames.bfl while a run records its frames (run.record_frames).
   std::unique_ptr<FrameLogWriter> frames_;
 };
-
-/// File a run folder holds while its run has not finished (killed runs keep it).
-inline constexpr const char* kIncompleteMarker = "incomplete.json";
 
 /// Configure one slot's component from the config. A rejected value becomes
 /// PluginError(kConfigureFailed) naming the file, slot, plugin, key and where

@@ -24,6 +24,7 @@ namespace fs = std::filesystem;
 using beeloop::testing::CommandResult;
 using beeloop::testing::ReadFile;
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 /// A CSV file as columns of text cells (the numbers as written).
 struct Table {
@@ -185,7 +186,38 @@ TEST_F(HwilTest, WithMeasuredIntervalsTheFlowGainStaysWithinFivePercent) {
   for (const char* key : {"lateral_px_per_s_per_mps", "vertical_px_per_s_per_mps"}) {
     const double measured = JsonNumber(a, key), nominal = JsonNumber(b, key);
     EXPECT_NEAR(measured / nominal, 1.0, 0.05) << key << ": " << measured << " vs " << nominal;
+    // The bench's own prediction (the pans on the rendering, as luminance,
+    // without the chip) agrees with the Firefly model's gain: 1-3 % here.
+    const double predicted = JsonNumber(a, std::string("predicted_") + key);
+    EXPECT_NEAR(predicted / nominal, 1.0, 0.05) << key << ": " << predicted << " vs " << nominal;
   }
+  EXPECT_TRUE(std::isnan(JsonNumber(b, "predicted_lateral_px_per_s_per_mps")))
+      << "a virtual sensor is the model: no prediction to check against";
+}
+
+// The calibration accepts no gain far from the model's: a chip that sees a
+// uniform display measures a gain of 0, which is refused before the first
+// tick, naming both gains and the band.
+TEST_F(HwilTest, ACalibrationGainFarFromTheModelsIsRefused) {
+  const fs::path out = dir_.path() / "uniform_pans";
+  const std::string uniform =
+      "--set run.duration_s=2 --set sensor.emulator_uniform_from_frame=1 "
+      "--set sensor.emulator_uniform_frames=1000000 --set sensor.emulator_uniform_value=255 ";
+  CommandResult r = RunTo("configs/hover_hwil_emulated.yaml", out, uniform);
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("calibration pans: the lateral flow gain 0 px/s per m/s is "
+                                  "outside the band around the model's predicted -17."));
+  EXPECT_THAT(r.output, HasSubstr("run.flow_gain_band = 2"));
+  EXPECT_THAT(r.output, HasSubstr("run failed before its first tick"));
+  EXPECT_FALSE(fs::exists(out));
+  // With the check off, only the controller's own check of a zero gain is left.
+  r = RunTo("configs/hover_hwil_emulated.yaml", out, uniform + "--set run.flow_gain_band=0");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, Not(HasSubstr("outside the band")));
+  EXPECT_THAT(r.output, HasSubstr("flow gain must be finite and non-zero"));
+  r = RunTo("configs/hover_hwil_emulated.yaml", out, "--set run.flow_gain_band=0.5");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("expected 0 (no check) or a factor >= 1, found 0.5"));
 }
 
 TEST_F(HwilTest, LostFramesAreHeldOverAndCounted) {

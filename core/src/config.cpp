@@ -542,6 +542,10 @@ const std::vector<ParamInfo>& RunSettingsSchema() {
       Setting("max_blind_s", T::kDouble, "s", "1", 1e-3, 1e7, {},
               "Longest run of blind frames (no usable texture: a covered lens, a saturated "
               "chip) before the run ends with status sensor_blind, exit 1"),
+      Setting("flow_gain_band", T::kDouble, "", "2", 0, 1e6, {},
+              "A hardware sensor's calibration pans: the factor by which each measured flow "
+              "gain may differ from the model's (the same pans on the rendering, without the "
+              "chip); outside it the run is refused. 0 = no check"),
       Setting("output_dir", T::kString, "", "\"\"", kNaN, kNaN, {},
               "Run folder; empty = runs/<config file name>. Relative to the working directory"),
       Setting("record_every", T::kInt, "ticks", "1", 1, 1e6, {},

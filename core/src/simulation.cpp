@@ -279,11 +279,18 @@ Simulation::Simulation(RunConfig config, PluginLoader& loader) : config_(std::mo
   bool hardware = false;
   for (const auto& [slot, sc] : config_.slots) hardware = hardware || sc.info->requires_real_time;
   hardware_ = hardware;
+  hardware_sensor_ = config_.slots.at(ISensor::kSlot).info->requires_real_time;
   real_time_ = clock == "real_time" || (clock == "auto" && hardware);
 
   context_ = LoopContext(config_, &substeps_);
   latency_steps_ = std::llround(run.GetDouble("latency_s") / context_.plant_step_s);
   max_blind_s_ = run.GetDouble("max_blind_s");
+  if (const double band = run.GetDouble("flow_gain_band"); band > 0 && band < 1) {
+    throw ConfigError(
+        fmt::format("{}: run.flow_gain_band ({}): expected 0 (no check) or a factor "
+                    ">= 1, found {}",
+                    config_.source.string(), run.Origin("flow_gain_band"), band));
+  }
 
   context_.real_time = real_time_;
 
@@ -320,9 +327,11 @@ FlowGain Simulation::CalibrateFlowGain() {
   double response_u = 0;
   double response_v = 0;
   int responses = 0;
+  SensorFrame model_frame;
   // Mean flow (u, v) per unit rate of a pan: translation `velocity` (world, m/s) or a turn
-  // about the sensor's optical axis (rad/s).
-  auto pan = [&](const Vec3& velocity, double yaw, FramePhase phase) {
+  // about the sensor's optical axis (rad/s). `model`: the same pan on the
+  // model's frames (ModelFrame), unpaced and unrecorded, for the prediction.
+  auto pan = [&](const Vec3& velocity, double yaw, FramePhase phase, bool model = false) {
     const char* name = ToString(phase);
     RunContext ctx = context_;
     ctx.seed = DeriveSeed(config_.run.GetInt("seed"), name);
@@ -332,7 +341,7 @@ FlowGain Simulation::CalibrateFlowGain() {
     detail::PanAverage average;
     pan_wall_start = detail::MonotonicNow();
     for (int k = 0; k <= frames; ++k) {
-      if (real_time_) SleepUntil(pan_wall_start + k * T);
+      if (real_time_ && !model) SleepUntil(pan_wall_start + k * T);
       if (InterruptSignal() != 0) throw Interrupted{};
       Pose pose = start;
       pose.position_world_m.x += velocity.x * k * T;
@@ -350,13 +359,27 @@ FlowGain Simulation::CalibrateFlowGain() {
           pose.planar_psi_rad = kNaN;
         }
       }
+      const Attitude attitude{pose.orientation, {0, 0, yaw}, pose.planar_psi_rad};
+      if (model) {
+        site_.slot = IEnvironment::kSlot;
+        ModelFrame(k * T, pose, attitude, &model_frame);
+        site_.slot = IFlow::kSlot;
+        const FlowEstimate f = flow_->Step(model_frame);
+        average.Add(f, model_frame.exposure_time_s);
+        continue;
+      }
       site_.slot = ISensor::kSlot;
       sensor_->Capture(k * T, pose, *environment_, &frame);
-      const Attitude attitude{pose.orientation, {0, 0, yaw}, pose.planar_psi_rad};
       frame.attitude.angular_velocity_radps = attitude.angular_velocity_radps;
       if (!frame.fresh) {  // lost on the link: the pan averages the frames it has
         if (frames_) frames_->Append(phase, k, frame, attitude, FlowEstimate{}, kNoCommand);
         continue;
+      }
+      if (model_frame.image.empty()) {
+        // The model's frames take the geometry of the device's first frame.
+        model_frame.image = Image(frame.image.width(), frame.image.height(), 1);
+        model_frame.focal_x_px = frame.focal_x_px;
+        model_frame.focal_y_px = frame.focal_y_px;
       }
       site_.slot = IFlow::kSlot;
       FlowEstimate f = flow_->Step(frame);
@@ -387,7 +410,68 @@ FlowGain Simulation::CalibrateFlowGain() {
   gain.rotation_v_px_per_s_per_radps = rv / yaw_rate;
   turn_response_u_ = responses > 0 ? response_u / responses : std::nan("");
   turn_response_v_ = responses > 0 ? response_v / responses : std::nan("");
+
+  // A device's gain against the model's (docs/hardware.md): the same pans
+  // through the same flow plugin on the world as rendered for the sensor's
+  // camera, without the chip. Only where the optics are known (the plugin
+  // shows the rendering itself) and the band is on.
+  predicted_gain_.reset();
+  const double band = config_.run.GetDouble("flow_gain_band");
+  if (hardware_sensor_ && band > 0 && std::isfinite(model_frame.focal_x_px)) {
+    FlowGain predicted;
+    predicted.lateral_px_per_s_per_mps =
+        pan(speed * start.orientation.AxisY(), 0, FramePhase::kCalibrationLateral, true).first /
+        speed;
+    predicted.vertical_px_per_s_per_mps =
+        pan(speed * start.orientation.AxisX(), 0, FramePhase::kCalibrationVertical, true).second /
+        speed;
+    predicted_gain_ = predicted;
+    site_ = {};  // the pans are done: the failure is the calibration's, not a plugin's
+    const auto check = [&](const char* axis, double measured, double model) {
+      const double ratio = measured / model;
+      if (ratio >= 1 / band && ratio <= band) return;
+      throw Error(fmt::format(
+          "calibration pans: the {} flow gain {:.4g} px/s per m/s is outside the band around the "
+          "model's predicted {:.4g} (expected {:.4g} to {:.4g}, run.flow_gain_band = {}): the "
+          "chip saw too little of the display's texture, or the display and the lens do not "
+          "match sensor.fov_deg",
+          axis, measured, model, std::min(model / band, model * band),
+          std::max(model / band, model * band), band));
+    };
+    check("lateral", gain.lateral_px_per_s_per_mps, predicted.lateral_px_per_s_per_mps);
+    check("vertical", gain.vertical_px_per_s_per_mps, predicted.vertical_px_per_s_per_mps);
+  }
   return gain;
+}
+
+void Simulation::ModelFrame(double time_s, const Pose& pose, const Attitude& attitude,
+                            SensorFrame* frame) {
+  // The world through the sensor's camera, as luminance (ITU-R BT.601
+  // weights), box-averaged down to the device's frame size.
+  environment_->Render(sensor_->Camera(), pose, &model_rgb_);
+  Image& out = frame->image;
+  const int fx = std::max(1, model_rgb_.width() / out.width());
+  const int fy = std::max(1, model_rgb_.height() / out.height());
+  for (int y = 0; y < out.height(); ++y) {
+    for (int x = 0; x < out.width(); ++x) {
+      double sum = 0;
+      for (int j = 0; j < fy; ++j) {
+        for (int i = 0; i < fx; ++i) {
+          const int sx = std::min(x * fx + i, model_rgb_.width() - 1);
+          const int sy = std::min(y * fy + j, model_rgb_.height() - 1);
+          sum += 0.299 * model_rgb_.at(sx, sy, 0) + 0.587 * model_rgb_.at(sx, sy, 1) +
+                 0.114 * model_rgb_.at(sx, sy, 2);
+        }
+      }
+      out.at(x, y) = static_cast<std::uint8_t>(std::lround(sum / (fx * fy)));
+    }
+  }
+  frame->time_s = time_s;
+  frame->exposure_time_s = kNaN;
+  frame->fresh = true;
+  frame->blind = false;
+  frame->loss = FrameLoss::kNone;
+  frame->attitude = attitude;
 }
 
 void Simulation::StartComponent(Component& component, const char* slot) {
@@ -910,6 +994,13 @@ void Simulation::FinishOutputs(const RunResult& result, detail::RunRecorder* rec
     meta.Key("rotation_u_px_per_s_per_radps").Number(g->rotation_u_px_per_s_per_radps);
     meta.Key("rotation_v_px_per_s_per_radps").Number(g->rotation_v_px_per_s_per_radps);
     meta.Key("source").String(calibrated_ ? "calibration pan" : "configuration");
+    if (predicted_gain_) {
+      // A hardware sensor's pans on the model's frames (run.flow_gain_band).
+      meta.Key("predicted_lateral_px_per_s_per_mps")
+          .Number(predicted_gain_->lateral_px_per_s_per_mps);
+      meta.Key("predicted_vertical_px_per_s_per_mps")
+          .Number(predicted_gain_->vertical_px_per_s_per_mps);
+    }
     if (calibrated_) {
       // What the flow plugin predicts for the same turn from its pixels and
       // the analytic field (per-pixel de-rotation); null when it has none.

@@ -18,6 +18,7 @@
 #include <functional>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <tuple>
@@ -268,6 +269,9 @@ class Simulation {
   [[nodiscard]] std::vector<std::pair<std::string, Component*>> Parts() const;
   /// Writes config.yaml and the incomplete marker into the staging folder,
   /// and opens the streamed time series.
+  /// The model's frame of a calibration pan at `pose`: the environment's
+  /// rendering for the sensor's camera as luminance, at frame->image's size.
+  void ModelFrame(double time_s, const Pose& pose, const Attitude& attitude, SensorFrame* frame);
   std::unique_ptr<detail::RunRecorder> BeginOutputs();
   /// Mark the staging folder as a failed run's (best effort).
   void MarkFailed(const std::string& why) const noexcept;
@@ -290,8 +294,12 @@ class Simulation {
   auto SlotMembers() { return std::tie(environment_, sensor_, flow_, controller_, plant_); }
   auto SlotMembers() const { return std::tie(environment_, sensor_, flow_, controller_, plant_); }
   bool real_time_ = false;
-  double max_blind_s_ = 1;  ///< run.max_blind_s
-  bool hardware_ = false;   ///< a slot holds a hardware plugin (requires_real_time)
+  double max_blind_s_ = 1;        ///< run.max_blind_s
+  bool hardware_ = false;         ///< a slot holds a hardware plugin (requires_real_time)
+  bool hardware_sensor_ = false;  ///< the sensor slot's plugin is hardware
+  /// The calibration pans' gain on the model's frames (a hardware sensor's check).
+  std::optional<FlowGain> predicted_gain_;
+  Image model_rgb_;  ///< ModelFrame's rendering
   RunContext context_;
   int substeps_ = 1;
   std::int64_t latency_steps_ = 0;

@@ -1,10 +1,13 @@
 # The main job with the real FireflySmall on a bridge board (NUCLEO-F446RE
 # running hardware/firmware/board/stm32f4) on a USB serial port: the hover of
-# hover.yaml with the chip in the loop. Check the board first with
-# `beeloop hardware probe configs/hover_hwil_serial.yaml`. The chip looks at
-# the bench's monitor (display: none until the X display of the stimulus
-# issue lands), so point it at the monitor that shows the rendered world.
-# Tests validate this file and run it with transport: emulated.
+# hover.yaml with the chip in the loop. The rendered world is shown full
+# screen on the bench's monitor (display: x11; display_output picks the
+# monitor, display_rect_px the part of it the lens sees), and the chip looks
+# at it, as in the paper's Fig. 5. Check the board first with
+# `beeloop hardware probe configs/hover_hwil_serial.yaml`, and the display's
+# lag with `beeloop calibrate latency`. The link's rate is agreed with the
+# board: it reports its own at identify, and another is refused.
+# Tests validate this file and run it on the emulated board, offscreen.
 run:
   duration_s: 120
   loop_rate_hz: 100
@@ -24,7 +27,10 @@ sensor:
   transport: serial
   device: /dev/ttyACM0
   baud: 2000000
-  display: none
+  display: x11
+  display_name: ""
+  display_output: ""
+  display_fullscreen: true
   frame_timeout_s: 0.1
   resolution_px: 64
   fov_deg: 90

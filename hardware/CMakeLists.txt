@@ -26,6 +26,7 @@ beeloop_add_library(NAME hardware
     src/frame_clock.cpp
     src/fpn_mask.cpp
     src/gpio_bus.cpp
+    src/gpio_chip_emulator.cpp
     src/mcu_emulator.cpp
     src/serial_port.cpp
     src/stimulus_display.cpp

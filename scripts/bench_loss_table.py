@@ -3,7 +3,7 @@
 
 Runs configs/hover_hwil_emulated.yaml (LK, 64 px, 90 deg, 100 Hz, impulse gust,
 real time) once per loss rate with `frame_interval: measured`, each frame
-corrupted on the link with probability p (sensor.emulator_frame_loss_rate:
+corrupted on the link with probability p (sensor.emulator.frame_loss_rate:
 its checksum fails, so it is lost), and prints the Markdown table of
 docs/hardware.md. Each run takes its flight time in wall time.
 
@@ -37,7 +37,7 @@ def main():
                    "--set", f"run.duration_s={args.duration}",
                    "--set", "run.plot=false",
                    "--set", f"sensor.frame_interval={args.interval}",
-                   "--set", f"sensor.emulator_frame_loss_rate={rate}"]
+                   "--set", f"sensor.emulator.frame_loss_rate={rate}"]
             print(f"loss {100 * rate:g} %: {' '.join(cmd)}", file=sys.stderr, flush=True)
             done = subprocess.run(cmd, capture_output=True, text=True)
             if done.returncode not in (0, 1):

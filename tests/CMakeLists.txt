@@ -12,14 +12,18 @@ set_tests_properties(sdk.out_of_tree_plugin PROPERTIES TIMEOUT 900)
 
 # Every file in configs/ is run (shortened) by a test: configs/ holds runnable YAML only.
 file(GLOB BEELOOP_CONFIGS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/configs/*.yaml)
-# Configs for a real bench (a serial board, GPIO lines) are validated as they
-# are and run with the same settings on the emulated board.
+# Configs for a real bench are validated as they are and run with the same
+# settings on its emulation: a serial board's on the emulated board, GPIO
+# lines' through the same GPIO driver on an emulated GPIO chip; the monitor
+# becomes the offscreen display.
 foreach(config IN LISTS BEELOOP_CONFIGS)
   get_filename_component(stem ${config} NAME_WE)
   file(READ ${config} text)
   set(extra)
-  if(text MATCHES "transport: (serial|gpio)")
+  if(text MATCHES "transport: serial")
     set(extra --set sensor.transport=emulated --set sensor.display=offscreen)
+  elseif(text MATCHES "transport: gpio")
+    set(extra --set sensor.transport=emulated_gpio --set sensor.display=offscreen)
   endif()
   add_test(NAME configs.${stem}
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_config_test.sh $<TARGET_FILE:beeloop> ${config}

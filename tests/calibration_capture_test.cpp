@@ -55,7 +55,7 @@ class CalibrationCaptureTest : public ::testing::Test {
     return fmt::format(
         "calibrate capture configs/hover_hwil_emulated.yaml --set sensor.lut='{}' "
         "--set sensor.bin_rows=4 --set sensor.bin_cols=4 "
-        "--set sensor.emulator_fpn_offset_sigma_codes=1 --frames 2 --settle-s 0 -o '{}' {}",
+        "--set sensor.emulator.fpn_offset_sigma_codes=1 --frames 2 --settle-s 0 -o '{}' {}",
         TrueLut(), out.string(), extra);
   }
   const beeloop::testing::TempDir dir_{"capture"};

@@ -201,8 +201,8 @@ TEST_F(HwilTest, WithMeasuredIntervalsTheFlowGainStaysWithinFivePercent) {
 TEST_F(HwilTest, ACalibrationGainFarFromTheModelsIsRefused) {
   const fs::path out = dir_.path() / "uniform_pans";
   const std::string uniform =
-      "--set run.duration_s=2 --set sensor.emulator_uniform_from_frame=1 "
-      "--set sensor.emulator_uniform_frames=1000000 --set sensor.emulator_uniform_value=255 ";
+      "--set run.duration_s=2 --set sensor.emulator.uniform_from_frame=1 "
+      "--set sensor.emulator.uniform_frames=1000000 --set sensor.emulator.uniform_value=255 ";
   CommandResult r = RunTo("configs/hover_hwil_emulated.yaml", out, uniform);
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_THAT(r.output, HasSubstr("calibration pans: the lateral flow gain 0 px/s per m/s is "
@@ -224,7 +224,7 @@ TEST_F(HwilTest, LostFramesAreHeldOverAndCounted) {
   const fs::path out = dir_.path() / "lossy";
   // 2e-5 of a 64 x 64 frame's ~4.2 kB: about one frame in twelve is hit.
   const CommandResult r = RunTo("configs/hover_hwil_emulated.yaml", out,
-                                "--set run.duration_s=3 --set sensor.emulator_bit_flip_rate=2e-5");
+                                "--set run.duration_s=3 --set sensor.emulator.bit_flip_rate=2e-5");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string meta = ReadFile(out / "metadata.json");
   const double held = JsonNumber(meta, "frames_held");
@@ -252,7 +252,7 @@ TEST_F(HwilTest, FramesFromTheChipAreRecordedAndReplayedBitForBit) {
   const fs::path out = dir_.path() / "recorded";
   ASSERT_EQ(RunTo("configs/hover_hwil_emulated.yaml", out,
                   "--set run.duration_s=2 --set run.record_frames=true "
-                  "--set sensor.emulator_bit_flip_rate=2e-5")
+                  "--set sensor.emulator.bit_flip_rate=2e-5")
                 .exit_code,
             0);
   const CommandResult r = Beeloop(fmt::format("replay '{}' --controller", out.string()));
@@ -274,8 +274,8 @@ TEST_F(HwilTest, UniformFramesAreBlindAndTheEstimateHoldsThroughThem) {
   // The calibration pans read about 300 frames; frames 600-649 are inside the flight.
   const CommandResult r =
       RunTo("configs/hover_hwil_emulated.yaml", out,
-            "--set run.duration_s=6 --set sensor.emulator_uniform_from_frame=600 "
-            "--set sensor.emulator_uniform_frames=50");
+            "--set run.duration_s=6 --set sensor.emulator.uniform_from_frame=600 "
+            "--set sensor.emulator.uniform_frames=50");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string metrics = ReadFile(out / "metrics.json");
   const double blind = JsonNumber(metrics, "frames_blind");
@@ -299,9 +299,9 @@ TEST_F(HwilTest, ASensorBlindForLongerThanMaxBlindEndsTheRun) {
   const fs::path out = dir_.path() / "covered";
   const CommandResult r =
       RunTo("configs/hover_hwil_emulated.yaml", out,
-            "--set run.duration_s=8 --set sensor.emulator_uniform_from_frame=600 "
-            "--set sensor.emulator_uniform_frames=100000 "
-            "--set sensor.emulator_uniform_value=0 --set run.max_blind_s=0.5");
+            "--set run.duration_s=8 --set sensor.emulator.uniform_from_frame=600 "
+            "--set sensor.emulator.uniform_frames=100000 "
+            "--set sensor.emulator.uniform_value=0 --set run.max_blind_s=0.5");
   EXPECT_EQ(r.exit_code, 1) << r.output;
   const std::string metrics = ReadFile(out / "metrics.json");
   EXPECT_THAT(metrics, HasSubstr("\"status\": \"sensor_blind\""));
@@ -317,8 +317,8 @@ TEST_F(HwilTest, ABoardClockStepIsCountedAndKeptOutOfTheFlow) {
   const fs::path out = dir_.path() / "clock_step";
   const CommandResult r =
       RunTo("configs/hover_hwil_emulated.yaml", out,
-            "--set run.duration_s=5 --set sensor.emulator_clock_step_at_frame=600 "
-            "--set sensor.emulator_clock_step_s=-0.0099");
+            "--set run.duration_s=5 --set sensor.emulator.clock_step_at_frame=600 "
+            "--set sensor.emulator.clock_step_s=-0.0099");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string metrics = ReadFile(out / "metrics.json");
   EXPECT_GE(JsonNumber(metrics, "clock_steps"), 1);
@@ -347,7 +347,7 @@ TEST_F(HwilTest, CorruptedFramesAreCountedByKindAndInTheTimeSeries) {
   const fs::path out = dir_.path() / "lossy";
   const CommandResult r =
       RunTo("configs/hover_hwil_emulated.yaml", out,
-            "--set run.duration_s=4 --set sensor.emulator_frame_loss_rate=0.05");
+            "--set run.duration_s=4 --set sensor.emulator.frame_loss_rate=0.05");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string metrics = ReadFile(out / "metrics.json");
   const double corrupt = JsonNumber(metrics, "frames_lost_corrupt");
@@ -364,7 +364,7 @@ TEST_F(HwilTest, ADisconnectEndsTheRunWithItsFolderComplete) {
   // The board powers up about 0.1 s before the calibration pans (1.5 s).
   const CommandResult r =
       RunTo("configs/hover_hwil_emulated.yaml", out,
-            "--set run.duration_s=10 --set sensor.emulator_disconnect_after_s=3");
+            "--set run.duration_s=10 --set sensor.emulator.disconnect_after_s=3");
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_THAT(r.output, HasSubstr("disconnected"));
   const std::string metrics = ReadFile(out / "metrics.json");
@@ -396,7 +396,7 @@ TEST_F(HwilTest, ARunThatFailsBeforeItsFirstTickLeavesThePreviousRunAlone) {
   // Silent: every frame is late, so the calibration pans lose six in a row.
   CommandResult r =
       RunTo("configs/hover_hwil_emulated.yaml", out,
-            "--set sensor.emulator_stall_rate=1 --set sensor.emulator_stall_s=0.08 "
+            "--set sensor.emulator.stall_rate=1 --set sensor.emulator.stall_s=0.08 "
             "--set sensor.frame_timeout_s=0.02 --set sensor.max_consecutive_losses=5");
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_THAT(r.output, HasSubstr("6 frames lost in a row (limit max_consecutive_losses = 5"));
@@ -405,7 +405,8 @@ TEST_F(HwilTest, ARunThatFailsBeforeItsFirstTickLeavesThePreviousRunAlone) {
               HasSubstr(fmt::format("nothing was written; {} is as it was", out.string())));
   unchanged();
   // Missing: the serial device does not exist.
-  r = RunTo("configs/hover_hwil_serial.yaml", out, "--set sensor.device=/dev/ttyNONE9");
+  r = RunTo("configs/hover_hwil_serial.yaml", out,
+            "--set sensor.device=/dev/ttyNONE9 --set sensor.display=none");
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_THAT(r.output, HasSubstr("cannot open serial device /dev/ttyNONE9"));
   EXPECT_THAT(r.output, HasSubstr("run failed before its first tick"));
@@ -447,25 +448,88 @@ TEST_F(HwilTest, ProbeSaysWhatAnswersAndFailsClearly) {
     EXPECT_THAT(r.output, HasSubstr(row));
   }
   r = Beeloop(
-      "hardware probe configs/hover_hwil_emulated.yaml --set sensor.emulator_chip_present=false");
+      "hardware probe configs/hover_hwil_emulated.yaml --set sensor.emulator.chip_present=false");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_THAT(r.output, HasSubstr("no FireflySmall answers the probe: expected the ADC codes"));
   EXPECT_THAT(r.output, HasSubstr("found a mean change of 0.0 codes"));
-  r = Beeloop("hardware probe configs/hover_hwil_serial.yaml --set sensor.device=/dev/ttyNONE9");
+  // The bench configs show the world on an X display; the probe needs none.
+  const std::string bench = " --set sensor.display=none";
+  r = Beeloop("hardware probe configs/hover_hwil_serial.yaml --set sensor.device=/dev/ttyNONE9" +
+              bench);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_THAT(r.output, HasSubstr("cannot open serial device /dev/ttyNONE9"));
   const fs::path plain = dir_.path() / "not_a_tty";
   std::fclose(std::fopen(plain.c_str(), "w"));
   r = Beeloop(fmt::format("hardware probe configs/hover_hwil_serial.yaml --set sensor.device={}",
-                          plain.string()));
+                          plain.string()) +
+              bench);
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_THAT(r.output, HasSubstr("is not a terminal device"));
-  r = Beeloop("hardware probe configs/hover_hwil_gpio.yaml");
+  r = Beeloop("hardware probe configs/hover_hwil_gpio.yaml" + bench);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_THAT(r.output, HasSubstr("/dev/gpiochip0"));
   r = Beeloop("hardware probe configs/hover.yaml");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_THAT(r.output, HasSubstr("expected sensor.plugin: centeye_firefly"));
+}
+
+// The GPIO transport end to end: the same GpioChipBus, chip layer and device
+// code a Raspberry Pi bench runs, over an emulated GPIO chip wired to the chip
+// emulator (hardware/gpio_chip_emulator.hpp), since gpio-sim is not loadable
+// here. The probe reads twice and with the reference stepped, so neither an
+// empty bus with its pull-ups nor a floating one passes for a chip.
+TEST_F(HwilTest, TheGpioTransportRunsEndToEndAndItsProbeRefusesAnEmptyOrFloatingBus) {
+  const std::string gpio =
+      "configs/hover_hwil_gpio.yaml --set sensor.transport=emulated_gpio "
+      "--set sensor.display=offscreen";
+  CommandResult r = Beeloop("hardware probe " + gpio + " --frames 5");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("board: emulated GPIO, firmware host"));
+  EXPECT_THAT(r.output, HasSubstr("chip probe: answered"));
+  // Nothing on the bus, pull-ups honoured: every read is 0xFF.
+  r = Beeloop("hardware probe " + gpio + " --set sensor.emulator.chip_present=false");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("found a mean change of 0.0 codes (first read 0xFF)"));
+  // Nothing on the bus and a GPIO driver that ignores bias: the lines float.
+  // Their noise moves with the reference step as much as a chip's codes do;
+  // the repeated read tells them apart.
+  r = Beeloop("hardware probe " + gpio +
+              " --set sensor.emulator.chip_present=false"
+              " --set sensor.emulator.gpio_bias_supported=false");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("expected the ADC codes of 16 centre pixels to repeat"));
+  EXPECT_THAT(r.output, HasSubstr("the data bus floats"));
+
+  // A run: every 3000th read of D0-D7 fails (EIO), which loses that frame
+  // (kind read_error) and not the run.
+  const fs::path out = dir_.path() / "gpio";
+  r = RunTo(gpio, out,
+            "--set run.duration_s=3 --set run.deadline_policy=warn "
+            "--set sensor.emulator.gpio_read_error_every=3000");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(ReadFile(out / "metadata.json"), HasSubstr("\"transport\": \"emulated_gpio\""));
+  const std::string metrics = ReadFile(out / "metrics.json");
+  EXPECT_THAT(metrics, HasSubstr("\"status\": \"completed\""));
+  const double read_errors = JsonNumber(metrics, "frames_lost_read_error");
+  // 3 s of 16 x 16 superpixels at 100 Hz: 76,800 reads, so about 25 lost.
+  EXPECT_GE(read_errors, 20);
+  EXPECT_LE(read_errors, 27);
+  EXPECT_EQ(JsonNumber(metrics, "frames_lost"), read_errors);
+  EXPECT_EQ(JsonNumber(metrics, "link_errors"), read_errors);
+  const std::vector<double> reason = ReadCsv(out / "timeseries.csv").Numbers("sensor_loss_reason");
+  EXPECT_EQ(std::count(reason.begin(), reason.end(), 6.0), read_errors)
+      << "each lost frame is a row with loss reason 6 (read_error)";
+}
+
+// The link's rate is agreed in one place: the board reports its own at
+// identify and the host refuses another, naming both.
+TEST_F(HwilTest, ABoardOnAnotherBaudRateIsNamed) {
+  const CommandResult r =
+      Beeloop("hardware probe configs/hover_hwil_emulated.yaml --set sensor.emulator.baud=1000000");
+  EXPECT_NE(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("board 'emulated-bench' on "));
+  EXPECT_THAT(r.output, HasSubstr("runs its link at 1000000 baud, but the host opened it at "
+                                  "2000000 (sensor.baud): set sensor.baud: 1000000"));
 }
 
 /// Fig. 9 on the emulated bench: with an ideal lens the chip and the model
@@ -489,12 +553,12 @@ TEST_F(HwilTest, ValidateSensorFindsTheLensThatWasConfigured) {
   EXPECT_NEAR(JsonNumber(ideal, "dx_px"), 0, 0.05);
   EXPECT_NEAR(JsonNumber(ideal, "scale"), 1, 0.005);
   const std::string off = summary_of("off",
-                                     "--set sensor.emulator_lens_offset_px=[1.5,-1.0] "
-                                     "--set sensor.emulator_lens_blur_sigma_px=0.8");
+                                     "--set sensor.emulator.lens_offset_px=[1.5,-1.0] "
+                                     "--set sensor.emulator.lens_blur_sigma_px=0.8");
   EXPECT_GT(JsonNumber(off, "sd_diff_codes"), 5);
   EXPECT_NEAR(JsonNumber(off, "dx_px"), 1.5, 0.3);
   EXPECT_NEAR(JsonNumber(off, "dy_px"), -1.0, 0.3);
-  const std::string zoomed = summary_of("zoomed", "--set sensor.emulator_lens_scale=1.05");
+  const std::string zoomed = summary_of("zoomed", "--set sensor.emulator.lens_scale=1.05");
   EXPECT_NEAR(JsonNumber(zoomed, "scale"), 1.05, 0.01);
 }
 
@@ -505,7 +569,7 @@ TEST_F(HwilTest, ValidateSensorFindsTheLensThatWasConfigured) {
 TEST_F(HwilTest, CalibrateLatencyMeasuresTheDisplaysLag) {
   const CommandResult r = Beeloop(
       "calibrate latency configs/hover_hwil_emulated.yaml --trials 8 "
-      "--set sensor.emulator_display_lag_s=0.02");
+      "--set sensor.emulator.display_lag_s=0.02");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   std::smatch m;
   ASSERT_TRUE(std::regex_search(r.output, m, std::regex("median ([0-9.]+) ms"))) << r.output;
@@ -524,7 +588,7 @@ TEST_F(HwilTest, AFixedPatternMaskIsCapturedAndUsedByName) {
   const fs::path masks = dir_.path() / "fpn";
   CommandResult r =
       Beeloop(fmt::format("calibrate fpn configs/hover_hwil_emulated.yaml --frames 16 -o '{}' "
-                          "--set sensor.emulator_fpn_offset_sigma_codes=4",
+                          "--set sensor.emulator.fpn_offset_sigma_codes=4",
                           masks.string()));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_TRUE(fs::exists(masks / "fpn_b1x1_r32+64_c96+64_g1.pgm"));
@@ -532,7 +596,7 @@ TEST_F(HwilTest, AFixedPatternMaskIsCapturedAndUsedByName) {
   const fs::path out = dir_.path() / "masked";
   r = RunTo("configs/hover_hwil_emulated.yaml", out,
             fmt::format("--set run.duration_s=0.5 --set sensor.fpn_mask_dir='{}' "
-                        "--set sensor.emulator_fpn_offset_sigma_codes=4",
+                        "--set sensor.emulator.fpn_offset_sigma_codes=4",
                         masks.string()));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_THAT(ReadFile(out / "metadata.json"),

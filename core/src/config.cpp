@@ -10,6 +10,7 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -320,30 +321,71 @@ ParamValue ConvertValue(const YAML::Node& node, const ParamInfo& p, const std::s
   return wrong();
 }
 
+/// A sub-section's name when `name` is a key inside one ("emulator" for
+/// "emulator.stall_rate"), else empty. A parameter declared with a dotted
+/// name is written in YAML under its sub-section: `emulator: {stall_rate: 0.1}`.
+std::string SubSectionOf(const std::string& name) {
+  const auto dot = name.find('.');
+  return dot == std::string::npos ? std::string() : name.substr(0, dot);
+}
+
 ParameterSet Validate(const YAML::Node& map, const std::vector<ParamInfo>& schema,
                       const std::string& file, const std::string& section,
                       const std::set<std::string>& skip) {
   ParameterSet out;
-  std::vector<std::string> names;
-  for (const auto& p : schema) names.push_back(p.name);
-  std::set<std::string> seen;
-  for (const auto& kv : map) {
-    const std::string key = kv.first.Scalar();
-    // yaml-cpp keeps the first of two equal keys; a silently ignored line is worse than an error.
-    if (!seen.insert(key).second) {
-      Fail(file, kv.first.Mark(), fmt::format("{}: key '{}' appears twice", section, key));
+  std::vector<std::string> names;  // keys at the section's level, sub-sections once
+  std::set<std::string> sub_sections;
+  for (const auto& p : schema) {
+    const std::string sub = SubSectionOf(p.name);
+    if (sub.empty()) {
+      names.push_back(p.name);
+    } else if (sub_sections.insert(sub).second) {
+      names.push_back(sub);
     }
-    if (skip.count(key)) continue;
-    if (std::find(names.begin(), names.end(), key) == names.end()) {
-      Fail(file, kv.first.Mark(),
-           fmt::format("{}: unknown key '{}'{}; expected one of: {}", section, key,
-                       Suggest(key, names),
-                       names.empty() ? "(none)" : fmt::format("{}", fmt::join(names, ", "))));
+  }
+  // Every value by its full (dotted) name, with the key's node for errors.
+  std::map<std::string, YAML::Node> given;
+  auto check_keys = [&](const YAML::Node& level, const std::string& where,
+                        const std::vector<std::string>& expected, const std::string& prefix) {
+    std::set<std::string> seen;
+    for (const auto& kv : level) {
+      const std::string key = kv.first.Scalar();
+      // yaml-cpp keeps the first of two equal keys; a silently ignored line is worse than an
+      // error.
+      if (!seen.insert(key).second) {
+        Fail(file, kv.first.Mark(), fmt::format("{}: key '{}' appears twice", where, key));
+      }
+      if (prefix.empty() && skip.count(key)) continue;
+      if (std::find(expected.begin(), expected.end(), key) == expected.end()) {
+        Fail(file, kv.first.Mark(),
+             fmt::format(
+                 "{}: unknown key '{}'{}; expected one of: {}", where, key, Suggest(key, expected),
+                 expected.empty() ? "(none)" : fmt::format("{}", fmt::join(expected, ", "))));
+      }
+      if (prefix.empty() && sub_sections.count(key)) continue;  // read below
+      given[prefix + key] = kv.second;
     }
+  };
+  check_keys(map, section, names, "");
+  for (const std::string& sub : sub_sections) {
+    const YAML::Node node = map[sub];
+    if (!node.IsDefined() || node.IsNull()) continue;
+    const std::string where = section + "." + sub;
+    if (!node.IsMap()) {
+      Fail(file, node.Mark(),
+           fmt::format("{}: expected a mapping of keys (a sub-section), found {}", where,
+                       Found(node)));
+    }
+    std::vector<std::string> inner;
+    for (const auto& p : schema) {
+      if (SubSectionOf(p.name) == sub) inner.push_back(p.name.substr(sub.size() + 1));
+    }
+    check_keys(node, where, inner, sub + ".");
   }
   for (const auto& p : schema) {
     const std::string dotted = section + "." + p.name;
-    YAML::Node node = map[p.name];
+    const auto it = given.find(p.name);
+    const YAML::Node node = it == given.end() ? YAML::Node() : it->second;
     if (node.IsDefined() && !node.IsNull()) {
       out.Set(p.name, ConvertValue(node, p, file, dotted));
       out.SetOrigin(p.name, Location(file, node.Mark()));
@@ -471,8 +513,21 @@ void ApplyOverride(YAML::Node& root, const std::string& text, const std::string&
     throw ConfigError(
         fmt::format("--set '{}': {} has no section '{}'", EchoText(text), file, EchoText(section)));
   }
-  root[section][key] = ParseOptionValue(value, "--set '" + EchoText(text) + "'",
-                                        "--set '" + EchoText(section + "." + key) + "=\"\"'");
+  YAML::Node parsed = ParseOptionValue(value, "--set '" + EchoText(text) + "'",
+                                       "--set '" + EchoText(section + "." + key) + "=\"\"'");
+  if (const std::string sub = SubSectionOf(key); !sub.empty()) {
+    // sensor.emulator.stall_rate=1: the key `stall_rate` of the sub-section `emulator`.
+    YAML::Node level = root[section][sub];
+    if (!level.IsDefined() || level.IsNull()) {
+      root[section][sub] = YAML::Node(YAML::NodeType::Map);
+    } else if (!level.IsMap()) {
+      throw ConfigError(fmt::format("--set '{}': {}.{} is not a sub-section in {}", EchoText(text),
+                                    EchoText(section), EchoText(sub), file));
+    }
+    root[section][sub][key.substr(sub.size() + 1)] = parsed;
+    return;
+  }
+  root[section][key] = parsed;
 }
 
 }  // namespace
@@ -700,12 +755,16 @@ ParameterSet ValidateKeyValueParameters(const std::vector<std::string>& key_valu
       throw ConfigError(fmt::format("{} '{}': expected KEY=VALUE", option, EchoText(kv)));
     }
     const std::string key = kv.substr(0, eq);
-    if (node[key].IsDefined()) {
+    const std::string sub = SubSectionOf(key);
+    if (!sub.empty() && !node[sub].IsDefined()) node[sub] = YAML::Node(YAML::NodeType::Map);
+    YAML::Node level = sub.empty() ? node : node[sub];
+    const std::string name = sub.empty() ? key : key.substr(sub.size() + 1);
+    if (!level.IsMap() || level[name].IsDefined()) {
       throw ConfigError(
           fmt::format("{} '{}': '{}' is given twice", option, EchoText(kv), EchoText(key)));
     }
-    node[key] = ParseOptionValue(kv.substr(eq + 1), fmt::format("{} '{}'", option, EchoText(kv)),
-                                 fmt::format("{} '{}=\"\"'", option, EchoText(key)));
+    level[name] = ParseOptionValue(kv.substr(eq + 1), fmt::format("{} '{}'", option, EchoText(kv)),
+                                   fmt::format("{} '{}=\"\"'", option, EchoText(key)));
   }
   return Validate(node, info.params, "command line", option, {});
 }
@@ -720,10 +779,19 @@ std::string ResolvedConfigYaml(const RunConfig& config) {
                   const std::string& plugin) {
     out += section + ":\n";
     if (!plugin.empty()) out += fmt::format("  plugin: {}\n", YamlName(plugin));
+    // Sorted by name, so a sub-section's keys come together.
+    std::string open_sub;
     for (const auto& [key, value] : params.values()) {
       const auto* text = std::get_if<std::string>(&value);
-      out += fmt::format("  {}: {}\n", YamlName(key),
-                         text ? YamlDoubleQuoted(*text) : FormatParamValue(value));
+      const std::string formatted = text ? YamlDoubleQuoted(*text) : FormatParamValue(value);
+      const std::string sub = SubSectionOf(key);
+      if (sub.empty()) {
+        out += fmt::format("  {}: {}\n", YamlName(key), formatted);
+        continue;
+      }
+      if (sub != open_sub) out += fmt::format("  {}:\n", YamlName(sub));
+      open_sub = sub;
+      out += fmt::format("    {}: {}\n", YamlName(key.substr(sub.size() + 1)), formatted);
     }
   };
   emit("run", config.run, "");

@@ -92,6 +92,42 @@ TEST_F(ConfigTest, ResolvedConfigLoadsBackToTheSameValues) {
   EXPECT_DOUBLE_EQ(again.run.GetDouble("latency_s"), 0.003);
 }
 
+// A parameter declared `group.key` is written under its sub-section, set
+// with --set SECTION.group.key=VALUE, checked key by key with the file's line,
+// and resolved back under the sub-section.
+TEST_F(ConfigTest, SubSectionsHoldTheirKeysAndSayWhereTheyAreWrong) {
+  PluginLoader loader;
+  const std::string with_dark = Replace(kValid, "  resolution_px: 16\n",
+                                        "  resolution_px: 16\n  dark:\n    offset_codes: 7\n");
+  const fs::path p = dir_.Write("dark.yaml", with_dark);
+  RunConfig c = LoadRunConfig(p, {"sensor.dark.enabled=true"}, loader);
+  const ParameterSet& sensor = c.slots.at("sensor").params;
+  EXPECT_EQ(sensor.GetInt("dark.offset_codes"), 7);
+  EXPECT_TRUE(sensor.GetBool("dark.enabled"));
+  EXPECT_EQ(sensor.Origin("dark.offset_codes"), p.string() + ":10:19");
+  const std::string resolved = ResolvedConfigYaml(c);
+  EXPECT_THAT(resolved, HasSubstr("  dark:\n    enabled: true\n    offset_codes: 7\n"));
+  RunConfig again = LoadRunConfig(dir_.Write("again.yaml", resolved), {}, loader);
+  const std::string again_text = ResolvedConfigYaml(again);
+  EXPECT_EQ(again_text.substr(again_text.find("\nrun:")), resolved.substr(resolved.find("\nrun:")));
+
+  EXPECT_THAT(
+      ErrorOf(dir_.Write("typo.yaml", Replace(with_dark, "offset_codes", "offset_code"))),
+      AllOf(HasSubstr("typo.yaml:10:5"), HasSubstr("sensor.dark: unknown key 'offset_code'"),
+            HasSubstr("did you mean 'offset_codes'")));
+  EXPECT_THAT(
+      ErrorOf(dir_.Write("range.yaml", Replace(with_dark, "offset_codes: 7", "offset_codes: 300"))),
+      AllOf(HasSubstr("range.yaml:10:19"), HasSubstr("sensor.dark.offset_codes")));
+  EXPECT_THAT(ErrorOf(dir_.Write("scalar.yaml", Replace(kValid, "  resolution_px: 16\n",
+                                                        "  resolution_px: 16\n  dark: 3\n"))),
+              AllOf(HasSubstr("scalar.yaml:9:9"),
+                    HasSubstr("sensor.dark: expected a mapping of keys (a sub-section)")));
+  EXPECT_THAT(ErrorOf(p, {"sensor.dark.gain=2"}),
+              AllOf(HasSubstr("from --set"), HasSubstr("sensor.dark: unknown key 'gain'")));
+  // The sub-section's name alone is not a key of the section.
+  EXPECT_THAT(ErrorOf(p, {"sensor.dark=1"}), HasSubstr("expected a mapping of keys"));
+}
+
 struct BadCase {
   const char* name;
   std::string text;

@@ -8,6 +8,7 @@
 #include <type_traits>
 
 #include "beeloop/firmware/firmware_core.hpp"
+#include "beeloop/hardware/chip_emulator.hpp"
 #include "beeloop/hardware/firefly_link.hpp"
 #include "beeloop/hardware/hardware_error.hpp"
 
@@ -24,13 +25,28 @@ const char* ToString(Transport transport) {
       return "serial";
     case Transport::kGpio:
       return "gpio";
+    case Transport::kEmulatedGpio:
+      return "emulated_gpio";
   }
   return "unknown";
 }
 
-std::string ProbeFailureMessage(const std::string& where, int sum_abs_change_codes,
+std::string ProbeFailureMessage(const std::string& where, fw::ChipStatus status,
+                                int sum_abs_change_codes, int sum_abs_repeat_codes,
                                 int first_code) {
   constexpr int n = fw::ProbeResult::kProbePixels;
+  if (status == fw::ChipStatus::kFloatingBus) {
+    return fmt::format(
+        "{}: no FireflySmall answers the probe: expected the ADC codes of {} centre pixels to "
+        "repeat (a mean change of at most {} codes between two reads with nothing changed){}: "
+        "the data bus floats. Check the chip's power and the ribbon; with nothing on the bus, "
+        "D0-D7 need pull-ups (the GPIO transport asks the kernel for them: a driver without "
+        "bias support needs 10 kOhm resistors to 3.3 V)",
+        where, n, fw::ProbeResult::kMaxMeanRepeatCodes,
+        sum_abs_repeat_codes >= 0 ? fmt::format(", found a mean change of {:.1f} codes",
+                                                static_cast<double>(sum_abs_repeat_codes) / n)
+                                  : std::string());
+  }
   return fmt::format(
       "{}: no FireflySmall answers the probe: expected the ADC codes of {} centre pixels to "
       "change by at least {} codes on average when the ADC's bottom reference steps (RESB 63 -> "
@@ -78,8 +94,22 @@ class SerialDevice final : public FireflyDevice {
     if (id.chip_status != static_cast<std::uint8_t>(fw::ChipStatus::kOk)) {
       throw HardwareError(Kind::kNoChip,
                           ProbeFailureMessage(fmt::format("board '{}' on {}", info_.board, path),
-                                              id.probe_sum_abs_change_codes, -1));
+                                              static_cast<fw::ChipStatus>(id.chip_status),
+                                              id.probe_sum_abs_change_codes, -1, -1));
     }
+    // The link's rate, agreed in one place (firmware/protocol.hpp): a board
+    // built for another reports it, and is named rather than read at a rate
+    // its UART does not run at (a USB CDC link would carry it either way).
+    const std::uint32_t board_baud = std::uint32_t{id.link_baud_hundreds} * 100;
+    if (board_baud != 0 && board_baud != static_cast<std::uint32_t>(config.baud)) {
+      throw HardwareError(
+          Kind::kProtocol,
+          fmt::format("board '{}' on {} runs its link at {} baud, but the host opened it at {} "
+                      "(sensor.baud): set sensor.baud: {}, or build the firmware for {} "
+                      "(BEELOOP_STM32F4_BAUD)",
+                      info_.board, path, board_baud, config.baud, board_baud, config.baud));
+    }
+    info_.link_baud = board_baud;
     timeout_s_ = config.answer_timeout_s;
     SetMode(config.mode);
   }
@@ -157,20 +187,34 @@ class SerialDevice final : public FireflyDevice {
   DeviceStats base_;                                  ///< Totals() at the last ResetStats
 };
 
-/// The chip on this host's GPIO lines: the chip layer runs here, not on a board.
+/// The chip on this host's GPIO lines: the chip layer runs here, not on a
+/// board. For the emulated GPIO transport the lines are a GpioChipEmulator
+/// wired to a ChipEmulator; the bus, the chip layer and this class are the
+/// same code either way.
 class GpioDevice final : public FireflyDevice {
  public:
-  explicit GpioDevice(const DeviceConfig& config) : bus_(config.gpio), chip_(bus_) {
+  explicit GpioDevice(const DeviceConfig& config)
+      : emulated_chip_(config.transport == Transport::kEmulatedGpio
+                           ? std::make_unique<ChipEmulator>(config.emulated_chip, config.display)
+                           : nullptr),
+        emulated_lines_(config.transport == Transport::kEmulatedGpio
+                            ? std::make_unique<GpioChipEmulator>(
+                                  config.emulated_chip.present ? emulated_chip_.get() : nullptr,
+                                  config.gpio, 32, config.emulated_gpio_faults)
+                            : nullptr),
+        bus_(config.gpio, emulated_lines_ ? *emulated_lines_ : RealGpioSyscalls()),
+        chip_(bus_) {
     chip_.Init();
     fw::ProbeResult probe;
     info_.transport = ToString(config.transport);
     info_.path = config.gpio.chip_path;
-    info_.board = "host GPIO";
+    info_.board = emulated_lines_ ? "emulated GPIO" : "host GPIO";
     info_.firmware_version = "host";
-    if (chip_.Probe(&probe) != fw::ChipStatus::kOk) {
-      throw HardwareError(Kind::kNoChip,
-                          ProbeFailureMessage("GPIO bus on " + config.gpio.chip_path,
-                                              probe.sum_abs_change_codes, probe.before[0]));
+    if (const fw::ChipStatus status = chip_.Probe(&probe); status != fw::ChipStatus::kOk) {
+      throw HardwareError(
+          Kind::kNoChip, ProbeFailureMessage("GPIO bus on " + config.gpio.chip_path, status,
+                                             probe.sum_abs_change_codes, probe.sum_abs_repeat_codes,
+                                             probe.before[0]));
     }
     info_.probe_sum_abs_change_codes = probe.sum_abs_change_codes;
     SetMode(config.mode);
@@ -189,7 +233,18 @@ class GpioDevice final : public FireflyDevice {
   bool Capture(CapturedFrame* frame, double) override {
     const double start = MonotonicSeconds();
     frame->pixels.resize(mode_.output_pixels());
-    if (chip_.ReadFrame(frame->pixels.data(), frame->pixels.size()) != fw::ChipStatus::kOk) {
+    fw::ChipStatus status = fw::ChipStatus::kOk;
+    try {
+      status = chip_.ReadFrame(frame->pixels.data(), frame->pixels.size());
+    } catch (const HardwareError& e) {
+      // A chip gone from under the line request ends the run; any other
+      // failed ioctl loses this frame only (the bus drove CS low again, and
+      // the next read-out selects its rows afresh).
+      if (e.kind() == Kind::kDisconnected) throw;
+      status = fw::ChipStatus::kNoChip;
+      ++stats_.link_errors;
+    }
+    if (status != fw::ChipStatus::kOk) {
       last_loss_ = FrameLoss::kReadError;  // the bus failed mid-frame: the frame is lost
       ++stats_.lost;
       ++stats_.lost_by_kind[static_cast<int>(last_loss_)];
@@ -210,6 +265,8 @@ class GpioDevice final : public FireflyDevice {
   void ResetStats() override { base_ = stats_; }
 
  private:
+  std::unique_ptr<ChipEmulator> emulated_chip_;       // the emulated transport's chip ...
+  std::unique_ptr<GpioChipEmulator> emulated_lines_;  // ... and the lines to it
   GpioChipBus bus_;
   fw::FireflyChip chip_;
   std::uint32_t frames_ = 0;
@@ -229,7 +286,7 @@ std::unique_ptr<FireflyDevice> FireflyDevice::Open(const DeviceConfig& config) {
                     config.mode.rows, config.mode.first_col, config.mode.cols));
   }
   std::unique_ptr<FireflyDevice> device;
-  if (config.transport == Transport::kGpio) {
+  if (config.transport == Transport::kGpio || config.transport == Transport::kEmulatedGpio) {
     device = std::make_unique<GpioDevice>(config);
   } else {
     device = std::make_unique<SerialDevice>(config);

@@ -238,7 +238,10 @@ void GpioChipBus::SetConfig(DataDirection data, std::uint8_t data_bits, bool wnr
   std::uint32_t n = 0;
   if (data == DataDirection::kInput) {
     config.attrs[n].attr.id = GPIO_V2_LINE_ATTR_ID_FLAGS;
-    config.attrs[n].attr.flags = GPIO_V2_LINE_FLAG_INPUT;
+    // Pull-ups: with no chip driving them (an empty connector, a chip
+    // unpowered) the lines read 0xFF, one value, rather than float; the
+    // probe and the contrast floor take a uniform bus for no chip.
+    config.attrs[n].attr.flags = GPIO_V2_LINE_FLAG_INPUT | GPIO_V2_LINE_FLAG_BIAS_PULL_UP;
     config.attrs[n].mask = kDataMask;
     ++n;
   }

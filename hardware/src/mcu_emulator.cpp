@@ -30,7 +30,7 @@ class McuEmulator::Board final : public fw::SerialLink, public fw::MicrosClock {
         random_(faults.seed),
         receive_(fw::MessageParser::EncodedCapacity(fw::kMaxCommandPayload)),
         frame_(static_cast<std::size_t>(fw::kRows) * fw::kColumns),
-        core_(fw::BoardHal{&chip_, this, this, "emulated-bench"},
+        core_(fw::BoardHal{&chip_, this, this, "emulated-bench", faults.reported_baud},
               fw::FirmwareBuffers{receive_.data(), receive_.size(), frame_.data(), frame_.size()}),
         start_(std::chrono::steady_clock::now()) {}
 

@@ -63,6 +63,48 @@ TEST(ChipEmulatorTest, TheProbeFailsWhenNoChipIsOnTheBus) {
   EXPECT_EQ(probe.before[0], 0xFF);  // pulled-up data lines
 }
 
+/// A bus nobody drives and nothing pulls: every read is a fresh random byte.
+class FloatingBus final : public fw::ChipBus {
+ public:
+  void WriteByte(std::uint8_t) override {}
+  std::uint8_t ReadPixel() override { return static_cast<std::uint8_t>(noise_() & 0xFF); }
+  void DelayUs(std::uint32_t) override {}
+
+ private:
+  std::mt19937 noise_{7};
+};
+
+// Noise changes with the reference step as much as a chip's codes do (a mean
+// of about 85 codes against the 8 required): only the repeated read, which a
+// chip answers with the same codes, tells a floating bus from a chip.
+TEST(ChipEmulatorTest, TheProbeFailsOnAFloatingBus) {
+  FloatingBus bus;
+  fw::FireflyChip driver(bus);
+  driver.Init();
+  fw::ProbeResult probe;
+  EXPECT_EQ(driver.Probe(&probe), fw::ChipStatus::kFloatingBus);
+  EXPECT_FALSE(probe.repeats());
+  EXPECT_GE(probe.sum_abs_change_codes, 8 * fw::ProbeResult::kProbePixels)
+      << "without the repeat the step alone would have passed it";
+  EXPECT_GT(probe.sum_abs_repeat_codes, 40 * fw::ProbeResult::kProbePixels);
+}
+
+// A chip with read noise repeats within the bound: 4 codes of temporal noise
+// give a mean repeat difference of about 4.5 codes, under the 8 allowed.
+TEST(ChipEmulatorTest, TheProbeAcceptsAChipWithReadNoise) {
+  OffscreenDisplay display;
+  display.Show(RandomRgb(128, 128, 1));
+  ChipEmulatorConfig c = Config();
+  c.temporal_noise_sigma_codes = 4;
+  ChipEmulator chip(c, &display);
+  fw::FireflyChip driver(chip);
+  driver.Init();
+  fw::ProbeResult probe;
+  EXPECT_EQ(driver.Probe(&probe), fw::ChipStatus::kOk);
+  EXPECT_TRUE(probe.repeats());
+  EXPECT_GT(probe.sum_abs_repeat_codes, 0) << "the noise is there";
+}
+
 TEST(ChipEmulatorTest, MisdrivingTheChipIsDetectable) {
   ChipEmulator chip(Config(), nullptr);
   fw::FireflyChip driver(chip);

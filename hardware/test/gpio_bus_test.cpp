@@ -19,6 +19,7 @@
 #include "beeloop/firmware/chip_bus.hpp"
 #include "beeloop/firmware/firefly_chip.hpp"
 #include "beeloop/firmware/firefly_registers.hpp"
+#include "beeloop/hardware/gpio_chip_emulator.hpp"
 
 namespace beeloop::hardware {
 namespace {
@@ -110,331 +111,10 @@ std::function<std::uint8_t()> CountingPixels(std::uint8_t first) {
 }
 
 // ---------------------------------------------------------------------------
-// A fake kernel: the GPIO uAPI v2 ioctls at pin level, wired to a chip.
-//
-// It knows the board's wiring (which chip offset goes to which Firefly pin),
-// not the bus's internal line order, and keeps the host's side of each line
-// (requested, output, output value) as the kernel does. After every ioctl it
-// looks at the pin levels the way the Firefly would: a CS rising edge with
-// WNR high latches D0-D7 as a written byte; a CS rising edge with WNR low
-// makes the chip drive D0-D7 with the next pixel until CS falls. Anything a
-// real bus would get wrong (a race between CS and another line in one call,
-// short strobes, bus contention, sampling undriven lines) is a violation.
+// The kernel's side: GpioChipEmulator (hardware/gpio_chip_emulator.hpp), the
+// uAPI v2 ioctls at pin level, wired to the recorder as the chip.
 
-class FakeGpioChip final : public GpioSyscalls {
- public:
-  static constexpr int kChipFd = 11;
-  static constexpr int kLineFd = 12;
-
-  FakeGpioChip(fw::ChipBus& chip, const GpioBusPins& wiring, unsigned chip_lines = 32)
-      : chip_(chip), wiring_(wiring), chip_lines_(chip_lines) {}
-
-  // Fault injection.
-  int open_errno = 0;
-  int request_errno = 0;
-  std::uint64_t fail_line_ioctl_number = 0;  ///< 1-based; 0: never
-  int line_ioctl_errno = EIO;
-  /// The clock that times strobes. The real one gives only lower bounds to
-  /// check (a strobe can always take longer); a test that needs a short one
-  /// freezes it.
-  std::function<std::int64_t()> now_ns = NowNs;
-
-  int Open(const char* path, int flags) override {
-    ++opens_;
-    if (path != wiring_.chip_path) return Fail(ENOENT);
-    if (open_errno != 0) return Fail(open_errno);
-    if ((flags & O_ACCMODE) != O_RDWR) Violation("chip opened without O_RDWR");
-    open_fds_.insert(kChipFd);
-    return kChipFd;
-  }
-
-  int Close(int fd) override {
-    if (open_fds_.erase(fd) == 0) return Fail(EBADF);
-    closed_fds_.push_back(fd);
-    return 0;
-  }
-
-  int Ioctl(int fd, unsigned long request, void* arg) override {
-    if (open_fds_.count(fd) == 0) return Fail(EBADF);
-    if (fd == kChipFd) {
-      if (request == GPIO_V2_GET_LINE_IOCTL) {
-        return Request(*static_cast<gpio_v2_line_request*>(arg));
-      }
-      if (request == GPIO_GET_CHIPINFO_IOCTL) {
-        auto& info = *static_cast<gpiochip_info*>(arg);
-        std::snprintf(info.name, sizeof info.name, "gpiochip0");
-        std::snprintf(info.label, sizeof info.label, "fake-board");
-        info.lines = chip_lines_;
-        return 0;
-      }
-      return Fail(EINVAL);
-    }
-    ++line_ioctls_;
-    ++line_ioctls_by_request_[request];
-    if (line_ioctls_ == fail_line_ioctl_number) return Fail(line_ioctl_errno);
-    if (request == GPIO_V2_LINE_SET_VALUES_IOCTL) {
-      return SetValues(*static_cast<gpio_v2_line_values*>(arg));
-    }
-    if (request == GPIO_V2_LINE_GET_VALUES_IOCTL) {
-      return GetValues(*static_cast<gpio_v2_line_values*>(arg));
-    }
-    if (request == GPIO_V2_LINE_SET_CONFIG_IOCTL) {
-      const auto& config = *static_cast<const gpio_v2_line_config*>(arg);
-      return HostChange("SET_CONFIG", [&] { return ApplyConfig(config); });
-    }
-    return Fail(EINVAL);
-  }
-
-  // What the test inspects.
-  [[nodiscard]] const std::vector<std::string>& violations() const { return violations_; }
-  [[nodiscard]] const std::vector<std::string>& trace() const { return trace_; }
-  [[nodiscard]] std::uint64_t line_ioctls() const { return line_ioctls_; }
-  [[nodiscard]] int line_ioctls_of(unsigned long request) const {
-    const auto it = line_ioctls_by_request_.find(request);
-    return it == line_ioctls_by_request_.end() ? 0 : it->second;
-  }
-  [[nodiscard]] int opens() const { return opens_; }
-  [[nodiscard]] const std::set<int>& open_fds() const { return open_fds_; }
-  [[nodiscard]] const std::vector<int>& closed_fds() const { return closed_fds_; }
-  [[nodiscard]] std::string consumer() const { return consumer_; }
-  [[nodiscard]] bool cs_level() const { return Level(wiring_.cs); }
-  [[nodiscard]] bool wnr_level() const { return Level(wiring_.wnr); }
-  [[nodiscard]] std::uint8_t data_level() const { return DataByte(); }
-  /// "output", "input" or "mixed": the host's direction of D0-D7.
-  [[nodiscard]] std::string data_direction() const {
-    int outputs = 0;
-    for (unsigned offset : wiring_.data) outputs += host_.count(offset) && host_.at(offset).output;
-    return outputs == 8 ? "output" : outputs == 0 ? "input" : "mixed";
-  }
-
- private:
-  struct HostLine {
-    bool output = false;
-    bool value = false;
-    bool operator==(const HostLine&) const = default;
-  };
-
-  static int Fail(int err) {
-    errno = err;
-    return -1;
-  }
-  void Violation(const std::string& what) { violations_.push_back(what); }
-
-  [[nodiscard]] int DataBit(unsigned offset) const {
-    for (int bit = 0; bit < 8; ++bit) {
-      if (wiring_.data[static_cast<std::size_t>(bit)] == offset) return bit;
-    }
-    return -1;
-  }
-
-  /// The level on a wire: the host's output, else the chip's (D0-D7 during a
-  /// read strobe), else floating, which reads low here.
-  [[nodiscard]] bool Level(unsigned offset) const {
-    const auto it = host_.find(offset);
-    if (it != host_.end() && it->second.output) return it->second.value;
-    const int bit = DataBit(offset);
-    if (chip_driving_ && bit >= 0) return ((driven_byte_ >> bit) & 1) != 0;
-    return false;
-  }
-  [[nodiscard]] std::uint8_t DataByte() const {
-    unsigned byte = 0;
-    for (unsigned bit = 0; bit < 8; ++bit) byte |= unsigned{Level(wiring_.data[bit])} << bit;
-    return static_cast<std::uint8_t>(byte);
-  }
-  [[nodiscard]] bool HostDrivesAllData() const {
-    for (unsigned offset : wiring_.data) {
-      if (!host_.count(offset) || !host_.at(offset).output) return false;
-    }
-    return true;
-  }
-  [[nodiscard]] bool HostDrivesAnyData() const {
-    for (unsigned offset : wiring_.data) {
-      if (host_.count(offset) && host_.at(offset).output) return true;
-    }
-    return false;
-  }
-
-  /// Applies one ioctl's change to the host's lines, then decodes what the
-  /// chip sees. `change` returns 0 or an errno (nothing applied then).
-  int HostChange(const char* what, const std::function<int()>& change) {
-    const std::map<unsigned, HostLine> before = host_;
-    const std::string direction_before = data_direction();
-    const bool cs_before = Level(wiring_.cs);
-    const bool wnr_before = Level(wiring_.wnr);
-    if (const int err = change(); err != 0) return Fail(err);
-    const bool cs_after = Level(wiring_.cs);
-    const bool wnr_after = Level(wiring_.wnr);
-
-    if (cs_before != cs_after) {
-      for (const auto& [offset, line] : host_) {
-        const auto old = before.find(offset);
-        const bool changed = old == before.end() ? true : !(old->second == line);
-        if (offset != wiring_.cs && changed) {
-          Violation(std::string(what) + ": CS changed in the same call as line " +
-                    std::to_string(offset) + " (no defined order: setup/hold race)");
-        }
-      }
-    }
-    if (cs_before && cs_after && wnr_before != wnr_after) Violation("WNR changed while CS high");
-    if (data_direction() != direction_before) trace_.push_back("D0-D7 to " + data_direction());
-
-    if (!cs_before && cs_after) {
-      cs_rise_ns_ = now_ns();
-      if (wnr_after) {
-        if (!HostDrivesAllData()) Violation("write strobe while D0-D7 not all driven by the host");
-        trace_.push_back("write " + Hex(DataByte()));
-        chip_.WriteByte(DataByte());
-      } else {
-        driven_byte_ = chip_.ReadPixel();
-        chip_driving_ = true;
-        sampled_ = false;
-        trace_.push_back("read strobe");
-      }
-    } else if (cs_before && !cs_after) {
-      if (now_ns() - cs_rise_ns_ < 1000) Violation("CS pulse shorter than 1 us");
-      if (chip_driving_ && !sampled_) Violation("read strobe ended before D0-D7 were sampled");
-      chip_driving_ = false;
-      trace_.push_back("CS low");
-    }
-    if (chip_driving_ && HostDrivesAnyData()) {
-      Violation("bus contention: host drives D0-D7 while the chip does");
-    }
-    return 0;
-  }
-
-  // gpio_v2_line_config as gpiolib-cdev.c applies it: validated whole first;
-  // per line, the first FLAGS attribute whose mask covers it overrides
-  // config.flags, and an output takes the first OUTPUT_VALUES attribute
-  // covering it, else 0.
-  int ApplyConfig(const gpio_v2_line_config& config) {
-    if (config.num_attrs > GPIO_V2_LINE_NUM_ATTRS_MAX) return EINVAL;
-    for (std::uint32_t pad : config.padding) {
-      if (pad != 0) return EINVAL;
-    }
-    std::vector<std::uint64_t> flags(request_offsets_.size(), config.flags);
-    std::vector<bool> values(request_offsets_.size(), false);
-    for (std::size_t i = 0; i < request_offsets_.size(); ++i) {
-      const std::uint64_t bit = std::uint64_t{1} << i;
-      bool flags_set = false;
-      bool value_set = false;
-      for (std::uint32_t a = 0; a < config.num_attrs; ++a) {
-        const auto& attr = config.attrs[a];
-        if (attr.attr.padding != 0) return EINVAL;
-        if ((attr.mask & bit) == 0) continue;
-        if (attr.attr.id == GPIO_V2_LINE_ATTR_ID_FLAGS && !flags_set) {
-          flags[i] = attr.attr.flags;
-          flags_set = true;
-        } else if (attr.attr.id == GPIO_V2_LINE_ATTR_ID_OUTPUT_VALUES && !value_set) {
-          values[i] = (attr.attr.values & bit) != 0;
-          value_set = true;
-        } else if (attr.attr.id < GPIO_V2_LINE_ATTR_ID_FLAGS ||
-                   attr.attr.id > GPIO_V2_LINE_ATTR_ID_DEBOUNCE) {
-          return EINVAL;
-        }
-      }
-      const bool in = (flags[i] & GPIO_V2_LINE_FLAG_INPUT) != 0;
-      const bool out = (flags[i] & GPIO_V2_LINE_FLAG_OUTPUT) != 0;
-      if (in && out) return EINVAL;
-      if (!in && !out) {
-        Violation("line " + std::to_string(request_offsets_[i]) +
-                  " configured without a direction (older kernels leave it 'as is')");
-      }
-    }
-    for (std::size_t i = 0; i < request_offsets_.size(); ++i) {
-      HostLine& line = host_[request_offsets_[i]];
-      if ((flags[i] & GPIO_V2_LINE_FLAG_OUTPUT) != 0) {
-        line = {true, values[i]};
-      } else if ((flags[i] & GPIO_V2_LINE_FLAG_INPUT) != 0) {
-        line.output = false;
-      }
-    }
-    return 0;
-  }
-
-  int Request(gpio_v2_line_request& request) {
-    if (request_errno != 0) return Fail(request_errno);
-    if (request.num_lines == 0 || request.num_lines > GPIO_V2_LINES_MAX) return Fail(EINVAL);
-    for (std::uint32_t pad : request.padding) {
-      if (pad != 0) return Fail(EINVAL);
-    }
-    if (request.consumer[GPIO_MAX_NAME_SIZE - 1] != '\0') Violation("consumer not terminated");
-    std::set<unsigned> seen;
-    for (std::uint32_t i = 0; i < request.num_lines; ++i) {
-      if (request.offsets[i] >= chip_lines_) return Fail(EINVAL);
-      if (!seen.insert(request.offsets[i]).second) return Fail(EBUSY);
-    }
-    if (!request_offsets_.empty()) return Fail(EBUSY);  // one holder at a time
-    request_offsets_.assign(request.offsets, request.offsets + request.num_lines);
-    const int err = HostChange("GET_LINE", [&] { return ApplyConfig(request.config); });
-    if (err != 0) {
-      request_offsets_.clear();
-      return err;
-    }
-    consumer_ = request.consumer;
-    trace_.push_back("request");
-    open_fds_.insert(kLineFd);
-    request.fd = kLineFd;
-    return 0;
-  }
-
-  int SetValues(const gpio_v2_line_values& values) {
-    return HostChange("SET_VALUES", [&] {
-      bool any = false;
-      for (std::size_t i = 0; i < request_offsets_.size(); ++i) {
-        if ((values.mask >> i & 1) == 0) continue;
-        if (!host_[request_offsets_[i]].output) return EPERM;  // as the kernel: no setting inputs
-        any = true;
-      }
-      if (!any) return EINVAL;
-      for (std::size_t i = 0; i < request_offsets_.size(); ++i) {
-        if ((values.mask >> i & 1) != 0) host_[request_offsets_[i]].value = (values.bits >> i) & 1;
-      }
-      return 0;
-    });
-  }
-
-  int GetValues(gpio_v2_line_values& values) {
-    std::uint64_t bits = 0;
-    bool any = false;
-    bool sampled_data = false;
-    for (std::size_t i = 0; i < request_offsets_.size(); ++i) {
-      if ((values.mask >> i & 1) == 0) continue;
-      any = true;
-      const unsigned offset = request_offsets_[i];
-      if (DataBit(offset) >= 0 && !host_[offset].output) {
-        sampled_data = true;
-        if (!chip_driving_) Violation("D0-D7 sampled while the chip was not driving them");
-      }
-      if (Level(offset)) bits |= std::uint64_t{1} << i;
-    }
-    if (!any) return Fail(EINVAL);
-    if (sampled_data && chip_driving_) {
-      if (now_ns() - cs_rise_ns_ < 1000) Violation("D0-D7 sampled less than 1 us after CS rose");
-      sampled_ = true;
-      trace_.push_back("sample " + Hex(DataByte()));
-    }
-    values.bits = bits;
-    return 0;
-  }
-
-  fw::ChipBus& chip_;
-  GpioBusPins wiring_;
-  unsigned chip_lines_;
-  std::vector<unsigned> request_offsets_;  // request index -> chip offset
-  std::map<unsigned, HostLine> host_;      // chip offset -> host side
-  std::string consumer_;
-  bool chip_driving_ = false;
-  bool sampled_ = false;
-  std::uint8_t driven_byte_ = 0;
-  std::int64_t cs_rise_ns_ = 0;
-  std::uint64_t line_ioctls_ = 0;
-  std::map<unsigned long, int> line_ioctls_by_request_;
-  int opens_ = 0;
-  std::set<int> open_fds_;
-  std::vector<int> closed_fds_;
-  std::vector<std::string> violations_;
-  std::vector<std::string> trace_;
-};
+using FakeGpioChip = GpioChipEmulator;
 
 /// Scrambled on purpose: D0-D7 neither in order nor contiguous, so a bus that
 /// confuses line index, offset and bit number reads and writes wrong bytes.
@@ -449,9 +129,10 @@ GpioBusPins ScrambledWiring() {
 
 class GpioChipBusTest : public ::testing::Test {
  protected:
+  GpioChipBusTest() { kernel_.record_trace = true; }
   GpioBusPins pins_ = ScrambledWiring();
   RecordingBus decoded_;  // what the chip at the end of the wires saw
-  FakeGpioChip kernel_{decoded_, pins_};
+  FakeGpioChip kernel_{&decoded_, pins_};
 };
 
 // ---------------------------------------------------------------------------
@@ -492,6 +173,9 @@ TEST_F(GpioChipBusTest, ReadPixelReturnsEveryCodeTheChipDrives) {
   for (unsigned code = 0; code < 256; ++code) {
     ASSERT_EQ(bus.ReadPixel(), code) << "bit order of D0-D7";
   }
+  // As inputs the data lines carry the kernel's pull-ups (docs/hardware.md).
+  EXPECT_EQ(kernel_.data_bias(), "pull-up");
+  EXPECT_EQ(kernel_.floating_samples(), 0u);
   EXPECT_THAT(kernel_.violations(), IsEmpty());
 }
 
@@ -545,6 +229,25 @@ TEST_F(GpioChipBusTest, FrameOverThePinsEqualsFrameOnARecordingBus) {
 // ---------------------------------------------------------------------------
 // (4) errors.
 
+// With no chip on the wires the pulled-up lines read 0xFF; with a GPIO driver
+// that ignores bias they float, and every read is noise.
+TEST_F(GpioChipBusTest, AnEmptyBusReadsItsPullUpsOrFloats) {
+  GpioChipEmulator pulled(nullptr, pins_);
+  GpioChipBus bus(pins_, pulled);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(bus.ReadPixel(), 0xFF);
+  EXPECT_EQ(pulled.floating_samples(), 0u);
+  EXPECT_THAT(pulled.violations(), IsEmpty());
+
+  GpioFaults no_bias;
+  no_bias.bias_supported = false;
+  GpioChipEmulator floating(nullptr, pins_, 32, no_bias);
+  GpioChipBus loose(pins_, floating);
+  std::set<int> codes;
+  for (int i = 0; i < 16; ++i) codes.insert(loose.ReadPixel());
+  EXPECT_GT(codes.size(), 8u);
+  EXPECT_EQ(floating.floating_samples(), 16u);
+}
+
 TEST_F(GpioChipBusTest, MissingChipSaysWhatToCheck) {
   pins_.chip_path = "/dev/gpiochip7";
   EXPECT_THAT([&] { GpioChipBus bus(pins_, kernel_); },
@@ -590,7 +293,7 @@ TEST_F(GpioChipBusTest, SecondBusOnTheSameLinesIsBusy) {
 }
 
 TEST_F(GpioChipBusTest, OffsetBeyondTheChipIsNamed) {
-  FakeGpioChip small_chip(decoded_, pins_, /*chip_lines=*/24);
+  FakeGpioChip small_chip(&decoded_, pins_, /*chip_lines=*/24);
   EXPECT_THAT([&] { GpioChipBus bus(pins_, small_chip); },
               ThrowsMessage<HardwareError>(
                   HasSubstr("D5 = line 31 is beyond the chip's 24 lines (gpiochip0")));

@@ -51,9 +51,11 @@ Settings ReadSettings(const ParameterSet& p) {
   s.fpn_mask = p.GetString("fpn_mask_dir");
 
   hw::DeviceConfig& d = s.device;
-  d.transport = p.GetChoice<hw::Transport>("transport", {{"serial", hw::Transport::kSerial},
-                                                         {"gpio", hw::Transport::kGpio},
-                                                         {"emulated", hw::Transport::kEmulated}});
+  d.transport =
+      p.GetChoice<hw::Transport>("transport", {{"serial", hw::Transport::kSerial},
+                                               {"gpio", hw::Transport::kGpio},
+                                               {"emulated", hw::Transport::kEmulated},
+                                               {"emulated_gpio", hw::Transport::kEmulatedGpio}});
   d.serial_path = p.GetString("device");
   d.baud = static_cast<int>(p.GetInt("baud"));
   d.answer_timeout_s = p.GetDouble("connect_timeout_s");
@@ -67,7 +69,7 @@ Settings ReadSettings(const ParameterSet& p) {
   for (int i = 0; i < 8; ++i) d.gpio.data[i] = static_cast<unsigned>(lines[i]);
   d.gpio.wnr = static_cast<unsigned>(p.GetInt("gpio_wnr_line"));
   d.gpio.cs = static_cast<unsigned>(p.GetInt("gpio_cs_line"));
-  if (d.transport == hw::Transport::kGpio) {
+  if (d.transport == hw::Transport::kGpio || d.transport == hw::Transport::kEmulatedGpio) {
     try {
       hw::ValidateGpioBusPins(d.gpio);
     } catch (const std::invalid_argument& e) {
@@ -79,12 +81,15 @@ Settings ReadSettings(const ParameterSet& p) {
       p.GetChoice<Settings::Display>("display", {{"x11", Settings::Display::kX11},
                                                  {"none", Settings::Display::kNone},
                                                  {"offscreen", Settings::Display::kOffscreen}});
-  if (d.transport == hw::Transport::kEmulated && s.display == Settings::Display::kNone) {
+  const bool emulated =
+      d.transport == hw::Transport::kEmulated || d.transport == hw::Transport::kEmulatedGpio;
+  if (emulated && s.display == Settings::Display::kNone) {
     throw ParameterError("display",
-                         "expected offscreen or x11 with transport emulated (the emulated chip "
-                         "looks at the stimulus display), found none");
+                         fmt::format("expected offscreen or x11 with transport {} (the emulated "
+                                     "chip looks at the stimulus display), found none",
+                                     hw::ToString(d.transport)));
   }
-  s.emulated_display_lag_s = p.GetDouble("emulator_display_lag_s");
+  s.emulated_display_lag_s = p.GetDouble("emulator.display_lag_s");
   s.x11.display_name = p.GetString("display_name");
   s.x11.output = p.GetString("display_output");
   s.x11.fullscreen = p.GetBool("display_fullscreen");
@@ -111,36 +116,42 @@ Settings ReadSettings(const ParameterSet& p) {
     throw ParameterError("lut", e.what());
   }
   chip.lut = s.lut;
-  chip.present = p.GetBool("emulator_chip_present");
-  chip.chip_seed = static_cast<std::uint64_t>(p.GetInt("emulator_chip_seed"));
-  chip.fpn_offset_sigma_codes = p.GetDouble("emulator_fpn_offset_sigma_codes");
-  chip.fpn_gain_sigma = p.GetDouble("emulator_fpn_gain_sigma");
-  chip.temporal_noise_sigma_codes = p.GetDouble("emulator_temporal_noise_sigma_codes");
+  chip.present = p.GetBool("emulator.chip_present");
+  chip.chip_seed = static_cast<std::uint64_t>(p.GetInt("emulator.chip_seed"));
+  chip.fpn_offset_sigma_codes = p.GetDouble("emulator.fpn_offset_sigma_codes");
+  chip.fpn_gain_sigma = p.GetDouble("emulator.fpn_gain_sigma");
+  chip.temporal_noise_sigma_codes = p.GetDouble("emulator.temporal_noise_sigma_codes");
   // The rendering fills the read-out region: the paper aligns the display's
   // image with the sensor's active area.
   chip.optics = {d.mode.first_row, d.mode.first_col, d.mode.rows, d.mode.cols};
-  const std::vector<double>& offset = p.GetDoubleList("emulator_lens_offset_px");
+  const std::vector<double>& offset = p.GetDoubleList("emulator.lens_offset_px");
   if (offset.size() != 2) {
-    throw ParameterError("emulator_lens_offset_px",
+    throw ParameterError("emulator.lens_offset_px",
                          fmt::format("expected [dx, dy], found {} values", offset.size()));
   }
   chip.optics.offset_x_px = offset[0];
   chip.optics.offset_y_px = offset[1];
-  chip.optics.scale = p.GetDouble("emulator_lens_scale");
-  chip.optics.blur_sigma_px = p.GetDouble("emulator_lens_blur_sigma_px");
+  chip.optics.scale = p.GetDouble("emulator.lens_scale");
+  chip.optics.blur_sigma_px = p.GetDouble("emulator.lens_blur_sigma_px");
   hw::LinkFaults& f = d.emulated_faults;
-  f.byte_drop_rate = p.GetDouble("emulator_byte_drop_rate");
-  f.bit_flip_rate = p.GetDouble("emulator_bit_flip_rate");
-  f.garbage_rate = p.GetDouble("emulator_garbage_rate");
-  f.stall_rate = p.GetDouble("emulator_stall_rate");
-  f.stall_s = p.GetDouble("emulator_stall_s");
-  f.disconnect_after_s = p.GetDouble("emulator_disconnect_after_s");
-  f.frame_loss_rate = p.GetDouble("emulator_frame_loss_rate");
-  f.clock_step_at_frame = p.GetInt("emulator_clock_step_at_frame");
-  f.clock_step_s = p.GetDouble("emulator_clock_step_s");
-  f.uniform_from_frame = p.GetInt("emulator_uniform_from_frame");
-  f.uniform_frames = p.GetInt("emulator_uniform_frames");
-  f.uniform_value = static_cast<int>(p.GetInt("emulator_uniform_value"));
+  f.byte_drop_rate = p.GetDouble("emulator.byte_drop_rate");
+  f.bit_flip_rate = p.GetDouble("emulator.bit_flip_rate");
+  f.garbage_rate = p.GetDouble("emulator.garbage_rate");
+  f.stall_rate = p.GetDouble("emulator.stall_rate");
+  f.stall_s = p.GetDouble("emulator.stall_s");
+  f.disconnect_after_s = p.GetDouble("emulator.disconnect_after_s");
+  f.frame_loss_rate = p.GetDouble("emulator.frame_loss_rate");
+  f.clock_step_at_frame = p.GetInt("emulator.clock_step_at_frame");
+  f.clock_step_s = p.GetDouble("emulator.clock_step_s");
+  f.uniform_from_frame = p.GetInt("emulator.uniform_from_frame");
+  f.uniform_frames = p.GetInt("emulator.uniform_frames");
+  f.uniform_value = static_cast<int>(p.GetInt("emulator.uniform_value"));
+  const auto baud = static_cast<int>(p.GetInt("emulator.baud"));
+  f.reported_baud = baud == 0 ? d.baud : baud;
+  hw::GpioFaults& g = d.emulated_gpio_faults;
+  g.bias_supported = p.GetBool("emulator.gpio_bias_supported");
+  g.read_error_every = static_cast<std::uint64_t>(p.GetInt("emulator.gpio_read_error_every"));
+  g.seed = chip.chip_seed;
   return s;
 }
 
@@ -159,7 +170,8 @@ StimulusParts OpenStimulus(Settings* s) {
       std::unique_ptr<hw::X11Display> window;
       try {
         window = std::make_unique<hw::X11Display>(s->x11);
-        if (s->device.transport == hw::Transport::kEmulated) {
+        if (s->device.transport == hw::Transport::kEmulated ||
+            s->device.transport == hw::Transport::kEmulatedGpio) {
           parts.screen = std::make_unique<hw::X11ScreenSource>(*window);
           parts.source = parts.screen.get();
         }

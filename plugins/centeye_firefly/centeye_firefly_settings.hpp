@@ -9,6 +9,7 @@
 #include "beeloop/core/parameters.hpp"
 #include "beeloop/core/plugin.hpp"
 #include "beeloop/core/sensor_mount.hpp"
+#include "beeloop/firmware/protocol.hpp"
 #include "beeloop/hardware/firefly_device.hpp"
 #include "beeloop/hardware/fpn_mask.hpp"
 #include "beeloop/hardware/frame_clock.hpp"
@@ -21,6 +22,11 @@
 namespace beeloop::centeye_firefly {
 
 inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// A macro's value as a string literal: the default of `baud` is the link's
+// agreed rate (BEELOOP_LINK_BAUD, beeloop/firmware/protocol.hpp).
+#define BEELOOP_FIREFLY_STRINGIFY_(x) #x
+#define BEELOOP_FIREFLY_STRINGIFY(x) BEELOOP_FIREFLY_STRINGIFY_(x)
 
 inline constexpr beeloop::ParamSpec kCenteyeFireflyOwnParams[] = {
     {"resolution_px", beeloop::ParamType::kInt, "px", "64", 16, sensors::kChipRows, nullptr,
@@ -36,13 +42,16 @@ inline constexpr beeloop::ParamSpec kCenteyeFireflyOwnParams[] = {
      nullptr, "Superpixel binning M (1, 2, 4, 8), set on the chip by VSW"},
     {"bin_cols", beeloop::ParamType::kInt, "px", "1", sensors::kMinBinning, sensors::kMaxBinning,
      nullptr, "Superpixel binning N (1, 2, 4, 8), set on the chip by HSW"},
-    {"transport", beeloop::ParamType::kString, "", "emulated", kNaN, kNaN, "emulated|serial|gpio",
-     "How the chip is reached: the emulated board on a pty, a bridge board on a serial port, or "
-     "this host's GPIO lines"},
+    {"transport", beeloop::ParamType::kString, "", "emulated", kNaN, kNaN,
+     "emulated|serial|gpio|emulated_gpio",
+     "How the chip is reached: the emulated board on a pty, a bridge board on a serial port, "
+     "this host's GPIO lines, or the GPIO driver over an emulated GPIO chip"},
     {"device", beeloop::ParamType::kString, "", "/dev/ttyACM0", kNaN, kNaN, nullptr,
      "Serial device of the bridge board (transport serial)"},
-    {"baud", beeloop::ParamType::kInt, "baud", "2000000", 9600, 4000000, nullptr,
-     "Serial line rate (transport serial; a pty ignores it)"},
+    {"baud", beeloop::ParamType::kInt, "baud", BEELOOP_FIREFLY_STRINGIFY(BEELOOP_LINK_BAUD), 9600,
+     4000000, nullptr,
+     "Serial line rate (transport serial; a pty ignores it). The board reports its own at "
+     "identify; a different one is refused"},
     {"gpio_chip", beeloop::ParamType::kString, "", "/dev/gpiochip0", kNaN, kNaN, nullptr,
      "GPIO character device (transport gpio)"},
     {"gpio_data_lines", beeloop::ParamType::kDoubleList, "", "[0, 1, 2, 3, 4, 5, 6, 7]", 0, 511,
@@ -91,51 +100,57 @@ inline constexpr beeloop::ParamSpec kCenteyeFireflyOwnParams[] = {
      "Folder of fixed-pattern masks by mode (beeloop hardware fpn writes them); empty: none"},
     {"lut", beeloop::ParamType::kString, "", "\"\"", kNaN, kNaN, nullptr,
      "Emulated chip: intensity LUT; empty = the synthetic default"},
-    {"emulator_chip_present", beeloop::ParamType::kBool, "", "true", kNaN, kNaN, nullptr,
+    {"emulator.chip_present", beeloop::ParamType::kBool, "", "true", kNaN, kNaN, nullptr,
      "Emulated bench: false leaves the bus empty (the probe must fail)"},
-    {"emulator_chip_seed", beeloop::ParamType::kInt, "", "1", 0, 1e15, nullptr,
+    {"emulator.chip_seed", beeloop::ParamType::kInt, "", "1", 0, 1e15, nullptr,
      "Emulated chip: seed of its fixed pattern (one value per chip)"},
-    {"emulator_fpn_offset_sigma_codes", beeloop::ParamType::kDouble, "ADC codes", "0", 0,
+    {"emulator.fpn_offset_sigma_codes", beeloop::ParamType::kDouble, "ADC codes", "0", 0,
      sensors::kMaxNoiseSigmaCodes, nullptr, "Emulated chip: fixed-pattern offset noise"},
-    {"emulator_fpn_gain_sigma", beeloop::ParamType::kDouble, "", "0", 0, sensors::kMaxFpnGainSigma,
+    {"emulator.fpn_gain_sigma", beeloop::ParamType::kDouble, "", "0", 0, sensors::kMaxFpnGainSigma,
      nullptr, "Emulated chip: fixed-pattern relative gain mismatch"},
-    {"emulator_temporal_noise_sigma_codes", beeloop::ParamType::kDouble, "ADC codes", "0", 0,
+    {"emulator.temporal_noise_sigma_codes", beeloop::ParamType::kDouble, "ADC codes", "0", 0,
      sensors::kMaxNoiseSigmaCodes, nullptr, "Emulated chip: temporal read noise per frame"},
-    {"emulator_lens_offset_px", beeloop::ParamType::kDoubleList, "px", "[0, 0]", -64, 64, nullptr,
+    {"emulator.lens_offset_px", beeloop::ParamType::kDoubleList, "px", "[0, 0]", -64, 64, nullptr,
      "Emulated lens: the image lands shifted by [dx, dy] output pixels (misalignment)"},
-    {"emulator_lens_scale", beeloop::ParamType::kDouble, "", "1", 0.5, 2, nullptr,
+    {"emulator.lens_scale", beeloop::ParamType::kDouble, "", "1", 0.5, 2, nullptr,
      "Emulated lens: magnification of the displayed image about the region's centre"},
-    {"emulator_lens_blur_sigma_px", beeloop::ParamType::kDouble, "px", "0", 0, 8, nullptr,
+    {"emulator.lens_blur_sigma_px", beeloop::ParamType::kDouble, "px", "0", 0, 8, nullptr,
      "Emulated lens: Gaussian blur, output pixels (0: in focus)"},
-    {"emulator_display_lag_s", beeloop::ParamType::kDouble, "s", "0", 0, 1, nullptr,
+    {"emulator.display_lag_s", beeloop::ParamType::kDouble, "s", "0", 0, 1, nullptr,
      "Emulated bench, offscreen display: how long a shown frame takes to reach the lens (an "
      "LCD's response; what `beeloop calibrate latency` measures)"},
-    {"emulator_byte_drop_rate", beeloop::ParamType::kDouble, "", "0", 0, 1, nullptr,
+    {"emulator.byte_drop_rate", beeloop::ParamType::kDouble, "", "0", 0, 1, nullptr,
      "Emulated link: probability a byte from the board is lost"},
-    {"emulator_bit_flip_rate", beeloop::ParamType::kDouble, "", "0", 0, 1, nullptr,
+    {"emulator.bit_flip_rate", beeloop::ParamType::kDouble, "", "0", 0, 1, nullptr,
      "Emulated link: probability a byte from the board has a bit flipped"},
-    {"emulator_garbage_rate", beeloop::ParamType::kDouble, "", "0", 0, 1, nullptr,
+    {"emulator.garbage_rate", beeloop::ParamType::kDouble, "", "0", 0, 1, nullptr,
      "Emulated link: probability a random byte is inserted"},
-    {"emulator_stall_rate", beeloop::ParamType::kDouble, "", "0", 0, 1, nullptr,
+    {"emulator.stall_rate", beeloop::ParamType::kDouble, "", "0", 0, 1, nullptr,
      "Emulated link: probability per message that the board stalls"},
-    {"emulator_stall_s", beeloop::ParamType::kDouble, "s", "0.05", 0, 10, nullptr,
+    {"emulator.stall_s", beeloop::ParamType::kDouble, "s", "0.05", 0, 10, nullptr,
      "Emulated link: length of a stall"},
-    {"emulator_disconnect_after_s", beeloop::ParamType::kDouble, "s", "-1", -1, 1e6, nullptr,
+    {"emulator.disconnect_after_s", beeloop::ParamType::kDouble, "s", "-1", -1, 1e6, nullptr,
      "Emulated link: the board goes away this long after it powers up (-1: never)"},
-    {"emulator_frame_loss_rate", beeloop::ParamType::kDouble, "", "0", 0, 1, nullptr,
+    {"emulator.frame_loss_rate", beeloop::ParamType::kDouble, "", "0", 0, 1, nullptr,
      "Emulated link: probability that a frame arrives corrupted (its checksum fails: it is lost)"},
-    {"emulator_clock_step_at_frame", beeloop::ParamType::kInt, "", "-1", -1, 1e12, nullptr,
-     "Emulated board: from this frame index on its timestamps are off by emulator_clock_step_s "
+    {"emulator.clock_step_at_frame", beeloop::ParamType::kInt, "", "-1", -1, 1e12, nullptr,
+     "Emulated board: from this frame index on its timestamps are off by emulator.clock_step_s "
      "(-1: never)"},
-    {"emulator_clock_step_s", beeloop::ParamType::kDouble, "s", "0", -1e3, 1e3, nullptr,
+    {"emulator.clock_step_s", beeloop::ParamType::kDouble, "s", "0", -1e3, 1e3, nullptr,
      "Emulated board: the size of that clock step (negative: back)"},
-    {"emulator_uniform_from_frame", beeloop::ParamType::kInt, "", "-1", -1, 1e12, nullptr,
-     "Emulated board: from this frame index on, emulator_uniform_frames frames have every pixel "
-     "at emulator_uniform_value (-1: never)"},
-    {"emulator_uniform_frames", beeloop::ParamType::kInt, "", "0", 0, 1e12, nullptr,
+    {"emulator.uniform_from_frame", beeloop::ParamType::kInt, "", "-1", -1, 1e12, nullptr,
+     "Emulated board: from this frame index on, emulator.uniform_frames frames have every pixel "
+     "at emulator.uniform_value (-1: never)"},
+    {"emulator.uniform_frames", beeloop::ParamType::kInt, "", "0", 0, 1e12, nullptr,
      "Emulated board: how many uniform frames"},
-    {"emulator_uniform_value", beeloop::ParamType::kInt, "ADC codes", "255", 0, 255, nullptr,
+    {"emulator.uniform_value", beeloop::ParamType::kInt, "ADC codes", "255", 0, 255, nullptr,
      "Emulated board: their code (0: a covered lens; 255: a saturated chip, a bus reading 0xFF)"},
+    {"emulator.baud", beeloop::ParamType::kInt, "baud", "0", 0, 6553500, nullptr,
+     "Emulated board: the UART rate it reports at identify (0: the host's baud)"},
+    {"emulator.gpio_bias_supported", beeloop::ParamType::kBool, "", "true", kNaN, kNaN, nullptr,
+     "Emulated GPIO chip: false ignores the host's pull-ups, so an empty bus floats"},
+    {"emulator.gpio_read_error_every", beeloop::ParamType::kInt, "", "0", 0, 1e12, nullptr,
+     "Emulated GPIO chip: every Nth read of D0-D7 fails with EIO (0: never)"},
 };
 
 /// With the cost model's (the same as virtual_firefly's: docs/cost-models.md).

@@ -16,6 +16,8 @@ const char* ToString(ChipStatus status) {
       return "value does not fit the register";
     case ChipStatus::kBufferTooSmall:
       return "buffer too small";
+    case ChipStatus::kFloatingBus:
+      return "the data bus floats (repeated reads differ)";
   }
   return "unknown";
 }
@@ -122,6 +124,7 @@ ChipStatus FireflyChip::Probe(ProbeResult* result) {
     }
   };
   read_row(result->before);
+  read_row(result->repeat);
   (void)WriteRegister(reg::kResB, 31);
   read_row(result->after);
   (void)WriteRegister(reg::kResB, 63);
@@ -132,10 +135,13 @@ ChipStatus FireflyChip::Probe(ProbeResult* result) {
   for (int i = 0; i < n; ++i) {
     const int d = static_cast<int>(result->before[i]) - static_cast<int>(result->after[i]);
     result->sum_abs_change_codes += d < 0 ? -d : d;
+    const int r = static_cast<int>(result->before[i]) - static_cast<int>(result->repeat[i]);
+    result->sum_abs_repeat_codes += r < 0 ? -r : r;
     all_equal = all_equal && result->before[i] == result->before[0] &&
-                result->after[i] == result->before[0];
+                result->repeat[i] == result->before[0] && result->after[i] == result->before[0];
   }
   result->all_reads_equal = all_equal;
+  if (!result->repeats()) return ChipStatus::kFloatingBus;
   return result->chip_answered() ? ChipStatus::kOk : ChipStatus::kNoChip;
 }
 

@@ -118,6 +118,7 @@ void FirmwareCore::SendIdentify() {
   id.probe_sum_abs_change_codes = static_cast<std::uint16_t>(probe_.sum_abs_change_codes);
   id.array_rows = kRows;
   id.array_cols = kColumns;
+  id.link_baud_hundreds = static_cast<std::uint16_t>(hal_.link_baud / 100);
   std::strncpy(id.board, hal_.board_name, sizeof id.board - 1);
   std::uint8_t bytes[IdentifyPayload::kBytes];
   EncodeIdentify(id, bytes);

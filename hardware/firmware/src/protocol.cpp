@@ -36,8 +36,7 @@ void EncodeIdentify(const IdentifyPayload& in, std::uint8_t* out) {
   PutU16(out + 4, in.probe_sum_abs_change_codes);
   PutU16(out + 6, in.array_rows);
   PutU16(out + 8, in.array_cols);
-  out[10] = in.reserved[0];
-  out[11] = in.reserved[1];
+  PutU16(out + 10, in.link_baud_hundreds);
   std::memcpy(out + 12, in.board, sizeof in.board);
 }
 
@@ -50,8 +49,7 @@ bool DecodeIdentify(const std::uint8_t* p, std::size_t n, IdentifyPayload* out) 
   out->probe_sum_abs_change_codes = GetU16(p + 4);
   out->array_rows = GetU16(p + 6);
   out->array_cols = GetU16(p + 8);
-  out->reserved[0] = p[10];
-  out->reserved[1] = p[11];
+  out->link_baud_hundreds = GetU16(p + 10);
   std::memcpy(out->board, p + 12, sizeof out->board);
   out->board[sizeof out->board - 1] = '\0';
   return true;

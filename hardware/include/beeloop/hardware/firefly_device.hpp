@@ -12,7 +12,9 @@
 
 #include "beeloop/core/types.hpp"
 #include "beeloop/firmware/firefly_chip.hpp"
+#include "beeloop/firmware/protocol.hpp"
 #include "beeloop/hardware/gpio_bus.hpp"
+#include "beeloop/hardware/gpio_chip_emulator.hpp"
 #include "beeloop/hardware/mcu_emulator.hpp"
 
 namespace beeloop::hardware {
@@ -21,13 +23,16 @@ enum class Transport {
   kEmulated,  ///< the emulated board on a pseudo-terminal (CI, laptops)
   kSerial,    ///< a bridge board on a USB serial port
   kGpio,      ///< the chip's bus on this host's GPIO lines (Raspberry-Pi-class bench)
+  /// The GPIO driver over an emulated GPIO chip (GpioChipEmulator) wired to
+  /// the chip emulator: the gpio transport's code end to end, in CI.
+  kEmulatedGpio,
 };
 [[nodiscard]] const char* ToString(Transport transport);
 
 struct DeviceConfig {
   Transport transport = Transport::kEmulated;
   std::string serial_path = "/dev/ttyACM0";
-  int baud = 2000000;
+  int baud = static_cast<int>(firmware::kLinkBaud);
   GpioBusPins gpio;
   firmware::ChipMode mode;
   double answer_timeout_s = 1.0;  ///< for Identify and SetMode
@@ -35,6 +40,7 @@ struct DeviceConfig {
   // The emulated board only.
   ChipEmulatorConfig emulated_chip;
   LinkFaults emulated_faults;
+  GpioFaults emulated_gpio_faults;            ///< the emulated GPIO transport only
   const IrradianceSource* display = nullptr;  ///< what the emulated chip looks at
 };
 
@@ -44,6 +50,7 @@ struct DeviceInfo {
   std::string board;
   std::string firmware_version;  ///< "major.minor.patch"; "host" for GPIO
   int probe_sum_abs_change_codes = 0;
+  std::uint32_t link_baud = 0;  ///< the rate the board reports; 0: none (GPIO, USB CDC)
 };
 
 struct CapturedFrame {
@@ -61,7 +68,9 @@ struct DeviceStats {
   std::uint64_t frames = 0;
   std::uint64_t lost = 0;                            ///< Capture calls that returned false
   std::uint64_t lost_by_kind[kFrameLossKinds] = {};  ///< `lost` by why (index: FrameLoss)
-  std::uint64_t link_errors = 0;    ///< messages that failed framing, COBS, CRC, length or version
+  /// Messages that failed framing, COBS, CRC, length or version; on the GPIO
+  /// transports, bus ioctls that failed.
+  std::uint64_t link_errors = 0;
   std::uint64_t sequence_gaps = 0;  ///< board messages never seen
   std::uint64_t duplicates = 0;     ///< board messages seen twice
   std::uint64_t reordered = 0;      ///< board messages seen after a later one
@@ -105,7 +114,10 @@ class FireflyDevice {
 };
 
 /// The probe's failure text: what a chip would have shown, what was seen.
-[[nodiscard]] std::string ProbeFailureMessage(const std::string& where, int sum_abs_change_codes,
+/// `status` is the probe's (kNoChip or kFloatingBus); `sum_abs_repeat_codes`
+/// is -1 where the device does not report it (a bridge board's identify).
+[[nodiscard]] std::string ProbeFailureMessage(const std::string& where, firmware::ChipStatus status,
+                                              int sum_abs_change_codes, int sum_abs_repeat_codes,
                                               int first_code);
 
 }  // namespace beeloop::hardware

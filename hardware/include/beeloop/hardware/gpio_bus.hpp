@@ -7,6 +7,10 @@
 ///   WriteByte:  [data = byte, WNR = 1] -> [CS = 1] -> hold 1 us -> [CS = 0]
 ///   ReadPixel:  [data -> input, WNR = 0] -> [CS = 1] -> settle 1 us
 ///               -> [get D0-D7] -> [CS = 0]
+/// D0-D7 are inputs with the kernel's pull-ups (GPIO_V2_LINE_FLAG_BIAS_PULL_UP)
+/// while the chip drives them: an empty bus reads 0xFF, not noise. A GPIO
+/// driver without bias support ignores the flag, and the probe's repeated
+/// read then finds the bus floating.
 /// When the data direction must change, the first bracketed step is a
 /// SET_CONFIG instead of a SET_VALUES: it switches D0-D7 and sets WNR (CS
 /// held low) in one call, so the direction change costs no extra ioctl (see

@@ -23,6 +23,9 @@ namespace beeloop::hardware {
 
 /// Faults on the board -> host direction, each drawn per byte from a seeded stream.
 struct LinkFaults {
+  /// The UART rate the board reports at identify (0: none, as a USB CDC
+  /// board). Not a fault by itself: one the host did not open the port at is.
+  std::uint32_t reported_baud = 0;
   double byte_drop_rate = 0;       ///< probability that a byte is lost
   double bit_flip_rate = 0;        ///< probability that a byte has one bit flipped
   double garbage_rate = 0;         ///< probability that a random byte is inserted before a byte

@@ -18,8 +18,10 @@
 #include "beeloop/firmware/stm32f4/tim2_micros_clock.hpp"
 #include "beeloop/firmware/stm32f4/usart2_serial_link.hpp"
 
+// The link's rate is agreed in protocol.hpp (BEELOOP_LINK_BAUD); a board
+// built for another rate reports it at identify, and the host checks it.
 #ifndef BEELOOP_STM32F4_BAUD
-#define BEELOOP_STM32F4_BAUD 2000000
+#define BEELOOP_STM32F4_BAUD BEELOOP_LINK_BAUD
 #endif
 
 namespace {
@@ -62,12 +64,15 @@ ByteRing g_transmit_ring(g_transmit_ring_storage);
 Tim2MicrosClock g_clock;
 GpioAdcChipBus g_bus;
 Usart2SerialLink g_serial(g_receive_ring, g_transmit_ring);
-FirmwareCore g_core(
-    BoardHal{.bus = &g_bus, .serial = &g_serial, .clock = &g_clock, .board_name = kBoardName},
-    FirmwareBuffers{.receive = g_message_buffer,
-                    .receive_capacity = sizeof g_message_buffer,
-                    .frame = g_frame_buffer,
-                    .frame_capacity = sizeof g_frame_buffer});
+FirmwareCore g_core(BoardHal{.bus = &g_bus,
+                             .serial = &g_serial,
+                             .clock = &g_clock,
+                             .board_name = kBoardName,
+                             .link_baud = kBaud},
+                    FirmwareBuffers{.receive = g_message_buffer,
+                                    .receive_capacity = sizeof g_message_buffer,
+                                    .frame = g_frame_buffer,
+                                    .frame_capacity = sizeof g_frame_buffer});
 
 // No destructor may need registering: a freestanding image never exits, and
 // a non-trivial one would pull in __cxa_atexit and __dso_handle.

@@ -21,6 +21,7 @@ enum class ChipStatus : std::uint8_t {
   kBadMode = 3,         ///< binning factor or region out of range
   kBadRegister = 4,     ///< a value that does not fit its register
   kBufferTooSmall = 5,
+  kFloatingBus = 6,  ///< the probe's two reads with nothing changed differed
 };
 
 [[nodiscard]] const char* ToString(ChipStatus status);
@@ -51,19 +52,33 @@ struct ChipMode {
 /// multiple of 16 so that the start falls on a switch group boundary).
 [[nodiscard]] ChipMode CentredSquareMode(int side_px, int bin_rows, int bin_cols);
 
-/// What the probe saw: the ADC codes of kProbePixels pixels of the centre row
-/// before and after stepping the bottom of the ADC range (RESB 63 -> 31).
+/// What the probe saw: the ADC codes of kProbePixels pixels of the centre row,
+/// read twice with nothing changed, then once more after stepping the bottom
+/// of the ADC range (RESB 63 -> 31). A chip repeats its codes (to its
+/// temporal noise) and moves them with the reference; an empty bus with
+/// pull-ups reads one value every time; a floating bus reads noise, which
+/// changes with the step but fails to repeat without it.
 struct ProbeResult {
   static constexpr int kProbePixels = 16;
   /// Mean |change| a chip must show, ADC codes: the range step moves every code
   /// above the new bottom by about a quarter of full scale.
   static constexpr int kMinMeanChangeCodes = 8;
+  /// Mean |change| allowed between the two reads with nothing changed: a
+  /// chip's temporal noise of sigma codes gives about 1.13 sigma (so up to
+  /// sigma = 7 codes passes); a floating bus about 85.
+  static constexpr int kMaxMeanRepeatCodes = 8;
   std::uint8_t before[kProbePixels] = {};
+  std::uint8_t repeat[kProbePixels] = {};
   std::uint8_t after[kProbePixels] = {};
-  int sum_abs_change_codes = 0;
-  bool all_reads_equal = false;  ///< a floating or pulled bus reads one value
+  int sum_abs_change_codes = 0;  ///< before -> after, over the pixels
+  int sum_abs_repeat_codes = 0;  ///< before -> repeat, over the pixels
+  bool all_reads_equal = false;  ///< a pulled bus reads one value
+  [[nodiscard]] bool repeats() const {
+    return sum_abs_repeat_codes <= kMaxMeanRepeatCodes * kProbePixels;
+  }
   [[nodiscard]] bool chip_answered() const {
-    return sum_abs_change_codes >= kMinMeanChangeCodes * kProbePixels && !all_reads_equal;
+    return repeats() && sum_abs_change_codes >= kMinMeanChangeCodes * kProbePixels &&
+           !all_reads_equal;
   }
 };
 

@@ -47,6 +47,9 @@ struct BoardHal {
   SerialLink* serial = nullptr;
   MicrosClock* clock = nullptr;
   const char* board_name = "";  ///< up to 15 characters go into kIdentify
+  /// The UART rate the board's link runs at, reported in kIdentify; 0 for a
+  /// link without one (USB CDC).
+  std::uint32_t link_baud = 0;
 };
 
 /// Memory the board lends the firmware (static arrays on a microcontroller).

@@ -26,6 +26,13 @@
 namespace beeloop::firmware {
 
 inline constexpr std::uint8_t kProtocolVersion = 1;
+
+/// The serial link's rate, agreed in this one place: the board's UART runs at
+/// it (board/stm32f4), the host opens its port at it by default
+/// (`sensor.baud`), and the board reports the rate it runs at in kIdentify,
+/// which the host checks against its own.
+#define BEELOOP_LINK_BAUD 2000000
+inline constexpr std::uint32_t kLinkBaud = BEELOOP_LINK_BAUD;
 inline constexpr std::size_t kHeaderBytes = 16;
 inline constexpr std::size_t kCrcBytes = 4;
 /// Largest payload either side sends: a full 128 x 256 frame and its frame header.
@@ -61,7 +68,9 @@ struct IdentifyPayload {
   std::uint16_t probe_sum_abs_change_codes = 0;
   std::uint16_t array_rows = 0;
   std::uint16_t array_cols = 0;
-  std::uint8_t reserved[2] = {};
+  /// The board's UART rate / 100 (2 Mbaud: 20000); 0 when the board has no
+  /// UART rate to report (a USB CDC link) or predates the field.
+  std::uint16_t link_baud_hundreds = 0;
   char board[16] = {};  ///< board name, NUL-padded
 };
 

@@ -1,23 +1,11 @@
 # Drivers for real parts and the emulators that test them on the same links.
 # firmware/: the bridge board's portable core (also the chip layer of the
-# direct-GPIO driver); the rest: host-side drivers, the emulated bench.
+# direct-GPIO driver); bench/: what a bench operator runs and looks at (the
+# X11 stimulus display, `beeloop hardware`, the capture journal); the rest:
+# host-side drivers and the emulated bench.
 add_subdirectory(firmware)
 
 find_package(fmt REQUIRED)
-# The stimulus display on an X server (x11_display.cpp).
-find_package(X11 REQUIRED)
-if(NOT X11_Xrandr_FOUND OR NOT X11_Xext_FOUND)
-  message(FATAL_ERROR "beeloop hardware needs the XRandR and Xext headers: "
-                      "apt-get install libxrandr-dev libxext-dev")
-endif()
-# Present (vsync'd presentation with the server's timestamps): CMake's FindX11
-# does not know it, pkg-config does.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(XPRESENT IMPORTED_TARGET xpresent)
-if(NOT XPRESENT_FOUND)
-  message(FATAL_ERROR "beeloop hardware needs the Present extension's library: "
-                      "apt-get install libxpresent-dev")
-endif()
 beeloop_add_library(NAME hardware
   SOURCES
     src/chip_emulator.cpp
@@ -30,14 +18,12 @@ beeloop_add_library(NAME hardware
     src/mcu_emulator.cpp
     src/serial_port.cpp
     src/stimulus_display.cpp
-    src/x11_display.cpp
   DEPS beeloop::firmware beeloop::sensors Threads::Threads
-  PRIVATE_DEPS fmt::fmt util X11::X11 X11::Xrandr X11::Xext PkgConfig::XPRESENT)
+  PRIVATE_DEPS fmt::fmt util)
 
 if(BEELOOP_BUILD_TESTS)
   beeloop_add_test(NAME hardware_test
     SOURCES test/chip_emulator_test.cpp test/fpn_mask_test.cpp test/gpio_bus_test.cpp test/gpio_sim_test.cpp test/link_test.cpp test/protocol_faults_test.cpp
-            test/x11_display_test.cpp
     DEPS beeloop::hardware fmt::fmt)
   add_dependencies(hardware_test beeloop_default_lut)
 endif()
@@ -48,3 +34,5 @@ if(BEELOOP_BUILD_BENCHMARKS)
   target_link_libraries(hardware_benchmark PRIVATE beeloop::hardware benchmark::benchmark)
   add_dependencies(hardware_benchmark beeloop_default_lut)
 endif()
+
+add_subdirectory(bench)

@@ -81,6 +81,13 @@ Settings ReadSettings(const ParameterSet& p) {
       p.GetChoice<Settings::Display>("display", {{"x11", Settings::Display::kX11},
                                                  {"none", Settings::Display::kNone},
                                                  {"offscreen", Settings::Display::kOffscreen}});
+  if (!BEELOOP_HAVE_X11_DISPLAY && s.display == Settings::Display::kX11) {
+    throw ParameterError(
+        "display",
+        "expected offscreen or none, found x11: this build has no X11 stimulus display (configured "
+        "with -DBEELOOP_WITH_X11=OFF); configure with -DBEELOOP_WITH_X11=ON (needs libx11-dev, "
+        "libxrandr-dev, libxext-dev, libxpresent-dev) to show the world on a monitor");
+  }
   const bool emulated =
       d.transport == hw::Transport::kEmulated || d.transport == hw::Transport::kEmulatedGpio;
   if (emulated && s.display == Settings::Display::kNone) {
@@ -167,6 +174,7 @@ StimulusParts OpenStimulus(Settings* s) {
       break;
     }
     case Settings::Display::kX11: {
+#if BEELOOP_HAVE_X11_DISPLAY
       std::unique_ptr<hw::X11Display> window;
       try {
         window = std::make_unique<hw::X11Display>(s->x11);
@@ -181,6 +189,7 @@ StimulusParts OpenStimulus(Settings* s) {
         throw ParameterError("display_rect_px", e.what());
       }
       parts.display = std::move(window);
+#endif  // ReadSettings refuses display: x11 without it
       break;
     }
   }

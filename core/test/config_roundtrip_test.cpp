@@ -244,7 +244,15 @@ TEST_F(ConfigRoundTripTest, EveryValueAndCommentIsOneLine) {
   config.source = "x\nrun: {}";
   const std::string resolved = ResolvedConfigYaml(config);
   std::size_t settings = config.run.values().size() + 1;  // and the `run:` line
-  for (const auto& [slot, sc] : config.slots) settings += sc.params.values().size() + 2;
+  for (const auto& [slot, sc] : config.slots) {
+    settings += sc.params.values().size() + 2;
+    // and one `group:` line per sub-section (fixture_camera's `dark:`)
+    std::set<std::string> groups;
+    for (const auto& [key, value] : sc.params.values()) {
+      if (key.find('.') != std::string::npos) groups.insert(key.substr(0, key.find('.')));
+    }
+    settings += groups.size();
+  }
   EXPECT_EQ(static_cast<std::size_t>(std::count(resolved.begin(), resolved.end(), '\n')),
             settings + 1 + config.overrides.size())
       << resolved;

@@ -27,3 +27,16 @@ set_target_properties(centeye_firefly_settings PROPERTIES POSITION_INDEPENDENT_C
 
 beeloop_add_plugin(NAME centeye_firefly SOURCES centeye_firefly_plugin.cpp
                    LIBRARIES centeye_firefly_settings beeloop::hardware fmt::fmt)
+
+# The settings as a build without the X11 display compiles them, in every build: the
+# refusal of display: x11 is tested without a second build of the project.
+if(BEELOOP_BUILD_TESTS)
+  beeloop_add_test(NAME centeye_firefly_settings_test
+    SOURCES test/settings_without_x11_test.cpp centeye_firefly_settings.cpp
+    DEPS beeloop::core beeloop::hardware beeloop::testing fmt::fmt)
+  target_include_directories(centeye_firefly_settings_test PRIVATE
+                             ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/hardware/bench/include)
+  target_compile_definitions(centeye_firefly_settings_test PRIVATE BEELOOP_HAVE_X11_DISPLAY=0
+                             BEELOOP_PLUGIN_DIR="$<TARGET_FILE_DIR:centeye_firefly>")
+  add_dependencies(centeye_firefly_settings_test centeye_firefly beeloop_default_lut)
+endif()

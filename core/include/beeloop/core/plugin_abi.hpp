@@ -29,7 +29,9 @@ enum class ParamType : std::uint32_t {
 /// to validate YAML, print `beeloop plugins --describe` and write the
 /// configuration reference.
 struct ParamSpec {
-  const char* name;  ///< YAML key, snake_case with a unit suffix
+  /// YAML key, snake_case with a unit suffix; `group.key` puts it in the
+  /// sub-section `group` (written `group: {key: VALUE}`).
+  const char* name;
   ParamType type;
   const char* unit;           ///< "m", "deg", "Hz", "" for none
   const char* default_value;  ///< YAML text of the default; nullptr = required

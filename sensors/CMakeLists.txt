@@ -9,6 +9,7 @@ beeloop_add_library(NAME sensors
     src/default_lut.cpp
     src/firefly_model.cpp
     src/gaussian_sampler.cpp
+    src/gyro_model.cpp
     src/intensity_lut.cpp
     src/synthetic_response.cpp
   PRIVATE_DEPS ${CMAKE_DL_LIBS} PkgConfig::XXHASH)
@@ -71,6 +72,7 @@ if(BEELOOP_BUILD_TESTS)
       test/firefly_model_test.cpp
       test/fnv1a_test.cpp
       test/gaussian_sampler_test.cpp
+      test/gyro_model_test.cpp
       test/intensity_lut_test.cpp
       test/synthetic_response_test.cpp
     DEPS beeloop::sensors)

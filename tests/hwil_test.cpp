@@ -5,14 +5,19 @@
 #include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <map>
 #include <numeric>
 #include <regex>
 #include <sstream>
+#include <thread>
 
 #include "beeloop/testing/files.hpp"
 #include "beeloop/testing/run_command.hpp"
@@ -419,14 +424,30 @@ TEST_F(HwilTest, AKilledRunKeepsItsRowsAndSaysItIsIncomplete) {
   // it ends (core/include/beeloop/core/run_folder.hpp): a killed run leaves
   // no folder that looks like a run, and its rows beside it.
   const fs::path partial = dir_.path() / "killed.partial";
-  // Killed 10 s in: start-up (a few seconds under sanitizers) and the pans'
-  // 1.5 s, then several seconds of run, which the 2 s flushes have put on disk
-  // but for the last 2 s.
-  const std::string script = fmt::format(
-      "sh -c \"'{}' run configs/hover_hwil_emulated.yaml -o '{}' --set run.duration_s=60 -q & "
-      "pid=\\$!; sleep 10; kill -9 \\$pid; wait \\$pid; exit 0\"",
-      BEELOOP_CLI, out.string());
-  ASSERT_EQ(std::system(script.c_str()), 0);
+  // Killed once the 2 s flushes have put 100 whole rows on disk: an event the
+  // test sees, however long start-up takes (seconds under sanitizers). The
+  // poll's own bound only keeps a run that never writes from hanging the test.
+  const fs::path rows = partial / "timeseries.partial.csv";
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    ::execl(BEELOOP_CLI, BEELOOP_CLI, "run", "configs/hover_hwil_emulated.yaml", "-o", out.c_str(),
+            "--set", "run.duration_s=60", "-q", nullptr);
+    ::_exit(127);
+  }
+  const auto whole_rows = [&] {
+    std::error_code ec;
+    if (!fs::exists(rows, ec)) return std::size_t{0};
+    const std::string text = ReadFile(rows);
+    return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n'));
+  };
+  for (int i = 0; i < 1200 && whole_rows() < 101; ++i) {  // the header and 100 rows
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ::kill(pid, SIGKILL);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the run ended before it was killed";
   EXPECT_FALSE(fs::exists(out));
   EXPECT_THAT(ReadFile(partial / "incomplete.json"), HasSubstr("\"status\": \"running\""));
   EXPECT_FALSE(fs::exists(partial / "metrics.json"));

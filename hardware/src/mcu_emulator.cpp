@@ -309,11 +309,15 @@ void McuEmulator::Loop() {
     board_->core().Poll(4096);
     if (faults_disconnect_after_s_ >= 0 && board_->elapsed_s() >= faults_disconnect_after_s_) {
       // Unplugged: both ends of the pty go, and the host's reads fail with EIO.
+      // Recorded first: the host may see the hang-up, and a test ask whether
+      // it was injected, before this thread runs again.
+      {
+        std::lock_guard<std::mutex> lock(board_->mutex);
+        board_->injected.disconnected = true;
+      }
       ::close(master_fd_);
       ::close(slave_fd_);
       master_fd_ = slave_fd_ = -1;
-      std::lock_guard<std::mutex> lock(board_->mutex);
-      board_->injected.disconnected = true;
       return;
     }
   }

@@ -292,12 +292,20 @@ TEST_F(HwilTest, UniformFramesAreBlindAndTheEstimateHoldsThroughThem) {
   const std::vector<double> xdot = t.Numbers("est_xdot_b_mps");
   const std::vector<double> ydot = t.Numbers("est_ydot_b_mps");
   EXPECT_EQ(std::accumulate(flag.begin(), flag.end(), 0.0), blind);
+  const std::vector<double> fresh = t.Numbers("sensor_frame_fresh");
+  bool after_blind = false;  // the first fresh frame after a blind one
+  int transitions = 0;
   for (std::size_t i = 1; i < flag.size(); ++i) {
-    if (flag[i] != 1) continue;
+    const bool pair_holds_blind = flag[i] == 1 || (after_blind && fresh[i] == 1);
+    if (fresh[i] == 1) after_blind = flag[i] == 1;
+    if (!pair_holds_blind) continue;
+    transitions += flag[i] == 1 ? 0 : 1;
+    // Its flow read the texture appearing, not motion: no confidence either.
     EXPECT_EQ(confidence[i], 0) << i;
     EXPECT_EQ(xdot[i], xdot[i - 1]) << i;  // held, not zero
     EXPECT_EQ(ydot[i], ydot[i - 1]) << i;
   }
+  EXPECT_GE(transitions, 1);
 }
 
 TEST_F(HwilTest, ASensorBlindForLongerThanMaxBlindEndsTheRun) {

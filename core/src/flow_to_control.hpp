@@ -11,9 +11,11 @@ namespace beeloop::detail {
 /// The tick's flow: the plugin's Step on a fresh frame (remembered in `last`),
 /// or, for a frame lost on the link, the last flow held and stamped with the
 /// tick's time, rather than a repeated image read as zero motion. A blind
-/// frame's flow is handed on with zero confidence.
+/// frame's flow is handed on with zero confidence, and so is the flow of the
+/// first fresh frame after it: the pair it was computed from holds the blind
+/// frame (`previous_blind` carries that from one fresh frame to the next).
 inline FlowEstimate StepOrHoldFlow(IFlow& flow, const SensorFrame& frame, double time_s,
-                                   FlowEstimate* last) {
+                                   FlowEstimate* last, bool* previous_blind) {
   if (!frame.fresh) {
     FlowEstimate held = *last;
     held.time_s = time_s;
@@ -22,7 +24,11 @@ inline FlowEstimate StepOrHoldFlow(IFlow& flow, const SensorFrame& frame, double
   *last = flow.Step(frame);
   // A blind frame still becomes the plugin's previous frame, but its flow
   // carries no information: zero confidence, which estimators hold through.
-  if (frame.blind) last->confidence = 0;
+  // Against the textured frame after it the "motion" is the texture
+  // appearing (hundreds of px/s from a saturated frame), no information
+  // either.
+  if (frame.blind || *previous_blind) last->confidence = 0;
+  *previous_blind = frame.blind;
   return *last;
 }
 

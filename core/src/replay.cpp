@@ -192,6 +192,7 @@ ReplayResult Replay(const ReplayOptions& options, PluginLoader& loader) {
     stop_controller.Watch(controller.get());
   }
   FlowEstimate last_flow;
+  bool previous_blind = false;
   double flow_wall = 0;
   std::vector<double> row;
   for (std::size_t i = 0; i < log.size(); ++i) {
@@ -199,7 +200,7 @@ ReplayResult Replay(const ReplayOptions& options, PluginLoader& loader) {
     if (r.phase != FramePhase::kLoop) continue;
     const double t = static_cast<double>(r.index) * context.loop_period_s;
     const double w0 = detail::MonotonicNow();
-    const FlowEstimate f = detail::StepOrHoldFlow(*flow, r.frame, t, &last_flow);
+    const FlowEstimate f = detail::StepOrHoldFlow(*flow, r.frame, t, &last_flow, &previous_blind);
     if (r.frame.fresh) {
       flow_wall += detail::MonotonicNow() - w0;
       ++result.fresh_frames;

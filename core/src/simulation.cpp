@@ -546,7 +546,8 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
           .Rotate(state.angular_velocity_body_radps);
   stamps[1] = detail::MonotonicNow();
   site_.slot = IFlow::kSlot;
-  const FlowEstimate flow = detail::StepOrHoldFlow(*flow_, loop.frame, t, &loop.last_flow);
+  const FlowEstimate flow =
+      detail::StepOrHoldFlow(*flow_, loop.frame, t, &loop.last_flow, &loop.previous_blind);
   timing.AddFrame(loop.frame);
   if (loop.frame.fresh) {
     if (!loop.frame.blind) {

@@ -326,8 +326,9 @@ class Simulation {
     bool have_command = false;
     SensorFrame frame;
     FlowEstimate last_flow;
-    BodyState initial;        ///< the plant's state at the first tick
-    double wall_start_s = 0;  ///< CLOCK_MONOTONIC at tick 0
+    bool previous_blind = false;  ///< the last fresh frame was blind (StepOrHoldFlow)
+    BodyState initial;            ///< the plant's state at the first tick
+    double wall_start_s = 0;      ///< CLOCK_MONOTONIC at tick 0
     /// Virtual time of the first of the blind frames in a row up to now; NaN when
     /// the last frame was not blind (lost frames neither start nor end a run of them).
     double blind_since_s = std::numeric_limits<double>::quiet_NaN();

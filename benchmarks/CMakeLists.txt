@@ -23,5 +23,5 @@ if(TARGET beeloop_testing AND TARGET planar_body AND TARGET hover_controller
   add_executable(loop_benchmark loop_benchmark.cpp)
   target_compile_options(loop_benchmark PRIVATE ${BEELOOP_WARNING_FLAGS})
   target_link_libraries(loop_benchmark PRIVATE beeloop::testing benchmark::benchmark)
-  add_dependencies(loop_benchmark planar_body hover_controller)
+  add_dependencies(loop_benchmark planar_body hover_controller imu_plugins)
 endif()

@@ -36,7 +36,7 @@ endforeach()
 
 # `beeloop plugin new`'s templates, compiled into the CLI as a generated header.
 set(BEELOOP_PLUGIN_TEMPLATES CMakeLists.txt.in config.yaml.in)
-foreach(slot IN ITEMS environment sensor flow controller plant)
+foreach(slot IN ITEMS environment sensor imu flow controller plant)
   list(APPEND BEELOOP_PLUGIN_TEMPLATES ${slot}.cpp.in ${slot}_test.cpp.in)
 endforeach()
 list(TRANSFORM BEELOOP_PLUGIN_TEMPLATES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/cli/templates/)

@@ -50,12 +50,12 @@ set_tests_properties(planar_reference.table1_points PROPERTIES TIMEOUT 900 SKIP_
 if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET hover_controller
    AND TARGET planar_body)
   beeloop_add_test(NAME closed_loop_test SOURCES closed_loop_test.cpp DEPS beeloop::core fmt::fmt)
-  add_dependencies(closed_loop_test flow_plugins meadow virtual_firefly hover_controller planar_body)
+  add_dependencies(closed_loop_test flow_plugins imu_plugins meadow virtual_firefly hover_controller planar_body)
 
   find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
   beeloop_add_test(NAME hover_3d_test SOURCES hover_3d_test.cpp DEPS beeloop::core fmt::fmt)
   target_compile_definitions(hover_3d_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
-  add_dependencies(hover_3d_test beeloop flow_plugins meadow virtual_firefly hover_controller
+  add_dependencies(hover_3d_test beeloop flow_plugins imu_plugins meadow virtual_firefly hover_controller
                    planar_body rigid_body rigid_hover)
 
   beeloop_add_test(NAME render_attitude_test SOURCES render_attitude_test.cpp
@@ -64,12 +64,12 @@ if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET h
 
   beeloop_add_test(NAME cli_test SOURCES cli_test.cpp DEPS beeloop::flow fmt::fmt ${OpenCV_LIBS})
   target_compile_definitions(cli_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
-  add_dependencies(cli_test beeloop beeloop-calibrate flow_plugins meadow virtual_firefly
+  add_dependencies(cli_test beeloop beeloop-calibrate flow_plugins imu_plugins meadow virtual_firefly
                    hover_controller planar_body)
 
   beeloop_add_test(NAME plugin_contract_test SOURCES plugin_contract_test.cpp
                    DEPS beeloop::core beeloop::sensors beeloop::testing fmt::fmt)
-  add_dependencies(plugin_contract_test flow_plugins meadow virtual_firefly hover_controller
+  add_dependencies(plugin_contract_test flow_plugins imu_plugins meadow virtual_firefly hover_controller
                    planar_body)
   if(TARGET centeye_firefly)
     add_dependencies(plugin_contract_test centeye_firefly)
@@ -81,7 +81,7 @@ if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET h
 
   beeloop_add_test(NAME replay_test SOURCES replay_test.cpp DEPS beeloop::core fmt::fmt)
   target_compile_definitions(replay_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
-  add_dependencies(replay_test beeloop flow_plugins meadow virtual_firefly hover_controller
+  add_dependencies(replay_test beeloop flow_plugins imu_plugins meadow virtual_firefly hover_controller
                    planar_body)
   if(TARGET replay_benchmark)
     target_compile_definitions(replay_test PRIVATE
@@ -91,12 +91,12 @@ if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET h
 
   beeloop_add_test(NAME metrics_test SOURCES metrics_test.cpp DEPS fmt::fmt)
   target_compile_definitions(metrics_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
-  add_dependencies(metrics_test beeloop flow_plugins meadow virtual_firefly hover_controller
+  add_dependencies(metrics_test beeloop flow_plugins imu_plugins meadow virtual_firefly hover_controller
                    planar_body)
 
   beeloop_add_test(NAME run_folder_test SOURCES run_folder_test.cpp DEPS beeloop::core fmt::fmt)
   target_compile_definitions(run_folder_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
-  add_dependencies(run_folder_test beeloop flow_plugins meadow virtual_firefly hover_controller
+  add_dependencies(run_folder_test beeloop flow_plugins imu_plugins meadow virtual_firefly hover_controller
                    planar_body)
 endif()
 
@@ -110,7 +110,7 @@ if(TARGET centeye_firefly AND TARGET beeloop-hardware AND TARGET flow_plugins AN
    AND TARGET virtual_firefly AND TARGET hover_controller AND TARGET planar_body)
   beeloop_add_test(NAME hwil_test SOURCES hwil_test.cpp DEPS fmt::fmt)
   target_compile_definitions(hwil_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
-  add_dependencies(hwil_test beeloop beeloop-hardware centeye_firefly flow_plugins meadow
+  add_dependencies(hwil_test beeloop beeloop-hardware centeye_firefly flow_plugins imu_plugins meadow
                    virtual_firefly hover_controller planar_body)
 
   # `beeloop calibrate capture`, resumed after kill -9, and build-lut on its samples.
@@ -127,7 +127,7 @@ if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET h
   beeloop_add_test(NAME cost_model_test SOURCES cost_model_test.cpp
                    DEPS fmt::fmt yaml-cpp beeloop::sensors beeloop::core)
   target_compile_definitions(cost_model_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
-  add_dependencies(cost_model_test beeloop flow_plugins meadow virtual_firefly hover_controller
+  add_dependencies(cost_model_test beeloop flow_plugins imu_plugins meadow virtual_firefly hover_controller
                    planar_body)
 endif()
 
@@ -138,7 +138,7 @@ if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET h
    AND TARGET planar_body)
   beeloop_add_test(NAME slurm_test SOURCES slurm_test.cpp DEPS fmt::fmt)
   target_compile_definitions(slurm_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
-  add_dependencies(slurm_test beeloop beeloop-sweep flow_plugins meadow virtual_firefly
+  add_dependencies(slurm_test beeloop beeloop-sweep flow_plugins imu_plugins meadow virtual_firefly
                    hover_controller planar_body)
 endif()
 
@@ -148,7 +148,7 @@ if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET h
    AND TARGET planar_body)
   beeloop_add_test(NAME compare_test SOURCES compare_test.cpp DEPS fmt::fmt)
   target_compile_definitions(compare_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
-  add_dependencies(compare_test beeloop flow_plugins meadow virtual_firefly hover_controller
+  add_dependencies(compare_test beeloop flow_plugins imu_plugins meadow virtual_firefly hover_controller
                    planar_body)
 endif()
 

@@ -34,7 +34,7 @@ class PluginScaffoldTest : public ::testing::Test {
 };
 
 TEST_F(PluginScaffoldTest, WritesAProjectForEachSlotWithEveryPlaceholderFilled) {
-  for (const std::string slot : {"environment", "sensor", "flow", "controller", "plant"}) {
+  for (const std::string slot : {"environment", "sensor", "imu", "flow", "controller", "plant"}) {
     SCOPED_TRACE(slot);
     const std::string name = fmt::format("my_{}_2", slot);
     const fs::path out = dir_ / slot;
@@ -60,6 +60,7 @@ TEST_F(PluginScaffoldTest, WritesAProjectForEachSlotWithEveryPlaceholderFilled) 
     for (const auto& [other, stock] :
          std::vector<std::pair<std::string, std::string>>{{"environment", "meadow"},
                                                           {"sensor", "virtual_firefly"},
+                                                          {"imu", "ideal"},
                                                           {"flow", "lucas_kanade"},
                                                           {"controller", "hover_controller"},
                                                           {"plant", "planar_body"}}) {
@@ -77,11 +78,11 @@ TEST_F(PluginScaffoldTest, TheSameRequestWritesTheSameBytes) {
   }
 }
 
-TEST_F(PluginScaffoldTest, AnUnknownSlotIsRefusedListingTheFive) {
+TEST_F(PluginScaffoldTest, AnUnknownSlotIsRefusedListingTheSix) {
   const CommandResult r = New(fmt::format("--slot camera x -o {}", Quoted(dir_ / "x")));
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_THAT(r.output, AllOf(HasSubstr("unknown slot 'camera'"),
-                              HasSubstr("environment, sensor, flow, controller, plant")));
+                              HasSubstr("environment, sensor, imu, flow, controller, plant")));
   EXPECT_FALSE(fs::exists(dir_ / "x"));
 }
 

@@ -3,7 +3,7 @@
 # only (find_package(beeloop), beeloop_add_plugin, beeloop::testing):
 #  1. the installed example plugin (share/beeloop/examples) is built and run
 #     with an installed config (share/beeloop/configs) through BEELOOP_PLUGIN_PATH;
-#  2. for each of the five slots, `beeloop plugin new` writes a project that
+#  2. for each of the six slots, `beeloop plugin new` writes a project that
 #     builds with no CMAKE_BUILD_TYPE given (Release is used), passes its own
 #     test, and runs its config (the hover job with it in its slot) to completion.
 set -euo pipefail
@@ -63,7 +63,7 @@ unset BEELOOP_PLUGIN_PATH
 echo "example plugin: built and run (${SECONDS} s so far)"
 
 # 2. The scaffold, one project per slot.
-for slot in environment sensor flow controller plant; do
+for slot in environment sensor imu flow controller plant; do
   start=$SECONDS
   name="my_$slot"
   project="$work/new/$name"

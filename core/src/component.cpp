@@ -8,6 +8,7 @@
 #include "beeloop/core/controller.hpp"
 #include "beeloop/core/environment.hpp"
 #include "beeloop/core/flow.hpp"
+#include "beeloop/core/imu.hpp"
 #include "beeloop/core/plant.hpp"
 #include "beeloop/core/sensor.hpp"
 #include "monotonic_clock.hpp"
@@ -212,6 +213,21 @@ FlowEstimate IFlow::Step(const SensorFrame& frame) {
   }
   estimate.time_s = frame.time_s;
   return estimate;
+}
+
+Attitude IImu::Read(double time_s, double period_s, const BodyState& truth) {
+  RequireRunning("Read");
+  try {
+    const Attitude a = DoRead(time_s, period_s, truth);
+    if (!std::isfinite(a.orientation.w) || !std::isfinite(a.orientation.x) ||
+        !std::isfinite(a.orientation.y) || !std::isfinite(a.orientation.z) ||
+        !IsFinite(a.angular_velocity_radps)) {
+      throw Error(fmt::format("{}: attitude at t = {} s is not finite", name(), time_s));
+    }
+    return a;
+  } catch (...) {
+    Fail();
+  }
 }
 
 Command IController::Step(const ControlInput& input) {

@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "beeloop/core/regular_file.hpp"
+#include "beeloop/core/slots.hpp"
 #include "beeloop/core/yaml_bounds.hpp"
 
 namespace beeloop {
@@ -638,6 +639,21 @@ RunConfig LoadRunConfig(const fs::path& path, const std::vector<std::string>& ov
                         PluginLoader& loader, OnPluginChange on_plugin_change) {
   const std::string file = path.string();
   YAML::Node root = ParseFile(path);
+  // The optional slot: left out, it is the default plugin; `imu: NAME` is
+  // short for `imu: {plugin: NAME}`. Done first, so that --set imu.KEY=VALUE
+  // finds a section to set in.
+  {
+    YAML::Node imu = root[IImu::kSlot];
+    if (!imu.IsDefined() || imu.IsNull()) {
+      YAML::Node section(YAML::NodeType::Map);
+      section["plugin"] = kDefaultImuPlugin;
+      root[IImu::kSlot] = section;
+    } else if (imu.IsScalar()) {
+      YAML::Node section(YAML::NodeType::Map);
+      section["plugin"] = imu;  // the node itself, with its mark: errors point at its line
+      root[IImu::kSlot] = section;
+    }
+  }
   if (on_plugin_change == OnPluginChange::kDropParameters) {
     for (const auto& o : overrides) {
       const auto dot = o.find('.');

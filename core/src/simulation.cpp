@@ -15,6 +15,7 @@
 
 #include "beeloop/core/atomic_file.hpp"
 #include "beeloop/core/frame_log.hpp"
+#include "beeloop/core/imu.hpp"
 #include "beeloop/core/recording.hpp"
 #include "beeloop/core/run_folder.hpp"
 #include "beeloop/core/slots.hpp"
@@ -485,6 +486,7 @@ void Simulation::StartComponent(Component& component, const char* slot) {
 void Simulation::StartComponents() {
   StartComponent(*environment_, IEnvironment::kSlot);
   StartComponent(*sensor_, ISensor::kSlot);
+  StartComponent(*imu_, IImu::kSlot);
   StartComponent(*plant_, IPlant::kSlot);
   calibrated_ = false;
   if (controller_->WantsFlowGainCalibration() &&
@@ -505,8 +507,9 @@ void Simulation::StartComponents() {
 }
 
 void Simulation::StopComponents(std::string* failure) {
-  for (Component* c : std::initializer_list<Component*>{
-           controller_.get(), flow_.get(), plant_.get(), sensor_.get(), environment_.get()}) {
+  for (Component* c :
+       std::initializer_list<Component*>{controller_.get(), flow_.get(), plant_.get(), imu_.get(),
+                                         sensor_.get(), environment_.get()}) {
     try {
       c->Stop();
     } catch (const std::exception& e) {
@@ -540,10 +543,20 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   site_.slot = ISensor::kSlot;
   const Pose sensor_pose = ISensor::Mounted(plant_->SensorPose(), sensor_->Mount());
   sensor_->Capture(t, sensor_pose, *environment_, &loop.frame);
-  // The body rates in the sensor's axes (the body's own at the default mount).
-  loop.frame.attitude.angular_velocity_radps =
-      (sensor_pose.orientation.Conjugate() * state.orientation)
-          .Rotate(state.angular_velocity_body_radps);
+  site_.slot = IImu::kSlot;
+  const Attitude known = imu_->Read(t, T, state);
+  // The body rates the vehicle knows, in the sensor's axes (the body's own
+  // at the default mount), and the sensor's orientation as the vehicle
+  // knows it: the flow's turn prior and de-rotation work from these.
+  const Quaternion mount_turn = sensor_pose.orientation.Conjugate() * state.orientation;
+  loop.frame.attitude.angular_velocity_radps = mount_turn.Rotate(known.angular_velocity_radps);
+  if (!(known.orientation == state.orientation)) {
+    // A measured attitude: the sensor's axes through the known orientation.
+    // (The true one, as an ideal source gives, keeps the pose's own.)
+    loop.frame.attitude.orientation = known.orientation * mount_turn.Conjugate();
+    loop.frame.attitude.planar_psi_rad =
+        loop.frame.attitude.planar_psi_rad + (known.planar_psi_rad - state.planar_psi_rad);
+  }
   stamps[1] = detail::MonotonicNow();
   site_.slot = IFlow::kSlot;
   const FlowEstimate flow =
@@ -559,7 +572,7 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
     }
   }
   stamps[2] = detail::MonotonicNow();
-  const ControlInput input = detail::MakeControlInput(t, T, flow, Attitude::Of(state), state);
+  const ControlInput input = detail::MakeControlInput(t, T, flow, known, state);
   site_.slot = IController::kSlot;
   const Command command = controller_->Step(input);
   const StateEstimate estimate = controller_->Estimate();

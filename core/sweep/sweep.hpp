@@ -94,8 +94,8 @@ struct PointResult {
 };
 
 /// The slots whose costs summary.csv lists, in its column order.
-inline constexpr const char* kCostSlots[] = {"sensor", "flow", "controller", "plant",
-                                             "environment"};
+inline constexpr const char* kCostSlots[] = {"sensor", "flow",        "controller",
+                                             "plant",  "environment", "imu"};
 
 /// metrics.json's numbers that summary.csv lists after the paper's four, in order.
 inline constexpr std::string_view kExtraMetrics[] = {

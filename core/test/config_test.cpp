@@ -92,6 +92,25 @@ TEST_F(ConfigTest, ResolvedConfigLoadsBackToTheSameValues) {
   EXPECT_DOUBLE_EQ(again.run.GetDouble("latency_s"), 0.003);
 }
 
+// The attitude source's section may be left out (the true attitude, as the
+// paper's set-up and every configuration written before it) or named by its
+// plugin alone; an unknown one is named with its line.
+TEST_F(ConfigTest, TheImuSectionIsOptionalAndMayBeJustThePluginName) {
+  PluginLoader loader;
+  RunConfig c = LoadRunConfig(dir_.Write("no_imu.yaml", kValid), {}, loader);
+  EXPECT_EQ(c.slots.at("imu").plugin, "ideal");
+  EXPECT_THAT(ResolvedConfigYaml(c), HasSubstr("\nimu:\n  plugin: ideal\n"));
+  const std::string named = std::string(kValid) + "imu: mems_gyro\n";
+  c = LoadRunConfig(dir_.Write("named.yaml", named), {"imu.sample_rate_hz=500"}, loader);
+  EXPECT_EQ(c.slots.at("imu").plugin, "mems_gyro");
+  EXPECT_DOUBLE_EQ(c.slots.at("imu").params.GetDouble("sample_rate_hz"), 500);
+  c = LoadRunConfig(dir_.Write("no_imu.yaml", kValid), {"imu.plugin=mems_gyro"}, loader);
+  EXPECT_EQ(c.slots.at("imu").plugin, "mems_gyro");
+  EXPECT_THAT(ErrorOf(dir_.Write("bad_imu.yaml", std::string(kValid) + "imu: ideall\n")),
+              AllOf(HasSubstr("bad_imu.yaml:15:6"), HasSubstr("imu.plugin"),
+                    HasSubstr("did you mean 'ideal'")));
+}
+
 // A parameter declared `group.key` is written under its sub-section, set
 // with --set SECTION.group.key=VALUE, checked key by key with the file's line,
 // and resolved back under the sub-section.

@@ -67,5 +67,5 @@ set_target_properties(beeloop_fuzz_seeds PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${
 # Everything the fuzz leg needs, and nothing else: `cmake --build --preset fuzz`.
 # The plugins are loaded by the config target; the meadow scene is a seed of the scene target.
 add_custom_target(beeloop_fuzz)
-add_dependencies(beeloop_fuzz ${beeloop_fuzzers} beeloop_fuzz_seeds flow_plugins planar_body
+add_dependencies(beeloop_fuzz ${beeloop_fuzzers} beeloop_fuzz_seeds flow_plugins imu_plugins planar_body
                  hover_controller meadow virtual_firefly centeye_firefly beeloop_meadow_assets)

@@ -241,27 +241,27 @@ TEST_F(SweepTest, SummaryRowsFollowTheGridAndQuoteWhatNeedsIt) {
   r.convergence_time_s = "4.5";
   r.max_abs_velocity_estimate_mps = "0.3";
   r.convergence_time_estimate_s = "nan";
-  r.slot_mass_mg = {"13.9", "11", "0", "80", "0"};
-  r.slot_power_mW = {"2.5", "36", "0.01", "115", "0"};
-  r.total_mass_mg = 104.9;
-  r.total_power_mW = 153.51;
+  r.slot_mass_mg = {"13.9", "11", "0", "80", "0", "15"};
+  r.slot_power_mW = {"2.5", "36", "0.01", "115", "0", "1.58"};
+  r.total_mass_mg = 119.9;
+  r.total_power_mW = 155.09;
   results[1] = r;
   const std::string csv = SummaryCsv(spec, points, results, {"not_run", "not_run", "failed"});
   const std::string costs =
       ",total_mass_mg,total_power_mW,sensor_mass_mg,sensor_power_mW,flow_mass_mg,flow_power_mW,"
       "controller_mass_mg,controller_power_mW,plant_mass_mg,plant_power_mW,environment_mass_mg,"
-      "environment_power_mW\n";
+      "environment_power_mW,imu_mass_mg,imu_power_mW\n";
   EXPECT_EQ(csv,
             "point,run.output_dir,status,max_abs_velocity_mps,convergence_time_s,"
             "max_abs_velocity_estimate_mps,convergence_time_estimate_s,settling,"
             "rms_velocity_after_convergence_mps,thrust_limit_fraction,torque_limit_fraction,"
             "max_abs_psi_rad,max_abs_psidot_radps" +
                 costs +
-                "p000,\"x,y\",not_run,,,,,,,,,,,,,,,,,,,,,,\n"
+                "p000,\"x,y\",not_run,,,,,,,,,,,,,,,,,,,,,,,,\n"
                 // A run written before the settling figures: their cells are empty.
-                "p001,plain,completed,0.25,4.5,0.3,nan,,,,,,,104.9,153.51,13.9,2.5,11,36,0,"
-                "0.01,80,115,0,0\n"
-                "p002,\"say \"\"hi\"\"\",failed,,,,,,,,,,,,,,,,,,,,,,\n");
+                "p001,plain,completed,0.25,4.5,0.3,nan,,,,,,,119.9,155.09,13.9,2.5,11,36,0,"
+                "0.01,80,115,0,0,15,1.58\n"
+                "p002,\"say \"\"hi\"\"\",failed,,,,,,,,,,,,,,,,,,,,,,,,\n");
 }
 
 // A whole sweep: four short points in two processes. Each point folder is an

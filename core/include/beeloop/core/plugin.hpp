@@ -23,6 +23,7 @@
 #include "beeloop/core/controller.hpp"
 #include "beeloop/core/environment.hpp"
 #include "beeloop/core/flow.hpp"
+#include "beeloop/core/imu.hpp"
 #include "beeloop/core/plant.hpp"
 #include "beeloop/core/plugin_abi.hpp"
 #include "beeloop/core/sensor.hpp"
@@ -131,7 +132,7 @@ beeloop_plugin_descriptor() {
 #define BEELOOP_CONCAT(a, b) BEELOOP_CONCAT_INNER(a, b)
 
 /// Register CLASS as an implementation of INTERFACE (beeloop::ISensor,
-/// IFlow, IController, IPlant or IEnvironment) under the YAML name NAME, with
+/// IImu, IFlow, IController, IPlant or IEnvironment) under the YAML name NAME, with
 /// the parameter array PARAMS (a constexpr ParamSpec[]).
 #define BEELOOP_REGISTER_CLASS(INTERFACE, CLASS, NAME, SUMMARY, PARAMS) \
   BEELOOP_REGISTER_CLASS_IMPL(INTERFACE, CLASS, NAME, SUMMARY, PARAMS, 0)
@@ -143,7 +144,7 @@ beeloop_plugin_descriptor() {
 
 #define BEELOOP_REGISTER_CLASS_IMPL(INTERFACE, CLASS, NAME, SUMMARY, PARAMS, REAL_TIME)       \
   /* If this fails: CLASS must derive publicly from INTERFACE (one of beeloop::ISensor, */    \
-  /* IFlow, IController, IPlant, IEnvironment) and be default-constructible.            */    \
+  /* IImu, IFlow, IController, IPlant, IEnvironment) and default-constructible.        */    \
   static_assert(std::is_base_of_v<beeloop::Component, INTERFACE> &&                           \
                     std::is_base_of_v<INTERFACE, CLASS> && !std::is_same_v<INTERFACE, CLASS>, \
                 "BEELOOP_REGISTER_CLASS: " #CLASS " does not implement " #INTERFACE);         \

@@ -29,6 +29,7 @@
 #include "beeloop/core/environment.hpp"
 #include "beeloop/core/flow.hpp"
 #include "beeloop/core/frame_log.hpp"
+#include "beeloop/core/imu.hpp"
 #include "beeloop/core/plant.hpp"
 #include "beeloop/core/plugin_loader.hpp"
 #include "beeloop/core/run_folder.hpp"
@@ -285,14 +286,17 @@ class Simulation {
   RunConfig config_;
   PluginPtr<IEnvironment> environment_;
   PluginPtr<ISensor> sensor_;
+  PluginPtr<IImu> imu_;
   PluginPtr<IFlow> flow_;
   PluginPtr<IController> controller_;
   PluginPtr<IPlant> plant_;
-  /// The five members in the order of kSlots (slots.hpp), the one place they are listed: the
+  /// The six members in the order of kSlots (slots.hpp), the one place they are listed: the
   /// constructor creates and configures, and Parts() lists, by walking it (a static_assert in
   /// simulation.cpp checks the order against kSlots).
-  auto SlotMembers() { return std::tie(environment_, sensor_, flow_, controller_, plant_); }
-  auto SlotMembers() const { return std::tie(environment_, sensor_, flow_, controller_, plant_); }
+  auto SlotMembers() { return std::tie(environment_, sensor_, imu_, flow_, controller_, plant_); }
+  auto SlotMembers() const {
+    return std::tie(environment_, sensor_, imu_, flow_, controller_, plant_);
+  }
   bool real_time_ = false;
   double max_blind_s_ = 1;        ///< run.max_blind_s
   bool hardware_ = false;         ///< a slot holds a hardware plugin (requires_real_time)

@@ -22,6 +22,7 @@
 #include "beeloop/core/controller.hpp"
 #include "beeloop/core/environment.hpp"
 #include "beeloop/core/flow.hpp"
+#include "beeloop/core/imu.hpp"
 #include "beeloop/core/plant.hpp"
 #include "beeloop/core/plugin_loader.hpp"
 #include "beeloop/core/sensor.hpp"

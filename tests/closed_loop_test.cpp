@@ -5,10 +5,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <regex>
+#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -65,6 +67,57 @@ TEST_P(ClosedLoopTest, HoversThroughTheGustAndConverges) {
   ASSERT_TRUE(
       std::regex_search(meta, m, std::regex("\"vertical_px_per_s_per_mps\": (-?[0-9.e+-]+)")));
   EXPECT_GT(std::stod(m[1]), 0);
+}
+
+// The attitude the controller reads is the imu slot's: a gyro with a 25 %
+// scale factor error and no noise gives an estimated psi' of exactly 1.25
+// times the true one at every tick, and psi the integral of it.
+TEST(ClosedLoopImuTest, TheControllerReadsTheAttitudeSourcesReading) {
+  const testing::TempDir dir("closed_loop_imu");
+  const fs::path out = dir / "run";
+  PluginLoader loader;
+  RunConfig config =
+      LoadRunConfig(SourceDir() / "configs" / "hover.yaml",
+                    {"run.duration_s=4", "run.plot=false", "run.output_dir=" + out.string(),
+                     "sensor.resolution_px=32", "sensor.supersample=2", "imu.plugin=mems_gyro",
+                     "imu.rate_noise_density_dps=0", "imu.bias_instability_dph=0",
+                     "imu.rate_random_walk=0", "imu.scale_factor_error=0.25"},
+                    loader);
+  Simulation simulation(std::move(config), loader);
+  const RunResult r = simulation.Run();
+  ASSERT_EQ(r.metrics.status, "completed") << r.metrics.status_message;
+  std::istringstream in(testing::ReadFile(out / "timeseries.csv"));
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> header;
+  {
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) header.push_back(cell);
+  }
+  const auto column = [&](const std::string& name) {
+    return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
+  };
+  const std::size_t psidot = column("psidot_radps"), est = column("est_psidot_radps"),
+                    psi = column("psi_rad"), est_psi = column("est_psi_rad");
+  ASSERT_LT(est_psi, header.size());
+  double max_psidot = 0, expected_psi = std::nan(""), last_rate = 0;
+  int rows = 0;
+  while (std::getline(in, line)) {
+    std::vector<double> v;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) v.push_back(cell.empty() ? std::nan("") : std::stod(cell));
+    EXPECT_NEAR(v[est], 1.25 * v[psidot], 1e-12) << "row " << rows;
+    // psi integrates the previous reading's rate from the true psi at the first tick.
+    expected_psi = std::isnan(expected_psi) ? v[psi] : expected_psi + last_rate * 0.01;
+    EXPECT_NEAR(v[est_psi], expected_psi, 1e-9) << "row " << rows;
+    last_rate = v[est];
+    max_psidot = std::max(max_psidot, std::abs(v[psidot]));
+    ++rows;
+  }
+  EXPECT_EQ(rows, 400);
+  EXPECT_GT(max_psidot, 0.05) << "the gust turned the body, so the check had something to see";
 }
 
 // Table I's hardest corner for the estimator (#13): LK at 256 px with a 110 deg

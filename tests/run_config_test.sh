@@ -6,7 +6,18 @@ set -euo pipefail
 beeloop="$1" config="$2" out="$3"
 shift 3
 rm -rf "$out"
-if grep -q "display: x11" "$config"; then
+# The display the run will use: the file's, unless the extra arguments set it
+# (the bench configs run offscreen here).
+display_x11=false
+if grep -q "display: x11" "$config"; then display_x11=true; fi
+for arg in "$@"; do
+  if [ "$arg" = sensor.display=x11 ]; then
+    display_x11=true
+  elif [ "${arg#sensor.display=}" != "$arg" ]; then
+    display_x11=false
+  fi
+done
+if $display_x11; then
   # The stimulus display needs an X server: the test brings its own Xvfb
   # (-displayfd picks a free display number and writes it once ready).
   command -v Xvfb >/dev/null || { echo "Xvfb not installed: apt-get install xvfb" >&2; exit 1; }
@@ -18,7 +29,7 @@ if grep -q "display: x11" "$config"; then
   [ -s "$fdfile" ] || { echo "Xvfb did not start" >&2; exit 1; }
   export DISPLAY=":$(head -n 1 "$fdfile")"
 fi
-"$beeloop" validate "$config" >/dev/null
+"$beeloop" validate "$config" "$@" >/dev/null
 # Bench configs fail a real-time run that misses deadlines (deadline_policy:
 # auto); here they run on the emulated board on cores shared with other tests,
 # so misses are a warning (tests/run_folder_test.cpp checks the policy itself).

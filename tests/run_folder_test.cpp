@@ -125,12 +125,15 @@ TEST_F(RunFolderTest, AKilledRunsRowsAreMovedAsideByTheNextRun) {
 
 TEST_F(RunFolderTest, AFailedRunsRowsAreMovedAsideAsFailed) {
   const fs::path run = dir_.path() / "broken";
-  for (const char* marker : {R"({"status": "failed", "message": "disk full"})", ""}) {
+  for (const char* marker : {R"({"status": "failed", "message": "disk full"})", "", "renamed"}) {
     SCOPED_TRACE(marker);
     {
       beeloop::RunFolder folder(run);
       std::ofstream(folder.staging() / "timeseries.partial.csv") << "t_s\n0\n";
-      if (*marker != 0) {
+      if (std::string(marker) == "renamed") {
+        // A disk too full for the "failed" marker: the running one was renamed.
+        std::ofstream(folder.staging() / beeloop::kFailedMarker) << R"({"status": "running"})";
+      } else if (*marker != 0) {
         std::ofstream(folder.staging() / beeloop::kIncompleteMarker) << marker;
       } else {
         // No marker but the finished files: it failed to take its name.

@@ -46,13 +46,15 @@ fs::path Normalised(const fs::path& dir) {
 }
 
 /// Whether a staging folder left behind is a failed run's rather than a
-/// killed one's: its marker says "failed", or it has none but holds the
+/// killed one's: its marker says "failed" (or was renamed kFailedMarker,
+/// on a disk too full for the new one), or it has none but holds the
 /// finished files (the run could not take its folder's name). With neither,
 /// the run was killed, before it began recording or while it ran.
 bool LeftByAFailedRun(const fs::path& staging) {
+  std::error_code ec;
+  if (fs::exists(staging / kFailedMarker, ec)) return true;
   std::ifstream in(staging / kIncompleteMarker);
   if (!in) {
-    std::error_code ec;
     return fs::exists(staging / "metrics.json", ec) || fs::exists(staging / "timeseries.csv", ec);
   }
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

@@ -695,6 +695,7 @@ RunResult Simulation::Run(const Progress& progress) {
   const double wall = detail::MonotonicNow() - loop_.wall_start_s;
   const SensorHealth sensor_health = sensor_->Health();  // before Stop: this run's counts
   StopComponents(&failure);
+  const bool frames_recorded = frames_ != nullptr;  // the pans' frames at least
   if (frames_) {
     try {
       frames_->Finish();
@@ -715,9 +716,12 @@ RunResult Simulation::Run(const Progress& progress) {
   result.metrics = Summarise(result, recorder.get(), status, failure, interrupted_by);
   result.metrics.sensor_health = sensor_health;
 
-  if (!failure.empty() && result.timing.ticks == 0) {
-    // The device is missing, refused or silent: nothing was recorded, so
-    // nothing is written, and the folder keeps the run that was there.
+  // A failure before anything was recorded (no row, no frame): the device is
+  // missing, refused or silent through the pans. Nothing is written, and the
+  // folder keeps the run that was there. With run.record_frames the pans'
+  // frames are the evidence of what went wrong, so that run is written.
+  const bool recorded = (recorder && !recorder->times_s().empty()) || frames_recorded;
+  if (!failure.empty() && !recorded) {
     folder.Abandon();
     throw Error(
         fmt::format("run failed before its first tick: {} (nothing was written; {} is as "
@@ -913,15 +917,18 @@ void Simulation::MarkFailed(const std::string& why) const noexcept {
     marker.BeginObject();
     marker.Key("status").String("failed");
     marker.Key("meaning").String(
-        "this run failed before it could finish its files; timeseries.partial.csv holds the "
-        "rows written so far");
+        "this run failed before it could take its folder's name; its rows are in "
+        "timeseries.partial.csv, or timeseries.csv if it had finished them");
     marker.Key("message").String(why);
     marker.Key("pid").Integer(::getpid());
     marker.EndObject();
     WriteFileAtomically(write_dir_ / kIncompleteMarker, marker.Finish());
   } catch (const std::exception&) {
-    // A full disk may refuse this too: the folder then reads as left behind
-    // without a marker, which the next run also takes for a failed run.
+    // A full disk refuses the new marker too. A rename needs no data block:
+    // the "running" marker takes the name that says failed
+    // (kFailedMarker), which the next run reads as a failed run.
+    std::error_code ec;
+    fs::rename(write_dir_ / kIncompleteMarker, write_dir_ / kFailedMarker, ec);
   }
 }
 

@@ -54,6 +54,12 @@ int GpioChipEmulator::Open(const char* path, int flags) {
 int GpioChipEmulator::Close(int fd) {
   if (open_fds_.erase(fd) == 0) return Fail(EBADF);
   closed_fds_.push_back(fd);
+  if (fd == kLineFd) {
+    // As the kernel: closing the request releases its lines to the next holder.
+    request_offsets_.clear();
+    host_.clear();
+    chip_driving_ = false;
+  }
   return 0;
 }
 
@@ -252,7 +258,9 @@ int GpioChipEmulator::ApplyConfig(const gpio_v2_line_config& config) {
     const bool in = (flags[i] & GPIO_V2_LINE_FLAG_INPUT) != 0;
     const bool out = (flags[i] & GPIO_V2_LINE_FLAG_OUTPUT) != 0;
     if (in && out) return EINVAL;
-    // The kernel refuses more than one bias, and a bias on an output.
+    // The kernel refuses more than one bias; a bias on an output this
+    // emulator refuses too (stricter than gpiolib-cdev, which only asks for
+    // a direction: the bus never asks for one).
     const std::uint64_t bias = flags[i] & kBiasFlags;
     if ((bias & (bias - 1)) != 0) return EINVAL;
     if (bias != 0 && !in) return EINVAL;

@@ -6,6 +6,7 @@
 #include <memory>
 #include <numbers>
 #include <optional>
+#include <sstream>
 
 #include "beeloop/core/imu.hpp"
 #include "beeloop/core/plugin.hpp"
@@ -41,7 +42,8 @@ BEELOOP_REGISTER_CLASS(beeloop::IImu, IdealImu, "ideal",
 
 constexpr beeloop::ParamSpec kGyroParams[] = {
     {"sample_rate_hz", beeloop::ParamType::kDouble, "Hz", "1000", 1, 1e5, nullptr,
-     "Gyro output data rate; a reading is the mean of the samples of one loop period"},
+     "Gyro output data rate, a whole multiple of the loop rate; a reading is the mean of the "
+     "samples of one loop period"},
     {"rate_noise_density_dps", beeloop::ParamType::kDouble, "deg/s/sqrt(Hz)", "0.0028", 0, 10,
      nullptr, "Angle random walk N (TDK InvenSense ICM-42688-P datasheet: 2.8 mdps/sqrt(Hz))"},
     {"bias_instability_dph", beeloop::ParamType::kDouble, "deg/h", "5", 0, 1e5, nullptr,
@@ -77,6 +79,16 @@ class MemsGyro final : public beeloop::IImu {
     cost_ = {p.GetDouble("cost_mass_mg"), p.GetDouble("cost_power_mW")};
   }
   void DoStart() override {
+    // The gyro's clock must tick a whole number of times a loop period, or
+    // its bias processes would run on another time base than the loop's.
+    const double per_tick = context().loop_period_s * config_.sample_rate_hz;
+    if (per_tick < 1 - 1e-9 || std::abs(per_tick - std::round(per_tick)) > 1e-6) {
+      std::ostringstream why;
+      why << "expected a whole multiple of the loop rate (" << 1 / context().loop_period_s
+          << " Hz), found " << config_.sample_rate_hz << " Hz";
+      throw beeloop::ParameterError("sample_rate_hz", why.str());
+    }
+    samples_per_tick_ = std::lround(per_tick);
     gyro_.emplace(config_, context().seed);
     started_ = false;
   }
@@ -92,7 +104,7 @@ class MemsGyro final : public beeloop::IImu {
       orientation_ =
           (orientation_ * beeloop::Quaternion::FromRotationVector(rates_ * period_s)).Normalized();
     }
-    const auto samples = std::max<long>(1, std::lround(period_s * config_.sample_rate_hz));
+    const long samples = samples_per_tick_;
     const std::array<double, 3> truth_radps = {truth.angular_velocity_body_radps.x,
                                                truth.angular_velocity_body_radps.y,
                                                truth.angular_velocity_body_radps.z};
@@ -111,6 +123,7 @@ class MemsGyro final : public beeloop::IImu {
   beeloop::sensors::GyroConfig config_;
   std::optional<beeloop::sensors::GyroModel> gyro_;
   beeloop::CostEstimate cost_;
+  long samples_per_tick_ = 1;
   bool started_ = false;
   beeloop::Quaternion orientation_;
   double psi_ = 0;

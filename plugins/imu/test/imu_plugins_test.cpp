@@ -10,6 +10,7 @@
 #include <numbers>
 
 #include "beeloop/core/imu.hpp"
+#include "beeloop/testing/parameter_error.hpp"
 #include "beeloop/testing/plugin_harness.hpp"
 
 namespace {
@@ -102,6 +103,20 @@ TEST(MemsGyroTest, TheSameSeedGivesTheSameReadingsAndItHasACost) {
   EXPECT_TRUE(differs);
   EXPECT_GT(a.component->Cost().mass_mg, 0);
   EXPECT_GT(a.component->Cost().power_mW, 0);
+}
+
+// The gyro's clock ticks a whole number of times a loop period: 1 kHz and
+// 100 Hz do, 150 Hz does not, and 50 Hz is slower than the loop.
+TEST(MemsGyroTest, ASampleRateThatIsNotAMultipleOfTheLoopRateIsRefused) {
+  for (const char* rate : {"sample_rate_hz=150", "sample_rate_hz=50"}) {
+    auto imu = beeloop::testing::LoadPlugin<IImu>(BEELOOP_PLUGIN_DIR, "mems_gyro", {rate});
+    imu.component->Configure(imu.params);
+    EXPECT_THAT([&] { imu.component->Start(beeloop::testing::HoverContext()); },
+                beeloop::testing::ThrowsParameterError(
+                    "sample_rate_hz", ::testing::HasSubstr("expected a whole multiple of the loop "
+                                                           "rate (100 Hz)")))
+        << rate;
+  }
 }
 
 }  // namespace

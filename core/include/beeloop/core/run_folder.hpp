@@ -25,6 +25,9 @@ namespace beeloop {
 /// "running"` while it runs (and after it was killed), `"failed"` when it
 /// failed and could not finish its files.
 inline constexpr const char* kIncompleteMarker = "incomplete.json";
+/// What kIncompleteMarker is renamed to when a failed run cannot write its
+/// "failed" marker (a full disk): a rename needs no new data.
+inline constexpr const char* kFailedMarker = "incomplete.failed.json";
 
 /// Why `dir` cannot hold a run (it is a file, its parent is not writable,
 /// the path is too long), or nullopt. Creates no folder. For `validate`.

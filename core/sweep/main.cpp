@@ -575,7 +575,8 @@ int Sweep(const Options& o) {
     results[index].reset();
     if (exited && (code == 0 || code == 1)) {
       // A run that fails before its first tick writes nothing and leaves the
-      // folder as it was: a stale result there is not this run's.
+      // folder as it was. The stale folder was removed before the run; this
+      // also keeps out one that another writer (a shard) left meanwhile.
       const fs::path pd = PointDirectory(dir, p);
       if (ReadText(pd / "config.yaml") == expected[index]) results[index] = ReadPointResult(pd);
     }

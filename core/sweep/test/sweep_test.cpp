@@ -391,6 +391,36 @@ TEST_F(SweepTest, RunsResumesAndShardsAWholeSweep) {
 
 // Points start longest first by their estimated work, so a pool of workers
 // ends together; one worker (-j 1) finishes them in the order they started.
+// A point whose rerun fails before its first tick writes nothing. The sweep
+// removed the stale folder of its old configuration before the rerun, and
+// takes a result only from a folder of the point's own configuration: the
+// point is counted as failed, never as the old result.
+TEST_F(SweepTest, APointThatFailsBeforeItsFirstTickIsNotItsStaleResult) {
+  const std::string axes = "axes:\n  environment.wind: [impulse]\n";
+  const fs::path out = dir_ / "out";
+  const fs::path good =
+      SweepFile("good.yaml", "set:\n  run.duration_s: 1\n  sensor.resolution_px: 32\n" + axes);
+  testing::CommandResult r =
+      RunSweep(fmt::format("'{}' -o '{}' -j 1 --no-plot", good.string(), out.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  ASSERT_THAT(ReadFile(out / "summary.csv"), HasSubstr("p000,impulse,completed,"));
+  // The same point with a bench sensor whose serial device does not exist:
+  // it validates, and fails in Start.
+  const fs::path missing =
+      SweepFile("missing.yaml",
+                "set:\n  run.duration_s: 1\n  sensor.plugin: centeye_firefly\n  sensor.transport: "
+                "serial\n  sensor.device: /dev/ttyNONE9\n  sensor.display: none\n" +
+                    axes);
+  r = RunSweep(fmt::format("'{}' -o '{}' -j 1 --no-plot", missing.string(), out.string()));
+  EXPECT_NE(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("FAILED (exit 1)"));
+  EXPECT_FALSE(fs::exists(out / "points" / "p000" / "metrics.json"))
+      << "neither the old result nor one of the failed rerun";
+  const std::string summary = ReadFile(out / "summary.csv");
+  EXPECT_THAT(summary, HasSubstr("p000,impulse,failed,"));
+  EXPECT_THAT(summary, Not(HasSubstr("p000,impulse,completed,")));
+}
+
 TEST_F(SweepTest, PointsStartLongestFirst) {
   const fs::path f =
       SweepFile("order.yaml",

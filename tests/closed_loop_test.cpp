@@ -69,20 +69,21 @@ TEST_P(ClosedLoopTest, HoversThroughTheGustAndConverges) {
   EXPECT_GT(std::stod(m[1]), 0);
 }
 
-// The attitude the controller reads is the imu slot's: a gyro with a 25 %
-// scale factor error and no noise gives an estimated psi' of exactly 1.25
-// times the true one at every tick, and psi the integral of it.
+// The attitude the controller and the flow read is the imu slot's: a gyro
+// with a 25 % scale factor error and no noise gives an estimated psi' of
+// exactly 1.25 times the true one at every tick, psi the integral of it, and
+// the flow's frames the same turn between them.
 TEST(ClosedLoopImuTest, TheControllerReadsTheAttitudeSourcesReading) {
   const testing::TempDir dir("closed_loop_imu");
   const fs::path out = dir / "run";
   PluginLoader loader;
-  RunConfig config =
-      LoadRunConfig(SourceDir() / "configs" / "hover.yaml",
-                    {"run.duration_s=4", "run.plot=false", "run.output_dir=" + out.string(),
-                     "sensor.resolution_px=32", "sensor.supersample=2", "imu.plugin=mems_gyro",
-                     "imu.rate_noise_density_dps=0", "imu.bias_instability_dph=0",
-                     "imu.rate_random_walk=0", "imu.scale_factor_error=0.25"},
-                    loader);
+  RunConfig config = LoadRunConfig(
+      SourceDir() / "configs" / "hover.yaml",
+      {"run.duration_s=4", "run.plot=false", "run.output_dir=" + out.string(),
+       "sensor.resolution_px=32", "sensor.supersample=2", "imu.plugin=mems_gyro",
+       "imu.rate_noise_density_dps=0", "imu.bias_instability_dph=0", "imu.rate_random_walk=0",
+       "imu.scale_factor_error=0.25", "flow.record_frame_turn=true"},
+      loader);
   Simulation simulation(std::move(config), loader);
   const RunResult r = simulation.Run();
   ASSERT_EQ(r.metrics.status, "completed") << r.metrics.status_message;
@@ -99,9 +100,11 @@ TEST(ClosedLoopImuTest, TheControllerReadsTheAttitudeSourcesReading) {
     return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
   };
   const std::size_t psidot = column("psidot_radps"), est = column("est_psidot_radps"),
-                    psi = column("psi_rad"), est_psi = column("est_psi_rad");
-  ASSERT_LT(est_psi, header.size());
+                    psi = column("psi_rad"), est_psi = column("est_psi_rad"),
+                    turn = column("flow_frame_turn_rad");
+  ASSERT_LT(turn, header.size());
   double max_psidot = 0, expected_psi = std::nan(""), last_rate = 0;
+  double previous_psi = std::nan(""), previous_est_psi = std::nan(""), max_true_gap = 0;
   int rows = 0;
   while (std::getline(in, line)) {
     std::vector<double> v;
@@ -112,12 +115,21 @@ TEST(ClosedLoopImuTest, TheControllerReadsTheAttitudeSourcesReading) {
     // psi integrates the previous reading's rate from the true psi at the first tick.
     expected_psi = std::isnan(expected_psi) ? v[psi] : expected_psi + last_rate * 0.01;
     EXPECT_NEAR(v[est_psi], expected_psi, 1e-9) << "row " << rows;
+    // The flow's frames carry the same attitude: the turn between two frames
+    // is the gyro's, not the body's.
+    if (rows > 0) {
+      EXPECT_NEAR(v[turn], v[est_psi] - previous_est_psi, 1e-9) << "row " << rows;
+      max_true_gap = std::max(max_true_gap, std::abs(v[turn] - (v[psi] - previous_psi)));
+    }
+    previous_psi = v[psi];
+    previous_est_psi = v[est_psi];
     last_rate = v[est];
     max_psidot = std::max(max_psidot, std::abs(v[psidot]));
     ++rows;
   }
   EXPECT_EQ(rows, 400);
   EXPECT_GT(max_psidot, 0.05) << "the gust turned the body, so the check had something to see";
+  EXPECT_GT(max_true_gap, 1e-5) << "the gyro's turn differs from the body's by its 25 %";
 }
 
 // Table I's hardest corner for the estimator (#13): LK at 256 px with a 110 deg

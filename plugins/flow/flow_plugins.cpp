@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "beeloop/core/cost_model.hpp"
 #include "beeloop/core/plugin.hpp"
@@ -16,6 +18,13 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
+/// Joined to every flow plugin's parameters.
+constexpr beeloop::ParamSpec kFlowRecordParams[] = {
+    {"record_frame_turn", beeloop::ParamType::kBool, "", "false", kNaN, kNaN, nullptr,
+     "Record flow_frame_turn_rad: the turn between the two frames of each flow, from their "
+     "attitudes (the imu slot's reading), the turn prior whether used or not"},
+};
+
 /// Shared adapter: frame pairs in, px/s out.
 class FlowPlugin : public beeloop::IFlow {
  protected:
@@ -25,6 +34,17 @@ class FlowPlugin : public beeloop::IFlow {
   void DoStart() override {
     have_previous_ = false;
     have_dense_ = false;
+    last_turn_rad_ = kNaN;
+  }
+  /// The turn about the optical axis between the two frames of the last
+  /// flow, from their attitudes (the imu slot's reading in the sensor's
+  /// axes): the turn prior, whether or not it is used. NaN before a pair.
+  /// Only with record_frame_turn: a planar run keeps exactly its columns.
+  std::vector<std::string> DoRecordColumns() const override {
+    return record_turn_ ? std::vector<std::string>{"frame_turn_rad"} : std::vector<std::string>{};
+  }
+  void DoRecordValues(std::vector<double>* out) const override {
+    if (record_turn_) out->push_back(last_turn_rad_);
   }
   beeloop::FlowEstimate DoStep(const beeloop::SensorFrame& frame) override {
     beeloop::FlowEstimate out;
@@ -43,6 +63,7 @@ class FlowPlugin : public beeloop::IFlow {
       algorithm_->SetFocalRatio(std::isfinite(ratio) && ratio > 0 ? ratio : 1.0);
       // The turn since the previous frame from the attitude source: a linearisation point.
       const double turn = beeloop::TurnAboutOpticalAxis(previous_attitude_, frame.attitude);
+      last_turn_rad_ = turn;
       algorithm_->SetTurnPrior(turn_prior_ && std::isfinite(turn) ? turn : 0.0);
       beeloop::flow::FlowResult r;
       if (keep_dense_) {
@@ -107,6 +128,7 @@ class FlowPlugin : public beeloop::IFlow {
   /// Every flow plugin's DoConfigure calls this (its parameters are joined
   /// with kMcuCostParams and kMcuHostParams).
   void ReadCostParams(const beeloop::ParameterSet& p) {
+    record_turn_ = p.GetBool("record_frame_turn");  // kFlowRecordParams, joined with these
     mcu_ = beeloop::ReadMcuEnergyModel(p);
     mcu_mass_mg_ = p.GetDouble("cost_mcu_mass_mg");
     mcu_static_mW_ = p.GetDouble("cost_mcu_static_mW");
@@ -126,6 +148,8 @@ class FlowPlugin : public beeloop::IFlow {
   /// Unknown (NaN): no turn prior.
   beeloop::Attitude previous_attitude_ = beeloop::Attitude::Unknown();
   bool have_previous_ = false;
+  double last_turn_rad_ = kNaN;
+  bool record_turn_ = false;
   bool turn_prior_ = true;
   bool keep_dense_ = false;
   bool have_dense_ = false;
@@ -161,8 +185,8 @@ constexpr beeloop::ParamSpec kLucasKanadeParamsOwn[] = {
     {"dense_field", beeloop::ParamType::kBool, "", "false", kNaN, kNaN, nullptr,
      "Keep the per-pixel field of each frame (IFlow::DenseField; `beeloop flow --dense`)"},
 };
-constexpr auto kLucasKanadeParams =
-    beeloop::JoinParams(kLucasKanadeParamsOwn, beeloop::kMcuCostParams, beeloop::kMcuHostParams);
+constexpr auto kLucasKanadeParams = beeloop::JoinParams(
+    kLucasKanadeParamsOwn, beeloop::kMcuCostParams, beeloop::kMcuHostParams, kFlowRecordParams);
 
 class LucasKanadePlugin final : public FlowPlugin {
  private:
@@ -204,8 +228,8 @@ constexpr beeloop::ParamSpec kOpenCvParamsOwn[] = {
     {"dense_field", beeloop::ParamType::kBool, "", "false", kNaN, kNaN, nullptr,
      "Keep the tracked grid's flow of each frame (IFlow::DenseField; `beeloop flow --dense`)"},
 };
-constexpr auto kOpenCvParams =
-    beeloop::JoinParams(kOpenCvParamsOwn, beeloop::kMcuCostParams, beeloop::kMcuHostParams);
+constexpr auto kOpenCvParams = beeloop::JoinParams(kOpenCvParamsOwn, beeloop::kMcuCostParams,
+                                                   beeloop::kMcuHostParams, kFlowRecordParams);
 
 class LucasKanadeOpenCvPlugin final : public FlowPlugin {
  private:
@@ -248,8 +272,8 @@ constexpr beeloop::ParamSpec kInterpolationParamsOwn[] = {
      "wide, fine images that turn by pixels read right; false = the paper's algorithm "
      "(docs/flow-algorithms.md)"},
 };
-constexpr auto kInterpolationParams =
-    beeloop::JoinParams(kInterpolationParamsOwn, beeloop::kMcuCostParams, beeloop::kMcuHostParams);
+constexpr auto kInterpolationParams = beeloop::JoinParams(
+    kInterpolationParamsOwn, beeloop::kMcuCostParams, beeloop::kMcuHostParams, kFlowRecordParams);
 
 class ImageInterpolationPlugin final : public FlowPlugin {
  private:

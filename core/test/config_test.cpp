@@ -111,6 +111,17 @@ TEST_F(ConfigTest, TheImuSectionIsOptionalAndMayBeJustThePluginName) {
                     HasSubstr("did you mean 'ideal'")));
 }
 
+// Each element of a list is checked against the key's range, and the error
+// points at that element, not at the list or the key.
+TEST_F(ConfigTest, AListElementOutOfRangeIsNamedWithItsLineAndColumn) {
+  const std::string text =
+      Replace(kValid, "  plugin: fixture_camera\n  resolution_px: 16\n",
+              "  plugin: virtual_firefly\n  mount_position_mm: [0, -2000, 0]\n");
+  EXPECT_THAT(ErrorOf(dir_.Write("mount.yaml", text)),
+              AllOf(HasSubstr("mount.yaml:8:26"), HasSubstr("sensor.mount_position_mm"),
+                    HasSubstr("found '-2000' (out of range)")));
+}
+
 // A parameter declared `group.key` is written under its sub-section, set
 // with --set SECTION.group.key=VALUE, checked key by key with the file's line,
 // and resolved back under the sub-section.

@@ -275,7 +275,13 @@ TEST(SettlingTest, TellsASustainedOscillationFromADecayingOneAndFromNoise) {
 TEST(DeriveSeedTest, DiffersPerSlotAndIsStable) {
   EXPECT_NE(DeriveSeed(1, "sensor"), DeriveSeed(1, "flow"));
   EXPECT_NE(DeriveSeed(1, "sensor"), DeriveSeed(2, "sensor"));
-  EXPECT_EQ(DeriveSeed(1, "sensor"), DeriveSeed(1, "sensor"));
+  // Pinned across builds: every seeded result depends on these. The values
+  // are from an independent implementation of FNV-1a and the SplitMix64
+  // finaliser (Python, integers mod 2^64).
+  EXPECT_EQ(DeriveSeed(1, "sensor"), 5526808873933123711ULL);
+  EXPECT_EQ(DeriveSeed(1, "flow"), 3721065528885544913ULL);
+  EXPECT_EQ(DeriveSeed(7, "imu"), 5154336948307674558ULL);
+  EXPECT_EQ(DeriveSeed(0, "calibration_h"), 16729891266905303232ULL);
 }
 
 }  // namespace

@@ -37,6 +37,26 @@ TEST(BodyModelTest, FreeFallWithoutDragIsParabolic) {
   EXPECT_NEAR(end.x_world_m, 0.5 * t, 1e-9);
 }
 
+// One step from rest, no thrust, no drag (at zero velocity): each scheme's
+// own answer, which tells the three apart. Explicit Euler moves with the old
+// velocity (z1 = z0), semi-implicit Euler with the new one (z1 = z0 - g dt^2),
+// RK4 exactly (z1 = z0 - g dt^2 / 2); every one gives v1 = -g dt.
+TEST(BodyModelTest, OneStepFromRestIsEachSchemesOwnAnswer) {
+  BodyParameters p;
+  p.area_m2 = 1e-15;
+  const BodyModel model(p);
+  const PlanarState start{0.0, 5.0, 0.0, 0.0, 0.0, 0.0};
+  const double dt = 1e-2, g = 9.81;
+  const PlanarState euler = model.Step(start, Input{}, dt, Integrator::kEuler);
+  const PlanarState symplectic = model.Step(start, Input{}, dt, Integrator::kSemiImplicitEuler);
+  const PlanarState rk4 = model.Step(start, Input{}, dt, Integrator::kRk4);
+  EXPECT_NEAR(euler.z_world_m, 5.0, 1e-12);
+  EXPECT_NEAR(symplectic.z_world_m, 5.0 - g * dt * dt, 1e-12);
+  EXPECT_NEAR(rk4.z_world_m, 5.0 - 0.5 * g * dt * dt, 1e-12);
+  for (const PlanarState& s : {euler, symplectic, rk4})
+    EXPECT_NEAR(s.zdot_world_mps, -g * dt, 1e-12);
+}
+
 TEST(BodyModelTest, FallingBodyApproachesTerminalVelocity) {
   const BodyParameters p;
   const BodyModel model(p);

@@ -421,6 +421,25 @@ TEST_F(SweepTest, APointThatFailsBeforeItsFirstTickIsNotItsStaleResult) {
   EXPECT_THAT(summary, Not(HasSubstr("p000,impulse,completed,")));
 }
 
+// A point whose bee hits the ground is a result, not a failure: `beeloop
+// run` exits 1 for it, the sweep exits 0, its row reads hit_ground, and a
+// resume counts it as done.
+TEST_F(SweepTest, APointThatHitsTheGroundIsAResultAndADonePoint) {
+  // The controller thinks the bee weighs 1 mg: its thrust cannot hold 500 mg.
+  const fs::path f =
+      SweepFile("fall.yaml",
+                "set:\n  run.duration_s: 3\n  sensor.resolution_px: 32\n  controller.mass_mg: 1\n"
+                "axes:\n  environment.wind: [impulse]\n");
+  const fs::path out = dir_ / "fall";
+  testing::CommandResult r =
+      RunSweep(fmt::format("'{}' -o '{}' -j 1 --no-plot", f.string(), out.string()));
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(ReadFile(out / "summary.csv"), HasSubstr("p000,impulse,hit_ground,"));
+  r = RunSweep(fmt::format("'{}' -o '{}' -j 1 --no-plot", f.string(), out.string()));
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("1 points, 1 up to date, 0 to run"));
+}
+
 TEST_F(SweepTest, PointsStartLongestFirst) {
   const fs::path f =
       SweepFile("order.yaml",

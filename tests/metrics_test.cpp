@@ -91,6 +91,28 @@ TEST_F(MetricsTest, ARunThatSaturatesSaysSoAndTheFiguresMatchItsTimeSeries) {
   EXPECT_NEAR(Number(metrics, "rms_velocity_after_convergence_mps"), std::sqrt(sum / n), 1e-15);
 }
 
+// Thrust allowed only 2 % above the weight: holding height against the step
+// gust's tilt needs more, so the thrust sits at its limit for part of the
+// run, and thrust_limit_fraction is the share of rows at it.
+TEST_F(MetricsTest, ARunBuiltToSaturateItsThrustCountsTheTicksAtTheLimit) {
+  const fs::path out = dir_.path() / "thrust";
+  const CommandResult r = Run(out,
+                              "--set controller.thrust_max_weight_multiple=1.02 "
+                              "--set run.duration_s=10");
+  ASSERT_NE(r.exit_code, 2) << r.output;  // it may fall: the figures are what counts
+  const std::string metrics = ReadFile(out / "metrics.json");
+  const auto series = beeloop::testing::ReadCsvColumns(out / "timeseries.csv");
+  const std::string meta = ReadFile(out / "metadata.json");
+  const auto at = meta.find("\"thrust_max_N\": ");
+  ASSERT_NE(at, std::string::npos);
+  const double thrust_max = std::stod(meta.substr(at + 16));
+  const auto& thrust = series.at("cmd_thrust_N");
+  double at_limit = 0;
+  for (double f : thrust) at_limit += f <= 0 || f >= thrust_max ? 1 : 0;
+  EXPECT_GT(at_limit, 0) << "the run was built to saturate";
+  EXPECT_DOUBLE_EQ(Number(metrics, "thrust_limit_fraction"), at_limit / thrust.size());
+}
+
 TEST_F(MetricsTest, TheShippedWeightsNeitherSaturateNorOscillate) {
   const fs::path out = dir_.path() / "shipped";
   ASSERT_EQ(Run(out, "").exit_code, 0);

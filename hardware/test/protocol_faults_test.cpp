@@ -211,6 +211,9 @@ TEST_F(ProtocolFaultsTest, PeriodicCorruptionIsAbandonedAtOnceNotWaitedOut) {
   EXPECT_EQ(Lost(s, FrameLoss::kTimeout), 0u);
   EXPECT_EQ(s.link_errors, 7u);
   EXPECT_EQ(s.frames, 43u);
+  // The board sent each of them under its own number, which the host never
+  // saw intact: exactly the messages dropped, as gaps.
+  EXPECT_EQ(s.sequence_gaps, 7u);
 }
 
 TEST_F(ProtocolFaultsTest, ABoardOfAnotherProtocolVersionIsNamedWithBothVersions) {

@@ -243,6 +243,40 @@ TEST(FireflyModel, FixedPatternOffsetAveragesDownWithBinning) {
   }
 }
 
+// Each superpixel shorts its own bin x bin pixel circuits: neighbouring
+// superpixels share none, so their fixed-pattern offsets are uncorrelated
+// (a superpixel reading a neighbour's circuits would correlate them by 0.5).
+// Over 64 x 64 superpixels the correlation's scatter is about 0.02.
+TEST(FireflyModel, BinnedFixedPatternIsUncorrelatedBetweenNeighbouringSuperpixels) {
+  for (const int bin : {2, 4}) {
+    SCOPED_TRACE(bin);
+    FireflyConfig config = Square(64 * bin, bin, bin);
+    config.fpn_offset_sigma_codes = 8.0;
+    config.noise_seed = 3;
+    FireflyModel model(AnalyticLut(), config);
+    Image out;
+    model.Process(FlatImage(64 * bin, 100, 128), &out);
+    ASSERT_EQ(out.width(), 64);
+    double mean = 0;
+    for (std::size_t i = 0; i < out.size_bytes(); ++i) mean += out.data()[i];
+    mean /= static_cast<double>(out.size_bytes());
+    double across = 0, down = 0, var = 0;
+    int pairs = 0;
+    for (int y = 0; y + 1 < out.height(); ++y) {
+      for (int x = 0; x + 1 < out.width(); ++x) {
+        const double d = out.at(x, y) - mean;
+        across += d * (out.at(x + 1, y) - mean);
+        down += d * (out.at(x, y + 1) - mean);
+        var += d * d;
+        ++pairs;
+      }
+    }
+    EXPECT_NEAR(across / var, 0.0, 0.1) << "horizontal neighbours";
+    EXPECT_NEAR(down / var, 0.0, 0.1) << "vertical neighbours";
+    EXPECT_GT(var / pairs, 1.0) << "the pattern is there to correlate";
+  }
+}
+
 TEST(FireflyModel, GainMismatchScalesWithResponse) {
   FireflyConfig config = Square(128);
   config.fpn_gain_sigma = 0.01;

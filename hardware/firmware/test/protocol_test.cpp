@@ -260,6 +260,32 @@ TEST(MessageParserTest, OverflowDropsToTheNextDelimiter) {
   EXPECT_EQ(parser.counters().overflow, 1u);
 }
 
+// At exactly its capacity a message still parses; one byte more is an
+// overflow, counted, with no byte written past the buffer (the buffer is
+// sized exactly, so the sanitizer leg would see a write beyond it).
+TEST(MessageParserTest, AMessageOfExactlyTheCapacityParsesAndOneMoreOverflows) {
+  const auto stream = Encode(MessageType::kFrame, 9, 0, RandomBytes(300, 4));
+  ASSERT_EQ(stream.front(), 0);
+  ASSERT_EQ(stream.back(), 0);
+  const std::size_t encoded = stream.size() - 2;  // between the delimiters
+  {
+    std::vector<std::uint8_t> buffer(encoded);
+    MessageParser parser(buffer.data(), buffer.size());
+    const auto got = ParseAll(stream, &parser);
+    ASSERT_EQ(got.size(), 1u);
+    EXPECT_EQ(got[0].header.sequence, 9);
+    EXPECT_EQ(got[0].payload, RandomBytes(300, 4));
+    EXPECT_EQ(parser.counters().overflow, 0u);
+  }
+  {
+    std::vector<std::uint8_t> buffer(encoded - 1);
+    MessageParser parser(buffer.data(), buffer.size());
+    EXPECT_TRUE(ParseAll(stream, &parser).empty());
+    EXPECT_EQ(parser.counters().overflow, 1u);
+    EXPECT_EQ(parser.last_error_bytes(), encoded - 1);
+  }
+}
+
 TEST(MessageParserTest, RejectsAnotherVersionAndALyingLength) {
   std::vector<std::uint8_t> buffer(256);
   MessageParser parser(buffer.data(), buffer.size());

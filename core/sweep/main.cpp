@@ -581,9 +581,16 @@ int Sweep(const Options& o) {
       if (ReadText(pd / "config.yaml") == expected[index]) results[index] = ReadPointResult(pd);
     }
     ++done;
-    if (!results[index] && exited && code > 128) {
+    // A point that ended by the signal this sweep passed on to it: before its
+    // run installs its handlers (start-up) the signal's default action ends
+    // it, which is an interruption too, not a failure.
+    const bool killed_by_forwarded =
+        !exited && WIFSIGNALED(status) && forwarded != 0 && WTERMSIG(status) == forwarded;
+    if (!results[index] && ((exited && code > 128) || killed_by_forwarded)) {
       no_result[index] = "interrupted";  // the point's own run was interrupted
-      outcome = fmt::format("interrupted (exit {})", code);
+      outcome = exited ? fmt::format("interrupted (exit {})", code)
+                       : fmt::format("interrupted ({} before it could stop cleanly)",
+                                     beeloop::SignalName(WTERMSIG(status)));
     } else if (results[index]) {
       const PointResult& r = *results[index];
       outcome = fmt::format("{}, max |v| {} m/s, convergence {} s", r.status,

@@ -6,14 +6,17 @@
 #include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <fstream>
 #include <random>
 #include <set>
+#include <thread>
 
 #include "beeloop/core/errors.hpp"
 #include "beeloop/testing/files.hpp"
@@ -438,6 +441,50 @@ TEST_F(SweepTest, APointThatHitsTheGroundIsAResultAndADonePoint) {
   r = RunSweep(fmt::format("'{}' -o '{}' -j 1 --no-plot", f.string(), out.string()));
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_THAT(r.output, HasSubstr("1 points, 1 up to date, 0 to run"));
+}
+
+// SIGINT and SIGTERM to the sweep itself (not its points): it passes the
+// signal on to the running point once, writes its summary, exits 128 + the
+// signal, and the same command resumes to a complete sweep. The signal is
+// sent once a point's run is under way (its log exists), an event the test
+// sees; the poll's bound only keeps a sweep that never starts from hanging.
+// Real time, so that the point is still running when the signal comes.
+TEST_F(SweepTest, SigintAndSigtermToTheSweepEndItWithItsSummaryAndItResumes) {
+  for (const auto& [sig, name] : {std::pair{SIGINT, "int"}, std::pair{SIGTERM, "term"}}) {
+    SCOPED_TRACE(name);
+    const fs::path f = SweepFile(std::string(name) + ".yaml",
+                                 "set:\n  run.duration_s: 3\n  run.clock: real_time\n"
+                                 "  sensor.resolution_px: 32\n"
+                                 "axes:\n  environment.wind: [impulse, step]\n");
+    const fs::path out = dir_ / name;
+    const pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      ::execl(BEELOOP_SWEEP_EXE, BEELOOP_SWEEP_EXE, f.c_str(), "-o", out.c_str(), "-j", "1",
+              "--no-plot", nullptr);
+      ::_exit(127);
+    }
+    std::error_code ec;
+    for (int i = 0; i < 600 && !fs::exists(out / "logs" / "p000.log", ec); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    ASSERT_TRUE(fs::exists(out / "logs" / "p000.log"));
+    ::kill(pid, sig);
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 128 + sig);
+    const std::string summary = ReadFile(out / "summary.csv");
+    EXPECT_THAT(summary, HasSubstr("p000,impulse,interrupted,"));
+    EXPECT_THAT(summary, Not(HasSubstr(",completed,")));
+    // Resumed by the same command: both points run to the end.
+    const testing::CommandResult r =
+        RunSweep(fmt::format("'{}' -o '{}' -j 1 --no-plot", f.string(), out.string()));
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    const std::string resumed = ReadFile(out / "summary.csv");
+    EXPECT_THAT(resumed, HasSubstr("p000,impulse,completed,"));
+    EXPECT_THAT(resumed, HasSubstr("p001,step,completed,"));
+  }
 }
 
 TEST_F(SweepTest, PointsStartLongestFirst) {

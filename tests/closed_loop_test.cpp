@@ -10,7 +10,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <regex>
-#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -87,47 +86,29 @@ TEST(ClosedLoopImuTest, TheControllerReadsTheAttitudeSourcesReading) {
   Simulation simulation(std::move(config), loader);
   const RunResult r = simulation.Run();
   ASSERT_EQ(r.metrics.status, "completed") << r.metrics.status_message;
-  std::istringstream in(testing::ReadFile(out / "timeseries.csv"));
-  std::string line;
-  std::getline(in, line);
-  std::vector<std::string> header;
-  {
-    std::stringstream ss(line);
-    std::string cell;
-    while (std::getline(ss, cell, ',')) header.push_back(cell);
-  }
-  const auto column = [&](const std::string& name) {
-    return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
-  };
-  const std::size_t psidot = column("psidot_radps"), est = column("est_psidot_radps"),
-                    psi = column("psi_rad"), est_psi = column("est_psi_rad"),
-                    turn = column("flow_frame_turn_rad");
-  ASSERT_LT(turn, header.size());
-  double max_psidot = 0, expected_psi = std::nan(""), last_rate = 0;
-  double previous_psi = std::nan(""), previous_est_psi = std::nan(""), max_true_gap = 0;
-  int rows = 0;
-  while (std::getline(in, line)) {
-    std::vector<double> v;
-    std::stringstream ss(line);
-    std::string cell;
-    while (std::getline(ss, cell, ',')) v.push_back(cell.empty() ? std::nan("") : std::stod(cell));
-    EXPECT_NEAR(v[est], 1.25 * v[psidot], 1e-12) << "row " << rows;
+  const auto series = testing::ReadCsvColumns(out / "timeseries.csv");
+  ASSERT_EQ(series.count("flow_frame_turn_rad"), 1u);
+  const auto& psidot = series.at("psidot_radps");
+  const auto& est = series.at("est_psidot_radps");
+  const auto& psi = series.at("psi_rad");
+  const auto& est_psi = series.at("est_psi_rad");
+  const auto& turn = series.at("flow_frame_turn_rad");
+  const std::size_t rows = psi.size();
+  double max_psidot = 0, max_true_gap = 0, expected_psi = psi[0];
+  for (std::size_t i = 0; i < rows; ++i) {
+    EXPECT_NEAR(est[i], 1.25 * psidot[i], 1e-12) << "row " << i;
     // psi integrates the previous reading's rate from the true psi at the first tick.
-    expected_psi = std::isnan(expected_psi) ? v[psi] : expected_psi + last_rate * 0.01;
-    EXPECT_NEAR(v[est_psi], expected_psi, 1e-9) << "row " << rows;
+    if (i > 0) expected_psi += est[i - 1] * 0.01;
+    EXPECT_NEAR(est_psi[i], expected_psi, 1e-9) << "row " << i;
     // The flow's frames carry the same attitude: the turn between two frames
     // is the gyro's, not the body's.
-    if (rows > 0) {
-      EXPECT_NEAR(v[turn], v[est_psi] - previous_est_psi, 1e-9) << "row " << rows;
-      max_true_gap = std::max(max_true_gap, std::abs(v[turn] - (v[psi] - previous_psi)));
+    if (i > 0) {
+      EXPECT_NEAR(turn[i], est_psi[i] - est_psi[i - 1], 1e-9) << "row " << i;
+      max_true_gap = std::max(max_true_gap, std::abs(turn[i] - (psi[i] - psi[i - 1])));
     }
-    previous_psi = v[psi];
-    previous_est_psi = v[est_psi];
-    last_rate = v[est];
-    max_psidot = std::max(max_psidot, std::abs(v[psidot]));
-    ++rows;
+    max_psidot = std::max(max_psidot, std::abs(psidot[i]));
   }
-  EXPECT_EQ(rows, 400);
+  EXPECT_EQ(rows, 400u);
   EXPECT_GT(max_psidot, 0.05) << "the gust turned the body, so the check had something to see";
   EXPECT_GT(max_true_gap, 1e-5) << "the gyro's turn differs from the body's by its 25 %";
 }

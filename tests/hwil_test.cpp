@@ -419,7 +419,7 @@ TEST_F(HwilTest, ARunThatFailsBeforeItsFirstTickLeavesThePreviousRunAlone) {
             "--set sensor.frame_timeout_s=0.02 --set sensor.max_consecutive_losses=5");
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_THAT(r.output, HasSubstr("6 frames lost in a row (limit max_consecutive_losses = 5"));
-  EXPECT_THAT(r.output, HasSubstr(fmt::format("run failed before its first tick")));
+  EXPECT_THAT(r.output, HasSubstr("run failed before its first tick"));
   EXPECT_THAT(r.output,
               HasSubstr(fmt::format("nothing was written; {} is as it was", out.string())));
   unchanged();

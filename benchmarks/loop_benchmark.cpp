@@ -6,7 +6,8 @@
 // - BM_PlantTick/<integrator>/<wind>: 100 plant steps of planar_body. The
 //   wind is either one value for the whole tick (ConstantWind) or the 1 - cos
 //   gust evaluated wherever the integrator asks (as the scheduler's
-//   environment wind is: RK4 asks four times a step). #12's aim is <= 3 us.
+//   environment wind is: RK4 asks four times a step). The aim is <= 3 us per tick
+//   (docs/performance.md).
 // - BM_ControllerTick: one hover_controller Step (estimate + u = -K x).
 // One iteration is one tick. Read the CPU column on a shared machine, and
 // compare binaries in the same minutes.

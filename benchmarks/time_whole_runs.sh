@@ -9,7 +9,7 @@
 #
 # Writes OUT_DIR/whole_runs.csv: kind, binary, round, px, wall_s and the
 # metadata's per-tick stage means in us (render and other are blank for builds
-# before the eighth session, whose plant figure includes other).
+# older than beeloop 0.4.0, whose plant figure includes other).
 set -euo pipefail
 if [ $# -ne 3 ]; then
   echo "usage: $0 BEELOOP_A BEELOOP_B OUT_DIR" >&2

@@ -27,7 +27,8 @@ beeloop_add_test(NAME flow_test
     test/synthetic_test.cpp
   DEPS beeloop::flow Eigen3::Eigen ${OpenCV_LIBS})
 if(TARGET flow_test)
-  target_include_directories(flow_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/test)
+  # test/ for the shared fixtures; src/ for the internal kernels tested on their own.
+  target_include_directories(flow_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/test ${CMAKE_CURRENT_SOURCE_DIR}/src)
   # Photographic textures of the natural-texture accuracy suite (test/data/textures/README.md).
   target_compile_definitions(flow_test PRIVATE
     BEELOOP_FLOW_TEXTURE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/test/data/textures")

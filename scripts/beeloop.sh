@@ -8,10 +8,15 @@
 #              (hardware/firmware/board/stm32f4) and prints its size
 #   fuzz       builds the parsers' libFuzzer targets with clang (ASan + UBSan)
 #              and runs each for $BEELOOP_FUZZ_SECONDS (default 20; docs/fuzzing.md)
+#   mutate [--quick] [AREA|ID ...]
+#              mutation testing: each mutant of tests/mutation/mutants.toml is
+#              built into a copy of the tree (build/mutate) and must make a test
+#              fail; prints a table and the score (docs/testing.md)
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$here"
 mode="${1:-demo}"
+shift || true
 
 packages=(build-essential cmake ninja-build pkg-config git
   libeigen3-dev libopencv-dev libassimp-dev libyaml-cpp-dev
@@ -84,8 +89,12 @@ case "$mode" in
     build fuzz
     tests/fuzz/run_fuzzers.sh build/fuzz "${BEELOOP_FUZZ_SECONDS:-20}"
     ;;
+  mutate)
+    install_missing "${test_packages[@]}"
+    python3 scripts/mutate.py "$@"
+    ;;
   *)
-    echo "usage: $0 [demo|test|test-asan|firmware|fuzz]" >&2
+    echo "usage: $0 [demo|test|test-asan|firmware|fuzz|mutate [--quick] [AREA|ID ...]]" >&2
     exit 2
     ;;
 esac

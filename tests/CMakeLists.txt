@@ -1,6 +1,11 @@
 # Whole-system tests that cross parts: the SDK install test and the configs/
 # runs. Unit tests live beside their part (core/test, flow/test, ...).
 
+# Docs and code comments describe the project as it is: no history, machine paths or issue numbers.
+add_test(NAME docs.no_history
+         COMMAND ${BEELOOP_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/docs_check.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(docs.no_history PROPERTIES TIMEOUT 60)
+
 if(NOT TARGET beeloop)
   return()  # a partial build (BEELOOP_PARTS without core) has no CLI to drive
 endif()

@@ -113,7 +113,7 @@ TEST(ClosedLoopImuTest, TheControllerReadsTheAttitudeSourcesReading) {
   EXPECT_GT(max_true_gap, 1e-5) << "the gyro's turn differs from the body's by its 25 %";
 }
 
-// Table I's hardest corner for the estimator (#13): LK at 256 px with a 110 deg
+// Table I's hardest corner for the estimator: LK at 256 px with a 110 deg
 // field of view. Its valid pixels sit far from the image centre and move with
 // the image, so one calibrated rotation gain subtracts the wrong yaw flow and
 // the bee fell (docs/control.md). Per-pixel de-rotation holds it.

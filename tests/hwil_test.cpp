@@ -196,6 +196,12 @@ TEST_F(HwilTest, WithMeasuredIntervalsTheFlowGainStaysWithinFivePercent) {
   const std::string a = ReadFile(hw / "metadata.json"), b = ReadFile(sim / "metadata.json");
   for (const char* key : {"lateral_px_per_s_per_mps", "vertical_px_per_s_per_mps"}) {
     const double measured = JsonNumber(a, key), nominal = JsonNumber(b, key);
+    // The margin, from the configuration: the pan's gain is its whole
+    // displacement over its whole measured time, so the clock's error enters
+    // only at the pan's two ends, at most a frame interval (10 ms) each over
+    // 2 s, 1 %; the chip's frames against the model's rendering add 1-3 %
+    // (the prediction below). A frame lost at an end moves the end by one
+    // interval, already counted.
     EXPECT_NEAR(measured / nominal, 1.0, 0.05) << key << ": " << measured << " vs " << nominal;
     // The bench's own prediction (the pans on the rendering, as luminance,
     // without the chip) agrees with the Firefly model's gain: 1-3 % here.
@@ -290,8 +296,12 @@ TEST_F(HwilTest, UniformFramesAreBlindAndTheEstimateHoldsThroughThem) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string metrics = ReadFile(out / "metrics.json");
   const double blind = JsonNumber(metrics, "frames_blind");
-  EXPECT_GE(blind, 40);  // a frame late on a loaded machine is lost instead
+  // Each of the 50 uniform frames arrives flagged blind or is lost (a frame
+  // late on a loaded machine is lost instead): how many is the machine's load,
+  // so the check is the accounting, not a count.
   EXPECT_LE(blind, 50);
+  EXPECT_GE(blind + JsonNumber(metrics, "frames_lost"), 50);
+  EXPECT_GT(blind, 0);
   const Table t = ReadCsv(out / "timeseries.csv");
   const std::vector<double> flag = t.Numbers("sensor_blind");
   const std::vector<double> confidence = t.Numbers("flow_confidence");

@@ -48,8 +48,8 @@ class MetricsTest : public ::testing::Test {
 TEST_F(MetricsTest, ARunThatSaturatesSaysSoAndTheFiguresMatchItsTimeSeries) {
   // A torque weight five times below Bryson's default, 1 / (0.22 uN m)^2: the
   // attitude loop is far too fast for 60 Hz and chatters between the torque
-  // limits (docs/control.md; Bryson's own default chattered too until the flow
-  // read turns right, with the turn prior of the seventh session).
+  // limits (docs/control.md; Bryson's own default chatters too when the flow
+  // misreads turns, and does not with LK's turn prior, beeloop 0.3.0 and later).
   const fs::path out = dir_.path() / "chatter";
   ASSERT_EQ(Run(out, "--set 'controller.lqr_r_diag=[665031,2e13]'").exit_code, 0);
   const std::string metrics = ReadFile(out / "metrics.json");
@@ -64,13 +64,19 @@ TEST_F(MetricsTest, ARunThatSaturatesSaysSoAndTheFiguresMatchItsTimeSeries) {
   ASSERT_NE(list_at, std::string::npos);
   const double thrust_max = std::stod(meta.substr(list_at + 16));
 
-  double at_limit = 0, thrust_at_limit = 0, psi = 0, psidot = 0;
+  double at_limit = 0, thrust_at_limit = 0, psi = 0, psidot = 0, xdot = 0, xdot_est = 0;
   for (std::size_t i = 0; i < t.size(); ++i) {
     at_limit += std::abs(torque[i]) >= torque_max ? 1 : 0;
     thrust_at_limit += thrust[i] <= 0 || thrust[i] >= thrust_max ? 1 : 0;
     psi = std::max(psi, std::abs(series.at("psi_rad")[i]));
     psidot = std::max(psidot, std::abs(series.at("psidot_radps")[i]));
+    xdot = std::max(xdot, std::abs(series.at("Xdot_mps")[i]));
+    xdot_est = std::max(xdot_est, std::abs(series.at("est_Xdot_mps")[i]));
   }
+  // The paper's metric is the true velocity's; the estimate's has its own.
+  EXPECT_DOUBLE_EQ(Number(metrics, "max_abs_velocity_mps"), xdot);
+  EXPECT_DOUBLE_EQ(Number(metrics, "max_abs_velocity_estimate_mps"), xdot_est);
+  EXPECT_NE(xdot, xdot_est);
   EXPECT_DOUBLE_EQ(Number(metrics, "torque_limit_fraction"), at_limit / t.size());
   EXPECT_GT(Number(metrics, "torque_limit_fraction"), 0.5);
   EXPECT_DOUBLE_EQ(Number(metrics, "thrust_limit_fraction"), thrust_at_limit / t.size());

@@ -105,7 +105,7 @@ class PixelIntegrationFidelityTest : public ::testing::Test {
 // Exact supersampling converges on the reference as the factor grows, at
 // every size and field of view, and the sensors' default factor
 // (SupersampleForSize: 3 x 3 under 128 px, 2 x 2 from 128 px) is within 1 code
-// mean of it: #12's fidelity bound. 4 x 4 is within it everywhere too.
+// mean of it: the project's fidelity bound. 4 x 4 is within it everywhere too.
 TEST_F(PixelIntegrationFidelityTest, SupersamplingConvergesOnAnEightByEightReference) {
   const Mode reference{"supersample 8 (reference)", env::PixelIntegration::kSupersample, 8};
   const Mode exact[] = {

@@ -180,6 +180,11 @@ TEST_F(ConfigTest, MalformedConfigsGiveLocatedErrorsAndExitCodeTwo) {
        "did you mean 'fixture_flow'"},
       {"wrong_type", Replace(v, "resolution_px: 16", "resolution_px: sixteen"), ":8:18",
        "expected int"},
+      // A number with more after it is not an int, and neither is a fraction.
+      {"int_with_unit", Replace(v, "resolution_px: 16", "resolution_px: 16px"), ":8:18",
+       "expected int"},
+      {"int_with_fraction", Replace(v, "resolution_px: 16", "resolution_px: 32.5"), ":8:18",
+       "expected int"},
       {"negative_rate", Replace(v, "loop_rate_hz: 50", "loop_rate_hz: -50"), ":3:17",
        "out of range"},
       {"missing_slot", Replace(v, "flow:\n  plugin: fixture_flow\n", ""), ":1:1",

@@ -87,7 +87,8 @@ TEST_F(SimulationTest, WritesDocumentedColumnsAtTheLoopRate) {
   EXPECT_EQ(r.metrics.status, "completed");
 }
 
-// #12: the vector path every stage took is in the metadata. The test asks
+// The vector path every stage took is in the metadata (a speed aim of
+// docs/performance.md). The test asks
 // the compiler that built it, which is the one that built the library.
 TEST_F(SimulationTest, MetadataRecordsTheSimdPath) {
   RunWith({}, "simd");

@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "gaussian_kernel.hpp"
 #include "lanczos3.hpp"
 
 namespace beeloop::flow {
@@ -209,17 +210,7 @@ LucasKanade::LucasKanade(const LucasKanadeOptions& options) : options_(options) 
     throw std::invalid_argument("LucasKanade: expected presmooth_sigma_px in [0, 3] px, found " +
                                 std::to_string(sigma));
   }
-  if (sigma > 0.0) {
-    // Sampled Gaussian to 3 sigma, normalised so that a flat image stays flat.
-    const int r = static_cast<int>(std::ceil(3.0 * sigma));
-    std::vector<double> taps(static_cast<std::size_t>(2 * r + 1));
-    double total = 0.0;
-    for (int i = -r; i <= r; ++i) {
-      taps[static_cast<std::size_t>(i + r)] = std::exp(-0.5 * i * i / (sigma * sigma));
-      total += taps[static_cast<std::size_t>(i + r)];
-    }
-    for (const double t : taps) presmooth_kernel_.push_back(static_cast<float>(t / total));
-  }
+  if (sigma > 0.0) presmooth_kernel_ = detail::SampledGaussian(sigma);
 }
 
 void LucasKanade::Presmooth(float* image, int width, int height) {

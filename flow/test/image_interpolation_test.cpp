@@ -160,6 +160,38 @@ TEST(ImageInterpolationTest, EdgeOnlyImageHasZeroConfidence) {
   EXPECT_EQ(r.valid_pixels, 0);
 }
 
+// A later iteration solves over a smaller region than the first (its warp
+// keeps the Lanczos taps inside the frame). Where that region has texture
+// along one axis only, its normal matrix is singular: the iteration must stop
+// at the estimate it has, not solve. Here the frame varies along y only in
+// columns 0-2, which the first warp's region (from column 3) leaves out.
+TEST(ImageInterpolationTest, ALaterIterationOverATexturelessRegionKeepsTheFirstEstimate) {
+  const int size = 48;
+  auto frame = [size](double shift_px) {
+    Image image(size, size, 1);
+    for (int y = 0; y < size; ++y) {
+      for (int x = 0; x < size; ++x) {
+        const double u = x - shift_px;  // content moving right by shift_px
+        const double across = u < 3.0 ? 50.0 * std::sin(1.3 * y) : 0.0;
+        image.at(x, y) =
+            static_cast<std::uint8_t>(std::lround(120.0 + 90.0 * std::sin(0.9 * u) + across));
+      }
+    }
+    return image;
+  };
+  const Image previous = frame(0.0), current = frame(0.5);
+  ImageInterpolationOptions options;
+  options.iterations = 1;
+  const FlowResult one_shot = ImageInterpolation(options).Compute(previous.view(), current.view());
+  ASSERT_GT(one_shot.confidence, 0.0) << "the whole frame is textured along both axes";
+  options.iterations = 3;
+  const FlowResult iterated = ImageInterpolation(options).Compute(previous.view(), current.view());
+  ASSERT_TRUE(std::isfinite(iterated.dx_px) && std::isfinite(iterated.dy_px));
+  EXPECT_EQ(iterated.dx_px, one_shot.dx_px);
+  EXPECT_EQ(iterated.dy_px, one_shot.dy_px);
+  EXPECT_EQ(iterated.valid_pixels, one_shot.valid_pixels);
+}
+
 TEST(ImageInterpolationTest, RejectsBadOptionsNamingTheField) {
   ImageInterpolationOptions o;
   o.shift_px = 0;

@@ -3,9 +3,12 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "beeloop/flow/lucas_kanade_opencv.hpp"
+#include "gaussian_kernel.hpp"
 #include "test_utilities/flow_cases.hpp"
 
 namespace beeloop::flow {
@@ -146,6 +149,70 @@ TEST(LucasKanadeTest, DenseFieldMatchesTranslationPerPixel) {
   }
   EXPECT_GT(valid, 2500);  // most of the 58 x 58 candidates
   EXPECT_GT(close, 0.95 * valid);
+}
+
+// Frames textured in their top half only (rows below `rows` a flat grey).
+testing::FramePair TopTextured(testing::Shift shift, int rows) {
+  auto pair = ShiftedPair(64, shift, 21);
+  for (Image* image : {&pair.previous, &pair.current}) {
+    for (int y = rows; y < 64; ++y) {
+      for (int x = 0; x < 64; ++x) image->at(x, y) = 128;
+    }
+  }
+  return pair;
+}
+
+// Each pixel's window is its own 5 x 5 rows and columns: a pixel is valid only
+// where its window reaches texture. With the gradient's one row, that is at
+// most 3 rows below the texture's last.
+TEST(LucasKanadeTest, APixelsWindowIsItsOwnFiveRows) {
+  LucasKanade lk;
+  const auto pair = TopTextured({0.4, 0.3}, 32);
+  DenseField field;
+  const FlowResult r = lk.ComputeDense(pair.previous.view(), pair.current.view(), &field);
+  ASSERT_GT(r.valid_pixels, 1000);
+  int lowest = -1;
+  for (int y = 0; y < field.height; ++y) {
+    for (int x = 0; x < field.width; ++x) {
+      if (field.valid[static_cast<std::size_t>(y) * field.width + x] != 0)
+        lowest = std::max(lowest, y);
+    }
+  }
+  EXPECT_GE(lowest, 31);
+  EXPECT_LE(lowest, 31 + 3);
+}
+
+// A turn prior too small to warp by (it moves the frame's edge by less than
+// half a pixel) leaves the solve as it is without one, and adds nothing: the
+// estimate is bit for bit the one without the prior. The texture's top-half
+// region makes the rotational response far from zero, so a turn wrongly
+// added would show.
+TEST(LucasKanadeTest, ATurnPriorTooSmallToWarpByChangesNothing) {
+  const auto pair = TopTextured({0.4, 0.3}, 32);
+  LucasKanade plain, primed;
+  primed.SetTurnPrior(0.005);  // 0.5 * 0.005 * 64 = 0.16 px at the edge
+  const FlowResult a = plain.Compute(pair.previous.view(), pair.current.view());
+  const FlowResult b = primed.Compute(pair.previous.view(), pair.current.view());
+  ASSERT_GT(std::abs(0.005 * b.rotation_dx_px_per_rad), 0.01) << "a wrongly added turn would show";
+  EXPECT_EQ(a.dx_px, b.dx_px);
+  EXPECT_EQ(a.dy_px, b.dy_px);
+}
+
+// The prefilter's kernel is the Gaussian of the configured sigma: its second
+// moment is sigma^2 (sampling changes it by 1.2 % at 0.7 px, less when wider).
+TEST(LucasKanadeTest, ThePrefiltersKernelHasTheConfiguredSigma) {
+  for (const double sigma : {0.7, 1.0, 2.0}) {
+    const std::vector<float> k = detail::SampledGaussian(sigma);
+    const int r = static_cast<int>(k.size() / 2);
+    EXPECT_EQ(r, static_cast<int>(std::ceil(3 * sigma)));
+    double sum = 0, second = 0;
+    for (int i = -r; i <= r; ++i) {
+      sum += k[static_cast<std::size_t>(i + r)];
+      second += i * i * k[static_cast<std::size_t>(i + r)];
+    }
+    EXPECT_NEAR(sum, 1.0, 1e-6);
+    EXPECT_NEAR(second / (sigma * sigma), 1.0, 0.02) << sigma;
+  }
 }
 
 TEST(LucasKanadeTest, EdgeOnlyImageIsRejectedByTheEigenvalueTest) {

@@ -1,5 +1,5 @@
 // Accuracy of every flow plugin on photographic textures moved by exact
-// Fourier subpixel shifts and rotations (issue #13 item 3). Prints the table
+// Fourier subpixel shifts and rotations. Prints the table
 // of docs/flow-algorithms.md ("Accuracy on natural textures"):
 //   build/release/tests/flow_test --gtest_filter='NaturalTexture*'
 // Bounds: our LK's 90th-percentile endpoint error no worse than OpenCV's

@@ -23,6 +23,17 @@ TEST(FlightVolumeTest, ClassifiesStates) {
   EXPECT_EQ(CheckFlight(volume, PlanarState{5.0, -1.0}), FlightStatus::kHitGround);
 }
 
+// Each side is its own bound: a box need not be centred on the origin.
+TEST(FlightVolumeTest, AnOffCentreBoxUsesBothOfItsSides) {
+  const FlightVolume volume{0.5, 3.0, 0.2, 1.0};
+  EXPECT_EQ(CheckFlight(volume, PlanarState{0.4, 0.5}), FlightStatus::kLeftVolume);
+  EXPECT_EQ(CheckFlight(volume, PlanarState{0.6, 0.5}), FlightStatus::kInside);
+  EXPECT_EQ(CheckFlight(volume, PlanarState{2.9, 0.5}), FlightStatus::kInside);
+  EXPECT_EQ(CheckFlight(volume, PlanarState{3.1, 0.5}), FlightStatus::kLeftVolume);
+  EXPECT_EQ(CheckFlight(volume, PlanarState{1.0, 0.1}), FlightStatus::kHitGround);
+  EXPECT_EQ(CheckFlight(volume, PlanarState{1.0, 1.1}), FlightStatus::kLeftVolume);
+}
+
 TEST(FlightVolumeTest, NonFiniteIsDivergedNotACrash) {
   const FlightVolume volume;
   PlanarState s{0.0, 1.0};

@@ -457,8 +457,8 @@ IntensityLut IntensityLut::Load(const std::filesystem::path& path) {
     return Deserialize({}, path.string());  // says what was expected
   }
   // Mapped, not read: the page cache's pages are hashed and, for format 3,
-  // used as the table without a copy (start-up, #12: 150 ms read, hashed
-  // byte by byte and copied, against a few ms).
+  // used as the table without a copy (at start-up, reading the 32 MiB table,
+  // hashing it byte by byte and copying it took 150 ms, against a few ms).
   void* map = ::mmap(nullptr, size, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
   const int map_errno = errno;
   ::close(fd);

@@ -96,6 +96,28 @@ TEST(FireflyModel, FourByEightBinningMatchesClosedForm) {
   }
 }
 
+// The noisy path (any noise configured) bins the same superpixels as the
+// exact one: with more rows than columns, a superpixel's rows step by
+// bin_rows, its columns by bin_cols.
+TEST(FireflyModel, NoisyPathBinsFourByTwoToTheClosedForm) {
+  FireflyConfig config = Square(16, 4, 2);
+  config.temporal_noise_sigma_codes = 1e-6;  // selects the noisy path, moves nothing
+  FireflyModel model(AnalyticLut(), config);
+  ASSERT_EQ(model.output_width_px(), 8);
+  ASSERT_EQ(model.output_height_px(), 4);
+  Image rgb(16, 16, 3), out;
+  for (int y = 0; y < 16; ++y) {
+    for (int x = 0; x < 16; ++x) SetResponse(&rgb, x, y, (x + 10 * y) * 256 + 64);
+  }
+  model.Process(rgb, &out);
+  // Mean of x + 10 y + 1/4 over columns 2 ox, 2 ox + 1 and rows 4 oy..4 oy + 3:
+  // 2 ox + 40 oy + 15.75 -> 2 ox + 40 oy + 16.
+  for (int oy = 0; oy < 4; ++oy) {
+    for (int ox = 0; ox < 8; ++ox)
+      EXPECT_EQ(out.at(ox, oy), 2 * ox + 40 * oy + 16) << ox << ", " << oy;
+  }
+}
+
 TEST(FireflyModel, AdcRoundsHalfUpWithoutBinning) {
   FireflyModel model(AnalyticLut(), Square(kMinSquareResolutionPx));
   Image rgb(4, 4, 3), out;

@@ -116,6 +116,26 @@ TEST(GyroModelTest, AStaticRecordGivesBackTheNoiseDensityAndTheBiasInstability) 
   }
 }
 
+// The bias random walk alone: rate random walk K gives the +1/2 slope
+// sigma(tau) = K sqrt(tau / 3) (IEEE Std 952, Annex C). 10^5 s at 10 Hz; at
+// tau = 10-100 s the estimate scatters by a few per cent.
+TEST(GyroModelTest, ARateRandomWalkAloneRisesAsRootTauOverThree) {
+  GyroConfig config;
+  config.sample_rate_hz = 10;
+  config.rate_noise_density = 0;
+  config.bias_instability = 0;
+  config.rate_random_walk = 1e-4;
+  GyroModel gyro(config, 17);
+  std::vector<double> rate(1'000'000);
+  for (double& r : rate) r = gyro.Sample({0, 0, 0})[0];
+  for (const double tau : {10.0, 30.0, 100.0}) {
+    const auto m = static_cast<std::size_t>(tau * config.sample_rate_hz);
+    const double expected = config.rate_random_walk * std::sqrt(tau / 3);
+    EXPECT_NEAR(OverlappingAllanDeviation(rate, config.sample_rate_hz, m) / expected, 1.0, 0.10)
+        << "tau = " << tau << " s";
+  }
+}
+
 TEST(GyroModelTest, ScaleFactorAndTurnOnBiasAreWhatTheyAreSetTo) {
   GyroConfig config;
   config.rate_noise_density = 0;

@@ -20,7 +20,7 @@ class CaptureJournal {
   /// Continues the journal at `path` if there is one, else starts it.
   /// `settings` are the lines that must match on resume (binning, frames,
   /// the rule...); `captured_utc` is written when a journal starts and kept
-  /// from the first session when it resumes. A row cut short by a kill is
+  /// from the journal's first run when a later run resumes it. A row cut short by a kill is
   /// dropped. Throws beeloop::ConfigError naming the file and line when the
   /// journal was made with other settings or is damaged.
   CaptureJournal(std::filesystem::path path, const sensors::CalibrationMetadata& settings,
@@ -29,9 +29,9 @@ class CaptureJournal {
   CaptureJournal(const CaptureJournal&) = delete;
   CaptureJournal& operator=(const CaptureJournal&) = delete;
 
-  /// Rows a previous session measured.
+  /// Rows that earlier runs of the capture measured.
   [[nodiscard]] const std::vector<sensors::CalibrationSample>& resumed() const { return resumed_; }
-  /// The capture's start, from the journal's first session.
+  /// The capture's start, from the journal's first run.
   [[nodiscard]] const std::string& captured_utc() const { return captured_utc_; }
 
   /// Appends one row with a single write(2) (a kill leaves whole rows, or

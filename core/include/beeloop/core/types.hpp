@@ -150,7 +150,7 @@ inline constexpr int kSupersampleBySize = 0;
 
 /// The smallest exact-supersampling factor whose 8-bit sensor image stays
 /// within 1 ADC code mean of an 8 x 8 supersampled reference of the same view
-/// at every Table I size and field of view (#12's fidelity bound, measured by
+/// at every Table I size and field of view (the project's fidelity bound, measured by
 /// tests/pixel_integration_fidelity_test.cpp, figures in docs/environment.md):
 /// 3 x 3 for images whose larger side is under 128 px, 2 x 2 from 128 px.
 /// Small images pay more samples per pixel but are cheap to render.

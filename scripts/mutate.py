@@ -299,18 +299,32 @@ def main() -> int:
         print(f"mutate: the unmutated copy does not build ({logs / 'baseline-build.log'})", file=sys.stderr)
         return 2
 
+    # Tests are chosen here, with Python's regular expressions, and handed to
+    # ctest by number (-I): CMake's own regular expressions allow only nine
+    # groups, too few for the union of the list's expressions.
     status, out = run_logged(["ctest", "--test-dir", str(build), "-N"], tree, logs / "list.log")
-    names = re.findall(r"^\s*Test\s+#\d+: (\S+)$", out, re.M)
+    numbered = [(int(n), name) for n, name in re.findall(r"^\s*Test\s+#(\d+): (\S+)$", out, re.M)]
+    selected = {}
     for m in mutants:
-        if not any(re.search(m.tests, n) for n in names):
+        selected[m.id] = [n for n, name in numbered if re.search(m.tests, name)]
+        if not selected[m.id]:
             print(f"mutate: {m.id}: tests '{m.tests}' select no test of the copy's build", file=sys.stderr)
             return 2
 
-    union = "|".join(f"({m.tests})" for m in mutants)
-    print("== baseline tests (the unmutated copy must pass them)", flush=True)
+    def by_number(numbers) -> list[str]:
+        return ["-I", "0,0,0," + ",".join(str(n) for n in sorted(set(numbers)))]
+
+    union = [n for m in mutants for n in selected[m.id]]
+    print(f"== baseline tests: {len(set(union))} (the unmutated copy must pass them)", flush=True)
     t0 = time.monotonic()
-    status, out = run_logged(["ctest", "--preset", PRESET, "-R", union], tree, logs / "baseline-tests.log")
+    status, out = run_logged(["ctest", "--preset", PRESET, *by_number(union)], tree,
+                             logs / "baseline-tests.log")
     baseline_seconds = time.monotonic() - t0
+    ran = len(TIME_LINE.findall(out))
+    if status == 0 and ran != len(set(union)):
+        print(f"mutate: the baseline ran {ran} of {len(set(union))} tests ({logs / 'baseline-tests.log'})",
+              file=sys.stderr)
+        return 2
     if status != 0:
         print(out[-4000:], file=sys.stderr)
         print(f"mutate: the unmutated copy fails {failed_tests(out)}: fix that before judging mutants",
@@ -332,14 +346,16 @@ def main() -> int:
             else:
                 expected = sum(s for n, s in per_test.items() if re.search(m.tests, n))
                 limit = 60 + 5 * expected  # a mutant that hangs a test is killed, at this cost
-                status, out = run_logged(["ctest", "--preset", PRESET, "-R", m.tests, "-j", str(args.jobs)],
-                                         tree, logs / f"{m.id}.test.log", timeout=limit)
+                status, out = run_logged(["ctest", "--preset", PRESET, *by_number(selected[m.id]), "-j",
+                                          str(args.jobs)], tree, logs / f"{m.id}.test.log", timeout=limit)
                 if status == -1:
                     m.status, m.detail = "killed", f"its tests ran past {limit:.0f} s"
                 elif status != 0:
                     m.failed_tests = failed_tests(out)
                     shown = ", ".join(m.failed_tests[:3]) + (" ..." if len(m.failed_tests) > 3 else "")
                     m.status, m.detail = "killed", f"by {shown or 'ctest (see its log)'}"
+                elif len(TIME_LINE.findall(out)) != len(selected[m.id]):
+                    m.status, m.detail = "build error", f"ctest ran too few tests (see {logs.name}/{m.id}.test.log)"
                 else:
                     m.status = "survived"
                     m.detail = f"equivalent: {m.equivalent}" if m.equivalent else "no test failed"

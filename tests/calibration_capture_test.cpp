@@ -110,17 +110,20 @@ TEST_F(CalibrationCaptureTest, TheCapturedLutReproducesTheChipWithinOneCode) {
 TEST_F(CalibrationCaptureTest, AKilledCaptureResumesToTheSameFile) {
   const fs::path whole = dir_.path() / "whole.csv", resumed = dir_.path() / "resumed.csv";
   ASSERT_EQ(Beeloop(CaptureArgs(whole)).exit_code, 0);
-  // Killed once its journal holds 3,000 rows (of about 10,000).
+  // Killed once its journal holds 3,000 rows (of about 10,000), then, resumed,
+  // killed again at 6,000: the second resume reads what the first appended.
   const std::string journal = resumed.string() + ".partial";
-  const std::string script = fmt::format(
-      "sh -c \"'{}' {} >/dev/null 2>&1 & pid=\\$!; "
-      "while kill -0 \\$pid 2>/dev/null && "
-      "[ \\$(cat '{}' 2>/dev/null | wc -l) -lt 3000 ]; do sleep 0.01; done; "
-      "kill -9 \\$pid; wait \\$pid; exit 0\"",
-      BEELOOP_CLI, CaptureArgs(resumed), journal);
-  ASSERT_EQ(std::system(script.c_str()), 0);
-  ASSERT_TRUE(fs::exists(journal)) << "the capture ended before it was killed";
-  ASSERT_FALSE(fs::exists(resumed));
+  for (const int rows : {3000, 6000}) {
+    const std::string script = fmt::format(
+        "sh -c \"'{}' {} >/dev/null 2>&1 & pid=\\$!; "
+        "while kill -0 \\$pid 2>/dev/null && "
+        "[ \\$(cat '{}' 2>/dev/null | wc -l) -lt {} ]; do sleep 0.01; done; "
+        "kill -9 \\$pid; wait \\$pid; exit 0\"",
+        BEELOOP_CLI, CaptureArgs(resumed), journal, rows);
+    ASSERT_EQ(std::system(script.c_str()), 0);
+    ASSERT_TRUE(fs::exists(journal)) << "the capture ended before it was killed at " << rows;
+    ASSERT_FALSE(fs::exists(resumed));
+  }
 
   // Other settings are refused: the journal's rows were measured another way.
   CommandResult r = Beeloop(CaptureArgs(resumed, "--max-colours 15000"));

@@ -192,6 +192,24 @@ TEST(ImageInterpolationTest, ALaterIterationOverATexturelessRegionKeepsTheFirstE
   EXPECT_EQ(iterated.valid_pixels, one_shot.valid_pixels);
 }
 
+// The conditioning threshold is on the smaller eigenvalue: stripes along x
+// with one row a code brighter are textured along y only faintly (smaller
+// eigenvalue about 0.01 per pixel against min_eigenvalue 0.05, the larger
+// thousands), and are refused; with the threshold below it they are solved.
+TEST(ImageInterpolationTest, AFrameBelowTheSmallerEigenvalueThresholdIsRefused) {
+  Image image = VerticalStripes(48, 48);
+  for (int x = 0; x < 48; ++x) image.at(x, 20) = static_cast<std::uint8_t>(image.at(x, 20) + 1);
+  const FlowResult refused = ImageInterpolation().Compute(image.view(), image.view());
+  EXPECT_EQ(refused.valid_pixels, 0);
+  EXPECT_EQ(refused.confidence, 0.0);
+  ImageInterpolationOptions lenient;
+  lenient.min_eigenvalue = 0.001;
+  const FlowResult solved = ImageInterpolation(lenient).Compute(image.view(), image.view());
+  EXPECT_GT(solved.valid_pixels, 0);
+  EXPECT_GT(solved.confidence, 0.0);
+  EXPECT_LT(solved.confidence, 1e-4);
+}
+
 TEST(ImageInterpolationTest, RejectsBadOptionsNamingTheField) {
   ImageInterpolationOptions o;
   o.shift_px = 0;

@@ -78,3 +78,14 @@ add_subdirectory(sweep)
 if(BEELOOP_BUILD_TESTS)
   add_subdirectory(test)
 endif()
+
+# The Python package (pybind11, Debian's pybind11-dev): docs/python.md.
+option(BEELOOP_PYTHON "Build the beeloop Python package (needs pybind11)" ON)
+if(BEELOOP_PYTHON)
+  # For Debian's interpreter, whatever python3 comes first on PATH: the one the
+  # README's set-up gives numpy, and the package (BEELOOP_TEST_PYTHON).
+  set(PYBIND11_FINDPYTHON ON)
+  set(Python_EXECUTABLE ${BEELOOP_TEST_PYTHON})
+  find_package(pybind11 CONFIG REQUIRED)
+  add_subdirectory(pybind)
+endif()

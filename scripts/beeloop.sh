@@ -24,11 +24,11 @@ packages=(build-essential cmake ninja-build pkg-config git
   libcli11-dev libfmt-dev libxxhash-dev libpng-dev
   libegl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri libgbm-dev
   libx11-dev libxrandr-dev libxext-dev libxpresent-dev xvfb
-  python3 python3-matplotlib python3-numpy)
+  python3 python3-matplotlib python3-numpy python3-dev pybind11-dev python3-pybind11)
 
 # The test modes also start a private single-node SLURM cluster (slurm_test), and check
 # the 6-DOF hover LQR against scipy (control.rigid_hover_care).
-test_packages=(slurmctld slurmd slurm-client munge python3-scipy)
+test_packages=(slurmctld slurmd slurm-client munge python3-scipy python3-pytest)
 
 # Only the firmware mode needs the cross toolchain.
 firmware_packages=(gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib)
@@ -58,15 +58,31 @@ build() {
   cmake --build --preset "$preset" -j "$jobs"
 }
 
+# The Python package (docs/python.md), importable by Debian's python3 with no
+# PYTHONPATH: a .pth file in its site-packages names this checkout's
+# build/release/python (the last checkout set up wins).
+link_python_package() {
+  local site pth sudo_cmd=""
+  site="$(/usr/bin/python3 -c 'import site; print(site.getsitepackages()[0])')"
+  pth="$site/beeloop.pth"
+  if [ "$(cat "$pth" 2>/dev/null)" != "$here/build/release/python" ]; then
+    [ "$(id -u)" -ne 0 ] && sudo_cmd="sudo"
+    $sudo_cmd mkdir -p "$site"
+    echo "$here/build/release/python" | $sudo_cmd tee "$pth" >/dev/null
+  fi
+}
+
 case "$mode" in
   demo)
     build release
+    link_python_package
     ./build/release/bin/beeloop run configs/hover.yaml
     echo "== plot: runs/hover/plot.png"
     ;;
   test)
     install_missing "${test_packages[@]}"
     build release
+    link_python_package
     ctest --preset release
     ;;
   test-asan)

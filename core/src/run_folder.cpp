@@ -220,6 +220,8 @@ void RequestInterrupt(int signal_number) noexcept {
 
 int InterruptSignal() noexcept { return g_interrupt_signal.load(); }
 
+void ClearInterrupt() noexcept { g_interrupt_signal.store(0); }
+
 std::string SignalName(int signal_number) {
   const char* abbrev = sigabbrev_np(signal_number);
   return abbrev == nullptr ? fmt::format("signal {}", signal_number) : fmt::format("SIG{}", abbrev);

@@ -10,6 +10,9 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <stdexcept>
+#include <string>
 #include <tuple>
 #include <utility>
 
@@ -576,6 +579,8 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   site_.slot = IController::kSlot;
   const Command command = controller_->Step(input);
   const StateEstimate estimate = controller_->Estimate();
+  loop.last_command = command;
+  loop.last_estimate = estimate;
   stamps[3] = detail::MonotonicNow();
 
   // Commands due at this tick's first plant step take effect now, so the
@@ -632,75 +637,140 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   return status;
 }
 
-RunResult Simulation::Run(const Progress& progress) {
-  const double T = context_.loop_period_s;
-  const auto ticks =
-      static_cast<std::int64_t>(std::llround(config_.run.GetDouble("duration_s") / T));
-
-  // Checked and locked before any work: a folder that cannot be written, or
-  // one another run is writing, is bad input (ConfigError), found now.
-  RunFolder folder(OutputDirectory());
-  write_dir_ = folder.staging();
-  if (!folder.note().empty()) std::fprintf(stderr, "beeloop: note: %s\n", folder.note().c_str());
-
-  loop_ = LoopState{};
-  run_start_s_.clear();                           // this run's start-up, not a previous Run's
+struct Simulation::Session {
+  std::unique_ptr<RunFolder> folder;
   std::unique_ptr<detail::RunRecorder> recorder;  // rows stream to disk as the run goes
   detail::TimingAccumulator timing;
   PlantStatus status = PlantStatus::kOk;
   std::string failure;
   int interrupted_by = 0;
+  std::int64_t ticks = 0;
+  std::int64_t next_tick = 0;
+  bool ticking = false;  ///< started, and no reason to stop yet
+};
+
+Simulation::~Simulation() {
+  // A run abandoned between Begin() and Finish() (a Python caller that let
+  // go): its components are stopped; its staging folder stays, as a killed
+  // run's does, and the next run into the folder moves it aside.
+  if (session_) {
+    std::string ignored;
+    StopComponents(&ignored);
+  }
+}
+
+std::int64_t Simulation::ticks_done() const { return session_ ? session_->next_tick : 0; }
+
+std::int64_t Simulation::ticks_total() const {
+  return static_cast<std::int64_t>(
+      std::llround(config_.run.GetDouble("duration_s") / context_.loop_period_s));
+}
+
+BodyState Simulation::state() const { return plant_->State(); }
+
+RunResult Simulation::Run(const Progress& progress) {
+  Begin();
+  double last_progress = loop_.wall_start_s;
+  while (Step()) {
+    const double now = detail::MonotonicNow();
+    if (progress && now - last_progress > 0.5) {
+      last_progress = now;
+      ProgressReport report;
+      report.fraction =
+          static_cast<double>(session_->next_tick) / static_cast<double>(session_->ticks);
+      report.eta_s = (now - loop_.wall_start_s) * (1 - report.fraction) / report.fraction;
+      report.hardware = hardware_;
+      if (hardware_) {
+        report.frames_lost = session_->timing.counts().frames_held;
+        report.late_ticks = session_->timing.counts().deadline_misses;
+        report.sensor = sensor_->Health();
+      }
+      progress(report);
+    }
+  }
+  return Finish();
+}
+
+void Simulation::Begin() {
+  if (session_) throw std::logic_error("Simulation::Begin: a run is already under way");
+  auto session = std::make_unique<Session>();
+  session->ticks = ticks_total();
+  // Checked and locked before any work: a folder that cannot be written, or
+  // one another run is writing, is bad input (ConfigError), found now.
+  session->folder = std::make_unique<RunFolder>(OutputDirectory());
+  write_dir_ = session->folder->staging();
+  if (!session->folder->note().empty()) {
+    std::fprintf(stderr, "beeloop: note: %s\n", session->folder->note().c_str());
+  }
+  session_ = std::move(session);
+  Session& s = *session_;
+
+  loop_ = LoopState{};
+  run_start_s_.clear();  // this run's start-up, not a previous Run's
   loop_.wall_start_s = detail::MonotonicNow();
 
-  // Everything from the first Start on is inside the try: whatever throws,
-  // every started component is stopped and what was recorded is written.
+  // Everything from the first Start on is caught: whatever throws, every
+  // started component is stopped and what was recorded is written (Finish).
   try {
     frames_.reset();
     if (config_.run.GetBool("record_frames")) {
-      frames_ = std::make_unique<FrameLogWriter>(write_dir_ / FrameLogWriter::kFileName, T);
+      frames_ = std::make_unique<FrameLogWriter>(write_dir_ / FrameLogWriter::kFileName,
+                                                 context_.loop_period_s);
     }
     const double starting = detail::MonotonicNow();
     StartComponents();
     run_start_s_.emplace_back("start_components_s", detail::MonotonicNow() - starting);
-    recorder = BeginOutputs();
+    s.recorder = BeginOutputs();
     loop_.initial = plant_->State();
     loop_.wall_start_s = detail::MonotonicNow();
-    double last_progress = loop_.wall_start_s;
     run_start_s_.emplace_back("construction_to_first_tick_s",
                               loop_.wall_start_s - constructed_at_s_);
-    for (std::int64_t k = 0; k < ticks && status == PlantStatus::kOk && !loop_.sensor_blind; ++k) {
-      // A signal ends the run at a tick boundary: every row so far is whole.
-      if (InterruptSignal() != 0) throw Interrupted{};
-      status = Tick(k, *recorder, timing);
-      const double now = detail::MonotonicNow();
-      if (progress && now - last_progress > 0.5) {
-        last_progress = now;
-        ProgressReport report;
-        report.fraction = static_cast<double>(k + 1) / static_cast<double>(ticks);
-        report.eta_s = (now - loop_.wall_start_s) * (1 - report.fraction) / report.fraction;
-        report.hardware = hardware_;
-        if (hardware_) {
-          report.frames_lost = timing.counts().frames_held;
-          report.late_ticks = timing.counts().deadline_misses;
-          report.sensor = sensor_->Health();
-        }
-        progress(report);
-      }
-    }
+    s.ticking = true;
   } catch (const Interrupted&) {
-    interrupted_by = InterruptSignal();
+    s.interrupted_by = InterruptSignal();
   } catch (const std::exception& e) {
-    failure = DescribeFailure(e.what());
+    s.failure = DescribeFailure(e.what());
   }
+}
+
+bool Simulation::Step() {
+  if (!session_) throw std::logic_error("Simulation::Step: no run under way (call Begin first)");
+  Session& s = *session_;
+  if (!s.ticking) return false;
+  if (s.next_tick >= s.ticks || s.status != PlantStatus::kOk || loop_.sensor_blind) {
+    s.ticking = false;
+    return false;
+  }
+  try {
+    // A signal ends the run at a tick boundary: every row so far is whole.
+    if (InterruptSignal() != 0) throw Interrupted{};
+    s.status = Tick(s.next_tick, *s.recorder, s.timing);
+    ++s.next_tick;
+    return true;
+  } catch (const Interrupted&) {
+    s.interrupted_by = InterruptSignal();
+  } catch (const std::exception& e) {
+    s.failure = DescribeFailure(e.what());
+  }
+  s.ticking = false;
+  return false;
+}
+
+RunResult Simulation::Finish() {
+  if (!session_) throw std::logic_error("Simulation::Finish: no run under way (call Begin first)");
+  // The session ends here whatever follows, the throws below included.
+  const std::unique_ptr<Session> session = std::move(session_);
+  Session& s = *session;
+  const double T = context_.loop_period_s;
   const double wall = detail::MonotonicNow() - loop_.wall_start_s;
   const SensorHealth sensor_health = sensor_->Health();  // before Stop: this run's counts
-  StopComponents(&failure);
+  StopComponents(&s.failure);
   const bool frames_recorded = frames_ != nullptr;  // the pans' frames at least
   if (frames_) {
     try {
       frames_->Finish();
     } catch (const std::exception& e) {
-      if (failure.empty()) failure = e.what();
+      if (s.failure.empty()) s.failure = e.what();
     }
     frames_.reset();
   }
@@ -708,38 +778,38 @@ RunResult Simulation::Run(const Progress& progress) {
   RunResult result;
   result.output_dir = OutputDirectory();
   result.real_time = real_time_;
-  result.timing = timing.Finish();
+  result.timing = s.timing.Finish();
   result.virtual_time_s = static_cast<double>(result.timing.ticks) * T;
   result.wall_time_s = wall;
   result.real_time_factor = wall > 0 ? result.virtual_time_s / wall : 0;
-  result.interrupt_signal = interrupted_by;
-  result.metrics = Summarise(result, recorder.get(), status, failure, interrupted_by);
+  result.interrupt_signal = s.interrupted_by;
+  result.metrics = Summarise(result, s.recorder.get(), s.status, s.failure, s.interrupted_by);
   result.metrics.sensor_health = sensor_health;
 
   // A failure before anything was recorded (no row, no frame): the device is
   // missing, refused or silent through the pans. Nothing is written, and the
   // folder keeps the run that was there. With run.record_frames the pans'
   // frames are the evidence of what went wrong, so that run is written.
-  const bool recorded = (recorder && !recorder->times_s().empty()) || frames_recorded;
-  if (!failure.empty() && !recorded) {
-    folder.Abandon();
+  const bool recorded = (s.recorder && !s.recorder->times_s().empty()) || frames_recorded;
+  if (!s.failure.empty() && !recorded) {
+    s.folder->Abandon();
     throw Error(
         fmt::format("run failed before its first tick: {} (nothing was written; {} is as "
                     "it was)",
-                    failure, result.output_dir.string()));
+                    s.failure, result.output_dir.string()));
   }
   try {
-    FinishOutputs(result, recorder.get(), failure);
-    folder.Commit();
+    FinishOutputs(result, s.recorder.get(), s.failure);
+    s.folder->Commit();
   } catch (const std::exception& e) {
     // The staging folder stays for the user; its marker says it failed, so
     // the next run into this folder moves it to NAME.failed, not NAME.killed.
     MarkFailed(e.what());
     throw;
   }
-  if (!failure.empty()) {
+  if (!s.failure.empty()) {
     throw Error(fmt::format("run failed at t = {} s: {} (recorded up to then in {})",
-                            result.virtual_time_s, failure, result.output_dir.string()));
+                            result.virtual_time_s, s.failure, result.output_dir.string()));
   }
   return result;
 }

@@ -71,6 +71,9 @@ class RunFolder {
 void RequestInterrupt(int signal_number) noexcept;
 /// The signal that asked the runs to end, or 0.
 [[nodiscard]] int InterruptSignal() noexcept;
+/// Forget a request, so that the next run in this process runs: for a host
+/// that runs again after an interrupt (the Python package; the CLI exits).
+void ClearInterrupt() noexcept;
 /// Install handlers for SIGINT, SIGTERM and SIGHUP that call RequestInterrupt.
 /// Each handler is one-shot: a second Ctrl-C ends the process at once.
 void InstallInterruptHandlers();

@@ -239,7 +239,37 @@ class Simulation {
   /// Run to completion (or until the plant leaves its flight volume) and write
   /// the run folder. Throws Error when a component fails mid-run; what was
   /// recorded up to then is still written, with status "failed".
+  /// Run() is Begin(), Step() until it returns false, then Finish().
   RunResult Run(const Progress& progress = {});
+
+  ~Simulation();
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
+
+  /// The run tick by tick, with the same bytes out as Run(). Begin() claims the
+  /// run folder, starts the components and runs the calibration pans; Step()
+  /// runs one loop tick and returns false, running none, once the run is over
+  /// (its duration reached, the plant out of its flight volume, the sensor
+  /// blind, a component failed or a signal came); Finish() stops the components,
+  /// writes the folder and returns or throws what Run() would. Begin() throws
+  /// ConfigError when the folder cannot be claimed; a failure while starting is
+  /// kept for Finish(), and Step() then returns false at once.
+  void Begin();
+  bool Step();
+  RunResult Finish();
+  /// Between Begin() and Finish().
+  [[nodiscard]] bool running() const { return session_ != nullptr; }
+  /// Ticks run so far in this run.
+  [[nodiscard]] std::int64_t ticks_done() const;
+  /// Ticks the configured duration holds.
+  [[nodiscard]] std::int64_t ticks_total() const;
+  /// The plant's state now (after the last tick's plant steps).
+  [[nodiscard]] BodyState state() const;
+  /// The last tick's frame, flow, controller output and estimate (zero before the first).
+  [[nodiscard]] const SensorFrame& last_frame() const { return loop_.frame; }
+  [[nodiscard]] const FlowEstimate& last_flow() const { return loop_.last_flow; }
+  [[nodiscard]] const Command& last_command() const { return loop_.last_command; }
+  [[nodiscard]] const StateEstimate& last_estimate() const { return loop_.last_estimate; }
 
   /// Whether a slot holds a hardware plugin (ClassInfo::requires_real_time).
   [[nodiscard]] bool hardware() const { return hardware_; }
@@ -330,9 +360,11 @@ class Simulation {
     bool have_command = false;
     SensorFrame frame;
     FlowEstimate last_flow;
-    bool previous_blind = false;  ///< the last fresh frame was blind (StepOrHoldFlow)
-    BodyState initial;            ///< the plant's state at the first tick
-    double wall_start_s = 0;      ///< CLOCK_MONOTONIC at tick 0
+    Command last_command{};         ///< the controller's output at the last tick
+    StateEstimate last_estimate{};  ///< the controller's estimate at the last tick
+    bool previous_blind = false;    ///< the last fresh frame was blind (StepOrHoldFlow)
+    BodyState initial;              ///< the plant's state at the first tick
+    double wall_start_s = 0;        ///< CLOCK_MONOTONIC at tick 0
     /// Virtual time of the first of the blind frames in a row up to now; NaN when
     /// the last frame was not blind (lost frames neither start nor end a run of them).
     double blind_since_s = std::numeric_limits<double>::quiet_NaN();
@@ -352,6 +384,9 @@ class Simulation {
   std::filesystem::path write_dir_;
   /// frames.bfl while a run records its frames (run.record_frames).
   std::unique_ptr<FrameLogWriter> frames_;
+  /// A run between Begin() and Finish(): its folder, recorder and outcome so far.
+  struct Session;
+  std::unique_ptr<Session> session_;
 };
 
 /// Configure one slot's component from the config. A rejected value becomes

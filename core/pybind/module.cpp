@@ -1,0 +1,253 @@
+// beeloop._core: the loop's C++ entry points for the `beeloop` Python package
+// (core/pybind/beeloop/__init__.py wraps them; docs/python.md). Configs load
+// through the same LoadRunConfig, and runs go through the same Simulation, as
+// the CLI's, so the messages and the bytes written are the CLI's.
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
+
+#include <csignal>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "beeloop/core/config.hpp"
+#include "beeloop/core/errors.hpp"
+#include "beeloop/core/plugin_loader.hpp"
+#include "beeloop/core/run_folder.hpp"
+#include "beeloop/core/simulation.hpp"
+#include "beeloop/core/version.hpp"
+
+namespace py = pybind11;
+
+namespace {
+
+/// A loaded configuration with the loader whose plugins it names: the
+/// loader, and the libraries it opened, live as long as any user of it.
+struct Config {
+  std::shared_ptr<beeloop::PluginLoader> loader;
+  beeloop::RunConfig config;
+};
+
+/// Python exceptions with the CLI's text: bad input (exit 2 on the command
+/// line) is ConfigError, a failed run (exit 1) RunError.
+py::object g_config_error;
+py::object g_run_error;
+
+[[noreturn]] void Rethrow(std::exception_ptr failure) {
+  try {
+    std::rethrow_exception(failure);
+  } catch (const beeloop::ConfigError& e) {
+    PyErr_SetString(g_config_error.ptr(), e.what());
+  } catch (const beeloop::ParameterError& e) {
+    PyErr_SetString(g_config_error.ptr(), ("parameter '" + e.key() + "': " + e.what()).c_str());
+  } catch (const beeloop::PluginError& e) {
+    const bool bad_input = e.kind() == beeloop::PluginError::Kind::kNotFound ||
+                           e.kind() == beeloop::PluginError::Kind::kConfigureFailed;
+    PyErr_SetString((bad_input ? g_config_error : g_run_error).ptr(), e.what());
+  } catch (const beeloop::Error& e) {
+    PyErr_SetString(g_run_error.ptr(), e.what());
+  }
+  throw py::error_already_set();
+}
+
+/// Runs `body`, turning beeloop's errors into the module's exceptions.
+template <typename Body>
+auto Translated(Body&& body) {
+  try {
+    return body();
+  } catch (const beeloop::Error&) {
+    Rethrow(std::current_exception());
+  }
+}
+
+py::array_t<double> Array(const beeloop::Vec3& v) {
+  py::array_t<double> a(3);
+  auto m = a.mutable_unchecked<1>();
+  m(0) = v.x;
+  m(1) = v.y;
+  m(2) = v.z;
+  return a;
+}
+
+py::dict StateDict(const beeloop::BodyState& s) {
+  py::dict d;
+  d["position_world_m"] = Array(s.position_world_m);
+  py::array_t<double> q(4);
+  auto m = q.mutable_unchecked<1>();
+  m(0) = s.orientation.w;
+  m(1) = s.orientation.x;
+  m(2) = s.orientation.y;
+  m(3) = s.orientation.z;
+  d["orientation_wxyz"] = q;
+  d["velocity_world_mps"] = Array(s.velocity_world_mps);
+  d["angular_velocity_body_radps"] = Array(s.angular_velocity_body_radps);
+  const beeloop::PlanarBodyState p = s.Planar();
+  d["planar"] = py::dict(
+      py::arg("x_world_m") = p.x_world_m, py::arg("z_world_m") = p.z_world_m,
+      py::arg("psi_rad") = p.psi_rad, py::arg("xdot_world_mps") = p.xdot_world_mps,
+      py::arg("zdot_world_mps") = p.zdot_world_mps, py::arg("psidot_radps") = p.psidot_radps);
+  return d;
+}
+
+py::dict ResultDict(const beeloop::RunResult& r) {
+  py::dict d;
+  d["output_dir"] = r.output_dir;
+  d["status"] = r.metrics.status;
+  d["virtual_time_s"] = r.virtual_time_s;
+  d["wall_time_s"] = r.wall_time_s;
+  d["interrupt_signal"] = r.interrupt_signal;
+  return d;
+}
+
+/// Python's own signal check, between ticks: a Ctrl-C (KeyboardInterrupt)
+/// ends the run at a tick boundary as SIGINT ends a CLI run, with its folder
+/// written (status "interrupted"), and is raised again once it is.
+bool PythonInterrupted() { return PyErr_CheckSignals() != 0; }
+
+class Simulation {
+ public:
+  explicit Simulation(const Config& config) : loader_(config.loader) {
+    Translated([&] {
+      simulation_ = std::make_unique<beeloop::Simulation>(config.config, *loader_);
+      return 0;
+    });
+  }
+
+  void Begin() {
+    beeloop::ClearInterrupt();
+    Translated([&] {
+      simulation_->Begin();
+      return 0;
+    });
+  }
+
+  bool Step() {
+    if (!simulation_->running()) throw py::value_error("no run under way: call begin() first");
+    const py::gil_scoped_release unlocked;  // other Python threads run while the tick does
+    return simulation_->Step();
+  }
+
+  py::dict Finish(bool interrupt) {
+    if (!simulation_->running()) throw py::value_error("no run under way: call begin() first");
+    if (interrupt) {
+      // As a signal does: the next tick boundary ends the run, interrupted.
+      beeloop::RequestInterrupt(SIGINT);
+      (void)simulation_->Step();
+    }
+    py::dict result = Translated([&] { return ResultDict(simulation_->Finish()); });
+    beeloop::ClearInterrupt();
+    return result;
+  }
+
+  /// Run() with Python's signals looked at between ticks.
+  py::dict Run() {
+    Begin();
+    bool interrupted = false;
+    for (std::int64_t k = 0; Step(); ++k) {
+      if (k % 16 == 0 && PythonInterrupted()) {
+        interrupted = true;
+        break;
+      }
+    }
+    if (interrupted) {
+      // The KeyboardInterrupt is kept across Finish (which may itself raise).
+      py::error_already_set pending;
+      (void)Finish(true);
+      pending.restore();
+      throw py::error_already_set();
+    }
+    return Finish(false);
+  }
+
+  [[nodiscard]] bool running() const { return simulation_->running(); }
+  [[nodiscard]] std::int64_t ticks_done() const { return simulation_->ticks_done(); }
+  [[nodiscard]] std::int64_t ticks_total() const { return simulation_->ticks_total(); }
+  [[nodiscard]] double time_s() const {
+    return static_cast<double>(simulation_->ticks_done()) *
+           beeloop::LoopContext(simulation_->config()).loop_period_s;
+  }
+  [[nodiscard]] py::dict State() const {
+    return Translated([&] { return StateDict(simulation_->state()); });
+  }
+  [[nodiscard]] py::array_t<std::uint8_t> LastFrame() const {
+    const beeloop::Image& image = simulation_->last_frame().image;
+    py::array_t<std::uint8_t> out({image.height(), image.width()});
+    if (image.size_bytes() > 0) std::memcpy(out.mutable_data(), image.data(), image.size_bytes());
+    return out;
+  }
+  [[nodiscard]] py::dict Command() const {
+    const beeloop::Command& c = simulation_->last_command();
+    return py::dict(py::arg("thrust_N") = c.thrust_N,
+                    py::arg("torque_body_Nm") = Array(c.torque_body_Nm));
+  }
+  [[nodiscard]] py::dict Flow() const {
+    const beeloop::FlowEstimate& f = simulation_->last_flow();
+    return py::dict(py::arg("time_s") = f.time_s, py::arg("flow_x_px_per_s") = f.flow_x_px_per_s,
+                    py::arg("flow_y_px_per_s") = f.flow_y_px_per_s,
+                    py::arg("confidence") = f.confidence, py::arg("valid_pixels") = f.valid_pixels);
+  }
+  [[nodiscard]] std::filesystem::path output_dir() const { return simulation_->OutputDirectory(); }
+
+ private:
+  std::shared_ptr<beeloop::PluginLoader> loader_;  // outlives the plugins it loaded
+  std::unique_ptr<beeloop::Simulation> simulation_;
+};
+
+}  // namespace
+
+PYBIND11_MODULE(_core, m) {
+  m.doc() = "beeloop's C++ loop (use the beeloop package, not this module)";
+  m.attr("__version__") = beeloop::kVersionString;
+  py::object base_error = py::module_::import("builtins").attr("Exception");
+  g_config_error = py::reinterpret_borrow<py::object>(
+      PyErr_NewExceptionWithDoc("beeloop.ConfigError",
+                                "Bad input: a configuration, an override or a plugin parameter "
+                                "(exit status 2 on the command line).",
+                                base_error.ptr(), nullptr));
+  g_run_error = py::reinterpret_borrow<py::object>(PyErr_NewExceptionWithDoc(
+      "beeloop.RunError", "A run that failed (exit status 1 on the command line).",
+      base_error.ptr(), nullptr));
+  m.attr("ConfigError") = g_config_error;
+  m.attr("RunError") = g_run_error;
+
+  py::class_<Config>(m, "Config")
+      .def_property_readonly("source", [](const Config& c) { return c.config.source; })
+      .def_property_readonly("yaml",
+                             [](const Config& c) { return beeloop::ResolvedConfigYaml(c.config); })
+      .def("set_output_dir", [](Config& c, const std::string& dir) {
+        // As `beeloop run -o DIR`: set directly, a folder name is not YAML.
+        c.config.run.Set("output_dir", dir);
+        c.config.run.SetOrigin("output_dir", "-o");
+      });
+
+  m.def(
+      "load_config",
+      [](const std::filesystem::path& path, const std::vector<std::string>& overrides) {
+        return Translated([&] {
+          Config c{std::make_shared<beeloop::PluginLoader>(), {}};
+          c.config = beeloop::LoadRunConfig(path, overrides, *c.loader);
+          return c;
+        });
+      },
+      py::arg("path"), py::arg("overrides"));
+
+  py::class_<Simulation>(m, "Simulation")
+      .def(py::init<const Config&>())
+      .def("begin", &Simulation::Begin)
+      .def("step", &Simulation::Step)
+      .def("finish", &Simulation::Finish, py::arg("interrupt") = false)
+      .def("run", &Simulation::Run)
+      .def_property_readonly("running", &Simulation::running)
+      .def_property_readonly("ticks_done", &Simulation::ticks_done)
+      .def_property_readonly("ticks_total", &Simulation::ticks_total)
+      .def_property_readonly("time_s", &Simulation::time_s)
+      .def_property_readonly("state", &Simulation::State)
+      .def_property_readonly("last_frame", &Simulation::LastFrame)
+      .def_property_readonly("command", &Simulation::Command)
+      .def_property_readonly("flow", &Simulation::Flow)
+      .def_property_readonly("output_dir", &Simulation::output_dir);
+}

@@ -637,7 +637,7 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   return status;
 }
 
-struct Simulation::Session {
+struct Simulation::ActiveRun {
   std::unique_ptr<RunFolder> folder;
   std::unique_ptr<detail::RunRecorder> recorder;  // rows stream to disk as the run goes
   detail::TimingAccumulator timing;
@@ -653,13 +653,13 @@ Simulation::~Simulation() {
   // A run abandoned between Begin() and Finish() (a Python caller that let
   // go): its components are stopped; its staging folder stays, as a killed
   // run's does, and the next run into the folder moves it aside.
-  if (session_) {
+  if (active_) {
     std::string ignored;
     StopComponents(&ignored);
   }
 }
 
-std::int64_t Simulation::ticks_done() const { return session_ ? session_->next_tick : 0; }
+std::int64_t Simulation::ticks_done() const { return active_ ? active_->next_tick : 0; }
 
 std::int64_t Simulation::ticks_total() const {
   return static_cast<std::int64_t>(
@@ -677,12 +677,12 @@ RunResult Simulation::Run(const Progress& progress) {
       last_progress = now;
       ProgressReport report;
       report.fraction =
-          static_cast<double>(session_->next_tick) / static_cast<double>(session_->ticks);
+          static_cast<double>(active_->next_tick) / static_cast<double>(active_->ticks);
       report.eta_s = (now - loop_.wall_start_s) * (1 - report.fraction) / report.fraction;
       report.hardware = hardware_;
       if (hardware_) {
-        report.frames_lost = session_->timing.counts().frames_held;
-        report.late_ticks = session_->timing.counts().deadline_misses;
+        report.frames_lost = active_->timing.counts().frames_held;
+        report.late_ticks = active_->timing.counts().deadline_misses;
         report.sensor = sensor_->Health();
       }
       progress(report);
@@ -692,18 +692,18 @@ RunResult Simulation::Run(const Progress& progress) {
 }
 
 void Simulation::Begin() {
-  if (session_) throw std::logic_error("Simulation::Begin: a run is already under way");
-  auto session = std::make_unique<Session>();
-  session->ticks = ticks_total();
+  if (active_) throw std::logic_error("Simulation::Begin: a run is already under way");
+  auto run = std::make_unique<ActiveRun>();
+  run->ticks = ticks_total();
   // Checked and locked before any work: a folder that cannot be written, or
   // one another run is writing, is bad input (ConfigError), found now.
-  session->folder = std::make_unique<RunFolder>(OutputDirectory());
-  write_dir_ = session->folder->staging();
-  if (!session->folder->note().empty()) {
-    std::fprintf(stderr, "beeloop: note: %s\n", session->folder->note().c_str());
+  run->folder = std::make_unique<RunFolder>(OutputDirectory());
+  write_dir_ = run->folder->staging();
+  if (!run->folder->note().empty()) {
+    std::fprintf(stderr, "beeloop: note: %s\n", run->folder->note().c_str());
   }
-  session_ = std::move(session);
-  Session& s = *session_;
+  active_ = std::move(run);
+  ActiveRun& s = *active_;
 
   loop_ = LoopState{};
   run_start_s_.clear();  // this run's start-up, not a previous Run's
@@ -734,8 +734,8 @@ void Simulation::Begin() {
 }
 
 bool Simulation::Step() {
-  if (!session_) throw std::logic_error("Simulation::Step: no run under way (call Begin first)");
-  Session& s = *session_;
+  if (!active_) throw std::logic_error("Simulation::Step: no run under way (call Begin first)");
+  ActiveRun& s = *active_;
   if (!s.ticking) return false;
   if (s.next_tick >= s.ticks || s.status != PlantStatus::kOk || loop_.sensor_blind) {
     s.ticking = false;
@@ -757,10 +757,10 @@ bool Simulation::Step() {
 }
 
 RunResult Simulation::Finish() {
-  if (!session_) throw std::logic_error("Simulation::Finish: no run under way (call Begin first)");
-  // The session ends here whatever follows, the throws below included.
-  const std::unique_ptr<Session> session = std::move(session_);
-  Session& s = *session;
+  if (!active_) throw std::logic_error("Simulation::Finish: no run under way (call Begin first)");
+  // The run ends here whatever follows, the throws below included.
+  const std::unique_ptr<ActiveRun> run = std::move(active_);
+  ActiveRun& s = *run;
   const double T = context_.loop_period_s;
   const double wall = detail::MonotonicNow() - loop_.wall_start_s;
   const SensorHealth sensor_health = sensor_->Health();  // before Stop: this run's counts

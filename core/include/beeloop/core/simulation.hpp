@@ -258,7 +258,7 @@ class Simulation {
   bool Step();
   RunResult Finish();
   /// Between Begin() and Finish().
-  [[nodiscard]] bool running() const { return session_ != nullptr; }
+  [[nodiscard]] bool running() const { return active_ != nullptr; }
   /// Ticks run so far in this run.
   [[nodiscard]] std::int64_t ticks_done() const;
   /// Ticks the configured duration holds.
@@ -385,8 +385,8 @@ class Simulation {
   /// frames.bfl while a run records its frames (run.record_frames).
   std::unique_ptr<FrameLogWriter> frames_;
   /// A run between Begin() and Finish(): its folder, recorder and outcome so far.
-  struct Session;
-  std::unique_ptr<Session> session_;
+  struct ActiveRun;
+  std::unique_ptr<ActiveRun> active_;
 };
 
 /// Configure one slot's component from the config. A rejected value becomes

@@ -213,14 +213,22 @@ std::optional<std::string> QueuedJobs(const std::map<std::string, std::string>& 
   return out;
 }
 
-/// Draws Fig. 11 from summary.csv with the bundled matplotlib script.
+/// Draws Fig. 11 from summary.csv with the bundled matplotlib script: the
+/// true velocity's metrics in fig11.png, the flow-based estimate's in
+/// fig11_estimate.png.
 bool Plot(const SweepSpec& spec, const fs::path& dir, std::string* why) {
-  std::vector<std::string> args = {(dir / "summary.csv").string(), (dir / "fig11.png").string()};
-  if (!spec.panel_axes.empty()) {
-    args.insert(args.end(), {"--panels", fmt::format("{}", fmt::join(spec.panel_axes, ","))});
+  for (const char* signal : {"true", "estimate"}) {
+    const bool truth = std::string_view(signal) == "true";
+    std::vector<std::string> args = {(dir / "summary.csv").string(),
+                                     (dir / (truth ? "fig11.png" : "fig11_estimate.png")).string(),
+                                     "--signal", signal};
+    if (!spec.panel_axes.empty()) {
+      args.insert(args.end(), {"--panels", fmt::format("{}", fmt::join(spec.panel_axes, ","))});
+    }
+    args.insert(args.end(), {"--bars", fmt::format("{}", fmt::join(spec.bar_axes, ","))});
+    if (!beeloop::cli::RunPythonScript("beeloop_sweep_plot.py", args, why)) return false;
   }
-  args.insert(args.end(), {"--bars", fmt::format("{}", fmt::join(spec.bar_axes, ","))});
-  return beeloop::cli::RunPythonScript("beeloop_sweep_plot.py", args, why);
+  return true;
 }
 
 struct Options {
@@ -623,7 +631,8 @@ int Sweep(const Options& o) {
   if (o.plot) {
     std::string why;
     if (Plot(spec, dir, &why)) {
-      std::cout << fmt::format("  plot: {}\n", (dir / "fig11.png").string());
+      std::cout << fmt::format("  plot: {} (the estimate's: fig11_estimate.png)\n",
+                               (dir / "fig11.png").string());
     } else {
       std::cerr << "  (plot skipped: " << why << ")\n";
     }
@@ -661,7 +670,7 @@ int main(int argc, char** argv) {
   app.add_flag("--dry-run", o.dry_run, "Check every point and list them; run nothing");
   app.add_flag("--summarize", o.summarize,
                "Run nothing: rewrite summary.csv and the plot from the point folders");
-  app.add_flag("!--no-plot", o.plot, "Do not draw fig11.png");
+  app.add_flag("!--no-plot", o.plot, "Do not draw fig11.png and fig11_estimate.png");
   app.add_flag("--status", o.status,
                "Run nothing: points done / stale / started / not run, and the SLURM jobs' state");
   auto* slurm = app.add_flag("--slurm", o.slurm,

@@ -54,6 +54,10 @@ if(Python3_Interpreter_FOUND)
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/beeloop_paper_reproduction_test.py
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 endif()
+# Fig. 11's axes and its points beyond them (matplotlib: Debian's interpreter).
+add_test(NAME sweep_plot_test
+         COMMAND ${BEELOOP_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/beeloop_sweep_plot_test.py
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 
 # The PNG reader and writer that keep imgcodecs out of start-up, against imgcodecs.
 find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)

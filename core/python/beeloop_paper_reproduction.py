@@ -24,6 +24,10 @@ Conventions (also printed in the "conventions" block):
   rank; "-" where either side is constant or n < 3. Direction: "paper" when
   rho has the paper's sign and |rho| >= 0.3, "opposite" when it has the
   other sign and |rho| >= 0.3, "flat" otherwise.
+- Verdicts (block "verdicts"): one rule for every trend and for LK against
+  II, from the directions within the slices that hold the other axes fixed,
+  a sign test and the pooled direction (block_verdicts says the thresholds);
+  for the true metrics and the estimate's alike.
 Pure standard library; the same input gives the same bytes.
 """
 import argparse
@@ -42,6 +46,13 @@ FLOW, WIND = "flow.plugin", "environment.wind"
 RES, FOV, RATE = "sensor.resolution_px", "sensor.fov_deg", "run.loop_rate_hz"
 VEL, CONV = M.max_abs_velocity_mps, M.convergence_time_s
 METRICS = [(VEL, "max abs(X') (m/s)", "{:.3f}"), (CONV, "convergence time (s)", "{:.2f}")]
+# The same of the controller's flow-based estimate of X': the paper's Fig. 10
+# caption has the metrics "measured from X-hat for Fig. 11", its Fig. 11
+# caption the convergence time of X-hat and the maximum of X-dot, its
+# Section IV text both of X-dot.
+ALL_METRICS = METRICS + [
+    (M.max_abs_velocity_estimate_mps, "estimate's max abs(X') (m/s)", "{:.3f}"),
+    (M.convergence_time_estimate_s, "estimate's convergence time (s)", "{:.2f}")]
 FACTORS = [(RES, "resolution (px)", "a"), (FOV, "field of view (deg)", "c"),
            (RATE, "loop rate (Hz)", "b")]
 # The paper's sign of the factor-metric trend (Section IV): resolution and
@@ -125,11 +136,11 @@ class Sweep:
 
     def value(self, r, metric):
         """The metric of a completed point (convergence time censored), else None."""
-        if r[M.status] != "completed":
+        if r[M.status] != "completed" or metric not in r:
             return None
         v = number(r[metric])
         if math.isnan(v):
-            return self.run_length if metric == CONV else None
+            return self.run_length if metric in (CONV, M.convergence_time_estimate_s) else None
         return v
 
     def panel(self, p):
@@ -169,7 +180,9 @@ def block_factor(s, factor):
     for p in s.panels:
         rows = s.panel(p)
         lost = sum(r[M.status] != "completed" for r in rows)
-        for metric, title, fmt in METRICS:
+        for metric, title, fmt in ALL_METRICS:
+            if metric not in rows[0]:
+                continue
             cells, xs, ys = [], [], []
             for v in vals:
                 got = [s.value(r, metric) for r in rows if r[factor] == v]
@@ -240,6 +253,11 @@ def quadratic(xs, ys):
     return coef
 
 
+def vertex_px(log2_x):
+    """The vertex in px, or "-" for a straight line (no vertex) or one beyond 2^60 px."""
+    return "-" if math.isnan(log2_x) or abs(log2_x) > 60 else f"{2 ** log2_x:.0f}"
+
+
 def block_parabola(s):
     out = ["Quadratic least-squares fit of the per-level medians against "
            "x = log2(resolution px) (the levels are equally spaced in x): a > 0 opens "
@@ -270,7 +288,7 @@ def block_parabola(s):
                                 else "concave, monotone over the range")
             out.append(f"| {', '.join(p)}, {title} | " +
                        " / ".join(fmt.format(y) for y in ys) +
-                       f" | {a:+.4f} | {2 ** vx:.0f} | {'yes' if inside else 'no'} | {shape} |")
+                       f" | {a:+.4f} | {vertex_px(vx)} | {'yes' if inside else 'no'} | {shape} |")
     return out
 
 
@@ -319,6 +337,151 @@ def block_independence(s):
     return out
 
 
+# The one rule for every verdict of a trend (findings a, b, c) and of LK
+# against II (d); docs/paper-reproduction.md, "The rule".
+SLICE_SHARE = 2 / 3  # of the slices with a direction
+SIGN_TEST_P = 0.05   # two-sided
+
+
+def sign_test(k, m):
+    """Two-sided sign test: the chance of a split at least as uneven as k of m
+    under a fair coin."""
+    if m == 0:
+        return 1.0
+    k = max(k, m - k)
+    tail = sum(math.comb(m, i) for i in range(k, m + 1)) / 2 ** m
+    return min(1.0, 2 * tail)
+
+
+def judge(agree, oppose, pooled_direction):
+    """The verdict from the slices' directions (agree / oppose the paper) and
+    the pooled direction ("paper", "opposite", "flat")."""
+    m = agree + oppose
+    p = sign_test(agree, m)
+    if m and agree / m >= SLICE_SHARE and p <= SIGN_TEST_P and pooled_direction != "opposite":
+        return "reproduced", p
+    if m and oppose / m >= SLICE_SHARE and p <= SIGN_TEST_P and pooled_direction != "paper":
+        return "contradicted", p
+    return "not reproduced", p
+
+
+def slice_trends(s, rows, factor, metric):
+    """{slice: (rho, relative change from the factor's lowest to highest level)}
+    over the slices that hold the other two Table I axes fixed."""
+    others = [f for f, _, _ in FACTORS if f != factor]
+    out = {}
+    for sl in sorted({tuple(r[o] for o in others) for r in rows},
+                     key=lambda k: tuple(float(x) for x in k)):
+        pts = [(float(r[factor]), s.value(r, metric)) for r in rows
+               if tuple(r[o] for o in others) == sl]
+        pts = sorted((x, y) for x, y in pts if y is not None)
+        rho = spearman([x for x, _ in pts], [y for _, y in pts])
+        change = None
+        if len(pts) >= 2 and pts[0][0] != pts[-1][0] and pts[0][1] > 0:
+            change = (pts[-1][1] - pts[0][1]) / pts[0][1]
+        out[sl] = (rho, change)
+    return dict(others=others, slices=out)
+
+
+def interaction(s, trends, sign):
+    """Where the slices agree with the paper at some levels of a held axis and
+    oppose it at others: "AXIS: paper at ..., opposite at ...", else ""."""
+    notes = []
+    for i, axis in enumerate(trends["others"]):
+        by_level = {}
+        for sl, (rho, _) in trends["slices"].items():
+            if rho is not None and rho != 0:
+                by_level.setdefault(sl[i], []).append((rho > 0) == (sign > 0))
+        paper = [v for v, d in by_level.items() if len(d) >= 2 and sum(d) / len(d) >= SLICE_SHARE]
+        opposite = [v for v, d in by_level.items()
+                    if len(d) >= 2 and (len(d) - sum(d)) / len(d) >= SLICE_SHARE]
+        if paper and opposite:
+            name = dict((f, n) for f, n, _ in FACTORS)[axis].split(" (")[0]
+            notes.append(f"{name}: paper's at {', '.join(sorted(paper, key=float))}; "
+                         f"opposite at {', '.join(sorted(opposite, key=float))}")
+    return "; ".join(notes)
+
+
+def block_verdicts(s):
+    out = ["Every verdict by one rule (\"The rule\" above): the direction of the effect "
+           "within each slice that holds the other two axes (and the panel) fixed, its "
+           f"share and a two-sided sign test: **reproduced** when at least "
+           f"{SLICE_SHARE:.0%} of the slices with a direction go the paper's way at "
+           f"p <= {SIGN_TEST_P} and the pooled rho is not opposite (|rho| >= {THRESHOLD}), "
+           "**contradicted** the same the other way, **not reproduced** otherwise. "
+           "Change: the median over the slices of the metric's relative change from the "
+           "factor's lowest to its highest level. Interaction: a held axis at some of "
+           "whose levels the slices go the paper's way, and at others the opposite.", "",
+           "| finding | panel | metric | pooled rho | slices paper / opposite / none | "
+           "sign test p | median change | verdict | interaction |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for factor, fname, letter in FACTORS:
+        sign = PAPER_SIGN[factor]
+        for p in s.panels:
+            rows = s.panel(p)
+            for metric, title, _ in ALL_METRICS:
+                if metric not in rows[0]:
+                    continue
+                xs, ys = [], []
+                for r in rows:
+                    v = s.value(r, metric)
+                    if v is not None:
+                        xs.append(float(r[factor]))
+                        ys.append(v)
+                pooled = spearman(xs, ys)
+                trends = slice_trends(s, rows, factor, metric)
+                dirs = [rho for rho, _ in trends["slices"].values()]
+                agree = sum(1 for d in dirs if d is not None and d != 0 and (d > 0) == (sign > 0))
+                oppose = sum(1 for d in dirs if d is not None and d != 0 and (d > 0) != (sign > 0))
+                verdict, pv = judge(agree, oppose, direction(pooled, sign))
+                changes = [c for _, c in trends["slices"].values() if c is not None]
+                change = f"{median(changes):+.1%}" if changes else "-"
+                out.append(f"| ({letter}) {fname} | {', '.join(p)} | {title} | "
+                           f"{fmt_rho(pooled)} | {agree} / {oppose} / "
+                           f"{len(dirs) - agree - oppose} | {pv:.3g} | {change} | {verdict} | "
+                           f"{interaction(s, trends, sign)} |")
+    # (d): each pair of points that differ only in the algorithm is a slice;
+    # the paper's direction is LK lower.
+    key = lambda r: (r[WIND], r[RES], r[FOV], r[RATE])  # noqa: E731
+    lk = {key(r): r for r in s.rows if r[FLOW] == "lucas_kanade"}
+    ii = {key(r): r for r in s.rows if r[FLOW] == "image_interpolation"}
+    for w in in_order(s.rows, WIND):
+        pairs = sorted(k for k in set(lk) & set(ii) if k[0] == w)
+        for metric, title, _ in ALL_METRICS:
+            if metric not in s.rows[0]:
+                continue
+            better, worse, ties, ratios = 0, 0, 0, []
+            by = {RES: {}, FOV: {}}
+            for k in pairs:
+                a, b = s.value(lk[k], metric), s.value(ii[k], metric)
+                if a is None or b is None:
+                    continue
+                if a == b:
+                    ties += 1
+                    continue
+                better += a < b
+                worse += a > b
+                if a > 0:
+                    ratios.append(b / a)
+                for axis, level in ((RES, k[1]), (FOV, k[2])):
+                    by[axis].setdefault(level, []).append(a < b)
+            verdict, pv = judge(better, worse, "flat")
+            notes = []
+            for axis in (RES, FOV):
+                name = dict((f, n) for f, n, _ in FACTORS)[axis].split(" (")[0]
+                lk_at = [v for v, d in by[axis].items() if len(d) >= 2 and sum(d) / len(d) >= SLICE_SHARE]
+                ii_at = [v for v, d in by[axis].items()
+                         if len(d) >= 2 and (len(d) - sum(d)) / len(d) >= SLICE_SHARE]
+                if lk_at and ii_at:
+                    notes.append(f"{name}: LK better at {', '.join(sorted(lk_at, key=float))}; "
+                                 f"II better at {', '.join(sorted(ii_at, key=float))}")
+            ratio = f"II / LK {median(ratios):.2f}" if ratios else "-"
+            out.append(f"| (d) LK better than II | LK and II, {w} | {title} | - | "
+                       f"{better} / {worse} / {ties} | {pv:.3g} | {ratio} | {verdict} | "
+                       f"{'; '.join(notes)} |")
+    return out
+
+
 def block_shift(s):
     vals_res, vals_fov, vals_rate = levels(s.rows, RES), levels(s.rows, FOV), levels(s.rows, RATE)
     out = [f"Image shift per frame (px) at 1 m/s lateral: G / rate, with G scaled from "
@@ -363,6 +526,7 @@ def blocks(s):
     out["fig11e"] = block_parabola(s)
     out["independence"] = block_independence(s)
     out["shift"] = block_shift(s)
+    out["verdicts"] = block_verdicts(s)
     return {k: "\n".join(v) for k, v in out.items()}
 
 

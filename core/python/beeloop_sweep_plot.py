@@ -13,8 +13,8 @@ hit the ground), or that never converged, are left out of a box and counted in
 the panel's title.
 
 --signal picks the metrics: of the true velocity (the default; the paper's
-Fig. 11 caption) or of the controller's flow-based estimate of it (its
-Fig. 10 caption says its metrics come from the estimate). The title names the
+Section IV text) or of the controller's flow-based estimate of it (its
+Fig. 10 caption says Fig. 11's metrics are measured from the estimate). The title names the
 sweep (--name, else the summary's folder), the signal and the estimator the
 controller flies on (--estimator, else "its flow-based estimate").
 

@@ -151,5 +151,69 @@ class Synthetic(unittest.TestCase):
         self.assertAlmostEqual(c, 37)
 
 
+# The one rule on a sweep with known slices: one gust; resolutions 32/64/128
+# (i = 0, 1, 2), fields of view 70/90/110 (j), rates 40/60 (k). LK:
+# 0.5 - 0.1 i + 0.01 j + 0.001 k, falling with resolution in all 6 slices.
+# II: 0.3 + 0.05 i at 70 deg (rising), 0.5 - 0.05 i at 90 and 110 (falling).
+# Convergence time 10 x that.
+def ruled(path):
+    cols = ["point", rep.FLOW, rep.WIND, rep.RES, rep.FOV, rep.RATE, "status", rep.VEL, rep.CONV]
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(cols)
+        n = 0
+        for flow in ("lucas_kanade", "image_interpolation"):
+            for i, res in enumerate(("32", "64", "128")):
+                for j, fov in enumerate(("70", "90", "110")):
+                    for k, rate in enumerate(("40", "60")):
+                        if flow == "lucas_kanade":
+                            v = 0.5 - 0.1 * i + 0.01 * j + 0.001 * k
+                        else:
+                            v = 0.3 + 0.05 * i if fov == "70" else 0.5 - 0.05 * i
+                        v = round(v, 6)
+                        w.writerow([f"p{n:03d}", flow, "impulse", res, fov, rate, "completed", v,
+                                    round(10 * v, 6)])
+                        n += 1
+
+
+class Rule(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "summary.csv")
+            ruled(path)
+            r = run(path)
+        assert r.returncode == 0, r.stderr
+        cls.out = block(r.stdout, "verdicts")
+
+    def test_sign_test(self):
+        # 11 of 12: 2 (C(12,11) + C(12,12)) / 2^12; 6 of 6: 2 / 64; 3 of 6: 1.
+        self.assertAlmostEqual(rep.sign_test(11, 12), 2 * 13 / 4096)
+        self.assertAlmostEqual(rep.sign_test(6, 6), 2 / 64)
+        self.assertEqual(rep.sign_test(3, 6), 1.0)
+        self.assertEqual(rep.sign_test(0, 0), 1.0)
+
+    def test_every_slice_the_papers_way_is_reproduced(self):
+        lk = row(self.out, "(a) resolution (px) | lucas_kanade, impulse | max abs(X') (m/s)")
+        self.assertEqual(lk[4], "6 / 0 / 0")
+        self.assertEqual(lk[5], "0.0312")
+        self.assertEqual(lk[7], "reproduced")
+        self.assertEqual(lk[8], "")
+
+    def test_a_split_by_another_axis_is_not_reproduced_and_named(self):
+        ii = row(self.out, "(a) resolution (px) | image_interpolation, impulse | max abs(X') (m/s)")
+        self.assertEqual(ii[4], "4 / 2 / 0")
+        self.assertEqual(ii[5], "0.688")  # 2 (C(6,4) + C(6,5) + 1) / 64
+        self.assertEqual(ii[7], "not reproduced")
+        self.assertEqual(ii[8], "field of view: paper's at 90, 110; opposite at 70")
+
+    def test_lk_against_ii_pairs_and_where_each_wins(self):
+        d = row(self.out, "(d) LK better than II | LK and II, impulse | max abs(X') (m/s)")
+        self.assertEqual(d[4], "10 / 8 / 0")
+        self.assertEqual(d[7], "not reproduced")
+        self.assertEqual(d[8], "resolution: LK better at 64, 128; II better at 32; "
+                               "field of view: LK better at 90, 110; II better at 70")
+
+
 if __name__ == "__main__":
     unittest.main()

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "beeloop/flow/image_interpolation.hpp"
+#include "beeloop/flow/lucas_kanade.hpp"
 #include "beeloop/flow/lucas_kanade_opencv.hpp"
 #include "beeloop/flow/make_flow_algorithm.hpp"
 #include "test_utilities/natural_textures.hpp"
@@ -32,8 +33,8 @@ constexpr int kSizes[] = {32, 64, 128};
 constexpr const char* kTextures[] = {"brick", "grass", "gravel", "camera"};
 // The plugins with their defaults (image_interpolation is Srinivasan's one-shot
 // solve, the paper's), plus the iterated II (iterations: 3) that meets the bound.
-constexpr const char* kPlugins[] = {"lucas_kanade", "image_interpolation", "lucas_kanade_opencv",
-                                    "image_interpolation_iterated"};
+constexpr const char* kPlugins[] = {"lucas_kanade", "lucas_kanade_prefilter", "image_interpolation",
+                                    "image_interpolation_iterated", "lucas_kanade_opencv"};
 constexpr int kMarginPx = 32;  // around the frame, inside the mirrored patch
 constexpr int kShiftCases = 32;
 constexpr int kRotationCases = 8;
@@ -48,6 +49,10 @@ std::vector<std::unique_ptr<FlowAlgorithm>> Algorithms(int size) {
       LucasKanadeOpenCvOptions options;
       options.grid_step_px = size / 32;
       algorithms.push_back(std::make_unique<LucasKanadeOpenCv>(options));
+    } else if (std::string(name) == "lucas_kanade_prefilter") {
+      LucasKanadeOptions options;
+      options.presmooth_sigma_px = 0.7;  // the value docs/flow-algorithms.md recommends
+      algorithms.push_back(std::make_unique<LucasKanade>(options));
     } else if (std::string(name) == "image_interpolation_iterated") {
       ImageInterpolationOptions options;
       options.iterations = 3;
@@ -193,12 +198,18 @@ TEST(NaturalTextureAccuracy, PrintsTheTable) {
     }
   }
   std::printf(
-      "\n| plugin | size px | shifts, all textures: median px | p90 px |\n|---|---|---|---|\n");
+      "\n| plugin | size px | shifts, all textures: median px | p90 px | gain slope |\n"
+      "|---|---|---|---|---|\n");
   for (const char* plugin : kPlugins) {
     for (const int size : kSizes) {
       const auto all = PooledShiftErrors(plugin, size);
-      std::printf("| %s | %d | %.3f | %.3f |\n", plugin, size, Percentile(all, 0.5),
-                  Percentile(all, 0.9));
+      double along = 0, truth = 0;
+      for (const auto& [texture, sizes] : SuiteResults().at(plugin)) {
+        along += sizes.at(size).along_px2;
+        truth += sizes.at(size).truth_px2;
+      }
+      std::printf("| %s | %d | %.3f | %.3f | %.3f |\n", plugin, size, Percentile(all, 0.5),
+                  Percentile(all, 0.9), along / truth);
     }
   }
   SUCCEED();

@@ -53,13 +53,21 @@ void CheckSettingKey(const fs::path& file, const YAML::Node& key_node) {
   }
 }
 
-/// The scalar as `--set` text: YAML's own emitter quotes it where needed, so a
-/// value holding ": " stays one string.
+/// The value as `--set` text: YAML's own emitter quotes it where needed, so a
+/// value holding ": " stays one string. A list of single values (the value of
+/// a list parameter, e.g. controller.poles_real) is written in flow style.
 std::string ScalarText(const fs::path& file, const YAML::Node& v, const std::string& where) {
-  if (!v.IsScalar()) {
-    Fail(file, v, fmt::format("{}: expected a single value, found {}", where, Kind(v)));
+  const bool list =
+      v.IsSequence() && v.size() > 0 &&
+      std::all_of(v.begin(), v.end(), [](const YAML::Node& e) { return e.IsScalar(); });
+  if (!v.IsScalar() && !list) {
+    Fail(file, v,
+         fmt::format(
+             "{}: expected a single value (or a list of them, for a list parameter), found {}",
+             where, v.IsSequence() && v.size() > 0 ? "a list of lists or mappings" : Kind(v)));
   }
   YAML::Emitter out;
+  if (list) out << YAML::Flow;
   out << v;
   return out.c_str();
 }

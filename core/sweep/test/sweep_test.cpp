@@ -94,6 +94,19 @@ TEST_F(SweepTest, ValuesNeedingQuotesStayOneValue) {
   EXPECT_EQ(points[0].labels, (std::vector<std::string>{"a: b"}));  // summary.csv text
 }
 
+// A list parameter's value, in `set` or as an axis's values: one --set each.
+TEST_F(SweepTest, AListParametersValueIsOneValue) {
+  const fs::path f = SweepFile(
+      "lists.yaml",
+      "set:\n  controller.poles_imag: [6, -6, 6, -6, 12, -12]\naxes:\n"
+      "  controller.poles_real: [[-4, -4, -3, -3, -6, -6], [-8, -8, -6, -6, -12, -12]]\n");
+  const std::vector<Point> points = ExpandGrid(LoadSweepFile(f));
+  ASSERT_EQ(points.size(), 2u);
+  EXPECT_THAT(points[0].overrides,
+              ::testing::Contains("controller.poles_imag=[6, -6, 6, -6, 12, -12]"));
+  EXPECT_EQ(points[1].overrides.back(), "controller.poles_real=[-8, -8, -6, -6, -12, -12]");
+}
+
 TEST_F(SweepTest, BadSweepFilesNameTheLineAndWhatWasExpected) {
   struct Case {
     std::string body, message;
@@ -111,8 +124,10 @@ TEST_F(SweepTest, BadSweepFilesNameTheLineAndWhatWasExpected) {
        "expected a non-empty list of values, found '32'"},
       {base + "axes:\n  sensor.resolution_px: [32, 64, 32]\n",
        ":3:34: axes.sensor.resolution_px: value 32 appears twice"},
-      {base + "axes:\n  sensor.resolution_px: [[32, 64]]\n",
-       "expected a single value, found a list"},
+      {base + "axes:\n  sensor.resolution_px: [[[32, 64]]]\n",
+       "expected a single value (or a list of them, for a list parameter), found a list of lists"},
+      {base + "set:\n  controller.poles_real: {a: 1}\naxes:\n  sensor.resolution_px: [32]\n",
+       ":3:26: set.controller.poles_real: expected a single value (or a list of them"},
       {base + "set:\n  sensor.resolution_px: 32\naxes:\n  sensor.resolution_px: [64]\n",
        "is also under set"},
       {base + "axes:\n  sensor.fov_deg: [90]\nplot:\n  panels: [sensor.resolution_px]\n",

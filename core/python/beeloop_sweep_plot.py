@@ -45,6 +45,7 @@ LABELS = {
     "run.loop_rate_hz": "loop rate (Hz)",
     "environment.wind": "wind",
     "environment.wind_peak_mps": "peak wind (m/s)",
+    "environment.wind_rise_s": "gust rise (s)",
 }
 SHORT = {"lucas_kanade": "LK", "image_interpolation": "II", "lucas_kanade_opencv": "LK (cv)"}
 

@@ -44,6 +44,8 @@ LucasKanadeOpenCv::LucasKanadeOpenCv(const LucasKanadeOpenCvOptions& options)
           options.pyramid_levels);
   Require(options.grid_step_px >= 1 && options.grid_step_px <= 64, "grid_step_px in 1..64",
           options.grid_step_px);
+  Require(options.grid_points >= 0 && options.grid_points <= 1024, "grid_points in 0..1024",
+          options.grid_points);
   Require(options.margin_px >= 0, "margin_px >= 0", options.margin_px);
   Require(options.max_iterations >= 1 && options.max_iterations <= 100, "max_iterations in 1..100",
           options.max_iterations);
@@ -57,6 +59,11 @@ LucasKanadeOpenCv::LucasKanadeOpenCv(const LucasKanadeOpenCvOptions& options)
 LucasKanadeOpenCv::~LucasKanadeOpenCv() = default;
 
 int LucasKanadeOpenCv::MinimumSizePx() const { return std::max(3, 2 * options_.margin_px + 1); }
+
+int LucasKanadeOpenCv::GridStep(int width, int height) const {
+  if (options_.grid_points == 0) return options_.grid_step_px;
+  return std::max(1, std::min(width, height) / options_.grid_points);
+}
 
 FlowResult LucasKanadeOpenCv::DoCompute(ImageView previous, ImageView current) {
   return Run(previous, current, nullptr);
@@ -74,8 +81,9 @@ FlowResult LucasKanadeOpenCv::Run(ImageView previous, ImageView current, DenseFi
     impl.height = previous.height;
     impl.points.clear();
     const int m = options_.margin_px;
-    for (int y = m; y < previous.height - m; y += options_.grid_step_px) {
-      for (int x = m; x < previous.width - m; x += options_.grid_step_px) {
+    const int step = GridStep(previous.width, previous.height);
+    for (int y = m; y < previous.height - m; y += step) {
+      for (int x = m; x < previous.width - m; x += step) {
         impl.points.emplace_back(static_cast<float>(x), static_cast<float>(y));
       }
     }
@@ -145,7 +153,7 @@ FlowResult LucasKanadeOpenCv::Run(ImageView previous, ImageView current, DenseFi
 // 16, a pixel), then at most max_iterations of a bilinear patch (8) and two
 // multiply-adds per pixel (4); the pyramids and derivative images 30 a pixel.
 double LucasKanadeOpenCv::OperationsPerFrame(int width, int height) const {
-  const double step = options_.grid_step_px, m = options_.margin_px;
+  const double step = GridStep(width, height), m = options_.margin_px;
   const double points = std::max(0.0, std::floor((width - 2 * m + step - 1) / step)) *
                         std::max(0.0, std::floor((height - 2 * m + step - 1) / step));
   const double window = static_cast<double>(options_.window_px) * options_.window_px;

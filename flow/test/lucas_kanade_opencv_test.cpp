@@ -3,6 +3,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "test_utilities/flow_cases.hpp"
 
 namespace beeloop::flow {
@@ -55,6 +57,36 @@ TEST(LucasKanadeOpenCvTest, GridStepSetsTheNumberOfTrackedPointsAndTheDenseMask)
   }
   EXPECT_NEAR(r.dx_px, 0.5, 0.1);
   EXPECT_NEAR(r.dy_px, 0.25, 0.1);
+}
+
+// grid_points tracks the same grid at every size: N x N points, spaced
+// size / N, the grid grid_step_px = size / N gives, with the same result.
+TEST(LucasKanadeOpenCvTest, GridPointsTracksAsManyPointsAtEverySize) {
+  for (const int size : {32, 64, 128}) {
+    LucasKanadeOpenCvOptions by_count;
+    by_count.grid_points = 8;
+    LucasKanadeOpenCvOptions by_step;
+    by_step.grid_step_px = size / 8;
+    const auto pair = ShiftedPair(size, {0.5, -0.25}, 8);
+    DenseField a, b;
+    const FlowResult ra =
+        LucasKanadeOpenCv(by_count).ComputeDense(pair.previous.view(), pair.current.view(), &a);
+    const FlowResult rb =
+        LucasKanadeOpenCv(by_step).ComputeDense(pair.previous.view(), pair.current.view(), &b);
+    EXPECT_EQ(std::count(a.valid.begin(), a.valid.end(), 1) +
+                  std::count(a.valid.begin(), a.valid.end(), 0),
+              size * size);
+    EXPECT_EQ(a.valid, b.valid) << size;
+    EXPECT_EQ(ra.dx_px, rb.dx_px) << size;
+    EXPECT_LE(ra.valid_pixels, 64);
+    EXPECT_GT(ra.valid_pixels, 48) << size;
+    EXPECT_EQ(LucasKanadeOpenCv(by_count).OperationsPerFrame(size, size),
+              LucasKanadeOpenCv(by_step).OperationsPerFrame(size, size));
+  }
+  LucasKanadeOpenCvOptions o;
+  o.grid_points = 2000;
+  EXPECT_THAT([&] { LucasKanadeOpenCv{o}; },
+              ThrowsMessage<std::invalid_argument>(HasSubstr("grid_points in 0..1024")));
 }
 
 TEST(LucasKanadeOpenCvTest, ErrorLimitDropsPoints) {

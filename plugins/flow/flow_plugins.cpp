@@ -217,6 +217,9 @@ constexpr beeloop::ParamSpec kOpenCvParamsOwn[] = {
     {"pyramid_levels", beeloop::ParamType::kInt, "", "3", 0, 8, nullptr, "cv maxLevel"},
     {"grid_step_px", beeloop::ParamType::kInt, "px", "1", 1, 64, nullptr,
      "Spacing of the tracked grid; 1 tracks every pixel"},
+    {"grid_points", beeloop::ParamType::kInt, "", "0", 0, 1024, nullptr,
+     "When > 0: track about N x N points at any size, spaced min(width, height) / N px "
+     "(grid_step_px unused); a resolution sweep then costs alike at every size"},
     {"margin_px", beeloop::ParamType::kInt, "px", "0", 0, 64, nullptr, "Grid border left out"},
     {"max_iterations", beeloop::ParamType::kInt, "", "30", 1, 100, nullptr, "Iterations per level"},
     {"epsilon_px", beeloop::ParamType::kDouble, "px", "0.01", 1e-9, 10, nullptr,
@@ -242,6 +245,7 @@ class LucasKanadeOpenCvPlugin final : public FlowPlugin {
     }
     o.pyramid_levels = Narrow<int>(p.GetInt("pyramid_levels"));
     o.grid_step_px = Narrow<int>(p.GetInt("grid_step_px"));
+    o.grid_points = Narrow<int>(p.GetInt("grid_points"));
     o.margin_px = Narrow<int>(p.GetInt("margin_px"));
     o.max_iterations = Narrow<int>(p.GetInt("max_iterations"));
     o.epsilon_px = p.GetDouble("epsilon_px");

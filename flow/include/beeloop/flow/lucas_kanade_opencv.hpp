@@ -30,6 +30,11 @@ struct LucasKanadeOpenCvOptions {
   /// Points whose cv err (mean absolute patch difference, levels) exceeds this
   /// are dropped; > 0. Infinity keeps every point with status 1.
   double max_error_level = 1e30;
+  /// When > 0, the grid's spacing follows the frame: min(width, height) /
+  /// grid_points px (at least 1), about grid_points x grid_points points at
+  /// every size, so that a sweep over resolution tracks as many at each;
+  /// grid_step_px is then unused. 0..1024.
+  int grid_points = 0;
 };
 
 /// Tracks each grid point with cv::calcOpticalFlowPyrLK and averages the
@@ -55,6 +60,8 @@ class LucasKanadeOpenCv final : public FlowAlgorithm {
   FlowResult DoCompute(ImageView previous, ImageView current) override;
   FlowResult DoComputeDense(ImageView previous, ImageView current, DenseField* field) override;
   FlowResult Run(ImageView previous, ImageView current, DenseField* field);
+  /// The grid's spacing for frames of this size (grid_points or grid_step_px).
+  [[nodiscard]] int GridStep(int width, int height) const;
 
   LucasKanadeOpenCvOptions options_;
   std::unique_ptr<Impl> impl_;

@@ -188,8 +188,7 @@ def run_logged(cmd: list[str], cwd: Path, log: Path, timeout: float | None = Non
     return status, log.read_text(errors="replace")
 
 
-FAILED_LINE = re.compile(r"^\s*\d+ - (\S+) \((Failed|Timeout|Not Run|SEGFAULT|Subprocess aborted|"
-                         r"Exception|Child aborted|[^)]*)\)", re.M)
+FAILED_LINE = re.compile(r"^\s*\d+ - (\S+) \((?!Skipped\)|Disabled\))[^)]*\)", re.M)
 TIME_LINE = re.compile(r"Test\s+#\d+: (\S+) \.+\s*(?:\*+)?\s*(\w[\w ]*?)\s+([\d.]+) sec")
 
 
@@ -332,18 +331,36 @@ def main() -> int:
         return 2
     per_test = {m.group(1): float(m.group(3)) for m in TIME_LINE.finditer(out)}
 
+    def save_results(partial, score=None):
+        results = {
+            "list": str(args.list.relative_to(REPO) if args.list.resolve().is_relative_to(REPO)
+                        else args.list),
+            "quick": args.quick,
+            "complete": not partial,
+            "score_percent": None if score is None else round(score, 2),
+            "mutants": [{"id": m.id, "area": m.area, "file": m.file, "status": m.status,
+                         "detail": m.detail, "failed_tests": m.failed_tests,
+                         "seconds": round(m.seconds, 1), "equivalent": m.equivalent}
+                        for m in mutants],
+        }
+        write_atomically(work / "results.json", json.dumps(results, indent=2) + "\n")
+
+    # SIGTERM (a CI timeout) unwinds like Ctrl-C: the mutant's file is put back.
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     for index, m in enumerate(mutants, start=1):
         path = tree / m.file
-        original = path.read_text()
+        original = path.read_bytes()
         print(f"[{index}/{len(mutants)}] {m.id} ({m.file}) ...", end=" ", flush=True)
         t0 = time.monotonic()
+        built = False
         try:
-            path.write_text(original.replace(m.find, m.replace, 1))
+            path.write_bytes(original.replace(m.find.encode(), m.replace.encode(), 1))
             status, out = run_logged(["cmake", "--build", str(build), "-j", str(args.jobs), "--target",
                                       *m.targets], tree, logs / f"{m.id}.build.log")
             if status != 0:
                 m.status, m.detail = "build error", f"see {logs.name}/{m.id}.build.log"
             else:
+                built = True
                 expected = sum(s for n, s in per_test.items() if re.search(m.tests, n))
                 limit = 60 + 5 * expected  # a mutant that hangs a test is killed, at this cost
                 status, out = run_logged(["ctest", "--preset", PRESET, *by_number(selected[m.id]), "-j",
@@ -360,9 +377,19 @@ def main() -> int:
                     m.status = "survived"
                     m.detail = f"equivalent: {m.equivalent}" if m.equivalent else "no test failed"
         finally:
-            path.write_text(original)
+            path.write_bytes(original)
+        if built:
+            # Rebuilt from the real text at once, so that no later mutant's
+            # tests load a binary that still holds this one's bug.
+            status, _ = run_logged(["cmake", "--build", str(build), "-j", str(args.jobs), "--target",
+                                    *m.targets], tree, logs / f"{m.id}.restore.log")
+            if status != 0:
+                print(f"\nmutate: the copy does not build after {m.id} was put back "
+                      f"({logs / (m.id + '.restore.log')})", file=sys.stderr)
+                return 2
         m.seconds = time.monotonic() - t0
         print(f"{m.status} {m.detail} ({m.seconds:.0f} s)", flush=True)
+        save_results(partial=True)
 
     judged = [m for m in mutants if m.status in ("killed", "survived")]
     killed = [m for m in judged if m.status == "killed"]
@@ -379,15 +406,7 @@ def main() -> int:
           f"{len(equivalents)} equivalent, {len(survivors)} unexplained survivor(s), "
           f"{len(build_errors)} build error(s); baseline tests {baseline_seconds:.0f} s, "
           f"total {time.monotonic() - started:.0f} s")
-    results = {
-        "list": str(args.list.relative_to(REPO) if args.list.resolve().is_relative_to(REPO) else args.list),
-        "quick": args.quick,
-        "score_percent": round(score, 2),
-        "mutants": [{"id": m.id, "area": m.area, "file": m.file, "status": m.status, "detail": m.detail,
-                     "failed_tests": m.failed_tests, "seconds": round(m.seconds, 1),
-                     "equivalent": m.equivalent} for m in mutants],
-    }
-    write_atomically(work / "results.json", json.dumps(results, indent=2) + "\n")
+    save_results(partial=False, score=score)
 
     if build_errors:
         print(f"mutate: {[m.id for m in build_errors]} do not build: fix the list", file=sys.stderr)

@@ -54,13 +54,19 @@ py::object g_run_error;
   throw py::error_already_set();
 }
 
-/// Runs `body`, turning beeloop's errors into the module's exceptions.
+/// Runs `body`, turning beeloop's errors into the module's exceptions; any
+/// other failure is a failed run, as on the command line.
 template <typename Body>
 auto Translated(Body&& body) {
   try {
     return body();
+  } catch (const py::error_already_set&) {
+    throw;
   } catch (const beeloop::Error&) {
     Rethrow(std::current_exception());
+  } catch (const std::exception& e) {
+    PyErr_SetString(g_run_error.ptr(), e.what());
+    throw py::error_already_set();
   }
 }
 
@@ -117,74 +123,76 @@ class Simulation {
     });
   }
 
+  /// Claims the folder, starts the components, runs the pans. A Ctrl-C that
+  /// came during them ends the run at once, written as interrupted, and is
+  /// raised here.
   void Begin() {
+    Idle();
     beeloop::ClearInterrupt();
     Translated([&] {
       simulation_->Begin();
       return 0;
     });
+    if (PythonInterrupted()) FinishInterruptedAndRaise();
   }
 
   bool Step() {
-    if (!simulation_->running()) throw py::value_error("no run under way: call begin() first");
-    const py::gil_scoped_release unlocked;  // other Python threads run while the tick does
-    return simulation_->Step();
+    Running();
+    busy_ = true;
+    bool more = false;
+    {
+      const py::gil_scoped_release unlocked;  // other Python threads run while the tick does
+      more = simulation_->Step();
+    }
+    busy_ = false;
+    return more;
   }
 
-  py::dict Finish(bool interrupt) {
-    if (!simulation_->running()) throw py::value_error("no run under way: call begin() first");
-    if (interrupt) {
-      // As a signal does: the next tick boundary ends the run, interrupted.
-      beeloop::RequestInterrupt(SIGINT);
-      (void)simulation_->Step();
-    }
-    py::dict result = Translated([&] { return ResultDict(simulation_->Finish()); });
-    beeloop::ClearInterrupt();
-    return result;
+  /// Writes the folder. A run with ticks left ends as interrupted (its own
+  /// end, not a process-wide signal's).
+  py::dict Finish() {
+    Running();
+    return Translated([&] { return ResultDict(simulation_->Finish()); });
   }
 
   /// Run() with Python's signals looked at between ticks.
   py::dict Run() {
     Begin();
-    bool interrupted = false;
     for (std::int64_t k = 0; Step(); ++k) {
-      if (k % 16 == 0 && PythonInterrupted()) {
-        interrupted = true;
-        break;
-      }
+      if (k % 16 == 0 && PythonInterrupted()) FinishInterruptedAndRaise();
     }
-    if (interrupted) {
-      // The KeyboardInterrupt is kept across Finish (which may itself raise).
-      py::error_already_set pending;
-      (void)Finish(true);
-      pending.restore();
-      throw py::error_already_set();
-    }
-    return Finish(false);
+    return Finish();
   }
 
   [[nodiscard]] bool running() const { return simulation_->running(); }
-  [[nodiscard]] std::int64_t ticks_done() const { return simulation_->ticks_done(); }
+  [[nodiscard]] std::int64_t ticks_done() const { return Idle(), simulation_->ticks_done(); }
   [[nodiscard]] std::int64_t ticks_total() const { return simulation_->ticks_total(); }
   [[nodiscard]] double time_s() const {
+    Idle();
     return static_cast<double>(simulation_->ticks_done()) *
            beeloop::LoopContext(simulation_->config()).loop_period_s;
   }
   [[nodiscard]] py::dict State() const {
+    Idle();
     return Translated([&] { return StateDict(simulation_->state()); });
   }
   [[nodiscard]] py::array_t<std::uint8_t> LastFrame() const {
+    Idle();
     const beeloop::Image& image = simulation_->last_frame().image;
-    py::array_t<std::uint8_t> out({image.height(), image.width()});
+    std::vector<py::ssize_t> shape = {image.height(), image.width()};
+    if (image.channels() > 1) shape.push_back(image.channels());
+    py::array_t<std::uint8_t> out(shape);
     if (image.size_bytes() > 0) std::memcpy(out.mutable_data(), image.data(), image.size_bytes());
     return out;
   }
   [[nodiscard]] py::dict Command() const {
+    Idle();
     const beeloop::Command& c = simulation_->last_command();
     return py::dict(py::arg("thrust_N") = c.thrust_N,
                     py::arg("torque_body_Nm") = Array(c.torque_body_Nm));
   }
   [[nodiscard]] py::dict Flow() const {
+    Idle();
     const beeloop::FlowEstimate& f = simulation_->last_flow();
     return py::dict(py::arg("time_s") = f.time_s, py::arg("flow_x_px_per_s") = f.flow_x_px_per_s,
                     py::arg("flow_y_px_per_s") = f.flow_y_px_per_s,
@@ -193,8 +201,38 @@ class Simulation {
   [[nodiscard]] std::filesystem::path output_dir() const { return simulation_->OutputDirectory(); }
 
  private:
+  /// A tick runs with the interpreter lock released: nothing else may touch
+  /// the loop until it is back.
+  void Idle() const {
+    if (busy_) throw std::runtime_error("a step() of this Simulation is running in another thread");
+  }
+  void Running() const {
+    Idle();
+    if (!simulation_->running()) throw py::value_error("the run is over (finish() was called)");
+  }
+  /// The pending KeyboardInterrupt ends the run at this tick boundary, as
+  /// SIGINT ends a CLI run (status "interrupted", its folder written), and is
+  /// raised again; a failure while writing the folder rides along as its
+  /// context.
+  [[noreturn]] void FinishInterruptedAndRaise() {
+    py::error_already_set pending;  // takes the KeyboardInterrupt out of the way
+    beeloop::RequestInterrupt(SIGINT);
+    try {
+      (void)simulation_->Step();  // sees the request: no tick, status interrupted
+      (void)Translated([&] { return ResultDict(simulation_->Finish()); });
+    } catch (py::error_already_set& failure) {
+      beeloop::ClearInterrupt();
+      py::raise_from(failure, PyExc_KeyboardInterrupt, "interrupted, and writing the run failed");
+      throw py::error_already_set();
+    }
+    beeloop::ClearInterrupt();
+    pending.restore();
+    throw py::error_already_set();
+  }
+
   std::shared_ptr<beeloop::PluginLoader> loader_;  // outlives the plugins it loaded
   std::unique_ptr<beeloop::Simulation> simulation_;
+  bool busy_ = false;
 };
 
 }  // namespace
@@ -239,7 +277,7 @@ PYBIND11_MODULE(_core, m) {
       .def(py::init<const Config&>())
       .def("begin", &Simulation::Begin)
       .def("step", &Simulation::Step)
-      .def("finish", &Simulation::Finish, py::arg("interrupt") = false)
+      .def("finish", &Simulation::Finish)
       .def("run", &Simulation::Run)
       .def_property_readonly("running", &Simulation::running)
       .def_property_readonly("ticks_done", &Simulation::ticks_done)

@@ -146,6 +146,7 @@ RunFolder::RunFolder(fs::path requested) : dir_(Normalised(requested)) {
     fs::remove_all(aside, ec);
     fs::rename(staging_, aside, ec);
     if (ec) {
+      ReleaseLock();  // a constructor that throws runs no destructor
       throw Error(fmt::format("cannot move the {} run's folder {} aside to {}: {}", what,
                               staging_.string(), aside.string(), ec.message()));
     }
@@ -154,6 +155,7 @@ RunFolder::RunFolder(fs::path requested) : dir_(Normalised(requested)) {
         replacing ? fmt::format(" (in place of the older {} run's there)", what) : std::string());
   }
   if (!fs::create_directory(staging_, ec) || ec) {
+    ReleaseLock();
     throw ConfigError(fmt::format("cannot create staging folder {}: {}", staging_.string(),
                                   ec ? ec.message() : "it exists"));
   }
@@ -162,7 +164,12 @@ RunFolder::RunFolder(fs::path requested) : dir_(Normalised(requested)) {
 RunFolder::~RunFolder() {
   // An uncommitted staging folder stays: it is what a failed Commit or an
   // exception out of the run leaves for the user to inspect.
+  ReleaseLock();
+}
+
+void RunFolder::ReleaseLock() noexcept {
   if (lock_fd_ >= 0) ::close(lock_fd_);  // releases the flock
+  lock_fd_ = -1;
 }
 
 void RunFolder::Commit() {

@@ -637,6 +637,10 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   return status;
 }
 
+/// ActiveRun::interrupted_by for a run its host finished early (Finish with
+/// ticks left), as against a signal's number.
+constexpr int kEndedByHost = -1;
+
 struct Simulation::ActiveRun {
   std::unique_ptr<RunFolder> folder;
   std::unique_ptr<detail::RunRecorder> recorder;  // rows stream to disk as the run goes
@@ -680,12 +684,18 @@ RunResult Simulation::Run(const Progress& progress) {
           static_cast<double>(active_->next_tick) / static_cast<double>(active_->ticks);
       report.eta_s = (now - loop_.wall_start_s) * (1 - report.fraction) / report.fraction;
       report.hardware = hardware_;
-      if (hardware_) {
-        report.frames_lost = active_->timing.counts().frames_held;
-        report.late_ticks = active_->timing.counts().deadline_misses;
-        report.sensor = sensor_->Health();
+      // As inside a tick: whatever throws here fails the run, which Finish writes.
+      try {
+        if (hardware_) {
+          report.frames_lost = active_->timing.counts().frames_held;
+          report.late_ticks = active_->timing.counts().deadline_misses;
+          report.sensor = sensor_->Health();
+        }
+        progress(report);
+      } catch (const std::exception& e) {
+        active_->failure = DescribeFailure(e.what());
+        active_->ticking = false;
       }
-      progress(report);
     }
   }
   return Finish();
@@ -761,6 +771,12 @@ RunResult Simulation::Finish() {
   // The run ends here whatever follows, the throws below included.
   const std::unique_ptr<ActiveRun> run = std::move(active_);
   ActiveRun& s = *run;
+  // Finished by its host with ticks left and no other reason to end: an
+  // interrupted run (its own, not a process-wide signal's).
+  if (s.ticking && s.interrupted_by == 0 && s.failure.empty() && s.next_tick < s.ticks &&
+      s.status == PlantStatus::kOk && !loop_.sensor_blind) {
+    s.interrupted_by = kEndedByHost;
+  }
   const double T = context_.loop_period_s;
   const double wall = detail::MonotonicNow() - loop_.wall_start_s;
   const SensorHealth sensor_health = sensor_->Health();  // before Stop: this run's counts
@@ -782,7 +798,7 @@ RunResult Simulation::Finish() {
   result.virtual_time_s = static_cast<double>(result.timing.ticks) * T;
   result.wall_time_s = wall;
   result.real_time_factor = wall > 0 ? result.virtual_time_s / wall : 0;
-  result.interrupt_signal = s.interrupted_by;
+  result.interrupt_signal = s.interrupted_by > 0 ? s.interrupted_by : 0;
   result.metrics = Summarise(result, s.recorder.get(), s.status, s.failure, s.interrupted_by);
   result.metrics.sensor_health = sensor_health;
 
@@ -826,7 +842,10 @@ RunMetrics Simulation::Summarise(const RunResult& result, const detail::RunRecor
              : status == PlantStatus::kOk ? "completed"
                                           : ToString(status);
   m.status_message =
-      !failure.empty()      ? failure
+      !failure.empty() ? failure
+      : interrupted_by == kEndedByHost
+          ? fmt::format("ended by its host at t = {:.6g} s, before its duration",
+                        result.virtual_time_s)
       : interrupted_by != 0 ? fmt::format("{} received at t = {:.6g} s", SignalName(interrupted_by),
                                           result.virtual_time_s)
       : loop_.sensor_blind  ? fmt::format(

@@ -37,17 +37,25 @@ Config = _core.Config
 
 
 def _yaml_value(value: Any) -> str:
-    """A Python value as the YAML text `--set KEY=VALUE` takes."""
-    if isinstance(value, bool):
+    """A Python value as the YAML text `--set KEY=VALUE` takes: strings
+    double-quoted (JSON's quoting is YAML's), so that '#' or ': ' stay text."""
+    if isinstance(value, (bool, np.bool_)):
         return "true" if value else "false"
     if value is None:
         return "null"
-    if isinstance(value, (int, float, np.integer, np.floating)):
-        return repr(float(value)) if isinstance(value, (float, np.floating)) else str(int(value))
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        if v != v:
+            return ".nan"
+        if v in (float("inf"), float("-inf")):
+            return ".inf" if v > 0 else "-.inf"
+        return repr(v)
     if isinstance(value, (list, tuple, np.ndarray)):
         return "[" + ", ".join(_yaml_value(v) for v in value) + "]"
     if isinstance(value, (str, os.PathLike)):
-        return os.fspath(value)
+        return json.dumps(os.fspath(value))
     raise TypeError(f"override value {value!r}: expected a bool, number, string or list of them")
 
 
@@ -129,19 +137,20 @@ class Simulation:
     writes, and returns its RunResult (also kept as `result`)."""
 
     def __init__(self, config: Config | str | os.PathLike, overrides=None, output_dir=None):
-        self._sim = _core.Simulation(_as_config(config, overrides, output_dir))
-        self._sim.begin()
         self.result: RunResult | None = None
+        self._sim = _core.Simulation(_as_config(config, overrides, output_dir))
+        self._sim.begin()  # a Ctrl-C during the pans ends the run there, written
 
     def step(self) -> bool:
         """Runs one loop tick; False (running none) once the run is over."""
         return self._sim.step()
 
-    def finish(self, interrupted: bool = False) -> RunResult:
-        """Ends the run and writes its folder; `interrupted` ends it as Ctrl-C
-        would (status "interrupted"). Raises RunError if a component failed."""
+    def finish(self) -> RunResult:
+        """Ends the run and writes its folder. A run finished with ticks left
+        is written as interrupted ("ended by its host"). Raises RunError if a
+        component failed; the folder is written as the CLI writes it."""
         if self.result is None:
-            self.result = read_run(self._sim.finish(interrupted)["output_dir"])
+            self.result = read_run(self._sim.finish()["output_dir"])
         return self.result
 
     def __enter__(self) -> "Simulation":
@@ -149,7 +158,7 @@ class Simulation:
 
     def __exit__(self, exc_type, exc, tb) -> None:
         if self._sim.running:
-            self.finish(interrupted=exc_type is not None)
+            self.finish()
 
     @property
     def state(self) -> dict:

@@ -124,8 +124,9 @@ def test_finishing_early_writes_an_interrupted_run(tmp_path):
     with beeloop.Simulation(HOVER, SHORT, output_dir=tmp_path / "early") as sim:
         for _ in range(30):
             assert sim.step()
-        result = sim.finish(interrupted=True)
+        result = sim.finish()
     assert result.status == "interrupted"
+    assert "ended by its host at t = 0.3 s" in result.metrics["status_message"]
     assert result.timeseries["t_s"].shape == (30,)
     # The next run in the process is not interrupted by the last one's request.
     assert beeloop.run(HOVER, {"run.duration_s": 0.5, "run.plot": False},
@@ -150,3 +151,13 @@ def test_ctrl_c_ends_a_run_at_a_tick_with_its_folder_written(tmp_path):
     result = beeloop.read_run(out)
     assert result.status == "interrupted"
     assert 0 < result.timeseries["t_s"].shape[0] < 12000
+
+
+def test_override_strings_stay_text(tmp_path):
+    # Unquoted, "#" would start a YAML comment and the path would be cut.
+    with pytest.raises(beeloop.ConfigError, match="no such #1.lut"):
+        beeloop.run(HOVER, {"sensor.lut": str(tmp_path / "no such #1.lut")},
+                    output_dir=tmp_path / "lut")
+    assert beeloop._yaml_value(float("inf")) == ".inf"
+    assert beeloop._yaml_value(np.bool_(True)) == "true"
+    assert beeloop._yaml_value([1, 2.5, "a: b"]) == '[1, 2.5, "a: b"]'

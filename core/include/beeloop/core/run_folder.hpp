@@ -59,6 +59,8 @@ class RunFolder {
   void Abandon() noexcept;
 
  private:
+  void ReleaseLock() noexcept;
+
   std::filesystem::path dir_;
   std::filesystem::path staging_;
   std::string note_;

@@ -251,7 +251,8 @@ class Simulation {
   /// runs one loop tick and returns false, running none, once the run is over
   /// (its duration reached, the plant out of its flight volume, the sensor
   /// blind, a component failed or a signal came); Finish() stops the components,
-  /// writes the folder and returns or throws what Run() would. Begin() throws
+  /// writes the folder and returns or throws what Run() would. Finish() with
+  /// ticks left ends the run as interrupted ("ended by its host"). Begin() throws
   /// ConfigError when the folder cannot be claimed; a failure while starting is
   /// kept for Finish(), and Step() then returns false at once.
   void Begin();

@@ -7,8 +7,9 @@ beeloop_add_library(NAME flow
     src/lucas_kanade.cpp
     src/lucas_kanade_opencv.cpp
     src/make_flow_algorithm.cpp
+    src/rigid_motion.cpp
     src/synthetic.cpp
-  PRIVATE_DEPS ${OpenCV_LIBS})
+  PRIVATE_DEPS ${OpenCV_LIBS} Eigen3::Eigen)
 # Only image.hpp (header-only) is used from core.
 target_include_directories(beeloop_flow PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/core/include>)
 # sqrt must not set errno, or GCC will not vectorise the per-pixel solve. No
@@ -23,6 +24,7 @@ beeloop_add_test(NAME flow_test
     test/lucas_kanade_opencv_test.cpp
     test/make_flow_algorithm_test.cpp
     test/natural_texture_accuracy_test.cpp
+    test/rigid_motion_test.cpp
     test/rotational_response_test.cpp
     test/synthetic_test.cpp
   DEPS beeloop::flow Eigen3::Eigen ${OpenCV_LIBS})

@@ -14,6 +14,9 @@
 #include <cstdio>
 #include <cstring>
 #include <memory>
+#include <numbers>
+#include <span>
+#include <vector>
 #include <opencv2/imgproc.hpp>
 
 #include "beeloop/core/image.hpp"
@@ -21,6 +24,7 @@
 #include "beeloop/environment/renderer.hpp"
 #include "beeloop/environment/scene.hpp"
 #include "beeloop/flow/lucas_kanade.hpp"
+#include "beeloop/flow/rigid_motion.hpp"
 #include "beeloop/sensors/default_lut.hpp"
 #include "beeloop/sensors/firefly_model.hpp"
 
@@ -137,6 +141,83 @@ TEST_F(RenderedTurnTest, APrefilterMakesASmallRenderedTurnReadAsItsField) {
     EXPECT_LT(std::abs(image_space.error()), 0.025 * edge_px_per_rad);
     EXPECT_LT(std::abs(filtered.error()), std::abs(raw.error()) / 2.5);
     EXPECT_LT(std::abs(filtered.error()), 0.045 * edge_px_per_rad);
+  }
+}
+
+// The body rate fitted to LK's per-pixel field (the rate about the optical
+// axis alone, as `rate_fit: optical_axis` fits it, in the plugin's two passes
+// through the warp; no attitude source, as with `imu: none`, so each pair
+// starts from the last pair's rate) recovers prescribed turns of the rendered
+// meadow within 5 % from 0.2 rad/s up, at the main job's 100 Hz and 90 deg,
+// with LK's 1 px prefilter. Unfiltered it does not: the meadow's aliased
+// detail moves at speeds of its own under small turns (the defect the first
+// test shows), and at 0.2 rad/s the fit reads 15 % low.
+TEST_F(RenderedTurnTest, TheRateFittedToTheFieldRecoversPrescribedTurns) {
+  constexpr double kFrameRateHz = 100.0;
+  constexpr int kFitPairs = 20;
+  constexpr int kPasses = 2;  // the plugin's rate_fit_passes default
+  for (const int size : {64, 128}) {
+    env::CameraSpec spec;
+    spec.resolution_px = size;
+    spec.fov_deg = 90.0;
+    spec.supersample = SupersampleForSize(size, size);
+    sensors::FireflyConfig config;
+    config.square_resolution_px = size;
+    config.field_of_view_deg = 90.0;
+    sensors::FireflyModel model(sensors::SharedDefaultLut(), config);
+    flow::LucasKanadeOptions filtered_options;
+    filtered_options.presmooth_sigma_px = 1.0;
+    flow::LucasKanade filtered(filtered_options);
+    flow::LucasKanade raw;
+    flow::RigidFlowView geometry;
+    geometry.focal_x_px = geometry.focal_y_px = 0.5 * size / std::tan(0.25 * std::numbers::pi);
+    geometry.plane_normal_camera = {0, 1, 0};  // the ground under a level sensor
+    flow::RigidMotionOptions options;
+    options.solve_rate = {false, false, true};
+    options.correlation_px = raw.options().window_px;
+    for (const double rate : {0.2, 0.5, 1.0, 2.0, -0.7}) {
+      const auto frame_at = [&](int k) {
+        Image rgb;
+        renderer_->RenderInto(
+            spec, env::CameraPose::Planar({0.0, 0.0, 0.5}, rate * k / kFrameRateHz), rgb);
+        Image grey;
+        model.Process(rgb, &grey);
+        return grey;
+      };
+      // Mean fitted rate over the pairs, each pair starting from the last one's rate.
+      const auto mean_rate = [&](flow::LucasKanade& lk, double* sigma) {
+        flow::DenseField field;
+        std::vector<float> u, v;
+        double sum = 0, turn = 0;
+        *sigma = 0;
+        Image previous = frame_at(0);
+        for (int k = 1; k <= kFitPairs; ++k) {
+          Image current = frame_at(k);
+          const flow::WarpedRateFit fit =
+              flow::FitRatesThroughWarp(lk, previous.view(), current.view(), kFrameRateHz, turn,
+                                        geometry, options, kPasses, &field, &u, &v);
+          EXPECT_TRUE(fit.fit.ok);
+          // The warp's threshold is the algorithm's own again after the passes.
+          EXPECT_EQ(lk.options().turn_warp_min_px, flow::LucasKanadeOptions{}.turn_warp_min_px);
+          sum += fit.fit.rate_radps[2];
+          *sigma += fit.fit.rate_sigma_radps[2] / kFitPairs;
+          turn = fit.fit.rate_radps[2] / kFrameRateHz;
+          previous = std::move(current);
+        }
+        return sum / kFitPairs;
+      };
+      double sigma = 0, raw_sigma = 0;
+      const double fitted = mean_rate(filtered, &sigma);
+      const double unfiltered = mean_rate(raw, &raw_sigma);
+      std::printf("%3d px, %5.2f rad/s: fitted %7.4f rad/s (%+.1f %%, sigma %.4f); "
+                  "unfiltered %+.1f %%\n",
+                  size, rate, fitted, 100 * (fitted / rate - 1), sigma,
+                  100 * (unfiltered / rate - 1));
+      EXPECT_NEAR(fitted, rate, 0.05 * std::abs(rate)) << size << " px";
+      if (rate == 0.2) {
+        EXPECT_LT(unfiltered, 0.9 * rate) << "the defect must show";
+      }
+    }
   }
 }
 

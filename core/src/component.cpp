@@ -211,6 +211,16 @@ FlowEstimate IFlow::Step(const SensorFrame& frame) {
     estimate.rotation_x_px_per_s_per_radps = std::numeric_limits<double>::quiet_NaN();
     estimate.rotation_y_px_per_s_per_radps = std::numeric_limits<double>::quiet_NaN();
   }
+  // A fitted rate and its sigma come together, finite, or not at all.
+  double* rate[] = {&estimate.rate_radps.x, &estimate.rate_radps.y, &estimate.rate_radps.z};
+  double* sigma[] = {&estimate.rate_sigma_radps.x, &estimate.rate_sigma_radps.y,
+                     &estimate.rate_sigma_radps.z};
+  for (int a = 0; a < 3; ++a) {
+    if (!std::isfinite(*rate[a]) || !std::isfinite(*sigma[a]) || estimate.confidence == 0) {
+      *rate[a] = std::numeric_limits<double>::quiet_NaN();
+      *sigma[a] = std::numeric_limits<double>::quiet_NaN();
+    }
+  }
   estimate.time_s = frame.time_s;
   return estimate;
 }
@@ -219,6 +229,14 @@ Attitude IImu::Read(double time_s, double period_s, const BodyState& truth) {
   RequireRunning("Read");
   try {
     const Attitude a = DoRead(time_s, period_s, truth);
+    // All NaN is a source that measures nothing (`none`): the scheduler then
+    // takes the attitude from the flow's fitted rates. Anything between is a fault.
+    const bool nothing = std::isnan(a.orientation.w) && std::isnan(a.orientation.x) &&
+                         std::isnan(a.orientation.y) && std::isnan(a.orientation.z) &&
+                         std::isnan(a.angular_velocity_radps.x) &&
+                         std::isnan(a.angular_velocity_radps.y) &&
+                         std::isnan(a.angular_velocity_radps.z);
+    if (nothing) return Attitude::Unknown();
     if (!std::isfinite(a.orientation.w) || !std::isfinite(a.orientation.x) ||
         !std::isfinite(a.orientation.y) || !std::isfinite(a.orientation.z) ||
         !IsFinite(a.angular_velocity_radps)) {

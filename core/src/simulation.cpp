@@ -19,6 +19,7 @@
 #include "beeloop/core/atomic_file.hpp"
 #include "beeloop/core/frame_log.hpp"
 #include "beeloop/core/imu.hpp"
+#include "flow_attitude.hpp"
 #include "beeloop/core/recording.hpp"
 #include "beeloop/core/run_folder.hpp"
 #include "beeloop/core/slots.hpp"
@@ -547,13 +548,20 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   const Pose sensor_pose = ISensor::Mounted(plant_->SensorPose(), sensor_->Mount());
   sensor_->Capture(t, sensor_pose, *environment_, &loop.frame);
   site_.slot = IImu::kSlot;
-  const Attitude known = imu_->Read(t, T, state);
+  Attitude known = imu_->Read(t, T, state);
+  // No attitude source (`imu: none`): the vehicle's attitude is integrated
+  // from the flow's fitted rates below, and the flow works with none (no turn prior).
+  const bool attitude_from_flow = std::isnan(known.orientation.w);
   // The body rates the vehicle knows, in the sensor's axes (the body's own
   // at the default mount), and the sensor's orientation as the vehicle
   // knows it: the flow's turn prior and de-rotation work from these.
   const Quaternion mount_turn = sensor_pose.orientation.Conjugate() * state.orientation;
-  loop.frame.attitude.angular_velocity_radps = mount_turn.Rotate(known.angular_velocity_radps);
-  if (!(known.orientation == state.orientation)) {
+  if (attitude_from_flow) {
+    loop.frame.attitude = Attitude::Unknown();
+  } else {
+    loop.frame.attitude.angular_velocity_radps = mount_turn.Rotate(known.angular_velocity_radps);
+  }
+  if (!attitude_from_flow && !(known.orientation == state.orientation)) {
     // A measured attitude: the sensor's axes through the known orientation.
     // (The true one, as an ideal source gives, keeps the pose's own.)
     loop.frame.attitude.orientation = known.orientation * mount_turn.Conjugate();
@@ -573,6 +581,10 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
     } else if (t - loop.blind_since_s >= max_blind_s_) {
       loop.sensor_blind = true;
     }
+  }
+  if (attitude_from_flow) {
+    known = detail::IntegrateFlowRates(loop.flow_attitude, k, T, state, flow, mount_turn);
+    loop.flow_attitude = known;
   }
   stamps[2] = detail::MonotonicNow();
   const ControlInput input = detail::MakeControlInput(t, T, flow, known, state);

@@ -14,9 +14,6 @@ namespace beeloop::flow {
 namespace {
 
 constexpr int kLanes = 8;  // independent partial sums so the reductions vectorise
-// The smallest displacement of a level's edge by the turn prior for which the
-// level warps by the turn (LucasKanade::Run).
-constexpr double kTurnWarpMinPx = 0.5;
 
 void ResizeIfNeeded(std::vector<float>& buffer, std::size_t count) {
   if (buffer.size() != count) buffer.assign(count, 0.0F);
@@ -211,6 +208,7 @@ LucasKanade::LucasKanade(const LucasKanadeOptions& options) : options_(options) 
                                 std::to_string(sigma));
   }
   if (sigma > 0.0) presmooth_kernel_ = detail::SampledGaussian(sigma);
+  SetTurnWarpMinPx(options.turn_warp_min_px);
 }
 
 void LucasKanade::Presmooth(float* image, int width, int height) {
@@ -557,10 +555,15 @@ LucasKanade::LevelSums LucasKanade::SolveLevel(const Level& level, float prior_u
   return sums;
 }
 
+void LucasKanade::SetTurnWarpMinPx(double px) {
+  if (!(px >= 0)) throw std::invalid_argument("LucasKanade: turn_warp_min_px must be >= 0");
+  options_.turn_warp_min_px = px;
+}
+
 FlowResult LucasKanade::Run(ImageView previous, ImageView current, DenseField* field) {
   BuildPyramid(previous, current);
   // A turn is an angle: the same at every level of the pyramid. A level warps
-  // by it only where it moves the level's edge by kTurnWarpMinPx or more:
+  // by it only where it moves the level's edge by turn_warp_min_px or more:
   // below that the uniform warp is as good, and keeps its larger region (the
   // turned warp always needs all six taps).
   const double turn = turn_prior();
@@ -588,8 +591,10 @@ FlowResult LucasKanade::Run(ImageView previous, ImageView current, DenseField* f
       // A turn that moves the edge by a quarter of the frame or more can only
       // come from a bad attitude: the level then solves without it.
       warped_turn =
-          edge_px >= kTurnWarpMinPx && edge_px < 0.25 * std::min(level.width, level.height) ? turn
-                                                                                            : 0.0;
+          edge_px >= options_.turn_warp_min_px && edge_px > 0 &&
+                  edge_px < 0.25 * std::min(level.width, level.height)
+              ? turn
+              : 0.0;
       last = SolveLevel(level, static_cast<float>(u_px), static_cast<float>(v_px), warped_turn,
                         finest_last ? field : nullptr);
       if (last.valid == 0) break;

@@ -1,5 +1,7 @@
 #include "beeloop/flow/rigid_motion.hpp"
 
+#include "beeloop/flow/lucas_kanade.hpp"
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
@@ -206,6 +208,53 @@ RigidMotionFit FitRigidMotion(std::span<const RigidFlowView> views,
     fit.translation_over_depth_per_s[i] = {t.x(), t.y(), t.z()};
   }
   return fit;
+}
+
+WarpedRateFit FitRatesThroughWarp(FlowAlgorithm& algorithm, ImageView previous, ImageView current,
+                                  double frame_rate_hz, double initial_turn_rad,
+                                  RigidFlowView geometry, const RigidMotionOptions& options,
+                                  int passes, DenseField* field,
+                                  std::vector<float>* field_u_px_per_s,
+                                  std::vector<float>* field_v_px_per_s) {
+  if (!(frame_rate_hz > 0) || passes < 1) {
+    throw std::invalid_argument("FitRatesThroughWarp: expected a positive frame rate and passes");
+  }
+  auto* lk = dynamic_cast<LucasKanade*>(&algorithm);
+  const double warp_min_px = lk ? lk->options().turn_warp_min_px : 0.0;
+  if (lk) lk->SetTurnWarpMinPx(0.0);
+  WarpedRateFit out;
+  double turn = std::isfinite(initial_turn_rad) ? initial_turn_rad : 0.0;
+  try {
+    for (out.passes = 1; out.passes <= passes; ++out.passes) {
+      algorithm.SetTurnPrior(turn);
+      out.flow = algorithm.ComputeDense(previous, current, field);
+      field_u_px_per_s->resize(field->u_px.size());
+      field_v_px_per_s->resize(field->v_px.size());
+      for (std::size_t i = 0; i < field->u_px.size(); ++i) {
+        (*field_u_px_per_s)[i] = static_cast<float>(field->u_px[i] * frame_rate_hz);
+        (*field_v_px_per_s)[i] = static_cast<float>(field->v_px[i] * frame_rate_hz);
+      }
+      geometry.width = field->width;
+      geometry.height = field->height;
+      geometry.u_px_per_s = *field_u_px_per_s;
+      geometry.v_px_per_s = *field_v_px_per_s;
+      geometry.valid = field->valid;
+      out.fit = FitRigidMotion(std::span(&geometry, 1), options);
+      if (!out.fit.ok || !std::isfinite(out.fit.rate_radps[2])) break;
+      // The turn about the optical axis between the frames: z_s's rate, in
+      // the sensor's axes (the view's own, whatever its mount).
+      const Eigen::Vector3d body(std::isfinite(out.fit.rate_radps[0]) ? out.fit.rate_radps[0] : 0.0,
+                                 std::isfinite(out.fit.rate_radps[1]) ? out.fit.rate_radps[1] : 0.0,
+                                 out.fit.rate_radps[2]);
+      turn = (SensorToBody(geometry).transpose() * body).z() / frame_rate_hz;
+    }
+  } catch (...) {
+    if (lk) lk->SetTurnWarpMinPx(warp_min_px);
+    throw;
+  }
+  if (lk) lk->SetTurnWarpMinPx(warp_min_px);
+  out.passes = std::min(out.passes, passes);
+  return out;
 }
 
 }  // namespace beeloop::flow

@@ -3,8 +3,10 @@
 // (Srinivasan). Each remembers the previous frame and reports px/s.
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -13,6 +15,7 @@
 #include "beeloop/flow/image_interpolation.hpp"
 #include "beeloop/flow/lucas_kanade.hpp"
 #include "beeloop/flow/lucas_kanade_opencv.hpp"
+#include "beeloop/flow/rigid_motion.hpp"
 
 namespace {
 
@@ -25,6 +28,23 @@ constexpr beeloop::ParamSpec kFlowRecordParams[] = {
      "attitudes (the imu slot's reading), the turn prior whether used or not"},
 };
 
+/// Joined to the parameters of the plugins with a per-pixel field (the LKs).
+constexpr beeloop::ParamSpec kRateFitParams[] = {
+    {"rate_fit", beeloop::ParamType::kString, "", "off", kNaN, kNaN,
+     "off|optical_axis|three_axes",
+     "Fit the body rates to the per-pixel field by the rigid-motion model (FlowEstimate::"
+     "rate_radps; docs/flow-algorithms.md): about the optical axis alone (a planar body) or all "
+     "three; `imu: none` flies on them"},
+    {"rate_fit_plane_normal", beeloop::ParamType::kDoubleList, "", "[0, 0, 1]", -1, 1, nullptr,
+     "The fit's depth plane: its normal in image axes (right, down, the optical axis), towards "
+     "the plane; [0, 0, 1] a wall facing the sensor, [0, 1, 0] the ground under a level sensor "
+     "(rays above its horizon are taken as far)"},
+    {"rate_fit_passes", beeloop::ParamType::kInt, "", "2", 1, 5, nullptr,
+     "Passes through the warp per frame pair: the first warps by the attitude source's turn "
+     "(without one, the last pair's fitted rate), each next by the last fit; the per-pixel "
+     "field reads what the warp leaves with a gain above 1 on fine texture"},
+};
+
 /// Shared adapter: frame pairs in, px/s out.
 class FlowPlugin : public beeloop::IFlow {
  protected:
@@ -35,17 +55,78 @@ class FlowPlugin : public beeloop::IFlow {
     have_previous_ = false;
     have_dense_ = false;
     last_turn_rad_ = kNaN;
+    last_rate_ = last_rate_sigma_ = {kNaN, kNaN, kNaN};
   }
   /// The turn about the optical axis between the two frames of the last
   /// flow, from their attitudes (the imu slot's reading in the sensor's
   /// axes): the turn prior, whether or not it is used. NaN before a pair.
   /// Only with record_frame_turn: a planar run keeps exactly its columns.
+  /// With rate_fit: each solved axis's fitted rate and its sigma, in the
+  /// sensor's axes (rate_z_radps, rate_sigma_z_radps, ...).
   std::vector<std::string> DoRecordColumns() const override {
-    return record_turn_ ? std::vector<std::string>{"frame_turn_rad"} : std::vector<std::string>{};
+    std::vector<std::string> columns;
+    if (record_turn_) columns.emplace_back("frame_turn_rad");
+    for (int a = 0; a < 3; ++a) {
+      if (!rate_options_.solve_rate[a] || !fit_rates_) continue;
+      columns.push_back(std::string("rate_") + "xyz"[a] + "_radps");
+      columns.push_back(std::string("rate_sigma_") + "xyz"[a] + "_radps");
+    }
+    return columns;
   }
   void DoRecordValues(std::vector<double>* out) const override {
     if (record_turn_) out->push_back(last_turn_rad_);
+    if (!fit_rates_) return;
+    const double rate[] = {last_rate_.x, last_rate_.y, last_rate_.z};
+    const double sigma[] = {last_rate_sigma_.x, last_rate_sigma_.y, last_rate_sigma_.z};
+    for (int a = 0; a < 3; ++a) {
+      if (!rate_options_.solve_rate[a]) continue;
+      out->push_back(rate[a]);
+      out->push_back(sigma[a]);
+    }
   }
+  /// field_ (px per frame) into dense_ (px/s).
+  void KeepField(double rate_hz) {
+    dense_.width = field_.width;
+    dense_.height = field_.height;
+    dense_.u_px_per_s.resize(field_.u_px.size());
+    dense_.v_px_per_s.resize(field_.v_px.size());
+    for (std::size_t i = 0; i < field_.u_px.size(); ++i) {
+      dense_.u_px_per_s[i] = static_cast<float>(field_.u_px[i] * rate_hz);
+      dense_.v_px_per_s[i] = static_cast<float>(field_.v_px[i] * rate_hz);
+    }
+    dense_.valid = field_.valid;
+    have_dense_ = true;
+  }
+  /// The flow of a frame pair with its body rates fitted, the turn iterated
+  /// through the warp (flow::FitRatesThroughWarp), starting from the
+  /// attitude source's turn or, with none, the last pair's fitted rate.
+  beeloop::flow::FlowResult FitRatePasses(const beeloop::SensorFrame& frame, double rate_hz,
+                                          double attitude_turn_rad, beeloop::FlowEstimate* out) {
+    const double initial = turn_prior_ && std::isfinite(attitude_turn_rad) ? attitude_turn_rad
+                           : std::isfinite(last_rate_.z)                   ? last_rate_.z / rate_hz
+                                                                           : 0.0;
+    beeloop::flow::RigidFlowView geometry;
+    // A sensor that does not know its optics: square pixels over 90 deg.
+    const double fallback_px = 0.5 * frame.image.width();
+    geometry.focal_x_px = std::isfinite(frame.focal_x_px) ? frame.focal_x_px : fallback_px;
+    geometry.focal_y_px = std::isfinite(frame.focal_y_px) ? frame.focal_y_px : geometry.focal_x_px;
+    geometry.plane_normal_camera = plane_normal_;
+    const beeloop::flow::WarpedRateFit result = beeloop::flow::FitRatesThroughWarp(
+        *algorithm_, previous_.view(), frame.image.view(), rate_hz, initial, geometry,
+        rate_options_, rate_fit_passes_, &field_, &dense_.u_px_per_s, &dense_.v_px_per_s);
+    dense_.width = field_.width;
+    dense_.height = field_.height;
+    dense_.valid = field_.valid;
+    have_dense_ = true;
+    const auto& fit = result.fit;
+    out->rate_radps = {fit.rate_radps[0], fit.rate_radps[1], fit.rate_radps[2]};
+    out->rate_sigma_radps = {fit.rate_sigma_radps[0], fit.rate_sigma_radps[1],
+                             fit.rate_sigma_radps[2]};
+    last_rate_ = out->rate_radps;
+    last_rate_sigma_ = out->rate_sigma_radps;
+    return result.flow;
+  }
+
   beeloop::FlowEstimate DoStep(const beeloop::SensorFrame& frame) override {
     beeloop::FlowEstimate out;
     if (have_previous_ && previous_.width() == frame.image.width() &&
@@ -66,18 +147,11 @@ class FlowPlugin : public beeloop::IFlow {
       last_turn_rad_ = turn;
       algorithm_->SetTurnPrior(turn_prior_ && std::isfinite(turn) ? turn : 0.0);
       beeloop::flow::FlowResult r;
-      if (keep_dense_) {
+      if (fit_rates_) {
+        r = FitRatePasses(frame, rate_hz, turn, &out);
+      } else if (keep_dense_) {
         r = algorithm_->ComputeDense(previous_.view(), frame.image.view(), &field_);
-        dense_.width = field_.width;
-        dense_.height = field_.height;
-        dense_.u_px_per_s.resize(field_.u_px.size());
-        dense_.v_px_per_s.resize(field_.v_px.size());
-        for (std::size_t i = 0; i < field_.u_px.size(); ++i) {
-          dense_.u_px_per_s[i] = static_cast<float>(field_.u_px[i] * rate_hz);
-          dense_.v_px_per_s[i] = static_cast<float>(field_.v_px[i] * rate_hz);
-        }
-        dense_.valid = field_.valid;
-        have_dense_ = true;
+        KeepField(rate_hz);
       } else {
         r = algorithm_->Compute(previous_.view(), frame.image.view());
       }
@@ -114,6 +188,16 @@ class FlowPlugin : public beeloop::IFlow {
   /// For the frames of the last run (the sensor's size); NaN before any.
   double OperationsPerFrame() const {
     if (!algorithm_ || previous_.width() == 0) return kNaN;
+    const double pixels = static_cast<double>(previous_.width()) * previous_.height();
+    if (fit_rates_) {
+      // Each pass: the algorithm with its turn warp, and the fit's passes over
+      // the field (about 80 operations a pixel for each: two model rows and
+      // their rank-one updates of a 4 x 4 system, counted from rigid_motion.cpp).
+      const double fit = (1 + rate_options_.robust_iterations) * 80.0 * pixels;
+      return rate_fit_passes_ *
+             (algorithm_->OperationsPerFrame(previous_.width(), previous_.height()) +
+              TurnPriorOperations(previous_.width(), previous_.height()) + fit);
+    }
     return algorithm_->OperationsPerFrame(previous_.width(), previous_.height()) +
            (turn_prior_ ? TurnPriorOperations(previous_.width(), previous_.height()) : 0.0);
   }
@@ -140,6 +224,26 @@ class FlowPlugin : public beeloop::IFlow {
     keep_dense_ = keep;
     have_dense_ = false;
   }
+  /// Dense variants call this from DoConfigure (kRateFitParams); `window_px`
+  /// is the side over which the field's errors are correlated.
+  void ReadRateFitParams(const beeloop::ParameterSet& p, double window_px) {
+    enum class Fit { kOff, kOpticalAxis, kThreeAxes };
+    const Fit fit = p.GetChoice<Fit>(
+        "rate_fit",
+        {{"off", Fit::kOff}, {"optical_axis", Fit::kOpticalAxis}, {"three_axes", Fit::kThreeAxes}});
+    fit_rates_ = fit != Fit::kOff;
+    rate_options_ = {};
+    if (fit == Fit::kOpticalAxis) rate_options_.solve_rate = {false, false, true};
+    rate_options_.correlation_px = window_px;
+    const std::vector<double>& n = p.GetDoubleList("rate_fit_plane_normal");
+    const double norm = n.size() == 3 ? std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) : 0.0;
+    if (!(norm > 1e-6)) {
+      throw beeloop::ParameterError("rate_fit_plane_normal",
+                                    "expected three numbers, not all zero (a direction)");
+    }
+    plane_normal_ = {n[0] / norm, n[1] / norm, n[2] / norm};
+    rate_fit_passes_ = static_cast<int>(p.GetInt("rate_fit_passes"));
+  }
 
  private:
   beeloop::Image previous_;
@@ -153,6 +257,12 @@ class FlowPlugin : public beeloop::IFlow {
   bool turn_prior_ = true;
   bool keep_dense_ = false;
   bool have_dense_ = false;
+  bool fit_rates_ = false;
+  int rate_fit_passes_ = 2;
+  beeloop::flow::RigidMotionOptions rate_options_;
+  std::array<double, 3> plane_normal_ = {0, 0, 1};
+  beeloop::Vec3 last_rate_ = {kNaN, kNaN, kNaN};
+  beeloop::Vec3 last_rate_sigma_ = {kNaN, kNaN, kNaN};
   beeloop::flow::DenseField field_;
   beeloop::DenseFlowField dense_;
   beeloop::McuEnergyModel mcu_;
@@ -185,8 +295,9 @@ constexpr beeloop::ParamSpec kLucasKanadeParamsOwn[] = {
     {"dense_field", beeloop::ParamType::kBool, "", "false", kNaN, kNaN, nullptr,
      "Keep the per-pixel field of each frame (IFlow::DenseField; `beeloop flow --dense`)"},
 };
-constexpr auto kLucasKanadeParams = beeloop::JoinParams(
-    kLucasKanadeParamsOwn, beeloop::kMcuCostParams, beeloop::kMcuHostParams, kFlowRecordParams);
+constexpr auto kLucasKanadeParams =
+    beeloop::JoinParams(kLucasKanadeParamsOwn, kRateFitParams, beeloop::kMcuCostParams,
+                        beeloop::kMcuHostParams, kFlowRecordParams);
 
 class LucasKanadePlugin final : public FlowPlugin {
  private:
@@ -205,6 +316,7 @@ class LucasKanadePlugin final : public FlowPlugin {
     ReadCostParams(p);
     UseTurnPrior(p.GetBool("turn_prior"));
     KeepDenseField(p.GetBool("dense_field"));
+    ReadRateFitParams(p, o.window_px);
   }
 };
 BEELOOP_REGISTER_CLASS(beeloop::IFlow, LucasKanadePlugin, "lucas_kanade",
@@ -231,8 +343,9 @@ constexpr beeloop::ParamSpec kOpenCvParamsOwn[] = {
     {"dense_field", beeloop::ParamType::kBool, "", "false", kNaN, kNaN, nullptr,
      "Keep the tracked grid's flow of each frame (IFlow::DenseField; `beeloop flow --dense`)"},
 };
-constexpr auto kOpenCvParams = beeloop::JoinParams(kOpenCvParamsOwn, beeloop::kMcuCostParams,
-                                                   beeloop::kMcuHostParams, kFlowRecordParams);
+constexpr auto kOpenCvParams =
+    beeloop::JoinParams(kOpenCvParamsOwn, kRateFitParams, beeloop::kMcuCostParams,
+                        beeloop::kMcuHostParams, kFlowRecordParams);
 
 class LucasKanadeOpenCvPlugin final : public FlowPlugin {
  private:
@@ -254,6 +367,8 @@ class LucasKanadeOpenCvPlugin final : public FlowPlugin {
     ReadCostParams(p);
     UseTurnPrior(p.GetBool("turn_prior"));
     KeepDenseField(p.GetBool("dense_field"));
+    // The tracked points are a grid: their errors are independent.
+    ReadRateFitParams(p, 1.0);
   }
 };
 BEELOOP_REGISTER_CLASS(beeloop::IFlow, LucasKanadeOpenCvPlugin, "lucas_kanade_opencv",

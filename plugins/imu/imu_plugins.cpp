@@ -1,5 +1,6 @@
-// The vehicle's attitude sources (the imu slot): the true attitude, and a
-// MEMS rate gyro (sensors::GyroModel) integrated into an attitude.
+// The vehicle's attitude sources (the imu slot): the true attitude, a MEMS
+// rate gyro (sensors::GyroModel) integrated into an attitude, and none (the
+// attitude from the flow's fitted rates).
 
 #include <cmath>
 #include <limits>
@@ -39,6 +40,22 @@ class IdealImu final : public beeloop::IImu {
 };
 BEELOOP_REGISTER_CLASS(beeloop::IImu, IdealImu, "ideal",
                        "The true attitude and body rates (the paper's set-up)", kIdealParams)
+
+/// No attitude source: the vehicle knows its attitude only from the body
+/// rates its flow plugin fits to the dense field, which the scheduler
+/// integrates (beeloop/core/imu.hpp). The flow gets no turn prior.
+class NoImu final : public beeloop::IImu {
+ private:
+  void DoConfigure(const beeloop::ParameterSet&) override {}
+  beeloop::Attitude DoRead(double, double, const beeloop::BodyState&) override {
+    return beeloop::Attitude::Unknown();
+  }
+  beeloop::CostEstimate DoCost() const override { return {0, 0}; }
+};
+BEELOOP_REGISTER_CLASS(beeloop::IImu, NoImu, "none",
+                       "No attitude sensor: the attitude is integrated from the body rates the "
+                       "flow fits to its field (flow.rate_fit)",
+                       nullptr)
 
 constexpr beeloop::ParamSpec kGyroParams[] = {
     {"sample_rate_hz", beeloop::ParamType::kDouble, "Hz", "1000", 1, 1e5, nullptr,

@@ -9,13 +9,17 @@ namespace beeloop {
 /// controller (ControlInput::attitude) and, turned into each sensor's axes,
 /// to the flow (SensorFrame::attitude: the turn prior and de-rotation).
 /// `ideal` returns the true attitude, the paper's set-up; `mems_gyro` a
-/// modelled MEMS rate gyro integrated into an attitude.
+/// modelled MEMS rate gyro integrated into an attitude; `none` measures
+/// nothing (Attitude::Unknown()), and the scheduler then integrates the body
+/// rates the flow plugin fits to its field (FlowEstimate::rate_radps) from
+/// the true attitude at the start, an initial alignment.
 class IImu : public Component {
  public:
   static constexpr const char* kSlot = "imu";
 
   /// The attitude the vehicle knows at `time_s`, for the true state `truth`.
-  /// Called once per loop tick, `period_s` apart.
+  /// Called once per loop tick, `period_s` apart. Either finite throughout, or
+  /// Attitude::Unknown() (every component NaN) for a source that measures nothing.
   [[nodiscard]] Attitude Read(double time_s, double period_s, const BodyState& truth);
 
  private:

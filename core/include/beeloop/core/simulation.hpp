@@ -370,6 +370,9 @@ class Simulation {
     /// the last frame was not blind (lost frames neither start nor end a run of them).
     double blind_since_s = std::numeric_limits<double>::quiet_NaN();
     bool sensor_blind = false;  ///< blind for longer than run.max_blind_s: the run ends
+    /// `imu: none`: the attitude integrated from the flow's fitted rates
+    /// (core/src/flow_attitude.hpp), as of the last tick.
+    Attitude flow_attitude = Attitude::Unknown();
   };
   LoopState loop_;
 

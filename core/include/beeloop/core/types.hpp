@@ -300,6 +300,17 @@ struct FlowEstimate {
   /// (docs/control.md). NaN when the plugin does not compute it.
   double rotation_x_px_per_s_per_radps = std::numeric_limits<double>::quiet_NaN();
   double rotation_y_px_per_s_per_radps = std::numeric_limits<double>::quiet_NaN();
+  /// The sensor's body rates about its own axes (x_s, y_s, z_s: image up,
+  /// image right, the optical axis; rad/s) over the frame pair, fitted to the
+  /// per-pixel field by the rigid-motion model (docs/flow-algorithms.md,
+  /// "Body rates from the flow field"), and their one-sigma uncertainty. NaN
+  /// where the plugin does not fit them; an axis the fit holds at zero (a
+  /// planar body turns about z_s only) is NaN too. With `imu: none` the
+  /// scheduler takes the vehicle's attitude from them.
+  Vec3 rate_radps = {std::numeric_limits<double>::quiet_NaN(),
+                     std::numeric_limits<double>::quiet_NaN(),
+                     std::numeric_limits<double>::quiet_NaN()};
+  Vec3 rate_sigma_radps = rate_radps;
 };
 
 /// Optional per-pixel flow of the last Step (px/s, image axes), for

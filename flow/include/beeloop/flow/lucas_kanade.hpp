@@ -34,6 +34,13 @@ struct LucasKanadeOptions {
   /// small turns several times wrong (docs/flow-algorithms.md, "Small motions
   /// on rendered frames"); 0.7 px cuts that error 3-6x at 128-256 px.
   double presmooth_sigma_px = 0.0;
+  /// A level warps by the turn prior only where the turn moves its edge by
+  /// this many px or more (below it the uniform warp keeps a larger region).
+  /// 0 warps by any turn: the per-pixel field then holds only the departure
+  /// from the turn's field as a one-step estimate, which on fine texture reads
+  /// with a gain above 1 (docs/flow-algorithms.md, "Body rates from the flow
+  /// field"); the rate fit iterates through it so.
+  double turn_warp_min_px = 0.5;
 };
 
 /// Dense LK: one least-squares flow per pixel over a window, gradients from the
@@ -51,6 +58,8 @@ class LucasKanade final : public FlowAlgorithm {
   [[nodiscard]] int MinimumSizePx() const override { return options_.window_px + 2; }
   [[nodiscard]] const char* Name() const override { return "lucas_kanade"; }
   [[nodiscard]] const LucasKanadeOptions& options() const { return options_; }
+  /// Sets options().turn_warp_min_px (>= 0) for the frames that follow.
+  void SetTurnWarpMinPx(double px);
 
  private:
   /// Convolves `image` (width x height, row-major) in place with the

@@ -28,6 +28,8 @@
 #include <span>
 #include <vector>
 
+#include "beeloop/flow/flow_algorithm.hpp"
+
 namespace beeloop::flow {
 
 /// One camera's field and geometry.
@@ -91,5 +93,32 @@ struct RigidMotionFit {
     const RigidFlowView& view, double u_px, double v_px,
     const std::array<double, 3>& rate_body_radps,
     const std::array<double, 3>& translation_over_depth_per_s);
+
+/// What FitRatesThroughWarp gives: the last pass's flow and field, and its fit.
+struct WarpedRateFit {
+  FlowResult flow;
+  RigidMotionFit fit;
+  int passes = 0;
+};
+
+/// A dense flow algorithm's field of a frame pair with the body rates fitted
+/// to it, the turn about the optical axis iterated through the algorithm's
+/// own warp. A per-pixel field holds its departures from the warp as a
+/// one-step estimate, which on fine texture reads with a gain above 1 (1.2-1.5
+/// on the rendered meadow: the gradient filter's response falls at high
+/// spatial frequencies); warping by the turn leaves only the last pass's
+/// error to that gain. Each of `passes` passes sets the turn prior (the first
+/// to `initial_turn_rad`, the turn between the frames as best known; then the
+/// last fitted turn), warps by it at any size (LucasKanade::SetTurnWarpMinPx
+/// 0, restored after) and fits. `geometry` gives the focal lengths, mount and
+/// plane; its field spans are filled from `field` (px per frame times
+/// `frame_rate_hz`, kept in `field_px_per_s`).
+[[nodiscard]] WarpedRateFit FitRatesThroughWarp(FlowAlgorithm& algorithm, ImageView previous,
+                                                ImageView current, double frame_rate_hz,
+                                                double initial_turn_rad, RigidFlowView geometry,
+                                                const RigidMotionOptions& options, int passes,
+                                                DenseField* field,
+                                                std::vector<float>* field_u_px_per_s,
+                                                std::vector<float>* field_v_px_per_s);
 
 }  // namespace beeloop::flow

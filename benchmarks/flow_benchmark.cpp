@@ -14,12 +14,15 @@
 #include <cmath>
 #include <map>
 #include <memory>
+#include <span>
+#include <vector>
 #include <opencv2/core.hpp>
 #include <opencv2/video/tracking.hpp>
 
 #include "beeloop/flow/image_interpolation.hpp"
 #include "beeloop/flow/lucas_kanade.hpp"
 #include "beeloop/flow/lucas_kanade_opencv.hpp"
+#include "beeloop/flow/rigid_motion.hpp"
 #include "beeloop/flow/synthetic.hpp"
 
 namespace {
@@ -166,6 +169,56 @@ void BM_OpenCvDisUltrafast(benchmark::State& state) {
 
 void BM_OpenCvFarneback(benchmark::State& state) { RunDenseOpenCv(state, nullptr, true); }
 
+// The body-rate fit alone (FitRigidMotion: the rate about the optical axis
+// and the translation, two Huber passes) on LK's dense field of the pair.
+void BM_RigidMotionFit(benchmark::State& state) {
+  const int size = static_cast<int>(state.range(0));
+  const Pair& pair = PairOfSize(size);
+  beeloop::flow::LucasKanade lk;
+  beeloop::flow::DenseField field;
+  (void)lk.ComputeDense(pair.previous.view(), pair.current.view(), &field);
+  beeloop::flow::RigidFlowView view;
+  view.width = field.width;
+  view.height = field.height;
+  view.u_px_per_s = field.u_px;
+  view.v_px_per_s = field.v_px;
+  view.valid = field.valid;
+  view.focal_x_px = view.focal_y_px = 0.5 * size;
+  beeloop::flow::RigidMotionOptions options;
+  options.solve_rate = {false, false, true};
+  options.correlation_px = 5;
+  const double start_ns = ThreadCpuNs();
+  for (auto _ : state) {
+    auto fit = beeloop::flow::FitRigidMotion(std::span(&view, 1), options);
+    benchmark::DoNotOptimize(fit);
+  }
+  SetCounters(state, size, ThreadCpuNs() - start_ns, kShiftXPx, kShiftYPx);
+}
+
+// What `rate_fit: optical_axis` costs a frame: LK with its dense field and
+// the fit, twice (rate_fit_passes 2), against BM_LucasKanade's one LK.
+void BM_LucasKanadeWithRateFit(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const int size = static_cast<int>(state.range(0));
+  const Pair& pair = PairOfSize(size);
+  beeloop::flow::LucasKanade lk;
+  beeloop::flow::DenseField field;
+  std::vector<float> u, v;
+  beeloop::flow::RigidFlowView geometry;
+  geometry.focal_x_px = geometry.focal_y_px = 0.5 * size;
+  beeloop::flow::RigidMotionOptions options;
+  options.solve_rate = {false, false, true};
+  options.correlation_px = 5;
+  beeloop::flow::WarpedRateFit result;
+  const double start_ns = ThreadCpuNs();
+  for (auto _ : state) {
+    result = beeloop::flow::FitRatesThroughWarp(lk, pair.previous.view(), pair.current.view(),
+                                                100.0, 0.0, geometry, options, 2, &field, &u, &v);
+    benchmark::DoNotOptimize(result);
+  }
+  SetCounters(state, size, ThreadCpuNs() - start_ns, result.flow.dx_px, result.flow.dy_px);
+}
+
 #define BEELOOP_FLOW_SIZES Arg(32)->Arg(64)->Arg(128)->Arg(256)->Unit(benchmark::kMicrosecond)
 BENCHMARK(BM_LucasKanade)->BEELOOP_FLOW_SIZES;
 BENCHMARK(BM_LucasKanadeSingleLevel)->BEELOOP_FLOW_SIZES;
@@ -175,6 +228,8 @@ BENCHMARK(BM_LucasKanadeOpenCvEveryPixel)->BEELOOP_FLOW_SIZES;
 BENCHMARK(BM_LucasKanadeOpenCvGrid4)->BEELOOP_FLOW_SIZES;
 BENCHMARK(BM_OpenCvDisUltrafast)->BEELOOP_FLOW_SIZES;
 BENCHMARK(BM_OpenCvFarneback)->BEELOOP_FLOW_SIZES;
+BENCHMARK(BM_RigidMotionFit)->BEELOOP_FLOW_SIZES;
+BENCHMARK(BM_LucasKanadeWithRateFit)->BEELOOP_FLOW_SIZES;
 
 }  // namespace
 

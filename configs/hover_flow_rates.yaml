@@ -3,7 +3,9 @@
 # rigid-motion model with the ground under a level sensor as its depth plane;
 # docs/flow-algorithms.md, "Body rates from the flow field"), and psi is that
 # rate integrated from the true psi at the start. The controller's estimator
-# and the per-pixel de-rotation take them; LK works without a turn prior.
+# and the per-pixel de-rotation take them; LK works without a turn prior, with
+# its 1 px prefilter (the rendered meadow's aliased detail otherwise makes
+# small turns read 10-15 % low).
 # The paper's future work (Section IV): yaw from the dense field, rather than
 # from a separate sensor. Compare configs/hover_gyro.yaml.
 run:
@@ -27,6 +29,7 @@ sensor:
 imu: none
 flow:
   plugin: lucas_kanade
+  presmooth_sigma_px: 1.0
   rate_fit: optical_axis
   rate_fit_plane_normal: [0, 1, 0]
 controller:

@@ -3,6 +3,7 @@
 // at low resolution keep the suite fast; the claims are the paper's: the bee
 // stays in its flight volume and its velocity converges after the gust.
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -111,6 +112,69 @@ TEST(ClosedLoopImuTest, TheControllerReadsTheAttitudeSourcesReading) {
   EXPECT_EQ(rows, 400u);
   EXPECT_GT(max_psidot, 0.05) << "the gust turned the body, so the check had something to see";
   EXPECT_GT(max_true_gap, 1e-5) << "the gyro's turn differs from the body's by its 25 %";
+}
+
+// With no attitude source (imu: none) the controller's psi' is the rate LK
+// fits to its field, taken at the tick its frame pair ends, and psi its
+// integral from the true psi at the first tick. It follows the body's turns
+// through the gust (the rate within 0.03 rad/s RMS of the body's mean rate
+// over each frame pair, psi within 0.02 rad), and hover is held.
+TEST(ClosedLoopImuTest, WithNoAttitudeSourceTheAttitudeIsTheFlowsFittedRateIntegrated) {
+  const testing::TempDir dir("closed_loop_imu_none");
+  const fs::path out = dir / "run";
+  PluginLoader loader;
+  RunConfig config = LoadRunConfig(
+      SourceDir() / "configs" / "hover_flow_rates.yaml",
+      {"run.duration_s=12", "run.plot=false", "run.output_dir=" + out.string()}, loader);
+  Simulation simulation(std::move(config), loader);
+  const RunResult r = simulation.Run();
+  ASSERT_EQ(r.metrics.status, "completed") << r.metrics.status_message;
+  EXPECT_LT(r.metrics.max_abs_velocity_mps, 0.5);
+  EXPECT_TRUE(std::isfinite(r.metrics.convergence_time_s));
+  const auto series = testing::ReadCsvColumns(out / "timeseries.csv");
+  ASSERT_EQ(series.count("flow_rate_z_radps"), 1u);
+  ASSERT_EQ(series.count("flow_rate_sigma_z_radps"), 1u);
+  const auto& fitted = series.at("flow_rate_z_radps");
+  const auto& est = series.at("est_psidot_radps");
+  const auto& est_psi = series.at("est_psi_rad");
+  const auto& psi = series.at("psi_rad");
+  const auto& psidot = series.at("psidot_radps");
+  double expected_psi = psi[0], square_error = 0, max_psidot = 0, max_psi_error = 0;
+  for (std::size_t i = 1; i < psi.size(); ++i) {
+    ASSERT_TRUE(std::isfinite(fitted[i])) << "row " << i;
+    EXPECT_NEAR(est[i], fitted[i], 1e-12) << "row " << i;
+    expected_psi += fitted[i] * 0.01;
+    EXPECT_NEAR(est_psi[i], expected_psi, 1e-9) << "row " << i;
+    const double pair_mean = 0.5 * (psidot[i] + psidot[i - 1]);
+    square_error += (fitted[i] - pair_mean) * (fitted[i] - pair_mean);
+    max_psidot = std::max(max_psidot, std::abs(psidot[i]));
+    max_psi_error = std::max(max_psi_error, std::abs(est_psi[i] - psi[i]));
+  }
+  EXPECT_EQ(est_psi[0], psi[0]);
+  EXPECT_GT(max_psidot, 0.1) << "the gust turned the body, so the check had something to see";
+  EXPECT_LT(std::sqrt(square_error / (psi.size() - 1)), 0.03);
+  EXPECT_LT(max_psi_error, 0.02);
+}
+
+// imu: none with a flow plugin that fits no rates is refused at its first
+// frame pair, naming the way out.
+TEST(ClosedLoopImuTest, WithNoAttitudeSourceAFlowThatFitsNoRatesFailsTheRun) {
+  const testing::TempDir dir("closed_loop_imu_none_ii");
+  PluginLoader loader;
+  RunConfig config = LoadRunConfig(
+      SourceDir() / "configs" / "hover.yaml",
+      {"run.duration_s=1", "run.plot=false", "run.output_dir=" + (dir / "run").string(),
+       "sensor.resolution_px=32", "sensor.supersample=2", "imu.plugin=none"},
+      loader);
+  Simulation simulation(std::move(config), loader);
+  try {
+    (void)simulation.Run();
+    ADD_FAILURE() << "the run should have failed";
+  } catch (const std::exception& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("at tick 1"));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("imu: none"));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("set flow.rate_fit"));
+  }
 }
 
 // Table I's hardest corner for the estimator: LK at 256 px with a 110 deg

@@ -117,59 +117,99 @@ RigidMotionFit FitRigidMotion(std::span<const RigidFlowView> views,
     rate_maps.push_back(map);
   }
 
-  // Every valid pixel gives two rows; `visit(row, measured)` is called for each.
-  Eigen::VectorXd row(unknowns);
-  auto for_each_row = [&](auto&& visit) {
-    for (std::size_t i = 0; i < views.size(); ++i) {
-      const RigidFlowView& view = views[i];
-      const int t0 = rates + 3 * static_cast<int>(i);
-      for (int v = 0; v < view.height; ++v) {
-        for (int u = 0; u < view.width; ++u) {
-          const std::size_t k = static_cast<std::size_t>(v) * view.width + u;
-          if (!view.valid[k]) continue;
-          const PixelRows rows = RowsAt(view, u, v);
-          row.setZero();
-          row.head(rates).noalias() = rate_maps[i].transpose().lazyProduct(rows.rate_u);
-          row.segment<3>(t0) = rows.translation_u;
-          visit(row, static_cast<double>(view.u_px_per_s[k]));
-          row.setZero();
-          row.head(rates).noalias() = rate_maps[i].transpose().lazyProduct(rows.rate_v);
-          row.segment<3>(t0) = rows.translation_v;
-          visit(row, static_cast<double>(view.v_px_per_s[k]));
-        }
+  // Every valid pixel gives two rows, each nonzero only in the rates and its
+  // view's translation. Built once; the passes below reuse them.
+  std::size_t valid_pixels = 0;
+  for (const RigidFlowView& view : views) {
+    valid_pixels += static_cast<std::size_t>(
+        std::count_if(view.valid.begin(), view.valid.end(), [](std::uint8_t k) { return k != 0; }));
+  }
+  // Rows are stored per view, as six coefficients (the solved rates, zero
+  // padded to three, then the view's translations): a view's rows touch only
+  // those columns, so each view's normal block is a fixed 6 x 6 sum.
+  using Row = Eigen::Matrix<double, 6, 1>;
+  struct ViewRows {
+    std::size_t begin = 0, end = 0;
+    std::array<int, 6> column{};  ///< the unknown of each coefficient; -1: none
+  };
+  std::vector<Row, Eigen::aligned_allocator<Row>> model_rows;
+  std::vector<double> measured;
+  std::vector<ViewRows> view_rows(views.size());
+  model_rows.reserve(2 * valid_pixels);
+  measured.reserve(2 * valid_pixels);
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    const RigidFlowView& view = views[i];
+    ViewRows& range = view_rows[i];
+    range.begin = model_rows.size();
+    const int t0 = rates + 3 * static_cast<int>(i);
+    for (int k = 0; k < 3; ++k) range.column[k] = k < rates ? k : -1;
+    for (int k = 0; k < 3; ++k) range.column[3 + k] = t0 + k;
+    for (int v = 0; v < view.height; ++v) {
+      for (int u = 0; u < view.width; ++u) {
+        const std::size_t k = static_cast<std::size_t>(v) * view.width + u;
+        if (!view.valid[k]) continue;
+        const PixelRows rows = RowsAt(view, u, v);
+        Row row = Row::Zero();
+        row.head(rates) = rate_maps[i].transpose().lazyProduct(rows.rate_u);
+        row.tail<3>() = rows.translation_u;
+        model_rows.push_back(row);
+        measured.push_back(static_cast<double>(view.u_px_per_s[k]));
+        row.head(rates) = rate_maps[i].transpose().lazyProduct(rows.rate_v);
+        row.tail<3>() = rows.translation_v;
+        model_rows.push_back(row);
+        measured.push_back(static_cast<double>(view.v_px_per_s[k]));
       }
     }
-  };
+    range.end = model_rows.size();
+  }
 
   std::vector<double> weights;
   std::vector<double> residuals;
+  std::vector<double> magnitudes;
+  residuals.reserve(model_rows.size());
+  magnitudes.reserve(model_rows.size());
   Eigen::VectorXd solution;
   Eigen::MatrixXd normal(unknowns, unknowns);
   Eigen::VectorXd rhs(unknowns);
-  long rows_used = 0;
+  long rows_used = static_cast<long>(model_rows.size());
   for (int pass = 0; pass <= std::max(0, options.robust_iterations); ++pass) {
+    if (rows_used <= unknowns) return fit;
     normal.setZero();
     rhs.setZero();
-    std::size_t index = 0;
-    for_each_row([&](const Eigen::VectorXd& a, double b) {
-      const double w = weights.empty() ? 1.0 : weights[index];
-      normal.selfadjointView<Eigen::Lower>().rankUpdate(a, w);
-      rhs += w * b * a;
-      ++index;
-    });
-    rows_used = static_cast<long>(index);
-    if (rows_used <= unknowns) return fit;
-    normal = normal.selfadjointView<Eigen::Lower>();
+    for (const ViewRows& range : view_rows) {
+      Eigen::Matrix<double, 6, 6> block = Eigen::Matrix<double, 6, 6>::Zero();
+      Row block_rhs = Row::Zero();
+      for (std::size_t r = range.begin; r < range.end; ++r) {
+        const double w = weights.empty() ? 1.0 : weights[r];
+        const Row wa = w * model_rows[r];
+        block.noalias() += wa * model_rows[r].transpose();
+        block_rhs += measured[r] * wa;
+      }
+      for (int i = 0; i < 6; ++i) {
+        if (range.column[i] < 0) continue;
+        rhs(range.column[i]) += block_rhs(i);
+        for (int j = 0; j < 6; ++j) {
+          if (range.column[j] >= 0) normal(range.column[i], range.column[j]) += block(i, j);
+        }
+      }
+    }
     const Eigen::LDLT<Eigen::MatrixXd> solve(normal);
     // A singular system (a rate no pixel constrains): refuse rather than guess.
     const Eigen::VectorXd d = solve.vectorD().cwiseAbs();
     if (solve.info() != Eigen::Success || d.minCoeff() <= 1e-12 * d.maxCoeff()) return fit;
     solution = solve.solve(rhs);
     residuals.clear();
-    residuals.reserve(static_cast<std::size_t>(rows_used));
-    for_each_row([&](const Eigen::VectorXd& a, double b) { residuals.push_back(b - a.dot(solution)); });
+    for (const ViewRows& range : view_rows) {
+      Row x = Row::Zero();
+      for (int i = 0; i < 6; ++i) {
+        if (range.column[i] >= 0) x(i) = solution(range.column[i]);
+      }
+      for (std::size_t r = range.begin; r < range.end; ++r) {
+        residuals.push_back(measured[r] - model_rows[r].dot(x));
+      }
+    }
     if (pass == options.robust_iterations) break;
-    std::vector<double> magnitudes(residuals.size());
+    magnitudes.resize(residuals.size());
     std::transform(residuals.begin(), residuals.end(), magnitudes.begin(),
                    [](double r) { return std::abs(r); });
     auto middle = magnitudes.begin() + static_cast<std::ptrdiff_t>(magnitudes.size() / 2);

@@ -14,10 +14,10 @@
 #include <cmath>
 #include <map>
 #include <memory>
-#include <span>
-#include <vector>
 #include <opencv2/core.hpp>
 #include <opencv2/video/tracking.hpp>
+#include <span>
+#include <vector>
 
 #include "beeloop/flow/image_interpolation.hpp"
 #include "beeloop/flow/lucas_kanade.hpp"

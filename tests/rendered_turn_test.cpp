@@ -15,9 +15,9 @@
 #include <cstring>
 #include <memory>
 #include <numbers>
+#include <opencv2/imgproc.hpp>
 #include <span>
 #include <vector>
-#include <opencv2/imgproc.hpp>
 
 #include "beeloop/core/image.hpp"
 #include "beeloop/core/types.hpp"
@@ -209,10 +209,10 @@ TEST_F(RenderedTurnTest, TheRateFittedToTheFieldRecoversPrescribedTurns) {
       double sigma = 0, raw_sigma = 0;
       const double fitted = mean_rate(filtered, &sigma);
       const double unfiltered = mean_rate(raw, &raw_sigma);
-      std::printf("%3d px, %5.2f rad/s: fitted %7.4f rad/s (%+.1f %%, sigma %.4f); "
-                  "unfiltered %+.1f %%\n",
-                  size, rate, fitted, 100 * (fitted / rate - 1), sigma,
-                  100 * (unfiltered / rate - 1));
+      std::printf(
+          "%3d px, %5.2f rad/s: fitted %7.4f rad/s (%+.1f %%, sigma %.4f); "
+          "unfiltered %+.1f %%\n",
+          size, rate, fitted, 100 * (fitted / rate - 1), sigma, 100 * (unfiltered / rate - 1));
       EXPECT_NEAR(fitted, rate, 0.05 * std::abs(rate)) << size << " px";
       if (rate == 0.2) {
         EXPECT_LT(unfiltered, 0.9 * rate) << "the defect must show";

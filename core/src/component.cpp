@@ -231,11 +231,10 @@ Attitude IImu::Read(double time_s, double period_s, const BodyState& truth) {
     const Attitude a = DoRead(time_s, period_s, truth);
     // All NaN is a source that measures nothing (`none`): the scheduler then
     // takes the attitude from the flow's fitted rates. Anything between is a fault.
-    const bool nothing = std::isnan(a.orientation.w) && std::isnan(a.orientation.x) &&
-                         std::isnan(a.orientation.y) && std::isnan(a.orientation.z) &&
-                         std::isnan(a.angular_velocity_radps.x) &&
-                         std::isnan(a.angular_velocity_radps.y) &&
-                         std::isnan(a.angular_velocity_radps.z);
+    const bool nothing =
+        std::isnan(a.orientation.w) && std::isnan(a.orientation.x) && std::isnan(a.orientation.y) &&
+        std::isnan(a.orientation.z) && std::isnan(a.angular_velocity_radps.x) &&
+        std::isnan(a.angular_velocity_radps.y) && std::isnan(a.angular_velocity_radps.z);
     if (nothing) return Attitude::Unknown();
     if (!std::isfinite(a.orientation.w) || !std::isfinite(a.orientation.x) ||
         !std::isfinite(a.orientation.y) || !std::isfinite(a.orientation.z) ||

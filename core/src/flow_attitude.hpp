@@ -2,8 +2,8 @@
 /// The attitude a vehicle with no attitude sensor knows (`imu: none`): the
 /// body rates the flow plugin fits to each frame pair (FlowEstimate::rate_radps),
 /// integrated from the true attitude at the first tick (an initial
-/// alignment), as a strapdown gyro's would be (docs/control.md, "Attitude
-/// from the flow").
+/// alignment), as a strapdown gyro's would be (docs/architecture.md, the
+/// attitude source; docs/flow-algorithms.md, "Body rates from the flow field").
 
 #include <cmath>
 #include <cstdint>

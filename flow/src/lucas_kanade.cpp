@@ -590,11 +590,10 @@ FlowResult LucasKanade::Run(ImageView previous, ImageView current, DenseField* f
       const double edge_px = 0.5 * std::abs(turn) * std::max(q * level.height, level.width / q);
       // A turn that moves the edge by a quarter of the frame or more can only
       // come from a bad attitude: the level then solves without it.
-      warped_turn =
-          edge_px >= options_.turn_warp_min_px && edge_px > 0 &&
-                  edge_px < 0.25 * std::min(level.width, level.height)
-              ? turn
-              : 0.0;
+      warped_turn = edge_px >= options_.turn_warp_min_px && edge_px > 0 &&
+                            edge_px < 0.25 * std::min(level.width, level.height)
+                        ? turn
+                        : 0.0;
       last = SolveLevel(level, static_cast<float>(u_px), static_cast<float>(v_px), warped_turn,
                         finest_last ? field : nullptr);
       if (last.valid == 0) break;

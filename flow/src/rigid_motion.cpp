@@ -1,13 +1,13 @@
 #include "beeloop/flow/rigid_motion.hpp"
 
-#include "beeloop/flow/lucas_kanade.hpp"
-
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <string>
+
+#include "beeloop/flow/lucas_kanade.hpp"
 
 namespace beeloop::flow {
 namespace {

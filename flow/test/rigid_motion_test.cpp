@@ -32,7 +32,8 @@ struct Field {
   }
 };
 
-const Eigen::Matrix3d kSensorToCamera = (Eigen::Matrix3d() << 0, 1, 0, -1, 0, 0, 0, 0, 1).finished();
+const Eigen::Matrix3d kSensorToCamera =
+    (Eigen::Matrix3d() << 0, 1, 0, -1, 0, 0, 0, 0, 1).finished();
 
 std::array<double, 9> RowMajor(const Eigen::Matrix3d& r) {
   return {r(0, 0), r(0, 1), r(0, 2), r(1, 0), r(1, 1), r(1, 2), r(2, 0), r(2, 1), r(2, 2)};
@@ -64,7 +65,7 @@ Field ProjectedField(int width, int height, double fov_deg, const Eigen::Matrix3
     const double angle = rate.norm() * t;
     const Eigen::Matrix3d turn =
         angle != 0 ? Eigen::AngleAxisd(angle, rate.normalized()).toRotationMatrix()
-                  : Eigen::Matrix3d::Identity();
+                   : Eigen::Matrix3d::Identity();
     const Eigen::Vector3d seen = turn.transpose() * (point - velocity * t);
     return {cx + focal * seen.x() / seen.z(), cy + focal * seen.y() / seen.z()};
   };
@@ -99,8 +100,8 @@ TEST(RigidMotionTest, TheModelFlowIsTheProjectedFlow) {
   const Eigen::Vector3d normal = Eigen::Vector3d(0.2, 0.6, 0.5).normalized();
   const Eigen::Vector3d velocity(0.3, -0.2, 0.4), rate(0.7, -0.4, 1.1);
   const double distance = 0.8;
-  const Field f = ProjectedField(33, 25, 100, Eigen::Matrix3d::Identity(), normal, distance,
-                                 velocity, rate);
+  const Field f =
+      ProjectedField(33, 25, 100, Eigen::Matrix3d::Identity(), normal, distance, velocity, rate);
   const std::array<double, 3> translation = {velocity.x() / distance, velocity.y() / distance,
                                              velocity.z() / distance};
   for (int y = 0; y < f.height; y += 4) {
@@ -117,8 +118,8 @@ TEST(RigidMotionTest, TheModelFlowIsTheProjectedFlow) {
 TEST(RigidMotionTest, AWideCameraRecoversRotationAndTranslation) {
   const Eigen::Vector3d normal = Eigen::Vector3d(0.0, 0.7, 0.7).normalized();
   const Eigen::Vector3d velocity(0.2, 0.1, -0.15), rate(0.3, -0.5, 0.8);
-  const Field f = ProjectedField(64, 64, 110, Eigen::Matrix3d::Identity(), normal, 0.5, velocity,
-                                 rate);
+  const Field f =
+      ProjectedField(64, 64, 110, Eigen::Matrix3d::Identity(), normal, 0.5, velocity, rate);
   const RigidMotionFit fit = FitRigidMotion(std::span(&f.view, 1), PlainLeastSquares());
   ASSERT_TRUE(fit.ok);
   for (int a = 0; a < 3; ++a) EXPECT_NEAR(fit.rate_radps[a], rate[a], 2e-3) << a;
@@ -133,8 +134,8 @@ TEST(RigidMotionTest, AWideCameraRecoversRotationAndTranslation) {
 TEST(RigidMotionTest, OneRateAloneIsSolvedWhenTheOthersAreHeld) {
   const Eigen::Vector3d normal(0, 0, 1);
   const Eigen::Vector3d velocity(0.3, -0.2, 0.0), rate(0.0, 0.0, -0.45);
-  const Field f = ProjectedField(48, 48, 90, Eigen::Matrix3d::Identity(), normal, 1.0, velocity,
-                                 rate);
+  const Field f =
+      ProjectedField(48, 48, 90, Eigen::Matrix3d::Identity(), normal, 1.0, velocity, rate);
   RigidMotionOptions o = PlainLeastSquares();
   o.solve_rate = {false, false, true};
   const RigidMotionFit fit = FitRigidMotion(std::span(&f.view, 1), o);
@@ -158,8 +159,8 @@ void AddNoise(Field* f, double sigma, std::mt19937_64* rng) {
 // noise's own.
 TEST(RigidMotionTest, TheUncertaintyIsTheSpreadOfRepeatedFits) {
   const Eigen::Vector3d normal(0, 0, 1), velocity(0.1, 0.0, 0.05), rate(0.2, 0.1, 0.6);
-  const Field clean = ProjectedField(32, 32, 90, Eigen::Matrix3d::Identity(), normal, 1.0,
-                                     velocity, rate);
+  const Field clean =
+      ProjectedField(32, 32, 90, Eigen::Matrix3d::Identity(), normal, 1.0, velocity, rate);
   constexpr double kNoise = 3.0;
   constexpr int kTrials = 400;
   std::mt19937_64 rng(7);

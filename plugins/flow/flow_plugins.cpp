@@ -30,8 +30,7 @@ constexpr beeloop::ParamSpec kFlowRecordParams[] = {
 
 /// Joined to the parameters of the plugins with a per-pixel field (the LKs).
 constexpr beeloop::ParamSpec kRateFitParams[] = {
-    {"rate_fit", beeloop::ParamType::kString, "", "off", kNaN, kNaN,
-     "off|optical_axis|three_axes",
+    {"rate_fit", beeloop::ParamType::kString, "", "off", kNaN, kNaN, "off|optical_axis|three_axes",
      "Fit the body rates to the per-pixel field by the rigid-motion model (FlowEstimate::"
      "rate_radps; docs/flow-algorithms.md): about the optical axis alone (a planar body) or all "
      "three; `imu: none` flies on them"},

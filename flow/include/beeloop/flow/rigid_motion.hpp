@@ -113,12 +113,9 @@ struct WarpedRateFit {
 /// 0, restored after) and fits. `geometry` gives the focal lengths, mount and
 /// plane; its field spans are filled from `field` (px per frame times
 /// `frame_rate_hz`, kept in `field_px_per_s`).
-[[nodiscard]] WarpedRateFit FitRatesThroughWarp(FlowAlgorithm& algorithm, ImageView previous,
-                                                ImageView current, double frame_rate_hz,
-                                                double initial_turn_rad, RigidFlowView geometry,
-                                                const RigidMotionOptions& options, int passes,
-                                                DenseField* field,
-                                                std::vector<float>* field_u_px_per_s,
-                                                std::vector<float>* field_v_px_per_s);
+[[nodiscard]] WarpedRateFit FitRatesThroughWarp(
+    FlowAlgorithm& algorithm, ImageView previous, ImageView current, double frame_rate_hz,
+    double initial_turn_rad, RigidFlowView geometry, const RigidMotionOptions& options, int passes,
+    DenseField* field, std::vector<float>* field_u_px_per_s, std::vector<float>* field_v_px_per_s);
 
 }  // namespace beeloop::flow

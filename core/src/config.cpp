@@ -531,6 +531,207 @@ void ApplyOverride(YAML::Node& root, const std::string& text, const std::string&
   root[section][key] = parsed;
 }
 
+
+/// An entry of `sensors:`, until its plugins are validated.
+struct PendingSensor {
+  std::string name;
+  YAML::Node sensor;      ///< the entry without name, frame_rate_hz and flow
+  YAML::Node flow;
+  YAML::Node frame_rate;
+  bool has_frame_rate = false;  ///< without one: the loop rate
+  YAML::Mark mark;
+};
+
+bool IsSensorName(const std::string& name) {
+  if (name.empty() || name.size() > 32 || !std::islower(static_cast<unsigned char>(name[0]))) {
+    return false;
+  }
+  return std::all_of(name.begin(), name.end(), [](char c) {
+    return std::islower(static_cast<unsigned char>(c)) || std::isdigit(static_cast<unsigned char>(c)) ||
+           c == '_';
+  });
+}
+
+/// `sensors:` in place of `sensor:` and `flow:`: checks the list, puts the
+/// first entry's sensor and flow into the root's `sensor` and `flow` sections
+/// (so that everything that reads one sensor reads it, overrides included),
+/// and returns every entry, the first too.
+std::vector<PendingSensor> ExpandSensorList(YAML::Node& root, const std::string& file) {
+  const YAML::Node list = root["sensors"];
+  if (root[ISensor::kSlot].IsDefined() || root[IFlow::kSlot].IsDefined()) {
+    Fail(file, list.Mark(),
+         "sensors: give either a `sensors:` list or the one-sensor `sensor:` and `flow:` "
+         "sections, not both");
+  }
+  if (!list.IsSequence() || list.size() == 0) {
+    Fail(file, list.Mark(),
+         fmt::format("sensors: expected a list of one or more sensors (each a mapping with name, "
+                     "plugin and flow), found {}",
+                     Found(list)));
+  }
+  std::vector<PendingSensor> out;
+  for (const YAML::Node& entry : list) {
+    if (!entry.IsMap()) {
+      Fail(file, entry.Mark(),
+           fmt::format("sensors: expected each entry to be a mapping with name, plugin and flow, "
+                       "found {}",
+                       Found(entry)));
+    }
+    PendingSensor p;
+    p.mark = entry.Mark();
+    const YAML::Node name = entry["name"];
+    if (!name.IsDefined() || !name.IsScalar()) {
+      Fail(file, entry.Mark(),
+           "sensors: an entry has no 'name: NAME' (its columns and metadata are prefixed by it)");
+    }
+    p.name = name.Scalar();
+    if (!IsSensorName(p.name)) {
+      Fail(file, name.Mark(),
+           fmt::format("sensors: name '{}': expected up to 32 lower-case letters, digits and _, "
+                       "starting with a letter",
+                       EchoText(p.name)));
+    }
+    for (const PendingSensor& other : out) {
+      if (other.name == p.name) {
+        Fail(file, name.Mark(), fmt::format("sensors: name '{}' is given twice", p.name));
+      }
+    }
+    if (!entry["plugin"].IsDefined()) {
+      Fail(file, entry.Mark(),
+           fmt::format("sensors: {}: missing 'plugin: NAME' (see `beeloop plugins`)", p.name));
+    }
+    // (A missing key of a const node is not a node to copy: test before taking.)
+    const bool has_flow = entry["flow"].IsDefined();
+    if (has_flow) p.flow = entry["flow"];
+    if (!has_flow || !p.flow.IsMap()) {
+      Fail(file, has_flow ? p.flow.Mark() : entry.Mark(),
+           fmt::format("sensors: {}: expected 'flow: {{plugin: NAME, ...}}', the flow plugin "
+                       "that reads it",
+                       p.name));
+    }
+    if (entry["frame_rate_hz"].IsDefined()) {
+      p.frame_rate = entry["frame_rate_hz"];
+      p.has_frame_rate = true;
+    }
+    p.sensor = YAML::Node(YAML::NodeType::Map);
+    for (const auto& kv : entry) {
+      const std::string key = kv.first.Scalar();
+      if (key == "name" || key == "flow" || key == "frame_rate_hz") continue;
+      p.sensor[kv.first] = kv.second;
+    }
+    out.push_back(p);
+  }
+  root[ISensor::kSlot] = out.front().sensor;
+  root[IFlow::kSlot] = out.front().flow;
+  root.remove("sensors");
+  return out;
+}
+
+/// `sensors.NAME.KEY=VALUE` (or `sensors.NAME.flow.KEY=VALUE`): applied to
+/// the entry's own sections; the first entry's are the root's slots.
+void ApplySensorOverride(YAML::Node& root, std::vector<PendingSensor>& sensors,
+                         const std::string& text, const std::string& file) {
+  const std::string prefix = "sensors.";
+  const auto eq = text.find('=');
+  const auto dot = text.find('.', prefix.size());
+  if (eq == std::string::npos || dot == std::string::npos || dot > eq) {
+    throw ConfigError(fmt::format(
+        "--set '{}': expected sensors.NAME.KEY=VALUE, e.g. sensors.ventral.resolution_px=32",
+        EchoText(text)));
+  }
+  if (sensors.empty()) {
+    throw ConfigError(
+        fmt::format("--set '{}': {} has no `sensors:` list", EchoText(text), file));
+  }
+  const std::string name = text.substr(prefix.size(), dot - prefix.size());
+  const std::string rest = text.substr(dot + 1);
+  auto it = std::find_if(sensors.begin(), sensors.end(),
+                         [&](const PendingSensor& p) { return p.name == name; });
+  if (it == sensors.end()) {
+    std::vector<std::string> names;
+    for (const PendingSensor& p : sensors) names.push_back(p.name);
+    throw ConfigError(fmt::format("--set '{}': no sensor named '{}' in {}'s sensors: {}",
+                                  EchoText(text), EchoText(name), file, fmt::join(names, ", ")));
+  }
+  if (rest.rfind("frame_rate_hz=", 0) == 0) {
+    it->frame_rate = ParseOptionValue(rest.substr(rest.find('=') + 1),
+                                      "--set '" + EchoText(text) + "'", "a number");
+    it->has_frame_rate = true;
+    return;
+  }
+  const bool flow = rest.rfind("flow.", 0) == 0;
+  const std::string translated = flow ? rest : std::string(ISensor::kSlot) + "." + rest;
+  if (it == sensors.begin()) {
+    ApplyOverride(root, translated, file);
+    return;
+  }
+  YAML::Node sections(YAML::NodeType::Map);
+  sections[ISensor::kSlot] = it->sensor;
+  sections[IFlow::kSlot] = it->flow;
+  ApplyOverride(sections, translated, file);
+  it->sensor = sections[ISensor::kSlot];
+  it->flow = sections[IFlow::kSlot];
+}
+
+/// A slot's section: its plugin looked up and its parameters validated.
+/// `where` names it in errors (`sensor`, `sensors.ventral.flow`).
+SlotConfig ReadSlot(const YAML::Node& node, const std::string& slot, const std::string& where,
+                    const YAML::Mark& mark, PluginLoader& loader, const std::string& file) {
+  if (!node.IsDefined() || node.IsNull()) {
+    Fail(file, mark,
+         fmt::format("missing required section '{}': expected a mapping with "
+                     "'plugin: NAME' (see `beeloop plugins`)",
+                     where));
+  }
+  if (!node.IsMap()) {
+    Fail(file, node.Mark(),
+         fmt::format("{}: expected a mapping with 'plugin: NAME', found {}", where, Found(node)));
+  }
+  YAML::Node plugin = node["plugin"];
+  if (!plugin.IsDefined() || !plugin.IsScalar()) {
+    Fail(file, node.Mark(),
+         fmt::format("{}: missing 'plugin: NAME' (see `beeloop plugins`)", where));
+  }
+  SlotConfig sc;
+  sc.plugin = plugin.Scalar();
+  try {
+    sc.info = &loader.Find(slot, sc.plugin);
+  } catch (const PluginError& e) {
+    std::vector<std::string> names;
+    for (const auto& c : loader.Classes()) {
+      if (c.slot == slot) names.push_back(c.name);
+    }
+    Fail(file, plugin.Mark(),
+         fmt::format("{}.plugin: {}{}", where, e.what(), Suggest(sc.plugin, names)));
+  }
+  sc.params = Validate(node, sc.info->params, file, where, {"plugin"});
+  return sc;
+}
+
+/// loop_rate_hz / a sensor's frame_rate_hz: a whole number of ticks per frame.
+int FrameDivisor(const PendingSensor& sensor, double loop_rate_hz, bool first,
+                 const std::string& file) {
+  if (!sensor.has_frame_rate) return 1;
+  double rate = 0;
+  if (!sensor.frame_rate.IsScalar() || !ParseDouble(sensor.frame_rate.Scalar(), &rate) ||
+      !(rate > 0)) {
+    Fail(file, sensor.frame_rate.Mark(),
+         fmt::format("sensors: {}: frame_rate_hz: expected a positive number, found {}",
+                     sensor.name, Found(sensor.frame_rate)));
+  }
+  const double ticks = loop_rate_hz / rate;
+  const double whole = std::round(ticks);
+  if (first ? std::abs(rate - loop_rate_hz) > 1e-9 * loop_rate_hz
+            : (whole < 1 || std::abs(ticks - whole) > 1e-9 * ticks)) {
+    Fail(file, sensor.frame_rate.Mark(),
+         fmt::format("sensors: {}: frame_rate_hz: expected {} (run.loop_rate_hz divided by a "
+                     "whole number{}), found {}",
+                     sensor.name, first ? fmt::format("{}", loop_rate_hz) : "the loop rate",
+                     first ? "; the first sensor runs at the loop rate" : "", rate));
+  }
+  return static_cast<int>(whole);
+}
+
 }  // namespace
 
 std::string ReadYamlText(const fs::path& path, const std::string& expected) {
@@ -654,6 +855,9 @@ RunConfig LoadRunConfig(const fs::path& path, const std::vector<std::string>& ov
       root[IImu::kSlot] = section;
     }
   }
+  // Several sensors: the first entry becomes the sensor and flow slots.
+  std::vector<PendingSensor> sensors;
+  if (root["sensors"].IsDefined()) sensors = ExpandSensorList(root, file);
   if (on_plugin_change == OnPluginChange::kDropParameters) {
     for (const auto& o : overrides) {
       const auto dot = o.find('.');
@@ -671,7 +875,13 @@ RunConfig LoadRunConfig(const fs::path& path, const std::vector<std::string>& ov
       root[slot] = fresh;
     }
   }
-  for (const auto& o : overrides) ApplyOverride(root, o, file);
+  for (const auto& o : overrides) {
+    if (o.rfind("sensors.", 0) == 0) {
+      ApplySensorOverride(root, sensors, o, file);
+    } else {
+      ApplyOverride(root, o, file);
+    }
+  }
 
   std::vector<std::string> sections = {"run"};
   for (const auto& s : SlotNames()) sections.push_back(s);
@@ -715,36 +925,21 @@ RunConfig LoadRunConfig(const fs::path& path, const std::vector<std::string>& ov
   }
 
   for (const auto& slot : SlotNames()) {
-    YAML::Node node = root[slot];
-    if (!node.IsDefined() || node.IsNull()) {
-      Fail(file, root.Mark(),
-           fmt::format("missing required section '{}': expected a mapping with "
-                       "'plugin: NAME' (see `beeloop plugins`)",
-                       slot));
+    config.slots.emplace(slot, ReadSlot(root[slot], slot, slot, root.Mark(), loader, file));
+  }
+  if (!sensors.empty()) {
+    const double loop_rate_hz = config.run.GetDouble("loop_rate_hz");
+    config.first_sensor_name = sensors.front().name;
+    (void)FrameDivisor(sensors.front(), loop_rate_hz, true, file);
+    for (std::size_t i = 1; i < sensors.size(); ++i) {
+      const PendingSensor& p = sensors[i];
+      SensorChannelConfig c;
+      c.name = p.name;
+      c.frame_divisor = FrameDivisor(p, loop_rate_hz, false, file);
+      c.sensor = ReadSlot(p.sensor, ISensor::kSlot, "sensors." + p.name, p.mark, loader, file);
+      c.flow = ReadSlot(p.flow, IFlow::kSlot, "sensors." + p.name + ".flow", p.mark, loader, file);
+      config.extra_sensors.push_back(std::move(c));
     }
-    if (!node.IsMap()) {
-      Fail(file, node.Mark(),
-           fmt::format("{}: expected a mapping with 'plugin: NAME', found {}", slot, Found(node)));
-    }
-    YAML::Node plugin = node["plugin"];
-    if (!plugin.IsDefined() || !plugin.IsScalar()) {
-      Fail(file, node.Mark(),
-           fmt::format("{}: missing 'plugin: NAME' (see `beeloop plugins`)", slot));
-    }
-    SlotConfig sc;
-    sc.plugin = plugin.Scalar();
-    try {
-      sc.info = &loader.Find(slot, sc.plugin);
-    } catch (const PluginError& e) {
-      std::vector<std::string> names;
-      for (const auto& c : loader.Classes()) {
-        if (c.slot == slot) names.push_back(c.name);
-      }
-      Fail(file, plugin.Mark(),
-           fmt::format("{}.plugin: {}{}", slot, e.what(), Suggest(sc.plugin, names)));
-    }
-    sc.params = Validate(node, sc.info->params, file, slot, {"plugin"});
-    config.slots.emplace(slot, std::move(sc));
   }
   return config;
 }
@@ -791,10 +986,10 @@ std::string ResolvedConfigYaml(const RunConfig& config) {
   std::string out = fmt::format("# Resolved configuration: {} with every default filled in.\n",
                                 YamlDoubleQuoted(config.source.string()));
   for (const auto& o : config.overrides) out += fmt::format("# --set {}\n", YamlDoubleQuoted(o));
-  auto emit = [&](const std::string& section, const ParameterSet& params,
-                  const std::string& plugin) {
-    out += section + ":\n";
-    if (!plugin.empty()) out += fmt::format("  plugin: {}\n", YamlName(plugin));
+  // A section's keys at `indent`; `head` is the line that opens it (empty: none).
+  auto emit_keys = [&](const std::string& indent, const ParameterSet& params,
+                       const std::string& plugin) {
+    if (!plugin.empty()) out += fmt::format("{}plugin: {}\n", indent, YamlName(plugin));
     // Sorted by name, so a sub-section's keys come together.
     std::string open_sub;
     for (const auto& [key, value] : params.values()) {
@@ -802,13 +997,30 @@ std::string ResolvedConfigYaml(const RunConfig& config) {
       const std::string formatted = text ? YamlDoubleQuoted(*text) : FormatParamValue(value);
       const std::string sub = SubSectionOf(key);
       if (sub.empty()) {
-        out += fmt::format("  {}: {}\n", YamlName(key), formatted);
+        out += fmt::format("{}{}: {}\n", indent, YamlName(key), formatted);
         continue;
       }
-      if (sub != open_sub) out += fmt::format("  {}:\n", YamlName(sub));
+      if (sub != open_sub) out += fmt::format("{}{}:\n", indent, YamlName(sub));
       open_sub = sub;
-      out += fmt::format("    {}: {}\n", YamlName(key.substr(sub.size() + 1)), formatted);
+      out += fmt::format("{}  {}: {}\n", indent, YamlName(key.substr(sub.size() + 1)), formatted);
     }
+  };
+  auto emit = [&](const std::string& section, const ParameterSet& params,
+                  const std::string& plugin) {
+    out += section + ":\n";
+    emit_keys("  ", params, plugin);
+  };
+  // `sensors:` as a list: each entry's sensor keys, then its flow's.
+  auto emit_sensor = [&](const std::string& name, int divisor, const SlotConfig& sensor,
+                         const SlotConfig& flow) {
+    out += fmt::format("  - name: {}\n", YamlName(name));
+    if (divisor > 1) {
+      out += fmt::format("    frame_rate_hz: {}\n",
+                         FormatParamValue(config.run.GetDouble("loop_rate_hz") / divisor));
+    }
+    emit_keys("    ", sensor.params, sensor.plugin);
+    out += "    flow:\n";
+    emit_keys("      ", flow.params, flow.plugin);
   };
   emit("run", config.run, "");
   if (!config.plugin_path.empty()) {
@@ -818,6 +1030,15 @@ std::string ResolvedConfigYaml(const RunConfig& config) {
   }
   for (const auto& slot : SlotNames()) {
     const auto& sc = config.slots.at(slot);
+    if (!config.first_sensor_name.empty() && (slot == ISensor::kSlot || slot == IFlow::kSlot)) {
+      if (slot == IFlow::kSlot) continue;
+      out += "sensors:\n";
+      emit_sensor(config.first_sensor_name, 1, sc, config.slots.at(IFlow::kSlot));
+      for (const SensorChannelConfig& c : config.extra_sensors) {
+        emit_sensor(c.name, c.frame_divisor, c.sensor, c.flow);
+      }
+      continue;
+    }
     emit(slot, sc.params, sc.plugin);
   }
   return out;

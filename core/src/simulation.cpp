@@ -127,8 +127,10 @@ void WriteMetadata(detail::JsonWriter& json, const std::vector<MetadataEntry>& e
 
 }  // namespace
 
-void ConfigureSlot(Component& component, const RunConfig& config, const std::string& slot) {
-  const SlotConfig& sc = config.slots.at(slot);
+namespace {
+
+void ConfigurePart(Component& component, const SlotConfig& sc, const RunConfig& config,
+                   const std::string& slot) {
   try {
     component.Configure(sc.params);
   } catch (const ParameterError& e) {
@@ -142,6 +144,31 @@ void ConfigureSlot(Component& component, const RunConfig& config, const std::str
     throw Error(fmt::format("{}: {} plugin '{}' failed to configure: {}", config.source.string(),
                             slot, sc.plugin, e.what()));
   }
+}
+
+/// A channel's flow values as the recorder's columns (NAME_flow_x_px_per_s, ...).
+class ChannelFlowColumns final : public Component {
+ public:
+  explicit ChannelFlowColumns(const FlowEstimate* flow) : flow_(flow) {}
+
+ private:
+  void DoConfigure(const ParameterSet&) override {}
+  std::vector<std::string> DoRecordColumns() const override {
+    return {"flow_x_px_per_s", "flow_y_px_per_s", "flow_confidence", "flow_valid_px"};
+  }
+  void DoRecordValues(std::vector<double>* out) const override {
+    out->push_back(flow_->flow_x_px_per_s);
+    out->push_back(flow_->flow_y_px_per_s);
+    out->push_back(flow_->confidence);
+    out->push_back(static_cast<double>(flow_->valid_pixels));
+  }
+  const FlowEstimate* flow_;
+};
+
+}  // namespace
+
+void ConfigureSlot(Component& component, const RunConfig& config, const std::string& slot) {
+  ConfigurePart(component, config.slots.at(slot), config, slot);
 }
 
 std::string RunMetricsMarkdown() { return detail::TableMarkdown("key", kRunMetrics, kMetricKey); }
@@ -270,6 +297,25 @@ Simulation::Simulation(RunConfig config, PluginLoader& loader) : config_(std::mo
     phase("configure_" + slot + "_s");
   }
 
+  // The sensors after the first, each with its flow (`sensors:`). Reserved
+  // first: the recorder's columns and failure messages point into them.
+  channels_.reserve(config_.extra_sensors.size());
+  for (const SensorChannelConfig& c : config_.extra_sensors) {
+    Channel& ch = channels_.emplace_back();
+    ch.name = c.name;
+    ch.frame_divisor = c.frame_divisor;
+    ch.sensor_part = "sensors." + c.name;
+    ch.flow_part = ch.sensor_part + ".flow";
+    ch.sensor_plugin = c.sensor.plugin;
+    ch.flow_plugin = c.flow.plugin;
+    ch.sensor = loader.Create<ISensor>(c.sensor.plugin);
+    ch.flow = loader.Create<IFlow>(c.flow.plugin);
+    ConfigurePart(*ch.sensor, c.sensor, config_, ch.sensor_part);
+    ConfigurePart(*ch.flow, c.flow, config_, ch.flow_part);
+    channel_columns_.push_back(std::make_unique<ChannelFlowColumns>(&ch.flow_now));
+  }
+  if (!channels_.empty()) phase("configure_sensors_s");
+
   // A controller designed for one kind of body is refused on another before any work.
   if (const std::string why = controller_->CheckPlant(plant_->Motion()); !why.empty()) {
     throw ConfigError(
@@ -283,6 +329,9 @@ Simulation::Simulation(RunConfig config, PluginLoader& loader) : config_(std::mo
   const std::string clock = run.GetString("clock");
   bool hardware = false;
   for (const auto& [slot, sc] : config_.slots) hardware = hardware || sc.info->requires_real_time;
+  for (const SensorChannelConfig& c : config_.extra_sensors) {
+    hardware = hardware || c.sensor.info->requires_real_time || c.flow.info->requires_real_time;
+  }
   hardware_ = hardware;
   hardware_sensor_ = config_.slots.at(ISensor::kSlot).info->requires_real_time;
   real_time_ = clock == "real_time" || (clock == "auto" && hardware);
@@ -298,6 +347,12 @@ Simulation::Simulation(RunConfig config, PluginLoader& loader) : config_(std::mo
   }
 
   context_.real_time = real_time_;
+  if (!channels_.empty() && run.GetBool("record_frames")) {
+    throw ConfigError(fmt::format(
+        "{}: run.record_frames ({}): a frame log holds one sensor's frames, and this run has {} "
+        "(sensors:); record one sensor's run at a time",
+        config_.source.string(), run.Origin("record_frames"), 1 + channels_.size()));
+  }
 
   // The folder is checked now (also by `validate`): a run that cannot be
   // written is bad input found before any work, not a failure at the end.
@@ -487,6 +542,7 @@ void Simulation::StartComponent(Component& component, const char* slot) {
   site_ = {};
 }
 
+
 void Simulation::StartComponents() {
   StartComponent(*environment_, IEnvironment::kSlot);
   StartComponent(*sensor_, ISensor::kSlot);
@@ -507,13 +563,35 @@ void Simulation::StartComponents() {
     StartComponent(*sensor_, ISensor::kSlot);
   }
   StartComponent(*flow_, IFlow::kSlot);
+  // Each channel's seeds are its own (derived from `sensors.NAME`), so that
+  // adding a sensor leaves the others' noise as it was.
+  const auto seed = static_cast<std::uint64_t>(config_.run.GetInt("seed"));
+  for (Channel& ch : channels_) {
+    for (auto [component, part, plugin, slot] :
+         {std::tuple{static_cast<Component*>(ch.sensor.get()), &ch.sensor_part, &ch.sensor_plugin,
+                     ISensor::kSlot},
+          std::tuple{static_cast<Component*>(ch.flow.get()), &ch.flow_part, &ch.flow_plugin,
+                     IFlow::kSlot}}) {
+      RunContext ctx = context_;
+      ctx.seed = DeriveSeed(seed, *part);
+      site_ = {slot, nullptr, -1, true, part, plugin};
+      component->Start(ctx);
+      site_ = {};
+    }
+  }
   StartComponent(*controller_, IController::kSlot);
 }
 
 void Simulation::StopComponents(std::string* failure) {
-  for (Component* c :
-       std::initializer_list<Component*>{controller_.get(), flow_.get(), plant_.get(), imu_.get(),
-                                         sensor_.get(), environment_.get()}) {
+  std::vector<Component*> order = {controller_.get()};
+  for (Channel& ch : channels_) order.push_back(ch.flow.get());
+  order.push_back(flow_.get());
+  order.push_back(plant_.get());
+  order.push_back(imu_.get());
+  for (Channel& ch : channels_) order.push_back(ch.sensor.get());
+  order.push_back(sensor_.get());
+  order.push_back(environment_.get());
+  for (Component* c : order) {
     try {
       c->Stop();
     } catch (const std::exception& e) {
@@ -545,29 +623,45 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   site_.slot = IPlant::kSlot;
   const BodyState state = plant_->State();
   site_.slot = ISensor::kSlot;
-  const Pose sensor_pose = ISensor::Mounted(plant_->SensorPose(), sensor_->Mount());
+  const Pose body_camera = plant_->SensorPose();
+  const Pose sensor_pose = ISensor::Mounted(body_camera, sensor_->Mount());
   sensor_->Capture(t, sensor_pose, *environment_, &loop.frame);
   site_.slot = IImu::kSlot;
   Attitude known = imu_->Read(t, T, state);
   // No attitude source (`imu: none`): the vehicle's attitude is integrated
   // from the flow's fitted rates below, and the flow works with none (no turn prior).
   const bool attitude_from_flow = std::isnan(known.orientation.w);
-  // The body rates the vehicle knows, in the sensor's axes (the body's own
+  // The body rates the vehicle knows, in a sensor's axes (the body's own
   // at the default mount), and the sensor's orientation as the vehicle
   // knows it: the flow's turn prior and de-rotation work from these.
-  const Quaternion mount_turn = sensor_pose.orientation.Conjugate() * state.orientation;
-  if (attitude_from_flow) {
-    loop.frame.attitude = Attitude::Unknown();
-  } else {
-    loop.frame.attitude.angular_velocity_radps = mount_turn.Rotate(known.angular_velocity_radps);
+  // Returns the turn from body to sensor axes (the mount's).
+  const auto give_attitude = [&](SensorFrame& frame, const Pose& pose) {
+    const Quaternion mount_turn = pose.orientation.Conjugate() * state.orientation;
+    if (attitude_from_flow) {
+      frame.attitude = Attitude::Unknown();
+      return mount_turn;
+    }
+    frame.attitude.angular_velocity_radps = mount_turn.Rotate(known.angular_velocity_radps);
+    if (!(known.orientation == state.orientation)) {
+      // A measured attitude: the sensor's axes through the known orientation.
+      // (The true one, as an ideal source gives, keeps the pose's own.)
+      frame.attitude.orientation = known.orientation * mount_turn.Conjugate();
+      frame.attitude.planar_psi_rad =
+          frame.attitude.planar_psi_rad + (known.planar_psi_rad - state.planar_psi_rad);
+    }
+    return mount_turn;
+  };
+  const Quaternion mount_turn = give_attitude(loop.frame, sensor_pose);
+  // The other sensors (`sensors:`), each on its own ticks; the others hold.
+  for (Channel& ch : channels_) {
+    ch.fresh = k % ch.frame_divisor == 0;
+    if (!ch.fresh) continue;
+    site_ = {ISensor::kSlot, nullptr, k, false, &ch.sensor_part, &ch.sensor_plugin};
+    const Pose pose = ISensor::Mounted(body_camera, ch.sensor->Mount());
+    ch.sensor->Capture(t, pose, *environment_, &ch.frame);
+    (void)give_attitude(ch.frame, pose);
   }
-  if (!attitude_from_flow && !(known.orientation == state.orientation)) {
-    // A measured attitude: the sensor's axes through the known orientation.
-    // (The true one, as an ideal source gives, keeps the pose's own.)
-    loop.frame.attitude.orientation = known.orientation * mount_turn.Conjugate();
-    loop.frame.attitude.planar_psi_rad =
-        loop.frame.attitude.planar_psi_rad + (known.planar_psi_rad - state.planar_psi_rad);
-  }
+  site_ = {nullptr, nullptr, k, false, nullptr, nullptr};
   stamps[1] = detail::MonotonicNow();
   site_.slot = IFlow::kSlot;
   const FlowEstimate flow =
@@ -582,12 +676,31 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
       loop.sensor_blind = true;
     }
   }
+  for (Channel& ch : channels_) {
+    site_ = {IFlow::kSlot, nullptr, k, false, &ch.flow_part, &ch.flow_plugin};
+    if (ch.fresh) {
+      ch.flow_now =
+          detail::StepOrHoldFlow(*ch.flow, ch.frame, t, &ch.last_flow, &ch.previous_blind);
+      ch.fresh = ch.frame.fresh;
+    } else {
+      ch.flow_now = ch.last_flow;  // between its frames: the last one held
+      ch.flow_now.time_s = t;
+    }
+  }
+  site_ = {IFlow::kSlot, nullptr, k, false, nullptr, nullptr};
   if (attitude_from_flow) {
     known = detail::IntegrateFlowRates(loop.flow_attitude, k, T, state, flow, mount_turn);
     loop.flow_attitude = known;
   }
   stamps[2] = detail::MonotonicNow();
-  const ControlInput input = detail::MakeControlInput(t, T, flow, known, state);
+  ControlInput input = detail::MakeControlInput(t, T, flow, known, state);
+  sensor_flows_.resize(1 + channels_.size());
+  sensor_flows_[0] = {config_.first_sensor_name, sensor_->Mount(), flow, loop.frame.fresh};
+  for (std::size_t i = 0; i < channels_.size(); ++i) {
+    const Channel& ch = channels_[i];
+    sensor_flows_[i + 1] = {ch.name, ch.sensor->Mount(), ch.flow_now, ch.fresh};
+  }
+  input.sensors = sensor_flows_;
   site_.slot = IController::kSlot;
   const Command command = controller_->Step(input);
   const StateEstimate estimate = controller_->Estimate();
@@ -728,6 +841,11 @@ void Simulation::Begin() {
   ActiveRun& s = *active_;
 
   loop_ = LoopState{};
+  for (Channel& ch : channels_) {
+    ch.frame = SensorFrame{};
+    ch.last_flow = ch.flow_now = FlowEstimate{};
+    ch.previous_blind = ch.fresh = false;
+  }
   run_start_s_.clear();  // this run's start-up, not a previous Run's
   loop_.wall_start_s = detail::MonotonicNow();
 
@@ -975,7 +1093,9 @@ RunMetrics Simulation::Summarise(const RunResult& result, const detail::RunRecor
 
 std::string Simulation::DescribeFailure(const std::string& message) const {
   if (site_.slot == nullptr) return message;
-  const std::string plugin = config_.slots.at(site_.slot).plugin;
+  const std::string plugin =
+      site_.plugin != nullptr ? *site_.plugin : config_.slots.at(site_.slot).plugin;
+  const std::string part = site_.part != nullptr ? *site_.part : std::string(site_.slot);
   std::string where;
   if (site_.pan != nullptr) {
     where =
@@ -986,7 +1106,7 @@ std::string Simulation::DescribeFailure(const std::string& message) const {
     where = fmt::format("at tick {} (t = {:.6g} s)", site_.tick,
                         static_cast<double>(site_.tick) * context_.loop_period_s);
   }
-  return fmt::format("{} plugin '{}' failed {}: {}", site_.slot, plugin, where, message);
+  return fmt::format("{} plugin '{}' failed {}: {}", part, plugin, where, message);
 }
 
 namespace {
@@ -1009,6 +1129,17 @@ std::vector<std::pair<std::string, Component*>> Simulation::Parts() const {
   std::vector<std::pair<std::string, Component*>> parts;
   std::apply([&](const auto&... member) { (parts.emplace_back(member->kSlot, member.get()), ...); },
              SlotMembers());
+  return parts;
+}
+
+std::vector<std::pair<std::string, Component*>> Simulation::RecordedParts() const {
+  std::vector<std::pair<std::string, Component*>> parts = Parts();
+  for (std::size_t i = 0; i < channels_.size(); ++i) {
+    const Channel& ch = channels_[i];
+    parts.emplace_back(ch.name, channel_columns_[i].get());
+    parts.emplace_back(ch.name + "_sensor", ch.sensor.get());
+    parts.emplace_back(ch.name + "_flow", ch.flow.get());
+  }
   return parts;
 }
 
@@ -1056,7 +1187,7 @@ std::unique_ptr<detail::RunRecorder> Simulation::BeginOutputs() {
   options.expected_ticks =
       std::llround(config_.run.GetDouble("duration_s") / context_.loop_period_s);
   options.limits = controller_->Limits();
-  return std::make_unique<detail::RunRecorder>(dir, Parts(), options);
+  return std::make_unique<detail::RunRecorder>(dir, RecordedParts(), options);
 }
 
 void Simulation::FinishOutputs(const RunResult& result, detail::RunRecorder* recorder,
@@ -1159,19 +1290,33 @@ void Simulation::FinishOutputs(const RunResult& result, detail::RunRecorder* rec
   meta.EndObject();  // timing
   meta.Key("failure").String(failure);
   meta.Key("components").BeginObject();
-  for (const auto& [slot, c] : Parts()) {
-    const SlotConfig& sc = config_.slots.at(slot);
-    const CostEstimate cost = c->Cost();
-    meta.Key(slot).BeginObject();
+  // Every part's cost, summed (NaN stays NaN: an unknown figure is not zero).
+  double total_mass_mg = 0, total_power_mW = 0;
+  const auto component = [&](const std::string& key, const SlotConfig& sc, const Component& c) {
+    const CostEstimate cost = c.Cost();
+    total_mass_mg += cost.mass_mg;
+    total_power_mW += cost.power_mW;
+    meta.Key(key).BeginObject();
     meta.Key("plugin").String(sc.plugin);
     meta.Key("library").String(sc.info->library_path.string());
     meta.Key("mass_mg").Number(cost.mass_mg);
     meta.Key("power_mW").Number(cost.power_mW);
     meta.Key("details");
-    WriteMetadata(meta, c->Metadata());
+    WriteMetadata(meta, c.Metadata());
     meta.EndObject();
+  };
+  for (const auto& [slot, c] : Parts()) component(slot, config_.slots.at(slot), *c);
+  // The other sensors of `sensors:`, as NAME_sensor and NAME_flow.
+  for (std::size_t i = 0; i < channels_.size(); ++i) {
+    const SensorChannelConfig& sc = config_.extra_sensors[i];
+    component(sc.name + "_sensor", sc.sensor, *channels_[i].sensor);
+    component(sc.name + "_flow", sc.flow, *channels_[i].flow);
   }
   meta.EndObject();  // components
+  meta.Key("cost").BeginObject();
+  meta.Key("total_mass_mg").Number(total_mass_mg);
+  meta.Key("total_power_mW").Number(total_power_mW);
+  meta.EndObject();
   meta.EndObject();
   WriteFileAtomically(dir / "metadata.json", meta.Finish());
   std::error_code ec;

@@ -376,6 +376,26 @@ PointReading ReadPoint(const fs::path& run_dir) {
       figure("mass_mg", &r.slot_mass_mg, &r.total_mass_mg);
       figure("power_mW", &r.slot_power_mW, &r.total_power_mW);
     }
+    // The other sensors of a `sensors:` run (NAME_sensor, NAME_flow) count in
+    // the totals; added after the slots, so a one-sensor run's sums are as before.
+    if (components && components.IsMap()) {
+      for (const auto& kv : components) {
+        const std::string key = kv.first.Scalar();
+        if (std::find(std::begin(kCostSlots), std::end(kCostSlots), key) != std::end(kCostSlots)) {
+          continue;
+        }
+        for (const auto& [field, total] :
+             {std::pair{"mass_mg", &r.total_mass_mg}, std::pair{"power_mW", &r.total_power_mW}}) {
+          const YAML::Node v = kv.second.IsMap() ? kv.second[field] : YAML::Node();
+          double value = std::nan("");
+          try {
+            if (v && v.IsScalar()) value = std::stod(v.Scalar());
+          } catch (const std::exception&) {
+          }
+          *total += value;
+        }
+      }
+    }
     reading.state = PointReading::State::kDone;
     reading.result = std::move(r);
   } catch (const ConfigError& e) {

@@ -111,6 +111,90 @@ TEST_F(ConfigTest, TheImuSectionIsOptionalAndMayBeJustThePluginName) {
                     HasSubstr("did you mean 'ideal'")));
 }
 
+const char* kSensors = R"(run:
+  duration_s: 1.0
+  loop_rate_hz: 50
+environment:
+  plugin: fixture_world
+sensors:
+  - name: front
+    plugin: fixture_camera
+    resolution_px: 16
+    flow:
+      plugin: fixture_flow
+  - name: down
+    plugin: fixture_camera
+    frame_rate_hz: 25
+    flow: {plugin: fixture_flow}
+controller:
+  plugin: fixture_controller
+plant:
+  plugin: fixture_plant
+)";
+
+// `sensors:` puts its first entry in the sensor and flow slots (what every
+// one-sensor reader reads) and keeps the others, each with its own
+// parameters and ticks per frame; `sensors.NAME.KEY` reaches either kind,
+// and the resolved configuration loads back to the same entries.
+TEST_F(ConfigTest, ASensorListFillsTheSlotsWithItsFirstEntryAndKeepsTheOthers) {
+  PluginLoader loader;
+  const fs::path p = dir_.Write("sensors.yaml", kSensors);
+  RunConfig c = LoadRunConfig(p, {}, loader);
+  EXPECT_EQ(c.first_sensor_name, "front");
+  EXPECT_EQ(c.slots.at("sensor").params.GetInt("resolution_px"), 16);
+  EXPECT_EQ(c.slots.at("flow").plugin, "fixture_flow");
+  ASSERT_EQ(c.extra_sensors.size(), 1u);
+  EXPECT_EQ(c.extra_sensors[0].name, "down");
+  EXPECT_EQ(c.extra_sensors[0].frame_divisor, 2);
+  EXPECT_EQ(c.extra_sensors[0].sensor.plugin, "fixture_camera");
+  c = LoadRunConfig(p,
+                    {"sensors.down.resolution_px=8", "sensors.front.resolution_px=32",
+                     "sensors.down.frame_rate_hz=10", "sensor.fov_deg=70"},
+                    loader);
+  EXPECT_EQ(c.extra_sensors[0].sensor.params.GetInt("resolution_px"), 8);
+  EXPECT_EQ(c.extra_sensors[0].frame_divisor, 5);
+  EXPECT_EQ(c.slots.at("sensor").params.GetInt("resolution_px"), 32);
+  EXPECT_DOUBLE_EQ(c.slots.at("sensor").params.GetDouble("fov_deg"), 70);
+  const std::string resolved = ResolvedConfigYaml(c);
+  EXPECT_THAT(resolved, HasSubstr("\nsensors:\n  - name: front\n"));
+  EXPECT_THAT(resolved, HasSubstr("\n  - name: down\n    frame_rate_hz: 10"));
+  RunConfig again = LoadRunConfig(dir_.Write("resolved.yaml", resolved), {}, loader);
+  const std::string again_text = ResolvedConfigYaml(again);
+  EXPECT_EQ(again_text.substr(again_text.find("\nrun:")), resolved.substr(resolved.find("\nrun:")));
+  EXPECT_EQ(again.extra_sensors[0].frame_divisor, 5);
+}
+
+TEST_F(ConfigTest, ASensorListsMistakesAreNamedWithTheirLine) {
+  const std::string both = std::string(kSensors) + "sensor: {plugin: fixture_camera}\n";
+  EXPECT_THAT(ErrorOf(dir_.Write("both.yaml", both)),
+              AllOf(HasSubstr("both.yaml:7:"), HasSubstr("not both")));
+  EXPECT_THAT(ErrorOf(dir_.Write("dup.yaml", Replace(kSensors, "name: down", "name: front"))),
+              AllOf(HasSubstr("dup.yaml:12:"), HasSubstr("'front' is given twice")));
+  EXPECT_THAT(ErrorOf(dir_.Write("noname.yaml", Replace(kSensors, "  - name: down\n", "  -\n"))),
+              HasSubstr("no 'name: NAME'"));
+  EXPECT_THAT(ErrorOf(dir_.Write("upper.yaml", Replace(kSensors, "name: down", "name: Down"))),
+              HasSubstr("lower-case"));
+  EXPECT_THAT(
+      ErrorOf(dir_.Write("noflow.yaml", Replace(kSensors, "    flow: {plugin: fixture_flow}\n", ""))),
+      AllOf(HasSubstr("noflow.yaml:12:"), HasSubstr("down: expected 'flow:")));
+  EXPECT_THAT(ErrorOf(dir_.Write("rate.yaml", Replace(kSensors, "frame_rate_hz: 25", "frame_rate_hz: 20"))),
+              AllOf(HasSubstr("rate.yaml:14:"), HasSubstr("divided by a whole number"),
+                    HasSubstr("found 20")));
+  EXPECT_THAT(ErrorOf(dir_.Write("first.yaml", Replace(kSensors, "    resolution_px: 16\n",
+                                                        "    frame_rate_hz: 25\n"))),
+              HasSubstr("the first sensor runs at the loop rate"));
+  EXPECT_THAT(ErrorOf(dir_.Write("badkey.yaml", Replace(kSensors, "frame_rate_hz: 25", "resolution: 8"))),
+              AllOf(HasSubstr("badkey.yaml:14:"), HasSubstr("sensors.down"),
+                    HasSubstr("did you mean 'resolution_px'")));
+  const fs::path p = dir_.Write("sensors.yaml", kSensors);
+  EXPECT_THAT(ErrorOf(p, {"sensors.side.resolution_px=8"}),
+              AllOf(HasSubstr("no sensor named 'side'"), HasSubstr("front, down")));
+  EXPECT_THAT(ErrorOf(p, {"sensors.down.flow.plugin=no_such_flow"}),
+              HasSubstr("sensors.down.flow.plugin"));
+  EXPECT_THAT(ErrorOf(dir_.Write("ok.yaml", kValid), {"sensors.front.resolution_px=8"}),
+              HasSubstr("has no `sensors:` list"));
+}
+
 // Each element of a list is checked against the key's range, and the error
 // points at that element, not at the list or the key.
 TEST_F(ConfigTest, AListElementOutOfRangeIsNamedWithItsLineAndColumn) {

@@ -9,6 +9,16 @@
 ///   environment: {plugin: meadow, ...parameters...}
 ///   sensor:      {plugin: virtual_firefly, resolution_px: 64, fov_deg: 90}
 ///   flow:        {plugin: lucas_kanade}
+///
+/// or, for several sensors on one body, in place of `sensor:` and `flow:`:
+///
+///   sensors:
+///     - {name: frontal, plugin: virtual_firefly, flow: {plugin: lucas_kanade}}
+///     - {name: ventral, plugin: virtual_firefly, mount_rpy_deg: [0, 90, 0],
+///        frame_rate_hz: 50, flow: {plugin: image_interpolation}}
+///
+/// Overrides reach an entry as `sensors.NAME.KEY=VALUE` (its flow's as
+/// `sensors.NAME.flow.KEY=VALUE`).
 ///   controller:  {plugin: hover_controller, design: pole_placement}
 ///   plant:       {plugin: planar_body}
 ///
@@ -34,6 +44,16 @@ struct SlotConfig {
   const ClassInfo* info = nullptr;  ///< owned by the PluginLoader
 };
 
+/// One entry of `sensors:` after the first: its own sensor plugin and the
+/// flow plugin that reads it (the first entry's fill the `sensor` and `flow`
+/// slots, as the one-sensor form does).
+struct SensorChannelConfig {
+  std::string name;       ///< the entry's `name`: its columns' and metadata's prefix
+  int frame_divisor = 1;  ///< a frame every N loop ticks (loop_rate_hz / frame_rate_hz)
+  SlotConfig sensor;
+  SlotConfig flow;
+};
+
 struct RunConfig {
   std::filesystem::path source;             ///< the YAML file it was read from
   ParameterSet run;                         ///< validated `run:` settings (RunSettingsSchema)
@@ -43,6 +63,11 @@ struct RunConfig {
   /// absolute (relative entries are resolved against the config file's
   /// folder), so that a run folder's config.yaml finds the same plugins.
   std::vector<std::filesystem::path> plugin_path;
+  /// `sensors:` (several sensors on one body): the first entry's name, empty
+  /// with the one-sensor `sensor:` and `flow:` form.
+  std::string first_sensor_name;
+  /// The entries after the first, in the file's order.
+  std::vector<SensorChannelConfig> extra_sensors;
 };
 
 /// The `run:` section's declared settings (same declaration form as plugin parameters).

@@ -328,6 +328,29 @@ class Simulation {
   auto SlotMembers() const {
     return std::tie(environment_, sensor_, imu_, flow_, controller_, plant_);
   }
+  /// A sensor of `sensors:` after the first (config_.extra_sensors), with the
+  /// flow plugin that reads it and what the loop carries for it.
+  struct Channel {
+    std::string name;
+    int frame_divisor = 1;  ///< a frame every N ticks
+    PluginPtr<ISensor> sensor;
+    PluginPtr<IFlow> flow;
+    SensorFrame frame;
+    FlowEstimate last_flow;  ///< its plugin's last Step (StepOrHoldFlow)
+    FlowEstimate flow_now;   ///< this tick's, held between its frames
+    bool previous_blind = false;
+    bool fresh = false;  ///< computed from a frame of this tick
+    // For failure messages and seeds: `sensors.NAME` and `sensors.NAME.flow`, and the plugins.
+    std::string sensor_part, flow_part, sensor_plugin, flow_plugin;
+  };
+  std::vector<Channel> channels_;
+  /// ControlInput::sensors' storage: the first sensor's, then each channel's.
+  std::vector<SensorFlow> sensor_flows_;
+  /// The channels' flow columns (NAME_flow_x_px_per_s, ...), as the recorder's parts.
+  std::vector<std::unique_ptr<Component>> channel_columns_;
+  /// Every part that records columns: Parts(), then each channel's flow
+  /// values, sensor plugin and flow plugin (prefixed NAME, NAME_sensor, NAME_flow).
+  [[nodiscard]] std::vector<std::pair<std::string, Component*>> RecordedParts() const;
   bool real_time_ = false;
   double max_blind_s_ = 1;        ///< run.max_blind_s
   bool hardware_ = false;         ///< a slot holds a hardware plugin (requires_real_time)
@@ -382,6 +405,10 @@ class Simulation {
     const char* pan = nullptr;   ///< the calibration pan, if in one
     std::int64_t tick = -1;
     bool starting = false;
+    /// A channel's part (`sensors.NAME`, `sensors.NAME.flow`) and plugin, in
+    /// place of the slot's; they live in channels_.
+    const std::string* part = nullptr;
+    const std::string* plugin = nullptr;
   };
   CallSite site_;
   /// Where this run's files go until it ends: the RunFolder's staging folder.

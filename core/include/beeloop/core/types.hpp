@@ -5,7 +5,9 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "beeloop/core/geometry.hpp"
@@ -323,6 +325,16 @@ struct DenseFlowField {
   std::vector<std::uint8_t> valid;  ///< 1 where the pixel has an estimate
 };
 
+/// One sensor's flow at a tick, with where the sensor sits on the body.
+struct SensorFlow {
+  std::string_view name;  ///< its `sensors:` name; empty with the one-sensor form
+  Pose mount;             ///< ISensor::Mount(): in the frame of the body's own camera
+  FlowEstimate flow;
+  /// Computed from a frame of this tick; false when held (a sensor slower
+  /// than the loop between its frames, or a frame lost on its link).
+  bool fresh = false;
+};
+
 /// What a controller sees each tick.
 struct ControlInput {
   double time_s = 0;
@@ -335,6 +347,10 @@ struct ControlInput {
   /// only. All NaN where no state is known (`beeloop replay`: a frame log
   /// holds none).
   BodyState true_state;
+  /// Every sensor's flow this tick, in the order of `sensors:`; the first is
+  /// `flow`. One entry with the one-sensor form; empty where the caller has
+  /// none to give (`beeloop replay`). Valid for the duration of the call.
+  std::span<const SensorFlow> sensors;
 };
 
 /// The controller's estimate of the paper's state vector [x, x', y, y', psi, psi'] in body axes.

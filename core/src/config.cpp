@@ -531,11 +531,10 @@ void ApplyOverride(YAML::Node& root, const std::string& text, const std::string&
   root[section][key] = parsed;
 }
 
-
 /// An entry of `sensors:`, until its plugins are validated.
 struct PendingSensor {
   std::string name;
-  YAML::Node sensor;      ///< the entry without name, frame_rate_hz and flow
+  YAML::Node sensor;  ///< the entry without name, frame_rate_hz and flow
   YAML::Node flow;
   YAML::Node frame_rate;
   bool has_frame_rate = false;  ///< without one: the loop rate
@@ -547,8 +546,8 @@ bool IsSensorName(const std::string& name) {
     return false;
   }
   return std::all_of(name.begin(), name.end(), [](char c) {
-    return std::islower(static_cast<unsigned char>(c)) || std::isdigit(static_cast<unsigned char>(c)) ||
-           c == '_';
+    return std::islower(static_cast<unsigned char>(c)) ||
+           std::isdigit(static_cast<unsigned char>(c)) || c == '_';
   });
 }
 
@@ -640,8 +639,7 @@ void ApplySensorOverride(YAML::Node& root, std::vector<PendingSensor>& sensors,
         EchoText(text)));
   }
   if (sensors.empty()) {
-    throw ConfigError(
-        fmt::format("--set '{}': {} has no `sensors:` list", EchoText(text), file));
+    throw ConfigError(fmt::format("--set '{}': {} has no `sensors:` list", EchoText(text), file));
   }
   const std::string name = text.substr(prefix.size(), dot - prefix.size());
   const std::string rest = text.substr(dot + 1);

@@ -542,7 +542,6 @@ void Simulation::StartComponent(Component& component, const char* slot) {
   site_ = {};
 }
 
-
 void Simulation::StartComponents() {
   StartComponent(*environment_, IEnvironment::kSlot);
   StartComponent(*sensor_, ISensor::kSlot);

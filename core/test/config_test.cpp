@@ -174,18 +174,20 @@ TEST_F(ConfigTest, ASensorListsMistakesAreNamedWithTheirLine) {
               HasSubstr("no 'name: NAME'"));
   EXPECT_THAT(ErrorOf(dir_.Write("upper.yaml", Replace(kSensors, "name: down", "name: Down"))),
               HasSubstr("lower-case"));
+  EXPECT_THAT(ErrorOf(dir_.Write("noflow.yaml",
+                                 Replace(kSensors, "    flow: {plugin: fixture_flow}\n", ""))),
+              AllOf(HasSubstr("noflow.yaml:12:"), HasSubstr("down: expected 'flow:")));
   EXPECT_THAT(
-      ErrorOf(dir_.Write("noflow.yaml", Replace(kSensors, "    flow: {plugin: fixture_flow}\n", ""))),
-      AllOf(HasSubstr("noflow.yaml:12:"), HasSubstr("down: expected 'flow:")));
-  EXPECT_THAT(ErrorOf(dir_.Write("rate.yaml", Replace(kSensors, "frame_rate_hz: 25", "frame_rate_hz: 20"))),
-              AllOf(HasSubstr("rate.yaml:14:"), HasSubstr("divided by a whole number"),
-                    HasSubstr("found 20")));
+      ErrorOf(dir_.Write("rate.yaml", Replace(kSensors, "frame_rate_hz: 25", "frame_rate_hz: 20"))),
+      AllOf(HasSubstr("rate.yaml:14:"), HasSubstr("divided by a whole number"),
+            HasSubstr("found 20")));
   EXPECT_THAT(ErrorOf(dir_.Write("first.yaml", Replace(kSensors, "    resolution_px: 16\n",
-                                                        "    frame_rate_hz: 25\n"))),
+                                                       "    frame_rate_hz: 25\n"))),
               HasSubstr("the first sensor runs at the loop rate"));
-  EXPECT_THAT(ErrorOf(dir_.Write("badkey.yaml", Replace(kSensors, "frame_rate_hz: 25", "resolution: 8"))),
-              AllOf(HasSubstr("badkey.yaml:14:"), HasSubstr("sensors.down"),
-                    HasSubstr("did you mean 'resolution_px'")));
+  EXPECT_THAT(
+      ErrorOf(dir_.Write("badkey.yaml", Replace(kSensors, "frame_rate_hz: 25", "resolution: 8"))),
+      AllOf(HasSubstr("badkey.yaml:14:"), HasSubstr("sensors.down"),
+            HasSubstr("did you mean 'resolution_px'")));
   const fs::path p = dir_.Write("sensors.yaml", kSensors);
   EXPECT_THAT(ErrorOf(p, {"sensors.side.resolution_px=8"}),
               AllOf(HasSubstr("no sensor named 'side'"), HasSubstr("front, down")));
@@ -282,7 +284,8 @@ TEST_F(ConfigTest, MalformedConfigsGiveLocatedErrorsAndExitCodeTwo) {
       {"only_comment", "# nothing here\n", ":1:1", "no YAML document"},
       {"binary_garbage", garbage, ":1:5", "binary byte"},
       {"top_level_list", "- run\n- sensor\n", ":1:1", "expected a mapping of sections"},
-      {"unknown_section", v + "sensors:\n  plugin: x\n", ":15:1", "unknown section 'sensors'"},
+      {"unknown_section", v + "sensor_list:\n  plugin: x\n", ":15:1",
+       "unknown section 'sensor_list'"},
       {"bad_choice", Replace(v, "  loop_rate_hz: 50\n", "  loop_rate_hz: 50\n  clock: wall\n"),
        ":4:10", "one of auto, virtual, real_time"},
       {"slot_not_mapping",

@@ -8,7 +8,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <regex>
+#include <sstream>
+#include <vector>
 
 #include "beeloop/core/recording.hpp"
 #include "beeloop/testing/files.hpp"
@@ -206,6 +209,124 @@ TEST_F(SimulationTest, AFailureNamesTheSlotThePluginAndThePhase) {
     const std::string metrics = testing::ReadFile(folder / "metrics.json");
     EXPECT_THAT(metrics, AllOf(HasSubstr("\"status\": \"failed\""),
                                HasSubstr("flow plugin 'fixture_flow' failed " + where)));
+  }
+}
+
+/// The test's configuration with `sensors:` in place of `sensor:` and `flow:`:
+/// the same first sensor, and `second` (YAML lines of a second entry).
+std::string WithSensorList(const std::string& text, const std::string& second) {
+  const std::string one =
+      "sensor:\n  plugin: fixture_camera\n  resolution_px: 32\nflow:\n  plugin: fixture_flow\n";
+  const auto at = text.find(one);
+  EXPECT_NE(at, std::string::npos);
+  std::string out = text;
+  return out.replace(
+      at, one.size(),
+      "sensors:\n  - name: front\n    plugin: fixture_camera\n    resolution_px: 32\n"
+      "    flow:\n      plugin: fixture_flow\n" +
+          second);
+}
+
+/// A time series as columns by name.
+std::map<std::string, std::vector<std::string>> Columns(const fs::path& csv) {
+  std::istringstream in(ReadFile(csv));
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> names;
+  std::istringstream header(line);
+  for (std::string name; std::getline(header, name, ',');) names.push_back(name);
+  std::map<std::string, std::vector<std::string>> out;
+  while (std::getline(in, line)) {
+    std::istringstream row(line);
+    std::size_t k = 0;
+    for (std::string v; std::getline(row, v, ',') && k < names.size(); ++k)
+      out[names[k]].push_back(v);
+  }
+  return out;
+}
+
+// A second sensor that is the first's twin runs through the same capture,
+// attitude and flow as the first: its flow columns are the first's, value for
+// value. Adding it leaves the first sensor's run as it was, byte for byte,
+// and the controller is handed both, in the list's order.
+TEST_F(SimulationTest, ATwinSecondSensorGivesTheFirstsFlowAndLeavesTheRunAsItWas) {
+  RunWith({}, "one");
+  const std::string text = ReadFile(config_);
+  config_ = dir_ / "two.yaml";
+  std::ofstream(config_) << WithSensorList(
+      text,
+      "  - name: twin\n    plugin: fixture_camera\n"
+      "    resolution_px: 32\n    flow: {plugin: fixture_flow}\n");
+  const RunResult r = RunWith({"controller.record_sensors=true"}, "two");
+  ASSERT_EQ(r.metrics.status, "completed");
+  auto one = Columns(dir_ / "one" / "timeseries.csv");
+  auto two = Columns(dir_ / "two" / "timeseries.csv");
+  for (const auto& [name, values] : one) EXPECT_EQ(two.at(name), values) << name;
+  for (const char* c : {"flow_x_px_per_s", "flow_y_px_per_s", "flow_confidence", "flow_valid_px"}) {
+    EXPECT_EQ(two.at(std::string("twin_") + c), two.at(c)) << c;
+  }
+  EXPECT_EQ(two.at("controller_sensors"), std::vector<std::string>(100, "2"));
+  EXPECT_EQ(two.at("controller_last_sensor_flow_x_px_per_s"), two.at("twin_flow_x_px_per_s"));
+  // Its cost counts: the components list it, and the totals add it.
+  const std::string meta = ReadFile(dir_ / "two" / "metadata.json");
+  EXPECT_THAT(meta, AllOf(HasSubstr("\"twin_sensor\": {"), HasSubstr("\"twin_flow\": {")));
+  EXPECT_THAT(ReadFile(dir_ / "two" / "config.yaml"), HasSubstr("  - name: twin\n"));
+}
+
+// A sensor at a third of the loop rate takes a frame every third tick and
+// holds its flow between them; its flow is then per second over the three
+// ticks between its frames, about the mean of the first sensor's over them.
+TEST_F(SimulationTest, ASlowerSensorHoldsItsFlowBetweenItsFrames) {
+  const std::string text = ReadFile(config_);
+  config_ = dir_ / "slow.yaml";
+  std::ofstream(config_) << WithSensorList(
+      text,
+      "  - name: slow\n    plugin: fixture_camera\n    resolution_px: 32\n"
+      "    frame_rate_hz: 16.666666666666668\n    flow: {plugin: fixture_flow}\n");
+  const RunResult r = RunWith({"controller.record_sensors=true"}, "slow");
+  ASSERT_EQ(r.metrics.status, "completed");
+  auto c = Columns(dir_ / "slow" / "timeseries.csv");
+  // The wind pushes the body along X: the flow along u.
+  const auto& slow = c.at("slow_flow_x_px_per_s");
+  const auto& first = c.at("flow_x_px_per_s");
+  const auto& fresh = c.at("controller_last_sensor_fresh");
+  double worst = 0, largest = 0;
+  for (std::size_t k = 0; k < slow.size(); ++k) {
+    EXPECT_EQ(fresh[k], k % 3 == 0 ? "1" : "0") << k;
+    if (k % 3 != 0) {
+      EXPECT_EQ(slow[k], slow[k - 1]) << k;
+    } else if (k >= 3) {
+      const double mean =
+          (std::stod(first[k]) + std::stod(first[k - 1]) + std::stod(first[k - 2])) / 3;
+      worst = std::max(worst, std::abs(std::stod(slow[k]) - mean));
+      largest = std::max(largest, std::abs(mean));
+    }
+  }
+  EXPECT_GT(largest, 1.0) << "the body moved, so the check had something to see";
+  EXPECT_LT(worst, 0.05 * largest) << "largest " << largest;
+}
+
+// A second sensor's failure names its entry, its plugin and the tick; a
+// second sensor's frames cannot go into the one-sensor frame log.
+TEST_F(SimulationTest, ASecondSensorsFailureNamesItsEntry) {
+  const std::string text = ReadFile(config_);
+  config_ = dir_ / "failing.yaml";
+  std::ofstream(config_) << WithSensorList(text,
+                                           "  - name: down\n    plugin: fixture_camera\n    flow: "
+                                           "{plugin: fixture_flow, fail_at_s: 1.0}\n");
+  try {
+    (void)RunWith({}, "failing");
+    FAIL() << "expected the run to fail";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("sensors.down.flow plugin 'fixture_flow' failed at tick 50 "
+                                    "(t = 1 s): fixture flow fails as configured"));
+  }
+  PluginLoader loader;
+  try {
+    Simulation sim(LoadRunConfig(config_, {"run.record_frames=true"}, loader), loader);
+    FAIL() << "expected record_frames to be refused";
+  } catch (const ConfigError& e) {
+    EXPECT_THAT(e.what(), AllOf(HasSubstr("run.record_frames"), HasSubstr("has 2")));
   }
 }
 

@@ -144,7 +144,7 @@ beeloop_plugin_descriptor() {
 
 #define BEELOOP_REGISTER_CLASS_IMPL(INTERFACE, CLASS, NAME, SUMMARY, PARAMS, REAL_TIME)       \
   /* If this fails: CLASS must derive publicly from INTERFACE (one of beeloop::ISensor, */    \
-  /* IImu, IFlow, IController, IPlant, IEnvironment) and default-constructible.        */    \
+  /* IImu, IFlow, IController, IPlant, IEnvironment) and default-constructible.        */     \
   static_assert(std::is_base_of_v<beeloop::Component, INTERFACE> &&                           \
                     std::is_base_of_v<INTERFACE, CLASS> && !std::is_same_v<INTERFACE, CLASS>, \
                 "BEELOOP_REGISTER_CLASS: " #CLASS " does not implement " #INTERFACE);         \

@@ -41,10 +41,22 @@ std::string Kind(const YAML::Node& n) {
   return fmt::format("'{}'", EchoText(n.Scalar()));
 }
 
-/// `SECTION.KEY`: the form `--set` takes.
+/// `SECTION.KEY`, or `sensors.NAME.KEY` for an entry of a `sensors:` list:
+/// the forms `--set` takes.
 void CheckSettingKey(const fs::path& file, const YAML::Node& key_node) {
   if (!key_node.IsScalar()) Fail(file, key_node, "expected SECTION.KEY, found " + Kind(key_node));
   const std::string& k = key_node.Scalar();
+  if (k.rfind("sensors.", 0) == 0) {
+    const std::string rest = k.substr(8);
+    const auto dot = rest.find('.');
+    if (dot == std::string::npos || dot == 0 || dot + 1 == rest.size() ||
+        k.find('=') != std::string::npos) {
+      Fail(file, key_node,
+           fmt::format("expected sensors.NAME.KEY (e.g. sensors.ventral.resolution_px), found '{}'",
+                       EchoText(k)));
+    }
+    return;
+  }
   const auto dot = k.find('.');
   if (dot == std::string::npos || dot == 0 || dot + 1 == k.size() ||
       k.find('.', dot + 1) != std::string::npos || k.find('=') != std::string::npos) {

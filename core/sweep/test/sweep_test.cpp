@@ -118,6 +118,7 @@ TEST_F(SweepTest, BadSweepFilesNameTheLineAndWhatWasExpected) {
       {"base: nowhere.yaml\naxes:\n  sensor.resolution_px: [32]\n", ":1:7: base: no such file"},
       {base, "missing key 'axes'"},
       {base + "axes:\n  resolution_px: [32]\n", ":3:3: expected SECTION.KEY"},
+      {base + "axes:\n  sensors.ventral: [32]\n", ":3:3: expected sensors.NAME.KEY"},
       {base + "axes:\n  sensor.resolution_px: []\n",
        ":3:25: axes.sensor.resolution_px: expected a non-empty list"},
       {base + "axes:\n  sensor.resolution_px: 32\n",

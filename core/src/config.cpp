@@ -1081,6 +1081,17 @@ std::string ConfigurationReferenceMarkdown(PluginLoader& loader) {
       "`--set 'key=\"\"'`\n(the shell must keep the quotes). A run's resolved `config.yaml` "
       "writes every string\ndouble-quoted, with line breaks and control characters escaped "
       "(`\\n`, `\\t`, `\\xNN`), so it always\nloads again to the same values.\n\n"
+      "## Several sensors: `sensors`\n\n"
+      "In place of `sensor:` and `flow:`, a list `sensors:` puts one or more sensors on the body.\n"
+      "Each entry is a sensor plugin's section with three keys of its own: `name` (lower-case\n"
+      "letters, digits and `_`; its columns and metadata are prefixed by it), `flow` (the section\n"
+      "of the flow plugin that reads it) and, optionally, `frame_rate_hz` (`run.loop_rate_hz`\n"
+      "divided by a whole number: a frame every N ticks, its flow held between them). The first\n"
+      "entry runs at the loop rate and fills the `sensor` and `flow` slots, so the calibration\n"
+      "pans, the controller's `flow` and every one-sensor reader see it; `--set sensor.KEY` and\n"
+      "`--set flow.KEY` still reach it. Any entry's key is overridden with\n"
+      "`--set sensors.NAME.KEY=VALUE`, its flow's with `--set sensors.NAME.flow.KEY=VALUE`, and\n"
+      "sweep axes take the same keys. `run.record_frames` is refused with more than one sensor.\n\n"
       "## run\n\n";
   ParamTable(out, RunSettingsSchema());
   out +=

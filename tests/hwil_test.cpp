@@ -261,6 +261,38 @@ TEST_F(HwilTest, LostFramesAreHeldOverAndCounted) {
   EXPECT_EQ(stale_rows, held);
 }
 
+// The chip as the second of two sensors (sensors:): its lost frames are the
+// run's (metrics.json counts them), its flow is held over each, and the first,
+// virtual sensor flies as it does alone.
+TEST_F(HwilTest, TheChipAsASecondSensorHasItsLostFramesHeldAndCounted) {
+  const fs::path out = dir_.path() / "second";
+  const CommandResult r =
+      RunTo("configs/hover_hwil_two_sensors.yaml", out,
+            "--set run.duration_s=3 --set sensors.ventral.emulator.frame_loss_rate=0.1");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string metrics = ReadFile(out / "metrics.json");
+  const Table t = ReadCsv(out / "timeseries.csv");
+  const std::vector<double> lost = t.Numbers("ventral_sensor_frames_lost");
+  const std::vector<double> fresh = t.Numbers("ventral_sensor_frame_fresh");
+  const std::vector<double> flow = t.Numbers("ventral_flow_x_px_per_s");
+  EXPECT_GT(lost.back(), 0);
+  EXPECT_EQ(JsonNumber(metrics, "frames_lost"), lost.back());
+  double held = 0;
+  for (std::size_t i = 0; i < fresh.size(); i += 2) {  // its frames: every other tick (50 Hz)
+    if (fresh[i] == 0) {
+      ++held;
+      if (i > 0) {
+        EXPECT_EQ(flow[i], flow[i - 1]) << "row " << i << ": its last flow is held";
+      }
+    }
+  }
+  EXPECT_EQ(held, lost.back());
+  const CommandResult alone =
+      RunTo("configs/hover.yaml", dir_.path() / "alone", "--set run.duration_s=3");
+  ASSERT_EQ(alone.exit_code, 0) << alone.output;
+  EXPECT_EQ(t.Numbers("X_m"), ReadCsv(dir_.path() / "alone" / "timeseries.csv").Numbers("X_m"));
+}
+
 TEST_F(HwilTest, FramesFromTheChipAreRecordedAndReplayedBitForBit) {
   // What run.record_frames is for: frames the chip delivered (lost ones
   // included) kept for developing flow offline. Replaying the bench run's own

@@ -35,7 +35,7 @@ class Metric:
     torque_y_limit_fraction = "torque_y_limit_fraction"  # the same about y_b (6-DOF)
     torque_z_limit_fraction = "torque_z_limit_fraction"  # the same about z_b (6-DOF)
     late_ticks = "late_ticks"  # ticks that ended after their period (hardware)
-    frames_lost = "frames_lost"  # ticks whose frame was lost, so the last flow was held (hardware)
+    frames_lost = "frames_lost"  # frames lost (every sensor's), each holding its sensor's last flow (hardware)
     frames_lost_timeout = "frames_lost_timeout"  # of those: nothing answered within frame_timeout_s
     frames_lost_corrupt = "frames_lost_corrupt"  # of those: the frame failed its framing, checksum or length checks
     frames_lost_geometry = "frames_lost_geometry"  # of those: the frame had another size than requested

@@ -666,6 +666,10 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   const FlowEstimate flow =
       detail::StepOrHoldFlow(*flow_, loop.frame, t, &loop.last_flow, &loop.previous_blind);
   timing.AddFrame(loop.frame);
+  // A channel's frames count where it took one: lost and blind frames of every sensor.
+  for (const Channel& ch : channels_) {
+    if (k % ch.frame_divisor == 0) timing.AddFrame(ch.frame);
+  }
   if (loop.frame.fresh) {
     if (!loop.frame.blind) {
       loop.blind_since_s = std::numeric_limits<double>::quiet_NaN();
@@ -813,7 +817,7 @@ RunResult Simulation::Run(const Progress& progress) {
         if (hardware_) {
           report.frames_lost = active_->timing.counts().frames_held;
           report.late_ticks = active_->timing.counts().deadline_misses;
-          report.sensor = sensor_->Health();
+          report.sensor = AllSensorsHealth();
         }
         progress(report);
       } catch (const std::exception& e) {
@@ -908,7 +912,7 @@ RunResult Simulation::Finish() {
   }
   const double T = context_.loop_period_s;
   const double wall = detail::MonotonicNow() - loop_.wall_start_s;
-  const SensorHealth sensor_health = sensor_->Health();  // before Stop: this run's counts
+  const SensorHealth sensor_health = AllSensorsHealth();  // before Stop: this run's counts
   StopComponents(&s.failure);
   const bool frames_recorded = frames_ != nullptr;  // the pans' frames at least
   if (frames_) {
@@ -1129,6 +1133,22 @@ std::vector<std::pair<std::string, Component*>> Simulation::Parts() const {
   std::apply([&](const auto&... member) { (parts.emplace_back(member->kSlot, member.get()), ...); },
              SlotMembers());
   return parts;
+}
+
+SensorHealth Simulation::AllSensorsHealth() const {
+  SensorHealth sum = sensor_->Health();
+  for (const Channel& ch : channels_) {
+    const SensorHealth h = ch.sensor->Health();
+    sum.link_errors += h.link_errors;
+    sum.sequence_gaps += h.sequence_gaps;
+    sum.duplicates += h.duplicates;
+    sum.reordered += h.reordered;
+    sum.stale_frames += h.stale_frames;
+    sum.clock_steps += h.clock_steps;
+    sum.interval_fallbacks += h.interval_fallbacks;
+    sum.catch_up_frames += h.catch_up_frames;
+  }
+  return sum;
 }
 
 std::vector<std::pair<std::string, Component*>> Simulation::RecordedParts() const {

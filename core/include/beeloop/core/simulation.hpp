@@ -160,7 +160,7 @@ inline constexpr RunMetricField kRunMetrics[] = {
     {"torque_y_limit_fraction", "the same about y_b (6-DOF)", [](const RunMetrics& m) { return m.torque_y_limit_fraction; }, nullptr, true},
     {"torque_z_limit_fraction", "the same about z_b (6-DOF)", [](const RunMetrics& m) { return m.torque_z_limit_fraction; }, nullptr, true},
     {"late_ticks", "ticks that ended after their period (hardware)", [](const RunMetrics& m) { return double(m.late_ticks); }, nullptr, false, true},
-    {"frames_lost", "ticks whose frame was lost, so the last flow was held (hardware)", [](const RunMetrics& m) { return double(m.frames_lost); }, nullptr, false, true},
+    {"frames_lost", "frames lost (every sensor's), each holding its sensor's last flow (hardware)", [](const RunMetrics& m) { return double(m.frames_lost); }, nullptr, false, true},
     {"frames_lost_timeout", "of those: nothing answered within frame_timeout_s", [](const RunMetrics& m) { return double(m.frames_lost_by_kind[int(FrameLoss::kTimeout)]); }, nullptr, false, true},
     {"frames_lost_corrupt", "of those: the frame failed its framing, checksum or length checks", [](const RunMetrics& m) { return double(m.frames_lost_by_kind[int(FrameLoss::kCorrupt)]); }, nullptr, false, true},
     {"frames_lost_geometry", "of those: the frame had another size than requested", [](const RunMetrics& m) { return double(m.frames_lost_by_kind[int(FrameLoss::kGeometry)]); }, nullptr, false, true},
@@ -351,6 +351,8 @@ class Simulation {
   /// Every part that records columns: Parts(), then each channel's flow
   /// values, sensor plugin and flow plugin (prefixed NAME, NAME_sensor, NAME_flow).
   [[nodiscard]] std::vector<std::pair<std::string, Component*>> RecordedParts() const;
+  /// Every sensor's link counters, summed (metrics.json, the progress line).
+  [[nodiscard]] SensorHealth AllSensorsHealth() const;
   bool real_time_ = false;
   double max_blind_s_ = 1;        ///< run.max_blind_s
   bool hardware_ = false;         ///< a slot holds a hardware plugin (requires_real_time)

@@ -144,6 +144,41 @@ TEST_F(ReplayTest, AnotherFlowPluginRunsOnTheSameFrames) {
   EXPECT_THAT(ReadFile(out / "config.yaml"), HasSubstr("plugin: image_interpolation"));
 }
 
+// A run with a second sensor keeps its frames in frames-NAME.bfl, on its own
+// ticks (every other one at 50 Hz), with the attitude its flow was given:
+// replaying that sensor's own flow plugin on them gives back its recorded
+// flow column bit for bit, and another plugin runs on the same frames.
+TEST_F(ReplayTest, ASecondSensorsFramesReplayOnTheirOwn) {
+  const fs::path run = dir_->path() / "two";
+  ASSERT_EQ(Beeloop(fmt::format("run configs/hover_two_sensors.yaml --set run.duration_s=2 "
+                                "--set run.plot=false --set run.record_frames=true -o '{}'",
+                                run.string()))
+                .exit_code,
+            0);
+  const beeloop::FrameLogReader log(run / beeloop::ChannelFrameLogName("ventral"));
+  EXPECT_EQ(log.size(), 100u);  // 2 s at 50 Hz
+  EXPECT_EQ(log.Read(1).index, 2);
+  const CommandResult r = Beeloop(fmt::format("replay '{}' --sensor ventral", run.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("largest difference from the recorded flow 0 px/s"));
+  const auto replay =
+      beeloop::testing::ReadCsvColumns(run / "replay-ventral-lucas_kanade" / "replay.csv");
+  const auto series = beeloop::testing::ReadCsvColumns(run / "timeseries.csv");
+  const auto& column = series.at("ventral_flow_x_px_per_s");
+  const auto& replayed = replay.at("flow_x_px_per_s");
+  ASSERT_EQ(replayed.size(), 100u);
+  for (std::size_t i = 0; i < replayed.size(); ++i) EXPECT_EQ(replayed[i], column[2 * i]) << i;
+  const CommandResult other = Beeloop(fmt::format(
+      "replay '{}' --sensor ventral --set sensors.ventral.flow.plugin=image_interpolation",
+      run.string()));
+  ASSERT_EQ(other.exit_code, 0) << other.output;
+  EXPECT_TRUE(fs::exists(run / "replay-ventral-image_interpolation" / "replay.csv"));
+  const CommandResult wrong = Beeloop(fmt::format("replay '{}' --sensor side", run.string()));
+  EXPECT_NE(wrong.exit_code, 0);
+  EXPECT_THAT(wrong.output, HasSubstr("--sensor side: expected a sensor of its sensors: after "
+                                      "the first (ventral)"));
+}
+
 TEST_F(ReplayTest, ThePythonReaderReadsTheSameRecords) {
   const CommandResult r = beeloop::testing::RunCommand(
       "python3",

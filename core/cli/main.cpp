@@ -52,10 +52,11 @@ using beeloop::cli::SelfDirectory;
 
 /// `beeloop replay`: flow (and controller) on a run's recorded frames.
 int ReplayCommand(const std::string& run_dir, const std::vector<std::string>& overrides,
-                  bool controller, const std::string& output_dir) {
+                  bool controller, const std::string& output_dir, const std::string& sensor) {
   PluginLoader loader;
   beeloop::ReplayOptions options;
   options.run_dir = run_dir;
+  options.sensor = sensor;
   options.overrides = overrides;
   options.controller = controller;
   options.output_dir = output_dir;
@@ -555,7 +556,7 @@ int main(int argc, char** argv) {
 
   std::vector<std::string> compare_dirs, compare_labels;
   std::string compare_png, compare_csv;
-  std::string replay_run, replay_out;
+  std::string replay_run, replay_out, replay_sensor;
   bool replay_controller = false;
   auto* replay = app.add_subcommand(
       "replay", "Run a flow plugin (and controller) on a run's recorded frames (frames.bfl)");
@@ -566,6 +567,9 @@ int main(int argc, char** argv) {
   replay->add_flag("--controller", replay_controller,
                    "Also run the controller on the replayed flow (its commands beside the run's)");
   replay->add_option("-o,--output", replay_out, "Output folder (default RUN/replay-<flow plugin>)");
+  replay->add_option("--sensor", replay_sensor,
+                     "A sensor of the run's sensors: after the first: its flow on its own frames "
+                     "(frames-NAME.bfl)");
 
   bool metrics_python = false;
   auto* metrics_command = app.add_subcommand(
@@ -615,7 +619,9 @@ int main(int argc, char** argv) {
     if (*plot) return Plot(run_dir);
     if (*flow) return FlowCommand(image_a, image_b, algorithm, flow_params, rate_hz, dense_out);
     if (*render) return RenderCommand(config_path, poses, render_out, overrides);
-    if (*replay) return ReplayCommand(replay_run, overrides, replay_controller, replay_out);
+    if (*replay) {
+      return ReplayCommand(replay_run, overrides, replay_controller, replay_out, replay_sensor);
+    }
     if (*metrics_command) {
       std::cout << (metrics_python ? beeloop::RunMetricsPython() : beeloop::RunMetricsMarkdown());
       return kExitOk;

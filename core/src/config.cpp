@@ -629,7 +629,8 @@ std::vector<PendingSensor> ExpandSensorList(YAML::Node& root, const std::string&
 /// `sensors.NAME.KEY=VALUE` (or `sensors.NAME.flow.KEY=VALUE`): applied to
 /// the entry's own sections; the first entry's are the root's slots.
 void ApplySensorOverride(YAML::Node& root, std::vector<PendingSensor>& sensors,
-                         const std::string& text, const std::string& file) {
+                         const std::string& text, const std::string& file,
+                         OnPluginChange on_plugin_change) {
   const std::string prefix = "sensors.";
   const auto eq = text.find('=');
   const auto dot = text.find('.', prefix.size());
@@ -659,14 +660,26 @@ void ApplySensorOverride(YAML::Node& root, std::vector<PendingSensor>& sensors,
   }
   const bool flow = rest.rfind("flow.", 0) == 0;
   const std::string translated = flow ? rest : std::string(ISensor::kSlot) + "." + rest;
-  if (it == sensors.begin()) {
-    ApplyOverride(root, translated, file);
-    return;
-  }
   YAML::Node sections(YAML::NodeType::Map);
-  sections[ISensor::kSlot] = it->sensor;
-  sections[IFlow::kSlot] = it->flow;
+  if (it == sensors.begin()) {
+    sections = root;
+  } else {
+    sections[ISensor::kSlot] = it->sensor;
+    sections[IFlow::kSlot] = it->flow;
+  }
+  // Another plugin for the entry's sensor or flow: as for `SLOT.plugin`,
+  // a replay drops the keys the recorded plugin had.
+  const std::string slot = flow ? IFlow::kSlot : ISensor::kSlot;
+  const std::string plugin_key = slot + ".plugin=";
+  if (on_plugin_change == OnPluginChange::kDropParameters && translated.rfind(plugin_key, 0) == 0 &&
+      sections[slot]["plugin"].IsScalar() &&
+      sections[slot]["plugin"].Scalar() != translated.substr(plugin_key.size())) {
+    YAML::Node fresh(YAML::NodeType::Map);
+    fresh["plugin"] = sections[slot]["plugin"];
+    sections[slot] = fresh;
+  }
   ApplyOverride(sections, translated, file);
+  if (it == sensors.begin()) return;
   it->sensor = sections[ISensor::kSlot];
   it->flow = sections[IFlow::kSlot];
 }
@@ -875,7 +888,7 @@ RunConfig LoadRunConfig(const fs::path& path, const std::vector<std::string>& ov
   }
   for (const auto& o : overrides) {
     if (o.rfind("sensors.", 0) == 0) {
-      ApplySensorOverride(root, sensors, o, file);
+      ApplySensorOverride(root, sensors, o, file, on_plugin_change);
     } else {
       ApplyOverride(root, o, file);
     }
@@ -1091,7 +1104,8 @@ std::string ConfigurationReferenceMarkdown(PluginLoader& loader) {
       "pans, the controller's `flow` and every one-sensor reader see it; `--set sensor.KEY` and\n"
       "`--set flow.KEY` still reach it. Any entry's key is overridden with\n"
       "`--set sensors.NAME.KEY=VALUE`, its flow's with `--set sensors.NAME.flow.KEY=VALUE`, and\n"
-      "sweep axes take the same keys. `run.record_frames` is refused with more than one sensor.\n\n"
+      "sweep axes take the same keys. With `run.record_frames` each sensor after the first keeps\n"
+      "its frames in `frames-NAME.bfl` (`beeloop replay RUN --sensor NAME`).\n\n"
       "## run\n\n";
   ParamTable(out, RunSettingsSchema());
   out +=

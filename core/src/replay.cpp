@@ -99,15 +99,41 @@ ReplayResult Replay(const ReplayOptions& options, PluginLoader& loader) {
     throw ConfigError(fmt::format("{}: expected a run folder, found {}", run.string(),
                                   fs::exists(run) ? "a file" : "nothing"));
   }
-  const fs::path log_path = run / FrameLogWriter::kFileName;
+  RunConfig config = LoadRunConfig(run / "config.yaml", options.overrides, loader,
+                                   OnPluginChange::kDropParameters);
+  // A further sensor's flow is replayed as the run ran it: its own plugin,
+  // parameters and seed. The controller read every sensor: not replayed so.
+  std::string flow_seed_part = IFlow::kSlot;
+  if (!options.sensor.empty()) {
+    const auto& extra = config.extra_sensors;
+    const auto it = std::find_if(extra.begin(), extra.end(), [&](const SensorChannelConfig& c) {
+      return c.name == options.sensor;
+    });
+    if (it == extra.end()) {
+      std::vector<std::string> names;
+      for (const auto& c : extra) names.push_back(c.name);
+      throw ConfigError(
+          fmt::format("{}: --sensor {}: expected a sensor of its sensors: after the first ({})",
+                      (run / "config.yaml").string(), options.sensor,
+                      names.empty() ? "it has none" : fmt::format("{}", fmt::join(names, ", "))));
+    }
+    if (options.controller) {
+      throw ConfigError(fmt::format(
+          "--sensor {} with --controller: the controller read every sensor's flow; a further "
+          "sensor's flow is replayed alone",
+          options.sensor));
+    }
+    config.slots[IFlow::kSlot] = it->flow;
+    flow_seed_part = "sensors." + it->name + ".flow";
+  }
+  const fs::path log_path = run / (options.sensor.empty() ? std::string(FrameLogWriter::kFileName)
+                                                          : ChannelFrameLogName(options.sensor));
   if (!fs::exists(log_path)) {
     throw ConfigError(
         fmt::format("{}: no {}: record the run with `run.record_frames: true` "
                     "(or --set run.record_frames=true)",
-                    run.string(), FrameLogWriter::kFileName));
+                    run.string(), log_path.filename().string()));
   }
-  RunConfig config = LoadRunConfig(run / "config.yaml", options.overrides, loader,
-                                   OnPluginChange::kDropParameters);
   const FrameLogReader log(log_path);
   const RunContext context = LoopContext(config);
   if (std::abs(log.loop_period_s() - context.loop_period_s) > 1e-12 * context.loop_period_s) {
@@ -136,7 +162,10 @@ ReplayResult Replay(const ReplayOptions& options, PluginLoader& loader) {
   ReplayResult result;
   result.flow_plugin = config.slots.at(IFlow::kSlot).plugin;
   result.output_dir =
-      options.output_dir.empty() ? run / ("replay-" + result.flow_plugin) : options.output_dir;
+      options.output_dir.empty()
+          ? run / ("replay-" + (options.sensor.empty() ? "" : options.sensor + "-") +
+                   result.flow_plugin)
+          : options.output_dir;
   RunFolder folder(result.output_dir);
 
   PluginPtr<IFlow> flow = loader.Create<IFlow>(result.flow_plugin);
@@ -182,7 +211,7 @@ ReplayResult Replay(const ReplayOptions& options, PluginLoader& loader) {
   // The file is replay.csv, not the run's timeseries.csv: renamed at the end.
 
   RunContext ctx = context;
-  ctx.seed = DeriveSeed(seed, IFlow::kSlot);
+  ctx.seed = DeriveSeed(seed, flow_seed_part);
   flow->Start(ctx);
   StopOnExit stop_flow(flow.get());
   StopOnExit stop_controller(nullptr);

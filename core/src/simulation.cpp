@@ -347,12 +347,6 @@ Simulation::Simulation(RunConfig config, PluginLoader& loader) : config_(std::mo
   }
 
   context_.real_time = real_time_;
-  if (!channels_.empty() && run.GetBool("record_frames")) {
-    throw ConfigError(fmt::format(
-        "{}: run.record_frames ({}): a frame log holds one sensor's frames, and this run has {} "
-        "(sensors:); record one sensor's run at a time",
-        config_.source.string(), run.Origin("record_frames"), 1 + channels_.size()));
-  }
 
   // The folder is checked now (also by `validate`): a run that cannot be
   // written is bad input found before any work, not a failure at the end.
@@ -761,6 +755,13 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   if (frames_) {
     site_.slot = nullptr;
     frames_->Append(FramePhase::kLoop, k, loop.frame, input.attitude, flow, command);
+    // A further sensor's record holds the attitude its flow was given (its own axes).
+    for (std::size_t i = 0; i < channel_frames_.size(); ++i) {
+      const Channel& ch = channels_[i];
+      if (k % ch.frame_divisor != 0) continue;
+      channel_frames_[i]->Append(FramePhase::kLoop, k, ch.frame, ch.frame.attitude, ch.flow_now,
+                                 command);
+    }
   }
   return status;
 }
@@ -856,9 +857,15 @@ void Simulation::Begin() {
   // started component is stopped and what was recorded is written (Finish).
   try {
     frames_.reset();
+    channel_frames_.clear();
     if (config_.run.GetBool("record_frames")) {
       frames_ = std::make_unique<FrameLogWriter>(write_dir_ / FrameLogWriter::kFileName,
                                                  context_.loop_period_s);
+      // Each further sensor's frames on their own ticks: frames-NAME.bfl.
+      for (const Channel& ch : channels_) {
+        channel_frames_.push_back(std::make_unique<FrameLogWriter>(
+            write_dir_ / ChannelFrameLogName(ch.name), context_.loop_period_s));
+      }
     }
     const double starting = detail::MonotonicNow();
     StartComponents();
@@ -918,10 +925,12 @@ RunResult Simulation::Finish() {
   if (frames_) {
     try {
       frames_->Finish();
+      for (const auto& log : channel_frames_) log->Finish();
     } catch (const std::exception& e) {
       if (s.failure.empty()) s.failure = e.what();
     }
     frames_.reset();
+    channel_frames_.clear();
   }
 
   RunResult result;

@@ -306,8 +306,7 @@ TEST_F(SimulationTest, ASlowerSensorHoldsItsFlowBetweenItsFrames) {
   EXPECT_LT(worst, 0.05 * largest) << "largest " << largest;
 }
 
-// A second sensor's failure names its entry, its plugin and the tick; a
-// second sensor's frames cannot go into the one-sensor frame log.
+// A second sensor's failure names its entry, its plugin and the tick.
 TEST_F(SimulationTest, ASecondSensorsFailureNamesItsEntry) {
   const std::string text = ReadFile(config_);
   config_ = dir_ / "failing.yaml";
@@ -320,13 +319,6 @@ TEST_F(SimulationTest, ASecondSensorsFailureNamesItsEntry) {
   } catch (const Error& e) {
     EXPECT_THAT(e.what(), HasSubstr("sensors.down.flow plugin 'fixture_flow' failed at tick 50 "
                                     "(t = 1 s): fixture flow fails as configured"));
-  }
-  PluginLoader loader;
-  try {
-    Simulation sim(LoadRunConfig(config_, {"run.record_frames=true"}, loader), loader);
-    FAIL() << "expected record_frames to be refused";
-  } catch (const ConfigError& e) {
-    EXPECT_THAT(e.what(), AllOf(HasSubstr("run.record_frames"), HasSubstr("has 2")));
   }
 }
 

@@ -55,6 +55,12 @@ struct FrameRecord {
 };
 
 /// Streams frames.bfl while a run goes.
+/// The frame log of a sensor of `sensors:` after the first (the first's is
+/// FrameLogWriter::kFileName): `frames-NAME.bfl`, its frames on its own ticks.
+[[nodiscard]] inline std::string ChannelFrameLogName(const std::string& sensor) {
+  return "frames-" + sensor + ".bfl";
+}
+
 class FrameLogWriter {
  public:
   static constexpr const char* kFileName = "frames.bfl";

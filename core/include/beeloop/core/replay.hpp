@@ -29,6 +29,10 @@ struct ReplayOptions {
   std::vector<std::string> overrides;  ///< KEY=VALUE on the run's config.yaml (`--set`)
   bool controller = false;             ///< also replay the controller on the replayed flow
   std::filesystem::path output_dir;    ///< empty: RUN/replay-<flow plugin>
+  /// A sensor of the run's `sensors:` after the first: its flow plugin on its
+  /// own frames (frames-NAME.bfl; output RUN/replay-NAME-<flow plugin>).
+  /// Empty: the first sensor's.
+  std::string sensor;
 };
 
 struct ReplayResult {

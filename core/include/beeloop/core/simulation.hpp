@@ -346,6 +346,8 @@ class Simulation {
   std::vector<Channel> channels_;
   /// ControlInput::sensors' storage: the first sensor's, then each channel's.
   std::vector<SensorFlow> sensor_flows_;
+  /// With run.record_frames: each channel's frame log (ChannelFrameLogName).
+  std::vector<std::unique_ptr<FrameLogWriter>> channel_frames_;
   /// The channels' flow columns (NAME_flow_x_px_per_s, ...), as the recorder's parts.
   std::vector<std::unique_ptr<Component>> channel_columns_;
   /// Every part that records columns: Parts(), then each channel's flow

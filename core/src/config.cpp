@@ -819,7 +819,8 @@ const std::vector<ParamInfo>& RunSettingsSchema() {
       Setting("record_every", T::kInt, "ticks", "1", 1, 1e6, {},
               "Record one row every N loop ticks"),
       Setting("record_frames", T::kBool, "", "false", kNaN, kNaN, {},
-              "Keep every sensor frame, with the loop's flow and command, in frames.bfl "
+              "Keep every sensor frame, with the loop's flow and command, in frames.bfl (a "
+              "further sensor's in frames-NAME.bfl) "
               "(docs/recording.md); `beeloop replay` runs other plugins on them"),
       Setting("progress", T::kString, "", "\"auto\"", kNaN, kNaN, {"auto", "on", "off"},
               "Progress line on stderr; auto = only when stderr is a terminal"),

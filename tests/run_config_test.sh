@@ -38,6 +38,10 @@ fi
 for f in config.yaml timeseries.csv metrics.json metadata.json plot.png; do
   [ -s "$out/$f" ] || { echo "missing $out/$f" >&2; exit 1; }
 done
+# Several sensors, or body rates fitted to the flow: every sensor's flow in plot_sensors.png.
+if grep -qE '^sensors:|rate_fit: (optical_axis|three_axes)' "$config"; then
+  [ -s "$out/plot_sensors.png" ] || { echo "missing $out/plot_sensors.png" >&2; exit 1; }
+fi
 [ ! -e "$out/incomplete.json" ] || { echo "$out/incomplete.json left behind" >&2; exit 1; }
 grep -q '"status": "completed"' "$out/metrics.json" || { cat "$out/metrics.json" >&2; exit 1; }
 # The resolved configuration reproduces the run byte for byte.

@@ -62,6 +62,74 @@ def read_series(run_dir):
     return col
 
 
+FLOW_U = "flow_x_px_per_s"
+FLOW_V = "flow_y_px_per_s"
+RATE_SUFFIX = "flow_rate_{}_radps"
+
+
+def sensor_columns(run_dir):
+    """The flow of every sensor and every fitted body rate the time series holds,
+    as {name: {column: values}}: "" is the first sensor (flow_x_px_per_s), NAME a
+    further one of `sensors:` (NAME_flow_x_px_per_s); rates are the columns
+    [NAME_]flow_rate_{x,y,z}_radps. With the body's true rate about z_b
+    (psidot_radps). Empty when the run had one sensor and no fitted rates:
+    nothing to add to plot.png."""
+    path = os.path.join(run_dir, "timeseries.csv")
+    rows = read_csv_rows(path, "the run's time series")
+    header = [k for k in rows[0] if k is not None] if rows else []
+    names = [""] + [k[:-len("_" + FLOW_U)] for k in header
+                    if k.endswith("_" + FLOW_U) and not k.startswith("flow")]
+    rates = [k for k in header if any(k.endswith(RATE_SUFFIX.format(a)) for a in "xyz")]
+    if len(names) == 1 and not rates:
+        return {}, []
+    out = {}
+    for name in names:
+        prefix = name + "_" if name else ""
+        wanted = [prefix + FLOW_U, prefix + FLOW_V] + [
+            k for k in rates if k.startswith(prefix + "flow_rate") or
+            (not name and k.startswith("flow_rate"))]
+        out[name] = {k: [float(r[k]) for r in rows] for k in wanted if k in header}
+    return out, [float(r[C.psidot_radps]) for r in rows]
+
+
+def figure_sensors(col, sensors, psidot):
+    """Each sensor's flow against time, and each fitted body rate against the
+    body's true rate about z_b (the planar psi'; the 6-DOF body's rate about
+    z_b, which a sensor's own axes see as its z_s only at the default mount)."""
+    t = col[C.t_s]
+    rows = len(sensors) + (1 if any(len(v) > 2 for v in sensors.values()) else 0)
+    fig, axes = plt.subplots(rows, 1, figsize=(11, 2.4 * rows + 0.6), dpi=100, sharex=True,
+                             squeeze=False)
+    axes = [a[0] for a in axes]
+    for ax, (name, columns) in zip(axes, sensors.items()):
+        prefix = name + "_" if name else ""
+        ax.plot(t, columns[prefix + FLOW_U], color="tab:red", lw=0.9, label="u")
+        ax.plot(t, columns[prefix + FLOW_V], color="tab:blue", lw=0.9, label="v")
+        ax.set_ylabel("flow (px/s)")
+        ax.set_title(f"sensor {name}" if name else "first sensor", fontsize=10)
+        ax.legend(loc="upper right", fontsize=8)
+        ax.grid(alpha=0.3)
+    if rows > len(sensors):
+        ax = axes[-1]
+        ax.plot(t, psidot, color="black", lw=1.2, label="true psi' (about z_b)")
+        for name, columns in sensors.items():
+            for k, values in columns.items():
+                if "flow_rate_" in k and "sigma" not in k:
+                    ax.plot(t, values, lw=0.8, alpha=0.8, label=k)
+        ax.set_ylabel("rate (rad/s)")
+        ax.set_title("body rates fitted to the flow field (sensor axes)", fontsize=10)
+        ax.legend(loc="upper right", fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time (s)")
+    return fig
+
+
+def save_atomically(fig, out):
+    tmp = out + f".tmp.{os.getpid()}.png"
+    fig.savefig(tmp)
+    os.replace(tmp, out)
+
+
 def read_metrics(run_dir):
     """metrics.json, or {} (with a note) when it is missing or damaged: the
     plot is still worth drawing without the figures."""
@@ -92,10 +160,14 @@ def main(run_dir):
         fig = figure_planar(col, metrics)
     fig.suptitle(os.path.basename(os.path.abspath(run_dir)))
     fig.tight_layout()
-    out = os.path.join(run_dir, "plot.png")
-    tmp = out + f".tmp.{os.getpid()}.png"
-    fig.savefig(tmp)
-    os.replace(tmp, out)
+    save_atomically(fig, os.path.join(run_dir, "plot.png"))
+    # Several sensors, or body rates fitted to the flow: plot_sensors.png.
+    sensors, psidot = sensor_columns(run_dir)
+    if sensors:
+        fig = figure_sensors(col, sensors, psidot)
+        fig.suptitle(os.path.basename(os.path.abspath(run_dir)) + ": every sensor")
+        fig.tight_layout()
+        save_atomically(fig, os.path.join(run_dir, "plot_sensors.png"))
     return 0
 
 

@@ -2,7 +2,7 @@
 # the hover law, is the virtual FireflySmall, and a ventral FireflySmall
 # (turned -90 deg about y_s, looking down) is the Centeye chip on its
 # parallel interface, here the emulated board on a pseudo-terminal
-# (docs/hardware.md; `transport: serial` with a `port` for the bench). Its
+# (docs/hardware.md; the serial transport with a `port` for the bench). Its
 # link's lost frames hold its flow, as the first sensor's would. The run is
 # paced in real time because one of its plugins is hardware.
 run:

@@ -215,10 +215,21 @@ FlowEstimate IFlow::Step(const SensorFrame& frame) {
   double* rate[] = {&estimate.rate_radps.x, &estimate.rate_radps.y, &estimate.rate_radps.z};
   double* sigma[] = {&estimate.rate_sigma_radps.x, &estimate.rate_sigma_radps.y,
                      &estimate.rate_sigma_radps.z};
+  double* translation[] = {&estimate.translation_over_depth_per_s.x,
+                           &estimate.translation_over_depth_per_s.y,
+                           &estimate.translation_over_depth_per_s.z};
+  double* translation_sigma[] = {&estimate.translation_sigma_per_s.x,
+                                 &estimate.translation_sigma_per_s.y,
+                                 &estimate.translation_sigma_per_s.z};
   for (int a = 0; a < 3; ++a) {
     if (!std::isfinite(*rate[a]) || !std::isfinite(*sigma[a]) || estimate.confidence == 0) {
       *rate[a] = std::numeric_limits<double>::quiet_NaN();
       *sigma[a] = std::numeric_limits<double>::quiet_NaN();
+    }
+    if (!std::isfinite(*translation[a]) || !std::isfinite(*translation_sigma[a]) ||
+        estimate.confidence == 0) {
+      *translation[a] = std::numeric_limits<double>::quiet_NaN();
+      *translation_sigma[a] = std::numeric_limits<double>::quiet_NaN();
     }
   }
   estimate.time_s = frame.time_s;

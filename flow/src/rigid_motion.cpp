@@ -95,6 +95,7 @@ RigidMotionFit FitRigidMotion(std::span<const RigidFlowView> views,
   fit.rate_radps.fill(kNaN);
   fit.rate_sigma_radps.fill(kNaN);
   fit.translation_over_depth_per_s.assign(views.size(), {kNaN, kNaN, kNaN});
+  fit.translation_sigma_per_s.assign(views.size(), {kNaN, kNaN, kNaN});
   fit.residual_rms_px_per_s = kNaN;
   if (views.empty()) return fit;
   for (std::size_t i = 0; i < views.size(); ++i) CheckView(views[i], i);
@@ -108,6 +109,13 @@ RigidMotionFit FitRigidMotion(std::span<const RigidFlowView> views,
   const int unknowns = rates + 3 * static_cast<int>(views.size());
   // Per view, the camera-axes rate per body rate: C R^T, its columns the solved ones.
   std::vector<RateMap> rate_maps;
+  // Per view, the camera-axes rate of the axes held at their known values.
+  std::vector<Eigen::Vector3d> held_rates;
+  Eigen::Vector3d held_body = Eigen::Vector3d::Zero();
+  for (int a = 0; a < 3; ++a) {
+    if (rate_column[a] < 0) held_body(a) = options.known_rate_body_radps[a];
+  }
+  if (!held_body.allFinite()) return fit;
   for (const RigidFlowView& view : views) {
     const Matrix3 full = SensorToCamera() * SensorToBody(view).transpose();
     RateMap map(3, rates);
@@ -115,6 +123,7 @@ RigidMotionFit FitRigidMotion(std::span<const RigidFlowView> views,
       if (rate_column[a] >= 0) map.col(rate_column[a]) = full.col(a);
     }
     rate_maps.push_back(map);
+    held_rates.push_back(full * held_body);
   }
 
   // Every valid pixel gives two rows, each nonzero only in the rates and its
@@ -153,11 +162,13 @@ RigidMotionFit FitRigidMotion(std::span<const RigidFlowView> views,
         row.head(rates) = rate_maps[i].transpose().lazyProduct(rows.rate_u);
         row.tail<3>() = rows.translation_u;
         model_rows.push_back(row);
-        measured.push_back(static_cast<double>(view.u_px_per_s[k]));
+        measured.push_back(static_cast<double>(view.u_px_per_s[k]) -
+                           rows.rate_u.dot(held_rates[i]));
         row.head(rates) = rate_maps[i].transpose().lazyProduct(rows.rate_v);
         row.tail<3>() = rows.translation_v;
         model_rows.push_back(row);
-        measured.push_back(static_cast<double>(view.v_px_per_s[k]));
+        measured.push_back(static_cast<double>(view.v_px_per_s[k]) -
+                           rows.rate_v.dot(held_rates[i]));
       }
     }
     range.end = model_rows.size();
@@ -244,8 +255,11 @@ RigidMotionFit FitRigidMotion(std::span<const RigidFlowView> views,
   }
   const Matrix3 to_sensor = SensorToCamera().transpose();
   for (std::size_t i = 0; i < views.size(); ++i) {
-    const Eigen::Vector3d t = to_sensor * solution.segment<3>(rates + 3 * static_cast<int>(i));
+    const int t0 = rates + 3 * static_cast<int>(i);
+    const Eigen::Vector3d t = to_sensor * solution.segment<3>(t0);
     fit.translation_over_depth_per_s[i] = {t.x(), t.y(), t.z()};
+    const Matrix3 c = to_sensor * covariance.block<3, 3>(t0, t0) * to_sensor.transpose();
+    fit.translation_sigma_per_s[i] = {std::sqrt(c(0, 0)), std::sqrt(c(1, 1)), std::sqrt(c(2, 2))};
   }
   return fit;
 }

@@ -147,6 +147,33 @@ TEST(RigidMotionTest, OneRateAloneIsSolvedWhenTheOthersAreHeld) {
   EXPECT_NEAR(fit.translation_over_depth_per_s[0][1], -0.2, 1e-3);
 }
 
+// With the rates known (a gyro's), none is solved: the turn's flow is taken
+// off and the translation alone is fitted, exactly with the right rates and
+// off by the turn's share with wrong ones.
+TEST(RigidMotionTest, WithTheRatesKnownTheTranslationAloneIsFitted) {
+  const Eigen::Vector3d normal = Eigen::Vector3d(0.0, 0.7, 0.7).normalized();
+  const Eigen::Vector3d velocity(0.2, 0.1, -0.15), rate(0.3, -0.5, 0.8);
+  const Field f = ProjectedField(48, 48, 60, Eigen::Matrix3d::Identity(), normal, 0.5, velocity,
+                                 rate);
+  RigidMotionOptions o = PlainLeastSquares();
+  o.solve_rate = {false, false, false};
+  o.known_rate_body_radps = {rate.x(), rate.y(), rate.z()};
+  const RigidMotionFit fit = FitRigidMotion(std::span(&f.view, 1), o);
+  ASSERT_TRUE(fit.ok);
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_TRUE(std::isnan(fit.rate_radps[a]));
+    EXPECT_NEAR(fit.translation_over_depth_per_s[0][a], velocity[a] / 0.5, 2e-3) << a;
+    EXPECT_TRUE(std::isfinite(fit.translation_sigma_per_s[0][a]));
+  }
+  o.known_rate_body_radps = {0, 0, 0};
+  const RigidMotionFit wrong = FitRigidMotion(std::span(&f.view, 1), o);
+  ASSERT_TRUE(wrong.ok);
+  // A pan about y_s (image right) reads as a slide along x_s: V_x / d moves by about w_y.
+  EXPECT_GT(std::abs(wrong.translation_over_depth_per_s[0][0] - velocity.x() / 0.5), 0.2);
+  o.known_rate_body_radps = {std::nan(""), 0, 0};
+  EXPECT_FALSE(FitRigidMotion(std::span(&f.view, 1), o).ok);
+}
+
 /// Adds independent Gaussian noise of `sigma` px/s to u and v.
 void AddNoise(Field* f, double sigma, std::mt19937_64* rng) {
   std::normal_distribution<double> noise(0.0, sigma);
@@ -165,6 +192,7 @@ TEST(RigidMotionTest, TheUncertaintyIsTheSpreadOfRepeatedFits) {
   constexpr int kTrials = 400;
   std::mt19937_64 rng(7);
   std::array<double, 3> sum{}, square_sum{}, sigma_sum{};
+  double t_sum = 0, t_square_sum = 0, t_sigma_sum = 0;  // the translation along y_s
   for (int trial = 0; trial < kTrials; ++trial) {
     Field noisy = clean;
     AddNoise(&noisy, kNoise, &rng);
@@ -172,6 +200,9 @@ TEST(RigidMotionTest, TheUncertaintyIsTheSpreadOfRepeatedFits) {
     const RigidMotionFit fit = FitRigidMotion(std::span(&noisy.view, 1), PlainLeastSquares());
     ASSERT_TRUE(fit.ok);
     EXPECT_NEAR(fit.residual_rms_px_per_s, kNoise, 0.1 * kNoise);
+    t_sum += fit.translation_over_depth_per_s[0][1];
+    t_square_sum += fit.translation_over_depth_per_s[0][1] * fit.translation_over_depth_per_s[0][1];
+    t_sigma_sum += fit.translation_sigma_per_s[0][1];
     for (int a = 0; a < 3; ++a) {
       sum[a] += fit.rate_radps[a];
       square_sum[a] += fit.rate_radps[a] * fit.rate_radps[a];
@@ -185,6 +216,9 @@ TEST(RigidMotionTest, TheUncertaintyIsTheSpreadOfRepeatedFits) {
     EXPECT_NEAR(mean, rate[a], 4 * spread / std::sqrt(double(kTrials))) << a;
     EXPECT_NEAR(reported, spread, 0.1 * spread) << a;
   }
+  const double t_mean = t_sum / kTrials;
+  const double t_spread = std::sqrt(t_square_sum / kTrials - t_mean * t_mean);
+  EXPECT_NEAR(t_sigma_sum / kTrials, t_spread, 0.1 * t_spread);
 }
 
 // The Huber passes take the weight off pixels the model does not explain: a

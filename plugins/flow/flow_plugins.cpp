@@ -30,10 +30,13 @@ constexpr beeloop::ParamSpec kFlowRecordParams[] = {
 
 /// Joined to the parameters of the plugins with a per-pixel field (the LKs).
 constexpr beeloop::ParamSpec kRateFitParams[] = {
-    {"rate_fit", beeloop::ParamType::kString, "", "off", kNaN, kNaN, "off|optical_axis|three_axes",
-     "Fit the body rates to the per-pixel field by the rigid-motion model (FlowEstimate::"
-     "rate_radps; docs/flow-algorithms.md): about the optical axis alone (a planar body) or all "
-     "three; `imu: none` flies on them"},
+    {"rate_fit", beeloop::ParamType::kString, "", "off", kNaN, kNaN,
+     "off|optical_axis|three_axes|translation",
+     "Fit the rigid-motion model to the per-pixel field (docs/flow-algorithms.md): the body "
+     "rates about the optical axis alone (a planar body) or all three (FlowEstimate::"
+     "rate_radps; `imu: none` flies on them), or, with `translation`, the rates held at the "
+     "attitude source's and the translation alone; every mode gives the translation over the "
+     "plane's distance (FlowEstimate::translation_over_depth_per_s)"},
     {"rate_fit_plane_normal", beeloop::ParamType::kDoubleList, "", "[0, 0, 1]", -1, 1, nullptr,
      "The fit's depth plane: its normal in image axes (right, down, the optical axis), towards "
      "the plane; [0, 0, 1] a wall facing the sensor, [0, 1, 0] the ground under a level sensor "
@@ -54,7 +57,7 @@ class FlowPlugin : public beeloop::IFlow {
     have_previous_ = false;
     have_dense_ = false;
     last_turn_rad_ = kNaN;
-    last_rate_ = last_rate_sigma_ = {kNaN, kNaN, kNaN};
+    last_rate_ = last_rate_sigma_ = last_translation_ = {kNaN, kNaN, kNaN};
   }
   /// The turn about the optical axis between the two frames of the last
   /// flow, from their attitudes (the imu slot's reading in the sensor's
@@ -70,6 +73,11 @@ class FlowPlugin : public beeloop::IFlow {
       columns.push_back(std::string("rate_") + "xyz"[a] + "_radps");
       columns.push_back(std::string("rate_sigma_") + "xyz"[a] + "_radps");
     }
+    if (known_rates_) {
+      for (const char* c : {"translation_x_per_s", "translation_y_per_s", "translation_z_per_s"}) {
+        columns.emplace_back(c);
+      }
+    }
     return columns;
   }
   void DoRecordValues(std::vector<double>* out) const override {
@@ -81,6 +89,9 @@ class FlowPlugin : public beeloop::IFlow {
       if (!rate_options_.solve_rate[a]) continue;
       out->push_back(rate[a]);
       out->push_back(sigma[a]);
+    }
+    if (known_rates_) {
+      out->insert(out->end(), {last_translation_.x, last_translation_.y, last_translation_.z});
     }
   }
   /// field_ (px per frame) into dense_ (px/s).
@@ -110,9 +121,15 @@ class FlowPlugin : public beeloop::IFlow {
     geometry.focal_x_px = std::isfinite(frame.focal_x_px) ? frame.focal_x_px : fallback_px;
     geometry.focal_y_px = std::isfinite(frame.focal_y_px) ? frame.focal_y_px : geometry.focal_x_px;
     geometry.plane_normal_camera = plane_normal_;
+    beeloop::flow::RigidMotionOptions options = rate_options_;
+    if (known_rates_) {
+      // The attitude source's rates, in the sensor's axes (the view's own).
+      const beeloop::Vec3& w = frame.attitude.angular_velocity_radps;
+      options.known_rate_body_radps = {w.x, w.y, w.z};
+    }
     const beeloop::flow::WarpedRateFit result = beeloop::flow::FitRatesThroughWarp(
-        *algorithm_, previous_.view(), frame.image.view(), rate_hz, initial, geometry,
-        rate_options_, rate_fit_passes_, &field_, &dense_.u_px_per_s, &dense_.v_px_per_s);
+        *algorithm_, previous_.view(), frame.image.view(), rate_hz, initial, geometry, options,
+        known_rates_ ? 1 : rate_fit_passes_, &field_, &dense_.u_px_per_s, &dense_.v_px_per_s);
     dense_.width = field_.width;
     dense_.height = field_.height;
     dense_.valid = field_.valid;
@@ -121,6 +138,11 @@ class FlowPlugin : public beeloop::IFlow {
     out->rate_radps = {fit.rate_radps[0], fit.rate_radps[1], fit.rate_radps[2]};
     out->rate_sigma_radps = {fit.rate_sigma_radps[0], fit.rate_sigma_radps[1],
                              fit.rate_sigma_radps[2]};
+    const auto& t = fit.translation_over_depth_per_s.front();
+    const auto& ts = fit.translation_sigma_per_s.front();
+    out->translation_over_depth_per_s = {t[0], t[1], t[2]};
+    out->translation_sigma_per_s = {ts[0], ts[1], ts[2]};
+    last_translation_ = out->translation_over_depth_per_s;
     last_rate_ = out->rate_radps;
     last_rate_sigma_ = out->rate_sigma_radps;
     return result.flow;
@@ -226,13 +248,16 @@ class FlowPlugin : public beeloop::IFlow {
   /// Dense variants call this from DoConfigure (kRateFitParams); `window_px`
   /// is the side over which the field's errors are correlated.
   void ReadRateFitParams(const beeloop::ParameterSet& p, double window_px) {
-    enum class Fit { kOff, kOpticalAxis, kThreeAxes };
-    const Fit fit = p.GetChoice<Fit>(
-        "rate_fit",
-        {{"off", Fit::kOff}, {"optical_axis", Fit::kOpticalAxis}, {"three_axes", Fit::kThreeAxes}});
+    enum class Fit { kOff, kOpticalAxis, kThreeAxes, kTranslation };
+    const Fit fit = p.GetChoice<Fit>("rate_fit", {{"off", Fit::kOff},
+                                                  {"optical_axis", Fit::kOpticalAxis},
+                                                  {"three_axes", Fit::kThreeAxes},
+                                                  {"translation", Fit::kTranslation}});
     fit_rates_ = fit != Fit::kOff;
+    known_rates_ = fit == Fit::kTranslation;
     rate_options_ = {};
     if (fit == Fit::kOpticalAxis) rate_options_.solve_rate = {false, false, true};
+    if (known_rates_) rate_options_.solve_rate = {false, false, false};
     rate_options_.correlation_px = window_px;
     const std::vector<double>& n = p.GetDoubleList("rate_fit_plane_normal");
     const double norm = n.size() == 3 ? std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) : 0.0;
@@ -257,11 +282,13 @@ class FlowPlugin : public beeloop::IFlow {
   bool keep_dense_ = false;
   bool have_dense_ = false;
   bool fit_rates_ = false;
+  bool known_rates_ = false;  ///< rate_fit: translation (the frame's rates held)
   int rate_fit_passes_ = 2;
   beeloop::flow::RigidMotionOptions rate_options_;
   std::array<double, 3> plane_normal_ = {0, 0, 1};
   beeloop::Vec3 last_rate_ = {kNaN, kNaN, kNaN};
   beeloop::Vec3 last_rate_sigma_ = {kNaN, kNaN, kNaN};
+  beeloop::Vec3 last_translation_ = {kNaN, kNaN, kNaN};
   beeloop::flow::DenseField field_;
   beeloop::DenseFlowField dense_;
   beeloop::McuEnergyModel mcu_;

@@ -313,6 +313,12 @@ struct FlowEstimate {
                      std::numeric_limits<double>::quiet_NaN(),
                      std::numeric_limits<double>::quiet_NaN()};
   Vec3 rate_sigma_radps = rate_radps;
+  /// The same fit's translation: the sensor's velocity over the distance of
+  /// its fit's depth plane (V / d, 1/s; the sensor's axes; for the ground
+  /// under a level sensor, V / height), and its one-sigma uncertainty. NaN
+  /// where the plugin does not fit it.
+  Vec3 translation_over_depth_per_s = rate_radps;
+  Vec3 translation_sigma_per_s = rate_radps;
 };
 
 /// Optional per-pixel flow of the last Step (px/s, image axes), for

@@ -54,8 +54,10 @@ struct RigidFlowView {
 
 struct RigidMotionOptions {
   /// Which body rates are solved for (x_b, y_b, z_b); the others are held at
-  /// zero. A planar body turns about z_b only.
+  /// known_rate_body_radps (zero: a planar body turns about z_b only; a gyro's
+  /// reading: none solved, the translation alone fitted to what the turn leaves).
   std::array<bool, 3> solve_rate = {true, true, true};
+  std::array<double, 3> known_rate_body_radps = {0, 0, 0};
   /// Side of the square patch over which the flow's errors are correlated
   /// (a Lucas-Kanade window's side): the uncertainty counts one independent
   /// residual per patch rather than per pixel.
@@ -75,8 +77,9 @@ struct RigidMotionFit {
   /// system's inverse; NaN for those not solved.
   std::array<double, 3> rate_sigma_radps{};
   /// Per view: the camera's velocity over the plane's distance, V / d (1/s),
-  /// in the sensor's axes (x_s, y_s, z_s).
+  /// in the sensor's axes (x_s, y_s, z_s), and its one-sigma uncertainty.
   std::vector<std::array<double, 3>> translation_over_depth_per_s;
+  std::vector<std::array<double, 3>> translation_sigma_per_s;
   /// RMS of the weighted residuals (px/s) and the pixels behind the fit.
   double residual_rms_px_per_s = 0;
   int pixels = 0;

@@ -2,7 +2,7 @@
 # LQR, flow-based state estimate. Eigen only, plus beeloop::physics for the model parameters.
 beeloop_add_library(NAME control
   SOURCES src/linearization.cpp src/pole_placement.cpp src/lqr.cpp src/flow_state_estimator.cpp
-          src/hover_controller.cpp src/rigid_hover.cpp
+          src/hover_controller.cpp src/rigid_hover.cpp src/flow_state_estimator_3d.cpp
   DEPS Eigen3::Eigen beeloop::physics)
 # InvalidConfigField; header-only, so no link dependency on core.
 target_include_directories(beeloop_control PUBLIC
@@ -11,7 +11,7 @@ target_include_directories(beeloop_control PUBLIC
 beeloop_add_test(NAME control_test
   SOURCES test/linearization_test.cpp test/pole_placement_test.cpp test/lqr_test.cpp
           test/flow_state_estimator_test.cpp test/hover_controller_test.cpp
-          test/rigid_hover_test.cpp
+          test/rigid_hover_test.cpp test/flow_state_estimator_3d_test.cpp
   DEPS beeloop::control)
 
 # The 6-DOF hover LQR against scipy's CARE solution on a hand-derived linear model.

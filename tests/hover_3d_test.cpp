@@ -6,7 +6,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
+#include <string>
+#include <utility>
 
 #include "beeloop/testing/files.hpp"
 #include "beeloop/testing/run_command.hpp"
@@ -25,6 +28,78 @@ class Hover3dTest : public ::testing::Test {
   }
   const beeloop::testing::TempDir dir_{"hover_3d"};
 };
+
+/// What a flow-flown run's filter made of the truth: the RMS and largest
+/// velocity error (per axis, world), and the largest position error.
+struct EstimateErrors {
+  double velocity_rms_mps = 0, velocity_max_mps = 0, position_max_m = 0, peak_speed_mps = 0;
+  double updates = 0;
+};
+
+EstimateErrors ErrorsOf(const std::filesystem::path& run) {
+  const auto s = beeloop::testing::ReadCsvColumns(run / "timeseries.csv");
+  EstimateErrors e;
+  double square = 0;
+  const std::size_t n = s.at("t_s").size();
+  for (const char* axis : {"X", "Y", "Z"}) {
+    const auto& v = s.at(fmt::format("{}dot_mps", axis));
+    const auto& ev = s.at(fmt::format("controller_est_{}dot_mps", axis));
+    const auto& p = s.at(fmt::format("{}_m", axis));
+    const auto& ep = s.at(fmt::format("controller_est_{}_m", axis));
+    for (std::size_t i = 0; i < n; ++i) {
+      square += (ev[i] - v[i]) * (ev[i] - v[i]);
+      e.velocity_max_mps = std::max(e.velocity_max_mps, std::abs(ev[i] - v[i]));
+      e.position_max_m = std::max(e.position_max_m, std::abs(ep[i] - p[i]));
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    e.peak_speed_mps =
+        std::max(e.peak_speed_mps, std::hypot(s.at("Xdot_mps")[i], s.at("Ydot_mps")[i]));
+  }
+  e.velocity_rms_mps = std::sqrt(square / (3.0 * n));
+  e.updates = s.at("controller_flow_updates").back();
+  return e;
+}
+
+// The 6-DOF hover flown on the flow (configs/hover_3d_flow.yaml: a ventral
+// sensor's fitted translation over the ground, a MEMS gyro, the Kalman
+// filter) rides out the 3-D gust and the turbulence as the true state's law
+// does: the filter's velocity stays within 0.1 m/s RMS of the truth and its
+// position within 0.15 m, each tick after the first takes a measurement, and
+// the peak horizontal speed is within 10 % of the true-state run's. A frontal
+// second sensor adds its measurement to each tick.
+TEST_F(Hover3dTest, FlownOnTheFlowTheHoverIsHeldThroughTheGustAndTheTurbulence) {
+  const auto truth = dir_.path() / "truth";
+  ASSERT_EQ(
+      Run(fmt::format("run configs/hover_3d.yaml -q --set run.plot=false -o '{}'", truth.string()))
+          .exit_code,
+      0);
+  const auto s = beeloop::testing::ReadCsvColumns(truth / "timeseries.csv");
+  double true_peak = 0;
+  for (std::size_t i = 0; i < s.at("t_s").size(); ++i) {
+    true_peak = std::max(true_peak, std::hypot(s.at("Xdot_mps")[i], s.at("Ydot_mps")[i]));
+  }
+  for (const auto& [config, sensors] :
+       {std::pair<std::string, double>{"hover_3d_flow", 1}, {"hover_3d_flow_two", 2}}) {
+    SCOPED_TRACE(config);
+    const auto run = dir_.path() / config;
+    const auto r = Run(
+        fmt::format("run configs/{}.yaml -q --set run.plot=false -o '{}'", config, run.string()));
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_THAT(beeloop::testing::ReadFile(run / "metrics.json"),
+                HasSubstr("\"status\": \"completed\""));
+    const EstimateErrors e = ErrorsOf(run);
+    std::printf(
+        "%s: velocity error %.4f m/s RMS (max %.3f), position error max %.3f m, peak "
+        "speed %.3f m/s (true state %.3f)\n",
+        config.c_str(), e.velocity_rms_mps, e.velocity_max_mps, e.position_max_m, e.peak_speed_mps,
+        true_peak);
+    EXPECT_LT(e.velocity_rms_mps, 0.1);
+    EXPECT_LT(e.position_max_m, 0.15);
+    EXPECT_EQ(e.updates, sensors * 3999);
+    EXPECT_NEAR(e.peak_speed_mps, true_peak, 0.1 * true_peak);
+  }
+}
 
 TEST_F(Hover3dTest, TheGustAndTheTurbulenceAreRiddenOutAndHoverIsHeld) {
   const auto run = dir_.path() / "run";

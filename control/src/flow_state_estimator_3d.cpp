@@ -63,8 +63,9 @@ bool FlowStateEstimator3d::UpdateTranslation(const Eigen::Vector3d& translation_
   const Eigen::Matrix<double, 6, 3> gain = p_.rightCols<3>() * s.inverse();
   x_ += gain * (z - x_.tail<3>());
   p_ = (Eigen::Matrix<double, 6, 6>::Identity() -
-        gain * (Eigen::Matrix<double, 3, 6>() << Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Identity())
-                   .finished()) *
+        gain *
+            (Eigen::Matrix<double, 3, 6>() << Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Identity())
+                .finished()) *
        p_;
   p_ = 0.5 * (p_ + p_.transpose());
   return true;

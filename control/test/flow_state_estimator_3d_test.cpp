@@ -17,7 +17,8 @@ namespace {
 
 /// What a sensor at `sensor_to_world` over flat ground at height h measures
 /// for the world velocity v: its velocity over the height, in its own axes.
-Eigen::Vector3d Measured(const Eigen::Vector3d& v, double h, const Eigen::Quaterniond& sensor_to_world) {
+Eigen::Vector3d Measured(const Eigen::Vector3d& v, double h,
+                         const Eigen::Quaterniond& sensor_to_world) {
   return sensor_to_world.conjugate() * v / h;
 }
 
@@ -85,7 +86,8 @@ TEST(FlowStateEstimator3dTest, TheVelocityErrorIsWhatItsCovarianceSays) {
 TEST(FlowStateEstimator3dTest, UnderTheMinimumHeightNoMeasurementIsTaken) {
   FlowStateEstimator3d estimator;
   estimator.Reset({0, 0, 0.02}, Eigen::Vector3d::Zero());
-  EXPECT_FALSE(estimator.UpdateTranslation({1, 0, 0}, {0.1, 0.1, 0.1}, Eigen::Quaterniond::Identity()));
+  EXPECT_FALSE(
+      estimator.UpdateTranslation({1, 0, 0}, {0.1, 0.1, 0.1}, Eigen::Quaterniond::Identity()));
   EXPECT_EQ(estimator.velocity_world_mps(), Eigen::Vector3d::Zero());
   estimator.Reset({0, 0, 0.5}, Eigen::Vector3d::Zero());
   EXPECT_FALSE(estimator.UpdateTranslation({std::nan(""), 0, 0}, {0.1, 0.1, 0.1},

@@ -153,8 +153,8 @@ TEST(RigidMotionTest, OneRateAloneIsSolvedWhenTheOthersAreHeld) {
 TEST(RigidMotionTest, WithTheRatesKnownTheTranslationAloneIsFitted) {
   const Eigen::Vector3d normal = Eigen::Vector3d(0.0, 0.7, 0.7).normalized();
   const Eigen::Vector3d velocity(0.2, 0.1, -0.15), rate(0.3, -0.5, 0.8);
-  const Field f = ProjectedField(48, 48, 60, Eigen::Matrix3d::Identity(), normal, 0.5, velocity,
-                                 rate);
+  const Field f =
+      ProjectedField(48, 48, 60, Eigen::Matrix3d::Identity(), normal, 0.5, velocity, rate);
   RigidMotionOptions o = PlainLeastSquares();
   o.solve_rate = {false, false, false};
   o.known_rate_body_radps = {rate.x(), rate.y(), rate.z()};

@@ -8,6 +8,7 @@
 #include <limits>
 #include <optional>
 
+#include "beeloop/control/flow_state_estimator_3d.hpp"
 #include "beeloop/control/rigid_hover.hpp"
 #include "beeloop/core/eigen.hpp"
 #include "beeloop/core/plugin.hpp"
@@ -47,6 +48,14 @@ constexpr beeloop::ParamSpec kParams[] = {
      "|tau| limit per body axis (Fuller et al. 2014: 2e-6 N m; the paper's planar body: 1e-6)"},
     {"setpoint_m", beeloop::ParamType::kDoubleList, "m", "[]", kNaN, kNaN, nullptr,
      "Where to hover, X, Y, Z (world); empty: where the run starts"},
+    {"estimator", beeloop::ParamType::kString, "", "true_state", kNaN, kNaN, "true_state|flow",
+     "What the law flies on: the true state, or position and velocity from every sensor's "
+     "fitted translation over height (flow.rate_fit: translation) in a Kalman filter, with "
+     "the attitude source's attitude and rates (docs/control.md, \"Flow-based 6-DOF hover\")"},
+    {"estimator_acceleration_noise_mps2", beeloop::ParamType::kDouble, "m/s^2", "2", 1e-6, 1e3,
+     nullptr, "estimator: flow: the white acceleration (the wind's) the model leaves out"},
+    {"estimator_ground_height_m", beeloop::ParamType::kDouble, "m", "0", -1e4, 1e4, nullptr,
+     "estimator: flow: the height of the ground the sensors' depth planes are"},
 };
 
 class RigidHoverPlugin final : public beeloop::IController {
@@ -83,6 +92,10 @@ class RigidHoverPlugin final : public beeloop::IController {
     configured_setpoint_.reset();
     if (setpoint.size() == 3)
       configured_setpoint_ = Eigen::Vector3d(setpoint[0], setpoint[1], setpoint[2]);
+    from_flow_ = p.GetString("estimator") == "flow";
+    estimator_options_ = {};
+    estimator_options_.acceleration_noise_mps2 = p.GetDouble("estimator_acceleration_noise_mps2");
+    estimator_options_.ground_height_m = p.GetDouble("estimator_ground_height_m");
   }
   std::string DoCheckPlant(beeloop::PlantMotion motion) const override {
     if (motion == beeloop::PlantMotion::kSixDof) return {};
@@ -92,13 +105,50 @@ class RigidHoverPlugin final : public beeloop::IController {
   void DoStart() override {
     setpoint_ = configured_setpoint_;
     estimate_ = {};
+    estimator_ = beeloop::control::FlowStateEstimator3d(estimator_options_);
+    aligned_ = false;
+    last_thrust_N_ = params_.WeightN();
+    updates_ = 0;
   }
-  beeloop::Command DoStep(const beeloop::ControlInput& in) override {
+  /// The state the law flies on: the true one, or the flow's estimate of
+  /// position and velocity with the attitude source's attitude and rates.
+  beeloop::physics::RigidState StateFor(const beeloop::ControlInput& in) {
     beeloop::physics::RigidState s;
     s.position_world_m = beeloop::ToEigen(in.true_state.position_world_m);
     s.orientation = beeloop::ToEigen(in.true_state.orientation);
     s.velocity_world_mps = beeloop::ToEigen(in.true_state.velocity_world_mps);
     s.angular_velocity_body_radps = beeloop::ToEigen(in.true_state.angular_velocity_body_radps);
+    if (!from_flow_) return s;
+    if (!aligned_) {
+      // The initial alignment: the filter starts from the true position and velocity.
+      if (!s.IsFinite()) return s;  // refused by the caller
+      estimator_.Reset(s.position_world_m, s.velocity_world_mps);
+      aligned_ = true;
+    }
+    const Eigen::Quaterniond attitude = beeloop::ToEigen(in.attitude.orientation).normalized();
+    if (!attitude.coeffs().allFinite()) {
+      throw beeloop::Error(
+          "rigid_hover estimator: flow takes its attitude from the imu slot, and this tick has "
+          "none (imu: none integrates the flow's rates for a planar body only)");
+    }
+    // The thrust in force over the last period, along x_b.
+    estimator_.Predict(in.period_s,
+                       attitude * Eigen::Vector3d(last_thrust_N_ / params_.mass_kg, 0, 0));
+    for (const beeloop::SensorFlow& sensor : in.sensors) {
+      if (!sensor.fresh || sensor.flow.confidence <= 0) continue;
+      const Eigen::Quaterniond mount = beeloop::ToEigen(sensor.mount.orientation);
+      updates_ += estimator_.UpdateTranslation(
+          beeloop::ToEigen(sensor.flow.translation_over_depth_per_s),
+          beeloop::ToEigen(sensor.flow.translation_sigma_per_s), attitude * mount);
+    }
+    s.position_world_m = estimator_.position_world_m();
+    s.velocity_world_mps = estimator_.velocity_world_mps();
+    s.orientation = attitude;
+    s.angular_velocity_body_radps = beeloop::ToEigen(in.attitude.angular_velocity_radps);
+    return s;
+  }
+  beeloop::Command DoStep(const beeloop::ControlInput& in) override {
+    const beeloop::physics::RigidState s = StateFor(in);
     if (!s.IsFinite()) {
       throw beeloop::Error(
           "rigid_hover flies on the true state, and this tick has none (a replay holds no "
@@ -107,8 +157,18 @@ class RigidHoverPlugin final : public beeloop::IController {
     if (!setpoint_) setpoint_ = s.position_world_m;  // hold where the run starts
     const beeloop::physics::RigidInput u =
         beeloop::control::RigidHoverCommand(design_, params_, s, *setpoint_);
-    // What the law knows, in the paper's planar terms for the est_ columns (perfect state).
-    const beeloop::PlanarBodyState planar = in.true_state.Planar();
+    // What the law knows, in the paper's planar terms for the est_ columns.
+    beeloop::BodyState known = in.true_state;
+    known.position_world_m = {s.position_world_m.x(), s.position_world_m.y(),
+                              s.position_world_m.z()};
+    known.velocity_world_mps = {s.velocity_world_mps.x(), s.velocity_world_mps.y(),
+                                s.velocity_world_mps.z()};
+    known.orientation = {s.orientation.w(), s.orientation.x(), s.orientation.y(),
+                         s.orientation.z()};
+    known.angular_velocity_body_radps = {s.angular_velocity_body_radps.x(),
+                                         s.angular_velocity_body_radps.y(),
+                                         s.angular_velocity_body_radps.z()};
+    const beeloop::PlanarBodyState planar = known.Planar();
     estimate_.x_body_m = planar.z_world_m - setpoint_->z();
     estimate_.y_body_m = planar.x_world_m - setpoint_->x();
     estimate_.xdot_body_mps = planar.xdot_body_mps();
@@ -118,11 +178,25 @@ class RigidHoverPlugin final : public beeloop::IController {
     const auto clamp_torque = [&](double t) {
       return std::clamp(t, -torque_max_Nm_, torque_max_Nm_);
     };
-    return {std::clamp(u.thrust_N, 0.0, thrust_max_N_),
+    last_thrust_N_ = std::clamp(u.thrust_N, 0.0, thrust_max_N_);
+    return {last_thrust_N_,
             {clamp_torque(u.torque_body_Nm.x()), clamp_torque(u.torque_body_Nm.y()),
              clamp_torque(u.torque_body_Nm.z())}};
   }
   beeloop::StateEstimate DoEstimate() const override { return estimate_; }
+  /// estimator: flow: the filter's world position and velocity, and the sensor
+  /// measurements it has taken so far.
+  std::vector<std::string> DoRecordColumns() const override {
+    if (!from_flow_) return {};
+    return {"est_X_m",      "est_Y_m",      "est_Z_m",     "est_Xdot_mps",
+            "est_Ydot_mps", "est_Zdot_mps", "flow_updates"};
+  }
+  void DoRecordValues(std::vector<double>* out) const override {
+    if (!from_flow_) return;
+    const Eigen::Vector3d p = estimator_.position_world_m(), v = estimator_.velocity_world_mps();
+    out->insert(out->end(),
+                {p.x(), p.y(), p.z(), v.x(), v.y(), v.z(), static_cast<double>(updates_)});
+  }
   beeloop::CommandLimits DoLimits() const override {
     return {0.0, thrust_max_N_, {torque_max_Nm_, torque_max_Nm_, torque_max_Nm_}};
   }
@@ -149,9 +223,15 @@ class RigidHoverPlugin final : public beeloop::IController {
   beeloop::control::RigidHoverDesign design_;
   double thrust_max_N_ = 0, torque_max_Nm_ = 0;
   std::optional<Eigen::Vector3d> configured_setpoint_, setpoint_;
+  bool from_flow_ = false;
+  beeloop::control::FlowStateEstimator3dOptions estimator_options_;
+  beeloop::control::FlowStateEstimator3d estimator_;
+  bool aligned_ = false;
+  double last_thrust_N_ = 0;
+  std::int64_t updates_ = 0;
   beeloop::StateEstimate estimate_;
 };
 BEELOOP_REGISTER_CLASS(beeloop::IController, RigidHoverPlugin, "rigid_hover",
-                       "6-DOF hover LQR on the true state (perfect state information)", kParams)
+                       "6-DOF hover LQR on the true state, or on the flow's estimate", kParams)
 
 }  // namespace

@@ -171,7 +171,7 @@ TEST(ClosedLoopImuTest, WithNoAttitudeSourceAFlowThatFitsNoRatesFailsTheRun) {
     (void)simulation.Run();
     ADD_FAILURE() << "the run should have failed";
   } catch (const std::exception& e) {
-    EXPECT_THAT(e.what(), ::testing::HasSubstr("at tick 1"));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("at tick 10"));
     EXPECT_THAT(e.what(), ::testing::HasSubstr("imu: none"));
     EXPECT_THAT(e.what(), ::testing::HasSubstr("set flow.rate_fit"));
   }

@@ -173,6 +173,10 @@ TEST_F(ReplayTest, ASecondSensorsFramesReplayOnTheirOwn) {
       run.string()));
   ASSERT_EQ(other.exit_code, 0) << other.output;
   EXPECT_TRUE(fs::exists(run / "replay-ventral-image_interpolation" / "replay.csv"));
+  const CommandResult first_flow =
+      Beeloop(fmt::format("replay '{}' --sensor ventral --set flow.window_px=7", run.string()));
+  EXPECT_NE(first_flow.exit_code, 0);
+  EXPECT_THAT(first_flow.output, HasSubstr("the replayed sensor's is sensors.ventral.flow"));
   const CommandResult wrong = Beeloop(fmt::format("replay '{}' --sensor side", run.string()));
   EXPECT_NE(wrong.exit_code, 0);
   EXPECT_THAT(wrong.output, HasSubstr("--sensor side: expected a sensor of its sensors: after "

@@ -613,8 +613,13 @@ std::vector<PendingSensor> ExpandSensorList(YAML::Node& root, const std::string&
       p.has_frame_rate = true;
     }
     p.sensor = YAML::Node(YAML::NodeType::Map);
+    std::set<std::string> keys;
     for (const auto& kv : entry) {
       const std::string key = kv.first.Scalar();
+      if (!keys.insert(key).second) {
+        Fail(file, kv.first.Mark(),
+             fmt::format("sensors: {}: key '{}' appears twice", p.name, EchoText(key)));
+      }
       if (key == "name" || key == "flow" || key == "frame_rate_hz") continue;
       p.sensor[kv.first] = kv.second;
     }
@@ -660,6 +665,25 @@ void ApplySensorOverride(YAML::Node& root, std::vector<PendingSensor>& sensors,
   }
   const bool flow = rest.rfind("flow.", 0) == 0;
   const std::string translated = flow ? rest : std::string(ISensor::kSlot) + "." + rest;
+  // A section (or sub-section) the file gives two entries by an anchor is one
+  // node in both: an override would change both, so it is refused.
+  {
+    const std::string key =
+        flow ? rest.substr(5, rest.find('=') - 5) : rest.substr(0, rest.find('='));
+    const std::string sub = SubSectionOf(key);
+    const auto section_of = [&](const PendingSensor& e) {
+      const YAML::Node n = flow ? e.flow : e.sensor;
+      return sub.empty() || !n[sub].IsDefined() ? n : n[sub];
+    };
+    const YAML::Node target = section_of(*it);
+    for (const PendingSensor& other : sensors) {
+      if (&other == &*it || !section_of(other).is(target)) continue;
+      throw ConfigError(fmt::format(
+          "--set '{}': sensors {} and {} share this section through an anchor in {}; an "
+          "override would change both: write it out in each",
+          EchoText(text), it->name, other.name, file));
+    }
+  }
   YAML::Node sections(YAML::NodeType::Map);
   if (it == sensors.begin()) {
     sections = root;

@@ -19,20 +19,27 @@ namespace beeloop::detail {
 /// `flow.rate_radps` is in the sensor's axes; `body_to_sensor` turns body
 /// axes into them (the mount). The rates of a pair with no information (zero
 /// confidence: the first frame, a blind or lost frame) are not taken: the
-/// last ones are held. Throws when a pair with information carries no rate
-/// at all, which is a flow plugin that does not fit them.
+/// last ones are held, and so are they over a pair the fit could not solve
+/// (too few valid pixels). `pairs_without_rates` counts the pairs with
+/// information that carried none before any did: at kPairsBeforeNoRates of
+/// them the flow plugin is taken not to fit rates at all, and this throws.
+inline constexpr int kPairsBeforeNoRates = 10;
 inline Attitude IntegrateFlowRates(const Attitude& previous, std::int64_t k, double period_s,
                                    const BodyState& truth, const FlowEstimate& flow,
-                                   const Quaternion& body_to_sensor) {
+                                   const Quaternion& body_to_sensor, int* pairs_without_rates) {
   const bool planar = std::isfinite(truth.planar_psi_rad);
   Attitude known = k == 0 ? Attitude{truth.orientation, {}, truth.planar_psi_rad} : previous;
-  if (flow.confidence > 0) {
-    const Vec3& r = flow.rate_radps;
-    if (!std::isfinite(r.x) && !std::isfinite(r.y) && !std::isfinite(r.z)) {
-      throw std::runtime_error(
-          "imu: none takes the vehicle's attitude from the body rates the flow plugin fits to its "
-          "field, and this flow plugin fits none (lucas_kanade: set flow.rate_fit)");
-    }
+  const Vec3& r = flow.rate_radps;
+  const bool has_rates = std::isfinite(r.x) || std::isfinite(r.y) || std::isfinite(r.z);
+  if (flow.confidence > 0 && !has_rates && *pairs_without_rates >= 0 &&
+      ++*pairs_without_rates >= kPairsBeforeNoRates) {
+    throw std::runtime_error(
+        "imu: none takes the vehicle's attitude from the body rates the flow plugin fits to its "
+        "field, and this flow plugin gave none in its first frame pairs (lucas_kanade: set "
+        "flow.rate_fit)");
+  }
+  if (flow.confidence > 0 && has_rates) {
+    *pairs_without_rates = -1;  // it fits them: a later pair without is held over
     // An axis the fit holds at zero is zero (a planar fit solves z_s alone).
     const Vec3 sensor = {std::isfinite(r.x) ? r.x : 0.0, std::isfinite(r.y) ? r.y : 0.0,
                          std::isfinite(r.z) ? r.z : 0.0};

@@ -117,6 +117,14 @@ ReplayResult Replay(const ReplayOptions& options, PluginLoader& loader) {
                       (run / "config.yaml").string(), options.sensor,
                       names.empty() ? "it has none" : fmt::format("{}", fmt::join(names, ", "))));
     }
+    for (const std::string& o : options.overrides) {
+      if (o.rfind("flow.", 0) == 0) {
+        throw ConfigError(fmt::format(
+            "--set '{}' with --sensor {}: flow.KEY is the first sensor's flow; the replayed "
+            "sensor's is sensors.{}.{}",
+            o, options.sensor, options.sensor, o));
+      }
+    }
     if (options.controller) {
       throw ConfigError(fmt::format(
           "--sensor {} with --controller: the controller read every sensor's flow; a further "

@@ -565,7 +565,10 @@ void Simulation::StartComponents() {
                      ISensor::kSlot},
           std::tuple{static_cast<Component*>(ch.flow.get()), &ch.flow_part, &ch.flow_plugin,
                      IFlow::kSlot}}) {
+      // Its own period: a sensor (and its flow) slower than the loop counts its
+      // cost and its frame intervals at its frame rate.
       RunContext ctx = context_;
+      ctx.loop_period_s = context_.loop_period_s * ch.frame_divisor;
       ctx.seed = DeriveSeed(seed, *part);
       site_ = {slot, nullptr, -1, true, part, plugin};
       component->Start(ctx);
@@ -686,7 +689,8 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   }
   site_ = {IFlow::kSlot, nullptr, k, false, nullptr, nullptr};
   if (attitude_from_flow) {
-    known = detail::IntegrateFlowRates(loop.flow_attitude, k, T, state, flow, mount_turn);
+    known = detail::IntegrateFlowRates(loop.flow_attitude, k, T, state, flow, mount_turn,
+                                       &loop.pairs_without_rates);
     loop.flow_attitude = known;
   }
   stamps[2] = detail::MonotonicNow();

@@ -195,6 +195,20 @@ TEST_F(ConfigTest, ASensorListsMistakesAreNamedWithTheirLine) {
               HasSubstr("sensors.down.flow.plugin"));
   EXPECT_THAT(ErrorOf(dir_.Write("ok.yaml", kValid), {"sensors.front.resolution_px=8"}),
               HasSubstr("has no `sensors:` list"));
+  // One flow section given to both by an anchor: an override of one would change both.
+  const std::string shared = Replace(Replace(kSensors, "    flow:\n      plugin: fixture_flow\n",
+                                             "    flow: &lk\n      plugin: fixture_flow\n"),
+                                     "    flow: {plugin: fixture_flow}\n", "    flow: *lk\n");
+  const fs::path anchored = dir_.Write("anchored.yaml", shared);
+  EXPECT_EQ(ErrorOf(anchored), "no error");
+  EXPECT_THAT(ErrorOf(anchored, {"sensors.down.flow.fail_at_s=1"}),
+              AllOf(HasSubstr("sensors down and front share this section through an anchor"),
+                    HasSubstr("write it out in each")));
+  EXPECT_THAT(
+      ErrorOf(dir_.Write("twice.yaml",
+                         Replace(kSensors, "    frame_rate_hz: 25\n",
+                                 "    frame_rate_hz: 25\n    fov_deg: 60\n    fov_deg: 70\n"))),
+      HasSubstr("key 'fov_deg' appears twice"));
 }
 
 // Each element of a list is checked against the key's range, and the error

@@ -293,7 +293,10 @@ WarpedRateFit FitRatesThroughWarp(FlowAlgorithm& algorithm, ImageView previous, 
       geometry.u_px_per_s = *field_u_px_per_s;
       geometry.v_px_per_s = *field_v_px_per_s;
       geometry.valid = field->valid;
-      out.fit = FitRigidMotion(std::span(&geometry, 1), options);
+      RigidMotionFit fit = FitRigidMotion(std::span(&geometry, 1), options);
+      // A later pass that cannot fit keeps the last good one.
+      if (!fit.ok && out.passes > 1) break;
+      out.fit = std::move(fit);
       if (!out.fit.ok || !std::isfinite(out.fit.rate_radps[2])) break;
       // The turn about the optical axis between the frames: z_s's rate, in
       // the sensor's axes (the view's own, whatever its mount).

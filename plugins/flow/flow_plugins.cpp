@@ -215,7 +215,7 @@ class FlowPlugin : public beeloop::IFlow {
       // the field (about 80 operations a pixel for each: two model rows and
       // their rank-one updates of a 4 x 4 system, counted from rigid_motion.cpp).
       const double fit = (1 + rate_options_.robust_iterations) * 80.0 * pixels;
-      return rate_fit_passes_ *
+      return (known_rates_ ? 1 : rate_fit_passes_) *
              (algorithm_->OperationsPerFrame(previous_.width(), previous_.height()) +
               TurnPriorOperations(previous_.width(), previous_.height()) + fit);
     }

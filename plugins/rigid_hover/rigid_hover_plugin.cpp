@@ -119,11 +119,13 @@ class RigidHoverPlugin final : public beeloop::IController {
     s.velocity_world_mps = beeloop::ToEigen(in.true_state.velocity_world_mps);
     s.angular_velocity_body_radps = beeloop::ToEigen(in.true_state.angular_velocity_body_radps);
     if (!from_flow_) return s;
+    bool aligning = false;
     if (!aligned_) {
-      // The initial alignment: the filter starts from the true position and velocity.
+      // The initial alignment: the filter starts from the true position and
+      // velocity at this tick, so this tick has nothing to predict.
       if (!s.IsFinite()) return s;  // refused by the caller
       estimator_.Reset(s.position_world_m, s.velocity_world_mps);
-      aligned_ = true;
+      aligned_ = aligning = true;
     }
     const Eigen::Quaterniond attitude = beeloop::ToEigen(in.attitude.orientation).normalized();
     if (!attitude.coeffs().allFinite()) {
@@ -132,8 +134,10 @@ class RigidHoverPlugin final : public beeloop::IController {
           "none (imu: none integrates the flow's rates for a planar body only)");
     }
     // The thrust in force over the last period, along x_b.
-    estimator_.Predict(in.period_s,
-                       attitude * Eigen::Vector3d(last_thrust_N_ / params_.mass_kg, 0, 0));
+    if (!aligning) {
+      estimator_.Predict(in.period_s,
+                         attitude * Eigen::Vector3d(last_thrust_N_ / params_.mass_kg, 0, 0));
+    }
     for (const beeloop::SensorFlow& sensor : in.sensors) {
       if (!sensor.fresh || sensor.flow.confidence <= 0) continue;
       const Eigen::Quaterniond mount = beeloop::ToEigen(sensor.mount.orientation);

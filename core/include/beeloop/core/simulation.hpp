@@ -400,6 +400,7 @@ class Simulation {
     /// `imu: none`: the attitude integrated from the flow's fitted rates
     /// (core/src/flow_attitude.hpp), as of the last tick.
     Attitude flow_attitude = Attitude::Unknown();
+    int pairs_without_rates = 0;  ///< IntegrateFlowRates' count; -1 once rates came
   };
   LoopState loop_;
 

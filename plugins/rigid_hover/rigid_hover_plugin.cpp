@@ -92,7 +92,10 @@ class RigidHoverPlugin final : public beeloop::IController {
     configured_setpoint_.reset();
     if (setpoint.size() == 3)
       configured_setpoint_ = Eigen::Vector3d(setpoint[0], setpoint[1], setpoint[2]);
-    from_flow_ = p.GetString("estimator") == "flow";
+    enum class Estimator { kTrueState, kFlow };
+    from_flow_ =
+        p.GetChoice<Estimator>("estimator", {{"true_state", Estimator::kTrueState},
+                                             {"flow", Estimator::kFlow}}) == Estimator::kFlow;
     estimator_options_ = {};
     estimator_options_.acceleration_noise_mps2 = p.GetDouble("estimator_acceleration_noise_mps2");
     estimator_options_.ground_height_m = p.GetDouble("estimator_ground_height_m");

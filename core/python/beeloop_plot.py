@@ -155,7 +155,7 @@ def main(run_dir):
         return 2
     metrics = read_metrics(run_dir)
     if C.Y_m in col:
-        fig = figure_six_dof(col, metrics)
+        fig = figure_six_dof(col, metrics, read_estimate(run_dir))
     else:
         fig = figure_planar(col, metrics)
     fig.suptitle(os.path.basename(os.path.abspath(run_dir)))
@@ -195,8 +195,25 @@ def metric_lines(metrics):
     return lines
 
 
-def figure_six_dof(col, metrics):
-    """Top view, side view, attitude and commands of a 6-DOF run."""
+# A controller flying on an estimate of its own (rigid_hover, estimator: flow).
+ESTIMATE_COLUMNS = {axis: (f"controller_est_{axis}_m", f"controller_est_{axis}dot_mps")
+                    for axis in "XYZ"}
+
+
+def read_estimate(run_dir):
+    """The controller's own world estimate of position and velocity, by
+    column, or {} when the run has none."""
+    rows = read_csv_rows(os.path.join(run_dir, "timeseries.csv"), "the run's time series")
+    names = [c for pair in ESTIMATE_COLUMNS.values() for c in pair]
+    if not rows or any(c not in rows[0] for c in names):
+        return {}
+    return {c: [float(r[c]) for r in rows] for c in names}
+
+
+def figure_six_dof(col, metrics, estimate=None):
+    """Top view, side view, attitude and commands of a 6-DOF run; with the
+    controller's own estimate (`estimate`), it beside the truth, dashed."""
+    estimate = estimate or {}
     t = col[C.t_s]
     fig = plt.figure(figsize=(12, 8), dpi=100)
     grid = fig.add_gridspec(3, 2)
@@ -208,6 +225,9 @@ def figure_six_dof(col, metrics):
     ax_tau = fig.add_subplot(grid[2, 1], sharex=ax_v)
     ax_top.plot(col[C.X_m], col[C.Y_m], color="tab:red", lw=1.2)
     ax_top.plot(col[C.X_m][0], col[C.Y_m][0], "o", color="tab:green", label="start")
+    if estimate:
+        ax_top.plot(estimate[ESTIMATE_COLUMNS["X"][0]], estimate[ESTIMATE_COLUMNS["Y"][0]],
+                    color="black", lw=0.8, ls="--", label="estimate")
     ax_top.set_xlabel("X (m)")
     ax_top.set_ylabel("Y (m)")
     ax_top.set_title("Top view", fontsize=10)
@@ -223,6 +243,10 @@ def figure_six_dof(col, metrics):
     ax_v.plot(t, col[C.Xdot_mps], color="tab:red", lw=1.1, label="X'")
     ax_v.plot(t, col[C.Ydot_mps], color="tab:blue", lw=1.1, label="Y'")
     ax_v.plot(t, col[C.Zdot_mps], color="tab:green", lw=1.1, label="Z'")
+    for axis, colour in (("X", "tab:red"), ("Y", "tab:blue"), ("Z", "tab:green")):
+        if estimate:
+            ax_v.plot(t, estimate[ESTIMATE_COLUMNS[axis][1]], color=colour, lw=0.8, ls="--",
+                      label=f"{axis}' estimate")
     ax_v.plot(t, col[C.wind_X_mps], color="tab:red", lw=0.7, alpha=0.4, ls=":", label="wind X")
     ax_v.plot(t, col[C.wind_Y_mps], color="tab:blue", lw=0.7, alpha=0.4, ls=":", label="wind Y")
     ax_v.set_ylabel("velocity (m/s)")

@@ -211,27 +211,17 @@ FlowEstimate IFlow::Step(const SensorFrame& frame) {
     estimate.rotation_x_px_per_s_per_radps = std::numeric_limits<double>::quiet_NaN();
     estimate.rotation_y_px_per_s_per_radps = std::numeric_limits<double>::quiet_NaN();
   }
-  // A fitted rate and its sigma come together, finite, or not at all.
-  double* rate[] = {&estimate.rate_radps.x, &estimate.rate_radps.y, &estimate.rate_radps.z};
-  double* sigma[] = {&estimate.rate_sigma_radps.x, &estimate.rate_sigma_radps.y,
-                     &estimate.rate_sigma_radps.z};
-  double* translation[] = {&estimate.translation_over_depth_per_s.x,
-                           &estimate.translation_over_depth_per_s.y,
-                           &estimate.translation_over_depth_per_s.z};
-  double* translation_sigma[] = {&estimate.translation_sigma_per_s.x,
-                                 &estimate.translation_sigma_per_s.y,
-                                 &estimate.translation_sigma_per_s.z};
-  for (int a = 0; a < 3; ++a) {
-    if (!std::isfinite(*rate[a]) || !std::isfinite(*sigma[a]) || estimate.confidence == 0) {
-      *rate[a] = std::numeric_limits<double>::quiet_NaN();
-      *sigma[a] = std::numeric_limits<double>::quiet_NaN();
+  // A fitted value and its sigma come together, finite, or not at all, per axis.
+  const auto pair_or_none = [&](Vec3& value, Vec3& sigma) {
+    for (auto [v, s] : {std::pair{&value.x, &sigma.x}, std::pair{&value.y, &sigma.y},
+                        std::pair{&value.z, &sigma.z}}) {
+      if (!std::isfinite(*v) || !std::isfinite(*s) || estimate.confidence == 0) {
+        *v = *s = std::numeric_limits<double>::quiet_NaN();
+      }
     }
-    if (!std::isfinite(*translation[a]) || !std::isfinite(*translation_sigma[a]) ||
-        estimate.confidence == 0) {
-      *translation[a] = std::numeric_limits<double>::quiet_NaN();
-      *translation_sigma[a] = std::numeric_limits<double>::quiet_NaN();
-    }
-  }
+  };
+  pair_or_none(estimate.rate_radps, estimate.rate_sigma_radps);
+  pair_or_none(estimate.translation_over_depth_per_s, estimate.translation_sigma_per_s);
   estimate.time_s = frame.time_s;
   return estimate;
 }

@@ -650,8 +650,9 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   const Quaternion mount_turn = give_attitude(loop.frame, sensor_pose);
   // The other sensors (`sensors:`), each on its own ticks; the others hold.
   for (Channel& ch : channels_) {
-    ch.fresh = k % ch.frame_divisor == 0;
-    if (!ch.fresh) continue;
+    ch.due = k % ch.frame_divisor == 0;
+    ch.fresh = ch.due;
+    if (!ch.due) continue;
     site_ = {ISensor::kSlot, nullptr, k, false, &ch.sensor_part, &ch.sensor_plugin};
     const Pose pose = ISensor::Mounted(body_camera, ch.sensor->Mount());
     ch.sensor->Capture(t, pose, *environment_, &ch.frame);
@@ -665,7 +666,7 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   timing.AddFrame(loop.frame);
   // A channel's frames count where it took one: lost and blind frames of every sensor.
   for (const Channel& ch : channels_) {
-    if (k % ch.frame_divisor == 0) timing.AddFrame(ch.frame);
+    if (ch.due) timing.AddFrame(ch.frame);
   }
   if (loop.frame.fresh) {
     if (!loop.frame.blind) {
@@ -762,7 +763,7 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
     // A further sensor's record holds the attitude its flow was given (its own axes).
     for (std::size_t i = 0; i < channel_frames_.size(); ++i) {
       const Channel& ch = channels_[i];
-      if (k % ch.frame_divisor != 0) continue;
+      if (!ch.due) continue;
       channel_frames_[i]->Append(FramePhase::kLoop, k, ch.frame, ch.frame.attitude, ch.flow_now,
                                  command);
     }
@@ -852,7 +853,7 @@ void Simulation::Begin() {
   for (Channel& ch : channels_) {
     ch.frame = SensorFrame{};
     ch.last_flow = ch.flow_now = FlowEstimate{};
-    ch.previous_blind = ch.fresh = false;
+    ch.previous_blind = ch.due = ch.fresh = false;
   }
   run_start_s_.clear();  // this run's start-up, not a previous Run's
   loop_.wall_start_s = detail::MonotonicNow();

@@ -227,6 +227,15 @@ std::string WithSensorList(const std::string& text, const std::string& second) {
           second);
 }
 
+/// Points config_ at a copy of the test's configuration in the `sensors:`
+/// form, with `second` as its second entry.
+void UseSensorList(const fs::path& dir, fs::path* config, const std::string& stem,
+                   const std::string& second) {
+  const std::string text = ReadFile(*config);
+  *config = dir / (stem + ".yaml");
+  std::ofstream(*config) << WithSensorList(text, second);
+}
+
 /// A time series as columns by name.
 std::map<std::string, std::vector<std::string>> Columns(const fs::path& csv) {
   std::istringstream in(ReadFile(csv));
@@ -251,12 +260,9 @@ std::map<std::string, std::vector<std::string>> Columns(const fs::path& csv) {
 // and the controller is handed both, in the list's order.
 TEST_F(SimulationTest, ATwinSecondSensorGivesTheFirstsFlowAndLeavesTheRunAsItWas) {
   RunWith({}, "one");
-  const std::string text = ReadFile(config_);
-  config_ = dir_ / "two.yaml";
-  std::ofstream(config_) << WithSensorList(
-      text,
-      "  - name: twin\n    plugin: fixture_camera\n"
-      "    resolution_px: 32\n    flow: {plugin: fixture_flow}\n");
+  UseSensorList(dir_.path(), &config_, "two",
+                "  - name: twin\n    plugin: fixture_camera\n"
+                "    resolution_px: 32\n    flow: {plugin: fixture_flow}\n");
   const RunResult r = RunWith({"controller.record_sensors=true"}, "two");
   ASSERT_EQ(r.metrics.status, "completed");
   auto one = Columns(dir_ / "one" / "timeseries.csv");
@@ -277,12 +283,9 @@ TEST_F(SimulationTest, ATwinSecondSensorGivesTheFirstsFlowAndLeavesTheRunAsItWas
 // holds its flow between them; its flow is then per second over the three
 // ticks between its frames, about the mean of the first sensor's over them.
 TEST_F(SimulationTest, ASlowerSensorHoldsItsFlowBetweenItsFrames) {
-  const std::string text = ReadFile(config_);
-  config_ = dir_ / "slow.yaml";
-  std::ofstream(config_) << WithSensorList(
-      text,
-      "  - name: slow\n    plugin: fixture_camera\n    resolution_px: 32\n"
-      "    frame_rate_hz: 16.666666666666668\n    flow: {plugin: fixture_flow}\n");
+  UseSensorList(dir_.path(), &config_, "slow",
+                "  - name: slow\n    plugin: fixture_camera\n    resolution_px: 32\n"
+                "    frame_rate_hz: 16.666666666666668\n    flow: {plugin: fixture_flow}\n");
   const RunResult r = RunWith({"controller.record_sensors=true"}, "slow");
   ASSERT_EQ(r.metrics.status, "completed");
   auto c = Columns(dir_ / "slow" / "timeseries.csv");
@@ -308,11 +311,9 @@ TEST_F(SimulationTest, ASlowerSensorHoldsItsFlowBetweenItsFrames) {
 
 // A second sensor's failure names its entry, its plugin and the tick.
 TEST_F(SimulationTest, ASecondSensorsFailureNamesItsEntry) {
-  const std::string text = ReadFile(config_);
-  config_ = dir_ / "failing.yaml";
-  std::ofstream(config_) << WithSensorList(text,
-                                           "  - name: down\n    plugin: fixture_camera\n    flow: "
-                                           "{plugin: fixture_flow, fail_at_s: 1.0}\n");
+  UseSensorList(dir_.path(), &config_, "failing",
+                "  - name: down\n    plugin: fixture_camera\n    flow: "
+                "{plugin: fixture_flow, fail_at_s: 1.0}\n");
   try {
     (void)RunWith({}, "failing");
     FAIL() << "expected the run to fail";

@@ -166,15 +166,10 @@ class RigidHoverPlugin final : public beeloop::IController {
         beeloop::control::RigidHoverCommand(design_, params_, s, *setpoint_);
     // What the law knows, in the paper's planar terms for the est_ columns.
     beeloop::BodyState known = in.true_state;
-    known.position_world_m = {s.position_world_m.x(), s.position_world_m.y(),
-                              s.position_world_m.z()};
-    known.velocity_world_mps = {s.velocity_world_mps.x(), s.velocity_world_mps.y(),
-                                s.velocity_world_mps.z()};
-    known.orientation = {s.orientation.w(), s.orientation.x(), s.orientation.y(),
-                         s.orientation.z()};
-    known.angular_velocity_body_radps = {s.angular_velocity_body_radps.x(),
-                                         s.angular_velocity_body_radps.y(),
-                                         s.angular_velocity_body_radps.z()};
+    known.position_world_m = beeloop::FromEigen(s.position_world_m);
+    known.velocity_world_mps = beeloop::FromEigen(s.velocity_world_mps);
+    known.orientation = beeloop::FromEigen(s.orientation);
+    known.angular_velocity_body_radps = beeloop::FromEigen(s.angular_velocity_body_radps);
     const beeloop::PlanarBodyState planar = known.Planar();
     estimate_.x_body_m = planar.z_world_m - setpoint_->z();
     estimate_.y_body_m = planar.x_world_m - setpoint_->x();

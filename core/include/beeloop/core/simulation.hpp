@@ -339,6 +339,7 @@ class Simulation {
     FlowEstimate last_flow;  ///< its plugin's last Step (StepOrHoldFlow)
     FlowEstimate flow_now;   ///< this tick's, held between its frames
     bool previous_blind = false;
+    bool due = false;    ///< this tick is one of its frames' (k a multiple of frame_divisor)
     bool fresh = false;  ///< computed from a frame of this tick
     // For failure messages and seeds: `sensors.NAME` and `sensors.NAME.flow`, and the plugins.
     std::string sensor_part, flow_part, sensor_plugin, flow_plugin;

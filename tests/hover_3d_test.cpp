@@ -5,12 +5,17 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <map>
+#include <numbers>
 #include <string>
 #include <utility>
+#include <vector>
 
+#include "beeloop/core/geometry.hpp"
 #include "beeloop/testing/files.hpp"
 #include "beeloop/testing/run_command.hpp"
 #include "beeloop/testing/temp_dir.hpp"
@@ -99,6 +104,61 @@ TEST_F(Hover3dTest, FlownOnTheFlowTheHoverIsHeldThroughTheGustAndTheTurbulence) 
     EXPECT_EQ(e.updates, sensors * 3999);
     EXPECT_NEAR(e.peak_speed_mps, true_peak, 0.1 * true_peak);
   }
+}
+
+/// The least-squares gain of a sensor's fitted translation over depth against
+/// the truth (the body's world velocity in the sensor's axes over its height,
+/// averaged over each frame pair), per sensor axis: 1 reads it right.
+std::array<double, 3> TranslationGains(const std::filesystem::path& run, double mount_pitch_deg) {
+  const auto s = beeloop::testing::ReadCsvColumns(run / "timeseries.csv");
+  const beeloop::Quaternion mount =
+      beeloop::Quaternion::FromRollPitchYaw(0, mount_pitch_deg * std::numbers::pi / 180, 0);
+  const std::size_t n = s.at("t_s").size();
+  std::vector<std::array<double, 3>> truth(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const beeloop::Quaternion body{s.at("q_w")[i], s.at("q_x")[i], s.at("q_y")[i], s.at("q_z")[i]};
+    const beeloop::Vec3 v{s.at("Xdot_mps")[i], s.at("Ydot_mps")[i], s.at("Zdot_mps")[i]};
+    const beeloop::Vec3 t = (1 / s.at("Z_m")[i]) * (body * mount).Conjugate().Rotate(v);
+    truth[i] = {t.x, t.y, t.z};
+  }
+  std::array<double, 3> gains{};
+  for (int a = 0; a < 3; ++a) {
+    const auto& measured = s.at(fmt::format("flow_translation_{}_per_s", "xyz"[a]));
+    double tm = 0, tt = 0;
+    for (std::size_t i = 1; i < n; ++i) {
+      if (!std::isfinite(measured[i]) || s.at("t_s")[i] < 0.5) continue;
+      const double t = 0.5 * (truth[i][a] + truth[i - 1][a]);
+      tm += t * measured[i];
+      tt += t * t;
+    }
+    gains[a] = tm / tt;
+  }
+  return gains;
+}
+
+// A sensor pitched 45 deg down sees the ground at a depth that changes
+// across its image. `rate_fit_plane: ground` places the fit's plane from each
+// frame's attitude, so the translation it fits is the velocity over the height
+// on every axis (gains 0.99, 1.05, 1.16 measured through the gust); the fixed
+// plane facing the sensor misplaces it (0.82, 0.62, 0.80).
+TEST_F(Hover3dTest, TheGroundPlaneReadsATiltedSensorsTranslationOverTheHeight) {
+  std::map<std::string, std::array<double, 3>> gains;
+  for (const char* plane : {"ground", "normal"}) {
+    const auto run = dir_.path() / plane;
+    const auto r =
+        Run(fmt::format("run configs/hover_3d.yaml -q --set run.plot=false --set run.duration_s=10 "
+                        "--set 'sensor.mount_rpy_deg=[0, -45, 0]' --set flow.rate_fit=translation "
+                        "--set flow.presmooth_sigma_px=1 --set flow.rate_fit_plane={} -o '{}'",
+                        plane, run.string()));
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    gains[plane] = TranslationGains(run, -45);
+    std::printf("rate_fit_plane %s: translation gains %.3f %.3f %.3f\n", plane, gains[plane][0],
+                gains[plane][1], gains[plane][2]);
+  }
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(gains["ground"][a], 1.0, 0.25) << "axis " << a;
+  }
+  EXPECT_LT(gains["normal"][1], 0.75);
 }
 
 TEST_F(Hover3dTest, TheGustAndTheTurbulenceAreRiddenOutAndHoverIsHeld) {

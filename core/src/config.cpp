@@ -538,6 +538,8 @@ struct PendingSensor {
   YAML::Node flow;
   YAML::Node frame_rate;
   bool has_frame_rate = false;  ///< without one: the loop rate
+  YAML::Node enabled;           ///< `enabled: false` leaves the entry out
+  bool has_enabled = false;
   YAML::Mark mark;
 };
 
@@ -612,6 +614,10 @@ std::vector<PendingSensor> ExpandSensorList(YAML::Node& root, const std::string&
       p.frame_rate = entry["frame_rate_hz"];
       p.has_frame_rate = true;
     }
+    if (entry["enabled"].IsDefined()) {
+      p.enabled = entry["enabled"];
+      p.has_enabled = true;
+    }
     p.sensor = YAML::Node(YAML::NodeType::Map);
     std::set<std::string> keys;
     for (const auto& kv : entry) {
@@ -620,7 +626,7 @@ std::vector<PendingSensor> ExpandSensorList(YAML::Node& root, const std::string&
         Fail(file, kv.first.Mark(),
              fmt::format("sensors: {}: key '{}' appears twice", p.name, EchoText(key)));
       }
-      if (key == "name" || key == "flow" || key == "frame_rate_hz") continue;
+      if (key == "name" || key == "flow" || key == "frame_rate_hz" || key == "enabled") continue;
       p.sensor[kv.first] = kv.second;
     }
     out.push_back(p);
@@ -661,6 +667,12 @@ void ApplySensorOverride(YAML::Node& root, std::vector<PendingSensor>& sensors,
     it->frame_rate = ParseOptionValue(rest.substr(rest.find('=') + 1),
                                       "--set '" + EchoText(text) + "'", "a number");
     it->has_frame_rate = true;
+    return;
+  }
+  if (rest.rfind("enabled=", 0) == 0) {
+    it->enabled = ParseOptionValue(rest.substr(rest.find('=') + 1),
+                                   "--set '" + EchoText(text) + "'", "true or false");
+    it->has_enabled = true;
     return;
   }
   const bool flow = rest.rfind("flow.", 0) == 0;
@@ -765,6 +777,52 @@ int FrameDivisor(const PendingSensor& sensor, double loop_rate_hz, bool first,
                      first ? "; the first sensor runs at the loop rate" : "", rate));
   }
   return static_cast<int>(whole);
+}
+
+/// Drops the entries with `enabled: false` (after the overrides, so that a
+/// sweep can switch sensors on and off) and returns them, checked. When the
+/// first entry is off, the first one left takes its place in the `sensor`
+/// and `flow` slots; at least one must be left.
+std::vector<PendingSensor> DropDisabledSensors(YAML::Node& root,
+                                               std::vector<PendingSensor>* sensors,
+                                               const std::string& file) {
+  std::vector<PendingSensor> dropped;
+  if (sensors->empty()) return dropped;
+  std::vector<PendingSensor> kept;
+  for (PendingSensor& p : *sensors) {
+    bool on = true;
+    if (p.has_enabled) {
+      const std::string text = p.enabled.IsScalar() ? p.enabled.Scalar() : std::string();
+      if (text == "true" || text == "True" || text == "yes" || text == "on") {
+        on = true;
+      } else if (text == "false" || text == "False" || text == "no" || text == "off") {
+        on = false;
+      } else {
+        Fail(file, p.enabled.Mark(),
+             fmt::format("sensors: {}: enabled: expected true or false, found {}", p.name,
+                         Found(p.enabled)));
+      }
+    }
+    (on ? kept : dropped).push_back(p);
+  }
+  if (kept.empty()) {
+    Fail(file, sensors->front().mark,
+         "sensors: every entry has enabled: false; at least one sensor must run");
+  }
+  if (!dropped.empty() && dropped.front().name == sensors->front().name) {
+    // The first entry's sections live in the root's slots; the first entry
+    // left is the body's first sensor now. (Removed before they are set
+    // again: assigning to a node yaml-cpp already holds would change the
+    // dropped entry's copy too, which shares it.)
+    dropped.front().sensor = root[ISensor::kSlot];
+    dropped.front().flow = root[IFlow::kSlot];
+    root.remove(ISensor::kSlot);
+    root.remove(IFlow::kSlot);
+    root[ISensor::kSlot] = kept.front().sensor;
+    root[IFlow::kSlot] = kept.front().flow;
+  }
+  *sensors = std::move(kept);
+  return dropped;
 }
 
 }  // namespace
@@ -918,6 +976,7 @@ RunConfig LoadRunConfig(const fs::path& path, const std::vector<std::string>& ov
       ApplyOverride(root, o, file);
     }
   }
+  const std::vector<PendingSensor> disabled_sensors = DropDisabledSensors(root, &sensors, file);
 
   std::vector<std::string> sections = {"run"};
   for (const auto& s : SlotNames()) sections.push_back(s);
@@ -975,6 +1034,13 @@ RunConfig LoadRunConfig(const fs::path& path, const std::vector<std::string>& ov
       c.sensor = ReadSlot(p.sensor, ISensor::kSlot, "sensors." + p.name, p.mark, loader, file);
       c.flow = ReadSlot(p.flow, IFlow::kSlot, "sensors." + p.name + ".flow", p.mark, loader, file);
       config.extra_sensors.push_back(std::move(c));
+    }
+    // A sensor switched off is checked all the same: a sweep that switches
+    // it on should not be the first to find its typo.
+    for (const PendingSensor& p : disabled_sensors) {
+      (void)FrameDivisor(p, loop_rate_hz, false, file);
+      (void)ReadSlot(p.sensor, ISensor::kSlot, "sensors." + p.name, p.mark, loader, file);
+      (void)ReadSlot(p.flow, IFlow::kSlot, "sensors." + p.name + ".flow", p.mark, loader, file);
     }
   }
   return config;

@@ -5,7 +5,9 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <map>
 #include <optional>
 #include <set>
 #include <variant>
@@ -111,6 +113,90 @@ std::vector<std::string> KeyList(const fs::path& file, const YAML::Node& node,
   return out;
 }
 
+/// An axis key with no dot, in lower case: a case axis's name (it is a
+/// column of summary.csv, not a setting).
+bool IsCaseAxisName(const std::string& k) {
+  if (k.empty() || k.size() > 32 || !std::islower(static_cast<unsigned char>(k[0]))) return false;
+  return std::all_of(k.begin(), k.end(), [](char c) {
+    return std::islower(static_cast<unsigned char>(c)) ||
+           std::isdigit(static_cast<unsigned char>(c)) || c == '_';
+  });
+}
+
+/// `NAME: {CASE: {SECTION.KEY: value, ...}, ...}`: every case's settings
+/// checked as `set`'s are, and no key given by `set` or another axis.
+Axis ReadCaseAxis(const fs::path& file, const YAML::Node& name_node, const YAML::Node& cases,
+                  const std::set<std::string>& fixed_keys, const std::vector<Axis>& axes,
+                  std::map<std::string, std::string>* case_keys) {
+  const std::string name = name_node.Scalar();
+  for (const auto& a : axes) {
+    if (a.key == name) Fail(file, name_node, fmt::format("axes: '{}' appears twice", name));
+  }
+  if (cases.IsSequence()) {
+    Fail(file, name_node,
+         fmt::format("expected SECTION.KEY (e.g. sensor.resolution_px) before a list of values, "
+                     "found '{}'; a name without a dot is a case axis, NAME: {{CASE: "
+                     "{{SECTION.KEY: value, ...}}, ...}}",
+                     EchoText(name)));
+  }
+  if (!cases.IsMap() || cases.size() == 0) {
+    Fail(file, cases,
+         fmt::format("axes.{}: a case axis (a name without a dot) expects a non-empty mapping of "
+                     "CASE: {{SECTION.KEY: value, ...}}, found {}",
+                     name, Kind(cases)));
+  }
+  Axis axis{name, {}, {}, {}, true};
+  std::set<std::string> own;  // the keys its cases set
+  for (const auto& kv : cases) {
+    if (!kv.first.IsScalar() || kv.first.Scalar().empty()) {
+      Fail(file, kv.first, fmt::format("axes.{}: expected a case name", name));
+    }
+    const std::string label = kv.first.Scalar();
+    if (std::find(axis.labels.begin(), axis.labels.end(), label) != axis.labels.end()) {
+      Fail(file, kv.first, fmt::format("axes.{}: case '{}' appears twice", name, label));
+    }
+    const std::string where = fmt::format("axes.{}.{}", name, label);
+    if (!kv.second.IsMap() && !kv.second.IsNull()) {
+      Fail(file, kv.second,
+           fmt::format("{}: expected a mapping of SECTION.KEY: value ({{}} for the base as it "
+                       "is), found {}",
+                       where, Kind(kv.second)));
+    }
+    std::vector<std::string> settings;
+    std::set<std::string> keys;
+    if (kv.second.IsMap()) {
+      for (const auto& setting : kv.second) {
+        CheckSettingKey(file, setting.first);
+        const std::string key = setting.first.Scalar();
+        if (!keys.insert(key).second) {
+          Fail(file, setting.first, fmt::format("{}: '{}' appears twice", where, key));
+        }
+        if (fixed_keys.count(key) != 0) {
+          Fail(file, setting.first,
+               fmt::format("{}: '{}' is also under set; give it in one place", where, key));
+        }
+        std::string other;
+        if (const auto c = case_keys->find(key); c != case_keys->end()) other = c->second;
+        for (const auto& a : axes) {
+          if (!a.is_case && a.key == key) other = a.key;
+        }
+        if (!other.empty()) {
+          Fail(file, setting.first,
+               fmt::format("{}: '{}' is also swept by axis '{}'; give it in one place", where, key,
+                           other));
+        }
+        own.insert(key);
+        settings.push_back(key + "=" + ScalarText(file, setting.second, where + "." + key));
+      }
+    }
+    axis.values.push_back(label);
+    axis.labels.push_back(label);
+    axis.settings.push_back(std::move(settings));
+  }
+  for (const auto& key : own) case_keys->emplace(key, name);
+  return axis;
+}
+
 }  // namespace
 
 std::size_t SweepSpec::PointCount() const {
@@ -200,7 +286,20 @@ SweepSpec LoadSweepFile(const fs::path& file) {
          "axes: expected a non-empty mapping of SECTION.KEY: [values] (at least one axis), found " +
              Kind(axes));
   }
+  // Keys a case sets, with the case axis that sets them: a key belongs to
+  // one axis (or to `set`), so no point gives it twice.
+  std::map<std::string, std::string> case_keys;
   for (const auto& kv : axes) {
+    if (kv.first.IsScalar() && IsCaseAxisName(kv.first.Scalar())) {
+      Axis axis = ReadCaseAxis(file, kv.first, kv.second, fixed_keys, spec.axes, &case_keys);
+      spec.axes.push_back(std::move(axis));
+      if (spec.PointCount() > kMaxPoints) {
+        Fail(file, kv.first,
+             fmt::format("axes: more than {} points; split the sweep into several files",
+                         kMaxPoints));
+      }
+      continue;
+    }
     CheckSettingKey(file, kv.first);
     const std::string key = kv.first.Scalar();
     for (const auto& a : spec.axes) {
@@ -209,17 +308,23 @@ SweepSpec LoadSweepFile(const fs::path& file) {
     if (fixed_keys.count(key) != 0) {
       Fail(file, kv.first, fmt::format("axes: '{}' is also under set; give it in one place", key));
     }
+    if (const auto c = case_keys.find(key); c != case_keys.end()) {
+      Fail(file, kv.first,
+           fmt::format("axes: '{}' is also set by the cases of axis '{}'; give it in one place",
+                       key, c->second));
+    }
     if (!kv.second.IsSequence() || kv.second.size() == 0) {
       Fail(file, kv.second,
            fmt::format("axes.{}: expected a non-empty list of values, found {}", key,
                        Kind(kv.second)));
     }
-    Axis axis{key, {}, {}};
+    Axis axis{key, {}, {}, {}, false};
     for (const auto& v : kv.second) {
       std::string t = ScalarText(file, v, "axes." + key);
       if (std::find(axis.values.begin(), axis.values.end(), t) != axis.values.end()) {
         Fail(file, v, fmt::format("axes.{}: value {} appears twice", key, t));
       }
+      axis.settings.push_back({key + "=" + t});
       axis.values.push_back(std::move(t));
       axis.labels.push_back(v.Scalar());
     }
@@ -282,7 +387,7 @@ std::vector<Point> ExpandGrid(const SweepSpec& spec) {
       const std::size_t k = rest / stride;
       rest %= stride;
       p.labels.push_back(a.labels[k]);
-      p.overrides.push_back(a.key + "=" + a.values[k]);
+      p.overrides.insert(p.overrides.end(), a.settings[k].begin(), a.settings[k].end());
     }
   }
   return points;

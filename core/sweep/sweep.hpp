@@ -11,6 +11,9 @@
 ///   axes:                            # every combination; the first axis varies slowest
 ///     flow.plugin: [image_interpolation, lucas_kanade]
 ///     sensor.resolution_px: [32, 64, 128, 256]
+///     arrangement:                   # a case axis: named cases of settings made together
+///       down: {sensors.front.enabled: false}
+///       both: {}
 ///   plot:                            # optional: how Fig. 11 groups the points
 ///     panels: [flow.plugin]          # one panel per value (at most two axes)
 ///     bars: [sensor.resolution_px]   # one box per value of each of these axes
@@ -32,11 +35,17 @@ struct RunConfig;
 namespace beeloop::sweep {
 
 /// One swept setting: `SECTION.KEY` and its values as YAML scalars (the text
-/// passed to `--set`, quoted where YAML needs it).
+/// passed to `--set`, quoted where YAML needs it). Or a case axis: a plain
+/// NAME whose values are named cases, each a set of settings made together
+/// (a sensor arrangement: which sensors are on and how each is mounted).
 struct Axis {
   std::string key;
-  std::vector<std::string> values;
+  std::vector<std::string> values;  ///< a case axis: the case names
   std::vector<std::string> labels;  ///< the same values as plain text (no YAML quotes)
+  /// Per value, the `SECTION.KEY=VALUE` settings it makes: one for a
+  /// setting's axis, any number (none: the base as it is) for a case.
+  std::vector<std::vector<std::string>> settings;
+  bool is_case = false;
 };
 
 struct SweepSpec {

@@ -17,6 +17,7 @@ namespace fs = std::filesystem;
 using ::testing::AllOf;
 using ::testing::HasSubstr;
 using ::testing::MatchesRegex;
+using ::testing::Not;
 
 const char* kValid = R"(run:
   duration_s: 1.0
@@ -162,6 +163,54 @@ TEST_F(ConfigTest, ASensorListFillsTheSlotsWithItsFirstEntryAndKeepsTheOthers) {
   const std::string again_text = ResolvedConfigYaml(again);
   EXPECT_EQ(again_text.substr(again_text.find("\nrun:")), resolved.substr(resolved.find("\nrun:")));
   EXPECT_EQ(again.extra_sensors[0].frame_divisor, 5);
+}
+
+// `enabled: false` leaves an entry out, from the file or by --set (how a
+// sweep varies the number of sensors); with the first entry off, the next
+// one fills the slots, and the resolved configuration lists what ran.
+TEST_F(ConfigTest, ASensorSwitchedOffIsLeftOutAndTheNextFillsTheSlots) {
+  PluginLoader loader;
+  const std::string three =
+      Replace(kSensors, "    flow: {plugin: fixture_flow}\n",
+              "    flow: {plugin: fixture_flow}\n  - name: side\n    plugin: fixture_camera\n"
+              "    resolution_px: 24\n    enabled: false\n    flow: {plugin: fixture_flow}\n");
+  const fs::path p = dir_.Write("three.yaml", three);
+  RunConfig c = LoadRunConfig(p, {}, loader);
+  EXPECT_EQ(c.first_sensor_name, "front");
+  ASSERT_EQ(c.extra_sensors.size(), 1u);
+  EXPECT_EQ(c.extra_sensors[0].name, "down");
+  EXPECT_THAT(ResolvedConfigYaml(c), Not(HasSubstr("side")));
+
+  c = LoadRunConfig(
+      p,
+      {"sensors.side.enabled=true", "sensors.front.enabled=false", "sensors.down.frame_rate_hz=50"},
+      loader);
+  EXPECT_EQ(c.first_sensor_name, "down");
+  // The slots hold down's own sections now (it has no resolution_px: the default).
+  EXPECT_NE(c.slots.at("sensor").params.GetInt("resolution_px"), 16);
+  ASSERT_EQ(c.extra_sensors.size(), 1u);
+  EXPECT_EQ(c.extra_sensors[0].name, "side");
+  EXPECT_EQ(c.extra_sensors[0].sensor.params.GetInt("resolution_px"), 24);
+  const std::string resolved = ResolvedConfigYaml(c);
+  EXPECT_THAT(resolved, HasSubstr("\nsensors:\n  - name: down\n"));
+  EXPECT_THAT(resolved, Not(HasSubstr("name: front")));
+  RunConfig again = LoadRunConfig(dir_.Write("resolved.yaml", resolved), {}, loader);
+  EXPECT_EQ(again.first_sensor_name, "down");
+  const std::string again_text = ResolvedConfigYaml(again);
+  EXPECT_EQ(again_text.substr(again_text.find("\nrun:")), resolved.substr(resolved.find("\nrun:")));
+
+  // The first sensor must run at the loop rate: down's 25 Hz is refused there.
+  EXPECT_THAT(ErrorOf(p, {"sensors.front.enabled=false"}),
+              HasSubstr("the first sensor runs at the loop rate"));
+  EXPECT_THAT(ErrorOf(p, {"sensors.front.enabled=false", "sensors.down.enabled=false"}),
+              HasSubstr("at least one sensor must run"));
+  EXPECT_THAT(
+      ErrorOf(dir_.Write("maybe.yaml", Replace(three, "enabled: false", "enabled: maybe"))),
+      AllOf(HasSubstr("maybe.yaml:19:"), HasSubstr("side: enabled: expected true or false")));
+  // An entry switched off is still checked.
+  EXPECT_THAT(
+      ErrorOf(dir_.Write("typo.yaml", Replace(three, "resolution_px: 24", "resolutio: 24"))),
+      AllOf(HasSubstr("typo.yaml:18:"), HasSubstr("sensors.side: unknown key 'resolutio'")));
 }
 
 TEST_F(ConfigTest, ASensorListsMistakesAreNamedWithTheirLine) {

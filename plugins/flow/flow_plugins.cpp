@@ -41,6 +41,11 @@ constexpr beeloop::ParamSpec kRateFitParams[] = {
      "The fit's depth plane: its normal in image axes (right, down, the optical axis), towards "
      "the plane; [0, 0, 1] a wall facing the sensor, [0, 1, 0] the ground under a level sensor "
      "(rays above its horizon are taken as far)"},
+    {"rate_fit_plane", beeloop::ParamType::kString, "", "normal", kNaN, kNaN, "normal|ground",
+     "Where the depth plane is: `normal`, rate_fit_plane_normal in the sensor's image axes "
+     "(fixed to the sensor); `ground`, the world's ground under the sensor, turned into its "
+     "axes by each frame's attitude (the imu slot's), so the plane's distance is the height at "
+     "any tilt and mount"},
     {"rate_fit_passes", beeloop::ParamType::kInt, "", "2", 1, 5, nullptr,
      "Passes through the warp per frame pair: the first warps by the attitude source's turn "
      "(without one, the last pair's fitted rate), each next by the last fit; the per-pixel "
@@ -121,6 +126,13 @@ class FlowPlugin : public beeloop::IFlow {
     geometry.focal_x_px = std::isfinite(frame.focal_x_px) ? frame.focal_x_px : fallback_px;
     geometry.focal_y_px = std::isfinite(frame.focal_y_px) ? frame.focal_y_px : geometry.focal_x_px;
     geometry.plane_normal_camera = plane_normal_;
+    if (const beeloop::Quaternion& q = frame.attitude.orientation;
+        ground_plane_ && std::isfinite(q.w + q.x + q.y + q.z)) {
+      // Down (world -Z) in the sensor's axes (x_s up, y_s right, z_s the
+      // optical axis), then in image axes (c_u = y_s, c_v = -x_s, c_z = z_s).
+      const beeloop::Vec3 down = q.Conjugate().Rotate(beeloop::Vec3{0, 0, -1});
+      geometry.plane_normal_camera = {down.y, -down.x, down.z};
+    }
     beeloop::flow::RigidMotionOptions options = rate_options_;
     if (known_rates_) {
       // The attitude source's rates, in the sensor's axes (the view's own).
@@ -266,6 +278,7 @@ class FlowPlugin : public beeloop::IFlow {
                                     "expected three numbers, not all zero (a direction)");
     }
     plane_normal_ = {n[0] / norm, n[1] / norm, n[2] / norm};
+    ground_plane_ = p.GetChoice<bool>("rate_fit_plane", {{"normal", false}, {"ground", true}});
     rate_fit_passes_ = static_cast<int>(p.GetInt("rate_fit_passes"));
   }
 
@@ -286,6 +299,7 @@ class FlowPlugin : public beeloop::IFlow {
   int rate_fit_passes_ = 2;
   beeloop::flow::RigidMotionOptions rate_options_;
   std::array<double, 3> plane_normal_ = {0, 0, 1};
+  bool ground_plane_ = false;  ///< rate_fit_plane: ground (the normal from each frame's attitude)
   beeloop::Vec3 last_rate_ = {kNaN, kNaN, kNaN};
   beeloop::Vec3 last_rate_sigma_ = {kNaN, kNaN, kNaN};
   beeloop::Vec3 last_translation_ = {kNaN, kNaN, kNaN};

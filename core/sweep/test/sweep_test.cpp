@@ -107,6 +107,58 @@ TEST_F(SweepTest, AListParametersValueIsOneValue) {
   EXPECT_EQ(points[1].overrides.back(), "controller.poles_real=[-8, -8, -6, -6, -12, -12]");
 }
 
+// A case axis: named cases, each a set of settings made together (how a
+// sweep varies the sensor arrangement), crossed with the other axes; its
+// name is the summary's column and its case names the values.
+TEST_F(SweepTest, ACaseAxisMakesEachCasesSettingsTogether) {
+  const fs::path f = SweepFile("cases.yaml",
+                               "set:\n  run.duration_s: 5\naxes:\n"
+                               "  arrangement:\n"
+                               "    one: {sensor.fov_deg: 70, sensor.resolution_px: 32}\n"
+                               "    base: {}\n"
+                               "  environment.wind: [impulse, step]\n"
+                               "plot:\n  bars: [arrangement]\n");
+  const SweepSpec spec = LoadSweepFile(f);
+  ASSERT_EQ(spec.axes.size(), 2u);
+  EXPECT_TRUE(spec.axes[0].is_case);
+  EXPECT_EQ(spec.bar_axes, (std::vector<std::string>{"arrangement"}));
+  const std::vector<Point> points = ExpandGrid(spec);
+  ASSERT_EQ(points.size(), 4u);
+  EXPECT_EQ(points[1].overrides,
+            (std::vector<std::string>{"run.duration_s=5", "sensor.fov_deg=70",
+                                      "sensor.resolution_px=32", "environment.wind=step"}));
+  EXPECT_EQ(points[1].labels, (std::vector<std::string>{"one", "step"}));
+  EXPECT_EQ(points[2].overrides,
+            (std::vector<std::string>{"run.duration_s=5", "environment.wind=impulse"}));
+  EXPECT_EQ(points[2].labels, (std::vector<std::string>{"base", "impulse"}));
+
+  const std::string base = "base: " + (SourceDir() / "configs" / "hover.yaml").string() + "\n";
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {base + "axes:\n  a:\n    x: {sensor.fov_deg: 70}\n    x: {}\n",
+       ":5:5: axes.a: case 'x' appears twice"},
+      {base + "axes:\n  a:\n    x: 3\n", ":4:8: axes.a.x: expected a mapping of SECTION.KEY"},
+      {base + "axes:\n  a: {}\n", ":3:6: axes.a: a case axis"},
+      {base + "axes:\n  a:\n    x: {fov_deg: 70}\n", ":4:9: expected SECTION.KEY"},
+      {base + "set:\n  sensor.fov_deg: 90\naxes:\n  a:\n    x: {sensor.fov_deg: 70}\n",
+       ":6:9: axes.a.x: 'sensor.fov_deg' is also under set"},
+      {base + "axes:\n  sensor.fov_deg: [90]\n  a:\n    x: {sensor.fov_deg: 70}\n",
+       ":5:9: axes.a.x: 'sensor.fov_deg' is also swept by axis 'sensor.fov_deg'"},
+      {base + "axes:\n  a:\n    x: {sensor.fov_deg: 70}\n  sensor.fov_deg: [90]\n",
+       ":5:3: axes: 'sensor.fov_deg' is also set by the cases of axis 'a'"},
+      {base + "axes:\n  a:\n    x: {sensor.fov_deg: 70}\n  b:\n    y: {sensor.fov_deg: 60}\n",
+       ":6:9: axes.b.y: 'sensor.fov_deg' is also swept by axis 'a'"},
+  };
+  for (const auto& [body, message] : bad) {
+    const fs::path g = temp_.Write("bad_case.yaml", body);
+    try {
+      (void)LoadSweepFile(g);
+      ADD_FAILURE() << "accepted: " << body;
+    } catch (const ConfigError& e) {
+      EXPECT_THAT(e.what(), HasSubstr(message)) << body;
+    }
+  }
+}
+
 TEST_F(SweepTest, BadSweepFilesNameTheLineAndWhatWasExpected) {
   struct Case {
     std::string body, message;

@@ -10,6 +10,7 @@
 
 #include "beeloop/control/flow_state_estimator_3d.hpp"
 #include "beeloop/control/rigid_hover.hpp"
+#include "beeloop/core/cost_model.hpp"
 #include "beeloop/core/eigen.hpp"
 #include "beeloop/core/plugin.hpp"
 
@@ -17,7 +18,7 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-constexpr beeloop::ParamSpec kParams[] = {
+constexpr beeloop::ParamSpec kOwnParams[] = {
     {"mass_mg", beeloop::ParamType::kDouble, "mg", "111", 1, 1e6, nullptr,
      "Design model: mass (rigid_body's default, Fuller et al. 2014)"},
     {"inertia_gmm2", beeloop::ParamType::kDoubleList, "g mm^2", "[0.5, 1.5, 1.5]", 1e-6, 1e6,
@@ -57,6 +58,7 @@ constexpr beeloop::ParamSpec kParams[] = {
     {"estimator_ground_height_m", beeloop::ParamType::kDouble, "m", "0", -1e4, 1e4, nullptr,
      "estimator: flow: the height of the ground the sensors' depth planes are"},
 };
+constexpr auto kParams = beeloop::JoinParams(kOwnParams, beeloop::kMcuCostParams);
 
 class RigidHoverPlugin final : public beeloop::IController {
  private:
@@ -99,6 +101,7 @@ class RigidHoverPlugin final : public beeloop::IController {
     estimator_options_ = {};
     estimator_options_.acceleration_noise_mps2 = p.GetDouble("estimator_acceleration_noise_mps2");
     estimator_options_.ground_height_m = p.GetDouble("estimator_ground_height_m");
+    mcu_ = beeloop::ReadMcuEnergyModel(p);
   }
   std::string DoCheckPlant(beeloop::PlantMotion motion) const override {
     if (motion == beeloop::PlantMotion::kSixDof) return {};
@@ -141,6 +144,7 @@ class RigidHoverPlugin final : public beeloop::IController {
       estimator_.Predict(in.period_s,
                          attitude * Eigen::Vector3d(last_thrust_N_ / params_.mass_kg, 0, 0));
     }
+    sensor_count_ = static_cast<int>(in.sensors.size());
     for (const beeloop::SensorFlow& sensor : in.sensors) {
       if (!sensor.fresh || sensor.flow.confidence <= 0) continue;
       const Eigen::Quaterniond mount = beeloop::ToEigen(sensor.mount.orientation);
@@ -186,6 +190,19 @@ class RigidHoverPlugin final : public beeloop::IController {
              clamp_torque(u.torque_body_Nm.z())}};
   }
   beeloop::StateEstimate DoEstimate() const override { return estimate_; }
+  /// The cost model (docs/cost-models.md): no mass of its own (it runs on the
+  /// flow slot's microcontroller) and the arithmetic of a tick at the loop
+  /// rate, counted from the code: the law (the state error, K's 4 x 12 product,
+  /// the attitude error: about 150 operations); with estimator: flow, the
+  /// filter's 6 x 6 prediction (about 920) and one update per sensor (about
+  /// 1100: the rotation of its measurement and noise, the 3 x 3 inverse, the
+  /// gain and the covariance update), every sensor counted each tick.
+  beeloop::CostEstimate DoCost() const override {
+    const double operations =
+        kLawOperations +
+        (from_flow_ ? kPredictOperations + kUpdateOperations * std::max(1, sensor_count_) : 0.0);
+    return {0, mcu_.Power_mW(operations / context().loop_period_s)};
+  }
   /// estimator: flow: the filter's world position and velocity, and the sensor
   /// measurements it has taken so far.
   std::vector<std::string> DoRecordColumns() const override {
@@ -232,6 +249,11 @@ class RigidHoverPlugin final : public beeloop::IController {
   double last_thrust_N_ = 0;
   std::int64_t updates_ = 0;
   beeloop::StateEstimate estimate_;
+  beeloop::McuEnergyModel mcu_;
+  int sensor_count_ = 0;  ///< ControlInput::sensors of the last tick
+  static constexpr double kLawOperations = 150;
+  static constexpr double kPredictOperations = 920;
+  static constexpr double kUpdateOperations = 1100;
 };
 BEELOOP_REGISTER_CLASS(beeloop::IController, RigidHoverPlugin, "rigid_hover",
                        "6-DOF hover LQR on the true state, or on the flow's estimate", kParams)

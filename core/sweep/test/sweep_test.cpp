@@ -28,6 +28,7 @@ namespace beeloop::sweep {
 namespace {
 
 namespace fs = std::filesystem;
+using ::testing::AllOf;
 using ::testing::HasSubstr;
 using ::testing::Not;
 using ::testing::StartsWith;
@@ -509,6 +510,36 @@ TEST_F(SweepTest, APointThatHitsTheGroundIsAResultAndADonePoint) {
   r = RunSweep(fmt::format("'{}' -o '{}' -j 1 --no-plot", f.string(), out.string()));
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_THAT(r.output, HasSubstr("1 points, 1 up to date, 0 to run"));
+}
+
+// The arrangement sweep's machinery end to end: a case axis switches the
+// three-sensor base's sensors off, each point's run has only the sensors its
+// case leaves on, and the summary's total cost drops by what they cost.
+TEST_F(SweepTest, ACaseAxisVariesTheNumberOfSensors) {
+  const fs::path f =
+      temp_.Write("sensors.yaml",
+                  fmt::format("base: {}\nset:\n  run.duration_s: 0.2\naxes:\n  arrangement:\n"
+                              "    one: {{sensors.b.enabled: false, sensors.c.enabled: false}}\n"
+                              "    three: {{}}\n",
+                              (SourceDir() / "configs" / "hover_3d_flow_three.yaml").string()));
+  const fs::path out = dir_ / "sensors";
+  const testing::CommandResult r =
+      RunSweep(fmt::format("'{}' -o '{}' -j 2 --no-plot", f.string(), out.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string summary = ReadFile(out / "summary.csv");
+  EXPECT_THAT(summary, StartsWith("point,arrangement,status,"));
+  EXPECT_THAT(summary, HasSubstr("\np000,one,completed,"));
+  EXPECT_THAT(summary, HasSubstr("\np001,three,completed,"));
+  EXPECT_THAT(ReadFile(out / "points" / "p000" / "config.yaml"),
+              AllOf(HasSubstr("  - name: a\n"), Not(HasSubstr("  - name: b\n"))));
+  EXPECT_THAT(ReadFile(out / "points" / "p001" / "config.yaml"), HasSubstr("  - name: c\n"));
+  const auto one = ReadPointResult(out / "points" / "p000");
+  const auto three = ReadPointResult(out / "points" / "p001");
+  ASSERT_TRUE(one && three);
+  // Two more virtual Fireflies at 64 px (13.9 mg each) and their flow's
+  // arithmetic; the flow's microcontroller (11 mg) is counted once per sensor.
+  EXPECT_NEAR(three->total_mass_mg - one->total_mass_mg, 2 * (13.9 + 11), 1e-9);
+  EXPECT_GT(three->total_power_mW, one->total_power_mW);
 }
 
 // SIGINT and SIGTERM to the sweep itself (not its points): it passes the

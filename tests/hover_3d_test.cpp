@@ -70,9 +70,10 @@ EstimateErrors ErrorsOf(const std::filesystem::path& run) {
 // sensor's fitted translation over the ground, a MEMS gyro, the Kalman
 // filter) rides out the 3-D gust and the turbulence as the true state's law
 // does: the filter's velocity stays within 0.1 m/s RMS of the truth and its
-// position within 0.15 m, each tick after the first takes a measurement, and
-// the peak horizontal speed is within 10 % of the true-state run's. A frontal
-// second sensor adds its measurement to each tick.
+// position within 0.15 m (0.25 m with the accelerometer), each tick after the first takes a
+// measurement, and the peak horizontal speed is within 10 % of the true-state run's. A frontal
+// second sensor adds its measurement to each tick; the accelerometer of
+// imu: mems_imu lowers the filter's error.
 TEST_F(Hover3dTest, FlownOnTheFlowTheHoverIsHeldThroughTheGustAndTheTurbulence) {
   const auto truth = dir_.path() / "truth";
   ASSERT_EQ(
@@ -84,8 +85,14 @@ TEST_F(Hover3dTest, FlownOnTheFlowTheHoverIsHeldThroughTheGustAndTheTurbulence) 
   for (std::size_t i = 0; i < s.at("t_s").size(); ++i) {
     true_peak = std::max(true_peak, std::hypot(s.at("Xdot_mps")[i], s.at("Ydot_mps")[i]));
   }
-  for (const auto& [config, sensors] :
-       {std::pair<std::string, double>{"hover_3d_flow", 1}, {"hover_3d_flow_two", 2}}) {
+  std::map<std::string, EstimateErrors> errors;
+  struct Case {
+    std::string config;
+    double sensors, position_bound_m;
+  };
+  for (const auto& [config, sensors, position_bound_m] :
+       {Case{"hover_3d_flow", 1, 0.15}, Case{"hover_3d_flow_two", 2, 0.15},
+        Case{"hover_3d_flow_imu", 1, 0.25}}) {
     SCOPED_TRACE(config);
     const auto run = dir_.path() / config;
     const auto r = Run(
@@ -100,10 +107,18 @@ TEST_F(Hover3dTest, FlownOnTheFlowTheHoverIsHeldThroughTheGustAndTheTurbulence) 
         config.c_str(), e.velocity_rms_mps, e.velocity_max_mps, e.position_max_m, e.peak_speed_mps,
         true_peak);
     EXPECT_LT(e.velocity_rms_mps, 0.1);
-    EXPECT_LT(e.position_max_m, 0.15);
+    EXPECT_LT(e.position_max_m, position_bound_m);
     EXPECT_EQ(e.updates, sensors * 3999);
     EXPECT_NEAR(e.peak_speed_mps, true_peak, 0.1 * true_peak);
+    errors[config] = e;
   }
+  // The accelerometer reads the wind's push, which the thrust model leaves
+  // to the filter's noise: the velocity error falls by more than a third
+  // (0.045 to 0.018 m/s RMS, its largest 0.65 to 0.11 m/s, measured). Its
+  // position drifts further (0.19 m against 0.11): trusting the prediction
+  // more, the filter keeps more of what the attitude's error tilts into it.
+  EXPECT_LT(errors["hover_3d_flow_imu"].velocity_rms_mps,
+            0.6 * errors["hover_3d_flow"].velocity_rms_mps);
 }
 
 /// The least-squares gain of a sensor's fitted translation over depth against
@@ -159,6 +174,32 @@ TEST_F(Hover3dTest, TheGroundPlaneReadsATiltedSensorsTranslationOverTheHeight) {
     EXPECT_NEAR(gains["ground"][a], 1.0, 0.25) << "axis " << a;
   }
   EXPECT_LT(gains["normal"][1], 0.75);
+}
+
+// The accelerometer is the only difference between mems_imu and mems_gyro:
+// told to predict with the thrust, the filter flies the gyro's run byte for
+// byte; told to use an accelerometer the imu slot lacks, the run fails
+// naming the plugin that has one.
+TEST_F(Hover3dTest, TheAccelerometerIsAllThatMemsImuAdds) {
+  const auto gyro = dir_.path() / "gyro", thrust = dir_.path() / "thrust";
+  const std::string shorter = "--set run.plot=false --set run.duration_s=4";
+  ASSERT_EQ(Run(fmt::format("run configs/hover_3d_flow.yaml -q {} -o '{}'", shorter, gyro.string()))
+                .exit_code,
+            0);
+  ASSERT_EQ(Run(fmt::format("run configs/hover_3d_flow_imu.yaml -q {} --set "
+                            "controller.estimator_prediction=thrust -o '{}'",
+                            shorter, thrust.string()))
+                .exit_code,
+            0);
+  EXPECT_EQ(beeloop::testing::ReadFile(gyro / "timeseries.csv"),
+            beeloop::testing::ReadFile(thrust / "timeseries.csv"));
+  const auto r = Run(fmt::format(
+      "run configs/hover_3d_flow.yaml -q {} --set controller.estimator_prediction=accelerometer "
+      "-o '{}'",
+      shorter, (dir_.path() / "refused").string()));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_THAT(r.output, AllOf(HasSubstr("estimator_prediction: accelerometer"),
+                              HasSubstr("imu: mems_imu has one")));
 }
 
 TEST_F(Hover3dTest, TheGustAndTheTurbulenceAreRiddenOutAndHoverIsHeld) {

@@ -25,14 +25,17 @@ void FlowStateEstimator3d::Reset(const Eigen::Vector3d& position_world_m,
   p_.setZero();
 }
 
-void FlowStateEstimator3d::Predict(double dt_s, const Eigen::Vector3d& acceleration_world_mps2) {
+void FlowStateEstimator3d::Predict(double dt_s, const Eigen::Vector3d& acceleration_world_mps2,
+                                   double acceleration_noise_mps2) {
   const Eigen::Vector3d a = acceleration_world_mps2 - Eigen::Vector3d(0, 0, kGravityMps2);
   x_.head<3>() += x_.tail<3>() * dt_s + 0.5 * a * dt_s * dt_s;
   x_.tail<3>() += a * dt_s;
   Eigen::Matrix<double, 6, 6> f = Eigen::Matrix<double, 6, 6>::Identity();
   f.topRightCorner<3, 3>() = Eigen::Matrix3d::Identity() * dt_s;
   // White acceleration q over dt: the discrete constant-velocity model's noise.
-  const double q = options_.acceleration_noise_mps2 * options_.acceleration_noise_mps2;
+  const double sigma = std::isnan(acceleration_noise_mps2) ? options_.acceleration_noise_mps2
+                                                           : acceleration_noise_mps2;
+  const double q = sigma * sigma;
   Eigen::Matrix<double, 6, 6> noise = Eigen::Matrix<double, 6, 6>::Zero();
   noise.topLeftCorner<3, 3>() = Eigen::Matrix3d::Identity() * q * std::pow(dt_s, 4) / 4;
   noise.topRightCorner<3, 3>() = Eigen::Matrix3d::Identity() * q * std::pow(dt_s, 3) / 2;

@@ -1,7 +1,9 @@
 // The vehicle's attitude sources (the imu slot): the true attitude, a MEMS
-// rate gyro (sensors::GyroModel) integrated into an attitude, and none (the
-// attitude from the flow's fitted rates).
+// rate gyro (sensors::GyroModel) integrated into an attitude, the same with
+// the part's accelerometer, and none (the attitude from the flow's fitted
+// rates).
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -84,8 +86,8 @@ constexpr beeloop::ParamSpec kGyroParams[] = {
 /// over it), and its attitude integrates the previous reading's rates from
 /// the true attitude at the first read (an initial alignment). A planar body
 /// keeps a planar attitude: psi integrates the rate about z.
-class MemsGyro final : public beeloop::IImu {
- private:
+class MemsGyro : public beeloop::IImu {
+ protected:
   void DoConfigure(const beeloop::ParameterSet& p) override {
     config_.sample_rate_hz = p.GetDouble("sample_rate_hz");
     config_.rate_noise_density = p.GetDouble("rate_noise_density_dps") * kRadPerDeg;
@@ -137,10 +139,15 @@ class MemsGyro final : public beeloop::IImu {
   }
   beeloop::CostEstimate DoCost() const override { return cost_; }
 
+ private:
   beeloop::sensors::GyroConfig config_;
   std::optional<beeloop::sensors::GyroModel> gyro_;
   beeloop::CostEstimate cost_;
+
+ protected:
   long samples_per_tick_ = 1;
+
+ private:
   bool started_ = false;
   beeloop::Quaternion orientation_;
   double psi_ = 0;
@@ -149,5 +156,97 @@ class MemsGyro final : public beeloop::IImu {
 BEELOOP_REGISTER_CLASS(beeloop::IImu, MemsGyro, "mems_gyro",
                        "A MEMS rate gyro (ICM-42688-P noise) integrated into an attitude",
                        kGyroParams)
+
+constexpr double kStandardGravityMps2 = 9.80665;  ///< the g of a datasheet's ug
+/// The gravity the plants fly in (rigid_body, planar_body: 9.81 m/s^2).
+constexpr double kPlantGravityMps2 = 9.81;
+
+constexpr beeloop::ParamSpec kAccelerometerParams[] = {
+    {"accel_noise_density_ug", beeloop::ParamType::kDouble, "ug/sqrt(Hz)", "70", 0, 1e5, nullptr,
+     "Accelerometer velocity random walk (TDK InvenSense ICM-42688-P datasheet: 70 ug/sqrt(Hz))"},
+    {"accel_bias_instability_ug", beeloop::ParamType::kDouble, "ug", "40", 0, 1e6, nullptr,
+     "Accelerometer bias instability, the Allan floor over 0.664 (not in the ICM-42688-P "
+     "datasheet: a consumer MEMS figure; docs/sensor.md)"},
+    {"accel_random_walk", beeloop::ParamType::kDouble, "m/s^2/sqrt(s)", "3e-6", 0, 1, nullptr,
+     "Accelerometer bias random walk (an assumption: the Allan floor holds to about 10^4 s)"},
+    {"accel_scale_factor_error", beeloop::ParamType::kDouble, "", "0", -0.5, 0.5, nullptr,
+     "Accelerometer scale factor error (the ICM-42688-P's sensitivity tolerance is +-0.5 %)"},
+    {"accel_turn_on_bias_mg", beeloop::ParamType::kDouble, "mg", "0", 0, 1000, nullptr,
+     "Standard deviation of the constant accelerometer bias drawn per run seed (the "
+     "ICM-42688-P's zero-g offset is +-20 mg before calibration)"},
+};
+constexpr auto kImuParams = beeloop::JoinParams(kGyroParams, kAccelerometerParams);
+
+/// mems_gyro with the accelerometer of the same 6-axis part. What an
+/// accelerometer reads is the specific force; its samples over a loop period
+/// average to the mean specific force over the period, which the body's
+/// change of velocity gives exactly: (v_k - v_{k-1}) / T less gravity, turned
+/// into body axes by the orientation at the middle of the period (the mean
+/// of the turning axes to second order in the turn). Its error terms are the
+/// gyro's, with their own figures and their own seed.
+class MemsImu final : public MemsGyro {
+ private:
+  void DoConfigure(const beeloop::ParameterSet& p) override {
+    MemsGyro::DoConfigure(p);
+    accel_config_.sample_rate_hz = p.GetDouble("sample_rate_hz");
+    accel_config_.rate_noise_density =
+        p.GetDouble("accel_noise_density_ug") * 1e-6 * kStandardGravityMps2;
+    accel_config_.bias_instability =
+        p.GetDouble("accel_bias_instability_ug") * 1e-6 * kStandardGravityMps2;
+    accel_config_.rate_random_walk = p.GetDouble("accel_random_walk");
+    accel_config_.scale_factor_error = p.GetDouble("accel_scale_factor_error");
+    accel_config_.turn_on_bias = p.GetDouble("accel_turn_on_bias_mg") * 1e-3 * kStandardGravityMps2;
+  }
+  void DoStart() override {
+    MemsGyro::DoStart();
+    // Its own streams: the seed turned by a constant, so that the gyro's
+    // draws are those of mems_gyro with the same seed.
+    accel_.emplace(accel_config_, context().seed ^ 0xacce1e7012345678ULL);
+    have_previous_ = false;
+    specific_force_ = {kNaN, kNaN, kNaN};
+  }
+  beeloop::Attitude DoRead(double time_s, double period_s,
+                           const beeloop::BodyState& truth) override {
+    const beeloop::Attitude a = MemsGyro::DoRead(time_s, period_s, truth);
+    std::array<double, 3> mean = {kNaN, kNaN, kNaN};
+    if (have_previous_) {
+      const beeloop::Vec3 f_world =
+          (1 / period_s) * (truth.velocity_world_mps - previous_velocity_) +
+          beeloop::Vec3{0, 0, kPlantGravityMps2};
+      const beeloop::Quaternion mid =
+          previous_orientation_ *
+          beeloop::Quaternion::FromRotationVector(
+              0.5 * (previous_orientation_.Conjugate() * truth.orientation).RotationVector());
+      const beeloop::Vec3 f = mid.Conjugate().Rotate(f_world);
+      mean = {f.x, f.y, f.z};
+    }
+    // Sampled every period, the first too, so the bias processes keep the loop's time base.
+    std::array<double, 3> sum{};
+    const std::array<double, 3> truth_sample = have_previous_ ? mean : std::array<double, 3>{};
+    for (long k = 0; k < samples_per_tick_; ++k) {
+      const std::array<double, 3> s = accel_->Sample(truth_sample);
+      for (int i = 0; i < 3; ++i) sum[i] += s[i];
+    }
+    const double n = static_cast<double>(samples_per_tick_);
+    specific_force_ = have_previous_ ? beeloop::Vec3{sum[0] / n, sum[1] / n, sum[2] / n}
+                                     : beeloop::Vec3{kNaN, kNaN, kNaN};
+    previous_velocity_ = truth.velocity_world_mps;
+    previous_orientation_ = truth.orientation;
+    have_previous_ = true;
+    return a;
+  }
+  beeloop::Vec3 DoSpecificForce() const override { return specific_force_; }
+
+  beeloop::sensors::GyroConfig accel_config_;
+  std::optional<beeloop::sensors::GyroModel> accel_;
+  bool have_previous_ = false;
+  beeloop::Vec3 previous_velocity_;
+  beeloop::Quaternion previous_orientation_;
+  beeloop::Vec3 specific_force_ = {kNaN, kNaN, kNaN};
+};
+BEELOOP_REGISTER_CLASS(beeloop::IImu, MemsImu, "mems_imu",
+                       "mems_gyro with the part's accelerometer (ICM-42688-P noise): the specific "
+                       "force for the controller",
+                       kImuParams)
 
 }  // namespace

@@ -55,6 +55,17 @@ constexpr beeloop::ParamSpec kOwnParams[] = {
      "the attitude source's attitude and rates (docs/control.md, \"Flow-based 6-DOF hover\")"},
     {"estimator_acceleration_noise_mps2", beeloop::ParamType::kDouble, "m/s^2", "2", 1e-6, 1e3,
      nullptr, "estimator: flow: the white acceleration (the wind's) the model leaves out"},
+    {"estimator_prediction", beeloop::ParamType::kString, "", "auto", kNaN, kNaN,
+     "auto|thrust|accelerometer",
+     "estimator: flow: what the filter predicts the velocity with: the commanded thrust over "
+     "the mass (the wind's push left to the noise), or the imu slot's accelerometer "
+     "(imu: mems_imu), which reads the wind's push too; auto takes the accelerometer when "
+     "the imu slot has one"},
+    {"estimator_accelerometer_noise_mps2", beeloop::ParamType::kDouble, "m/s^2", "0.02", 1e-6, 1e3,
+     nullptr,
+     "estimator: flow with the accelerometer: the white acceleration its reading leaves out "
+     "(its noise, 0.007 m/s^2 a reading at 100 Hz, and the attitude's error times g); 0.02 "
+     "gives configs/hover_3d_flow_imu.yaml its least velocity error (docs/control.md)"},
     {"estimator_ground_height_m", beeloop::ParamType::kDouble, "m", "0", -1e4, 1e4, nullptr,
      "estimator: flow: the height of the ground the sensors' depth planes are"},
 };
@@ -102,6 +113,11 @@ class RigidHoverPlugin final : public beeloop::IController {
     estimator_options_.acceleration_noise_mps2 = p.GetDouble("estimator_acceleration_noise_mps2");
     estimator_options_.ground_height_m = p.GetDouble("estimator_ground_height_m");
     mcu_ = beeloop::ReadMcuEnergyModel(p);
+    prediction_ = p.GetChoice<Prediction>("estimator_prediction",
+                                          {{"auto", Prediction::kAuto},
+                                           {"thrust", Prediction::kThrust},
+                                           {"accelerometer", Prediction::kAccelerometer}});
+    accelerometer_noise_mps2_ = p.GetDouble("estimator_accelerometer_noise_mps2");
   }
   std::string DoCheckPlant(beeloop::PlantMotion motion) const override {
     if (motion == beeloop::PlantMotion::kSixDof) return {};
@@ -139,10 +155,21 @@ class RigidHoverPlugin final : public beeloop::IController {
           "rigid_hover estimator: flow takes its attitude from the imu slot, and this tick has "
           "none (imu: none integrates the flow's rates for a planar body only)");
     }
-    // The thrust in force over the last period, along x_b.
     if (!aligning) {
-      estimator_.Predict(in.period_s,
-                         attitude * Eigen::Vector3d(last_thrust_N_ / params_.mass_kg, 0, 0));
+      const Eigen::Vector3d f = beeloop::ToEigen(in.specific_force_body_mps2);
+      if (prediction_ == Prediction::kAccelerometer && !f.allFinite()) {
+        throw beeloop::Error(
+            "rigid_hover estimator_prediction: accelerometer needs the imu slot's accelerometer, "
+            "and this tick has none (imu: mems_imu has one)");
+      }
+      if (prediction_ != Prediction::kThrust && f.allFinite()) {
+        // What the accelerometer read over the last period.
+        estimator_.Predict(in.period_s, attitude * f, accelerometer_noise_mps2_);
+      } else {
+        // The thrust in force over the last period, along x_b.
+        estimator_.Predict(in.period_s,
+                           attitude * Eigen::Vector3d(last_thrust_N_ / params_.mass_kg, 0, 0));
+      }
     }
     sensor_count_ = static_cast<int>(in.sensors.size());
     for (const beeloop::SensorFlow& sensor : in.sensors) {
@@ -249,6 +276,9 @@ class RigidHoverPlugin final : public beeloop::IController {
   double last_thrust_N_ = 0;
   std::int64_t updates_ = 0;
   beeloop::StateEstimate estimate_;
+  enum class Prediction { kAuto, kThrust, kAccelerometer };
+  Prediction prediction_ = Prediction::kAuto;
+  double accelerometer_noise_mps2_ = 0.02;
   beeloop::McuEnergyModel mcu_;
   int sensor_count_ = 0;  ///< ControlInput::sensors of the last tick
   static constexpr double kLawOperations = 150;

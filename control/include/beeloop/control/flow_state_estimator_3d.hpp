@@ -7,17 +7,18 @@
 ///
 /// State: [X, Y, Z, X', Y', Z'] (world). The attitude and body rates are the
 /// attitude source's (a gyro), not estimated here. Prediction: the thrust
-/// along x_b over the mass, turned to world by the known attitude, minus
-/// gravity, with white acceleration noise for what the model leaves out (the
-/// wind's drag). Measurement: a sensor whose plane is the ground under it
-/// sees V / h, h = Z - ground height; times the estimated h and turned to
-/// world through its mount and the attitude, it is the world velocity, with
-/// its fit's sigma times h as noise. Position is the integral of velocity:
-/// flow observes no absolute position (it drifts, as the paper's estimate
-/// does).
+/// along x_b over the mass (or an accelerometer's specific force), turned to
+/// world by the known attitude, minus gravity, with white acceleration noise
+/// for what it leaves out (the thrust model: the wind's drag; the
+/// accelerometer: its noise and the attitude's error times g). Measurement: a sensor whose plane is
+/// the ground under it sees V / h, h = Z - ground height; times the estimated h and turned to world
+/// through its mount and the attitude, it is the world velocity, with its fit's sigma times h as
+/// noise. Position is the integral of velocity: flow observes no absolute position (it drifts, as
+/// the paper's estimate does).
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <limits>
 
 namespace beeloop::control {
 
@@ -37,8 +38,11 @@ class FlowStateEstimator3d {
   void Reset(const Eigen::Vector3d& position_world_m, const Eigen::Vector3d& velocity_world_mps);
 
   /// Advances by dt_s under the specific force `acceleration_world_mps2`
-  /// (thrust over mass, in world axes; gravity is added here).
-  void Predict(double dt_s, const Eigen::Vector3d& acceleration_world_mps2);
+  /// (thrust over mass, or an accelerometer's reading, in world axes;
+  /// gravity is added here), with white acceleration noise of
+  /// `acceleration_noise_mps2` for what it leaves out (NaN: the options').
+  void Predict(double dt_s, const Eigen::Vector3d& acceleration_world_mps2,
+               double acceleration_noise_mps2 = std::numeric_limits<double>::quiet_NaN());
 
   /// One sensor's fitted translation over depth, V / d in its own axes, and
   /// its sigma; `sensor_to_world` the sensor's orientation (attitude times

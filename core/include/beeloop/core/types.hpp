@@ -347,6 +347,11 @@ struct ControlInput {
   double period_s = 0;  ///< loop period
   FlowEstimate flow;
   Attitude attitude;
+  /// The imu slot's accelerometer over the last period (IImu::SpecificForce):
+  /// the specific force in body axes, m/s^2; NaN without one.
+  Vec3 specific_force_body_mps2 = {std::numeric_limits<double>::quiet_NaN(),
+                                   std::numeric_limits<double>::quiet_NaN(),
+                                   std::numeric_limits<double>::quiet_NaN()};
   /// The plant's true state at the tick, for laws designed on perfect state
   /// information (the paper designs its K so; `rigid_hover` flies on it) and
   /// as ground truth. A flow-based controller reads `flow` and `attitude`

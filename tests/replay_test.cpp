@@ -183,6 +183,26 @@ TEST_F(ReplayTest, ASecondSensorsFramesReplayOnTheirOwn) {
                                       "the first (ventral)"));
 }
 
+// A mounted first sensor (configs/hover_3d_flow.yaml: ventral, its fit's
+// rates the gyro's turned into its axes): the log keeps the attitude its flow
+// was given as well as the controller's, so its replay is bit for bit too
+// (with the controller's attitude in its place the flow replays 0.01 px/s off).
+TEST_F(ReplayTest, AMountedSensorsFlowReplaysWithTheAttitudeItWasGiven) {
+  const fs::path run = dir_->path() / "ventral";
+  ASSERT_EQ(Beeloop(fmt::format("run configs/hover_3d_flow.yaml --set run.duration_s=1 "
+                                "--set run.plot=false --set run.record_frames=true -o '{}'",
+                                run.string()))
+                .exit_code,
+            0);
+  const beeloop::FrameLogReader log(run / beeloop::FrameLogWriter::kFileName);
+  const beeloop::FrameRecord r = log.Read(log.size() - 1);
+  // Down is the sensor's optical axis: its attitude is not the body's.
+  EXPECT_FALSE(r.frame.attitude.orientation == r.attitude.orientation);
+  const CommandResult replay = Beeloop(fmt::format("replay '{}'", run.string()));
+  ASSERT_EQ(replay.exit_code, 0) << replay.output;
+  EXPECT_THAT(replay.output, HasSubstr("largest difference from the recorded flow 0 px/s"));
+}
+
 TEST_F(ReplayTest, ThePythonReaderReadsTheSameRecords) {
   const CommandResult r = beeloop::testing::RunCommand(
       "python3",
@@ -199,14 +219,16 @@ TEST_F(ReplayTest, ThePythonReaderReadsTheSameRecords) {
         sum += rec.frame.image.data()[p];
     }
     const beeloop::Quaternion& q = rec.attitude.orientation;
+    const beeloop::Quaternion& fq = rec.frame.attitude.orientation;
     const beeloop::Vec3& tau = rec.command.torque_body_Nm;
     expected += fmt::format(
-        "{} {} {} {} {} {} {} {} {} {} {} {} {} {}\n", beeloop::ToString(rec.phase), rec.index,
-        rec.frame.fresh ? 1 : 0, sum, fmt::sprintf("%.17g", rec.flow.flow_x_px_per_s),
+        "{} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {} {}\n", beeloop::ToString(rec.phase),
+        rec.index, rec.frame.fresh ? 1 : 0, sum, fmt::sprintf("%.17g", rec.flow.flow_x_px_per_s),
         fmt::sprintf("%.17g", rec.flow.flow_y_px_per_s), fmt::sprintf("%.17g", q.w),
         fmt::sprintf("%.17g", q.x), fmt::sprintf("%.17g", q.y), fmt::sprintf("%.17g", q.z),
         fmt::sprintf("%.17g", rec.command.thrust_N), fmt::sprintf("%.17g", tau.x),
-        fmt::sprintf("%.17g", tau.y), fmt::sprintf("%.17g", tau.z));
+        fmt::sprintf("%.17g", tau.y), fmt::sprintf("%.17g", tau.z), fmt::sprintf("%.17g", fq.w),
+        fmt::sprintf("%.17g", fq.x), fmt::sprintf("%.17g", fq.y), fmt::sprintf("%.17g", fq.z));
   }
   EXPECT_EQ(r.output, expected);
 }
@@ -233,8 +255,8 @@ TEST_F(ReplayTest, BothReadersRefuseADamagedLogNamingTheSameByte) {
   {
     // Record 3's pixel count no longer matches the header's image size.
     std::fstream f(copy, std::ios::in | std::ios::out | std::ios::binary);
-    // Version 2 records: a 160-byte head, its pixel count at byte 124.
-    const std::streamoff record3 = 64 + 3 * (160 + 64 * 64);
+    // Version 3 records: a 224-byte head, its pixel count at byte 124.
+    const std::streamoff record3 = 64 + 3 * (224 + 64 * 64);
     f.seekp(record3 + 124);
     f.write("\x01\0\0\0", 4);
   }
@@ -244,7 +266,7 @@ TEST_F(ReplayTest, BothReadersRefuseADamagedLogNamingTheSameByte) {
   } catch (const beeloop::ConfigError& e) {
     cpp = e.what();
   }
-  const std::string byte = fmt::format("byte {}:", 64 + 3 * (160 + 64 * 64));
+  const std::string byte = fmt::format("byte {}:", 64 + 3 * (224 + 64 * 64));
   EXPECT_THAT(cpp, HasSubstr(byte));
   const CommandResult py = beeloop::testing::RunCommand(
       "python3", fmt::format("core/python/beeloop_frames.py '{}'", copy.string()));

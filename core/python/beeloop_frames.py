@@ -22,10 +22,12 @@ from collections import Counter, namedtuple
 
 MAGIC = b"BLFRAMES"
 RECORD_MAGIC = b"FREC"
-VERSION = 2
+VERSION = 3
+NO_FRAME_ATTITUDE_VERSION = 2  # 1.0 before the frame's own attitude; still read
 PLANAR_VERSION = 1  # beeloop 0.x: psi, psi' and one torque; still read
 HEADER = struct.Struct("<8sIIIIdQQdd")  # 64 bytes
-RECORD = struct.Struct("<4sBBxxqdddddddddddddiIdddd")  # 160 bytes
+RECORD = struct.Struct("<4sBBxxqdddddddddddddiIdddddddddddd")  # 224 bytes
+RECORD_V2 = struct.Struct("<4sBBxxqdddddddddddddiIdddd")  # 160 bytes
 PLANAR_RECORD = struct.Struct("<4sBBxxqdddddddiIdd")  # 96 bytes
 PHASES = ("loop", "calibration_h", "calibration_v", "calibration_yaw")
 MAX_SIDE = 4096
@@ -33,10 +35,13 @@ MAX_SIDE = 4096
 # orientation: (w, x, y, z), body to world; angular_velocity_radps and cmd_torque_body_Nm:
 # (x_b, y_b, z_b). psi_rad, psidot_radps and cmd_torque_Nm are the planar projection (psi
 # from Z to x_b about +Y, the rate and the torque about z_b; docs/frames.md).
+# frame_orientation and frame_angular_velocity_radps: the attitude the flow was
+# given, in the sensor's axes (before version 3: the same as the controller's).
 Record = namedtuple("Record", "offset phase index fresh time_s exposure_time_s orientation "
                               "angular_velocity_radps flow_x_px_per_s flow_y_px_per_s "
                               "flow_confidence flow_valid_px cmd_thrust_N cmd_torque_body_Nm "
-                              "psi_rad psidot_radps cmd_torque_Nm")
+                              "psi_rad psidot_radps cmd_torque_Nm frame_orientation "
+                              "frame_angular_velocity_radps")
 
 
 def planar_psi(q):
@@ -74,11 +79,13 @@ class FrameLog:
         # Focal lengths of the frames in px; None when the sensor did not say (0 in the file).
         self.focal_x_px = focal_x if focal_x > 0 else None
         self.focal_y_px = focal_y if focal_y > 0 else None
-        if version not in (VERSION, PLANAR_VERSION):
-            self._bad(8, f"expected version {VERSION} (or {PLANAR_VERSION}, a planar log of "
+        if version not in (VERSION, NO_FRAME_ATTITUDE_VERSION, PLANAR_VERSION):
+            self._bad(8, f"expected version {VERSION} (or {NO_FRAME_ATTITUDE_VERSION}, without "
+                         f"the frame's own attitude, or {PLANAR_VERSION}, a planar log of "
                          f"beeloop 0.x), found {version}")
         self.version = version
-        self._layout = RECORD if version == VERSION else PLANAR_RECORD
+        self._layout = {VERSION: RECORD, NO_FRAME_ATTITUDE_VERSION: RECORD_V2}.get(
+            version, PLANAR_RECORD)
         if header_size != HEADER.size:
             self._bad(12, f"expected a header of {HEADER.size} bytes, found {header_size}")
         if self.width > MAX_SIDE or self.height > MAX_SIDE:
@@ -127,10 +134,13 @@ class FrameLog:
             if walking:
                 return None
             self._bad(offset, "expected a record here, found the end of the file")
-        if layout is RECORD:
+        if layout is not PLANAR_RECORD:
+            fields = layout.unpack_from(b, offset)
             (magic, phase, fresh, index, time_s, exposure, qw, qx, qy, qz, rx, ry, rz, exact_psi,
-             fx, fy, conf, valid, pixels, thrust, tx, ty, tz) = layout.unpack_from(b, offset)
+             fx, fy, conf, valid, pixels, thrust, tx, ty, tz) = fields[:23]
             orientation, rates, torque = (qw, qx, qy, qz), (rx, ry, rz), (tx, ty, tz)
+            frame_orientation, frame_rates = (tuple(fields[23:27]), tuple(fields[27:30])) \
+                if layout is RECORD else (orientation, rates)
             # The planar psi the orientation was made from, when the loop recorded one.
             psi = exact_psi if math.isfinite(exact_psi) else planar_psi(orientation)
         else:
@@ -138,6 +148,7 @@ class FrameLog:
              pixels, thrust, tz) = layout.unpack_from(b, offset)
             orientation = planar_orientation(psi) if math.isfinite(psi) else (math.nan,) * 4
             rates, torque = (0.0, 0.0, psidot), (0.0, 0.0, tz)
+            frame_orientation, frame_rates = orientation, rates
         expected = self.width * self.height if fresh else 0
         if (magic != RECORD_MAGIC or phase >= len(PHASES) or fresh > 1 or pixels != expected
                 or (fresh and expected == 0)):
@@ -153,7 +164,8 @@ class FrameLog:
             self._bad(offset, f"expected a record of {total} bytes, found {end - offset} to the end "
                               f"of the records")
         return Record(offset, PHASES[phase], index, bool(fresh), time_s, exposure, orientation,
-                      rates, fx, fy, conf, valid, thrust, torque, psi, rates[2], torque[2])
+                      rates, fx, fy, conf, valid, thrust, torque, psi, rates[2], torque[2],
+                      frame_orientation, frame_rates)
 
     def image(self, i):
         """Record i's pixels (height x width, uint8), or None for a lost frame."""
@@ -191,7 +203,8 @@ def main(argv):
             print(f"{r.phase} {r.index} {int(r.fresh)} {log.pixel_sum(i)} "
                   f"{r.flow_x_px_per_s:.17g} {r.flow_y_px_per_s:.17g} "
                   + " ".join(f"{c:.17g}" for c in r.orientation) + f" {r.cmd_thrust_N:.17g} "
-                  + " ".join(f"{c:.17g}" for c in r.cmd_torque_body_Nm))
+                  + " ".join(f"{c:.17g}" for c in r.cmd_torque_body_Nm) + " "
+                  + " ".join(f"{c:.17g}" for c in r.frame_orientation))
         return 0
     phases = Counter(r.phase for r in log.records)
     print(f"{log.path}: {len(log.records)} records ({'complete' if log.complete else 'unfinished'}), "

@@ -23,9 +23,12 @@ static_assert(std::endian::native == std::endian::little,
 
 constexpr char kMagic[8] = {'B', 'L', 'F', 'R', 'A', 'M', 'E', 'S'};
 constexpr char kRecordMagic[4] = {'F', 'R', 'E', 'C'};
-/// Version 2 (beeloop 1.0) records the 3-D attitude and torque; version 1
-/// (0.x, planar: psi, psi', one torque) is still read.
-constexpr std::uint32_t kVersion = 2;
+/// Version 3 (beeloop 1.0) records the 3-D attitude and torque, and the
+/// attitude the flow was given in the sensor's axes; version 2 (the same
+/// without that: the sensor's axes were the body's) and version 1 (0.x,
+/// planar: psi, psi', one torque) are still read.
+constexpr std::uint32_t kVersion = 3;
+constexpr std::uint32_t kNoFrameAttitudeVersion = 2;
 constexpr std::uint32_t kPlanarVersion = 1;
 constexpr std::size_t kHeaderBytes = 64;
 constexpr std::size_t kFlushBytes = 1 << 20;
@@ -42,14 +45,24 @@ constexpr std::size_t kRecPhase = 4, kRecFresh = 5, kRecIndex = 8, kRecTime = 16
 struct RecordLayout {
   std::size_t head_bytes;
   std::size_t flow_x, flow_y, confidence, valid, pixels, thrust;
-  // Version 2: quaternion w, x, y, z, rates x, y, z, the planar psi, torques x, y, z (8 bytes
-  // apart).
+  // Versions 2 and 3: quaternion w, x, y, z, rates x, y, z, the planar psi, torques x, y, z
+  // (8 bytes apart).
   std::size_t orientation, rates, planar_psi, torque;
   // Version 1: psi, psi' and the torque about z_b.
   std::size_t psi, psidot, torque_z;
+  // Version 3: the frame's attitude, laid out as the controller's (0: none).
+  std::size_t frame_attitude;
 };
-constexpr RecordLayout kLayout{160, 96, 104, 112, 120, 124, 128, 32, 64, 88, 136, 0, 0, 0};
-constexpr RecordLayout kPlanarLayout{96, 48, 56, 64, 72, 76, 80, 0, 0, 0, 0, 32, 40, 88};
+constexpr RecordLayout kLayout{224, 96, 104, 112, 120, 124, 128, 32, 64, 88, 136, 0, 0, 0, 160};
+constexpr RecordLayout kNoFrameAttitudeLayout{160, 96, 104, 112, 120, 124, 128, 32,
+                                              64,  88, 136, 0,   0,   0,   0};
+constexpr RecordLayout kPlanarLayout{96, 48, 56, 64, 72, 76, 80, 0, 0, 0, 0, 32, 40, 88, 0};
+
+const RecordLayout& LayoutOf(std::uint32_t version) {
+  return version == kVersion                  ? kLayout
+         : version == kNoFrameAttitudeVersion ? kNoFrameAttitudeLayout
+                                              : kPlanarLayout;
+}
 constexpr std::size_t kRecordHeadBytes = kLayout.head_bytes;
 
 template <typename T>
@@ -180,12 +193,16 @@ void FrameLogWriter::Append(FramePhase phase, std::int64_t index, const SensorFr
   Put<std::int64_t>(head, kRecIndex, index);
   Put<double>(head, kRecTime, frame.time_s);
   Put<double>(head, kRecExposure, frame.exposure_time_s);
-  const Quaternion& q = attitude.orientation;
-  const Vec3& rates = attitude.angular_velocity_radps;
+  const auto put_attitude = [&](std::size_t offset, const Attitude& a) {
+    const Quaternion& q = a.orientation;
+    const Vec3& rates = a.angular_velocity_radps;
+    const double numbers[] = {q.w, q.x, q.y, q.z, rates.x, rates.y, rates.z, a.planar_psi_rad};
+    for (std::size_t i = 0; i < 8; ++i) Put<double>(head, offset + 8 * i, numbers[i]);
+  };
+  static_assert(kLayout.planar_psi == kLayout.orientation + 56);
+  put_attitude(kLayout.orientation, attitude);
+  put_attitude(kLayout.frame_attitude, frame.attitude);
   const Vec3& torque = command.torque_body_Nm;
-  const double numbers[] = {q.w, q.x, q.y, q.z, rates.x, rates.y, rates.z};
-  for (std::size_t i = 0; i < 7; ++i) Put<double>(head, kLayout.orientation + 8 * i, numbers[i]);
-  Put<double>(head, kLayout.planar_psi, attitude.planar_psi_rad);
   Put<double>(head, kLayout.flow_x, flow.flow_x_px_per_s);
   Put<double>(head, kLayout.flow_y, flow.flow_y_px_per_s);
   Put<double>(head, kLayout.confidence, flow.confidence);
@@ -283,12 +300,13 @@ void FrameLogReader::Index() {
                              kHeaderBytes, size < kHeaderBytes ? "a shorter file" : "other bytes"));
   }
   version_ = Get<std::uint32_t>(b, kHeaderVersion);
-  if (version_ != kVersion && version_ != kPlanarVersion) {
-    throw bad(kHeaderVersion, fmt::format("expected version {} (or {}, a planar log of beeloop "
-                                          "0.x), found {}",
-                                          kVersion, kPlanarVersion, version_));
+  if (version_ != kVersion && version_ != kNoFrameAttitudeVersion && version_ != kPlanarVersion) {
+    throw bad(kHeaderVersion,
+              fmt::format("expected version {} (or {}, without the frame's own attitude, or {}, "
+                          "a planar log of beeloop 0.x), found {}",
+                          kVersion, kNoFrameAttitudeVersion, kPlanarVersion, version_));
   }
-  const RecordLayout& layout = version_ == kVersion ? kLayout : kPlanarLayout;
+  const RecordLayout& layout = LayoutOf(version_);
   if (const auto h = Get<std::uint32_t>(b, kHeaderSize); h != kHeaderBytes) {
     throw bad(kHeaderSize, fmt::format("expected a header of {} bytes, found {}", kHeaderBytes, h));
   }
@@ -385,8 +403,8 @@ FrameRecord FrameLogReader::Read(std::size_t i) const {
   out.frame.fresh = Get<std::uint8_t>(r, kRecFresh) != 0;
   out.frame.time_s = Get<double>(r, kRecTime);
   out.frame.exposure_time_s = Get<double>(r, kRecExposure);
-  const RecordLayout& layout = version_ == kVersion ? kLayout : kPlanarLayout;
-  if (version_ == kVersion) {
+  const RecordLayout& layout = LayoutOf(version_);
+  if (version_ != kPlanarVersion) {
     const auto at = [&](std::size_t k) { return Get<double>(r, layout.orientation + 8 * k); };
     out.attitude.orientation = {at(0), at(1), at(2), at(3)};
     out.attitude.angular_velocity_radps = {at(4), at(5), at(6)};
@@ -400,8 +418,15 @@ FrameRecord FrameLogReader::Read(std::size_t i) const {
                                       : Attitude::Unknown();
     out.command.torque_body_Nm = {0, 0, Get<double>(r, layout.torque_z)};
   }
-  // What the scheduler handed the flow plugin with this frame.
+  // What the scheduler handed the flow plugin with this frame: in the
+  // sensor's axes (version 3); before, the controller's.
   out.frame.attitude = out.attitude;
+  if (layout.frame_attitude != 0) {
+    const auto at = [&](std::size_t k) { return Get<double>(r, layout.frame_attitude + 8 * k); };
+    out.frame.attitude.orientation = {at(0), at(1), at(2), at(3)};
+    out.frame.attitude.angular_velocity_radps = {at(4), at(5), at(6)};
+    out.frame.attitude.planar_psi_rad = at(7);
+  }
   out.frame.focal_x_px = focal_x_px_;
   out.frame.focal_y_px = focal_y_px_;
   out.flow.time_s = out.frame.time_s;

@@ -43,6 +43,10 @@ FrameRecord MakeRecord(int i, int width, int height) {
       i % 3 ? beeloop::Attitude{beeloop::Quaternion::FromAxisAngle({0.6, 0.0, 0.8}, 0.001 * i),
                                 {0.1 * i, 0.2, -0.5 * i}}
             : beeloop::Attitude::Planar(0.001 * i, -0.5 * i);
+  // What the flow was handed: the same turned into a mounted sensor's axes.
+  r.frame.attitude = {r.attitude.orientation * beeloop::Quaternion::FromAxisAngle({0, 1, 0}, -1.5),
+                      {0.5 * i, 0.1, 0.2 * i},
+                      std::nan("")};
   r.frame.focal_x_px = 31.5;  // a 2 x 4 binning's shape
   r.frame.focal_y_px = 63.0;
   r.flow = FlowEstimate{r.frame.time_s, 1.5 * i, -2.25 * i, 0.5, 100 + i};
@@ -67,8 +71,9 @@ void ExpectSame(const FrameRecord& a, const FrameRecord& b) {
     EXPECT_EQ(a.attitude.planar_psi_rad, b.attitude.planar_psi_rad);
   }
   // What the flow plugin was handed: the frame's attitude and optics.
-  EXPECT_EQ(b.frame.attitude.orientation, a.attitude.orientation);
-  EXPECT_EQ(b.frame.attitude.angular_velocity_radps, a.attitude.angular_velocity_radps);
+  EXPECT_EQ(b.frame.attitude.orientation, a.frame.attitude.orientation);
+  EXPECT_EQ(b.frame.attitude.angular_velocity_radps, a.frame.attitude.angular_velocity_radps);
+  EXPECT_TRUE(std::isnan(b.frame.attitude.planar_psi_rad));
   EXPECT_EQ(b.frame.focal_x_px, a.frame.focal_x_px);
   EXPECT_EQ(b.frame.focal_y_px, a.frame.focal_y_px);
   EXPECT_EQ(a.flow.flow_x_px_per_s, b.flow.flow_x_px_per_s);
@@ -172,7 +177,7 @@ TEST_F(FrameLogTest, DamageIsBadInputNamingTheByte) {
               AllOf(HasSubstr("copy.bfl: byte 0"), HasSubstr("BLFRAMES")));
   EXPECT_THAT(
       damaged([&] { Poke(copy, 8, std::string("\x07\0\0\0", 4)); }),
-      AllOf(HasSubstr("byte 8"), HasSubstr("expected version 2 (or 1"), HasSubstr("found 7")));
+      AllOf(HasSubstr("byte 8"), HasSubstr("expected version 3 (or 2"), HasSubstr("found 7")));
   EXPECT_THAT(damaged([&] { Poke(copy, 16, std::string("\xff\xff\0\0", 4)); }),
               HasSubstr("expected an image of at most 4096x4096"));
   // A record's pixel count that disagrees with the header.
@@ -230,6 +235,47 @@ TEST_F(FrameLogTest, AVersionOneLogOfBeeloop0xIsReadAsPlanar) {
   EXPECT_EQ(r.flow.confidence, 0.75);
   EXPECT_EQ(r.command.thrust_N, 1e-3);
   EXPECT_EQ(r.command.torque_body_Nm, (beeloop::Vec3{0, 0, -2e-8}));
+  EXPECT_EQ(r.frame.image.at(1, 1), 0x0d);
+}
+
+TEST_F(FrameLogTest, AVersionTwoLogGivesTheFlowTheControllersAttitude) {
+  // The 1.0 layout before the frame's own attitude: a 160-byte record head.
+  std::string bytes = "BLFRAMES";
+  PutBytes<std::uint32_t>(&bytes, 2);
+  PutBytes<std::uint32_t>(&bytes, 64);
+  PutBytes<std::uint32_t>(&bytes, 2);  // width
+  PutBytes<std::uint32_t>(&bytes, 2);  // height
+  PutBytes<double>(&bytes, 0.01);
+  PutBytes<std::uint64_t>(&bytes, 1);             // count
+  PutBytes<std::uint64_t>(&bytes, 64 + 160 + 8);  // index offset
+  PutBytes<double>(&bytes, 0.0);
+  PutBytes<double>(&bytes, 0.0);
+  bytes += "FREC";
+  bytes += std::string("\0\1\0\0", 4);  // phase loop, fresh
+  PutBytes<std::int64_t>(&bytes, 7);
+  // time, exposure, quaternion, rates, planar psi, flow u, v, confidence
+  for (double v :
+       {0.07, std::nan(""), 0.5, 0.5, 0.5, 0.5, 0.1, 0.2, 0.3, std::nan(""), 3.0, -4.0, 0.75}) {
+    PutBytes<double>(&bytes, v);
+  }
+  PutBytes<std::int32_t>(&bytes, 4);
+  PutBytes<std::uint32_t>(&bytes, 4);
+  for (double v : {1e-3, 1e-8, 2e-8, 3e-8}) PutBytes<double>(&bytes, v);
+  bytes += std::string("\x0a\x0b\x0c\x0d\0\0\0\0", 8);
+  PutBytes<std::uint64_t>(&bytes, 64);
+  ASSERT_EQ(bytes.size(), 64U + 160 + 8 + 8);
+  {
+    std::ofstream out(path_, std::ios::binary);
+    out << bytes;
+  }
+  const FrameLogReader log(path_);
+  ASSERT_EQ(log.size(), 1U);
+  const FrameRecord r = log.Read(0);
+  EXPECT_EQ(r.attitude.orientation, (beeloop::Quaternion{0.5, 0.5, 0.5, 0.5}));
+  EXPECT_EQ(r.frame.attitude.orientation, r.attitude.orientation);
+  EXPECT_EQ(r.frame.attitude.angular_velocity_radps, (beeloop::Vec3{0.1, 0.2, 0.3}));
+  EXPECT_EQ(r.flow.flow_y_px_per_s, -4.0);
+  EXPECT_EQ(r.command.torque_body_Nm, (beeloop::Vec3{1e-8, 2e-8, 3e-8}));
   EXPECT_EQ(r.frame.image.at(1, 1), 0x0d);
 }
 

@@ -29,7 +29,7 @@ install(FILES python/beeloop_compare.py DESTINATION ${CMAKE_INSTALL_DATADIR}/bee
 # `beeloop metrics --python`), and
 # the reader of recorded frames (frames.bfl).
 foreach(module IN ITEMS beeloop_columns.py beeloop_metrics.py beeloop_frames.py beeloop_sweep_medians.py
-                        beeloop_paper_reproduction.py)
+                        beeloop_paper_reproduction.py beeloop_optimize.py)
   configure_file(python/${module} ${PROJECT_BINARY_DIR}/share/beeloop/python/${module} COPYONLY)
   install(FILES python/${module} DESTINATION ${CMAKE_INSTALL_DATADIR}/beeloop/python)
 endforeach()
@@ -72,6 +72,13 @@ target_link_libraries(beeloop PRIVATE beeloop::core beeloop_image_io CLI11::CLI1
 add_dependencies(beeloop beeloop_imgcodecs)
 target_link_libraries(beeloop PRIVATE yaml-cpp)  # compare reads metrics.json (JSON is YAML)
 install(TARGETS beeloop RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# `beeloop optimize`: runs share/beeloop/python/beeloop_optimize.py (Optuna).
+add_executable(beeloop-optimize cli/optimize_main.cpp)
+target_compile_options(beeloop-optimize PRIVATE ${BEELOOP_WARNING_FLAGS})
+target_link_libraries(beeloop-optimize PRIVATE beeloop::core CLI11::CLI11 fmt::fmt)
+add_dependencies(beeloop-optimize beeloop)
+install(TARGETS beeloop-optimize RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 add_subdirectory(sweep)
 

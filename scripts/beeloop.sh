@@ -24,7 +24,8 @@ packages=(build-essential cmake ninja-build pkg-config git
   libcli11-dev libfmt-dev libxxhash-dev libpng-dev
   libegl-dev libgl-dev libgles-dev libegl-mesa0 libgl1-mesa-dri libgbm-dev
   libx11-dev libxrandr-dev libxext-dev libxpresent-dev xvfb
-  python3 python3-matplotlib python3-numpy python3-dev pybind11-dev python3-pybind11)
+  python3 python3-matplotlib python3-numpy python3-dev pybind11-dev python3-pybind11
+  python3-yaml python3-optuna)
 
 # The test modes also start a private single-node SLURM cluster (slurm_test), and check
 # the 6-DOF hover LQR against scipy (control.rigid_hover_care).

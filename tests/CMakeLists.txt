@@ -36,6 +36,13 @@ foreach(config IN LISTS BEELOOP_CONFIGS)
   set_tests_properties(configs.${stem} PROPERTIES TIMEOUT 600)
 endforeach()
 
+# `beeloop optimize` end to end, and its front and hypervolume (Optuna: python3-optuna).
+add_test(NAME optimize
+         COMMAND ${BEELOOP_TEST_PYTHON} -m pytest -q -p no:cacheprovider
+                 ${CMAKE_CURRENT_SOURCE_DIR}/optimize_test.py)
+set_tests_properties(optimize PROPERTIES TIMEOUT 600 ENVIRONMENT
+  "PYTHONPATH=${PROJECT_BINARY_DIR}/share/beeloop/python;BEELOOP_CLI=$<TARGET_FILE:beeloop>;BEELOOP_SOURCE_DIR=${PROJECT_SOURCE_DIR};BEELOOP_FIXTURE_DIR=${PROJECT_BINARY_DIR}/tests/fixture_plugins;LP_NUM_THREADS=0")
+
 # The planar configs give the outputs saved from beeloop 0.4.0 (tests/planar_reference/).
 add_test(NAME planar_reference
          COMMAND ${BEELOOP_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/planar_reference/planar_reference.py

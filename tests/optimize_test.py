@@ -1,0 +1,180 @@
+"""`beeloop optimize` end to end (real runs of configs/hover.yaml, shortened),
+and its front and hypervolume against independent answers.
+
+Run by ctest (optimize) with BEELOOP_CLI the build's beeloop,
+BEELOOP_SOURCE_DIR the repository and PYTHONPATH the build's
+share/beeloop/python.
+"""
+
+import csv
+import itertools
+import os
+import random
+import subprocess
+from pathlib import Path
+
+import pytest
+
+optuna = pytest.importorskip("optuna")
+import beeloop_optimize as bo  # noqa: E402
+
+SOURCE = Path(os.environ["BEELOOP_SOURCE_DIR"])
+CLI = os.environ["BEELOOP_CLI"]
+HOVER = SOURCE / "configs" / "hover.yaml"
+FIXTURES = os.environ.get("BEELOOP_FIXTURE_DIR", "")
+
+
+def optimize(*args, env=None):
+    return subprocess.run([CLI, "optimize", *map(str, args)], capture_output=True, text=True,
+                          env=env)
+
+
+def rows(folder):
+    with open(folder / "summary.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def write(tmp_path, name, text):
+    p = tmp_path / name
+    p.write_text(text.replace("BASE", str(HOVER)))
+    return p
+
+
+# Four designs and six trials: two are repeats, answered from the study. The
+# same command again completes a larger budget, two trials at once, and
+# every design has one run folder.
+def test_a_study_runs_resumes_and_answers_a_repeated_design_from_the_study(tmp_path):
+    f = write(tmp_path, "two.yaml", """base: BASE
+set: {run.duration_s: 4}
+space:
+  flow.plugin: [lucas_kanade, image_interpolation]
+  sensor.resolution_px: [16, 32]
+objectives: [max_abs_velocity_mps, total_power_mW]
+trials: 6
+sampler: random
+seed: 4
+""")
+    out = tmp_path / "study"
+    r = optimize(f, "-o", out)
+    assert r.returncode == 0, r.stderr
+    first = rows(out)
+    assert len(first) == 6
+    assert all(float(x["max_abs_velocity_mps"]) > 0 for x in first)  # the gust came
+    cached = [x for x in first if x["cached_from"]]
+    assert len(cached) >= 2
+    for x in cached:
+        source = first[int(x["cached_from"])]
+        assert (x["flow.plugin"], x["sensor.resolution_px"]) == (source["flow.plugin"],
+                                                                source["sensor.resolution_px"])
+        assert x["max_abs_velocity_mps"] == source["max_abs_velocity_mps"]
+    r = optimize(f, "-o", out, "--trials", 9, "-j", 2)
+    assert r.returncode == 0, r.stderr
+    assert "6 trials finished, 3 to run" in r.stderr
+    every = rows(out)
+    assert sorted(int(x["trial"]) for x in every) == list(range(9))
+    designs = {(x["flow.plugin"], x["sensor.resolution_px"]) for x in every}
+    folders = sorted(p.name for p in (out / "trials").iterdir() if p.is_dir())
+    assert len(folders) == len(designs) == len([x for x in every if not x["cached_from"]])
+    for name in folders:
+        assert (out / "trials" / name / "metadata.json").is_file()
+    assert (out / "optimize.png").stat().st_size > 0
+    # The front is what dominance over the summary's rows gives.
+    points = [(float(x["max_abs_velocity_mps"]), float(x["total_power_mW"])) for x in every]
+    front = {points[i] for i in range(len(points))
+             if not any(all(a <= b for a, b in zip(q, points[i])) and q != points[i]
+                        for q in points)}
+    with open(out / "pareto.csv", newline="") as fh:
+        on = {(float(x["max_abs_velocity_mps"]), float(x["total_power_mW"]))
+              for x in csv.DictReader(fh)}
+    assert on == front
+    # Another file in the same folder is refused, not mixed in.
+    other = write(tmp_path, "other.yaml", f.read_text().replace("[16, 32]", "[16, 48]"))
+    r = optimize(other, "-o", out)
+    assert r.returncode == 2
+    assert "holds the study of another optimize file" in r.stderr
+
+
+# A trial whose run fails (a flow plugin that fails as configured) is
+# recorded as failed with the run's message, and the study goes on.
+@pytest.mark.skipif(not FIXTURES, reason="needs the fixture plugins (BEELOOP_FIXTURE_DIR)")
+def test_a_failed_trial_is_recorded_and_the_study_goes_on(tmp_path):
+    f = write(tmp_path, "fail.yaml", """base: BASE
+set: {run.duration_s: 2, flow.plugin: fixture_flow}
+space:
+  flow.fail_at_s: [-1, 0.5]
+  sensor.resolution_px: [16, 32]
+objectives: [max_abs_velocity_mps]
+trials: 6
+sampler: random
+seed: 2
+""")
+    env = dict(os.environ, BEELOOP_PLUGIN_PATH=FIXTURES)
+    out = tmp_path / "study"
+    r = optimize(f, "-o", out, env=env)
+    assert r.returncode == 0, r.stderr
+    every = rows(out)
+    assert len(every) == 6
+    failed = [x for x in every if x["state"] == "fail"]
+    assert failed and all(x["flow.fail_at_s"] == "0.5" for x in failed)
+    assert all(x["state"] == "complete" for x in every if x["flow.fail_at_s"] == "-1")
+    assert "failed" in r.stderr
+
+
+# Bad files exit 2, naming the file, line and column and what was expected;
+# a bound the run's own checks refuse is found before any run.
+@pytest.mark.parametrize("body, message", [
+    ("base: BASE\naxes: {sensor.fov_deg: [70]}\nobjectives: [total_power_mW]\n",
+     ":2:1: unknown key 'axes' (an optimize file has a space, not axes)"),
+    ("base: BASE\nspace:\n  sensor.fov_deg: {float: [130, 50]}\nobjectives: [total_power_mW]\n",
+     ":3:27: space.sensor.fov_deg: expected LOW < HIGH"),
+    ("base: BASE\nspace:\n  sensor.fov_deg: {float: [50, 130], log: true, step: 1}\n"
+     "objectives: [total_power_mW]\n", "give log or step, not both"),
+    ("base: BASE\nspace:\n  sensor.fov_deg: [70, 90]\nobjectives: [max_speed]\n",
+     ":4:14: objectives: unknown 'max_speed'"),
+    ("base: BASE\nspace:\n  fov_deg: [70, 90]\nobjectives: [total_power_mW]\n",
+     ":3:3: expected SECTION.KEY"),
+    ("base: BASE\nspace:\n  sensor.resolution_px: {int: [2, 64]}\nobjectives: [total_power_mW]\n",
+     ":3:3: space.sensor.resolution_px = 2: "),
+    ("base: BASE\nspace:\n  sensor.fov_deg: {int: [50, 130], step: 7}\n"
+     "objectives: [total_power_mW]\n", "step: expected a positive integer that divides"),
+])
+def test_a_bad_file_names_its_line(tmp_path, body, message):
+    f = write(tmp_path, "bad.yaml", body + "trials: 1\n")
+    r = optimize(f, "-o", tmp_path / "study")
+    assert r.returncode == 2, r.stderr
+    assert f"{f}{message}" in r.stderr or message in r.stderr, r.stderr
+    assert str(f) in r.stderr
+    assert not (tmp_path / "study" / "trials").exists() or \
+        not any((tmp_path / "study" / "trials").iterdir())
+
+
+def union_volume(points, reference):
+    """The volume of the union of the boxes [p, reference] by inclusion-exclusion."""
+    total = 0.0
+    for k in range(1, len(points) + 1):
+        for subset in itertools.combinations(points, k):
+            corner = [max(c) for c in zip(*subset)]
+            v = 1.0
+            for c, r in zip(corner, reference):
+                v *= max(0.0, r - c)
+            total += (-1) ** (k + 1) * v
+    return total
+
+
+def test_the_hypervolume_is_the_union_of_the_dominated_boxes():
+    rng = random.Random(7)
+    for dims in (1, 2, 3, 4):
+        for _ in range(20):
+            points = [[rng.random() for _ in range(dims)] for _ in range(rng.randint(1, 8))]
+            reference = [1.0 + 0.1 * rng.random() for _ in range(dims)]
+            assert bo.hypervolume(points, reference) == pytest.approx(
+                union_volume(points, reference), rel=1e-12, abs=1e-15)
+
+
+def test_the_front_is_the_points_nothing_dominates():
+    rng = random.Random(3)
+    points = [(rng.randint(0, 5), rng.randint(0, 5), rng.randint(0, 5)) for _ in range(60)]
+    front = set(bo.pareto_front(points))
+    for i, p in enumerate(points):
+        dominated = any(all(a <= b for a, b in zip(q, p)) and q != p for q in points)
+        assert (i in front) == (not dominated)

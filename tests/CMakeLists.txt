@@ -43,6 +43,14 @@ add_test(NAME optimize
 set_tests_properties(optimize PROPERTIES TIMEOUT 600 ENVIRONMENT
   "PYTHONPATH=${PROJECT_BINARY_DIR}/share/beeloop/python;BEELOOP_CLI=$<TARGET_FILE:beeloop>;BEELOOP_SOURCE_DIR=${PROJECT_SOURCE_DIR};BEELOOP_FIXTURE_DIR=${PROJECT_BINARY_DIR}/tests/fixture_plugins;LP_NUM_THREADS=0")
 
+# Every optimize file in configs/optimize/ is checked, every end of its space (--check).
+file(GLOB BEELOOP_OPTIMIZE_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/configs/optimize/*.yaml)
+foreach(file IN LISTS BEELOOP_OPTIMIZE_FILES)
+  get_filename_component(stem ${file} NAME_WE)
+  add_test(NAME optimize.${stem}.check COMMAND beeloop-optimize ${file} --check)
+  set_tests_properties(optimize.${stem}.check PROPERTIES TIMEOUT 120)
+endforeach()
+
 # The planar configs give the outputs saved from beeloop 0.4.0 (tests/planar_reference/).
 add_test(NAME planar_reference
          COMMAND ${BEELOOP_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/planar_reference/planar_reference.py

@@ -15,7 +15,7 @@ what to minimise:
       controller.estimator_acceleration_noise_mps2: {float: [0.1, 10], log: true}
     objectives: [max_abs_velocity_mps, total_power_mW]
     trials: 100            # optional: the budget (--trials overrides)
-    sampler: nsga2         # optional: nsga2 | tpe | random (--sampler overrides)
+    sampler: tpe           # optional: tpe | nsga2 | random (--sampler overrides)
     seed: 1                # optional: the sampler's seed (--seed overrides)
 
 Every trial is an ordinary run folder, DIR/trials/tNNNN; DIR holds the study
@@ -267,7 +267,7 @@ def load_space(path):
                            f"any of: {', '.join(OBJECTIVES)} (all minimised)")
         if o in objectives[:i]:
             raise BadInput(f"{_where(path, node.value[i])}: objectives: '{o}' appears twice")
-    trials, sampler, seed = 50, "nsga2", 1
+    trials, sampler, seed = 50, "tpe", 1
     if "trials" in found:
         trials = _scalar(found["trials"][1])
         if not isinstance(trials, int) or isinstance(trials, bool) or not 1 <= trials <= 100000:
@@ -328,7 +328,11 @@ NSGA2_POPULATION = 20
 
 
 def make_sampler(name, seed):
+    import warnings
+
     import optuna
+    # TPE's multivariate mode is marked experimental in Optuna 3.1: said once in docs/optimize.md.
+    warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
     if name == "nsga2":
         return optuna.samplers.NSGAIISampler(seed=seed, population_size=NSGA2_POPULATION)
     if name == "tpe":
@@ -597,6 +601,9 @@ def main(argv):
                              "for a shared file system) or a database URL (postgresql://...)")
     parser.add_argument("-j", dest="jobs", type=int, default=1, help="trials at once")
     parser.add_argument("--no-plot", action="store_true")
+    parser.add_argument("--check", action="store_true",
+                        help="check the file and every end of its space against the base "
+                             "configuration, and run nothing")
     parser.add_argument("--beeloop", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     beeloop = args.beeloop or "beeloop"
@@ -620,6 +627,10 @@ def main(argv):
         folder = args.out or os.path.join(
             "runs", "optimize", os.path.splitext(os.path.basename(args.file))[0])
         check_space(beeloop, space)
+        if args.check:
+            print(f"{args.file}: ok ({len(space.dimensions)} dimensions, {space.trials} trials "
+                  f"of {space.sampler})")
+            return EXIT_OK
         study = Study(space, folder, args.storage, space.sampler, space.seed)
     except BadInput as e:
         print(f"beeloop optimize: {e}", file=sys.stderr)

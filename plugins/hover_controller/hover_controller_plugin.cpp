@@ -26,6 +26,9 @@ constexpr beeloop::ParamSpec kOwnParams[] = {
      nullptr, "Real parts of the six closed-loop poles (pole_placement)"},
     {"poles_imag", beeloop::ParamType::kDoubleList, "1/s", "[3, -3, 3, -3, 6, -6]", kNaN, kNaN,
      nullptr, "Imaginary parts, in conjugate pairs (pole_placement)"},
+    {"pole_scale", beeloop::ParamType::kDouble, "", "1", 0.05, 20, nullptr,
+     "Every pole (real and imaginary parts) times this: one knob for the loop's speed, for "
+     "design searches (pole_placement)"},
     {"lqr_q_diag", beeloop::ParamType::kDoubleList, "", "[]", 0, kNaN, nullptr,
      "Diagonal of Q for [x, x', y, y', psi, psi']; empty = Bryson's-rule defaults (lqr)"},
     {"lqr_r_diag", beeloop::ParamType::kDoubleList, "", "[]", 0, kNaN, nullptr,
@@ -106,8 +109,9 @@ class HoverControllerPlugin final : public beeloop::IController {
             "poles_real", fmt::format("expected 6 real and 6 imaginary parts, got {} and {}",
                                       re.size(), im.size()));
       }
+      const double scale = p.GetDouble("pole_scale");
       Eigen::VectorXcd poles(6);
-      for (int i = 0; i < 6; ++i) poles(i) = {re[i], im[i]};
+      for (int i = 0; i < 6; ++i) poles(i) = {scale * re[i], scale * im[i]};
       try {
         controller_.emplace(beeloop::control::HoverController::WithPoles(params_, poles, limits));
       } catch (const std::exception& e) {

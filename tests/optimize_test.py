@@ -94,6 +94,100 @@ seed: 4
     assert "holds the study of another optimize file" in r.stderr
 
 
+SHARED = """base: BASE
+set: {run.duration_s: 3}
+space:
+  sensor.fov_deg: {float: [60, 120]}
+  sensor.resolution_px: {int: [16, 64], step: 16}
+objectives: [max_abs_velocity_mps, total_power_mW]
+trials: 8
+sampler: random
+"""
+
+
+def _check_shared_study(out, logs, storage):
+    import optuna
+    study = optuna.load_study(study_name="beeloop", storage=storage)
+    trials = study.get_trials()
+    assert all(t.state == optuna.trial.TrialState.COMPLETE for t in trials)
+    assert 8 <= len(trials) <= 9
+    assert sorted(t.number for t in trials) == list(range(len(trials)))
+    ran = [t for t in trials if "cached_from" not in t.user_attrs]
+    folders = sorted(p.name for p in (out / "trials").iterdir() if p.is_dir())
+    assert folders == sorted(f"t{t.number:04d}" for t in ran)
+    assert all("t00" in log for log in logs)  # both workers ran some
+
+
+def _two_workers(f, out, storage_arg):
+    workers = [subprocess.Popen([CLI, "optimize", str(f), "-o", str(out), "--storage", storage_arg,
+                                 "--seed", str(seed), "--no-plot"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+               for seed in (1, 2)]
+    logs = []
+    for w in workers:
+        _, err = w.communicate(timeout=300)
+        assert w.returncode == 0, err
+        logs.append(err)
+    return logs
+
+
+def _postgres_bin():
+    import glob
+    found = sorted(glob.glob("/usr/lib/postgresql/*/bin/pg_ctl"))
+    return os.path.dirname(found[-1]) if found else None
+
+
+
+# Two workers, each its own command and seed, share one study through a
+# journal file (as on a cluster's shared file system): the budget holds
+# across them (one trial over at most, asked while the other ran its last),
+# no trial number is given twice, and every trial that ran has its own folder.
+@pytest.mark.filterwarnings("ignore::optuna.exceptions.ExperimentalWarning")
+def test_two_workers_share_one_study_without_losing_or_repeating_a_trial(tmp_path):
+    f = write(tmp_path, "shared.yaml", SHARED)
+    out = tmp_path / "study"
+    logs = _two_workers(f, out, "journal")
+    _check_shared_study(out, logs, optuna.storages.JournalStorage(
+        optuna.storages.JournalFileStorage(str(out / "study.journal"))))
+
+
+# The same two workers on a real PostgreSQL server, which the test starts in
+# a folder of its own (a Unix socket only, no TCP port) and stops.
+@pytest.mark.skipif(_postgres_bin() is None, reason="needs PostgreSQL (apt-get install postgresql)")
+def test_two_workers_share_a_postgresql_study(tmp_path):
+    pytest.importorskip("psycopg2")
+    import shutil
+    import tempfile
+    bindir = _postgres_bin()
+    # The server refuses to run as root: as root, it runs as the postgres user,
+    # in a folder that user can reach.
+    as_user = []
+    home = Path(tempfile.mkdtemp(prefix="beeloop_pg_"))
+    if os.geteuid() == 0:
+        import pwd
+        user = pwd.getpwnam("postgres")
+        os.chmod(home, 0o755)
+        os.chown(home, user.pw_uid, user.pw_gid)
+        as_user = ["runuser", "-u", "postgres", "--"]
+    data, socket = home / "data", home
+    try:
+        subprocess.run(as_user + [f"{bindir}/initdb", "-D", str(data), "-A", "trust", "-U",
+                                  "beeloop"], check=True, capture_output=True)
+        subprocess.run(as_user + [f"{bindir}/pg_ctl", "-D", str(data), "-w", "-l",
+                                  str(home / "server.log"), "-o",
+                                  f"-k {socket} -c listen_addresses='' -p 54329", "start"],
+                       check=True, capture_output=True)
+        url = f"postgresql+psycopg2://beeloop@/postgres?host={socket}&port=54329"
+        f = write(tmp_path, "shared.yaml", SHARED)
+        out = tmp_path / "study"
+        logs = _two_workers(f, out, url)
+        _check_shared_study(out, logs, url)
+    finally:
+        subprocess.run(as_user + [f"{bindir}/pg_ctl", "-D", str(data), "-m", "fast", "stop"],
+                       capture_output=True)
+        shutil.rmtree(home, ignore_errors=True)
+
+
 # A trial whose run fails (a flow plugin that fails as configured) is
 # recorded as failed with the run's message, and the study goes on.
 @pytest.mark.skipif(not FIXTURES, reason="needs the fixture plugins (BEELOOP_FIXTURE_DIR)")

@@ -38,6 +38,7 @@ import subprocess
 import sys
 import tempfile
 import threading
+import time
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -402,8 +403,13 @@ class Study:
     """The Optuna study of a space in DIR, with the ask, run, tell loop."""
 
     def __init__(self, space, folder, storage, sampler, seed):
+        import warnings
+
         import optuna
         optuna.logging.set_verbosity(optuna.logging.WARNING)
+        # The journal storage and TPE's multivariate mode are marked experimental in
+        # Optuna 3.1; docs/optimize.md says so once.
+        warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
         self.space, self.folder = space, folder
         os.makedirs(os.path.join(folder, "trials"), exist_ok=True)
         if storage == "sqlite":
@@ -413,10 +419,22 @@ class Study:
             storage_object = optuna.storages.JournalStorage(
                 optuna.storages.JournalFileStorage(os.path.join(folder, "study.journal")))
         else:
-            storage_object = optuna.storages.RDBStorage(storage)
-        self.study = optuna.create_study(
-            study_name="beeloop", storage=storage_object, load_if_exists=True,
-            directions=["minimize"] * len(space.objectives), sampler=make_sampler(sampler, seed))
+            storage_object = None
+        for attempt in range(5):
+            try:
+                if storage_object is None or attempt > 0 and storage not in ("sqlite", "journal"):
+                    storage_object = optuna.storages.RDBStorage(storage)
+                self.study = optuna.create_study(
+                    study_name="beeloop", storage=storage_object, load_if_exists=True,
+                    directions=["minimize"] * len(space.objectives),
+                    sampler=make_sampler(sampler, seed))
+                break
+            except Exception:
+                # Workers started together race to create the database's tables or the
+                # study: the one that lost finds them made when it tries again.
+                if attempt == 4 or storage in ("sqlite", "journal"):
+                    raise
+                time.sleep(0.5 + attempt)
         # A resumed study's sampler starts from the seed and the trials it holds, so
         # that it does not propose again what it proposed before it was stopped.
         held = len(self.study.get_trials(deepcopy=False))
@@ -454,10 +472,17 @@ class Study:
                 return t
         return None
 
-    def one(self, beeloop, log):
+    def one(self, beeloop, log, budget):
+        """Asks, runs and tells one trial; False (and nothing done) once the study holds
+        `budget` trials finished or running, whichever worker or command holds them."""
         import optuna
         key = None
         with self.lock:
+            held = len(self.study.get_trials(deepcopy=False, states=(
+                optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.FAIL,
+                optuna.trial.TrialState.RUNNING)))
+            if held >= budget:
+                return False
             trial = self.study.ask(self.distributions)
             params = dict(trial.params)
             cached = self._finished_twin(params, trial.number)
@@ -477,7 +502,7 @@ class Study:
             with self.lock:
                 self.study.tell(trial, cached.values)
             log(f"{name}: the design of t{cached.number:04d}, answered from the study")
-            return
+            return True
         folder = os.path.join(self.folder, "trials", name)
         try:
             values, status, message = run_trial(beeloop, self.space, params, folder)
@@ -495,6 +520,7 @@ class Study:
                 event.set()
         shown = ", ".join(f"{o} {v:.4g}" for o, v in zip(self.space.objectives, values or []))
         log(f"{name}: {status}{': ' + shown if values else ': ' + message}")
+        return True
 
 
 # ---------------------------------------------------------------- outputs
@@ -635,8 +661,10 @@ def main(argv):
     except BadInput as e:
         print(f"beeloop optimize: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    if args.storage in ("sqlite", "journal"):
-        study.stale()  # one study, one command: a RUNNING trial is one a killed run left
+    if args.storage == "sqlite":
+        # The study of one command: a trial left RUNNING is one a killed command left.
+        # (A journal or a database may be shared by workers: theirs are left alone.)
+        study.stale()
     done = len(study.finished())
     left = space.trials - done
     print(f"beeloop optimize: {folder}: {done} trials finished, {max(left, 0)} to run "
@@ -646,17 +674,12 @@ def main(argv):
         print(line, file=sys.stderr, flush=True)
 
     errors = []
-    counter = threading.Lock()
-    remaining = [max(left, 0)]
 
     def worker():
-        while True:
-            with counter:
-                if remaining[0] <= 0 or errors:
-                    return
-                remaining[0] -= 1
+        while not errors:
             try:
-                study.one(beeloop, log)
+                if not study.one(beeloop, log, space.trials):
+                    return
                 with study.lock:
                     write_outputs(study.study, space, folder, plot=False)
             except Exception as e:  # a fault of the tool, not of a trial: stop

@@ -188,6 +188,51 @@ def test_two_workers_share_a_postgresql_study(tmp_path):
         shutil.rmtree(home, ignore_errors=True)
 
 
+# `--slurm 2` on the private single-node cluster the sweep's tests start: a
+# job array of two workers on one journal, the budget met across them; the
+# same command without --slurm then finds it met and draws the figure.
+@pytest.mark.filterwarnings("ignore::optuna.exceptions.ExperimentalWarning")
+@pytest.mark.skipif("BEELOOP_SKIP_SLURM_TEST" in os.environ,
+                    reason=os.environ.get("BEELOOP_SKIP_SLURM_TEST", ""))
+def test_workers_run_as_a_slurm_job_array(tmp_path):
+    import shutil
+    import time
+    if shutil.which("slurmctld") is None:
+        pytest.skip("needs SLURM (apt-get install slurmctld slurmd slurm-client munge)")
+    cluster = tmp_path / "cluster"
+    script = str(SOURCE / "tests" / "slurm" / "single_node_cluster.sh")
+    started = subprocess.run([script, "start", str(cluster)], capture_output=True, text=True)
+    try:
+        assert started.returncode == 0, started.stdout + started.stderr
+        env = dict(os.environ, SLURM_CONF=str(cluster / "slurm.conf"))
+        f = write(tmp_path, "shared.yaml", SHARED)
+        out = tmp_path / "study"
+        r = subprocess.run([CLI, "optimize", str(f), "-o", str(out), "--storage", "journal",
+                            "--slurm", "2"], capture_output=True, text=True, env=env)
+        assert r.returncode == 0, r.stderr
+        job = (out / "slurm" / "job_id").read_text().strip()
+        assert f"submitted worker array job {job} (2 workers)" in r.stderr
+        assert "#SBATCH --array=0-1" in (out / "slurm" / "workers.sbatch").read_text()
+        deadline = time.monotonic() + 600
+        while subprocess.run(["squeue", "-h", "-j", job], capture_output=True, text=True,
+                             env=env).stdout.strip():
+            assert time.monotonic() < deadline, "the workers are still queued"
+            time.sleep(0.5)
+        logs = [(out / "slurm" / f"worker-{i}.log").read_text() for i in (0, 1)]
+        _check_shared_study(out, logs, optuna.storages.JournalStorage(
+            optuna.storages.JournalFileStorage(str(out / "study.journal"))))
+        r = optimize(f, "-o", out, "--storage", "journal")
+        assert r.returncode == 0, r.stderr
+        assert "0 to run" in r.stderr
+        assert (out / "optimize.png").stat().st_size > 0
+        bad = optimize(f, "-o", tmp_path / "other", "--slurm", "2")
+        assert bad.returncode == 2
+        assert "give --storage journal" in bad.stderr
+    finally:
+        subprocess.run("scancel --user=\"$(id -un)\" >/dev/null 2>&1", shell=True)
+        subprocess.run([script, "stop", str(cluster)], capture_output=True)
+
+
 # A trial whose run fails (a flow plugin that fails as configured) is
 # recorded as failed with the run's message, and the study goes on.
 @pytest.mark.skipif(not FIXTURES, reason="needs the fixture plugins (BEELOOP_FIXTURE_DIR)")

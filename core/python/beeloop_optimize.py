@@ -611,6 +611,56 @@ def plot_study(complete, front, space, path):
     atomic_write(path, buffer.getvalue(), "wb")
 
 
+# ---------------------------------------------------------------- SLURM
+
+
+def _shell_quote(text):
+    return "'" + text.replace("'", "'\\''") + "'"
+
+
+def submit_workers(args, space, folder, beeloop):
+    """`--slurm N`: a job array of N workers, each this command on the shared storage
+    with its own seed (the file's plus the task's index). Returns the exit status."""
+    if args.slurm < 1 or args.slurm > 10000:
+        raise BadInput(f"--slurm: expected a number of workers from 1 to 10000, found "
+                       f"{args.slurm}")
+    if args.storage == "sqlite":
+        raise BadInput("--slurm: the workers share the study: give --storage journal (a shared "
+                       "file system) or a database URL, not the default SQLite file")
+    for a in args.sbatch_arg:
+        if not a.startswith("--") or " " in a or "\n" in a:
+            raise BadInput(f"--sbatch-arg: expected one option such as --account=lab (no "
+                           f"spaces), found '{a}'")
+    folder = os.path.abspath(folder)
+    slurm = os.path.join(folder, "slurm")
+    os.makedirs(slurm, exist_ok=True)
+    # The study is created (or checked) here, once: the workers then only load it.
+    Study(space, folder, args.storage, space.sampler, space.seed)
+    command = [os.path.abspath(beeloop), "optimize", os.path.abspath(args.file), "-o", folder,
+               "--storage", args.storage if args.storage != "journal" else "journal",
+               "--trials", str(space.trials), "--sampler", space.sampler, "--no-plot"]
+    lines = ["#!/bin/bash", "#SBATCH --job-name=beeloop-optimize",
+             f"#SBATCH --array=0-{args.slurm - 1}",
+             f"#SBATCH --output={os.path.join(slurm, 'worker-%a.log')}"]
+    lines += [f"#SBATCH {a}" for a in args.sbatch_arg]
+    lines += ["# One worker: its own seed, the shared study (docs/optimize.md).",
+              "exec " + " ".join(_shell_quote(c) for c in command)
+              + f" --seed $(({space.seed} + SLURM_ARRAY_TASK_ID))", ""]
+    script = os.path.join(slurm, "workers.sbatch")
+    atomic_write(script, "\n".join(lines))
+    done = subprocess.run(["sbatch", "--parsable", script], capture_output=True, text=True)
+    if done.returncode != 0:
+        print(f"beeloop optimize: sbatch failed: {(done.stderr or done.stdout).strip()}",
+              file=sys.stderr)
+        return EXIT_FAILED
+    job = done.stdout.strip().split(";")[0]
+    atomic_write(os.path.join(slurm, "job_id"), job + "\n")
+    print(f"beeloop optimize: submitted worker array job {job} ({args.slurm} workers) for "
+          f"{folder}; once it is done, the same command without --slurm writes the figure",
+          file=sys.stderr)
+    return EXIT_OK
+
+
 # ---------------------------------------------------------------- main
 
 
@@ -630,6 +680,11 @@ def main(argv):
     parser.add_argument("--check", action="store_true",
                         help="check the file and every end of its space against the base "
                              "configuration, and run nothing")
+    parser.add_argument("--slurm", type=int, metavar="N",
+                        help="submit N workers as a SLURM job array against the shared "
+                             "--storage (journal or a database URL), and return")
+    parser.add_argument("--sbatch-arg", action="append", default=[],
+                        help="one more #SBATCH option for the workers (e.g. --partition=gpu)")
     parser.add_argument("--beeloop", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     beeloop = args.beeloop or "beeloop"
@@ -657,6 +712,8 @@ def main(argv):
             print(f"{args.file}: ok ({len(space.dimensions)} dimensions, {space.trials} trials "
                   f"of {space.sampler})")
             return EXIT_OK
+        if args.slurm is not None:
+            return submit_workers(args, space, folder, beeloop)
         study = Study(space, folder, args.storage, space.sampler, space.seed)
     except BadInput as e:
         print(f"beeloop optimize: {e}", file=sys.stderr)

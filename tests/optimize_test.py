@@ -15,6 +15,9 @@ from pathlib import Path
 
 import pytest
 
+if os.environ.get("BEELOOP_SKIP_OPTIMIZE_TEST"):
+    pytest.skip(f"BEELOOP_SKIP_OPTIMIZE_TEST: {os.environ['BEELOOP_SKIP_OPTIMIZE_TEST']}",
+                allow_module_level=True)
 optuna = pytest.importorskip("optuna")
 import beeloop_optimize as bo  # noqa: E402
 

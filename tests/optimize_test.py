@@ -97,6 +97,40 @@ seed: 4
     assert "holds the study of another optimize file" in r.stderr
 
 
+# A command killed while a trial runs (the whole process group, as a lost
+# login takes it) leaves that trial running in the study; the same command
+# fails it, runs the budget to its end, and the killed trial's design is a
+# design like any other.
+def test_a_killed_study_resumes_to_its_budget(tmp_path):
+    import signal
+    import time
+    f = write(tmp_path, "killed.yaml", """base: BASE
+set: {run.duration_s: 6}
+space:
+  sensor.fov_deg: {float: [60, 120]}
+objectives: [max_abs_velocity_mps]
+trials: 4
+sampler: random
+""")
+    out = tmp_path / "study"
+    p = subprocess.Popen([CLI, "optimize", str(f), "-o", str(out)], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.monotonic() + 120
+    # The second trial's run is under way (a run stages its folder as NAME.partial).
+    while not (out / "trials" / "t0001.partial").exists():
+        assert time.monotonic() < deadline and p.poll() is None
+        time.sleep(0.05)
+    os.killpg(p.pid, signal.SIGKILL)
+    p.wait()
+    r = optimize(f, "-o", out)
+    assert r.returncode == 0, r.stderr
+    # The killed trial counts against the budget, as a failed one.
+    assert "2 trials finished, 2 to run" in r.stderr
+    every = rows(out)
+    assert [x["state"] for x in every] == ["complete", "fail", "complete", "complete"]
+    assert (out / "trials" / "t0003" / "metadata.json").is_file()
+
+
 SHARED = """base: BASE
 set: {run.duration_s: 3}
 space:

@@ -365,6 +365,9 @@ def run_trial(beeloop, space, params, folder):
         return None, "failed", last[-1] if last else f"exit status {done.returncode}"
     with open(metrics_path) as f:
         metrics = json.load(f)
+    if metrics.get("status") == "interrupted":
+        # Cut short (Ctrl-C, SIGTERM): partial figures are not the design's.
+        return None, "interrupted", "the run was interrupted"
     with open(meta_path) as f:
         cost = json.load(f).get("cost", {})
     duration = float(metrics.get("duration_s") or 0) or _duration(folder)
@@ -744,11 +747,14 @@ def main(argv):
                 return
 
     try:
-        threads = [threading.Thread(target=worker) for _ in range(args.jobs)]
+        # Daemons: on Ctrl-C the command ends without waiting for the trials under way
+        # (their runs get the signal too); the study fails them when it resumes.
+        threads = [threading.Thread(target=worker, daemon=True) for _ in range(args.jobs)]
         for t in threads:
             t.start()
         for t in threads:
-            t.join()
+            while t.is_alive():
+                t.join(0.2)
     except KeyboardInterrupt:
         print("beeloop optimize: interrupted; run the same command to resume", file=sys.stderr)
         return 130

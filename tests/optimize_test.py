@@ -15,9 +15,10 @@ from pathlib import Path
 
 import pytest
 
-if os.environ.get("BEELOOP_SKIP_OPTIMIZE_TEST"):
-    pytest.skip(f"BEELOOP_SKIP_OPTIMIZE_TEST: {os.environ['BEELOOP_SKIP_OPTIMIZE_TEST']}",
-                allow_module_level=True)
+# Every test skipped, not the module: pytest fails a run that collects none.
+pytestmark = pytest.mark.skipif(
+    bool(os.environ.get("BEELOOP_SKIP_OPTIMIZE_TEST")),
+    reason=f"BEELOOP_SKIP_OPTIMIZE_TEST: {os.environ.get('BEELOOP_SKIP_OPTIMIZE_TEST')}")
 optuna = pytest.importorskip("optuna")
 import beeloop_optimize as bo  # noqa: E402
 

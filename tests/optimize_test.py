@@ -66,6 +66,10 @@ seed: 4
     assert all(float(x["max_abs_velocity_mps"]) > 0 for x in first)  # the gust came
     cached = [x for x in first if x["cached_from"]]
     assert len(cached) >= 2
+    # The same file and seed into another folder: the same bytes.
+    again = tmp_path / "again"
+    assert optimize(f, "-o", again, "--no-plot").returncode == 0
+    assert (again / "summary.csv").read_bytes() == (out / "summary.csv").read_bytes()
     for x in cached:
         source = first[int(x["cached_from"])]
         assert (x["flow.plugin"], x["sensor.resolution_px"]) == (source["flow.plugin"],

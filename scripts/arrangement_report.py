@@ -18,21 +18,12 @@ import io
 import json
 import math
 import os
+import statistics
 import sys
-import tempfile
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-
-def atomic_write(path, data, mode="w"):
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-")
-    with os.fdopen(fd, mode) as f:
-        f.write(data)
-    os.replace(tmp, path)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "core",
+                                "python"))
+from beeloop_script import pyplot, save_png, write_atomically  # noqa: E402
 
 
 def velocity_error_rms(timeseries):
@@ -55,11 +46,9 @@ def number(text):
 
 
 def median(values):
-    v = sorted(x for x in values if math.isfinite(x))
-    if not v:
-        return math.nan
-    m = len(v) // 2
-    return v[m] if len(v) % 2 else 0.5 * (v[m - 1] + v[m])
+    """The median of the finite values; NaN when there are none."""
+    v = [x for x in values if math.isfinite(x)]
+    return statistics.median(v) if v else math.nan
 
 
 def main():
@@ -89,7 +78,7 @@ def main():
     writer = csv.DictWriter(text, fieldnames=list(rows[0].keys()), lineterminator="\n")
     writer.writeheader()
     writer.writerows(rows)
-    atomic_write(os.path.join(out, "arrangement_summary.csv"), text.getvalue())
+    write_atomically(os.path.join(out, "arrangement_summary.csv"), text.getvalue())
 
     arrangements = list(dict.fromkeys(r["arrangement"] for r in rows))
     resolutions = list(dict.fromkeys(r["resolution"] for r in rows))
@@ -98,6 +87,7 @@ def main():
         ("convergence_time_horizontal_s", "horizontal convergence (s)"),
         ("velocity_error_rms_mps", "estimate's velocity error, RMS (m/s)"),
     ]
+    plt = pyplot()
     fig, axes = plt.subplots(len(metrics), len(resolutions), figsize=(5 * len(resolutions), 9),
                              sharey="row", squeeze=False)
     for j, res in enumerate(resolutions):
@@ -117,9 +107,7 @@ def main():
     fig.suptitle("Sensor arrangement (configs/sweeps/arrangement.yaml): the 6-DOF hover on the "
                  "flow, 3-D gust and turbulence, 3 seeds a box")
     fig.tight_layout()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=90, metadata={"Software": None})
-    atomic_write(os.path.join(out, "arrangement.png"), buffer.getvalue(), "wb")
+    save_png(fig, os.path.join(out, "arrangement.png"))
 
     lines = ["| arrangement | px | peak horizontal speed (m/s) | convergence (s) | velocity error RMS (m/s) | total mass (mg) | total power (mW) |",
              "|---|---|---|---|---|---|---|"]
@@ -132,7 +120,7 @@ def main():
                 median(number(r["velocity_error_rms_mps"]) for r in sel),
                 median(number(r["total_mass_mg"]) for r in sel),
                 median(number(r["total_power_mW"]) for r in sel)))
-    atomic_write(os.path.join(out, "arrangement_medians.md"), "\n".join(lines) + "\n")
+    write_atomically(os.path.join(out, "arrangement_medians.md"), "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":

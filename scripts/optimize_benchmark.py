@@ -42,6 +42,7 @@ import sys
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "core",
                                 "python"))
 import beeloop_optimize as bo  # noqa: E402
+from beeloop_script import pyplot, save_png, write_atomically  # noqa: E402
 
 AXES = ("flow.plugin", "sensor.resolution_px", "sensor.fov_deg", "run.loop_rate_hz")
 OBJECTIVES = ("max_abs_velocity_mps", "total_power_mW")
@@ -126,11 +127,9 @@ def main():
     w = csv.DictWriter(text, fieldnames=list(results[0]), lineterminator="\n")
     w.writeheader()
     w.writerows(results)
-    bo.atomic_write(os.path.join(args.out, "optimize_table1.csv"), text.getvalue())
+    write_atomically(os.path.join(args.out, "optimize_table1.csv"), text.getvalue())
 
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for sampler, colour in zip(SAMPLERS, ("C0", "C1", "C2")):
         n = max(len(c) for c in curves[sampler])
@@ -149,9 +148,7 @@ def main():
                  f"grid front {len(grid_front)} designs", fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=90, metadata={"Software": None})
-    bo.atomic_write(os.path.join(args.out, "optimize_table1.png"), buffer.getvalue(), "wb")
+    save_png(fig, os.path.join(args.out, "optimize_table1.png"))
 
     def span(key, sampler):
         # A seed that never got there within MAX_TRIALS trials counts as more than that.
@@ -237,11 +234,9 @@ def space_main(argv):
     w = csv.DictWriter(text, fieldnames=fields, lineterminator="\n")
     w.writeheader()
     w.writerows(rows)
-    bo.atomic_write(os.path.join(args.out, "optimize_design.csv"), text.getvalue())
+    write_atomically(os.path.join(args.out, "optimize_design.csv"), text.getvalue())
 
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for sampler, colour in zip(sorted(curves), ("C0", "C1", "C2")):
         n = min(len(c) for c in curves[sampler])
@@ -257,9 +252,7 @@ def space_main(argv):
                  f"box {args.ideal} to {args.reference}", fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=90, metadata={"Software": None})
-    bo.atomic_write(os.path.join(args.out, "optimize_design.png"), buffer.getvalue(), "wb")
+    save_png(fig, os.path.join(args.out, "optimize_design.png"))
     print(f"reference point: {args.reference}; ideal corner: {args.ideal}")
     print("| sampler | " + " | ".join(f"hypervolume at {b} trials" for b in BUDGETS) + " |")
     print("|---" * (len(BUDGETS) + 1) + "|")

@@ -323,7 +323,8 @@ def test_a_bad_file_names_its_line(tmp_path, body, message):
     f = write(tmp_path, "bad.yaml", body + "trials: 1\n")
     r = optimize(f, "-o", tmp_path / "study")
     assert r.returncode == 2, r.stderr
-    assert f"{f}{message}" in r.stderr or message in r.stderr, r.stderr
+    # A located message follows the file's name; the others name the file somewhere.
+    assert (f"{f}{message}" if message.startswith(":") else message) in r.stderr, r.stderr
     assert str(f) in r.stderr
     assert not (tmp_path / "study" / "trials").exists() or \
         not any((tmp_path / "study" / "trials").iterdir())

@@ -36,7 +36,6 @@ import math
 import os
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 
@@ -55,8 +54,7 @@ SAMPLERS = ("nsga2", "tpe", "random")
 FILE_KEYS = ("base", "set", "space", "objectives", "trials", "sampler", "seed")
 
 
-class BadInput(Exception):
-    """Bad input: the message names file:line:column."""
+from beeloop_script import BadInput, pyplot, save_png, write_atomically  # noqa: E402
 
 
 # ---------------------------------------------------------------- the file
@@ -88,8 +86,9 @@ def _setting_key(path, node):
 def _set_text(value):
     """A value as --set text (YAML: lists in flow style, strings quoted when needed)."""
     import yaml
-    text = yaml.safe_dump(value, default_flow_style=True, width=1 << 16).strip()
-    return text[:-4].rstrip() if text.endswith("\n...") else text.replace("\n...", "")
+    # A lone scalar is dumped as a document with its end marker.
+    text = yaml.safe_dump(value, default_flow_style=True, width=1 << 16)
+    return text.removesuffix("\n...\n").strip()
 
 
 class Dimension:
@@ -344,14 +343,6 @@ def make_sampler(name, seed):
 # ---------------------------------------------------------------- running
 
 
-def atomic_write(path, data, mode="w"):
-    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), prefix=".tmp-")
-    with os.fdopen(fd, mode) as f:
-        f.write(data)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
-
-
 def run_trial(beeloop, space, params, folder):
     """Runs one design; returns (values or None, status, message)."""
     args = [beeloop, "run", space.base, "-q", "-o", folder, "--set", "run.plot=false"]
@@ -370,7 +361,7 @@ def run_trial(beeloop, space, params, folder):
         return None, "interrupted", "the run was interrupted"
     with open(meta_path) as f:
         cost = json.load(f).get("cost", {})
-    duration = float(metrics.get("duration_s") or 0) or _duration(folder)
+    duration = _duration(folder)
     values = []
     for o in space.objectives:
         v = cost.get(o) if o in COST_OBJECTIVES else metrics.get(o)
@@ -417,25 +408,24 @@ class Study:
         os.makedirs(os.path.join(folder, "trials"), exist_ok=True)
         if storage == "sqlite":
             url = "sqlite:///" + os.path.abspath(os.path.join(folder, "study.db"))
-            storage_object = optuna.storages.RDBStorage(url)
+            make_storage, tries = (lambda: optuna.storages.RDBStorage(url)), 1
         elif storage == "journal":
-            storage_object = optuna.storages.JournalStorage(
-                optuna.storages.JournalFileStorage(os.path.join(folder, "study.journal")))
+            journal = os.path.join(folder, "study.journal")
+            make_storage, tries = (lambda: optuna.storages.JournalStorage(
+                optuna.storages.JournalFileStorage(journal))), 1
         else:
-            storage_object = None
-        for attempt in range(5):
+            # Workers started together race to create the database's tables or the
+            # study: the one that lost finds them made when it tries again.
+            make_storage, tries = (lambda: optuna.storages.RDBStorage(storage)), 5
+        for attempt in range(tries):
             try:
-                if storage_object is None or attempt > 0 and storage not in ("sqlite", "journal"):
-                    storage_object = optuna.storages.RDBStorage(storage)
                 self.study = optuna.create_study(
-                    study_name="beeloop", storage=storage_object, load_if_exists=True,
+                    study_name="beeloop", storage=make_storage(), load_if_exists=True,
                     directions=["minimize"] * len(space.objectives),
                     sampler=make_sampler(sampler, seed))
                 break
             except Exception:
-                # Workers started together race to create the database's tables or the
-                # study: the one that lost finds them made when it tries again.
-                if attempt == 4 or storage in ("sqlite", "journal"):
+                if attempt + 1 == tries:
                     raise
                 time.sleep(0.5 + attempt)
         # A resumed study's sampler starts from the seed and the trials it holds, so
@@ -460,12 +450,11 @@ class Study:
         return [t for t in self.study.get_trials(deepcopy=False) if t.state in states]
 
     def stale(self):
-        """Trials a killed run left RUNNING (single-worker storage): failed, to run again."""
+        """Trials a killed command left RUNNING (single-command storage): failed, to run again."""
         import optuna
         for t in self.study.get_trials(deepcopy=False,
                                        states=(optuna.trial.TrialState.RUNNING,)):
-            self.study._storage.set_trial_state_values(t._trial_id,
-                                                       optuna.trial.TrialState.FAIL)
+            self.study.tell(t.number, state=optuna.trial.TrialState.FAIL)
 
     def _finished_twin(self, params, number):
         import optuna
@@ -550,8 +539,8 @@ def write_outputs(study, space, folder, plot=True):
                        + (list(t.values) if t.values else [""] * len(space.objectives)))
         return out.getvalue()
 
-    atomic_write(os.path.join(folder, "summary.csv"), table(trials))
-    atomic_write(os.path.join(folder, "pareto.csv"),
+    write_atomically(os.path.join(folder, "summary.csv"), table(trials))
+    write_atomically(os.path.join(folder, "pareto.csv"),
                  table([t for t in complete if t.number in front]))
     if plot and complete:
         plot_study(complete, front, space, os.path.join(folder, "optimize.png"))
@@ -579,9 +568,7 @@ def reference_point(objectives, all_values):
 
 
 def plot_study(complete, front, space, path):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     objs = space.objectives
     fig, (ax, hv) = plt.subplots(1, 2, figsize=(11, 4.5))
     xs = [t.values[0] for t in complete]
@@ -608,10 +595,8 @@ def plot_study(complete, front, space, path):
     fig.suptitle(f"beeloop optimize {os.path.basename(space.path)}: {space.sampler}, "
                  f"seed {space.seed}")
     fig.tight_layout()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=90, metadata={"Software": None})
+    save_png(fig, path)
     plt.close(fig)
-    atomic_write(path, buffer.getvalue(), "wb")
 
 
 # ---------------------------------------------------------------- SLURM
@@ -650,14 +635,14 @@ def submit_workers(args, space, folder, beeloop):
               "exec " + " ".join(_shell_quote(c) for c in command)
               + f" --seed $(({space.seed} + SLURM_ARRAY_TASK_ID))", ""]
     script = os.path.join(slurm, "workers.sbatch")
-    atomic_write(script, "\n".join(lines))
+    write_atomically(script, "\n".join(lines))
     done = subprocess.run(["sbatch", "--parsable", script], capture_output=True, text=True)
     if done.returncode != 0:
         print(f"beeloop optimize: sbatch failed: {(done.stderr or done.stdout).strip()}",
               file=sys.stderr)
         return EXIT_FAILED
     job = done.stdout.strip().split(";")[0]
-    atomic_write(os.path.join(slurm, "job_id"), job + "\n")
+    write_atomically(os.path.join(slurm, "job_id"), job + "\n")
     print(f"beeloop optimize: submitted worker array job {job} ({args.slurm} workers) for "
           f"{folder}; once it is done, the same command without --slurm writes the figure",
           file=sys.stderr)

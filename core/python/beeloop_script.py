@@ -1,12 +1,14 @@
 """What the beeloop scripts share (installed beside them in share/beeloop/python):
-matplotlib on the Agg backend, or one line naming the missing package; and
+matplotlib on the Agg backend, or one line naming the missing package;
 reading an input file, where a missing or unreadable file is one line for the
-user (BadInput, exit 2), not a traceback.
+user (BadInput, exit 2), not a traceback; and writing a result atomically.
 """
 import csv
+import io
 import json
 import os
 import sys
+import tempfile
 
 
 class BadInput(Exception):
@@ -49,3 +51,20 @@ def read_json(path, expected):
         raise BadInput(f"{path}: no such file; expected {expected}") from None
     except (OSError, UnicodeDecodeError, ValueError) as e:
         raise BadInput(f"{path}: cannot read: {e}") from None
+
+
+def write_atomically(path, data):
+    """`data` (str or bytes) into `path` by a temporary file beside it and a
+    rename: a reader sees the old file or the new one, never part of one."""
+    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), prefix=".tmp-")
+    with os.fdopen(fd, "wb" if isinstance(data, bytes) else "w") as f:
+        f.write(data)
+    os.chmod(tmp, 0o644)
+    os.replace(tmp, path)
+
+
+def save_png(fig, path, dpi=90):
+    """A figure as a PNG, atomically, with no software tag (the same figure, the same bytes)."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi, metadata={"Software": None})
+    write_atomically(path, buffer.getvalue())

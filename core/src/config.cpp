@@ -11,6 +11,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -180,6 +181,13 @@ std::string Location(const std::string& file, const YAML::Mark& mark) {
   throw ConfigError(fmt::format("{}: {}", Location(file, mark), what));
 }
 
+/// YAML 1.1's words for a bool, as a run configuration takes them; nullopt for any other.
+std::optional<bool> ParseBoolText(const std::string& text) {
+  if (text == "true" || text == "True" || text == "yes" || text == "on") return true;
+  if (text == "false" || text == "False" || text == "no" || text == "off") return false;
+  return std::nullopt;
+}
+
 std::string Found(const YAML::Node& node) {
   switch (node.Type()) {
     case YAML::NodeType::Null:
@@ -293,8 +301,7 @@ ParamValue ConvertValue(const YAML::Node& node, const ParamInfo& p, const std::s
   const std::string& text = node.Scalar();
   switch (p.type) {
     case ParamType::kBool:
-      if (text == "true" || text == "True" || text == "yes" || text == "on") return true;
-      if (text == "false" || text == "False" || text == "no" || text == "off") return false;
+      if (const std::optional<bool> b = ParseBoolText(text)) return *b;
       return wrong();
     case ParamType::kInt: {
       std::int64_t v = 0;
@@ -790,20 +797,16 @@ std::vector<PendingSensor> DropDisabledSensors(YAML::Node& root,
   if (sensors->empty()) return dropped;
   std::vector<PendingSensor> kept;
   for (PendingSensor& p : *sensors) {
-    bool on = true;
+    std::optional<bool> on = true;
     if (p.has_enabled) {
-      const std::string text = p.enabled.IsScalar() ? p.enabled.Scalar() : std::string();
-      if (text == "true" || text == "True" || text == "yes" || text == "on") {
-        on = true;
-      } else if (text == "false" || text == "False" || text == "no" || text == "off") {
-        on = false;
-      } else {
+      on = p.enabled.IsScalar() ? ParseBoolText(p.enabled.Scalar()) : std::nullopt;
+      if (!on) {
         Fail(file, p.enabled.Mark(),
              fmt::format("sensors: {}: enabled: expected true or false, found {}", p.name,
                          Found(p.enabled)));
       }
     }
-    (on ? kept : dropped).push_back(p);
+    (*on ? kept : dropped).push_back(p);
   }
   if (kept.empty()) {
     Fail(file, sensors->front().mark,

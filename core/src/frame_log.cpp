@@ -79,6 +79,18 @@ T Get(const char* base, std::size_t offset) {
 
 std::size_t Padded(std::size_t n) { return (n + 7) & ~std::size_t{7}; }
 
+/// An attitude as eight f64 from `offset`: quaternion w, x, y, z, rates x, y, z, planar psi.
+void PutAttitude(char* base, std::size_t offset, const Attitude& a) {
+  const Quaternion& q = a.orientation;
+  const Vec3& w = a.angular_velocity_radps;
+  const double numbers[] = {q.w, q.x, q.y, q.z, w.x, w.y, w.z, a.planar_psi_rad};
+  for (std::size_t i = 0; i < 8; ++i) Put<double>(base, offset + 8 * i, numbers[i]);
+}
+Attitude GetAttitude(const char* base, std::size_t offset) {
+  const auto at = [&](std::size_t k) { return Get<double>(base, offset + 8 * k); };
+  return {{at(0), at(1), at(2), at(3)}, {at(4), at(5), at(6)}, at(7)};
+}
+
 }  // namespace
 
 const char* ToString(FramePhase phase) {
@@ -193,15 +205,9 @@ void FrameLogWriter::Append(FramePhase phase, std::int64_t index, const SensorFr
   Put<std::int64_t>(head, kRecIndex, index);
   Put<double>(head, kRecTime, frame.time_s);
   Put<double>(head, kRecExposure, frame.exposure_time_s);
-  const auto put_attitude = [&](std::size_t offset, const Attitude& a) {
-    const Quaternion& q = a.orientation;
-    const Vec3& rates = a.angular_velocity_radps;
-    const double numbers[] = {q.w, q.x, q.y, q.z, rates.x, rates.y, rates.z, a.planar_psi_rad};
-    for (std::size_t i = 0; i < 8; ++i) Put<double>(head, offset + 8 * i, numbers[i]);
-  };
   static_assert(kLayout.planar_psi == kLayout.orientation + 56);
-  put_attitude(kLayout.orientation, attitude);
-  put_attitude(kLayout.frame_attitude, frame.attitude);
+  PutAttitude(head, kLayout.orientation, attitude);
+  PutAttitude(head, kLayout.frame_attitude, frame.attitude);
   const Vec3& torque = command.torque_body_Nm;
   Put<double>(head, kLayout.flow_x, flow.flow_x_px_per_s);
   Put<double>(head, kLayout.flow_y, flow.flow_y_px_per_s);
@@ -405,10 +411,7 @@ FrameRecord FrameLogReader::Read(std::size_t i) const {
   out.frame.exposure_time_s = Get<double>(r, kRecExposure);
   const RecordLayout& layout = LayoutOf(version_);
   if (version_ != kPlanarVersion) {
-    const auto at = [&](std::size_t k) { return Get<double>(r, layout.orientation + 8 * k); };
-    out.attitude.orientation = {at(0), at(1), at(2), at(3)};
-    out.attitude.angular_velocity_radps = {at(4), at(5), at(6)};
-    out.attitude.planar_psi_rad = Get<double>(r, layout.planar_psi);
+    out.attitude = GetAttitude(r, layout.orientation);
     out.command.torque_body_Nm = {Get<double>(r, layout.torque), Get<double>(r, layout.torque + 8),
                                   Get<double>(r, layout.torque + 16)};
   } else {
@@ -420,13 +423,8 @@ FrameRecord FrameLogReader::Read(std::size_t i) const {
   }
   // What the scheduler handed the flow plugin with this frame: in the
   // sensor's axes (version 3); before, the controller's.
-  out.frame.attitude = out.attitude;
-  if (layout.frame_attitude != 0) {
-    const auto at = [&](std::size_t k) { return Get<double>(r, layout.frame_attitude + 8 * k); };
-    out.frame.attitude.orientation = {at(0), at(1), at(2), at(3)};
-    out.frame.attitude.angular_velocity_radps = {at(4), at(5), at(6)};
-    out.frame.attitude.planar_psi_rad = at(7);
-  }
+  out.frame.attitude =
+      layout.frame_attitude != 0 ? GetAttitude(r, layout.frame_attitude) : out.attitude;
   out.frame.focal_x_px = focal_x_px_;
   out.frame.focal_y_px = focal_y_px_;
   out.flow.time_s = out.frame.time_s;

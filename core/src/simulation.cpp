@@ -698,7 +698,6 @@ PlantStatus Simulation::Tick(std::int64_t k, detail::RunRecorder& recorder,
   ControlInput input = detail::MakeControlInput(t, T, flow, known, state);
   site_.slot = IImu::kSlot;
   input.specific_force_body_mps2 = imu_->SpecificForce();
-  site_.slot = IFlow::kSlot;
   sensor_flows_.resize(1 + channels_.size());
   sensor_flows_[0] = {config_.first_sensor_name, sensor_->Mount(), flow, loop.frame.fresh};
   for (std::size_t i = 0; i < channels_.size(); ++i) {

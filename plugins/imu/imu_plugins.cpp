@@ -81,6 +81,20 @@ constexpr beeloop::ParamSpec kGyroParams[] = {
      "Cost model: its power (the datasheet's 0.88 mA 6-axis low-noise current at 1.8 V)"},
 };
 
+/// The mean of `samples` samples of `model` reading `truth` throughout: a
+/// reading over one loop period.
+beeloop::Vec3 MeanOfSamples(beeloop::sensors::GyroModel& model, const beeloop::Vec3& truth,
+                            long samples) {
+  const std::array<double, 3> value = {truth.x, truth.y, truth.z};
+  std::array<double, 3> sum{};
+  for (long k = 0; k < samples; ++k) {
+    const std::array<double, 3> s = model.Sample(value);
+    for (int i = 0; i < 3; ++i) sum[i] += s[i];
+  }
+  const double n = static_cast<double>(samples);
+  return {sum[0] / n, sum[1] / n, sum[2] / n};
+}
+
 /// A MEMS rate gyro and strapdown integration: the reading's body rates are
 /// the mean of the gyro's samples over the loop period (the true rate held
 /// over it), and its attitude integrates the previous reading's rates from
@@ -123,17 +137,7 @@ class MemsGyro : public beeloop::IImu {
       orientation_ =
           (orientation_ * beeloop::Quaternion::FromRotationVector(rates_ * period_s)).Normalized();
     }
-    const long samples = samples_per_tick_;
-    const std::array<double, 3> truth_radps = {truth.angular_velocity_body_radps.x,
-                                               truth.angular_velocity_body_radps.y,
-                                               truth.angular_velocity_body_radps.z};
-    std::array<double, 3> sum{};
-    for (long k = 0; k < samples; ++k) {
-      const std::array<double, 3> s = gyro_->Sample(truth_radps);
-      for (int i = 0; i < 3; ++i) sum[i] += s[i];
-    }
-    const double n = static_cast<double>(samples);
-    rates_ = {sum[0] / n, sum[1] / n, sum[2] / n};
+    rates_ = MeanOfSamples(*gyro_, truth.angular_velocity_body_radps, samples_per_tick_);
     if (planar) return beeloop::Attitude::Planar(psi_, rates_.z);
     return {orientation_, rates_, kNaN};
   }
@@ -208,7 +212,9 @@ class MemsImu final : public MemsGyro {
   beeloop::Attitude DoRead(double time_s, double period_s,
                            const beeloop::BodyState& truth) override {
     const beeloop::Attitude a = MemsGyro::DoRead(time_s, period_s, truth);
-    std::array<double, 3> mean = {kNaN, kNaN, kNaN};
+    // Sampled every period, the first too (reading zero, then NaN), so that the
+    // bias processes keep the loop's time base.
+    beeloop::Vec3 mean;
     if (have_previous_) {
       const beeloop::Vec3 f_world =
           (1 / period_s) * (truth.velocity_world_mps - previous_velocity_) +
@@ -217,19 +223,10 @@ class MemsImu final : public MemsGyro {
           previous_orientation_ *
           beeloop::Quaternion::FromRotationVector(
               0.5 * (previous_orientation_.Conjugate() * truth.orientation).RotationVector());
-      const beeloop::Vec3 f = mid.Conjugate().Rotate(f_world);
-      mean = {f.x, f.y, f.z};
+      mean = mid.Conjugate().Rotate(f_world);
     }
-    // Sampled every period, the first too, so the bias processes keep the loop's time base.
-    std::array<double, 3> sum{};
-    const std::array<double, 3> truth_sample = have_previous_ ? mean : std::array<double, 3>{};
-    for (long k = 0; k < samples_per_tick_; ++k) {
-      const std::array<double, 3> s = accel_->Sample(truth_sample);
-      for (int i = 0; i < 3; ++i) sum[i] += s[i];
-    }
-    const double n = static_cast<double>(samples_per_tick_);
-    specific_force_ = have_previous_ ? beeloop::Vec3{sum[0] / n, sum[1] / n, sum[2] / n}
-                                     : beeloop::Vec3{kNaN, kNaN, kNaN};
+    specific_force_ = MeanOfSamples(*accel_, mean, samples_per_tick_);
+    if (!have_previous_) specific_force_ = {kNaN, kNaN, kNaN};
     previous_velocity_ = truth.velocity_world_mps;
     previous_orientation_ = truth.orientation;
     have_previous_ = true;

@@ -9,13 +9,18 @@ set_target_properties(beeloop_python_core PROPERTIES
   # Installed beside the package: libbeeloop_core three levels up, in lib/.
   INSTALL_RPATH "$ORIGIN/../../..")
 target_compile_options(beeloop_python_core PRIVATE ${BEELOOP_WARNING_FLAGS})
-target_link_libraries(beeloop_python_core PRIVATE beeloop::core)
-configure_file(beeloop/__init__.py ${package_dir}/__init__.py COPYONLY)
+target_link_libraries(beeloop_python_core PRIVATE beeloop::core beeloop::control)
+set(package_files __init__.py control.py plugin.py examples/__init__.py examples/hover_law.py
+                  examples/image_interpolation.py)
+foreach(file IN LISTS package_files)
+  configure_file(beeloop/${file} ${package_dir}/${file} COPYONLY)
+endforeach()
 
 set(BEELOOP_PYTHON_INSTALL_DIR "${CMAKE_INSTALL_LIBDIR}/python3/dist-packages/beeloop"
     CACHE STRING "Where the beeloop Python package is installed, under the prefix")
 install(TARGETS beeloop_python_core LIBRARY DESTINATION ${BEELOOP_PYTHON_INSTALL_DIR})
-install(FILES beeloop/__init__.py DESTINATION ${BEELOOP_PYTHON_INSTALL_DIR})
+install(DIRECTORY beeloop/ DESTINATION ${BEELOOP_PYTHON_INSTALL_DIR}
+        FILES_MATCHING PATTERN "*.py" PATTERN "__pycache__" EXCLUDE)
 
 # pytest (Debian's python3-pytest) against the CLI: same bytes, same messages.
 if(BEELOOP_BUILD_TESTS)

@@ -3,6 +3,8 @@
 // through the same LoadRunConfig, and runs go through the same Simulation, as
 // the CLI's, so the messages and the bytes written are the CLI's.
 
+#include <pybind11/complex.h>
+#include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -14,6 +16,9 @@
 #include <string>
 #include <vector>
 
+#include "beeloop/control/linearization.hpp"
+#include "beeloop/control/lqr.hpp"
+#include "beeloop/control/pole_placement.hpp"
 #include "beeloop/core/config.hpp"
 #include "beeloop/core/errors.hpp"
 #include "beeloop/core/plugin_loader.hpp"
@@ -288,4 +293,35 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("command", &Simulation::Command)
       .def_property_readonly("flow", &Simulation::Flow)
       .def_property_readonly("output_dir", &Simulation::output_dir);
+
+  // The control-design library (beeloop::control), for controllers written in
+  // Python: the same K as the C++ plugins design (beeloop/control.py). Bad
+  // arguments raise ValueError, a design that fails RuntimeError.
+  m.def(
+      "linearize_hover",
+      [](double mass_kg, double inertia_zz_kgm2) {
+        beeloop::physics::BodyParameters body;
+        body.mass_kg = mass_kg;
+        body.inertia_zz_kgm2 = inertia_zz_kgm2;
+        body.Validate();  // std::invalid_argument: ValueError
+        const beeloop::control::LinearModel model = beeloop::control::LinearizeHoverAnalytic(body);
+        return std::make_pair(model.A, model.B);
+      },
+      py::arg("mass_kg"), py::arg("inertia_zz_kgm2"));
+  m.def(
+      "place_poles",
+      [](const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const Eigen::VectorXcd& poles) {
+        const beeloop::control::PolePlacement placement =
+            beeloop::control::PlacePoles(A, B, poles);
+        return std::make_pair(placement.K, placement.achieved);
+      },
+      py::arg("A"), py::arg("B"), py::arg("poles"));
+  m.def(
+      "solve_lqr",
+      [](const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const Eigen::MatrixXd& Q,
+         const Eigen::MatrixXd& R) {
+        const beeloop::control::LqrSolution lqr = beeloop::control::SolveLqr(A, B, Q, R);
+        return std::make_pair(lqr.K, lqr.closed_loop_poles);
+      },
+      py::arg("A"), py::arg("B"), py::arg("Q"), py::arg("R"));
 }

@@ -729,6 +729,43 @@ void ApplySensorOverride(YAML::Node& root, std::vector<PendingSensor>& sensors,
 
 /// A slot's section: its plugin looked up and its parameters validated.
 /// `where` names it in errors (`sensor`, `sensors.ventral.flow`).
+/// A class with an abi::ClassParamsHook: its declared parameters are read
+/// first, the keys it does not declare left for the hook, which is then asked
+/// for the rest from the string values; `sc.info` becomes the whole list.
+void AddClassParams(const YAML::Node& node, const std::string& where, const std::string& file,
+                    SlotConfig& sc) {
+  std::set<std::string> skip = {"plugin"};
+  for (const auto& kv : node) {
+    const std::string key = kv.first.Scalar();
+    const bool declared = std::any_of(sc.info->params.begin(), sc.info->params.end(),
+                                      [&](const ParamInfo& p) {
+                                        return p.name == key || SubSectionOf(p.name) == key;
+                                      });
+    if (!declared) skip.insert(key);
+  }
+  const ParameterSet own = Validate(node, sc.info->params, file, where, skip);
+  std::vector<std::pair<std::string, std::string>> strings;
+  for (const auto& [key, value] : own.values()) {
+    if (const auto* text = std::get_if<std::string>(&value)) strings.emplace_back(key, *text);
+  }
+  std::vector<ParamInfo> more;
+  try {
+    more = PluginLoader::MoreParams(*sc.info, strings);
+  } catch (const PluginError& e) {
+    // "KEY: why" is reported at KEY's line.
+    const std::string message = e.what();
+    YAML::Mark mark = node.Mark();
+    for (const auto& [key, value] : strings) {
+      if (message.rfind(key + ": ", 0) == 0 && node[key].IsDefined()) mark = node[key].Mark();
+    }
+    Fail(file, mark, fmt::format("{}.{}", where, message));
+  }
+  auto info = std::make_shared<ClassInfo>(*sc.info);
+  for (auto& p : more) info->params.push_back(std::move(p));
+  sc.own_info = info;
+  sc.info = info.get();
+}
+
 SlotConfig ReadSlot(const YAML::Node& node, const std::string& slot, const std::string& where,
                     const YAML::Mark& mark, PluginLoader& loader, const std::string& file) {
   if (!node.IsDefined() || node.IsNull()) {
@@ -758,6 +795,7 @@ SlotConfig ReadSlot(const YAML::Node& node, const std::string& slot, const std::
     Fail(file, plugin.Mark(),
          fmt::format("{}.plugin: {}{}", where, e.what(), Suggest(sc.plugin, names)));
   }
+  if (sc.info->class_params_hook != nullptr) AddClassParams(node, where, file, sc);
   sc.params = Validate(node, sc.info->params, file, where, {"plugin"});
   return sc;
 }

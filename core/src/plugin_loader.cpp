@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cerrno>
 #include <cmath>
@@ -176,6 +177,20 @@ OpenedLibrary OpenAndCheck(const fs::path& canonical) {
   return {handle, d};
 }
 
+ParamInfo CopyParam(const abi::ParamSpec& p) {
+  ParamInfo param;
+  param.name = SafeString(p.name);
+  param.type = p.type;
+  param.unit = SafeString(p.unit);
+  param.required = p.default_value == nullptr;
+  param.default_value = SafeString(p.default_value);
+  param.min = p.min;
+  param.max = p.max;
+  param.choices = SplitChoices(p.choices);
+  param.doc = SafeString(p.doc);
+  return param;
+}
+
 /// The classes a checked descriptor declares, copied out. Throws PluginError
 /// (and leaves the library open: nothing of it has been used yet).
 std::vector<ClassInfo> ReadClasses(const fs::path& canonical, const abi::PluginDescriptor& d) {
@@ -206,20 +221,7 @@ std::vector<ClassInfo> ReadClasses(const fs::path& canonical, const abi::PluginD
                "one of environment, sensor, flow, controller, plant",
                fmt::format("'{}'", info.slot));
     }
-    for (std::uint32_t j = 0; j < c.param_count; ++j) {
-      const abi::ParamSpec& p = c.params[j];
-      ParamInfo param;
-      param.name = SafeString(p.name);
-      param.type = p.type;
-      param.unit = SafeString(p.unit);
-      param.required = p.default_value == nullptr;
-      param.default_value = SafeString(p.default_value);
-      param.min = p.min;
-      param.max = p.max;
-      param.choices = SplitChoices(p.choices);
-      param.doc = SafeString(p.doc);
-      info.params.push_back(std::move(param));
-    }
+    for (std::uint32_t j = 0; j < c.param_count; ++j) info.params.push_back(CopyParam(c.params[j]));
     found.push_back(std::move(info));
   }
   return found;
@@ -519,7 +521,59 @@ void PluginLoader::LoadLibrary(const fs::path& path) {
   }
   libraries_.push_back(
       std::make_shared<PluginLibrary>(canonical, opened.handle, opened.descriptor));
-  for (auto& info : found) classes_.push_back(std::move(info));
+  const auto hook =
+      reinterpret_cast<abi::ClassParamsHook>(dlsym(opened.handle, abi::kClassParamsHookName));
+  for (auto& info : found) {
+    info.class_params_hook = hook;
+    classes_.push_back(std::move(info));
+  }
+}
+
+std::vector<ParamInfo> PluginLoader::MoreParams(
+    const ClassInfo& info, const std::vector<std::pair<std::string, std::string>>& strings) {
+  std::vector<ParamInfo> out;
+  if (info.class_params_hook == nullptr) return out;
+  std::vector<const char*> keys;
+  std::vector<const char*> values;
+  for (const auto& [key, value] : strings) {
+    keys.push_back(key.c_str());
+    values.push_back(value.c_str());
+  }
+  const abi::ParamSpec* params = nullptr;
+  std::uint32_t count = 0;
+  std::array<char, 16384> error{};
+  const std::int32_t status = info.class_params_hook(
+      info.slot.c_str(), info.name.c_str(), keys.data(), values.data(),
+      static_cast<std::uint32_t>(keys.size()), &params, &count, error.data(), error.size());
+  if (status != 0) {
+    error.back() = '\0';
+    throw PluginError(PluginError::Kind::kClassParams,
+                      error[0] != '\0' ? std::string(error.data())
+                                        : fmt::format("{} declared no parameters", info.name));
+  }
+  if (count > 0 && params == nullptr) {
+    throw PluginError(PluginError::Kind::kClassParams,
+                      fmt::format("plugin bug: {} declared {} parameters and gave none", info.name,
+                                  count));
+  }
+  for (std::uint32_t i = 0; i < count; ++i) {
+    ParamInfo param = CopyParam(params[i]);
+    if (param.name.empty() || info.FindParam(param.name) != nullptr) {
+      throw PluginError(PluginError::Kind::kClassParams,
+                        fmt::format("plugin bug: {} declared the parameter '{}', {}", info.name,
+                                    param.name,
+                                    param.name.empty() ? "an empty name" : "which it has already"));
+    }
+    for (const auto& earlier : out) {
+      if (earlier.name == param.name) {
+        throw PluginError(PluginError::Kind::kClassParams,
+                          fmt::format("plugin bug: {} declared the parameter '{}' twice",
+                                      info.name, param.name));
+      }
+    }
+    out.push_back(std::move(param));
+  }
+  return out;
 }
 
 void PluginLoader::Warn(std::string message) {

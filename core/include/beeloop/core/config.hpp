@@ -29,6 +29,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -41,7 +42,10 @@ namespace beeloop {
 struct SlotConfig {
   std::string plugin;
   ParameterSet params;
-  const ClassInfo* info = nullptr;  ///< owned by the PluginLoader
+  /// The loader's ClassInfo, or `own_info`'s for a class that declares more
+  /// parameters from its string ones (abi::ClassParamsHook: a Python class).
+  const ClassInfo* info = nullptr;
+  std::shared_ptr<const ClassInfo> own_info;  ///< the loader's, with those parameters added
 };
 
 /// One entry of `sensors:` after the first: its own sensor plugin and the

@@ -28,6 +28,7 @@ class BEELOOP_EXPORT PluginError : public Error {
     kCreateFailed,     ///< the class constructor threw
     kWrongSlot,        ///< the class does not implement the slot it claims
     kConfigureFailed,  ///< the instance threw from Configure
+    kClassParams,      ///< the class could not declare its parameters (ClassParamsHook)
   };
   PluginError(Kind kind, const std::string& message) : Error(message), kind_(kind) {}
   [[nodiscard]] Kind kind() const { return kind_; }

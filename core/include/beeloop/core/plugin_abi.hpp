@@ -73,6 +73,24 @@ struct PluginDescriptor {
 
 using DescriptorHook = const PluginDescriptor* (*)();
 
+/// Optional, one per library: the parameters a class declares once the values
+/// of its string parameters are known, beyond those of its ClassDescriptor. A
+/// class written in another language (a Python class, which its module
+/// declares) has them. The loader calls it while it validates a section:
+/// first the ClassDescriptor's parameters (keys it does not know are left for
+/// this hook), then this hook with those string values by name, then the whole
+/// section against both lists, so that the class's own keys get the checks and
+/// messages every parameter gets. Returns 0 and sets `params` and
+/// `param_count` (the array stays valid while the library is loaded), or
+/// nonzero after writing a NUL-terminated message into `error`; a message
+/// that starts with one of the given keys and ": " is reported at that key's
+/// line. Libraries without it declare only their ClassDescriptor's parameters.
+using ClassParamsHook = std::int32_t (*)(const char* slot, const char* name,
+                                         const char* const* keys, const char* const* values,
+                                         std::uint32_t count, const ParamSpec** params,
+                                         std::uint32_t* param_count, char* error,
+                                         std::size_t error_size);
+
 /// A record in the library file that names one class without running any of
 /// its code. BEELOOP_REGISTER_CLASS places one per class in the ELF section
 /// kClassIndexSection; the loader reads that section from the file and opens
@@ -115,6 +133,8 @@ constexpr bool FitsClassIndex(const char* slot, const char* name) {
 
 /// Name of the hook every plugin library exports.
 inline constexpr const char* kDescriptorHookName = "beeloop_plugin_descriptor";
+/// Name of the optional ClassParamsHook.
+inline constexpr const char* kClassParamsHookName = "beeloop_plugin_class_params";
 
 #define BEELOOP_STRINGIFY_INNER(x) #x
 #define BEELOOP_STRINGIFY(x) BEELOOP_STRINGIFY_INNER(x)

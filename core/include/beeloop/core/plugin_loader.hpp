@@ -40,6 +40,9 @@ struct ClassInfo {
   std::vector<ParamInfo> params;
   bool requires_real_time = false;
   std::filesystem::path library_path;
+  /// The library's abi::ClassParamsHook, or nullptr: the class then declares
+  /// only `params`. Use PluginLoader::MoreParams rather than calling it.
+  abi::ClassParamsHook class_params_hook = nullptr;
 
   [[nodiscard]] const ParamInfo* FindParam(const std::string& key) const;
 };
@@ -94,6 +97,12 @@ class PluginLoader {
   [[nodiscard]] const ClassInfo& Find(const std::string& slot, const std::string& name);
   /// Find a class by name in any slot (for `beeloop plugins --describe`).
   [[nodiscard]] const ClassInfo& FindAnySlot(const std::string& name);
+
+  /// The parameters `info` declares beyond `info.params` for these values of
+  /// its string parameters (abi::ClassParamsHook); empty when its library has
+  /// no hook. Throws PluginError(kClassParams) with the plugin's message.
+  [[nodiscard]] static std::vector<ParamInfo> MoreParams(
+      const ClassInfo& info, const std::vector<std::pair<std::string, std::string>>& strings);
 
   /// Create an instance of `name` implementing Interface (kSlot names the slot).
   template <typename Interface>

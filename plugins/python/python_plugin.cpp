@@ -1,0 +1,659 @@
+// The `python` controller and flow plugins: a class written in Python, in an
+// interpreter embedded in this library (the host's under the `beeloop`
+// package), behind the same interfaces as a C++ plugin. The class declares its
+// parameters in PARAMETERS; beeloop checks them as it checks any plugin's
+// (abi::ClassParamsHook below). The value types it sees are beeloop.plugin's.
+// docs/python.md, "Plugins in Python".
+
+#include <fmt/format.h>
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+#include <algorithm>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <deque>
+#include <limits>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "beeloop/core/controller.hpp"
+#include "beeloop/core/flow.hpp"
+#include "beeloop/core/plugin.hpp"
+#include "beeloop/core/run_folder.hpp"
+#include "python_interpreter.hpp"
+
+namespace {
+
+namespace bp = beeloop::python_plugin;
+namespace py = pybind11;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+constexpr beeloop::ParamSpec kParams[] = {
+    {"module", beeloop::ParamType::kString, "", nullptr, kNaN, kNaN, nullptr,
+     "Python module of the class, imported as `import MODULE` (python_path, then the working "
+     "folder and Python's own path)"},
+    {"class", beeloop::ParamType::kString, "", nullptr, kNaN, kNaN, nullptr,
+     "The class: it declares PARAMETERS (checked as every plugin's parameters are) and "
+     "implements the slot's methods (docs/python.md)"},
+    {"python_path", beeloop::ParamType::kString, "", "\"\"", kNaN, kNaN, nullptr,
+     "Folders put first on sys.path, colon-separated; relative ones from the working folder"},
+};
+constexpr const char* kOwnKeys[] = {"module", "class", "python_path"};
+
+bp::ClassRef RefOf(const beeloop::ParameterSet& p) {
+  return {p.GetString("module"), p.GetString("class"), p.GetString("python_path")};
+}
+
+// ---------------------------------------------------------------------------
+// The class's PARAMETERS as ParamSpecs (the loader's ClassParamsHook).
+
+/// One class's declared parameters, with the strings the specs point into.
+struct Schema {
+  std::deque<std::string> strings;
+  std::vector<beeloop::ParamSpec> specs;
+  std::vector<std::string> keys;
+
+  const char* Keep(std::string s) { return strings.emplace_back(std::move(s)).c_str(); }
+};
+
+/// By "slot\nmodule\nclass\npython_path"; the arrays live as long as the
+/// library. Guarded by the interpreter lock (an import may release it for a
+/// while: a second thread then reads the class too, and the first entry stays).
+std::map<std::string, std::unique_ptr<Schema>> g_schemas;
+
+/// Reads cls.PARAMETERS through beeloop.plugin._param_specs (which checks
+/// them). Needs the lock; throws beeloop::Error with "class: " first.
+std::unique_ptr<Schema> ReadSchema(const py::object& cls, const bp::ClassRef& ref) {
+  py::list specs;
+  try {
+    specs = py::module_::import("beeloop.plugin").attr("_param_specs")(cls);
+  } catch (py::error_already_set& e) {
+    const std::string message =
+        e.matches(PyExc_TypeError) || e.matches(PyExc_ValueError)
+            ? py::str(e.value()).cast<std::string>()
+            : bp::FormatTraceback(e);
+    throw beeloop::Error(fmt::format("class: {}", message));
+  }
+  auto schema = std::make_unique<Schema>();
+  for (const auto& item : specs) {
+    const auto t = item.cast<py::tuple>();
+    beeloop::ParamSpec spec{};
+    const std::string name = t[0].cast<std::string>();
+    for (const char* own : kOwnKeys) {
+      if (name == own || name.rfind(std::string(own) + ".", 0) == 0) {
+        throw beeloop::Error(fmt::format("class: {}.PARAMETERS: '{}' is the python plugin's own "
+                                         "key; name the parameter otherwise",
+                                         ref.QualifiedName(), name));
+      }
+    }
+    spec.name = schema->Keep(name);
+    spec.type = static_cast<beeloop::ParamType>(t[1].cast<int>());
+    spec.unit = schema->Keep(t[2].cast<std::string>());
+    spec.default_value = t[3].is_none() ? nullptr : schema->Keep(t[3].cast<std::string>());
+    spec.min = t[4].cast<double>();
+    spec.max = t[5].cast<double>();
+    spec.choices = t[6].is_none() ? nullptr : schema->Keep(t[6].cast<std::string>());
+    spec.doc = schema->Keep(t[7].cast<std::string>());
+    schema->specs.push_back(spec);
+    schema->keys.push_back(name);
+  }
+  return schema;
+}
+
+/// The schema of the class `ref` names, read once per process. Needs the lock.
+const Schema& SchemaOf(const std::string& slot, const bp::ClassRef& ref) {
+  const std::string key =
+      slot + "\n" + ref.module + "\n" + ref.class_name + "\n" + ref.python_path;
+  auto it = g_schemas.find(key);
+  if (it == g_schemas.end()) {
+    std::unique_ptr<Schema> schema = ReadSchema(bp::ImportClass(ref), ref);
+    it = g_schemas.emplace(key, std::move(schema)).first;
+  }
+  return *it->second;
+}
+
+}  // namespace
+
+extern "C" __attribute__((visibility("default"), used)) std::int32_t beeloop_plugin_class_params(
+    const char* slot, const char* /*name*/, const char* const* keys, const char* const* values,
+    std::uint32_t count, const beeloop::ParamSpec** params, std::uint32_t* param_count,
+    char* error, std::size_t error_size) {
+  try {
+    bp::ClassRef ref;
+    for (std::uint32_t i = 0; i < count; ++i) {
+      const std::string key = keys[i];
+      if (key == "module") ref.module = values[i];
+      if (key == "class") ref.class_name = values[i];
+      if (key == "python_path") ref.python_path = values[i];
+    }
+    bp::EnsureInterpreter();
+    const py::gil_scoped_acquire lock;
+    const Schema& schema = SchemaOf(slot, ref);
+    *params = schema.specs.data();
+    *param_count = static_cast<std::uint32_t>(schema.specs.size());
+    return 0;
+  } catch (const std::exception& e) {
+    std::snprintf(error, error_size, "%s", e.what());
+  } catch (...) {
+    std::snprintf(error, error_size, "unknown exception");
+  }
+  return 1;
+}
+
+namespace {
+
+// ---------------------------------------------------------------------------
+// Values into Python (beeloop.plugin's types) and back.
+
+/// beeloop.plugin's classes, looked up once; never released (they live as
+/// long as the interpreter).
+struct Types {
+  py::handle attitude, flow, planar_state, body_state, sensor_flow, control_input, sensor_frame,
+      run_context, flow_gain;
+};
+
+const Types& PluginTypes() {
+  static const Types types = [] {
+    const py::module_ m = py::module_::import("beeloop.plugin");
+    auto get = [&](const char* name) { return py::object(m.attr(name)).release(); };
+    return Types{get("Attitude"),     get("Flow"),        get("PlanarState"),
+                 get("BodyState"),    get("SensorFlow"),  get("ControlInput"),
+                 get("SensorFrame"),  get("RunContext"),  get("FlowGain")};
+  }();
+  return types;
+}
+
+py::array_t<double> Array(std::initializer_list<double> values) {
+  py::array_t<double> a(static_cast<py::ssize_t>(values.size()));
+  double* out = a.mutable_data();
+  for (double v : values) *out++ = v;
+  return a;
+}
+py::array_t<double> Array(const beeloop::Vec3& v) { return Array({v.x, v.y, v.z}); }
+py::array_t<double> Array(const beeloop::Quaternion& q) { return Array({q.w, q.x, q.y, q.z}); }
+
+py::object ToPython(const beeloop::Attitude& a) {
+  return PluginTypes().attitude(Array(a.orientation), Array(a.angular_velocity_radps),
+                                a.PlanarPsi(), a.PlanarPsidot());
+}
+
+py::object ToPython(const beeloop::FlowEstimate& f) {
+  using py::arg;
+  return PluginTypes().flow(
+      arg("flow_x_px_per_s") = f.flow_x_px_per_s, arg("flow_y_px_per_s") = f.flow_y_px_per_s,
+      arg("confidence") = f.confidence, arg("valid_pixels") = f.valid_pixels,
+      arg("rotation_x_px_per_s_per_radps") = f.rotation_x_px_per_s_per_radps,
+      arg("rotation_y_px_per_s_per_radps") = f.rotation_y_px_per_s_per_radps,
+      arg("rate_radps") = Array(f.rate_radps), arg("rate_sigma_radps") = Array(f.rate_sigma_radps),
+      arg("translation_over_depth_per_s") = Array(f.translation_over_depth_per_s),
+      arg("translation_sigma_per_s") = Array(f.translation_sigma_per_s), arg("time_s") = f.time_s);
+}
+
+py::object ToPython(const beeloop::BodyState& s) {
+  const Types& t = PluginTypes();
+  // Planar() of an unknown state is NaN throughout, as the state is.
+  const beeloop::PlanarBodyState p = s.Planar();
+  return t.body_state(
+      Array(s.position_world_m), Array(s.orientation), Array(s.velocity_world_mps),
+      Array(s.angular_velocity_body_radps),
+      t.planar_state(p.x_world_m, p.z_world_m, p.psi_rad, p.xdot_world_mps, p.zdot_world_mps,
+                     p.psidot_radps, p.y_world_m));
+}
+
+py::object ToPython(const beeloop::ControlInput& in) {
+  const Types& t = PluginTypes();
+  py::tuple sensors(in.sensors.size());
+  for (std::size_t i = 0; i < in.sensors.size(); ++i) {
+    const beeloop::SensorFlow& s = in.sensors[i];
+    sensors[i] = t.sensor_flow(std::string(s.name), Array(s.mount.position_world_m),
+                               Array(s.mount.orientation), ToPython(s.flow), s.fresh);
+  }
+  return t.control_input(in.time_s, in.period_s, ToPython(in.flow), ToPython(in.attitude),
+                         Array(in.specific_force_body_mps2), ToPython(in.true_state), sensors);
+}
+
+py::object ToPython(const beeloop::SensorFrame& f) {
+  const beeloop::Image& image = f.image;
+  // One copy, row-major like the image (its rows are contiguous).
+  py::array_t<std::uint8_t> pixels(
+      {static_cast<py::ssize_t>(image.height()), static_cast<py::ssize_t>(image.width())});
+  std::copy_n(image.data(), static_cast<std::size_t>(image.width()) * image.height(),
+              pixels.mutable_data());
+  return PluginTypes().sensor_frame(f.time_s, pixels, f.exposure_time_s, f.fresh,
+                                    beeloop::ToString(f.loss), f.blind, f.focal_x_px, f.focal_y_px,
+                                    ToPython(f.attitude));
+}
+
+/// `name` of an object or a mapping; an unset `fallback` makes it required.
+py::object Field(const py::handle& value, const char* name, const std::string& what,
+                 const py::object* fallback = nullptr) {
+  if (py::isinstance<py::dict>(value)) {
+    const auto d = py::reinterpret_borrow<py::dict>(value);
+    if (d.contains(name)) return d[name];
+  } else if (py::hasattr(value, name)) {
+    return value.attr(name);
+  }
+  if (fallback != nullptr) return *fallback;
+  throw beeloop::Error(fmt::format("{} returned {} without '{}'", what,
+                                   py::repr(value).cast<std::string>(), name));
+}
+
+double Number(const py::handle& value, const char* name, const std::string& what,
+              double fallback_value = kNaN, bool required = true) {
+  const py::object fallback = py::float_(fallback_value);
+  const py::object v = Field(value, name, what, required ? nullptr : &fallback);
+  try {
+    return v.cast<double>();
+  } catch (const py::cast_error&) {
+    throw beeloop::Error(fmt::format("{}: '{}' is {}, not a number", what, name,
+                                     py::repr(v).cast<std::string>()));
+  }
+}
+
+beeloop::Vec3 Vector3(const py::handle& value, const char* name, const std::string& what,
+                      bool required = true) {
+  const py::object none = py::none();
+  const py::object v = Field(value, name, what, required ? nullptr : &none);
+  if (v.is_none()) return {kNaN, kNaN, kNaN};
+  std::vector<double> xyz;
+  try {
+    xyz = v.cast<std::vector<double>>();
+  } catch (const py::cast_error&) {
+  }
+  if (xyz.size() != 3) {
+    throw beeloop::Error(fmt::format("{}: '{}' is {}, not three numbers", what, name,
+                                     py::repr(v).cast<std::string>()));
+  }
+  return {xyz[0], xyz[1], xyz[2]};
+}
+
+// ---------------------------------------------------------------------------
+// The instance and its calls.
+
+/// One instance of the named class, and how its calls fail: every error
+/// names the slot, the class, the phase and Python's traceback.
+class Instance {
+ public:
+  Instance(const char* slot) : slot_(slot) {}
+
+  /// Imports the class, makes an instance and calls configure(params).
+  void Configure(const beeloop::ParameterSet& p) {
+    ref_ = RefOf(p);
+    const py::gil_scoped_acquire lock;
+    const Schema& schema = SchemaOf(slot_, ref_);
+    const py::object cls = bp::ImportClass(ref_);
+    object_ = Call("construction", [&] { return cls(); });
+    for (const char* method : {"configure", "step"}) {
+      if (!py::hasattr(object_.get(), method)) {
+        throw beeloop::ParameterError(
+            "class", fmt::format("{} has no method {}(), which the {} slot calls",
+                                 ref_.QualifiedName(), method, slot_));
+      }
+    }
+    const py::dict params = bp::ParametersToDict(p, schema.keys);
+    try {
+      object_.get().attr("configure")(params);
+    } catch (py::error_already_set& e) {
+      // "KEY: why" from a ValueError or TypeError is bad input: the framework
+      // reports it at KEY's line, as a C++ plugin's ParameterError.
+      if (e.matches(PyExc_ValueError) || e.matches(PyExc_TypeError)) {
+        const std::string message = py::str(e.value()).cast<std::string>();
+        for (const std::string& key : schema.keys) {
+          if (message.rfind(key + ": ", 0) == 0) {
+            throw beeloop::ParameterError(key, message.substr(key.size() + 2));
+          }
+        }
+      }
+      throw beeloop::Error(Describe("configure", e));
+    }
+    module_file_.clear();
+    if (const py::module_ module = py::module_::import(ref_.module.c_str());
+        py::hasattr(module, "__file__")) {
+      module_file_ = py::str(module.attr("__file__")).cast<std::string>();
+    }
+  }
+
+  /// obj.method(args...); needs the lock.
+  template <typename... Args>
+  py::object Method(const char* method, const std::string& phase, Args&&... args) const {
+    return Call(phase, [&] { return object_.get().attr(method)(std::forward<Args>(args)...); });
+  }
+
+  /// Runs `body` (which needs the lock held), turning Python's errors into
+  /// beeloop's with the traceback.
+  template <typename Body>
+  py::object Call(const std::string& phase, Body&& body) const {
+    try {
+      return body();
+    } catch (py::error_already_set& e) {
+      if (e.matches(PyExc_KeyboardInterrupt)) {
+        // A Ctrl-C in the host (the beeloop package) that landed in this
+        // call: the run ends at the next tick boundary, as SIGINT ends a CLI
+        // run, and the host raises it once the run is written.
+        PyErr_SetInterrupt();
+        beeloop::RequestInterrupt(SIGINT);
+        throw Interrupted(fmt::format("{} plugin 'python' ({}): interrupted (Ctrl-C) in {}",
+                                      slot_, ref_.QualifiedName(), phase));
+      }
+      throw beeloop::Error(Describe(phase, e));
+    } catch (const py::cast_error& e) {
+      throw beeloop::Error(fmt::format("{} plugin 'python' ({}), {}: a value of the wrong type: {}",
+                                       slot_, ref_.QualifiedName(), phase, e.what()));
+    } catch (const Interrupted&) {
+      throw;
+    } catch (const beeloop::Error& e) {
+      throw beeloop::Error(fmt::format("{} plugin 'python' ({}), {}: {}", slot_,
+                                       ref_.QualifiedName(), phase, e.what()));
+    }
+  }
+
+  /// Thrown by Call after a KeyboardInterrupt: a step holds its last output.
+  struct Interrupted : beeloop::Error {
+    using Error::Error;
+  };
+
+  [[nodiscard]] std::string Describe(const std::string& phase, py::error_already_set& e) const {
+    return fmt::format("{} plugin 'python' ({}) raised in {}:\n{}", slot_, ref_.QualifiedName(),
+                       phase, bp::FormatTraceback(e));
+  }
+
+  [[nodiscard]] std::string What(const char* method) const {
+    return fmt::format("{}.{}()", ref_.QualifiedName(), method);
+  }
+
+  [[nodiscard]] const py::object& object() const { return object_.get(); }
+  [[nodiscard]] const bp::ClassRef& ref() const { return ref_; }
+
+  /// Calls start(context) if the class has it.
+  void Start(const beeloop::RunContext& c) const {
+    const py::gil_scoped_acquire lock;
+    if (!py::hasattr(object_.get(), "start")) return;
+    (void)Method("start", "start",
+                 PluginTypes().run_context(c.loop_period_s, c.plant_step_s, c.seed, c.real_time));
+  }
+
+  void Stop() const {
+    if (!object_) return;
+    const py::gil_scoped_acquire lock;
+    if (py::hasattr(object_.get(), "stop")) (void)Method("stop", "stop");
+  }
+
+  /// cost() as (mass_mg, power_mW); unknown without one.
+  [[nodiscard]] beeloop::CostEstimate Cost() const {
+    const py::gil_scoped_acquire lock;
+    if (!py::hasattr(object_.get(), "cost")) return {};
+    const py::object c = Method("cost", "cost");
+    beeloop::CostEstimate out;
+    (void)Call("cost", [&] {
+      const auto [mass_mg, power_mW] = c.cast<std::pair<double, double>>();
+      out = {mass_mg, power_mW};
+      return py::none();
+    });
+    return out;
+  }
+
+  [[nodiscard]] std::vector<beeloop::MetadataEntry> Metadata() const;
+  [[nodiscard]] std::vector<std::string> RecordColumns() const;
+  void RecordValues(std::vector<double>* out) const;
+
+ private:
+  const char* slot_;
+  bp::ClassRef ref_;
+  bp::Held object_;
+  std::string module_file_;
+};
+
+std::vector<beeloop::MetadataEntry> Instance::Metadata() const {
+  std::vector<beeloop::MetadataEntry> out = {{"python_class", ref_.QualifiedName(), {}, 0, 0}};
+  const py::gil_scoped_acquire lock;
+  if (!module_file_.empty()) {
+    out.push_back({"python_module_file", module_file_, {}, 0, 0});
+    try {
+      // What ran: the source's digest, for a run folder read later.
+      const py::object source = py::module_::import("pathlib").attr("Path")(module_file_);
+      const py::object digest =
+          py::module_::import("hashlib").attr("sha256")(source.attr("read_bytes")());
+      out.push_back({"python_module_sha256", digest.attr("hexdigest")().cast<std::string>(), {},
+                     0, 0});
+    } catch (py::error_already_set&) {
+    }
+  }
+  out.push_back({"python_version",
+                 py::str(py::module_::import("platform").attr("python_version")())
+                     .cast<std::string>(),
+                 {},
+                 0,
+                 0});
+  if (!py::hasattr(object_.get(), "metadata")) return out;
+  const py::object m = Method("metadata", "metadata");
+  (void)Call("metadata", [&] {
+    const py::module_ np = py::module_::import("numpy");
+    for (const auto& [key, value] : m.cast<py::dict>()) {
+      beeloop::MetadataEntry e;
+      e.key = key.cast<std::string>();
+      if (py::isinstance<py::str>(value)) {
+        e.text = value.cast<std::string>();
+      } else {
+        const auto a = np.attr("asarray")(value, py::arg("dtype") = "float64")
+                           .cast<py::array_t<double, py::array::c_style | py::array::forcecast>>();
+        if (a.ndim() > 2 || a.size() == 0) {
+          throw beeloop::Error(fmt::format("metadata(): '{}' is not text, a number, or a "
+                                           "non-empty 1-D or 2-D array",
+                                           e.key));
+        }
+        e.rows = a.ndim() == 2 ? static_cast<int>(a.shape(0)) : 1;
+        e.cols = a.ndim() == 0 ? 1 : static_cast<int>(a.shape(a.ndim() - 1));
+        e.values.assign(a.data(), a.data() + a.size());
+      }
+      out.push_back(std::move(e));
+    }
+    return py::none();
+  });
+  return out;
+}
+
+std::vector<std::string> Instance::RecordColumns() const {
+  const py::gil_scoped_acquire lock;
+  if (!py::hasattr(object_.get(), "record_columns")) return {};
+  const py::object c = Method("record_columns", "record_columns");
+  return Call("record_columns", [&] { return py::cast(c.cast<std::vector<std::string>>()); })
+      .cast<std::vector<std::string>>();
+}
+
+void Instance::RecordValues(std::vector<double>* out) const {
+  const py::gil_scoped_acquire lock;
+  if (!py::hasattr(object_.get(), "record_values")) return;
+  const py::object v = Method("record_values", "record_values");
+  const auto values =
+      Call("record_values", [&] { return py::cast(v.cast<std::vector<double>>()); })
+          .cast<std::vector<double>>();
+  out->insert(out->end(), values.begin(), values.end());
+}
+
+// ---------------------------------------------------------------------------
+// The controller slot.
+
+class PythonController final : public beeloop::IController {
+ private:
+  void DoConfigure(const beeloop::ParameterSet& p) override {
+    bp::EnsureInterpreter();
+    instance_.Configure(p);
+    const py::gil_scoped_acquire lock;
+    if (!py::hasattr(instance_.object(), "estimate")) {
+      throw beeloop::ParameterError(
+          "class", fmt::format("{} has no method estimate(), which the controller slot calls",
+                               instance_.ref().QualifiedName()));
+    }
+    wants_calibration_ = false;
+    if (py::hasattr(instance_.object(), "wants_flow_gain_calibration")) {
+      wants_calibration_ =
+          instance_.Method("wants_flow_gain_calibration", "wants_flow_gain_calibration")
+              .cast<bool>();
+    }
+    limits_ = {};
+    if (py::hasattr(instance_.object(), "limits")) {
+      const py::object l = instance_.Method("limits", "limits");
+      if (!l.is_none()) {
+        const std::string what = instance_.What("limits");
+        (void)instance_.Call("limits", [&] {
+          limits_.thrust_min_N = Number(l, "thrust_min_N", what);
+          limits_.thrust_max_N = Number(l, "thrust_max_N", what);
+          limits_.torque_max_Nm = Vector3(l, "torque_max_Nm", what);
+          return py::none();
+        });
+      }
+    }
+  }
+  void DoStart() override {
+    instance_.Start(context());
+    last_ = {};
+  }
+  void DoStop() override { instance_.Stop(); }
+  beeloop::Command DoStep(const beeloop::ControlInput& in) override {
+    const py::gil_scoped_acquire lock;
+    const std::string phase = fmt::format("step at t = {} s", in.time_s);
+    try {
+      const py::object c = instance_.Method("step", phase, ToPython(in));
+      const std::string what = instance_.What("step");
+      (void)instance_.Call(phase, [&] {
+        last_.thrust_N = Number(c, "thrust_N", what);
+        last_.torque_body_Nm = Vector3(c, "torque_body_Nm", what);
+        return py::none();
+      });
+    } catch (const Instance::Interrupted&) {
+      // The last command is held for the tick the run ends at.
+    }
+    return last_;
+  }
+  beeloop::StateEstimate DoEstimate() const override {
+    const py::gil_scoped_acquire lock;
+    try {
+      const py::object e = instance_.Method("estimate", "estimate");
+      const std::string what = instance_.What("estimate");
+      (void)instance_.Call("estimate", [&] {
+        if (py::isinstance<py::sequence>(e) && !py::isinstance<py::str>(e)) {
+          const auto v = e.cast<std::vector<double>>();
+          if (v.size() != 6) {
+            throw beeloop::Error(fmt::format("{} returned {} numbers; expected 6", what,
+                                             v.size()));
+          }
+          estimate_ = {v[0], v[1], v[2], v[3], v[4], v[5]};
+        } else {
+          estimate_ = {Number(e, "x_body_m", what),      Number(e, "xdot_body_mps", what),
+                       Number(e, "y_body_m", what),      Number(e, "ydot_body_mps", what),
+                       Number(e, "psi_rad", what),       Number(e, "psidot_radps", what)};
+        }
+        return py::none();
+      });
+    } catch (const Instance::Interrupted&) {
+    }
+    return estimate_;
+  }
+  bool DoWantsFlowGainCalibration() const override { return wants_calibration_; }
+  void DoSetFlowGain(const beeloop::FlowGain& g) override {
+    const py::gil_scoped_acquire lock;
+    if (!py::hasattr(instance_.object(), "set_flow_gain")) return;
+    (void)instance_.Method(
+        "set_flow_gain", "set_flow_gain",
+        PluginTypes().flow_gain(g.lateral_px_per_s_per_mps, g.vertical_px_per_s_per_mps,
+                                g.rotation_u_px_per_s_per_radps, g.rotation_v_px_per_s_per_radps));
+  }
+  std::optional<beeloop::FlowGain> DoGain() const override {
+    const py::gil_scoped_acquire lock;
+    if (!py::hasattr(instance_.object(), "gain")) return std::nullopt;
+    const py::object g = instance_.Method("gain", "gain");
+    if (g.is_none()) return std::nullopt;
+    const std::string what = instance_.What("gain");
+    beeloop::FlowGain out;
+    (void)instance_.Call("gain", [&] {
+      out = {Number(g, "lateral_px_per_s_per_mps", what),
+             Number(g, "vertical_px_per_s_per_mps", what),
+             Number(g, "rotation_u_px_per_s_per_radps", what, 0.0, false),
+             Number(g, "rotation_v_px_per_s_per_radps", what, 0.0, false)};
+      return py::none();
+    });
+    return out;
+  }
+  beeloop::CommandLimits DoLimits() const override { return limits_; }
+  std::string DoCheckPlant(beeloop::PlantMotion motion) const override {
+    const py::gil_scoped_acquire lock;
+    if (!py::hasattr(instance_.object(), "check_plant")) return {};
+    const py::object why = instance_.Method("check_plant", "check_plant",
+                                            std::string(beeloop::ToString(motion)));
+    return why.is_none() ? std::string() : py::str(why).cast<std::string>();
+  }
+  beeloop::CostEstimate DoCost() const override { return instance_.Cost(); }
+  std::vector<beeloop::MetadataEntry> DoMetadata() const override { return instance_.Metadata(); }
+  std::vector<std::string> DoRecordColumns() const override { return instance_.RecordColumns(); }
+  void DoRecordValues(std::vector<double>* out) const override { instance_.RecordValues(out); }
+
+  Instance instance_{beeloop::IController::kSlot};
+  bool wants_calibration_ = false;
+  beeloop::CommandLimits limits_;
+  beeloop::Command last_;
+  mutable beeloop::StateEstimate estimate_;
+};
+BEELOOP_REGISTER_CLASS(beeloop::IController, PythonController, "python",
+                       "A controller written in Python (module, class; docs/python.md)", kParams)
+
+// ---------------------------------------------------------------------------
+// The flow slot.
+
+class PythonFlow final : public beeloop::IFlow {
+ private:
+  void DoConfigure(const beeloop::ParameterSet& p) override {
+    bp::EnsureInterpreter();
+    instance_.Configure(p);
+  }
+  void DoStart() override {
+    instance_.Start(context());
+    last_ = {};
+  }
+  void DoStop() override { instance_.Stop(); }
+  beeloop::FlowEstimate DoStep(const beeloop::SensorFrame& frame) override {
+    const py::gil_scoped_acquire lock;
+    const std::string phase = fmt::format("step at t = {} s", frame.time_s);
+    try {
+      const py::object f = instance_.Method("step", phase, ToPython(frame));
+      const std::string what = instance_.What("step");
+      (void)instance_.Call(phase, [&] {
+        beeloop::FlowEstimate e;
+        e.time_s = frame.time_s;
+        e.flow_x_px_per_s = Number(f, "flow_x_px_per_s", what);
+        e.flow_y_px_per_s = Number(f, "flow_y_px_per_s", what);
+        e.confidence = Number(f, "confidence", what);
+        e.valid_pixels = static_cast<int>(Number(f, "valid_pixels", what, 0.0, false));
+        e.rotation_x_px_per_s_per_radps = Number(f, "rotation_x_px_per_s_per_radps", what, kNaN,
+                                                 false);
+        e.rotation_y_px_per_s_per_radps = Number(f, "rotation_y_px_per_s_per_radps", what, kNaN,
+                                                 false);
+        e.rate_radps = Vector3(f, "rate_radps", what, false);
+        e.rate_sigma_radps = Vector3(f, "rate_sigma_radps", what, false);
+        e.translation_over_depth_per_s = Vector3(f, "translation_over_depth_per_s", what, false);
+        e.translation_sigma_per_s = Vector3(f, "translation_sigma_per_s", what, false);
+        last_ = e;
+        return py::none();
+      });
+    } catch (const Instance::Interrupted&) {
+      // The last flow is held for the tick the run ends at.
+    }
+    return last_;
+  }
+  beeloop::CostEstimate DoCost() const override { return instance_.Cost(); }
+  std::vector<beeloop::MetadataEntry> DoMetadata() const override { return instance_.Metadata(); }
+  std::vector<std::string> DoRecordColumns() const override { return instance_.RecordColumns(); }
+  void DoRecordValues(std::vector<double>* out) const override { instance_.RecordValues(out); }
+
+  Instance instance_{beeloop::IFlow::kSlot};
+  beeloop::FlowEstimate last_;
+};
+BEELOOP_REGISTER_CLASS(beeloop::IFlow, PythonFlow, "python",
+                       "A flow estimator written in Python (module, class; docs/python.md)",
+                       kParams)
+
+}  // namespace

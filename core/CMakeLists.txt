@@ -39,6 +39,7 @@ set(BEELOOP_PLUGIN_TEMPLATES CMakeLists.txt.in config.yaml.in)
 foreach(slot IN ITEMS environment sensor imu flow controller plant)
   list(APPEND BEELOOP_PLUGIN_TEMPLATES ${slot}.cpp.in ${slot}_test.cpp.in)
 endforeach()
+list(APPEND BEELOOP_PLUGIN_TEMPLATES controller.py.in controller_test.py.in flow.py.in flow_test.py.in)
 list(TRANSFORM BEELOOP_PLUGIN_TEMPLATES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/cli/templates/)
 set(plugin_templates_header ${CMAKE_CURRENT_BINARY_DIR}/cli_generated/plugin_templates.hpp)
 add_custom_command(OUTPUT ${plugin_templates_header}

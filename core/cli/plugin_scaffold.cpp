@@ -166,6 +166,12 @@ std::string ClassNameOf(const std::string& plugin_name) {
 
 std::vector<fs::path> WritePluginScaffold(const ScaffoldRequest& request) {
   CheckSlot(request.slot);
+  if (request.python && request.slot != "controller" && request.slot != "flow") {
+    throw ConfigError(fmt::format(
+        "beeloop plugin new: --python makes a controller or a flow class; found --slot {} (write "
+        "a C++ plugin for it: leave out --python)",
+        EchoText(request.slot)));
+  }
   CheckName(request.name);
   const fs::path dir = request.output_dir.empty() ? fs::path(request.name) : request.output_dir;
   CheckFolder(dir, request.force);
@@ -178,17 +184,41 @@ std::vector<fs::path> WritePluginScaffold(const ScaffoldRequest& request) {
 
   const std::string& name = request.name;
   std::string config = Fill(TemplateText("config.yaml.in"), request);
-  config = ReplaceSection(
-      config, request.slot,
-      fmt::format("{}:\n  plugin: {}  # its parameters: beeloop plugins --describe {}\n",
-                  request.slot, name, name));
-  const std::vector<std::pair<fs::path, std::string>> files = {
-      {"CMakeLists.txt", Fill(TemplateText("CMakeLists.txt.in"), request)},
-      {name + ".cpp", Fill(TemplateText(request.slot + ".cpp.in"), request)},
-      {name + "_test.cpp", Fill(TemplateText(request.slot + "_test.cpp.in"), request)},
-      {name + ".yaml", config},
-      {".gitignore", "build/\nruns/\n"},
-  };
+  std::vector<std::pair<fs::path, std::string>> files;
+  if (request.python) {
+    // Nothing to build: the class is imported from the working folder.
+    config = ReplaceAll(std::move(config),
+                        "  plugin_path: [build]  # relative to this file: where `cmake -B build` "
+                        "puts " +
+                            name + ".so\n",
+                        "");
+    config = ReplaceAll(
+        std::move(config), "#   beeloop plugins --describe " + name + "  # its parameters\n",
+        "#   (run from this folder: Python imports " + name + ".py from the working folder)\n");
+    config = ReplaceSection(
+        config, request.slot,
+        fmt::format("{}:\n  plugin: python  # a class written in Python (docs/python.md)\n"
+                    "  module: {}\n  class: {}\n",
+                    request.slot, name, ClassNameOf(name)));
+    files = {
+        {name + ".py", Fill(TemplateText(request.slot + ".py.in"), request)},
+        {"test_" + name + ".py", Fill(TemplateText(request.slot + "_test.py.in"), request)},
+        {name + ".yaml", config},
+        {".gitignore", "runs/\n__pycache__/\n"},
+    };
+  } else {
+    config = ReplaceSection(
+        config, request.slot,
+        fmt::format("{}:\n  plugin: {}  # its parameters: beeloop plugins --describe {}\n",
+                    request.slot, name, name));
+    files = {
+        {"CMakeLists.txt", Fill(TemplateText("CMakeLists.txt.in"), request)},
+        {name + ".cpp", Fill(TemplateText(request.slot + ".cpp.in"), request)},
+        {name + "_test.cpp", Fill(TemplateText(request.slot + "_test.cpp.in"), request)},
+        {name + ".yaml", config},
+        {".gitignore", "build/\nruns/\n"},
+    };
+  }
   std::vector<fs::path> written;
   for (const auto& [file, text] : files) {
     WriteText(dir / file, text);
@@ -212,6 +242,9 @@ PluginCommand::PluginCommand(CLI::App& app) {
   new_->add_option("-o,--output", request_->output_dir, "Project folder (default: ./NAME)");
   new_->add_flag("--force", request_->force,
                  "Write into a folder that is not empty (replacing files of the same names)");
+  new_->add_flag("--python", request_->python,
+                 "A class written in Python for the `python` plugin (controller or flow slot), "
+                 "with a pytest test: nothing to build");
 }
 
 int PluginCommand::Run() const {
@@ -225,6 +258,15 @@ int PluginCommand::Run() const {
   std::cout << fmt::format("{} plugin '{}' written to {}:\n", request_->slot, request_->name,
                            dir.string());
   for (const fs::path& f : files) std::cout << "  " << f.filename().string() << "\n";
+  if (request_->python) {
+    std::cout << fmt::format(
+        "next:\n"
+        "  cd {}\n"
+        "  python3 -m pytest\n"
+        "  beeloop run {}.yaml\n",
+        dir.string(), request_->name);
+    return kExitOk;
+  }
   std::cout << fmt::format(
       "next:\n"
       "  cd {}\n"

@@ -19,13 +19,17 @@ struct ScaffoldRequest {
   std::string name;  ///< the plugin's YAML name, also its library, target and file names
   std::filesystem::path output_dir;  ///< empty: ./NAME
   bool force = false;                ///< write into a folder that is not empty
+  /// A Python class for the `python` plugin (controller and flow slots):
+  /// NAME.py, test_NAME.py (pytest), NAME.yaml and .gitignore, nothing to build.
+  bool python = false;
 };
 
 /// The class name made from a plugin name: "my_flow" -> "MyFlow".
 [[nodiscard]] std::string ClassNameOf(const std::string& plugin_name);
 
 /// Writes the project (CMakeLists.txt, NAME.cpp, NAME_test.cpp, NAME.yaml,
-/// .gitignore) and returns the files written, in that order. Throws
+/// .gitignore; with `python`, NAME.py, test_NAME.py, NAME.yaml, .gitignore)
+/// and returns the files written, in that order. Throws
 /// ConfigError (exit 2) for an unknown slot (listing the five), a name that is
 /// not a lower-case identifier, or a folder that is a file or, without
 /// `force`, not empty; Error when a file cannot be written. The same request

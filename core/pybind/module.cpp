@@ -160,11 +160,13 @@ class Simulation {
     return Translated([&] { return ResultDict(simulation_->Finish()); });
   }
 
-  /// Run() with Python's signals looked at between ticks.
+  /// Run() with Python's signals looked at after every tick (a flag read
+  /// when none came), so that one a Python plugin put back ends the run at
+  /// the tick it came in.
   py::dict Run() {
     Begin();
-    for (std::int64_t k = 0; Step(); ++k) {
-      if (k % 16 == 0 && PythonInterrupted()) FinishInterruptedAndRaise();
+    while (Step()) {
+      if (PythonInterrupted()) FinishInterruptedAndRaise();
     }
     return Finish();
   }
@@ -311,8 +313,7 @@ PYBIND11_MODULE(_core, m) {
   m.def(
       "place_poles",
       [](const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const Eigen::VectorXcd& poles) {
-        const beeloop::control::PolePlacement placement =
-            beeloop::control::PlacePoles(A, B, poles);
+        const beeloop::control::PolePlacement placement = beeloop::control::PlacePoles(A, B, poles);
         return std::make_pair(placement.K, placement.achieved);
       },
       py::arg("A"), py::arg("B"), py::arg("poles"));

@@ -737,10 +737,9 @@ void AddClassParams(const YAML::Node& node, const std::string& where, const std:
   std::set<std::string> skip = {"plugin"};
   for (const auto& kv : node) {
     const std::string key = kv.first.Scalar();
-    const bool declared = std::any_of(sc.info->params.begin(), sc.info->params.end(),
-                                      [&](const ParamInfo& p) {
-                                        return p.name == key || SubSectionOf(p.name) == key;
-                                      });
+    const bool declared = std::any_of(
+        sc.info->params.begin(), sc.info->params.end(),
+        [&](const ParamInfo& p) { return p.name == key || SubSectionOf(p.name) == key; });
     if (!declared) skip.insert(key);
   }
   const ParameterSet own = Validate(node, sc.info->params, file, where, skip);

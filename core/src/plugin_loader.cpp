@@ -549,26 +549,26 @@ std::vector<ParamInfo> PluginLoader::MoreParams(
     error.back() = '\0';
     throw PluginError(PluginError::Kind::kClassParams,
                       error[0] != '\0' ? std::string(error.data())
-                                        : fmt::format("{} declared no parameters", info.name));
+                                       : fmt::format("{} declared no parameters", info.name));
   }
   if (count > 0 && params == nullptr) {
-    throw PluginError(PluginError::Kind::kClassParams,
-                      fmt::format("plugin bug: {} declared {} parameters and gave none", info.name,
-                                  count));
+    throw PluginError(
+        PluginError::Kind::kClassParams,
+        fmt::format("plugin bug: {} declared {} parameters and gave none", info.name, count));
   }
   for (std::uint32_t i = 0; i < count; ++i) {
     ParamInfo param = CopyParam(params[i]);
     if (param.name.empty() || info.FindParam(param.name) != nullptr) {
-      throw PluginError(PluginError::Kind::kClassParams,
-                        fmt::format("plugin bug: {} declared the parameter '{}', {}", info.name,
-                                    param.name,
-                                    param.name.empty() ? "an empty name" : "which it has already"));
+      throw PluginError(
+          PluginError::Kind::kClassParams,
+          fmt::format("plugin bug: {} declared the parameter '{}', {}", info.name, param.name,
+                      param.name.empty() ? "an empty name" : "which it has already"));
     }
     for (const auto& earlier : out) {
       if (earlier.name == param.name) {
-        throw PluginError(PluginError::Kind::kClassParams,
-                          fmt::format("plugin bug: {} declared the parameter '{}' twice",
-                                      info.name, param.name));
+        throw PluginError(
+            PluginError::Kind::kClassParams,
+            fmt::format("plugin bug: {} declared the parameter '{}' twice", info.name, param.name));
       }
     }
     out.push_back(std::move(param));

@@ -16,3 +16,10 @@ if(BEELOOP_PYTHON)
   get_filename_component(libpython_soname "${libpython_file}" NAME)
   target_compile_definitions(python PRIVATE BEELOOP_LIBPYTHON_SONAME="${libpython_soname}")
 endif()
+
+if(BEELOOP_PYTHON AND BEELOOP_BUILD_TESTS)
+  add_test(NAME python.plugins
+           COMMAND ${BEELOOP_TEST_PYTHON} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/test)
+  set_tests_properties(python.plugins PROPERTIES TIMEOUT 900 ENVIRONMENT
+    "PYTHONPATH=${PROJECT_BINARY_DIR}/python;BEELOOP_CLI=$<TARGET_FILE:beeloop>;BEELOOP_SOURCE_DIR=${PROJECT_SOURCE_DIR};LP_NUM_THREADS=0")
+endif()

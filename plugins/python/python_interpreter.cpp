@@ -82,8 +82,9 @@ void Held::Drop() {
 std::string FormatTraceback(py::error_already_set& error) {
   std::string text;
   try {
-    const py::list lines = py::module_::import("traceback")
-                               .attr("format_exception")(error.type(), error.value(), error.trace());
+    const py::list lines =
+        py::module_::import("traceback")
+            .attr("format_exception")(error.type(), error.value(), error.trace());
     for (const auto& line : lines) text += line.cast<std::string>();
   } catch (const std::exception&) {
     text = error.what();

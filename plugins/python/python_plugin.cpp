@@ -11,7 +11,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <csignal>
 #include <cstdio>
 #include <deque>
 #include <limits>
@@ -23,7 +22,6 @@
 #include "beeloop/core/controller.hpp"
 #include "beeloop/core/flow.hpp"
 #include "beeloop/core/plugin.hpp"
-#include "beeloop/core/run_folder.hpp"
 #include "python_interpreter.hpp"
 
 namespace {
@@ -73,10 +71,9 @@ std::unique_ptr<Schema> ReadSchema(const py::object& cls, const bp::ClassRef& re
   try {
     specs = py::module_::import("beeloop.plugin").attr("_param_specs")(cls);
   } catch (py::error_already_set& e) {
-    const std::string message =
-        e.matches(PyExc_TypeError) || e.matches(PyExc_ValueError)
-            ? py::str(e.value()).cast<std::string>()
-            : bp::FormatTraceback(e);
+    const std::string message = e.matches(PyExc_TypeError) || e.matches(PyExc_ValueError)
+                                    ? py::str(e.value()).cast<std::string>()
+                                    : bp::FormatTraceback(e);
     throw beeloop::Error(fmt::format("class: {}", message));
   }
   auto schema = std::make_unique<Schema>();
@@ -86,9 +83,10 @@ std::unique_ptr<Schema> ReadSchema(const py::object& cls, const bp::ClassRef& re
     const std::string name = t[0].cast<std::string>();
     for (const char* own : kOwnKeys) {
       if (name == own || name.rfind(std::string(own) + ".", 0) == 0) {
-        throw beeloop::Error(fmt::format("class: {}.PARAMETERS: '{}' is the python plugin's own "
-                                         "key; name the parameter otherwise",
-                                         ref.QualifiedName(), name));
+        throw beeloop::Error(
+            fmt::format("class: {}.PARAMETERS: '{}' is the python plugin's own "
+                        "key; name the parameter otherwise",
+                        ref.QualifiedName(), name));
       }
     }
     spec.name = schema->Keep(name);
@@ -107,8 +105,7 @@ std::unique_ptr<Schema> ReadSchema(const py::object& cls, const bp::ClassRef& re
 
 /// The schema of the class `ref` names, read once per process. Needs the lock.
 const Schema& SchemaOf(const std::string& slot, const bp::ClassRef& ref) {
-  const std::string key =
-      slot + "\n" + ref.module + "\n" + ref.class_name + "\n" + ref.python_path;
+  const std::string key = slot + "\n" + ref.module + "\n" + ref.class_name + "\n" + ref.python_path;
   auto it = g_schemas.find(key);
   if (it == g_schemas.end()) {
     std::unique_ptr<Schema> schema = ReadSchema(bp::ImportClass(ref), ref);
@@ -121,8 +118,8 @@ const Schema& SchemaOf(const std::string& slot, const bp::ClassRef& ref) {
 
 extern "C" __attribute__((visibility("default"), used)) std::int32_t beeloop_plugin_class_params(
     const char* slot, const char* /*name*/, const char* const* keys, const char* const* values,
-    std::uint32_t count, const beeloop::ParamSpec** params, std::uint32_t* param_count,
-    char* error, std::size_t error_size) {
+    std::uint32_t count, const beeloop::ParamSpec** params, std::uint32_t* param_count, char* error,
+    std::size_t error_size) {
   try {
     bp::ClassRef ref;
     for (std::uint32_t i = 0; i < count; ++i) {
@@ -161,9 +158,9 @@ const Types& PluginTypes() {
   static const Types types = [] {
     const py::module_ m = py::module_::import("beeloop.plugin");
     auto get = [&](const char* name) { return py::object(m.attr(name)).release(); };
-    return Types{get("Attitude"),     get("Flow"),        get("PlanarState"),
-                 get("BodyState"),    get("SensorFlow"),  get("ControlInput"),
-                 get("SensorFrame"),  get("RunContext"),  get("FlowGain")};
+    return Types{get("Attitude"),    get("Flow"),       get("PlanarState"),
+                 get("BodyState"),   get("SensorFlow"), get("ControlInput"),
+                 get("SensorFrame"), get("RunContext"), get("FlowGain")};
   }();
   return types;
 }
@@ -198,11 +195,10 @@ py::object ToPython(const beeloop::BodyState& s) {
   const Types& t = PluginTypes();
   // Planar() of an unknown state is NaN throughout, as the state is.
   const beeloop::PlanarBodyState p = s.Planar();
-  return t.body_state(
-      Array(s.position_world_m), Array(s.orientation), Array(s.velocity_world_mps),
-      Array(s.angular_velocity_body_radps),
-      t.planar_state(p.x_world_m, p.z_world_m, p.psi_rad, p.xdot_world_mps, p.zdot_world_mps,
-                     p.psidot_radps, p.y_world_m));
+  return t.body_state(Array(s.position_world_m), Array(s.orientation), Array(s.velocity_world_mps),
+                      Array(s.angular_velocity_body_radps),
+                      t.planar_state(p.x_world_m, p.z_world_m, p.psi_rad, p.xdot_world_mps,
+                                     p.zdot_world_mps, p.psidot_radps, p.y_world_m));
 }
 
 py::object ToPython(const beeloop::ControlInput& in) {
@@ -239,8 +235,8 @@ py::object Field(const py::handle& value, const char* name, const std::string& w
     return value.attr(name);
   }
   if (fallback != nullptr) return *fallback;
-  throw beeloop::Error(fmt::format("{} returned {} without '{}'", what,
-                                   py::repr(value).cast<std::string>(), name));
+  throw beeloop::Error(
+      fmt::format("{} returned {} without '{}'", what, py::repr(value).cast<std::string>(), name));
 }
 
 double Number(const py::handle& value, const char* name, const std::string& what,
@@ -250,8 +246,8 @@ double Number(const py::handle& value, const char* name, const std::string& what
   try {
     return v.cast<double>();
   } catch (const py::cast_error&) {
-    throw beeloop::Error(fmt::format("{}: '{}' is {}, not a number", what, name,
-                                     py::repr(v).cast<std::string>()));
+    throw beeloop::Error(
+        fmt::format("{}: '{}' is {}, not a number", what, name, py::repr(v).cast<std::string>()));
   }
 }
 
@@ -290,9 +286,9 @@ class Instance {
     object_ = Call("construction", [&] { return cls(); });
     for (const char* method : {"configure", "step"}) {
       if (!py::hasattr(object_.get(), method)) {
-        throw beeloop::ParameterError(
-            "class", fmt::format("{} has no method {}(), which the {} slot calls",
-                                 ref_.QualifiedName(), method, slot_));
+        throw beeloop::ParameterError("class",
+                                      fmt::format("{} has no method {}(), which the {} slot calls",
+                                                  ref_.QualifiedName(), method, slot_));
       }
     }
     const py::dict params = bp::ParametersToDict(p, schema.keys);
@@ -333,12 +329,11 @@ class Instance {
     } catch (py::error_already_set& e) {
       if (e.matches(PyExc_KeyboardInterrupt)) {
         // A Ctrl-C in the host (the beeloop package) that landed in this
-        // call: the run ends at the next tick boundary, as SIGINT ends a CLI
-        // run, and the host raises it once the run is written.
+        // call: put it back for the host, which looks after every tick and
+        // ends the run there, written as interrupted, as SIGINT ends a CLI run.
         PyErr_SetInterrupt();
-        beeloop::RequestInterrupt(SIGINT);
-        throw Interrupted(fmt::format("{} plugin 'python' ({}): interrupted (Ctrl-C) in {}",
-                                      slot_, ref_.QualifiedName(), phase));
+        throw Interrupted(fmt::format("{} plugin 'python' ({}): interrupted (Ctrl-C) in {}", slot_,
+                                      ref_.QualifiedName(), phase));
       }
       throw beeloop::Error(Describe(phase, e));
     } catch (const py::cast_error& e) {
@@ -418,17 +413,17 @@ std::vector<beeloop::MetadataEntry> Instance::Metadata() const {
       const py::object source = py::module_::import("pathlib").attr("Path")(module_file_);
       const py::object digest =
           py::module_::import("hashlib").attr("sha256")(source.attr("read_bytes")());
-      out.push_back({"python_module_sha256", digest.attr("hexdigest")().cast<std::string>(), {},
-                     0, 0});
+      out.push_back(
+          {"python_module_sha256", digest.attr("hexdigest")().cast<std::string>(), {}, 0, 0});
     } catch (py::error_already_set&) {
     }
   }
-  out.push_back({"python_version",
-                 py::str(py::module_::import("platform").attr("python_version")())
-                     .cast<std::string>(),
-                 {},
-                 0,
-                 0});
+  out.push_back(
+      {"python_version",
+       py::str(py::module_::import("platform").attr("python_version")()).cast<std::string>(),
+       {},
+       0,
+       0});
   if (!py::hasattr(object_.get(), "metadata")) return out;
   const py::object m = Method("metadata", "metadata");
   (void)Call("metadata", [&] {
@@ -442,9 +437,10 @@ std::vector<beeloop::MetadataEntry> Instance::Metadata() const {
         const auto a = np.attr("asarray")(value, py::arg("dtype") = "float64")
                            .cast<py::array_t<double, py::array::c_style | py::array::forcecast>>();
         if (a.ndim() > 2 || a.size() == 0) {
-          throw beeloop::Error(fmt::format("metadata(): '{}' is not text, a number, or a "
-                                           "non-empty 1-D or 2-D array",
-                                           e.key));
+          throw beeloop::Error(
+              fmt::format("metadata(): '{}' is not text, a number, or a "
+                          "non-empty 1-D or 2-D array",
+                          e.key));
         }
         e.rows = a.ndim() == 2 ? static_cast<int>(a.shape(0)) : 1;
         e.cols = a.ndim() == 0 ? 1 : static_cast<int>(a.shape(a.ndim() - 1));
@@ -469,9 +465,9 @@ void Instance::RecordValues(std::vector<double>* out) const {
   const py::gil_scoped_acquire lock;
   if (!py::hasattr(object_.get(), "record_values")) return;
   const py::object v = Method("record_values", "record_values");
-  const auto values =
-      Call("record_values", [&] { return py::cast(v.cast<std::vector<double>>()); })
-          .cast<std::vector<double>>();
+  const auto values = Call("record_values", [&] {
+                        return py::cast(v.cast<std::vector<double>>());
+                      }).cast<std::vector<double>>();
   out->insert(out->end(), values.begin(), values.end());
 }
 
@@ -539,14 +535,13 @@ class PythonController final : public beeloop::IController {
         if (py::isinstance<py::sequence>(e) && !py::isinstance<py::str>(e)) {
           const auto v = e.cast<std::vector<double>>();
           if (v.size() != 6) {
-            throw beeloop::Error(fmt::format("{} returned {} numbers; expected 6", what,
-                                             v.size()));
+            throw beeloop::Error(fmt::format("{} returned {} numbers; expected 6", what, v.size()));
           }
           estimate_ = {v[0], v[1], v[2], v[3], v[4], v[5]};
         } else {
-          estimate_ = {Number(e, "x_body_m", what),      Number(e, "xdot_body_mps", what),
-                       Number(e, "y_body_m", what),      Number(e, "ydot_body_mps", what),
-                       Number(e, "psi_rad", what),       Number(e, "psidot_radps", what)};
+          estimate_ = {Number(e, "x_body_m", what), Number(e, "xdot_body_mps", what),
+                       Number(e, "y_body_m", what), Number(e, "ydot_body_mps", what),
+                       Number(e, "psi_rad", what),  Number(e, "psidot_radps", what)};
         }
         return py::none();
       });
@@ -583,8 +578,8 @@ class PythonController final : public beeloop::IController {
   std::string DoCheckPlant(beeloop::PlantMotion motion) const override {
     const py::gil_scoped_acquire lock;
     if (!py::hasattr(instance_.object(), "check_plant")) return {};
-    const py::object why = instance_.Method("check_plant", "check_plant",
-                                            std::string(beeloop::ToString(motion)));
+    const py::object why =
+        instance_.Method("check_plant", "check_plant", std::string(beeloop::ToString(motion)));
     return why.is_none() ? std::string() : py::str(why).cast<std::string>();
   }
   beeloop::CostEstimate DoCost() const override { return instance_.Cost(); }
@@ -628,10 +623,10 @@ class PythonFlow final : public beeloop::IFlow {
         e.flow_y_px_per_s = Number(f, "flow_y_px_per_s", what);
         e.confidence = Number(f, "confidence", what);
         e.valid_pixels = static_cast<int>(Number(f, "valid_pixels", what, 0.0, false));
-        e.rotation_x_px_per_s_per_radps = Number(f, "rotation_x_px_per_s_per_radps", what, kNaN,
-                                                 false);
-        e.rotation_y_px_per_s_per_radps = Number(f, "rotation_y_px_per_s_per_radps", what, kNaN,
-                                                 false);
+        e.rotation_x_px_per_s_per_radps =
+            Number(f, "rotation_x_px_per_s_per_radps", what, kNaN, false);
+        e.rotation_y_px_per_s_per_radps =
+            Number(f, "rotation_y_px_per_s_per_radps", what, kNaN, false);
         e.rate_radps = Vector3(f, "rate_radps", what, false);
         e.rate_sigma_radps = Vector3(f, "rate_sigma_radps", what, false);
         e.translation_over_depth_per_s = Vector3(f, "translation_over_depth_per_s", what, false);

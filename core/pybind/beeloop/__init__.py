@@ -27,10 +27,10 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-from . import _core
+from . import _core, control, plugin
 from ._core import ConfigError, RunError, __version__
 
-__all__ = ["Config", "ConfigError", "RunError", "RunResult", "Simulation", "load_config",
+__all__ = ["Config", "ConfigError", "RunError", "RunResult", "Simulation", "control", "load_config", "plugin",
            "read_run", "run"]
 
 Config = _core.Config

@@ -28,9 +28,11 @@ packages=(build-essential cmake ninja-build pkg-config git
   python3-yaml python3-optuna)
 
 # The test modes also start a private single-node SLURM cluster (slurm_test) and a
-# PostgreSQL server (optimize: two workers on one study), and check the 6-DOF hover LQR
-# against scipy (control.rigid_hover_care).
-test_packages=(slurmctld slurmd slurm-client munge python3-scipy python3-pytest postgresql python3-psycopg2)
+# PostgreSQL server (optimize: two workers on one study), check the 6-DOF hover LQR
+# against scipy (control.rigid_hover_care), and execute the notebook
+# docs/examples/design_search.ipynb (docs.notebook).
+test_packages=(slurmctld slurmd slurm-client munge python3-scipy python3-pytest postgresql python3-psycopg2
+  python3-nbconvert python3-ipykernel)
 
 # Only the firmware mode needs the cross toolchain.
 firmware_packages=(gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib)

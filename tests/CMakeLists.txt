@@ -10,6 +10,17 @@ if(NOT TARGET beeloop)
   return()  # a partial build (BEELOOP_PARTS without core) has no CLI to drive
 endif()
 
+# The notebook docs/examples/design_search.ipynb, executed (Debian's
+# python3-nbconvert and python3-ipykernel): a cell that raises fails the test.
+if(BEELOOP_PYTHON)
+  add_test(NAME docs.notebook
+           COMMAND ${BEELOOP_TEST_PYTHON} -m nbconvert --to notebook --execute
+                   --ExecutePreprocessor.timeout=600 --output-dir ${PROJECT_BINARY_DIR}/tests/notebook
+                   ${PROJECT_SOURCE_DIR}/docs/examples/design_search.ipynb)
+  set_tests_properties(docs.notebook PROPERTIES TIMEOUT 900 ENVIRONMENT
+    "PYTHONPATH=${PROJECT_BINARY_DIR}/python;MPLBACKEND=Agg;LP_NUM_THREADS=0")
+endif()
+
 # Build a plugin out of tree against the *installed* package and run it.
 add_test(NAME sdk.out_of_tree_plugin
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sdk_install_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})

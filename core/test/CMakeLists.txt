@@ -4,6 +4,8 @@ set(BEELOOP_FIXTURE_DIR "${PROJECT_BINARY_DIR}/tests/fixture_plugins")
 set(BEELOOP_BAD_FIXTURE_DIR "${PROJECT_BINARY_DIR}/tests/bad_plugins")
 beeloop_add_plugin(NAME beeloop_fixtures SOURCES fixtures/fixture_plugins.cpp
                    OUTPUT_DIRECTORY ${BEELOOP_FIXTURE_DIR} NO_INSTALL)
+beeloop_add_plugin(NAME beeloop_fixture_declared SOURCES fixtures/declared_params_plugin.cpp
+                   OUTPUT_DIRECTORY ${BEELOOP_FIXTURE_DIR} NO_INSTALL)
 foreach(bad IN ITEMS ABI_VERSION DESCRIPTOR_SIZE MISSING_HOOK THROWING_CONSTRUCTOR WRONG_SLOT
                     PLANAR_FRAMEWORK)
   string(TOLOWER ${bad} lower)
@@ -29,7 +31,7 @@ target_compile_definitions(core_test PRIVATE
   BEELOOP_BAD_FIXTURE_DIR="${BEELOOP_BAD_FIXTURE_DIR}"
   BEELOOP_HOSTILE_FIXTURE_DIR="${BEELOOP_HOSTILE_FIXTURE_DIR}"
   BEELOOP_CLI="$<TARGET_FILE:beeloop>")
-add_dependencies(core_test beeloop_fixtures bad_abi_version bad_descriptor_size bad_missing_hook
+add_dependencies(core_test beeloop_fixtures beeloop_fixture_declared bad_abi_version bad_descriptor_size bad_missing_hook
                  bad_throwing_constructor bad_wrong_slot bad_crashing_constructor
                  bad_wild_descriptor bad_planar_framework beeloop)
 

@@ -526,6 +526,46 @@ TEST_F(ConfigTest, PluginPathInTheConfigFindsPluginsAndTravelsWithTheRun) {
   ::setenv("BEELOOP_PLUGIN_PATH", BEELOOP_FIXTURE_DIR, 1);
 }
 
+// A class whose parameters depend on its string ones (abi::ClassParamsHook:
+// a Python class's PARAMETERS) gets the checks and messages of any plugin's.
+TEST_F(ConfigTest, AClassThatDeclaresParametersFromItsStringsIsCheckedAsAnyOther) {
+  const std::string text = Replace(kValid, "  plugin: fixture_controller\n",
+                                   "  plugin: fixture_declared\n  names: gain_a|gain_b\n"
+                                   "  gain_a: 2.5\n");
+  const fs::path p = dir_.Write("declared.yaml", text);
+  PluginLoader loader;
+  const RunConfig c = LoadRunConfig(p, {}, loader);
+  const SlotConfig& slot = c.slots.at("controller");
+  EXPECT_DOUBLE_EQ(slot.params.GetDouble("gain_a"), 2.5);
+  EXPECT_DOUBLE_EQ(slot.params.GetDouble("gain_b"), 1);  // its declared default
+  EXPECT_EQ(slot.params.Origin("gain_a"), p.string() + ":14:11");
+  ASSERT_NE(slot.info, nullptr);
+  EXPECT_NE(slot.info->FindParam("gain_b"), nullptr);
+  // The loader's own entry keeps only the static parameters.
+  EXPECT_EQ(loader.Find("controller", "fixture_declared").FindParam("gain_b"), nullptr);
+  // Overrides reach the declared parameters; the resolved config lists them.
+  const RunConfig o = LoadRunConfig(p, {"controller.gain_b=4"}, loader);
+  EXPECT_DOUBLE_EQ(o.slots.at("controller").params.GetDouble("gain_b"), 4);
+  EXPECT_THAT(ResolvedConfigYaml(o), HasSubstr("gain_b: 4"));
+
+  EXPECT_THAT(
+      ErrorOf(p, {"controller.gain_a=11"}),
+      HasSubstr("controller.gain_a: expected double in [0, 10], found '11' (out of range)"));
+  EXPECT_THAT(ErrorOf(dir_.Write("typo.yaml", Replace(text, "gain_a: 2.5", "gain_c: 2.5"))),
+              AllOf(HasSubstr("typo.yaml:14:3: controller: unknown key 'gain_c'"),
+                    HasSubstr("names, thrust_N, gain_a, gain_b")));
+  EXPECT_THAT(ErrorOf(dir_.Write("wrong.yaml", Replace(text, "gain_a: 2.5", "gain_a: high"))),
+              HasSubstr("wrong.yaml:14:11: controller.gain_a: expected double"));
+  // The hook's "KEY: why" is reported at KEY's line.
+  EXPECT_THAT(ErrorOf(dir_.Write("hook.yaml", Replace(text, "gain_a|gain_b", "gain_a|!"))),
+              HasSubstr("hook.yaml:13:10: controller.names: cannot declare 'gain_a|!'"));
+  // A declaration that repeats a name is the plugin's bug, named as such.
+  EXPECT_THAT(ErrorOf(dir_.Write("twice.yaml", Replace(text, "gain_a|gain_b", "gain_a|gain_a"))),
+              HasSubstr("plugin bug: fixture_declared declared the parameter 'gain_a' twice"));
+  EXPECT_THAT(ErrorOf(dir_.Write("clash.yaml", Replace(text, "gain_a|gain_b", "gain_a|thrust_N"))),
+              HasSubstr("declared the parameter 'thrust_N', which it has already"));
+}
+
 TEST_F(ConfigTest, ReferenceListsRunSettingsAndPluginParameters) {
   PluginLoader loader;
   const std::string md = ConfigurationReferenceMarkdown(loader);

@@ -36,8 +36,8 @@ constexpr beeloop::ParamSpec kParams[] = {
      "Python module of the class, imported as `import MODULE` (python_path, then the working "
      "folder and Python's own path)"},
     {"class", beeloop::ParamType::kString, "", nullptr, kNaN, kNaN, nullptr,
-     "The class: it declares PARAMETERS (checked as every plugin's parameters are) and "
-     "implements the slot's methods (docs/python.md)"},
+     "The class: it implements the slot's methods, and its PARAMETERS are this section's "
+     "other keys, checked as every plugin's are (docs/python.md)"},
     {"python_path", beeloop::ParamType::kString, "", "\"\"", kNaN, kNaN, nullptr,
      "Folders put first on sys.path, colon-separated; relative ones from the working folder"},
 };

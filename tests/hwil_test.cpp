@@ -518,8 +518,14 @@ TEST_F(HwilTest, AKilledRunKeepsItsRowsAndSaysItIsIncomplete) {
 TEST_F(HwilTest, ProbeSaysWhatAnswersAndFailsClearly) {
   CommandResult r = Beeloop("hardware probe configs/hover_hwil_emulated.yaml --frames 10");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_THAT(r.output, HasSubstr("board: emulated-bench, firmware 0.1.0"));
+  EXPECT_THAT(r.output, HasSubstr("board: emulated-bench, firmware 0.2.0"));
   EXPECT_THAT(r.output, HasSubstr("chip probe: answered"));
+  // The board's status message: the emulated board has no clock tree or
+  // stack to report, and a pty loses nothing.
+  EXPECT_THAT(r.output, HasSubstr("board clock: unknown\n"));
+  EXPECT_THAT(r.output, HasSubstr("board link: 0 overruns, 0 line errors, 0 bytes dropped in, 0 "
+                                  "out, 0 messages rejected; ADC timeouts 0"));
+  EXPECT_THAT(r.output, Not(HasSubstr("board stack")));
   for (const char* row :
        {"1x1       64x64", "2x2       32x32", "4x4       16x16", "8x8        8x8"}) {
     EXPECT_THAT(r.output, HasSubstr(row));

@@ -122,6 +122,10 @@ class SerialDevice final : public FireflyDevice {
     mode_ = mode;
   }
 
+  std::optional<fw::StatusPayload> BoardStatus() override {
+    return Retry([&] { return link_->Status(timeout_s_); });
+  }
+
   bool Capture(CapturedFrame* frame, double timeout_s) override {
     const double requested = MonotonicSeconds();
     link_->RequestFrame();

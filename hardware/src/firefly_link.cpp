@@ -153,6 +153,33 @@ fw::IdentifyPayload FireflyLink::Identify(double timeout_s) {
   return id;
 }
 
+fw::StatusPayload FireflyLink::Status(double timeout_s) {
+  Send(fw::MessageType::kGetStatus, nullptr, 0);
+  bool answered = false;
+  try {
+    answered = WaitFor(fw::MessageType::kStatus, timeout_s);
+  } catch (const HardwareError& e) {
+    throw HardwareError(Kind::kProtocol,
+                        fmt::format("{} (firmware before 0.2 has no status message: flash this "
+                                    "beeloop's, scripts/beeloop.sh firmware)",
+                                    e.what()));
+  }
+  if (!answered) {
+    throw HardwareError(Kind::kTimeout, fmt::format("board on {}: no answer to GetStatus within "
+                                                    "{} s",
+                                                    port_.path(), timeout_s));
+  }
+  fw::StatusPayload status;
+  if (!fw::DecodeStatus(parser_.payload(), parser_.header().payload_length, &status)) {
+    throw HardwareError(
+        Kind::kProtocol,
+        fmt::format("board on {}: Status payload of {} bytes (or an unknown clock source), "
+                    "expected {}",
+                    port_.path(), parser_.header().payload_length, fw::StatusPayload::kBytes));
+  }
+  return status;
+}
+
 void FireflyLink::SetMode(const fw::SetModePayload& mode, double timeout_s) {
   std::uint8_t payload[fw::SetModePayload::kFixedBytes + 2 * fw::SetModePayload::kMaxBiases];
   const std::size_t n = fw::EncodeSetMode(mode, payload);

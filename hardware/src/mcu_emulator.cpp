@@ -22,7 +22,9 @@ namespace fw = beeloop::firmware;
 
 /// The board: the firmware core and the HAL it runs on (chip emulator on the
 /// bus, the pty master as its USB serial port, steady_clock as its timer).
-class McuEmulator::Board final : public fw::SerialLink, public fw::MicrosClock {
+class McuEmulator::Board final : public fw::SerialLink,
+                                 public fw::MicrosClock,
+                                 public fw::BoardStatusSource {
  public:
   Board(ChipEmulatorConfig chip, const IrradianceSource* display, LinkFaults faults)
       : chip_(std::move(chip), display),
@@ -30,7 +32,7 @@ class McuEmulator::Board final : public fw::SerialLink, public fw::MicrosClock {
         random_(faults.seed),
         receive_(fw::MessageParser::EncodedCapacity(fw::kMaxCommandPayload)),
         frame_(static_cast<std::size_t>(fw::kRows) * fw::kColumns),
-        core_(fw::BoardHal{&chip_, this, this, "emulated-bench", faults.reported_baud},
+        core_(fw::BoardHal{&chip_, this, this, "emulated-bench", faults.reported_baud, this},
               fw::FirmwareBuffers{receive_.data(), receive_.size(), frame_.data(), frame_.size()}),
         start_(std::chrono::steady_clock::now()) {}
 
@@ -61,6 +63,17 @@ class McuEmulator::Board final : public fw::SerialLink, public fw::MicrosClock {
     return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
                                           std::chrono::steady_clock::now() - start_)
                                           .count());
+  }
+
+  // BoardStatusSource: a pty has no line errors and the chip emulator's ADC
+  // never times out (zero, not unknown); the emulated board has no clock
+  // tree or stack of its own to report.
+  void FillStatus(fw::StatusPayload* status) override {
+    status->serial_overruns = 0;
+    status->serial_line_errors = 0;
+    status->serial_rx_dropped = 0;
+    status->serial_tx_dropped = 0;
+    status->adc_timeouts = 0;
   }
 
   void set_fd(int fd) { fd_ = fd; }

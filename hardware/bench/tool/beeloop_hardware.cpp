@@ -117,6 +117,29 @@ int HardwareExitCode(const hw::HardwareError& e) {
   }
 }
 
+/// A board counter, or "-" where the board does not keep it.
+std::string Count(std::uint32_t value) {
+  return value == fw::StatusPayload::kUnknown ? std::string("-") : std::to_string(value);
+}
+
+void PrintBoardStatus(const fw::StatusPayload& st) {
+  std::string clock = fw::ToString(st.clock_source);
+  if (st.core_clock_hz != 0) clock += fmt::format(" at {:.0f} MHz", st.core_clock_hz / 1e6);
+  if (st.clock_flags & fw::kClockExternalFailed) clock += ", external clock not ready";
+  if (st.clock_flags & fw::kClockPllFailed) clock += ", PLL did not lock";
+  if (st.clock_flags & fw::kClockSwitchFailed) clock += ", clock switch timed out";
+  std::cout << fmt::format("  board clock: {}\n", clock);
+  std::cout << fmt::format(
+      "  board link: {} overruns, {} line errors, {} bytes dropped in, {} out, {} messages "
+      "rejected; ADC timeouts {}\n",
+      Count(st.serial_overruns), Count(st.serial_line_errors), Count(st.serial_rx_dropped),
+      Count(st.serial_tx_dropped), st.messages_rejected, Count(st.adc_timeouts));
+  if (st.stack_size_bytes != fw::StatusPayload::kUnknown) {
+    std::cout << fmt::format("  board stack: {} of {} bytes used at most\n",
+                             Count(st.stack_used_bytes), st.stack_size_bytes);
+  }
+}
+
 int Probe(const std::string& config_path, const std::vector<std::string>& overrides, int frames) {
   beeloop::PluginLoader loader;
   cf::Settings s = SensorSettings(beeloop::LoadRunConfig(config_path, overrides, loader));
@@ -132,6 +155,7 @@ int Probe(const std::string& config_path, const std::vector<std::string>& overri
   std::cout << fmt::format("  region: rows {}+{}, cols {}+{} (resolution_px {})\n",
                            region.first_row, region.rows, region.first_col, region.cols,
                            s.resolution_px);
+  if (const auto status = device->BoardStatus()) PrintBoardStatus(*status);
   std::cout << "  binning  output   frames/s  latency mean / max (ms)  lost\n";
   for (int b : {1, 2, 4, 8}) {
     fw::ChipMode mode = region;

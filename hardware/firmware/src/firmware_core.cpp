@@ -103,6 +103,9 @@ void FirmwareCore::Handle(const Header& header, const std::uint8_t* payload) {
     case MessageType::kCapture:
       SendFrame(header.sequence);
       return;
+    case MessageType::kGetStatus:
+      SendStatus();
+      return;
     default:
       SendError(ErrorCode::kUnknownType, header.type, "unknown message type");
       return;
@@ -123,6 +126,23 @@ void FirmwareCore::SendIdentify() {
   std::uint8_t bytes[IdentifyPayload::kBytes];
   EncodeIdentify(id, bytes);
   writer_.Begin(MessageType::kIdentify, sequence_++, sizeof bytes, hal_.clock->MicrosNow());
+  writer_.Put(bytes, sizeof bytes);
+  (void)writer_.End();
+}
+
+StatusPayload FirmwareCore::Status() const {
+  StatusPayload status;
+  if (hal_.status != nullptr) hal_.status->FillStatus(&status);
+  const std::uint64_t rejected = parser_.counters().errors;
+  status.messages_rejected =
+      rejected > 0xFFFFFFFEu ? 0xFFFFFFFEu : static_cast<std::uint32_t>(rejected);
+  return status;
+}
+
+void FirmwareCore::SendStatus() {
+  std::uint8_t bytes[StatusPayload::kBytes];
+  EncodeStatus(Status(), bytes);
+  writer_.Begin(MessageType::kStatus, sequence_++, sizeof bytes, hal_.clock->MicrosNow());
   writer_.Put(bytes, sizeof bytes);
   (void)writer_.End();
 }

@@ -55,6 +55,46 @@ bool DecodeIdentify(const std::uint8_t* p, std::size_t n, IdentifyPayload* out) 
   return true;
 }
 
+const char* ToString(ClockSource source) {
+  switch (source) {
+    case ClockSource::kUnknown:
+      return "unknown";
+    case ClockSource::kInternal:
+      return "internal oscillator";
+    case ClockSource::kExternal:
+      return "external clock";
+    case ClockSource::kInternalNoPll:
+      return "internal oscillator without PLL";
+  }
+  return "unknown";
+}
+
+void EncodeStatus(const StatusPayload& in, std::uint8_t* out) {
+  const std::uint32_t words[] = {in.serial_overruns,   in.serial_line_errors, in.serial_rx_dropped,
+                                 in.serial_tx_dropped, in.adc_timeouts,       in.messages_rejected,
+                                 in.stack_used_bytes,  in.stack_size_bytes,   in.core_clock_hz};
+  for (std::size_t i = 0; i < sizeof words / sizeof words[0]; ++i) PutU32(out + 4 * i, words[i]);
+  out[36] = static_cast<std::uint8_t>(in.clock_source);
+  out[37] = in.clock_flags;
+  PutU16(out + 38, in.reserved);
+}
+
+bool DecodeStatus(const std::uint8_t* p, std::size_t n, StatusPayload* out) {
+  if (n != StatusPayload::kBytes ||
+      p[36] > static_cast<std::uint8_t>(ClockSource::kInternalNoPll)) {
+    return false;
+  }
+  std::uint32_t* words[] = {
+      &out->serial_overruns,   &out->serial_line_errors, &out->serial_rx_dropped,
+      &out->serial_tx_dropped, &out->adc_timeouts,       &out->messages_rejected,
+      &out->stack_used_bytes,  &out->stack_size_bytes,   &out->core_clock_hz};
+  for (std::size_t i = 0; i < sizeof words / sizeof words[0]; ++i) *words[i] = GetU32(p + 4 * i);
+  out->clock_source = static_cast<ClockSource>(p[36]);
+  out->clock_flags = p[37];
+  out->reserved = GetU16(p + 38);
+  return true;
+}
+
 std::size_t EncodeSetMode(const SetModePayload& in, std::uint8_t* out) {
   out[0] = in.bin_rows;
   out[1] = in.bin_cols;

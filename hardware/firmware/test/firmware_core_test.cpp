@@ -212,5 +212,74 @@ TEST_F(FirmwareCoreTest, ARefusedModeLeavesTheChipAsItWas) {
   EXPECT_EQ(info.cols, 128);
 }
 
+/// A board that reports fixed counters, as the STM32 board reports its UART's.
+class FixedStatus final : public BoardStatusSource {
+ public:
+  void FillStatus(StatusPayload* s) override {
+    s->serial_overruns = 3;
+    s->serial_line_errors = 5;
+    s->serial_rx_dropped = 7;
+    s->serial_tx_dropped = 11;
+    s->adc_timeouts = 13;
+    s->stack_used_bytes = 1200;
+    s->stack_size_bytes = 100000;
+    s->core_clock_hz = 16'000'000;
+    s->clock_source = ClockSource::kInternalNoPll;
+    s->clock_flags = kClockExternalFailed | kClockPllFailed;
+  }
+};
+
+TEST_F(FirmwareCoreTest, GetStatusCarriesTheBoardsCountersAndTheRejectedMessages) {
+  // Without a status source every board field is unknown, and the core's own
+  // count of refused messages is there: two corrupted messages, then a good one.
+  // A changed byte near the end (the CRC), never made a delimiter: one rejected message each.
+  auto corrupt = [&] {
+    std::uint8_t& b = serial_.in[serial_.in.size() - 3];
+    b = b == 0xFF ? 0xFE : static_cast<std::uint8_t>(b + 1);
+  };
+  serial_.Send(MessageType::kHello, 0, {});
+  corrupt();
+  serial_.Send(MessageType::kHello, 1, {});
+  corrupt();
+  serial_.Send(MessageType::kGetStatus, 2, {});
+  auto got = Drain();
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0].header.type, MessageType::kStatus);
+  StatusPayload st;
+  ASSERT_TRUE(DecodeStatus(got[0].payload.data(), got[0].payload.size(), &st));
+  EXPECT_EQ(st.messages_rejected, 2u);
+  EXPECT_EQ(st.serial_overruns, StatusPayload::kUnknown);
+  EXPECT_EQ(st.adc_timeouts, StatusPayload::kUnknown);
+  EXPECT_EQ(st.clock_source, ClockSource::kUnknown);
+
+  FixedStatus board;
+  FirmwareCore with_status(
+      BoardHal{&bus_, &serial_, &clock_, "test-board", 0, &board},
+      FirmwareBuffers{receive_.data(), receive_.size(), frame_.data(), frame_.size()});
+  with_status.PowerUp();
+  serial_.Send(MessageType::kGetStatus, 3, {});
+  with_status.Poll(100000);
+  std::vector<Received> answers;
+  for (std::uint8_t b : serial_.out) {
+    if (parser_.Push(b) == MessageParser::Event::kMessage) {
+      answers.push_back({parser_.header(),
+                         {parser_.payload(), parser_.payload() + parser_.header().payload_length}});
+    }
+  }
+  ASSERT_EQ(answers.size(), 1u);
+  ASSERT_TRUE(DecodeStatus(answers[0].payload.data(), answers[0].payload.size(), &st));
+  EXPECT_EQ(st.serial_overruns, 3u);
+  EXPECT_EQ(st.serial_line_errors, 5u);
+  EXPECT_EQ(st.serial_rx_dropped, 7u);
+  EXPECT_EQ(st.serial_tx_dropped, 11u);
+  EXPECT_EQ(st.adc_timeouts, 13u);
+  EXPECT_EQ(st.stack_used_bytes, 1200u);
+  EXPECT_EQ(st.stack_size_bytes, 100000u);
+  EXPECT_EQ(st.core_clock_hz, 16'000'000u);
+  EXPECT_EQ(st.clock_source, ClockSource::kInternalNoPll);
+  EXPECT_EQ(st.clock_flags, kClockExternalFailed | kClockPllFailed);
+  EXPECT_EQ(st.messages_rejected, 0u);
+}
+
 }  // namespace
 }  // namespace beeloop::firmware

@@ -228,6 +228,40 @@ TEST(PayloadTest, IdentifySetModeAndFrameInfoRoundTrip) {
   EXPECT_FALSE(DecodeFrameInfo(frame.data(), frame.size() - 1, &info_back));
 }
 
+// The status payload's byte layout, written out by hand: little-endian words
+// at 0, 4, ... 32, the clock source and flags at 36 and 37.
+TEST(PayloadTest, StatusHasItsDocumentedLayoutAndRefusesOtherSizesAndSources) {
+  StatusPayload st;
+  st.serial_overruns = 0x01020304;
+  st.adc_timeouts = 9;
+  st.messages_rejected = 2;
+  st.core_clock_hz = 168'000'000;
+  st.clock_source = ClockSource::kExternal;
+  st.clock_flags = kClockPllFailed;
+  std::uint8_t bytes[StatusPayload::kBytes];
+  EncodeStatus(st, bytes);
+  EXPECT_EQ(bytes[0], 0x04);
+  EXPECT_EQ(bytes[3], 0x01);
+  EXPECT_EQ(bytes[4], 0xFF);  // serial_line_errors left unknown
+  EXPECT_EQ(bytes[16], 9);    // adc_timeouts
+  EXPECT_EQ(bytes[20], 2);    // messages_rejected
+  EXPECT_EQ(GetU32(bytes + 32), 168'000'000u);
+  EXPECT_EQ(bytes[36], 2);
+  EXPECT_EQ(bytes[37], kClockPllFailed);
+  StatusPayload back;
+  ASSERT_TRUE(DecodeStatus(bytes, sizeof bytes, &back));
+  EXPECT_EQ(back.serial_overruns, st.serial_overruns);
+  EXPECT_EQ(back.serial_line_errors, StatusPayload::kUnknown);
+  EXPECT_EQ(back.adc_timeouts, 9u);
+  EXPECT_EQ(back.core_clock_hz, 168'000'000u);
+  EXPECT_EQ(back.clock_source, ClockSource::kExternal);
+  EXPECT_EQ(back.clock_flags, kClockPllFailed);
+  EXPECT_FALSE(DecodeStatus(bytes, sizeof bytes - 1, &back));
+  bytes[36] = 9;  // no such clock source
+  EXPECT_FALSE(DecodeStatus(bytes, sizeof bytes, &back));
+  EXPECT_STREQ(ToString(ClockSource::kInternalNoPll), "internal oscillator without PLL");
+}
+
 TEST(MessageParserTest, ResynchronisesAfterGarbageAndTruncation) {
   std::vector<std::uint8_t> buffer(MessageParser::EncodedCapacity(1024));
   MessageParser parser(buffer.data(), buffer.size());

@@ -44,6 +44,7 @@ add_executable(${target}
   src/tim2_micros_clock.cpp
   src/gpio_adc_chip_bus.cpp
   src/usart2_serial_link.cpp
+  src/stack_paint.cpp
   src/main.cpp)
 set_target_properties(${target} PROPERTIES SUFFIX ".elf" LINK_DEPENDS "${linker_script}")
 # core/include for beeloop/core/firefly_array.hpp alone: the chip's array and binning

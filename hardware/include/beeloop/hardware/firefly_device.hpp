@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -106,6 +107,12 @@ class FireflyDevice {
   [[nodiscard]] virtual DeviceStats stats() const = 0;
   /// Counts from zero again (Open calls it after its settling frame).
   virtual void ResetStats() = 0;
+  /// The bridge board's own health (kStatus: its UART's errors, ADC
+  /// timeouts, clock source, stack high-water mark); nullopt for a transport
+  /// without a board (GPIO). Throws HardwareError as the link's Status does.
+  [[nodiscard]] virtual std::optional<firmware::StatusPayload> BoardStatus() {
+    return std::nullopt;
+  }
 
  protected:
   DeviceInfo info_;

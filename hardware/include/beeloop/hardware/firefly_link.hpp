@@ -47,6 +47,12 @@ class FireflyLink {
   /// nothing answers, kProtocol on a wrong protocol version.
   firmware::IdentifyPayload Identify(double timeout_s);
 
+  /// kGetStatus -> kStatus: the board's counters, clock and stack since
+  /// power-up. Throws HardwareError kProtocol when the board's firmware
+  /// predates the message (0.1 answers kError) or the payload is malformed,
+  /// kTimeout when nothing answers.
+  firmware::StatusPayload Status(double timeout_s);
+
   /// kSetMode -> kAck. Throws HardwareError kProtocol with the chip's status
   /// text when the board refuses the mode.
   void SetMode(const firmware::SetModePayload& mode, double timeout_s);

@@ -14,6 +14,7 @@
 #include "beeloop/firmware/stm32f4/cortex_m.hpp"
 #include "beeloop/firmware/stm32f4/gpio_adc_chip_bus.hpp"
 #include "beeloop/firmware/stm32f4/registers.hpp"
+#include "beeloop/firmware/stm32f4/stack_paint.hpp"
 #include "beeloop/firmware/stm32f4/system_clock.hpp"
 #include "beeloop/firmware/stm32f4/tim2_micros_clock.hpp"
 #include "beeloop/firmware/stm32f4/usart2_serial_link.hpp"
@@ -38,6 +39,13 @@ constexpr std::uint32_t kUsartBrr = UsartBrr(kPclk1Hz, kBaud);
 static_assert(kUsartBrr >= 16, "baud above APB1 / 16: use oversampling by 8 or a lower baud");
 static_assert(UsartBaudErrorPpm(kPclk1Hz, kBaud) <= 10'000,
               "baud rate more than 1 % off at APB1 = 42 MHz: pick another BEELOOP_STM32F4_BAUD");
+// On the HSI alone (the PLL did not lock) APB1 is 16 MHz: 2 Mbaud needs
+// oversampling by 8, which divides it exactly (USARTDIV 1).
+static_assert(UsartBrrOver8(kHsiHz, kBaud) == 0x10 || kBaud != 2'000'000);
+
+// The transmitter's stall bound: 20 ms of no progress at the planned clock,
+// about 40 frames of bytes at 2 Mbaud: a USART that stopped, not a slow one.
+constexpr std::uint32_t kTxStallCycles = 20 * 1000 * kCyclesPerUs;
 
 // The USART's interrupt outranks the timer's: at 2 Mbaud a byte comes every 5 us.
 constexpr unsigned kUsartIrqPriority = 1;
@@ -64,11 +72,38 @@ ByteRing g_transmit_ring(g_transmit_ring_storage);
 Tim2MicrosClock g_clock;
 GpioAdcChipBus g_bus;
 Usart2SerialLink g_serial(g_receive_ring, g_transmit_ring);
+
+/// kStatus's board fields: the USART's counters, the bus's ADC timeouts,
+/// the clock ConfigureSystemClock ended on, and the painted stack's mark.
+class BoardStatus final : public BoardStatusSource {
+ public:
+  void FillStatus(StatusPayload* s) override {
+    const UsartCounters c = g_serial.counters();
+    s->serial_overruns = c.overrun;
+    s->serial_line_errors = c.framing + c.noise;
+    s->serial_rx_dropped = c.ring_dropped;
+    s->serial_tx_dropped = c.tx_dropped;
+    s->adc_timeouts = g_bus.adc_timeouts();
+    s->stack_used_bytes = StackUsedBytes();
+    s->stack_size_bytes = StackSizeBytes();
+    const ClockState& clock = system_clock();
+    s->core_clock_hz = clock.sysclk_hz;
+    s->clock_source = clock.source == stm32f4::ClockSource::kHseBypass
+                          ? beeloop::firmware::ClockSource::kExternal
+                      : clock.source == stm32f4::ClockSource::kHsi
+                          ? beeloop::firmware::ClockSource::kInternal
+                          : beeloop::firmware::ClockSource::kInternalNoPll;
+    s->clock_flags = clock.flags;
+  }
+};
+BoardStatus g_status;
+
 FirmwareCore g_core(BoardHal{.bus = &g_bus,
                              .serial = &g_serial,
                              .clock = &g_clock,
                              .board_name = kBoardName,
-                             .link_baud = kBaud},
+                             .link_baud = kBaud,
+                             .status = &g_status},
                     FirmwareBuffers{.receive = g_message_buffer,
                                     .receive_capacity = sizeof g_message_buffer,
                                     .frame = g_frame_buffer,
@@ -79,7 +114,8 @@ FirmwareCore g_core(BoardHal{.bus = &g_bus,
 static_assert(std::is_trivially_destructible_v<FirmwareCore> &&
                   std::is_trivially_destructible_v<Usart2SerialLink> &&
                   std::is_trivially_destructible_v<GpioAdcChipBus> &&
-                  std::is_trivially_destructible_v<Tim2MicrosClock>,
+                  std::is_trivially_destructible_v<Tim2MicrosClock> &&
+                  std::is_trivially_destructible_v<BoardStatus>,
               "a board object with a destructor needs atexit support the image does not have");
 
 void InitLed() {
@@ -97,9 +133,14 @@ extern "C" void Usart2IrqHandler() { g_serial.HandleInterrupt(); }
 
 int main() {
   InitLed();
-  g_clock.Init(kApb1TimerHz, kTim2IrqPriority);
+  // The clocks ConfigureSystemClock ended on: the planned tree, or the HSI
+  // alone when the PLL failed (the delays in cycles then run long, never short).
+  const ClockState& clock = system_clock();
+  const bool planned = clock.sysclk_hz == kSysclkHz;
+  g_clock.Init(clock.apb1_timer_hz, kTim2IrqPriority);
   g_bus.Init();
-  g_serial.Init(kUsartBrr, kUsartIrqPriority);
+  g_serial.Init(planned ? kUsartBrr : UsartBrrOver8(clock.pclk1_hz, kBaud), !planned,
+                kUsartIrqPriority, kTxStallCycles);
 
   g_core.PowerUp();
   const bool chip_answered = g_core.probe_status() == ChipStatus::kOk;

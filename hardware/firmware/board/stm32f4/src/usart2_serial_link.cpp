@@ -13,7 +13,9 @@ constexpr unsigned kRxPin = 3;  // PA3
 
 }  // namespace
 
-void Usart2SerialLink::Init(std::uint32_t brr, unsigned irq_priority) {
+void Usart2SerialLink::Init(std::uint32_t brr, bool over8, unsigned irq_priority,
+                            std::uint32_t stall_cycles) {
+  stall_cycles_ = stall_cycles;
   SetBits(rcc::kAhb1Enr, rcc::kAhb1EnrGpioA);
   SetBits(rcc::kApb1Enr, rcc::kApb1EnrUsart2);
   ReadAndDiscard(rcc::kApb1Enr);
@@ -29,7 +31,8 @@ void Usart2SerialLink::Init(std::uint32_t brr, unsigned irq_priority) {
   Reg(usart2::kCr2) = 0;  // 1 stop bit
   Reg(usart2::kCr3) = 0;  // no flow control, no DMA
   Reg(usart2::kBrr) = brr;
-  Reg(usart2::kCr1) = usart2::kCr1Ue | usart2::kCr1Te | usart2::kCr1Re | usart2::kCr1RxneIe;
+  Reg(usart2::kCr1) = usart2::kCr1Ue | usart2::kCr1Te | usart2::kCr1Re | usart2::kCr1RxneIe |
+                      (over8 ? usart2::kCr1Over8 : 0u);
   EnableIrq(irq::kUsart2, irq_priority);
 }
 
@@ -46,19 +49,28 @@ void Usart2SerialLink::EnableTransmitInterrupt() {
 }
 
 void Usart2SerialLink::Write(const std::uint8_t* data, std::size_t n) {
+  std::uint32_t last_progress = CycleCount();
   while (n > 0) {
     const std::size_t queued = tx_.Push(data, n);
     data += queued;
     n -= queued;
-    if (queued > 0) EnableTransmitInterrupt();
-    // Otherwise the ring is full: spin while the handler drains it.
+    if (queued > 0) {
+      EnableTransmitInterrupt();
+      last_progress = CycleCount();
+    } else if (CycleCount() - last_progress > stall_cycles_) {
+      // The ring is full and the handler has drained nothing for the stall
+      // bound (the transmitter stopped): give the rest up, counted, rather
+      // than hang the main loop. The host sees a message fail its checks.
+      tx_dropped_ += static_cast<std::uint32_t>(n);
+      return;
+    }
   }
 }
 
 void Usart2SerialLink::Flush() {
-  while (!tx_.empty()) {
-  }
-  while (!(Reg(usart2::kSr) & usart2::kSrTc)) {
+  const std::uint32_t start = CycleCount();
+  while (!tx_.empty() || !(Reg(usart2::kSr) & usart2::kSrTc)) {
+    if (CycleCount() - start > stall_cycles_) return;  // bounded: a stopped transmitter
   }
 }
 
@@ -92,6 +104,7 @@ UsartCounters Usart2SerialLink::counters() const {
   c.framing = framing_.load(std::memory_order_relaxed);
   c.noise = noise_.load(std::memory_order_relaxed);
   c.ring_dropped = ring_dropped_.load(std::memory_order_relaxed);
+  c.tx_dropped = tx_dropped_;
   return c;
 }
 

@@ -17,7 +17,7 @@
 namespace beeloop::firmware {
 
 inline constexpr std::uint8_t kFirmwareMajor = 0;
-inline constexpr std::uint8_t kFirmwareMinor = 1;
+inline constexpr std::uint8_t kFirmwareMinor = 2;  ///< 0.2: kGetStatus
 inline constexpr std::uint8_t kFirmwarePatch = 0;
 
 /// The serial link to the host (USB CDC, a UART behind a USB bridge, a pty).
@@ -42,6 +42,21 @@ class MicrosClock {
   ~MicrosClock() = default;
 };
 
+/// What the board knows of its own health, for kStatus: its UART's
+/// counters, the chip bus's ADC timeouts, its clock and its stack. A field
+/// the board does not keep stays StatusPayload::kUnknown.
+class BoardStatusSource {
+ public:
+  BoardStatusSource() = default;
+  BoardStatusSource(const BoardStatusSource&) = delete;
+  BoardStatusSource& operator=(const BoardStatusSource&) = delete;
+  /// Fills what the board knows; messages_rejected is the core's own.
+  virtual void FillStatus(StatusPayload* status) = 0;
+
+ protected:
+  ~BoardStatusSource() = default;
+};
+
 struct BoardHal {
   ChipBus* bus = nullptr;
   SerialLink* serial = nullptr;
@@ -50,6 +65,7 @@ struct BoardHal {
   /// The UART rate the board's link runs at, reported in kIdentify; 0 for a
   /// link without one (USB CDC).
   std::uint32_t link_baud = 0;
+  BoardStatusSource* status = nullptr;  ///< kStatus's board fields; nullptr: all unknown
 };
 
 /// Memory the board lends the firmware (static arrays on a microcontroller).
@@ -88,10 +104,13 @@ class FirmwareCore {
   [[nodiscard]] ChipStatus probe_status() const { return probe_status_; }
   [[nodiscard]] std::uint32_t frames_sent() const { return frame_index_; }
   [[nodiscard]] const ParserCounters& receive_counters() const { return parser_.counters(); }
+  /// The kStatus payload as it would be sent now.
+  [[nodiscard]] StatusPayload Status() const;
 
  private:
   void Handle(const Header& header, const std::uint8_t* payload);
   void SendIdentify();
+  void SendStatus();
   void SendAck(MessageType acked, ChipStatus status);
   void SendError(ErrorCode code, MessageType cause, const char* text);
   void SendFrame(std::uint16_t request_sequence);

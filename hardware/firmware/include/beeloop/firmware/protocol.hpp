@@ -45,9 +45,11 @@ enum class MessageType : std::uint8_t {
   kStartStream = 0x03,  ///< u32 frame period in us (0: as fast as the chip reads); kAck
   kStopStream = 0x04,   ///< empty; kAck
   kCapture = 0x05,      ///< empty: read one frame now; answered by kFrame
+  kGetStatus = 0x06,    ///< empty; answered by kStatus (firmware 0.2 on; older answer kError)
   // Board -> host.
   kIdentify = 0x81,  ///< IdentifyPayload
   kAck = 0x82,       ///< u8 type acknowledged, u8 ChipStatus
+  kStatus = 0x83,    ///< StatusPayload: the board's health since power-up
   kFrame = 0x90,     ///< FrameInfo then rows x cols pixels, row-major, upright
   kError = 0xEE,     ///< u8 ErrorCode, u8 type that caused it, then text (no terminator)
 };
@@ -72,6 +74,40 @@ struct IdentifyPayload {
   /// UART rate to report (a USB CDC link) or predates the field.
   std::uint16_t link_baud_hundreds = 0;
   char board[16] = {};  ///< board name, NUL-padded
+};
+
+/// The clock the board's core runs from (StatusPayload::clock_source).
+enum class ClockSource : std::uint8_t {
+  kUnknown = 0,   ///< the board does not say (an emulator, a port without one)
+  kInternal = 1,  ///< the internal RC oscillator (the STM32's HSI), through the PLL
+  kExternal = 2,  ///< the external clock (the ST-LINK's 8 MHz MCO, HSE bypass), through the PLL
+  kInternalNoPll = 3,  ///< the internal oscillator alone: the PLL did not lock
+};
+[[nodiscard]] const char* ToString(ClockSource source);
+
+/// StatusPayload::clock_flags.
+inline constexpr std::uint8_t kClockExternalFailed =
+    1;                                                 ///< the external clock was tried, not ready
+inline constexpr std::uint8_t kClockPllFailed = 2;     ///< the PLL did not lock in its bound
+inline constexpr std::uint8_t kClockSwitchFailed = 4;  ///< SYSCLK did not switch in its bound
+
+/// kStatus payload, 40 bytes: what went wrong below the messages since
+/// power-up, for `beeloop-hardware probe` and the link's health.
+struct StatusPayload {
+  static constexpr std::size_t kBytes = 40;
+  static constexpr std::uint32_t kUnknown = 0xFFFFFFFFu;  ///< a counter the board does not keep
+  std::uint32_t serial_overruns = kUnknown;               ///< bytes the UART lost (its ORE flag)
+  std::uint32_t serial_line_errors = kUnknown;  ///< bytes received with a framing or noise error
+  std::uint32_t serial_rx_dropped = kUnknown;   ///< bytes the receive ring had no room for
+  std::uint32_t serial_tx_dropped = kUnknown;   ///< bytes dropped when the UART stopped sending
+  std::uint32_t adc_timeouts = kUnknown;        ///< pixel conversions that did not finish in time
+  std::uint32_t messages_rejected = 0;  ///< host messages the parser refused (CRC, framing, ...)
+  std::uint32_t stack_used_bytes = kUnknown;  ///< high-water mark of the painted stack
+  std::uint32_t stack_size_bytes = kUnknown;  ///< the stack's room
+  std::uint32_t core_clock_hz = 0;            ///< SYSCLK; 0: not reported
+  ClockSource clock_source = ClockSource::kUnknown;
+  std::uint8_t clock_flags = 0;  ///< kClock*Failed bits
+  std::uint16_t reserved = 0;
 };
 
 /// kSetMode payload: 12 bytes, then bias_count (address, value) pairs written
@@ -127,6 +163,8 @@ void EncodeIdentify(const IdentifyPayload& in, std::uint8_t* out);
 /// Returns the bytes written (kFixedBytes + 2 * bias_count).
 std::size_t EncodeSetMode(const SetModePayload& in, std::uint8_t* out);
 [[nodiscard]] bool DecodeSetMode(const std::uint8_t* p, std::size_t n, SetModePayload* out);
+void EncodeStatus(const StatusPayload& in, std::uint8_t* out);
+[[nodiscard]] bool DecodeStatus(const std::uint8_t* p, std::size_t n, StatusPayload* out);
 void EncodeFrameInfo(const FrameInfo& in, std::uint8_t* out);
 [[nodiscard]] bool DecodeFrameInfo(const std::uint8_t* p, std::size_t n, FrameInfo* out);
 

@@ -166,6 +166,7 @@ inline constexpr std::uint32_t kCr1Te = Bit(3);
 inline constexpr std::uint32_t kCr1RxneIe = Bit(5);
 inline constexpr std::uint32_t kCr1TxeIe = Bit(7);
 inline constexpr std::uint32_t kCr1Ue = Bit(13);
+inline constexpr std::uint32_t kCr1Over8 = Bit(15);  ///< oversampling by 8: twice the top rate
 inline constexpr std::uint32_t kAfUsart2 = 7;  ///< PA2 / PA3 alternate function (datasheet table)
 }  // namespace usart2
 

@@ -32,14 +32,29 @@ inline constexpr std::uint32_t kPclk2Hz = kHclkHz / 2;
 inline constexpr std::uint32_t kApb1TimerHz = 2 * kPclk1Hz;
 inline constexpr std::uint32_t kCyclesPerUs = kSysclkHz / 1'000'000;
 
-enum class ClockSource : std::uint8_t { kHseBypass, kHsi };
+enum class ClockSource : std::uint8_t { kHseBypass, kHsi, kHsiNoPll };
+
+/// The clocks the core and buses run at after ConfigureSystemClock: the
+/// planned kSysclkHz tree, or, when the PLL did not lock (or the switch to
+/// it did not happen) within its bound, the 16 MHz HSI with every bus
+/// undivided. `flags` holds firmware::kClock*Failed bits (protocol.hpp).
+struct ClockState {
+  ClockSource source = ClockSource::kHsi;
+  std::uint8_t flags = 0;
+  std::uint32_t sysclk_hz = kHsiHz;
+  std::uint32_t pclk1_hz = kHsiHz;
+  std::uint32_t apb1_timer_hz = kHsiHz;
+};
 
 /// Brings the core to kSysclkHz: regulator scale 1, PLL from HSE bypass (or
 /// HSI when no HSE shows up), flash wait states and caches, bus prescalers,
-/// then the switch to the PLL. Called once from the reset handler.
-ClockSource ConfigureSystemClock();
+/// then the switch to the PLL. Every wait on a ready flag is bounded: a
+/// missing HSE falls back to the HSI, a PLL that does not lock leaves the
+/// core on the HSI at 16 MHz, and the result says which (the kStatus
+/// message reports it). Called once from the reset handler.
+const ClockState& ConfigureSystemClock();
 
 /// What ConfigureSystemClock chose.
-[[nodiscard]] ClockSource system_clock_source();
+[[nodiscard]] const ClockState& system_clock();
 
 }  // namespace beeloop::firmware::stm32f4

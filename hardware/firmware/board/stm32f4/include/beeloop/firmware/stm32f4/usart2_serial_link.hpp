@@ -31,12 +31,21 @@ namespace beeloop::firmware::stm32f4 {
   return static_cast<std::uint32_t>(diff / baud);
 }
 
-/// Receive-side error counts since Init (read from the main loop).
+/// BRR for oversampling by 8 (CR1.OVER8): USARTDIV = pclk / (8 baud) as
+/// mantissa << 4 | fraction in eighths (bit 3 stays 0); the way to a baud
+/// above pclk / 16, such as 2 Mbaud from the 16 MHz HSI.
+[[nodiscard]] constexpr std::uint32_t UsartBrrOver8(std::uint32_t pclk_hz, std::uint32_t baud) {
+  const std::uint32_t eighths = (pclk_hz + baud / 2) / baud;  // USARTDIV in eighths
+  return ((eighths / 8) << 4) | (eighths % 8);
+}
+
+/// Error counts since Init (read from the main loop).
 struct UsartCounters {
   std::uint32_t overrun = 0;       ///< a byte arrived before the last was read (ORE)
   std::uint32_t framing = 0;       ///< no stop bit where expected (FE): wrong baud or noise
   std::uint32_t noise = 0;         ///< NF
   std::uint32_t ring_dropped = 0;  ///< the receive ring was full
+  std::uint32_t tx_dropped = 0;    ///< bytes given up when the transmitter stopped draining
 };
 
 class Usart2SerialLink final : public SerialLink {
@@ -44,13 +53,16 @@ class Usart2SerialLink final : public SerialLink {
   Usart2SerialLink(ByteRing& receive, ByteRing& transmit) : rx_(receive), tx_(transmit) {}
 
   /// Clocks GPIOA and USART2, puts PA2 / PA3 on AF7, sets `brr` (UsartBrr of
-  /// APB1 and the baud), enables TX, RX and the interrupt at `irq_priority`.
-  void Init(std::uint32_t brr, unsigned irq_priority);
+  /// APB1 and the baud, or UsartBrrOver8 with `over8`), enables TX, RX and
+  /// the interrupt at `irq_priority`. `stall_cycles` bounds every wait on the
+  /// transmitter (core cycles without progress before bytes are given up).
+  void Init(std::uint32_t brr, bool over8, unsigned irq_priority, std::uint32_t stall_cycles);
 
   int ReadByte() override;
   void Write(const std::uint8_t* data, std::size_t n) override;
 
-  /// Blocks until every queued byte has left the shift register.
+  /// Waits until every queued byte has left the shift register, or until
+  /// the transmitter has made no progress for the stall bound.
   void Flush();
 
   /// Call from the USART2 interrupt handler.
@@ -67,6 +79,8 @@ class Usart2SerialLink final : public SerialLink {
   std::atomic<std::uint32_t> framing_{0};
   std::atomic<std::uint32_t> noise_{0};
   std::atomic<std::uint32_t> ring_dropped_{0};
+  std::uint32_t tx_dropped_ = 0;  ///< main loop only
+  std::uint32_t stall_cycles_ = 0;
 };
 
 }  // namespace beeloop::firmware::stm32f4

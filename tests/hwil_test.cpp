@@ -95,7 +95,7 @@ TEST_F(HwilTest, TheEmulatedBenchHoldsHoverInRealTime) {
   const std::string meta = ReadFile(out / "metadata.json");
   EXPECT_THAT(meta, HasSubstr("\"clock\": \"real_time\""));
   EXPECT_THAT(meta, HasSubstr("\"transport\": \"emulated\""));
-  EXPECT_THAT(meta, HasSubstr("\"firmware\": \"0.1.0\""));
+  EXPECT_THAT(meta, HasSubstr("\"firmware\": \"0.2.0\""));
   // Paced to the wall clock (a check of pacing, not of speed): 500 ticks start 10 ms apart.
   EXPECT_GE(JsonNumber(meta, "wall_time_s"), 4.99);
   // A frame late on a loaded 2-core machine (CI runs two tests at once beside

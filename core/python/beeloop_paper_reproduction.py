@@ -2,7 +2,8 @@
 """The numbers of docs/paper-reproduction.md: each Fig. 11 finding of the paper
 checked against a Table I sweep's summary.csv, as Markdown blocks.
 
-Usage: beeloop_paper_reproduction.py [SUMMARY | SWEEP_FOLDER] [--doc PAGE (--check | --update)]
+Usage: beeloop_paper_reproduction.py [SUMMARY | SWEEP_FOLDER] [--lk-variant SUMMARY]
+                                     [--doc PAGE (--check | --update)]
 
 SUMMARY defaults to docs/data/table1_summary.csv; a folder means its
 summary.csv. Without --doc the blocks go to stdout. With --doc, each block of
@@ -128,9 +129,10 @@ def in_order(rows, key):
 
 
 class Sweep:
-    def __init__(self, rows, run_length):
+    def __init__(self, rows, run_length, lk="lucas_kanade"):
         self.rows = rows
         self.run_length = run_length
+        self.lk = lk  # the flow.plugin that is "LK" in (d)
         self.panels = [(f, w) for f in in_order(rows, FLOW) for w in in_order(rows, WIND)
                        if any(r[FLOW] == f and r[WIND] == w for r in rows)]
 
@@ -198,7 +200,7 @@ def block_factor(s, factor):
 
 def block_lk_vs_ii(s):
     key = lambda r: (r[WIND], r[RES], r[FOV], r[RATE])  # noqa: E731
-    lk = {key(r): r for r in s.rows if r[FLOW] == "lucas_kanade"}
+    lk = {key(r): r for r in s.rows if r[FLOW] == s.lk}
     ii = {key(r): r for r in s.rows if r[FLOW] == "image_interpolation"}
     pairs = sorted(set(lk) & set(ii), key=lambda k: (k[0], float(k[1]), float(k[2]), float(k[3])))
     out = ["| wind | resolution | metric | pairs | both completed | LK better | II better | "
@@ -402,19 +404,10 @@ def interaction(s, trends, sign):
     return "; ".join(notes)
 
 
-def block_verdicts(s):
-    out = ["Every verdict by one rule (\"The rule\" above): the direction of the effect "
-           "within each slice that holds the other two axes (and the panel) fixed, its "
-           f"share and a two-sided sign test: **reproduced** when at least "
-           f"{SLICE_SHARE:.0%} of the slices with a direction go the paper's way at "
-           f"p <= {SIGN_TEST_P} and the pooled rho is not opposite (|rho| >= {THRESHOLD}), "
-           "**contradicted** the same the other way, **not reproduced** otherwise. "
-           "Change: the median over the slices of the metric's relative change from the "
-           "factor's lowest to its highest level. Interaction: a held axis at some of "
-           "whose levels the slices go the paper's way, and at others the opposite.", "",
-           "| finding | panel | metric | pooled rho | slices paper / opposite / none | "
-           "sign test p | median change | verdict | interaction |",
-           "|---|---|---|---|---|---|---|---|---|"]
+def verdict_rows(s):
+    """Every verdict of the rule, as dicts: finding, panel, metric, pooled (rho
+    text), slices ("paper / opposite / none"), p, change, verdict, interaction."""
+    out = []
     for factor, fname, letter in FACTORS:
         sign = PAPER_SIGN[factor]
         for p in s.panels:
@@ -435,15 +428,16 @@ def block_verdicts(s):
                 oppose = sum(1 for d in dirs if d is not None and d != 0 and (d > 0) != (sign > 0))
                 verdict, pv = judge(agree, oppose, direction(pooled, sign))
                 changes = [c for _, c in trends["slices"].values() if c is not None]
-                change = f"{median(changes):+.1%}" if changes else "-"
-                out.append(f"| ({letter}) {fname} | {', '.join(p)} | {title} | "
-                           f"{fmt_rho(pooled)} | {agree} / {oppose} / "
-                           f"{len(dirs) - agree - oppose} | {pv:.3g} | {change} | {verdict} | "
-                           f"{interaction(s, trends, sign)} |")
+                out.append(dict(
+                    finding=f"({letter}) {fname}", panel=", ".join(p), metric=title,
+                    pooled=fmt_rho(pooled),
+                    slices=f"{agree} / {oppose} / {len(dirs) - agree - oppose}", p=f"{pv:.3g}",
+                    change=f"{median(changes):+.1%}" if changes else "-", verdict=verdict,
+                    interaction=interaction(s, trends, sign)))
     # (d): each pair of points that differ only in the algorithm is a slice;
     # the paper's direction is LK lower.
     key = lambda r: (r[WIND], r[RES], r[FOV], r[RATE])  # noqa: E731
-    lk = {key(r): r for r in s.rows if r[FLOW] == "lucas_kanade"}
+    lk = {key(r): r for r in s.rows if r[FLOW] == s.lk}
     ii = {key(r): r for r in s.rows if r[FLOW] == "image_interpolation"}
     for w in in_order(s.rows, WIND):
         pairs = sorted(k for k in set(lk) & set(ii) if k[0] == w)
@@ -475,10 +469,60 @@ def block_verdicts(s):
                 if lk_at and ii_at:
                     notes.append(f"{name}: LK better at {', '.join(sorted(lk_at, key=float))}; "
                                  f"II better at {', '.join(sorted(ii_at, key=float))}")
-            ratio = f"II / LK {median(ratios):.2f}" if ratios else "-"
-            out.append(f"| (d) LK better than II | LK and II, {w} | {title} | - | "
-                       f"{better} / {worse} / {ties} | {pv:.3g} | {ratio} | {verdict} | "
-                       f"{'; '.join(notes)} |")
+            out.append(dict(
+                finding="(d) LK better than II", panel=f"LK and II, {w}", metric=title,
+                pooled="-", slices=f"{better} / {worse} / {ties}", p=f"{pv:.3g}",
+                change=f"II / LK {median(ratios):.2f}" if ratios else "-", verdict=verdict,
+                interaction="; ".join(notes)))
+    return out
+
+
+def block_verdicts(s):
+    out = ["Every verdict by one rule (\"The rule\" above): the direction of the effect "
+           "within each slice that holds the other two axes (and the panel) fixed, its "
+           f"share and a two-sided sign test: **reproduced** when at least "
+           f"{SLICE_SHARE:.0%} of the slices with a direction go the paper's way at "
+           f"p <= {SIGN_TEST_P} and the pooled rho is not opposite (|rho| >= {THRESHOLD}), "
+           "**contradicted** the same the other way, **not reproduced** otherwise. "
+           "Change: the median over the slices of the metric's relative change from the "
+           "factor's lowest to its highest level. Interaction: a held axis at some of "
+           "whose levels the slices go the paper's way, and at others the opposite.", "",
+           "| finding | panel | metric | pooled rho | slices paper / opposite / none | "
+           "sign test p | median change | verdict | interaction |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for v in verdict_rows(s):
+        out.append(f"| {v['finding']} | {v['panel']} | {v['metric']} | {v['pooled']} | "
+                   f"{v['slices']} | {v['p']} | {v['change']} | {v['verdict']} | "
+                   f"{v['interaction']} |")
+    return out
+
+
+def block_lk_variant(s, variant):
+    """The verdicts of LK's panels and of (d) with `variant`'s LK in place of
+    the sweep's own, beside the own LK's, and whether they change."""
+    ours = {(v["finding"], v["panel"].replace(s.lk, "LK"), v["metric"]): v
+            for v in verdict_rows(s) if s.lk in v["panel"] or v["finding"].startswith("(d)")}
+    theirs = {(v["finding"], v["panel"].replace(variant.lk, "LK"), v["metric"]): v
+              for v in verdict_rows(variant)
+              if variant.lk in v["panel"] or v["finding"].startswith("(d)")}
+    out = [f"LK's verdicts with `{s.lk}` (the sweep's LK) and with `{variant.lk}` "
+           f"({len([r for r in variant.rows if r[FLOW] == variant.lk])} points), by the same "
+           "rule; (d) pairs each LK with the same II points. Slices: paper / opposite / "
+           "none.", "",
+           f"| finding | panel | metric | `{s.lk}` slices | verdict | `{variant.lk}` slices | "
+           "verdict | median change | changed |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    changed = 0
+    for k, a in ours.items():
+        b = theirs.get(k)
+        if b is None:
+            continue
+        differs = a["verdict"] != b["verdict"]
+        changed += differs
+        out.append(f"| {k[0]} | {k[1]} | {k[2]} | {a['slices']} | {a['verdict']} | "
+                   f"{b['slices']} | {b['verdict']} | {a['change']} / {b['change']} | "
+                   f"{'**yes**' if differs else ''} |")
+    out += ["", f"{changed} of {len([k for k in ours if k in theirs])} verdicts change."]
     return out
 
 
@@ -518,8 +562,10 @@ def block_fig10(s):
     return out
 
 
-def blocks(s):
+def blocks(s, variant=None):
     out = {"conventions": block_conventions(s), "fig10": block_fig10(s)}
+    if variant is not None:
+        out["lk_variant"] = block_lk_variant(s, variant)
     for factor, _, panel_letter in FACTORS:
         out[f"fig11{panel_letter}"] = block_factor(s, factor)
     out["fig11d"] = block_lk_vs_ii(s)
@@ -556,6 +602,9 @@ def main():
                     help="a sweep's summary.csv or its folder")
     ap.add_argument("--run-length", type=float, default=120.0,
                     help="seconds given to a completed point that never converged")
+    ap.add_argument("--lk-variant", metavar="SUMMARY",
+                    help="a sweep of another LK over the same grid (its one flow.plugin): "
+                         "block lk_variant sets its verdicts beside the sweep's LK's")
     ap.add_argument("--doc", help="a page with the generated blocks")
     mode = ap.add_mutually_exclusive_group()
     mode.add_argument("--check", action="store_true", help="exit 1 if a block of --doc is stale")
@@ -580,7 +629,24 @@ def main():
         return 2
     s = Sweep(rows, a.run_length)
     s.source = os.path.basename(os.path.normpath(path))
-    computed = blocks(s)
+    variant = None
+    if a.lk_variant:
+        vpath = a.lk_variant
+        if os.path.isdir(vpath):
+            vpath = os.path.join(vpath, "summary.csv")
+        try:
+            vrows = read_csv_rows(vpath, "a sweep's summary.csv (beeloop sweep)")
+        except BadInput as e:
+            print(e, file=sys.stderr)
+            return 2
+        plugins = sorted({r.get(FLOW, "") for r in vrows})
+        if len(plugins) != 1 or plugins[0] in ("", "image_interpolation"):
+            print(f"{vpath}: expected the points of one LK flow.plugin, found "
+                  f"{', '.join(plugins) or 'none'}", file=sys.stderr)
+            return 2
+        ii = [r for r in rows if r[FLOW] == "image_interpolation"]
+        variant = Sweep(ii + vrows, a.run_length, lk=plugins[0])
+    computed = blocks(s, variant)
     if not a.doc:
         for name, body in computed.items():
             print(f"<!-- {NAME} {name} -->\n\n{body}\n\n<!-- end {name} -->\n")

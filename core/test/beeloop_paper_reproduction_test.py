@@ -215,5 +215,40 @@ class Rule(unittest.TestCase):
                                "field of view: LK better at 90, 110; II better at 70")
 
 
+class LkVariant(unittest.TestCase):
+    """--lk-variant: another LK over the same grid, judged by the same rule
+    against the same II points, with the changed verdicts marked."""
+
+    def test_a_reversed_resolution_trend_changes_that_verdict_only(self):
+        with tempfile.TemporaryDirectory() as d:
+            path, variant = os.path.join(d, "summary.csv"), os.path.join(d, "variant.csv")
+            ruled(path)
+            with open(path) as f:
+                rows = list(csv.DictReader(f))
+            with open(variant, "w", newline="") as f:
+                w = csv.DictWriter(f, fieldnames=list(rows[0]))
+                w.writeheader()
+                for r in rows:
+                    if r[rep.FLOW] != "lucas_kanade":
+                        continue
+                    # max |X'| rises with resolution now: 0.3 + 0.1 i.
+                    i = ("32", "64", "128").index(r[rep.RES])
+                    v = round(0.3 + 0.1 * i + 0.01 * ("70", "90", "110").index(r[rep.FOV]), 6)
+                    w.writerow(dict(r, **{rep.FLOW: "lucas_kanade_opencv", rep.VEL: v}))
+            out = run(path, "--lk-variant", variant)
+            self.assertEqual(out.returncode, 0, out.stderr)
+            text = block(out.stdout, "lk_variant")
+            res = row(text, "(a) resolution (px) | LK, impulse | max abs(X') (m/s)")
+            self.assertEqual(res[3:7], ["6 / 0 / 0", "reproduced", "0 / 6 / 0", "contradicted"])
+            self.assertEqual(res[8], "**yes**")
+            conv = row(text, "(a) resolution (px) | LK, impulse | convergence time (s)")
+            self.assertEqual(conv[8], "")
+            self.assertIn("(18 points)", text)
+            # Not one LK: refused, named.
+            bad = run(path, "--lk-variant", path)
+            self.assertEqual(bad.returncode, 2)
+            self.assertIn("expected the points of one LK flow.plugin", bad.stderr)
+
+
 if __name__ == "__main__":
     unittest.main()

@@ -318,7 +318,8 @@ void McuEmulator::Loop() {
   while (running_.load()) {
     pollfd p{master_fd_, POLLIN, 0};
     // Wakes for each command, and at least every 1 ms for a streamed frame's deadline.
-    (void)::poll(&p, 1, 1);
+    // A read-out under way goes on at once, a row a pass, as the board's loop does.
+    (void)::poll(&p, 1, board_->core().busy() ? 0 : 1);
     board_->core().Poll(4096);
     if (faults_disconnect_after_s_ >= 0 && board_->elapsed_s() >= faults_disconnect_after_s_) {
       // Unplugged: both ends of the pty go, and the host's reads fail with EIO.

@@ -156,18 +156,25 @@ ChipStatus FireflyChip::SetMode(const ChipMode& mode) {
 }
 
 ChipStatus FireflyChip::ReadFrame(std::uint8_t* out, std::size_t capacity) {
+  for (std::uint16_t index = 0; index < mode_.output_rows(); ++index) {
+    const ChipStatus status = ReadRow(index, out, capacity);
+    if (status != ChipStatus::kOk) return status;
+  }
+  return initialised_ ? ChipStatus::kOk : ChipStatus::kNotInitialised;
+}
+
+ChipStatus FireflyChip::ReadRow(std::uint16_t index, std::uint8_t* out, std::size_t capacity) {
   if (!initialised_) return ChipStatus::kNotInitialised;
   const std::size_t n = mode_.output_pixels();
   if (capacity < n) return ChipStatus::kBufferTooSmall;
-  std::size_t index = n;  // stored from the end: the lens turns the image by 180 deg
-  for (std::uint16_t row = mode_.first_row; row < mode_.first_row + mode_.rows;
-       row = static_cast<std::uint16_t>(row + mode_.bin_rows)) {
-    SelectRowAndAmplify(row);
-    for (std::uint16_t col = mode_.first_col; col < mode_.first_col + mode_.cols;
-         col = static_cast<std::uint16_t>(col + mode_.bin_cols)) {
-      (void)WriteRegister(reg::kColSel, static_cast<std::uint8_t>(col));
-      out[--index] = bus_.ReadPixel();
-    }
+  if (index >= mode_.output_rows()) return ChipStatus::kBadMode;
+  // Stored from the end: the lens turns the image by 180 deg.
+  std::size_t at = n - static_cast<std::size_t>(index) * mode_.output_cols();
+  SelectRowAndAmplify(static_cast<std::uint16_t>(mode_.first_row + index * mode_.bin_rows));
+  for (std::uint16_t col = mode_.first_col; col < mode_.first_col + mode_.cols;
+       col = static_cast<std::uint16_t>(col + mode_.bin_cols)) {
+    (void)WriteRegister(reg::kColSel, static_cast<std::uint8_t>(col));
+    out[--at] = bus_.ReadPixel();
   }
   return ChipStatus::kOk;
 }

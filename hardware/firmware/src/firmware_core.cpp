@@ -31,6 +31,8 @@ void FirmwareCore::PowerUp() {
   probe_status_ = chip_.Probe(&probe_);
   (void)chip_.SetMode(ChipMode{2, 2, 0, 0, kRows, kColumns});
   streaming_ = false;
+  readout_ = {};
+  capture_waiting_ = false;
 }
 
 void FirmwareCore::Poll(std::size_t max_bytes) {
@@ -41,15 +43,20 @@ void FirmwareCore::Poll(std::size_t max_bytes) {
       Handle(parser_.header(), parser_.payload());
     }
   }
-  if (streaming_) {
+  if (!readout_.active && capture_waiting_) {
+    capture_waiting_ = false;
+    BeginReadOut(waiting_sequence_);
+  }
+  if (!readout_.active && streaming_) {
     const std::uint64_t now = hal_.clock->MicrosNow();
     if (now >= next_frame_us_) {
       // Fixed-rate schedule; after falling behind, restart from now rather than burst.
       next_frame_us_ += stream_period_us_;
       if (next_frame_us_ <= now) next_frame_us_ = now + stream_period_us_;
-      SendFrame(FrameInfo::kStreamed);
+      BeginReadOut(FrameInfo::kStreamed);
     }
   }
+  if (readout_.active) StepReadOut();
 }
 
 void FirmwareCore::Handle(const Header& header, const std::uint8_t* payload) {
@@ -63,6 +70,14 @@ void FirmwareCore::Handle(const Header& header, const std::uint8_t* payload) {
       if (!DecodeSetMode(payload, n, &mode)) {
         SendError(ErrorCode::kBadPayload, header.type, "SetMode payload malformed");
         return;
+      }
+      // A frame half read in the old mode cannot be finished in the new one.
+      if (readout_.active) {
+        readout_.active = false;
+        if (readout_.request_sequence != FrameInfo::kStreamed) {
+          SendError(ErrorCode::kChip, MessageType::kCapture,
+                    "read-out abandoned: the mode changed before the frame was read");
+        }
       }
       // Everything is checked before anything is applied: a refused mode
       // leaves the chip as it was.
@@ -101,7 +116,12 @@ void FirmwareCore::Handle(const Header& header, const std::uint8_t* payload) {
       SendAck(header.type, ChipStatus::kOk);
       return;
     case MessageType::kCapture:
-      SendFrame(header.sequence);
+      if (readout_.active) {
+        capture_waiting_ = true;  // served when the frame under way is sent
+        waiting_sequence_ = header.sequence;
+      } else {
+        BeginReadOut(header.sequence);
+      }
       return;
     case MessageType::kGetStatus:
       SendStatus();
@@ -165,27 +185,48 @@ void FirmwareCore::SendError(ErrorCode code, MessageType cause, const char* text
   (void)writer_.End();
 }
 
-void FirmwareCore::SendFrame(std::uint16_t request_sequence) {
-  const std::uint64_t start_us = hal_.clock->MicrosNow();
-  const ChipStatus status = chip_.ReadFrame(buffers_.frame, buffers_.frame_capacity);
+void FirmwareCore::BeginReadOut(std::uint16_t request_sequence) {
+  const ChipMode& mode = chip_.mode();
+  ChipStatus status = ChipStatus::kOk;
+  if (!chip_.initialised()) {
+    status = ChipStatus::kNotInitialised;
+  } else if (mode.output_pixels() > buffers_.frame_capacity) {
+    status = ChipStatus::kBufferTooSmall;
+  }
   if (status != ChipStatus::kOk) {
     SendError(ErrorCode::kChip, MessageType::kCapture, ToString(status));
     return;
   }
+  readout_ = {true, request_sequence, 0, hal_.clock->MicrosNow()};
+}
+
+void FirmwareCore::StepReadOut() {
+  const ChipStatus status =
+      chip_.ReadRow(readout_.next_row, buffers_.frame, buffers_.frame_capacity);
+  if (status != ChipStatus::kOk) {
+    readout_.active = false;
+    SendError(ErrorCode::kChip, MessageType::kCapture, ToString(status));
+    return;
+  }
+  if (++readout_.next_row == chip_.mode().output_rows()) SendFrame();
+}
+
+void FirmwareCore::SendFrame() {
+  readout_.active = false;
   const ChipMode& mode = chip_.mode();
   FrameInfo info;
   info.rows = mode.output_rows();
   info.cols = mode.output_cols();
   info.bin_rows = mode.bin_rows;
   info.bin_cols = mode.bin_cols;
-  info.request_sequence = request_sequence;
+  info.request_sequence = readout_.request_sequence;
   info.frame_index = frame_index_++;
-  info.readout_us = static_cast<std::uint32_t>(hal_.clock->MicrosNow() - start_us);
+  info.readout_us = static_cast<std::uint32_t>(hal_.clock->MicrosNow() - readout_.start_us);
   std::uint8_t head[FrameInfo::kBytes];
   EncodeFrameInfo(info, head);
   const std::size_t pixels = mode.output_pixels();
   writer_.Begin(MessageType::kFrame, sequence_++,
-                static_cast<std::uint32_t>(FrameInfo::kBytes + pixels), start_us);
+                static_cast<std::uint32_t>(FrameInfo::kBytes + pixels), readout_.start_us);
   writer_.Put(head, sizeof head);
   writer_.Put(buffers_.frame, pixels);
   (void)writer_.End();

@@ -82,7 +82,9 @@ class FirmwareCoreTest : public ::testing::Test {
   }
 
   std::vector<Received> Drain() {
-    core_.Poll(100000);
+    do {
+      core_.Poll(100000);
+    } while (core_.busy());
     std::vector<Received> got;
     for (std::uint8_t b : serial_.out) {
       if (parser_.Push(b) == MessageParser::Event::kMessage) {
@@ -210,6 +212,94 @@ TEST_F(FirmwareCoreTest, ARefusedModeLeavesTheChipAsItWas) {
   // Still the power-up mode: the whole array at 2 x 2.
   EXPECT_EQ(info.rows, 64);
   EXPECT_EQ(info.cols, 128);
+}
+
+/// The messages the core has written so far.
+std::vector<Received> Parse(FakeSerial& serial, MessageParser& parser) {
+  std::vector<Received> got;
+  for (std::uint8_t b : serial.out) {
+    if (parser.Push(b) == MessageParser::Event::kMessage) {
+      got.push_back(
+          {parser.header(), {parser.payload(), parser.payload() + parser.header().payload_length}});
+    }
+  }
+  serial.out.clear();
+  return got;
+}
+
+// An unbinned frame is read a superpixel row per pass: a command sent after
+// the capture is answered before the frame, and the frame's bytes are the
+// blocking read's.
+TEST_F(FirmwareCoreTest, ACommandDuringAReadOutIsAnsweredBetweenRows) {
+  SetModePayload mode;
+  mode.rows = 128;
+  mode.cols = 256;  // 1 x 1: 128 rows
+  std::vector<std::uint8_t> payload(64);
+  payload.resize(EncodeSetMode(mode, payload.data()));
+  serial_.Send(MessageType::kSetMode, 1, payload);
+  (void)Drain();
+  serial_.Send(MessageType::kCapture, 2, {});
+  core_.Poll(100000);  // takes the capture, reads row 0
+  EXPECT_TRUE(core_.busy());
+  serial_.Send(MessageType::kHello, 3, {});
+  serial_.Send(MessageType::kGetStatus, 4, {});
+  core_.Poll(100000);
+  auto got = Parse(serial_, parser_);
+  ASSERT_EQ(got.size(), 2u);
+  EXPECT_EQ(got[0].header.type, MessageType::kIdentify);
+  EXPECT_EQ(got[1].header.type, MessageType::kStatus);
+  EXPECT_TRUE(core_.busy());
+  // A second capture waits for the first frame, then is read in turn.
+  serial_.Send(MessageType::kCapture, 5, {});
+  got = Drain();
+  ASSERT_EQ(got.size(), 2u);
+  FrameInfo first, second;
+  ASSERT_TRUE(DecodeFrameInfo(got[0].payload.data(), got[0].payload.size(), &first));
+  ASSERT_TRUE(DecodeFrameInfo(got[1].payload.data(), got[1].payload.size(), &second));
+  EXPECT_EQ(first.request_sequence, 2);
+  EXPECT_EQ(second.request_sequence, 5);
+  EXPECT_EQ(first.rows, 128);
+  // The bytes of FireflyChip::ReadFrame on the same bus and mode.
+  ArithmeticChipBus bus;
+  FireflyChip chip(bus);
+  chip.Init();
+  ASSERT_EQ(chip.SetMode(ToChipMode(mode)), ChipStatus::kOk);
+  std::vector<std::uint8_t> blocking(128 * 256);
+  ASSERT_EQ(chip.ReadFrame(blocking.data(), blocking.size()), ChipStatus::kOk);
+  EXPECT_TRUE(
+      std::equal(blocking.begin(), blocking.end(), got[0].payload.begin() + FrameInfo::kBytes));
+  EXPECT_EQ(blocking[0], static_cast<std::uint8_t>(127 + 255));  // upright: the last pixel read
+}
+
+TEST_F(FirmwareCoreTest, ASetModeDuringAReadOutAbandonsItsFrameAndApplies) {
+  SetModePayload full;
+  full.rows = 128;
+  full.cols = 256;
+  std::vector<std::uint8_t> payload(64);
+  payload.resize(EncodeSetMode(full, payload.data()));
+  serial_.Send(MessageType::kSetMode, 1, payload);
+  (void)Drain();
+  serial_.Send(MessageType::kCapture, 2, {});
+  core_.Poll(100000);
+  ASSERT_TRUE(core_.busy());
+  SetModePayload binned = full;
+  binned.bin_rows = binned.bin_cols = 8;
+  payload.resize(64);
+  payload.resize(EncodeSetMode(binned, payload.data()));
+  serial_.Send(MessageType::kSetMode, 3, payload);
+  serial_.Send(MessageType::kCapture, 4, {});
+  const auto got = Drain();
+  ASSERT_EQ(got.size(), 3u);
+  EXPECT_EQ(got[0].header.type, MessageType::kError);
+  EXPECT_EQ(got[0].payload[0], static_cast<std::uint8_t>(ErrorCode::kChip));
+  const std::string text(got[0].payload.begin() + 2, got[0].payload.end());
+  EXPECT_EQ(text, "read-out abandoned: the mode changed before the frame was read");
+  EXPECT_EQ(got[1].header.type, MessageType::kAck);
+  FrameInfo info;
+  ASSERT_TRUE(DecodeFrameInfo(got[2].payload.data(), got[2].payload.size(), &info));
+  EXPECT_EQ(info.request_sequence, 4);
+  EXPECT_EQ(info.rows, 16);
+  EXPECT_EQ(info.bin_rows, 8);
 }
 
 /// A board that reports fixed counters, as the STM32 board reports its UART's.

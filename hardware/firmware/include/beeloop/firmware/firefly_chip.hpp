@@ -106,6 +106,10 @@ class FireflyChip {
   /// reverse order (as Centeye's firmware does) and `out` is upright:
   /// row-major, mode().output_rows() x mode().output_cols() bytes.
   ChipStatus ReadFrame(std::uint8_t* out, std::size_t capacity);
+  /// One superpixel row of ReadFrame: row `index` (0 = the mode's first) into
+  /// the place ReadFrame puts it, so that reading every index in turn gives
+  /// ReadFrame's bytes. kBadMode for an index past the mode's rows.
+  ChipStatus ReadRow(std::uint16_t index, std::uint8_t* out, std::size_t capacity);
 
   /// One register write (two bus bytes). kBadRegister if the value does not fit.
   ChipStatus WriteRegister(std::uint8_t addr, std::uint8_t value);

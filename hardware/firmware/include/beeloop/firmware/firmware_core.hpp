@@ -91,14 +91,21 @@ class FirmwareCore {
   /// array binned 2 x 2: 64 x 128 superpixels). Call once after reset.
   void PowerUp();
 
-  /// One pass of the main loop: handle up to `max_bytes` received bytes, then
-  /// send a frame if streaming and one is due. Never waits for input; a
-  /// capture reads the whole frame before it returns (2.7 ms at 8 x 8, about
-  /// 160 ms unbinned on the STM32F4 board), and writing blocks while the
-  /// serial link's transmit buffer is full, so a command that arrives during
-  /// a frame is handled after it.
+  /// One pass of the main loop: handle up to `max_bytes` received bytes,
+  /// start a read-out if a capture waits or a streamed frame is due, and read
+  /// one superpixel row of the read-out under way (sending the frame after
+  /// its last row). Never waits for input. A command that arrives during a
+  /// read-out is handled between two rows, not after the frame (an unbinned
+  /// frame takes about 160 ms to read on the STM32F4 board): a capture is
+  /// served after the frame under way (the latest one if several come), a
+  /// SetMode abandons the read-out (its capture is answered with an error)
+  /// and applies at once. Writing still blocks, within its bound, while the
+  /// serial link's transmit buffer is full.
   void Poll(std::size_t max_bytes = 256);
 
+  /// A read-out is under way or a capture waits for one: the main loop
+  /// should poll again at once.
+  [[nodiscard]] bool busy() const { return readout_.active || capture_waiting_; }
   [[nodiscard]] bool streaming() const { return streaming_; }
   [[nodiscard]] const ProbeResult& probe() const { return probe_; }
   [[nodiscard]] ChipStatus probe_status() const { return probe_status_; }
@@ -113,7 +120,9 @@ class FirmwareCore {
   void SendStatus();
   void SendAck(MessageType acked, ChipStatus status);
   void SendError(ErrorCode code, MessageType cause, const char* text);
-  void SendFrame(std::uint16_t request_sequence);
+  void BeginReadOut(std::uint16_t request_sequence);
+  void StepReadOut();
+  void SendFrame();
 
   BoardHal hal_;
   FirmwareBuffers buffers_;
@@ -127,6 +136,16 @@ class FirmwareCore {
   bool streaming_ = false;
   std::uint32_t stream_period_us_ = 0;
   std::uint64_t next_frame_us_ = 0;
+  /// The frame being read, one superpixel row per Poll.
+  struct ReadOut {
+    bool active = false;
+    std::uint16_t request_sequence = 0;
+    std::uint16_t next_row = 0;
+    std::uint64_t start_us = 0;
+  };
+  ReadOut readout_;
+  bool capture_waiting_ = false;  ///< a kCapture came during a read-out
+  std::uint16_t waiting_sequence_ = 0;
 };
 
 }  // namespace beeloop::firmware

@@ -56,7 +56,12 @@ void FirmwareCore::Poll(std::size_t max_bytes) {
       BeginReadOut(FrameInfo::kStreamed);
     }
   }
-  if (readout_.active) StepReadOut();
+  if (readout_.active) {
+    const std::uint64_t until = hal_.clock->MicrosNow() + hal_.readout_slice_us;
+    do {
+      StepReadOut();
+    } while (readout_.active && hal_.clock->MicrosNow() < until);
+  }
 }
 
 void FirmwareCore::Handle(const Header& header, const std::uint8_t* payload) {

@@ -227,31 +227,42 @@ std::vector<Received> Parse(FakeSerial& serial, MessageParser& parser) {
   return got;
 }
 
-// An unbinned frame is read a superpixel row per pass: a command sent after
-// the capture is answered before the frame, and the frame's bytes are the
-// blocking read's.
+// An unbinned frame is read a superpixel row per pass (a slice of 0 us): a
+// command sent after the capture is answered before the frame, and the
+// frame's bytes are the blocking read's.
 TEST_F(FirmwareCoreTest, ACommandDuringAReadOutIsAnsweredBetweenRows) {
+  // A slice of 0 us: one row a pass (the fake clock stands still).
+  FirmwareCore core(
+      BoardHal{&bus_, &serial_, &clock_, "test-board", 0, nullptr, 0},
+      FirmwareBuffers{receive_.data(), receive_.size(), frame_.data(), frame_.size()});
+  core.PowerUp();
+  const auto drain = [&] {
+    do {
+      core.Poll(100000);
+    } while (core.busy());
+    return Parse(serial_, parser_);
+  };
   SetModePayload mode;
   mode.rows = 128;
   mode.cols = 256;  // 1 x 1: 128 rows
   std::vector<std::uint8_t> payload(64);
   payload.resize(EncodeSetMode(mode, payload.data()));
   serial_.Send(MessageType::kSetMode, 1, payload);
-  (void)Drain();
+  (void)drain();
   serial_.Send(MessageType::kCapture, 2, {});
-  core_.Poll(100000);  // takes the capture, reads row 0
-  EXPECT_TRUE(core_.busy());
+  core.Poll(100000);  // takes the capture, reads row 0
+  EXPECT_TRUE(core.busy());
   serial_.Send(MessageType::kHello, 3, {});
   serial_.Send(MessageType::kGetStatus, 4, {});
-  core_.Poll(100000);
+  core.Poll(100000);
   auto got = Parse(serial_, parser_);
   ASSERT_EQ(got.size(), 2u);
   EXPECT_EQ(got[0].header.type, MessageType::kIdentify);
   EXPECT_EQ(got[1].header.type, MessageType::kStatus);
-  EXPECT_TRUE(core_.busy());
+  EXPECT_TRUE(core.busy());
   // A second capture waits for the first frame, then is read in turn.
   serial_.Send(MessageType::kCapture, 5, {});
-  got = Drain();
+  got = drain();
   ASSERT_EQ(got.size(), 2u);
   FrameInfo first, second;
   ASSERT_TRUE(DecodeFrameInfo(got[0].payload.data(), got[0].payload.size(), &first));
@@ -272,23 +283,33 @@ TEST_F(FirmwareCoreTest, ACommandDuringAReadOutIsAnsweredBetweenRows) {
 }
 
 TEST_F(FirmwareCoreTest, ASetModeDuringAReadOutAbandonsItsFrameAndApplies) {
+  FirmwareCore core(
+      BoardHal{&bus_, &serial_, &clock_, "test-board", 0, nullptr, 0},
+      FirmwareBuffers{receive_.data(), receive_.size(), frame_.data(), frame_.size()});
+  core.PowerUp();
+  const auto drain = [&] {
+    do {
+      core.Poll(100000);
+    } while (core.busy());
+    return Parse(serial_, parser_);
+  };
   SetModePayload full;
   full.rows = 128;
   full.cols = 256;
   std::vector<std::uint8_t> payload(64);
   payload.resize(EncodeSetMode(full, payload.data()));
   serial_.Send(MessageType::kSetMode, 1, payload);
-  (void)Drain();
+  (void)drain();
   serial_.Send(MessageType::kCapture, 2, {});
-  core_.Poll(100000);
-  ASSERT_TRUE(core_.busy());
+  core.Poll(100000);
+  ASSERT_TRUE(core.busy());
   SetModePayload binned = full;
   binned.bin_rows = binned.bin_cols = 8;
   payload.resize(64);
   payload.resize(EncodeSetMode(binned, payload.data()));
   serial_.Send(MessageType::kSetMode, 3, payload);
   serial_.Send(MessageType::kCapture, 4, {});
-  const auto got = Drain();
+  const auto got = drain();
   ASSERT_EQ(got.size(), 3u);
   EXPECT_EQ(got[0].header.type, MessageType::kError);
   EXPECT_EQ(got[0].payload[0], static_cast<std::uint8_t>(ErrorCode::kChip));
@@ -300,6 +321,17 @@ TEST_F(FirmwareCoreTest, ASetModeDuringAReadOutAbandonsItsFrameAndApplies) {
   EXPECT_EQ(info.request_sequence, 4);
   EXPECT_EQ(info.rows, 16);
   EXPECT_EQ(info.bin_rows, 8);
+}
+
+// With the default 1 ms slice and a clock that stands still, one pass reads
+// the whole frame: the slice bounds time, not rows.
+TEST_F(FirmwareCoreTest, TheDefaultSliceReadsRowsForAMillisecondAPass) {
+  serial_.Send(MessageType::kCapture, 1, {});
+  core_.Poll(100000);
+  EXPECT_FALSE(core_.busy());
+  const auto got = Parse(serial_, parser_);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0].header.type, MessageType::kFrame);
 }
 
 /// A board that reports fixed counters, as the STM32 board reports its UART's.

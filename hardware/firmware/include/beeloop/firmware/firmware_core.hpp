@@ -66,6 +66,10 @@ struct BoardHal {
   /// link without one (USB CDC).
   std::uint32_t link_baud = 0;
   BoardStatusSource* status = nullptr;  ///< kStatus's board fields; nullptr: all unknown
+  /// How long one Poll reads rows of a frame before it looks for commands
+  /// again, us: at least one row a pass. 1 ms keeps a command's wait short
+  /// and the read-out as fast as in one piece; 0 reads one row a pass.
+  std::uint32_t readout_slice_us = 1000;
 };
 
 /// Memory the board lends the firmware (static arrays on a microcontroller).
@@ -93,8 +97,9 @@ class FirmwareCore {
 
   /// One pass of the main loop: handle up to `max_bytes` received bytes,
   /// start a read-out if a capture waits or a streamed frame is due, and read
-  /// one superpixel row of the read-out under way (sending the frame after
-  /// its last row). Never waits for input. A command that arrives during a
+  /// superpixel rows of the read-out under way for up to
+  /// BoardHal::readout_slice_us (one row at least; the frame is sent after its
+  /// last row). Never waits for input. A command that arrives during a
   /// read-out is handled between two rows, not after the frame (an unbinned
   /// frame takes about 160 ms to read on the STM32F4 board): a capture is
   /// served after the frame under way (the latest one if several come), a

@@ -510,7 +510,7 @@ def block_lk_variant(s, variant):
            "rule; (d) pairs each LK with the same II points. Slices: paper / opposite / "
            "none.", "",
            f"| finding | panel | metric | `{s.lk}` slices | verdict | `{variant.lk}` slices | "
-           "verdict | median change | changed |",
+           "verdict | median change (II / LK for d), each | changed |",
            "|---|---|---|---|---|---|---|---|---|"]
     changed = 0
     for k, a in ours.items():
@@ -520,7 +520,8 @@ def block_lk_variant(s, variant):
         differs = a["verdict"] != b["verdict"]
         changed += differs
         out.append(f"| {k[0]} | {k[1]} | {k[2]} | {a['slices']} | {a['verdict']} | "
-                   f"{b['slices']} | {b['verdict']} | {a['change']} / {b['change']} | "
+                   f"{b['slices']} | {b['verdict']} | "
+                   f"{a['change'].replace('II / LK ', '')} / {b['change'].replace('II / LK ', '')} | "
                    f"{'**yes**' if differs else ''} |")
     out += ["", f"{changed} of {len([k for k in ours if k in theirs])} verdicts change."]
     return out
@@ -605,6 +606,9 @@ def main():
     ap.add_argument("--lk-variant", metavar="SUMMARY",
                     help="a sweep of another LK over the same grid (its one flow.plugin): "
                          "block lk_variant sets its verdicts beside the sweep's LK's")
+    ap.add_argument("--lk-variant-plugin", default="lucas_kanade_opencv", metavar="NAME",
+                    help="the variant's flow.plugin where its summary has no such column "
+                         "(a sweep that sets it for every point)")
     ap.add_argument("--doc", help="a page with the generated blocks")
     mode = ap.add_mutually_exclusive_group()
     mode.add_argument("--check", action="store_true", help="exit 1 if a block of --doc is stale")
@@ -639,6 +643,10 @@ def main():
         except BadInput as e:
             print(e, file=sys.stderr)
             return 2
+        if vrows and FLOW not in vrows[0]:
+            # A sweep that sets flow.plugin for every point (not an axis) has no such column.
+            for r in vrows:
+                r[FLOW] = a.lk_variant_plugin
         plugins = sorted({r.get(FLOW, "") for r in vrows})
         if len(plugins) != 1 or plugins[0] in ("", "image_interpolation"):
             print(f"{vpath}: expected the points of one LK flow.plugin, found "

@@ -38,7 +38,9 @@ def row(text, prefix):
 
 class Doc(unittest.TestCase):
     def test_page_is_current(self):
-        r = run("docs/data/table1_summary.csv", "--doc", "docs/paper-reproduction.md", "--check")
+        r = run("docs/data/table1_summary.csv", "--lk-variant",
+                "docs/data/table1_lk_opencv_summary.csv", "--doc", "docs/paper-reproduction.md",
+                "--check")
         self.assertEqual(r.returncode, 0, r.stderr)
 
     def test_deterministic_and_folder_argument(self):

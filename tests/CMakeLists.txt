@@ -94,7 +94,8 @@ if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET h
   add_dependencies(render_attitude_test meadow virtual_firefly)
 
   beeloop_add_test(NAME cli_test SOURCES cli_test.cpp DEPS beeloop::flow fmt::fmt ${OpenCV_LIBS})
-  target_compile_definitions(cli_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
+  target_compile_definitions(cli_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>"
+                             BEELOOP_HAS_PYTHON_PLUGIN=$<BOOL:$<TARGET_EXISTS:python>>)
   add_dependencies(cli_test beeloop beeloop-calibrate flow_plugins imu_plugins meadow virtual_firefly
                    hover_controller planar_body)
 

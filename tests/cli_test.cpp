@@ -347,10 +347,26 @@ TEST_F(CliTest, TimeSeriesColumnTableAndPythonNamesAreGeneratedFromTheOneList) {
   EXPECT_EQ(header.output, csv.substr(0, csv.find('\n') + 1));
 }
 
+/// `doc` without its `### \`python\`` sections: what a build without the
+/// Python plugin (BEELOOP_PYTHON=OFF, the sanitizer build) writes.
+std::string WithoutPythonPlugin(std::string doc) {
+  const std::string head = "### `python`\n";
+  for (std::size_t at = doc.find(head); at != std::string::npos; at = doc.find(head, at)) {
+    std::size_t end = doc.find("\n#", at + head.size());
+    end = end == std::string::npos ? doc.size() : end + 1;
+    doc.erase(at, end - at);
+  }
+  return doc;
+}
+
 TEST_F(CliTest, ConfigurationReferenceInDocsIsUpToDate) {
   const fs::path fresh = dir_ / "configuration.md";
   ASSERT_EQ(Run(fmt::format("plugins --reference-out '{}'", fresh.string())).exit_code, 0);
-  EXPECT_EQ(beeloop::testing::ReadFile(fresh), beeloop::testing::ReadFile("docs/configuration.md"))
+  std::string doc = beeloop::testing::ReadFile("docs/configuration.md");
+  // The release build has every bundled plugin; a build without the Python
+  // package is checked against the rest of the page.
+  if (!BEELOOP_HAS_PYTHON_PLUGIN) doc = WithoutPythonPlugin(doc);
+  EXPECT_EQ(beeloop::testing::ReadFile(fresh), doc)
       << "docs/configuration.md is stale: run `beeloop plugins "
          "--reference-out docs/configuration.md`";
 }

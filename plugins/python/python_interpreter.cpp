@@ -13,8 +13,6 @@
 namespace beeloop::python_plugin {
 namespace {
 
-bool g_owns_interpreter = false;
-
 /// The folder this plugin library lies in.
 std::filesystem::path PluginFolder() {
   Dl_info info{};
@@ -52,14 +50,11 @@ void EnsureInterpreter() {
     // No signal handlers: SIGINT stays the command line's (a clean interrupt).
     // sys.path[0] is then '' (the working folder), as for `python3 -c`.
     py::initialize_interpreter(/*init_signal_handlers=*/false);
-    g_owns_interpreter = true;
     AddBundledPackage();
     // Every call takes the lock with gil_scoped_acquire, as under a host.
     (void)PyEval_SaveThread();
   });
 }
-
-bool OwnsInterpreter() { return g_owns_interpreter; }
 
 Held::~Held() { Drop(); }
 
@@ -134,9 +129,9 @@ py::object ImportClass(const ClassRef& ref) {
   return cls;
 }
 
-py::dict ParametersToDict(const ParameterSet& params, const std::vector<std::string>& own_keys) {
+py::dict ParametersToDict(const ParameterSet& params, const std::vector<std::string>& keys) {
   py::dict out;
-  for (const std::string& key : own_keys) {
+  for (const std::string& key : keys) {
     const ParamValue& value = params.values().at(key);
     std::visit([&](const auto& v) { out[py::str(key)] = py::cast(v); }, value);
   }

@@ -22,9 +22,6 @@ namespace py = pybind11;
 /// line's, and with the lock released between calls.
 void EnsureInterpreter();
 
-/// Whether this process's interpreter is the plugin's own (the CLI).
-[[nodiscard]] bool OwnsInterpreter();
-
 /// A Python object held from C++: its reference is dropped under the
 /// interpreter lock, or left when the interpreter is already gone (a host
 /// that exits while a plugin instance lives).
@@ -61,9 +58,9 @@ struct ClassRef {
 /// The pending Python error's traceback, as Python prints it (no final line break).
 [[nodiscard]] std::string FormatTraceback(py::error_already_set& error);
 
-/// A parameter set's values as a dict for the class's configure(): only the
-/// class's own parameters (not module, class, python_path).
+/// The values of `keys` (the class's own parameters, not module, class or
+/// python_path) as a dict for the class's configure().
 [[nodiscard]] py::dict ParametersToDict(const ParameterSet& params,
-                                        const std::vector<std::string>& own_keys);
+                                        const std::vector<std::string>& keys);
 
 }  // namespace beeloop::python_plugin

@@ -225,45 +225,46 @@ py::object ToPython(const beeloop::SensorFrame& f) {
                                     ToPython(f.attitude));
 }
 
-/// `name` of an object or a mapping; an unset `fallback` makes it required.
-py::object Field(const py::handle& value, const char* name, const std::string& what,
-                 const py::object* fallback = nullptr) {
+// Reading a result: the callers run these inside Instance::Call, which puts
+// the slot, the class and the phase in front of their messages.
+
+/// `name` of an object or a mapping; a null object when it has none and is
+/// not `required` (an error when it is).
+py::object Field(const py::handle& value, const char* name, bool required) {
   if (py::isinstance<py::dict>(value)) {
     const auto d = py::reinterpret_borrow<py::dict>(value);
     if (d.contains(name)) return d[name];
   } else if (py::hasattr(value, name)) {
     return value.attr(name);
   }
-  if (fallback != nullptr) return *fallback;
+  if (!required) return {};
   throw beeloop::Error(
-      fmt::format("{} returned {} without '{}'", what, py::repr(value).cast<std::string>(), name));
+      fmt::format("returned {} without '{}'", py::repr(value).cast<std::string>(), name));
 }
 
-double Number(const py::handle& value, const char* name, const std::string& what,
-              double fallback_value = kNaN, bool required = true) {
-  const py::object fallback = py::float_(fallback_value);
-  const py::object v = Field(value, name, what, required ? nullptr : &fallback);
+double Number(const py::handle& value, const char* name, bool required = true,
+              double fallback = kNaN) {
+  const py::object v = Field(value, name, required);
+  if (!v) return fallback;
   try {
     return v.cast<double>();
   } catch (const py::cast_error&) {
     throw beeloop::Error(
-        fmt::format("{}: '{}' is {}, not a number", what, name, py::repr(v).cast<std::string>()));
+        fmt::format("'{}' is {}, not a number", name, py::repr(v).cast<std::string>()));
   }
 }
 
-beeloop::Vec3 Vector3(const py::handle& value, const char* name, const std::string& what,
-                      bool required = true) {
-  const py::object none = py::none();
-  const py::object v = Field(value, name, what, required ? nullptr : &none);
-  if (v.is_none()) return {kNaN, kNaN, kNaN};
+beeloop::Vec3 Vector3(const py::handle& value, const char* name, bool required = true) {
+  const py::object v = Field(value, name, required);
+  if (!v || v.is_none()) return {kNaN, kNaN, kNaN};
   std::vector<double> xyz;
   try {
     xyz = v.cast<std::vector<double>>();
   } catch (const py::cast_error&) {
   }
   if (xyz.size() != 3) {
-    throw beeloop::Error(fmt::format("{}: '{}' is {}, not three numbers", what, name,
-                                     py::repr(v).cast<std::string>()));
+    throw beeloop::Error(
+        fmt::format("'{}' is {}, not three numbers", name, py::repr(v).cast<std::string>()));
   }
   return {xyz[0], xyz[1], xyz[2]};
 }
@@ -271,11 +272,27 @@ beeloop::Vec3 Vector3(const py::handle& value, const char* name, const std::stri
 // ---------------------------------------------------------------------------
 // The instance and its calls.
 
+/// A call to the class, for messages: its method, and for a step the tick's
+/// time. Put into words only when a message needs it (a step is per tick).
+struct Phase {
+  const char* method;
+  double time_s = kNaN;
+
+  [[nodiscard]] std::string Text() const {
+    return std::isnan(time_s) ? std::string(method) : fmt::format("{} at t = {} s", method, time_s);
+  }
+};
+
 /// One instance of the named class, and how its calls fail: every error
 /// names the slot, the class, the phase and Python's traceback.
 class Instance {
  public:
-  Instance(const char* slot) : slot_(slot) {}
+  explicit Instance(const char* slot) : slot_(slot) {}
+
+  /// Thrown by Call after a KeyboardInterrupt: a step holds its last output.
+  struct Interrupted : beeloop::Error {
+    using Error::Error;
+  };
 
   /// Imports the class, makes an instance and calls configure(params).
   void Configure(const beeloop::ParameterSet& p) {
@@ -283,9 +300,9 @@ class Instance {
     const py::gil_scoped_acquire lock;
     const Schema& schema = SchemaOf(slot_, ref_);
     const py::object cls = bp::ImportClass(ref_);
-    object_ = Call("construction", [&] { return cls(); });
+    object_ = Call(Phase{"construction"}, [&] { return cls(); });
     for (const char* method : {"configure", "step"}) {
-      if (!py::hasattr(object_.get(), method)) {
+      if (!Has(method)) {
         throw beeloop::ParameterError("class",
                                       fmt::format("{} has no method {}(), which the {} slot calls",
                                                   ref_.QualifiedName(), method, slot_));
@@ -305,25 +322,31 @@ class Instance {
           }
         }
       }
-      throw beeloop::Error(Describe("configure", e));
+      throw beeloop::Error(Describe(Phase{"configure"}, e));
     }
     module_file_.clear();
     if (const py::module_ module = py::module_::import(ref_.module.c_str());
         py::hasattr(module, "__file__")) {
       module_file_ = py::str(module.attr("__file__")).cast<std::string>();
     }
+    records_ = false;
   }
 
-  /// obj.method(args...); needs the lock.
+  /// Whether the instance has `method` (the optional ones); needs the lock.
+  [[nodiscard]] bool Has(const char* method) const { return py::hasattr(object_.get(), method); }
+
+  /// obj.METHOD(args...), METHOD the phase's; needs the lock.
   template <typename... Args>
-  py::object Method(const char* method, const std::string& phase, Args&&... args) const {
-    return Call(phase, [&] { return object_.get().attr(method)(std::forward<Args>(args)...); });
+  py::object Method(const Phase& phase, Args&&... args) const {
+    return Call(phase,
+                [&] { return object_.get().attr(phase.method)(std::forward<Args>(args)...); });
   }
 
-  /// Runs `body` (which needs the lock held), turning Python's errors into
-  /// beeloop's with the traceback.
+  /// Runs `body` (which needs the lock held) and returns what it returns,
+  /// turning Python's errors and beeloop's into beeloop's, with the slot,
+  /// the class, the phase and the traceback.
   template <typename Body>
-  py::object Call(const std::string& phase, Body&& body) const {
+  auto Call(const Phase& phase, Body&& body) const -> decltype(body()) {
     try {
       return body();
     } catch (py::error_already_set& e) {
@@ -333,32 +356,32 @@ class Instance {
         // ends the run there, written as interrupted, as SIGINT ends a CLI run.
         PyErr_SetInterrupt();
         throw Interrupted(fmt::format("{} plugin 'python' ({}): interrupted (Ctrl-C) in {}", slot_,
-                                      ref_.QualifiedName(), phase));
+                                      ref_.QualifiedName(), phase.Text()));
       }
       throw beeloop::Error(Describe(phase, e));
     } catch (const py::cast_error& e) {
       throw beeloop::Error(fmt::format("{} plugin 'python' ({}), {}: a value of the wrong type: {}",
-                                       slot_, ref_.QualifiedName(), phase, e.what()));
+                                       slot_, ref_.QualifiedName(), phase.Text(), e.what()));
     } catch (const Interrupted&) {
       throw;
     } catch (const beeloop::Error& e) {
       throw beeloop::Error(fmt::format("{} plugin 'python' ({}), {}: {}", slot_,
-                                       ref_.QualifiedName(), phase, e.what()));
+                                       ref_.QualifiedName(), phase.Text(), e.what()));
     }
   }
 
-  /// Thrown by Call after a KeyboardInterrupt: a step holds its last output.
-  struct Interrupted : beeloop::Error {
-    using Error::Error;
-  };
-
-  [[nodiscard]] std::string Describe(const std::string& phase, py::error_already_set& e) const {
-    return fmt::format("{} plugin 'python' ({}) raised in {}:\n{}", slot_, ref_.QualifiedName(),
-                       phase, bp::FormatTraceback(e));
-  }
-
-  [[nodiscard]] std::string What(const char* method) const {
-    return fmt::format("{}.{}()", ref_.QualifiedName(), method);
+  /// step(make_arg()) for the tick at `time_s`, its result handed to `read`.
+  /// After a Ctrl-C nothing is read, and the caller's last output holds for
+  /// the tick the run ends at. Takes the lock.
+  template <typename MakeArg, typename Read>
+  void Step(double time_s, MakeArg&& make_arg, Read&& read) const {
+    const py::gil_scoped_acquire lock;
+    const Phase phase{"step", time_s};
+    try {
+      const py::object result = Call(phase, [&] { return object_.get().attr("step")(make_arg()); });
+      Call(phase, [&] { read(result); });
+    } catch (const Interrupted&) {
+    }
   }
 
   [[nodiscard]] const py::object& object() const { return object_.get(); }
@@ -367,29 +390,26 @@ class Instance {
   /// Calls start(context) if the class has it.
   void Start(const beeloop::RunContext& c) const {
     const py::gil_scoped_acquire lock;
-    if (!py::hasattr(object_.get(), "start")) return;
-    (void)Method("start", "start",
+    if (!Has("start")) return;
+    (void)Method(Phase{"start"},
                  PluginTypes().run_context(c.loop_period_s, c.plant_step_s, c.seed, c.real_time));
   }
 
   void Stop() const {
     if (!object_) return;
     const py::gil_scoped_acquire lock;
-    if (py::hasattr(object_.get(), "stop")) (void)Method("stop", "stop");
+    if (Has("stop")) (void)Method(Phase{"stop"});
   }
 
   /// cost() as (mass_mg, power_mW); unknown without one.
   [[nodiscard]] beeloop::CostEstimate Cost() const {
     const py::gil_scoped_acquire lock;
-    if (!py::hasattr(object_.get(), "cost")) return {};
-    const py::object c = Method("cost", "cost");
-    beeloop::CostEstimate out;
-    (void)Call("cost", [&] {
-      const auto [mass_mg, power_mW] = c.cast<std::pair<double, double>>();
-      out = {mass_mg, power_mW};
-      return py::none();
-    });
-    return out;
+    if (!Has("cost")) return {};
+    const Phase phase{"cost"};
+    const py::object c = Method(phase);
+    const auto [mass_mg, power_mW] =
+        Call(phase, [&] { return c.cast<std::pair<double, double>>(); });
+    return {mass_mg, power_mW};
   }
 
   [[nodiscard]] std::vector<beeloop::MetadataEntry> Metadata() const;
@@ -397,10 +417,17 @@ class Instance {
   void RecordValues(std::vector<double>* out) const;
 
  private:
+  [[nodiscard]] std::string Describe(const Phase& phase, py::error_already_set& e) const {
+    return fmt::format("{} plugin 'python' ({}) raised in {}:\n{}", slot_, ref_.QualifiedName(),
+                       phase.Text(), bp::FormatTraceback(e));
+  }
+
   const char* slot_;
   bp::ClassRef ref_;
   bp::Held object_;
   std::string module_file_;
+  /// record_columns() gave columns this run: record_values() is asked each tick.
+  mutable bool records_ = false;
 };
 
 std::vector<beeloop::MetadataEntry> Instance::Metadata() const {
@@ -424,9 +451,10 @@ std::vector<beeloop::MetadataEntry> Instance::Metadata() const {
        {},
        0,
        0});
-  if (!py::hasattr(object_.get(), "metadata")) return out;
-  const py::object m = Method("metadata", "metadata");
-  (void)Call("metadata", [&] {
+  if (!Has("metadata")) return out;
+  const Phase phase{"metadata"};
+  const py::object m = Method(phase);
+  Call(phase, [&] {
     const py::module_ np = py::module_::import("numpy");
     for (const auto& [key, value] : m.cast<py::dict>()) {
       beeloop::MetadataEntry e;
@@ -438,9 +466,7 @@ std::vector<beeloop::MetadataEntry> Instance::Metadata() const {
                            .cast<py::array_t<double, py::array::c_style | py::array::forcecast>>();
         if (a.ndim() > 2 || a.size() == 0) {
           throw beeloop::Error(
-              fmt::format("metadata(): '{}' is not text, a number, or a "
-                          "non-empty 1-D or 2-D array",
-                          e.key));
+              fmt::format("'{}' is not text, a number, or a non-empty 1-D or 2-D array", e.key));
         }
         e.rows = a.ndim() == 2 ? static_cast<int>(a.shape(0)) : 1;
         e.cols = a.ndim() == 0 ? 1 : static_cast<int>(a.shape(a.ndim() - 1));
@@ -448,26 +474,27 @@ std::vector<beeloop::MetadataEntry> Instance::Metadata() const {
       }
       out.push_back(std::move(e));
     }
-    return py::none();
   });
   return out;
 }
 
 std::vector<std::string> Instance::RecordColumns() const {
   const py::gil_scoped_acquire lock;
-  if (!py::hasattr(object_.get(), "record_columns")) return {};
-  const py::object c = Method("record_columns", "record_columns");
-  return Call("record_columns", [&] { return py::cast(c.cast<std::vector<std::string>>()); })
-      .cast<std::vector<std::string>>();
+  records_ = false;
+  if (!Has("record_columns")) return {};
+  const Phase phase{"record_columns"};
+  const py::object c = Method(phase);
+  auto columns = Call(phase, [&] { return c.cast<std::vector<std::string>>(); });
+  records_ = !columns.empty();
+  return columns;
 }
 
 void Instance::RecordValues(std::vector<double>* out) const {
+  if (!records_) return;
   const py::gil_scoped_acquire lock;
-  if (!py::hasattr(object_.get(), "record_values")) return;
-  const py::object v = Method("record_values", "record_values");
-  const auto values = Call("record_values", [&] {
-                        return py::cast(v.cast<std::vector<double>>());
-                      }).cast<std::vector<double>>();
+  const Phase phase{"record_values"};
+  const py::object v = Method(phase);
+  const auto values = Call(phase, [&] { return v.cast<std::vector<double>>(); });
   out->insert(out->end(), values.begin(), values.end());
 }
 
@@ -480,27 +507,26 @@ class PythonController final : public beeloop::IController {
     bp::EnsureInterpreter();
     instance_.Configure(p);
     const py::gil_scoped_acquire lock;
-    if (!py::hasattr(instance_.object(), "estimate")) {
+    if (!instance_.Has("estimate")) {
       throw beeloop::ParameterError(
           "class", fmt::format("{} has no method estimate(), which the controller slot calls",
                                instance_.ref().QualifiedName()));
     }
     wants_calibration_ = false;
-    if (py::hasattr(instance_.object(), "wants_flow_gain_calibration")) {
-      wants_calibration_ =
-          instance_.Method("wants_flow_gain_calibration", "wants_flow_gain_calibration")
-              .cast<bool>();
+    if (instance_.Has("wants_flow_gain_calibration")) {
+      const Phase phase{"wants_flow_gain_calibration"};
+      const py::object wants = instance_.Method(phase);
+      wants_calibration_ = instance_.Call(phase, [&] { return wants.cast<bool>(); });
     }
     limits_ = {};
-    if (py::hasattr(instance_.object(), "limits")) {
-      const py::object l = instance_.Method("limits", "limits");
+    if (instance_.Has("limits")) {
+      const Phase phase{"limits"};
+      const py::object l = instance_.Method(phase);
       if (!l.is_none()) {
-        const std::string what = instance_.What("limits");
-        (void)instance_.Call("limits", [&] {
-          limits_.thrust_min_N = Number(l, "thrust_min_N", what);
-          limits_.thrust_max_N = Number(l, "thrust_max_N", what);
-          limits_.torque_max_Nm = Vector3(l, "torque_max_Nm", what);
-          return py::none();
+        instance_.Call(phase, [&] {
+          limits_.thrust_min_N = Number(l, "thrust_min_N");
+          limits_.thrust_max_N = Number(l, "thrust_max_N");
+          limits_.torque_max_Nm = Vector3(l, "torque_max_Nm");
         });
       }
     }
@@ -511,39 +537,31 @@ class PythonController final : public beeloop::IController {
   }
   void DoStop() override { instance_.Stop(); }
   beeloop::Command DoStep(const beeloop::ControlInput& in) override {
-    const py::gil_scoped_acquire lock;
-    const std::string phase = fmt::format("step at t = {} s", in.time_s);
-    try {
-      const py::object c = instance_.Method("step", phase, ToPython(in));
-      const std::string what = instance_.What("step");
-      (void)instance_.Call(phase, [&] {
-        last_.thrust_N = Number(c, "thrust_N", what);
-        last_.torque_body_Nm = Vector3(c, "torque_body_Nm", what);
-        return py::none();
-      });
-    } catch (const Instance::Interrupted&) {
-      // The last command is held for the tick the run ends at.
-    }
+    instance_.Step(
+        in.time_s, [&] { return ToPython(in); },
+        [&](const py::handle& c) {
+          last_.thrust_N = Number(c, "thrust_N");
+          last_.torque_body_Nm = Vector3(c, "torque_body_Nm");
+        });
     return last_;
   }
   beeloop::StateEstimate DoEstimate() const override {
     const py::gil_scoped_acquire lock;
+    const Phase phase{"estimate"};
     try {
-      const py::object e = instance_.Method("estimate", "estimate");
-      const std::string what = instance_.What("estimate");
-      (void)instance_.Call("estimate", [&] {
+      const py::object e = instance_.Method(phase);
+      instance_.Call(phase, [&] {
         if (py::isinstance<py::sequence>(e) && !py::isinstance<py::str>(e)) {
           const auto v = e.cast<std::vector<double>>();
           if (v.size() != 6) {
-            throw beeloop::Error(fmt::format("{} returned {} numbers; expected 6", what, v.size()));
+            throw beeloop::Error(fmt::format("returned {} numbers; expected 6", v.size()));
           }
           estimate_ = {v[0], v[1], v[2], v[3], v[4], v[5]};
         } else {
-          estimate_ = {Number(e, "x_body_m", what), Number(e, "xdot_body_mps", what),
-                       Number(e, "y_body_m", what), Number(e, "ydot_body_mps", what),
-                       Number(e, "psi_rad", what),  Number(e, "psidot_radps", what)};
+          estimate_ = {Number(e, "x_body_m"), Number(e, "xdot_body_mps"),
+                       Number(e, "y_body_m"), Number(e, "ydot_body_mps"),
+                       Number(e, "psi_rad"),  Number(e, "psidot_radps")};
         }
-        return py::none();
       });
     } catch (const Instance::Interrupted&) {
     }
@@ -552,34 +570,31 @@ class PythonController final : public beeloop::IController {
   bool DoWantsFlowGainCalibration() const override { return wants_calibration_; }
   void DoSetFlowGain(const beeloop::FlowGain& g) override {
     const py::gil_scoped_acquire lock;
-    if (!py::hasattr(instance_.object(), "set_flow_gain")) return;
+    if (!instance_.Has("set_flow_gain")) return;
     (void)instance_.Method(
-        "set_flow_gain", "set_flow_gain",
+        Phase{"set_flow_gain"},
         PluginTypes().flow_gain(g.lateral_px_per_s_per_mps, g.vertical_px_per_s_per_mps,
                                 g.rotation_u_px_per_s_per_radps, g.rotation_v_px_per_s_per_radps));
   }
   std::optional<beeloop::FlowGain> DoGain() const override {
     const py::gil_scoped_acquire lock;
-    if (!py::hasattr(instance_.object(), "gain")) return std::nullopt;
-    const py::object g = instance_.Method("gain", "gain");
+    if (!instance_.Has("gain")) return std::nullopt;
+    const Phase phase{"gain"};
+    const py::object g = instance_.Method(phase);
     if (g.is_none()) return std::nullopt;
-    const std::string what = instance_.What("gain");
-    beeloop::FlowGain out;
-    (void)instance_.Call("gain", [&] {
-      out = {Number(g, "lateral_px_per_s_per_mps", what),
-             Number(g, "vertical_px_per_s_per_mps", what),
-             Number(g, "rotation_u_px_per_s_per_radps", what, 0.0, false),
-             Number(g, "rotation_v_px_per_s_per_radps", what, 0.0, false)};
-      return py::none();
+    return instance_.Call(phase, [&] {
+      return beeloop::FlowGain{Number(g, "lateral_px_per_s_per_mps"),
+                               Number(g, "vertical_px_per_s_per_mps"),
+                               Number(g, "rotation_u_px_per_s_per_radps", false, 0.0),
+                               Number(g, "rotation_v_px_per_s_per_radps", false, 0.0)};
     });
-    return out;
   }
   beeloop::CommandLimits DoLimits() const override { return limits_; }
   std::string DoCheckPlant(beeloop::PlantMotion motion) const override {
     const py::gil_scoped_acquire lock;
-    if (!py::hasattr(instance_.object(), "check_plant")) return {};
+    if (!instance_.Has("check_plant")) return {};
     const py::object why =
-        instance_.Method("check_plant", "check_plant", std::string(beeloop::ToString(motion)));
+        instance_.Method(Phase{"check_plant"}, std::string(beeloop::ToString(motion)));
     return why.is_none() ? std::string() : py::str(why).cast<std::string>();
   }
   beeloop::CostEstimate DoCost() const override { return instance_.Cost(); }
@@ -611,32 +626,23 @@ class PythonFlow final : public beeloop::IFlow {
   }
   void DoStop() override { instance_.Stop(); }
   beeloop::FlowEstimate DoStep(const beeloop::SensorFrame& frame) override {
-    const py::gil_scoped_acquire lock;
-    const std::string phase = fmt::format("step at t = {} s", frame.time_s);
-    try {
-      const py::object f = instance_.Method("step", phase, ToPython(frame));
-      const std::string what = instance_.What("step");
-      (void)instance_.Call(phase, [&] {
-        beeloop::FlowEstimate e;
-        e.time_s = frame.time_s;
-        e.flow_x_px_per_s = Number(f, "flow_x_px_per_s", what);
-        e.flow_y_px_per_s = Number(f, "flow_y_px_per_s", what);
-        e.confidence = Number(f, "confidence", what);
-        e.valid_pixels = static_cast<int>(Number(f, "valid_pixels", what, 0.0, false));
-        e.rotation_x_px_per_s_per_radps =
-            Number(f, "rotation_x_px_per_s_per_radps", what, kNaN, false);
-        e.rotation_y_px_per_s_per_radps =
-            Number(f, "rotation_y_px_per_s_per_radps", what, kNaN, false);
-        e.rate_radps = Vector3(f, "rate_radps", what, false);
-        e.rate_sigma_radps = Vector3(f, "rate_sigma_radps", what, false);
-        e.translation_over_depth_per_s = Vector3(f, "translation_over_depth_per_s", what, false);
-        e.translation_sigma_per_s = Vector3(f, "translation_sigma_per_s", what, false);
-        last_ = e;
-        return py::none();
-      });
-    } catch (const Instance::Interrupted&) {
-      // The last flow is held for the tick the run ends at.
-    }
+    instance_.Step(
+        frame.time_s, [&] { return ToPython(frame); },
+        [&](const py::handle& f) {
+          beeloop::FlowEstimate e;
+          e.time_s = frame.time_s;
+          e.flow_x_px_per_s = Number(f, "flow_x_px_per_s");
+          e.flow_y_px_per_s = Number(f, "flow_y_px_per_s");
+          e.confidence = Number(f, "confidence");
+          e.valid_pixels = static_cast<int>(Number(f, "valid_pixels", false, 0.0));
+          e.rotation_x_px_per_s_per_radps = Number(f, "rotation_x_px_per_s_per_radps", false);
+          e.rotation_y_px_per_s_per_radps = Number(f, "rotation_y_px_per_s_per_radps", false);
+          e.rate_radps = Vector3(f, "rate_radps", false);
+          e.rate_sigma_radps = Vector3(f, "rate_sigma_radps", false);
+          e.translation_over_depth_per_s = Vector3(f, "translation_over_depth_per_s", false);
+          e.translation_sigma_per_s = Vector3(f, "translation_sigma_per_s", false);
+          last_ = e;
+        });
     return last_;
   }
   beeloop::CostEstimate DoCost() const override { return instance_.Cost(); }

@@ -30,8 +30,8 @@ import numpy as np
 from . import _core, control, plugin
 from ._core import ConfigError, RunError, __version__
 
-__all__ = ["Config", "ConfigError", "RunError", "RunResult", "Simulation", "control", "load_config", "plugin",
-           "read_run", "run"]
+__all__ = ["Config", "ConfigError", "RunError", "RunResult", "Simulation", "control",
+           "load_config", "plugin", "read_run", "run"]
 
 Config = _core.Config
 

@@ -39,6 +39,7 @@ Optional methods, with what leaving them out means:
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
@@ -71,7 +72,6 @@ class Param:
 
 def _yaml_text(value: Any, kind: type, where: str) -> str:
     """A default as the YAML text the C++ schema holds."""
-    import json
     if kind is bool:
         if not isinstance(value, (bool, np.bool_)):
             raise TypeError(f"{where}: default: expected a bool, found {value!r}")

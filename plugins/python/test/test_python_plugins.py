@@ -77,6 +77,21 @@ def test_the_hover_law_in_python_flies_hover_as_hover_controller(tmp_path):
     assert '"K"' in text and '"K"' in cpp_meta
 
 
+@pytest.mark.parametrize("settings", [
+    ["controller.design=lqr"],
+    # The seeded attitude noise (a port of std::mt19937_64 and its Box-Muller
+    # draw) and the one-gain de-rotation.
+    ["controller.attitude_noise_std_rad=0.01", "controller.attitude_rate_noise_std_radps=0.05",
+     "controller.derotation=calibrated"],
+], ids=["lqr", "attitude_noise"])
+def test_the_hover_laws_other_modes_are_ported_too(tmp_path, settings):
+    common = ["run.duration_s=8", "run.plot=false", *settings]
+    assert cli_run(tmp_path / "cpp", *common).returncode == 0
+    done = cli_run(tmp_path / "py", *common, *HOVER_LAW)
+    assert done.returncode == 0, done.stderr
+    assert np.allclose(table(tmp_path / "py"), table(tmp_path / "cpp"), rtol=1e-9, atol=1e-12)
+
+
 def test_beeloop_control_designs_hover_controllers_gain(tmp_path):
     assert cli_run(tmp_path / "cpp", "run.duration_s=0.5", "run.plot=false").returncode == 0
     meta = json.loads((tmp_path / "cpp" / "metadata.json").read_text())
@@ -188,6 +203,13 @@ CLASSES = textwrap.dedent('''\
 
         def step(self, i):
             return Command.planar(0.0, 0.0)
+
+    class NoThrust(NoEstimate):
+        def step(self, i):
+            return None
+
+        def estimate(self):
+            return Estimate()
 ''')
 
 
@@ -214,6 +236,12 @@ def test_an_exception_names_the_slot_the_class_the_phase_and_the_traceback(proje
     assert f'mine.py", line {line_of(project / "mine.py", "the controller gave up")}' in err
     assert "RuntimeError: the controller gave up" in err
     assert metrics(project / "out")["status"] == "failed"
+    # A result without a field names the call and the field.
+    done = cli_run(project / "out4", "run.duration_s=1", "controller.class=NoThrust", cwd=project,
+                   config="hover.yaml")
+    assert done.returncode == 1
+    assert ("controller plugin 'python' (mine.NoThrust), step at t = 0 s: returned None "
+            "without 'thrust_N'") in done.stderr, done.stderr
     # A ValueError naming a parameter is bad input, at its line.
     done = cli_run(project / "out2", "controller.mode=configure", cwd=project, config="hover.yaml")
     assert done.returncode == 2, done.stderr
@@ -239,8 +267,7 @@ def test_a_python_class_parameters_are_checked_as_every_plugins(project):
     done = cli("validate", "unknown.yaml", cwd=project)
     assert done.returncode == 2
     assert "unknown key 'fail_at' (did you mean 'fail_at_s'?)" in done.stderr
-    assert "module, class, python_path, fail_at_s, mode" in done.stderr or \
-        "fail_at_s" in done.stderr
+    assert "expected one of: module, class, python_path, fail_at_s, mode" in done.stderr
     done = cli("validate", "hover.yaml", "--set", "controller.mode=later", cwd=project)
     assert done.returncode == 2 and "expected one of step, configure" in done.stderr.replace(
         "'", ""), done.stderr
@@ -249,8 +276,10 @@ def test_a_python_class_parameters_are_checked_as_every_plugins(project):
     assert done.returncode == 2
     assert "controller.module: cannot import 'not_there'" in done.stderr
     assert "ModuleNotFoundError" in done.stderr
-    done = cli("validate", "hover.yaml", cwd=project / "..")  # mine.py is not on the path
-    assert done.returncode != 0
+    # From another folder mine.py is not on Python's path (the config is found all the same).
+    done = cli("validate", project / "hover.yaml", cwd=project / "..")
+    assert done.returncode == 2
+    assert "controller.module: cannot import 'mine'" in done.stderr, done.stderr
     done = cli("validate", "hover.yaml", "--set", "controller.class=Nope", cwd=project)
     assert done.returncode == 2 and "controller.class: module 'mine'" in done.stderr
     assert "hover.yaml: (from --set): " in done.stderr

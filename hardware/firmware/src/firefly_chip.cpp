@@ -156,11 +156,12 @@ ChipStatus FireflyChip::SetMode(const ChipMode& mode) {
 }
 
 ChipStatus FireflyChip::ReadFrame(std::uint8_t* out, std::size_t capacity) {
+  if (!initialised_) return ChipStatus::kNotInitialised;
   for (std::uint16_t index = 0; index < mode_.output_rows(); ++index) {
     const ChipStatus status = ReadRow(index, out, capacity);
     if (status != ChipStatus::kOk) return status;
   }
-  return initialised_ ? ChipStatus::kOk : ChipStatus::kNotInitialised;
+  return ChipStatus::kOk;
 }
 
 ChipStatus FireflyChip::ReadRow(std::uint16_t index, std::uint8_t* out, std::size_t capacity) {

@@ -190,18 +190,9 @@ void FirmwareCore::SendError(ErrorCode code, MessageType cause, const char* text
   (void)writer_.End();
 }
 
+// A chip that cannot be read (not initialised, a buffer too small for the
+// mode) is found by the first row's read, in the same pass.
 void FirmwareCore::BeginReadOut(std::uint16_t request_sequence) {
-  const ChipMode& mode = chip_.mode();
-  ChipStatus status = ChipStatus::kOk;
-  if (!chip_.initialised()) {
-    status = ChipStatus::kNotInitialised;
-  } else if (mode.output_pixels() > buffers_.frame_capacity) {
-    status = ChipStatus::kBufferTooSmall;
-  }
-  if (status != ChipStatus::kOk) {
-    SendError(ErrorCode::kChip, MessageType::kCapture, ToString(status));
-    return;
-  }
   readout_ = {true, request_sequence, 0, hal_.clock->MicrosNow()};
 }
 

@@ -72,19 +72,30 @@ struct Received {
 class FirmwareCoreTest : public ::testing::Test {
  protected:
   FirmwareCoreTest()
-      : receive_(MessageParser::EncodedCapacity(kMaxCommandPayload)),
-        frame_(kRows * kColumns),
-        core_(BoardHal{&bus_, &serial_, &clock_, "test-board"},
-              FirmwareBuffers{receive_.data(), receive_.size(), frame_.data(), frame_.size()}),
+      : core_(BoardHal{&bus_, &serial_, &clock_, "test-board"}, Buffers()),
+        // A slice of 0 us: one row a pass (the fake clock stands still).
+        row_core_(BoardHal{&bus_, &serial_, &clock_, "test-board", 0, nullptr, 0}, Buffers()),
         parse_(MessageParser::EncodedCapacity(kMaxPayloadBytes)),
         parser_(parse_.data(), parse_.size()) {
     core_.PowerUp();
+    row_core_.PowerUp();
   }
 
-  std::vector<Received> Drain() {
+  FirmwareBuffers Buffers() {
+    return {receive_.data(), receive_.size(), frame_.data(), frame_.size()};
+  }
+
+  /// Polls `core` until it is idle and returns what it sent.
+  std::vector<Received> Drain(FirmwareCore& core) {
     do {
-      core_.Poll(100000);
-    } while (core_.busy());
+      core.Poll(100000);
+    } while (core.busy());
+    return Sent();
+  }
+  std::vector<Received> Drain() { return Drain(core_); }
+
+  /// The messages written since the last call.
+  std::vector<Received> Sent() {
     std::vector<Received> got;
     for (std::uint8_t b : serial_.out) {
       if (parser_.Push(b) == MessageParser::Event::kMessage) {
@@ -99,8 +110,11 @@ class FirmwareCoreTest : public ::testing::Test {
   ArithmeticChipBus bus_;
   FakeSerial serial_;
   FakeClock clock_;
-  std::vector<std::uint8_t> receive_, frame_;
+  std::vector<std::uint8_t> receive_ =
+      std::vector<std::uint8_t>(MessageParser::EncodedCapacity(kMaxCommandPayload));
+  std::vector<std::uint8_t> frame_ = std::vector<std::uint8_t>(kRows * kColumns);
   FirmwareCore core_;
+  FirmwareCore row_core_;  ///< the same board, reading one row a pass
   std::vector<std::uint8_t> parse_;
   MessageParser parser_;
 };
@@ -214,55 +228,31 @@ TEST_F(FirmwareCoreTest, ARefusedModeLeavesTheChipAsItWas) {
   EXPECT_EQ(info.cols, 128);
 }
 
-/// The messages the core has written so far.
-std::vector<Received> Parse(FakeSerial& serial, MessageParser& parser) {
-  std::vector<Received> got;
-  for (std::uint8_t b : serial.out) {
-    if (parser.Push(b) == MessageParser::Event::kMessage) {
-      got.push_back(
-          {parser.header(), {parser.payload(), parser.payload() + parser.header().payload_length}});
-    }
-  }
-  serial.out.clear();
-  return got;
-}
-
 // An unbinned frame is read a superpixel row per pass (a slice of 0 us): a
 // command sent after the capture is answered before the frame, and the
 // frame's bytes are the blocking read's.
 TEST_F(FirmwareCoreTest, ACommandDuringAReadOutIsAnsweredBetweenRows) {
-  // A slice of 0 us: one row a pass (the fake clock stands still).
-  FirmwareCore core(
-      BoardHal{&bus_, &serial_, &clock_, "test-board", 0, nullptr, 0},
-      FirmwareBuffers{receive_.data(), receive_.size(), frame_.data(), frame_.size()});
-  core.PowerUp();
-  const auto drain = [&] {
-    do {
-      core.Poll(100000);
-    } while (core.busy());
-    return Parse(serial_, parser_);
-  };
   SetModePayload mode;
   mode.rows = 128;
   mode.cols = 256;  // 1 x 1: 128 rows
   std::vector<std::uint8_t> payload(64);
   payload.resize(EncodeSetMode(mode, payload.data()));
   serial_.Send(MessageType::kSetMode, 1, payload);
-  (void)drain();
+  (void)Drain(row_core_);
   serial_.Send(MessageType::kCapture, 2, {});
-  core.Poll(100000);  // takes the capture, reads row 0
-  EXPECT_TRUE(core.busy());
+  row_core_.Poll(100000);  // takes the capture, reads row 0
+  EXPECT_TRUE(row_core_.busy());
   serial_.Send(MessageType::kHello, 3, {});
   serial_.Send(MessageType::kGetStatus, 4, {});
-  core.Poll(100000);
-  auto got = Parse(serial_, parser_);
+  row_core_.Poll(100000);
+  auto got = Sent();
   ASSERT_EQ(got.size(), 2u);
   EXPECT_EQ(got[0].header.type, MessageType::kIdentify);
   EXPECT_EQ(got[1].header.type, MessageType::kStatus);
-  EXPECT_TRUE(core.busy());
+  EXPECT_TRUE(row_core_.busy());
   // A second capture waits for the first frame, then is read in turn.
   serial_.Send(MessageType::kCapture, 5, {});
-  got = drain();
+  got = Drain(row_core_);
   ASSERT_EQ(got.size(), 2u);
   FrameInfo first, second;
   ASSERT_TRUE(DecodeFrameInfo(got[0].payload.data(), got[0].payload.size(), &first));
@@ -283,33 +273,23 @@ TEST_F(FirmwareCoreTest, ACommandDuringAReadOutIsAnsweredBetweenRows) {
 }
 
 TEST_F(FirmwareCoreTest, ASetModeDuringAReadOutAbandonsItsFrameAndApplies) {
-  FirmwareCore core(
-      BoardHal{&bus_, &serial_, &clock_, "test-board", 0, nullptr, 0},
-      FirmwareBuffers{receive_.data(), receive_.size(), frame_.data(), frame_.size()});
-  core.PowerUp();
-  const auto drain = [&] {
-    do {
-      core.Poll(100000);
-    } while (core.busy());
-    return Parse(serial_, parser_);
-  };
   SetModePayload full;
   full.rows = 128;
   full.cols = 256;
   std::vector<std::uint8_t> payload(64);
   payload.resize(EncodeSetMode(full, payload.data()));
   serial_.Send(MessageType::kSetMode, 1, payload);
-  (void)drain();
+  (void)Drain(row_core_);
   serial_.Send(MessageType::kCapture, 2, {});
-  core.Poll(100000);
-  ASSERT_TRUE(core.busy());
+  row_core_.Poll(100000);
+  ASSERT_TRUE(row_core_.busy());
   SetModePayload binned = full;
   binned.bin_rows = binned.bin_cols = 8;
   payload.resize(64);
   payload.resize(EncodeSetMode(binned, payload.data()));
   serial_.Send(MessageType::kSetMode, 3, payload);
   serial_.Send(MessageType::kCapture, 4, {});
-  const auto got = drain();
+  const auto got = Drain(row_core_);
   ASSERT_EQ(got.size(), 3u);
   EXPECT_EQ(got[0].header.type, MessageType::kError);
   EXPECT_EQ(got[0].payload[0], static_cast<std::uint8_t>(ErrorCode::kChip));
@@ -329,7 +309,7 @@ TEST_F(FirmwareCoreTest, TheDefaultSliceReadsRowsForAMillisecondAPass) {
   serial_.Send(MessageType::kCapture, 1, {});
   core_.Poll(100000);
   EXPECT_FALSE(core_.busy());
-  const auto got = Parse(serial_, parser_);
+  const auto got = Sent();
   ASSERT_EQ(got.size(), 1u);
   EXPECT_EQ(got[0].header.type, MessageType::kFrame);
 }
@@ -375,19 +355,10 @@ TEST_F(FirmwareCoreTest, GetStatusCarriesTheBoardsCountersAndTheRejectedMessages
   EXPECT_EQ(st.clock_source, ClockSource::kUnknown);
 
   FixedStatus board;
-  FirmwareCore with_status(
-      BoardHal{&bus_, &serial_, &clock_, "test-board", 0, &board},
-      FirmwareBuffers{receive_.data(), receive_.size(), frame_.data(), frame_.size()});
+  FirmwareCore with_status(BoardHal{&bus_, &serial_, &clock_, "test-board", 0, &board}, Buffers());
   with_status.PowerUp();
   serial_.Send(MessageType::kGetStatus, 3, {});
-  with_status.Poll(100000);
-  std::vector<Received> answers;
-  for (std::uint8_t b : serial_.out) {
-    if (parser_.Push(b) == MessageParser::Event::kMessage) {
-      answers.push_back({parser_.header(),
-                         {parser_.payload(), parser_.payload() + parser_.header().payload_length}});
-    }
-  }
+  const auto answers = Drain(with_status);
   ASSERT_EQ(answers.size(), 1u);
   ASSERT_TRUE(DecodeStatus(answers[0].payload.data(), answers[0].payload.size(), &st));
   EXPECT_EQ(st.serial_overruns, 3u);

@@ -88,11 +88,7 @@ class BoardStatus final : public BoardStatusSource {
     s->stack_size_bytes = StackSizeBytes();
     const ClockState& clock = system_clock();
     s->core_clock_hz = clock.sysclk_hz;
-    s->clock_source = clock.source == stm32f4::ClockSource::kHseBypass
-                          ? beeloop::firmware::ClockSource::kExternal
-                      : clock.source == stm32f4::ClockSource::kHsi
-                          ? beeloop::firmware::ClockSource::kInternal
-                          : beeloop::firmware::ClockSource::kInternalNoPll;
+    s->clock_source = clock.source;
     s->clock_flags = clock.flags;
   }
 };

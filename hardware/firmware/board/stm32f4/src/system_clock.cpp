@@ -1,6 +1,5 @@
 #include "beeloop/firmware/stm32f4/system_clock.hpp"
 
-#include "beeloop/firmware/protocol.hpp"
 #include "beeloop/firmware/stm32f4/registers.hpp"
 
 namespace beeloop::firmware::stm32f4 {
@@ -67,7 +66,7 @@ const ClockState& ConfigureSystemClock() {
   (void)WaitFor([] { return (Reg(rcc::kCr) & rcc::kCrHsiRdy) != 0; });
   const bool hse = StartHseBypass();
   g_clock = ClockState{};
-  g_clock.source = hse ? ClockSource::kHseBypass : ClockSource::kHsi;
+  g_clock.source = hse ? ClockSource::kExternal : ClockSource::kInternal;
   if (!hse) g_clock.flags |= kClockExternalFailed;
   const std::uint32_t pll_m = (hse ? kHseHz : kHsiHz) / kPllInputHz;
 
@@ -82,7 +81,7 @@ const ClockState& ConfigureSystemClock() {
     // Stay on the HSI, every bus undivided (their reset state): slower, but
     // the link still runs (2 Mbaud by oversampling 8, main.cpp) and says so.
     ClearBits(rcc::kCr, rcc::kCrPllOn);
-    g_clock.source = ClockSource::kHsiNoPll;
+    g_clock.source = ClockSource::kInternalNoPll;
     g_clock.flags |= kClockPllFailed;
     return g_clock;
   }
@@ -92,7 +91,7 @@ const ClockState& ConfigureSystemClock() {
   Reg(flash::kAcr) = kFlashWaitStates | flash::kAcrPrefetch | flash::kAcrICache | flash::kAcrDCache;
   if (!WaitFor([] { return (Reg(flash::kAcr) & flash::kAcrLatencyMask) == kFlashWaitStates; })) {
     ClearBits(rcc::kCr, rcc::kCrPllOn);
-    g_clock.source = ClockSource::kHsiNoPll;
+    g_clock.source = ClockSource::kInternalNoPll;
     g_clock.flags |= kClockSwitchFailed;
     return g_clock;
   }
@@ -106,7 +105,7 @@ const ClockState& ConfigureSystemClock() {
     ModifyBits(rcc::kCfgr, rcc::kCfgrSwMask, 0u);
     ModifyBits(rcc::kCfgr, rcc::kCfgrHpreMask | rcc::kCfgrPpre1Mask | rcc::kCfgrPpre2Mask, 0u);
     ClearBits(rcc::kCr, rcc::kCrPllOn);
-    g_clock.source = ClockSource::kHsiNoPll;
+    g_clock.source = ClockSource::kInternalNoPll;
     g_clock.flags |= kClockSwitchFailed;
     return g_clock;
   }

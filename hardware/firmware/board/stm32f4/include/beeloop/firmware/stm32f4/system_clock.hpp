@@ -20,6 +20,8 @@
 
 #include <cstdint>
 
+#include "beeloop/firmware/protocol.hpp"
+
 namespace beeloop::firmware::stm32f4 {
 
 inline constexpr std::uint32_t kHseHz = 8'000'000;
@@ -32,14 +34,15 @@ inline constexpr std::uint32_t kPclk2Hz = kHclkHz / 2;
 inline constexpr std::uint32_t kApb1TimerHz = 2 * kPclk1Hz;
 inline constexpr std::uint32_t kCyclesPerUs = kSysclkHz / 1'000'000;
 
-enum class ClockSource : std::uint8_t { kHseBypass, kHsi, kHsiNoPll };
-
 /// The clocks the core and buses run at after ConfigureSystemClock: the
 /// planned kSysclkHz tree, or, when the PLL did not lock (or the switch to
 /// it did not happen) within its bound, the 16 MHz HSI with every bus
 /// undivided. `flags` holds firmware::kClock*Failed bits (protocol.hpp).
 struct ClockState {
-  ClockSource source = ClockSource::kHsi;
+  /// kExternal: HSE bypass through the PLL; kInternal: the HSI through the
+  /// PLL; kInternalNoPll: the HSI alone (the protocol's names, as kStatus
+  /// reports them).
+  ClockSource source = ClockSource::kInternal;
   std::uint8_t flags = 0;
   std::uint32_t sysclk_hz = kHsiHz;
   std::uint32_t pclk1_hz = kHsiHz;

@@ -65,6 +65,16 @@ std::string Fill(std::string_view text, const ScaffoldRequest& request) {
   return out;
 }
 
+/// `text` with its one `from` replaced by `to`; a template that no longer
+/// holds `from` is a build defect, named, not a silently different file.
+std::string ReplaceOnce(std::string text, const std::string& from, std::string_view to) {
+  const std::size_t at = text.find(from);
+  if (at == std::string::npos) {
+    throw Error(fmt::format("beeloop plugin new: the config template has no '{}'", from));
+  }
+  return text.replace(at, from.size(), to);
+}
+
 /// `yaml` with the top-level section `key:` (its line and the indented lines
 /// under it) replaced by `section`.
 std::string ReplaceSection(const std::string& yaml, const std::string& key,
@@ -187,12 +197,12 @@ std::vector<fs::path> WritePluginScaffold(const ScaffoldRequest& request) {
   std::vector<std::pair<fs::path, std::string>> files;
   if (request.python) {
     // Nothing to build: the class is imported from the working folder.
-    config = ReplaceAll(std::move(config),
-                        "  plugin_path: [build]  # relative to this file: where `cmake -B build` "
-                        "puts " +
-                            name + ".so\n",
-                        "");
-    config = ReplaceAll(
+    config = ReplaceOnce(std::move(config),
+                         "  plugin_path: [build]  # relative to this file: where `cmake -B build` "
+                         "puts " +
+                             name + ".so\n",
+                         "");
+    config = ReplaceOnce(
         std::move(config), "#   beeloop plugins --describe " + name + "  # its parameters\n",
         "#   (run from this folder: Python imports " + name + ".py from the working folder)\n");
     config = ReplaceSection(

@@ -727,8 +727,6 @@ void ApplySensorOverride(YAML::Node& root, std::vector<PendingSensor>& sensors,
   it->flow = sections[IFlow::kSlot];
 }
 
-/// A slot's section: its plugin looked up and its parameters validated.
-/// `where` names it in errors (`sensor`, `sensors.ventral.flow`).
 /// A class with an abi::ClassParamsHook: its declared parameters are read
 /// first, the keys it does not declare left for the hook, which is then asked
 /// for the rest from the string values; `sc.info` becomes the whole list.
@@ -765,6 +763,8 @@ void AddClassParams(const YAML::Node& node, const std::string& where, const std:
   sc.info = info.get();
 }
 
+/// A slot's section: its plugin looked up and its parameters validated.
+/// `where` names it in errors (`sensor`, `sensors.ventral.flow`).
 SlotConfig ReadSlot(const YAML::Node& node, const std::string& slot, const std::string& where,
                     const YAML::Mark& mark, PluginLoader& loader, const std::string& file) {
   if (!node.IsDefined() || node.IsNull()) {

@@ -39,6 +39,7 @@ add_executable(${target}
   ${firmware_dir}/src/firefly_chip.cpp
   ${firmware_dir}/src/protocol.cpp
   ${firmware_dir}/src/firmware_core.cpp
+  ${firmware_dir}/src/fixed_flow.cpp
   src/startup.cpp
   src/system_clock.cpp
   src/tim2_micros_clock.cpp

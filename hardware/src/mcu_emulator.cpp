@@ -30,10 +30,14 @@ class McuEmulator::Board final : public fw::SerialLink,
       : chip_(std::move(chip), display),
         faults_(faults),
         random_(faults.seed),
-        receive_(fw::MessageParser::EncodedCapacity(fw::kMaxCommandPayload)),
+        receive_(fw::MessageParser::EncodedCapacity(fw::kMaxFlowCommandPayload)),
         frame_(static_cast<std::size_t>(fw::kRows) * fw::kColumns),
+        previous_(frame_.size()),
+        flow_scratch_(fw::FlowScratchWords(fw::FlowAlgorithmId::kLucasKanade, fw::kColumns)),
         core_(fw::BoardHal{&chip_, this, this, "emulated-bench", faults.reported_baud, this},
-              fw::FirmwareBuffers{receive_.data(), receive_.size(), frame_.data(), frame_.size()}),
+              fw::FirmwareBuffers{receive_.data(), receive_.size(), frame_.data(), frame_.size(),
+                                  previous_.data(), previous_.size(), flow_scratch_.data(),
+                                  flow_scratch_.size()}),
         start_(std::chrono::steady_clock::now()) {}
 
   // SerialLink
@@ -262,6 +266,8 @@ class McuEmulator::Board final : public fw::SerialLink,
   std::mt19937_64 random_;
   std::vector<std::uint8_t> receive_;
   std::vector<std::uint8_t> frame_;
+  std::vector<std::uint8_t> previous_;      ///< the flow's previous frame
+  std::vector<std::int32_t> flow_scratch_;  ///< LK's column sums
   fw::FirmwareCore core_;
   std::chrono::steady_clock::time_point start_;
   int fd_ = -1;

@@ -33,6 +33,9 @@ void FirmwareCore::PowerUp() {
   streaming_ = false;
   readout_ = {};
   capture_waiting_ = false;
+  flow_ = {};
+  flow_.flow.algorithm = FlowAlgorithmId::kNone;
+  previous_source_ = FrameSource::kNone;
 }
 
 void FirmwareCore::Poll(std::size_t max_bytes) {
@@ -131,6 +134,12 @@ void FirmwareCore::Handle(const Header& header, const std::uint8_t* payload) {
     case MessageType::kGetStatus:
       SendStatus();
       return;
+    case MessageType::kSetFlow:
+      SetFlow(payload, n);
+      return;
+    case MessageType::kFlowFrame:
+      TakeHostFrame(header, payload);
+      return;
     default:
       SendError(ErrorCode::kUnknownType, header.type, "unknown message type");
       return;
@@ -207,9 +216,119 @@ void FirmwareCore::StepReadOut() {
   if (++readout_.next_row == chip_.mode().output_rows()) SendFrame();
 }
 
+void FirmwareCore::SetFlow(const std::uint8_t* payload, std::uint32_t n) {
+  FlowConfigPayload config;
+  if (!DecodeFlowConfig(payload, n, &config)) {
+    SendError(ErrorCode::kBadPayload, MessageType::kSetFlow, "SetFlow expects 16 bytes");
+    return;
+  }
+  if (config.flow.algorithm != FlowAlgorithmId::kNone) {
+    const FlowConfigStatus status = ValidateFlowConfig(config.flow);
+    if (status != FlowConfigStatus::kOk) {
+      SendError(ErrorCode::kBadPayload, MessageType::kSetFlow, ToString(status));
+      return;
+    }
+    if (buffers_.previous == nullptr ||
+        buffers_.flow_scratch_words < FlowScratchWords(FlowAlgorithmId::kLucasKanade, kColumns)) {
+      SendError(ErrorCode::kBadPayload, MessageType::kSetFlow, "this board has no memory for flow");
+      return;
+    }
+  }
+  flow_ = config;
+  previous_source_ = FrameSource::kNone;
+  flows_on_board_ = 0;
+  SendAck(MessageType::kSetFlow, ChipStatus::kOk);
+}
+
+void FirmwareCore::TakeHostFrame(const Header& header, const std::uint8_t* payload) {
+  FrameInfo info;
+  if (!DecodeFrameInfo(payload, header.payload_length, &info) || info.rows == 0 || info.cols == 0) {
+    SendError(ErrorCode::kBadPayload, MessageType::kFlowFrame,
+              "FlowFrame's size disagrees with its geometry");
+    return;
+  }
+  if (flow_.flow.algorithm == FlowAlgorithmId::kNone) {
+    SendError(ErrorCode::kBadPayload, MessageType::kFlowFrame,
+              "no flow set: send SetFlow before FlowFrame");
+    return;
+  }
+  if (static_cast<std::uint32_t>(info.rows) * info.cols > kMaxFlowFramePixels) {
+    SendError(ErrorCode::kBadPayload, MessageType::kFlowFrame,
+              "FlowFrame larger than 128 x 128 pixels");
+    return;
+  }
+  FlowPayload flow;
+  ComputeFlow(FrameSource::kHost, payload + FrameInfo::kBytes, info.rows, info.cols, &flow);
+  flow.request_sequence = header.sequence;
+  flow.frame_index = host_frames_++;
+  SendFlow(flow, header.timestamp_us);
+}
+
+void FirmwareCore::ComputeFlow(FrameSource source, const std::uint8_t* pixels, std::uint16_t rows,
+                               std::uint16_t cols, FlowPayload* out) {
+  *out = {};
+  out->algorithm = flow_.flow.algorithm;
+  const std::size_t size = static_cast<std::size_t>(rows) * cols;
+  if (previous_source_ != source || previous_rows_ != rows || previous_cols_ != cols) {
+    out->flags = kFlowNoPrevious;
+  } else {
+    const std::uint64_t start_us = hal_.clock->MicrosNow();
+    const std::uint32_t start_cycles = hal_.cycles ? hal_.cycles->Cycles() : 0;
+    FixedFlowResult result;
+    const GrayView previous{buffers_.previous, cols, rows, cols};
+    const GrayView current{pixels, cols, rows, cols};
+    const FlowConfigStatus status = ComputeFixedFlow(
+        flow_.flow, previous, current, buffers_.flow_scratch, buffers_.flow_scratch_words, &result);
+    out->cycles = hal_.cycles ? hal_.cycles->Cycles() - start_cycles : FlowPayload::kUnknown;
+    out->compute_us = static_cast<std::uint32_t>(hal_.clock->MicrosNow() - start_us);
+    // A frame too small for the flow's border counts as one without texture.
+    if (status == FlowConfigStatus::kOk) {
+      out->dx_q16 = result.dx_q16;
+      out->dy_q16 = result.dy_q16;
+      out->rotation_dx_q16 = result.rotation_dx_q16;
+      out->rotation_dy_q16 = result.rotation_dy_q16;
+      out->valid_pixels = result.valid_pixels;
+      out->confidence_q16 = result.confidence_q16;
+      if (result.rotation_known) out->flags |= kFlowRotationKnown;
+    }
+  }
+  if (size <= buffers_.previous_capacity) {
+    std::memcpy(buffers_.previous, pixels, size);
+    previous_source_ = source;
+    previous_rows_ = rows;
+    previous_cols_ = cols;
+  } else {
+    previous_source_ = FrameSource::kNone;
+  }
+}
+
+void FirmwareCore::SendFlow(const FlowPayload& flow, std::uint64_t timestamp_us) {
+  std::uint8_t bytes[FlowPayload::kBytes];
+  EncodeFlow(flow, bytes);
+  writer_.Begin(MessageType::kFlow, sequence_++, sizeof bytes, timestamp_us);
+  writer_.Put(bytes, sizeof bytes);
+  (void)writer_.End();
+}
+
 void FirmwareCore::SendFrame() {
   readout_.active = false;
   const ChipMode& mode = chip_.mode();
+  if (flow_.flow.algorithm != FlowAlgorithmId::kNone) {
+    // On-board flow: the flow of every frame read, and the frame itself every
+    // frame_every-th (the first of each run of frame_every).
+    FlowPayload flow;
+    ComputeFlow(FrameSource::kChip, buffers_.frame, mode.output_rows(), mode.output_cols(), &flow);
+    flow.request_sequence = readout_.request_sequence;
+    flow.frame_index = frame_index_;
+    const bool with_frame = flow_.frame_every != 0 && flows_on_board_ % flow_.frame_every == 0;
+    ++flows_on_board_;
+    if (with_frame) flow.flags |= kFlowFrameFollows;
+    SendFlow(flow, readout_.start_us);
+    if (!with_frame) {
+      ++frame_index_;
+      return;
+    }
+  }
   FrameInfo info;
   info.rows = mode.output_rows();
   info.cols = mode.output_cols();

@@ -95,6 +95,66 @@ bool DecodeStatus(const std::uint8_t* p, std::size_t n, StatusPayload* out) {
   return true;
 }
 
+void EncodeFlowConfig(const FlowConfigPayload& in, std::uint8_t* out) {
+  out[0] = static_cast<std::uint8_t>(in.flow.algorithm);
+  out[1] = in.flow.shift_px;
+  out[2] = in.flow.border_px;
+  out[3] = in.flow.window_px;
+  PutU32(out + 4, in.flow.min_eigenvalue_q16);
+  PutU32(out + 8, in.flow.focal_ratio_q16);
+  PutU16(out + 12, in.frame_every);
+  PutU16(out + 14, in.reserved);
+}
+
+bool DecodeFlowConfig(const std::uint8_t* p, std::size_t n, FlowConfigPayload* out) {
+  if (n != FlowConfigPayload::kBytes) return false;
+  out->flow.algorithm = static_cast<FlowAlgorithmId>(p[0]);
+  out->flow.shift_px = p[1];
+  out->flow.border_px = p[2];
+  out->flow.window_px = p[3];
+  out->flow.min_eigenvalue_q16 = GetU32(p + 4);
+  out->flow.focal_ratio_q16 = GetU32(p + 8);
+  out->frame_every = GetU16(p + 12);
+  out->reserved = GetU16(p + 14);
+  return true;
+}
+
+void EncodeFlow(const FlowPayload& in, std::uint8_t* out) {
+  PutU16(out, in.request_sequence);
+  out[2] = static_cast<std::uint8_t>(in.algorithm);
+  out[3] = in.flags;
+  PutU32(out + 4, in.frame_index);
+  PutU32(out + 8, static_cast<std::uint32_t>(in.dx_q16));
+  PutU32(out + 12, static_cast<std::uint32_t>(in.dy_q16));
+  PutU32(out + 16, static_cast<std::uint32_t>(in.rotation_dx_q16));
+  PutU32(out + 20, static_cast<std::uint32_t>(in.rotation_dy_q16));
+  PutU32(out + 24, in.valid_pixels);
+  PutU16(out + 28, in.confidence_q16);
+  PutU16(out + 30, in.reserved);
+  PutU32(out + 32, in.compute_us);
+  PutU32(out + 36, in.cycles);
+}
+
+bool DecodeFlow(const std::uint8_t* p, std::size_t n, FlowPayload* out) {
+  if (n != FlowPayload::kBytes || p[2] > static_cast<std::uint8_t>(FlowAlgorithmId::kLucasKanade)) {
+    return false;
+  }
+  out->request_sequence = GetU16(p);
+  out->algorithm = static_cast<FlowAlgorithmId>(p[2]);
+  out->flags = p[3];
+  out->frame_index = GetU32(p + 4);
+  out->dx_q16 = static_cast<std::int32_t>(GetU32(p + 8));
+  out->dy_q16 = static_cast<std::int32_t>(GetU32(p + 12));
+  out->rotation_dx_q16 = static_cast<std::int32_t>(GetU32(p + 16));
+  out->rotation_dy_q16 = static_cast<std::int32_t>(GetU32(p + 20));
+  out->valid_pixels = GetU32(p + 24);
+  out->confidence_q16 = GetU16(p + 28);
+  out->reserved = GetU16(p + 30);
+  out->compute_us = GetU32(p + 32);
+  out->cycles = GetU32(p + 36);
+  return true;
+}
+
 std::size_t EncodeSetMode(const SetModePayload& in, std::uint8_t* out) {
   out[0] = in.bin_rows;
   out[1] = in.bin_cols;

@@ -3,7 +3,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <deque>
+#include <string>
 #include <vector>
 
 namespace beeloop::firmware {
@@ -24,9 +26,16 @@ class ArithmeticChipBus final : public ChipBus {
     if (field_ == reg::kResB) resb_ = byte;
   }
   std::uint8_t ReadPixel() override {
-    return static_cast<std::uint8_t>(resb_ == 63 ? row_ + col_ : 0);
+    if (resb_ != 63) return 0;
+    if (!textured) return static_cast<std::uint8_t>(row_ + col_);
+    // A texture with gradients both ways, moved `phase` columns left per unit.
+    const int c = col_ + phase;
+    return static_cast<std::uint8_t>(((row_ * row_) / 8 + (c * c) / 16 + 3 * row_ * c / 32) & 0xFF);
   }
   void DelayUs(std::uint32_t) override {}
+
+  bool textured = false;
+  int phase = 0;
 
  private:
   int field_ = 0, row_ = 0, col_ = 0, resb_ = 63;
@@ -82,7 +91,8 @@ class FirmwareCoreTest : public ::testing::Test {
   }
 
   FirmwareBuffers Buffers() {
-    return {receive_.data(), receive_.size(), frame_.data(), frame_.size()};
+    return {receive_.data(),  receive_.size(),  frame_.data(),   frame_.size(),
+            previous_.data(), previous_.size(), scratch_.data(), scratch_.size()};
   }
 
   /// Polls `core` until it is idle and returns what it sent.
@@ -111,8 +121,11 @@ class FirmwareCoreTest : public ::testing::Test {
   FakeSerial serial_;
   FakeClock clock_;
   std::vector<std::uint8_t> receive_ =
-      std::vector<std::uint8_t>(MessageParser::EncodedCapacity(kMaxCommandPayload));
+      std::vector<std::uint8_t>(MessageParser::EncodedCapacity(kMaxFlowCommandPayload));
   std::vector<std::uint8_t> frame_ = std::vector<std::uint8_t>(kRows * kColumns);
+  std::vector<std::uint8_t> previous_ = std::vector<std::uint8_t>(kRows * kColumns);
+  std::vector<std::int32_t> scratch_ =
+      std::vector<std::int32_t>(FlowScratchWords(FlowAlgorithmId::kLucasKanade, kColumns));
   FirmwareCore core_;
   FirmwareCore row_core_;  ///< the same board, reading one row a pass
   std::vector<std::uint8_t> parse_;
@@ -372,6 +385,191 @@ TEST_F(FirmwareCoreTest, GetStatusCarriesTheBoardsCountersAndTheRejectedMessages
   EXPECT_EQ(st.clock_source, ClockSource::kInternalNoPll);
   EXPECT_EQ(st.clock_flags, kClockExternalFailed | kClockPllFailed);
   EXPECT_EQ(st.messages_rejected, 0u);
+}
+
+std::vector<std::uint8_t> FlowConfigBytes(FlowAlgorithmId id, std::uint16_t frame_every = 1,
+                                          std::uint8_t window_px = 5) {
+  FlowConfigPayload config;
+  config.flow.algorithm = id;
+  config.flow.window_px = window_px;
+  config.frame_every = frame_every;
+  std::vector<std::uint8_t> bytes(FlowConfigPayload::kBytes);
+  EncodeFlowConfig(config, bytes.data());
+  return bytes;
+}
+
+std::vector<std::uint8_t> FlowFrameBytes(const std::vector<std::uint8_t>& pixels,
+                                         std::uint16_t rows, std::uint16_t cols) {
+  FrameInfo info;
+  info.rows = rows;
+  info.cols = cols;
+  std::vector<std::uint8_t> bytes(FrameInfo::kBytes);
+  EncodeFrameInfo(info, bytes.data());
+  bytes.insert(bytes.end(), pixels.begin(), pixels.end());
+  return bytes;
+}
+
+// A smooth texture moved by (dx, dy) px per unit of t.
+std::vector<std::uint8_t> Texture(int rows, int cols, double dx, double dy) {
+  std::vector<std::uint8_t> out(static_cast<std::size_t>(rows) * cols);
+  for (int y = 0; y < rows; ++y) {
+    for (int x = 0; x < cols; ++x) {
+      const double u = x - dx;
+      const double v = y - dy;
+      out[static_cast<std::size_t>(y) * cols + x] = static_cast<std::uint8_t>(
+          128 + 60 * std::sin(0.31 * u + 0.17 * v) + 50 * std::cos(0.23 * v - 0.11 * u));
+    }
+  }
+  return out;
+}
+
+FlowPayload DecodeFlowOf(const Received& r) {
+  FlowPayload flow;
+  EXPECT_EQ(r.header.type, MessageType::kFlow);
+  EXPECT_TRUE(DecodeFlow(r.payload.data(), r.payload.size(), &flow));
+  return flow;
+}
+
+// The co-processor: the host sends frames, the board answers each with the
+// fixed-point flow against the previous one (ComputeFixedFlow's, through
+// the messages), the first with none.
+TEST_F(FirmwareCoreTest, CoProcessorFramesAreAnsweredWithTheirFlow) {
+  for (const FlowAlgorithmId id :
+       {FlowAlgorithmId::kImageInterpolation, FlowAlgorithmId::kLucasKanade}) {
+    serial_.Send(MessageType::kSetFlow, 1, FlowConfigBytes(id));
+    auto got = Drain();
+    ASSERT_EQ(got.size(), 1u);
+    ASSERT_EQ(got[0].header.type, MessageType::kAck);
+    EXPECT_EQ(got[0].payload[0], static_cast<std::uint8_t>(MessageType::kSetFlow));
+    EXPECT_EQ(core_.flow_config().flow.algorithm, id);
+    const std::vector<std::uint8_t> a = Texture(48, 64, 0, 0);
+    const std::vector<std::uint8_t> b = Texture(48, 64, 0.6, -0.3);
+    serial_.Send(MessageType::kFlowFrame, 2, FlowFrameBytes(a, 48, 64));
+    serial_.Send(MessageType::kFlowFrame, 3, FlowFrameBytes(b, 48, 64));
+    got = Drain();
+    ASSERT_EQ(got.size(), 2u);
+    const FlowPayload first = DecodeFlowOf(got[0]);
+    EXPECT_EQ(first.request_sequence, 2);
+    EXPECT_EQ(first.flags, kFlowNoPrevious);
+    EXPECT_EQ(first.confidence_q16, 0);
+    const FlowPayload second = DecodeFlowOf(got[1]);
+    EXPECT_EQ(second.request_sequence, 3);
+    EXPECT_EQ(second.frame_index, first.frame_index + 1);
+    EXPECT_EQ(second.algorithm, id);
+    EXPECT_EQ(second.cycles, FlowPayload::kUnknown);  // this board counts no cycles
+    FlowConfig config;
+    config.algorithm = id;
+    FixedFlowResult want;
+    ASSERT_EQ(
+        ComputeFixedFlow(config, GrayView{a.data(), 64, 48, 64}, GrayView{b.data(), 64, 48, 64},
+                         scratch_.data(), scratch_.size(), &want),
+        FlowConfigStatus::kOk);
+    EXPECT_EQ(second.dx_q16, want.dx_q16);
+    EXPECT_EQ(second.dy_q16, want.dy_q16);
+    EXPECT_EQ(second.rotation_dx_q16, want.rotation_dx_q16);
+    EXPECT_EQ(second.valid_pixels, want.valid_pixels);
+    EXPECT_EQ(second.confidence_q16, want.confidence_q16);
+    EXPECT_EQ(second.flags, kFlowRotationKnown);
+    EXPECT_NEAR(second.dx_q16 / 65536.0, 0.6, 0.1);
+    EXPECT_NEAR(second.dy_q16 / 65536.0, -0.3, 0.1);
+    // A frame of another size starts again.
+    serial_.Send(MessageType::kFlowFrame, 4, FlowFrameBytes(Texture(32, 32, 0, 0), 32, 32));
+    got = Drain();
+    ASSERT_EQ(got.size(), 1u);
+    EXPECT_EQ(DecodeFlowOf(got[0]).flags, kFlowNoPrevious);
+  }
+}
+
+TEST_F(FirmwareCoreTest, FlowCommandsItCannotTakeAreRefusedByName) {
+  auto error_text = [&](MessageType type, const std::vector<std::uint8_t>& payload) {
+    serial_.Send(type, 9, payload);
+    const auto got = Drain();
+    EXPECT_EQ(got.size(), 1u);
+    if (got.size() != 1 || got[0].header.type != MessageType::kError) return std::string("none");
+    EXPECT_EQ(got[0].payload[1], static_cast<std::uint8_t>(type));
+    return std::string(got[0].payload.begin() + 2, got[0].payload.end());
+  };
+  EXPECT_EQ(error_text(MessageType::kFlowFrame, FlowFrameBytes(Texture(8, 8, 0, 0), 8, 8)),
+            "no flow set: send SetFlow before FlowFrame");
+  EXPECT_EQ(error_text(MessageType::kSetFlow, {1, 2, 3}), "SetFlow expects 16 bytes");
+  EXPECT_EQ(error_text(MessageType::kSetFlow, FlowConfigBytes(FlowAlgorithmId::kLucasKanade, 1, 4)),
+            "window_px even or outside 3..15");
+  EXPECT_EQ(error_text(MessageType::kSetFlow, FlowConfigBytes(static_cast<FlowAlgorithmId>(9))),
+            "unknown flow algorithm");
+  EXPECT_EQ(core_.flow_config().flow.algorithm, FlowAlgorithmId::kNone);  // nothing applied
+  serial_.Send(MessageType::kSetFlow, 10, FlowConfigBytes(FlowAlgorithmId::kImageInterpolation));
+  (void)Drain();
+  std::vector<std::uint8_t> bad = FlowFrameBytes(Texture(8, 8, 0, 0), 8, 8);
+  bad.pop_back();
+  EXPECT_EQ(error_text(MessageType::kFlowFrame, bad),
+            "FlowFrame's size disagrees with its geometry");
+  // A board that lends no memory for flow says so.
+  FirmwareBuffers small = Buffers();
+  small.previous = nullptr;
+  FirmwareCore bare(BoardHal{&bus_, &serial_, &clock_, "bare"}, small);
+  bare.PowerUp();
+  serial_.Send(MessageType::kSetFlow, 11, FlowConfigBytes(FlowAlgorithmId::kImageInterpolation));
+  const auto got = Drain(bare);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(std::string(got[0].payload.begin() + 2, got[0].payload.end()),
+            "this board has no memory for flow");
+}
+
+// On-board: every frame read is answered by its flow, and by the frame itself
+// every frame_every-th; the flow is the fixed-point flow between the frames read.
+TEST_F(FirmwareCoreTest, OnBoardFlowGoesWithEveryFrameAndTheFrameWithEveryNth) {
+  bus_.textured = true;
+  serial_.Send(MessageType::kSetFlow, 1, FlowConfigBytes(FlowAlgorithmId::kLucasKanade, 1));
+  (void)Drain();
+  std::vector<std::vector<std::uint8_t>> frames;
+  for (int i = 0; i < 2; ++i) {
+    bus_.phase = 2 * i;  // 2 physical columns: one binned pixel
+    serial_.Send(MessageType::kCapture, static_cast<std::uint16_t>(20 + i), {});
+    const auto got = Drain();
+    ASSERT_EQ(got.size(), 2u);
+    const FlowPayload flow = DecodeFlowOf(got[0]);
+    EXPECT_EQ(flow.request_sequence, 20 + i);
+    EXPECT_TRUE(flow.flags & kFlowFrameFollows);
+    ASSERT_EQ(got[1].header.type, MessageType::kFrame);
+    FrameInfo info;
+    ASSERT_TRUE(DecodeFrameInfo(got[1].payload.data(), got[1].payload.size(), &info));
+    EXPECT_EQ(info.frame_index, flow.frame_index);
+    frames.emplace_back(got[1].payload.begin() + FrameInfo::kBytes, got[1].payload.end());
+    if (i == 0) {
+      EXPECT_TRUE(flow.flags & kFlowNoPrevious);
+      continue;
+    }
+    FlowConfig config;
+    config.algorithm = FlowAlgorithmId::kLucasKanade;
+    FixedFlowResult want;
+    ASSERT_EQ(ComputeFixedFlow(config, GrayView{frames[0].data(), info.cols, info.rows, info.cols},
+                               GrayView{frames[1].data(), info.cols, info.rows, info.cols},
+                               scratch_.data(), scratch_.size(), &want),
+              FlowConfigStatus::kOk);
+    EXPECT_EQ(flow.dx_q16, want.dx_q16);
+    EXPECT_EQ(flow.dy_q16, want.dy_q16);
+    EXPECT_GT(want.valid_pixels, 100u);
+    EXPECT_LT(flow.dx_q16, -kQ16One / 2);  // the texture moved left
+  }
+  // Every 3rd frame: flow, flow + frame alternate as 1 of 3.
+  serial_.Send(MessageType::kSetFlow, 2, FlowConfigBytes(FlowAlgorithmId::kImageInterpolation, 3));
+  (void)Drain();
+  std::vector<int> frames_with;
+  for (int i = 0; i < 6; ++i) {
+    serial_.Send(MessageType::kCapture, static_cast<std::uint16_t>(30 + i), {});
+    const auto got = Drain();
+    ASSERT_FALSE(got.empty());
+    EXPECT_EQ(got[0].header.type, MessageType::kFlow);
+    if (got.size() == 2) frames_with.push_back(i);
+  }
+  EXPECT_THAT(frames_with, ::testing::ElementsAre(0, 3));
+  // Flow off: frames alone again.
+  serial_.Send(MessageType::kSetFlow, 3, FlowConfigBytes(FlowAlgorithmId::kNone));
+  (void)Drain();
+  serial_.Send(MessageType::kCapture, 40, {});
+  const auto got = Drain();
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0].header.type, MessageType::kFrame);
 }
 
 }  // namespace

@@ -59,13 +59,17 @@ static_assert(sizeof kBoardName <= 16, "IdentifyPayload::board holds 15 characte
 constexpr Address kLedPort = gpio::kPortA;
 constexpr unsigned kLedPin = 5;
 
-// The receive ring takes what the host sends during a frame read-out (the
-// host sends only short commands); the transmit ring holds a whole 2 x 2
-// binned frame four times over and nearly all of a full-resolution one.
+// The receive ring takes what the host sends during a frame read-out or a
+// flow (commands, and a co-processor frame as it streams in); the transmit
+// ring holds a whole 2 x 2 binned frame four times over and nearly all of a
+// full-resolution one. The message buffer holds the largest co-processor
+// frame (128 x 128); the flow's previous frame, a whole chip frame.
 std::uint8_t g_receive_ring_storage[1024];
 std::uint8_t g_transmit_ring_storage[32 * 1024];
-std::uint8_t g_message_buffer[MessageParser::EncodedCapacity(kMaxCommandPayload)];
+std::uint8_t g_message_buffer[MessageParser::EncodedCapacity(kMaxFlowCommandPayload)];
 std::uint8_t g_frame_buffer[kRows * kColumns];
+std::uint8_t g_previous_frame[kRows * kColumns];
+std::int32_t g_flow_scratch[FlowScratchWords(FlowAlgorithmId::kLucasKanade, kColumns)];
 
 ByteRing g_receive_ring(g_receive_ring_storage);
 ByteRing g_transmit_ring(g_transmit_ring_storage);
@@ -94,16 +98,28 @@ class BoardStatus final : public BoardStatusSource {
 };
 BoardStatus g_status;
 
+/// kFlow's cost: the DWT cycle counter (started by the bus's strobe timing).
+class DwtCycles final : public CycleCounter {
+ public:
+  std::uint32_t Cycles() override { return CycleCount(); }
+};
+DwtCycles g_cycles;
+
 FirmwareCore g_core(BoardHal{.bus = &g_bus,
                              .serial = &g_serial,
                              .clock = &g_clock,
                              .board_name = kBoardName,
                              .link_baud = kBaud,
-                             .status = &g_status},
+                             .status = &g_status,
+                             .cycles = &g_cycles},
                     FirmwareBuffers{.receive = g_message_buffer,
                                     .receive_capacity = sizeof g_message_buffer,
                                     .frame = g_frame_buffer,
-                                    .frame_capacity = sizeof g_frame_buffer});
+                                    .frame_capacity = sizeof g_frame_buffer,
+                                    .previous = g_previous_frame,
+                                    .previous_capacity = sizeof g_previous_frame,
+                                    .flow_scratch = g_flow_scratch,
+                                    .flow_scratch_words = sizeof g_flow_scratch / 4});
 
 // No destructor may need registering: a freestanding image never exits, and
 // a non-trivial one would pull in __cxa_atexit and __dso_handle.
@@ -111,7 +127,8 @@ static_assert(std::is_trivially_destructible_v<FirmwareCore> &&
                   std::is_trivially_destructible_v<Usart2SerialLink> &&
                   std::is_trivially_destructible_v<GpioAdcChipBus> &&
                   std::is_trivially_destructible_v<Tim2MicrosClock> &&
-                  std::is_trivially_destructible_v<BoardStatus>,
+                  std::is_trivially_destructible_v<BoardStatus> &&
+                  std::is_trivially_destructible_v<DwtCycles>,
               "a board object with a destructor needs atexit support the image does not have");
 
 void InitLed() {

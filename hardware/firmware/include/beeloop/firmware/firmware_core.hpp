@@ -17,7 +17,7 @@
 namespace beeloop::firmware {
 
 inline constexpr std::uint8_t kFirmwareMajor = 0;
-inline constexpr std::uint8_t kFirmwareMinor = 2;  ///< 0.2: kGetStatus
+inline constexpr std::uint8_t kFirmwareMinor = 3;  ///< 0.2: kGetStatus; 0.3: flow on the board
 inline constexpr std::uint8_t kFirmwarePatch = 0;
 
 /// The serial link to the host (USB CDC, a UART behind a USB bridge, a pty).
@@ -57,6 +57,20 @@ class BoardStatusSource {
   ~BoardStatusSource() = default;
 };
 
+/// A free-running count of the core's cycles (the Cortex-M's DWT CYCCNT; under
+/// QEMU with -icount, its instructions), for the cost of each flow. 32 bits:
+/// a difference is right across one wrap.
+class CycleCounter {
+ public:
+  CycleCounter() = default;
+  CycleCounter(const CycleCounter&) = delete;
+  CycleCounter& operator=(const CycleCounter&) = delete;
+  virtual std::uint32_t Cycles() = 0;
+
+ protected:
+  ~CycleCounter() = default;
+};
+
 struct BoardHal {
   ChipBus* bus = nullptr;
   SerialLink* serial = nullptr;
@@ -70,6 +84,7 @@ struct BoardHal {
   /// again, us: at least one row a pass. 1 ms keeps a command's wait short
   /// and the read-out as fast as in one piece; 0 reads one row a pass.
   std::uint32_t readout_slice_us = 1000;
+  CycleCounter* cycles = nullptr;  ///< kFlow's cycles; nullptr: FlowPayload::kUnknown
 };
 
 /// Memory the board lends the firmware (static arrays on a microcontroller).
@@ -78,6 +93,13 @@ struct FirmwareBuffers {
   std::size_t receive_capacity = 0;
   std::uint8_t* frame = nullptr;  ///< the largest frame: 128 x 256 bytes
   std::size_t frame_capacity = 0;
+  /// The flow's previous frame (as large as `frame`) and its scratch
+  /// (FlowScratchWords(kLucasKanade, 256) words); nullptr: a board without
+  /// the room refuses kSetFlow.
+  std::uint8_t* previous = nullptr;
+  std::size_t previous_capacity = 0;
+  std::int32_t* flow_scratch = nullptr;
+  std::size_t flow_scratch_words = 0;
 };
 
 /// A read-out mode as the kSetMode message carries it (no biases), and back.
@@ -86,6 +108,9 @@ struct FirmwareBuffers {
 
 /// Commands carry at most a SetMode with 16 biases.
 inline constexpr std::size_t kMaxCommandPayload = 64;
+/// ... and a board that computes flow for the host takes kFlowFrame: the
+/// receive buffer then holds MessageParser::EncodedCapacity(kMaxFlowCommandPayload).
+inline constexpr std::size_t kMaxFlowCommandPayload = FrameInfo::kBytes + kMaxFlowFramePixels;
 
 class FirmwareCore {
  public:
@@ -115,6 +140,8 @@ class FirmwareCore {
   [[nodiscard]] const ProbeResult& probe() const { return probe_; }
   [[nodiscard]] ChipStatus probe_status() const { return probe_status_; }
   [[nodiscard]] std::uint32_t frames_sent() const { return frame_index_; }
+  /// The flow set by the last accepted kSetFlow (algorithm kNone: none).
+  [[nodiscard]] const FlowConfigPayload& flow_config() const { return flow_; }
   [[nodiscard]] const ParserCounters& receive_counters() const { return parser_.counters(); }
   /// The kStatus payload as it would be sent now.
   [[nodiscard]] StatusPayload Status() const;
@@ -128,6 +155,14 @@ class FirmwareCore {
   void BeginReadOut(std::uint16_t request_sequence);
   void StepReadOut();
   void SendFrame();
+  void SetFlow(const std::uint8_t* payload, std::uint32_t n);
+  void TakeHostFrame(const Header& header, const std::uint8_t* payload);
+  /// The flow from the previous frame of `source` to `pixels` (rows x cols),
+  /// which then becomes the previous frame; fills everything but the request.
+  enum class FrameSource : std::uint8_t { kNone, kChip, kHost };
+  void ComputeFlow(FrameSource source, const std::uint8_t* pixels, std::uint16_t rows,
+                   std::uint16_t cols, FlowPayload* out);
+  void SendFlow(const FlowPayload& flow, std::uint64_t timestamp_us);
 
   BoardHal hal_;
   FirmwareBuffers buffers_;
@@ -151,6 +186,13 @@ class FirmwareCore {
   ReadOut readout_;
   bool capture_waiting_ = false;  ///< a kCapture came during a read-out
   std::uint16_t waiting_sequence_ = 0;
+  FlowConfigPayload flow_{};  ///< algorithm kNone until a kSetFlow
+  /// Whose frame `previous` holds, and its size.
+  FrameSource previous_source_ = FrameSource::kNone;
+  std::uint16_t previous_rows_ = 0;
+  std::uint16_t previous_cols_ = 0;
+  std::uint32_t host_frames_ = 0;     ///< kFlowFrame frames taken
+  std::uint32_t flows_on_board_ = 0;  ///< chip frames with a flow since kSetFlow
 };
 
 }  // namespace beeloop::firmware

@@ -23,6 +23,8 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "beeloop/firmware/fixed_flow.hpp"
+
 namespace beeloop::firmware {
 
 inline constexpr std::uint8_t kProtocolVersion = 1;
@@ -46,11 +48,18 @@ enum class MessageType : std::uint8_t {
   kStopStream = 0x04,   ///< empty; kAck
   kCapture = 0x05,      ///< empty: read one frame now; answered by kFrame
   kGetStatus = 0x06,    ///< empty; answered by kStatus (firmware 0.2 on; older answer kError)
+  /// FlowConfigPayload: the flow the board computes from here on (firmware
+  /// 0.3 on); kAck, or kError kBadPayload naming what was refused.
+  kSetFlow = 0x07,
+  /// Co-processor flow: FrameInfo then rows x cols pixels of a frame from the
+  /// host; answered by kFlow against the previous such frame.
+  kFlowFrame = 0x08,
   // Board -> host.
   kIdentify = 0x81,  ///< IdentifyPayload
   kAck = 0x82,       ///< u8 type acknowledged, u8 ChipStatus
   kStatus = 0x83,    ///< StatusPayload: the board's health since power-up
   kFrame = 0x90,     ///< FrameInfo then rows x cols pixels, row-major, upright
+  kFlow = 0x91,      ///< FlowPayload: the flow of a frame the board read, or the host sent
   kError = 0xEE,     ///< u8 ErrorCode, u8 type that caused it, then text (no terminator)
 };
 
@@ -142,6 +151,49 @@ struct FrameInfo {
   std::uint32_t readout_us = 0;  ///< duration of the read-out
 };
 
+/// The largest frame the host may send in kFlowFrame: 128 x 128 pixels. The
+/// board's receive buffer holds it; the chip's own frames, read on the board,
+/// may be the whole 128 x 256 array.
+inline constexpr std::uint32_t kMaxFlowFramePixels = 128 * 128;
+
+/// kSetFlow payload, 16 bytes.
+struct FlowConfigPayload {
+  static constexpr std::size_t kBytes = 16;
+  FlowConfig flow;  ///< algorithm kNone: the board computes no flow (frames only)
+  /// On-board flow: a kFrame goes with every Nth frame's kFlow (1: every
+  /// frame, for recording; 0: none). Co-processor frames ignore it.
+  std::uint16_t frame_every = 1;
+  std::uint16_t reserved = 0;
+};
+
+/// FlowPayload::flags.
+inline constexpr std::uint8_t kFlowRotationKnown = 1;  ///< rotation_*_q16 hold the response
+/// No previous frame to take the flow from (the first after SetFlow, a change of
+/// geometry, or of source between chip and host): zero flow, zero confidence.
+inline constexpr std::uint8_t kFlowNoPrevious = 2;
+inline constexpr std::uint8_t kFlowFrameFollows = 4;  ///< on-board: this frame's kFrame follows
+
+/// kFlow payload, 40 bytes: the host's flow::FlowResult in the Q formats of
+/// fixed_flow.hpp, and what it cost the board.
+struct FlowPayload {
+  static constexpr std::size_t kBytes = 40;
+  static constexpr std::uint32_t kUnknown = 0xFFFFFFFFu;
+  /// The kCapture or kFlowFrame this answers; FrameInfo::kStreamed for a streamed frame.
+  std::uint16_t request_sequence = 0xFFFF;
+  FlowAlgorithmId algorithm = FlowAlgorithmId::kNone;
+  std::uint8_t flags = 0;
+  std::uint32_t frame_index = 0;  ///< the chip frame's FrameInfo::frame_index, or host frames taken
+  std::int32_t dx_q16 = 0;
+  std::int32_t dy_q16 = 0;
+  std::int32_t rotation_dx_q16 = 0;
+  std::int32_t rotation_dy_q16 = 0;
+  std::uint32_t valid_pixels = 0;
+  std::uint16_t confidence_q16 = 0;
+  std::uint16_t reserved = 0;
+  std::uint32_t compute_us = 0;     ///< the flow's time on the board's clock
+  std::uint32_t cycles = kUnknown;  ///< the flow's core cycles (instructions under QEMU -icount)
+};
+
 struct Header {
   std::uint8_t version = kProtocolVersion;
   MessageType type = MessageType::kHello;
@@ -165,6 +217,11 @@ std::size_t EncodeSetMode(const SetModePayload& in, std::uint8_t* out);
 [[nodiscard]] bool DecodeSetMode(const std::uint8_t* p, std::size_t n, SetModePayload* out);
 void EncodeStatus(const StatusPayload& in, std::uint8_t* out);
 [[nodiscard]] bool DecodeStatus(const std::uint8_t* p, std::size_t n, StatusPayload* out);
+void EncodeFlowConfig(const FlowConfigPayload& in, std::uint8_t* out);
+/// Decodes the bytes; the values are checked by ValidateFlowConfig.
+[[nodiscard]] bool DecodeFlowConfig(const std::uint8_t* p, std::size_t n, FlowConfigPayload* out);
+void EncodeFlow(const FlowPayload& in, std::uint8_t* out);
+[[nodiscard]] bool DecodeFlow(const std::uint8_t* p, std::size_t n, FlowPayload* out);
 void EncodeFrameInfo(const FrameInfo& in, std::uint8_t* out);
 [[nodiscard]] bool DecodeFrameInfo(const std::uint8_t* p, std::size_t n, FrameInfo* out);
 

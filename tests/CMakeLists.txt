@@ -153,6 +153,15 @@ if(TARGET centeye_firefly AND TARGET beeloop-hardware AND TARGET flow_plugins AN
                    centeye_firefly meadow)
 endif()
 
+# The flow slot on the emulated bridge board, through the command line.
+if(TARGET board_flow AND TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly
+   AND TARGET hover_controller AND TARGET planar_body)
+  beeloop_add_test(NAME board_flow_test SOURCES board_flow_test.cpp DEPS fmt::fmt)
+  target_compile_definitions(board_flow_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
+  add_dependencies(board_flow_test beeloop board_flow flow_plugins imu_plugins meadow
+                   virtual_firefly hover_controller planar_body)
+endif()
+
 # The cost models through real runs against hand-worked figures.
 if(TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly AND TARGET hover_controller
    AND TARGET planar_body)

@@ -95,7 +95,7 @@ TEST_F(HwilTest, TheEmulatedBenchHoldsHoverInRealTime) {
   const std::string meta = ReadFile(out / "metadata.json");
   EXPECT_THAT(meta, HasSubstr("\"clock\": \"real_time\""));
   EXPECT_THAT(meta, HasSubstr("\"transport\": \"emulated\""));
-  EXPECT_THAT(meta, HasSubstr("\"firmware\": \"0.2.0\""));
+  EXPECT_THAT(meta, HasSubstr("\"firmware\": \"0.3.0\""));
   // Paced to the wall clock (a check of pacing, not of speed): 500 ticks start 10 ms apart.
   EXPECT_GE(JsonNumber(meta, "wall_time_s"), 4.99);
   // A frame late on a loaded 2-core machine (CI runs two tests at once beside
@@ -518,7 +518,7 @@ TEST_F(HwilTest, AKilledRunKeepsItsRowsAndSaysItIsIncomplete) {
 TEST_F(HwilTest, ProbeSaysWhatAnswersAndFailsClearly) {
   CommandResult r = Beeloop("hardware probe configs/hover_hwil_emulated.yaml --frames 10");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_THAT(r.output, HasSubstr("board: emulated-bench, firmware 0.2.0"));
+  EXPECT_THAT(r.output, HasSubstr("board: emulated-bench, firmware 0.3.0"));
   EXPECT_THAT(r.output, HasSubstr("chip probe: answered"));
   // The board's status message: the emulated board has no clock tree or
   // stack to report, and a pty loses nothing.

@@ -207,6 +207,90 @@ void FireflyLink::SetMode(const fw::SetModePayload& mode, double timeout_s) {
 
 void FireflyLink::RequestFrame() { Send(fw::MessageType::kCapture, nullptr, 0); }
 
+void FireflyLink::SetFlow(const fw::FlowConfigPayload& config, double timeout_s) {
+  std::uint8_t payload[fw::FlowConfigPayload::kBytes];
+  fw::EncodeFlowConfig(config, payload);
+  Send(fw::MessageType::kSetFlow, payload, sizeof payload);
+  bool answered = false;
+  try {
+    answered = WaitFor(fw::MessageType::kAck, timeout_s);
+  } catch (const HardwareError& e) {
+    throw HardwareError(Kind::kProtocol,
+                        fmt::format("{} (asked for {} on the board; firmware before 0.3 computes "
+                                    "no flow: flash this beeloop's, scripts/beeloop.sh firmware)",
+                                    e.what(), fw::ToString(config.flow.algorithm)));
+  }
+  if (!answered) {
+    throw HardwareError(Kind::kTimeout, fmt::format("board on {}: no answer to SetFlow within {} s",
+                                                    port_.path(), timeout_s));
+  }
+  const auto* p = parser_.payload();
+  if (parser_.header().payload_length != 2 ||
+      p[0] != static_cast<std::uint8_t>(fw::MessageType::kSetFlow)) {
+    throw HardwareError(
+        Kind::kProtocol,
+        fmt::format("board on {}: expected the Ack of SetFlow, found another Ack", port_.path()));
+  }
+}
+
+std::uint16_t FireflyLink::SendFlowFrame(std::uint16_t rows, std::uint16_t cols,
+                                         const std::uint8_t* pixels) {
+  const std::size_t count = static_cast<std::size_t>(rows) * cols;
+  if (count == 0 || count > fw::kMaxFlowFramePixels) {
+    throw HardwareError(Kind::kProtocol,
+                        fmt::format("board on {}: a {} x {} frame for its flow; the board takes "
+                                    "1 to {} pixels",
+                                    port_.path(), cols, rows, fw::kMaxFlowFramePixels));
+  }
+  flow_frame_.resize(fw::FrameInfo::kBytes + count);
+  fw::FrameInfo info;
+  info.rows = rows;
+  info.cols = cols;
+  fw::EncodeFrameInfo(info, flow_frame_.data());
+  std::copy(pixels, pixels + count, flow_frame_.begin() + fw::FrameInfo::kBytes);
+  const std::uint16_t sequence = host_sequence_;
+  Send(fw::MessageType::kFlowFrame, flow_frame_.data(),
+       static_cast<std::uint32_t>(flow_frame_.size()));
+  return sequence;
+}
+
+FrameLoss FireflyLink::ReceiveFlow(LinkFlow* flow, double timeout_s) {
+  const double deadline = MonotonicSeconds() + timeout_s;
+  constexpr std::size_t kFlowMessageBytes =
+      fw::kHeaderBytes + fw::FlowPayload::kBytes + fw::kCrcBytes;
+  for (Next next; (next = NextMessage(deadline - MonotonicSeconds())) != Next::kTimeout;) {
+    if (next == Next::kBadMessage) {
+      if (parser_.last_error() == fw::ParseError::kVersion) return FrameLoss::kVersion;
+      if (parser_.last_error_bytes() >= kFlowMessageBytes / 2) return FrameLoss::kCorrupt;
+      continue;
+    }
+    const fw::Header& h = parser_.header();
+    if (h.type == fw::MessageType::kError) {
+      throw HardwareError(Kind::kProtocol, fmt::format("board on {} refused its flow: {}",
+                                                       port_.path(), stats_.last_board_error));
+    }
+    if (h.type != fw::MessageType::kFlow) continue;
+    fw::FlowPayload payload;
+    if (!fw::DecodeFlow(parser_.payload(), h.payload_length, &payload)) {
+      ++stats_.board_errors;
+      stats_.last_board_error = "flow answer of the wrong size or an unknown algorithm";
+      continue;
+    }
+    if (payload.request_sequence != last_request_sequence_) {
+      ++stats_.stale_frames;  // a late answer to a request already given up on
+      continue;
+    }
+    flow->flow = payload;
+    flow->sequence = h.sequence;
+    flow->device_time_us = h.timestamp_us;
+    flow->host_receive_time_s = MonotonicSeconds();
+    ++stats_.flows;
+    return FrameLoss::kNone;
+  }
+  ++stats_.timeouts;
+  return FrameLoss::kTimeout;
+}
+
 bool FireflyLink::ReceiveFrame(LinkFrame* frame, double timeout_s) {
   return Receive(frame, nullptr, timeout_s) == FrameLoss::kNone;
 }

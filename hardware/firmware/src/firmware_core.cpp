@@ -258,16 +258,19 @@ void FirmwareCore::TakeHostFrame(const Header& header, const std::uint8_t* paylo
     return;
   }
   FlowPayload flow;
-  ComputeFlow(FrameSource::kHost, payload + FrameInfo::kBytes, info.rows, info.cols, &flow);
-  flow.request_sequence = header.sequence;
+  ComputeFlow(FrameSource::kHost, header.sequence, payload + FrameInfo::kBytes, info.rows,
+              info.cols, &flow);
   flow.frame_index = host_frames_++;
   SendFlow(flow, header.timestamp_us);
 }
 
-void FirmwareCore::ComputeFlow(FrameSource source, const std::uint8_t* pixels, std::uint16_t rows,
-                               std::uint16_t cols, FlowPayload* out) {
+void FirmwareCore::ComputeFlow(FrameSource source, std::uint16_t request_sequence,
+                               const std::uint8_t* pixels, std::uint16_t rows, std::uint16_t cols,
+                               FlowPayload* out) {
   *out = {};
   out->algorithm = flow_.flow.algorithm;
+  out->request_sequence = request_sequence;
+  out->previous_request_sequence = previous_request_;
   const std::size_t size = static_cast<std::size_t>(rows) * cols;
   if (previous_source_ != source || previous_rows_ != rows || previous_cols_ != cols) {
     out->flags = kFlowNoPrevious;
@@ -297,6 +300,7 @@ void FirmwareCore::ComputeFlow(FrameSource source, const std::uint8_t* pixels, s
     previous_source_ = source;
     previous_rows_ = rows;
     previous_cols_ = cols;
+    previous_request_ = request_sequence;
   } else {
     previous_source_ = FrameSource::kNone;
   }
@@ -317,8 +321,8 @@ void FirmwareCore::SendFrame() {
     // On-board flow: the flow of every frame read, and the frame itself every
     // frame_every-th (the first of each run of frame_every).
     FlowPayload flow;
-    ComputeFlow(FrameSource::kChip, buffers_.frame, mode.output_rows(), mode.output_cols(), &flow);
-    flow.request_sequence = readout_.request_sequence;
+    ComputeFlow(FrameSource::kChip, readout_.request_sequence, buffers_.frame, mode.output_rows(),
+                mode.output_cols(), &flow);
     flow.frame_index = frame_index_;
     const bool with_frame = flow_.frame_every != 0 && flows_on_board_ % flow_.frame_every == 0;
     ++flows_on_board_;

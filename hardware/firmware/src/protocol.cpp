@@ -130,7 +130,7 @@ void EncodeFlow(const FlowPayload& in, std::uint8_t* out) {
   PutU32(out + 20, static_cast<std::uint32_t>(in.rotation_dy_q16));
   PutU32(out + 24, in.valid_pixels);
   PutU16(out + 28, in.confidence_q16);
-  PutU16(out + 30, in.reserved);
+  PutU16(out + 30, in.previous_request_sequence);
   PutU32(out + 32, in.compute_us);
   PutU32(out + 36, in.cycles);
 }
@@ -149,7 +149,7 @@ bool DecodeFlow(const std::uint8_t* p, std::size_t n, FlowPayload* out) {
   out->rotation_dy_q16 = static_cast<std::int32_t>(GetU32(p + 20));
   out->valid_pixels = GetU32(p + 24);
   out->confidence_q16 = GetU16(p + 28);
-  out->reserved = GetU16(p + 30);
+  out->previous_request_sequence = GetU16(p + 30);
   out->compute_us = GetU32(p + 32);
   out->cycles = GetU32(p + 36);
   return true;

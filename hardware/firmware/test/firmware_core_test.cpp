@@ -454,6 +454,7 @@ TEST_F(FirmwareCoreTest, CoProcessorFramesAreAnsweredWithTheirFlow) {
     EXPECT_EQ(first.confidence_q16, 0);
     const FlowPayload second = DecodeFlowOf(got[1]);
     EXPECT_EQ(second.request_sequence, 3);
+    EXPECT_EQ(second.previous_request_sequence, 2);
     EXPECT_EQ(second.frame_index, first.frame_index + 1);
     EXPECT_EQ(second.algorithm, id);
     EXPECT_EQ(second.cycles, FlowPayload::kUnknown);  // this board counts no cycles

@@ -25,9 +25,19 @@ struct LinkFrame {
   std::vector<std::uint8_t> pixels;  ///< info.rows x info.cols, row-major, upright
 };
 
+/// One flow answer as it came off the link (firmware 0.3 on).
+struct LinkFlow {
+  firmware::FlowPayload flow;
+  std::uint16_t sequence = 0;  ///< the board's message sequence number
+  std::uint64_t device_time_us =
+      0;  ///< the header's: the frame's read-out start, or the host's send time
+  double host_receive_time_s = 0;  ///< CLOCK_MONOTONIC when the last byte arrived
+};
+
 /// What the link has seen, for the run's metadata and per-tick columns.
 struct LinkStats {
   std::uint64_t frames = 0;          ///< frames delivered
+  std::uint64_t flows = 0;           ///< flow answers delivered
   std::uint64_t sequence_gaps = 0;   ///< board messages never received (gaps in sequence)
   std::uint64_t duplicates = 0;      ///< board messages received a second time
   std::uint64_t reordered = 0;       ///< board messages received after a later one
@@ -74,6 +84,24 @@ class FireflyLink {
   /// them by kind (FireflyDevice: DeviceStats::lost_by_kind).
   FrameLoss ReceiveFrame(LinkFrame* frame, const firmware::FrameInfo& expected, double timeout_s);
 
+  /// kSetFlow -> kAck: the flow the board computes from here on (algorithm
+  /// kNone: none). Throws HardwareError kProtocol with the board's reason
+  /// when it refuses (firmware before 0.3 has no flow), kTimeout when nothing answers.
+  void SetFlow(const firmware::FlowConfigPayload& config, double timeout_s);
+
+  /// Sends a frame for the board to take the flow of (co-processor): rows x
+  /// cols pixels, at most firmware::kMaxFlowFramePixels. Returns its request
+  /// sequence; the answer is taken by ReceiveFlow.
+  std::uint16_t SendFlowFrame(std::uint16_t rows, std::uint16_t cols, const std::uint8_t* pixels);
+
+  /// Waits up to timeout_s for the flow that answers the last request (a
+  /// SendFlowFrame, or a RequestFrame with on-board flow). Returns kNone with
+  /// the flow, or why there is none, by the rules of ReceiveFrame: kTimeout,
+  /// kCorrupt (a message as long as half a flow answer failed its checks),
+  /// kVersion. A late answer to an earlier request is dropped and counted
+  /// (stale_frames).
+  FrameLoss ReceiveFlow(LinkFlow* flow, double timeout_s);
+
   [[nodiscard]] const LinkStats& stats() const { return stats_; }
   [[nodiscard]] const std::string& path() const { return port_.path(); }
 
@@ -94,6 +122,7 @@ class FireflyLink {
   std::size_t chunk_begin_ = 0;
   std::size_t chunk_end_ = 0;
   std::vector<std::uint8_t> send_buffer_;
+  std::vector<std::uint8_t> flow_frame_;  ///< a co-processor frame's payload, reused
   std::uint16_t host_sequence_ = 0;
   std::uint16_t last_request_sequence_ = 0;
   bool have_board_sequence_ = false;

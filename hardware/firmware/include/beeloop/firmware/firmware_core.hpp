@@ -160,8 +160,8 @@ class FirmwareCore {
   /// The flow from the previous frame of `source` to `pixels` (rows x cols),
   /// which then becomes the previous frame; fills everything but the request.
   enum class FrameSource : std::uint8_t { kNone, kChip, kHost };
-  void ComputeFlow(FrameSource source, const std::uint8_t* pixels, std::uint16_t rows,
-                   std::uint16_t cols, FlowPayload* out);
+  void ComputeFlow(FrameSource source, std::uint16_t request_sequence, const std::uint8_t* pixels,
+                   std::uint16_t rows, std::uint16_t cols, FlowPayload* out);
   void SendFlow(const FlowPayload& flow, std::uint64_t timestamp_us);
 
   BoardHal hal_;
@@ -191,8 +191,9 @@ class FirmwareCore {
   FrameSource previous_source_ = FrameSource::kNone;
   std::uint16_t previous_rows_ = 0;
   std::uint16_t previous_cols_ = 0;
-  std::uint32_t host_frames_ = 0;     ///< kFlowFrame frames taken
-  std::uint32_t flows_on_board_ = 0;  ///< chip frames with a flow since kSetFlow
+  std::uint16_t previous_request_ = 0;  ///< the request `previous` came in
+  std::uint32_t host_frames_ = 0;       ///< kFlowFrame frames taken
+  std::uint32_t flows_on_board_ = 0;    ///< chip frames with a flow since kSetFlow
 };
 
 }  // namespace beeloop::firmware

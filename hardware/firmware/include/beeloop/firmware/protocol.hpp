@@ -189,7 +189,11 @@ struct FlowPayload {
   std::int32_t rotation_dy_q16 = 0;
   std::uint32_t valid_pixels = 0;
   std::uint16_t confidence_q16 = 0;
-  std::uint16_t reserved = 0;
+  /// The request the previous frame came in (its kFlowFrame's or kCapture's
+  /// sequence, kStreamed when streamed): the flow spans from that frame to this
+  /// one, so the host takes the interval between the two even when frames or
+  /// answers went missing in between. Meaningless with kFlowNoPrevious.
+  std::uint16_t previous_request_sequence = 0xFFFF;
   std::uint32_t compute_us = 0;     ///< the flow's time on the board's clock
   std::uint32_t cycles = kUnknown;  ///< the flow's core cycles (instructions under QEMU -icount)
 };

@@ -1,0 +1,337 @@
+// IFlow plugin: optical flow computed on the FireflySmall bridge board
+// (hardware/firmware/fixed_flow.hpp), the paper's algorithms in integer
+// arithmetic, as a co-processor. Each tick the sensor's frame goes to the
+// board (kFlowFrame) and the board answers with the flow against the frame
+// before (kFlow). Any sensor plugin may feed it, virtual_firefly included:
+// the swap is `flow.plugin: board_flow`. The board is the emulated one
+// (the firmware core compiled for this host, on a pty) or a real one on a
+// serial port. Lost answers follow the sensor link's rules: counted by kind,
+// the last flow held, the run ended after max_consecutive_losses in a row.
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "beeloop/core/plugin.hpp"
+#include "beeloop/firmware/firmware_core.hpp"
+#include "beeloop/firmware/fixed_flow.hpp"
+#include "beeloop/hardware/firefly_link.hpp"
+#include "beeloop/hardware/hardware_error.hpp"
+#include "beeloop/hardware/mcu_emulator.hpp"
+#include "beeloop/hardware/serial_port.hpp"
+#include "beeloop/sensors/default_lut.hpp"
+
+namespace {
+
+namespace fw = beeloop::firmware;
+namespace hw = beeloop::hardware;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+#define BEELOOP_BOARD_FLOW_STRINGIFY_(x) #x
+#define BEELOOP_BOARD_FLOW_STRINGIFY(x) BEELOOP_BOARD_FLOW_STRINGIFY_(x)
+
+constexpr beeloop::ParamSpec kBoardFlowParams[] = {
+    {"algorithm", beeloop::ParamType::kString, "", "image_interpolation", kNaN, kNaN,
+     "image_interpolation|lucas_kanade",
+     "The board's flow: Srinivasan's one-shot Image Interpolation (image_interpolation's "
+     "defaults), or Lucas-Kanade on one level with one solve (lucas_kanade with "
+     "pyramid_levels 1, iterations 1, turn_prior false)"},
+    {"shift_px", beeloop::ParamType::kInt, "px", "1", 1, 4, nullptr,
+     "image_interpolation: reference shift of the shifted copies"},
+    {"border_px", beeloop::ParamType::kInt, "px", "0", 0, 64, nullptr,
+     "image_interpolation: extra border left out on each side"},
+    {"window_px", beeloop::ParamType::kInt, "px", "5", 3, 15, nullptr,
+     "lucas_kanade: side of the square summation window (odd)"},
+    {"min_eigenvalue", beeloop::ParamType::kDouble, "(levels/px)^2", "0", 0, 65535, nullptr,
+     "The texture threshold, as the host plugin's; 0: the host plugin's default (0.05 for "
+     "image_interpolation, 1.0 for lucas_kanade). Sent in Q16.16"},
+    {"transport", beeloop::ParamType::kString, "", "emulated", kNaN, kNaN, "emulated|serial",
+     "Where the board is: the emulated board on a pty (the firmware core compiled for this "
+     "host), or a bridge board on a serial port"},
+    {"device", beeloop::ParamType::kString, "", "/dev/ttyACM0", kNaN, kNaN, nullptr,
+     "Serial device of the bridge board (transport serial)"},
+    {"baud", beeloop::ParamType::kInt, "baud", BEELOOP_BOARD_FLOW_STRINGIFY(BEELOOP_LINK_BAUD),
+     9600, 4000000, nullptr, "Serial line rate (transport serial; a pty ignores it)"},
+    {"connect_timeout_s", beeloop::ParamType::kDouble, "s", "1", 0.01, 60, nullptr,
+     "Longest wait for the board's answer to identify and set-flow"},
+    {"flow_timeout_s", beeloop::ParamType::kDouble, "s", "0.2", 0.001, 10, nullptr,
+     "Longest wait for a frame's flow before it counts as lost (the frame's bytes at the "
+     "link's rate, and the board's compute, must fit)"},
+    {"max_consecutive_losses", beeloop::ParamType::kInt, "", "10", 0, 100000, nullptr,
+     "Lost flows in a row that end the run (the flow is held over shorter gaps)"},
+    {"emulator.byte_drop_rate", beeloop::ParamType::kDouble, "", "0", 0, 1, nullptr,
+     "Emulated link: probability a byte from the board is lost"},
+    {"emulator.bit_flip_rate", beeloop::ParamType::kDouble, "", "0", 0, 1, nullptr,
+     "Emulated link: probability a byte from the board has a bit flipped"},
+    {"emulator.stall_rate", beeloop::ParamType::kDouble, "", "0", 0, 1, nullptr,
+     "Emulated link: probability per message that the board stalls"},
+    {"emulator.stall_s", beeloop::ParamType::kDouble, "s", "0.05", 0, 10, nullptr,
+     "Emulated link: length of a stall"},
+};
+
+std::uint32_t ToQ16(double v) { return static_cast<std::uint32_t>(std::lround(v * 65536.0)); }
+
+class BoardFlowPlugin final : public beeloop::IFlow {
+ private:
+  void DoConfigure(const beeloop::ParameterSet& p) override {
+    Close();
+    config_ = {};
+    const auto algorithm = p.GetChoice<fw::FlowAlgorithmId>(
+        "algorithm", {{"image_interpolation", fw::FlowAlgorithmId::kImageInterpolation},
+                      {"lucas_kanade", fw::FlowAlgorithmId::kLucasKanade}});
+    config_.flow.algorithm = algorithm;
+    config_.flow.shift_px = static_cast<std::uint8_t>(p.GetInt("shift_px"));
+    config_.flow.border_px = static_cast<std::uint8_t>(p.GetInt("border_px"));
+    const auto window = p.GetInt("window_px");
+    if (window % 2 == 0) {
+      throw beeloop::ParameterError("window_px",
+                                    fmt::format("expected an odd side, found {}", window));
+    }
+    config_.flow.window_px = static_cast<std::uint8_t>(window);
+    double min_eigenvalue = p.GetDouble("min_eigenvalue");
+    if (min_eigenvalue == 0) {
+      min_eigenvalue = algorithm == fw::FlowAlgorithmId::kLucasKanade ? 1.0 : 0.05;
+    }
+    config_.flow.min_eigenvalue_q16 = std::max<std::uint32_t>(1, ToQ16(min_eigenvalue));
+    config_.frame_every = 0;  // co-processor frames come from the host
+    serial_ = p.GetChoice<bool>("transport", {{"emulated", false}, {"serial", true}});
+    device_ = p.GetString("device");
+    baud_ = static_cast<int>(p.GetInt("baud"));
+    connect_timeout_s_ = p.GetDouble("connect_timeout_s");
+    flow_timeout_s_ = p.GetDouble("flow_timeout_s");
+    max_consecutive_losses_ = p.GetInt("max_consecutive_losses");
+    faults_ = {};
+    faults_.byte_drop_rate = p.GetDouble("emulator.byte_drop_rate");
+    faults_.bit_flip_rate = p.GetDouble("emulator.bit_flip_rate");
+    faults_.stall_rate = p.GetDouble("emulator.stall_rate");
+    faults_.stall_s = p.GetDouble("emulator.stall_s");
+  }
+
+  void DoStart() override {
+    Close();
+    stats_ = {};
+    try {
+      std::string path = device_;
+      if (!serial_) {
+        hw::ChipEmulatorConfig chip;
+        chip.lut = beeloop::sensors::SharedDefaultLut();
+        hw::LinkFaults faults = faults_;
+        faults.seed = context().seed;
+        board_ = std::make_unique<hw::McuEmulator>(chip, nullptr, faults);
+        board_->Start();
+        path = board_->device_path();
+      }
+      link_ = std::make_unique<hw::FireflyLink>(hw::SerialPort::Open(path, baud_));
+      identify_ = link_->Identify(connect_timeout_s_);
+      if (identify_.firmware_major == 0 && identify_.firmware_minor < 3) {
+        throw hw::HardwareError(
+            hw::HardwareError::Kind::kProtocol,
+            fmt::format("the board on {} runs firmware {}.{}.{}, which computes no flow (0.3 "
+                        "on does): flash this beeloop's (scripts/beeloop.sh firmware)",
+                        path, identify_.firmware_major, identify_.firmware_minor,
+                        identify_.firmware_patch));
+      }
+      config_.flow.focal_ratio_q16 = fw::kQ16One;
+      link_->SetFlow(config_, connect_timeout_s_);
+    } catch (const std::exception& e) {
+      Close();
+      throw beeloop::Error(fmt::format("{} flow: {}", name(), e.what()));
+    }
+    focal_ratio_ = 1.0;
+    sent_ = {};
+    last_ = {};
+    lost_by_kind_ = {};
+    consecutive_losses_ = 0;
+    last_loss_ = beeloop::FrameLoss::kNone;
+    last_compute_us_ = last_cycles_ = kNaN;
+    compute_us_sum_ = 0;
+    computed_ = 0;
+  }
+
+  void DoStop() override {
+    if (link_) {
+      // Leave the board computing no flow (a sensor may use it next); a board
+      // that has gone away is not an error at the end of a run.
+      try {
+        fw::FlowConfigPayload off;
+        off.flow.algorithm = fw::FlowAlgorithmId::kNone;
+        link_->SetFlow(off, connect_timeout_s_);
+      } catch (const std::exception&) {
+      }
+    }
+    Close();
+  }
+
+  void Close() {
+    if (link_) stats_ = link_->stats();  // for the metadata, written after Stop
+    link_.reset();
+    if (board_) board_->Stop();
+    board_.reset();
+  }
+
+  /// Sends SetFlow again when the frames' pixel shape changes (the rotational
+  /// field's focal ratio is part of the board's configuration).
+  void FollowFocalRatio(const beeloop::SensorFrame& frame) {
+    const double ratio = frame.focal_x_px / frame.focal_y_px;
+    const double r = std::isfinite(ratio) && ratio > 0 ? ratio : 1.0;
+    if (r == focal_ratio_) return;
+    if (r < 1.0 / 16 || r > 16) {
+      throw beeloop::Error(fmt::format(
+          "{} flow: the sensor's focal ratio {} is outside the board's 1/16..16", name(), r));
+    }
+    config_.flow.focal_ratio_q16 = ToQ16(r);
+    link_->SetFlow(config_, connect_timeout_s_);
+    focal_ratio_ = r;
+  }
+
+  beeloop::FlowEstimate DoStep(const beeloop::SensorFrame& frame) override {
+    const int w = frame.image.width();
+    const int h = frame.image.height();
+    if (static_cast<std::uint32_t>(w) * h > fw::kMaxFlowFramePixels) {
+      throw beeloop::Error(fmt::format(
+          "{} flow: the sensor's {} x {} frames exceed the {} pixels the board takes as a "
+          "co-processor (128 x 128): lower the sensor's resolution_px or bin",
+          name(), w, h, fw::kMaxFlowFramePixels));
+    }
+    hw::LinkFlow answer;
+    beeloop::FrameLoss loss = beeloop::FrameLoss::kNone;
+    try {
+      FollowFocalRatio(frame);
+      const std::uint16_t sequence = link_->SendFlowFrame(
+          static_cast<std::uint16_t>(h), static_cast<std::uint16_t>(w), frame.image.data());
+      // The frame's time: its exposure when the sensor measured one, its tick else.
+      sent_[sequence % sent_.size()] = {
+          sequence, std::isfinite(frame.exposure_time_s) ? frame.exposure_time_s : frame.time_s};
+      loss = link_->ReceiveFlow(&answer, flow_timeout_s_);
+    } catch (const hw::HardwareError& e) {
+      throw beeloop::Error(fmt::format("{} flow at t = {} s: {}", name(), frame.time_s, e.what()));
+    }
+    last_loss_ = loss;
+    if (loss != beeloop::FrameLoss::kNone) {
+      ++lost_by_kind_[static_cast<std::size_t>(loss)];
+      if (++consecutive_losses_ > max_consecutive_losses_) {
+        throw beeloop::Error(
+            fmt::format("{} flow at t = {} s: {} flows in a row lost ({}): more than "
+                        "max_consecutive_losses ({})",
+                        name(), frame.time_s, consecutive_losses_, beeloop::ToString(loss),
+                        max_consecutive_losses_));
+      }
+      last_compute_us_ = last_cycles_ = kNaN;
+      beeloop::FlowEstimate held = last_;
+      held.time_s = frame.time_s;
+      return held;
+    }
+    consecutive_losses_ = 0;
+    const fw::FlowPayload& f = answer.flow;
+    last_compute_us_ = f.compute_us;
+    last_cycles_ = f.cycles == fw::FlowPayload::kUnknown ? kNaN : f.cycles;
+    beeloop::FlowEstimate out;
+    out.time_s = frame.time_s;
+    const Sent& previous = sent_[f.previous_request_sequence % sent_.size()];
+    const double now_s = sent_[answer.flow.request_sequence % sent_.size()].time_s;
+    // The flow spans from the frame the board held to this one: the interval
+    // between the two, however many frames or answers were lost between.
+    if ((f.flags & fw::kFlowNoPrevious) == 0 && previous.sequence == f.previous_request_sequence &&
+        now_s > previous.time_s) {
+      const double rate_hz = 1.0 / (now_s - previous.time_s);
+      out.flow_x_px_per_s = f.dx_q16 / 65536.0 * rate_hz;
+      out.flow_y_px_per_s = f.dy_q16 / 65536.0 * rate_hz;
+      out.confidence = f.confidence_q16 / 65536.0;
+      out.valid_pixels = static_cast<int>(f.valid_pixels);
+      if (f.flags & fw::kFlowRotationKnown) {
+        out.rotation_x_px_per_s_per_radps = f.rotation_dx_q16 / 65536.0;
+        out.rotation_y_px_per_s_per_radps = f.rotation_dy_q16 / 65536.0;
+      }
+      compute_us_sum_ += f.compute_us;
+      ++computed_;
+    }
+    last_ = out;
+    return out;
+  }
+
+  /// board_flow_loss: why this tick's flow is held (FrameLoss codes, 0: none);
+  /// board_compute_us and board_cycles: the flow's cost on the board (NaN when
+  /// lost or not counted).
+  std::vector<std::string> DoRecordColumns() const override {
+    return {"loss", "compute_us", "cycles"};
+  }
+  void DoRecordValues(std::vector<double>* out) const override {
+    out->insert(out->end(), {static_cast<double>(last_loss_), last_compute_us_, last_cycles_});
+  }
+
+  std::vector<beeloop::MetadataEntry> DoMetadata() const override {
+    std::vector<beeloop::MetadataEntry> m = {
+        {"algorithm", fw::ToString(config_.flow.algorithm), {}, 0, 0},
+        {"mode", "coprocessor", {}, 0, 0},
+        {"board", identify_.board, {}, 0, 0},
+        {"firmware",
+         fmt::format("{}.{}.{}", identify_.firmware_major, identify_.firmware_minor,
+                     identify_.firmware_patch),
+         {},
+         0,
+         0},
+        {"mean_compute_us", "", {computed_ ? compute_us_sum_ / computed_ : kNaN}, 1, 1}};
+    std::uint64_t lost = 0;
+    for (int k = 1; k < beeloop::kFrameLossKinds; ++k) {
+      lost += lost_by_kind_[static_cast<std::size_t>(k)];
+      m.push_back(
+          {fmt::format("flows_lost_{}", beeloop::ToString(static_cast<beeloop::FrameLoss>(k))),
+           "",
+           {static_cast<double>(lost_by_kind_[static_cast<std::size_t>(k)])},
+           1,
+           1});
+    }
+    m.push_back({"flows_lost", "", {static_cast<double>(lost)}, 1, 1});
+    {
+      const hw::LinkStats& s = link_ ? link_->stats() : stats_;
+      m.push_back({"flows", "", {static_cast<double>(s.flows)}, 1, 1});
+      m.push_back({"link_errors", "", {static_cast<double>(s.parser.errors)}, 1, 1});
+      m.push_back({"sequence_gaps", "", {static_cast<double>(s.sequence_gaps)}, 1, 1});
+      m.push_back({"duplicates", "", {static_cast<double>(s.duplicates)}, 1, 1});
+      m.push_back({"stale_flows", "", {static_cast<double>(s.stale_frames)}, 1, 1});
+    }
+    return m;
+  }
+
+  struct Sent {
+    std::uint16_t sequence = 0;
+    double time_s = kNaN;
+  };
+
+  fw::FlowConfigPayload config_;
+  bool serial_ = false;
+  std::string device_;
+  int baud_ = 0;
+  double connect_timeout_s_ = 1;
+  double flow_timeout_s_ = 0.2;
+  std::int64_t max_consecutive_losses_ = 10;
+  hw::LinkFaults faults_;
+  std::unique_ptr<hw::McuEmulator> board_;  // declared before the link: outlives it
+  std::unique_ptr<hw::FireflyLink> link_;
+  fw::IdentifyPayload identify_;
+  hw::LinkStats stats_;  ///< the link's, kept when it closes
+  double focal_ratio_ = 1.0;
+  /// The frames sent, by request sequence modulo 64: their times.
+  std::array<Sent, 64> sent_{};
+  beeloop::FlowEstimate last_;
+  std::array<std::uint64_t, beeloop::kFrameLossKinds> lost_by_kind_{};
+  std::int64_t consecutive_losses_ = 0;
+  beeloop::FrameLoss last_loss_ = beeloop::FrameLoss::kNone;
+  double last_compute_us_ = kNaN;
+  double last_cycles_ = kNaN;
+  double compute_us_sum_ = 0;
+  std::uint64_t computed_ = 0;
+};
+
+}  // namespace
+
+BEELOOP_REGISTER_CLASS(beeloop::IFlow, BoardFlowPlugin, "board_flow",
+                       "Optical flow computed on the bridge board (fixed point), as a "
+                       "co-processor of any sensor",
+                       kBoardFlowParams)

@@ -1,0 +1,168 @@
+// The flow slot on the bridge board (board_flow), driven from the command
+// line: a virtual sensor's frames go to the emulated board (the firmware
+// core compiled for this host, on a pty) and its fixed-point flow flies the
+// hover job.
+
+#include <fmt/format.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "beeloop/testing/files.hpp"
+#include "beeloop/testing/run_command.hpp"
+#include "beeloop/testing/temp_dir.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using beeloop::testing::CommandResult;
+using beeloop::testing::ReadFile;
+using ::testing::HasSubstr;
+
+/// A number that follows `"key": ` in a JSON text (first occurrence).
+double JsonNumber(const std::string& json, const std::string& key) {
+  const std::string pattern = "\"" + key + "\": ";
+  const auto at = json.find(pattern);
+  if (at == std::string::npos) return std::nan("");
+  return std::stod(json.substr(at + pattern.size()));
+}
+
+/// One column of a CSV file, by name.
+std::vector<double> Column(const fs::path& csv, const std::string& name) {
+  std::istringstream in(ReadFile(csv));
+  std::string line;
+  std::getline(in, line);
+  int index = -1;
+  {
+    std::stringstream header(line);
+    std::string cell;
+    for (int i = 0; std::getline(header, cell, ','); ++i) {
+      if (cell == name) index = i;
+    }
+  }
+  std::vector<double> out;
+  if (index < 0) return out;
+  while (std::getline(in, line)) {
+    std::stringstream row(line);
+    std::string cell;
+    for (int i = 0; std::getline(row, cell, ','); ++i) {
+      if (i == index) out.push_back(std::stod(cell));
+    }
+  }
+  return out;
+}
+
+class BoardFlowTest : public ::testing::Test {
+ protected:
+  CommandResult Beeloop(const std::string& args) {
+    return beeloop::testing::RunCommand(BEELOOP_CLI, args);
+  }
+  CommandResult RunTo(const fs::path& dir, const std::string& args) {
+    return Beeloop(fmt::format("run configs/hover.yaml -o '{}' --set run.plot=false -q {}",
+                               dir.string(), args));
+  }
+  const beeloop::testing::TempDir dir_{"board_flow"};
+};
+
+// The host's flow on a recorded run's frames, then the board's on the same
+// frames (`beeloop replay`): every tick's flow agrees to half the Q16 format's
+// last place at the loop rate, 0.5 / 65536 px x 100 Hz = 7.6e-4 px/s.
+TEST_F(BoardFlowTest, OnTheSameFramesTheBoardsFlowIsTheHostsToItsLastPlace) {
+  const std::pair<const char*, const char*> cases[] = {
+      {"--set flow.plugin=image_interpolation", "--set flow.plugin=board_flow"},
+      {"--set flow.pyramid_levels=1 --set flow.iterations=1 --set flow.turn_prior=false",
+       "--set flow.plugin=board_flow --set flow.algorithm=lucas_kanade"}};
+  int k = 0;
+  for (const auto& [host, board] : cases) {
+    const fs::path run = dir_.path() / fmt::format("recorded{}", k++);
+    const CommandResult r =
+        RunTo(run, fmt::format("--set run.duration_s=5 --set run.record_frames=true {}", host));
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const fs::path out = run / "board";
+    const CommandResult replay =
+        Beeloop(fmt::format("replay '{}' -o '{}' {}", run.string(), out.string(), board));
+    ASSERT_EQ(replay.exit_code, 0) << replay.output;
+    const std::string summary = ReadFile(out / "replay.json");
+    EXPECT_EQ(JsonNumber(summary, "fresh_frames"), 500) << summary;
+    const double difference = JsonNumber(summary, "max_flow_difference_px_per_s");
+    EXPECT_LE(difference, 0.5 / 65536 * 100 * 1.01) << host;
+    EXPECT_GT(difference, 0) << "the board's flow is rounded to Q16: some tick must differ";
+  }
+}
+
+// Closed loop, 20 s through the gust: the board's II flies the hover job as
+// the host's does. The two loops part at the first tick whose Q16 rounding
+// moves an 8-bit pixel of a later frame, so the test holds the paper's
+// metrics, not the trajectories: max |X'| within 3 %, convergence within 0.1 s.
+TEST_F(BoardFlowTest, TheBoardsFlowFliesTheHoverJob) {
+  const fs::path host = dir_.path() / "host";
+  const fs::path board = dir_.path() / "board";
+  ASSERT_EQ(RunTo(host, "--set run.duration_s=20 --set flow.plugin=image_interpolation").exit_code,
+            0);
+  const CommandResult r = RunTo(board, "--set run.duration_s=20 --set flow.plugin=board_flow");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string want = ReadFile(host / "metrics.json");
+  const std::string got = ReadFile(board / "metrics.json");
+  EXPECT_THAT(got, HasSubstr("\"status\": \"completed\""));
+  EXPECT_NEAR(JsonNumber(got, "max_abs_velocity_mps"), JsonNumber(want, "max_abs_velocity_mps"),
+              0.03 * JsonNumber(want, "max_abs_velocity_mps"));
+  EXPECT_NEAR(JsonNumber(got, "convergence_time_s"), JsonNumber(want, "convergence_time_s"), 0.1);
+  const std::string meta = ReadFile(board / "metadata.json");
+  EXPECT_THAT(meta, HasSubstr("\"mode\": \"coprocessor\""));
+  EXPECT_THAT(meta, HasSubstr("\"firmware\": \"0.3.0\""));
+  EXPECT_EQ(JsonNumber(meta, "flows"), 2000);
+  EXPECT_EQ(JsonNumber(meta, "flows_lost"), 0);
+  for (const double loss : Column(board / "timeseries.csv", "flow_loss")) ASSERT_EQ(loss, 0);
+}
+
+// Bytes flipped on the board's answers: each flow that fails its checks is
+// counted and its tick holds the last flow, as the sensor link's frames are.
+TEST_F(BoardFlowTest, LostFlowsAreCountedAndHeld) {
+  const fs::path out = dir_.path() / "faults";
+  const CommandResult r = RunTo(out,
+                                "--set run.duration_s=5 --set flow.plugin=board_flow "
+                                "--set flow.emulator.bit_flip_rate=2e-3");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::vector<double> loss = Column(out / "timeseries.csv", "flow_loss");
+  const std::vector<double> flow = Column(out / "timeseries.csv", "flow_x_px_per_s");
+  ASSERT_EQ(loss.size(), 500u);
+  int lost = 0;
+  for (std::size_t i = 1; i < loss.size(); ++i) {
+    if (loss[i] == 0) continue;
+    ++lost;
+    EXPECT_TRUE(loss[i] == 1 || loss[i] == 2) << loss[i];  // timeout or corrupt
+    EXPECT_EQ(flow[i], flow[i - 1]) << "tick " << i << ": a lost flow holds the last";
+  }
+  EXPECT_GT(lost, 3);  // about 500 x 62 bytes x 2e-3 = 60 bits flipped
+  const std::string meta = ReadFile(out / "metadata.json");
+  EXPECT_EQ(JsonNumber(meta, "flows_lost"), lost);
+  EXPECT_EQ(JsonNumber(meta, "flows_lost_corrupt") + JsonNumber(meta, "flows_lost_timeout"), lost);
+  EXPECT_GT(JsonNumber(meta, "link_errors"), 0);
+}
+
+TEST_F(BoardFlowTest, WhatTheBoardCannotTakeIsRefusedClearly) {
+  // A frame beyond the co-processor's 128 x 128.
+  CommandResult r = RunTo(dir_.path() / "big",
+                          "--set run.duration_s=0.1 --set flow.plugin=board_flow "
+                          "--set sensor.resolution_px=256");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_THAT(r.output, HasSubstr("exceed the 16384 pixels the board takes"));
+  // An even window, at its line.
+  r = Beeloop("validate configs/hover.yaml --set flow.plugin=board_flow --set flow.window_px=4");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("window_px"));
+  EXPECT_THAT(r.output, HasSubstr("odd"));
+  // No board on the serial device named.
+  r = RunTo(dir_.path() / "absent",
+            "--set run.duration_s=0.1 --set flow.plugin=board_flow --set flow.transport=serial "
+            "--set flow.device=/dev/nonexistent-board");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_THAT(r.output, HasSubstr("/dev/nonexistent-board"));
+}
+
+}  // namespace

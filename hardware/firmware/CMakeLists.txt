@@ -3,7 +3,11 @@
 # emulated board) and cross-compiled for the board in board/ (a separate
 # CMake project with its own toolchain; `scripts/beeloop.sh firmware`).
 beeloop_add_library(NAME firmware
-  SOURCES src/firefly_chip.cpp src/fixed_flow.cpp src/protocol.cpp src/firmware_core.cpp)
+  SOURCES src/firefly_chip.cpp src/fixed_flow.cpp src/hover_law.cpp src/protocol.cpp
+    src/firmware_core.cpp)
+# The hover law's floats: no fused multiply-adds, so that this build and the
+# ARM binary (board/) give the same bits.
+set_source_files_properties(src/hover_law.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 # The chip's array and binning limits (beeloop/core/firefly_array.hpp, freestanding and
 # header-only) are shared with the sensor model; no link dependency on core.
 target_include_directories(beeloop_firmware PUBLIC

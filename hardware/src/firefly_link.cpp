@@ -254,41 +254,88 @@ std::uint16_t FireflyLink::SendFlowFrame(std::uint16_t rows, std::uint16_t cols,
   return sequence;
 }
 
-FrameLoss FireflyLink::ReceiveFlow(LinkFlow* flow, double timeout_s) {
+FrameLoss FireflyLink::ReceiveReply(fw::MessageType type, std::size_t payload_bytes,
+                                    double timeout_s) {
   const double deadline = MonotonicSeconds() + timeout_s;
-  constexpr std::size_t kFlowMessageBytes =
-      fw::kHeaderBytes + fw::FlowPayload::kBytes + fw::kCrcBytes;
+  const std::size_t message_bytes = fw::kHeaderBytes + payload_bytes + fw::kCrcBytes;
   for (Next next; (next = NextMessage(deadline - MonotonicSeconds())) != Next::kTimeout;) {
     if (next == Next::kBadMessage) {
       if (parser_.last_error() == fw::ParseError::kVersion) return FrameLoss::kVersion;
-      if (parser_.last_error_bytes() >= kFlowMessageBytes / 2) return FrameLoss::kCorrupt;
+      if (parser_.last_error_bytes() >= message_bytes / 2) return FrameLoss::kCorrupt;
       continue;
     }
     const fw::Header& h = parser_.header();
     if (h.type == fw::MessageType::kError) {
-      throw HardwareError(Kind::kProtocol, fmt::format("board on {} refused its flow: {}",
+      throw HardwareError(Kind::kProtocol, fmt::format("board on {} refused the request: {}",
                                                        port_.path(), stats_.last_board_error));
     }
-    if (h.type != fw::MessageType::kFlow) continue;
-    fw::FlowPayload payload;
-    if (!fw::DecodeFlow(parser_.payload(), h.payload_length, &payload)) {
+    if (h.type != type) continue;
+    // Every reply's payload starts with the request's sequence number.
+    if (h.payload_length != payload_bytes) {
       ++stats_.board_errors;
-      stats_.last_board_error = "flow answer of the wrong size or an unknown algorithm";
+      stats_.last_board_error = "reply of the wrong size";
       continue;
     }
-    if (payload.request_sequence != last_request_sequence_) {
+    if (fw::GetU16(parser_.payload()) != last_request_sequence_) {
       ++stats_.stale_frames;  // a late answer to a request already given up on
       continue;
     }
-    flow->flow = payload;
-    flow->sequence = h.sequence;
-    flow->device_time_us = h.timestamp_us;
-    flow->host_receive_time_s = MonotonicSeconds();
-    ++stats_.flows;
     return FrameLoss::kNone;
   }
   ++stats_.timeouts;
   return FrameLoss::kTimeout;
+}
+
+FrameLoss FireflyLink::ReceiveFlow(LinkFlow* flow, double timeout_s) {
+  const FrameLoss loss = ReceiveReply(fw::MessageType::kFlow, fw::FlowPayload::kBytes, timeout_s);
+  if (loss != FrameLoss::kNone) return loss;
+  if (!fw::DecodeFlow(parser_.payload(), parser_.header().payload_length, &flow->flow)) {
+    ++stats_.board_errors;
+    stats_.last_board_error = "flow answer with an unknown algorithm";
+    return FrameLoss::kCorrupt;
+  }
+  flow->sequence = parser_.header().sequence;
+  flow->device_time_us = parser_.header().timestamp_us;
+  flow->host_receive_time_s = MonotonicSeconds();
+  ++stats_.flows;
+  return FrameLoss::kNone;
+}
+
+void FireflyLink::SetControl(const fw::HoverLawConfig& config, double timeout_s) {
+  std::uint8_t payload[fw::HoverLawConfig::kBytes];
+  fw::EncodeHoverLawConfig(config, payload);
+  Send(fw::MessageType::kSetControl, payload, sizeof payload);
+  bool answered = false;
+  try {
+    answered = WaitFor(fw::MessageType::kAck, timeout_s);
+  } catch (const HardwareError& e) {
+    throw HardwareError(Kind::kProtocol,
+                        fmt::format("{} (firmware before 0.3 has no hover law: flash this "
+                                    "beeloop's, scripts/beeloop.sh firmware)",
+                                    e.what()));
+  }
+  if (!answered) {
+    throw HardwareError(Kind::kTimeout, fmt::format("board on {}: no answer to SetControl "
+                                                    "within {} s",
+                                                    port_.path(), timeout_s));
+  }
+}
+
+std::uint16_t FireflyLink::SendControlStep(const fw::HoverLawInput& input) {
+  std::uint8_t payload[fw::HoverLawInput::kBytes];
+  fw::EncodeHoverLawInput(input, payload);
+  const std::uint16_t sequence = host_sequence_;
+  Send(fw::MessageType::kControlStep, payload, sizeof payload);
+  return sequence;
+}
+
+FrameLoss FireflyLink::ReceiveCommand(fw::CommandPayload* command, double timeout_s) {
+  const FrameLoss loss =
+      ReceiveReply(fw::MessageType::kCommand, fw::CommandPayload::kBytes, timeout_s);
+  if (loss != FrameLoss::kNone) return loss;
+  (void)fw::DecodeCommand(parser_.payload(), parser_.header().payload_length, command);
+  ++stats_.commands;
+  return FrameLoss::kNone;
 }
 
 bool FireflyLink::ReceiveFrame(LinkFrame* frame, double timeout_s) {

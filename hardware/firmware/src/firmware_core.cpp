@@ -36,6 +36,7 @@ void FirmwareCore::PowerUp() {
   flow_ = {};
   flow_.flow.algorithm = FlowAlgorithmId::kNone;
   previous_source_ = FrameSource::kNone;
+  hover_ = {};
 }
 
 void FirmwareCore::Poll(std::size_t max_bytes) {
@@ -139,6 +140,12 @@ void FirmwareCore::Handle(const Header& header, const std::uint8_t* payload) {
       return;
     case MessageType::kFlowFrame:
       TakeHostFrame(header, payload);
+      return;
+    case MessageType::kSetControl:
+      SetControl(payload, n);
+      return;
+    case MessageType::kControlStep:
+      StepControl(header, payload);
       return;
     default:
       SendError(ErrorCode::kUnknownType, header.type, "unknown message type");
@@ -310,6 +317,52 @@ void FirmwareCore::SendFlow(const FlowPayload& flow, std::uint64_t timestamp_us)
   std::uint8_t bytes[FlowPayload::kBytes];
   EncodeFlow(flow, bytes);
   writer_.Begin(MessageType::kFlow, sequence_++, sizeof bytes, timestamp_us);
+  writer_.Put(bytes, sizeof bytes);
+  (void)writer_.End();
+}
+
+void FirmwareCore::SetControl(const std::uint8_t* payload, std::uint32_t n) {
+  HoverLawConfig config;
+  if (!DecodeHoverLawConfig(payload, n, &config)) {
+    SendError(ErrorCode::kBadPayload, MessageType::kSetControl, "SetControl expects 80 bytes");
+    return;
+  }
+  const HoverLawStatus status = ValidateHoverLaw(config);
+  if (status != HoverLawStatus::kOk) {
+    SendError(ErrorCode::kBadPayload, MessageType::kSetControl, ToString(status));
+    return;
+  }
+  hover_.Configure(config);
+  SendAck(MessageType::kSetControl, ChipStatus::kOk);
+}
+
+void FirmwareCore::StepControl(const Header& header, const std::uint8_t* payload) {
+  HoverLawInput input;
+  if (!DecodeHoverLawInput(payload, header.payload_length, &input)) {
+    SendError(ErrorCode::kBadPayload, MessageType::kControlStep,
+              "ControlStep expects 32 bytes with a finite period above 0");
+    return;
+  }
+  if (!hover_.configured()) {
+    SendError(ErrorCode::kBadPayload, MessageType::kControlStep,
+              "no hover law set: send SetControl before ControlStep");
+    return;
+  }
+  const std::uint64_t start_us = hal_.clock->MicrosNow();
+  const std::uint32_t start_cycles = hal_.cycles ? hal_.cycles->Cycles() : 0;
+  const HoverLawOutput out = hover_.Step(input);
+  CommandPayload command;
+  command.cycles = hal_.cycles ? hal_.cycles->Cycles() - start_cycles : FlowPayload::kUnknown;
+  command.compute_us = static_cast<std::uint32_t>(hal_.clock->MicrosNow() - start_us);
+  command.request_sequence = header.sequence;
+  command.flags = static_cast<std::uint8_t>((out.thrust_saturated ? kCommandThrustSaturated : 0) |
+                                            (out.torque_saturated ? kCommandTorqueSaturated : 0));
+  command.thrust_N = out.thrust_N;
+  command.torque_Nm = out.torque_Nm;
+  for (int i = 0; i < 6; ++i) command.estimate[i] = out.estimate[i];
+  std::uint8_t bytes[CommandPayload::kBytes];
+  EncodeCommand(command, bytes);
+  writer_.Begin(MessageType::kCommand, sequence_++, sizeof bytes, hal_.clock->MicrosNow());
   writer_.Put(bytes, sizeof bytes);
   (void)writer_.End();
 }

@@ -155,6 +155,42 @@ bool DecodeFlow(const std::uint8_t* p, std::size_t n, FlowPayload* out) {
   return true;
 }
 
+void PutF32(std::uint8_t* p, float v) {
+  std::uint32_t bits;
+  std::memcpy(&bits, &v, sizeof bits);
+  PutU32(p, bits);
+}
+float GetF32(const std::uint8_t* p) {
+  const std::uint32_t bits = GetU32(p);
+  float v;
+  std::memcpy(&v, &bits, sizeof v);
+  return v;
+}
+
+void EncodeCommand(const CommandPayload& in, std::uint8_t* out) {
+  PutU16(out, in.request_sequence);
+  out[2] = in.flags;
+  out[3] = in.reserved;
+  PutF32(out + 4, in.thrust_N);
+  PutF32(out + 8, in.torque_Nm);
+  for (int i = 0; i < 6; ++i) PutF32(out + 12 + 4 * i, in.estimate[i]);
+  PutU32(out + 36, in.cycles);
+  PutU32(out + 40, in.compute_us);
+}
+
+bool DecodeCommand(const std::uint8_t* p, std::size_t n, CommandPayload* out) {
+  if (n != CommandPayload::kBytes) return false;
+  out->request_sequence = GetU16(p);
+  out->flags = p[2];
+  out->reserved = p[3];
+  out->thrust_N = GetF32(p + 4);
+  out->torque_Nm = GetF32(p + 8);
+  for (int i = 0; i < 6; ++i) out->estimate[i] = GetF32(p + 12 + 4 * i);
+  out->cycles = GetU32(p + 36);
+  out->compute_us = GetU32(p + 40);
+  return true;
+}
+
 std::size_t EncodeSetMode(const SetModePayload& in, std::uint8_t* out) {
   out[0] = in.bin_rows;
   out[1] = in.bin_cols;

@@ -40,6 +40,7 @@ add_executable(${target}
   ${firmware_dir}/src/protocol.cpp
   ${firmware_dir}/src/firmware_core.cpp
   ${firmware_dir}/src/fixed_flow.cpp
+  ${firmware_dir}/src/hover_law.cpp
   src/startup.cpp
   src/system_clock.cpp
   src/tim2_micros_clock.cpp
@@ -75,3 +76,7 @@ add_custom_command(TARGET ${target} POST_BUILD
   COMMAND ${BEELOOP_ARM_SIZE} $<TARGET_FILE:${target}>
   COMMENT "${target}: .bin and size"
   VERBATIM)
+# The hover law's floats as the host-compiled core computes them (no fused
+# multiply-adds): the same bits on the board and on the host.
+set_source_files_properties(${firmware_dir}/src/hover_law.cpp PROPERTIES COMPILE_OPTIONS
+                            "-ffp-contract=off")

@@ -38,6 +38,7 @@ struct LinkFlow {
 struct LinkStats {
   std::uint64_t frames = 0;          ///< frames delivered
   std::uint64_t flows = 0;           ///< flow answers delivered
+  std::uint64_t commands = 0;        ///< hover-law commands delivered
   std::uint64_t sequence_gaps = 0;   ///< board messages never received (gaps in sequence)
   std::uint64_t duplicates = 0;      ///< board messages received a second time
   std::uint64_t reordered = 0;       ///< board messages received after a later one
@@ -102,6 +103,14 @@ class FireflyLink {
   /// (stale_frames).
   FrameLoss ReceiveFlow(LinkFlow* flow, double timeout_s);
 
+  /// kSetControl -> kAck: the hover law's K, limits and gains; zeroes the
+  /// board's estimate. Throws as SetFlow.
+  void SetControl(const firmware::HoverLawConfig& config, double timeout_s);
+  /// Sends one tick's flow and attitude; returns its request sequence.
+  std::uint16_t SendControlStep(const firmware::HoverLawInput& input);
+  /// The command that answers the last SendControlStep, by ReceiveFlow's rules.
+  FrameLoss ReceiveCommand(firmware::CommandPayload* command, double timeout_s);
+
   [[nodiscard]] const LinkStats& stats() const { return stats_; }
   [[nodiscard]] const std::string& path() const { return port_.path(); }
 
@@ -113,6 +122,9 @@ class FireflyLink {
   Next NextMessage(double timeout_s);
   FrameLoss Receive(LinkFrame* frame, const firmware::FrameInfo* expected, double timeout_s);
   bool WaitFor(firmware::MessageType type, double timeout_s);
+  /// The reply of `type` (payload_bytes long, its request sequence first) to
+  /// the last request, left in parser_; or why none came.
+  FrameLoss ReceiveReply(firmware::MessageType type, std::size_t payload_bytes, double timeout_s);
   void NoteSequence(std::uint16_t sequence);
 
   SerialPort port_;

@@ -12,6 +12,7 @@
 
 #include "beeloop/firmware/chip_bus.hpp"
 #include "beeloop/firmware/firefly_chip.hpp"
+#include "beeloop/firmware/hover_law.hpp"
 #include "beeloop/firmware/protocol.hpp"
 
 namespace beeloop::firmware {
@@ -106,8 +107,8 @@ struct FirmwareBuffers {
 [[nodiscard]] SetModePayload ToSetModePayload(const ChipMode& mode);
 [[nodiscard]] ChipMode ToChipMode(const SetModePayload& payload);
 
-/// Commands carry at most a SetMode with 16 biases.
-inline constexpr std::size_t kMaxCommandPayload = 64;
+/// Commands carry at most a SetControl (80 bytes; a SetMode with 16 biases has 44).
+inline constexpr std::size_t kMaxCommandPayload = 96;
 /// ... and a board that computes flow for the host takes kFlowFrame: the
 /// receive buffer then holds MessageParser::EncodedCapacity(kMaxFlowCommandPayload).
 inline constexpr std::size_t kMaxFlowCommandPayload = FrameInfo::kBytes + kMaxFlowFramePixels;
@@ -163,6 +164,8 @@ class FirmwareCore {
   void ComputeFlow(FrameSource source, std::uint16_t request_sequence, const std::uint8_t* pixels,
                    std::uint16_t rows, std::uint16_t cols, FlowPayload* out);
   void SendFlow(const FlowPayload& flow, std::uint64_t timestamp_us);
+  void SetControl(const std::uint8_t* payload, std::uint32_t n);
+  void StepControl(const Header& header, const std::uint8_t* payload);
 
   BoardHal hal_;
   FirmwareBuffers buffers_;
@@ -187,6 +190,7 @@ class FirmwareCore {
   bool capture_waiting_ = false;  ///< a kCapture came during a read-out
   std::uint16_t waiting_sequence_ = 0;
   FlowConfigPayload flow_{};  ///< algorithm kNone until a kSetFlow
+  HoverLaw hover_;            ///< configured by kSetControl
   /// Whose frame `previous` holds, and its size.
   FrameSource previous_source_ = FrameSource::kNone;
   std::uint16_t previous_rows_ = 0;

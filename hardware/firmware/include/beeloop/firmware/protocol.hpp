@@ -24,6 +24,7 @@
 #include <cstdint>
 
 #include "beeloop/firmware/fixed_flow.hpp"
+#include "beeloop/firmware/hover_law.hpp"
 
 namespace beeloop::firmware {
 
@@ -54,12 +55,18 @@ enum class MessageType : std::uint8_t {
   /// Co-processor flow: FrameInfo then rows x cols pixels of a frame from the
   /// host; answered by kFlow against the previous such frame.
   kFlowFrame = 0x08,
+  /// HoverLawConfig: the hover law's K, limits and flow gains (firmware 0.3
+  /// on); zeroes its estimate; kAck, or kError kBadPayload naming what was refused.
+  kSetControl = 0x09,
+  /// HoverLawInput: one tick's flow and attitude; answered by kCommand.
+  kControlStep = 0x0A,
   // Board -> host.
   kIdentify = 0x81,  ///< IdentifyPayload
   kAck = 0x82,       ///< u8 type acknowledged, u8 ChipStatus
   kStatus = 0x83,    ///< StatusPayload: the board's health since power-up
   kFrame = 0x90,     ///< FrameInfo then rows x cols pixels, row-major, upright
   kFlow = 0x91,      ///< FlowPayload: the flow of a frame the board read, or the host sent
+  kCommand = 0x92,   ///< CommandPayload: the hover law's answer to a kControlStep
   kError = 0xEE,     ///< u8 ErrorCode, u8 type that caused it, then text (no terminator)
 };
 
@@ -198,6 +205,24 @@ struct FlowPayload {
   std::uint32_t cycles = kUnknown;  ///< the flow's core cycles (instructions under QEMU -icount)
 };
 
+/// CommandPayload::flags.
+inline constexpr std::uint8_t kCommandThrustSaturated = 1;
+inline constexpr std::uint8_t kCommandTorqueSaturated = 2;
+
+/// kCommand payload, 44 bytes: the hover law's command and estimate, and what
+/// the step cost the board.
+struct CommandPayload {
+  static constexpr std::size_t kBytes = 44;
+  std::uint16_t request_sequence = 0;  ///< the kControlStep this answers
+  std::uint8_t flags = 0;              ///< kCommand*Saturated
+  std::uint8_t reserved = 0;
+  float thrust_N = 0;
+  float torque_Nm = 0;
+  float estimate[6] = {};  ///< [x, x', y, y', psi, psi'], body axes
+  std::uint32_t cycles = FlowPayload::kUnknown;  ///< the step's core cycles
+  std::uint32_t compute_us = 0;
+};
+
 struct Header {
   std::uint8_t version = kProtocolVersion;
   MessageType type = MessageType::kHello;
@@ -213,6 +238,9 @@ void PutU64(std::uint8_t* p, std::uint64_t v);
 [[nodiscard]] std::uint16_t GetU16(const std::uint8_t* p);
 [[nodiscard]] std::uint32_t GetU32(const std::uint8_t* p);
 [[nodiscard]] std::uint64_t GetU64(const std::uint8_t* p);
+/// IEEE-754 single precision, its bits little-endian.
+void PutF32(std::uint8_t* p, float v);
+[[nodiscard]] float GetF32(const std::uint8_t* p);
 
 void EncodeIdentify(const IdentifyPayload& in, std::uint8_t* out);
 [[nodiscard]] bool DecodeIdentify(const std::uint8_t* p, std::size_t n, IdentifyPayload* out);
@@ -226,6 +254,8 @@ void EncodeFlowConfig(const FlowConfigPayload& in, std::uint8_t* out);
 [[nodiscard]] bool DecodeFlowConfig(const std::uint8_t* p, std::size_t n, FlowConfigPayload* out);
 void EncodeFlow(const FlowPayload& in, std::uint8_t* out);
 [[nodiscard]] bool DecodeFlow(const std::uint8_t* p, std::size_t n, FlowPayload* out);
+void EncodeCommand(const CommandPayload& in, std::uint8_t* out);
+[[nodiscard]] bool DecodeCommand(const std::uint8_t* p, std::size_t n, CommandPayload* out);
 void EncodeFrameInfo(const FrameInfo& in, std::uint8_t* out);
 [[nodiscard]] bool DecodeFrameInfo(const std::uint8_t* p, std::size_t n, FrameInfo* out);
 

@@ -17,6 +17,7 @@ beeloop_add_library(NAME hardware
     src/gpio_chip_emulator.cpp
     src/mcu_emulator.cpp
     src/serial_port.cpp
+    src/shared_board.cpp
     src/stimulus_display.cpp
   DEPS beeloop::firmware beeloop::sensors Threads::Threads
   PRIVATE_DEPS fmt::fmt util)

@@ -1,7 +1,7 @@
-// The flow slot on the bridge board (board_flow), driven from the command
-// line: a virtual sensor's frames go to the emulated board (the firmware
-// core compiled for this host, on a pty) and its fixed-point flow flies the
-// hover job.
+// The flow and control slots on the bridge board (board_flow, board_hover),
+// driven from the command line: a virtual sensor's frames go to the emulated
+// board (the firmware core compiled for this host, on a pty), its
+// fixed-point flow and its single-precision hover law fly the hover job.
 
 #include <fmt/format.h>
 #include <gmock/gmock.h>
@@ -143,6 +143,51 @@ TEST_F(BoardFlowTest, LostFlowsAreCountedAndHeld) {
   EXPECT_EQ(JsonNumber(meta, "flows_lost"), lost);
   EXPECT_EQ(JsonNumber(meta, "flows_lost_corrupt") + JsonNumber(meta, "flows_lost_timeout"), lost);
   EXPECT_GT(JsonNumber(meta, "link_errors"), 0);
+}
+
+// The hover law on the board against hover_controller on the same inputs
+// (`beeloop replay --controller`: the recorded flow and attitude each tick):
+// float against double, every tick's thrust within 1e-8 N of 4.9 mN (2e-6
+// relative) and torque within 1e-13 N m of its 1e-6 N m limit.
+TEST_F(BoardFlowTest, OnTheSameInputsTheBoardsCommandIsTheHostsToFloatPrecision) {
+  const fs::path run = dir_.path() / "recorded";
+  ASSERT_EQ(RunTo(run, "--set run.duration_s=10 --set run.record_frames=true").exit_code, 0);
+  const fs::path out = run / "board";
+  const CommandResult r =
+      Beeloop(fmt::format("replay '{}' -o '{}' --controller --set controller.plugin=board_hover",
+                          run.string(), out.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string summary = ReadFile(out / "replay.json");
+  EXPECT_EQ(JsonNumber(summary, "max_flow_difference_px_per_s"), 0);
+  const double thrust = JsonNumber(summary, "max_thrust_difference_N");
+  const double torque = JsonNumber(summary, "max_torque_difference_Nm");
+  EXPECT_LT(thrust, 1e-8) << summary;
+  EXPECT_LT(torque, 1e-13) << summary;
+  EXPECT_GT(thrust + torque, 0) << "float against double: some tick must differ";
+}
+
+// Both slots on the board, over one link: the board's flow feeds the board's
+// law, and the pair flies the hover job as the host's plugins do.
+TEST_F(BoardFlowTest, FlowAndControlOnOneBoardFlyTheHoverJob) {
+  const fs::path host = dir_.path() / "host";
+  const fs::path board = dir_.path() / "board";
+  ASSERT_EQ(RunTo(host, "--set run.duration_s=20 --set flow.plugin=image_interpolation").exit_code,
+            0);
+  const CommandResult r = RunTo(board,
+                                "--set run.duration_s=20 --set flow.plugin=board_flow "
+                                "--set controller.plugin=board_hover");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string want = ReadFile(host / "metrics.json");
+  const std::string got = ReadFile(board / "metrics.json");
+  EXPECT_NEAR(JsonNumber(got, "max_abs_velocity_mps"), JsonNumber(want, "max_abs_velocity_mps"),
+              0.03 * JsonNumber(want, "max_abs_velocity_mps"));
+  EXPECT_NEAR(JsonNumber(got, "convergence_time_s"), JsonNumber(want, "convergence_time_s"), 0.1);
+  const std::string meta = ReadFile(board / "metadata.json");
+  EXPECT_EQ(JsonNumber(meta, "commands"), 2000);
+  EXPECT_EQ(JsonNumber(meta, "commands_lost"), 0);
+  // The controller's link carried the flow plugin's 2000 flows: one link.
+  EXPECT_EQ(JsonNumber(meta, "link_flows"), 2000);
+  EXPECT_THAT(meta, HasSubstr("\"precision\": \"float32 on the board\""));
 }
 
 TEST_F(BoardFlowTest, WhatTheBoardCannotTakeIsRefusedClearly) {

@@ -17,6 +17,8 @@ void Require(bool ok, const char* what, double found) {
   }
 }
 
+}  // namespace
+
 // Box-Muller on the 53-bit uniforms of mt19937_64: unlike std::normal_distribution, whose
 // algorithm differs between standard libraries, the sequence is the same everywhere.
 double StandardNormal(std::mt19937_64& rng) {
@@ -25,8 +27,6 @@ double StandardNormal(std::mt19937_64& rng) {
   const double u2 = static_cast<double>(rng() >> 11) * 0x1.0p-53;          // [0, 1)
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(kTwoPi * u2);
 }
-
-}  // namespace
 
 void FlowStateEstimatorConfig::Validate() const {
   Require(std::isfinite(gain_v_px_per_m) && gain_v_px_per_m != 0.0,

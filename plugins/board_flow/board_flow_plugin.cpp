@@ -5,8 +5,8 @@
 // before (kFlow). Any sensor plugin may feed it, virtual_firefly included:
 // the swap is `flow.plugin: board_flow`. The board is the emulated one
 // (the firmware core compiled for this host, on a pty) or a real one on a
-// serial port. Lost answers follow the sensor link's rules: counted by kind,
-// the last flow held, the run ended after max_consecutive_losses in a row.
+// serial port, shared with board_hover when both name it. Lost answers follow the sensor link's
+// rules: counted by kind, the last flow held, the run ended after max_consecutive_losses in a row.
 
 #include <fmt/format.h>
 
@@ -23,9 +23,7 @@
 #include "beeloop/firmware/fixed_flow.hpp"
 #include "beeloop/hardware/firefly_link.hpp"
 #include "beeloop/hardware/hardware_error.hpp"
-#include "beeloop/hardware/mcu_emulator.hpp"
-#include "beeloop/hardware/serial_port.hpp"
-#include "beeloop/sensors/default_lut.hpp"
+#include "beeloop/hardware/shared_board.hpp"
 
 namespace {
 
@@ -117,26 +115,16 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     Close();
     stats_ = {};
     try {
-      std::string path = device_;
-      if (!serial_) {
-        hw::ChipEmulatorConfig chip;
-        chip.lut = beeloop::sensors::SharedDefaultLut();
-        hw::LinkFaults faults = faults_;
-        faults.seed = context().seed;
-        board_ = std::make_unique<hw::McuEmulator>(chip, nullptr, faults);
-        board_->Start();
-        path = board_->device_path();
-      }
-      link_ = std::make_unique<hw::FireflyLink>(hw::SerialPort::Open(path, baud_));
-      identify_ = link_->Identify(connect_timeout_s_);
-      if (identify_.firmware_major == 0 && identify_.firmware_minor < 3) {
-        throw hw::HardwareError(
-            hw::HardwareError::Kind::kProtocol,
-            fmt::format("the board on {} runs firmware {}.{}.{}, which computes no flow (0.3 "
-                        "on does): flash this beeloop's (scripts/beeloop.sh firmware)",
-                        path, identify_.firmware_major, identify_.firmware_minor,
-                        identify_.firmware_patch));
-      }
+      hw::BoardEndpoint endpoint;
+      endpoint.emulated = !serial_;
+      endpoint.device = device_;
+      endpoint.baud = baud_;
+      endpoint.faults = faults_;
+      endpoint.faults.seed = context().seed;
+      endpoint.connect_timeout_s = connect_timeout_s_;
+      board_ = hw::SharedBoard::Open(endpoint);
+      link_ = &board_->link();
+      identify_ = board_->identify();
       config_.flow.focal_ratio_q16 = fw::kQ16One;
       link_->SetFlow(config_, connect_timeout_s_);
     } catch (const std::exception& e) {
@@ -170,9 +158,8 @@ class BoardFlowPlugin final : public beeloop::IFlow {
 
   void Close() {
     if (link_) stats_ = link_->stats();  // for the metadata, written after Stop
-    link_.reset();
-    if (board_) board_->Stop();
-    board_.reset();
+    link_ = nullptr;
+    board_.reset();  // the last plugin on the board closes it
   }
 
   /// Sends SetFlow again when the frames' pixel shape changes (the rotational
@@ -312,8 +299,8 @@ class BoardFlowPlugin final : public beeloop::IFlow {
   double flow_timeout_s_ = 0.2;
   std::int64_t max_consecutive_losses_ = 10;
   hw::LinkFaults faults_;
-  std::unique_ptr<hw::McuEmulator> board_;  // declared before the link: outlives it
-  std::unique_ptr<hw::FireflyLink> link_;
+  std::shared_ptr<hw::SharedBoard> board_;
+  hw::FireflyLink* link_ = nullptr;  ///< board_'s
   fw::IdentifyPayload identify_;
   hw::LinkStats stats_;  ///< the link's, kept when it closes
   double focal_ratio_ = 1.0;

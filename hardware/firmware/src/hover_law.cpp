@@ -120,8 +120,12 @@ bool DecodeHoverLawConfig(const std::uint8_t* p, std::size_t n, HoverLawConfig* 
 void EncodeHoverLawInput(const HoverLawInput& in, std::uint8_t* out) {
   out[0] = in.flags;
   out[1] = out[2] = out[3] = 0;
-  const float values[] = {in.period_s,  in.flow_u_px_per_s, in.flow_v_px_per_s,
-                          in.rotation_u_px_per_rad, in.rotation_v_px_per_rad, in.psi_rad,
+  const float values[] = {in.period_s,
+                          in.flow_u_px_per_s,
+                          in.flow_v_px_per_s,
+                          in.rotation_u_px_per_rad,
+                          in.rotation_v_px_per_rad,
+                          in.psi_rad,
                           in.psidot_radps};
   for (int i = 0; i < 7; ++i) PutF32(out + 4 + 4 * i, values[i]);
 }
@@ -129,8 +133,12 @@ void EncodeHoverLawInput(const HoverLawInput& in, std::uint8_t* out) {
 bool DecodeHoverLawInput(const std::uint8_t* p, std::size_t n, HoverLawInput* out) {
   if (n != HoverLawInput::kBytes) return false;
   out->flags = p[0];
-  float* values[] = {&out->period_s,  &out->flow_u_px_per_s, &out->flow_v_px_per_s,
-                     &out->rotation_u_px_per_rad, &out->rotation_v_px_per_rad, &out->psi_rad,
+  float* values[] = {&out->period_s,
+                     &out->flow_u_px_per_s,
+                     &out->flow_v_px_per_s,
+                     &out->rotation_u_px_per_rad,
+                     &out->rotation_v_px_per_rad,
+                     &out->psi_rad,
                      &out->psidot_radps};
   for (int i = 0; i < 7; ++i) *values[i] = GetF32(p + 4 + 4 * i);
   return Finite(out->period_s) && out->period_s > 0;

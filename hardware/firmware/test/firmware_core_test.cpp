@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <deque>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -571,6 +572,112 @@ TEST_F(FirmwareCoreTest, OnBoardFlowGoesWithEveryFrameAndTheFrameWithEveryNth) {
   const auto got = Drain();
   ASSERT_EQ(got.size(), 1u);
   EXPECT_EQ(got[0].header.type, MessageType::kFrame);
+}
+
+std::vector<std::uint8_t> LawBytes(const HoverLawConfig& law) {
+  std::vector<std::uint8_t> bytes(HoverLawConfig::kBytes);
+  EncodeHoverLawConfig(law, bytes.data());
+  return bytes;
+}
+
+std::vector<std::uint8_t> StepBytes(const HoverLawInput& input) {
+  std::vector<std::uint8_t> bytes(HoverLawInput::kBytes);
+  EncodeHoverLawInput(input, bytes.data());
+  return bytes;
+}
+
+// The hover law by hand: x' = v / G_v, the position integrated, u = u_hover - K x,
+// the limits, and a held tick.
+TEST_F(FirmwareCoreTest, TheHoverLawAnswersEachStepWithItsCommand) {
+  HoverLawConfig law;
+  law.k[0][1] = 0.5F;   // thrust against x'
+  law.k[1][5] = 0.25F;  // torque against psi'
+  law.thrust_hover_N = 1.0F;
+  law.thrust_min_N = 0.0F;
+  law.thrust_max_N = 2.0F;
+  law.torque_max_Nm = 1.0F;
+  law.gain_u_px_per_m = -32.0F;
+  law.gain_v_px_per_m = 32.0F;
+  serial_.Send(MessageType::kSetControl, 1, LawBytes(law));
+  auto got = Drain();
+  ASSERT_EQ(got.size(), 1u);
+  ASSERT_EQ(got[0].header.type, MessageType::kAck);
+  EXPECT_EQ(got[0].payload[0], static_cast<std::uint8_t>(MessageType::kSetControl));
+  auto step = [&](const HoverLawInput& in, std::uint16_t seq) {
+    serial_.Send(MessageType::kControlStep, seq, StepBytes(in));
+    const auto answer = Drain();
+    EXPECT_EQ(answer.size(), 1u);
+    CommandPayload c;
+    EXPECT_EQ(answer[0].header.type, MessageType::kCommand);
+    EXPECT_TRUE(DecodeCommand(answer[0].payload.data(), answer[0].payload.size(), &c));
+    EXPECT_EQ(c.request_sequence, seq);
+    return c;
+  };
+  HoverLawInput in;
+  in.period_s = 0.01F;
+  in.flow_v_px_per_s = 32.0F;       // x' = 1 m/s
+  in.flow_u_px_per_s = 16.0F;       // y' = -0.5 m/s
+  in.rotation_u_px_per_rad = 8.0F;  // 8 px/s per rad/s of psi' taken out of u
+  in.psi_rad = 0.125F;
+  in.psidot_radps = 0.5F;
+  CommandPayload c = step(in, 2);
+  EXPECT_FLOAT_EQ(c.estimate[1], 1.0F);
+  EXPECT_FLOAT_EQ(c.estimate[3], (16.0F - 8.0F * 0.5F) / -32.0F);
+  EXPECT_FLOAT_EQ(c.estimate[0], 0.01F);
+  EXPECT_FLOAT_EQ(c.estimate[4], 0.125F);
+  EXPECT_FLOAT_EQ(c.thrust_N, 1.0F - 0.5F);
+  EXPECT_FLOAT_EQ(c.torque_Nm, -0.25F * 0.5F);
+  EXPECT_EQ(c.flags, 0);
+  EXPECT_EQ(c.cycles, FlowPayload::kUnknown);
+  // Held: the velocity stays, the position moves on, the attitude is taken.
+  in.flags = kControlHold;
+  in.flow_v_px_per_s = 1000.0F;
+  in.psidot_radps = 0.0F;
+  c = step(in, 3);
+  EXPECT_FLOAT_EQ(c.estimate[1], 1.0F);
+  EXPECT_FLOAT_EQ(c.estimate[0], 0.02F);
+  EXPECT_FLOAT_EQ(c.torque_Nm, 0.0F);
+  // Beyond the limits: clamped and flagged.
+  in.flags = 0;
+  in.flow_v_px_per_s = 32.0F * 10;  // thrust 1 - 5 < 0
+  in.psidot_radps = -8.0F;          // torque 2 > 1
+  c = step(in, 4);
+  EXPECT_FLOAT_EQ(c.thrust_N, 0.0F);
+  EXPECT_FLOAT_EQ(c.torque_Nm, 1.0F);
+  EXPECT_EQ(c.flags, kCommandThrustSaturated | kCommandTorqueSaturated);
+}
+
+TEST_F(FirmwareCoreTest, HoverLawCommandsItCannotTakeAreRefusedByName) {
+  auto error_text = [&](MessageType type, const std::vector<std::uint8_t>& payload) {
+    serial_.Send(type, 9, payload);
+    const auto got = Drain();
+    if (got.size() != 1 || got[0].header.type != MessageType::kError) return std::string("none");
+    return std::string(got[0].payload.begin() + 2, got[0].payload.end());
+  };
+  HoverLawInput in;
+  in.period_s = 0.01F;
+  EXPECT_EQ(error_text(MessageType::kControlStep, StepBytes(in)),
+            "no hover law set: send SetControl before ControlStep");
+  HoverLawConfig law;
+  law.thrust_max_N = 1.0F;
+  law.torque_max_Nm = 1.0F;
+  law.gain_u_px_per_m = 1.0F;
+  EXPECT_EQ(error_text(MessageType::kSetControl, LawBytes(law)), "a flow gain is zero");
+  law.gain_v_px_per_m = 1.0F;
+  law.k[1][2] = std::numeric_limits<float>::infinity();
+  EXPECT_EQ(error_text(MessageType::kSetControl, LawBytes(law)),
+            "a value of the hover law is not finite");
+  law.k[1][2] = 0;
+  law.thrust_min_N = 2.0F;
+  EXPECT_EQ(error_text(MessageType::kSetControl, LawBytes(law)),
+            "thrust_min above thrust_max, or torque_max not above 0");
+  EXPECT_EQ(error_text(MessageType::kSetControl, {1, 2, 3}), "SetControl expects 80 bytes");
+  law.thrust_min_N = 0;
+  serial_.Send(MessageType::kSetControl, 10, LawBytes(law));
+  ASSERT_EQ(Drain().size(), 1u);
+  in.period_s = 0;
+  EXPECT_EQ(error_text(MessageType::kControlStep, StepBytes(in)),
+            "ControlStep expects 32 bytes with a finite period above 0");
 }
 
 }  // namespace

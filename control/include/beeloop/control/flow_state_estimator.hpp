@@ -43,6 +43,11 @@ struct FlowStateEstimatorConfig {
 /// over the loop period (forward Euler: the position is advanced with the newest velocity);
 /// the flow is first de-rotated by the rotation gains and the measured psidot (if nonzero);
 /// psi and psidot come from the attitude source, optionally with seeded noise and bias.
+/// A standard normal sample: Box-Muller on two 53-bit uniforms of `rng`, the
+/// same sequence with every standard library. FlowStateEstimator draws its
+/// attitude noise so, two samples an update (psi, then psi').
+[[nodiscard]] double StandardNormal(std::mt19937_64& rng);
+
 class FlowStateEstimator final {
  public:
   explicit FlowStateEstimator(const FlowStateEstimatorConfig& config = {});

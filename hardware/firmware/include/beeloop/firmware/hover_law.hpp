@@ -22,13 +22,13 @@ namespace beeloop::firmware {
 /// kSetControl payload, 80 bytes of little-endian IEEE-754 singles.
 struct HoverLawConfig {
   static constexpr std::size_t kBytes = 80;
-  float k[2][6] = {};          ///< K: rows thrust and torque, columns the state
-  float thrust_hover_N = 0;    ///< u_hover's thrust: m g
-  float thrust_min_N = 0;      ///< the limits the command is clamped to
+  float k[2][6] = {};        ///< K: rows thrust and torque, columns the state
+  float thrust_hover_N = 0;  ///< u_hover's thrust: m g
+  float thrust_min_N = 0;    ///< the limits the command is clamped to
   float thrust_max_N = 0;
-  float torque_max_Nm = 0;     ///< |tau| <= this
-  float gain_u_px_per_m = 0;   ///< flow u per m/s along y_b (px/s per m/s), non-zero
-  float gain_v_px_per_m = 0;   ///< flow v per m/s along x_b, non-zero
+  float torque_max_Nm = 0;    ///< |tau| <= this
+  float gain_u_px_per_m = 0;  ///< flow u per m/s along y_b (px/s per m/s), non-zero
+  float gain_v_px_per_m = 0;  ///< flow v per m/s along x_b, non-zero
   std::uint32_t reserved[2] = {0, 0};
 };
 
@@ -51,12 +51,12 @@ inline constexpr std::uint8_t kControlHold = 1;
 struct HoverLawInput {
   static constexpr std::size_t kBytes = 32;
   std::uint8_t flags = 0;
-  float period_s = 0;            ///< the tick's period, > 0
-  float flow_u_px_per_s = 0;     ///< the flow vector (image u right, v down)
+  float period_s = 0;         ///< the tick's period, > 0
+  float flow_u_px_per_s = 0;  ///< the flow vector (image u right, v down)
   float flow_v_px_per_s = 0;
   float rotation_u_px_per_rad = 0;  ///< the flow per rad/s of psi' to take out (0: none)
   float rotation_v_px_per_rad = 0;
-  float psi_rad = 0;             ///< the attitude source's yaw and yaw rate
+  float psi_rad = 0;  ///< the attitude source's yaw and yaw rate
   float psidot_radps = 0;
 };
 

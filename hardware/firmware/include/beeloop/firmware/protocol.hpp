@@ -218,7 +218,7 @@ struct CommandPayload {
   std::uint8_t reserved = 0;
   float thrust_N = 0;
   float torque_Nm = 0;
-  float estimate[6] = {};  ///< [x, x', y, y', psi, psi'], body axes
+  float estimate[6] = {};                        ///< [x, x', y, y', psi, psi'], body axes
   std::uint32_t cycles = FlowPayload::kUnknown;  ///< the step's core cycles
   std::uint32_t compute_us = 0;
 };

@@ -1,0 +1,55 @@
+#pragma once
+/// One open link to a bridge board, shared by the plugins of a run that name
+/// the same board: board_flow and board_hover on one serial device (or on
+/// the emulated board) talk over one port, as they would to one physical
+/// board. The first Open starts the link (and, for the emulated board, the
+/// board); the last holder's release closes it. The plugins of a run step in
+/// turn on the loop's thread, so each request and its reply stay together.
+
+#include <memory>
+#include <string>
+
+#include "beeloop/firmware/protocol.hpp"
+#include "beeloop/hardware/firefly_link.hpp"
+#include "beeloop/hardware/mcu_emulator.hpp"
+
+namespace beeloop::hardware {
+
+/// Where a board is, as the board plugins' `transport`, `device` and `baud` say.
+struct BoardEndpoint {
+  bool emulated = true;  ///< the emulated board (the firmware core on a pty), or a serial device
+  std::string device;    ///< the serial device (not emulated)
+  int baud = static_cast<int>(firmware::kLinkBaud);
+  LinkFaults faults;  ///< the emulated board's link faults (taken from the first opener)
+  double connect_timeout_s = 1.0;
+  /// The firmware the caller needs, at least (0.3: flow and the hover law).
+  int min_firmware_major = 0;
+  int min_firmware_minor = 3;
+};
+
+class SharedBoard {
+ public:
+  /// The open board at `endpoint`, or a newly opened and identified one.
+  /// Throws HardwareError (kNoDevice, kTimeout, kProtocol) naming the device,
+  /// and kProtocol when its firmware is older than the endpoint asks.
+  static std::shared_ptr<SharedBoard> Open(const BoardEndpoint& endpoint);
+
+  ~SharedBoard();
+  SharedBoard(const SharedBoard&) = delete;
+  SharedBoard& operator=(const SharedBoard&) = delete;
+
+  [[nodiscard]] FireflyLink& link() { return *link_; }
+  [[nodiscard]] const firmware::IdentifyPayload& identify() const { return identify_; }
+  /// "emulated" or the device path: what two endpoints share by.
+  [[nodiscard]] const std::string& key() const { return key_; }
+  [[nodiscard]] std::string FirmwareVersion() const;
+
+ private:
+  SharedBoard() = default;
+  std::string key_;
+  std::unique_ptr<McuEmulator> board_;  // declared before the link: outlives it
+  std::unique_ptr<FireflyLink> link_;
+  firmware::IdentifyPayload identify_;
+};
+
+}  // namespace beeloop::hardware

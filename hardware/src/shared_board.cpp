@@ -1,0 +1,69 @@
+#include "beeloop/hardware/shared_board.hpp"
+
+#include <fmt/format.h>
+
+#include <map>
+#include <mutex>
+
+#include "beeloop/hardware/hardware_error.hpp"
+#include "beeloop/hardware/serial_port.hpp"
+#include "beeloop/sensors/default_lut.hpp"
+
+namespace beeloop::hardware {
+namespace {
+
+std::mutex& RegistryMutex() {
+  static std::mutex mutex;
+  return mutex;
+}
+std::map<std::string, std::weak_ptr<SharedBoard>>& Registry() {
+  static std::map<std::string, std::weak_ptr<SharedBoard>> boards;
+  return boards;
+}
+
+}  // namespace
+
+std::shared_ptr<SharedBoard> SharedBoard::Open(const BoardEndpoint& endpoint) {
+  const std::string key = endpoint.emulated ? std::string("emulated") : endpoint.device;
+  std::lock_guard lock(RegistryMutex());
+  if (auto open = Registry()[key].lock()) return open;
+  std::shared_ptr<SharedBoard> board(new SharedBoard());
+  board->key_ = key;
+  std::string path = endpoint.device;
+  if (endpoint.emulated) {
+    ChipEmulatorConfig chip;
+    chip.lut = sensors::SharedDefaultLut();
+    board->board_ = std::make_unique<McuEmulator>(chip, nullptr, endpoint.faults);
+    board->board_->Start();
+    path = board->board_->device_path();
+  }
+  board->link_ = std::make_unique<FireflyLink>(SerialPort::Open(path, endpoint.baud));
+  board->identify_ = board->link_->Identify(endpoint.connect_timeout_s);
+  const auto& id = board->identify_;
+  if (id.firmware_major < endpoint.min_firmware_major ||
+      (id.firmware_major == endpoint.min_firmware_major &&
+       id.firmware_minor < endpoint.min_firmware_minor)) {
+    throw HardwareError(
+        HardwareError::Kind::kProtocol,
+        fmt::format("the board on {} runs firmware {}, older than the {}.{} this needs (flow "
+                    "and the hover law came in 0.3): flash this beeloop's "
+                    "(scripts/beeloop.sh firmware)",
+                    endpoint.emulated ? std::string("the emulated bench") : endpoint.device,
+                    board->FirmwareVersion(), endpoint.min_firmware_major,
+                    endpoint.min_firmware_minor));
+  }
+  Registry()[key] = board;
+  return board;
+}
+
+SharedBoard::~SharedBoard() {
+  link_.reset();
+  if (board_) board_->Stop();
+}
+
+std::string SharedBoard::FirmwareVersion() const {
+  return fmt::format("{}.{}.{}", identify_.firmware_major, identify_.firmware_minor,
+                     identify_.firmware_patch);
+}
+
+}  // namespace beeloop::hardware

@@ -6,6 +6,9 @@
 #   test-asan  builds and runs the suite under ASan + UBSan
 #   firmware   cross-compiles the STM32F4 bridge-board firmware
 #              (hardware/firmware/board/stm32f4) and prints its size
+#   qemu       cross-compiles the firmware for QEMU's mps2-an386
+#              (hardware/firmware/board/mps2_an386) and runs the tests that
+#              drive the ARM binary under qemu-system-arm (after `test`'s build)
 #   fuzz       builds the parsers' libFuzzer targets with clang (ASan + UBSan)
 #              and runs each for $BEELOOP_FUZZ_SECONDS (default 20; docs/fuzzing.md)
 #   mutate [--quick] [AREA|ID ...]
@@ -36,6 +39,8 @@ test_packages=(slurmctld slurmd slurm-client munge python3-scipy python3-pytest 
 
 # Only the firmware mode needs the cross toolchain.
 firmware_packages=(gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib)
+# ... and the qemu mode, the emulator of the ARM board.
+qemu_packages=("${firmware_packages[@]}" qemu-system-arm)
 
 # Only the fuzz mode needs clang and its libFuzzer runtime (docs/fuzzing.md).
 fuzz_packages=(clang libclang-rt-14-dev)
@@ -98,10 +103,19 @@ case "$mode" in
     install_missing "${firmware_packages[@]}"
     # An absolute toolchain path: CMake does not resolve a relative one against the cwd.
     cmake -S hardware/firmware/board/stm32f4 -B build/firmware-stm32f4 -G Ninja \
-      -DCMAKE_TOOLCHAIN_FILE="$here/hardware/firmware/board/stm32f4/arm-none-eabi.cmake" >/dev/null
+      -DCMAKE_TOOLCHAIN_FILE="$here/hardware/firmware/board/common/arm-none-eabi.cmake" >/dev/null
     cmake --build build/firmware-stm32f4 -j "$jobs"
     echo "== firmware: build/firmware-stm32f4/beeloop_firmware_stm32f4.{elf,bin}"
     arm-none-eabi-size build/firmware-stm32f4/beeloop_firmware_stm32f4.elf
+    ;;
+  qemu)
+    install_missing "${qemu_packages[@]}" "${test_packages[@]}"
+    cmake -S hardware/firmware/board/mps2_an386 -B build/firmware-mps2 -G Ninja \
+      -DCMAKE_TOOLCHAIN_FILE="$here/hardware/firmware/board/common/arm-none-eabi.cmake" >/dev/null
+    cmake --build build/firmware-mps2 -j "$jobs"
+    build release
+    BEELOOP_QEMU_FIRMWARE="$here/build/firmware-mps2/beeloop_firmware_mps2_an386.elf" \
+      ctest --preset release -R '^QemuBoardTest[.]' --no-tests=error
     ;;
   fuzz)
     # libFuzzer targets for the parsers under ASan + UBSan, each for a bounded time (docs/fuzzing.md).
@@ -114,7 +128,7 @@ case "$mode" in
     python3 scripts/mutate.py "$@"
     ;;
   *)
-    echo "usage: $0 [demo|test|test-asan|firmware|fuzz|mutate [--quick] [AREA|ID ...]]" >&2
+    echo "usage: $0 [demo|test|test-asan|firmware|qemu|fuzz|mutate [--quick] [AREA|ID ...]]" >&2
     exit 2
     ;;
 esac

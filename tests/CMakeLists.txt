@@ -160,6 +160,14 @@ if(TARGET board_flow AND TARGET flow_plugins AND TARGET meadow AND TARGET virtua
   target_compile_definitions(board_flow_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
   add_dependencies(board_flow_test beeloop board_flow flow_plugins imu_plugins meadow
                    virtual_firefly hover_controller planar_body)
+  # The ARM firmware under qemu-system-arm (scripts/beeloop.sh qemu builds the
+  # image and names it in BEELOOP_QEMU_FIRMWARE; skipped without it).
+  if(TARGET board_hover AND TARGET beeloop-hardware)
+    beeloop_add_test(NAME qemu_board_test SOURCES qemu_board_test.cpp DEPS fmt::fmt)
+    target_compile_definitions(qemu_board_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
+    add_dependencies(qemu_board_test beeloop beeloop-hardware board_flow board_hover flow_plugins
+                     imu_plugins meadow virtual_firefly hover_controller planar_body)
+  endif()
 endif()
 
 # The cost models through real runs against hand-worked figures.

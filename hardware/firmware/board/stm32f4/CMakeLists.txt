@@ -2,7 +2,7 @@
 # firmware core (hardware/firmware/src) plus this board's HAL. A standalone
 # project, cross-compiled with arm-none-eabi-gcc:
 #   cmake -S hardware/firmware/board/stm32f4 -B build/firmware-stm32f4 \
-#     -DCMAKE_TOOLCHAIN_FILE=$PWD/hardware/firmware/board/stm32f4/arm-none-eabi.cmake
+#     -DCMAKE_TOOLCHAIN_FILE=$PWD/hardware/firmware/board/common/arm-none-eabi.cmake
 #   cmake --build build/firmware-stm32f4
 # Produces beeloop_firmware_stm32f4.elf / .bin / .map and prints their size.
 #
@@ -11,14 +11,14 @@
 # or none, and this file's own toolchain is used.
 cmake_minimum_required(VERSION 3.22)
 if(NOT CMAKE_TOOLCHAIN_FILE)
-  set(CMAKE_TOOLCHAIN_FILE "${CMAKE_CURRENT_SOURCE_DIR}/arm-none-eabi.cmake")
+  set(CMAKE_TOOLCHAIN_FILE "${CMAKE_CURRENT_SOURCE_DIR}/../common/arm-none-eabi.cmake")
 endif()
 project(beeloop_firmware_stm32f4 LANGUAGES C CXX)
 
 if(NOT CMAKE_CROSSCOMPILING OR NOT CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   message(FATAL_ERROR
     "beeloop_firmware_stm32f4 is cross-compiled: configure with "
-    "-DCMAKE_TOOLCHAIN_FILE=${CMAKE_CURRENT_SOURCE_DIR}/arm-none-eabi.cmake "
+    "-DCMAKE_TOOLCHAIN_FILE=${CMAKE_CURRENT_SOURCE_DIR}/../common/arm-none-eabi.cmake "
     "(Debian packages gcc-arm-none-eabi libnewlib-arm-none-eabi "
     "libstdc++-arm-none-eabi-newlib); found ${CMAKE_CXX_COMPILER_ID} "
     "${CMAKE_CXX_COMPILER}")
@@ -32,6 +32,7 @@ set(BEELOOP_STM32F4_BAUD 2000000 CACHE STRING
   "USART2 baud rate to the ST-LINK virtual COM port (the host's serial config must match)")
 
 get_filename_component(firmware_dir "${CMAKE_CURRENT_SOURCE_DIR}/../.." ABSOLUTE)
+get_filename_component(common_dir "${CMAKE_CURRENT_SOURCE_DIR}/../common" ABSOLUTE)
 set(linker_script "${CMAKE_CURRENT_SOURCE_DIR}/stm32f446re.ld")
 set(target beeloop_firmware_stm32f4)
 
@@ -46,14 +47,16 @@ add_executable(${target}
   src/tim2_micros_clock.cpp
   src/gpio_adc_chip_bus.cpp
   src/usart2_serial_link.cpp
-  src/stack_paint.cpp
+  ${common_dir}/src/stack_paint.cpp
   src/main.cpp)
-set_target_properties(${target} PROPERTIES SUFFIX ".elf" LINK_DEPENDS "${linker_script}")
+set_target_properties(${target} PROPERTIES SUFFIX ".elf"
+                      LINK_DEPENDS "${linker_script};${common_dir}/cortex_m_sections.ld")
 # core/include for beeloop/core/firefly_array.hpp alone: the chip's array and binning
 # limits, freestanding, shared with the host's sensor model.
 target_include_directories(${target} PRIVATE
   ${firmware_dir}/include
   ${firmware_dir}/../../core/include
+  ${common_dir}/include
   ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_definitions(${target} PRIVATE BEELOOP_STM32F4_BAUD=${BEELOOP_STM32F4_BAUD})
 # -g costs no flash: debug info stays in the .elf, for gdb over OpenOCD / st-util.
@@ -63,7 +66,7 @@ target_compile_options(${target} PRIVATE
   -fno-exceptions -fno-rtti -fno-threadsafe-statics
   -Wall -Wextra)
 target_link_options(${target} PRIVATE
-  -T${linker_script}
+  -T${linker_script} -L${common_dir}
   -nostartfiles
   -specs=nano.specs -specs=nosys.specs
   -Wl,--gc-sections

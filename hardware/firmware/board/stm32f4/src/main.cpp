@@ -9,12 +9,12 @@
 #include <cstdint>
 #include <type_traits>
 
+#include "beeloop/firmware/cortex_m/stack_paint.hpp"
 #include "beeloop/firmware/firmware_core.hpp"
 #include "beeloop/firmware/stm32f4/byte_ring.hpp"
 #include "beeloop/firmware/stm32f4/cortex_m.hpp"
 #include "beeloop/firmware/stm32f4/gpio_adc_chip_bus.hpp"
 #include "beeloop/firmware/stm32f4/registers.hpp"
-#include "beeloop/firmware/stm32f4/stack_paint.hpp"
 #include "beeloop/firmware/stm32f4/system_clock.hpp"
 #include "beeloop/firmware/stm32f4/tim2_micros_clock.hpp"
 #include "beeloop/firmware/stm32f4/usart2_serial_link.hpp"
@@ -88,8 +88,8 @@ class BoardStatus final : public BoardStatusSource {
     s->serial_rx_dropped = c.ring_dropped;
     s->serial_tx_dropped = c.tx_dropped;
     s->adc_timeouts = g_bus.adc_timeouts();
-    s->stack_used_bytes = StackUsedBytes();
-    s->stack_size_bytes = StackSizeBytes();
+    s->stack_used_bytes = cortex_m::StackUsedBytes();
+    s->stack_size_bytes = cortex_m::StackSizeBytes();
     const ClockState& clock = system_clock();
     s->core_clock_hz = clock.sysclk_hz;
     s->clock_source = clock.source;

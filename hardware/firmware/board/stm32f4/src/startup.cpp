@@ -9,9 +9,9 @@
 #include <array>
 #include <cstdint>
 
+#include "beeloop/firmware/cortex_m/stack_paint.hpp"
 #include "beeloop/firmware/stm32f4/cortex_m.hpp"
 #include "beeloop/firmware/stm32f4/registers.hpp"
-#include "beeloop/firmware/stm32f4/stack_paint.hpp"
 #include "beeloop/firmware/stm32f4/system_clock.hpp"
 
 namespace stm32f4 = beeloop::firmware::stm32f4;
@@ -100,7 +100,7 @@ extern "C" void ResetHandler() {
   const std::uint32_t* src = &_sidata;
   for (std::uint32_t* dst = &_sdata; dst != &_edata; ++dst, ++src) *dst = *src;
   for (std::uint32_t* dst = &_sbss; dst != &_ebss; ++dst) *dst = 0;
-  stm32f4::PaintStack();  // the kStatus message's stack high-water mark
+  beeloop::firmware::cortex_m::PaintStack();  // the kStatus message's stack high-water mark
   // VTOR resets to 0, where the boot pins alias flash; say so explicitly.
   stm32f4::Reg(stm32f4::core::kScbVtor) = reinterpret_cast<std::uintptr_t>(&g_vector_table);
   stm32f4::EnableCycleCounter();

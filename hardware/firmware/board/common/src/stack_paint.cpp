@@ -1,11 +1,11 @@
-#include "beeloop/firmware/stm32f4/stack_paint.hpp"
+#include "beeloop/firmware/cortex_m/stack_paint.hpp"
 
 extern "C" {
 extern std::uint32_t _estack;
 extern std::uint32_t _ebss;
 }
 
-namespace beeloop::firmware::stm32f4 {
+namespace beeloop::firmware::cortex_m {
 namespace {
 
 std::uintptr_t StackPointer() {
@@ -34,4 +34,4 @@ std::uint32_t StackSizeBytes() {
                                     reinterpret_cast<std::uintptr_t>(&_ebss));
 }
 
-}  // namespace beeloop::firmware::stm32f4
+}  // namespace beeloop::firmware::cortex_m

@@ -1,7 +1,8 @@
-# Toolchain for the STM32F4 board target: Debian's gcc-arm-none-eabi with
-# newlib (libnewlib-arm-none-eabi) and libstdc++ (libstdc++-arm-none-eabi-newlib).
+# Toolchain for the Cortex-M4F board targets (stm32f4, mps2_an386): Debian's
+# gcc-arm-none-eabi with newlib (libnewlib-arm-none-eabi) and libstdc++
+# (libstdc++-arm-none-eabi-newlib).
 #   cmake -S hardware/firmware/board/stm32f4 -B build/firmware-stm32f4 \
-#     -DCMAKE_TOOLCHAIN_FILE=$PWD/hardware/firmware/board/stm32f4/arm-none-eabi.cmake
+#     -DCMAKE_TOOLCHAIN_FILE=$PWD/hardware/firmware/board/common/arm-none-eabi.cmake
 # (an absolute path: CMake does not resolve a relative one against the working
 # directory). Without the option, the board's CMakeLists.txt uses this file.
 set(CMAKE_SYSTEM_NAME Generic)

@@ -6,7 +6,7 @@
 
 #include <cstdint>
 
-namespace beeloop::firmware::stm32f4 {
+namespace beeloop::firmware::cortex_m {
 
 inline constexpr std::uint32_t kStackPaint = 0xA5A5'A5A5u;
 
@@ -22,4 +22,4 @@ void PaintStack(std::uint32_t keep_bytes = 64);
 /// The stack's room: _estack - _ebss.
 [[nodiscard]] std::uint32_t StackSizeBytes();
 
-}  // namespace beeloop::firmware::stm32f4
+}  // namespace beeloop::firmware::cortex_m

@@ -107,12 +107,15 @@ case "$mode" in
     cmake --build build/firmware-stm32f4 -j "$jobs"
     echo "== firmware: build/firmware-stm32f4/beeloop_firmware_stm32f4.{elf,bin}"
     arm-none-eabi-size build/firmware-stm32f4/beeloop_firmware_stm32f4.elf
+    # Flash and RAM against the part's limits, from the linker map (fails when over).
+    python3 scripts/firmware_memory.py build/firmware-stm32f4/beeloop_firmware_stm32f4.map
     ;;
   qemu)
     install_missing "${qemu_packages[@]}" "${test_packages[@]}"
     cmake -S hardware/firmware/board/mps2_an386 -B build/firmware-mps2 -G Ninja \
       -DCMAKE_TOOLCHAIN_FILE="$here/hardware/firmware/board/common/arm-none-eabi.cmake" >/dev/null
     cmake --build build/firmware-mps2 -j "$jobs"
+    python3 scripts/firmware_memory.py build/firmware-mps2/beeloop_firmware_mps2_an386.map
     build release
     BEELOOP_QEMU_FIRMWARE="$here/build/firmware-mps2/beeloop_firmware_mps2_an386.elf" \
       ctest --preset release -R '^QemuBoardTest[.]' --no-tests=error

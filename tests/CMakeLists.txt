@@ -5,6 +5,10 @@
 add_test(NAME docs.no_history
          COMMAND ${BEELOOP_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/docs_check.py ${PROJECT_SOURCE_DIR})
 set_tests_properties(docs.no_history PROPERTIES TIMEOUT 60)
+# The firmware builds' flash and RAM check (scripts/firmware_memory.py) on maps with known sizes.
+add_test(NAME firmware.memory_script
+         COMMAND ${BEELOOP_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/firmware_memory_test.py)
+set_tests_properties(firmware.memory_script PROPERTIES TIMEOUT 60)
 
 if(NOT TARGET beeloop)
   return()  # a partial build (BEELOOP_PARTS without core) has no CLI to drive

@@ -118,6 +118,17 @@ TEST_F(BoardFlowTest, TheBoardsFlowFliesTheHoverJob) {
   EXPECT_EQ(JsonNumber(meta, "flows"), 2000);
   EXPECT_EQ(JsonNumber(meta, "flows_lost"), 0);
   for (const double loss : Column(board / "timeseries.csv", "flow_loss")) ASSERT_EQ(loss, 0);
+  // The emulated board counts nothing: its cost is the ARM binary's measured
+  // instructions per frame (docs/data/board_instructions.csv: 62.07 a pixel at
+  // 64 x 64) x 1.5 cycles, at 100 Hz, 3.0 V and 84 uA/MHz, beside 1 mW static.
+  const double cycles = 62.07 * 4096 * 1.5;
+  EXPECT_NEAR(JsonNumber(meta, "cycles_per_frame"), cycles, 1e-6 * cycles);
+  EXPECT_NEAR(JsonNumber(meta, "required_clock_MHz"), cycles * 100 * 1e-6, 1e-6);
+  const double power_mW = 1.0 + cycles * 100 * 3.0 * 84 * 1e-9;
+  const auto flow = meta.find("\"flow\": {");
+  ASSERT_NE(flow, std::string::npos);
+  EXPECT_NEAR(JsonNumber(meta.substr(flow), "power_mW"), power_mW, 1e-9);
+  EXPECT_EQ(JsonNumber(meta.substr(flow), "mass_mg"), 11);
 }
 
 // Bytes flipped on the board's answers: each flow that fails its checks is

@@ -193,6 +193,12 @@ TEST_F(QemuBoardTest, TheArmBinarysFlowIsTheHostCompiledCoresBitForBit) {
       ++counted;
     }
     EXPECT_EQ(counted, 49) << algorithm;
+    // The cost model's instructions per frame (board_flow's, from
+    // docs/data/board_instructions.csv: a pixel at 32 x 32, 61.99 for II, 624.61
+    // for LK) are the ARM binary's own, within 3 %.
+    EXPECT_THAT(meta, HasSubstr("the board's instruction count x cycles_per_instruction"));
+    const double model = (std::string(algorithm) == "lucas_kanade" ? 624.61 : 61.99) * 1024 * 1.5;
+    EXPECT_NEAR(JsonNumber(meta, "cycles_per_frame"), model, 0.03 * model) << algorithm;
     const fs::path host = run / "host";
     const CommandResult replay =
         Beeloop(fmt::format("replay '{}' -o '{}'", run.string(), host.string()));

@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "beeloop/core/cost_model.hpp"
 #include "beeloop/core/plugin.hpp"
 #include "beeloop/firmware/firmware_core.hpp"
 #include "beeloop/firmware/fixed_flow.hpp"
@@ -73,6 +74,44 @@ constexpr beeloop::ParamSpec kBoardFlowParams[] = {
      "Emulated link: length of a stall"},
 };
 
+/// The board's cost (docs/cost-models.md, "Measured instructions"): the
+/// microcontroller's supply and run current, as the host plugins' model, and
+/// cycles per instruction for a count of instructions.
+constexpr beeloop::ParamSpec kBoardCostParams[] = {
+    {"cost_mcu_supply_V", beeloop::ParamType::kDouble, "V", "3.0", 0.5, 5, nullptr,
+     "Cost model: the board's microcontroller's supply voltage"},
+    {"cost_mcu_uA_per_MHz", beeloop::ParamType::kDouble, "uA/MHz", "84", 0.1, 10000, nullptr,
+     "Cost model: its run-mode current per MHz of clock (STM32L452 84, STM32F407 238)"},
+    {"cost_mcu_cycles_per_instruction", beeloop::ParamType::kDouble, "", "1.5", 0.5, 10, nullptr,
+     "Cost model: Cortex-M4 core cycles per instruction, for a board that counts "
+     "instructions (QEMU) or none (the emulated board): 1.5 from the II loop's instructions "
+     "and ARM DDI 0439B's cycle table (docs/cost-models.md)"},
+};
+constexpr auto kParams =
+    beeloop::JoinParams(kBoardFlowParams, kBoardCostParams, beeloop::kMcuHostParams);
+
+/// Instructions per frame of the board's flow as the ARM binary executes it,
+/// measured under QEMU (docs/data/board_instructions.csv, from
+/// benchmarks/board_instructions.py): per pixel at 32, 64 and 128 px square
+/// frames, interpolated in log pixels between them and held beyond. For a
+/// board that counts nothing (the emulated one); the QEMU leg checks these
+/// against the ARM binary's own counts.
+double ModelInstructions(fw::FlowAlgorithmId id, int width, int height) {
+  constexpr double kPixels[] = {1024, 4096, 16384};
+  constexpr double kIi[] = {61.99, 62.07, 62.42};
+  constexpr double kLk[] = {624.61, 763.06, 821.67};
+  const double* per_pixel = id == fw::FlowAlgorithmId::kLucasKanade ? kLk : kIi;
+  const double pixels = static_cast<double>(width) * height;
+  if (pixels <= kPixels[0]) return per_pixel[0] * pixels;
+  for (int i = 0; i < 2; ++i) {
+    if (pixels <= kPixels[i + 1]) {
+      const double f = std::log(pixels / kPixels[i]) / std::log(kPixels[i + 1] / kPixels[i]);
+      return (per_pixel[i] + f * (per_pixel[i + 1] - per_pixel[i])) * pixels;
+    }
+  }
+  return per_pixel[2] * pixels;
+}
+
 std::uint32_t ToQ16(double v) { return static_cast<std::uint32_t>(std::lround(v * 65536.0)); }
 
 class BoardFlowPlugin final : public beeloop::IFlow {
@@ -109,6 +148,11 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     faults_.bit_flip_rate = p.GetDouble("emulator.bit_flip_rate");
     faults_.stall_rate = p.GetDouble("emulator.stall_rate");
     faults_.stall_s = p.GetDouble("emulator.stall_s");
+    supply_V_ = p.GetDouble("cost_mcu_supply_V");
+    uA_per_MHz_ = p.GetDouble("cost_mcu_uA_per_MHz");
+    cycles_per_instruction_ = p.GetDouble("cost_mcu_cycles_per_instruction");
+    mcu_mass_mg_ = p.GetDouble("cost_mcu_mass_mg");
+    mcu_static_mW_ = p.GetDouble("cost_mcu_static_mW");
   }
 
   void DoStart() override {
@@ -140,6 +184,10 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     last_compute_us_ = last_cycles_ = kNaN;
     compute_us_sum_ = 0;
     computed_ = 0;
+    cycles_sum_ = 0;
+    counted_ = 0;
+    counted_instructions_ = false;
+    width_ = height_ = 0;
   }
 
   void DoStop() override {
@@ -180,6 +228,8 @@ class BoardFlowPlugin final : public beeloop::IFlow {
   beeloop::FlowEstimate DoStep(const beeloop::SensorFrame& frame) override {
     const int w = frame.image.width();
     const int h = frame.image.height();
+    width_ = w;
+    height_ = h;
     if (static_cast<std::uint32_t>(w) * h > fw::kMaxFlowFramePixels) {
       throw beeloop::Error(fmt::format(
           "{} flow: the sensor's {} x {} frames exceed the {} pixels the board takes as a "
@@ -237,6 +287,11 @@ class BoardFlowPlugin final : public beeloop::IFlow {
       }
       compute_us_sum_ += f.compute_us;
       ++computed_;
+      if (f.cycles != fw::FlowPayload::kUnknown) {
+        cycles_sum_ += f.cycles;
+        ++counted_;
+        counted_instructions_ = (f.flags & fw::kFlowCountsInstructions) != 0;
+      }
     }
     last_ = out;
     return out;
@@ -252,8 +307,35 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     out->insert(out->end(), {static_cast<double>(last_loss_), last_compute_us_, last_cycles_});
   }
 
+  /// Core cycles per frame: the board's own count (its cycles, or its
+  /// instructions times cycles_per_instruction), or the measured model's.
+  [[nodiscard]] double CyclesPerFrame() const {
+    if (counted_ > 0) {
+      const double mean = cycles_sum_ / static_cast<double>(counted_);
+      return counted_instructions_ ? mean * cycles_per_instruction_ : mean;
+    }
+    if (width_ == 0) return kNaN;
+    return ModelInstructions(config_.flow.algorithm, width_, height_) * cycles_per_instruction_;
+  }
+  /// The flow slot's microcontroller is the board's: its package, its static
+  /// power, and its cycles at the loop rate (1 uA/MHz is 1 pC a cycle).
+  beeloop::CostEstimate DoCost() const override {
+    const double cycles_per_s = CyclesPerFrame() / context().loop_period_s;
+    return {mcu_mass_mg_, mcu_static_mW_ + cycles_per_s * supply_V_ * uA_per_MHz_ * 1e-12 * 1e3};
+  }
+
   std::vector<beeloop::MetadataEntry> DoMetadata() const override {
+    const double cycles = CyclesPerFrame();
     std::vector<beeloop::MetadataEntry> m = {
+        {"cycles_per_frame", "", {cycles}, 1, 1},
+        {"cycles_source",
+         counted_ == 0           ? "measured model (docs/data/board_instructions.csv)"
+         : counted_instructions_ ? "the board's instruction count x cycles_per_instruction"
+                                 : "the board's cycle counter",
+         {},
+         0,
+         0},
+        {"required_clock_MHz", "", {cycles / context().loop_period_s * 1e-6}, 1, 1},
         {"algorithm", fw::ToString(config_.flow.algorithm), {}, 0, 0},
         {"mode", "coprocessor", {}, 0, 0},
         {"board", identify_.board, {}, 0, 0},
@@ -314,6 +396,16 @@ class BoardFlowPlugin final : public beeloop::IFlow {
   double last_cycles_ = kNaN;
   double compute_us_sum_ = 0;
   std::uint64_t computed_ = 0;
+  double cycles_sum_ = 0;  ///< the board's counts over the flows it counted
+  std::uint64_t counted_ = 0;
+  bool counted_instructions_ = false;
+  int width_ = 0;  ///< the frames' size, for the model's count
+  int height_ = 0;
+  double supply_V_ = 3.0;
+  double uA_per_MHz_ = 84;
+  double cycles_per_instruction_ = 1.5;
+  double mcu_mass_mg_ = 0;
+  double mcu_static_mW_ = 0;
 };
 
 }  // namespace
@@ -321,4 +413,4 @@ class BoardFlowPlugin final : public beeloop::IFlow {
 BEELOOP_REGISTER_CLASS(beeloop::IFlow, BoardFlowPlugin, "board_flow",
                        "Optical flow computed on the bridge board (fixed point), as a "
                        "co-processor of any sensor",
-                       kBoardFlowParams)
+                       kParams)

@@ -290,6 +290,8 @@ void FirmwareCore::ComputeFlow(FrameSource source, std::uint16_t request_sequenc
     const FlowConfigStatus status = ComputeFixedFlow(
         flow_.flow, previous, current, buffers_.flow_scratch, buffers_.flow_scratch_words, &result);
     out->cycles = hal_.cycles ? hal_.cycles->Cycles() - start_cycles : FlowPayload::kUnknown;
+    if (hal_.cycles != nullptr && hal_.cycles_are_instructions)
+      out->flags |= kFlowCountsInstructions;
     out->compute_us = static_cast<std::uint32_t>(hal_.clock->MicrosNow() - start_us);
     // A frame too small for the flow's border counts as one without texture.
     if (status == FlowConfigStatus::kOk) {
@@ -355,8 +357,10 @@ void FirmwareCore::StepControl(const Header& header, const std::uint8_t* payload
   command.cycles = hal_.cycles ? hal_.cycles->Cycles() - start_cycles : FlowPayload::kUnknown;
   command.compute_us = static_cast<std::uint32_t>(hal_.clock->MicrosNow() - start_us);
   command.request_sequence = header.sequence;
-  command.flags = static_cast<std::uint8_t>((out.thrust_saturated ? kCommandThrustSaturated : 0) |
-                                            (out.torque_saturated ? kCommandTorqueSaturated : 0));
+  command.flags = static_cast<std::uint8_t>(
+      (out.thrust_saturated ? kCommandThrustSaturated : 0) |
+      (out.torque_saturated ? kCommandTorqueSaturated : 0) |
+      (hal_.cycles != nullptr && hal_.cycles_are_instructions ? kCommandCountsInstructions : 0));
   command.thrust_N = out.thrust_N;
   command.torque_Nm = out.torque_Nm;
   for (int i = 0; i < 6; ++i) command.estimate[i] = out.estimate[i];

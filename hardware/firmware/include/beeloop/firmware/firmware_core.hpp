@@ -86,6 +86,8 @@ struct BoardHal {
   /// and the read-out as fast as in one piece; 0 reads one row a pass.
   std::uint32_t readout_slice_us = 1000;
   CycleCounter* cycles = nullptr;  ///< kFlow's cycles; nullptr: FlowPayload::kUnknown
+  /// The counter counts instructions (QEMU's -icount), not core cycles.
+  bool cycles_are_instructions = false;
 };
 
 /// Memory the board lends the firmware (static arrays on a microcontroller).

@@ -179,6 +179,8 @@ inline constexpr std::uint8_t kFlowRotationKnown = 1;  ///< rotation_*_q16 hold 
 /// geometry, or of source between chip and host): zero flow, zero confidence.
 inline constexpr std::uint8_t kFlowNoPrevious = 2;
 inline constexpr std::uint8_t kFlowFrameFollows = 4;  ///< on-board: this frame's kFrame follows
+/// `cycles` counts instructions, not core cycles (a board under QEMU -icount).
+inline constexpr std::uint8_t kFlowCountsInstructions = 8;
 
 /// kFlow payload, 40 bytes: the host's flow::FlowResult in the Q formats of
 /// fixed_flow.hpp, and what it cost the board.
@@ -208,6 +210,7 @@ struct FlowPayload {
 /// CommandPayload::flags.
 inline constexpr std::uint8_t kCommandThrustSaturated = 1;
 inline constexpr std::uint8_t kCommandTorqueSaturated = 2;
+inline constexpr std::uint8_t kCommandCountsInstructions = 4;  ///< as kFlowCountsInstructions
 
 /// kCommand payload, 44 bytes: the hover law's command and estimate, and what
 /// the step cost the board.

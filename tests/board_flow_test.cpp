@@ -95,16 +95,16 @@ TEST_F(BoardFlowTest, OnTheSameFramesTheBoardsFlowIsTheHostsToItsLastPlace) {
   }
 }
 
-// Closed loop, 20 s through the gust: the board's II flies the hover job as
-// the host's does. The two loops part at the first tick whose Q16 rounding
-// moves an 8-bit pixel of a later frame, so the test holds the paper's
-// metrics, not the trajectories: max |X'| within 3 %, convergence within 0.1 s.
+// Closed loop, 10 s through the gust (2 s) and its convergence (about 4 s): the board's II flies
+// the hover job as the host's does. The two loops part at the first tick whose Q16 rounding moves
+// an 8-bit pixel of a later frame, so the test holds the paper's metrics, not the trajectories: max
+// |X'| within 3 %, convergence within 0.1 s.
 TEST_F(BoardFlowTest, TheBoardsFlowFliesTheHoverJob) {
   const fs::path host = dir_.path() / "host";
   const fs::path board = dir_.path() / "board";
-  ASSERT_EQ(RunTo(host, "--set run.duration_s=20 --set flow.plugin=image_interpolation").exit_code,
+  ASSERT_EQ(RunTo(host, "--set run.duration_s=10 --set flow.plugin=image_interpolation").exit_code,
             0);
-  const CommandResult r = RunTo(board, "--set run.duration_s=20 --set flow.plugin=board_flow");
+  const CommandResult r = RunTo(board, "--set run.duration_s=10 --set flow.plugin=board_flow");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string want = ReadFile(host / "metrics.json");
   const std::string got = ReadFile(board / "metrics.json");
@@ -115,7 +115,7 @@ TEST_F(BoardFlowTest, TheBoardsFlowFliesTheHoverJob) {
   const std::string meta = ReadFile(board / "metadata.json");
   EXPECT_THAT(meta, HasSubstr("\"mode\": \"coprocessor\""));
   EXPECT_THAT(meta, HasSubstr("\"firmware\": \"0.3.0\""));
-  EXPECT_EQ(JsonNumber(meta, "flows"), 2000);
+  EXPECT_EQ(JsonNumber(meta, "flows"), 1000);
   EXPECT_EQ(JsonNumber(meta, "flows_lost"), 0);
   for (const double loss : Column(board / "timeseries.csv", "flow_loss")) ASSERT_EQ(loss, 0);
   // The emulated board counts nothing: its cost is the ARM binary's measured
@@ -182,10 +182,10 @@ TEST_F(BoardFlowTest, OnTheSameInputsTheBoardsCommandIsTheHostsToFloatPrecision)
 TEST_F(BoardFlowTest, FlowAndControlOnOneBoardFlyTheHoverJob) {
   const fs::path host = dir_.path() / "host";
   const fs::path board = dir_.path() / "board";
-  ASSERT_EQ(RunTo(host, "--set run.duration_s=20 --set flow.plugin=image_interpolation").exit_code,
+  ASSERT_EQ(RunTo(host, "--set run.duration_s=10 --set flow.plugin=image_interpolation").exit_code,
             0);
   const CommandResult r = RunTo(board,
-                                "--set run.duration_s=20 --set flow.plugin=board_flow "
+                                "--set run.duration_s=10 --set flow.plugin=board_flow "
                                 "--set controller.plugin=board_hover");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string want = ReadFile(host / "metrics.json");
@@ -194,10 +194,10 @@ TEST_F(BoardFlowTest, FlowAndControlOnOneBoardFlyTheHoverJob) {
               0.03 * JsonNumber(want, "max_abs_velocity_mps"));
   EXPECT_NEAR(JsonNumber(got, "convergence_time_s"), JsonNumber(want, "convergence_time_s"), 0.1);
   const std::string meta = ReadFile(board / "metadata.json");
-  EXPECT_EQ(JsonNumber(meta, "commands"), 2000);
+  EXPECT_EQ(JsonNumber(meta, "commands"), 1000);
   EXPECT_EQ(JsonNumber(meta, "commands_lost"), 0);
-  // The controller's link carried the flow plugin's 2000 flows: one link.
-  EXPECT_EQ(JsonNumber(meta, "link_flows"), 2000);
+  // The controller's link carried the flow plugin's 1000 flows: one link.
+  EXPECT_EQ(JsonNumber(meta, "link_flows"), 1000);
   EXPECT_THAT(meta, HasSubstr("\"precision\": \"float32 on the board\""));
 }
 

@@ -164,6 +164,9 @@ if(TARGET board_flow AND TARGET flow_plugins AND TARGET meadow AND TARGET virtua
   target_compile_definitions(board_flow_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
   add_dependencies(board_flow_test beeloop board_flow flow_plugins imu_plugins meadow
                    virtual_firefly hover_controller planar_body)
+  if(TARGET centeye_firefly)
+    add_dependencies(board_flow_test centeye_firefly board_hover)
+  endif()
   # The ARM firmware under qemu-system-arm (scripts/beeloop.sh qemu builds the
   # image and names it in BEELOOP_QEMU_FIRMWARE; skipped without it).
   if(TARGET board_hover AND TARGET beeloop-hardware)

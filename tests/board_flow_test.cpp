@@ -201,6 +201,35 @@ TEST_F(BoardFlowTest, FlowAndControlOnOneBoardFlyTheHoverJob) {
   EXPECT_THAT(meta, HasSubstr("\"precision\": \"float32 on the board\""));
 }
 
+// With the chip itself in the sensor slot (centeye_firefly on the emulated
+// bench) the board computes the flow of each frame it reads and sends it
+// with the frame: the same flow, bit for bit, as the board computes for the
+// same frames sent back to it (a replay in co-processor mode).
+TEST_F(BoardFlowTest, OnBoardTheFlowOfTheFramesTheBoardReadsIsTheCoProcessorsOfTheSame) {
+  const fs::path run = dir_.path() / "onboard";
+  const CommandResult r = Beeloop(fmt::format(
+      "run configs/hover_hwil_emulated.yaml -o '{}' -q --set run.plot=false "
+      "--set run.duration_s=3 --set run.record_frames=true --set flow.plugin=board_flow",
+      run.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string meta = ReadFile(run / "metadata.json");
+  EXPECT_THAT(meta, HasSubstr("\"mode\": \"onboard\""));
+  EXPECT_EQ(JsonNumber(meta, "flows_lost"), 0);
+  const fs::path co = run / "coprocessor";
+  const CommandResult replay = Beeloop(
+      fmt::format("replay '{}' -o '{}' --set flow.mode=coprocessor", run.string(), co.string()));
+  ASSERT_EQ(replay.exit_code, 0) << replay.output;
+  const std::string summary = ReadFile(co / "replay.json");
+  EXPECT_EQ(JsonNumber(summary, "max_flow_difference_px_per_s"), 0) << summary;
+  EXPECT_GT(JsonNumber(summary, "fresh_frames"), 250);
+  // mode onboard with a sensor that reads no board is refused, naming the fix.
+  const CommandResult refused = RunTo(dir_.path() / "refused",
+                                      "--set run.duration_s=0.1 --set flow.plugin=board_flow "
+                                      "--set flow.mode=onboard");
+  EXPECT_NE(refused.exit_code, 0);
+  EXPECT_THAT(refused.output, HasSubstr("no sensor reads the board"));
+}
+
 TEST_F(BoardFlowTest, WhatTheBoardCannotTakeIsRefusedClearly) {
   // A frame beyond the co-processor's 128 x 128.
   CommandResult r = RunTo(dir_.path() / "big",

@@ -11,6 +11,7 @@
 #include "beeloop/hardware/chip_emulator.hpp"
 #include "beeloop/hardware/firefly_link.hpp"
 #include "beeloop/hardware/hardware_error.hpp"
+#include "beeloop/hardware/shared_board.hpp"
 
 namespace beeloop::hardware {
 
@@ -112,7 +113,18 @@ class SerialDevice final : public FireflyDevice {
     info_.link_baud = board_baud;
     timeout_s_ = config.answer_timeout_s;
     SetMode(config.mode);
+    // The board plugins that name this board (board_flow, board_hover) use
+    // this link and this board's chip (docs/hardware.md, "Flow and control on
+    // the board").
+    shared_ = SharedBoard::Attach(
+        config.transport == Transport::kEmulated ? std::string("emulated") : config.serial_path,
+        link_.get(), id);
   }
+  ~SerialDevice() override {
+    if (shared_) shared_->Detach();
+  }
+  SerialDevice(const SerialDevice&) = delete;
+  SerialDevice& operator=(const SerialDevice&) = delete;
 
   void SetMode(const fw::ChipMode& mode) override {
     Retry([&] {
@@ -184,6 +196,7 @@ class SerialDevice final : public FireflyDevice {
 
   std::unique_ptr<McuEmulator> board_;  // declared first: outlives the link to it
   std::unique_ptr<FireflyLink> link_;
+  std::shared_ptr<SharedBoard> shared_;  ///< this link, lent to the board plugins
   LinkFrame received_;
   int attempts_ = 5;
   double timeout_s_ = 1.0;

@@ -301,6 +301,25 @@ FrameLoss FireflyLink::ReceiveFlow(LinkFlow* flow, double timeout_s) {
   return FrameLoss::kNone;
 }
 
+void FireflyLink::NoteRequestTime(std::uint16_t sequence, std::uint64_t device_time_us) {
+  request_times_[sequence % request_times_.size()] = {true, sequence, device_time_us};
+}
+
+std::optional<std::uint64_t> FireflyLink::DeviceTimeOfRequest(std::uint16_t sequence) const {
+  const RequestTime& t = request_times_[sequence % request_times_.size()];
+  if (!t.known || t.sequence != sequence) return std::nullopt;
+  return t.device_time_us;
+}
+
+bool FireflyLink::TakeOnBoardFlow(LinkFlow* flow) {
+  if (!have_on_board_flow_ || on_board_flow_.flow.request_sequence != last_request_sequence_) {
+    return false;
+  }
+  *flow = on_board_flow_;
+  have_on_board_flow_ = false;
+  return true;
+}
+
 void FireflyLink::SetControl(const fw::HoverLawConfig& config, double timeout_s) {
   std::uint8_t payload[fw::HoverLawConfig::kBytes];
   fw::EncodeHoverLawConfig(config, payload);
@@ -363,6 +382,17 @@ FrameLoss FireflyLink::Receive(LinkFrame* frame, const fw::FrameInfo* expected, 
       continue;
     }
     const fw::Header& h = parser_.header();
+    if (h.type == fw::MessageType::kFlow) {
+      // On-board flow: it comes just before its frame; kept for the flow slot.
+      fw::FlowPayload payload;
+      if (fw::DecodeFlow(parser_.payload(), h.payload_length, &payload)) {
+        on_board_flow_ = {payload, h.sequence, h.timestamp_us, MonotonicSeconds()};
+        have_on_board_flow_ = true;
+        NoteRequestTime(payload.request_sequence, h.timestamp_us);
+        ++stats_.flows;
+      }
+      continue;
+    }
     if (h.type != fw::MessageType::kFrame) continue;  // errors are counted in NextMessage
     fw::FrameInfo info;
     if (!fw::DecodeFrameInfo(parser_.payload(), h.payload_length, &info)) {
@@ -380,6 +410,7 @@ FrameLoss FireflyLink::Receive(LinkFrame* frame, const fw::FrameInfo* expected, 
         return FrameLoss::kBinning;
       }
     }
+    NoteRequestTime(info.request_sequence, h.timestamp_us);
     frame->info = info;
     frame->sequence = h.sequence;
     frame->device_time_us = h.timestamp_us;

@@ -37,7 +37,8 @@ std::shared_ptr<SharedBoard> SharedBoard::Open(const BoardEndpoint& endpoint) {
     board->board_->Start();
     path = board->board_->device_path();
   }
-  board->link_ = std::make_unique<FireflyLink>(SerialPort::Open(path, endpoint.baud));
+  board->owned_link_ = std::make_unique<FireflyLink>(SerialPort::Open(path, endpoint.baud));
+  board->link_ = board->owned_link_.get();
   board->identify_ = board->link_->Identify(endpoint.connect_timeout_s);
   const auto& id = board->identify_;
   if (id.firmware_major < endpoint.min_firmware_major ||
@@ -56,8 +57,37 @@ std::shared_ptr<SharedBoard> SharedBoard::Open(const BoardEndpoint& endpoint) {
   return board;
 }
 
+std::shared_ptr<SharedBoard> SharedBoard::Attach(const std::string& key, FireflyLink* link,
+                                                 const firmware::IdentifyPayload& identify) {
+  std::lock_guard lock(RegistryMutex());
+  std::shared_ptr<SharedBoard> board(new SharedBoard());
+  board->key_ = key;
+  board->link_ = link;
+  board->attached_ = true;
+  board->identify_ = identify;
+  Registry()[key] = board;
+  return board;
+}
+
+void SharedBoard::Detach() {
+  std::lock_guard lock(RegistryMutex());
+  link_ = nullptr;
+  auto& entry = Registry()[key_];
+  if (entry.lock().get() == this) entry.reset();
+}
+
+FireflyLink& SharedBoard::link() {
+  if (link_ == nullptr) {
+    throw HardwareError(HardwareError::Kind::kDisconnected,
+                        fmt::format("the link to the board ({}) was closed with the sensor that "
+                                    "opened it",
+                                    key_));
+  }
+  return *link_;
+}
+
 SharedBoard::~SharedBoard() {
-  link_.reset();
+  owned_link_.reset();
   if (board_) board_->Stop();
 }
 

@@ -1,9 +1,11 @@
 // IFlow plugin: optical flow computed on the FireflySmall bridge board
 // (hardware/firmware/fixed_flow.hpp), the paper's algorithms in integer
-// arithmetic, as a co-processor. Each tick the sensor's frame goes to the
+// arithmetic. As a co-processor, each tick the sensor's frame goes to the
 // board (kFlowFrame) and the board answers with the flow against the frame
-// before (kFlow). Any sensor plugin may feed it, virtual_firefly included:
-// the swap is `flow.plugin: board_flow`. The board is the emulated one
+// before (kFlow): any sensor plugin may feed it, virtual_firefly included.
+// On board, with centeye_firefly reading the same board, the board computes
+// the flow of each frame it reads and sends it with the frame. The swap is
+// `flow.plugin: board_flow`. The board is the emulated one
 // (the firmware core compiled for this host, on a pty) or a real one on a
 // serial port, shared with board_hover when both name it. Lost answers follow the sensor link's
 // rules: counted by kind, the last flow held, the run ended after max_consecutive_losses in a row.
@@ -50,6 +52,11 @@ constexpr beeloop::ParamSpec kBoardFlowParams[] = {
     {"min_eigenvalue", beeloop::ParamType::kDouble, "(levels/px)^2", "0", 0, 65535, nullptr,
      "The texture threshold, as the host plugin's; 0: the host plugin's default (0.05 for "
      "image_interpolation, 1.0 for lucas_kanade). Sent in Q16.16"},
+    {"mode", beeloop::ParamType::kString, "", "auto", kNaN, kNaN, "auto|coprocessor|onboard",
+     "coprocessor: each frame goes to the board, which answers with its flow; onboard: the "
+     "board computes the flow of the frames it reads for the sensor (centeye_firefly on the "
+     "same board) and sends it with each frame; auto: onboard when the sensor reads this "
+     "board, coprocessor otherwise"},
     {"transport", beeloop::ParamType::kString, "", "emulated", kNaN, kNaN, "emulated|serial",
      "Where the board is: the emulated board on a pty (the firmware core compiled for this "
      "host), or a bridge board on a serial port"},
@@ -136,7 +143,9 @@ class BoardFlowPlugin final : public beeloop::IFlow {
       min_eigenvalue = algorithm == fw::FlowAlgorithmId::kLucasKanade ? 1.0 : 0.05;
     }
     config_.flow.min_eigenvalue_q16 = std::max<std::uint32_t>(1, ToQ16(min_eigenvalue));
-    config_.frame_every = 0;  // co-processor frames come from the host
+    mode_ = p.GetChoice<Mode>(
+        "mode",
+        {{"auto", Mode::kAuto}, {"coprocessor", Mode::kCoprocessor}, {"onboard", Mode::kOnBoard}});
     serial_ = p.GetChoice<bool>("transport", {{"emulated", false}, {"serial", true}});
     device_ = p.GetString("device");
     baud_ = static_cast<int>(p.GetInt("baud"));
@@ -169,6 +178,18 @@ class BoardFlowPlugin final : public beeloop::IFlow {
       board_ = hw::SharedBoard::Open(endpoint);
       link_ = &board_->link();
       identify_ = board_->identify();
+      on_board_ = mode_ == Mode::kOnBoard || (mode_ == Mode::kAuto && board_->reads_the_sensor());
+      if (on_board_ && !board_->reads_the_sensor()) {
+        throw hw::HardwareError(
+            hw::HardwareError::Kind::kProtocol,
+            fmt::format("mode onboard computes the flow of the frames the board reads for the "
+                        "sensor, but no sensor reads the board at {}: use sensor.plugin "
+                        "centeye_firefly with the same transport and device, or mode "
+                        "coprocessor",
+                        board_->key()));
+      }
+      // On board, every frame goes with its flow: the sensor slot takes them all.
+      config_.frame_every = on_board_ ? 1 : 0;
       config_.flow.focal_ratio_q16 = fw::kQ16One;
       link_->SetFlow(config_, connect_timeout_s_);
     } catch (const std::exception& e) {
@@ -184,6 +205,8 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     last_compute_us_ = last_cycles_ = kNaN;
     compute_us_sum_ = 0;
     computed_ = 0;
+    frames_seen_ = link_->stats().frames;
+    from_board_ = false;
     cycles_sum_ = 0;
     counted_ = 0;
     counted_instructions_ = false;
@@ -225,12 +248,48 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     focal_ratio_ = r;
   }
 
+  /// The on-board flow that came with this tick's frame; kTimeout when none did.
+  beeloop::FrameLoss TakeOnBoard(const beeloop::SensorFrame& frame, hw::LinkFlow* answer) {
+    FollowFocalRatio(frame);
+    return link_->TakeOnBoardFlow(answer) ? beeloop::FrameLoss::kNone
+                                          : beeloop::FrameLoss::kTimeout;
+  }
+  /// Whether this tick's frame is one the board read (the link delivered a
+  /// frame since the last step). A frame the sensor made otherwise (the
+  /// calibration's model pan renders through the sensor model) goes to the
+  /// board as a co-processor frame.
+  bool FrameCameFromTheBoard() {
+    const std::uint64_t delivered = link_->stats().frames;
+    const bool fresh = delivered != frames_seen_;
+    frames_seen_ = delivered;
+    return fresh;
+  }
+  /// The interval the board's flow spans: between the times of its two
+  /// frames as the sensor gave them (exposures, with the sensor link's checks,
+  /// else ticks), as the host's flow plugins take it; on board, when the
+  /// previous frame never reached the host (read, then lost on the link),
+  /// between the two read-outs on the board's clock. NaN when unknown.
+  double SpanSeconds(const fw::FlowPayload& f, const hw::LinkFlow& answer) const {
+    const Sent& previous = sent_[f.previous_request_sequence % sent_.size()];
+    const Sent& now = sent_[f.request_sequence % sent_.size()];
+    if (previous.sequence == f.previous_request_sequence && now.sequence == f.request_sequence &&
+        now.time_s > previous.time_s) {
+      return now.time_s - previous.time_s;
+    }
+    if (!from_board_) return kNaN;
+    const auto read_before = link_->DeviceTimeOfRequest(f.previous_request_sequence);
+    if (!read_before || answer.device_time_us <= *read_before) return kNaN;
+    return static_cast<double>(answer.device_time_us - *read_before) * 1e-6;
+  }
+
   beeloop::FlowEstimate DoStep(const beeloop::SensorFrame& frame) override {
     const int w = frame.image.width();
     const int h = frame.image.height();
     width_ = w;
     height_ = h;
-    if (static_cast<std::uint32_t>(w) * h > fw::kMaxFlowFramePixels) {
+    if (!on_board_ && static_cast<std::uint32_t>(w) * h > fw::kMaxFlowFramePixels) {
+      // (On board, a frame the board did not read is sent to it all the same:
+      // the sensor's frames are the board's region, within its buffer.)
       throw beeloop::Error(fmt::format(
           "{} flow: the sensor's {} x {} frames exceed the {} pixels the board takes as a "
           "co-processor (128 x 128): lower the sensor's resolution_px or bin",
@@ -239,13 +298,23 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     hw::LinkFlow answer;
     beeloop::FrameLoss loss = beeloop::FrameLoss::kNone;
     try {
-      FollowFocalRatio(frame);
-      const std::uint16_t sequence = link_->SendFlowFrame(
-          static_cast<std::uint16_t>(h), static_cast<std::uint16_t>(w), frame.image.data());
+      from_board_ = on_board_ && FrameCameFromTheBoard();
       // The frame's time: its exposure when the sensor measured one, its tick else.
-      sent_[sequence % sent_.size()] = {
-          sequence, std::isfinite(frame.exposure_time_s) ? frame.exposure_time_s : frame.time_s};
-      loss = link_->ReceiveFlow(&answer, flow_timeout_s_);
+      const double frame_time_s =
+          std::isfinite(frame.exposure_time_s) ? frame.exposure_time_s : frame.time_s;
+      if (from_board_) {
+        loss = TakeOnBoard(frame, &answer);
+        if (loss == beeloop::FrameLoss::kNone) {
+          sent_[answer.flow.request_sequence % sent_.size()] = {answer.flow.request_sequence,
+                                                                frame_time_s};
+        }
+      } else {
+        FollowFocalRatio(frame);
+        const std::uint16_t sequence = link_->SendFlowFrame(
+            static_cast<std::uint16_t>(h), static_cast<std::uint16_t>(w), frame.image.data());
+        sent_[sequence % sent_.size()] = {sequence, frame_time_s};
+        loss = link_->ReceiveFlow(&answer, flow_timeout_s_);
+      }
     } catch (const hw::HardwareError& e) {
       throw beeloop::Error(fmt::format("{} flow at t = {} s: {}", name(), frame.time_s, e.what()));
     }
@@ -270,13 +339,11 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     last_cycles_ = f.cycles == fw::FlowPayload::kUnknown ? kNaN : f.cycles;
     beeloop::FlowEstimate out;
     out.time_s = frame.time_s;
-    const Sent& previous = sent_[f.previous_request_sequence % sent_.size()];
-    const double now_s = sent_[answer.flow.request_sequence % sent_.size()].time_s;
     // The flow spans from the frame the board held to this one: the interval
     // between the two, however many frames or answers were lost between.
-    if ((f.flags & fw::kFlowNoPrevious) == 0 && previous.sequence == f.previous_request_sequence &&
-        now_s > previous.time_s) {
-      const double rate_hz = 1.0 / (now_s - previous.time_s);
+    const double span_s = SpanSeconds(f, answer);
+    if ((f.flags & fw::kFlowNoPrevious) == 0 && std::isfinite(span_s)) {
+      const double rate_hz = 1.0 / span_s;
       out.flow_x_px_per_s = f.dx_q16 / 65536.0 * rate_hz;
       out.flow_y_px_per_s = f.dy_q16 / 65536.0 * rate_hz;
       out.confidence = f.confidence_q16 / 65536.0;
@@ -337,7 +404,7 @@ class BoardFlowPlugin final : public beeloop::IFlow {
          0},
         {"required_clock_MHz", "", {cycles / context().loop_period_s * 1e-6}, 1, 1},
         {"algorithm", fw::ToString(config_.flow.algorithm), {}, 0, 0},
-        {"mode", "coprocessor", {}, 0, 0},
+        {"mode", on_board_ ? "onboard" : "coprocessor", {}, 0, 0},
         {"board", identify_.board, {}, 0, 0},
         {"firmware",
          fmt::format("{}.{}.{}", identify_.firmware_major, identify_.firmware_minor,
@@ -373,7 +440,12 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     double time_s = kNaN;
   };
 
+  enum class Mode { kAuto, kCoprocessor, kOnBoard };
   fw::FlowConfigPayload config_;
+  Mode mode_ = Mode::kAuto;
+  bool on_board_ = false;          ///< this run's: the board reads the sensor's frames
+  bool from_board_ = false;        ///< this tick's frame is one the board read
+  std::uint64_t frames_seen_ = 0;  ///< the link's frames delivered at the last step
   bool serial_ = false;
   std::string device_;
   int baud_ = 0;

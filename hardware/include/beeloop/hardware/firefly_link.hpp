@@ -6,7 +6,9 @@
 /// request and its geometry check out. Sequence numbers are compared modulo
 /// 2^16: gaps, duplicates and reorders are counted apart.
 
+#include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -103,6 +105,14 @@ class FireflyLink {
   /// (stale_frames).
   FrameLoss ReceiveFlow(LinkFlow* flow, double timeout_s);
 
+  /// The on-board flow that came with the frame the last request was answered
+  /// by (a board with flow set sends it just before the frame), taken once;
+  /// false when none came with it.
+  bool TakeOnBoardFlow(LinkFlow* flow);
+  /// The board's clock at the read-out of the frame that answered request
+  /// `sequence`, while it is among the last 64 frames and flows seen.
+  [[nodiscard]] std::optional<std::uint64_t> DeviceTimeOfRequest(std::uint16_t sequence) const;
+
   /// kSetControl -> kAck: the hover law's K, limits and gains; zeroes the
   /// board's estimate. Throws as SetFlow.
   void SetControl(const firmware::HoverLawConfig& config, double timeout_s);
@@ -135,6 +145,17 @@ class FireflyLink {
   std::size_t chunk_end_ = 0;
   std::vector<std::uint8_t> send_buffer_;
   std::vector<std::uint8_t> flow_frame_;  ///< a co-processor frame's payload, reused
+  /// An on-board flow received while a frame was awaited.
+  bool have_on_board_flow_ = false;
+  LinkFlow on_board_flow_;
+  /// The read-out times of recent frames and flows, by request sequence mod 64.
+  struct RequestTime {
+    bool known = false;
+    std::uint16_t sequence = 0;
+    std::uint64_t device_time_us = 0;
+  };
+  std::array<RequestTime, 64> request_times_{};
+  void NoteRequestTime(std::uint16_t sequence, std::uint64_t device_time_us);
   std::uint16_t host_sequence_ = 0;
   std::uint16_t last_request_sequence_ = 0;
   bool have_board_sequence_ = false;

@@ -34,11 +34,26 @@ class SharedBoard {
   /// and kProtocol when its firmware is older than the endpoint asks.
   static std::shared_ptr<SharedBoard> Open(const BoardEndpoint& endpoint);
 
+  /// Registers the link of a board that another part of the run opened and
+  /// owns (the centeye_firefly sensor's FireflyDevice: "emulated" for its
+  /// emulated bench, else its device path), so that the board plugins naming
+  /// the same board use that link and the board's chip. The owner calls
+  /// Detach before it closes the link; a holder's link() then throws.
+  static std::shared_ptr<SharedBoard> Attach(const std::string& key, FireflyLink* link,
+                                             const firmware::IdentifyPayload& identify);
+  /// The owner of an attached link closes it: later link() calls throw
+  /// HardwareError kDisconnected.
+  void Detach();
+
   ~SharedBoard();
   SharedBoard(const SharedBoard&) = delete;
   SharedBoard& operator=(const SharedBoard&) = delete;
 
-  [[nodiscard]] FireflyLink& link() { return *link_; }
+  /// Throws HardwareError kDisconnected once an attached link's owner closed it.
+  [[nodiscard]] FireflyLink& link();
+  /// The board's link is the sensor's (Attach): it reads the chip each tick,
+  /// and its flow can be computed on board from the frames it reads.
+  [[nodiscard]] bool reads_the_sensor() const { return attached_; }
   [[nodiscard]] const firmware::IdentifyPayload& identify() const { return identify_; }
   /// "emulated" or the device path: what two endpoints share by.
   [[nodiscard]] const std::string& key() const { return key_; }
@@ -48,7 +63,9 @@ class SharedBoard {
   SharedBoard() = default;
   std::string key_;
   std::unique_ptr<McuEmulator> board_;  // declared before the link: outlives it
-  std::unique_ptr<FireflyLink> link_;
+  std::unique_ptr<FireflyLink> owned_link_;
+  FireflyLink* link_ = nullptr;  ///< owned_link_, or the attached owner's
+  bool attached_ = false;
   firmware::IdentifyPayload identify_;
 };
 

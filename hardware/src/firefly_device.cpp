@@ -196,7 +196,7 @@ class SerialDevice final : public FireflyDevice {
 
   std::unique_ptr<McuEmulator> board_;  // declared first: outlives the link to it
   std::unique_ptr<FireflyLink> link_;
-  std::shared_ptr<SharedBoard> shared_;  ///< this link, lent to the board plugins
+  std::shared_ptr<SharedBoard> shared_;  ///< this link, shared with the board plugins
   LinkFrame received_;
   int attempts_ = 5;
   double timeout_s_ = 1.0;

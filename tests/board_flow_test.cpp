@@ -199,6 +199,12 @@ TEST_F(BoardFlowTest, FlowAndControlOnOneBoardFlyTheHoverJob) {
   // The controller's link carried the flow plugin's 1000 flows: one link.
   EXPECT_EQ(JsonNumber(meta, "link_flows"), 1000);
   EXPECT_THAT(meta, HasSubstr("\"precision\": \"float32 on the board\""));
+  // The emulated board counts nothing: the step's cost is the ARM binary's
+  // measured 260 instructions x 1.5 cycles at 100 Hz, 3.0 V, 84 uA/MHz.
+  EXPECT_EQ(JsonNumber(meta, "cycles_per_step"), 390);
+  const auto controller = meta.find("\"controller\": {");
+  ASSERT_NE(controller, std::string::npos);
+  EXPECT_NEAR(JsonNumber(meta.substr(controller), "power_mW"), 390 * 100 * 3.0 * 84 * 1e-9, 1e-12);
 }
 
 // With the chip itself in the sensor slot (centeye_firefly on the emulated

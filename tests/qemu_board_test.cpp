@@ -224,6 +224,8 @@ TEST_F(QemuBoardTest, TheHoverLawRunsOnTheArmBinary) {
   EXPECT_EQ(JsonNumber(meta, "commands"), 50);
   EXPECT_EQ(JsonNumber(meta, "commands_lost"), 0);
   EXPECT_EQ(JsonNumber(meta, "link_flows"), 50);  // one link for both slots
+  // The step's instructions, counted by the binary, are the model's 260 within 80.
+  EXPECT_NEAR(JsonNumber(meta, "cycles_per_step"), 260 * 1.5, 80 * 1.5);
   const fs::path host = run / "host";
   const CommandResult replay =
       Beeloop(fmt::format("replay '{}' -o '{}' --controller", run.string(), host.string()));

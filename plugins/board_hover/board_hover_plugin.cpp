@@ -51,7 +51,18 @@ constexpr beeloop::ParamSpec kBoardParams[] = {
      "Lost commands in a row that end the run (the last command is held over shorter gaps)"},
     {"emulator.bit_flip_rate", beeloop::ParamType::kDouble, "", "0", 0, 1, nullptr,
      "Emulated link: probability a byte from the board has a bit flipped"},
+    {"cost_mcu_supply_V", beeloop::ParamType::kDouble, "V", "3.0", 0.5, 5, nullptr,
+     "Cost model: the board's microcontroller's supply voltage"},
+    {"cost_mcu_uA_per_MHz", beeloop::ParamType::kDouble, "uA/MHz", "84", 0.1, 10000, nullptr,
+     "Cost model: its run-mode current per MHz of clock"},
+    {"cost_mcu_cycles_per_instruction", beeloop::ParamType::kDouble, "", "1.5", 0.5, 10, nullptr,
+     "Cost model: Cortex-M4 core cycles per instruction, for a board that counts "
+     "instructions (QEMU) or none (docs/cost-models.md)"},
 };
+/// The hover law's step on the ARM binary, measured under QEMU
+/// (docs/data/board_instructions.csv: 240-280 instructions, to 40), for a board
+/// that counts nothing.
+constexpr double kModelInstructionsPerStep = 260;
 constexpr auto kParams = beeloop::JoinParams(hl::kHoverLawParams, kBoardParams);
 
 class BoardHoverPlugin final : public beeloop::IController {
@@ -66,6 +77,9 @@ class BoardHoverPlugin final : public beeloop::IController {
     endpoint_.connect_timeout_s = p.GetDouble("connect_timeout_s");
     endpoint_.faults.bit_flip_rate = p.GetDouble("emulator.bit_flip_rate");
     command_timeout_s_ = p.GetDouble("command_timeout_s");
+    supply_V_ = p.GetDouble("cost_mcu_supply_V");
+    uA_per_MHz_ = p.GetDouble("cost_mcu_uA_per_MHz");
+    cycles_per_instruction_ = p.GetDouble("cost_mcu_cycles_per_instruction");
     max_consecutive_losses_ = p.GetInt("max_consecutive_losses");
   }
   bool DoWantsFlowGainCalibration() const override { return settings_.calibrate; }
@@ -115,6 +129,8 @@ class BoardHoverPlugin final : public beeloop::IController {
     last_compute_us_ = last_cycles_ = kNaN;
     compute_us_sum_ = 0;
     answered_ = 0;
+    cycles_sum_ = 0;
+    counted_ = 0;
   }
   void DoStop() override { Close(); }
   void Close() {
@@ -172,6 +188,12 @@ class BoardHoverPlugin final : public beeloop::IController {
     last_cycles_ = answer.cycles == fw::FlowPayload::kUnknown ? kNaN : answer.cycles;
     compute_us_sum_ += answer.compute_us;
     ++answered_;
+    if (answer.cycles != fw::FlowPayload::kUnknown) {
+      cycles_sum_ += (answer.flags & fw::kCommandCountsInstructions) != 0
+                         ? answer.cycles * cycles_per_instruction_
+                         : static_cast<double>(answer.cycles);
+      ++counted_;
+    }
     for (int i = 0; i < 6; ++i) estimate_[static_cast<std::size_t>(i)] = answer.estimate[i];
     last_ = beeloop::Command::Planar(answer.thrust_N, answer.torque_Nm);
     return last_;
@@ -200,8 +222,20 @@ class BoardHoverPlugin final : public beeloop::IController {
     out->insert(out->end(), {static_cast<double>(last_loss_), last_compute_us_, last_cycles_});
   }
 
+  /// Core cycles per step: the board's count, or the measured model's.
+  [[nodiscard]] double CyclesPerStep() const {
+    return counted_ > 0 ? cycles_sum_ / static_cast<double>(counted_)
+                        : kModelInstructionsPerStep * cycles_per_instruction_;
+  }
+  /// On the flow slot's microcontroller (its mass and static power counted
+  /// there): only its cycles at the loop rate.
+  beeloop::CostEstimate DoCost() const override {
+    const double cycles_per_s = CyclesPerStep() / context().loop_period_s;
+    return {0, cycles_per_s * supply_V_ * uA_per_MHz_ * 1e-9};
+  }
   std::vector<beeloop::MetadataEntry> DoMetadata() const override {
     std::vector<beeloop::MetadataEntry> m = hl::Metadata(settings_, calibrated_fallback_ticks_);
+    m.push_back({"cycles_per_step", "", {CyclesPerStep()}, 1, 1});
     m.push_back({"board", board_ ? board_->identify().board : "", {}, 0, 0});
     m.push_back({"precision", "float32 on the board", {}, 0, 0});
     m.push_back({"mean_compute_us", "", {answered_ ? compute_us_sum_ / answered_ : kNaN}, 1, 1});
@@ -243,6 +277,11 @@ class BoardHoverPlugin final : public beeloop::IController {
   double last_cycles_ = kNaN;
   double compute_us_sum_ = 0;
   std::uint64_t answered_ = 0;
+  double cycles_sum_ = 0;
+  std::uint64_t counted_ = 0;
+  double supply_V_ = 3.0;
+  double uA_per_MHz_ = 84;
+  double cycles_per_instruction_ = 1.5;
 };
 
 }  // namespace

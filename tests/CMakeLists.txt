@@ -158,18 +158,15 @@ if(TARGET centeye_firefly AND TARGET beeloop-hardware AND TARGET flow_plugins AN
 endif()
 
 # The flow slot on the emulated bridge board, through the command line.
-if(TARGET board_flow AND TARGET flow_plugins AND TARGET meadow AND TARGET virtual_firefly
-   AND TARGET hover_controller AND TARGET planar_body)
+if(TARGET board_flow AND TARGET board_hover AND TARGET centeye_firefly AND TARGET flow_plugins
+   AND TARGET meadow AND TARGET virtual_firefly AND TARGET hover_controller AND TARGET planar_body)
   beeloop_add_test(NAME board_flow_test SOURCES board_flow_test.cpp DEPS fmt::fmt)
   target_compile_definitions(board_flow_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
-  add_dependencies(board_flow_test beeloop board_flow flow_plugins imu_plugins meadow
-                   virtual_firefly hover_controller planar_body)
-  if(TARGET centeye_firefly)
-    add_dependencies(board_flow_test centeye_firefly board_hover)
-  endif()
+  add_dependencies(board_flow_test beeloop board_flow board_hover centeye_firefly flow_plugins
+                   imu_plugins meadow virtual_firefly hover_controller planar_body)
   # The ARM firmware under qemu-system-arm (scripts/beeloop.sh qemu builds the
   # image and names it in BEELOOP_QEMU_FIRMWARE; skipped without it).
-  if(TARGET board_hover AND TARGET beeloop-hardware)
+  if(TARGET beeloop-hardware)
     beeloop_add_test(NAME qemu_board_test SOURCES qemu_board_test.cpp DEPS fmt::fmt)
     target_compile_definitions(qemu_board_test PRIVATE BEELOOP_CLI="$<TARGET_FILE:beeloop>")
     add_dependencies(qemu_board_test beeloop beeloop-hardware board_flow board_hover flow_plugins

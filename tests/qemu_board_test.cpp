@@ -33,6 +33,7 @@ namespace fs = std::filesystem;
 using beeloop::testing::CommandResult;
 using beeloop::testing::ReadFile;
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 double JsonNumber(const std::string& json, const std::string& key) {
   const std::string pattern = "\"" + key + "\": ";
@@ -199,10 +200,13 @@ TEST_F(QemuBoardTest, TheArmBinarysFlowIsTheHostCompiledCoresBitForBit) {
     EXPECT_THAT(meta, HasSubstr("the board's instruction count x cycles_per_instruction"));
     const double model = (std::string(algorithm) == "lucas_kanade" ? 624.61 : 61.99) * 1024 * 1.5;
     EXPECT_NEAR(JsonNumber(meta, "cycles_per_frame"), model, 0.03 * model) << algorithm;
+    // The replay's board is the host-compiled core (the run's config names
+    // QEMU's pty, which is still open).
     const fs::path host = run / "host";
-    const CommandResult replay =
-        Beeloop(fmt::format("replay '{}' -o '{}'", run.string(), host.string()));
+    const CommandResult replay = Beeloop(fmt::format(
+        "replay '{}' -o '{}' --set flow.transport=emulated", run.string(), host.string()));
     ASSERT_EQ(replay.exit_code, 0) << replay.output;
+    EXPECT_THAT(ReadFile(host / "config.yaml"), Not(HasSubstr("transport: \"serial\"")));
     const std::string summary = ReadFile(host / "replay.json");
     EXPECT_EQ(JsonNumber(summary, "fresh_frames"), 50);
     EXPECT_EQ(JsonNumber(summary, "max_flow_difference_px_per_s"), 0) << algorithm;
@@ -228,8 +232,11 @@ TEST_F(QemuBoardTest, TheHoverLawRunsOnTheArmBinary) {
   EXPECT_NEAR(JsonNumber(meta, "cycles_per_step"), 260 * 1.5, 80 * 1.5);
   const fs::path host = run / "host";
   const CommandResult replay =
-      Beeloop(fmt::format("replay '{}' -o '{}' --controller", run.string(), host.string()));
+      Beeloop(fmt::format("replay '{}' -o '{}' --controller --set flow.transport=emulated "
+                          "--set controller.transport=emulated",
+                          run.string(), host.string()));
   ASSERT_EQ(replay.exit_code, 0) << replay.output;
+  EXPECT_THAT(ReadFile(host / "config.yaml"), Not(HasSubstr("transport: \"serial\"")));
   const std::string summary = ReadFile(host / "replay.json");
   EXPECT_EQ(JsonNumber(summary, "max_flow_difference_px_per_s"), 0);
   EXPECT_EQ(JsonNumber(summary, "max_thrust_difference_N"), 0);

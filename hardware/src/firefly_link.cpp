@@ -215,6 +215,7 @@ void FireflyLink::SetFlow(const fw::FlowConfigPayload& config, double timeout_s)
   try {
     answered = WaitFor(fw::MessageType::kAck, timeout_s);
   } catch (const HardwareError& e) {
+    if (stats_.last_board_error != "unknown message type") throw;
     throw HardwareError(Kind::kProtocol,
                         fmt::format("{} (asked for {} on the board; firmware before 0.3 computes "
                                     "no flow: flash this beeloop's, scripts/beeloop.sh firmware)",
@@ -266,8 +267,18 @@ FrameLoss FireflyLink::ReceiveReply(fw::MessageType type, std::size_t payload_by
     }
     const fw::Header& h = parser_.header();
     if (h.type == fw::MessageType::kError) {
-      throw HardwareError(Kind::kProtocol, fmt::format("board on {} refused the request: {}",
-                                                       port_.path(), stats_.last_board_error));
+      // A refusal of this request ends the wait; a late error about an
+      // earlier one is counted (NextMessage) and passed over.
+      const std::uint8_t* p = parser_.payload();
+      const bool ours = h.payload_length >= 2 &&
+                        p[1] == static_cast<std::uint8_t>(type == fw::MessageType::kFlow
+                                                              ? fw::MessageType::kFlowFrame
+                                                              : fw::MessageType::kControlStep);
+      if (ours) {
+        throw HardwareError(Kind::kProtocol, fmt::format("board on {} refused the request: {}",
+                                                         port_.path(), stats_.last_board_error));
+      }
+      continue;
     }
     if (h.type != type) continue;
     // Every reply's payload starts with the request's sequence number.
@@ -328,6 +339,7 @@ void FireflyLink::SetControl(const fw::HoverLawConfig& config, double timeout_s)
   try {
     answered = WaitFor(fw::MessageType::kAck, timeout_s);
   } catch (const HardwareError& e) {
+    if (stats_.last_board_error != "unknown message type") throw;
     throw HardwareError(Kind::kProtocol,
                         fmt::format("{} (firmware before 0.3 has no hover law: flash this "
                                     "beeloop's, scripts/beeloop.sh firmware)",
@@ -337,6 +349,14 @@ void FireflyLink::SetControl(const fw::HoverLawConfig& config, double timeout_s)
     throw HardwareError(Kind::kTimeout, fmt::format("board on {}: no answer to SetControl "
                                                     "within {} s",
                                                     port_.path(), timeout_s));
+  }
+  const auto* p = parser_.payload();
+  if (parser_.header().payload_length != 2 ||
+      p[0] != static_cast<std::uint8_t>(fw::MessageType::kSetControl)) {
+    throw HardwareError(Kind::kProtocol,
+                        fmt::format("board on {}: expected the Ack of SetControl, found another "
+                                    "Ack",
+                                    port_.path()));
   }
 }
 

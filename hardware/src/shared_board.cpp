@@ -65,7 +65,9 @@ std::shared_ptr<SharedBoard> SharedBoard::Attach(const std::string& key, Firefly
   board->link_ = link;
   board->attached_ = true;
   board->identify_ = identify;
-  Registry()[key] = board;
+  // The first sensor on a key keeps it (a second emulated bench in a run's
+  // further sensors is not shared): every board plugin then finds the same link.
+  if (Registry()[key].expired()) Registry()[key] = board;
   return board;
 }
 

@@ -176,7 +176,6 @@ class BoardFlowPlugin final : public beeloop::IFlow {
       endpoint.faults.seed = context().seed;
       endpoint.connect_timeout_s = connect_timeout_s_;
       board_ = hw::SharedBoard::Open(endpoint);
-      link_ = &board_->link();
       identify_ = board_->identify();
       on_board_ = mode_ == Mode::kOnBoard || (mode_ == Mode::kAuto && board_->reads_the_sensor());
       if (on_board_ && !board_->reads_the_sensor()) {
@@ -190,8 +189,9 @@ class BoardFlowPlugin final : public beeloop::IFlow {
       }
       // On board, every frame goes with its flow: the sensor slot takes them all.
       config_.frame_every = on_board_ ? 1 : 0;
+      config_.flags = on_board_ ? fw::kFlowOnBoard : 0;
       config_.flow.focal_ratio_q16 = fw::kQ16One;
-      link_->SetFlow(config_, connect_timeout_s_);
+      Link().SetFlow(config_, connect_timeout_s_);
     } catch (const std::exception& e) {
       Close();
       throw beeloop::Error(fmt::format("{} flow: {}", name(), e.what()));
@@ -205,8 +205,9 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     last_compute_us_ = last_cycles_ = kNaN;
     compute_us_sum_ = 0;
     computed_ = 0;
-    frames_seen_ = link_->stats().frames;
+    frames_seen_ = Link().stats().frames;
     from_board_ = false;
+    interval_fallbacks_ = 0;
     cycles_sum_ = 0;
     counted_ = 0;
     counted_instructions_ = false;
@@ -214,13 +215,13 @@ class BoardFlowPlugin final : public beeloop::IFlow {
   }
 
   void DoStop() override {
-    if (link_) {
+    if (board_) {
       // Leave the board computing no flow (a sensor may use it next); a board
       // that has gone away is not an error at the end of a run.
       try {
         fw::FlowConfigPayload off;
         off.flow.algorithm = fw::FlowAlgorithmId::kNone;
-        link_->SetFlow(off, connect_timeout_s_);
+        Link().SetFlow(off, connect_timeout_s_);
       } catch (const std::exception&) {
       }
     }
@@ -228,10 +229,27 @@ class BoardFlowPlugin final : public beeloop::IFlow {
   }
 
   void Close() {
-    if (link_) stats_ = link_->stats();  // for the metadata, written after Stop
-    link_ = nullptr;
+    if (board_) {
+      try {
+        stats_ = Link().stats();  // for the metadata, written after Stop
+      } catch (const hw::HardwareError&) {
+        // The sensor that owned the link closed it first: the counts so far stay.
+      }
+    }
     board_.reset();  // the last plugin on the board closes it
   }
+  /// The link's counts now, or as they were when it closed.
+  hw::LinkStats LiveStats() const {
+    if (!board_) return stats_;
+    try {
+      return board_->link().stats();
+    } catch (const hw::HardwareError&) {
+      return stats_;
+    }
+  }
+  /// The board's link; throws HardwareError kDisconnected once its owner (the
+  /// sensor whose link it is) closed it.
+  hw::FireflyLink& Link() { return board_->link(); }
 
   /// Sends SetFlow again when the frames' pixel shape changes (the rotational
   /// field's focal ratio is part of the board's configuration).
@@ -244,22 +262,23 @@ class BoardFlowPlugin final : public beeloop::IFlow {
           "{} flow: the sensor's focal ratio {} is outside the board's 1/16..16", name(), r));
     }
     config_.flow.focal_ratio_q16 = ToQ16(r);
-    link_->SetFlow(config_, connect_timeout_s_);
+    Link().SetFlow(config_, connect_timeout_s_);
     focal_ratio_ = r;
   }
 
-  /// The on-board flow that came with this tick's frame; kTimeout when none did.
+  /// The on-board flow that came with this tick's frame (kTimeout when none
+  /// did), taken before any set-flow of this tick moves the link's last request.
   beeloop::FrameLoss TakeOnBoard(const beeloop::SensorFrame& frame, hw::LinkFlow* answer) {
-    FollowFocalRatio(frame);
-    return link_->TakeOnBoardFlow(answer) ? beeloop::FrameLoss::kNone
-                                          : beeloop::FrameLoss::kTimeout;
+    const bool taken = Link().TakeOnBoardFlow(answer);
+    FollowFocalRatio(frame);  // for the frames after this one
+    return taken ? beeloop::FrameLoss::kNone : beeloop::FrameLoss::kTimeout;
   }
   /// Whether this tick's frame is one the board read (the link delivered a
   /// frame since the last step). A frame the sensor made otherwise (the
   /// calibration's model pan renders through the sensor model) goes to the
   /// board as a co-processor frame.
   bool FrameCameFromTheBoard() {
-    const std::uint64_t delivered = link_->stats().frames;
+    const std::uint64_t delivered = Link().stats().frames;
     const bool fresh = delivered != frames_seen_;
     frames_seen_ = delivered;
     return fresh;
@@ -268,18 +287,25 @@ class BoardFlowPlugin final : public beeloop::IFlow {
   /// frames as the sensor gave them (exposures, with the sensor link's checks,
   /// else ticks), as the host's flow plugins take it; on board, when the
   /// previous frame never reached the host (read, then lost on the link),
-  /// between the two read-outs on the board's clock. NaN when unknown.
-  double SpanSeconds(const fw::FlowPayload& f, const hw::LinkFlow& answer) const {
+  /// between the two read-outs on the board's clock. Without either, the loop
+  /// periods between the frames' ticks (counted: interval_fallbacks), as the
+  /// host's plugins fall back.
+  double SpanSeconds(const fw::FlowPayload& f, const hw::LinkFlow& answer) {
     const Sent& previous = sent_[f.previous_request_sequence % sent_.size()];
     const Sent& now = sent_[f.request_sequence % sent_.size()];
-    if (previous.sequence == f.previous_request_sequence && now.sequence == f.request_sequence &&
-        now.time_s > previous.time_s) {
-      return now.time_s - previous.time_s;
+    const bool both = previous.sequence == f.previous_request_sequence &&
+                      now.sequence == f.request_sequence && previous.known && now.known;
+    if (both && now.time_s > previous.time_s) return now.time_s - previous.time_s;
+    if (from_board_) {
+      const auto read_before = Link().DeviceTimeOfRequest(f.previous_request_sequence);
+      if (read_before && answer.device_time_us > *read_before) {
+        return static_cast<double>(answer.device_time_us - *read_before) * 1e-6;
+      }
     }
-    if (!from_board_) return kNaN;
-    const auto read_before = link_->DeviceTimeOfRequest(f.previous_request_sequence);
-    if (!read_before || answer.device_time_us <= *read_before) return kNaN;
-    return static_cast<double>(answer.device_time_us - *read_before) * 1e-6;
+    ++interval_fallbacks_;
+    const double period = context().loop_period_s;
+    return both ? std::max(1.0, std::round((now.tick_s - previous.tick_s) / period)) * period
+                : period;
   }
 
   beeloop::FlowEstimate DoStep(const beeloop::SensorFrame& frame) override {
@@ -305,15 +331,15 @@ class BoardFlowPlugin final : public beeloop::IFlow {
       if (from_board_) {
         loss = TakeOnBoard(frame, &answer);
         if (loss == beeloop::FrameLoss::kNone) {
-          sent_[answer.flow.request_sequence % sent_.size()] = {answer.flow.request_sequence,
-                                                                frame_time_s};
+          sent_[answer.flow.request_sequence % sent_.size()] = {true, answer.flow.request_sequence,
+                                                                frame_time_s, frame.time_s};
         }
       } else {
         FollowFocalRatio(frame);
-        const std::uint16_t sequence = link_->SendFlowFrame(
+        const std::uint16_t sequence = Link().SendFlowFrame(
             static_cast<std::uint16_t>(h), static_cast<std::uint16_t>(w), frame.image.data());
-        sent_[sequence % sent_.size()] = {sequence, frame_time_s};
-        loss = link_->ReceiveFlow(&answer, flow_timeout_s_);
+        sent_[sequence % sent_.size()] = {true, sequence, frame_time_s, frame.time_s};
+        loss = Link().ReceiveFlow(&answer, flow_timeout_s_);
       }
     } catch (const hw::HardwareError& e) {
       throw beeloop::Error(fmt::format("{} flow at t = {} s: {}", name(), frame.time_s, e.what()));
@@ -341,8 +367,8 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     out.time_s = frame.time_s;
     // The flow spans from the frame the board held to this one: the interval
     // between the two, however many frames or answers were lost between.
-    const double span_s = SpanSeconds(f, answer);
-    if ((f.flags & fw::kFlowNoPrevious) == 0 && std::isfinite(span_s)) {
+    if ((f.flags & fw::kFlowNoPrevious) == 0) {
+      const double span_s = SpanSeconds(f, answer);
       const double rate_hz = 1.0 / span_s;
       out.flow_x_px_per_s = f.dx_q16 / 65536.0 * rate_hz;
       out.flow_y_px_per_s = f.dy_q16 / 65536.0 * rate_hz;
@@ -412,7 +438,8 @@ class BoardFlowPlugin final : public beeloop::IFlow {
          {},
          0,
          0},
-        {"mean_compute_us", "", {computed_ ? compute_us_sum_ / computed_ : kNaN}, 1, 1}};
+        {"mean_compute_us", "", {computed_ ? compute_us_sum_ / computed_ : kNaN}, 1, 1},
+        {"interval_fallbacks", "", {static_cast<double>(interval_fallbacks_)}, 1, 1}};
     std::uint64_t lost = 0;
     for (int k = 1; k < beeloop::kFrameLossKinds; ++k) {
       lost += lost_by_kind_[static_cast<std::size_t>(k)];
@@ -425,7 +452,7 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     }
     m.push_back({"flows_lost", "", {static_cast<double>(lost)}, 1, 1});
     {
-      const hw::LinkStats& s = link_ ? link_->stats() : stats_;
+      const hw::LinkStats s = LiveStats();
       m.push_back({"flows", "", {static_cast<double>(s.flows)}, 1, 1});
       m.push_back({"link_errors", "", {static_cast<double>(s.parser.errors)}, 1, 1});
       m.push_back({"sequence_gaps", "", {static_cast<double>(s.sequence_gaps)}, 1, 1});
@@ -436,8 +463,10 @@ class BoardFlowPlugin final : public beeloop::IFlow {
   }
 
   struct Sent {
+    bool known = false;
     std::uint16_t sequence = 0;
-    double time_s = kNaN;
+    double time_s = kNaN;  ///< the frame's exposure, or its tick
+    double tick_s = kNaN;
   };
 
   enum class Mode { kAuto, kCoprocessor, kOnBoard };
@@ -446,6 +475,7 @@ class BoardFlowPlugin final : public beeloop::IFlow {
   bool on_board_ = false;          ///< this run's: the board reads the sensor's frames
   bool from_board_ = false;        ///< this tick's frame is one the board read
   std::uint64_t frames_seen_ = 0;  ///< the link's frames delivered at the last step
+  std::uint64_t interval_fallbacks_ = 0;
   bool serial_ = false;
   std::string device_;
   int baud_ = 0;
@@ -454,7 +484,6 @@ class BoardFlowPlugin final : public beeloop::IFlow {
   std::int64_t max_consecutive_losses_ = 10;
   hw::LinkFaults faults_;
   std::shared_ptr<hw::SharedBoard> board_;
-  hw::FireflyLink* link_ = nullptr;  ///< board_'s
   fw::IdentifyPayload identify_;
   hw::LinkStats stats_;  ///< the link's, kept when it closes
   double focal_ratio_ = 1.0;

@@ -85,7 +85,7 @@ class BoardHoverPlugin final : public beeloop::IController {
   bool DoWantsFlowGainCalibration() const override { return settings_.calibrate; }
   void DoSetFlowGain(const beeloop::FlowGain& g) override {
     hl::SetFlowGain(g, &settings_);
-    if (link_) SendLaw();  // a gain measured mid-run goes to the board at once
+    if (board_) SendLaw();  // a gain measured mid-run goes to the board at once
   }
   std::optional<beeloop::FlowGain> DoGain() const override { return hl::Gain(settings_); }
 
@@ -102,7 +102,7 @@ class BoardHoverPlugin final : public beeloop::IController {
     law.torque_max_Nm = static_cast<float>(c.limits().torque_max_Nm);
     law.gain_u_px_per_m = static_cast<float>(settings_.estimator.gain_u_px_per_m);
     law.gain_v_px_per_m = static_cast<float>(settings_.estimator.gain_v_px_per_m);
-    link_->SetControl(law, endpoint_.connect_timeout_s);
+    board_->link().SetControl(law, endpoint_.connect_timeout_s);
   }
 
   void DoStart() override {
@@ -112,7 +112,6 @@ class BoardHoverPlugin final : public beeloop::IController {
       hw::BoardEndpoint endpoint = endpoint_;
       endpoint.faults.seed = context().seed ^ 0x9E3779B97F4A7C15ull;  // not board_flow's draws
       board_ = hw::SharedBoard::Open(endpoint);
-      link_ = &board_->link();
       SendLaw();
     } catch (const std::exception& e) {
       Close();
@@ -134,9 +133,17 @@ class BoardHoverPlugin final : public beeloop::IController {
   }
   void DoStop() override { Close(); }
   void Close() {
-    if (link_) stats_ = link_->stats();  // for the metadata, written after Stop
-    link_ = nullptr;
+    stats_ = LiveStats();  // for the metadata, written after Stop
     board_.reset();
+  }
+  /// The link's counts now, or as they were when it closed.
+  hw::LinkStats LiveStats() const {
+    if (!board_) return stats_;
+    try {
+      return board_->link().stats();
+    } catch (const hw::HardwareError&) {
+      return stats_;  // the sensor that owned the link closed it first
+    }
   }
 
   beeloop::Command DoStep(const beeloop::ControlInput& in) override {
@@ -164,8 +171,9 @@ class BoardHoverPlugin final : public beeloop::IController {
     fw::CommandPayload answer;
     beeloop::FrameLoss loss = beeloop::FrameLoss::kNone;
     try {
-      (void)link_->SendControlStep(input);
-      loss = link_->ReceiveCommand(&answer, command_timeout_s_);
+      hw::FireflyLink& link = board_->link();
+      (void)link.SendControlStep(input);
+      loss = link.ReceiveCommand(&answer, command_timeout_s_);
     } catch (const hw::HardwareError& error) {
       throw beeloop::Error(
           fmt::format("{} controller at t = {} s: {}", name(), in.time_s, error.what()));
@@ -251,7 +259,7 @@ class BoardHoverPlugin final : public beeloop::IController {
            1});
     }
     m.push_back({"commands_lost", "", {static_cast<double>(lost)}, 1, 1});
-    const hw::LinkStats& s = link_ ? link_->stats() : stats_;
+    const hw::LinkStats s = LiveStats();
     m.push_back({"commands", "", {static_cast<double>(s.commands)}, 1, 1});
     // Flows over the same link: board_flow's, when both slots name this board.
     m.push_back({"link_flows", "", {static_cast<double>(s.flows)}, 1, 1});
@@ -263,7 +271,6 @@ class BoardHoverPlugin final : public beeloop::IController {
   double command_timeout_s_ = 0.05;
   std::int64_t max_consecutive_losses_ = 10;
   std::shared_ptr<hw::SharedBoard> board_;
-  hw::FireflyLink* link_ = nullptr;  ///< board_'s
   hw::LinkStats stats_;
   std::mt19937_64 rng_;
   std::array<double, 6> estimate_{};

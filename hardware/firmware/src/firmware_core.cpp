@@ -241,9 +241,19 @@ void FirmwareCore::SetFlow(const std::uint8_t* payload, std::uint32_t n) {
       return;
     }
   }
+  // The previous frame stays unless the flow itself changes: a new focal
+  // ratio only reshapes the rotational response.
+  const FlowConfig& a = flow_.flow;
+  const FlowConfig& b = config.flow;
+  const bool same_flow = a.algorithm == b.algorithm && a.shift_px == b.shift_px &&
+                         a.border_px == b.border_px && a.window_px == b.window_px &&
+                         a.min_eigenvalue_q16 == b.min_eigenvalue_q16 &&
+                         flow_.flags == config.flags;
   flow_ = config;
-  previous_source_ = FrameSource::kNone;
-  flows_on_board_ = 0;
+  if (!same_flow) {
+    previous_source_ = FrameSource::kNone;
+    flows_on_board_ = 0;
+  }
   SendAck(MessageType::kSetFlow, ChipStatus::kOk);
 }
 
@@ -374,7 +384,9 @@ void FirmwareCore::StepControl(const Header& header, const std::uint8_t* payload
 void FirmwareCore::SendFrame() {
   readout_.active = false;
   const ChipMode& mode = chip_.mode();
-  if (flow_.flow.algorithm != FlowAlgorithmId::kNone) {
+  // The read-out's own time, before any flow is computed.
+  const auto readout_us = static_cast<std::uint32_t>(hal_.clock->MicrosNow() - readout_.start_us);
+  if (flow_.flow.algorithm != FlowAlgorithmId::kNone && (flow_.flags & kFlowOnBoard) != 0) {
     // On-board flow: the flow of every frame read, and the frame itself every
     // frame_every-th (the first of each run of frame_every).
     FlowPayload flow;
@@ -397,7 +409,7 @@ void FirmwareCore::SendFrame() {
   info.bin_cols = mode.bin_cols;
   info.request_sequence = readout_.request_sequence;
   info.frame_index = frame_index_++;
-  info.readout_us = static_cast<std::uint32_t>(hal_.clock->MicrosNow() - readout_.start_us);
+  info.readout_us = readout_us;
   std::uint8_t head[FrameInfo::kBytes];
   EncodeFrameInfo(info, head);
   const std::size_t pixels = mode.output_pixels();

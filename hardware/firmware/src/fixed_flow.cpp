@@ -115,6 +115,22 @@ namespace {
 
 using fixed::DivQ16;
 
+// round(a b / den 2^16), saturated, for |a| < 2^31, any b and den > 0: b is
+// shortened to 31 bits (a relative error below 2^-30 of the term) and the
+// shift comes back as DivQ16's multiplier, up to 2^10, and beyond that on
+// the result.
+std::int32_t ProductQ16(std::int64_t a, std::int64_t b, std::int64_t den) {
+  const int k = BitLength(Magnitude(b)) > 31 ? BitLength(Magnitude(b)) - 31 : 0;
+  const int into_mult = k > 10 ? 10 : k;
+  const std::int64_t q = DivQ16(a * (b >> k), std::uint32_t{1} << into_mult, den);
+  const int rest = k - into_mult;
+  if (rest == 0) return static_cast<std::int32_t>(q);
+  if (q > (std::int64_t{INT32_MAX} >> rest) || q < -(std::int64_t{INT32_MAX} >> rest)) {
+    return q < 0 ? -INT32_MAX : INT32_MAX;
+  }
+  return static_cast<std::int32_t>(q * (std::int64_t{1} << rest));
+}
+
 // round(num / den), den > 0.
 std::int64_t RoundDiv(std::int64_t num, std::int64_t den) {
   return (num >= 0 ? num + den / 2 : num - den / 2) / den;
@@ -206,20 +222,13 @@ FlowConfigStatus ImageInterpolation(const FlowConfig& config, GrayView previous,
   };
   std::int64_t rhs_a = twice_rhs(aa_y, aa, ab_x, ab);
   std::int64_t rhs_b = twice_rhs(ab_y, ab, bb_x, bb);
-  // Shorten both to below 2^30 so that bb rhs_a fits 64 bits; the shift comes
-  // back as DivQ16's multiplier (up to 2^10) and, beyond, off the denominator.
-  const std::uint64_t largest =
-      Magnitude(rhs_a) > Magnitude(rhs_b) ? Magnitude(rhs_a) : Magnitude(rhs_b);
-  const int k2 = BitLength(largest) > 30 ? BitLength(largest) - 30 : 0;
-  rhs_a >>= k2;
-  rhs_b >>= k2;
-  std::int64_t den = 2 * det;
-  const int into_mult = k2 > 10 ? 10 : k2;
-  den >>= (k2 - into_mult);
-  if (den <= 0) return FlowConfigStatus::kOk;
-  const auto mult = std::uint32_t{1} << into_mult;
-  out->rotation_dx_q16 = DivQ16(bb * rhs_a - ab * rhs_b, mult, den);
-  out->rotation_dy_q16 = DivQ16(aa * rhs_b - ab * rhs_a, mult, den);
+  // Each term on its own (ProductQ16), so that a small right-hand side keeps
+  // its bits beside a large one.
+  const std::int64_t den = 2 * det;  // below 2^63: det < 2^62
+  out->rotation_dx_q16 =
+      Saturate(static_cast<std::int64_t>(ProductQ16(bb, rhs_a, den)) - ProductQ16(ab, rhs_b, den));
+  out->rotation_dy_q16 =
+      Saturate(static_cast<std::int64_t>(ProductQ16(aa, rhs_b, den)) - ProductQ16(ab, rhs_a, den));
   out->rotation_known = true;
   return FlowConfigStatus::kOk;
 }

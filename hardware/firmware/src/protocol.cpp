@@ -103,7 +103,7 @@ void EncodeFlowConfig(const FlowConfigPayload& in, std::uint8_t* out) {
   PutU32(out + 4, in.flow.min_eigenvalue_q16);
   PutU32(out + 8, in.flow.focal_ratio_q16);
   PutU16(out + 12, in.frame_every);
-  PutU16(out + 14, in.reserved);
+  PutU16(out + 14, in.flags);
 }
 
 bool DecodeFlowConfig(const std::uint8_t* p, std::size_t n, FlowConfigPayload* out) {
@@ -115,7 +115,7 @@ bool DecodeFlowConfig(const std::uint8_t* p, std::size_t n, FlowConfigPayload* o
   out->flow.min_eigenvalue_q16 = GetU32(p + 4);
   out->flow.focal_ratio_q16 = GetU32(p + 8);
   out->frame_every = GetU16(p + 12);
-  out->reserved = GetU16(p + 14);
+  out->flags = GetU16(p + 14);
   return true;
 }
 

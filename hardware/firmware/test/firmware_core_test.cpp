@@ -389,11 +389,12 @@ TEST_F(FirmwareCoreTest, GetStatusCarriesTheBoardsCountersAndTheRejectedMessages
 }
 
 std::vector<std::uint8_t> FlowConfigBytes(FlowAlgorithmId id, std::uint16_t frame_every = 1,
-                                          std::uint8_t window_px = 5) {
+                                          std::uint8_t window_px = 5, bool on_board = false) {
   FlowConfigPayload config;
   config.flow.algorithm = id;
   config.flow.window_px = window_px;
   config.frame_every = frame_every;
+  config.flags = on_board ? kFlowOnBoard : 0;
   std::vector<std::uint8_t> bytes(FlowConfigPayload::kBytes);
   EncodeFlowConfig(config, bytes.data());
   return bytes;
@@ -482,6 +483,50 @@ TEST_F(FirmwareCoreTest, CoProcessorFramesAreAnsweredWithTheirFlow) {
   }
 }
 
+// A co-processor flow beside the chip's frames (the host's sensor reads the
+// chip, the host sends frames for their flow): chip frames go out as frames,
+// untouched by the flow, and the host's frames keep their previous frame.
+TEST_F(FirmwareCoreTest, ACoProcessorFlowLeavesTheChipsFramesAlone) {
+  serial_.Send(MessageType::kSetFlow, 1, FlowConfigBytes(FlowAlgorithmId::kImageInterpolation, 0));
+  ASSERT_EQ(Drain().size(), 1u);
+  const std::vector<std::uint8_t> a = Texture(32, 32, 0, 0);
+  const std::vector<std::uint8_t> b = Texture(32, 32, 0.5, 0);
+  serial_.Send(MessageType::kFlowFrame, 2, FlowFrameBytes(a, 32, 32));
+  serial_.Send(MessageType::kCapture, 3, {});
+  serial_.Send(MessageType::kFlowFrame, 4, FlowFrameBytes(b, 32, 32));
+  const auto got = Drain();
+  // The frame is read in slices, so the second flow frame may be answered first.
+  ASSERT_EQ(got.size(), 3u);
+  std::vector<FlowPayload> flows;
+  int frames = 0;
+  for (const Received& r : got) {
+    if (r.header.type == MessageType::kFrame) {
+      ++frames;  // the capture, as without flow
+    } else {
+      flows.push_back(DecodeFlowOf(r));
+    }
+  }
+  EXPECT_EQ(frames, 1);
+  ASSERT_EQ(flows.size(), 2u);
+  const FlowPayload flow = flows[1].request_sequence == 4 ? flows[1] : flows[0];
+  EXPECT_EQ(flow.request_sequence, 4);
+  EXPECT_EQ(flow.flags & kFlowNoPrevious, 0);  // its previous is frame a, not the chip's
+  EXPECT_EQ(flow.previous_request_sequence, 2);
+  EXPECT_NEAR(flow.dx_q16 / 65536.0, 0.5, 0.1);
+  // A new focal ratio alone keeps the previous frame.
+  FlowConfigPayload ratio;
+  ratio.flow.algorithm = FlowAlgorithmId::kImageInterpolation;
+  ratio.flow.focal_ratio_q16 = 2 * kQ16One;
+  ratio.frame_every = 0;
+  std::vector<std::uint8_t> bytes(FlowConfigPayload::kBytes);
+  EncodeFlowConfig(ratio, bytes.data());
+  serial_.Send(MessageType::kSetFlow, 5, bytes);
+  serial_.Send(MessageType::kFlowFrame, 6, FlowFrameBytes(a, 32, 32));
+  const auto after = Drain();
+  ASSERT_EQ(after.size(), 2u);
+  EXPECT_EQ(DecodeFlowOf(after[1]).flags & kFlowNoPrevious, 0);
+}
+
 TEST_F(FirmwareCoreTest, FlowCommandsItCannotTakeAreRefusedByName) {
   auto error_text = [&](MessageType type, const std::vector<std::uint8_t>& payload) {
     serial_.Send(type, 9, payload);
@@ -521,7 +566,8 @@ TEST_F(FirmwareCoreTest, FlowCommandsItCannotTakeAreRefusedByName) {
 // every frame_every-th; the flow is the fixed-point flow between the frames read.
 TEST_F(FirmwareCoreTest, OnBoardFlowGoesWithEveryFrameAndTheFrameWithEveryNth) {
   bus_.textured = true;
-  serial_.Send(MessageType::kSetFlow, 1, FlowConfigBytes(FlowAlgorithmId::kLucasKanade, 1));
+  serial_.Send(MessageType::kSetFlow, 1,
+               FlowConfigBytes(FlowAlgorithmId::kLucasKanade, 1, 5, true));
   (void)Drain();
   std::vector<std::vector<std::uint8_t>> frames;
   for (int i = 0; i < 2; ++i) {
@@ -554,7 +600,8 @@ TEST_F(FirmwareCoreTest, OnBoardFlowGoesWithEveryFrameAndTheFrameWithEveryNth) {
     EXPECT_LT(flow.dx_q16, -kQ16One / 2);  // the texture moved left
   }
   // Every 3rd frame: flow, flow + frame alternate as 1 of 3.
-  serial_.Send(MessageType::kSetFlow, 2, FlowConfigBytes(FlowAlgorithmId::kImageInterpolation, 3));
+  serial_.Send(MessageType::kSetFlow, 2,
+               FlowConfigBytes(FlowAlgorithmId::kImageInterpolation, 3, 5, true));
   (void)Drain();
   std::vector<int> frames_with;
   for (int i = 0; i < 6; ++i) {

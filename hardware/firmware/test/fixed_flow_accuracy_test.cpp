@@ -168,17 +168,23 @@ TEST(FixedFlowAccuracy, LucasKanadeMatchesTheHostsOneLevelSolve) {
   }
 }
 
-// The whole chip (128 x 256), full-contrast noise moved by a pixel: II's sums
-// come within a few per cent of 2^31 and the rotational moments reach 2^40,
+// The whole chip (128 x 256) at full contrast, moved by a pixel: random 0/255
+// noise puts II's sums at half of 2^31, a period-4 checkerboard (the largest
+// differences at every pixel) at 97 %, and the rotational moments near 2^40:
 // the ranges the integer formats were sized for.
-TEST(FixedFlowAccuracy, AFullChipFrameOfFullContrastStaysInRange) {
+class FullChip : public ::testing::TestWithParam<bool> {};
+INSTANTIATE_TEST_SUITE_P(NoiseAndCheckerboard, FullChip, ::testing::Bool());
+TEST_P(FullChip, AFrameOfFullContrastStaysInRange) {
   const int w = 256;
   const int h = 128;
   std::mt19937 rng(5);
   Image previous(w, h, 1);
   Image current(w, h, 1);
   for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) previous.data()[y * w + x] = (rng() & 1) ? 255 : 0;
+    for (int x = 0; x < w; ++x) {
+      const bool checker = ((x / 2) + (y / 2)) % 2 == 0;
+      previous.data()[y * w + x] = (GetParam() ? checker : (rng() & 1) != 0) ? 255 : 0;
+    }
   }
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x)
@@ -206,6 +212,39 @@ TEST(FixedFlowAccuracy, AFullChipFrameOfFullContrastStaysInRange) {
       EXPECT_NEAR(Q16(b.rotation_dy_q16), hr.rotation_dy_px_per_rad, 1e-3) << ToString(id);
       EXPECT_NEAR(b.confidence_q16 / 65536.0, hr.confidence, 1e-4) << ToString(id);
     }
+  }
+}
+
+// II's rotational response when its two right-hand sides differ by orders
+// of magnitude (stripes whose contrast fades with y in the left half only, a
+// focal ratio of 16): each product keeps its own bits, so the response stays
+// within a few Q16 units of the host's double arithmetic.
+TEST(FixedFlowAccuracy, TheRotationalResponseKeepsItsPrecisionWhenItsMomentsDiffer) {
+  const int w = 256;
+  const int h = 128;
+  Image previous(w, h, 1);
+  Image current(w, h, 1);
+  for (Image* image : {&previous, &current}) {
+    const double shift = image == &current ? 0.3 : 0.0;
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        const double contrast = x < w / 2 ? 100.0 * y / h : 2.0;
+        image->data()[y * w + x] = static_cast<std::uint8_t>(
+            std::lround(128 + contrast * std::sin(0.8 * (x - shift)) + 0.4 * std::sin(0.05 * y)));
+      }
+    }
+  }
+  for (const double ratio : {1.0, 16.0, 1.0 / 16}) {
+    flow::ImageInterpolation ii;
+    ii.SetFocalRatio(ratio);
+    const flow::FlowResult host = ii.Compute(previous.view(), current.view());
+    FixedFlowResult board;
+    ASSERT_EQ(ComputeFixedFlow(BoardConfig(FlowAlgorithmId::kImageInterpolation, ratio),
+                               View(previous), View(current), nullptr, 0, &board),
+              FlowConfigStatus::kOk);
+    ASSERT_TRUE(board.rotation_known);
+    EXPECT_NEAR(Q16(board.rotation_dx_q16), host.rotation_dx_px_per_rad, 1e-4) << ratio;
+    EXPECT_NEAR(Q16(board.rotation_dy_q16), host.rotation_dy_px_per_rad, 1e-4) << ratio;
   }
 }
 

@@ -20,7 +20,9 @@ struct BoardEndpoint {
   bool emulated = true;  ///< the emulated board (the firmware core on a pty), or a serial device
   std::string device;    ///< the serial device (not emulated)
   int baud = static_cast<int>(firmware::kLinkBaud);
-  LinkFaults faults;  ///< the emulated board's link faults (taken from the first opener)
+  /// The emulated board's link faults: the first opener's (a board shared by
+  /// two plugins has one link, with one set of faults).
+  LinkFaults faults;
   double connect_timeout_s = 1.0;
   /// The firmware the caller needs, at least (0.3: flow and the hover law).
   int min_firmware_major = 0;
@@ -37,8 +39,9 @@ class SharedBoard {
   /// Registers the link of a board that another part of the run opened and
   /// owns (the centeye_firefly sensor's FireflyDevice: "emulated" for its
   /// emulated bench, else its device path), so that the board plugins naming
-  /// the same board use that link and the board's chip. The owner calls
-  /// Detach before it closes the link; a holder's link() then throws.
+  /// the same board use that link and the board's chip; a key already open
+  /// keeps its board (the first sensor's). The owner calls Detach before it
+  /// closes the link; a holder's link() then throws.
   static std::shared_ptr<SharedBoard> Attach(const std::string& key, FireflyLink* link,
                                              const firmware::IdentifyPayload& identify);
   /// The owner of an attached link closes it: later link() calls throw

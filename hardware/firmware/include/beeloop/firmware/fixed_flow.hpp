@@ -10,9 +10,11 @@
 ///   - confidence: Q0.16 unsigned (uint16), 65535 for 1;
 ///   - min_eigenvalue and focal_ratio (the host's doubles): Q16.16 unsigned.
 ///
-/// Both algorithms keep their sums exact (integers), so the only rounding is
-/// in the final divisions, to 2^-16 px; the test against the host's float
-/// plugins bounds what that and the different summation order cost.
+/// Both algorithms keep their sums exact (integers), so the flow's only
+/// rounding is in the final divisions, to 2^-16 px; II's rotational response
+/// shortens each of its two products to 31 bits first (a relative error under
+/// 2^-30 of each). The test against the host's float plugins bounds what that
+/// and the different summation order cost.
 ///
 /// Portable and freestanding (no exceptions, no heap, no floating point).
 
@@ -106,7 +108,8 @@ struct GrayView {
 /// The integer pieces, exposed for their tests.
 namespace fixed {
 /// round(num * mult / den * 2^16), saturated to int32; den > 0, 1 <= mult <= 2^10.
-/// Exact below |num| < 2^62 to within one unit of the last place.
+/// Within one unit of the last place for any num; exact unless den is longer
+/// than 46 - bit_length(mult) bits, when den and num are shortened alike.
 [[nodiscard]] std::int32_t DivQ16(std::int64_t num, std::uint32_t mult, std::int64_t den);
 /// floor(sqrt(v)).
 [[nodiscard]] std::uint64_t Isqrt(std::uint64_t v);

@@ -170,8 +170,13 @@ struct FlowConfigPayload {
   /// On-board flow: a kFrame goes with every Nth frame's kFlow (1: every
   /// frame, for recording; 0: none). Co-processor frames ignore it.
   std::uint16_t frame_every = 1;
-  std::uint16_t reserved = 0;
+  std::uint16_t flags = 0;  ///< kFlowOnBoard
 };
+
+/// FlowConfigPayload::flags: compute the flow of the frames the board reads
+/// from the chip (on board). Without it only kFlowFrame frames get a flow,
+/// and the chip's frames go to the host as they would with no flow set.
+inline constexpr std::uint16_t kFlowOnBoard = 1;
 
 /// FlowPayload::flags.
 inline constexpr std::uint8_t kFlowRotationKnown = 1;  ///< rotation_*_q16 hold the response

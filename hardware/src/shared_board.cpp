@@ -24,8 +24,13 @@ std::map<std::string, std::weak_ptr<SharedBoard>>& Registry() {
 }  // namespace
 
 std::shared_ptr<SharedBoard> SharedBoard::Open(const BoardEndpoint& endpoint) {
+  std::unique_lock lock(RegistryMutex());
+  if (endpoint.sensors_board) {
+    for (auto& [name, entry] : Registry()) {
+      if (auto open = entry.lock(); open && open->attached_) return open;
+    }
+  }
   const std::string key = endpoint.emulated ? std::string("emulated") : endpoint.device;
-  std::lock_guard lock(RegistryMutex());
   if (auto open = Registry()[key].lock()) return open;
   std::shared_ptr<SharedBoard> board(new SharedBoard());
   board->key_ = key;

@@ -57,9 +57,11 @@ constexpr beeloop::ParamSpec kBoardFlowParams[] = {
      "board computes the flow of the frames it reads for the sensor (centeye_firefly on the "
      "same board) and sends it with each frame; auto: onboard when the sensor reads this "
      "board, coprocessor otherwise"},
-    {"transport", beeloop::ParamType::kString, "", "emulated", kNaN, kNaN, "emulated|serial",
-     "Where the board is: the emulated board on a pty (the firmware core compiled for this "
-     "host), or a bridge board on a serial port"},
+    {"transport", beeloop::ParamType::kString, "", "auto", kNaN, kNaN, "auto|emulated|serial",
+     "Where the board is: auto, the board the sensor reads (centeye_firefly, on its emulated "
+     "bench or its serial device) when there is one, else the emulated board; emulated, the "
+     "firmware core compiled for this host on a pty; serial, a bridge board on `device`. "
+     "Slots naming one board share one link"},
     {"device", beeloop::ParamType::kString, "", "/dev/ttyACM0", kNaN, kNaN, nullptr,
      "Serial device of the bridge board (transport serial)"},
     {"baud", beeloop::ParamType::kInt, "baud", BEELOOP_BOARD_FLOW_STRINGIFY(BEELOOP_LINK_BAUD),
@@ -146,7 +148,9 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     mode_ = p.GetChoice<Mode>(
         "mode",
         {{"auto", Mode::kAuto}, {"coprocessor", Mode::kCoprocessor}, {"onboard", Mode::kOnBoard}});
-    serial_ = p.GetChoice<bool>("transport", {{"emulated", false}, {"serial", true}});
+    transport_ = p.GetChoice<Transport>("transport", {{"auto", Transport::kAuto},
+                                                      {"emulated", Transport::kEmulated},
+                                                      {"serial", Transport::kSerial}});
     device_ = p.GetString("device");
     baud_ = static_cast<int>(p.GetInt("baud"));
     connect_timeout_s_ = p.GetDouble("connect_timeout_s");
@@ -169,7 +173,8 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     stats_ = {};
     try {
       hw::BoardEndpoint endpoint;
-      endpoint.emulated = !serial_;
+      endpoint.sensors_board = transport_ == Transport::kAuto;
+      endpoint.emulated = transport_ != Transport::kSerial;
       endpoint.device = device_;
       endpoint.baud = baud_;
       endpoint.faults = faults_;
@@ -177,6 +182,7 @@ class BoardFlowPlugin final : public beeloop::IFlow {
       endpoint.connect_timeout_s = connect_timeout_s_;
       board_ = hw::SharedBoard::Open(endpoint);
       identify_ = board_->identify();
+      board_key_ = board_->key();
       on_board_ = mode_ == Mode::kOnBoard || (mode_ == Mode::kAuto && board_->reads_the_sensor());
       if (on_board_ && !board_->reads_the_sensor()) {
         throw hw::HardwareError(
@@ -432,6 +438,7 @@ class BoardFlowPlugin final : public beeloop::IFlow {
         {"algorithm", fw::ToString(config_.flow.algorithm), {}, 0, 0},
         {"mode", on_board_ ? "onboard" : "coprocessor", {}, 0, 0},
         {"board", identify_.board, {}, 0, 0},
+        {"board_link", board_ ? board_->key() : board_key_, {}, 0, 0},
         {"firmware",
          fmt::format("{}.{}.{}", identify_.firmware_major, identify_.firmware_minor,
                      identify_.firmware_patch),
@@ -476,7 +483,8 @@ class BoardFlowPlugin final : public beeloop::IFlow {
   bool from_board_ = false;        ///< this tick's frame is one the board read
   std::uint64_t frames_seen_ = 0;  ///< the link's frames delivered at the last step
   std::uint64_t interval_fallbacks_ = 0;
-  bool serial_ = false;
+  enum class Transport { kAuto, kEmulated, kSerial };
+  Transport transport_ = Transport::kAuto;
   std::string device_;
   int baud_ = 0;
   double connect_timeout_s_ = 1;
@@ -485,7 +493,8 @@ class BoardFlowPlugin final : public beeloop::IFlow {
   hw::LinkFaults faults_;
   std::shared_ptr<hw::SharedBoard> board_;
   fw::IdentifyPayload identify_;
-  hw::LinkStats stats_;  ///< the link's, kept when it closes
+  hw::LinkStats stats_;    ///< the link's, kept when it closes
+  std::string board_key_;  ///< "emulated" or the device path, for the metadata
   double focal_ratio_ = 1.0;
   /// The frames sent, by request sequence modulo 64: their times.
   std::array<Sent, 64> sent_{};

@@ -36,9 +36,11 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 #define BEELOOP_BOARD_HOVER_STRINGIFY(x) BEELOOP_BOARD_HOVER_STRINGIFY_(x)
 
 constexpr beeloop::ParamSpec kBoardParams[] = {
-    {"transport", beeloop::ParamType::kString, "", "emulated", kNaN, kNaN, "emulated|serial",
-     "Where the board is: the emulated board on a pty (the firmware core compiled for this "
-     "host), or a bridge board on a serial port; one link with board_flow when both name it"},
+    {"transport", beeloop::ParamType::kString, "", "auto", kNaN, kNaN, "auto|emulated|serial",
+     "Where the board is: auto, the board the sensor reads (centeye_firefly, on its emulated "
+     "bench or its serial device) when there is one, else the emulated board; emulated, the "
+     "firmware core compiled for this host on a pty; serial, a bridge board on `device`. "
+     "Slots naming one board share one link"},
     {"device", beeloop::ParamType::kString, "", "/dev/ttyACM0", kNaN, kNaN, nullptr,
      "Serial device of the bridge board (transport serial)"},
     {"baud", beeloop::ParamType::kInt, "baud", BEELOOP_BOARD_HOVER_STRINGIFY(BEELOOP_LINK_BAUD),
@@ -71,7 +73,10 @@ class BoardHoverPlugin final : public beeloop::IController {
     Close();
     settings_ = hl::ReadSettings(p);
     endpoint_ = {};
-    endpoint_.emulated = p.GetChoice<bool>("transport", {{"emulated", true}, {"serial", false}});
+    const int transport =
+        p.GetChoice<int>("transport", {{"auto", 0}, {"emulated", 1}, {"serial", 2}});
+    endpoint_.sensors_board = transport == 0;
+    endpoint_.emulated = transport != 2;
     endpoint_.device = p.GetString("device");
     endpoint_.baud = static_cast<int>(p.GetInt("baud"));
     endpoint_.connect_timeout_s = p.GetDouble("connect_timeout_s");
@@ -112,6 +117,8 @@ class BoardHoverPlugin final : public beeloop::IController {
       hw::BoardEndpoint endpoint = endpoint_;
       endpoint.faults.seed = context().seed ^ 0x9E3779B97F4A7C15ull;  // not board_flow's draws
       board_ = hw::SharedBoard::Open(endpoint);
+      board_name_ = board_->identify().board;
+      board_key_ = board_->key();
       SendLaw();
     } catch (const std::exception& e) {
       Close();
@@ -244,7 +251,8 @@ class BoardHoverPlugin final : public beeloop::IController {
   std::vector<beeloop::MetadataEntry> DoMetadata() const override {
     std::vector<beeloop::MetadataEntry> m = hl::Metadata(settings_, calibrated_fallback_ticks_);
     m.push_back({"cycles_per_step", "", {CyclesPerStep()}, 1, 1});
-    m.push_back({"board", board_ ? board_->identify().board : "", {}, 0, 0});
+    m.push_back({"board", board_name_, {}, 0, 0});
+    m.push_back({"board_link", board_key_, {}, 0, 0});
     m.push_back({"precision", "float32 on the board", {}, 0, 0});
     m.push_back({"mean_compute_us", "", {answered_ ? compute_us_sum_ / answered_ : kNaN}, 1, 1});
     std::uint64_t lost = 0;
@@ -272,6 +280,8 @@ class BoardHoverPlugin final : public beeloop::IController {
   std::int64_t max_consecutive_losses_ = 10;
   std::shared_ptr<hw::SharedBoard> board_;
   hw::LinkStats stats_;
+  std::string board_name_;  ///< for the metadata, written after Stop
+  std::string board_key_;
   std::mt19937_64 rng_;
   std::array<double, 6> estimate_{};
   beeloop::Command last_;

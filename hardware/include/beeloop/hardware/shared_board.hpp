@@ -17,6 +17,9 @@ namespace beeloop::hardware {
 
 /// Where a board is, as the board plugins' `transport`, `device` and `baud` say.
 struct BoardEndpoint {
+  /// The board a sensor of the run reads (centeye_firefly's, through Attach)
+  /// when there is one; else the emulated board. What `transport: auto` means.
+  bool sensors_board = false;
   bool emulated = true;  ///< the emulated board (the firmware core on a pty), or a serial device
   std::string device;    ///< the serial device (not emulated)
   int baud = static_cast<int>(firmware::kLinkBaud);

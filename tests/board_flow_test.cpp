@@ -9,7 +9,6 @@
 
 #include <cmath>
 #include <filesystem>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -21,41 +20,10 @@ namespace {
 
 namespace fs = std::filesystem;
 using beeloop::testing::CommandResult;
+using beeloop::testing::JsonNumber;
+using beeloop::testing::ReadCsvColumns;
 using beeloop::testing::ReadFile;
 using ::testing::HasSubstr;
-
-/// A number that follows `"key": ` in a JSON text (first occurrence).
-double JsonNumber(const std::string& json, const std::string& key) {
-  const std::string pattern = "\"" + key + "\": ";
-  const auto at = json.find(pattern);
-  if (at == std::string::npos) return std::nan("");
-  return std::stod(json.substr(at + pattern.size()));
-}
-
-/// One column of a CSV file, by name.
-std::vector<double> Column(const fs::path& csv, const std::string& name) {
-  std::istringstream in(ReadFile(csv));
-  std::string line;
-  std::getline(in, line);
-  int index = -1;
-  {
-    std::stringstream header(line);
-    std::string cell;
-    for (int i = 0; std::getline(header, cell, ','); ++i) {
-      if (cell == name) index = i;
-    }
-  }
-  std::vector<double> out;
-  if (index < 0) return out;
-  while (std::getline(in, line)) {
-    std::stringstream row(line);
-    std::string cell;
-    for (int i = 0; std::getline(row, cell, ','); ++i) {
-      if (i == index) out.push_back(std::stod(cell));
-    }
-  }
-  return out;
-}
 
 class BoardFlowTest : public ::testing::Test {
  protected:
@@ -117,7 +85,8 @@ TEST_F(BoardFlowTest, TheBoardsFlowFliesTheHoverJob) {
   EXPECT_THAT(meta, HasSubstr("\"firmware\": \"0.3.0\""));
   EXPECT_EQ(JsonNumber(meta, "flows"), 1000);
   EXPECT_EQ(JsonNumber(meta, "flows_lost"), 0);
-  for (const double loss : Column(board / "timeseries.csv", "flow_loss")) ASSERT_EQ(loss, 0);
+  const auto board_columns = ReadCsvColumns(board / "timeseries.csv");
+  for (const double loss : board_columns.at("flow_loss")) ASSERT_EQ(loss, 0);
   // The emulated board counts nothing: its cost is the ARM binary's measured
   // instructions per frame (docs/data/board_instructions.csv: 62.07 a pixel at
   // 64 x 64) x 1.5 cycles, at 100 Hz, 3.0 V and 84 uA/MHz, beside 1 mW static.
@@ -139,8 +108,9 @@ TEST_F(BoardFlowTest, LostFlowsAreCountedAndHeld) {
                                 "--set run.duration_s=5 --set flow.plugin=board_flow "
                                 "--set flow.emulator.bit_flip_rate=2e-3");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  const std::vector<double> loss = Column(out / "timeseries.csv", "flow_loss");
-  const std::vector<double> flow = Column(out / "timeseries.csv", "flow_x_px_per_s");
+  const auto columns = ReadCsvColumns(out / "timeseries.csv");
+  const std::vector<double>& loss = columns.at("flow_loss");
+  const std::vector<double>& flow = columns.at("flow_x_px_per_s");
   ASSERT_EQ(loss.size(), 500u);
   int lost = 0;
   for (std::size_t i = 1; i < loss.size(); ++i) {

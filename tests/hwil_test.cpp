@@ -27,6 +27,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using beeloop::testing::CommandResult;
+using beeloop::testing::JsonNumber;
 using beeloop::testing::ReadFile;
 using ::testing::HasSubstr;
 using ::testing::Not;
@@ -64,15 +65,6 @@ Table ReadCsv(const fs::path& path) {
   if (std::getline(in, line)) t.header = split(line);
   while (std::getline(in, line)) t.rows.push_back(split(line));
   return t;
-}
-
-/// A number that follows `"key": ` in a JSON text (first occurrence).
-double JsonNumber(const std::string& json, const std::string& key) {
-  const std::string pattern = "\"" + key + "\": ";
-  const auto at = json.find(pattern);
-  if (at == std::string::npos) return std::nan("");
-  std::size_t end = at + pattern.size();
-  return std::stod(json.substr(end));
 }
 
 class HwilTest : public ::testing::Test {

@@ -18,7 +18,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <regex>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -31,40 +30,11 @@ namespace {
 
 namespace fs = std::filesystem;
 using beeloop::testing::CommandResult;
+using beeloop::testing::JsonNumber;
+using beeloop::testing::ReadCsvColumns;
 using beeloop::testing::ReadFile;
 using ::testing::HasSubstr;
 using ::testing::Not;
-
-double JsonNumber(const std::string& json, const std::string& key) {
-  const std::string pattern = "\"" + key + "\": ";
-  const auto at = json.find(pattern);
-  if (at == std::string::npos) return std::nan("");
-  return std::stod(json.substr(at + pattern.size()));
-}
-
-std::vector<double> Column(const fs::path& csv, const std::string& name) {
-  std::istringstream in(ReadFile(csv));
-  std::string line;
-  std::getline(in, line);
-  int index = -1;
-  {
-    std::stringstream header(line);
-    std::string cell;
-    for (int i = 0; std::getline(header, cell, ','); ++i) {
-      if (cell == name) index = i;
-    }
-  }
-  std::vector<double> out;
-  if (index < 0) return out;
-  while (std::getline(in, line)) {
-    std::stringstream row(line);
-    std::string cell;
-    for (int i = 0; std::getline(row, cell, ','); ++i) {
-      if (i == index) out.push_back(std::stod(cell));
-    }
-  }
-  return out;
-}
 
 /// qemu-system-arm running the image, its first UART on a pty.
 class Qemu {
@@ -188,7 +158,8 @@ TEST_F(QemuBoardTest, TheArmBinarysFlowIsTheHostCompiledCoresBitForBit) {
     EXPECT_EQ(JsonNumber(meta, "flows_lost"), 0);
     // Under -icount the board counts each flow's instructions.
     int counted = 0;
-    for (const double cycles : Column(run / "timeseries.csv", "flow_cycles")) {
+    const auto columns = ReadCsvColumns(run / "timeseries.csv");
+    for (const double cycles : columns.at("flow_cycles")) {
       if (std::isnan(cycles)) continue;  // the first frame's: no pair yet
       EXPECT_GT(cycles, 1000) << algorithm;
       ++counted;

@@ -58,4 +58,14 @@ inline std::map<std::string, std::vector<double>> ReadCsvColumns(
   return columns;
 }
 
+/// The number that follows `"key": ` in a JSON text (metrics.json,
+/// metadata.json, replay.json), at its first occurrence; NaN when the key is
+/// not there, so that a missing key fails the comparison it is in.
+inline double JsonNumber(const std::string& json, const std::string& key) {
+  const std::string pattern = "\"" + key + "\": ";
+  const auto at = json.find(pattern);
+  if (at == std::string::npos) return std::numeric_limits<double>::quiet_NaN();
+  return std::stod(json.substr(at + pattern.size()));
+}
+
 }  // namespace beeloop::testing

@@ -24,6 +24,7 @@
 #include "beeloop/core/plugin.hpp"
 #include "beeloop/firmware/firmware_core.hpp"
 #include "beeloop/firmware/fixed_flow.hpp"
+#include "beeloop/hardware/board_params.hpp"
 #include "beeloop/hardware/firefly_link.hpp"
 #include "beeloop/hardware/hardware_error.hpp"
 #include "beeloop/hardware/shared_board.hpp"
@@ -33,9 +34,6 @@ namespace {
 namespace fw = beeloop::firmware;
 namespace hw = beeloop::hardware;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-#define BEELOOP_BOARD_FLOW_STRINGIFY_(x) #x
-#define BEELOOP_BOARD_FLOW_STRINGIFY(x) BEELOOP_BOARD_FLOW_STRINGIFY_(x)
 
 constexpr beeloop::ParamSpec kBoardFlowParams[] = {
     {"algorithm", beeloop::ParamType::kString, "", "image_interpolation", kNaN, kNaN,
@@ -57,17 +55,6 @@ constexpr beeloop::ParamSpec kBoardFlowParams[] = {
      "board computes the flow of the frames it reads for the sensor (centeye_firefly on the "
      "same board) and sends it with each frame; auto: onboard when the sensor reads this "
      "board, coprocessor otherwise"},
-    {"transport", beeloop::ParamType::kString, "", "auto", kNaN, kNaN, "auto|emulated|serial",
-     "Where the board is: auto, the board the sensor reads (centeye_firefly, on its emulated "
-     "bench or its serial device) when there is one, else the emulated board; emulated, the "
-     "firmware core compiled for this host on a pty; serial, a bridge board on `device`. "
-     "Slots naming one board share one link"},
-    {"device", beeloop::ParamType::kString, "", "/dev/ttyACM0", kNaN, kNaN, nullptr,
-     "Serial device of the bridge board (transport serial)"},
-    {"baud", beeloop::ParamType::kInt, "baud", BEELOOP_BOARD_FLOW_STRINGIFY(BEELOOP_LINK_BAUD),
-     9600, 4000000, nullptr, "Serial line rate (transport serial; a pty ignores it)"},
-    {"connect_timeout_s", beeloop::ParamType::kDouble, "s", "1", 0.01, 60, nullptr,
-     "Longest wait for the board's answer to identify and set-flow"},
     {"flow_timeout_s", beeloop::ParamType::kDouble, "s", "0.2", 0.001, 10, nullptr,
      "Longest wait for a frame's flow before it counts as lost (the frame's bytes at the "
      "link's rate, and the board's compute, must fit)"},
@@ -83,21 +70,8 @@ constexpr beeloop::ParamSpec kBoardFlowParams[] = {
      "Emulated link: length of a stall"},
 };
 
-/// The board's cost (docs/cost-models.md, "Measured instructions"): the
-/// microcontroller's supply and run current, as the host plugins' model, and
-/// cycles per instruction for a count of instructions.
-constexpr beeloop::ParamSpec kBoardCostParams[] = {
-    {"cost_mcu_supply_V", beeloop::ParamType::kDouble, "V", "3.0", 0.5, 5, nullptr,
-     "Cost model: the board's microcontroller's supply voltage"},
-    {"cost_mcu_uA_per_MHz", beeloop::ParamType::kDouble, "uA/MHz", "84", 0.1, 10000, nullptr,
-     "Cost model: its run-mode current per MHz of clock (STM32L452 84, STM32F407 238)"},
-    {"cost_mcu_cycles_per_instruction", beeloop::ParamType::kDouble, "", "1.5", 0.5, 10, nullptr,
-     "Cost model: Cortex-M4 core cycles per instruction, for a board that counts "
-     "instructions (QEMU) or none (the emulated board): 1.5 from the II loop's instructions "
-     "and ARM DDI 0439B's cycle table (docs/cost-models.md)"},
-};
-constexpr auto kParams =
-    beeloop::JoinParams(kBoardFlowParams, kBoardCostParams, beeloop::kMcuHostParams);
+constexpr auto kParams = beeloop::JoinParams(kBoardFlowParams, hw::kBoardLinkParams,
+                                             hw::kBoardCostParams, beeloop::kMcuHostParams);
 
 /// Instructions per frame of the board's flow as the ARM binary executes it,
 /// measured under QEMU (docs/data/board_instructions.csv, from
@@ -148,22 +122,14 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     mode_ = p.GetChoice<Mode>(
         "mode",
         {{"auto", Mode::kAuto}, {"coprocessor", Mode::kCoprocessor}, {"onboard", Mode::kOnBoard}});
-    transport_ = p.GetChoice<Transport>("transport", {{"auto", Transport::kAuto},
-                                                      {"emulated", Transport::kEmulated},
-                                                      {"serial", Transport::kSerial}});
-    device_ = p.GetString("device");
-    baud_ = static_cast<int>(p.GetInt("baud"));
-    connect_timeout_s_ = p.GetDouble("connect_timeout_s");
+    endpoint_ = hw::ReadBoardEndpoint(p);
     flow_timeout_s_ = p.GetDouble("flow_timeout_s");
     max_consecutive_losses_ = p.GetInt("max_consecutive_losses");
-    faults_ = {};
-    faults_.byte_drop_rate = p.GetDouble("emulator.byte_drop_rate");
-    faults_.bit_flip_rate = p.GetDouble("emulator.bit_flip_rate");
-    faults_.stall_rate = p.GetDouble("emulator.stall_rate");
-    faults_.stall_s = p.GetDouble("emulator.stall_s");
-    supply_V_ = p.GetDouble("cost_mcu_supply_V");
-    uA_per_MHz_ = p.GetDouble("cost_mcu_uA_per_MHz");
-    cycles_per_instruction_ = p.GetDouble("cost_mcu_cycles_per_instruction");
+    endpoint_.faults.byte_drop_rate = p.GetDouble("emulator.byte_drop_rate");
+    endpoint_.faults.bit_flip_rate = p.GetDouble("emulator.bit_flip_rate");
+    endpoint_.faults.stall_rate = p.GetDouble("emulator.stall_rate");
+    endpoint_.faults.stall_s = p.GetDouble("emulator.stall_s");
+    energy_ = hw::ReadBoardEnergy(p);
     mcu_mass_mg_ = p.GetDouble("cost_mcu_mass_mg");
     mcu_static_mW_ = p.GetDouble("cost_mcu_static_mW");
   }
@@ -172,14 +138,8 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     Close();
     stats_ = {};
     try {
-      hw::BoardEndpoint endpoint;
-      endpoint.sensors_board = transport_ == Transport::kAuto;
-      endpoint.emulated = transport_ != Transport::kSerial;
-      endpoint.device = device_;
-      endpoint.baud = baud_;
-      endpoint.faults = faults_;
+      hw::BoardEndpoint endpoint = endpoint_;
       endpoint.faults.seed = context().seed;
-      endpoint.connect_timeout_s = connect_timeout_s_;
       board_ = hw::SharedBoard::Open(endpoint);
       identify_ = board_->identify();
       board_key_ = board_->key();
@@ -197,7 +157,7 @@ class BoardFlowPlugin final : public beeloop::IFlow {
       config_.frame_every = on_board_ ? 1 : 0;
       config_.flags = on_board_ ? fw::kFlowOnBoard : 0;
       config_.flow.focal_ratio_q16 = fw::kQ16One;
-      Link().SetFlow(config_, connect_timeout_s_);
+      Link().SetFlow(config_, endpoint_.connect_timeout_s);
     } catch (const std::exception& e) {
       Close();
       throw beeloop::Error(fmt::format("{} flow: {}", name(), e.what()));
@@ -227,7 +187,7 @@ class BoardFlowPlugin final : public beeloop::IFlow {
       try {
         fw::FlowConfigPayload off;
         off.flow.algorithm = fw::FlowAlgorithmId::kNone;
-        Link().SetFlow(off, connect_timeout_s_);
+        Link().SetFlow(off, endpoint_.connect_timeout_s);
       } catch (const std::exception&) {
       }
     }
@@ -268,7 +228,7 @@ class BoardFlowPlugin final : public beeloop::IFlow {
           "{} flow: the sensor's focal ratio {} is outside the board's 1/16..16", name(), r));
     }
     config_.flow.focal_ratio_q16 = ToQ16(r);
-    Link().SetFlow(config_, connect_timeout_s_);
+    Link().SetFlow(config_, endpoint_.connect_timeout_s);
     focal_ratio_ = r;
   }
 
@@ -411,16 +371,16 @@ class BoardFlowPlugin final : public beeloop::IFlow {
   [[nodiscard]] double CyclesPerFrame() const {
     if (counted_ > 0) {
       const double mean = cycles_sum_ / static_cast<double>(counted_);
-      return counted_instructions_ ? mean * cycles_per_instruction_ : mean;
+      return energy_.Cycles(mean, counted_instructions_);
     }
     if (width_ == 0) return kNaN;
-    return ModelInstructions(config_.flow.algorithm, width_, height_) * cycles_per_instruction_;
+    return energy_.Cycles(ModelInstructions(config_.flow.algorithm, width_, height_), true);
   }
   /// The flow slot's microcontroller is the board's: its package, its static
   /// power, and its cycles at the loop rate (1 uA/MHz is 1 pC a cycle).
   beeloop::CostEstimate DoCost() const override {
     const double cycles_per_s = CyclesPerFrame() / context().loop_period_s;
-    return {mcu_mass_mg_, mcu_static_mW_ + cycles_per_s * supply_V_ * uA_per_MHz_ * 1e-12 * 1e3};
+    return {mcu_mass_mg_, mcu_static_mW_ + energy_.Power_mW(cycles_per_s)};
   }
 
   std::vector<beeloop::MetadataEntry> DoMetadata() const override {
@@ -483,14 +443,9 @@ class BoardFlowPlugin final : public beeloop::IFlow {
   bool from_board_ = false;        ///< this tick's frame is one the board read
   std::uint64_t frames_seen_ = 0;  ///< the link's frames delivered at the last step
   std::uint64_t interval_fallbacks_ = 0;
-  enum class Transport { kAuto, kEmulated, kSerial };
-  Transport transport_ = Transport::kAuto;
-  std::string device_;
-  int baud_ = 0;
-  double connect_timeout_s_ = 1;
+  hw::BoardEndpoint endpoint_;  ///< where the board is, and its emulated link's faults
   double flow_timeout_s_ = 0.2;
   std::int64_t max_consecutive_losses_ = 10;
-  hw::LinkFaults faults_;
   std::shared_ptr<hw::SharedBoard> board_;
   fw::IdentifyPayload identify_;
   hw::LinkStats stats_;    ///< the link's, kept when it closes
@@ -511,9 +466,7 @@ class BoardFlowPlugin final : public beeloop::IFlow {
   bool counted_instructions_ = false;
   int width_ = 0;  ///< the frames' size, for the model's count
   int height_ = 0;
-  double supply_V_ = 3.0;
-  double uA_per_MHz_ = 84;
-  double cycles_per_instruction_ = 1.5;
+  hw::BoardEnergy energy_;
   double mcu_mass_mg_ = 0;
   double mcu_static_mW_ = 0;
 };

@@ -21,6 +21,7 @@
 #include "beeloop/control/flow_state_estimator.hpp"
 #include "beeloop/core/plugin.hpp"
 #include "beeloop/firmware/hover_law.hpp"
+#include "beeloop/hardware/board_params.hpp"
 #include "beeloop/hardware/hardware_error.hpp"
 #include "beeloop/hardware/shared_board.hpp"
 #include "hover_law_settings.hpp"
@@ -32,59 +33,30 @@ namespace hw = beeloop::hardware;
 namespace hl = beeloop::hover_law;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-#define BEELOOP_BOARD_HOVER_STRINGIFY_(x) #x
-#define BEELOOP_BOARD_HOVER_STRINGIFY(x) BEELOOP_BOARD_HOVER_STRINGIFY_(x)
-
 constexpr beeloop::ParamSpec kBoardParams[] = {
-    {"transport", beeloop::ParamType::kString, "", "auto", kNaN, kNaN, "auto|emulated|serial",
-     "Where the board is: auto, the board the sensor reads (centeye_firefly, on its emulated "
-     "bench or its serial device) when there is one, else the emulated board; emulated, the "
-     "firmware core compiled for this host on a pty; serial, a bridge board on `device`. "
-     "Slots naming one board share one link"},
-    {"device", beeloop::ParamType::kString, "", "/dev/ttyACM0", kNaN, kNaN, nullptr,
-     "Serial device of the bridge board (transport serial)"},
-    {"baud", beeloop::ParamType::kInt, "baud", BEELOOP_BOARD_HOVER_STRINGIFY(BEELOOP_LINK_BAUD),
-     9600, 4000000, nullptr, "Serial line rate (transport serial; a pty ignores it)"},
-    {"connect_timeout_s", beeloop::ParamType::kDouble, "s", "1", 0.01, 60, nullptr,
-     "Longest wait for the board's answer to identify and set-control"},
     {"command_timeout_s", beeloop::ParamType::kDouble, "s", "0.05", 0.001, 10, nullptr,
      "Longest wait for a tick's command before it counts as lost"},
     {"max_consecutive_losses", beeloop::ParamType::kInt, "", "10", 0, 100000, nullptr,
      "Lost commands in a row that end the run (the last command is held over shorter gaps)"},
     {"emulator.bit_flip_rate", beeloop::ParamType::kDouble, "", "0", 0, 1, nullptr,
      "Emulated link: probability a byte from the board has a bit flipped"},
-    {"cost_mcu_supply_V", beeloop::ParamType::kDouble, "V", "3.0", 0.5, 5, nullptr,
-     "Cost model: the board's microcontroller's supply voltage"},
-    {"cost_mcu_uA_per_MHz", beeloop::ParamType::kDouble, "uA/MHz", "84", 0.1, 10000, nullptr,
-     "Cost model: its run-mode current per MHz of clock"},
-    {"cost_mcu_cycles_per_instruction", beeloop::ParamType::kDouble, "", "1.5", 0.5, 10, nullptr,
-     "Cost model: Cortex-M4 core cycles per instruction, for a board that counts "
-     "instructions (QEMU) or none (docs/cost-models.md)"},
 };
 /// The hover law's step on the ARM binary, measured under QEMU
 /// (docs/data/board_instructions.csv: 240-280 instructions, to 40), for a board
 /// that counts nothing.
 constexpr double kModelInstructionsPerStep = 260;
-constexpr auto kParams = beeloop::JoinParams(hl::kHoverLawParams, kBoardParams);
+constexpr auto kParams = beeloop::JoinParams(hl::kHoverLawParams, kBoardParams,
+                                             hw::kBoardLinkParams, hw::kBoardCostParams);
 
 class BoardHoverPlugin final : public beeloop::IController {
  private:
   void DoConfigure(const beeloop::ParameterSet& p) override {
     Close();
     settings_ = hl::ReadSettings(p);
-    endpoint_ = {};
-    const int transport =
-        p.GetChoice<int>("transport", {{"auto", 0}, {"emulated", 1}, {"serial", 2}});
-    endpoint_.sensors_board = transport == 0;
-    endpoint_.emulated = transport != 2;
-    endpoint_.device = p.GetString("device");
-    endpoint_.baud = static_cast<int>(p.GetInt("baud"));
-    endpoint_.connect_timeout_s = p.GetDouble("connect_timeout_s");
+    endpoint_ = hw::ReadBoardEndpoint(p);
     endpoint_.faults.bit_flip_rate = p.GetDouble("emulator.bit_flip_rate");
     command_timeout_s_ = p.GetDouble("command_timeout_s");
-    supply_V_ = p.GetDouble("cost_mcu_supply_V");
-    uA_per_MHz_ = p.GetDouble("cost_mcu_uA_per_MHz");
-    cycles_per_instruction_ = p.GetDouble("cost_mcu_cycles_per_instruction");
+    energy_ = hw::ReadBoardEnergy(p);
     max_consecutive_losses_ = p.GetInt("max_consecutive_losses");
   }
   bool DoWantsFlowGainCalibration() const override { return settings_.calibrate; }
@@ -204,9 +176,8 @@ class BoardHoverPlugin final : public beeloop::IController {
     compute_us_sum_ += answer.compute_us;
     ++answered_;
     if (answer.cycles != fw::FlowPayload::kUnknown) {
-      cycles_sum_ += (answer.flags & fw::kCommandCountsInstructions) != 0
-                         ? answer.cycles * cycles_per_instruction_
-                         : static_cast<double>(answer.cycles);
+      cycles_sum_ +=
+          energy_.Cycles(answer.cycles, (answer.flags & fw::kCommandCountsInstructions) != 0);
       ++counted_;
     }
     for (int i = 0; i < 6; ++i) estimate_[static_cast<std::size_t>(i)] = answer.estimate[i];
@@ -240,13 +211,13 @@ class BoardHoverPlugin final : public beeloop::IController {
   /// Core cycles per step: the board's count, or the measured model's.
   [[nodiscard]] double CyclesPerStep() const {
     return counted_ > 0 ? cycles_sum_ / static_cast<double>(counted_)
-                        : kModelInstructionsPerStep * cycles_per_instruction_;
+                        : energy_.Cycles(kModelInstructionsPerStep, true);
   }
   /// On the flow slot's microcontroller (its mass and static power counted
   /// there): only its cycles at the loop rate.
   beeloop::CostEstimate DoCost() const override {
     const double cycles_per_s = CyclesPerStep() / context().loop_period_s;
-    return {0, cycles_per_s * supply_V_ * uA_per_MHz_ * 1e-9};
+    return {0, energy_.Power_mW(cycles_per_s)};
   }
   std::vector<beeloop::MetadataEntry> DoMetadata() const override {
     std::vector<beeloop::MetadataEntry> m = hl::Metadata(settings_, calibrated_fallback_ticks_);
@@ -296,9 +267,7 @@ class BoardHoverPlugin final : public beeloop::IController {
   std::uint64_t answered_ = 0;
   double cycles_sum_ = 0;
   std::uint64_t counted_ = 0;
-  double supply_V_ = 3.0;
-  double uA_per_MHz_ = 84;
-  double cycles_per_instruction_ = 1.5;
+  hw::BoardEnergy energy_;
 };
 
 }  // namespace

@@ -207,31 +207,38 @@ void FireflyLink::SetMode(const fw::SetModePayload& mode, double timeout_s) {
 
 void FireflyLink::RequestFrame() { Send(fw::MessageType::kCapture, nullptr, 0); }
 
-void FireflyLink::SetFlow(const fw::FlowConfigPayload& config, double timeout_s) {
-  std::uint8_t payload[fw::FlowConfigPayload::kBytes];
-  fw::EncodeFlowConfig(config, payload);
-  Send(fw::MessageType::kSetFlow, payload, sizeof payload);
+void FireflyLink::AwaitAck(fw::MessageType acked, const char* name, const std::string& too_old,
+                           double timeout_s) {
   bool answered = false;
   try {
     answered = WaitFor(fw::MessageType::kAck, timeout_s);
   } catch (const HardwareError& e) {
+    // A board that does not know the message names the firmware to flash.
     if (stats_.last_board_error != "unknown message type") throw;
     throw HardwareError(Kind::kProtocol,
-                        fmt::format("{} (asked for {} on the board; firmware before 0.3 computes "
-                                    "no flow: flash this beeloop's, scripts/beeloop.sh firmware)",
-                                    e.what(), fw::ToString(config.flow.algorithm)));
+                        fmt::format("{} ({}: flash this beeloop's, scripts/beeloop.sh firmware)",
+                                    e.what(), too_old));
   }
   if (!answered) {
-    throw HardwareError(Kind::kTimeout, fmt::format("board on {}: no answer to SetFlow within {} s",
-                                                    port_.path(), timeout_s));
+    throw HardwareError(Kind::kTimeout, fmt::format("board on {}: no answer to {} within {} s",
+                                                    port_.path(), name, timeout_s));
   }
   const auto* p = parser_.payload();
-  if (parser_.header().payload_length != 2 ||
-      p[0] != static_cast<std::uint8_t>(fw::MessageType::kSetFlow)) {
-    throw HardwareError(
-        Kind::kProtocol,
-        fmt::format("board on {}: expected the Ack of SetFlow, found another Ack", port_.path()));
+  if (parser_.header().payload_length != 2 || p[0] != static_cast<std::uint8_t>(acked)) {
+    throw HardwareError(Kind::kProtocol, fmt::format("board on {}: expected the Ack of {}, found "
+                                                     "another Ack",
+                                                     port_.path(), name));
   }
+}
+
+void FireflyLink::SetFlow(const fw::FlowConfigPayload& config, double timeout_s) {
+  std::uint8_t payload[fw::FlowConfigPayload::kBytes];
+  fw::EncodeFlowConfig(config, payload);
+  Send(fw::MessageType::kSetFlow, payload, sizeof payload);
+  AwaitAck(fw::MessageType::kSetFlow, "SetFlow",
+           fmt::format("asked for {} on the board; firmware before 0.3 computes no flow",
+                       fw::ToString(config.flow.algorithm)),
+           timeout_s);
 }
 
 std::uint16_t FireflyLink::SendFlowFrame(std::uint16_t rows, std::uint16_t cols,
@@ -335,29 +342,8 @@ void FireflyLink::SetControl(const fw::HoverLawConfig& config, double timeout_s)
   std::uint8_t payload[fw::HoverLawConfig::kBytes];
   fw::EncodeHoverLawConfig(config, payload);
   Send(fw::MessageType::kSetControl, payload, sizeof payload);
-  bool answered = false;
-  try {
-    answered = WaitFor(fw::MessageType::kAck, timeout_s);
-  } catch (const HardwareError& e) {
-    if (stats_.last_board_error != "unknown message type") throw;
-    throw HardwareError(Kind::kProtocol,
-                        fmt::format("{} (firmware before 0.3 has no hover law: flash this "
-                                    "beeloop's, scripts/beeloop.sh firmware)",
-                                    e.what()));
-  }
-  if (!answered) {
-    throw HardwareError(Kind::kTimeout, fmt::format("board on {}: no answer to SetControl "
-                                                    "within {} s",
-                                                    port_.path(), timeout_s));
-  }
-  const auto* p = parser_.payload();
-  if (parser_.header().payload_length != 2 ||
-      p[0] != static_cast<std::uint8_t>(fw::MessageType::kSetControl)) {
-    throw HardwareError(Kind::kProtocol,
-                        fmt::format("board on {}: expected the Ack of SetControl, found another "
-                                    "Ack",
-                                    port_.path()));
-  }
+  AwaitAck(fw::MessageType::kSetControl, "SetControl", "firmware before 0.3 has no hover law",
+           timeout_s);
 }
 
 std::uint16_t FireflyLink::SendControlStep(const fw::HoverLawInput& input) {

@@ -132,6 +132,11 @@ class FireflyLink {
   Next NextMessage(double timeout_s);
   FrameLoss Receive(LinkFrame* frame, const firmware::FrameInfo* expected, double timeout_s);
   bool WaitFor(firmware::MessageType type, double timeout_s);
+  /// Waits for the kAck of `acked` (the message `name`d in errors): throws
+  /// kTimeout when none comes, kProtocol on another Ack, and on a board that
+  /// does not know the message, kProtocol with `too_old` (why its firmware is).
+  void AwaitAck(firmware::MessageType acked, const char* name, const std::string& too_old,
+                double timeout_s);
   /// The reply of `type` (payload_bytes long, its request sequence first) to
   /// the last request, left in parser_; or why none came.
   FrameLoss ReceiveReply(firmware::MessageType type, std::size_t payload_bytes, double timeout_s);

@@ -25,6 +25,7 @@ beeloop_add_test(NAME flow_test
     test/make_flow_algorithm_test.cpp
     test/natural_texture_accuracy_test.cpp
     test/rigid_motion_test.cpp
+    test/response_input_test.cpp
     test/rotational_response_test.cpp
     test/synthetic_test.cpp
   DEPS beeloop::flow Eigen3::Eigen ${OpenCV_LIBS})

@@ -301,5 +301,77 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{"image_interpolation", "impulse"}, Case{"image_interpolation", "step"}),
     [](const ::testing::TestParamInfo<Case>& p) { return p.param.flow + "_" + p.param.wind; });
 
+// The sensor's response before its ADC (virtual_firefly keep_response, flow
+// input: response). Keeping it changes nothing unless the flow reads it: the
+// run's file is the plain run's, byte for byte. Read, it moves the flow by
+// what the ADC rounds (a fraction of the flow's own spread) and the loop
+// still holds the gust.
+TEST(ClosedLoopResponseTest, KeptTheResponseMovesNothingReadItMovesOnlyTheFlow) {
+  const testing::TempDir dir("closed_loop_response");
+  auto run = [&](const std::string& name, std::vector<std::string> set) {
+    for (const char* s : {"run.duration_s=3", "run.plot=false", "sensor.resolution_px=32",
+                          "sensor.supersample=2", "flow.plugin=image_interpolation"}) {
+      set.emplace_back(s);
+    }
+    set.push_back("run.output_dir=" + (dir / name).string());
+    PluginLoader loader;
+    Simulation simulation(LoadRunConfig(SourceDir() / "configs" / "hover.yaml", set, loader),
+                          loader);
+    const RunResult r = simulation.Run();
+    EXPECT_EQ(r.metrics.status, "completed") << name << ": " << r.metrics.status_message;
+    return testing::ReadFile(dir / name / "run.csv");
+  };
+  const std::string plain = run("plain", {});
+  EXPECT_EQ(run("kept", {"sensor.keep_response=true"}), plain);
+  run("read", {"sensor.keep_response=true", "flow.input=response"});
+  const auto eight_bit = testing::ReadCsvColumns(dir / "plain" / "run.csv");
+  const auto response = testing::ReadCsvColumns(dir / "read" / "run.csv");
+  const std::vector<double>& a = eight_bit.at("flow_x_px_per_s");
+  const std::vector<double>& b = response.at("flow_x_px_per_s");
+  ASSERT_EQ(a.size(), b.size());
+  double differ = 0, spread = 0, mean = 0;
+  for (double v : a) mean += v / a.size();
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    differ = std::max(differ, std::abs(a[i] - b[i]));
+    spread = std::max(spread, std::abs(a[i] - mean));
+  }
+  EXPECT_GT(differ, 0.0);  // the response was read
+  EXPECT_LT(differ, spread);
+}
+
+TEST(ClosedLoopResponseTest, ReadingAResponseTheSensorDoesNotKeepFailsNamingTheKey) {
+  const testing::TempDir dir("closed_loop_response_missing");
+  PluginLoader loader;
+  Simulation simulation(
+      LoadRunConfig(
+          SourceDir() / "configs" / "hover.yaml",
+          {"run.duration_s=1", "run.plot=false", "run.output_dir=" + (dir / "run").string(),
+           "sensor.resolution_px=32", "flow.plugin=image_interpolation", "flow.input=response"},
+          loader),
+      loader);
+  try {
+    (void)simulation.Run();
+    ADD_FAILURE() << "the run should have failed";
+  } catch (const std::exception& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("keep_response: true"));
+  }
+}
+
+TEST(ClosedLoopResponseTest, AFlowThatCannotReadTheResponseIsAConfigError) {
+  for (const char* refused : {"flow.plugin=lucas_kanade_opencv", "flow.dense_field=true"}) {
+    PluginLoader loader;
+    try {
+      RunConfig config = LoadRunConfig(
+          SourceDir() / "configs" / "hover.yaml",
+          {"run.plot=false", "sensor.keep_response=true", "flow.input=response", refused}, loader);
+      Simulation simulation(std::move(config), loader);
+      ADD_FAILURE() << refused << ": expected a configuration error";
+    } catch (const std::exception& e) {
+      EXPECT_THAT(e.what(), ::testing::HasSubstr("input")) << refused;
+      EXPECT_THAT(e.what(), ::testing::HasSubstr("expected image")) << refused;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace beeloop

@@ -176,6 +176,12 @@ void ISensor::Capture(double time_s, const Pose& pose, IEnvironment& environment
     if (frame->image.channels() != 1 || frame->image.empty()) {
       throw Error(fmt::format("{}: Capture returned no 1-channel image", name()));
     }
+    const auto pixels = static_cast<std::size_t>(frame->image.width()) * frame->image.height();
+    if (!frame->response.empty() && frame->response.size() != pixels) {
+      throw Error(fmt::format("{}: Capture returned a response of {} values for a {}x{} image",
+                              name(), frame->response.size(), frame->image.width(),
+                              frame->image.height()));
+    }
   } catch (...) {
     Fail();
   }

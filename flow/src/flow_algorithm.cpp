@@ -9,8 +9,37 @@
 namespace beeloop::flow {
 namespace {
 
-std::string SizeText(ImageView image) {
+template <typename View>
+std::string SizeText(View image) {
   return std::to_string(image.width) + "x" + std::to_string(image.height);
+}
+
+std::ptrdiff_t Stride(ImageView image) { return image.stride_bytes; }
+std::ptrdiff_t Stride(ResponseView image) { return image.stride; }
+
+// The checks of both input kinds; `stride_name` is the view's field.
+template <typename View>
+void CheckViews(const std::string& who, View previous, View current, int minimum,
+                const char* stride_name) {
+  if (previous.empty() || current.empty()) {
+    throw std::invalid_argument(who + "expected two non-empty images, found previous " +
+                                SizeText(previous) + (previous.data ? "" : " (null data)") +
+                                " and current " + SizeText(current) +
+                                (current.data ? "" : " (null data)"));
+  }
+  if (previous.width != current.width || previous.height != current.height) {
+    throw std::invalid_argument(who + "expected images of the same size, found previous " +
+                                SizeText(previous) + " and current " + SizeText(current));
+  }
+  if (Stride(previous) < previous.width || Stride(current) < current.width) {
+    throw std::invalid_argument(
+        who + "expected " + stride_name + " >= width " + std::to_string(previous.width) +
+        ", found " + std::to_string(Stride(previous)) + " and " + std::to_string(Stride(current)));
+  }
+  if (previous.width < minimum || previous.height < minimum) {
+    throw std::invalid_argument(who + "expected images of at least " + std::to_string(minimum) +
+                                "x" + std::to_string(minimum) + " px, found " + SizeText(previous));
+  }
 }
 
 // The public contract promises finite output whatever happens inside.
@@ -58,32 +87,25 @@ void FlowAlgorithm::SetTurnPrior(double turn_rad) {
 }
 
 void FlowAlgorithm::CheckInputs(ImageView previous, ImageView current) const {
-  const std::string who = std::string(Name()) + ": ";
-  if (previous.empty() || current.empty()) {
-    throw std::invalid_argument(who + "expected two non-empty images, found previous " +
-                                SizeText(previous) + (previous.data ? "" : " (null data)") +
-                                " and current " + SizeText(current) +
-                                (current.data ? "" : " (null data)"));
-  }
-  if (previous.width != current.width || previous.height != current.height) {
-    throw std::invalid_argument(who + "expected images of the same size, found previous " +
-                                SizeText(previous) + " and current " + SizeText(current));
-  }
-  if (previous.stride_bytes < previous.width || current.stride_bytes < current.width) {
-    throw std::invalid_argument(
-        who + "expected stride_bytes >= width " + std::to_string(previous.width) + ", found " +
-        std::to_string(previous.stride_bytes) + " and " + std::to_string(current.stride_bytes));
-  }
-  const int minimum = MinimumSizePx();
-  if (previous.width < minimum || previous.height < minimum) {
-    throw std::invalid_argument(who + "expected images of at least " + std::to_string(minimum) +
-                                "x" + std::to_string(minimum) + " px, found " + SizeText(previous));
-  }
+  CheckViews(std::string(Name()) + ": ", previous, current, MinimumSizePx(), "stride_bytes");
+}
+
+void FlowAlgorithm::CheckInputs(ResponseView previous, ResponseView current) const {
+  CheckViews(std::string(Name()) + ": ", previous, current, MinimumSizePx(), "stride");
 }
 
 FlowResult FlowAlgorithm::Compute(ImageView previous, ImageView current) {
   CheckInputs(previous, current);
   return Sanitised(DoCompute(previous, current));
+}
+
+FlowResult FlowAlgorithm::ComputeResponse(ResponseView previous, ResponseView current) {
+  if (!SupportsResponse()) {
+    throw std::logic_error(std::string(Name()) +
+                           ": ComputeResponse is not supported (it reads 8-bit frames only)");
+  }
+  CheckInputs(previous, current);
+  return Sanitised(DoComputeResponse(previous, current));
 }
 
 FlowResult FlowAlgorithm::ComputeDense(ImageView previous, ImageView current, DenseField* field) {
@@ -105,6 +127,10 @@ FlowResult FlowAlgorithm::ComputeDense(ImageView previous, ImageView current, De
 FlowResult FlowAlgorithm::DoComputeDense(ImageView /*previous*/, ImageView /*current*/,
                                          DenseField* /*field*/) {
   throw std::logic_error(std::string(Name()) + ": ComputeDense is not supported");
+}
+
+FlowResult FlowAlgorithm::DoComputeResponse(ResponseView /*previous*/, ResponseView /*current*/) {
+  throw std::logic_error(std::string(Name()) + ": ComputeResponse is not supported");
 }
 
 double FlowAlgorithm::OperationsPerFrame(int, int) const {

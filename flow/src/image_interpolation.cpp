@@ -64,49 +64,77 @@ struct RotationMoments {
   double bb_x = 0;
 };
 
-// The classic one-shot sums against the raw current frame, E = I2 - I1. Integer
-// sums: exact, and |A2 E| <= 255^2 so a row fits int32 for widths below 33000;
-// rows are added in int64.
+// The arithmetic of the sums per kind of input. 8-bit frames: integer
+// differences and sums, exact. Float responses: the same loops in doubles.
+template <typename View>
+struct SumTypes;
+template <>
+struct SumTypes<ImageView> {
+  using Difference = std::int32_t;
+  using Row = std::int32_t;  ///< a row's sums of products
+  using Total = std::int64_t;
+};
+template <>
+struct SumTypes<ResponseView> {
+  using Difference = double;
+  using Row = double;
+  using Total = double;
+};
+
+// A difference of two pixels as the warp's float arithmetic takes it: for
+// 8-bit pixels the exact integer difference.
+inline float FloatDifference(std::uint8_t a, std::uint8_t b) {
+  return static_cast<float>(static_cast<int>(a) - b);
+}
+inline float FloatDifference(float a, float b) { return a - b; }
+
+// The classic one-shot sums against the raw current frame, E = I2 - I1. For
+// 8-bit frames integer sums: exact, and |A2 E| <= 255^2 so a row fits int32 for
+// widths below 33000; rows are added in int64.
 // The moments for the rotational response are taken in the same pass
 // (`moments`): the one-shot default needs no second one.
-NormalSums ClassicSums(ImageView previous, ImageView current, int s, int x0, int x1, int y0, int y1,
+template <typename View>
+NormalSums ClassicSums(View previous, View current, int s, int x0, int x1, int y0, int y1,
                        RotationMoments* moments) {
-  std::int64_t aa_y = 0;
-  std::int64_t ab_y = 0;
-  std::int64_t ab_x = 0;
-  std::int64_t bb_x = 0;
-  std::int64_t aa = 0;
-  std::int64_t ab = 0;
-  std::int64_t bb = 0;
-  std::int64_t ae = 0;
-  std::int64_t be = 0;
+  using D = typename SumTypes<View>::Difference;
+  using Row = typename SumTypes<View>::Row;
+  using Total = typename SumTypes<View>::Total;
+  Total aa_y = 0;
+  Total ab_y = 0;
+  Total ab_x = 0;
+  Total bb_x = 0;
+  Total aa = 0;
+  Total ab = 0;
+  Total bb = 0;
+  Total ae = 0;
+  Total be = 0;
   for (int y = y0; y < y1; ++y) {
-    const std::uint8_t* p = previous.row(y);
-    const std::uint8_t* up = previous.row(y - s);
-    const std::uint8_t* down = previous.row(y + s);
-    const std::uint8_t* c = current.row(y);
-    std::int32_t raa = 0;
-    std::int32_t rab = 0;
-    std::int32_t rbb = 0;
-    std::int32_t rae = 0;
-    std::int32_t rbe = 0;
-    std::int64_t rab_x = 0;
-    std::int64_t rbb_x = 0;
+    const auto* p = previous.row(y);
+    const auto* up = previous.row(y - s);
+    const auto* down = previous.row(y + s);
+    const auto* c = current.row(y);
+    Row raa = 0;
+    Row rab = 0;
+    Row rbb = 0;
+    Row rae = 0;
+    Row rbe = 0;
+    Total rab_x = 0;
+    Total rbb_x = 0;
     for (int x = x0; x < x1; ++x) {
       // f1 = I1(x - s), f2 = I1(x + s), f3 = I1(y - s), f4 = I1(y + s).
-      const std::int32_t a2 = static_cast<std::int32_t>(p[x - s]) - p[x + s];
-      const std::int32_t b2 = static_cast<std::int32_t>(up[x]) - down[x];
-      const std::int32_t e = static_cast<std::int32_t>(c[x]) - p[x];
+      const D a2 = static_cast<D>(p[x - s]) - static_cast<D>(p[x + s]);
+      const D b2 = static_cast<D>(up[x]) - static_cast<D>(down[x]);
+      const D e = static_cast<D>(c[x]) - static_cast<D>(p[x]);
       raa += a2 * a2;
       rab += a2 * b2;
       rbb += b2 * b2;
       rae += a2 * e;
       rbe += b2 * e;
-      rab_x += static_cast<std::int64_t>(a2 * b2) * x;
-      rbb_x += static_cast<std::int64_t>(b2 * b2) * x;
+      rab_x += static_cast<Total>(a2 * b2) * x;
+      rbb_x += static_cast<Total>(b2 * b2) * x;
     }
-    aa_y += static_cast<std::int64_t>(raa) * y;
-    ab_y += static_cast<std::int64_t>(rab) * y;
+    aa_y += static_cast<Total>(raa) * y;
+    ab_y += static_cast<Total>(rab) * y;
     ab_x += rab_x;
     bb_x += rbb_x;
     aa += raa;
@@ -131,24 +159,27 @@ NormalSums ClassicSums(ImageView previous, ImageView current, int s, int x0, int
 using detail::kFirstTap;
 using detail::kTaps;
 
-RotationMoments MomentsOf(ImageView previous, int s, const NormalSums& region) {
-  std::int64_t aa_y = 0;
-  std::int64_t ab_y = 0;
-  std::int64_t ab_x = 0;
-  std::int64_t bb_x = 0;
+template <typename View>
+RotationMoments MomentsOf(View previous, int s, const NormalSums& region) {
+  using D = typename SumTypes<View>::Difference;
+  using Total = typename SumTypes<View>::Total;
+  Total aa_y = 0;
+  Total ab_y = 0;
+  Total ab_x = 0;
+  Total bb_x = 0;
   for (int y = region.y0; y < region.y1; ++y) {
-    const std::uint8_t* p = previous.row(y);
-    const std::uint8_t* up = previous.row(y - s);
-    const std::uint8_t* down = previous.row(y + s);
-    std::int64_t raa = 0;
-    std::int64_t rab = 0;
+    const auto* p = previous.row(y);
+    const auto* up = previous.row(y - s);
+    const auto* down = previous.row(y + s);
+    Total raa = 0;
+    Total rab = 0;
     for (int x = region.x0; x < region.x1; ++x) {
-      const std::int32_t a2 = static_cast<std::int32_t>(p[x - s]) - p[x + s];
-      const std::int32_t b2 = static_cast<std::int32_t>(up[x]) - down[x];
+      const D a2 = static_cast<D>(p[x - s]) - static_cast<D>(p[x + s]);
+      const D b2 = static_cast<D>(up[x]) - static_cast<D>(down[x]);
       raa += a2 * a2;
       rab += a2 * b2;
-      ab_x += static_cast<std::int64_t>(a2 * b2) * x;
-      bb_x += static_cast<std::int64_t>(b2 * b2) * x;
+      ab_x += static_cast<Total>(a2 * b2) * x;
+      bb_x += static_cast<Total>(b2 * b2) * x;
     }
     aa_y += raa * y;
     ab_y += rab * y;
@@ -166,8 +197,9 @@ RotationMoments MomentsOf(ImageView previous, int s, const NormalSums& region) {
 // The region keeps the same border on both sides, so that it stays centred
 // (a rotation about the centre then still averages to zero).
 // `horizontal` is the caller's buffer, kept across frames.
-NormalSums WarpedSums(ImageView previous, ImageView current, int s, int margin, double dx_px,
-                      double dy_px, double turn_rad, const RotationalField& field,
+template <typename View>
+NormalSums WarpedSums(View previous, View current, int s, int margin, double dx_px, double dy_px,
+                      double turn_rad, const RotationalField& field,
                       std::vector<float>& horizontal) {
   // Per-column weights and first-tap rows: scratch kept per thread, so that
   // ImageInterpolation's layout (an installed header) stays as it is.
@@ -208,7 +240,7 @@ NormalSums WarpedSums(ImageView previous, ImageView current, int s, int margin, 
     const double shift = row_shift(first_row + r);
     const int ix = static_cast<int>(std::floor(shift));
     detail::Lanczos3Weights(shift - ix, wx);
-    const std::uint8_t* src = current.row(first_row + r) + x0 + ix + kFirstTap;
+    const auto* src = current.row(first_row + r) + x0 + ix + kFirstTap;
     float* dst = horizontal.data() + static_cast<std::ptrdiff_t>(r) * columns;
     for (int x = 0; x < columns; ++x) {
       dst[x] = wx[0] * src[x] + wx[1] * src[x + 1] + wx[2] * src[x + 2] + wx[3] * src[x + 3] +
@@ -225,9 +257,9 @@ NormalSums WarpedSums(ImageView previous, ImageView current, int s, int margin, 
     column_rows[static_cast<std::size_t>(c)] = iy + kFirstTap - (first_row - y0);
   }
   for (int y = y0; y < y1; ++y) {
-    const std::uint8_t* p = previous.row(y);
-    const std::uint8_t* up = previous.row(y - s);
-    const std::uint8_t* down = previous.row(y + s);
+    const auto* p = previous.row(y);
+    const auto* up = previous.row(y - s);
+    const auto* down = previous.row(y + s);
     float raa = 0.0F;
     float rab = 0.0F;
     float rbb = 0.0F;
@@ -243,8 +275,8 @@ NormalSums WarpedSums(ImageView previous, ImageView current, int s, int margin, 
           c;
       const float warped = wy[0] * h[0] + wy[1] * h[columns] + wy[2] * h[2 * columns] +
                            wy[3] * h[3 * columns] + wy[4] * h[4 * columns] + wy[5] * h[5 * columns];
-      const auto a2 = static_cast<float>(static_cast<int>(p[x - s]) - p[x + s]);
-      const auto b2 = static_cast<float>(static_cast<int>(up[x]) - down[x]);
+      const float a2 = FloatDifference(p[x - s], p[x + s]);
+      const float b2 = FloatDifference(up[x], down[x]);
       const float e = warped - static_cast<float>(p[x]);
       raa += a2 * a2;
       rab += a2 * b2;
@@ -274,7 +306,8 @@ NormalSums WarpedSums(ImageView previous, ImageView current, int s, int margin, 
 // the translation alone, however far the turn moves the frame's edge. The
 // result is d + turn R, R the solve's rotational response: the whole flow, as
 // without the prior, to first order (docs/flow-algorithms.md).
-FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) {
+template <typename View>
+FlowResult ImageInterpolation::Solve(View previous, View current) {
   const int s = options_.shift_px;
   const int margin = s + options_.border_px;
   const int width = previous.width;
@@ -282,8 +315,8 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
   const double turn = turn_prior();
   const auto field = RotationalField::For(width, height, focal_ratio());
   FlowResult result;
-  // The first solve: Srinivasan's, against the raw current frame (exact
-  // integer sums, with the rotational moments taken in the same pass), or,
+  // The first solve: Srinivasan's, against the raw current frame (for 8-bit
+  // frames exact integer sums, with the rotational moments taken in the same pass), or,
   // with a turn prior, against I2 sampled at p + turn r(p).
   RotationMoments classic_moments;
   NormalSums sums =
@@ -355,6 +388,14 @@ FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) 
   result.dx_px += turn * result.rotation_dx_px_per_rad;
   result.dy_px += turn * result.rotation_dy_px_per_rad;
   return result;
+}
+
+FlowResult ImageInterpolation::DoCompute(ImageView previous, ImageView current) {
+  return Solve(previous, current);
+}
+
+FlowResult ImageInterpolation::DoComputeResponse(ResponseView previous, ResponseView current) {
+  return Solve(previous, current);
 }
 
 // Per pixel of the window: three differences and five multiply-adds (13);

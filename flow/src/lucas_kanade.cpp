@@ -27,6 +27,12 @@ void ConvertToFloat(ImageView image, float* out) {
   }
 }
 
+void ConvertToFloat(ResponseView image, float* out) {
+  for (int y = 0; y < image.height; ++y) {
+    std::copy_n(image.row(y), image.width, out + static_cast<std::ptrdiff_t>(y) * image.width);
+  }
+}
+
 // Binomial [1 4 6 4 1] / 16 low-pass, then keep every second pixel. The
 // binomial strongly attenuates the periods near 2 px that would alias at the
 // coarse level (response 1/4 at a 4 px period).
@@ -258,7 +264,12 @@ FlowResult LucasKanade::DoComputeDense(ImageView previous, ImageView current, De
   return Run(previous, current, field);
 }
 
-void LucasKanade::BuildPyramid(ImageView previous, ImageView current) {
+FlowResult LucasKanade::DoComputeResponse(ResponseView previous, ResponseView current) {
+  return Run(previous, current, nullptr);
+}
+
+template <typename View>
+void LucasKanade::BuildPyramid(View previous, View current) {
   int count = 1;
   {
     int w = previous.width;
@@ -560,7 +571,8 @@ void LucasKanade::SetTurnWarpMinPx(double px) {
   options_.turn_warp_min_px = px;
 }
 
-FlowResult LucasKanade::Run(ImageView previous, ImageView current, DenseField* field) {
+template <typename View>
+FlowResult LucasKanade::Run(View previous, View current, DenseField* field) {
   BuildPyramid(previous, current);
   // A turn is an angle: the same at every level of the pyramid. A level warps
   // by it only where it moves the level's edge by turn_warp_min_px or more:

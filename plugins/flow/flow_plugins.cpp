@@ -26,6 +26,10 @@ constexpr beeloop::ParamSpec kFlowRecordParams[] = {
     {"record_frame_turn", beeloop::ParamType::kBool, "", "false", kNaN, kNaN, nullptr,
      "Record flow_frame_turn_rad: the turn between the two frames of each flow, from their "
      "attitudes (the imu slot's reading), the turn prior whether used or not"},
+    {"input", beeloop::ParamType::kString, "", "image", kNaN, kNaN, "image|response",
+     "What the flow reads: `image`, the sensor's 8-bit frame; `response`, its values before "
+     "the ADC (SensorFrame::response: virtual_firefly's keep_response), the ADC's rounding "
+     "left out; lucas_kanade and image_interpolation, without dense_field or rate_fit"},
 };
 
 /// Joined to the parameters of the plugins with a per-pixel field (the LKs).
@@ -160,7 +164,16 @@ class FlowPlugin : public beeloop::IFlow {
     return result.flow;
   }
 
+  beeloop::ResponseView PreviousResponse() const {
+    return {previous_response_.data(), previous_.width(), previous_.height(), previous_.width()};
+  }
+
   beeloop::FlowEstimate DoStep(const beeloop::SensorFrame& frame) override {
+    if (read_response_ && frame.response.empty()) {
+      throw beeloop::Error(
+          "flow input: response, but the sensor hands on no response (virtual_firefly's, with "
+          "keep_response: true)");
+    }
     beeloop::FlowEstimate out;
     if (have_previous_ && previous_.width() == frame.image.width() &&
         previous_.height() == frame.image.height()) {
@@ -180,7 +193,9 @@ class FlowPlugin : public beeloop::IFlow {
       last_turn_rad_ = turn;
       algorithm_->SetTurnPrior(turn_prior_ && std::isfinite(turn) ? turn : 0.0);
       beeloop::flow::FlowResult r;
-      if (fit_rates_) {
+      if (read_response_) {
+        r = algorithm_->ComputeResponse(PreviousResponse(), frame.response_view());
+      } else if (fit_rates_) {
         r = FitRatePasses(frame, rate_hz, turn, &out);
       } else if (keep_dense_) {
         r = algorithm_->ComputeDense(previous_.view(), frame.image.view(), &field_);
@@ -196,6 +211,7 @@ class FlowPlugin : public beeloop::IFlow {
       out.rotation_x_px_per_s_per_radps = r.rotation_dx_px_per_rad;
       out.rotation_y_px_per_s_per_radps = r.rotation_dy_px_per_rad;
     }
+    if (read_response_) previous_response_ = frame.response;
     previous_ = frame.image;  // same size each frame: a copy into existing storage
     previous_exposure_s_ = frame.exposure_time_s;
     previous_time_s_ = frame.time_s;
@@ -250,6 +266,22 @@ class FlowPlugin : public beeloop::IFlow {
     mcu_mass_mg_ = p.GetDouble("cost_mcu_mass_mg");
     mcu_static_mW_ = p.GetDouble("cost_mcu_static_mW");
   }
+  /// Every plugin calls this last in DoConfigure, when algorithm_ and the
+  /// dense and rate-fit settings are read (kFlowRecordParams' `input`).
+  void ReadInput(const beeloop::ParameterSet& p) {
+    read_response_ = p.GetChoice<bool>("input", {{"image", false}, {"response", true}});
+    if (!read_response_) return;
+    if (!algorithm_->SupportsResponse()) {
+      throw beeloop::ParameterError(
+          "input", std::string("expected image: ") + algorithm_->Name() +
+                       " reads 8-bit frames only (response: lucas_kanade, image_interpolation)");
+    }
+    if (keep_dense_ || fit_rates_) {
+      throw beeloop::ParameterError(
+          "input",
+          "expected image with dense_field or rate_fit: response gives the mean flow only");
+    }
+  }
   /// Every plugin calls this from DoConfigure with its `turn_prior` parameter.
   void UseTurnPrior(bool use) { turn_prior_ = use; }
   /// Dense variants call this from DoConfigure with their `dense_field` parameter.
@@ -284,7 +316,9 @@ class FlowPlugin : public beeloop::IFlow {
 
  private:
   beeloop::Image previous_;
-  double previous_exposure_s_ = kNaN;  ///< NaN compares false: nominal period
+  bool read_response_ = false;            ///< input: response
+  std::vector<float> previous_response_;  ///< the previous frame's, with read_response_
+  double previous_exposure_s_ = kNaN;     ///< NaN compares false: nominal period
   double previous_time_s_ = 0;
   /// Unknown (NaN): no turn prior.
   beeloop::Attitude previous_attitude_ = beeloop::Attitude::Unknown();
@@ -357,6 +391,7 @@ class LucasKanadePlugin final : public FlowPlugin {
     UseTurnPrior(p.GetBool("turn_prior"));
     KeepDenseField(p.GetBool("dense_field"));
     ReadRateFitParams(p, o.window_px);
+    ReadInput(p);
   }
 };
 BEELOOP_REGISTER_CLASS(beeloop::IFlow, LucasKanadePlugin, "lucas_kanade",
@@ -409,6 +444,7 @@ class LucasKanadeOpenCvPlugin final : public FlowPlugin {
     KeepDenseField(p.GetBool("dense_field"));
     // The tracked points are a grid: their errors are independent.
     ReadRateFitParams(p, 1.0);
+    ReadInput(p);
   }
 };
 BEELOOP_REGISTER_CLASS(beeloop::IFlow, LucasKanadeOpenCvPlugin, "lucas_kanade_opencv",
@@ -449,6 +485,7 @@ class ImageInterpolationPlugin final : public FlowPlugin {
     algorithm_ = std::make_unique<beeloop::flow::ImageInterpolation>(o);
     ReadCostParams(p);
     UseTurnPrior(p.GetBool("turn_prior"));
+    ReadInput(p);
   }
 };
 BEELOOP_REGISTER_CLASS(beeloop::IFlow, ImageInterpolationPlugin, "image_interpolation",

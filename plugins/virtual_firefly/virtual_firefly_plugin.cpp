@@ -60,6 +60,10 @@ constexpr beeloop::ParamSpec kOwnParams[] = {
      "Fixed-pattern relative gain mismatch (seeded; 0 = off)"},
     {"temporal_noise_sigma_codes", beeloop::ParamType::kDouble, "ADC codes", "0", 0,
      sensors::kMaxNoiseSigmaCodes, nullptr, "Temporal read noise per frame (seeded; 0 = off)"},
+    {"keep_response", beeloop::ParamType::kBool, "", "false", kNaN, kNaN, nullptr,
+     "Also hand on each pixel's value before the 8-bit ADC (SensorFrame::response, ADC codes), "
+     "for flow with `input: response`: the ADC's quantisation out of the loop (a model-only "
+     "experiment; docs/sensor.md)"},
 };
 constexpr auto kParams =
     beeloop::JoinParams(kOwnParams, sensors::kFireflyCostParams, beeloop::kSensorMountParams);
@@ -80,6 +84,7 @@ class VirtualFireflyPlugin final : public beeloop::ISensor {
     config_.fpn_gain_sigma = p.GetDouble("fpn_gain_sigma");
     config_.temporal_noise_sigma_codes = p.GetDouble("temporal_noise_sigma_codes");
     supersample_ = static_cast<int>(p.GetInt("supersample"));
+    keep_response_ = p.GetBool("keep_response");
     cost_ = sensors::ReadFireflyCostModel(p);
     const std::string& lut = p.GetString("lut");
     try {
@@ -136,7 +141,12 @@ class VirtualFireflyPlugin final : public beeloop::ISensor {
   void DoCapture(double, const beeloop::Pose& pose, beeloop::IEnvironment& environment,
                  beeloop::SensorFrame* frame) override {
     environment.Render(DoCamera(), pose, &rgb_);
-    model_->Process(rgb_, &frame->image);
+    if (keep_response_) {
+      model_->Process(rgb_, &frame->image, &frame->response);
+    } else {
+      model_->Process(rgb_, &frame->image);
+      frame->response.clear();
+    }
     // Square physical pixels: one focal length in input pixels, divided by each axis' binning.
     frame->focal_x_px = model_->output_focal_x_px();
     frame->focal_y_px = model_->output_focal_y_px();
@@ -162,6 +172,7 @@ class VirtualFireflyPlugin final : public beeloop::ISensor {
   sensors::FireflyConfig config_;
   sensors::FireflyCostModel cost_;
   int supersample_ = beeloop::kSupersampleBySize;
+  bool keep_response_ = false;
   std::shared_ptr<const sensors::IntensityLut> lut_;
   std::string lut_path_;
   std::unique_ptr<sensors::FireflyModel> model_;

@@ -118,7 +118,7 @@ void FireflyModel::ResetNoise() {
   temporal_.Reseed(DeriveSeed(config_.noise_seed, kTemporalStream));
 }
 
-void FireflyModel::Process(const Image& rgb, Image* out) {
+void FireflyModel::Process(const Image& rgb, Image* out, std::vector<float>* response) {
   if (out == nullptr) throw std::invalid_argument("FireflyModel::Process: output image is null");
   if (rgb.channels() != 3 || rgb.width() != input_width_px_ || rgb.height() != input_height_px_) {
     std::ostringstream s;
@@ -131,14 +131,19 @@ void FireflyModel::Process(const Image& rgb, Image* out) {
       out->channels() != 1) {
     *out = Image(output_width_px(), output_height_px(), 1);
   }
+  float* values = nullptr;
+  if (response != nullptr) {
+    response->resize(static_cast<std::size_t>(output_width_px()) * output_height_px());
+    values = response->data();
+  }
   if (fpn_offset_codes_.empty() && fpn_gain_.empty() && config_.temporal_noise_sigma_codes == 0.0) {
-    ProcessExact(rgb, out);
+    ProcessExact(rgb, out, values);
   } else {
-    ProcessNoisy(rgb, out);
+    ProcessNoisy(rgb, out, values);
   }
 }
 
-void FireflyModel::ProcessExact(const Image& rgb, Image* out) const {
+void FireflyModel::ProcessExact(const Image& rgb, Image* out, float* response) const {
   const std::uint16_t* table = lut_->table().data();
   const std::uint8_t* in = rgb.data();
   std::uint8_t* dst = out->data();
@@ -156,9 +161,12 @@ void FireflyModel::ProcessExact(const Image& rgb, Image* out) const {
     for (std::size_t i = 0; i < count; ++i, in += 3) {
       const std::uint32_t raw = table[IntensityLut::Index(in[0], in[1], in[2])];
       dst[i] = static_cast<std::uint8_t>((raw + 128) >> 8);
+      // The LUT's 1/256 codes as they are (exact in a float).
+      if (response != nullptr) response[i] = static_cast<float>(raw) / IntensityLut::kUnitsPerCode;
     }
     return;
   }
+  const float inverse_divisor = 1.0F / static_cast<float>(divisor);
   for (int oy = 0; oy < out_h; ++oy) {
     for (int ox = 0; ox < out_w; ++ox) {
       std::uint32_t sum = 0;
@@ -167,13 +175,14 @@ void FireflyModel::ProcessExact(const Image& rgb, Image* out) const {
                                 static_cast<std::size_t>(ox * n) * 3;
         for (int dx = 0; dx < n; ++dx, p += 3) sum += table[IntensityLut::Index(p[0], p[1], p[2])];
       }
-      dst[static_cast<std::size_t>(oy) * out_w + ox] =
-          static_cast<std::uint8_t>((sum + half) / divisor);
+      const std::size_t i = static_cast<std::size_t>(oy) * out_w + ox;
+      dst[i] = static_cast<std::uint8_t>((sum + half) / divisor);
+      if (response != nullptr) response[i] = static_cast<float>(sum) * inverse_divisor;
     }
   }
 }
 
-void FireflyModel::ProcessNoisy(const Image& rgb, Image* out) {
+void FireflyModel::ProcessNoisy(const Image& rgb, Image* out, float* response) {
   const std::uint16_t* table = lut_->table().data();
   const std::uint8_t* in = rgb.data();
   std::uint8_t* dst = out->data();
@@ -205,7 +214,9 @@ void FireflyModel::ProcessNoisy(const Image& rgb, Image* out) {
       }
       double v = sum_codes * inv_count;
       if (sigma > 0.0) v += sigma * temporal_.Next();
-      dst[static_cast<std::size_t>(oy) * out_w + ox] = Adc(v);
+      const std::size_t i = static_cast<std::size_t>(oy) * out_w + ox;
+      dst[i] = Adc(v);
+      if (response != nullptr) response[i] = static_cast<float>(std::clamp(v, 0.0, 255.0));
     }
   }
 }

@@ -135,6 +135,66 @@ TEST(FireflyModel, AdcRoundsHalfUpWithoutBinning) {
   EXPECT_EQ(out.at(1, 1), 255);
 }
 
+// The response before the ADC is the closed form itself, in every path:
+// unbinned (the LUT's 1/256 codes), binned (the superpixel mean) and noisy
+// (the mean, clipped at the rails like the ADC, not rounded).
+TEST(FireflyModel, ResponseIsTheValueTheAdcRounds) {
+  {
+    FireflyModel model(AnalyticLut(), Square(kMinSquareResolutionPx));
+    Image rgb(4, 4, 3), out;
+    for (int y = 0; y < 4; ++y) {
+      for (int x = 0; x < 4; ++x) SetResponse(&rgb, x, y, (x + 4 * y) * 300 + 77);
+    }
+    std::vector<float> response;
+    model.Process(rgb, &out, &response);
+    ASSERT_EQ(response.size(), 16U);
+    for (int i = 0; i < 16; ++i) {
+      EXPECT_EQ(response[i], (i * 300 + 77) / 256.0F);
+      EXPECT_EQ(out.data()[i], static_cast<int>(std::floor(response[i] + 0.5F)));
+    }
+  }
+  {
+    FireflyModel model(AnalyticLut(), Square(16, 4, 8));
+    Image rgb(16, 16, 3), out;
+    for (int y = 0; y < 16; ++y) {
+      for (int x = 0; x < 16; ++x) SetResponse(&rgb, x, y, (x + 10 * y) * 256 + 64);
+    }
+    std::vector<float> response;
+    model.Process(rgb, &out, &response);
+    ASSERT_EQ(response.size(), 8U);
+    // 8 ox + 40 oy + 18.5 + 1/4 (the closed form above, plus 64/256).
+    for (int oy = 0; oy < 4; ++oy) {
+      for (int ox = 0; ox < 2; ++ox) {
+        EXPECT_FLOAT_EQ(response[static_cast<std::size_t>(oy) * 2 + ox], 8 * ox + 40 * oy + 18.75F);
+      }
+    }
+  }
+  {
+    FireflyConfig config = Square(32);
+    config.fpn_offset_sigma_codes = 20.0;  // pushes pixels past both rails
+    config.noise_seed = 3;
+    FireflyModel model(AnalyticLut(), config);
+    Image rgb(32, 32, 3), out;
+    for (int y = 0; y < 32; ++y) {
+      for (int x = 0; x < 32; ++x) SetResponse(&rgb, x, y, (x < 16 ? 5 : 250) * 256 + 40);
+    }
+    std::vector<float> response;
+    model.Process(rgb, &out, &response);
+    int fractional = 0;
+    for (std::size_t i = 0; i < response.size(); ++i) {
+      const float v = response[i];
+      EXPECT_GE(v, 0.0F);
+      EXPECT_LE(v, 255.0F);
+      const double codes = ((i % 32 < 16 ? 5 : 250) * 256 + 40) / 256.0;
+      EXPECT_EQ(v, static_cast<float>(std::clamp(codes + model.fpn_offset_codes()[i], 0.0, 255.0)))
+          << i;
+      EXPECT_LE(std::abs(v - out.data()[i]), 0.5F + 1e-4F) << i;
+      fractional += v != std::floor(v) ? 1 : 0;
+    }
+    EXPECT_GT(fractional, 900);  // not whole codes
+  }
+}
+
 TEST(FireflyModel, AdcClipsBelowZeroAndAbove255) {
   FireflyConfig config = Square(32);
   config.fpn_offset_sigma_codes = 20.0;  // pushes many dark pixels below 0 and bright above 255

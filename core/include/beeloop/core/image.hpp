@@ -26,6 +26,21 @@ struct ImageView {
   [[nodiscard]] const std::uint8_t* row(int y) const { return data + y * stride_bytes; }
 };
 
+/// A non-owning view of a single-channel float image (row-major): a sensor's
+/// pixel response before its ADC, in ADC codes (SensorFrame::response), for
+/// flow that can read what the 8-bit image rounds away.
+struct ResponseView {
+  const float* data = nullptr;
+  int width = 0;
+  int height = 0;
+  /// Floats (not bytes) between the starts of two consecutive rows (>= width).
+  std::ptrdiff_t stride = 0;
+
+  [[nodiscard]] bool empty() const { return data == nullptr || width <= 0 || height <= 0; }
+  [[nodiscard]] float at(int x, int y) const { return data[y * stride + x]; }
+  [[nodiscard]] const float* row(int y) const { return data + y * stride; }
+};
+
 /// An owning 8-bit image with 1 (intensity) or 3 (RGB, interleaved) channels.
 class Image {
  public:

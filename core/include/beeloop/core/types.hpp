@@ -286,6 +286,18 @@ struct SensorFrame {
   /// solves are linearised about. The controller's attitude noise applies to its
   /// own attitude input, not to this.
   Attitude attitude = Attitude::Unknown();
+  /// The pixel response before the 8-bit ADC, in ADC codes (clipped to its
+  /// rails, not rounded), row-major like `image` (width x height floats).
+  /// Empty unless the sensor was asked to keep it (`virtual_firefly`'s
+  /// `keep_response`); flow reads it with `input: response`, which takes the
+  /// ADC's quantisation out of the loop (a model-only experiment: a real chip
+  /// has no such output, and frame logs hold the 8-bit image).
+  std::vector<float> response;
+  /// The response as a view; empty when there is none.
+  [[nodiscard]] ResponseView response_view() const {
+    if (response.empty()) return {};
+    return {response.data(), image.width(), image.height(), image.width()};
+  }
 };
 
 /// One flow vector for the whole sensor, in image axes (u right, v down).

@@ -99,6 +99,15 @@ class FlowAlgorithm {
   ///         std::logic_error if !SupportsDense().
   FlowResult ComputeDense(ImageView previous, ImageView current, DenseField* field);
 
+  /// Mean flow from `previous` to `current` given as float responses (a
+  /// sensor's pixel values before its ADC, in ADC codes: SensorFrame::response):
+  /// the same computation as Compute() without the 8-bit rounding, so that a
+  /// frame whose values are whole codes gives Compute()'s result.
+  /// @throws std::invalid_argument as Compute(); std::logic_error if
+  ///         !SupportsResponse().
+  FlowResult ComputeResponse(ResponseView previous, ResponseView current);
+  /// Whether ComputeResponse() is available.
+  [[nodiscard]] virtual bool SupportsResponse() const { return false; }
   /// Whether ComputeDense() is available.
   [[nodiscard]] virtual bool SupportsDense() const { return false; }
 
@@ -134,11 +143,14 @@ class FlowAlgorithm {
 
  private:
   void CheckInputs(ImageView previous, ImageView current) const;
+  void CheckInputs(ResponseView previous, ResponseView current) const;
   double focal_ratio_ = 1.0;
   double turn_prior_rad_ = 0.0;
   virtual FlowResult DoCompute(ImageView previous, ImageView current) = 0;
   /// Only called when SupportsDense(); `field` is already Reset() to the frame size.
   virtual FlowResult DoComputeDense(ImageView previous, ImageView current, DenseField* field);
+  /// Only called when SupportsResponse().
+  virtual FlowResult DoComputeResponse(ResponseView previous, ResponseView current);
 };
 
 }  // namespace beeloop::flow

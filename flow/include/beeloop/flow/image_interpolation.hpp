@@ -49,9 +49,15 @@ class ImageInterpolation final : public FlowAlgorithm {
   }
   [[nodiscard]] const char* Name() const override { return "image_interpolation"; }
   [[nodiscard]] const ImageInterpolationOptions& options() const { return options_; }
+  /// Float responses are solved by the same code, summed in doubles.
+  [[nodiscard]] bool SupportsResponse() const override { return true; }
 
  private:
   FlowResult DoCompute(ImageView previous, ImageView current) override;
+  FlowResult DoComputeResponse(ResponseView previous, ResponseView current) override;
+  /// Both kinds of input: ImageView (exact integer sums) or ResponseView.
+  template <typename View>
+  FlowResult Solve(View previous, View current);
 
   ImageInterpolationOptions options_;
   std::vector<float> horizontal_;  // horizontally interpolated rows of the warp, reused

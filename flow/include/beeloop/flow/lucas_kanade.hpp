@@ -53,6 +53,8 @@ class LucasKanade final : public FlowAlgorithm {
   explicit LucasKanade(const LucasKanadeOptions& options = {});
 
   [[nodiscard]] bool SupportsDense() const override { return true; }
+  /// Float responses enter the pyramid as they are (8-bit frames are converted).
+  [[nodiscard]] bool SupportsResponse() const override { return true; }
   /// window_px + 2: one window plus the one-pixel gradient border.
   [[nodiscard]] double OperationsPerFrame(int width, int height) const override;
   [[nodiscard]] int MinimumSizePx() const override { return options_.window_px + 2; }
@@ -83,8 +85,12 @@ class LucasKanade final : public FlowAlgorithm {
 
   FlowResult DoCompute(ImageView previous, ImageView current) override;
   FlowResult DoComputeDense(ImageView previous, ImageView current, DenseField* field) override;
-  FlowResult Run(ImageView previous, ImageView current, DenseField* field);
-  void BuildPyramid(ImageView previous, ImageView current);
+  FlowResult DoComputeResponse(ResponseView previous, ResponseView current) override;
+  /// Both kinds of input (ImageView, ResponseView).
+  template <typename View>
+  FlowResult Run(View previous, View current, DenseField* field);
+  template <typename View>
+  void BuildPyramid(View previous, View current);
   /// One solve at `level` around the prior: the uniform shift plus, when
   /// `turn_rad` is not 0, the turn's rotational field (docs/flow-algorithms.md).
   LevelSums SolveLevel(const Level& level, float prior_u_px, float prior_v_px, double turn_rad,

@@ -104,8 +104,10 @@ class FireflyModel final {
   /// One frame. `rgb`: 3 channels, input_width_px() x input_height_px().
   /// `out` is resized to the output size only if it differs, so a reused
   /// image is never reallocated. Throws std::invalid_argument on a wrong size
-  /// or channel count, or a null `out`.
-  void Process(const Image& rgb, Image* out);
+  /// or channel count, or a null `out`. With `response`, also the value each
+  /// output pixel had before the ADC rounded it (ADC codes, clipped to 0..255
+  /// like the ADC, row-major): rounded half up it is `out`'s pixel.
+  void Process(const Image& rgb, Image* out, std::vector<float>* response = nullptr);
 
   /// Rewinds the temporal noise to the start of the seed's sequence (the
   /// fixed pattern depends only on the seed and never changes).
@@ -117,8 +119,8 @@ class FireflyModel final {
   [[nodiscard]] const std::vector<float>& fpn_gain() const { return fpn_gain_; }
 
  private:
-  void ProcessExact(const Image& rgb, Image* out) const;
-  void ProcessNoisy(const Image& rgb, Image* out);
+  void ProcessExact(const Image& rgb, Image* out, float* response) const;
+  void ProcessNoisy(const Image& rgb, Image* out, float* response);
 
   std::shared_ptr<const IntensityLut> lut_;
   FireflyConfig config_;

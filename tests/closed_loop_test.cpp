@@ -319,13 +319,13 @@ TEST(ClosedLoopResponseTest, KeptTheResponseMovesNothingReadItMovesOnlyTheFlow) 
                           loader);
     const RunResult r = simulation.Run();
     EXPECT_EQ(r.metrics.status, "completed") << name << ": " << r.metrics.status_message;
-    return testing::ReadFile(dir / name / "run.csv");
+    return testing::ReadFile(dir / name / "timeseries.csv");
   };
   const std::string plain = run("plain", {});
   EXPECT_EQ(run("kept", {"sensor.keep_response=true"}), plain);
   run("read", {"sensor.keep_response=true", "flow.input=response"});
-  const auto eight_bit = testing::ReadCsvColumns(dir / "plain" / "run.csv");
-  const auto response = testing::ReadCsvColumns(dir / "read" / "run.csv");
+  const auto eight_bit = testing::ReadCsvColumns(dir / "plain" / "timeseries.csv");
+  const auto response = testing::ReadCsvColumns(dir / "read" / "timeseries.csv");
   const std::vector<double>& a = eight_bit.at("flow_x_px_per_s");
   const std::vector<double>& b = response.at("flow_x_px_per_s");
   ASSERT_EQ(a.size(), b.size());

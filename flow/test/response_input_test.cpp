@@ -7,6 +7,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <vector>
@@ -86,9 +87,11 @@ TEST(ResponseInputTest, WholeCodesGiveThe8BitResultBitForBit) {
 
 // A shift of a few hundredths of a pixel moves most pixels by less than half
 // a code: rounded to 8 bits, the frames' difference is mostly zero and the
-// rest whole codes. From the unrounded values both algorithms read it to a
-// few per cent; from the rounded ones they do not.
-TEST(ResponseInputTest, SubCodeShiftsAreReadFromTheResponseAndLostInTheRounding) {
+// rest whole codes. Read from the unrounded values, both algorithms are
+// linear in the shift: one gain at 0.01, 0.02 and 0.04 px (II's is above 1
+// on this fine texture, its linearisation's: docs/flow-algorithms.md), in the
+// shift's direction. From the rounded values the reading is not.
+TEST(ResponseInputTest, SubCodeShiftsAreReadLinearlyFromTheResponseNotFromTheRounding) {
   const int size = 32;
   const SyntheticTexture texture(5);
   ImageInterpolation ii;
@@ -96,26 +99,31 @@ TEST(ResponseInputTest, SubCodeShiftsAreReadFromTheResponseAndLostInTheRounding)
   for (FlowAlgorithm* algorithm :
        {static_cast<FlowAlgorithm*>(&ii), static_cast<FlowAlgorithm*>(&lk)}) {
     SCOPED_TRACE(algorithm->Name());
-    double worst_response = 0.0;
-    double worst_rounded = 0.0;
+    // Per shift: the reading along the shift over its length (the gain), and across it.
+    std::vector<double> gain_response, gain_rounded;
+    double across_response = 0.0;
     for (const double shift : {0.01, 0.02, 0.04}) {
+      const double dx = shift, dy = -0.5 * shift, squared = dx * dx + dy * dy;
       const std::vector<float> previous = Unquantised(texture, size, 0.0, 0.0);
-      const std::vector<float> current = Unquantised(texture, size, shift, -0.5 * shift);
-      const FlowResult from_response =
+      const std::vector<float> current = Unquantised(texture, size, dx, dy);
+      const FlowResult a =
           algorithm->ComputeResponse(ViewOf(previous, size, size), ViewOf(current, size, size));
       const Image previous_8bit = texture.Render(size, size);
-      const Image current_8bit = texture.Render(size, size, shift, -0.5 * shift);
-      const FlowResult from_bytes = algorithm->Compute(previous_8bit.view(), current_8bit.view());
-      const double magnitude = std::hypot(shift, 0.5 * shift);
-      worst_response = std::max(
-          worst_response,
-          std::hypot(from_response.dx_px - shift, from_response.dy_px + 0.5 * shift) / magnitude);
-      worst_rounded = std::max(
-          worst_rounded,
-          std::hypot(from_bytes.dx_px - shift, from_bytes.dy_px + 0.5 * shift) / magnitude);
+      const Image current_8bit = texture.Render(size, size, dx, dy);
+      const FlowResult b = algorithm->Compute(previous_8bit.view(), current_8bit.view());
+      gain_response.push_back((a.dx_px * dx + a.dy_px * dy) / squared);
+      gain_rounded.push_back((b.dx_px * dx + b.dy_px * dy) / squared);
+      across_response = std::max(across_response, std::abs(a.dx_px * dy - a.dy_px * dx) / squared);
     }
-    EXPECT_LT(worst_response, 0.05);
-    EXPECT_GT(worst_rounded, 5 * worst_response);
+    auto spread = [](const std::vector<double>& g) {
+      const auto [lo, hi] = std::minmax_element(g.begin(), g.end());
+      return *hi - *lo;
+    };
+    EXPECT_GT(gain_response[0], 0.95);
+    EXPECT_LT(gain_response[0], 1.25);
+    EXPECT_LT(spread(gain_response), 0.01);
+    EXPECT_LT(across_response, 0.03);
+    EXPECT_GT(spread(gain_rounded), 10 * spread(gain_response));
   }
 }
 

@@ -180,7 +180,7 @@ TEST(FireflyModel, ResponseIsTheValueTheAdcRounds) {
     }
     std::vector<float> response;
     model.Process(rgb, &out, &response);
-    int fractional = 0;
+    int fractional = 0, inside = 0, at_zero = 0, at_top = 0;
     for (std::size_t i = 0; i < response.size(); ++i) {
       const float v = response[i];
       EXPECT_GE(v, 0.0F);
@@ -190,8 +190,13 @@ TEST(FireflyModel, ResponseIsTheValueTheAdcRounds) {
           << i;
       EXPECT_LE(std::abs(v - out.data()[i]), 0.5F + 1e-4F) << i;
       fractional += v != std::floor(v) ? 1 : 0;
+      inside += v > 0.0F && v < 255.0F ? 1 : 0;
+      at_zero += v == 0.0F ? 1 : 0;
+      at_top += v == 255.0F ? 1 : 0;
     }
-    EXPECT_GT(fractional, 900);  // not whole codes
+    EXPECT_EQ(fractional, inside);  // between the rails, not whole codes
+    EXPECT_GT(at_zero, 0);          // and the rails reached on both sides
+    EXPECT_GT(at_top, 0);
   }
 }
 

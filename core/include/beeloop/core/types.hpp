@@ -291,8 +291,10 @@ struct SensorFrame {
   /// Empty unless the sensor was asked to keep it (`virtual_firefly`'s
   /// `keep_response`); flow reads it with `input: response`, which takes the
   /// ADC's quantisation out of the loop (a model-only experiment: a real chip
-  /// has no such output, and frame logs hold the 8-bit image).
-  std::vector<float> response;
+  /// has no such output, and frame logs hold the 8-bit image). `= {}` keeps
+  /// brace-initialised frames that stop before it (`SensorFrame{t, image}`)
+  /// free of -Wmissing-field-initializers.
+  std::vector<float> response = {};
   /// The response as a view; empty when there is none.
   [[nodiscard]] ResponseView response_view() const {
     if (response.empty()) return {};

@@ -97,7 +97,9 @@ case "$mode" in
   test-asan)
     install_missing "${test_packages[@]}"
     build asan
-    ctest --preset asan
+    # BEELOOP_ASAN_EXCLUDE: a ctest regex of tests to leave out (.ci/run: those
+    # whose subject is not memory safety and that its release leg runs).
+    ctest --preset asan ${BEELOOP_ASAN_EXCLUDE:+--exclude-regex "$BEELOOP_ASAN_EXCLUDE"}
     ;;
   firmware)
     install_missing "${firmware_packages[@]}"

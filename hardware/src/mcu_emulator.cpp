@@ -10,6 +10,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cstring>
+#include <memory>
 #include <random>
 
 #include "beeloop/firmware/firmware_core.hpp"
@@ -30,14 +31,9 @@ class McuEmulator::Board final : public fw::SerialLink,
       : chip_(std::move(chip), display),
         faults_(faults),
         random_(faults.seed),
-        receive_(fw::MessageParser::EncodedCapacity(fw::kMaxFlowCommandPayload)),
-        frame_(static_cast<std::size_t>(fw::kRows) * fw::kColumns),
-        previous_(frame_.size()),
-        flow_scratch_(fw::FlowScratchWords(fw::FlowAlgorithmId::kLucasKanade, fw::kColumns)),
+        buffers_(std::make_unique<fw::FullChipBuffers>()),
         core_(fw::BoardHal{&chip_, this, this, "emulated-bench", faults.reported_baud, this},
-              fw::FirmwareBuffers{receive_.data(), receive_.size(), frame_.data(), frame_.size(),
-                                  previous_.data(), previous_.size(), flow_scratch_.data(),
-                                  flow_scratch_.size()}),
+              buffers_->View()),
         start_(std::chrono::steady_clock::now()) {}
 
   // SerialLink
@@ -264,10 +260,7 @@ class McuEmulator::Board final : public fw::SerialLink,
   ChipEmulator chip_;
   LinkFaults faults_;
   std::mt19937_64 random_;
-  std::vector<std::uint8_t> receive_;
-  std::vector<std::uint8_t> frame_;
-  std::vector<std::uint8_t> previous_;      ///< the flow's previous frame
-  std::vector<std::int32_t> flow_scratch_;  ///< LK's column sums
+  std::unique_ptr<fw::FullChipBuffers> buffers_;  ///< zeroed, like a board's .bss
   fw::FirmwareCore core_;
   std::chrono::steady_clock::time_point start_;
   int fd_ = -1;

@@ -9,37 +9,25 @@
 #include <string>
 #include <vector>
 
+#include "beeloop/firmware/decoding_chip_bus.hpp"
+
 namespace beeloop::firmware {
 namespace {
 
 /// A bus with a chip that answers each pixel read with (row + col) mod 256 and
 /// responds to the probe's ADC-range step.
-class ArithmeticChipBus final : public ChipBus {
+class ArithmeticChipBus final : public DecodingChipBus {
  public:
-  void WriteByte(std::uint8_t byte) override {
-    if (byte & 0x80) {
-      field_ = byte & 0x7F;
-      return;
-    }
-    const int base = field_ & ~3;
-    if (base == reg::kRowSel) row_ = ((field_ & 3) << 6) | byte;
-    if (base == reg::kColSel) col_ = ((field_ & 3) << 6) | byte;
-    if (field_ == reg::kResB) resb_ = byte;
-  }
   std::uint8_t ReadPixel() override {
-    if (resb_ != 63) return 0;
-    if (!textured) return static_cast<std::uint8_t>(row_ + col_);
+    if (resb() != 63) return 0;
+    if (!textured) return static_cast<std::uint8_t>(row() + col());
     // A texture with gradients both ways, moved `phase` columns left per unit.
-    const int c = col_ + phase;
-    return static_cast<std::uint8_t>(((row_ * row_) / 8 + (c * c) / 16 + 3 * row_ * c / 32) & 0xFF);
+    const int r = row(), c = col() + phase;
+    return static_cast<std::uint8_t>(((r * r) / 8 + (c * c) / 16 + 3 * r * c / 32) & 0xFF);
   }
-  void DelayUs(std::uint32_t) override {}
 
   bool textured = false;
   int phase = 0;
-
- private:
-  int field_ = 0, row_ = 0, col_ = 0, resb_ = 63;
 };
 
 class FakeSerial final : public SerialLink {

@@ -15,71 +15,24 @@ if(NOT CMAKE_TOOLCHAIN_FILE)
 endif()
 project(beeloop_firmware_stm32f4 LANGUAGES C CXX)
 
-if(NOT CMAKE_CROSSCOMPILING OR NOT CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  message(FATAL_ERROR
-    "beeloop_firmware_stm32f4 is cross-compiled: configure with "
-    "-DCMAKE_TOOLCHAIN_FILE=${CMAKE_CURRENT_SOURCE_DIR}/../common/arm-none-eabi.cmake "
-    "(Debian packages gcc-arm-none-eabi libnewlib-arm-none-eabi "
-    "libstdc++-arm-none-eabi-newlib); found ${CMAKE_CXX_COMPILER_ID} "
-    "${CMAKE_CXX_COMPILER}")
-endif()
-
-set(CMAKE_CXX_STANDARD 20)
-set(CMAKE_CXX_STANDARD_REQUIRED ON)
-set(CMAKE_CXX_EXTENSIONS OFF)
-
 set(BEELOOP_STM32F4_BAUD 2000000 CACHE STRING
   "USART2 baud rate to the ST-LINK virtual COM port (the host's serial config must match)")
 
-get_filename_component(firmware_dir "${CMAKE_CURRENT_SOURCE_DIR}/../.." ABSOLUTE)
-get_filename_component(common_dir "${CMAKE_CURRENT_SOURCE_DIR}/../common" ABSOLUTE)
-set(linker_script "${CMAKE_CURRENT_SOURCE_DIR}/stm32f446re.ld")
+include(${CMAKE_CURRENT_SOURCE_DIR}/../common/firmware_target.cmake)
 set(target beeloop_firmware_stm32f4)
-
-add_executable(${target}
-  ${firmware_dir}/src/firefly_chip.cpp
-  ${firmware_dir}/src/protocol.cpp
-  ${firmware_dir}/src/firmware_core.cpp
-  ${firmware_dir}/src/fixed_flow.cpp
-  ${firmware_dir}/src/hover_law.cpp
-  src/startup.cpp
-  src/system_clock.cpp
-  src/tim2_micros_clock.cpp
-  src/gpio_adc_chip_bus.cpp
-  src/usart2_serial_link.cpp
-  ${common_dir}/src/stack_paint.cpp
-  src/main.cpp)
-set_target_properties(${target} PROPERTIES SUFFIX ".elf"
-                      LINK_DEPENDS "${linker_script};${common_dir}/cortex_m_sections.ld")
-# core/include for beeloop/core/firefly_array.hpp alone: the chip's array and binning
-# limits, freestanding, shared with the host's sensor model.
-target_include_directories(${target} PRIVATE
-  ${firmware_dir}/include
-  ${firmware_dir}/../../core/include
-  ${common_dir}/include
-  ${CMAKE_CURRENT_SOURCE_DIR}/include)
+beeloop_firmware_target(${target} "${CMAKE_CURRENT_SOURCE_DIR}/stm32f446re.ld"
+  SOURCES
+    src/startup.cpp
+    src/system_clock.cpp
+    src/tim2_micros_clock.cpp
+    src/gpio_adc_chip_bus.cpp
+    src/usart2_serial_link.cpp
+    src/main.cpp)
+target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_definitions(${target} PRIVATE BEELOOP_STM32F4_BAUD=${BEELOOP_STM32F4_BAUD})
-# -g costs no flash: debug info stays in the .elf, for gdb over OpenOCD / st-util.
-target_compile_options(${target} PRIVATE
-  -Os -g
-  -ffunction-sections -fdata-sections
-  -fno-exceptions -fno-rtti -fno-threadsafe-statics
-  -Wall -Wextra)
-target_link_options(${target} PRIVATE
-  -T${linker_script} -L${common_dir}
-  -nostartfiles
-  -specs=nano.specs -specs=nosys.specs
-  -Wl,--gc-sections
-  -Wl,-Map=$<TARGET_FILE_DIR:${target}>/${target}.map
-  -Wl,--print-memory-usage)
-
+# The .bin to flash (st-flash write ... 0x08000000).
 add_custom_command(TARGET ${target} POST_BUILD
   COMMAND ${BEELOOP_ARM_OBJCOPY} -O binary $<TARGET_FILE:${target}>
           $<TARGET_FILE_DIR:${target}>/${target}.bin
-  COMMAND ${BEELOOP_ARM_SIZE} $<TARGET_FILE:${target}>
-  COMMENT "${target}: .bin and size"
+  COMMENT "${target}: .bin"
   VERBATIM)
-# The hover law's floats as the host-compiled core computes them (no fused
-# multiply-adds): the same bits on the board and on the host.
-set_source_files_properties(${firmware_dir}/src/hover_law.cpp PROPERTIES COMPILE_OPTIONS
-                            "-ffp-contract=off")

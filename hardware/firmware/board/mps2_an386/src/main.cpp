@@ -96,10 +96,7 @@ class BoardStatus final : public BoardStatusSource {
 constexpr char kBoardName[] = "qemu-mps2-an386";
 static_assert(sizeof kBoardName <= 16, "IdentifyPayload::board holds 15 characters");
 
-std::uint8_t g_message_buffer[MessageParser::EncodedCapacity(kMaxFlowCommandPayload)];
-std::uint8_t g_frame_buffer[kRows * kColumns];
-std::uint8_t g_previous_frame[kRows * kColumns];
-std::int32_t g_flow_scratch[FlowScratchWords(FlowAlgorithmId::kLucasKanade, kColumns)];
+FullChipBuffers g_buffers;
 
 CmsdkUart g_serial;
 CmsdkTimerClock g_clock;
@@ -114,14 +111,7 @@ FirmwareCore g_core(BoardHal{.bus = &g_bus,
                              .status = &g_status,
                              .cycles = &g_clock,
                              .cycles_are_instructions = true},
-                    FirmwareBuffers{.receive = g_message_buffer,
-                                    .receive_capacity = sizeof g_message_buffer,
-                                    .frame = g_frame_buffer,
-                                    .frame_capacity = sizeof g_frame_buffer,
-                                    .previous = g_previous_frame,
-                                    .previous_capacity = sizeof g_previous_frame,
-                                    .flow_scratch = g_flow_scratch,
-                                    .flow_scratch_words = sizeof g_flow_scratch / 4});
+                    g_buffers.View());
 
 static_assert(std::is_trivially_destructible_v<FirmwareCore> &&
                   std::is_trivially_destructible_v<CmsdkUart> &&

@@ -66,10 +66,7 @@ constexpr unsigned kLedPin = 5;
 // frame (128 x 128); the flow's previous frame, a whole chip frame.
 std::uint8_t g_receive_ring_storage[1024];
 std::uint8_t g_transmit_ring_storage[32 * 1024];
-std::uint8_t g_message_buffer[MessageParser::EncodedCapacity(kMaxFlowCommandPayload)];
-std::uint8_t g_frame_buffer[kRows * kColumns];
-std::uint8_t g_previous_frame[kRows * kColumns];
-std::int32_t g_flow_scratch[FlowScratchWords(FlowAlgorithmId::kLucasKanade, kColumns)];
+FullChipBuffers g_buffers;
 
 ByteRing g_receive_ring(g_receive_ring_storage);
 ByteRing g_transmit_ring(g_transmit_ring_storage);
@@ -112,14 +109,7 @@ FirmwareCore g_core(BoardHal{.bus = &g_bus,
                              .link_baud = kBaud,
                              .status = &g_status,
                              .cycles = &g_cycles},
-                    FirmwareBuffers{.receive = g_message_buffer,
-                                    .receive_capacity = sizeof g_message_buffer,
-                                    .frame = g_frame_buffer,
-                                    .frame_capacity = sizeof g_frame_buffer,
-                                    .previous = g_previous_frame,
-                                    .previous_capacity = sizeof g_previous_frame,
-                                    .flow_scratch = g_flow_scratch,
-                                    .flow_scratch_words = sizeof g_flow_scratch / 4});
+                    g_buffers.View());
 
 // No destructor may need registering: a freestanding image never exits, and
 // a non-trivial one would pull in __cxa_atexit and __dso_handle.

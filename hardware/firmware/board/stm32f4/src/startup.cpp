@@ -1,15 +1,15 @@
-// Reset and exception entry for the STM32F446: the vector table, the reset
-// handler (FPU on, .data copied, .bss zeroed, clocks, static constructors,
-// main) and the C++ runtime hooks a freestanding link needs.
+// Reset and exception entry for the STM32F446: the vector table and the
+// reset handler (FPU on, .data copied, .bss zeroed, clocks, static
+// constructors, main), of the steps every board shares
+// (beeloop/firmware/cortex_m/runtime.hpp) and this part's own.
 //
 // The linker script (stm32f446re.ld) places .isr_vector at 0x08000000 and
-// defines _estack, _sidata / _sdata / _edata, _sbss / _ebss and the
-// __preinit_array / __init_array bounds used here.
+// defines _estack.
 
 #include <array>
 #include <cstdint>
 
-#include "beeloop/firmware/cortex_m/stack_paint.hpp"
+#include "beeloop/firmware/cortex_m/runtime.hpp"
 #include "beeloop/firmware/stm32f4/cortex_m.hpp"
 #include "beeloop/firmware/stm32f4/registers.hpp"
 #include "beeloop/firmware/stm32f4/system_clock.hpp"
@@ -18,19 +18,8 @@ namespace stm32f4 = beeloop::firmware::stm32f4;
 
 extern "C" {
 extern std::uint32_t _estack;
-extern std::uint32_t _sidata;
-extern std::uint32_t _sdata;
-extern std::uint32_t _edata;
-extern std::uint32_t _sbss;
-extern std::uint32_t _ebss;
-using InitFunction = void (*)();
-extern InitFunction __preinit_array_start[];
-extern InitFunction __preinit_array_end[];
-extern InitFunction __init_array_start[];
-extern InitFunction __init_array_end[];
 
 [[noreturn]] void ResetHandler();
-[[noreturn]] void DefaultHandler();
 [[noreturn]] void HardFaultHandler();
 // Defined by the board's main.cpp, next to the objects they serve.
 void Tim2IrqHandler();
@@ -59,17 +48,6 @@ constexpr std::array<Handler, stm32f4::irq::kCount> MakeIrqTable() {
   return table;
 }
 
-void EnableFpu() {
-  // CP10 and CP11 full access; must come before any floating-point instruction.
-  stm32f4::SetBits(stm32f4::core::kScbCpacr, stm32f4::core::kCpacrFpuFull);
-  stm32f4::DataSyncBarrier();
-  stm32f4::InstructionSyncBarrier();
-}
-
-void RunInitArray(InitFunction* begin, InitFunction* end) {
-  for (InitFunction* f = begin; f != end; ++f) (*f)();
-}
-
 }  // namespace
 
 // Constant-initialised, so it is emitted as data in .isr_vector; `used`
@@ -95,37 +73,22 @@ extern "C" __attribute__((section(".isr_vector"), used)) const VectorTable g_vec
 };
 
 extern "C" void ResetHandler() {
-  EnableFpu();
-  // Word copies: the linker script aligns these bounds to 4 bytes.
-  const std::uint32_t* src = &_sidata;
-  for (std::uint32_t* dst = &_sdata; dst != &_edata; ++dst, ++src) *dst = *src;
-  for (std::uint32_t* dst = &_sbss; dst != &_ebss; ++dst) *dst = 0;
-  beeloop::firmware::cortex_m::PaintStack();  // the kStatus message's stack high-water mark
+  namespace cortex_m = beeloop::firmware::cortex_m;
+  cortex_m::EnableFpu();
+  cortex_m::InitialiseMemory();
   // VTOR resets to 0, where the boot pins alias flash; say so explicitly.
   stm32f4::Reg(stm32f4::core::kScbVtor) = reinterpret_cast<std::uintptr_t>(&g_vector_table);
   stm32f4::EnableCycleCounter();
   (void)stm32f4::ConfigureSystemClock();
-  RunInitArray(__preinit_array_start, __preinit_array_end);
-  RunInitArray(__init_array_start, __init_array_end);
+  cortex_m::RunStaticConstructors();
   // Calling main is what a hosted C runtime's _start does too; the board has none.
   (void)main();
   for (;;) {
   }
 }
 
-// A fault or an unexpected interrupt parks the core where a debugger finds it
-// (`bt` in gdb shows the handler; the stacked PC tells where it came from).
-extern "C" void DefaultHandler() {
-  for (;;) {
-  }
-}
+// Parks the core like DefaultHandler, under its own name for the debugger.
 extern "C" void HardFaultHandler() {
-  for (;;) {
-  }
-}
-
-// The C++ runtime pieces a freestanding link asks for.
-extern "C" void __cxa_pure_virtual() {
   for (;;) {
   }
 }

@@ -115,6 +115,28 @@ inline constexpr std::size_t kMaxCommandPayload = 96;
 /// receive buffer then holds MessageParser::EncodedCapacity(kMaxFlowCommandPayload).
 inline constexpr std::size_t kMaxFlowCommandPayload = FrameInfo::kBytes + kMaxFlowFramePixels;
 
+/// FirmwareBuffers' storage at the sizes a whole chip needs: its frame, the
+/// largest co-processor frame in the receive buffer, Lucas-Kanade's scratch
+/// at the chip's width. A board's static object (in .bss) or a host
+/// emulator's member (value-initialised), viewed as the core takes it.
+struct FullChipBuffers {
+  std::uint8_t receive[MessageParser::EncodedCapacity(kMaxFlowCommandPayload)];
+  std::uint8_t frame[kRows * kColumns];
+  std::uint8_t previous[kRows * kColumns];
+  std::int32_t flow_scratch[FlowScratchWords(FlowAlgorithmId::kLucasKanade, kColumns)];
+
+  [[nodiscard]] FirmwareBuffers View() {
+    return {.receive = receive,
+            .receive_capacity = sizeof receive,
+            .frame = frame,
+            .frame_capacity = sizeof frame,
+            .previous = previous,
+            .previous_capacity = sizeof previous,
+            .flow_scratch = flow_scratch,
+            .flow_scratch_words = sizeof flow_scratch / sizeof flow_scratch[0]};
+  }
+};
+
 class FirmwareCore {
  public:
   FirmwareCore(const BoardHal& hal, const FirmwareBuffers& buffers);

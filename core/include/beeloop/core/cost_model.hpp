@@ -38,14 +38,33 @@ struct McuEnergyModel {
 
 inline constexpr double kCostNaN = std::numeric_limits<double>::quiet_NaN();
 
+/// The target's supply and run current: the energy of one core cycle. One
+/// definition for every table that prices cycles (kMcuCostParams here, the
+/// board plugins' own in hardware/board_params.hpp).
+inline constexpr ParamSpec kMcuSupplyParam = {"cost_mcu_supply_V",
+                                              ParamType::kDouble,
+                                              "V",
+                                              "3.0",
+                                              0.5,
+                                              5,
+                                              nullptr,
+                                              "Cost model: the microcontroller's supply voltage"};
+inline constexpr ParamSpec kMcuCurrentParam = {
+    "cost_mcu_uA_per_MHz",
+    ParamType::kDouble,
+    "uA/MHz",
+    "84",
+    0.1,
+    10000,
+    nullptr,
+    "Cost model: its run-mode current per MHz of clock (STM32L452 84, STM32F407 238, Apollo3 6)"};
+
 /// The target's parameters, shared by the flow and controller plugins
 /// (join them to a plugin's own with beeloop::JoinParams, plugin.hpp). Defaults: an STM32L452
 /// (Cortex-M4F, 84 uA/MHz) at 3.0 V (docs/cost-models.md).
 inline constexpr ParamSpec kMcuCostParams[] = {
-    {"cost_mcu_supply_V", ParamType::kDouble, "V", "3.0", 0.5, 5, nullptr,
-     "Cost model: the microcontroller's supply voltage"},
-    {"cost_mcu_uA_per_MHz", ParamType::kDouble, "uA/MHz", "84", 0.1, 10000, nullptr,
-     "Cost model: its run-mode current per MHz of clock (STM32L452 84, STM32F407 238, Apollo3 6)"},
+    kMcuSupplyParam,
+    kMcuCurrentParam,
     {"cost_mcu_cycles_per_op", ParamType::kDouble, "", "1.5", 0.1, 100, nullptr,
      "Cost model: core cycles per counted arithmetic operation (memory and loop overhead in)"},
 };

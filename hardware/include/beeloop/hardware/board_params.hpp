@@ -3,6 +3,7 @@
 /// board is, and what its microcontroller's cycles cost. One definition, so
 /// that both read a board and price its work alike.
 
+#include "beeloop/core/cost_model.hpp"
 #include "beeloop/core/parameters.hpp"
 #include "beeloop/core/plugin_abi.hpp"
 #include "beeloop/firmware/protocol.hpp"
@@ -32,13 +33,11 @@ inline constexpr ParamSpec kBoardLinkParams[] = {
 };
 
 /// The board's cost (docs/cost-models.md, "Measured instructions"): the
-/// microcontroller's supply and run current, as the host plugins' model, and
+/// microcontroller's supply and run current, the host plugins' keys, and
 /// cycles per instruction for a count of instructions.
 inline constexpr ParamSpec kBoardCostParams[] = {
-    {"cost_mcu_supply_V", ParamType::kDouble, "V", "3.0", 0.5, 5, nullptr,
-     "Cost model: the board's microcontroller's supply voltage"},
-    {"cost_mcu_uA_per_MHz", ParamType::kDouble, "uA/MHz", "84", 0.1, 10000, nullptr,
-     "Cost model: its run-mode current per MHz of clock (STM32L452 84, STM32F407 238)"},
+    kMcuSupplyParam,
+    kMcuCurrentParam,
     {"cost_mcu_cycles_per_instruction", ParamType::kDouble, "", "1.5", 0.5, 10, nullptr,
      "Cost model: Cortex-M4 core cycles per instruction, for a board that counts "
      "instructions (QEMU) or none (the emulated board): 1.5 from the II loop's instructions "
@@ -62,22 +61,25 @@ inline constexpr ParamSpec kBoardCostParams[] = {
 
 /// What the board's cycles cost (kBoardCostParams).
 struct BoardEnergy {
-  double supply_V = 3.0;
-  double uA_per_MHz = 84;
+  /// The host plugins' energy model, one cycle per operation: a cycle's energy.
+  McuEnergyModel per_cycle{.cycles_per_op = 1};
   double cycles_per_instruction = 1.5;
   /// A count from the board: cycles as they are, instructions x cycles_per_instruction.
   [[nodiscard]] double Cycles(double count, bool counts_instructions) const {
     return counts_instructions ? count * cycles_per_instruction : count;
   }
-  /// Power of `cycles_per_s`, mW: 1 uA/MHz is 1 pC a cycle.
+  /// Power of `cycles_per_s`, mW.
   [[nodiscard]] double Power_mW(double cycles_per_s) const {
-    return cycles_per_s * supply_V * uA_per_MHz * 1e-9;
+    return per_cycle.Power_mW(cycles_per_s);
   }
 };
 
 [[nodiscard]] inline BoardEnergy ReadBoardEnergy(const ParameterSet& p) {
-  return {p.GetDouble("cost_mcu_supply_V"), p.GetDouble("cost_mcu_uA_per_MHz"),
-          p.GetDouble("cost_mcu_cycles_per_instruction")};
+  BoardEnergy e;
+  e.per_cycle.supply_V = p.GetDouble("cost_mcu_supply_V");
+  e.per_cycle.run_uA_per_MHz = p.GetDouble("cost_mcu_uA_per_MHz");
+  e.cycles_per_instruction = p.GetDouble("cost_mcu_cycles_per_instruction");
+  return e;
 }
 
 }  // namespace beeloop::hardware

@@ -15,23 +15,22 @@ after. Prints both fronts and the points that leave or join it.
 """
 import csv
 import math
+import os
 import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "core", "python"))
+from beeloop_optimize import pareto_front  # noqa: E402
 
 STATIC_MW = 1.0  # cost_mcu_static_mW's default
 OBJECTIVES = ["max_abs_velocity_mps", "convergence_time_s", "total_power_mW", "total_mass_mg"]
 
 
 def front(rows):
+    """The points of `rows` on the front (every objective minimised; a point
+    missing one is left out)."""
     values = [[float(r[k]) for k in OBJECTIVES] for r in rows]
-    keep = []
-    for i, a in enumerate(values):
-        if any(math.isnan(v) for v in a):
-            continue
-        dominated = any(all(b[k] <= a[k] for k in range(4)) and any(b[k] < a[k] for k in range(4))
-                        for j, b in enumerate(values) if j != i and not any(map(math.isnan, b)))
-        if not dominated:
-            keep.append(rows[i]["point"])
-    return keep
+    kept = [i for i, v in enumerate(values) if not any(math.isnan(x) for x in v)]
+    return [rows[kept[i]]["point"] for i in pareto_front([values[i] for i in kept])]
 
 
 def main(argv):

@@ -24,6 +24,7 @@
 #include "beeloop/core/plugin.hpp"
 #include "beeloop/firmware/firmware_core.hpp"
 #include "beeloop/firmware/fixed_flow.hpp"
+#include "beeloop/hardware/board_answers.hpp"
 #include "beeloop/hardware/board_params.hpp"
 #include "beeloop/hardware/firefly_link.hpp"
 #include "beeloop/hardware/hardware_error.hpp"
@@ -165,18 +166,10 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     focal_ratio_ = 1.0;
     sent_ = {};
     last_ = {};
-    lost_by_kind_ = {};
-    consecutive_losses_ = 0;
-    last_loss_ = beeloop::FrameLoss::kNone;
-    last_compute_us_ = last_cycles_ = kNaN;
-    compute_us_sum_ = 0;
-    computed_ = 0;
+    answers_ = hw::BoardAnswers("flows", max_consecutive_losses_);
     frames_seen_ = Link().stats().frames;
     from_board_ = false;
     interval_fallbacks_ = 0;
-    cycles_sum_ = 0;
-    counted_ = 0;
-    counted_instructions_ = false;
     width_ = height_ = 0;
   }
 
@@ -310,30 +303,22 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     } catch (const hw::HardwareError& e) {
       throw beeloop::Error(fmt::format("{} flow at t = {} s: {}", name(), frame.time_s, e.what()));
     }
-    last_loss_ = loss;
     if (loss != beeloop::FrameLoss::kNone) {
-      ++lost_by_kind_[static_cast<std::size_t>(loss)];
-      if (++consecutive_losses_ > max_consecutive_losses_) {
-        throw beeloop::Error(
-            fmt::format("{} flow at t = {} s: {} flows in a row lost ({}): more than "
-                        "max_consecutive_losses ({})",
-                        name(), frame.time_s, consecutive_losses_, beeloop::ToString(loss),
-                        max_consecutive_losses_));
-      }
-      last_compute_us_ = last_cycles_ = kNaN;
+      answers_.Lost(loss, fmt::format("{} flow", name()), frame.time_s);
       beeloop::FlowEstimate held = last_;
       held.time_s = frame.time_s;
       return held;
     }
-    consecutive_losses_ = 0;
     const fw::FlowPayload& f = answer.flow;
-    last_compute_us_ = f.compute_us;
-    last_cycles_ = f.cycles == fw::FlowPayload::kUnknown ? kNaN : f.cycles;
+    // A flow without a previous frame computed nothing: it stays out of the means.
+    const bool pair = (f.flags & fw::kFlowNoPrevious) == 0;
+    answers_.Answered(f.compute_us, f.cycles, (f.flags & fw::kFlowCountsInstructions) != 0, pair,
+                      energy_);
     beeloop::FlowEstimate out;
     out.time_s = frame.time_s;
     // The flow spans from the frame the board held to this one: the interval
     // between the two, however many frames or answers were lost between.
-    if ((f.flags & fw::kFlowNoPrevious) == 0) {
+    if (pair) {
       const double span_s = SpanSeconds(f, answer);
       const double rate_hz = 1.0 / span_s;
       out.flow_x_px_per_s = f.dx_q16 / 65536.0 * rate_hz;
@@ -344,13 +329,6 @@ class BoardFlowPlugin final : public beeloop::IFlow {
         out.rotation_x_px_per_s_per_radps = f.rotation_dx_q16 / 65536.0;
         out.rotation_y_px_per_s_per_radps = f.rotation_dy_q16 / 65536.0;
       }
-      compute_us_sum_ += f.compute_us;
-      ++computed_;
-      if (f.cycles != fw::FlowPayload::kUnknown) {
-        cycles_sum_ += f.cycles;
-        ++counted_;
-        counted_instructions_ = (f.flags & fw::kFlowCountsInstructions) != 0;
-      }
     }
     last_ = out;
     return out;
@@ -360,19 +338,15 @@ class BoardFlowPlugin final : public beeloop::IFlow {
   /// board_compute_us and board_cycles: the flow's cost on the board (NaN when
   /// lost or not counted).
   std::vector<std::string> DoRecordColumns() const override {
-    return {"loss", "compute_us", "cycles"};
+    return hw::BoardAnswers::RecordColumns();
   }
-  void DoRecordValues(std::vector<double>* out) const override {
-    out->insert(out->end(), {static_cast<double>(last_loss_), last_compute_us_, last_cycles_});
-  }
+  void DoRecordValues(std::vector<double>* out) const override { answers_.RecordValues(out); }
 
   /// Core cycles per frame: the board's own count (its cycles, or its
   /// instructions times cycles_per_instruction), or the measured model's.
   [[nodiscard]] double CyclesPerFrame() const {
-    if (counted_ > 0) {
-      const double mean = cycles_sum_ / static_cast<double>(counted_);
-      return energy_.Cycles(mean, counted_instructions_);
-    }
+    const double counted = answers_.MeanCycles();
+    if (!std::isnan(counted)) return counted;
     if (width_ == 0) return kNaN;
     return energy_.Cycles(ModelInstructions(config_.flow.algorithm, width_, height_), true);
   }
@@ -388,9 +362,9 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     std::vector<beeloop::MetadataEntry> m = {
         {"cycles_per_frame", "", {cycles}, 1, 1},
         {"cycles_source",
-         counted_ == 0           ? "measured model (docs/data/board_instructions.csv)"
-         : counted_instructions_ ? "the board's instruction count x cycles_per_instruction"
-                                 : "the board's cycle counter",
+         std::isnan(answers_.MeanCycles()) ? "measured model (docs/data/board_instructions.csv)"
+         : answers_.counts_instructions() ? "the board's instruction count x cycles_per_instruction"
+                                          : "the board's cycle counter",
          {},
          0,
          0},
@@ -405,19 +379,8 @@ class BoardFlowPlugin final : public beeloop::IFlow {
          {},
          0,
          0},
-        {"mean_compute_us", "", {computed_ ? compute_us_sum_ / computed_ : kNaN}, 1, 1},
         {"interval_fallbacks", "", {static_cast<double>(interval_fallbacks_)}, 1, 1}};
-    std::uint64_t lost = 0;
-    for (int k = 1; k < beeloop::kFrameLossKinds; ++k) {
-      lost += lost_by_kind_[static_cast<std::size_t>(k)];
-      m.push_back(
-          {fmt::format("flows_lost_{}", beeloop::ToString(static_cast<beeloop::FrameLoss>(k))),
-           "",
-           {static_cast<double>(lost_by_kind_[static_cast<std::size_t>(k)])},
-           1,
-           1});
-    }
-    m.push_back({"flows_lost", "", {static_cast<double>(lost)}, 1, 1});
+    answers_.AppendMetadata(&m);
     {
       const hw::LinkStats s = LiveStats();
       m.push_back({"flows", "", {static_cast<double>(s.flows)}, 1, 1});
@@ -454,16 +417,7 @@ class BoardFlowPlugin final : public beeloop::IFlow {
   /// The frames sent, by request sequence modulo 64: their times.
   std::array<Sent, 64> sent_{};
   beeloop::FlowEstimate last_;
-  std::array<std::uint64_t, beeloop::kFrameLossKinds> lost_by_kind_{};
-  std::int64_t consecutive_losses_ = 0;
-  beeloop::FrameLoss last_loss_ = beeloop::FrameLoss::kNone;
-  double last_compute_us_ = kNaN;
-  double last_cycles_ = kNaN;
-  double compute_us_sum_ = 0;
-  std::uint64_t computed_ = 0;
-  double cycles_sum_ = 0;  ///< the board's counts over the flows it counted
-  std::uint64_t counted_ = 0;
-  bool counted_instructions_ = false;
+  hw::BoardAnswers answers_;
   int width_ = 0;  ///< the frames' size, for the model's count
   int height_ = 0;
   hw::BoardEnergy energy_;

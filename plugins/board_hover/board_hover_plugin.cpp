@@ -21,6 +21,7 @@
 #include "beeloop/control/flow_state_estimator.hpp"
 #include "beeloop/core/plugin.hpp"
 #include "beeloop/firmware/hover_law.hpp"
+#include "beeloop/hardware/board_answers.hpp"
 #include "beeloop/hardware/board_params.hpp"
 #include "beeloop/hardware/hardware_error.hpp"
 #include "beeloop/hardware/shared_board.hpp"
@@ -31,7 +32,6 @@ namespace {
 namespace fw = beeloop::firmware;
 namespace hw = beeloop::hardware;
 namespace hl = beeloop::hover_law;
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 constexpr beeloop::ParamSpec kBoardParams[] = {
     {"command_timeout_s", beeloop::ParamType::kDouble, "s", "0.05", 0.001, 10, nullptr,
@@ -101,14 +101,7 @@ class BoardHoverPlugin final : public beeloop::IController {
     last_ = beeloop::Command::Planar(settings_.body.WeightN(), 0.0);
     have_flow_ = false;
     calibrated_fallback_ticks_ = 0;
-    lost_by_kind_ = {};
-    consecutive_losses_ = 0;
-    last_loss_ = beeloop::FrameLoss::kNone;
-    last_compute_us_ = last_cycles_ = kNaN;
-    compute_us_sum_ = 0;
-    answered_ = 0;
-    cycles_sum_ = 0;
-    counted_ = 0;
+    answers_ = hw::BoardAnswers("commands", max_consecutive_losses_);
   }
   void DoStop() override { Close(); }
   void Close() {
@@ -157,29 +150,12 @@ class BoardHoverPlugin final : public beeloop::IController {
       throw beeloop::Error(
           fmt::format("{} controller at t = {} s: {}", name(), in.time_s, error.what()));
     }
-    last_loss_ = loss;
     if (loss != beeloop::FrameLoss::kNone) {
-      ++lost_by_kind_[static_cast<std::size_t>(loss)];
-      if (++consecutive_losses_ > max_consecutive_losses_) {
-        throw beeloop::Error(
-            fmt::format("{} controller at t = {} s: {} commands in a row lost ({}): more than "
-                        "max_consecutive_losses ({})",
-                        name(), in.time_s, consecutive_losses_, beeloop::ToString(loss),
-                        max_consecutive_losses_));
-      }
-      last_compute_us_ = last_cycles_ = kNaN;
+      answers_.Lost(loss, fmt::format("{} controller", name()), in.time_s);
       return last_;
     }
-    consecutive_losses_ = 0;
-    last_compute_us_ = answer.compute_us;
-    last_cycles_ = answer.cycles == fw::FlowPayload::kUnknown ? kNaN : answer.cycles;
-    compute_us_sum_ += answer.compute_us;
-    ++answered_;
-    if (answer.cycles != fw::FlowPayload::kUnknown) {
-      cycles_sum_ +=
-          energy_.Cycles(answer.cycles, (answer.flags & fw::kCommandCountsInstructions) != 0);
-      ++counted_;
-    }
+    answers_.Answered(answer.compute_us, answer.cycles,
+                      (answer.flags & fw::kCommandCountsInstructions) != 0, true, energy_);
     for (int i = 0; i < 6; ++i) estimate_[static_cast<std::size_t>(i)] = answer.estimate[i];
     last_ = beeloop::Command::Planar(answer.thrust_N, answer.torque_Nm);
     return last_;
@@ -202,16 +178,14 @@ class BoardHoverPlugin final : public beeloop::IController {
   /// loss: why this tick's command is held (FrameLoss codes, 0: none);
   /// compute_us and cycles: the step's cost on the board (NaN when lost or not counted).
   std::vector<std::string> DoRecordColumns() const override {
-    return {"loss", "compute_us", "cycles"};
+    return hw::BoardAnswers::RecordColumns();
   }
-  void DoRecordValues(std::vector<double>* out) const override {
-    out->insert(out->end(), {static_cast<double>(last_loss_), last_compute_us_, last_cycles_});
-  }
+  void DoRecordValues(std::vector<double>* out) const override { answers_.RecordValues(out); }
 
   /// Core cycles per step: the board's count, or the measured model's.
   [[nodiscard]] double CyclesPerStep() const {
-    return counted_ > 0 ? cycles_sum_ / static_cast<double>(counted_)
-                        : energy_.Cycles(kModelInstructionsPerStep, true);
+    const double counted = answers_.MeanCycles();
+    return std::isnan(counted) ? energy_.Cycles(kModelInstructionsPerStep, true) : counted;
   }
   /// On the flow slot's microcontroller (its mass and static power counted
   /// there): only its cycles at the loop rate.
@@ -225,19 +199,7 @@ class BoardHoverPlugin final : public beeloop::IController {
     m.push_back({"board", board_name_, {}, 0, 0});
     m.push_back({"board_link", board_key_, {}, 0, 0});
     m.push_back({"precision", "float32 on the board", {}, 0, 0});
-    m.push_back({"mean_compute_us", "", {answered_ ? compute_us_sum_ / answered_ : kNaN}, 1, 1});
-    std::uint64_t lost = 0;
-    for (int k = 1; k < beeloop::kFrameLossKinds; ++k) {
-      const auto n = lost_by_kind_[static_cast<std::size_t>(k)];
-      lost += n;
-      m.push_back(
-          {fmt::format("commands_lost_{}", beeloop::ToString(static_cast<beeloop::FrameLoss>(k))),
-           "",
-           {static_cast<double>(n)},
-           1,
-           1});
-    }
-    m.push_back({"commands_lost", "", {static_cast<double>(lost)}, 1, 1});
+    answers_.AppendMetadata(&m);
     const hw::LinkStats s = LiveStats();
     m.push_back({"commands", "", {static_cast<double>(s.commands)}, 1, 1});
     // Flows over the same link: board_flow's, when both slots name this board.
@@ -258,15 +220,7 @@ class BoardHoverPlugin final : public beeloop::IController {
   beeloop::Command last_;
   bool have_flow_ = false;
   long long calibrated_fallback_ticks_ = 0;
-  std::array<std::uint64_t, beeloop::kFrameLossKinds> lost_by_kind_{};
-  std::int64_t consecutive_losses_ = 0;
-  beeloop::FrameLoss last_loss_ = beeloop::FrameLoss::kNone;
-  double last_compute_us_ = kNaN;
-  double last_cycles_ = kNaN;
-  double compute_us_sum_ = 0;
-  std::uint64_t answered_ = 0;
-  double cycles_sum_ = 0;
-  std::uint64_t counted_ = 0;
+  hw::BoardAnswers answers_;
   hw::BoardEnergy energy_;
 };
 

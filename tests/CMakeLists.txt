@@ -5,6 +5,12 @@
 add_test(NAME docs.no_history
          COMMAND ${BEELOOP_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/docs_check.py ${PROJECT_SOURCE_DIR})
 set_tests_properties(docs.no_history PROPERTIES TIMEOUT 60)
+# Every mutant's snippet is in its file exactly once (scripts/mutate.py --dry-run): a
+# change that reformats a mutated line fails here, not at the next full mutation run.
+add_test(NAME mutation.list_matches_the_tree
+         COMMAND ${BEELOOP_TEST_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/mutate.py --dry-run
+                 --work ${PROJECT_BINARY_DIR}/mutate-dry-run)
+set_tests_properties(mutation.list_matches_the_tree PROPERTIES TIMEOUT 120)
 # The firmware builds' flash and RAM check (scripts/firmware_memory.py) on maps with known sizes.
 add_test(NAME firmware.memory_script
          COMMAND ${BEELOOP_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/firmware_memory_test.py)

@@ -166,10 +166,19 @@ TEST_F(QemuBoardTest, TheArmBinarysFlowIsTheHostCompiledCoresBitForBit) {
     }
     EXPECT_EQ(counted, 49) << algorithm;
     // The cost model's instructions per frame (board_flow's, from
-    // docs/data/board_instructions.csv: a pixel at 32 x 32, 61.99 for II, 624.61
-    // for LK) are the ARM binary's own, within 3 %.
+    // docs/data/board_instructions.csv), which a board that counts nothing
+    // (the emulated one) is priced by, are the ARM binary's own, within 3 %.
     EXPECT_THAT(meta, HasSubstr("the board's instruction count x cycles_per_instruction"));
-    const double model = (std::string(algorithm) == "lucas_kanade" ? 624.61 : 61.99) * 1024 * 1.5;
+    const fs::path emulated = dir_.path() / "emulated";
+    const CommandResult e = Beeloop(fmt::format(
+        "run configs/hover.yaml -o '{}' -q --set run.plot=false --set run.duration_s=0.1 "
+        "--set sensor.resolution_px=32 --set flow.plugin=board_flow --set flow.algorithm={} "
+        "--set flow.transport=emulated --set controller.flow_gain=config",
+        emulated.string(), algorithm));
+    ASSERT_EQ(e.exit_code, 0) << e.output;
+    const std::string model_meta = ReadFile(emulated / "metadata.json");
+    ASSERT_THAT(model_meta, HasSubstr("measured model (docs/data/board_instructions.csv)"));
+    const double model = JsonNumber(model_meta, "cycles_per_frame");
     EXPECT_NEAR(JsonNumber(meta, "cycles_per_frame"), model, 0.03 * model) << algorithm;
     // The replay's board is the host-compiled core (the run's config names
     // QEMU's pty, which is still open).
@@ -199,8 +208,17 @@ TEST_F(QemuBoardTest, TheHoverLawRunsOnTheArmBinary) {
   EXPECT_EQ(JsonNumber(meta, "commands"), 50);
   EXPECT_EQ(JsonNumber(meta, "commands_lost"), 0);
   EXPECT_EQ(JsonNumber(meta, "link_flows"), 50);  // one link for both slots
-  // The step's instructions, counted by the binary, are the model's 260 within 80.
-  EXPECT_NEAR(JsonNumber(meta, "cycles_per_step"), 260 * 1.5, 80 * 1.5);
+  // The step's instructions, counted by the binary, are the model's (what a
+  // board that counts nothing, the emulated one, is priced by) within 80.
+  const fs::path emulated = dir_.path() / "hover_emulated";
+  const CommandResult e = Beeloop(
+      fmt::format("run configs/hover.yaml -o '{}' -q --set run.plot=false --set run.duration_s=0.1 "
+                  "--set sensor.resolution_px=32 --set controller.plugin=board_hover "
+                  "--set controller.transport=emulated --set controller.flow_gain=config",
+                  emulated.string()));
+  ASSERT_EQ(e.exit_code, 0) << e.output;
+  EXPECT_NEAR(JsonNumber(meta, "cycles_per_step"),
+              JsonNumber(ReadFile(emulated / "metadata.json"), "cycles_per_step"), 80 * 1.5);
   const fs::path host = run / "host";
   const CommandResult replay =
       Beeloop(fmt::format("replay '{}' -o '{}' --controller --set flow.transport=emulated "

@@ -23,6 +23,7 @@ beeloop_add_test(NAME flow_test
     test/lucas_kanade_test.cpp
     test/lucas_kanade_opencv_test.cpp
     test/make_flow_algorithm_test.cpp
+    test/measured_instructions_test.cpp
     test/natural_texture_accuracy_test.cpp
     test/rigid_motion_test.cpp
     test/response_input_test.cpp
@@ -34,5 +35,7 @@ if(TARGET flow_test)
   target_include_directories(flow_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/test ${CMAKE_CURRENT_SOURCE_DIR}/src)
   # Photographic textures of the natural-texture accuracy suite (test/data/textures/README.md).
   target_compile_definitions(flow_test PRIVATE
-    BEELOOP_FLOW_TEXTURE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/test/data/textures")
+    BEELOOP_FLOW_TEXTURE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/test/data/textures"
+    # The ARM binary's measured instructions, which core/measured_instructions.hpp holds.
+    BEELOOP_BOARD_INSTRUCTIONS_CSV="${PROJECT_SOURCE_DIR}/docs/data/board_instructions.csv")
 endif()

@@ -88,9 +88,9 @@ TEST_F(BoardFlowTest, TheBoardsFlowFliesTheHoverJob) {
   const auto board_columns = ReadCsvColumns(board / "timeseries.csv");
   for (const double loss : board_columns.at("flow_loss")) ASSERT_EQ(loss, 0);
   // The emulated board counts nothing: its cost is the ARM binary's measured
-  // instructions per frame (docs/data/board_instructions.csv: 62.07 a pixel at
+  // instructions per frame (docs/data/board_instructions.csv: 254,240 at
   // 64 x 64) x 1.5 cycles, at 100 Hz, 3.0 V and 84 uA/MHz, beside 1 mW static.
-  const double cycles = 62.07 * 4096 * 1.5;
+  const double cycles = 254240 * 1.5;
   EXPECT_NEAR(JsonNumber(meta, "cycles_per_frame"), cycles, 1e-6 * cycles);
   EXPECT_NEAR(JsonNumber(meta, "required_clock_MHz"), cycles * 100 * 1e-6, 1e-6);
   const double power_mW = 1.0 + cycles * 100 * 3.0 * 84 * 1e-9;
@@ -170,11 +170,14 @@ TEST_F(BoardFlowTest, FlowAndControlOnOneBoardFlyTheHoverJob) {
   EXPECT_EQ(JsonNumber(meta, "link_flows"), 1000);
   EXPECT_THAT(meta, HasSubstr("\"precision\": \"float32 on the board\""));
   // The emulated board counts nothing: the step's cost is the ARM binary's
-  // measured 260 instructions x 1.5 cycles at 100 Hz, 3.0 V, 84 uA/MHz.
-  EXPECT_EQ(JsonNumber(meta, "cycles_per_step"), 390);
+  // measured instructions (docs/data/board_instructions.csv: the mean of the
+  // six cases' 240-280) x 1.5 cycles at 100 Hz, 3.0 V, 84 uA/MHz.
+  const double cycles = (280 + 280 + 240 + 240 + 240 + 260) / 6.0 * 1.5;
+  EXPECT_NEAR(JsonNumber(meta, "cycles_per_step"), cycles, 1e-9);
   const auto controller = meta.find("\"controller\": {");
   ASSERT_NE(controller, std::string::npos);
-  EXPECT_NEAR(JsonNumber(meta.substr(controller), "power_mW"), 390 * 100 * 3.0 * 84 * 1e-9, 1e-12);
+  EXPECT_NEAR(JsonNumber(meta.substr(controller), "power_mW"), cycles * 100 * 3.0 * 84 * 1e-9,
+              1e-12);
 }
 
 // With the chip itself in the sensor slot (centeye_firefly on the emulated

@@ -50,23 +50,50 @@ class CostOfARunTest : public ::testing::Test {
   const beeloop::testing::TempDir dir_{"cost"};
 };
 
+// The ARM binary's measured instructions per counted operation
+// (docs/data/board_instructions.csv), and a cycle's energy at 3.0 V and
+// 84 uA/MHz: an instruction at 1.5 cycles is 0.378 nJ.
+constexpr double kLk64PerOp = 3125480.0 / 344064;  // LK, one level, 64 x 64
+constexpr double kLk32PerOp = 639600.0 / 86016;    // LK, 32 x 32
+constexpr double kIi64PerOp = 254240.0 / 50312;    // II, 64 x 64
+constexpr double kHoverLawPerOp = (280 + 280 + 240 + 240 + 240 + 260) / 6.0 / 80;
+constexpr double kInstruction_nJ = 3.0 * 84e-3 * 1.5;
+
 TEST_F(CostOfARunTest, EverySlotReportsTheHandWorkedFigure) {
   const YAML::Node c = Run("");
-  const double op_nJ = 0.378;
   // sensor: 7.9 + 1 + 5 mg; 1 mW + 64 x 64 samples x 100 Hz x (1 + 2.5) nJ.
   EXPECT_DOUBLE_EQ(c["sensor"]["mass_mg"].as<double>(), 13.9);
   EXPECT_DOUBLE_EQ(c["sensor"]["power_mW"].as<double>(), 1 + 4096 * 100 * 3.5e-6);
-  // flow (LK, 64 px): the MCU's 11 mg; 1 mW + 943,616 operations x 100 Hz x 0.378 nJ.
+  // flow (LK, 64 px): the MCU's 11 mg; 1 mW + 943,616 operations x 9.08
+  // instructions each x 100 Hz x 0.378 nJ.
   EXPECT_DOUBLE_EQ(c["flow"]["mass_mg"].as<double>(), 11);
-  EXPECT_NEAR(c["flow"]["power_mW"].as<double>(), 1 + 943616 * 100 * op_nJ * 1e-6, 1e-9);
+  EXPECT_NEAR(c["flow"]["power_mW"].as<double>(),
+              1 + 943616 * kLk64PerOp * 100 * kInstruction_nJ * 1e-6, 1e-9);
   EXPECT_EQ(c["flow"]["details"]["operations_per_frame"].as<double>(), 943616);
-  // controller: 80 operations a tick on the same MCU.
+  EXPECT_EQ(c["flow"]["details"]["cost_basis"].as<std::string>(), "instructions");
+  EXPECT_NEAR(c["flow"]["details"]["required_clock_MHz"].as<double>(),
+              943616 * kLk64PerOp * 1.5 * 100 * 1e-6, 1e-9);
+  // controller: 80 operations a tick, the hover law's measured 257 instructions.
   EXPECT_DOUBLE_EQ(c["controller"]["mass_mg"].as<double>(), 0);
-  EXPECT_NEAR(c["controller"]["power_mW"].as<double>(), 80 * 100 * op_nJ * 1e-6, 1e-12);
+  EXPECT_NEAR(c["controller"]["power_mW"].as<double>(),
+              80 * kHoverLawPerOp * 100 * kInstruction_nJ * 1e-6, 1e-12);
   EXPECT_DOUBLE_EQ(c["plant"]["mass_mg"].as<double>(), 80);
   EXPECT_DOUBLE_EQ(c["plant"]["power_mW"].as<double>(), 115);
   EXPECT_DOUBLE_EQ(c["environment"]["mass_mg"].as<double>(), 0);
   EXPECT_DOUBLE_EQ(c["environment"]["power_mW"].as<double>(), 0);
+}
+
+// cost_basis: operations is beeloop 0.x's model: 1.5 cycles a counted operation.
+TEST_F(CostOfARunTest, TheOperationsBasisIsTheCountTimesCyclesPerOperation) {
+  const YAML::Node c =
+      Run("--set flow.cost_basis=operations --set controller.cost_basis=operations");
+  const double op_nJ = 0.378;
+  EXPECT_NEAR(c["flow"]["power_mW"].as<double>(), 1 + 943616 * 100 * op_nJ * 1e-6, 1e-9);
+  EXPECT_EQ(c["flow"]["details"]["cost_basis"].as<std::string>(), "operations");
+  EXPECT_NEAR(c["controller"]["power_mW"].as<double>(), 80 * 100 * op_nJ * 1e-6, 1e-12);
+  const YAML::Node faster = Run("--set flow.cost_mcu_cycles_per_instruction=1.0");
+  EXPECT_NEAR(faster["flow"]["power_mW"].as<double>(),
+              1 + 943616 * kLk64PerOp * 100 * 3.0 * 84e-3 * 1.0 * 1e-6, 1e-9);
 }
 
 // The parameters are the model: II is cheaper than LK, binning cuts the
@@ -77,14 +104,24 @@ TEST_F(CostOfARunTest, DesignChoicesMoveTheCost) {
   // each further one a warp and a solve (35 operations a pixel).
   const YAML::Node ii = Run("--set flow.plugin=image_interpolation");
   const double one_shot = 13.0 * 62 * 62 + 5 * 62 + 30;
-  EXPECT_NEAR(ii["flow"]["power_mW"].as<double>(), 1 + one_shot * 100 * 0.378e-6, 1e-9);
-  EXPECT_LT(ii["flow"]["power_mW"].as<double>() - 1, (lk - 1) / 15);
+  const double ii_nJ = kIi64PerOp * kInstruction_nJ;
+  EXPECT_NEAR(ii["flow"]["power_mW"].as<double>(), 1 + one_shot * 100 * ii_nJ * 1e-6, 1e-9);
+  EXPECT_LT(ii["flow"]["power_mW"].as<double>() - 1, (lk - 1) / 30);
   const YAML::Node iterated = Run("--set flow.plugin=image_interpolation --set flow.iterations=3");
   EXPECT_NEAR(iterated["flow"]["power_mW"].as<double>(),
-              1 + (one_shot + 2 * (35.0 * 62 * 62 + 5 * 62 + 30)) * 100 * 0.378e-6, 1e-9);
+              1 + (one_shot + 2 * (35.0 * 62 * 62 + 5 * 62 + 30)) * 100 * ii_nJ * 1e-6, 1e-9);
   EXPECT_LT(iterated["flow"]["power_mW"].as<double>() - 1, (lk - 1) / 2);
   const YAML::Node binned = Run("--set sensor.bin_rows=2 --set sensor.bin_cols=2");
   EXPECT_DOUBLE_EQ(binned["sensor"]["power_mW"].as<double>(), 1 + 1024 * 100 * 3.5e-6);
+  // A 32 x 32 frame: LK's operations there at the 32 px measurement's ratio.
+  const double ops32 = binned["flow"]["details"]["operations_per_frame"].as<double>();
+  EXPECT_NEAR(binned["flow"]["power_mW"].as<double>(),
+              1 + ops32 * kLk32PerOp * 100 * kInstruction_nJ * 1e-6, 1e-9);
+  // 64 x 32 (2048 pixels): half way from 32 x 32 to 64 x 64 in log pixels.
+  const YAML::Node half = Run("--set sensor.bin_rows=2");
+  const double ops2048 = half["flow"]["details"]["operations_per_frame"].as<double>();
+  EXPECT_NEAR(half["flow"]["power_mW"].as<double>(),
+              1 + ops2048 * 0.5 * (kLk32PerOp + kLk64PerOp) * 100 * kInstruction_nJ * 1e-6, 1e-9);
   const YAML::Node apollo = Run("--set flow.cost_mcu_uA_per_MHz=6");
   EXPECT_NEAR(apollo["flow"]["power_mW"].as<double>() - 1, (lk - 1) * 6 / 84, 1e-9);
 }

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "beeloop/core/cost_model.hpp"
+#include "beeloop/core/measured_instructions.hpp"
 #include "beeloop/core/plugin.hpp"
 #include "beeloop/firmware/firmware_core.hpp"
 #include "beeloop/firmware/fixed_flow.hpp"
@@ -74,26 +75,16 @@ constexpr beeloop::ParamSpec kBoardFlowParams[] = {
 constexpr auto kParams = beeloop::JoinParams(kBoardFlowParams, hw::kBoardLinkParams,
                                              hw::kBoardCostParams, beeloop::kMcuHostParams);
 
-/// Instructions per frame of the board's flow as the ARM binary executes it,
-/// measured under QEMU (docs/data/board_instructions.csv, from
-/// benchmarks/board_instructions.py): per pixel at 32, 64 and 128 px square
-/// frames, interpolated in log pixels between them and held beyond. For a
-/// board that counts nothing (the emulated one); the QEMU leg checks these
-/// against the ARM binary's own counts.
+/// Instructions per frame of the board's flow as the ARM binary executes it
+/// (beeloop/core/measured_instructions.hpp), for a board that counts nothing
+/// (the emulated one); the QEMU leg checks the table against the ARM binary's
+/// own counts.
 double ModelInstructions(fw::FlowAlgorithmId id, int width, int height) {
-  constexpr double kPixels[] = {1024, 4096, 16384};
-  constexpr double kIi[] = {61.99, 62.07, 62.42};
-  constexpr double kLk[] = {624.61, 763.06, 821.67};
-  const double* per_pixel = id == fw::FlowAlgorithmId::kLucasKanade ? kLk : kIi;
   const double pixels = static_cast<double>(width) * height;
-  if (pixels <= kPixels[0]) return per_pixel[0] * pixels;
-  for (int i = 0; i < 2; ++i) {
-    if (pixels <= kPixels[i + 1]) {
-      const double f = std::log(pixels / kPixels[i]) / std::log(kPixels[i + 1] / kPixels[i]);
-      return (per_pixel[i] + f * (per_pixel[i + 1] - per_pixel[i])) * pixels;
-    }
-  }
-  return per_pixel[2] * pixels;
+  const auto code = id == fw::FlowAlgorithmId::kLucasKanade
+                        ? beeloop::MeasuredCode::kLucasKanade
+                        : beeloop::MeasuredCode::kImageInterpolation;
+  return beeloop::MeasuredInstructionsPerPixel(code, pixels) * pixels;
 }
 
 std::uint32_t ToQ16(double v) { return static_cast<std::uint32_t>(std::lround(v * 65536.0)); }

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "beeloop/control/flow_state_estimator.hpp"
+#include "beeloop/core/measured_instructions.hpp"
 #include "beeloop/core/plugin.hpp"
 #include "beeloop/firmware/hover_law.hpp"
 #include "beeloop/hardware/board_answers.hpp"
@@ -41,10 +42,6 @@ constexpr beeloop::ParamSpec kBoardParams[] = {
     {"emulator.bit_flip_rate", beeloop::ParamType::kDouble, "", "0", 0, 1, nullptr,
      "Emulated link: probability a byte from the board has a bit flipped"},
 };
-/// The hover law's step on the ARM binary, measured under QEMU
-/// (docs/data/board_instructions.csv: 240-280 instructions, to 40), for a board
-/// that counts nothing.
-constexpr double kModelInstructionsPerStep = 260;
 constexpr auto kParams = beeloop::JoinParams(hl::kHoverLawParams, kBoardParams,
                                              hw::kBoardLinkParams, hw::kBoardCostParams);
 
@@ -185,7 +182,8 @@ class BoardHoverPlugin final : public beeloop::IController {
   /// Core cycles per step: the board's count, or the measured model's.
   [[nodiscard]] double CyclesPerStep() const {
     const double counted = answers_.MeanCycles();
-    return std::isnan(counted) ? energy_.Cycles(kModelInstructionsPerStep, true) : counted;
+    return std::isnan(counted) ? energy_.Cycles(beeloop::kHoverLawInstructionsPerStep, true)
+                               : counted;
   }
   /// On the flow slot's microcontroller (its mass and static power counted
   /// there): only its cycles at the loop rate.

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "beeloop/core/cost_model.hpp"
+#include "beeloop/core/measured_instructions.hpp"
 #include "beeloop/core/plugin.hpp"
 #include "beeloop/flow/image_interpolation.hpp"
 #include "beeloop/flow/lucas_kanade.hpp"
@@ -222,18 +223,38 @@ class FlowPlugin : public beeloop::IFlow {
   std::vector<beeloop::MetadataEntry> DoMetadata() const override {
     const double ops = OperationsPerFrame();
     const double rate_hz = 1.0 / context().loop_period_s;
+    const beeloop::McuEnergyModel mcu = PricedModel();
     return {{"algorithm", algorithm_ ? algorithm_->Name() : "", {}, 0, 0},
             {"operations_per_frame", "", {ops}, 1, 1},
-            {"required_clock_MHz", "", {mcu_.RequiredClock_MHz(ops * rate_hz)}, 1, 1}};
+            {"cost_basis",
+             mcu_.basis == beeloop::CostBasis::kInstructions ? "instructions" : "operations",
+             {},
+             0,
+             0},
+            {"cycles_per_operation", "", {mcu.cycles_per_op}, 1, 1},
+            {"required_clock_MHz", "", {mcu.RequiredClock_MHz(ops * rate_hz)}, 1, 1}};
   }
   /// The cost model (docs/cost-models.md): the microcontroller's package and
-  /// static power, and the counted arithmetic of each frame at the loop rate.
+  /// static power, and the arithmetic of each frame at the loop rate: the
+  /// counted operations priced at the measured instructions of the same code.
   beeloop::CostEstimate DoCost() const override {
     beeloop::CostEstimate c;
     c.mass_mg = mcu_mass_mg_;
-    c.power_mW = mcu_static_mW_ + mcu_.Power_mW(OperationsPerFrame() / context().loop_period_s);
+    c.power_mW =
+        mcu_static_mW_ + PricedModel().Power_mW(OperationsPerFrame() / context().loop_period_s);
     return c;
   }
+  /// The energy model for the last run's frames: cost_basis instructions
+  /// takes the measured instructions per operation of the algorithm's code on
+  /// the ARM binary at this frame size (the nearest measured code for a
+  /// three-level LK and OpenCV's: one-level LK's ratio, an estimate).
+  beeloop::McuEnergyModel PricedModel() const {
+    const double pixels = static_cast<double>(previous_.width()) * previous_.height();
+    if (pixels == 0) return mcu_.ForCode(kNaN);
+    return mcu_.ForCode(beeloop::MeasuredInstructionsPerOperation(MeasuredCode(), pixels));
+  }
+  /// The code measured on the ARM binary that this plugin's arithmetic is priced as.
+  virtual beeloop::MeasuredCode MeasuredCode() const { return beeloop::MeasuredCode::kLucasKanade; }
   /// For the frames of the last run (the sensor's size); NaN before any.
   double OperationsPerFrame() const {
     if (!algorithm_ || previous_.width() == 0) return kNaN;
@@ -472,6 +493,9 @@ constexpr auto kInterpolationParams = beeloop::JoinParams(
 
 class ImageInterpolationPlugin final : public FlowPlugin {
  private:
+  beeloop::MeasuredCode MeasuredCode() const override {
+    return beeloop::MeasuredCode::kImageInterpolation;
+  }
   double TurnPriorOperations(int width, int height) const override {
     return static_cast<const beeloop::flow::ImageInterpolation&>(*algorithm_)
         .TurnPriorOperationsPerFrame(width, height);

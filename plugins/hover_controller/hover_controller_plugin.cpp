@@ -8,6 +8,7 @@
 #include "beeloop/control/flow_state_estimator.hpp"
 #include "beeloop/control/hover_controller.hpp"
 #include "beeloop/core/cost_model.hpp"
+#include "beeloop/core/measured_instructions.hpp"
 #include "beeloop/core/plugin.hpp"
 #include "hover_law_settings.hpp"
 
@@ -81,7 +82,10 @@ class HoverControllerPlugin final : public beeloop::IController {
   /// Runs on the flow slot's microcontroller (mass and static power counted
   /// there): only its arithmetic.
   beeloop::CostEstimate DoCost() const override {
-    return {0, mcu_.Power_mW(kOperationsPerTick / context().loop_period_s)};
+    // Priced as the ARM binary's measured step (cost_basis: instructions).
+    const double per_op =
+        beeloop::MeasuredInstructionsPerOperation(beeloop::MeasuredCode::kHoverLaw, 1);
+    return {0, mcu_.ForCode(per_op).Power_mW(kOperationsPerTick / context().loop_period_s)};
   }
   std::vector<beeloop::MetadataEntry> DoMetadata() const override {
     return hl::Metadata(settings_, calibrated_fallback_ticks_);

@@ -12,6 +12,7 @@
 #include "beeloop/control/rigid_hover.hpp"
 #include "beeloop/core/cost_model.hpp"
 #include "beeloop/core/eigen.hpp"
+#include "beeloop/core/measured_instructions.hpp"
 #include "beeloop/core/plugin.hpp"
 
 namespace {
@@ -228,7 +229,12 @@ class RigidHoverPlugin final : public beeloop::IController {
     const double operations =
         kLawOperations +
         (from_flow_ ? kPredictOperations + kUpdateOperations * std::max(1, sensor_count_) : 0.0);
-    return {0, mcu_.Power_mW(operations / context().loop_period_s)};
+    // cost_basis: instructions prices them at the planar hover law's measured
+    // instructions per operation: the nearest code measured on the ARM binary
+    // (matrix products and a few divisions), an estimate for the filter.
+    const double per_op =
+        beeloop::MeasuredInstructionsPerOperation(beeloop::MeasuredCode::kHoverLaw, 1);
+    return {0, mcu_.ForCode(per_op).Power_mW(operations / context().loop_period_s)};
   }
   /// estimator: flow: the filter's world position and velocity, and the sensor
   /// measurements it has taken so far.

@@ -38,10 +38,7 @@ inline constexpr ParamSpec kBoardLinkParams[] = {
 inline constexpr ParamSpec kBoardCostParams[] = {
     kMcuSupplyParam,
     kMcuCurrentParam,
-    {"cost_mcu_cycles_per_instruction", ParamType::kDouble, "", "1.5", 0.5, 10, nullptr,
-     "Cost model: Cortex-M4 core cycles per instruction, for a board that counts "
-     "instructions (QEMU) or none (the emulated board): 1.5 from the II loop's instructions "
-     "and ARM DDI 0439B's cycle table (docs/cost-models.md)"},
+    kMcuCyclesPerInstructionParam,
 };
 
 /// kBoardLinkParams as an endpoint; its emulated link's faults are the plugin's to set.

@@ -7,7 +7,8 @@ Two panels: the maximum |X'| of every completed point against the design's
 total power, and against its total mass; the points of the Pareto front
 (pareto.csv: no other point is as good or better on max |X'|, convergence
 time, power and mass, and better on one) are marked and labelled with their
-point id. Colour: the flow algorithm, when the sweep varies it. Writes
+point id. A cost that spans more than a decade is drawn on a log axis.
+Colour: the flow algorithm, when the sweep varies it. Writes
 OUT_PNG atomically (temp file + rename).
 """
 import math
@@ -72,8 +73,14 @@ def main(argv):
         for r in on:
             ax.annotate(r["point"], (number(r[key]), number(r[M.max_abs_velocity_mps])),
                         textcoords="offset points", xytext=(4, 4), fontsize=7, color="red")
+        # A cost that spans more than a decade (LK's power against II's) on a
+        # log axis, or the cheap designs, where the front is, share one pixel.
+        values = [v for v in (number(r[key]) for r in rows) if v > 0 and math.isfinite(v)]
+        if values and max(values) > 10 * min(values):
+            ax.set_xscale("log")
+            label = label.replace(")", ", log scale)")
         ax.set_xlabel(label)
-        ax.grid(alpha=0.3)
+        ax.grid(alpha=0.3, which="both")
     axes[0].set_ylabel("max |X'| (m/s)")
     axes[0].legend(fontsize=8)
     fig.suptitle(f"Performance against cost: {len(rows)} completed points, "

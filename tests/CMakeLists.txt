@@ -64,6 +64,12 @@ add_test(NAME optimize
 set_tests_properties(optimize PROPERTIES TIMEOUT 600 ENVIRONMENT
   "PYTHONPATH=${PROJECT_BINARY_DIR}/share/beeloop/python;BEELOOP_CLI=$<TARGET_FILE:beeloop>;BEELOOP_SOURCE_DIR=${PROJECT_SOURCE_DIR};BEELOOP_FIXTURE_DIR=${PROJECT_BINARY_DIR}/tests/fixture_plugins;LP_NUM_THREADS=0")
 
+# scripts/reprice_sweep.py: a sweep's cost columns from a short run of its grid.
+add_test(NAME sweeps.reprice
+         COMMAND ${BEELOOP_TEST_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/reprice_sweep_test.py
+                 $<TARGET_FILE:beeloop> ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/test_runs/reprice)
+set_tests_properties(sweeps.reprice PROPERTIES TIMEOUT 600)
+
 # Every optimize file in configs/optimize/ is checked, every end of its space (--check).
 file(GLOB BEELOOP_OPTIMIZE_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/configs/optimize/*.yaml)
 foreach(file IN LISTS BEELOOP_OPTIMIZE_FILES)

@@ -209,6 +209,60 @@ TEST_F(BoardFlowTest, OnBoardTheFlowOfTheFramesTheBoardReadsIsTheCoProcessorsOfT
   EXPECT_THAT(refused.output, HasSubstr("no sensor reads the board"));
 }
 
+// frame_every: on board the link carries every tick's flow and every Nth
+// frame's pixels. With the ticks' intervals (frame_interval nominal) the
+// emulated bench is deterministic, so sending fewer pixels may change nothing
+// but what the link carries: the same flows and the same flight, bit for bit.
+TEST_F(BoardFlowTest, OnBoardWithFrameEveryNTheFlowIsEveryTicksAndThePixelsEveryNths) {
+  const auto fly = [&](int every) {
+    const fs::path run = dir_.path() / fmt::format("every{}", every);
+    const CommandResult r = Beeloop(fmt::format(
+        "run configs/hover_hwil_emulated.yaml -o '{}' -q --set run.plot=false "
+        "--set run.duration_s=3 --set run.record_frames=true --set flow.plugin=board_flow "
+        "--set sensor.frame_interval=nominal --set flow.frame_every={}",
+        run.string(), every));
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    return run;
+  };
+  const fs::path every1 = fly(1);
+  const fs::path every3 = fly(3);
+  const std::string meta = ReadFile(every3 / "metadata.json");
+  EXPECT_EQ(JsonNumber(meta, "frame_every"), 3);
+  EXPECT_EQ(JsonNumber(meta, "flows_lost"), 0);
+  // 300 ticks: the first of each three with its pixels, the other two without.
+  EXPECT_EQ(JsonNumber(meta, "frames_kept_on_board"), 200);
+  EXPECT_EQ(JsonNumber(ReadFile(every1 / "metadata.json"), "frames_kept_on_board"), 0);
+  const auto a = ReadCsvColumns(every1 / "timeseries.csv");
+  const auto b = ReadCsvColumns(every3 / "timeseries.csv");
+  for (const char* column :
+       {"flow_x_px_per_s", "flow_y_px_per_s", "flow_confidence", "X_m", "Xdot_mps", "psi_rad"}) {
+    ASSERT_EQ(a.at(column).size(), 300u) << column;
+    EXPECT_EQ(a.at(column), b.at(column)) << column;
+  }
+  // Every tick is a fresh frame with a flow the board computed for it, none held.
+  const std::vector<double>& fresh = b.at("sensor_frame_fresh");
+  const std::vector<double>& compute = b.at("flow_compute_us");
+  for (std::size_t i = 1; i < fresh.size(); ++i) {
+    ASSERT_EQ(fresh[i], 1) << "tick " << i;
+    ASSERT_EQ(b.at("flow_loss")[i], 0) << "tick " << i;
+    ASSERT_TRUE(std::isfinite(compute[i])) << "tick " << i << ": no flow computed";
+  }
+  // The frame log holds the 100 frames whose pixels came.
+  const fs::path replay = every3 / "replay";
+  const CommandResult r = Beeloop(
+      fmt::format("replay '{}' -o '{}' --set flow.mode=coprocessor --set flow.frame_every=1",
+                  every3.string(), replay.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(JsonNumber(ReadFile(replay / "replay.json"), "fresh_frames"), 100);
+  // Without a board that reads the sensor there are no pixels to keep.
+  const CommandResult refused = RunTo(dir_.path() / "coprocessor",
+                                      "--set run.duration_s=0.1 --set flow.plugin=board_flow "
+                                      "--set flow.frame_every=3");
+  EXPECT_NE(refused.exit_code, 0);
+  EXPECT_THAT(refused.output, HasSubstr("frame_every 3 keeps pixels on a board that reads the "
+                                        "sensor"));
+}
+
 TEST_F(BoardFlowTest, WhatTheBoardCannotTakeIsRefusedClearly) {
   // A frame beyond the co-processor's 128 x 128.
   CommandResult r = RunTo(dir_.path() / "big",

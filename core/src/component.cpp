@@ -166,6 +166,7 @@ void ISensor::Capture(double time_s, const Pose& pose, IEnvironment& environment
   frame->fresh = true;
   frame->loss = FrameLoss::kNone;
   frame->blind = false;
+  frame->image_on_device = false;
   try {
     DoCapture(time_s, pose, environment, frame);
     if (frame->fresh) {
@@ -196,6 +197,13 @@ FlowEstimate IFlow::Step(const SensorFrame& frame) {
   if (frame.image.empty() || frame.image.channels() != 1) {
     throw std::invalid_argument(
         fmt::format("{}: Step expects a non-empty 1-channel frame", name()));
+  }
+  if (frame.fresh && frame.image_on_device && !DoTakesFramesOnDevice()) {
+    throw Error(fmt::format(
+        "{} flow at t = {} s: the sensor's frame stayed on its device (board_flow's "
+        "frame_every above 1 sends the pixels of every Nth frame only); this plugin computes "
+        "flow from pixels: use flow.plugin board_flow on the sensor's board, or frame_every 1",
+        name(), frame.time_s));
   }
   FlowEstimate estimate;
   try {

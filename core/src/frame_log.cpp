@@ -162,7 +162,8 @@ void FrameLogWriter::Append(FramePhase phase, std::int64_t index, const SensorFr
                             const Attitude& attitude, const FlowEstimate& flow,
                             const Command& command) {
   const Image& image = frame.image;
-  const bool fresh = frame.fresh && !image.empty();
+  // A frame whose pixels stayed on the device is recorded as one without pixels.
+  const bool fresh = frame.fresh && !frame.image_on_device && !image.empty();
   if (fresh) {
     if (image.channels() != 1) {
       throw Error(fmt::format("{}: expected 1-channel sensor frames, found {} channels",

@@ -143,6 +143,27 @@ TEST(PluginLoaderTest, InstancesOutliveTheLoader) {
   EXPECT_EQ(flow->Step(frame).confidence, 0.0);
 }
 
+// A frame whose pixels stayed on its device (a bridge board computing the
+// flow of what it reads) holds the last image sent: a plugin that computes
+// flow from pixels would read it as no motion. Step refuses it, naming why.
+TEST(PluginLoaderTest, AFrameKeptOnItsDeviceIsRefusedToAFlowThatReadsPixels) {
+  ::setenv("BEELOOP_PLUGIN_PATH", BEELOOP_FIXTURE_DIR, 1);
+  PluginLoader loader;
+  auto flow = loader.Create<IFlow>("fixture_flow");
+  flow->Configure(ParameterSet{});
+  flow->Start(RunContext{});
+  EXPECT_FALSE(flow->TakesFramesOnDevice());
+  SensorFrame frame{0.25, Image(8, 8, 1)};
+  (void)flow->Step(frame);
+  frame.image_on_device = true;
+  EXPECT_THAT([&] { (void)flow->Step(frame); },
+              ThrowsMessage<Error>(AllOf(HasSubstr("fixture_flow flow at t = 0.25 s"),
+                                         HasSubstr("stayed on its device"))));
+  // A lost frame is held by the scheduler, never stepped: no refusal to make.
+  frame.fresh = false;
+  EXPECT_NO_THROW((void)flow->Step(frame));
+}
+
 /// True when a library whose file name contains `name` is mapped into this process.
 bool Mapped(const std::string& name) {
   std::ifstream maps("/proc/self/maps");

@@ -154,6 +154,7 @@ class SerialDevice final : public FireflyDevice {
     frame->rows = received_.info.rows;
     frame->cols = received_.info.cols;
     frame->pixels.swap(received_.pixels);
+    frame->pixels_kept = received_.pixels_kept;
     frame->device_time_s = static_cast<double>(received_.device_time_us) * 1e-6;
     frame->latency_s = received_.host_receive_time_s - requested;
     frame->host_request_s = requested;
@@ -274,6 +275,7 @@ class GpioDevice final : public FireflyDevice {
     frame->latency_s = MonotonicSeconds() - start;
     frame->host_request_s = start;
     frame->frame_index = frames_++;
+    frame->pixels_kept = false;  // the host reads every pixel itself
     ++stats_.frames;
     return true;
   }

@@ -396,6 +396,27 @@ FrameLoss FireflyLink::Receive(LinkFrame* frame, const fw::FrameInfo* expected, 
         have_on_board_flow_ = true;
         NoteRequestTime(payload.request_sequence, h.timestamp_us);
         ++stats_.flows;
+        if (payload.request_sequence == last_request_sequence_ &&
+            (payload.flags & fw::kFlowFrameFollows) == 0) {
+          // frame_every above 1: the board read this request's frame and
+          // keeps its pixels. The answer is the read-out, without them.
+          frame->info = {};
+          if (expected != nullptr) {
+            frame->info.rows = expected->rows;
+            frame->info.cols = expected->cols;
+            frame->info.bin_rows = expected->bin_rows;
+            frame->info.bin_cols = expected->bin_cols;
+          }
+          frame->info.request_sequence = payload.request_sequence;
+          frame->info.frame_index = payload.frame_index;
+          frame->sequence = h.sequence;
+          frame->device_time_us = h.timestamp_us;  // the read-out's start
+          frame->host_receive_time_s = MonotonicSeconds();
+          frame->pixels.clear();
+          frame->pixels_kept = true;
+          ++stats_.frames_kept;
+          return FrameLoss::kNone;
+        }
       }
       continue;
     }
@@ -423,6 +444,7 @@ FrameLoss FireflyLink::Receive(LinkFrame* frame, const fw::FrameInfo* expected, 
     frame->host_receive_time_s = MonotonicSeconds();
     const std::uint8_t* pixels = parser_.payload() + fw::FrameInfo::kBytes;
     frame->pixels.assign(pixels, pixels + static_cast<std::size_t>(info.rows) * info.cols);
+    frame->pixels_kept = false;
     ++stats_.frames;
     return FrameLoss::kNone;
   }

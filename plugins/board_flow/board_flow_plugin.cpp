@@ -57,6 +57,11 @@ constexpr beeloop::ParamSpec kBoardFlowParams[] = {
      "board computes the flow of the frames it reads for the sensor (centeye_firefly on the "
      "same board) and sends it with each frame; auto: onboard when the sensor reads this "
      "board, coprocessor otherwise"},
+    {"frame_every", beeloop::ParamType::kInt, "", "1", 1, 1000, nullptr,
+     "On board: the board sends a frame's pixels with every Nth flow only (1: every frame), "
+     "so the link carries flows and a frame to record every N ticks; the sensor slot's other "
+     "frames carry their time and the board's flow without pixels "
+     "(SensorFrame::image_on_device)"},
     {"flow_timeout_s", beeloop::ParamType::kDouble, "s", "0.2", 0.001, 10, nullptr,
      "Longest wait for a frame's flow before it counts as lost (the frame's bytes at the "
      "link's rate, and the board's compute, must fit)"},
@@ -116,6 +121,7 @@ class BoardFlowPlugin final : public beeloop::IFlow {
         {{"auto", Mode::kAuto}, {"coprocessor", Mode::kCoprocessor}, {"onboard", Mode::kOnBoard}});
     endpoint_ = hw::ReadBoardEndpoint(p);
     flow_timeout_s_ = p.GetDouble("flow_timeout_s");
+    frame_every_ = static_cast<std::uint16_t>(p.GetInt("frame_every"));
     max_consecutive_losses_ = p.GetInt("max_consecutive_losses");
     endpoint_.faults.byte_drop_rate = p.GetDouble("emulator.byte_drop_rate");
     endpoint_.faults.bit_flip_rate = p.GetDouble("emulator.bit_flip_rate");
@@ -145,8 +151,17 @@ class BoardFlowPlugin final : public beeloop::IFlow {
                         "coprocessor",
                         board_->key()));
       }
-      // On board, every frame goes with its flow: the sensor slot takes them all.
-      config_.frame_every = on_board_ ? 1 : 0;
+      if (!on_board_ && frame_every_ > 1) {
+        throw hw::HardwareError(
+            hw::HardwareError::Kind::kProtocol,
+            fmt::format("frame_every {} keeps pixels on a board that reads the sensor, but this "
+                        "run sends the frames to the board at {} (co-processor): use "
+                        "sensor.plugin centeye_firefly on the same board, or frame_every 1",
+                        frame_every_, board_->key()));
+      }
+      // On board, the frames' pixels go with every frame_every-th flow; the
+      // sensor slot takes every frame, those in between without pixels.
+      config_.frame_every = on_board_ ? frame_every_ : 0;
       config_.flags = on_board_ ? fw::kFlowOnBoard : 0;
       config_.flow.focal_ratio_q16 = fw::kQ16One;
       Link().SetFlow(config_, endpoint_.connect_timeout_s);
@@ -158,7 +173,7 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     sent_ = {};
     last_ = {};
     answers_ = hw::BoardAnswers("flows", max_consecutive_losses_);
-    frames_seen_ = Link().stats().frames;
+    frames_seen_ = Link().stats().frames + Link().stats().frames_kept;
     from_board_ = false;
     interval_fallbacks_ = 0;
     width_ = height_ = 0;
@@ -228,7 +243,8 @@ class BoardFlowPlugin final : public beeloop::IFlow {
   /// calibration's model pan renders through the sensor model) goes to the
   /// board as a co-processor frame.
   bool FrameCameFromTheBoard() {
-    const std::uint64_t delivered = Link().stats().frames;
+    const hw::LinkStats& s = Link().stats();
+    const std::uint64_t delivered = s.frames + s.frames_kept;
     const bool fresh = delivered != frames_seen_;
     frames_seen_ = delivered;
     return fresh;
@@ -258,6 +274,10 @@ class BoardFlowPlugin final : public beeloop::IFlow {
                 : period;
   }
 
+  /// On board, a frame the board read and kept the pixels of is one whose
+  /// flow the board sent: this plugin takes it (IFlow::TakesFramesOnDevice).
+  bool DoTakesFramesOnDevice() const override { return on_board_; }
+
   beeloop::FlowEstimate DoStep(const beeloop::SensorFrame& frame) override {
     const int w = frame.image.width();
     const int h = frame.image.height();
@@ -275,6 +295,11 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     beeloop::FrameLoss loss = beeloop::FrameLoss::kNone;
     try {
       from_board_ = on_board_ && FrameCameFromTheBoard();
+      if (frame.image_on_device && !from_board_) {
+        throw beeloop::Error(
+            fmt::format("{} flow at t = {} s: a frame kept on a board this link did not deliver",
+                        name(), frame.time_s));
+      }
       // The frame's time: its exposure when the sensor measured one, its tick else.
       const double frame_time_s =
           std::isfinite(frame.exposure_time_s) ? frame.exposure_time_s : frame.time_s;
@@ -362,6 +387,7 @@ class BoardFlowPlugin final : public beeloop::IFlow {
         {"required_clock_MHz", "", {cycles / context().loop_period_s * 1e-6}, 1, 1},
         {"algorithm", fw::ToString(config_.flow.algorithm), {}, 0, 0},
         {"mode", on_board_ ? "onboard" : "coprocessor", {}, 0, 0},
+        {"frame_every", "", {on_board_ ? static_cast<double>(frame_every_) : kNaN}, 1, 1},
         {"board", identify_.board, {}, 0, 0},
         {"board_link", board_ ? board_->key() : board_key_, {}, 0, 0},
         {"firmware",
@@ -375,6 +401,8 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     {
       const hw::LinkStats s = LiveStats();
       m.push_back({"flows", "", {static_cast<double>(s.flows)}, 1, 1});
+      m.push_back({"link_frames", "", {static_cast<double>(s.frames)}, 1, 1});
+      m.push_back({"link_frames_kept", "", {static_cast<double>(s.frames_kept)}, 1, 1});
       m.push_back({"link_errors", "", {static_cast<double>(s.parser.errors)}, 1, 1});
       m.push_back({"sequence_gaps", "", {static_cast<double>(s.sequence_gaps)}, 1, 1});
       m.push_back({"duplicates", "", {static_cast<double>(s.duplicates)}, 1, 1});
@@ -394,6 +422,7 @@ class BoardFlowPlugin final : public beeloop::IFlow {
   fw::FlowConfigPayload config_;
   Mode mode_ = Mode::kAuto;
   bool on_board_ = false;          ///< this run's: the board reads the sensor's frames
+  std::uint16_t frame_every_ = 1;  ///< on board: pixels with every Nth flow
   bool from_board_ = false;        ///< this tick's frame is one the board read
   std::uint64_t frames_seen_ = 0;  ///< the link's frames delivered at the last step
   std::uint64_t interval_fallbacks_ = 0;

@@ -60,6 +60,7 @@ class CenteyeFireflyPlugin final : public beeloop::ISensor {
     latency_sum_s_ = 0;
     latency_max_s_ = 0;
     delivered_ = 0;
+    kept_on_board_ = 0;
   }
 
   beeloop::Pose DoMount() const override { return mount_; }
@@ -110,8 +111,15 @@ class CenteyeFireflyPlugin final : public beeloop::ISensor {
         frame->image.channels() != 1) {
       frame->image = beeloop::Image(captured_.cols, captured_.rows, 1);
     }
-    if (fpn_) hw::ApplyFpnMask(*fpn_, captured_.pixels.data());
-    std::copy(captured_.pixels.begin(), captured_.pixels.end(), frame->image.data());
+    // Read on the board, its pixels kept there (board_flow's frame_every):
+    // the image stays the last one sent, and the board's flow is the frame's.
+    frame->image_on_device = captured_.pixels_kept;
+    if (!captured_.pixels_kept) {
+      if (fpn_) hw::ApplyFpnMask(*fpn_, captured_.pixels.data());
+      std::copy(captured_.pixels.begin(), captured_.pixels.end(), frame->image.data());
+    } else {
+      ++kept_on_board_;
+    }
     // The optics are known when this plugin shows the rendering itself: its
     // pinhole's fov_deg fills the resolution_px square of square physical
     // pixels read, so one focal length divided by each axis' binning. With
@@ -130,7 +138,9 @@ class CenteyeFireflyPlugin final : public beeloop::ISensor {
         clock_.Add(time_s, captured_.device_time_s, captured_.host_request_s);
     exposure_s_ = timing.exposure_s;
     if (settings_.measured_interval) frame->exposure_time_s = exposure_s_;
-    frame->blind = CodeSpread(captured_.pixels) <= settings_.contrast_floor_codes;
+    // (A frame kept on the board is judged by its flow's confidence, not here.)
+    frame->blind =
+        !captured_.pixels_kept && CodeSpread(captured_.pixels) <= settings_.contrast_floor_codes;
     latency_sum_s_ += captured_.latency_s;
     latency_max_s_ = std::max(latency_max_s_, captured_.latency_s);
     ++delivered_;
@@ -231,6 +241,8 @@ class CenteyeFireflyPlugin final : public beeloop::ISensor {
                      1,
                      1});
       out.push_back({"capture_latency_max_s", "", {latency_max_s_}, 1, 1});
+      // Frames read by the board whose pixels it kept (board_flow's frame_every).
+      out.push_back({"frames_kept_on_board", "", {double(kept_on_board_)}, 1, 1});
     }
     return out;
   }
@@ -247,6 +259,7 @@ class CenteyeFireflyPlugin final : public beeloop::ISensor {
   double latency_sum_s_ = 0;
   double latency_max_s_ = 0;
   std::uint64_t delivered_ = 0;
+  std::uint64_t kept_on_board_ = 0;  ///< of delivered_: read on the board, pixels kept there
   beeloop::Image rgb_;
   hw::CapturedFrame captured_;
   beeloop::Pose mount_;

@@ -18,9 +18,16 @@ class IFlow : public Component {
   /// does not compute one (or was not configured to keep it).
   [[nodiscard]] const DenseFlowField* DenseField() const { return DoDenseField(); }
 
+  /// Whether Step takes a frame whose pixels stayed on its device
+  /// (SensorFrame::image_on_device): a flow the device itself computes, as
+  /// `board_flow` on board. Step refuses such a frame, with an error naming
+  /// the plugin, to any plugin that answers false (the default).
+  [[nodiscard]] bool TakesFramesOnDevice() const { return DoTakesFramesOnDevice(); }
+
  private:
   virtual FlowEstimate DoStep(const SensorFrame& frame) = 0;
   virtual const DenseFlowField* DoDenseField() const { return nullptr; }
+  virtual bool DoTakesFramesOnDevice() const { return false; }
 };
 
 }  // namespace beeloop

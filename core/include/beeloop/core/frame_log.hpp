@@ -11,7 +11,8 @@
 ///     u64 index offset, f64 focal length along u and along v (px; 0 when
 ///     unknown, and in logs before 0.3);
 ///   records, one per frame, each a fixed 160-byte head then width x height
-///     8-bit pixels when the frame is fresh (none when it was lost);
+///     8-bit pixels when the frame is fresh (none when it was lost, or when
+///     its pixels stayed on the device: SensorFrame::image_on_device);
 ///     docs/recording.md has the head's fields. Version 1 (beeloop 0.x, a
 ///     96-byte head with the planar psi, psi' and one torque) is still read.
 ///   index: u64 file offset of each record, in order; written last.
@@ -71,7 +72,8 @@ class FrameLogWriter {
   FrameLogWriter& operator=(const FrameLogWriter&) = delete;
   ~FrameLogWriter();
 
-  /// Appends one record (no pixels when `frame` is not fresh). The first
+  /// Appends one record (no pixels when `frame` is not fresh or its image
+  /// stayed on the device; such a record reads back as not fresh). The first
   /// fresh frame fixes the image size; a later frame of another size, or
   /// with more than one channel, is an Error.
   void Append(FramePhase phase, std::int64_t index, const SensorFrame& frame,

@@ -266,6 +266,14 @@ struct SensorFrame {
   bool fresh = true;
   /// Why the frame is not fresh (kNone when it is).
   FrameLoss loss = FrameLoss::kNone;
+  /// A fresh frame whose pixels stayed on the device: the bridge board read
+  /// it and computed its flow there, and sends the pixels with every Nth
+  /// frame only (`board_flow`'s `frame_every`). Its time, exposure and
+  /// attitude are this frame's; `image` still holds the last frame whose
+  /// pixels came. Only a flow plugin whose TakesFramesOnDevice() is true may
+  /// step on it (the framework refuses it to any other), and a frame log
+  /// records it without pixels.
+  bool image_on_device = false;
   /// A fresh frame with no usable texture (uniform, or under the sensor's
   /// contrast floor: a covered lens, a saturated chip, a bus that reads one
   /// value). The flow is computed but the scheduler hands the controller zero

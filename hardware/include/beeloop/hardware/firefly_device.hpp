@@ -62,6 +62,9 @@ struct CapturedFrame {
   double latency_s = 0;              ///< request to last byte, host clock
   double host_request_s = 0;         ///< the host's CLOCK_MONOTONIC when it was requested
   std::uint32_t frame_index = 0;
+  /// The board read the frame and kept its pixels (on-board flow with
+  /// frame_every above 1: LinkFrame::pixels_kept); `pixels` is empty.
+  bool pixels_kept = false;
 };
 
 /// Counts since Open, for metadata and per-tick records.

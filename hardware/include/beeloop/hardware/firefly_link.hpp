@@ -25,6 +25,10 @@ struct LinkFrame {
   std::uint64_t device_time_us = 0;  ///< board clock when read-out began
   double host_receive_time_s = 0;    ///< CLOCK_MONOTONIC when the last byte arrived
   std::vector<std::uint8_t> pixels;  ///< info.rows x info.cols, row-major, upright
+  /// The board read the frame and kept its pixels: its on-board flow came
+  /// without kFlowFrameFollows (frame_every above 1). `pixels` is empty; the
+  /// geometry is the one asked for, the rest the flow's.
+  bool pixels_kept = false;
 };
 
 /// One flow answer as it came off the link (firmware 0.3 on).
@@ -39,6 +43,7 @@ struct LinkFlow {
 /// What the link has seen, for the run's metadata and per-tick columns.
 struct LinkStats {
   std::uint64_t frames = 0;          ///< frames delivered
+  std::uint64_t frames_kept = 0;     ///< frames the board read and kept the pixels of
   std::uint64_t flows = 0;           ///< flow answers delivered
   std::uint64_t commands = 0;        ///< hover-law commands delivered
   std::uint64_t sequence_gaps = 0;   ///< board messages never received (gaps in sequence)
@@ -84,7 +89,9 @@ class FireflyLink {
   /// kCorrupt (a message as long as half the frame failed its checks: it was
   /// the frame), kGeometry or kBinning (the answer is not what was asked for)
   /// and kVersion (the board speaks another protocol version). The caller counts
-  /// them by kind (FireflyDevice: DeviceStats::lost_by_kind).
+  /// them by kind (FireflyDevice: DeviceStats::lost_by_kind). An on-board flow
+  /// that answers the request with no frame to follow is kNone with
+  /// `pixels_kept` (counted: frames_kept).
   FrameLoss ReceiveFrame(LinkFrame* frame, const firmware::FrameInfo& expected, double timeout_s);
 
   /// kSetFlow -> kAck: the flow the board computes from here on (algorithm

@@ -251,10 +251,10 @@ class FlowPlugin : public beeloop::IFlow {
   beeloop::McuEnergyModel PricedModel() const {
     const double pixels = static_cast<double>(previous_.width()) * previous_.height();
     if (pixels == 0) return mcu_.ForCode(kNaN);
-    return mcu_.ForCode(beeloop::MeasuredInstructionsPerOperation(MeasuredCode(), pixels));
+    return mcu_.ForCode(beeloop::MeasuredInstructionsPerOperation(PricedAs(), pixels));
   }
   /// The code measured on the ARM binary that this plugin's arithmetic is priced as.
-  virtual beeloop::MeasuredCode MeasuredCode() const { return beeloop::MeasuredCode::kLucasKanade; }
+  virtual beeloop::MeasuredCode PricedAs() const { return beeloop::MeasuredCode::kLucasKanade; }
   /// For the frames of the last run (the sensor's size); NaN before any.
   double OperationsPerFrame() const {
     if (!algorithm_ || previous_.width() == 0) return kNaN;
@@ -493,7 +493,7 @@ constexpr auto kInterpolationParams = beeloop::JoinParams(
 
 class ImageInterpolationPlugin final : public FlowPlugin {
  private:
-  beeloop::MeasuredCode MeasuredCode() const override {
+  beeloop::MeasuredCode PricedAs() const override {
     return beeloop::MeasuredCode::kImageInterpolation;
   }
   double TurnPriorOperations(int width, int height) const override {

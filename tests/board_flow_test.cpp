@@ -219,9 +219,14 @@ TEST_F(BoardFlowTest, OnBoardWithFrameEveryNTheFlowIsEveryTicksAndThePixelsEvery
     const CommandResult r = Beeloop(fmt::format(
         "run configs/hover_hwil_emulated.yaml -o '{}' -q --set run.plot=false "
         "--set run.duration_s=3 --set run.record_frames=true --set flow.plugin=board_flow "
-        "--set sensor.frame_interval=nominal --set flow.frame_every={}",
+        "--set sensor.frame_interval=nominal --set flow.frame_every={} "
+        // Waits long enough that a slow host (a sanitizer build) loses no frame.
+        "--set sensor.frame_timeout_s=2 --set flow.flow_timeout_s=2",
         run.string(), every));
     EXPECT_EQ(r.exit_code, 0) << r.output;
+    const std::string meta = ReadFile(run / "metadata.json");
+    EXPECT_EQ(JsonNumber(meta, "frames_lost"), 0) << every;
+    EXPECT_EQ(JsonNumber(meta, "flows_lost"), 0) << every;
     return run;
   };
   const fs::path every1 = fly(1);

@@ -30,7 +30,11 @@ import subprocess
 import sys
 import tempfile
 
-import yaml
+try:
+    import yaml
+except ImportError:
+    sys.exit("reprice_sweep.py: PyYAML is not installed for this Python (Debian: apt install "
+             "python3-yaml)")
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -53,6 +57,10 @@ def read_table(path):
     rows = list(csv.reader(io.StringIO(text)))
     if not rows:
         raise ValueError(f"{path}: empty, expected a summary.csv header")
+    for line, row in enumerate(rows[1:], start=2):
+        if len(row) != len(rows[0]):
+            raise ValueError(f"{path}:{line}: expected {len(rows[0])} cells as in its header, "
+                             f"found {len(row)}")
     return rows[0], rows[1:], ending
 
 
@@ -96,8 +104,12 @@ def short_sweep(beeloop, sweep_yaml, duration, jobs, out_dir):
     cmd = [beeloop, "sweep", short, "-o", os.path.join(out_dir, "sweep"), "--no-plot",
            "-j", str(jobs)]
     print(" ".join(cmd), file=sys.stderr, flush=True)
+    if not os.access(beeloop, os.X_OK):
+        raise ValueError(f"{beeloop}: no beeloop executable there (build it, or name it with "
+                         f"--beeloop)")
     result = subprocess.run(cmd)
-    # 1: some point's bee hit the ground or failed; its costs are still written.
+    # 1: some point did not complete (its bee hit the ground, or it failed): a
+    # point whose costs are missing is refused below, by name.
     if result.returncode not in (0, 1):
         raise RuntimeError(f"`{' '.join(cmd)}` exited {result.returncode}")
     return read_table(os.path.join(out_dir, "sweep", "summary.csv"))
@@ -109,8 +121,10 @@ def main():
                                                           "beeloop"))
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--duration", type=float, default=0.25)
-    parser.add_argument("--keep", help="run the short sweep here and keep it")
-    parser.add_argument("--from", dest="reuse", help="a short sweep kept by --keep: run none")
+    kept = parser.add_mutually_exclusive_group()
+    kept.add_argument("--keep", help="run the short sweep in this new (or empty) folder and "
+                      "keep it")
+    kept.add_argument("--from", dest="reuse", help="a short sweep kept by --keep: run none")
     parser.add_argument("sweep_yaml")
     parser.add_argument("summary_csv")
     parser.add_argument("pareto_csv", nargs="?")
@@ -123,6 +137,12 @@ def main():
                              f"(a sweep's summary.csv), found {header[:3]}")
     except (OSError, ValueError, yaml.YAMLError) as e:
         print(f"error: {e}", file=sys.stderr)
+        return 2
+    if args.keep and os.path.isdir(args.keep) and os.listdir(args.keep):
+        # A sweep resumes the points whose config is unchanged: a cost model
+        # changed in code alone would come back with the old model's costs.
+        print(f"error: {args.keep} is not empty: --keep runs a fresh short sweep, and a sweep "
+              f"keeps points it finds up to date", file=sys.stderr)
         return 2
     with tempfile.TemporaryDirectory(prefix="reprice-") as tmp:
         out_dir = args.keep or tmp
@@ -154,6 +174,17 @@ def main():
         if new is None:
             problems.append(f"{point}: not in the short sweep")
             continue
+        # A point that failed or was cut off writes no costs: never copy a
+        # gap over a number.
+        if new[new_col["status"]] in ("failed", "interrupted", "damaged", "not_run", ""):
+            problems.append(f"{point}: its short run ended {new[new_col['status']] or 'unrun'} "
+                            f"(its folder in the short sweep says why)")
+            continue
+        for j, name in enumerate(header):
+            if (is_cost(name) and name in new_col and math.isfinite(number(row[j])) and
+                    not math.isfinite(number(new[new_col[name]]))):
+                problems.append(f"{point}: the short run gives no {name} "
+                                f"({new[new_col[name]] or 'empty'}; the summary has {row[j]})")
         for k, axis in enumerate(axes, start=1):
             if axis not in new_col or new[new_col[axis]] != row[k]:
                 problems.append(f"{point}: {axis} = {row[k]} in {args.summary_csv}, "
@@ -179,7 +210,11 @@ def main():
         # columns to the summary that the sweep's pareto.csv does not have).
         out_header = header
         if os.path.exists(args.pareto_csv):
-            out_header = read_table(args.pareto_csv)[0]
+            try:
+                out_header = read_table(args.pareto_csv)[0]
+            except ValueError as e:
+                print(f"error: {e}", file=sys.stderr)
+                return 2
             if any(name not in header for name in out_header):
                 print(f"error: {args.pareto_csv} has columns {args.summary_csv} lacks",
                       file=sys.stderr)

@@ -8,7 +8,8 @@ short sweep must give back the flown sweep's summary byte for byte (so cost
 does not depend on the flight, and no other cell is touched), and its front
 must be the one the sweep's C++ ParetoFront wrote (a second implementation).
 A summary whose grid is not the sweep file's is refused, naming the point
-and the axis.
+and the axis; so is a short run that gives no costs for a point, and a kept
+short sweep that a sweep would resume.
 
 Usage: reprice_sweep_test.py BEELOOP_CLI SOURCE_DIR WORK_DIR
 """
@@ -90,6 +91,37 @@ class RepriceSweepTest(unittest.TestCase):
         self.assertIn("p003: sensor.resolution_px = 128", r.stderr)
         with open(summary, newline="") as f:
             self.assertIn(",128,", f.read())  # left as it was
+
+    def test_a_short_run_without_costs_never_blanks_a_number(self):
+        # A short sweep (--from) whose p005 failed: it wrote no costs.
+        def fail(header, row):
+            if row[0] == "p005":
+                row[header.index("status")] = "failed"
+                for j, name in enumerate(header):
+                    if name.endswith("_power_mW") or name.endswith("_mass_mg"):
+                        row[j] = ""
+        short = os.path.join(WORK, "failed_short")
+        os.makedirs(os.path.join(short, "sweep"), exist_ok=True)
+        with open(os.path.join(short, "sweep", "summary.csv"), "w", newline="") as f:
+            f.write(self.edited(fail))
+        r, summary, _ = self.reprice(self.summary, "--from", short)
+        self.assertEqual(r.returncode, 1)
+        self.assertIn("p005: its short run ended failed", r.stderr)
+        with open(summary, newline="") as f:
+            self.assertEqual(f.read(), self.summary)  # left as it was
+
+    def test_a_kept_sweep_is_never_resumed(self):
+        # A sweep resumes up-to-date points: --keep would hand back old costs.
+        kept = os.path.join(WORK, "kept")
+        os.makedirs(kept, exist_ok=True)
+        with open(os.path.join(kept, "anything"), "w") as f:
+            f.write("x")
+        r, _, _ = self.reprice(self.summary, "--keep", kept)
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("is not empty", r.stderr)
+        r, _, _ = self.reprice(self.summary, "--keep", kept, "--from", kept)
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("not allowed with", r.stderr)
 
     def test_a_file_that_is_not_a_summary_is_refused(self):
         r, _, _ = self.reprice("just,some\n1,2\n")

@@ -252,20 +252,20 @@ TEST_F(BoardFlowTest, OnBoardWithFrameEveryNTheFlowIsEveryTicksAndThePixelsEvery
     ASSERT_EQ(b.at("flow_loss")[i], 0) << "tick " << i;
     ASSERT_TRUE(std::isfinite(compute[i])) << "tick " << i << ": no flow computed";
   }
-  // The frame log holds the 100 frames whose pixels came.
+  // The frame log holds the 100 frames whose pixels came; a replay sends
+  // them to the board as a co-processor, frame_every unused there.
   const fs::path replay = every3 / "replay";
-  const CommandResult r = Beeloop(
-      fmt::format("replay '{}' -o '{}' --set flow.mode=coprocessor --set flow.frame_every=1",
-                  every3.string(), replay.string()));
+  const CommandResult r =
+      Beeloop(fmt::format("replay '{}' -o '{}'", every3.string(), replay.string()));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(JsonNumber(ReadFile(replay / "replay.json"), "fresh_frames"), 100);
-  // Without a board that reads the sensor there are no pixels to keep.
-  const CommandResult refused = RunTo(dir_.path() / "coprocessor",
-                                      "--set run.duration_s=0.1 --set flow.plugin=board_flow "
-                                      "--set flow.frame_every=3");
-  EXPECT_NE(refused.exit_code, 0);
-  EXPECT_THAT(refused.output, HasSubstr("frame_every 3 keeps pixels on a board that reads the "
-                                        "sensor"));
+  // With the host sending every frame there are no pixels to keep.
+  const CommandResult refused = Beeloop(
+      "validate configs/hover.yaml --set flow.plugin=board_flow --set flow.mode=coprocessor "
+      "--set flow.frame_every=3");
+  EXPECT_EQ(refused.exit_code, 2) << refused.output;
+  EXPECT_THAT(refused.output, HasSubstr("frame_every"));
+  EXPECT_THAT(refused.output, HasSubstr("expected 1 with mode coprocessor"));
 }
 
 TEST_F(BoardFlowTest, WhatTheBoardCannotTakeIsRefusedClearly) {

@@ -83,6 +83,22 @@ TEST_F(CostOfARunTest, EverySlotReportsTheHandWorkedFigure) {
   EXPECT_DOUBLE_EQ(c["environment"]["power_mW"].as<double>(), 0);
 }
 
+// rigid_hover with its flow estimator and three sensors: the law (150), the
+// filter's prediction (920) and an update per sensor (1100) a tick, priced at
+// the planar hover law's measured instructions per operation (an estimate).
+TEST_F(CostOfARunTest, TheSixDofControllerIsPricedAtTheHoverLawsRatio) {
+  const fs::path out = dir_.path() / "rigid";
+  const auto r = beeloop::testing::RunCommand(
+      BEELOOP_CLI, fmt::format("run configs/hover_3d_flow_three.yaml -o '{}' -q --set "
+                               "run.plot=false --set run.duration_s=0.3",
+                               out.string()));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const YAML::Node c = YAML::LoadFile((out / "metadata.json").string())["components"];
+  const double operations = 150 + 920 + 3 * 1100.0;
+  EXPECT_NEAR(c["controller"]["power_mW"].as<double>(),
+              operations * kHoverLawPerOp * 100 * kInstruction_nJ * 1e-6, 1e-12);
+}
+
 // cost_basis: operations is beeloop 0.x's model: 1.5 cycles a counted operation.
 TEST_F(CostOfARunTest, TheOperationsBasisIsTheCountTimesCyclesPerOperation) {
   const YAML::Node c =

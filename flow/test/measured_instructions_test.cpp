@@ -63,20 +63,27 @@ TEST(MeasuredInstructions, TheTableIsTheCsvTheArmBinaryWrote) {
   const std::vector<CsvRow> rows = ReadCsv();
   ASSERT_EQ(rows.size(), 6u);
   std::vector<double> steps;
+  std::size_t matched = 0;
   for (const CsvRow& row : rows) {
-    const auto table =
-        beeloop::Measurements(row.algorithm == "lucas_kanade" ? MeasuredCode::kLucasKanade
-                                                              : MeasuredCode::kImageInterpolation);
+    ASSERT_TRUE(row.algorithm == "lucas_kanade" || row.algorithm == "image_interpolation")
+        << row.algorithm;
+    const auto table = beeloop::MeasuredInstructionTable(row.algorithm == "lucas_kanade"
+                                                             ? MeasuredCode::kLucasKanade
+                                                             : MeasuredCode::kImageInterpolation);
     bool found = false;
     for (const InstructionMeasurement& m : table) {
       if (m.pixels != row.pixels) continue;
       found = true;
+      ++matched;
       EXPECT_EQ(m.instructions, row.instructions) << row.algorithm << " " << row.pixels;
       EXPECT_EQ(m.operations, row.operations) << row.algorithm << " " << row.pixels;
     }
     EXPECT_TRUE(found) << row.algorithm << " at " << row.pixels << " pixels is not in the table";
     steps.push_back(row.controller_instructions);
   }
+  // Every row of the table is one of the CSV's.
+  EXPECT_EQ(matched, std::size(beeloop::kImageInterpolationMeasured) +
+                         std::size(beeloop::kLucasKanadeMeasured));
   // The hover law's step: the mean of the measured cases.
   double sum = 0;
   for (double s : steps) sum += s;
@@ -114,6 +121,8 @@ TEST(MeasuredInstructions, InterpolatesInLogPixelsAndHoldsBeyond) {
   EXPECT_DOUBLE_EQ(beeloop::MeasuredInstructionsPerPixel(MeasuredCode::kImageInterpolation, 4096),
                    254240.0 / 4096);
   EXPECT_DOUBLE_EQ(beeloop::MeasuredInstructionsPerOperation(MeasuredCode::kHoverLaw, 1),
+                   beeloop::kHoverLawInstructionsPerStep / 80);
+  EXPECT_DOUBLE_EQ(beeloop::kHoverLawInstructionsPerOperation,
                    beeloop::kHoverLawInstructionsPerStep / 80);
 }
 

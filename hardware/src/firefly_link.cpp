@@ -239,6 +239,11 @@ void FireflyLink::SetFlow(const fw::FlowConfigPayload& config, double timeout_s)
            fmt::format("asked for {} on the board; firmware before 0.3 computes no flow",
                        fw::ToString(config.flow.algorithm)),
            timeout_s);
+  // Only a board this link asked to keep pixels answers a capture with a
+  // flow and no frame; from any other (a flow left set by an earlier process)
+  // such a flow is kept for the flow slot and the frame still awaited.
+  keeps_pixels_ = config.flow.algorithm != fw::FlowAlgorithmId::kNone &&
+                  (config.flags & fw::kFlowOnBoard) != 0 && config.frame_every > 1;
 }
 
 std::uint16_t FireflyLink::SendFlowFrame(std::uint16_t rows, std::uint16_t cols,
@@ -396,7 +401,7 @@ FrameLoss FireflyLink::Receive(LinkFrame* frame, const fw::FrameInfo* expected, 
         have_on_board_flow_ = true;
         NoteRequestTime(payload.request_sequence, h.timestamp_us);
         ++stats_.flows;
-        if (payload.request_sequence == last_request_sequence_ &&
+        if (keeps_pixels_ && payload.request_sequence == last_request_sequence_ &&
             (payload.flags & fw::kFlowFrameFollows) == 0) {
           // frame_every above 1: the board read this request's frame and
           // keeps its pixels. The answer is the read-out, without them.

@@ -61,7 +61,8 @@ constexpr beeloop::ParamSpec kBoardFlowParams[] = {
      "On board: the board sends a frame's pixels with every Nth flow only (1: every frame), "
      "so the link carries flows and a frame to record every N ticks; the sensor slot's other "
      "frames carry their time and the board's flow without pixels "
-     "(SensorFrame::image_on_device)"},
+     "(SensorFrame::image_on_device); unused in co-processor mode (auto with a sensor that "
+     "reads no board: a replay), refused with mode coprocessor"},
     {"flow_timeout_s", beeloop::ParamType::kDouble, "s", "0.2", 0.001, 10, nullptr,
      "Longest wait for a frame's flow before it counts as lost (the frame's bytes at the "
      "link's rate, and the board's compute, must fit)"},
@@ -122,6 +123,13 @@ class BoardFlowPlugin final : public beeloop::IFlow {
     endpoint_ = hw::ReadBoardEndpoint(p);
     flow_timeout_s_ = p.GetDouble("flow_timeout_s");
     frame_every_ = static_cast<std::uint16_t>(p.GetInt("frame_every"));
+    if (mode_ == Mode::kCoprocessor && frame_every_ > 1) {
+      throw beeloop::ParameterError(
+          "frame_every", fmt::format("expected 1 with mode coprocessor (the host sends every "
+                                     "frame), found {}: frame_every keeps pixels on a board "
+                                     "that reads the sensor (mode onboard or auto)",
+                                     frame_every_));
+    }
     max_consecutive_losses_ = p.GetInt("max_consecutive_losses");
     endpoint_.faults.byte_drop_rate = p.GetDouble("emulator.byte_drop_rate");
     endpoint_.faults.bit_flip_rate = p.GetDouble("emulator.bit_flip_rate");
@@ -150,14 +158,6 @@ class BoardFlowPlugin final : public beeloop::IFlow {
                         "centeye_firefly with the same transport and device, or mode "
                         "coprocessor",
                         board_->key()));
-      }
-      if (!on_board_ && frame_every_ > 1) {
-        throw hw::HardwareError(
-            hw::HardwareError::Kind::kProtocol,
-            fmt::format("frame_every {} keeps pixels on a board that reads the sensor, but this "
-                        "run sends the frames to the board at {} (co-processor): use "
-                        "sensor.plugin centeye_firefly on the same board, or frame_every 1",
-                        frame_every_, board_->key()));
       }
       // On board, the frames' pixels go with every frame_every-th flow; the
       // sensor slot takes every frame, those in between without pixels.

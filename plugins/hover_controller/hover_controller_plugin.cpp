@@ -83,8 +83,7 @@ class HoverControllerPlugin final : public beeloop::IController {
   /// there): only its arithmetic.
   beeloop::CostEstimate DoCost() const override {
     // Priced as the ARM binary's measured step (cost_basis: instructions).
-    const double per_op =
-        beeloop::MeasuredInstructionsPerOperation(beeloop::MeasuredCode::kHoverLaw, 1);
+    const double per_op = beeloop::kHoverLawInstructionsPerOperation;
     return {0, mcu_.ForCode(per_op).Power_mW(kOperationsPerTick / context().loop_period_s)};
   }
   std::vector<beeloop::MetadataEntry> DoMetadata() const override {

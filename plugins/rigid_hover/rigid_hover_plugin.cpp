@@ -232,8 +232,7 @@ class RigidHoverPlugin final : public beeloop::IController {
     // cost_basis: instructions prices them at the planar hover law's measured
     // instructions per operation: the nearest code measured on the ARM binary
     // (matrix products and a few divisions), an estimate for the filter.
-    const double per_op =
-        beeloop::MeasuredInstructionsPerOperation(beeloop::MeasuredCode::kHoverLaw, 1);
+    const double per_op = beeloop::kHoverLawInstructionsPerOperation;
     return {0, mcu_.ForCode(per_op).Power_mW(operations / context().loop_period_s)};
   }
   /// estimator: flow: the filter's world position and velocity, and the sensor

@@ -249,11 +249,11 @@ void FirmwareCore::SetFlow(const std::uint8_t* payload, std::uint32_t n) {
                          a.border_px == b.border_px && a.window_px == b.window_px &&
                          a.min_eigenvalue_q16 == b.min_eigenvalue_q16 &&
                          flow_.flags == config.flags;
+  // A new cadence starts with a frame: the first flow after it carries pixels.
+  const bool same_cadence = same_flow && flow_.frame_every == config.frame_every;
   flow_ = config;
-  if (!same_flow) {
-    previous_source_ = FrameSource::kNone;
-    flows_on_board_ = 0;
-  }
+  if (!same_flow) previous_source_ = FrameSource::kNone;
+  if (!same_cadence) flows_on_board_ = 0;
   SendAck(MessageType::kSetFlow, ChipStatus::kOk);
 }
 

@@ -600,8 +600,19 @@ TEST_F(FirmwareCoreTest, OnBoardFlowGoesWithEveryFrameAndTheFrameWithEveryNth) {
     if (got.size() == 2) frames_with.push_back(i);
   }
   EXPECT_THAT(frames_with, ::testing::ElementsAre(0, 3));
+  // A seventh read (a frame: 6 of every 3rd), then a new cadence, every 2nd:
+  // it starts with a frame, whatever the count of the old one (7).
+  serial_.Send(MessageType::kCapture, 36, {});
+  EXPECT_EQ(Drain().size(), 2u);
+  serial_.Send(MessageType::kSetFlow, 3,
+               FlowConfigBytes(FlowAlgorithmId::kImageInterpolation, 2, 5, true));
+  (void)Drain();
+  for (int i = 0; i < 3; ++i) {
+    serial_.Send(MessageType::kCapture, static_cast<std::uint16_t>(37 + i), {});
+    EXPECT_EQ(Drain().size(), i % 2 == 0 ? 2u : 1u) << "read " << i << " of every 2nd";
+  }
   // Flow off: frames alone again.
-  serial_.Send(MessageType::kSetFlow, 3, FlowConfigBytes(FlowAlgorithmId::kNone));
+  serial_.Send(MessageType::kSetFlow, 4, FlowConfigBytes(FlowAlgorithmId::kNone));
   (void)Drain();
   serial_.Send(MessageType::kCapture, 40, {});
   const auto got = Drain();

@@ -39,8 +39,12 @@ inline constexpr InstructionMeasurement kLucasKanadeMeasured[] = {
 inline constexpr InstructionMeasurement kHoverLawMeasured[] = {
     {1, (280 + 280 + 240 + 240 + 240 + 260) / 6.0, 80}};
 inline constexpr double kHoverLawInstructionsPerStep = kHoverLawMeasured[0].instructions;
+/// The hover law's instructions per counted operation (the step's 80).
+inline constexpr double kHoverLawInstructionsPerOperation =
+    kHoverLawMeasured[0].instructions / kHoverLawMeasured[0].operations;
 
-[[nodiscard]] inline std::span<const InstructionMeasurement> Measurements(MeasuredCode code) {
+[[nodiscard]] inline std::span<const InstructionMeasurement> MeasuredInstructionTable(
+    MeasuredCode code) {
   switch (code) {
     case MeasuredCode::kImageInterpolation:
       return kImageInterpolationMeasured;
@@ -73,7 +77,7 @@ double InterpolateInLogPixels(std::span<const InstructionMeasurement> ms, double
 /// law, per step).
 [[nodiscard]] inline double MeasuredInstructionsPerPixel(MeasuredCode code, double pixels) {
   return internal::InterpolateInLogPixels(
-      Measurements(code), pixels,
+      MeasuredInstructionTable(code), pixels,
       [](const InstructionMeasurement& m) { return m.instructions / m.pixels; });
 }
 
@@ -81,7 +85,7 @@ double InterpolateInLogPixels(std::span<const InstructionMeasurement> ms, double
 /// `pixels`: what turns an operation count into the part's instructions.
 [[nodiscard]] inline double MeasuredInstructionsPerOperation(MeasuredCode code, double pixels) {
   return internal::InterpolateInLogPixels(
-      Measurements(code), pixels,
+      MeasuredInstructionTable(code), pixels,
       [](const InstructionMeasurement& m) { return m.instructions / m.operations; });
 }
 

@@ -89,9 +89,10 @@ class FireflyLink {
   /// kCorrupt (a message as long as half the frame failed its checks: it was
   /// the frame), kGeometry or kBinning (the answer is not what was asked for)
   /// and kVersion (the board speaks another protocol version). The caller counts
-  /// them by kind (FireflyDevice: DeviceStats::lost_by_kind). An on-board flow
-  /// that answers the request with no frame to follow is kNone with
-  /// `pixels_kept` (counted: frames_kept).
+  /// them by kind (FireflyDevice: DeviceStats::lost_by_kind). After a SetFlow
+  /// of on-board flow with frame_every above 1, an on-board flow that answers
+  /// the request with no frame to follow is kNone with `pixels_kept`
+  /// (counted: frames_kept).
   FrameLoss ReceiveFrame(LinkFrame* frame, const firmware::FrameInfo& expected, double timeout_s);
 
   /// kSetFlow -> kAck: the flow the board computes from here on (algorithm
@@ -159,6 +160,8 @@ class FireflyLink {
   std::vector<std::uint8_t> flow_frame_;  ///< a co-processor frame's payload, reused
   /// An on-board flow received while a frame was awaited.
   bool have_on_board_flow_ = false;
+  /// The last SetFlow asked for on-board flow with frame_every above 1.
+  bool keeps_pixels_ = false;
   LinkFlow on_board_flow_;
   /// The read-out times of recent frames and flows, by request sequence mod 64.
   struct RequestTime {

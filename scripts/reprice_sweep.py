@@ -40,7 +40,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, os.path.join(ROOT, "core", "python"))
 from beeloop_optimize import pareto_front  # noqa: E402
-from beeloop_script import write_atomically  # noqa: E402
+from beeloop_script import number, write_atomically  # noqa: E402
 
 OBJECTIVES = ["max_abs_velocity_mps", "convergence_time_s", "total_power_mW", "total_mass_mg"]
 
@@ -68,13 +68,6 @@ def format_table(header, rows, ending):
     out = io.StringIO()
     csv.writer(out, lineterminator=ending).writerows([header] + rows)
     return out.getvalue()
-
-
-def number(text):
-    try:
-        return float(text)
-    except ValueError:
-        return math.nan
 
 
 def front_rows(header, rows):

@@ -18,19 +18,12 @@ import sys
 # The shared module lies beside this script (source, build and install trees);
 # named explicitly so that python3 -P or PYTHONSAFEPATH still finds it.
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from beeloop_script import BadInput, pyplot, read_csv_rows  # noqa: E402
+from beeloop_script import BadInput, number, pyplot, read_csv_rows  # noqa: E402
 from beeloop_metrics import Metric as M  # noqa: E402  (generated: beeloop metrics --python)
 
 plt = pyplot()
 
 COLOURS = ["tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown"]
-
-
-def number(text):
-    try:
-        return float(text)
-    except (TypeError, ValueError):
-        return math.nan
 
 
 

@@ -6,6 +6,7 @@ user (BadInput, exit 2), not a traceback; and writing a result atomically.
 import csv
 import io
 import json
+import math
 import os
 import sys
 import tempfile
@@ -27,6 +28,14 @@ def pyplot():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     return plt
+
+
+def number(text):
+    """A table cell as a float: NaN for an empty or non-numeric cell."""
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return math.nan
 
 
 def read_csv_rows(path, expected):
